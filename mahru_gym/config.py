@@ -1,0 +1,101 @@
+"""Typed, strictly validated configuration.
+
+Every concern has one frozen dataclass whose fields carry their allowed range and unit in the
+field metadata. `from_mapping` builds an instance from a (YAML/JSON) mapping: unknown keys, wrong
+types and out-of-range values raise `ConfigError` naming the key and what is allowed. Defaults live
+in the dataclasses; the YAML files in the repository's `configs/` folder spell the same values out
+for users to copy and edit (a test keeps them equal).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, TypeVar
+
+import yaml
+
+from mahru_gym.errors import ConfigError
+
+T = TypeVar("T")
+
+
+def spec(default: Any, lo: float, hi: float, unit: str, doc: str, *, open_lo: bool = False) -> Any:
+    """A dataclass field with an allowed closed range `[lo, hi]` (or `(lo, hi]` if `open_lo`)."""
+    return dataclasses.field(
+        default=default, metadata={"range": (lo, hi), "open_lo": open_lo, "unit": unit, "doc": doc}
+    )
+
+
+def _range_text(meta: Mapping[str, Any]) -> str:
+    lo, hi = meta["range"]
+    left = "(" if meta.get("open_lo") else "["
+    return f"{left}{lo}, {hi}] {meta['unit']}".rstrip()
+
+
+def validate(obj: Any, prefix: str = "") -> None:
+    """Check every ranged field of a config dataclass instance; raise `ConfigError` if one is off."""
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        key = f"{prefix}{f.name}"
+        meta = f.metadata
+        if "range" not in meta:
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{key}: expected a number in {_range_text(meta)}, got {value!r}")
+        lo, hi = meta["range"]
+        bad_lo = value <= lo if meta.get("open_lo") else value < lo
+        if not math.isfinite(value) or bad_lo or value > hi:
+            raise ConfigError(f"{key} = {value!r} is out of range; allowed {_range_text(meta)}")
+
+
+def from_mapping(cls: type[T], data: Mapping[str, Any] | None, prefix: str = "") -> T:
+    """Build config `cls` from `data`, keys not given take their default. Strict: see module doc."""
+    data = {} if data is None else data
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{prefix.rstrip('.') or cls.__name__}: expected a mapping, got {data!r}")
+    names = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - set(names))
+    if unknown:
+        raise ConfigError(
+            f"{prefix}{unknown[0]}: unknown key; allowed keys are {', '.join(sorted(names))}"
+        )
+    kwargs: dict[str, Any] = {}
+    for name, value in data.items():
+        f = names[name]
+        if dataclasses.is_dataclass(f.type) or (
+            isinstance(f.default_factory, type) and dataclasses.is_dataclass(f.default_factory)
+        ):
+            sub = f.default_factory if isinstance(f.default_factory, type) else f.type
+            kwargs[name] = from_mapping(sub, value, prefix=f"{prefix}{name}.")
+        elif "range" in f.metadata and isinstance(value, int) and not isinstance(value, bool):
+            kwargs[name] = float(value) if isinstance(f.default, float) else value
+        else:
+            kwargs[name] = value
+    obj = cls(**kwargs)
+    validate(obj, prefix)
+    return obj
+
+
+def load_yaml(path: str | Path) -> dict[str, Any]:
+    """Read a YAML file into a dict (an empty file gives `{}`)."""
+    path = Path(path)
+    try:
+        with path.open() as fh:
+            data = yaml.safe_load(fh)
+    except FileNotFoundError as exc:
+        raise ConfigError(f"config file not found: {path}") from exc
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML ({exc})") from exc
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: top level must be a mapping")
+    return data
+
+
+def to_dict(obj: Any) -> dict[str, Any]:
+    """Plain-dict view of a config dataclass (for saving the resolved config of a run)."""
+    return dataclasses.asdict(obj)

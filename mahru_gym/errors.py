@@ -1,0 +1,23 @@
+"""Exceptions of mahru_gym. Every error the project raises on purpose derives from `MahruGymError`."""
+
+from __future__ import annotations
+
+
+class MahruGymError(Exception):
+    """Base class of all mahru_gym errors."""
+
+
+class ConfigError(MahruGymError, ValueError):
+    """A configuration value is unknown, of the wrong type or out of its allowed range."""
+
+
+class FootstepError(MahruGymError, ValueError):
+    """An explicit footstep is infeasible (outside the step limits, or the feet would overlap)."""
+
+
+class PlanningError(MahruGymError, ValueError):
+    """The pattern generator cannot plan the requested walk (e.g. too few footsteps)."""
+
+
+class ModelError(MahruGymError):
+    """The robot model is inconsistent (missing joint, frame, sensor, ...)."""

@@ -1,0 +1,82 @@
+"""Paper-style plots (matplotlib, imported lazily). Used by the CLIs and the figure scripts;
+the math modules never plot."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from mahru_gym.walking.footsteps import Footstep, sole_corners
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def draw_footprints(ax, feet: Sequence[Footstep], length: float, width: float) -> None:
+    """Sole rectangles from above (left blue, right red)."""
+    for f in feet:
+        c = sole_corners(f, length, width)
+        c = np.vstack([c, c[:1]])
+        ax.plot(c[:, 0], c[:, 1], color="tab:blue" if f.side == "left" else "tab:red", lw=0.8)
+
+
+def plot_pattern(
+    arrays: dict[str, np.ndarray],
+    feet: Sequence[Footstep],
+    out: str | Path,
+    foot_size: tuple[float, float] = (0.22, 0.12),
+    title: str = "",
+    extra: dict[str, dict[str, np.ndarray]] | None = None,
+) -> Path:
+    """ZMP and CoM in x and y against time, and the footprints from above (paper Figs 10-15).
+
+    Args:
+        arrays: sampled reference (`t`, `zmp` (M, 2), `com` (M, >=2)).
+        feet: footholds to draw.
+        extra: other trajectories to overlay, name -> {"t", "zmp", "com"} (e.g. measured).
+    """
+    plt = _plt()
+    fig = plt.figure(figsize=(12, 7.5))
+    gs = fig.add_gridspec(2, 2, width_ratios=[1.4, 1])
+    axes = [fig.add_subplot(gs[0, 0]), fig.add_subplot(gs[1, 0]), fig.add_subplot(gs[:, 1])]
+    t = arrays["t"]
+    for k, (ax, lab) in enumerate(zip(axes[:2], ("X", "Y"), strict=True)):
+        ax.plot(t, arrays["zmp"][:, k], label="ZMP", color="tab:red")
+        ax.plot(t, arrays["com"][:, k], label="CoM", color="tab:blue")
+        for name, tr in (extra or {}).items():
+            if "zmp" in tr:
+                ax.plot(tr["t"], tr["zmp"][:, k], lw=0.8, alpha=0.8, label=f"ZMP {name}")
+            if "com" in tr:
+                ax.plot(tr["t"], tr["com"][:, k], lw=0.8, ls="--", label=f"CoM {name}")
+        ax.set_ylabel(f"{lab} [m]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="best")
+    axes[1].set_xlabel("time [s]")
+    ax = axes[2]
+    draw_footprints(ax, feet, *foot_size)
+    ax.plot(arrays["zmp"][:, 0], arrays["zmp"][:, 1], color="tab:red", lw=1, label="ZMP")
+    ax.plot(arrays["com"][:, 0], arrays["com"][:, 1], color="tab:blue", lw=1, label="CoM")
+    for name, tr in (extra or {}).items():
+        if "zmp" in tr:
+            ax.plot(tr["zmp"][:, 0], tr["zmp"][:, 1], lw=0.6, alpha=0.7, label=f"ZMP {name}")
+    ax.set_aspect("equal", "datalim")
+    ax.set_xlabel("X [m]")
+    ax.set_ylabel("Y [m]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out

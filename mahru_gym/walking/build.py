@@ -1,0 +1,40 @@
+"""Shortcuts that wire footsteps, generator and reference together."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mahru_gym.walking.config import FootstepLimits, GaitConfig
+from mahru_gym.walking.footsteps import Footstep, FootstepList
+from mahru_gym.walking.generator import PatternGenerator
+from mahru_gym.walking.paths import named_path
+from mahru_gym.walking.reference import WalkingReference
+
+
+def reference_from_footsteps(
+    gait: GaitConfig,
+    start_left: Footstep,
+    start_right: Footstep,
+    footsteps: list[Footstep],
+    limits: FootstepLimits | None = None,
+    com_xy: np.ndarray | None = None,
+    zmp_xy: np.ndarray | None = None,
+    t_start: float = 0.0,
+) -> WalkingReference:
+    """A reference for an explicit, validated footstep list (raises `FootstepError`)."""
+    source = FootstepList(start_left, start_right, footsteps, limits or FootstepLimits(), gait.step_width)
+    return WalkingReference(PatternGenerator(gait, source, com_xy=com_xy, zmp_xy=zmp_xy, t_start=t_start))
+
+
+def reference_for_path(
+    name: str,
+    gait: GaitConfig | None = None,
+    limits: FootstepLimits | None = None,
+    t_start: float = 0.0,
+    **params,
+) -> WalkingReference:
+    """A reference for a named path (`paths.PATHS`); the path may override the gait timing."""
+    path = named_path(name, gait, **params)
+    return reference_from_footsteps(
+        path.gait, path.start_left, path.start_right, path.footsteps, limits, t_start=t_start
+    )

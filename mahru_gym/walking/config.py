@@ -1,0 +1,76 @@
+"""Typed configs of the walking layer: gait timing/shape and footstep limits.
+
+Field names are those of the JSON/YAML inputs (`configs/walking.yaml`, the `gait` block of a
+footstep file). Ranges are enforced by `mahru_gym.config.from_mapping`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+from mahru_gym.config import from_mapping, spec
+
+
+@dataclass(frozen=True)
+class GaitConfig:
+    """Gait of the pattern generator (PATTERN_SPEC §1, §5-§8). Units: m, s, m/s."""
+
+    com_height: float = spec(0.65, 0.3, 1.2, "m", "CoM height z_c above the ZMP plane")
+    ssp_duration: float = spec(0.8, 0.3, 2.0, "s", "single-support duration Ts")
+    dsp_duration: float = spec(0.2, 0.05, 1.0, "s", "interior double-support duration Td")
+    first_dsp_duration: float = spec(1.0, 0.6, 2.0, "s", "lengthened first DSP (paper: 0.6-2.0 s)")
+    last_dsp_duration: float = spec(1.0, 0.6, 2.0, "s", "lengthened last DSP (paper: 0.6-2.0 s)")
+    zmp_slope: float = spec(0.0, 0.0, 0.5, "m/s", "heel-to-toe ZMP speed in single support")
+    ssp_weight: float = spec(100.0, 0.0, 1e6, "", "WLS weight of SSPs", open_lo=True)
+    dsp_weight: float = spec(1.0, 0.0, 1e6, "", "WLS weight of DSPs", open_lo=True)
+    equal_waypoint_fix_duration: float = spec(
+        1.0, 0.0, 3.0, "s", "T_fix of the >=3-equal-way-point remedy (§6.1); 0 turns it off"
+    )
+    step_width: float = spec(0.18, 0.12, 0.30, "m", "nominal lateral distance of the sole centres")
+    swing_height: float = spec(0.05, 0.0, 0.15, "m", "swing-foot apex above the line of its ends")
+    swing_horizontal_delay: float = spec(
+        0.1, 0.0, 0.3, "", "fraction of the SSP at each end with vertical-only swing motion"
+    )
+    gravity: float = spec(9.81, 9.0, 10.5, "m/s^2", "gravity")
+
+    @property
+    def step_duration(self) -> float:
+        """Duration of one step (one SSP plus one DSP) [s]."""
+        return self.ssp_duration + self.dsp_duration
+
+    def replace(self, **changes: Any) -> GaitConfig:
+        """A validated copy with some fields changed."""
+        return from_mapping(GaitConfig, {**dataclasses.asdict(self), **changes})
+
+
+@dataclass(frozen=True)
+class FootstepLimits:
+    """Kinematic limits of one step, in the frame of the stance foot (x forward, y to the left)."""
+
+    max_step_forward: float = spec(0.30, 0.0, 0.6, "m", "swing-foot advance ahead of the stance foot")
+    max_step_backward: float = spec(0.20, 0.0, 0.6, "m", "swing-foot position behind the stance foot")
+    max_side_step: float = spec(
+        0.15, 0.0, 0.4, "m", "lateral distance beyond the nominal step width"
+    )
+    min_step_width: float = spec(0.14, 0.0, 0.4, "m", "smallest lateral distance of sole centres")
+    max_turn: float = spec(0.40, 0.0, 1.0, "rad", "|yaw of swing foot - yaw of stance foot|")
+    foot_length: float = spec(0.22, 0.05, 0.5, "m", "sole length (matches the MJCF)")
+    foot_width: float = spec(0.12, 0.03, 0.3, "m", "sole width (matches the MJCF)")
+    min_foot_clearance: float = spec(
+        0.01, 0.0, 0.1, "m", "smallest gap between the two sole rectangles"
+    )
+
+
+@dataclass(frozen=True)
+class WalkingConfig:
+    """The `configs/walking.yaml` file: gait plus footstep limits."""
+
+    gait: GaitConfig = dataclasses.field(default_factory=GaitConfig)
+    limits: FootstepLimits = dataclasses.field(default_factory=FootstepLimits)
+
+
+def load_walking_config(data: dict[str, Any] | None) -> WalkingConfig:
+    """Validate a mapping with optional `gait` and `limits` sections."""
+    return from_mapping(WalkingConfig, data)

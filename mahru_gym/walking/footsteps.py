@@ -1,0 +1,212 @@
+"""Footsteps: poses, step limits, the no-overlap rule, and footstep sources.
+
+A footstep is the pose of a sole centre on the ground: `(x, y, yaw)` in the world frame, plus the
+ground height `z` under it. Steps are checked in the frame of the stance foot (x forward, y left).
+
+A *footstep source* feeds the pattern generator one landing at a time (`get(j)`, j = 1, 2, ...)
+and is told which landings are fixed for good (`commit(j)`): the swing target of the phase being
+executed. Two sources live here: `FootstepList` (an explicit, validated list) and
+`VelocityFootstepPlanner` (velocity commands that may change at any time, and a stop request).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal, Protocol
+
+import numpy as np
+
+from mahru_gym.errors import FootstepError
+from mahru_gym.walking.config import FootstepLimits, GaitConfig
+
+Side = Literal["left", "right"]
+
+
+def other_side(side: Side) -> Side:
+    return "right" if side == "left" else "left"
+
+
+def wrap_angle(a: float) -> float:
+    """Angle wrapped to [-pi, pi) [rad]."""
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+@dataclass(frozen=True)
+class Footstep:
+    """Pose of one sole centre. `x, y, z` [m] world frame, `yaw` [rad] about world z."""
+
+    side: Side
+    x: float
+    y: float
+    yaw: float
+    z: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.side not in ("left", "right"):
+            raise FootstepError(f"side: expected 'left' or 'right', got {self.side!r}")
+        for name in ("x", "y", "yaw", "z"):
+            if not math.isfinite(getattr(self, name)):
+                raise FootstepError(f"{name}: expected a finite number, got {getattr(self, name)}")
+
+    @property
+    def xy(self) -> np.ndarray:
+        return np.array([self.x, self.y])
+
+    @property
+    def heading(self) -> np.ndarray:
+        """Unit vector of the foot's forward axis in the world xy-plane."""
+        return np.array([math.cos(self.yaw), math.sin(self.yaw)])
+
+    def pose4(self) -> np.ndarray:
+        """`[x, y, z, yaw]`."""
+        return np.array([self.x, self.y, self.z, self.yaw])
+
+    def relative_to(self, ref: Footstep) -> tuple[float, float, float]:
+        """`(dx, dy, dyaw)` of this foot in the frame of `ref` [m, m, rad]."""
+        c, s = math.cos(ref.yaw), math.sin(ref.yaw)
+        ex, ey = self.x - ref.x, self.y - ref.y
+        return c * ex + s * ey, -s * ex + c * ey, wrap_angle(self.yaw - ref.yaw)
+
+
+def sole_corners(fs: Footstep, length: float, width: float) -> np.ndarray:
+    """Corners (4, 2) of the sole rectangle, counter-clockwise [m]."""
+    local = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]]) * [length / 2, width / 2]
+    c, s = math.cos(fs.yaw), math.sin(fs.yaw)
+    return local @ np.array([[c, s], [-s, c]]) + fs.xy
+
+
+def _point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    ab = b - a
+    t = np.clip(np.dot(p - a, ab) / np.dot(ab, ab), 0.0, 1.0)
+    return float(np.linalg.norm(p - (a + t * ab)))
+
+
+def polygon_gap(pa: np.ndarray, pb: np.ndarray) -> float:
+    """Signed gap between two convex polygons (K, 2) [m]: > 0 apart, <= 0 overlapping.
+
+    If they overlap, minus the smallest penetration along the edge normals (separating axes).
+    """
+    overlap = math.inf
+    for poly in (pa, pb):
+        edges = np.roll(poly, -1, axis=0) - poly
+        for e in edges:
+            n = np.array([-e[1], e[0]]) / np.linalg.norm(e)
+            a, b = pa @ n, pb @ n
+            o = min(a.max() - b.min(), b.max() - a.min())
+            if o <= 0:
+                overlap = None
+                break
+            overlap = min(overlap, o)
+        if overlap is None:
+            break
+    if overlap is not None:
+        return -overlap
+    d = math.inf
+    for p, q in ((pa, pb), (pb, pa)):
+        for v in p:
+            for i in range(len(q)):
+                d = min(d, _point_segment_distance(v, q[i], q[(i + 1) % len(q)]))
+    return d
+
+
+def foot_gap(a: Footstep, b: Footstep, limits: FootstepLimits) -> float:
+    """Signed gap between the two sole rectangles [m]."""
+    ca = sole_corners(a, limits.foot_length, limits.foot_width)
+    cb = sole_corners(b, limits.foot_length, limits.foot_width)
+    return polygon_gap(ca, cb)
+
+
+def step_violations(
+    stance: Footstep, target: Footstep, limits: FootstepLimits, step_width: float
+) -> list[str]:
+    """Why `target` is not a feasible landing next to `stance` (empty list if it is)."""
+    if target.side == stance.side:
+        return [f"side: steps must alternate, but the stance foot is also {stance.side}"]
+    dx, dy, dyaw = target.relative_to(stance)
+    lateral = dy if target.side == "left" else -dy
+    out = []
+    lo, hi = -limits.max_step_backward, limits.max_step_forward
+    if not lo - 1e-9 <= dx <= hi + 1e-9:
+        out.append(f"forward step {dx:.3f} m is out of range; allowed [{lo}, {hi}] m")
+    lo, hi = limits.min_step_width, step_width + limits.max_side_step
+    if not lo - 1e-9 <= lateral <= hi + 1e-9:
+        out.append(f"lateral distance {lateral:.3f} m is out of range; allowed [{lo}, {hi:.3f}] m")
+    if abs(dyaw) > limits.max_turn + 1e-9:
+        out.append(
+            f"turn {dyaw:.3f} rad is out of range; allowed [-{limits.max_turn}, {limits.max_turn}] rad"
+        )
+    gap = foot_gap(stance, target, limits)
+    if gap < limits.min_foot_clearance - 1e-9:
+        out.append(
+            f"soles {'overlap' if gap <= 0 else 'too close'} (gap {gap:.3f} m); "
+            f"need >= {limits.min_foot_clearance} m"
+        )
+    return out
+
+
+class FootstepSource(Protocol):
+    """What the pattern generator needs from a footstep planner."""
+
+    @property
+    def first_moving_start(self) -> Footstep:
+        """Start pose of the foot that moves first (landing j = -1 in generator terms)."""
+
+    @property
+    def stance_start(self) -> Footstep:
+        """Start pose of the foot that supports the first single-support phase (j = 0)."""
+
+    def get(self, j: int) -> Footstep | None:
+        """Landing `j >= 1`, or None if the walk ends before it."""
+
+    def commit(self, j: int) -> None:
+        """Landings `1..j` are final; `get(j + 1)` must then stay available."""
+
+
+def start_feet(
+    left: Footstep, right: Footstep, first_swing: Side
+) -> tuple[Footstep, Footstep]:
+    """`(first_moving_start, stance_start)` from the two start feet."""
+    return (left, right) if first_swing == "left" else (right, left)
+
+
+class FootstepList:
+    """An explicit walk: start feet plus successive landings, validated against the limits."""
+
+    def __init__(
+        self,
+        start_left: Footstep,
+        start_right: Footstep,
+        footsteps: list[Footstep],
+        limits: FootstepLimits,
+        step_width: float,
+        min_steps: int = 3,
+    ) -> None:
+        if start_left.side != "left" or start_right.side != "right":
+            raise FootstepError("start: expected a left and a right foot")
+        if len(footsteps) < min_steps:
+            raise FootstepError(
+                f"footsteps: the method needs at least {min_steps} footsteps, got {len(footsteps)}"
+            )
+        self._first, self._stance = start_feet(start_left, start_right, footsteps[0].side)
+        prev = self._stance
+        for i, fs in enumerate(footsteps):
+            bad = step_violations(prev, fs, limits, step_width)
+            if bad:
+                raise FootstepError(f"footsteps[{i}] ({fs.side}): " + "; ".join(bad))
+            prev = fs
+        self.footsteps = tuple(footsteps)
+
+    @property
+    def first_moving_start(self) -> Footstep:
+        return self._first
+
+    @property
+    def stance_start(self) -> Footstep:
+        return self._stance
+
+    def get(self, j: int) -> Footstep | None:
+        return self.footsteps[j - 1] if 1 <= j <= len(self.footsteps) else None
+
+    def commit(self, j: int) -> None:  # an explicit list never changes
+        return None

@@ -1,0 +1,151 @@
+"""The walking reference: the pattern and the footholds sampled at any time and rate.
+
+`WalkingReference` wraps a `PatternGenerator` and extends it lazily, so it can be stepped by a
+controller at its own rate; after the last phase it holds the final rest state
+(`p = c = P_N`, zero velocity), an exact LIPM equilibrium.
+"""
+
+from __future__ import annotations
+
+import bisect
+from dataclasses import dataclass
+
+import numpy as np
+
+from mahru_gym.walking.generator import PatternGenerator
+from mahru_gym.walking.phase import Phase, Support
+from mahru_gym.walking.swing import swing_trajectory
+
+
+@dataclass(frozen=True)
+class ReferenceSample:
+    """Reference at time `t` [s]; world frame; feet as `[x, y, z, yaw]` of the sole centres.
+
+    Attributes:
+        com, com_vel, com_acc: CoM position (3,) [m], velocity [m/s], acceleration [m/s^2]
+            (z is the constant CoM height).
+        zmp, zmp_vel: ZMP (2,) [m] and its velocity (2,) [m/s].
+        left_foot, right_foot: (4,) sole poses; `*_vel`, `*_acc` their derivatives.
+        support: `Support` (0 double, 1 left, 2 right).
+        phase_index: phase number i (0 before the walk, N+1 after it).
+        phase_progress: `tau / dT` in [0, 1].
+    """
+
+    t: float
+    com: np.ndarray
+    com_vel: np.ndarray
+    com_acc: np.ndarray
+    zmp: np.ndarray
+    zmp_vel: np.ndarray
+    left_foot: np.ndarray
+    left_foot_vel: np.ndarray
+    left_foot_acc: np.ndarray
+    right_foot: np.ndarray
+    right_foot_vel: np.ndarray
+    right_foot_acc: np.ndarray
+    support: Support
+    phase_index: int
+    phase_progress: float
+
+
+ARRAY_FIELDS = (
+    "com", "com_vel", "com_acc", "zmp", "zmp_vel", "left_foot", "left_foot_vel", "left_foot_acc",
+    "right_foot", "right_foot_vel", "right_foot_acc",
+)
+
+
+class WalkingReference:
+    """Samples a `PatternGenerator` at arbitrary times, emitting phases on demand."""
+
+    def __init__(self, generator: PatternGenerator) -> None:
+        self.generator = generator
+        self.gait = generator.gait
+        self._starts: list[float] = []
+
+    @property
+    def phases(self) -> list[Phase]:
+        return self.generator.phases
+
+    @property
+    def finished(self) -> bool:
+        """Whether the walk has ended (every phase emitted)."""
+        return self.generator.finished
+
+    @property
+    def t_final(self) -> float | None:
+        """End of the last phase `t_N` [s] once known."""
+        return self.generator.t_end if self.generator.finished else None
+
+    def _phase_at(self, t: float) -> Phase | None:
+        self.generator.extend_to(t)
+        ph = self.generator.phases
+        if len(self._starts) < len(ph):
+            self._starts.extend(p.t_start for p in ph[len(self._starts) :])
+        if not ph or t < ph[0].t_start or t >= self.generator.t_end:
+            return None
+        return ph[bisect.bisect_right(self._starts, t) - 1]
+
+    def _feet(self, phase: Phase, tau: np.ndarray) -> dict[str, np.ndarray]:
+        out = {}
+        m = len(tau)
+        for side in ("left", "right"):
+            fr, to = getattr(phase, f"{side}_from"), getattr(phase, f"{side}_to")
+            if phase.swing_side == side:
+                pos, vel, acc = swing_trajectory(
+                    fr.pose4(), to.pose4(), tau / phase.duration, phase.duration,
+                    self.gait.swing_height, self.gait.swing_horizontal_delay,
+                )
+            else:
+                pos, vel, acc = np.tile(fr.pose4(), (m, 1)), np.zeros((m, 4)), np.zeros((m, 4))
+            out[f"{side}_foot"], out[f"{side}_foot_vel"], out[f"{side}_foot_acc"] = pos, vel, acc
+        return out
+
+    def _rest(self, t: float, before: bool) -> tuple[dict[str, np.ndarray], Support, int]:
+        """Hold state before the first or after the last phase."""
+        g = self.generator
+        phase = g.phases[0] if before else g.phases[-1]
+        tau = 0.0 if before else phase.duration
+        c, cd, cdd, _, p, pd = phase.evaluate(tau)
+        feet = self._feet(phase, np.array([tau]))
+        vals = {k: v[0] for k, v in feet.items()}
+        vals.update(com=c, com_vel=cd * 0, com_acc=cdd * 0, zmp=p, zmp_vel=pd * 0)
+        idx = 0 if before else phase.index + 1
+        return vals, Support.DOUBLE, idx
+
+    def sample(self, t: float) -> ReferenceSample:
+        """The reference at time `t` [s] (any time; phases are emitted as needed)."""
+        phase = self._phase_at(t)
+        if phase is None:
+            before = not self.generator.phases or t < self.generator.phases[0].t_start
+            if not before and not self.generator.finished:
+                raise RuntimeError("pattern does not cover t (generator did not extend)")
+            if not self.generator.phases:
+                self.generator.emit_next()
+            vals, support, idx = self._rest(t, before)
+            progress = 0.0 if before else 1.0
+        else:
+            tau = t - phase.t_start
+            c, cd, cdd, _, p, pd = phase.evaluate(tau)
+            feet = self._feet(phase, np.array([tau]))
+            vals = {k: v[0] for k, v in feet.items()}
+            vals.update(com=c, com_vel=cd, com_acc=cdd, zmp=p, zmp_vel=pd)
+            support, idx, progress = phase.support, phase.index, tau / phase.duration
+        z = self.gait.com_height
+        vals["com"] = np.array([*vals["com"], z])
+        vals["com_vel"] = np.array([*vals["com_vel"], 0.0])
+        vals["com_acc"] = np.array([*vals["com_acc"], 0.0])
+        return ReferenceSample(t=t, support=Support(support), phase_index=idx,
+                               phase_progress=float(progress), **vals)
+
+    def sample_arrays(self, times: np.ndarray) -> dict[str, np.ndarray]:
+        """Sample many times at once: a dict of arrays (M, ...) with the `ReferenceSample` fields
+        plus `t` (M,), `support` (M,) int8, `phase_index` (M,) int32."""
+        times = np.asarray(times, dtype=float)
+        samples = [self.sample(float(t)) for t in times]
+        out = {"t": times}
+        for k in ARRAY_FIELDS:
+            out[k] = np.stack([getattr(s, k) for s in samples])
+        out["support"] = np.array([int(s.support) for s in samples], dtype=np.int8)
+        out["phase_index"] = np.array([s.phase_index for s in samples], dtype=np.int32)
+        out["phase_progress"] = np.array([s.phase_progress for s in samples])
+        return out

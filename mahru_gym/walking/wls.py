@@ -1,0 +1,166 @@
+"""Constrained weighted least squares over M consecutive quartic ZMP phases (PATTERN_SPEC §3).
+
+`QP(M)` finds the ZMP coefficients of M phases that pass through the way-points, are C1 at the
+internal boundaries, start and end with given ZMP velocities and drive the LIPM from a start state
+to a target state, while minimising `1/2 sum_k w_k int (p' - alpha_k)^2`.
+
+Numerics follow §3.1: time-normalised unknowns `a_kj = b_kj dT_k^j`, dynamic rows in divergent /
+convergent (u, s) form with exponential scaling, unit max-norm rows, and a direct LU solve of the
+KKT system (never `W^-1` of raw coefficients). For fixed timings the map from the right-hand side
+to the solution is linear and is factorised once: `KktOperator` holds the inverse of the scaled
+KKT matrix, and `kkt_operator` caches operators by (omega, durations, weights).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+import scipy.linalg
+
+from mahru_gym.walking import lipm
+
+Q1 = lipm.cost_q(1.0)  # normalised cost matrix Q(1), cond 7.0e3
+_ONES = np.ones(4)
+_G1 = np.array([4.0, 3.0, 2.0, 1.0])
+
+
+@dataclass(frozen=True, eq=False)
+class KktOperator:
+    """Factorised `QP(M)` for fixed timings; `solve` is a matrix product.
+
+    Attributes:
+        omega: LIPM frequency [1/s].
+        durations: phase durations (M,) [s].
+        weights: phase weights (M,) (only ratios matter).
+        inverse: inverse of the scaled KKT matrix (6M+3, 6M+3).
+        phi: scaled constraint matrix in normalised unknowns (2M+3, 4M).
+        row_scale: factor applied to each constraint row (2M+3,).
+        scale: normalisation `beta = scale * a` per unknown (4M,).
+    """
+
+    omega: float
+    durations: np.ndarray
+    weights: np.ndarray
+    inverse: np.ndarray
+    phi: np.ndarray
+    row_scale: np.ndarray
+    scale: np.ndarray
+
+    @property
+    def n_phases(self) -> int:
+        return len(self.durations)
+
+    def rhs(
+        self,
+        waypoints: np.ndarray,
+        x_start: np.ndarray,
+        v_start: np.ndarray,
+        x_target: np.ndarray,
+        v_target: np.ndarray,
+    ) -> np.ndarray:
+        """Right-hand side of the scaled KKT system (6M+3, n_axes). Shapes as in `solve`."""
+        m = self.n_phases
+        dts = self.durations
+        dp = np.diff(waypoints, axis=0)  # (M, A)
+        alpha = dp / dts[:, None]
+        n_ax = waypoints.shape[1]
+        top = np.repeat(alpha * self.weights[:, None], 4, axis=0)  # U^T in normalised unknowns
+        e_total = np.exp(-self.omega * dts.sum())
+        u_s, s_s = x_start[0] + x_start[1], x_start[0] - x_start[1]
+        u_f, s_f = x_target[0] + x_target[1], x_target[0] - x_target[1]
+        xi = np.empty((2 * m + 3, n_ax))
+        xi[0] = e_total * u_f - u_s
+        xi[1] = s_f - e_total * s_s
+        xi[2 : 2 + m] = dp
+        xi[2 + m] = v_start
+        xi[3 + m : 2 + 2 * m] = 0.0
+        xi[2 + 2 * m] = v_target
+        xi *= self.row_scale[:, None]
+        return np.concatenate([top, xi])
+
+    def solve(
+        self,
+        waypoints: np.ndarray,
+        x_start: np.ndarray,
+        v_start: np.ndarray,
+        x_target: np.ndarray,
+        v_target: np.ndarray,
+        n_out: int | None = None,
+    ) -> np.ndarray:
+        """Solve `QP(M)`.
+
+        Args:
+            waypoints: `P_0..P_M` (M+1, n_axes) [m].
+            x_start: start state `[omega (c - P_0), c']` (2, n_axes).
+            v_start: start ZMP velocity (n_axes,) [m/s].
+            x_target: target state at the block end (2, n_axes).
+            v_target: end ZMP velocity (n_axes,) [m/s].
+            n_out: return only the first `n_out` phases (default all).
+
+        Returns:
+            `beta` (n_out, 4, n_axes): raw coefficients `[b4, b3, b2, b1]` per phase.
+        """
+        k = self.n_phases if n_out is None else n_out
+        rhs = self.rhs(waypoints, x_start, v_start, x_target, v_target)
+        a = self.inverse[: 4 * k] @ rhs
+        return (a * self.scale[: 4 * k, None]).reshape(k, 4, -1)
+
+
+def build_operator(omega: float, durations: tuple[float, ...], weights: tuple[float, ...]) -> KktOperator:
+    """Assemble and factorise the scaled KKT system of `QP(M)` (uncached)."""
+    dts = np.asarray(durations, dtype=float)
+    wts = np.asarray(weights, dtype=float)
+    m = len(dts)
+    if m < 1 or len(wts) != m:
+        raise ValueError("durations and weights must have the same length >= 1")
+    if np.any(dts <= 0) or np.any(wts <= 0):
+        raise ValueError(f"durations and weights must be > 0, got {dts}, {wts}")
+    n = 4 * m
+    scale = np.concatenate([dt ** -np.arange(4, 0, -1.0) for dt in dts])
+    w_mat = np.zeros((n, n))
+    for k in range(m):
+        w_mat[4 * k : 4 * k + 4, 4 * k : 4 * k + 4] = wts[k] / dts[k] * Q1
+    t_end = np.cumsum(dts)
+    t_total = t_end[-1]
+    phi = np.zeros((2 * m + 3, n))
+    for k in range(m):
+        bk = lipm.transition_b(omega, dts[k]) * scale[4 * k : 4 * k + 4]
+        sl = slice(4 * k, 4 * k + 4)
+        phi[0, sl] = np.exp(-omega * t_end[k]) * (bk[0] + bk[1])
+        phi[1, sl] = np.exp(-omega * (t_total - t_end[k])) * (bk[0] - bk[1])
+        phi[2 + k, sl] = _ONES
+    phi[2 + m, 0:4] = lipm.ROW_H / dts[0]
+    for k in range(m - 1):
+        phi[3 + m + k, 4 * k : 4 * k + 4] = _G1 / dts[k]
+        phi[3 + m + k, 4 * k + 4 : 4 * k + 8] = -lipm.ROW_H / dts[k + 1]
+    phi[2 + 2 * m, 4 * (m - 1) :] = _G1 / dts[-1]
+    row_scale = 1.0 / np.abs(phi).max(axis=1)
+    phi *= row_scale[:, None]
+    kkt = np.block([[w_mat, phi.T], [phi, np.zeros((2 * m + 3, 2 * m + 3))]])
+    lu = scipy.linalg.lu_factor(kkt)
+    inverse = scipy.linalg.lu_solve(lu, np.eye(kkt.shape[0]))
+    return KktOperator(omega, dts, wts, inverse, phi, row_scale, scale)
+
+
+@lru_cache(maxsize=256)
+def kkt_operator(omega: float, durations: tuple[float, ...], weights: tuple[float, ...]) -> KktOperator:
+    """Cached `build_operator`: repeated timings (the common case) cost one dictionary look-up."""
+    return build_operator(omega, durations, weights)
+
+
+def solve_block(
+    omega: float,
+    durations: tuple[float, ...],
+    weights: tuple[float, ...],
+    waypoints: np.ndarray,
+    x_start: np.ndarray,
+    v_start: np.ndarray,
+    x_target: np.ndarray,
+    v_target: np.ndarray,
+    n_out: int | None = None,
+) -> np.ndarray:
+    """Solve `QP(M)` with a cached operator; see `KktOperator.solve` for shapes and units."""
+    op = kkt_operator(float(omega), tuple(map(float, durations)), tuple(map(float, weights)))
+    return op.solve(waypoints, x_start, v_start, x_target, v_target, n_out)

@@ -1,0 +1,70 @@
+"""Shared builders for the walking tests (PATTERN_SPEC §9 scenario unless stated otherwise)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mahru_gym.walking.config import FootstepLimits, GaitConfig
+from mahru_gym.walking.footsteps import Footstep, FootstepList
+from mahru_gym.walking.generator import PatternGenerator
+from mahru_gym.walking.planner import footsteps_from_commands
+
+LIMITS = FootstepLimits()
+
+
+def start_feet(dx: float = 0.0, dy: float = 0.0, width: float = 0.18):
+    return Footstep("left", dx, dy + width / 2, 0.0), Footstep("right", dx, dy - width / 2, 0.0)
+
+
+def straight_generator(
+    steps: int = 10,
+    step: float = 0.2,
+    gait: GaitConfig | None = None,
+    shift: tuple[float, float] = (0.0, 0.0),
+    com_xy=None,
+    zmp_xy=None,
+) -> PatternGenerator:
+    """The §9 scenario: `steps` steps of `step` m (plus the closing step), run to the end."""
+    gait = gait or GaitConfig()
+    left, right = start_feet(*shift, width=gait.step_width)
+    feet = footsteps_from_commands(left, right, [(step / gait.step_duration, 0, 0)] * steps, "right", gait)
+    gen = PatternGenerator(gait, FootstepList(left, right, feet, LIMITS, gait.step_width),
+                           com_xy=com_xy, zmp_xy=zmp_xy)
+    gen.run_to_end()
+    return gen
+
+
+def x_sequence_generator(xs: list[float], gait: GaitConfig | None = None) -> PatternGenerator:
+    """Walk whose support feet s_0, s_1, ... have the sagittal positions `xs` (§12.5)."""
+    gait = gait or GaitConfig()
+    w = gait.step_width / 2
+    left, right = Footstep("left", xs[0], w, 0.0), Footstep("right", xs[0], -w, 0.0)
+    # s_0 is the stance start foot (left, the right foot moves first); landings alternate.
+    sides = ["right", "left"]
+    feet = [Footstep(sides[i % 2], x, -w if i % 2 == 0 else w, 0.0) for i, x in enumerate(xs[1:])]
+    gen = PatternGenerator(gait, FootstepList(left, right, feet, LIMITS, gait.step_width))
+    gen.run_to_end()
+    return gen
+
+
+def boundary_states(gen: PatternGenerator) -> np.ndarray:
+    """`X_0..X_N` (N+1, 2, 2) from the emitted phases."""
+    w = gen.omega
+    xs = [np.stack([w * (p.com_start - p.zmp_coeffs[4]), p.com_vel_start]) for p in gen.phases]
+    xs.append(gen.boundary_state[0])
+    return np.stack(xs)
+
+
+def dense(gen: PatternGenerator, per_phase: int = 200):
+    """Per-phase dense samples: list of (phase, tau, evaluate(tau))."""
+    out = []
+    for p in gen.phases:
+        tau = np.linspace(0.0, p.duration, per_phase)
+        out.append((p, tau, p.evaluate(tau)))
+    return out
+
+
+@pytest.fixture(scope="session")
+def nominal_gen() -> PatternGenerator:
+    return straight_generator()

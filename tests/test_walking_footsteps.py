@@ -1,0 +1,133 @@
+"""Footstep limits, the no-overlap rule, explicit lists and the velocity planner."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from mahru_gym.errors import FootstepError
+from mahru_gym.walking.config import FootstepLimits, GaitConfig
+from mahru_gym.walking.footsteps import Footstep, FootstepList, foot_gap, polygon_gap, step_violations
+from mahru_gym.walking.paths import PATHS, named_path
+from mahru_gym.walking.planner import VelocityFootstepPlanner
+
+LIM = FootstepLimits()
+G = GaitConfig()
+L0, R0 = Footstep("left", 0, 0.09, 0), Footstep("right", 0, -0.09, 0)
+
+
+def test_polygon_gap_of_separated_touching_and_overlapping_squares():
+    sq = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], dtype=float)
+    assert polygon_gap(sq, sq + [2.0, 0]) == pytest.approx(1.0)
+    assert polygon_gap(sq, sq + [2.0, 2.0]) == pytest.approx(math.sqrt(2))
+    assert polygon_gap(sq, sq + [0.5, 0.25]) == pytest.approx(-0.5)
+
+
+def test_feet_at_nominal_width_are_clear_and_rotated_inner_heel_collides():
+    assert foot_gap(L0, R0, LIM) == pytest.approx(0.18 - 0.12)
+    twisted = Footstep("left", 0.0, 0.09, math.radians(60))
+    assert foot_gap(twisted, R0, LIM) < LIM.min_foot_clearance
+    assert any("overlap" in v or "too close" in v for v in step_violations(R0, twisted, LIM, 0.18))
+
+
+@pytest.mark.parametrize(
+    ("step", "message"),
+    [
+        (Footstep("left", 0.55, 0.09, 0), "forward step 0.350 m is out of range; allowed [-0.2, 0.3] m"),
+        (Footstep("left", -0.1, 0.09, 0), "forward step -0.300 m"),
+        (Footstep("left", 0.1, -0.05, 0), "lateral distance 0.040 m is out of range"),
+        (Footstep("left", 0.1, 0.5, 0), "lateral distance 0.590 m"),
+        (Footstep("left", 0.1, 0.09, 0.6), "turn 0.600 rad is out of range"),
+        (Footstep("right", 0.1, -0.3, 0), "steps must alternate"),
+    ],
+)
+def test_infeasible_explicit_footsteps_are_rejected_with_the_field(step, message):
+    steps = [Footstep("right", 0.2, -0.09, 0), step, Footstep("right", 0.4, -0.09, 0)]
+    with pytest.raises(FootstepError) as err:
+        FootstepList(L0, R0, steps, LIM, 0.18)
+    assert "footsteps[1]" in str(err.value)
+    assert message in str(err.value)
+
+
+@pytest.mark.parametrize("name", sorted(PATHS))
+def test_named_paths_alternate_and_respect_the_limits(name):
+    p = named_path(name)
+    prev = {"left": p.start_left, "right": p.start_right}
+    side = p.footsteps[0].side
+    for fs in p.footsteps:
+        assert fs.side == side
+        other = prev["right" if side == "left" else "left"]
+        assert step_violations(other, fs, LIM, p.gait.step_width) == []
+        prev[side] = fs
+        side = "right" if side == "left" else "left"
+    last, before = p.footsteps[-1], p.footsteps[-2]
+    dx, dy, dyaw = last.relative_to(before)
+    assert abs(dx) < 1e-9 and abs(dyaw) < 1e-9 and abs(abs(dy) - p.gait.step_width) < 1e-9
+
+
+def test_named_path_shapes():
+    sq = named_path("square")
+    end = sq.footsteps[-1]
+    assert math.hypot(end.x, end.y) < 0.1 + 1e-9 and abs(math.remainder(end.yaw, 2 * math.pi)) < 1e-9
+    assert max(f.x for f in sq.footsteps) == pytest.approx(1.2, abs=0.1)
+    turn = named_path("turn_left")
+    assert turn.footsteps[-1].yaw == pytest.approx(math.pi / 2)
+    assert named_path("turn_right").footsteps[-1].yaw == pytest.approx(-math.pi / 2)
+    assert named_path("side_left").footsteps[-1].y == pytest.approx(0.5 - 0.09)
+    assert named_path("backward").footsteps[-1].x == pytest.approx(-1.5)
+    zz = named_path("zigzag")
+    assert zz.gait.ssp_duration == 0.95 and zz.gait.dsp_duration == 0.15
+    yaws = [f.yaw for f in zz.footsteps]
+    assert max(yaws) == pytest.approx(math.radians(20)) and min(yaws) == pytest.approx(math.radians(-20))
+
+
+def test_velocity_commands_are_clipped_by_the_documented_rule():
+    pl = VelocityFootstepPlanner(G, LIM, L0, R0, (5.0, -3.0, 9.0))
+    t = G.step_duration
+    assert pl.clipped
+    assert pl.command == pytest.approx((LIM.max_step_forward / t, -LIM.max_side_step / (2 * t),
+                                        LIM.max_turn / (2 * t)))
+    pl.set_command(0.1, 0.0, 0.0)
+    assert not pl.clipped
+
+
+def test_random_velocity_commands_give_feasible_alternating_steps():
+    rng = np.random.default_rng(7)
+    for trial in range(20):
+        pl = VelocityFootstepPlanner(G, LIM, L0, R0, tuple(rng.uniform(-1, 1, 3)))
+        j = 1
+        for _ in range(6):
+            pl.set_command(*rng.uniform([-0.3, -0.15, -0.4], [0.3, 0.15, 0.4]))
+            for _ in range(3):
+                fs = pl.get(j)
+                stance = pl.get(j - 1) if j > 1 else pl.stance_start
+                assert step_violations(stance, fs, LIM, G.step_width) == [], (trial, j)
+                pl.commit(j)
+                j += 1
+
+
+def test_command_change_and_stop_keep_committed_landings():
+    pl = VelocityFootstepPlanner(G, LIM, L0, R0, (0.2, 0.0, 0.0))
+    first = [pl.get(j) for j in (1, 2, 3, 4)]
+    pl.commit(2)
+    pl.set_command(0.0, 0.1, 0.0)
+    assert [pl.get(1), pl.get(2)] == first[:2]
+    assert pl.get(3) != first[2]
+    pl.commit(3)
+    pl.request_stop()
+    assert pl.get(3) is not None and pl.get(4) is not None and pl.get(5) is None
+    dx, dy, dyaw = pl.get(4).relative_to(pl.get(3))
+    assert abs(dx) < 1e-9 and abs(dyaw) < 1e-9
+    with pytest.raises(FootstepError, match="stopping"):
+        pl.set_command(0.1, 0, 0)
+
+
+def test_leading_foot_moves_first_for_side_and_turn_commands():
+    assert VelocityFootstepPlanner(G, LIM, L0, R0, (0, 0.1, 0)).first_moving_start.side == "left"
+    assert VelocityFootstepPlanner(G, LIM, L0, R0, (0, -0.1, 0)).first_moving_start.side == "right"
+    assert VelocityFootstepPlanner(G, LIM, L0, R0, (0, 0, 0.2)).first_moving_start.side == "left"
+    pl = VelocityFootstepPlanner(G, LIM, L0, R0, (0.0, 0.05, 0.0))
+    a, b = pl.get(1), pl.get(2)
+    assert a.y == pytest.approx(0.09 + 0.1) and b.y == pytest.approx(-0.09 + 0.1)

@@ -1,0 +1,194 @@
+"""PATTERN_SPEC §9 P5, P6, P9-P17 on whole walks of the generator."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mahru_gym.errors import FootstepError, PlanningError
+from mahru_gym.walking.config import GaitConfig
+from mahru_gym.walking.footsteps import Footstep, FootstepList
+from mahru_gym.walking.generator import PatternGenerator, equal_waypoint_plan
+from mahru_gym.walking.paths import named_path
+from tests.conftest import LIMITS, boundary_states, dense, straight_generator, x_sequence_generator
+
+SCENARIOS = {
+    "straight": lambda: straight_generator(),
+    "slope": lambda: straight_generator(gait=GaitConfig(zmp_slope=0.125)),
+    "square": lambda: _path("square"),
+    "zigzag": lambda: _path("zigzag"),
+    "side_left": lambda: _path("side_left"),
+    "turn_right": lambda: _path("turn_right"),
+}
+
+
+def _path(name):
+    p = named_path(name)
+    gen = PatternGenerator(p.gait, FootstepList(p.start_left, p.start_right, p.footsteps, LIMITS,
+                                                p.gait.step_width))
+    gen.run_to_end()
+    return gen
+
+
+@pytest.fixture(scope="module", params=sorted(SCENARIOS))
+def gen(request):
+    return SCENARIOS[request.param]()
+
+
+def test_boundaries_are_continuous_up_to_jerk(gen):
+    tol = (1e-12, 1e-12, 1e-10, 1e-8, 1e-12, 1e-10)  # c, c', c'', c''', p, p'
+    for a, b in zip(gen.phases[:-1], gen.phases[1:], strict=True):
+        assert b.t_start == pytest.approx(a.t_end, abs=1e-12)
+        end, start = a.evaluate(a.duration), b.evaluate(0.0)
+        for e, s, t in zip(end, start, tol, strict=True):
+            assert np.abs(e - s).max() < t * max(1.0, np.abs(e).max())
+
+
+def test_zmp_snap_is_not_continuous_by_design(nominal_gen):
+    """p'' jumps at boundaries (tens of m/s^2, §12.1): only the jerk is made continuous."""
+    jumps = []
+    for a, b in zip(nominal_gen.phases[3:-4], nominal_gen.phases[4:-3], strict=True):
+        dd = lambda p, t: np.polyval(np.polyder(p.zmp_coeffs[:, 0], 2), t)  # noqa: E731
+        jumps.append(abs(dd(a, a.duration) - dd(b, 0.0)))
+    assert 10 < max(jumps) < 60
+
+
+def test_waypoints_are_hit(gen):
+    times, wps = gen.waypoint_table()
+    for i, p in enumerate(gen.phases, start=1):
+        _, _, _, _, zmp, _ = p.evaluate(p.duration)
+        assert np.abs(zmp - wps[i]).max() < 1e-11
+
+
+def test_start_transient_reaches_the_periodic_seed(nominal_gen):
+    x3 = boundary_states(nominal_gen)[3]
+    assert np.abs(x3 - nominal_gen.seed.x3).max() < 1e-10
+
+
+def test_stop_ends_at_rest_over_the_final_zmp(gen):
+    last = gen.phases[-1]
+    c, cd, _, _, _, pd = last.evaluate(last.duration)
+    assert np.abs(c - gen.final_zmp()).max() < 1e-10
+    assert np.abs(cd).max() < 1e-10
+    assert np.abs(pd).max() < 1e-12
+
+
+@pytest.mark.parametrize("offset", [("zmp", 0.04, 0), ("zmp", -0.04, 0.04), ("com", 0.04, -0.04),
+                                    ("com", -0.04, 0.0)])
+def test_initial_offsets_do_not_change_the_com_after_the_first_step(nominal_gen, offset):
+    kind, dx, dy = offset
+    kw = {f"{kind}_xy": np.array([dx, dy])}
+    other = straight_generator(**kw)
+    worst = 0.0
+    for p, q in zip(nominal_gen.phases[3:], other.phases[3:], strict=True):
+        tau = np.linspace(0, p.duration, 60)
+        worst = max(worst, np.abs(p.evaluate(tau)[0] - q.evaluate(tau)[0]).max())
+    assert worst < 1e-9
+    # ... while the first phase really did react to the offset
+    assert np.abs(nominal_gen.phases[0].zmp_coeffs - other.phases[0].zmp_coeffs).max() > 1e-3
+
+
+def test_translation_invariance(nominal_gen):
+    delta = np.array([1.3, -0.7])
+    moved = straight_generator(shift=tuple(delta))
+    for p, q in zip(nominal_gen.phases, moved.phases, strict=True):
+        tau = np.linspace(0, p.duration, 40)
+        a, b = p.evaluate(tau), q.evaluate(tau)
+        assert np.abs(b[0] - a[0] - delta).max() < 1e-10
+        assert np.abs(b[4] - a[4] - delta).max() < 1e-10
+
+
+def test_steady_loop_converges_to_a_limit_cycle():
+    gen = straight_generator(steps=20)
+    xs = boundary_states(gen)
+    n = len(xs) - 1
+    mid = range(n // 2 - 2, n // 2 + 3)
+    assert max(np.abs(xs[i + 4] - xs[i]).max() for i in mid) < 1e-6
+
+
+@pytest.mark.parametrize("xs", [[0, 0.2, 0.4, 0.4, 0.4, 0.4, 0.6, 0.8, 1.0, 1.2],
+                                [0, 0.2, 0.4, 0.6, 0.6, 0.6, 0.8, 1.0, 1.2, 1.4]])
+def test_equal_waypoint_remedy_reduces_the_fluctuation_3x(xs):
+    level = xs[3]
+    dev = {}
+    for t_fix in (0.0, 1.0):
+        gen = x_sequence_generator(xs, GaitConfig(equal_waypoint_fix_duration=t_fix))
+        times, wps = gen.waypoint_table()
+        worst = 0.0
+        for p in gen.phases:
+            i = p.index
+            if abs(wps[i - 1, 0] - level) < 1e-12 and abs(wps[i, 0] - level) < 1e-12:
+                zmp = p.evaluate(np.linspace(0, p.duration, 200))[4][:, 0]
+                worst = max(worst, np.abs(zmp - level).max())
+        dev[t_fix] = worst
+    assert dev[0.0] / dev[1.0] >= 3.0
+    assert dev[0.0] == pytest.approx(0.031, abs=0.005)  # §12.5 reference values
+    assert dev[1.0] == pytest.approx(0.0086, abs=0.003)
+
+
+def test_equal_waypoint_plan_marks_only_dsps_inside_a_run():
+    kinds = ("D", "S", "D", "S")
+    dts, wts = (0.2, 0.8, 0.2, 0.8), (1.0, 100.0, 1.0, 100.0)
+    same = equal_waypoint_plan(np.array([0, 0.2, 0.2, 0.4, 0.4]), dts, wts, kinds, 1.0, 100.0)
+    assert same == (dts, wts)  # runs of 2 only: normal walking is untouched
+    fix = equal_waypoint_plan(np.array([0.2, 0.4, 0.4, 0.4, 0.4]), dts, wts, kinds, 1.0, 100.0)
+    assert fix == ((0.2, 0.8, 1.0, 0.8), (1.0, 100.0, 100.0, 100.0))
+
+
+def test_single_support_zmp_follows_the_waypoint_line(gen):
+    times, wps = gen.waypoint_table()
+    slope0 = gen.gait.zmp_slope == 0
+    for p in gen.phases:
+        if p.kind != "S":
+            continue
+        tau = np.linspace(0, p.duration, 100)
+        zmp = p.evaluate(tau)[4]
+        line = wps[p.index - 1] + np.outer(tau / p.duration, wps[p.index] - wps[p.index - 1])
+        assert np.abs(zmp - line).max() < 0.005
+        stance = p.left_from if p.support == 1 else p.right_from
+        if slope0:
+            lateral = (zmp - stance.xy) @ np.array([-np.sin(stance.yaw), np.cos(stance.yaw)])
+            assert np.abs(lateral).max() < 0.005
+
+
+def test_interior_double_support_zmp_stays_between_the_feet():
+    for gen in (straight_generator(), straight_generator(steps=4, step=0.1)):
+        for p in gen.phases[1:-1]:
+            if p.kind != "D":
+                continue
+            zmp = p.evaluate(np.linspace(0, p.duration, 100))[4]
+            for a in range(2):
+                lo = min(p.left_from.xy[a], p.right_from.xy[a])
+                hi = max(p.left_from.xy[a], p.right_from.xy[a])
+                assert zmp[:, a].min() > lo - 1e-3 and zmp[:, a].max() < hi + 1e-3
+
+
+@pytest.mark.parametrize(("slope", "peak"), [(0.0, 0.354), (0.25, 0.221)])
+def test_regression_peak_sagittal_com_velocity(slope, peak):
+    gen = straight_generator(gait=GaitConfig(zmp_slope=slope))
+    v = np.concatenate([s[2][1][:, 0] for s in dense(gen)])
+    assert np.abs(v).max() == pytest.approx(peak, abs=0.005)
+
+
+def test_regression_lateral_com_amplitude(nominal_gen):
+    y = np.concatenate([s[2][0][:, 1] for s in dense(nominal_gen)])
+    assert np.abs(y).max() == pytest.approx(0.076, abs=0.005)
+
+
+def test_slope_lowers_the_peak_com_velocity():
+    """Paper Figs 8/9: the heel-to-toe slope lowers the CoM velocity."""
+    peaks = []
+    for slope in (0.0, 0.0625, 0.125, 0.1875):
+        gen = straight_generator(gait=GaitConfig(zmp_slope=slope))
+        peaks.append(np.abs(np.concatenate([s[2][1][:, 0] for s in dense(gen)])).max())
+    assert all(a > b for a, b in zip(peaks, peaks[1:]))
+
+
+def test_too_few_footsteps_is_a_clear_error():
+    left, right = Footstep("left", 0, 0.09, 0), Footstep("right", 0, -0.09, 0)
+    steps = [Footstep("right", 0.2, -0.09, 0), Footstep("left", 0.2, 0.09, 0)]
+    with pytest.raises(FootstepError, match="at least 3 footsteps"):
+        FootstepList(left, right, steps, LIMITS, 0.18)
+    src = FootstepList(left, right, steps, LIMITS, 0.18, min_steps=2)
+    with pytest.raises(PlanningError, match="at least 3 footsteps"):
+        PatternGenerator(GaitConfig(), src).emit_next()

@@ -1,0 +1,65 @@
+"""PATTERN_SPEC §9 P1-P4: transition matrices, cost matrix, LIPM residual, ODE check."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import quad, solve_ivp
+
+from mahru_gym.walking import lipm
+
+W = lipm.omega_of(0.65)
+RNG = np.random.default_rng(0)
+
+
+def test_transition_a_is_a_semigroup():
+    for ta, tb in RNG.uniform(0.05, 2.0, size=(20, 2)):
+        lhs = lipm.transition_a(W, ta) @ lipm.transition_a(W, tb)
+        np.testing.assert_allclose(lhs, lipm.transition_a(W, ta + tb), rtol=1e-12)
+
+
+def test_state_transition_matches_closed_form_phase_end():
+    for _ in range(20):
+        dt = RNG.uniform(0.05, 2.0)
+        b = RNG.normal(size=(5, 2)) * [[1.0], [1.0], [1.0], [0.5], [0.2]]
+        c0, v0 = RNG.normal(size=2) * 0.1, RNG.normal(size=2) * 0.3
+        cc = lipm.com_coefficients(W, b, c0, v0)
+        c, cd, *_ , p, _ = lipm.evaluate_phase(W, b, cc, dt)
+        x0 = np.stack([W * (c0 - b[4]), v0])
+        x1 = lipm.propagate(W, dt, x0, b[:4])
+        np.testing.assert_allclose(x1, np.stack([W * (c - p), cd]), rtol=1e-12, atol=1e-12 * np.abs(x1).max())
+
+
+def test_cost_matrix_matches_quadrature_and_is_spd():
+    for t in (0.2, 0.8, 1.0, 2.0):
+        q = lipm.cost_q(t)
+        g = lambda tau, i: np.array([4 * tau**3, 3 * tau**2, 2 * tau, 1.0])[i]  # noqa: E731
+        num = np.array([[quad(lambda s, i=i, j=j: g(s, i) * g(s, j), 0, t, epsabs=0, epsrel=1e-12)[0]
+                         for j in range(4)] for i in range(4)])
+        np.testing.assert_allclose(q, num, rtol=1e-7)
+        np.testing.assert_allclose(q, q.T)
+        assert np.all(np.linalg.eigvalsh(q) > 0)
+        np.testing.assert_allclose(np.linalg.det(q), t**16 / 10500, rtol=1e-6)
+
+
+def test_lipm_residual_on_every_phase_is_below_1e12(nominal_gen):
+    worst = 0.0
+    for p in nominal_gen.phases:
+        c, _, cdd, _, zmp, _ = p.evaluate(np.linspace(0, p.duration, 400))
+        worst = max(worst, np.abs(zmp - (c - cdd / p.omega**2)).max())
+    assert worst < 1e-12
+
+
+def test_closed_form_agrees_with_ode_integration(nominal_gen):
+    worst = 0.0
+    for p in nominal_gen.phases[::3]:
+        for a in range(2):
+            b = p.zmp_coeffs[:, a]
+
+            def rhs(t, y, b=b):
+                return [y[1], p.omega**2 * (y[0] - np.polyval(b, t))]
+
+            sol = solve_ivp(rhs, (0, p.duration), [p.com_start[a], p.com_vel_start[a]],
+                            method="DOP853", rtol=1e-13, atol=1e-14)
+            c, cd, *_ = p.evaluate(p.duration)
+            worst = max(worst, abs(sol.y[0, -1] - c[a]), abs(sol.y[1, -1] - cd[a]))
+    assert worst < 1e-9

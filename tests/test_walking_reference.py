@@ -1,0 +1,110 @@
+"""The sampled reference: any rate, support states, online command changes, rest after the end."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mahru_gym.walking import GaitConfig, VelocityFootstepPlanner
+from mahru_gym.walking.build import reference_for_path
+from mahru_gym.walking.config import FootstepLimits
+from mahru_gym.walking.footsteps import Footstep
+from mahru_gym.walking.generator import PatternGenerator
+from mahru_gym.walking.reference import WalkingReference
+
+G = GaitConfig()
+L0, R0 = Footstep("left", 0, 0.09, 0), Footstep("right", 0, -0.09, 0)
+
+
+def online_walk(changes, stop_at, dt=0.005):
+    """Walk on velocity commands changed at the given times; sample every `dt` as a controller."""
+    planner = VelocityFootstepPlanner(G, FootstepLimits(), L0, R0, (0.15, 0.0, 0.0))
+    ref = WalkingReference(PatternGenerator(G, planner))
+    samples, t, stopped = [], 0.0, False
+    pending = list(changes)
+    while not (ref.finished and t > ref.t_final + 0.5):
+        if pending and t >= pending[0][0]:
+            planner.set_command(*pending.pop(0)[1])
+        if not stopped and t >= stop_at:
+            planner.request_stop()
+            stopped = True
+        samples.append(ref.sample(t))
+        t += dt
+    return ref, samples
+
+
+def test_online_command_changes_keep_the_pattern_continuous():
+    ref, samples = online_walk([(3.3, (0.05, 0.06, 0.0)), (6.1, (0.1, 0.0, 0.3))], stop_at=9.7)
+    gen = ref.generator
+    for a, b in zip(gen.phases[:-1], gen.phases[1:], strict=True):
+        end, start = a.evaluate(a.duration), b.evaluate(0.0)
+        for k, tol in zip((0, 1, 2, 3, 4, 5), (1e-12, 1e-12, 1e-10, 1e-8, 1e-12, 1e-10), strict=True):
+            assert np.abs(end[k] - start[k]).max() < tol
+    # the sampled signals have no jumps either: at 200 Hz each difference is bounded by dt times
+    # the largest derivative of the signal (c' for c, c''' for c'', p' for p)
+    dt = 0.005
+    peak = np.zeros(6)
+    for p in gen.phases:
+        vals = p.evaluate(np.linspace(0, p.duration, 400))
+        peak = np.maximum(peak, [np.abs(v).max() for v in vals])
+    com = np.stack([s.com[:2] for s in samples])
+    acc = np.stack([s.com_acc[:2] for s in samples])
+    zmp = np.stack([s.zmp for s in samples])
+    assert np.abs(np.diff(com, axis=0)).max() <= dt * peak[1] * 1.01
+    assert np.abs(np.diff(acc, axis=0)).max() <= dt * peak[3] * 1.01
+    assert np.abs(np.diff(zmp, axis=0)).max() <= dt * peak[5] * 1.01
+    # the commands took effect: the walk turned and moved sideways
+    assert gen.footholds()[-1].yaw > 0.2
+    assert samples[-1].com[1] > 0.05
+    assert ref.finished and samples[-1].com_vel[0] == 0.0
+
+
+def test_command_change_never_moves_a_committed_landing():
+    planner = VelocityFootstepPlanner(G, FootstepLimits(), L0, R0, (0.2, 0.0, 0.0))
+    ref = WalkingReference(PatternGenerator(G, planner))
+    ref.sample(4.5)  # inside the SSP swinging to landing 2
+    swing_target = ref.generator.phases[-1].right_to if ref.generator.phases[-1].index % 2 == 0 else None
+    before = [ref.generator.placement(j) for j in (1, 2)]
+    planner.set_command(0.0, 0.0, 0.4)
+    assert [ref.generator.placement(j) for j in (1, 2)] == before
+    if swing_target is not None:
+        assert ref.sample(4.6).right_foot[0] <= swing_target.x + 1e-12
+
+
+@pytest.mark.parametrize("rate", [200, 500, 1000])
+def test_reference_can_be_sampled_at_any_rate(rate):
+    ref = reference_for_path("straight", steps=4)
+    ref.generator.run_to_end()
+    t = np.arange(0, ref.t_final, 1 / rate)
+    arr = ref.sample_arrays(t)
+    assert arr["com"].shape == (len(t), 3) and arr["left_foot"].shape == (len(t), 4)
+    np.testing.assert_allclose(arr["com"][:, 2], G.com_height)
+    # the CoM velocity is the derivative of the CoM position
+    np.testing.assert_allclose(np.gradient(arr["com"][:, 0], t)[2:-2], arr["com_vel"][2:-2, 0],
+                               atol=2e-3 if rate == 200 else 5e-4)
+
+
+def test_support_states_and_feet_follow_the_phases():
+    ref = reference_for_path("straight", steps=4)
+    ref.generator.run_to_end()
+    for p in ref.phases:
+        s = ref.sample(p.t_start + 0.5 * p.duration)
+        assert s.phase_index == p.index and s.support == p.support
+        assert s.phase_progress == pytest.approx(0.5)
+        if p.kind == "S":
+            swing = s.left_foot if p.support == 2 else s.right_foot
+            stance = s.right_foot if p.support == 2 else s.left_foot
+            assert swing[2] == pytest.approx(G.swing_height) and stance[2] == 0.0
+        else:
+            assert s.left_foot[2] == 0.0 and s.right_foot[2] == 0.0
+
+
+def test_before_and_after_the_walk_the_reference_is_at_rest():
+    ref = reference_for_path("turn_left")
+    first = ref.sample(-1.0)
+    assert first.phase_index == 0 and np.all(first.com_vel == 0)
+    ref.generator.run_to_end()
+    end = ref.sample(ref.t_final + 3.0)
+    assert end.phase_index == ref.generator.n_phases + 1
+    np.testing.assert_allclose(end.com[:2], ref.generator.final_zmp(), atol=1e-10)
+    np.testing.assert_allclose(end.zmp, ref.generator.final_zmp(), atol=1e-12)
