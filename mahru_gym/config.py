@@ -45,6 +45,8 @@ def validate(obj: Any, prefix: str = "") -> None:
             continue
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(f"{key}: expected a number in {_range_text(meta)}, got {value!r}")
+        if isinstance(f.default, int) and not isinstance(f.default, bool) and not isinstance(value, int):
+            raise ConfigError(f"{key}: expected an integer in {_range_text(meta)}, got {value!r}")
         lo, hi = meta["range"]
         bad_lo = value <= lo if meta.get("open_lo") else value < lo
         if not math.isfinite(value) or bad_lo or value > hi:

@@ -37,7 +37,7 @@
       </default>
       <default class="leg">
         <joint armature="0.03" damping="0.3" frictionloss="0.3"/>
-        <position kp="1500" kv="30" forcerange="-180 180"/>
+        <position kp="1500" kv="100" forcerange="-180 180"/>
         <default class="hip_yaw">
           <position forcerange="-120 120"/>
         </default>

@@ -1,0 +1,74 @@
+"""Joint-torque feed-forward of the planned motion (inverse dynamics with planned contacts).
+
+No measured state is used: this stays open loop. The generalised forces of the reference motion
+(`tau = M(q) a + h(q, v)`, Pinocchio RNEA) are split into contact wrenches on the soles and joint
+torques. The free-flyer rows must be produced by the contact wrenches alone:
+`[J_l^T J_r^T]_base f = tau_base`. In single support the stance wrench is unique; in double
+support the load is shared by the least-norm solution weighted by the fraction `alpha` of the
+load on the left foot (from where the reference ZMP lies between the feet).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from mahru_gym.control.ik import LWA
+
+EPS = 1e-3
+
+
+def left_load_fraction(zmp: np.ndarray, p_left: np.ndarray, p_right: np.ndarray, support: int) -> float:
+    """Fraction in [0, 1] of the vertical load on the left foot.
+
+    Args:
+        zmp: reference ZMP (2,) [m]; p_left, p_right: sole centres (>= 2,) [m].
+        support: 0 double, 1 left, 2 right.
+    """
+    if support == 1:
+        return 1.0
+    if support == 2:
+        return 0.0
+    d = p_left[:2] - p_right[:2]
+    return float(np.clip(np.dot(zmp - p_right[:2], d) / np.dot(d, d), 0.0, 1.0))
+
+
+def contact_wrenches(
+    tau_base: np.ndarray, jac_l: np.ndarray, jac_r: np.ndarray, alpha: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Sole wrenches `[force, torque about the sole centre]` (6,) each, world axes [N, N m].
+
+    Args:
+        tau_base: free-flyer generalised force needed by the motion (6,).
+        jac_l, jac_r: sole Jacobians (6, nv) in LOCAL_WORLD_ALIGNED.
+        alpha: fraction of the load on the left foot.
+    """
+    a_l, a_r = jac_l[:, :6].T, jac_r[:, :6].T
+    if alpha >= 1.0 - EPS:
+        return np.linalg.solve(a_l, tau_base), np.zeros(6)
+    if alpha <= EPS:
+        return np.zeros(6), np.linalg.solve(a_r, tau_base)
+    a = np.hstack([a_l, a_r])
+    winv = np.concatenate([np.full(6, alpha), np.full(6, 1.0 - alpha)])
+    f = winv * (a.T @ np.linalg.solve((a * winv) @ a.T, tau_base))
+    return f[:6], f[6:]
+
+
+class Feedforward:
+    """Computes joint torques (nv - 6,) [N m] for a reference (q, v, a) and load split."""
+
+    def __init__(self, model: pin.Model, fid_l: int, fid_r: int) -> None:
+        self.model = model
+        self.data = model.createData()
+        self.fid_l, self.fid_r = fid_l, fid_r
+
+    def torques(self, q: np.ndarray, v: np.ndarray, a: np.ndarray, alpha: float) -> np.ndarray:
+        m, d = self.model, self.data
+        tau = pin.rnea(m, d, q, v, a).copy()
+        tau += m.damping * v  # the joints' viscous friction, as in the MJCF
+        pin.computeJointJacobians(m, d, q)
+        pin.updateFramePlacements(m, d)
+        jl = pin.getFrameJacobian(m, d, self.fid_l, LWA)
+        jr = pin.getFrameJacobian(m, d, self.fid_r, LWA)
+        f_l, f_r = contact_wrenches(tau[:6], jl, jr, alpha)
+        return (tau - jl.T @ f_l - jr.T @ f_r)[6:]

@@ -1,0 +1,96 @@
+"""The walking controller: reference sample -> whole-body IK -> torque feed-forward -> servo ctrl.
+
+Open loop: it never reads the simulated robot's state. `compute(t)` returns the MuJoCo `ctrl`
+vector of the position servos, `ctrl = q_ref + (kv qd_ref + tau_ff) / kp`, so that a servo with
+stiffness kp and damping kv applies `kp (q_ref - q) + kv (qd_ref - qd) + tau_ff`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from mahru_gym.control.feedforward import Feedforward, left_load_fraction
+from mahru_gym.control.ik import IkConfig, IkResult, IkTargets, WholeBodyIK, rot_z
+from mahru_gym.robot.model import RobotSpec
+from mahru_gym.walking.footsteps import wrap_angle
+from mahru_gym.walking.reference import ReferenceSample, WalkingReference
+
+Z3 = np.zeros(3)
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """One control tick: servo command and what produced it."""
+
+    ctrl: np.ndarray  # (34,) MuJoCo ctrl
+    q_ref: np.ndarray  # (34,) joint targets [rad]
+    qd_ref: np.ndarray  # (34,) [rad/s]
+    tau_ff: np.ndarray  # (34,) [N m]
+    ik: IkResult
+    sample: ReferenceSample
+
+
+def ik_targets(s: ReferenceSample, com_offset: np.ndarray | None = None) -> IkTargets:
+    """Task references from a reference sample (plus an optional CoM offset (3,) [m])."""
+    yaw_l, yaw_r = s.left_foot[3], s.right_foot[3]
+    yaw_p = yaw_r + wrap_angle(yaw_l - yaw_r) / 2
+    wz = 0.5 * (s.left_foot_vel[3] + s.right_foot_vel[3])
+    dwz = 0.5 * (s.left_foot_acc[3] + s.right_foot_acc[3])
+
+    def twist(v4):
+        return np.array([v4[0], v4[1], v4[2], 0.0, 0.0, v4[3]])
+
+    p_com = s.com if com_offset is None else s.com + com_offset
+    return IkTargets(
+        p_com=p_com, v_com=s.com_vel, a_com=s.com_acc,
+        p_lsole=s.left_foot[:3], R_lsole=rot_z(yaw_l), v_lsole=twist(s.left_foot_vel),
+        a_lsole=twist(s.left_foot_acc),
+        p_rsole=s.right_foot[:3], R_rsole=rot_z(yaw_r), v_rsole=twist(s.right_foot_vel),
+        a_rsole=twist(s.right_foot_acc),
+        R_pelvis=rot_z(yaw_p), w_pelvis=np.array([0.0, 0.0, wz]), dw_pelvis=np.array([0.0, 0.0, dwz]),
+    )
+
+
+class WalkingController:
+    """Tracks a `WalkingReference` with the robot's position servos.
+
+    Args:
+        reference: the walking reference (pattern + footholds).
+        model: Pinocchio model of MAHRU-R.
+        spec: robot numbers (servo gains) from the MuJoCo model.
+        q_home: Pinocchio configuration to start the IK from (bent knees).
+        ik_config: IK settings.
+        feedforward: add the inverse-dynamics torque feed-forward (FIELD_NOTES: essential).
+    """
+
+    def __init__(
+        self,
+        reference: WalkingReference,
+        model: pin.Model,
+        spec: RobotSpec,
+        q_home: np.ndarray,
+        ik_config: IkConfig | None = None,
+        feedforward: bool = True,
+    ) -> None:
+        self.reference = reference
+        self.model = model
+        self.spec = spec
+        self.ik = WholeBodyIK(model, q_home, ik_config)
+        self.ff = Feedforward(model, self.ik.fid_l, self.ik.fid_r) if feedforward else None
+        self.kp, self.kv = spec.kp, spec.kv
+
+    def compute(self, t: float, com_offset: np.ndarray | None = None) -> ControlOutput:
+        """Servo command at time `t` [s]."""
+        s = self.reference.sample(t)
+        res = self.ik.solve(ik_targets(s, com_offset))
+        q_ref, qd_ref = res.q[7:], res.v[6:]
+        if self.ff is not None:
+            alpha = left_load_fraction(s.zmp, s.left_foot, s.right_foot, int(s.support))
+            tau = self.ff.torques(res.q, res.v, res.a, alpha)
+        else:
+            tau = np.zeros_like(q_ref)
+        ctrl = q_ref + (self.kv * qd_ref + tau) / self.kp
+        return ControlOutput(ctrl=ctrl, q_ref=q_ref, qd_ref=qd_ref, tau_ff=tau, ik=res, sample=s)

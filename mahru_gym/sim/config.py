@@ -1,0 +1,38 @@
+"""Typed config of the simulated walking loop (`configs/sim.yaml`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from mahru_gym.config import from_mapping, spec
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Rates, controller switches and the episode-end rules of a walking session."""
+
+    control_hz: float = spec(200.0, 50.0, 1000.0, "Hz", "reference sampling + IK + servo update rate")
+    physics_hz: float = spec(1000.0, 200.0, 5000.0, "Hz", "MuJoCo step rate (a multiple of control_hz)")
+    ik_iterations: int = spec(2, 1, 10, "", "Newton steps of the IK per control tick")
+    feedforward: int = spec(1, 0, 1, "", "1: add the inverse-dynamics torque feed-forward")
+    fall_height_m: float = spec(0.45, 0.1, 1.0, "m", "the episode ends if the pelvis drops below")
+    fall_tilt_rad: float = spec(0.8, 0.1, 1.5, "rad", "the episode ends if the pelvis tilts beyond")
+    tail_s: float = spec(1.0, 0.0, 10.0, "s", "standing time simulated after the walk ends")
+
+    @property
+    def substeps(self) -> int:
+        return round(self.physics_hz / self.control_hz)
+
+
+def load_sim_config(data: dict[str, Any] | None) -> SimConfig:
+    cfg = from_mapping(SimConfig, data)
+    ratio = cfg.physics_hz / cfg.control_hz
+    if abs(ratio - round(ratio)) > 1e-9:
+        from mahru_gym.errors import ConfigError
+
+        raise ConfigError(
+            f"physics_hz / control_hz = {ratio:g} must be an integer (physics {cfg.physics_hz} Hz, "
+            f"control {cfg.control_hz} Hz)"
+        )
+    return cfg

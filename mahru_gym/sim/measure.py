@@ -1,0 +1,99 @@
+"""Measurements from the simulated sensors: ZMP from the ankle F/T sensors, contact CoP, pose.
+
+Sensor convention (measured, see `robot/assets/README.md`): each ankle F/T reads the wrench that
+the ankle link exerts on the foot, in the `*_ankle_ft` site frame, torque about the site. The
+ground reaction on a foot is then `f_g = -f - m_foot g` and `tau_g = -tau - r_c x (m_foot g)`
+(foot inertia neglected, its weight compensated; `r_c` from the sensor to the foot's CoM).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from mahru_gym.robot.model import ANKLE_FT_SITES, PELVIS_BODY, SOLE_SITES
+
+FZ_MIN_N = 15.0  # a foot carrying less than this does not count for the ZMP
+
+
+@dataclass(frozen=True)
+class FootWrenchSensors:
+    """Ids and constants of the two ankle F/T sensors (left, right)."""
+
+    site_ids: tuple[int, int]
+    sole_ids: tuple[int, int]
+    force_adr: tuple[int, int]
+    torque_adr: tuple[int, int]
+    foot_body_ids: tuple[int, int]
+    foot_mass: tuple[float, float]
+
+    @classmethod
+    def from_model(cls, model: mujoco.MjModel) -> FootWrenchSensors:
+        sites = tuple(model.site(n).id for n in ANKLE_FT_SITES)
+        bodies = tuple(int(model.site_bodyid[s]) for s in sites)
+        return cls(
+            site_ids=sites,
+            sole_ids=tuple(model.site(n).id for n in SOLE_SITES),
+            force_adr=tuple(int(model.sensor(f"{s}_ankle_force").adr[0]) for s in ("left", "right")),
+            torque_adr=tuple(int(model.sensor(f"{s}_ankle_torque").adr[0]) for s in ("left", "right")),
+            foot_body_ids=bodies,
+            foot_mass=tuple(float(model.body_mass[b]) for b in bodies),
+        )
+
+
+def ground_wrenches(model: mujoco.MjModel, data: mujoco.MjData, s: FootWrenchSensors):
+    """Ground reaction `(force (3,), torque (3,) about the sensor, sensor position (3,))` per
+    foot, world frame [N, N m, m]."""
+    g = model.opt.gravity
+    out = []
+    for k in range(2):
+        rot = data.site_xmat[s.site_ids[k]].reshape(3, 3)
+        f = rot @ data.sensordata[s.force_adr[k] : s.force_adr[k] + 3]
+        tau = rot @ data.sensordata[s.torque_adr[k] : s.torque_adr[k] + 3]
+        pos = data.site_xpos[s.site_ids[k]]
+        weight = s.foot_mass[k] * g
+        r_c = data.xipos[s.foot_body_ids[k]] - pos
+        out.append((-f - weight, -tau - np.cross(r_c, weight), pos.copy()))
+    return out
+
+
+def ft_zmp(model: mujoco.MjModel, data: mujoco.MjData, s: FootWrenchSensors) -> tuple[np.ndarray | None, np.ndarray]:
+    """Measured ZMP (2,) [m] from both ankle F/T sensors (standard two-foot formula), or None if
+    neither foot carries `FZ_MIN_N`; and the vertical loads (2,) [N]."""
+    num, den = np.zeros(2), 0.0
+    fz = np.zeros(2)
+    for k, (f, tau, pos) in enumerate(ground_wrenches(model, data, s)):
+        fz[k] = f[2]
+        if f[2] < FZ_MIN_N:
+            continue
+        h = pos[2] - data.site_xpos[s.sole_ids[k]][2]
+        p = np.array([pos[0] - (tau[1] + h * f[0]) / f[2], pos[1] + (tau[0] - h * f[1]) / f[2]])
+        num += p * f[2]
+        den += f[2]
+    return (num / den if den > 0 else None), fz
+
+
+def contact_cop(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray | None:
+    """Centre of pressure (2,) [m] of all contacts with the floor, from MuJoCo's contact forces
+    (ground truth for the F/T estimate on flat ground)."""
+    num, den = np.zeros(2), 0.0
+    f6 = np.zeros(6)
+    for i in range(data.ncon):
+        c = data.contact[i]
+        mujoco.mj_contactForce(model, data, i, f6)
+        fz = (c.frame.reshape(3, 3).T @ f6[:3])[2]
+        fz = abs(fz)
+        num += c.pos[:2] * fz
+        den += fz
+    return num / den if den > 1e-6 else None
+
+
+def pelvis_pose(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.ndarray, float, float]:
+    """Pelvis position (3,) [m], yaw [rad] and tilt from vertical [rad]."""
+    b = model.body(PELVIS_BODY).id
+    rot = data.xmat[b].reshape(3, 3)
+    yaw = float(np.arctan2(rot[1, 0], rot[0, 0]))
+    tilt = float(np.arccos(np.clip(rot[2, 2], -1.0, 1.0)))
+    return data.xpos[b].copy(), yaw, tilt

@@ -1,0 +1,73 @@
+"""Run a whole walk in MuJoCo: optional online velocity-command schedule, video, metrics."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from mahru_gym.sim.metrics import WalkLog, walk_metrics
+from mahru_gym.sim.session import WalkSession
+from mahru_gym.walking.footsteps import wrap_angle
+from mahru_gym.walking.planner import VelocityFootstepPlanner
+from mahru_gym.walking.reference import WalkingReference
+
+
+@dataclass(frozen=True)
+class CommandChange:
+    """At time `t` [s]: new velocity command `(vx, vy, yaw_rate)`, or a stop request if None."""
+
+    t: float
+    command: tuple[float, float, float] | None
+
+
+@dataclass
+class WalkResult:
+    log: dict[str, np.ndarray]
+    metrics: dict
+    frames: int = 0
+
+
+def run_walk(
+    session: WalkSession,
+    reference: WalkingReference,
+    schedule: Sequence[CommandChange] = (),
+    recorder=None,
+    max_s: float = 600.0,
+    seed: int | None = None,
+) -> WalkResult:
+    """Simulate `reference` until the walk ends (plus the session's tail), a fall or divergence.
+
+    Args:
+        schedule: online command changes, applied to the reference's `VelocityFootstepPlanner`.
+        recorder: object with `maybe_capture(model, data, t)` (video), or None.
+    """
+    planner = reference.generator.source
+    if schedule and not isinstance(planner, VelocityFootstepPlanner):
+        raise TypeError("a command schedule needs a VelocityFootstepPlanner footstep source")
+    pending = sorted(schedule, key=lambda c: c.t)
+    log = WalkLog()
+    tick = session.reset(reference, seed=seed)
+    while session.done_reason is None and session.t < max_s:
+        while pending and session.t >= pending[0].t:
+            change = pending.pop(0)
+            if change.command is None:
+                planner.request_stop()
+            else:
+                planner.set_command(*change.command)
+        tick = session.step()
+        log.record(tick)
+        if recorder is not None:
+            recorder.maybe_capture(session.model, session.data, session.t)
+    reason = session.done_reason or f"time limit {max_s} s"
+    gen = reference.generator
+    feet = gen.footholds()
+    last_two = feet[-2:]
+    final_yaw = last_two[0].yaw + wrap_angle(last_two[1].yaw - last_two[0].yaw) / 2
+    final_zmp = gen.final_zmp() if gen.finished else tick.control.sample.com[:2]
+    arrays = log.arrays()
+    spec = session.spec
+    metrics = walk_metrics(arrays, final_zmp, final_yaw, (spec.foot_length_m, spec.foot_width_m),
+                           fell=reason.startswith(("fell", "diverged")), reason=reason)
+    return WalkResult(arrays, metrics, getattr(recorder, "frames", 0))

@@ -1,0 +1,58 @@
+"""Headless video of a simulated walk (`MUJOCO_GL=egl` for offscreen rendering on a CPU box).
+
+Shadows and reflections are off by default: on a CPU (Mesa llvmpipe) they cost 3-10x
+(FIELD_NOTES). The camera tracks the pelvis.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from mahru_gym.robot.model import PELVIS_BODY
+
+
+class VideoRecorder:
+    """Captures frames at `fps` from a tracking camera and writes an mp4 on `close`."""
+
+    def __init__(self, path: str | Path, model: mujoco.MjModel, fps: int = 30, width: int = 640,
+                 height: int = 480, distance: float = 3.0, azimuth: float = 135.0,
+                 elevation: float = -15.0) -> None:
+        os.environ.setdefault("MUJOCO_GL", "egl")
+        import imageio.v2 as imageio
+
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
+        model.vis.global_.offheight = max(model.vis.global_.offheight, height)
+        self.renderer = mujoco.Renderer(model, height=height, width=width)
+        self.camera = mujoco.MjvCamera()
+        self.camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+        self.camera.trackbodyid = model.body(PELVIS_BODY).id
+        self.camera.distance, self.camera.azimuth, self.camera.elevation = distance, azimuth, elevation
+        self.period = 1.0 / fps
+        self.next_t = -np.inf
+        self.frames = 0
+        self.writer = imageio.get_writer(str(self.path), fps=fps, codec="libx264", quality=6,
+                                         macro_block_size=8)
+        self.last_frame: np.ndarray | None = None
+
+    def maybe_capture(self, model: mujoco.MjModel, data: mujoco.MjData, t: float) -> None:
+        if t + 1e-9 < self.next_t:
+            return
+        self.next_t = t + self.period if self.next_t == -np.inf else self.next_t + self.period
+        self.renderer.update_scene(data, self.camera)
+        scn = self.renderer.scene
+        scn.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+        scn.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+        frame = self.renderer.render()
+        self.writer.append_data(frame)
+        self.last_frame = frame
+        self.frames += 1
+
+    def close(self) -> None:
+        self.writer.close()
+        self.renderer.close()
