@@ -12,13 +12,23 @@ import pytest
 from mahru_gym.walking.cli import main
 
 EXAMPLE = {
-    "gait": {"com_height": 0.65, "ssp_duration": 0.8, "dsp_duration": 0.2, "first_dsp_duration": 1.0,
-             "last_dsp_duration": 1.0, "zmp_slope": 0.0, "ssp_weight": 100.0, "dsp_weight": 1.0},
+    "gait": {
+        "com_height": 0.65,
+        "ssp_duration": 0.8,
+        "dsp_duration": 0.2,
+        "first_dsp_duration": 1.0,
+        "last_dsp_duration": 1.0,
+        "zmp_slope": 0.0,
+        "ssp_weight": 100.0,
+        "dsp_weight": 1.0,
+    },
     "start": {"left": [0.0, 0.09, 0.0], "right": [0.0, -0.09, 0.0]},
-    "footsteps": [{"foot": "right", "x": 0.2, "y": -0.09, "yaw": 0.0},
-                  {"foot": "left", "x": 0.4, "y": 0.09, "yaw": 0.0},
-                  {"foot": "right", "x": 0.6, "y": -0.09, "yaw": 0.0},
-                  {"foot": "left", "x": 0.6, "y": 0.09, "yaw": 0.0}],
+    "footsteps": [
+        {"foot": "right", "x": 0.2, "y": -0.09, "yaw": 0.0},
+        {"foot": "left", "x": 0.4, "y": 0.09, "yaw": 0.0},
+        {"foot": "right", "x": 0.6, "y": -0.09, "yaw": 0.0},
+        {"foot": "left", "x": 0.6, "y": 0.09, "yaw": 0.0},
+    ],
 }
 KEYS = {"t": 1, "com": 3, "com_vel": 3, "com_acc": 3, "zmp": 2, "left_foot": 4, "right_foot": 4}
 
@@ -42,8 +52,14 @@ def test_json_footsteps_to_npz(tmp_path):
     np.testing.assert_allclose(data["left_foot"][-1], [0.6, 0.09, 0.0, 0.0], atol=1e-12)
 
 
-@pytest.mark.parametrize("args", [["--path", "zigzag", "--plot"], ["--velocity", "0.1", "0.0", "0.2",
-                                  "--duration", "4"], ["--path", "straight", "--method", "preview"]])
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--path", "zigzag", "--plot"],
+        ["--velocity", "0.1", "0.0", "0.2", "--duration", "4"],
+        ["--path", "straight", "--method", "preview"],
+    ],
+)
 def test_paths_velocity_and_preview_write_outputs(tmp_path, args):
     out = tmp_path / "p.npz"
     assert main([*args, "--out", str(out)]) == 0
@@ -74,10 +90,14 @@ def test_bad_input_names_the_field_and_exits_nonzero(tmp_path, capsys, mutate, m
 
 def test_module_entry_point_runs(tmp_path):
     out = tmp_path / "m.npz"
-    proc = subprocess.run([sys.executable, "-m", "mahru_gym.walking", "--path", "turn_left", "--out",
-                           str(out)], capture_output=True, text=True, check=False)
+    cmd = [sys.executable, "-m", "mahru_gym.walking", "--path", "turn_left", "--out", str(out)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
     assert proc.returncode == 0, proc.stderr
     assert "footsteps" in proc.stdout and out.exists()
-    bad = subprocess.run([sys.executable, "-m", "mahru_gym.walking", "--dt", "-1"],
-                         capture_output=True, text=True, check=False)
+    bad = subprocess.run(
+        [sys.executable, "-m", "mahru_gym.walking", "--dt", "-1"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
     assert bad.returncode == 2 and "--dt" in bad.stderr

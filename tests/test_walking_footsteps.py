@@ -9,7 +9,14 @@ import pytest
 
 from mahru_gym.errors import FootstepError
 from mahru_gym.walking.config import FootstepLimits, GaitConfig
-from mahru_gym.walking.footsteps import Footstep, FootstepList, foot_gap, polygon_gap, step_violations
+from mahru_gym.walking.footsteps import (
+    Footstep,
+    FootstepList,
+    foot_gap,
+    other_side,
+    polygon_gap,
+    step_violations,
+)
 from mahru_gym.walking.paths import PATHS, named_path
 from mahru_gym.walking.planner import VelocityFootstepPlanner
 
@@ -35,7 +42,10 @@ def test_feet_at_nominal_width_are_clear_and_rotated_inner_heel_collides():
 @pytest.mark.parametrize(
     ("step", "message"),
     [
-        (Footstep("left", 0.55, 0.09, 0), "forward step 0.350 m is out of range; allowed [-0.2, 0.3] m"),
+        (
+            Footstep("left", 0.55, 0.09, 0),
+            "forward step 0.350 m is out of range; allowed [-0.2, 0.3] m",
+        ),
         (Footstep("left", -0.1, 0.09, 0), "forward step -0.300 m"),
         (Footstep("left", 0.1, -0.05, 0), "lateral distance 0.040 m is out of range"),
         (Footstep("left", 0.1, 0.5, 0), "lateral distance 0.590 m"),
@@ -70,7 +80,8 @@ def test_named_paths_alternate_and_respect_the_limits(name):
 def test_named_path_shapes():
     sq = named_path("square")
     end = sq.footsteps[-1]
-    assert math.hypot(end.x, end.y) < 0.1 + 1e-9 and abs(math.remainder(end.yaw, 2 * math.pi)) < 1e-9
+    assert math.hypot(end.x, end.y) < 0.1 + 1e-9
+    assert abs(math.remainder(end.yaw, 2 * math.pi)) < 1e-9
     assert max(f.x for f in sq.footsteps) == pytest.approx(1.2, abs=0.1)
     turn = named_path("turn_left")
     assert turn.footsteps[-1].yaw == pytest.approx(math.pi / 2)
@@ -80,15 +91,17 @@ def test_named_path_shapes():
     zz = named_path("zigzag")
     assert zz.gait.ssp_duration == 0.95 and zz.gait.dsp_duration == 0.15
     yaws = [f.yaw for f in zz.footsteps]
-    assert max(yaws) == pytest.approx(math.radians(20)) and min(yaws) == pytest.approx(math.radians(-20))
+    assert max(yaws) == pytest.approx(math.radians(20))
+    assert min(yaws) == pytest.approx(math.radians(-20))
 
 
 def test_velocity_commands_are_clipped_by_the_documented_rule():
     pl = VelocityFootstepPlanner(G, LIM, L0, R0, (5.0, -3.0, 9.0))
     t = G.step_duration
     assert pl.clipped
-    assert pl.command == pytest.approx((LIM.max_step_forward / t, -LIM.max_side_step / (2 * t),
-                                        LIM.max_turn / (2 * t)))
+    assert pl.command == pytest.approx(
+        (LIM.max_step_forward / t, -LIM.max_side_step / (2 * t), LIM.max_turn / (2 * t))
+    )
     pl.set_command(0.1, 0.0, 0.0)
     assert not pl.clipped
 
@@ -131,3 +144,35 @@ def test_leading_foot_moves_first_for_side_and_turn_commands():
     pl = VelocityFootstepPlanner(G, LIM, L0, R0, (0.0, 0.05, 0.0))
     a, b = pl.get(1), pl.get(2)
     assert a.y == pytest.approx(0.09 + 0.1) and b.y == pytest.approx(-0.09 + 0.1)
+
+
+def _straight_list(steps: int = 6) -> FootstepList:
+    feet = [
+        Footstep("right", 0.2 * (k + 1), -0.09, 0.0)
+        if k % 2 == 0
+        else Footstep("left", 0.2 * (k + 1), 0.09, 0.0)
+        for k in range(steps)
+    ]
+    feet.append(Footstep(other_side(feet[-1].side), feet[-1].x, -feet[-1].y, 0.0))
+    return FootstepList(L0, R0, feet, LIM, 0.18)
+
+
+def test_replace_from_changes_uncommitted_landings_only():
+    src = _straight_list()
+    moved = Footstep("right", 0.6, -0.14, 0.0)  # landing 3, 0.05 m further out
+    src.commit(2)
+    src.replace_from(3, [moved, *src.footsteps[3:]])
+    assert src.get(3) == moved and len(src.footsteps) == 7
+    msg = r"landing 2 cannot change; landings 1..2 are committed, allowed j in \[3, 8\]"
+    with pytest.raises(FootstepError, match=msg):
+        src.replace_from(2, list(src.footsteps[1:]))
+
+
+def test_replace_from_validates_and_leaves_the_list_unchanged_on_error():
+    src = _straight_list()
+    before = src.footsteps
+    with pytest.raises(FootstepError, match=r"footsteps\[3\] \(left\): forward step 0.400 m"):
+        src.replace_from(4, [Footstep("left", 1.0, 0.09, 0.0)])
+    with pytest.raises(FootstepError, match="the walk would have 2 footsteps; need >= 3"):
+        src.replace_from(3, [])
+    assert src.footsteps == before

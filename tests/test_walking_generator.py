@@ -10,6 +10,7 @@ from mahru_gym.walking.config import GaitConfig
 from mahru_gym.walking.footsteps import Footstep, FootstepList
 from mahru_gym.walking.generator import PatternGenerator, equal_waypoint_plan
 from mahru_gym.walking.paths import named_path
+from mahru_gym.walking.zmp import rest_waypoint, ssp_waypoints
 from tests.conftest import LIMITS, boundary_states, dense, straight_generator, x_sequence_generator
 
 SCENARIOS = {
@@ -24,8 +25,9 @@ SCENARIOS = {
 
 def _path(name):
     p = named_path(name)
-    gen = PatternGenerator(p.gait, FootstepList(p.start_left, p.start_right, p.footsteps, LIMITS,
-                                                p.gait.step_width))
+    gen = PatternGenerator(
+        p.gait, FootstepList(p.start_left, p.start_right, p.footsteps, LIMITS, p.gait.step_width)
+    )
     gen.run_to_end()
     return gen
 
@@ -73,8 +75,9 @@ def test_stop_ends_at_rest_over_the_final_zmp(gen):
     assert np.abs(pd).max() < 1e-12
 
 
-@pytest.mark.parametrize("offset", [("zmp", 0.04, 0), ("zmp", -0.04, 0.04), ("com", 0.04, -0.04),
-                                    ("com", -0.04, 0.0)])
+@pytest.mark.parametrize(
+    "offset", [("zmp", 0.04, 0), ("zmp", -0.04, 0.04), ("com", 0.04, -0.04), ("com", -0.04, 0.0)]
+)
 def test_initial_offsets_do_not_change_the_com_after_the_first_step(nominal_gen, offset):
     kind, dx, dy = offset
     kw = {f"{kind}_xy": np.array([dx, dy])}
@@ -106,8 +109,13 @@ def test_steady_loop_converges_to_a_limit_cycle():
     assert max(np.abs(xs[i + 4] - xs[i]).max() for i in mid) < 1e-6
 
 
-@pytest.mark.parametrize("xs", [[0, 0.2, 0.4, 0.4, 0.4, 0.4, 0.6, 0.8, 1.0, 1.2],
-                                [0, 0.2, 0.4, 0.6, 0.6, 0.6, 0.8, 1.0, 1.2, 1.4]])
+@pytest.mark.parametrize(
+    "xs",
+    [
+        [0, 0.2, 0.4, 0.4, 0.4, 0.4, 0.6, 0.8, 1.0, 1.2],
+        [0, 0.2, 0.4, 0.6, 0.6, 0.6, 0.8, 1.0, 1.2, 1.4],
+    ],
+)
 def test_equal_waypoint_remedy_reduces_the_fluctuation_3x(xs):
     level = xs[3]
     dev = {}
@@ -181,7 +189,7 @@ def test_slope_lowers_the_peak_com_velocity():
     for slope in (0.0, 0.0625, 0.125, 0.1875):
         gen = straight_generator(gait=GaitConfig(zmp_slope=slope))
         peaks.append(np.abs(np.concatenate([s[2][1][:, 0] for s in dense(gen)])).max())
-    assert all(a > b for a, b in zip(peaks, peaks[1:]))
+    assert all(a > b for a, b in zip(peaks, peaks[1:], strict=False))
 
 
 def test_too_few_footsteps_is_a_clear_error():
@@ -192,3 +200,67 @@ def test_too_few_footsteps_is_a_clear_error():
     src = FootstepList(left, right, steps, LIMITS, 0.18, min_steps=2)
     with pytest.raises(PlanningError, match="at least 3 footsteps"):
         PatternGenerator(GaitConfig(), src).emit_next()
+
+
+def _list_source(xs: list[float]) -> FootstepList:
+    """Straight walk: landings at the sagittal positions `xs` (right foot first), closing step."""
+    feet = [
+        Footstep("right" if k % 2 == 0 else "left", x, -0.09 if k % 2 == 0 else 0.09, 0.0)
+        for k, x in enumerate(xs)
+    ]
+    feet.append(Footstep("left" if feet[-1].side == "right" else "right", xs[-1], -feet[-1].y, 0.0))
+    start = Footstep("left", 0, 0.09, 0), Footstep("right", 0, -0.09, 0)
+    return FootstepList(*start, feet, LIMITS, 0.18)
+
+
+def test_footstep_change_keeps_emitted_phases_and_continuity():
+    src = _list_source([0.2, 0.4, 0.6, 0.8, 1.0, 1.2])
+    ref = PatternGenerator(GaitConfig(), _list_source([0.2, 0.4, 0.6, 0.8, 1.0, 1.2]))
+    ref.run_to_end()
+    gen = PatternGenerator(GaitConfig(), src)
+    while gen.t_end < ref.phases[8].t_start - 1e-9:  # up to DSP 9, before the swing to L_5
+        gen.emit_next()
+    assert src.committed == 4
+    src.replace_from(5, [Footstep("right", 1.0, -0.14, 0.0), *src.footsteps[5:]])
+    gen.run_to_end()
+    for p, q in zip(ref.phases[:8], gen.phases[:8], strict=True):
+        np.testing.assert_array_equal(p.zmp_coeffs, q.zmp_coeffs)
+    assert np.abs(gen.phases[8].zmp_coeffs - ref.phases[8].zmp_coeffs).max() > 1e-3
+    test_boundaries_are_continuous_up_to_jerk(gen)
+    test_stop_ends_at_rest_over_the_final_zmp(gen)
+
+
+def test_walk_extended_after_its_end_was_in_view_still_stops_properly():
+    """Regression: `n_phases` seen by the horizon must not end an extended walk without its stop."""
+    src = _list_source([0.2, 0.4, 0.6, 0.8])
+    gen = PatternGenerator(GaitConfig(), src)
+    while gen.n_phases is None:
+        gen.emit_next()
+    assert gen.n_phases == 11 and len(gen.phases) == 8  # the horizon has seen the last DSP
+    c = src.committed
+    longer = _list_source([0.2, 0.4, 0.6, 0.8, 1.0, 1.2, 1.4]).footsteps
+    src.replace_from(c + 1, list(longer[c:]))
+    gen.run_to_end()
+    assert gen.n_phases == 2 * len(longer) + 1 == len(gen.phases)  # N = 2K + 1
+    test_stop_ends_at_rest_over_the_final_zmp(gen)
+    np.testing.assert_allclose(gen.final_zmp(), [1.4, 0.0], atol=1e-12)
+
+
+def test_cached_and_inline_waypoints_equal_the_zmp_module():
+    """The generator's float way-points (stored for emitted boundaries) are `zmp.ssp_waypoints`
+    and `zmp.rest_waypoint` to the bit, on a turning walk with a heel-to-toe slope."""
+    p = named_path("square", GaitConfig(zmp_slope=0.1), side_steps=2)
+    gen = PatternGenerator(
+        p.gait, FootstepList(p.start_left, p.start_right, p.footsteps, LIMITS, p.gait.step_width)
+    )
+    gen.run_to_end()
+    _, table = gen.waypoint_table()
+    for i in range(1, gen.n_phases + 1):
+        j = (i + 1) // 2
+        if i == gen.n_phases:
+            expect = rest_waypoint(gen.placement(j - 2), gen.placement(j - 1))
+        else:
+            heel, toe = ssp_waypoints(gen.placement(j - 1), p.gait.zmp_slope, p.gait.ssp_duration)
+            expect = heel if i % 2 == 1 else toe
+        np.testing.assert_array_equal(table[i], expect)
+        np.testing.assert_array_equal(gen.waypoint(i), expect)

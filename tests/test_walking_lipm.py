@@ -23,18 +23,32 @@ def test_state_transition_matches_closed_form_phase_end():
         b = RNG.normal(size=(5, 2)) * [[1.0], [1.0], [1.0], [0.5], [0.2]]
         c0, v0 = RNG.normal(size=2) * 0.1, RNG.normal(size=2) * 0.3
         cc = lipm.com_coefficients(W, b, c0, v0)
-        c, cd, *_ , p, _ = lipm.evaluate_phase(W, b, cc, dt)
+        c, cd, *_, p, _ = lipm.evaluate_phase(W, b, cc, dt)
         x0 = np.stack([W * (c0 - b[4]), v0])
         x1 = lipm.propagate(W, dt, x0, b[:4])
-        np.testing.assert_allclose(x1, np.stack([W * (c - p), cd]), rtol=1e-12, atol=1e-12 * np.abs(x1).max())
+        np.testing.assert_allclose(
+            x1, np.stack([W * (c - p), cd]), rtol=1e-12, atol=1e-12 * np.abs(x1).max()
+        )
 
 
 def test_cost_matrix_matches_quadrature_and_is_spd():
     for t in (0.2, 0.8, 1.0, 2.0):
         q = lipm.cost_q(t)
-        g = lambda tau, i: np.array([4 * tau**3, 3 * tau**2, 2 * tau, 1.0])[i]  # noqa: E731
-        num = np.array([[quad(lambda s, i=i, j=j: g(s, i) * g(s, j), 0, t, epsabs=0, epsrel=1e-12)[0]
-                         for j in range(4)] for i in range(4)])
+
+        def g(tau, i):
+            return np.array([4 * tau**3, 3 * tau**2, 2 * tau, 1.0])[i]
+
+        num = np.array(
+            [
+                [
+                    quad(lambda s, i=i, j=j, g=g: g(s, i) * g(s, j), 0, t, epsabs=0, epsrel=1e-12)[
+                        0
+                    ]
+                    for j in range(4)
+                ]
+                for i in range(4)
+            ]
+        )
         np.testing.assert_allclose(q, num, rtol=1e-7)
         np.testing.assert_allclose(q, q.T)
         assert np.all(np.linalg.eigvalsh(q) > 0)
@@ -55,11 +69,17 @@ def test_closed_form_agrees_with_ode_integration(nominal_gen):
         for a in range(2):
             b = p.zmp_coeffs[:, a]
 
-            def rhs(t, y, b=b):
-                return [y[1], p.omega**2 * (y[0] - np.polyval(b, t))]
+            def rhs(t, y, b=b, w2=p.omega**2):
+                return [y[1], w2 * (y[0] - np.polyval(b, t))]
 
-            sol = solve_ivp(rhs, (0, p.duration), [p.com_start[a], p.com_vel_start[a]],
-                            method="DOP853", rtol=1e-13, atol=1e-14)
+            sol = solve_ivp(
+                rhs,
+                (0, p.duration),
+                [p.com_start[a], p.com_vel_start[a]],
+                method="DOP853",
+                rtol=1e-13,
+                atol=1e-14,
+            )
             c, cd, *_ = p.evaluate(p.duration)
             worst = max(worst, abs(sol.y[0, -1] - c[a]), abs(sol.y[1, -1] - cd[a]))
     assert worst < 1e-9

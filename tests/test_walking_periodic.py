@@ -50,10 +50,15 @@ def test_closed_form_equals_the_full_6x6_system_of_eq_8():
         d[0:2, 2:4] = a(dt4 + dt5 + dt6) @ b(dt3)[:, 1:3]
         d[0:2, 4:6] = a(dt6) @ b(dt5)[:, 1:3]
         d[2, 2:4], d[3, 4:6], d[4, 2:4], d[5, 4:6] = f3(dt3), f3(dt5), g3(dt3), g3(dt5)
-        gamma = (a(dt4 + dt5 + dt6) @ b(dt3)[:, 3] * a6 + a(dt5 + dt6) @ b(dt4)[:, 3] * a4
-                 + a(dt6) @ b(dt5)[:, 3] * a4 + b(dt6)[:, 3] * a6)
-        e = np.concatenate([-gamma, [p[1] - p[0] - a6 * dt3, p[3] - p[2] - a4 * dt5,
-                                     a4 - a6, a6 - a4]])
+        gamma = (
+            a(dt4 + dt5 + dt6) @ b(dt3)[:, 3] * a6
+            + a(dt5 + dt6) @ b(dt4)[:, 3] * a4
+            + a(dt6) @ b(dt5)[:, 3] * a4
+            + b(dt6)[:, 3] * a6
+        )
+        e = np.concatenate(
+            [-gamma, [p[1] - p[0] - a6 * dt3, p[3] - p[2] - a4 * dt5, a4 - a6, a6 - a4]]
+        )
         z = np.linalg.solve(d, e)
         np.testing.assert_allclose(seed.x2[:, 0], z[:2], rtol=1e-9, atol=1e-12)
         np.testing.assert_allclose(seed.beta[0, 1:3, 0], z[2:4], rtol=1e-9, atol=1e-12)
@@ -62,7 +67,11 @@ def test_closed_form_equals_the_full_6x6_system_of_eq_8():
 
 @pytest.mark.parametrize(
     ("wps", "c_minus_p", "cdot"),
-    [(sagittal(), -0.0671, 0.2852), (lateral(), 0.0634, -0.2253), (sagittal(slope=0.25), 0.0168, 0.1787)],
+    [
+        (sagittal(), -0.0671, 0.2852),
+        (lateral(), 0.0634, -0.2253),
+        (sagittal(slope=0.25), 0.0168, 0.1787),
+    ],
 )
 def test_reference_values_of_spec_12_2(wps, c_minus_p, cdot):
     """§12.2 (lateral: stance on the right foot here, so both signs mirror the table's)."""

@@ -22,8 +22,9 @@ def test_preview_servo_tracks_the_waypoint_reference_and_obeys_the_cart_table():
     gen = straight_generator(steps=6)
     tb, wp = gen.waypoint_table()
     gains = preview_gains(0.65, 0.005)
-    out = run_preview(gains, lambda k, t: waypoint_reference(t, tb, wp), tb[-1] + 1.0, wp[0],
-                      t_start=-1.6)
+    out = run_preview(
+        gains, lambda k, t: waypoint_reference(t, tb, wp), tb[-1] + 1.0, wp[0], t_start=-1.6
+    )
     ref = waypoint_reference(out["t"], tb, wp)
     err = out["zmp"] - ref
     assert np.sqrt((err**2).mean()) < 0.01

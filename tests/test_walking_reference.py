@@ -38,7 +38,9 @@ def test_online_command_changes_keep_the_pattern_continuous():
     gen = ref.generator
     for a, b in zip(gen.phases[:-1], gen.phases[1:], strict=True):
         end, start = a.evaluate(a.duration), b.evaluate(0.0)
-        for k, tol in zip((0, 1, 2, 3, 4, 5), (1e-12, 1e-12, 1e-10, 1e-8, 1e-12, 1e-10), strict=True):
+        for k, tol in zip(
+            (0, 1, 2, 3, 4, 5), (1e-12, 1e-12, 1e-10, 1e-8, 1e-12, 1e-10), strict=True
+        ):
             assert np.abs(end[k] - start[k]).max() < tol
     # the sampled signals have no jumps either: at 200 Hz each difference is bounded by dt times
     # the largest derivative of the signal (c' for c, c''' for c'', p' for p)
@@ -63,7 +65,9 @@ def test_command_change_never_moves_a_committed_landing():
     planner = VelocityFootstepPlanner(G, FootstepLimits(), L0, R0, (0.2, 0.0, 0.0))
     ref = WalkingReference(PatternGenerator(G, planner))
     ref.sample(4.5)  # inside the SSP swinging to landing 2
-    swing_target = ref.generator.phases[-1].right_to if ref.generator.phases[-1].index % 2 == 0 else None
+    swing_target = (
+        ref.generator.phases[-1].right_to if ref.generator.phases[-1].index % 2 == 0 else None
+    )
     before = [ref.generator.placement(j) for j in (1, 2)]
     planner.set_command(0.0, 0.0, 0.4)
     assert [ref.generator.placement(j) for j in (1, 2)] == before
@@ -80,8 +84,11 @@ def test_reference_can_be_sampled_at_any_rate(rate):
     assert arr["com"].shape == (len(t), 3) and arr["left_foot"].shape == (len(t), 4)
     np.testing.assert_allclose(arr["com"][:, 2], G.com_height)
     # the CoM velocity is the derivative of the CoM position
-    np.testing.assert_allclose(np.gradient(arr["com"][:, 0], t)[2:-2], arr["com_vel"][2:-2, 0],
-                               atol=2e-3 if rate == 200 else 5e-4)
+    np.testing.assert_allclose(
+        np.gradient(arr["com"][:, 0], t)[2:-2],
+        arr["com_vel"][2:-2, 0],
+        atol=2e-3 if rate == 200 else 5e-4,
+    )
 
 
 def test_support_states_and_feet_follow_the_phases():
@@ -108,3 +115,28 @@ def test_before_and_after_the_walk_the_reference_is_at_rest():
     assert end.phase_index == ref.generator.n_phases + 1
     np.testing.assert_allclose(end.com[:2], ref.generator.final_zmp(), atol=1e-10)
     np.testing.assert_allclose(end.zmp, ref.generator.final_zmp(), atol=1e-12)
+
+
+@pytest.mark.parametrize("t_stop", np.round(np.arange(3.0, 5.01, 0.1), 3))
+def test_a_stop_request_at_any_time_ends_with_the_stop_module(t_stop):
+    """Wherever the stop falls in the stride, the walk ends with the lengthened last DSP on the
+    midpoint of the two closing feet, at rest, and no committed landing moves."""
+    planner = VelocityFootstepPlanner(G, FootstepLimits(), L0, R0, (0.1, 0.03, 0.15))
+    ref = WalkingReference(PatternGenerator(G, planner))
+    t = 0.0
+    while t < t_stop:
+        ref.sample(t)
+        t += 0.005
+    committed = [ref.generator.placement(j) for j in range(1, planner._committed + 1)]
+    planner.request_stop()
+    ref.generator.run_to_end()
+    gen = ref.generator
+    assert [gen.placement(j) for j in range(1, len(committed) + 1)] == committed
+    last = gen.phases[-1]
+    assert last.index == gen.n_phases and last.duration == G.last_dsp_duration
+    a, b = gen.footholds()[-2:]
+    np.testing.assert_allclose(gen.final_zmp(), 0.5 * (a.xy + b.xy), atol=1e-12)
+    dx, dy, dyaw = b.relative_to(a)
+    assert abs(dx) < 1e-9 and abs(dyaw) < 1e-9 and abs(abs(dy) - G.step_width) < 1e-9
+    end = last.evaluate(last.duration)
+    assert np.abs(end[1]).max() < 1e-9 and np.abs(end[0] - gen.final_zmp()).max() < 1e-9

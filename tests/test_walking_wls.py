@@ -20,7 +20,8 @@ def raw_system(dts, wts, wps, x_s, v_s, x_f, v_f):
     phi = np.zeros((2 * m + 3, 4 * m))
     xi = np.zeros(2 * m + 3)
     for k in range(m):
-        phi[0:2, 4 * k : 4 * k + 4] = lipm.transition_a(W, sum(dts[k + 1 :])) @ lipm.transition_b(W, dts[k])
+        a_rest = lipm.transition_a(W, sum(dts[k + 1 :]))
+        phi[0:2, 4 * k : 4 * k + 4] = a_rest @ lipm.transition_b(W, dts[k])
         phi[2 + k, 4 * k : 4 * k + 4] = lipm.row_f(dts[k])
         xi[2 + k] = wps[k + 1] - wps[k]
     xi[0:2] = x_f - lipm.transition_a(W, sum(dts)) @ x_s
@@ -62,7 +63,7 @@ def test_steady_block_rank_residual_and_optimality():
         assert np.linalg.matrix_rank(phi) == 11
         scale = np.abs(phi).max(axis=1)
         assert np.abs((phi @ tau - xi) / scale).max() < 1e-10
-        cost = lambda t: 0.5 * t @ wmat @ t - u @ t  # noqa: E731
+        cost = lambda t, wmat=wmat, u=u: 0.5 * t @ wmat @ t - u @ t  # noqa: E731
         _, _, vt = np.linalg.svd(phi)
         null = vt[11:]  # 5 redundant DOF
         assert null.shape == (5, 16)
@@ -90,7 +91,7 @@ def test_verbatim_eqs_15_16_agree_with_robust_kkt_at_nominal_timings():
 
 
 def test_long_phases_stay_well_posed_where_raw_rows_are_collinear():
-    """Four 2 s phases: the raw dynamic rows are numerically collinear (§3.1), the scaled KKT not."""
+    """Four 2 s phases: the raw dynamic rows are numerically collinear (§3.1), scaled KKT not."""
     dts, wts = (2.0, 2.0, 2.0, 2.0), (1.0, 100.0, 1.0, 100.0)
     wps = np.array([[0.0], [0.1], [0.1], [0.3], [0.3]])
     x_s = np.array([[0.05], [0.1]])
@@ -103,11 +104,15 @@ def test_long_phases_stay_well_posed_where_raw_rows_are_collinear():
     assert np.abs(res[2:]).max() < 1e-10
     # and meets the dynamic rows in their scaled (u, s) form (PATTERN_SPEC §3.1 step 2)
     t_end = np.cumsum(dts)
-    u_terms = [np.exp(-W * t_end[k]) * (lipm.transition_b(W, dts[k]).sum(0) @ beta[k, :, 0])
-               for k in range(4)]
-    s_terms = [np.exp(-W * (t_end[-1] - t_end[k]))
-               * ((lipm.transition_b(W, dts[k]) * [[1], [-1]]).sum(0) @ beta[k, :, 0])
-               for k in range(4)]
+    u_terms = [
+        np.exp(-W * t_end[k]) * (lipm.transition_b(W, dts[k]).sum(0) @ beta[k, :, 0])
+        for k in range(4)
+    ]
+    s_terms = [
+        np.exp(-W * (t_end[-1] - t_end[k]))
+        * ((lipm.transition_b(W, dts[k]) * [[1], [-1]]).sum(0) @ beta[k, :, 0])
+        for k in range(4)
+    ]
     u_s, s_s = x_s[0, 0] + x_s[1, 0], x_s[0, 0] - x_s[1, 0]
     e = np.exp(-W * t_end[-1])
     assert abs(sum(u_terms) - (e * u_s - u_s)) < 1e-12 * max(1.0, max(map(abs, u_terms)))

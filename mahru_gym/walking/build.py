@@ -22,8 +22,11 @@ def reference_from_footsteps(
     t_start: float = 0.0,
 ) -> WalkingReference:
     """A reference for an explicit, validated footstep list (raises `FootstepError`)."""
-    source = FootstepList(start_left, start_right, footsteps, limits or FootstepLimits(), gait.step_width)
-    return WalkingReference(PatternGenerator(gait, source, com_xy=com_xy, zmp_xy=zmp_xy, t_start=t_start))
+    source = FootstepList(
+        start_left, start_right, footsteps, limits or FootstepLimits(), gait.step_width
+    )
+    gen = PatternGenerator(gait, source, com_xy=com_xy, zmp_xy=zmp_xy, t_start=t_start)
+    return WalkingReference(gen)
 
 
 def reference_for_path(

@@ -49,8 +49,12 @@ class GaitConfig:
 class FootstepLimits:
     """Kinematic limits of one step, in the frame of the stance foot (x forward, y to the left)."""
 
-    max_step_forward: float = spec(0.30, 0.0, 0.6, "m", "swing-foot advance ahead of the stance foot")
-    max_step_backward: float = spec(0.20, 0.0, 0.6, "m", "swing-foot position behind the stance foot")
+    max_step_forward: float = spec(
+        0.30, 0.0, 0.6, "m", "swing-foot advance ahead of the stance foot"
+    )
+    max_step_backward: float = spec(
+        0.20, 0.0, 0.6, "m", "swing-foot position behind the stance foot"
+    )
     max_side_step: float = spec(
         0.15, 0.0, 0.4, "m", "lateral distance beyond the nominal step width"
     )

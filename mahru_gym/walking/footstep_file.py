@@ -81,7 +81,9 @@ def parse_footstep_file(data: Any, base_gait: GaitConfig | None = None) -> Foots
     if not isinstance(steps, list):
         raise FootstepError("footsteps: expected a list of footstep objects")
     return FootstepFile(
-        gait, _pose(start["left"], "left"), _pose(start["right"], "right"),
+        gait,
+        _pose(start["left"], "left"),
+        _pose(start["right"], "right"),
         [_step(s, i) for i, s in enumerate(steps)],
     )
 
@@ -97,7 +99,9 @@ def load_footstep_file(path: str | Path, base_gait: GaitConfig | None = None) ->
     return parse_footstep_file(data, base_gait)
 
 
-def footsteps_to_json(gait: GaitConfig, left: Footstep, right: Footstep, steps: list[Footstep]) -> dict:
+def footsteps_to_json(
+    gait: GaitConfig, left: Footstep, right: Footstep, steps: list[Footstep]
+) -> dict:
     """The inverse of `parse_footstep_file` (for writing example files)."""
     return {
         "gait": {k: getattr(gait, k) for k in gait.__dataclass_fields__},

@@ -18,7 +18,7 @@ from typing import Literal, Protocol
 import numpy as np
 
 from mahru_gym.errors import FootstepError
-from mahru_gym.walking.config import FootstepLimits, GaitConfig
+from mahru_gym.walking.config import FootstepLimits
 
 Side = Literal["left", "right"]
 
@@ -71,43 +71,50 @@ class Footstep:
 
 def sole_corners(fs: Footstep, length: float, width: float) -> np.ndarray:
     """Corners (4, 2) of the sole rectangle, counter-clockwise [m]."""
-    local = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]]) * [length / 2, width / 2]
     c, s = math.cos(fs.yaw), math.sin(fs.yaw)
-    return local @ np.array([[c, s], [-s, c]]) + fs.xy
+    hl, hw = length / 2, width / 2
+    return np.array(
+        [
+            [fs.x + sx * hl * c - sy * hw * s, fs.y + sx * hl * s + sy * hw * c]
+            for sx, sy in _CORNER_SIGNS
+        ]
+    )
 
 
-def _point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-    ab = b - a
-    t = np.clip(np.dot(p - a, ab) / np.dot(ab, ab), 0.0, 1.0)
-    return float(np.linalg.norm(p - (a + t * ab)))
+_CORNER_SIGNS = ((1, 1), (-1, 1), (-1, -1), (1, -1))
+_ROT = np.array([-1.0, 1.0])
+
+
+def _vertex_edge_distance(v: np.ndarray, q: np.ndarray, e: np.ndarray) -> float:
+    """Smallest distance [m] of the vertices `v` (..., K, 2) to the edges `e` (..., L, 2) that
+    start at `q` (..., L, 2); leading dimensions broadcast."""
+    d = v[..., :, None, :] - q[..., None, :, :]  # (..., K, L, 2)
+    e = e[..., None, :, :]
+    t = np.minimum(np.maximum((d * e).sum(axis=-1) / (e * e).sum(axis=-1), 0.0), 1.0)
+    r = d - t[..., None] * e
+    return float(np.sqrt((r * r).sum(axis=-1).min()))
 
 
 def polygon_gap(pa: np.ndarray, pb: np.ndarray) -> float:
-    """Signed gap between two convex polygons (K, 2) [m]: > 0 apart, <= 0 overlapping.
+    """Signed gap between two convex polygons (K, 2), (L, 2) [m]: > 0 apart, <= 0 overlapping.
 
-    If they overlap, minus the smallest penetration along the edge normals (separating axes).
+    If they overlap, minus the smallest penetration along the edge normals (separating axes);
+    if not, the smallest vertex-to-edge distance. Vectorised over all edges and vertex-edge pairs
+    (walk validation calls it once per footstep, the velocity planner up to 200 times a landing).
     """
-    overlap = math.inf
-    for poly in (pa, pb):
-        edges = np.roll(poly, -1, axis=0) - poly
-        for e in edges:
-            n = np.array([-e[1], e[0]]) / np.linalg.norm(e)
-            a, b = pa @ n, pb @ n
-            o = min(a.max() - b.min(), b.max() - a.min())
-            if o <= 0:
-                overlap = None
-                break
-            overlap = min(overlap, o)
-        if overlap is None:
-            break
-    if overlap is not None:
-        return -overlap
-    d = math.inf
-    for p, q in ((pa, pb), (pb, pa)):
-        for v in p:
-            for i in range(len(q)):
-                d = min(d, _point_segment_distance(v, q[i], q[(i + 1) % len(q)]))
-    return d
+    k, m = len(pa), len(pb)
+    verts = np.concatenate([pa, pb])  # (K+L, 2)
+    edges = np.concatenate([pa[1:], pa[:1], pb[1:], pb[:1]]) - verts  # edge i starts at verts[i]
+    normals = edges[:, ::-1] * _ROT  # [-e_y, e_x], not normalised
+    proj = verts @ normals.T  # (K+L, K+L): vertex x axis
+    a, b = proj[:k], proj[k:]
+    overlap = np.minimum(a.max(axis=0) - b.min(axis=0), b.max(axis=0) - a.min(axis=0))
+    if overlap.min() > 0:  # no separating axis
+        return -float((overlap / np.sqrt((edges * edges).sum(axis=1))).min())
+    if k == m:  # both directions in one pass: vertices of a vs edges of b, and of b vs a
+        v, e = verts.reshape(2, k, 2), edges.reshape(2, k, 2)
+        return _vertex_edge_distance(v, v[::-1], e[::-1])
+    return min(_vertex_edge_distance(pa, pb, edges[k:]), _vertex_edge_distance(pb, pa, edges[:k]))
 
 
 def foot_gap(a: Footstep, b: Footstep, limits: FootstepLimits) -> float:
@@ -134,7 +141,8 @@ def step_violations(
         out.append(f"lateral distance {lateral:.3f} m is out of range; allowed [{lo}, {hi:.3f}] m")
     if abs(dyaw) > limits.max_turn + 1e-9:
         out.append(
-            f"turn {dyaw:.3f} rad is out of range; allowed [-{limits.max_turn}, {limits.max_turn}] rad"
+            f"turn {dyaw:.3f} rad is out of range; "
+            f"allowed [-{limits.max_turn}, {limits.max_turn}] rad"
         )
     gap = foot_gap(stance, target, limits)
     if gap < limits.min_foot_clearance - 1e-9:
@@ -163,15 +171,17 @@ class FootstepSource(Protocol):
         """Landings `1..j` are final; `get(j + 1)` must then stay available."""
 
 
-def start_feet(
-    left: Footstep, right: Footstep, first_swing: Side
-) -> tuple[Footstep, Footstep]:
+def start_feet(left: Footstep, right: Footstep, first_swing: Side) -> tuple[Footstep, Footstep]:
     """`(first_moving_start, stance_start)` from the two start feet."""
     return (left, right) if first_swing == "left" else (right, left)
 
 
 class FootstepList:
-    """An explicit walk: start feet plus successive landings, validated against the limits."""
+    """An explicit walk: start feet plus successive landings, validated against the limits.
+
+    The list may be edited while the walk runs (`replace_from`), but only beyond the landings the
+    generator has committed; the edit is seen at the generator's next `emit_next`.
+    """
 
     def __init__(
         self,
@@ -189,13 +199,17 @@ class FootstepList:
                 f"footsteps: the method needs at least {min_steps} footsteps, got {len(footsteps)}"
             )
         self._first, self._stance = start_feet(start_left, start_right, footsteps[0].side)
-        prev = self._stance
-        for i, fs in enumerate(footsteps):
-            bad = step_violations(prev, fs, limits, step_width)
-            if bad:
-                raise FootstepError(f"footsteps[{i}] ({fs.side}): " + "; ".join(bad))
-            prev = fs
+        self._limits, self._step_width, self._min_steps = limits, step_width, min_steps
+        self._committed = 0
+        self._validate(self._stance, footsteps, 0)
         self.footsteps = tuple(footsteps)
+
+    def _validate(self, prev: Footstep, footsteps: list[Footstep], offset: int) -> None:
+        for i, fs in enumerate(footsteps):
+            bad = step_violations(prev, fs, self._limits, self._step_width)
+            if bad:
+                raise FootstepError(f"footsteps[{offset + i}] ({fs.side}): " + "; ".join(bad))
+            prev = fs
 
     @property
     def first_moving_start(self) -> Footstep:
@@ -205,8 +219,37 @@ class FootstepList:
     def stance_start(self) -> Footstep:
         return self._stance
 
+    @property
+    def committed(self) -> int:
+        """Number of landings fixed for good (`commit`)."""
+        return self._committed
+
     def get(self, j: int) -> Footstep | None:
         return self.footsteps[j - 1] if 1 <= j <= len(self.footsteps) else None
 
-    def commit(self, j: int) -> None:  # an explicit list never changes
-        return None
+    def commit(self, j: int) -> None:
+        self._committed = max(self._committed, j)
+
+    def replace_from(self, j: int, footsteps: list[Footstep]) -> None:
+        """Replace landings `j, j+1, ...` by `footsteps` (validated); the walk then ends with them.
+
+        Raises:
+            FootstepError: if landing j is committed (`j <= committed`), beyond the end of the list,
+                if a new landing is infeasible (named `footsteps[index]` in the whole walk), or if
+                the walk would get shorter than `min_steps` or lose the landing after the committed
+                ones. The list is left unchanged then.
+        """
+        c, n = self._committed, len(self.footsteps)
+        if not c < j <= n + 1:
+            raise FootstepError(
+                f"replace_from: landing {j} cannot change; landings 1..{c} are committed, "
+                f"allowed j in [{c + 1}, {n + 1}]"
+            )
+        new = [*self.footsteps[: j - 1], *footsteps]
+        need = max(self._min_steps, c + 1)
+        if len(new) < need:
+            raise FootstepError(
+                f"replace_from: the walk would have {len(new)} footsteps; need >= {need}"
+            )
+        self._validate(self._stance if j == 1 else self.footsteps[j - 2], list(footsteps), j - 1)
+        self.footsteps = tuple(new)

@@ -9,9 +9,17 @@ phase being executed without breaking continuity of c, c', c'', c''', p, p'.
 
 Both horizontal axes share the phase timing and are solved together (one factorisation, two
 right-hand sides) unless the equal-way-point remedy (§6.1) gives them different planning copies.
+
+Speed (see `benchmarks/bench_pattern.py`): the way-points `P_0..P_n` of the emitted boundaries
+depend only on committed landings, so they are stored as phases are emitted; the way-points of the
+horizon are recomputed at every call (a footstep source may replace uncommitted landings between
+calls). KKT factorisations, `A(dT)`, `B(dT)` and `G(dT)` are cached per duration.
 """
 
 from __future__ import annotations
+
+import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -21,13 +29,13 @@ from mahru_gym.walking.config import GaitConfig
 from mahru_gym.walking.footsteps import Footstep, FootstepSource
 from mahru_gym.walking.periodic import periodic_seed
 from mahru_gym.walking.phase import Phase, Support
-from mahru_gym.walking.zmp import rest_waypoint, ssp_waypoints
+from mahru_gym.walking.zmp import rest_waypoint
 
 EQUAL_TOL_M = 1e-9  # way-points closer than this count as equal (§6.1)
 
 
 def equal_waypoint_plan(
-    waypoints: np.ndarray,
+    waypoints: Sequence[float],
     durations: tuple[float, ...],
     weights: tuple[float, ...],
     kinds: tuple[str, ...],
@@ -47,17 +55,31 @@ def equal_waypoint_plan(
     DSPs already at least `t_fix` long are left alone (PATTERN_SPEC §12.5 permits it; it spares
     the final lengthened DSP of every walk).
     """
-    run_id = np.zeros(len(waypoints), dtype=int)
-    for i in range(1, len(waypoints)):
-        same = abs(waypoints[i] - waypoints[i - 1]) <= EQUAL_TOL_M
-        run_id[i] = run_id[i - 1] if same else run_id[i - 1] + 1
-    run_len = np.bincount(run_id)
+    same = [abs(waypoints[i] - waypoints[i - 1]) <= EQUAL_TOL_M for i in range(1, len(waypoints))]
+    if not any(a and b for a, b in zip(same, same[1:], strict=False)):  # no run of 3: common case
+        return tuple(durations), tuple(weights)
+    run_id = [0]
+    for eq in same:
+        run_id.append(run_id[-1] if eq else run_id[-1] + 1)
+    run_len = [run_id.count(r) for r in range(run_id[-1] + 1)]
     dts, wts = list(durations), list(weights)
     for k in range(1, len(durations)):  # planning phases n+2..n+4 (the executed one is k = 0)
         a, b = run_id[k], run_id[k + 1]
         if kinds[k] == "D" and a == b and run_len[a] >= 3 and dts[k] < t_fix:
             dts[k], wts[k] = t_fix, w_ssp
     return tuple(dts), tuple(wts)
+
+
+def _has_equal_run(xy: list[tuple[float, float]]) -> bool:
+    """Whether either axis of the way-points has >= 3 consecutive equal values (`EQUAL_TOL_M`)."""
+    for a in (0, 1):
+        prev = False
+        for p, q in zip(xy, xy[1:], strict=False):
+            same = abs(q[a] - p[a]) <= EQUAL_TOL_M
+            if same and prev:
+                return True
+            prev = same
+    return False
 
 
 class PatternGenerator:
@@ -92,12 +114,18 @@ class PatternGenerator:
             if arr.shape != (2,) or not np.all(np.isfinite(arr)):
                 raise PlanningError(f"{name}: expected 2 finite numbers, got {arr}")
         self._x = np.stack([self.omega * (c0 - self._p0), v0])  # X_0 (2, 2)
+        self._half_travel = 0.5 * gait.zmp_slope * gait.ssp_duration  # SSP heel-to-toe half [m]
+        # P_0..P_n of the emitted boundaries; they depend on committed landings only
+        self._wps: list[tuple[float, float]] = [(float(self._p0[0]), float(self._p0[1]))]
+        w_d, w_s = gait.dsp_weight, gait.ssp_weight  # by parity of the first horizon phase
+        self._wts_from = {1: (w_d, w_s, w_d, w_s), 0: (w_s, w_d, w_s, w_d)}
+        self._kinds_from = {1: ("D", "S", "D", "S"), 0: ("S", "D", "S", "D")}
         self._v = np.zeros(2)  # p'(t_0) = 0 (D3)
         self._n = 0
         self._t = float(t_start)
         self.t_start = float(t_start)
         self.phases: list[Phase] = []
-        self.n_phases: int | None = None  # N, once the source has said where the walk ends
+        self.n_phases: int | None = None  # N, once the horizon has seen where the walk ends
         self.last_solution: dict[str, np.ndarray] = {}
 
     # -- footholds and way-points ---------------------------------------------------------------
@@ -120,13 +148,22 @@ class PatternGenerator:
 
     def waypoint(self, i: int) -> np.ndarray:
         """ZMP way-point `P_i` (2,) [m]."""
-        if i == 0:
-            return self._p0
+        return np.array(self._waypoint_xy(i))
+
+    def _waypoint_xy(self, i: int) -> tuple[float, float]:
+        if i < len(self._wps):  # an emitted boundary (or P_0)
+            return self._wps[i]
         j = (i + 1) // 2
         if self._is_last(i):
-            return rest_waypoint(self.placement(j - 2), self.placement(j - 1))
-        heel, toe = ssp_waypoints(self.placement(j - 1), self.gait.zmp_slope, self.gait.ssp_duration)
-        return heel if i % 2 == 1 else toe
+            a, b = self.placement(j - 2), self.placement(j - 1)
+            return 0.5 * (a.x + b.x), 0.5 * (a.y + b.y)  # `zmp.rest_waypoint`
+        foot = self.placement(j - 1)  # `zmp.ssp_waypoints`: heel (i odd) or toe (i even)
+        hx, hy = self._half_travel * math.cos(foot.yaw), self._half_travel * math.sin(foot.yaw)
+        return (foot.x - hx, foot.y - hy) if i % 2 == 1 else (foot.x + hx, foot.y + hy)
+
+    def _waypoints(self, first: int, last: int) -> list[tuple[float, float]]:
+        """`P_first..P_last` as (x, y) pairs [m]."""
+        return [self._waypoint_xy(i) for i in range(first, last + 1)]
 
     def duration(self, i: int) -> float:
         """Duration `dT_i` [s] of phase i (executed timing)."""
@@ -159,7 +196,7 @@ class PatternGenerator:
         """Boundary times `t_0..t_n` (n+1,) [s] and way-points `P_0..P_n` (n+1, 2) [m] of the
         phases emitted so far."""
         times = np.array([self.t_start] + [p.t_end for p in self.phases])
-        return times, np.stack([self.waypoint(i) for i in range(len(times))])
+        return times, np.array(self._wps[: len(times)])
 
     def footholds(self) -> list[Footstep]:
         """Every foothold of the emitted phases in order: both start feet, then the landings."""
@@ -172,77 +209,93 @@ class PatternGenerator:
         return self.waypoint(self.n_phases) if self.finished else None
 
     # -- emission -------------------------------------------------------------------------------
-    def _emit(self, i: int, beta: np.ndarray) -> Phase:
-        """Append phase i with raw coefficients `beta` (4, 2) and propagate the state."""
+    def _emit(self, i: int, beta: np.ndarray, wps: np.ndarray, k: int) -> Phase:
+        """Append phase i with raw coefficients `beta` (4, 2), start way-point `wps[k]` and end
+        way-point `wps[k + 1]` [m], and propagate the state."""
         dt = self.duration(i)
-        p_start = self.waypoint(i - 1)
+        zmp_coeffs = np.empty((5, 2))
+        zmp_coeffs[:4] = beta
+        zmp_coeffs[4] = p_start = wps[k]
         j = i // 2
-        if i % 2 == 1:  # DSP between L_{j-1} and L_j (j = (i-1)/2)
-            feet = (self.placement(j - 1), self.placement(j))
-            moving = (None, None)
-            support = Support.DOUBLE
+        if i % 2 == 1:  # DSP between L_{j-1} and L_j (j = (i-1)/2): both feet stay
+            a, b = self.placement(j - 1), self.placement(j)
+            left, right = (a, b) if a.side == "left" else (b, a)
+            left_to, right_to, support = left, right, Support.DOUBLE
         else:  # SSP on L_{j-1}, swinging L_{j-2} -> L_j
-            feet = (self.placement(j - 1), self.placement(j - 2))
-            moving = (None, self.placement(j))
-            support = Support.LEFT if feet[0].side == "left" else Support.RIGHT
-        ends = [m if m is not None else f for f, m in zip(feet, moving, strict=True)]
-        by_side = {f.side: (f, e) for f, e in zip(feet, ends, strict=True)}
+            stance, swing, target = self.placement(j - 1), self.placement(j - 2), self.placement(j)
+            if stance.side == "left":
+                left, right, left_to, right_to = stance, swing, stance, target
+                support = Support.LEFT
+            else:
+                left, right, left_to, right_to = swing, stance, target, stance
+                support = Support.RIGHT
         phase = Phase(
             index=i,
             kind="D" if i % 2 == 1 else "S",
             t_start=self._t,
             duration=dt,
             omega=self.omega,
-            zmp_coeffs=np.vstack([beta, p_start]),
+            zmp_coeffs=zmp_coeffs,
             com_start=p_start + self._x[0] / self.omega,
             com_vel_start=self._x[1].copy(),
             support=support,
-            left_from=by_side["left"][0],
-            left_to=by_side["left"][1],
-            right_from=by_side["right"][0],
-            right_to=by_side["right"][1],
+            left_from=left,
+            left_to=left_to,
+            right_from=right,
+            right_to=right_to,
         )
         self.phases.append(phase)
         self._x = lipm.propagate(self.omega, dt, self._x, beta)
-        self._v = lipm.row_g(dt) @ beta
+        self._v = lipm.row_g_cached(dt) @ beta
         self._n, self._t = i, self._t + dt
+        if len(self._wps) == i:
+            self._wps.append((float(wps[k + 1, 0]), float(wps[k + 1, 1])))
         return phase
 
-    def _solve(self, first: int, n: int, x_f, v_f, steady: bool) -> np.ndarray:
-        """QP(n) over phases first..first+n-1 from the current state; raw beta (n, 4, 2)."""
-        idx = range(first, first + n)
-        wps = np.stack([self.waypoint(i) for i in range(first - 1, first + n)])
-        dts = tuple(self.duration(i) for i in idx)
-        wts = tuple(self.weight(i) for i in idx)
-        kinds = tuple("D" if i % 2 == 1 else "S" for i in idx)
+    def _solve(self, first: int, n: int, x_f, v_f, steady: bool) -> tuple[np.ndarray, np.ndarray]:
+        """QP(n) over phases first..first+n-1 from the current state: raw beta (n, 4, 2) and the
+        way-points `P_{first-1}..P_{first+n-1}` (n+1, 2)."""
+        xy = self._waypoints(first - 1, first + n - 1)
+        wps = np.array(xy)
+        dts = tuple(self.duration(i) for i in range(first, first + n))
         v_s = self._v
         if not steady:
+            wts = tuple(self.weight(i) for i in range(first, first + n))
             sol = wls.solve_block(self.omega, dts, wts, wps, self._x, v_s, x_f, v_f)
             self.last_solution = {"waypoints": wps, "beta": sol, "durations": np.array([dts, dts])}
-            return sol
-        plans = [
-            equal_waypoint_plan(
-                wps[:, a], dts, wts, kinds, self.gait.equal_waypoint_fix_duration, self.gait.ssp_weight
-            )
-            for a in range(2)
-        ]
+            return sol, wps
+        wts, kinds = self._wts_from[first % 2], self._kinds_from[first % 2]
+        if _has_equal_run(xy):
+            fix, w_s = self.gait.equal_waypoint_fix_duration, self.gait.ssp_weight
+            plans = [
+                equal_waypoint_plan([p[a] for p in xy], dts, wts, kinds, fix, w_s) for a in range(2)
+            ]
+        else:  # the common case: equal_waypoint_plan would return the plan unchanged on both axes
+            plans = [(dts, wts)] * 2
         if plans[0] == plans[1]:
-            sol = wls.solve_block(self.omega, *plans[0], wps, self._x, v_s, x_f, v_f)
+            sol = wls.kkt_operator(self.omega, *plans[0]).solve(wps, self._x, v_s, x_f, v_f)
         else:
             sol = np.concatenate(
                 [
                     wls.solve_block(
-                        self.omega, *plans[a], wps[:, a : a + 1], self._x[:, a : a + 1],
-                        v_s[a : a + 1], x_f[:, a : a + 1], v_f[a : a + 1],
+                        self.omega,
+                        *plans[a],
+                        wps[:, a : a + 1],
+                        self._x[:, a : a + 1],
+                        v_s[a : a + 1],
+                        x_f[:, a : a + 1],
+                        v_f[a : a + 1],
                     )
                     for a in range(2)
                 ],
                 axis=2,
             )
         self.last_solution = {
-            "waypoints": wps, "beta": sol, "durations": np.array([plans[0][0], plans[1][0]])
+            "waypoints": wps,
+            "beta": sol,
+            "durations": np.array([plans[0][0], plans[1][0]]),
         }
-        return sol
+        return sol, wps
 
     def emit_next(self) -> list[Phase]:
         """Plan and emit the next phase (three at the start and at the stop); [] when finished."""
@@ -252,16 +305,19 @@ class PatternGenerator:
         if n == 0:
             return self._start()
         j = n // 2
-        if n % 2 == 1:  # the SSP about to start swings to L_{(n+1)/2}: fix it for good
-            self.source.commit((n + 1) // 2)
-        elif self.placement(j + 2) is None:  # the walk ends with the step to L_{j+1}: N = n + 3
-            self.source.commit(j + 1)
+        # Commit rule: the swing target of the next SSP is fixed for good when the phase before
+        # it is planned. At an odd boundary that is the SSP itself (landing (n+1)/2); at an even
+        # boundary n = 2j the DSP about to start precedes the SSP to L_{j+1}. Then any later stop
+        # may end at `committed + 1` and still leave the stop module its three phases.
+        self.source.commit(j + 1)
+        if n % 2 == 0 and self.placement(j + 2) is None:  # walk ends with the step to L_{j+1}
             self.n_phases = n + 3
             zero = np.zeros(2)
-            beta = self._solve(n + 1, 3, np.zeros((2, 2)), zero, steady=False)
-            return [self._emit(n + 1 + k, beta[k]) for k in range(3)]
-        beta = self._solve(n + 1, 4, self._x, self._v, steady=True)  # D1, D2
-        return [self._emit(n + 1, beta[0])]
+            beta, wps = self._solve(n + 1, 3, np.zeros((2, 2)), zero, steady=False)
+            return [self._emit(n + 1 + k, beta[k], wps, k) for k in range(3)]
+        self.n_phases = None  # an editable source may have moved the end; the horizon looks again
+        beta, wps = self._solve(n + 1, 4, self._x, self._v, steady=True)  # D1, D2
+        return [self._emit(n + 1, beta[0], wps, 0)]
 
     def _start(self) -> list[Phase]:
         if self.placement(3) is None:
@@ -269,15 +325,15 @@ class PatternGenerator:
             raise PlanningError(
                 f"footsteps: the method needs at least 3 footsteps (N >= 7 phases), got {have}"
             )
-        self.source.commit(1)
+        self.source.commit(2)  # the swing target after DSP 3 (commit rule of emit_next)
         seed = periodic_seed(
             self.omega,
             np.array([self.duration(i) for i in range(3, 7)]),
-            np.stack([self.waypoint(i) for i in range(2, 7)]),
+            np.array(self._waypoints(2, 6)),
         )
         self.seed = seed
-        beta = self._solve(1, 3, seed.x3, seed.zmp_vel_t3, steady=False)
-        return [self._emit(k + 1, beta[k]) for k in range(3)]
+        beta, wps = self._solve(1, 3, seed.x3, seed.zmp_vel_t3, steady=False)
+        return [self._emit(k + 1, beta[k], wps, k) for k in range(3)]
 
     def extend_to(self, t: float) -> None:
         """Emit phases until the pattern covers time `t` [s] (or the walk is finished)."""

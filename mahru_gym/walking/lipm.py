@@ -11,6 +11,7 @@ The boundary state is `X = [omega * (c - p), c']` (translation invariant; PATTER
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 
@@ -37,8 +38,18 @@ def transition_b(omega: float, dt: float) -> np.ndarray:
     w2, w3 = w * w, w * w * w
     return np.array(
         [
-            [-24 * c / w3 + 12 * t * t / w + 24 / w3, -6 * s / w2 + 6 * t / w, -2 * c / w + 2 / w, -s],
-            [-24 * s / w3 + 4 * t**3 + 24 * t / w2, -6 * c / w2 + 3 * t * t + 6 / w2, -2 * s / w + 2 * t, 1 - c],
+            [
+                -24 * c / w3 + 12 * t * t / w + 24 / w3,
+                -6 * s / w2 + 6 * t / w,
+                -2 * c / w + 2 / w,
+                -s,
+            ],
+            [
+                -24 * s / w3 + 4 * t**3 + 24 * t / w2,
+                -6 * c / w2 + 3 * t * t + 6 / w2,
+                -2 * s / w + 2 * t,
+                1 - c,
+            ],
         ]
     )
 
@@ -69,9 +80,27 @@ def row_g(dt: float) -> np.ndarray:
 ROW_H = np.array([0.0, 0.0, 0.0, 1.0])  # H beta = p'(0)
 
 
+@lru_cache(maxsize=1024)
+def transition_pair(omega: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Cached, read-only `(A(dT), B(dT))`: walks repeat a handful of durations."""
+    a, b = transition_a(omega, dt), transition_b(omega, dt)
+    a.setflags(write=False)
+    b.setflags(write=False)
+    return a, b
+
+
+@lru_cache(maxsize=1024)
+def row_g_cached(dt: float) -> np.ndarray:
+    """Cached, read-only `row_g(dt)`."""
+    g = row_g(dt)
+    g.setflags(write=False)
+    return g
+
+
 def propagate(omega: float, dt: float, x: np.ndarray, beta: np.ndarray) -> np.ndarray:
     """End state `X_i = A X_{i-1} + B beta` for states `x` (2, n_axes) and `beta` (4, n_axes)."""
-    return transition_a(omega, dt) @ x + transition_b(omega, dt) @ beta
+    a, b = transition_pair(omega, dt)
+    return a @ x + b @ beta
 
 
 def com_coefficients(omega: float, b: np.ndarray, c0: np.ndarray, v0: np.ndarray) -> np.ndarray:
@@ -83,15 +112,28 @@ def com_coefficients(omega: float, b: np.ndarray, c0: np.ndarray, v0: np.ndarray
         c0: CoM position at the phase start (n_axes,) [m].
         v0: CoM velocity at the phase start (n_axes,) [m/s].
     """
-    b4, b3, b2, b1, b0 = b
     w2 = omega * omega
     w4 = w2 * w2
-    q2 = b2 + 12 * b4 / w2
-    q1 = b1 + 6 * b3 / w2
-    q0 = b0 + 2 * b2 / w2 + 24 * b4 / w4
-    k1 = c0 - q0
-    k2 = v0 - q1
-    return np.stack([k1, k2, q2, q1, q0])
+    if np.ndim(b) == 2 and np.shape(c0) == np.shape(v0) == (np.shape(b)[1],):
+        # float arithmetic per axis (a phase has 2 axes; cheaper than a dozen tiny array ops)
+        out = []
+        for b4, b3, b2, b1, b0, c, v in zip(*b.tolist(), c0.tolist(), v0.tolist(), strict=True):
+            q1 = 6 * b3 / w2 + b1
+            q0 = b0 + 2 * b2 / w2 + 24 * b4 / w4
+            out.append((c - q0, v - q1, 12 * b4 / w2 + b2, q1, q0))
+        return np.array(out).T.copy()
+    out = np.empty((5, *np.shape(b[4])))
+    q21 = out[2:4]  # [q2, q1] = [b2, b1] + [12 b4, 6 b3] / w2
+    np.multiply(_Q21, b[0:2], out=q21)
+    q21 /= w2
+    q21 += b[2:4]
+    out[4] = b[4] + 2 * b[2] / w2 + 24 * b[0] / w4  # q0
+    out[0] = c0 - out[4]  # K1
+    out[1] = v0 - out[3]  # K2
+    return out
+
+
+_Q21 = np.array([[12.0], [6.0]])
 
 
 def evaluate_phase(
@@ -108,6 +150,8 @@ def evaluate_phase(
     Returns:
         `(c, c', c'', c''', p, p')`, each (M, n_axes) (or (n_axes,) for scalar tau) [m, m/s, ...].
     """
+    if np.ndim(tau) == 0 and np.ndim(b) == 2:
+        return evaluate_phase_at(omega, b.tolist(), ccoef.tolist(), float(tau))
     tau = np.asarray(tau, dtype=float)
     scalar = tau.ndim == 0
     t = np.atleast_1d(tau)[:, None]
@@ -125,3 +169,25 @@ def evaluate_phase(
     pd = 4 * b4 * t3 + 3 * b3 * t2 + 2 * b2 * t + b1
     out = (c, cd, cdd, cddd, p, pd)
     return tuple(o[0] for o in out) if scalar else out
+
+
+def evaluate_phase_at(
+    omega: float, b: list[list[float]], ccoef: list[list[float]], tau: float
+) -> tuple[np.ndarray, ...]:
+    """`evaluate_phase` at one local time `tau` [s], the coefficients given as nested lists
+    (`b.tolist()`, `ccoef.tolist()`): the same expressions in float arithmetic, several times
+    faster than the array path for the one sample per tick that a controller reads."""
+    w, t = omega, tau
+    ch, sh = float(np.cosh(w * t)), float(np.sinh(w * t))  # numpy's, as in the array path
+    t2 = t * t
+    t3 = t2 * t
+    w2, w3 = w * w, w**3
+    out: list[list[float]] = [[], [], [], [], [], []]
+    for b4, b3, b2, b1, b0, k1, k2, q2, q1, q0 in zip(*b, *ccoef, strict=True):
+        out[0].append(k1 * ch + (k2 / w) * sh + b4 * t2 * t2 + b3 * t3 + q2 * t2 + q1 * t + q0)
+        out[1].append(w * k1 * sh + k2 * ch + 4 * b4 * t3 + 3 * b3 * t2 + 2 * q2 * t + q1)
+        out[2].append(w2 * k1 * ch + w * k2 * sh + 12 * b4 * t2 + 6 * b3 * t + 2 * q2)
+        out[3].append(w3 * k1 * sh + w2 * k2 * ch + 24 * b4 * t + 6 * b3)
+        out[4].append(b4 * t2 * t2 + b3 * t3 + b2 * t2 + b1 * t + b0)
+        out[5].append(4 * b4 * t3 + 3 * b3 * t2 + 2 * b2 * t + b1)
+    return tuple(np.array(out))

@@ -56,7 +56,9 @@ def _turn(sign: float, g: GaitConfig, angle_deg: float = 90.0, per_stride_deg: f
     return [(0.0, 0.0, wz)] * (2 * strides), ("left" if sign > 0 else "right"), g
 
 
-def _square(g: GaitConfig, side_steps: int = 6, step_length: float = 0.2, per_stride_deg: float = 15.0):
+def _square(
+    g: GaitConfig, side_steps: int = 6, step_length: float = 0.2, per_stride_deg: float = 15.0
+):
     fwd = (step_length / g.step_duration, 0.0, 0.0)
     strides = round(90.0 / per_stride_deg)
     turn = (0.0, 0.0, math.radians(per_stride_deg) / (2 * g.step_duration))

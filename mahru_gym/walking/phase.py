@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import IntEnum
+from functools import cached_property
 
 import numpy as np
 
@@ -62,6 +63,12 @@ class Phase:
     def swing_side(self) -> str | None:
         return {Support.LEFT: "right", Support.RIGHT: "left"}.get(self.support)
 
+    @cached_property
+    def _coeff_lists(self) -> tuple[list[list[float]], list[list[float]]]:
+        return self.zmp_coeffs.tolist(), self.com_coeffs.tolist()
+
     def evaluate(self, tau: np.ndarray | float) -> tuple[np.ndarray, ...]:
         """`(c, c', c'', c''', p, p')` at local times `tau` [s]; see `lipm.evaluate_phase`."""
+        if np.ndim(tau) == 0:
+            return lipm.evaluate_phase_at(self.omega, *self._coeff_lists, float(tau))
         return lipm.evaluate_phase(self.omega, self.zmp_coeffs, self.com_coeffs, tau)

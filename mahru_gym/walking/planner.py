@@ -133,6 +133,7 @@ class VelocityFootstepPlanner:
         self._closing: list[bool] = []
         self._committed = 0
         self._stopping = False
+        self._final = False  # stop planned: no landing will ever be added
 
     # -- commands -------------------------------------------------------------------------------
     def _clip(self, command: tuple[float, float, float]) -> tuple[float, float, float]:
@@ -163,9 +164,18 @@ class VelocityFootstepPlanner:
         return self._command
 
     def request_stop(self) -> None:
-        """End the walk as soon as possible: one closing step after the committed ones."""
-        self._stopping = True
+        """End the walk as soon as possible: one closing step after the committed ones.
+
+        The closing landings are planned at once and the list is then final: committing them
+        later (the generator does when it plans the stop) never adds landings.
+        """
+        if self._stopping:
+            return
         self._truncate()
+        self._stopping = True
+        while len(self._steps) <= self._committed or len(self._steps) < self.min_steps:
+            self._extend()
+        self._final = True
 
     def _truncate(self) -> None:
         k = self._committed
@@ -202,15 +212,16 @@ class VelocityFootstepPlanner:
 
     def _extend(self) -> Footstep | None:
         j = len(self._steps) + 1
-        done = len(self._steps) > self._committed and len(self._steps) >= self.min_steps
-        if self._stopping and done and self._closing[-1]:
+        if self._final:
             return None
         cmd = (0.0, 0.0, 0.0) if self._stopping else self._command
         side = self._side(j)
         inc = step_increment(cmd, side, self.gait.step_duration)
         centre = compose(self._centres[-1], *inc)
         stance = self._stance_of(j)
-        foot = self._keep_clear(stance, self._clip_step(stance, place_foot(centre, side, self.gait.step_width)))
+        foot = self._keep_clear(
+            stance, self._clip_step(stance, place_foot(centre, side, self.gait.step_width))
+        )
         self._steps.append(foot)
         self._centres.append(centre)
         self._closing.append(self._stopping or all(abs(v) < 1e-12 for v in cmd))
@@ -237,5 +248,7 @@ class VelocityFootstepPlanner:
         for _ in range(200):
             if foot_gap(stance, foot, self.limits) >= self.limits.min_foot_clearance:
                 return foot
-            foot = Footstep(foot.side, foot.x - s * sign * 0.002, foot.y + c * sign * 0.002, foot.yaw)
+            foot = Footstep(
+                foot.side, foot.x - s * sign * 0.002, foot.y + c * sign * 0.002, foot.yaw
+            )
         raise FootstepError("command: could not place a landing clear of the stance foot")

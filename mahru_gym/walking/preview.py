@@ -111,7 +111,9 @@ class PreviewController:
         return u
 
 
-def waypoint_reference(times: np.ndarray, boundary_times: np.ndarray, waypoints: np.ndarray) -> np.ndarray:
+def waypoint_reference(
+    times: np.ndarray, boundary_times: np.ndarray, waypoints: np.ndarray
+) -> np.ndarray:
     """The way-point ZMP reference at `times` (M,): piecewise linear through `(t_i, P_i)`,
     held constant outside. `waypoints` (N+1, 2) -> (M, 2) [m]."""
     return np.stack([np.interp(times, boundary_times, waypoints[:, a]) for a in range(2)], axis=1)

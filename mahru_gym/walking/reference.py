@@ -2,7 +2,9 @@
 
 `WalkingReference` wraps a `PatternGenerator` and extends it lazily, so it can be stepped by a
 controller at its own rate; after the last phase it holds the final rest state
-(`p = c = P_N`, zero velocity), an exact LIPM equilibrium.
+(`p = c = P_N`, zero velocity), an exact LIPM equilibrium. `sample` (one time, a controller tick)
+uses the float-arithmetic paths `Phase.evaluate(float)` and `swing.swing_at`; `sample_arrays`
+(many times) evaluates each phase once over all its times. Both give the same numbers.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import numpy as np
 
 from mahru_gym.walking.generator import PatternGenerator
 from mahru_gym.walking.phase import Phase, Support
-from mahru_gym.walking.swing import swing_trajectory
+from mahru_gym.walking.swing import swing_at, swing_trajectory
 
 
 @dataclass(frozen=True)
@@ -49,8 +51,17 @@ class ReferenceSample:
 
 
 ARRAY_FIELDS = (
-    "com", "com_vel", "com_acc", "zmp", "zmp_vel", "left_foot", "left_foot_vel", "left_foot_acc",
-    "right_foot", "right_foot_vel", "right_foot_acc",
+    "com",
+    "com_vel",
+    "com_acc",
+    "zmp",
+    "zmp_vel",
+    "left_foot",
+    "left_foot_vel",
+    "left_foot_acc",
+    "right_foot",
+    "right_foot_vel",
+    "right_foot_acc",
 )
 
 
@@ -76,11 +87,15 @@ class WalkingReference:
         """End of the last phase `t_N` [s] once known."""
         return self.generator.t_end if self.generator.finished else None
 
-    def _phase_at(self, t: float) -> Phase | None:
-        self.generator.extend_to(t)
+    def _sync_starts(self) -> list[Phase]:
         ph = self.generator.phases
         if len(self._starts) < len(ph):
             self._starts.extend(p.t_start for p in ph[len(self._starts) :])
+        return ph
+
+    def _phase_at(self, t: float) -> Phase | None:
+        self.generator.extend_to(t)
+        ph = self._sync_starts()
         if not ph or t < ph[0].t_start or t >= self.generator.t_end:
             return None
         return ph[bisect.bisect_right(self._starts, t) - 1]
@@ -92,11 +107,36 @@ class WalkingReference:
             fr, to = getattr(phase, f"{side}_from"), getattr(phase, f"{side}_to")
             if phase.swing_side == side:
                 pos, vel, acc = swing_trajectory(
-                    fr.pose4(), to.pose4(), tau / phase.duration, phase.duration,
-                    self.gait.swing_height, self.gait.swing_horizontal_delay,
+                    fr.pose4(),
+                    to.pose4(),
+                    tau / phase.duration,
+                    phase.duration,
+                    self.gait.swing_height,
+                    self.gait.swing_horizontal_delay,
                 )
             else:
                 pos, vel, acc = np.tile(fr.pose4(), (m, 1)), np.zeros((m, 4)), np.zeros((m, 4))
+            out[f"{side}_foot"], out[f"{side}_foot_vel"], out[f"{side}_foot_acc"] = pos, vel, acc
+        return out
+
+    def _feet_at(self, phase: Phase, tau: float) -> dict[str, np.ndarray]:
+        """`_feet` at one local time: each value (4,)."""
+        out = {}
+        swing = phase.swing_side
+        for side in ("left", "right"):
+            fr = phase.left_from if side == "left" else phase.right_from
+            if swing == side:
+                to = phase.left_to if side == "left" else phase.right_to
+                pos, vel, acc = swing_at(
+                    fr.pose4(),
+                    to.pose4(),
+                    tau / phase.duration,
+                    phase.duration,
+                    self.gait.swing_height,
+                    self.gait.swing_horizontal_delay,
+                )
+            else:
+                pos, vel, acc = fr.pose4(), np.zeros(4), np.zeros(4)
             out[f"{side}_foot"], out[f"{side}_foot_vel"], out[f"{side}_foot_acc"] = pos, vel, acc
         return out
 
@@ -106,8 +146,7 @@ class WalkingReference:
         phase = g.phases[0] if before else g.phases[-1]
         tau = 0.0 if before else phase.duration
         c, cd, cdd, _, p, pd = phase.evaluate(tau)
-        feet = self._feet(phase, np.array([tau]))
-        vals = {k: v[0] for k, v in feet.items()}
+        vals = self._feet_at(phase, tau)
         vals.update(com=c, com_vel=cd * 0, com_acc=cdd * 0, zmp=p, zmp_vel=pd * 0)
         idx = 0 if before else phase.index + 1
         return vals, Support.DOUBLE, idx
@@ -126,26 +165,62 @@ class WalkingReference:
         else:
             tau = t - phase.t_start
             c, cd, cdd, _, p, pd = phase.evaluate(tau)
-            feet = self._feet(phase, np.array([tau]))
-            vals = {k: v[0] for k, v in feet.items()}
+            vals = self._feet_at(phase, tau)
             vals.update(com=c, com_vel=cd, com_acc=cdd, zmp=p, zmp_vel=pd)
             support, idx, progress = phase.support, phase.index, tau / phase.duration
         z = self.gait.com_height
         vals["com"] = np.array([*vals["com"], z])
         vals["com_vel"] = np.array([*vals["com_vel"], 0.0])
         vals["com_acc"] = np.array([*vals["com_acc"], 0.0])
-        return ReferenceSample(t=t, support=Support(support), phase_index=idx,
-                               phase_progress=float(progress), **vals)
+        return ReferenceSample(
+            t=t, support=Support(support), phase_index=idx, phase_progress=float(progress), **vals
+        )
 
     def sample_arrays(self, times: np.ndarray) -> dict[str, np.ndarray]:
         """Sample many times at once: a dict of arrays (M, ...) with the `ReferenceSample` fields
-        plus `t` (M,), `support` (M,) int8, `phase_index` (M,) int32."""
+        plus `t` (M,), `support` (M,) int8, `phase_index` (M,) int32 (the values of `sample`)."""
         times = np.asarray(times, dtype=float)
-        samples = [self.sample(float(t)) for t in times]
-        out = {"t": times}
+        if times.ndim != 1 or len(times) == 0:
+            raise ValueError(f"times: expected a non-empty 1-D array, got shape {times.shape}")
+        gen = self.generator
+        gen.extend_to(float(times.max()))
+        if not gen.phases:
+            gen.emit_next()
+        self._sync_starts()
+        m = len(times)
+        out: dict[str, np.ndarray] = {"t": times}
+        width = {"com": 2, "com_vel": 2, "com_acc": 2, "zmp": 2, "zmp_vel": 2}
         for k in ARRAY_FIELDS:
-            out[k] = np.stack([getattr(s, k) for s in samples])
-        out["support"] = np.array([int(s.support) for s in samples], dtype=np.int8)
-        out["phase_index"] = np.array([s.phase_index for s in samples], dtype=np.int32)
-        out["phase_progress"] = np.array([s.phase_progress for s in samples])
+            out[k] = np.empty((m, width.get(k, 4)))
+        support = np.empty(m, dtype=np.int8)
+        index = np.empty(m, dtype=np.int32)
+        progress = np.empty(m)
+        before = times < gen.phases[0].t_start
+        after = times >= gen.t_end
+        if after.any() and not gen.finished:
+            raise RuntimeError("pattern does not cover t (generator did not extend)")
+        for mask, is_before in ((before, True), (after, False)):
+            if mask.any():
+                vals, sup, idx = self._rest(0.0, is_before)
+                for k, v in vals.items():
+                    out[k][mask] = v
+                support[mask], index[mask], progress[mask] = sup, idx, 0.0 if is_before else 1.0
+        inside = np.flatnonzero(~before & ~after)
+        which = np.searchsorted(np.asarray(self._starts), times[inside], side="right") - 1
+        for k in np.unique(which):
+            phase = gen.phases[k]
+            sel = inside[which == k]
+            tau = times[sel] - phase.t_start
+            c, cd, cdd, _, p, pd = phase.evaluate(tau)
+            vals = self._feet(phase, tau)
+            vals.update(com=c, com_vel=cd, com_acc=cdd, zmp=p, zmp_vel=pd)
+            for name, v in vals.items():
+                out[name][sel] = v
+            support[sel], index[sel] = phase.support, phase.index
+            progress[sel] = tau / phase.duration
+        z = np.full((m, 1), self.gait.com_height)
+        out["com"] = np.hstack([out["com"], z])
+        out["com_vel"] = np.hstack([out["com_vel"], 0 * z])
+        out["com_acc"] = np.hstack([out["com_acc"], 0 * z])
+        out["support"], out["phase_index"], out["phase_progress"] = support, index, progress
         return out

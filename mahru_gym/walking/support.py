@@ -38,7 +38,8 @@ def support_polygon(
         return sole_corners(left, length, width)
     if support == Support.RIGHT:
         return sole_corners(right, length, width)
-    return convex_hull(np.vstack([sole_corners(left, length, width), sole_corners(right, length, width)]))
+    both = np.vstack([sole_corners(left, length, width), sole_corners(right, length, width)])
+    return convex_hull(both)
 
 
 def signed_distance_outside(point: np.ndarray, polygon: np.ndarray) -> float:

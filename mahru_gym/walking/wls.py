@@ -13,7 +13,7 @@ KKT matrix, and `kkt_operator` caches operators by (omega, durations, weights).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
@@ -38,6 +38,7 @@ class KktOperator:
         phi: scaled constraint matrix in normalised unknowns (2M+3, 4M).
         row_scale: factor applied to each constraint row (2M+3,).
         scale: normalisation `beta = scale * a` per unknown (4M,).
+        e_total: `exp(-omega sum dT)`, derived.
     """
 
     omega: float
@@ -47,6 +48,16 @@ class KktOperator:
     phi: np.ndarray
     row_scale: np.ndarray
     scale: np.ndarray
+    e_total: float = field(init=False)
+    _dts_col: np.ndarray = field(init=False, repr=False)
+    _wts_col: np.ndarray = field(init=False, repr=False)
+    _row_scale_col: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "e_total", float(np.exp(-self.omega * self.durations.sum())))
+        object.__setattr__(self, "_dts_col", self.durations[:, None])
+        object.__setattr__(self, "_wts_col", self.weights[:, None])
+        object.__setattr__(self, "_row_scale_col", self.row_scale[:, None])
 
     @property
     def n_phases(self) -> int:
@@ -62,23 +73,22 @@ class KktOperator:
     ) -> np.ndarray:
         """Right-hand side of the scaled KKT system (6M+3, n_axes). Shapes as in `solve`."""
         m = self.n_phases
-        dts = self.durations
-        dp = np.diff(waypoints, axis=0)  # (M, A)
-        alpha = dp / dts[:, None]
-        n_ax = waypoints.shape[1]
-        top = np.repeat(alpha * self.weights[:, None], 4, axis=0)  # U^T in normalised unknowns
-        e_total = np.exp(-self.omega * dts.sum())
-        u_s, s_s = x_start[0] + x_start[1], x_start[0] - x_start[1]
-        u_f, s_f = x_target[0] + x_target[1], x_target[0] - x_target[1]
-        xi = np.empty((2 * m + 3, n_ax))
-        xi[0] = e_total * u_f - u_s
-        xi[1] = s_f - e_total * s_s
+        waypoints = np.asarray(waypoints, dtype=float)
+        dp = waypoints[1:] - waypoints[:-1]  # (M, A)
+        out = np.empty((6 * m + 3, waypoints.shape[1]))
+        # U^T in normalised unknowns: alpha_k w_k, four times per phase
+        out[: 4 * m].reshape(m, 4, -1)[:] = ((dp / self._dts_col) * self._wts_col)[:, None, :]
+        xi = out[4 * m :]
+        e = self.e_total  # dynamic rows in (u, s) form: e u_f - u_s and s_f - e s_s
+        (c_s, v_s), (c_f, v_f) = x_start.tolist(), x_target.tolist()
+        xi[0] = [e * (a + b) - (c + d) for a, b, c, d in zip(c_f, v_f, c_s, v_s, strict=True)]
+        xi[1] = [(a - b) - e * (c - d) for a, b, c, d in zip(c_f, v_f, c_s, v_s, strict=True)]
         xi[2 : 2 + m] = dp
         xi[2 + m] = v_start
         xi[3 + m : 2 + 2 * m] = 0.0
         xi[2 + 2 * m] = v_target
-        xi *= self.row_scale[:, None]
-        return np.concatenate([top, xi])
+        xi *= self._row_scale_col
+        return out
 
     def solve(
         self,
@@ -108,7 +118,9 @@ class KktOperator:
         return (a * self.scale[: 4 * k, None]).reshape(k, 4, -1)
 
 
-def build_operator(omega: float, durations: tuple[float, ...], weights: tuple[float, ...]) -> KktOperator:
+def build_operator(
+    omega: float, durations: tuple[float, ...], weights: tuple[float, ...]
+) -> KktOperator:
     """Assemble and factorise the scaled KKT system of `QP(M)` (uncached)."""
     dts = np.asarray(durations, dtype=float)
     wts = np.asarray(weights, dtype=float)
@@ -141,11 +153,15 @@ def build_operator(omega: float, durations: tuple[float, ...], weights: tuple[fl
     kkt = np.block([[w_mat, phi.T], [phi, np.zeros((2 * m + 3, 2 * m + 3))]])
     lu = scipy.linalg.lu_factor(kkt)
     inverse = scipy.linalg.lu_solve(lu, np.eye(kkt.shape[0]))
+    for arr in (dts, wts, inverse, phi, row_scale, scale):
+        arr.setflags(write=False)  # shared through the cache
     return KktOperator(omega, dts, wts, inverse, phi, row_scale, scale)
 
 
 @lru_cache(maxsize=256)
-def kkt_operator(omega: float, durations: tuple[float, ...], weights: tuple[float, ...]) -> KktOperator:
+def kkt_operator(
+    omega: float, durations: tuple[float, ...], weights: tuple[float, ...]
+) -> KktOperator:
     """Cached `build_operator`: repeated timings (the common case) cost one dictionary look-up."""
     return build_operator(omega, durations, weights)
 
@@ -164,3 +180,11 @@ def solve_block(
     """Solve `QP(M)` with a cached operator; see `KktOperator.solve` for shapes and units."""
     op = kkt_operator(float(omega), tuple(map(float, durations)), tuple(map(float, weights)))
     return op.solve(waypoints, x_start, v_start, x_target, v_target, n_out)
+
+
+def clear_caches() -> None:
+    """Empty every cache of the generator's hot path (KKT operators, `A`, `B`, `G` per duration):
+    for cold-start timings."""
+    kkt_operator.cache_clear()
+    lipm.transition_pair.cache_clear()
+    lipm.row_g_cached.cache_clear()

@@ -13,7 +13,9 @@ import numpy as np
 from mahru_gym.walking.footsteps import Footstep
 
 
-def ssp_waypoints(foot: Footstep, slope_m_s: float, ssp_duration_s: float) -> tuple[np.ndarray, np.ndarray]:
+def ssp_waypoints(
+    foot: Footstep, slope_m_s: float, ssp_duration_s: float
+) -> tuple[np.ndarray, np.ndarray]:
     """`(start, end)` ZMP way-points (2,) [m] of a single support on `foot`."""
     half = 0.5 * slope_m_s * ssp_duration_s * foot.heading
     return foot.xy - half, foot.xy + half
