@@ -36,7 +36,7 @@ def _range_text(meta: Mapping[str, Any]) -> str:
 
 
 def validate(obj: Any, prefix: str = "") -> None:
-    """Check every ranged field of a config dataclass instance; raise `ConfigError` if one is off."""
+    """Check every ranged field of a config dataclass; raise `ConfigError` if one is off."""
     for f in dataclasses.fields(obj):
         value = getattr(obj, f.name)
         key = f"{prefix}{f.name}"
@@ -45,7 +45,11 @@ def validate(obj: Any, prefix: str = "") -> None:
             continue
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(f"{key}: expected a number in {_range_text(meta)}, got {value!r}")
-        if isinstance(f.default, int) and not isinstance(f.default, bool) and not isinstance(value, int):
+        if (
+            isinstance(f.default, int)
+            and not isinstance(f.default, bool)
+            and not isinstance(value, int)
+        ):
             raise ConfigError(f"{key}: expected an integer in {_range_text(meta)}, got {value!r}")
         lo, hi = meta["range"]
         bad_lo = value <= lo if meta.get("open_lo") else value < lo

@@ -1,4 +1,4 @@
-"""Exceptions of mahru_gym. Every error the project raises on purpose derives from `MahruGymError`."""
+"""Exceptions of mahru_gym: every error it raises on purpose derives from `MahruGymError`."""
 
 from __future__ import annotations
 

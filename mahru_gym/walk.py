@@ -17,8 +17,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 from mahru_gym.config import load_yaml
 from mahru_gym.errors import MahruGymError
 from mahru_gym.sim.config import SimConfig, load_sim_config
@@ -36,15 +34,27 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="mahru-walk", description=__doc__.split("\n\n")[0])
     p.add_argument("--path", choices=sorted(PATHS), help="named walk (default: straight)")
     p.add_argument("--steps", type=int, help="steps for straight/backward/side paths")
-    p.add_argument("--velocity", nargs=3, type=float, action="append", metavar=("VX", "VY", "YAW_RATE"),
-                   help="velocity command [m/s, m/s, rad/s]; repeat with --duration for a schedule")
+    p.add_argument(
+        "--velocity",
+        nargs=3,
+        type=float,
+        action="append",
+        metavar=("VX", "VY", "YAW_RATE"),
+        help="velocity command [m/s, m/s, rad/s]; repeat with --duration for a schedule",
+    )
     p.add_argument("--duration", type=float, action="append", help="seconds for each --velocity")
     p.add_argument("--walking-config", type=Path, help="walking YAML (configs/walking.yaml)")
     p.add_argument("--sim-config", type=Path, help="simulation YAML (configs/sim.yaml)")
     p.add_argument("--json", type=Path, metavar="FILE", help="write the metrics as JSON")
     p.add_argument("--video", type=Path, metavar="FILE.mp4", help="record a headless video")
-    p.add_argument("--plot", nargs="?", const=True, default=None, metavar="PNG",
-                   help="reference vs measured ZMP/CoM plot (default out/walk_<path>.png)")
+    p.add_argument(
+        "--plot",
+        nargs="?",
+        const=True,
+        default=None,
+        metavar="PNG",
+        help="reference vs measured ZMP/CoM plot (default out/walk_<path>.png)",
+    )
     return p
 
 
@@ -54,7 +64,9 @@ def _reference(args, cfg: WalkingConfig) -> tuple[WalkingReference, list[Command
         if len(durations) != len(args.velocity) or not all(0 < d <= 300 for d in durations):
             raise MahruGymError("--duration: give one duration in (0, 300] s per --velocity")
         left, right = start_pose(cfg.gait)
-        planner = VelocityFootstepPlanner(cfg.gait, cfg.limits, left, right, tuple(args.velocity[0]))
+        planner = VelocityFootstepPlanner(
+            cfg.gait, cfg.limits, left, right, tuple(args.velocity[0])
+        )
         schedule, t = [], 0.0
         for cmd, dur in zip(args.velocity, durations, strict=True):
             schedule.append(CommandChange(t, tuple(cmd)))
@@ -64,15 +76,20 @@ def _reference(args, cfg: WalkingConfig) -> tuple[WalkingReference, list[Command
     name = args.path or "straight"
     params = {} if args.steps is None else {"steps": args.steps}
     path = named_path(name, cfg.gait, **params)
-    ref = reference_from_footsteps(path.gait, path.start_left, path.start_right, path.footsteps,
-                                   cfg.limits)
+    ref = reference_from_footsteps(
+        path.gait, path.start_left, path.start_right, path.footsteps, cfg.limits
+    )
     return ref, [], name
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        wcfg = load_walking_config(load_yaml(args.walking_config)) if args.walking_config else WalkingConfig()
+        wcfg = (
+            load_walking_config(load_yaml(args.walking_config))
+            if args.walking_config
+            else WalkingConfig()
+        )
         scfg = load_sim_config(load_yaml(args.sim_config)) if args.sim_config else SimConfig()
         ref, schedule, name = _reference(args, wcfg)
     except MahruGymError as exc:
@@ -101,10 +118,14 @@ def main(argv: list[str] | None = None) -> int:
         log = result.log
         arrays = {"t": log["t"], "zmp": log["zmp_ref"], "com": log["com_ref"]}
         measured = {"measured": {"t": log["t"], "zmp": log["zmp"], "com": log["com"]}}
-        plot_pattern(arrays, ref.generator.footholds(), png,
-                     (session.spec.foot_length_m, session.spec.foot_width_m),
-                     title=f"MAHRU-R in MuJoCo, {name}: reference vs measured (ankle F/T) ZMP and CoM",
-                     extra=measured)
+        plot_pattern(
+            arrays,
+            ref.generator.footholds(),
+            png,
+            (session.spec.foot_length_m, session.spec.foot_width_m),
+            title=f"MAHRU-R in MuJoCo, {name}: reference vs measured (ankle F/T) ZMP and CoM",
+            extra=measured,
+        )
         print(f"wrote {png}", file=sys.stderr)
     return 1 if metrics["fell"] else 0
 

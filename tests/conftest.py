@@ -28,9 +28,12 @@ def straight_generator(
     """The §9 scenario: `steps` steps of `step` m (plus the closing step), run to the end."""
     gait = gait or GaitConfig()
     left, right = start_feet(*shift, width=gait.step_width)
-    feet = footsteps_from_commands(left, right, [(step / gait.step_duration, 0, 0)] * steps, "right", gait)
-    gen = PatternGenerator(gait, FootstepList(left, right, feet, LIMITS, gait.step_width),
-                           com_xy=com_xy, zmp_xy=zmp_xy)
+    feet = footsteps_from_commands(
+        left, right, [(step / gait.step_duration, 0, 0)] * steps, "right", gait
+    )
+    gen = PatternGenerator(
+        gait, FootstepList(left, right, feet, LIMITS, gait.step_width), com_xy=com_xy, zmp_xy=zmp_xy
+    )
     gen.run_to_end()
     return gen
 

@@ -20,8 +20,14 @@ def test_walking_yaml_spells_out_the_defaults():
 @pytest.mark.parametrize(
     ("data", "message"),
     [
-        ({"gait": {"com_height": 2.0}}, "gait.com_height = 2.0 is out of range; allowed [0.3, 1.2] m"),
-        ({"gait": {"ssp_weight": 0}}, "gait.ssp_weight = 0.0 is out of range; allowed (0.0, 1000000.0]"),
+        (
+            {"gait": {"com_height": 2.0}},
+            "gait.com_height = 2.0 is out of range; allowed [0.3, 1.2] m",
+        ),
+        (
+            {"gait": {"ssp_weight": 0}},
+            "gait.ssp_weight = 0.0 is out of range; allowed (0.0, 1000000.0]",
+        ),
         ({"gait": {"ssp_duration": "fast"}}, "gait.ssp_duration: expected a number"),
         ({"limits": {"max_turn": -1}}, "limits.max_turn = -1.0 is out of range"),
         ({"gaits": {}}, "gaits: unknown key"),

@@ -18,7 +18,9 @@ from mahru_gym.control.ik import LWA
 EPS = 1e-3
 
 
-def left_load_fraction(zmp: np.ndarray, p_left: np.ndarray, p_right: np.ndarray, support: int) -> float:
+def left_load_fraction(
+    zmp: np.ndarray, p_left: np.ndarray, p_right: np.ndarray, support: int
+) -> float:
     """Fraction in [0, 1] of the vertical load on the left foot.
 
     Args:

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg import lapack
 
 from mahru_gym.robot.model import LEFT_SOLE_SITE, LEG_JOINTS, PELVIS_BODY, RIGHT_SOLE_SITE
 
@@ -32,7 +33,7 @@ class IkConfig:
     """Settings of the CLIK solver."""
 
     iterations: int = 2  # Newton steps per control tick
-    damping: float = 1e-8  # DLS damping lambda^2 (tiny: the system is square and well posed)
+    damping: float = 1e-6  # DLS damping lambda^2, used only if the square system is singular
     joint_margin_rad: float = 0.01  # stay this far inside the joint limits
 
 
@@ -85,7 +86,9 @@ class WholeBodyIK:
         config: solver settings.
     """
 
-    def __init__(self, model: pin.Model, q_init: np.ndarray, config: IkConfig | None = None) -> None:
+    def __init__(
+        self, model: pin.Model, q_init: np.ndarray, config: IkConfig | None = None
+    ) -> None:
         self.model = model
         self.data = model.createData()
         self.config = config or IkConfig()
@@ -101,11 +104,14 @@ class WholeBodyIK:
         self.q_hi = model.upperPositionLimit[self.leg_q] - self.config.joint_margin_rad
         self._jac = np.zeros((N_TASK, model.nv))
         self._err = np.zeros(N_TASK)
+        self._damp = self.config.damping * np.eye(len(self.sel))
+        self._kin_q: np.ndarray | None = None  # configuration of the cached kinematics
 
     def set_posture(self, q_upper: dict[int, float]) -> None:
         """Set non-leg joints directly: {q index: angle [rad]}."""
         for i, val in q_upper.items():
             self.q[i] = val
+        self._kin_q = None
 
     def _kinematics(self, q: np.ndarray) -> None:
         m, d = self.model, self.data
@@ -117,48 +123,59 @@ class WholeBodyIK:
         self._jac[15:18] = pin.getFrameJacobian(m, d, self.fid_pelvis, LWA)[3:6]
 
     def _errors(self, t: IkTargets) -> np.ndarray:
+        """Task errors (18,): CoM, left sole, right sole (position, log of rotation), pelvis."""
         d = self.data
         e = self._err
         e[0:3] = t.p_com - d.com[0]
-        for k, (fid, p, rot) in enumerate(((self.fid_l, t.p_lsole, t.R_lsole),
-                                            (self.fid_r, t.p_rsole, t.R_rsole))):
-            o = 3 + 6 * k
-            e[o : o + 3] = p - d.oMf[fid].translation
-            e[o + 3 : o + 6] = pin.log3(rot @ d.oMf[fid].rotation.T)
+        for o, fid, p, rot in (
+            (3, self.fid_l, t.p_lsole, t.R_lsole),
+            (9, self.fid_r, t.p_rsole, t.R_rsole),
+        ):
+            frame = d.oMf[fid]
+            e[o : o + 3] = p - frame.translation
+            e[o + 3 : o + 6] = pin.log3(rot @ frame.rotation.T)
         e[15:18] = pin.log3(t.R_pelvis @ d.oMf[self.fid_pelvis].rotation.T)
         return e
 
-    def _solve_sel(self, rhs: np.ndarray) -> np.ndarray:
+    def _solve_tasks(self, rhs: np.ndarray) -> np.ndarray:
+        """`J_s^-1 rhs` for the square selected Jacobian (LAPACK gesv; damped LS if singular)."""
         js = self._jac[:, self.sel]
-        lam = self.config.damping
-        return np.linalg.solve(js.T @ js + lam * np.eye(len(self.sel)), js.T @ rhs)
+        _, _, x, info = lapack.dgesv(js, rhs)
+        if info != 0:  # singular (e.g. stretched knee): damped least squares instead
+            x = np.linalg.solve(js.T @ js + self._damp, js.T @ rhs)
+        return x
 
     def solve(self, targets: IkTargets) -> IkResult:
-        """Newton steps towards the targets from the last solution, then v and a."""
+        """Newton steps towards the targets from the last solution, then v and a.
+
+        The kinematics of the last solution are kept from the previous call, so each Newton
+        step costs one kinematics evaluation (plus one for v, a and the residual).
+        """
         m = self.model
         q = self.q
         dq = np.zeros(m.nv)
-        for _ in range(self.config.iterations):
-            self._kinematics(q)
-            dq[self.sel] = self._solve_sel(self._errors(targets))
+        for it in range(self.config.iterations):
+            if it > 0 or self._kin_q is None or not np.array_equal(self._kin_q, q):
+                self._kinematics(q)
+            dq[self.sel] = self._solve_tasks(self._errors(targets))
             q = pin.integrate(m, q, dq)
         legs = q[self.leg_q]
         limited = bool(np.any(legs < self.q_lo) or np.any(legs > self.q_hi))
         q[self.leg_q] = np.clip(legs, self.q_lo, self.q_hi)
         self._kinematics(q)
+        self._kin_q = q.copy()
         residual = float(np.linalg.norm(self._errors(targets)))
         xdot = np.concatenate([targets.v_com, targets.v_lsole, targets.v_rsole, targets.w_pelvis])
         v = np.zeros(m.nv)
-        v[self.sel] = self._solve_sel(xdot)
-        drift = self._drift(q, v)
+        v[self.sel] = self._solve_tasks(xdot)
         xddot = np.concatenate([targets.a_com, targets.a_lsole, targets.a_rsole, targets.dw_pelvis])
         a = np.zeros(m.nv)
-        a[self.sel] = self._solve_sel(xddot - drift)
+        a[self.sel] = self._solve_tasks(xddot - self._drift(q, v))
         self.q = q
         return IkResult(q=q.copy(), v=v, a=a, residual=residual, limited=limited)
 
     def _drift(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """`Jdot v` of the 18 tasks at (q, v): classical accelerations at zero joint acceleration."""
+        """`Jdot v` of the 18 tasks at (q, v): classical accelerations at zero joint acc."""
         m, d = self.model, self.data
         out = np.empty(N_TASK)
         # second-order forward kinematics (q, v, 0) runs inside centerOfMass

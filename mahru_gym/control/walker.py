@@ -45,12 +45,20 @@ def ik_targets(s: ReferenceSample, com_offset: np.ndarray | None = None) -> IkTa
 
     p_com = s.com if com_offset is None else s.com + com_offset
     return IkTargets(
-        p_com=p_com, v_com=s.com_vel, a_com=s.com_acc,
-        p_lsole=s.left_foot[:3], R_lsole=rot_z(yaw_l), v_lsole=twist(s.left_foot_vel),
+        p_com=p_com,
+        v_com=s.com_vel,
+        a_com=s.com_acc,
+        p_lsole=s.left_foot[:3],
+        R_lsole=rot_z(yaw_l),
+        v_lsole=twist(s.left_foot_vel),
         a_lsole=twist(s.left_foot_acc),
-        p_rsole=s.right_foot[:3], R_rsole=rot_z(yaw_r), v_rsole=twist(s.right_foot_vel),
+        p_rsole=s.right_foot[:3],
+        R_rsole=rot_z(yaw_r),
+        v_rsole=twist(s.right_foot_vel),
         a_rsole=twist(s.right_foot_acc),
-        R_pelvis=rot_z(yaw_p), w_pelvis=np.array([0.0, 0.0, wz]), dw_pelvis=np.array([0.0, 0.0, dwz]),
+        R_pelvis=rot_z(yaw_p),
+        w_pelvis=np.array([0.0, 0.0, wz]),
+        dw_pelvis=np.array([0.0, 0.0, dwz]),
     )
 
 

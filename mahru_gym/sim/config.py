@@ -12,8 +12,12 @@ from mahru_gym.config import from_mapping, spec
 class SimConfig:
     """Rates, controller switches and the episode-end rules of a walking session."""
 
-    control_hz: float = spec(200.0, 50.0, 1000.0, "Hz", "reference sampling + IK + servo update rate")
-    physics_hz: float = spec(1000.0, 200.0, 5000.0, "Hz", "MuJoCo step rate (a multiple of control_hz)")
+    control_hz: float = spec(
+        200.0, 50.0, 1000.0, "Hz", "reference sampling + IK + servo update rate"
+    )
+    physics_hz: float = spec(
+        1000.0, 200.0, 5000.0, "Hz", "MuJoCo step rate (a multiple of control_hz)"
+    )
     ik_iterations: int = spec(2, 1, 10, "", "Newton steps of the IK per control tick")
     feedforward: int = spec(1, 0, 1, "", "1: add the inverse-dynamics torque feed-forward")
     fall_height_m: float = spec(0.45, 0.1, 1.0, "m", "the episode ends if the pelvis drops below")

@@ -36,8 +36,12 @@ class FootWrenchSensors:
         return cls(
             site_ids=sites,
             sole_ids=tuple(model.site(n).id for n in SOLE_SITES),
-            force_adr=tuple(int(model.sensor(f"{s}_ankle_force").adr[0]) for s in ("left", "right")),
-            torque_adr=tuple(int(model.sensor(f"{s}_ankle_torque").adr[0]) for s in ("left", "right")),
+            force_adr=tuple(
+                int(model.sensor(f"{s}_ankle_force").adr[0]) for s in ("left", "right")
+            ),
+            torque_adr=tuple(
+                int(model.sensor(f"{s}_ankle_torque").adr[0]) for s in ("left", "right")
+            ),
             foot_body_ids=bodies,
             foot_mass=tuple(float(model.body_mass[b]) for b in bodies),
         )
@@ -59,7 +63,9 @@ def ground_wrenches(model: mujoco.MjModel, data: mujoco.MjData, s: FootWrenchSen
     return out
 
 
-def ft_zmp(model: mujoco.MjModel, data: mujoco.MjData, s: FootWrenchSensors) -> tuple[np.ndarray | None, np.ndarray]:
+def ft_zmp(
+    model: mujoco.MjModel, data: mujoco.MjData, s: FootWrenchSensors
+) -> tuple[np.ndarray | None, np.ndarray]:
     """Measured ZMP (2,) [m] from both ankle F/T sensors (standard two-foot formula), or None if
     neither foot carries `FZ_MIN_N`; and the vertical loads (2,) [N]."""
     num, den = np.zeros(2), 0.0

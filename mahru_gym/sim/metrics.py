@@ -54,8 +54,9 @@ def zmp_margins(log: dict[str, np.ndarray], foot_length: float, foot_width: floa
     """Signed distance (M,) [m] of the measured ZMP outside the *planned* support polygon (the
     reference feet and support state; negative = inside). NaN where no ZMP was measured."""
     out = np.full(len(log["t"]), np.nan)
-    for k, (z, sup, lf, rf) in enumerate(zip(log["zmp"], log["support"], log["left_ref"],
-                                              log["right_ref"], strict=True)):
+    for k, (z, sup, lf, rf) in enumerate(
+        zip(log["zmp"], log["support"], log["left_ref"], log["right_ref"], strict=True)
+    ):
         if np.any(np.isnan(z)):
             continue
         left = Footstep("left", lf[0], lf[1], lf[3])
@@ -66,8 +67,12 @@ def zmp_margins(log: dict[str, np.ndarray], foot_length: float, foot_width: floa
 
 
 def walk_metrics(
-    log: dict[str, np.ndarray], final_zmp: np.ndarray, final_yaw: float, foot_size: tuple[float, float],
-    fell: bool, reason: str | None,
+    log: dict[str, np.ndarray],
+    final_zmp: np.ndarray,
+    final_yaw: float,
+    foot_size: tuple[float, float],
+    fell: bool,
+    reason: str | None,
 ) -> dict[str, float | bool | str | None]:
     """The walk's metrics (module doc of `mahru_gym.walk`)."""
     com, ref = log["com"][:, :2], log["com_ref"][:, :2]
@@ -86,7 +91,9 @@ def walk_metrics(
         "final_heading_error_rad": float(abs(wrap_angle(float(log["pelvis_yaw"][-1]) - final_yaw))),
         "com_rms_error_m": float(np.sqrt(np.mean(np.sum((com - ref) ** 2, axis=1)))),
         "com_max_error_m": float(np.max(np.linalg.norm(com - ref, axis=1))),
-        "zmp_rms_error_m": float(np.sqrt(np.mean(np.sum(zerr**2, axis=1)))) if len(zerr) else math.nan,
+        "zmp_rms_error_m": float(np.sqrt(np.mean(np.sum(zerr**2, axis=1))))
+        if len(zerr)
+        else math.nan,
         "zmp_inside_fraction": float(np.mean(margins[valid] <= 0.0)) if valid.any() else 0.0,
         "zmp_max_outside_m": float(np.max(margins[valid])) if valid.any() else math.nan,
         "peak_torque_ratio": float(np.max(log["torque_ratio"])),

@@ -68,6 +68,12 @@ def run_walk(
     final_zmp = gen.final_zmp() if gen.finished else tick.control.sample.com[:2]
     arrays = log.arrays()
     spec = session.spec
-    metrics = walk_metrics(arrays, final_zmp, final_yaw, (spec.foot_length_m, spec.foot_width_m),
-                           fell=reason.startswith(("fell", "diverged")), reason=reason)
+    metrics = walk_metrics(
+        arrays,
+        final_zmp,
+        final_yaw,
+        (spec.foot_length_m, spec.foot_width_m),
+        fell=reason.startswith(("fell", "diverged")),
+        reason=reason,
+    )
     return WalkResult(arrays, metrics, getattr(recorder, "frames", 0))

@@ -16,7 +16,13 @@ import numpy as np
 from mahru_gym.control.ik import IkConfig
 from mahru_gym.control.walker import ControlOutput, WalkingController
 from mahru_gym.robot.convert import mj_qpos_to_pin
-from mahru_gym.robot.model import HOME_KEYFRAME, PELVIS_BODY, load_mujoco, load_pinocchio, robot_spec
+from mahru_gym.robot.model import (
+    HOME_KEYFRAME,
+    PELVIS_BODY,
+    load_mujoco,
+    load_pinocchio,
+    robot_spec,
+)
 from mahru_gym.sim.config import SimConfig
 from mahru_gym.sim.measure import FootWrenchSensors, ft_zmp, pelvis_pose
 from mahru_gym.walking.reference import WalkingReference
@@ -61,7 +67,9 @@ class WalkSession:
         self.t = 0.0
         self.done_reason: str | None = None
 
-    def reset(self, reference: WalkingReference, seed: int | None = None, qpos_noise: float = 0.0) -> Tick:
+    def reset(
+        self, reference: WalkingReference, seed: int | None = None, qpos_noise: float = 0.0
+    ) -> Tick:
         """Start a walk at the `home` keyframe (joint noise of `qpos_noise` rad if asked)."""
         m, d = self.model, self.data
         mujoco.mj_resetDataKeyframe(m, d, self.key_id)
@@ -71,8 +79,12 @@ class WalkSession:
         mujoco.mj_forward(m, d)
         cfg = self.config
         self.controller = WalkingController(
-            reference, self.pin_model, self.spec, mj_qpos_to_pin(m.key_qpos[self.key_id]),
-            IkConfig(iterations=cfg.ik_iterations), feedforward=bool(cfg.feedforward),
+            reference,
+            self.pin_model,
+            self.spec,
+            mj_qpos_to_pin(m.key_qpos[self.key_id]),
+            IkConfig(iterations=cfg.ik_iterations),
+            feedforward=bool(cfg.feedforward),
         )
         self.t = reference.generator.t_start
         self.done_reason = None
@@ -82,7 +94,9 @@ class WalkSession:
     def reference(self) -> WalkingReference:
         return self.controller.reference
 
-    def step(self, com_offset: np.ndarray | None = None, ctrl_offset: np.ndarray | None = None) -> Tick:
+    def step(
+        self, com_offset: np.ndarray | None = None, ctrl_offset: np.ndarray | None = None
+    ) -> Tick:
         """Advance one control tick; optional CoM-target offset (3,) [m] and servo-target offset
         (34,) [rad] (the residual-policy hooks; zero/None is the nominal gait, bit for bit)."""
         m, d = self.model, self.data
@@ -101,14 +115,21 @@ class WalkSession:
         m, d = self.model, self.data
         zmp, fz = ft_zmp(m, d, self.sensors)
         pos, yaw, tilt = pelvis_pose(m, d)
-        return Tick(self.t, d.subtree_com[self.root_body].copy(), zmp, fz, pos, yaw, tilt, ratio, out)
+        return Tick(
+            self.t, d.subtree_com[self.root_body].copy(), zmp, fz, pos, yaw, tilt, ratio, out
+        )
 
     def _check(self, tick: Tick) -> str | None:
         d, cfg = self.data, self.config
         if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
             return "diverged: non-finite state"
-        if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
-            return "diverged: bad qacc"
+        for w in (
+            mujoco.mjtWarning.mjWARN_BADQPOS,
+            mujoco.mjtWarning.mjWARN_BADQVEL,
+            mujoco.mjtWarning.mjWARN_BADQACC,
+        ):
+            if d.warning[w].number > 0:  # MuJoCo has reset the state: the episode is over
+                return f"diverged: MuJoCo warning {w.name}"
         if tick.pelvis[2] < cfg.fall_height_m:
             return f"fell: pelvis height {tick.pelvis[2]:.2f} m < {cfg.fall_height_m} m"
         if tick.pelvis_tilt > cfg.fall_tilt_rad:

@@ -18,9 +18,17 @@ from mahru_gym.robot.model import PELVIS_BODY
 class VideoRecorder:
     """Captures frames at `fps` from a tracking camera and writes an mp4 on `close`."""
 
-    def __init__(self, path: str | Path, model: mujoco.MjModel, fps: int = 30, width: int = 640,
-                 height: int = 480, distance: float = 3.0, azimuth: float = 135.0,
-                 elevation: float = -15.0) -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        model: mujoco.MjModel,
+        fps: int = 30,
+        width: int = 640,
+        height: int = 480,
+        distance: float = 3.0,
+        azimuth: float = 135.0,
+        elevation: float = -15.0,
+    ) -> None:
         os.environ.setdefault("MUJOCO_GL", "egl")
         import imageio.v2 as imageio
 
@@ -32,12 +40,17 @@ class VideoRecorder:
         self.camera = mujoco.MjvCamera()
         self.camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
         self.camera.trackbodyid = model.body(PELVIS_BODY).id
-        self.camera.distance, self.camera.azimuth, self.camera.elevation = distance, azimuth, elevation
+        self.camera.distance, self.camera.azimuth, self.camera.elevation = (
+            distance,
+            azimuth,
+            elevation,
+        )
         self.period = 1.0 / fps
         self.next_t = -np.inf
         self.frames = 0
-        self.writer = imageio.get_writer(str(self.path), fps=fps, codec="libx264", quality=6,
-                                         macro_block_size=8)
+        self.writer = imageio.get_writer(
+            str(self.path), fps=fps, codec="libx264", quality=6, macro_block_size=8
+        )
         self.last_frame: np.ndarray | None = None
 
     def maybe_capture(self, model: mujoco.MjModel, data: mujoco.MjData, t: float) -> None:

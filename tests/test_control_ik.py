@@ -1,0 +1,133 @@
+"""Whole-body IK: Jacobians against finite differences, convergence, limits, v and a."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from mahru_gym.control.ik import LWA, IkTargets, WholeBodyIK, rot_z
+from mahru_gym.control.walker import ik_targets
+from mahru_gym.robot import load_mujoco, load_pinocchio, mj_qpos_to_pin
+from mahru_gym.walking.build import reference_for_path
+
+MODEL = load_pinocchio()
+HOME = mj_qpos_to_pin(load_mujoco().key("home").qpos)
+
+
+def perturbed(rng, scale=0.1):
+    q = pin.integrate(
+        MODEL, HOME, np.concatenate([rng.normal(size=6) * 0.05, np.zeros(MODEL.nv - 6)])
+    )
+    q[7:19] += rng.uniform(-scale, scale, 12)
+    return q
+
+
+def task_values(ik: WholeBodyIK, q):
+    d = ik.data
+    pin.framesForwardKinematics(MODEL, d, q)
+    com = pin.centerOfMass(MODEL, d, q)
+    return com, d.oMf[ik.fid_l].copy(), d.oMf[ik.fid_r].copy(), d.oMf[ik.fid_pelvis].copy()
+
+
+def test_task_jacobian_matches_finite_differences():
+    ik = WholeBodyIK(MODEL, HOME)
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        q = perturbed(rng)
+        ik._kinematics(q)
+        jac = ik._jac.copy()
+        h = 1e-6
+        for k in rng.choice(MODEL.nv, 12, replace=False):
+            dv = np.zeros(MODEL.nv)
+            dv[k] = h
+            c0, l0, r0, p0 = task_values(ik, pin.integrate(MODEL, q, -dv))
+            c1, l1, r1, p1 = task_values(ik, pin.integrate(MODEL, q, dv))
+            fd = np.concatenate(
+                [
+                    (c1 - c0) / (2 * h),
+                    (l1.translation - l0.translation) / (2 * h),
+                    pin.log3(l1.rotation @ l0.rotation.T) / (2 * h),
+                    (r1.translation - r0.translation) / (2 * h),
+                    pin.log3(r1.rotation @ r0.rotation.T) / (2 * h),
+                    pin.log3(p1.rotation @ p0.rotation.T) / (2 * h),
+                ]
+            )
+            np.testing.assert_allclose(jac[:, k], fd, atol=2e-7)
+
+
+def targets_at(ik, q, **vel):
+    c, lf, rf, p = task_values(ik, q)
+    z3, z6 = np.zeros(3), np.zeros(6)
+    return IkTargets(
+        c,
+        vel.get("v_com", z3),
+        z3,
+        lf.translation,
+        lf.rotation,
+        vel.get("v_l", z6),
+        z6,
+        rf.translation,
+        rf.rotation,
+        z6,
+        z6,
+        p.rotation,
+        z3,
+        z3,
+    )
+
+
+def test_converges_on_reachable_targets_in_a_few_steps():
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        ik = WholeBodyIK(MODEL, HOME)
+        goal = perturbed(rng, 0.15)
+        tg = targets_at(ik, goal)
+        res = [ik.solve(tg).residual for _ in range(4)]
+        assert res[-1] < 1e-10
+        assert res[1] < res[0] * 0.1  # Newton: fast convergence
+        np.testing.assert_allclose(ik.q[7:19], goal[7:19], atol=1e-7)
+
+
+def test_unreachable_target_respects_joint_limits_and_reports_the_residual():
+    ik = WholeBodyIK(MODEL, HOME)
+    tg = targets_at(ik, HOME)
+    tg.p_lsole = tg.p_lsole + np.array([0.0, 0.0, 0.6])  # knee would have to fold past its limit
+    for _ in range(20):
+        out = ik.solve(tg)
+    legs = out.q[ik.leg_q]
+    assert np.all(legs >= MODEL.lowerPositionLimit[ik.leg_q] - 1e-12)
+    assert np.all(legs <= MODEL.upperPositionLimit[ik.leg_q] + 1e-12)
+    assert out.limited
+    assert 0.05 < out.residual < 1.0 and np.isfinite(out.residual)
+
+
+def test_velocity_and_acceleration_realise_the_task_rates():
+    ref = reference_for_path("straight", steps=4)
+    ik = WholeBodyIK(MODEL, HOME)
+    h = 1e-4
+    for t in (2.5, 3.3):  # single support (swing) and double support
+        qs, res = [], None
+        for dt in (-h, 0.0, h):
+            ik2 = WholeBodyIK(MODEL, HOME)
+            for _ in range(6):
+                r = ik2.solve(ik_targets(ref.sample(t + dt)))
+            qs.append(r.q)
+            if dt == 0.0:
+                res = r
+        v_fd = pin.difference(MODEL, qs[0], qs[2]) / (2 * h)
+        a_fd = (pin.difference(MODEL, qs[1], qs[2]) - pin.difference(MODEL, qs[0], qs[1])) / h**2
+        np.testing.assert_allclose(res.v, v_fd, atol=1e-5)
+        np.testing.assert_allclose(res.a, a_fd, atol=5e-3 * max(1.0, np.abs(a_fd).max()))
+    assert ik is not None
+
+
+@pytest.mark.parametrize("yaw", [0.0, 0.4, -2.5])
+def test_ik_targets_follow_the_feet_heading(yaw):
+    ref = reference_for_path("straight", steps=4)
+    s = ref.sample(0.1)
+    s.left_foot[3] = yaw
+    s.right_foot[3] = yaw
+    tg = ik_targets(s)
+    np.testing.assert_allclose(tg.R_pelvis, rot_z(yaw), atol=1e-12)
+    assert LWA is not None
