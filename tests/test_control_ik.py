@@ -56,24 +56,10 @@ def test_task_jacobian_matches_finite_differences():
             np.testing.assert_allclose(jac[:, k], fd, atol=2e-7)
 
 
-def targets_at(ik, q, **vel):
+def targets_at(ik, q):
     c, lf, rf, p = task_values(ik, q)
-    z3, z6 = np.zeros(3), np.zeros(6)
-    return IkTargets(
-        c,
-        vel.get("v_com", z3),
-        z3,
-        lf.translation,
-        lf.rotation,
-        vel.get("v_l", z6),
-        z6,
-        rf.translation,
-        rf.rotation,
-        z6,
-        z6,
-        p.rotation,
-        z3,
-        z3,
+    return IkTargets.at_rest(
+        c, lf.translation, lf.rotation, rf.translation, rf.rotation, p.rotation
     )
 
 

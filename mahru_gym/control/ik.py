@@ -32,32 +32,33 @@ N_TASK = 18
 class IkConfig:
     """Settings of the CLIK solver."""
 
-    iterations: int = 2  # Newton steps per control tick
+    iterations: int = 1  # Newton steps per control tick (warm start: residual ~1e-5 m)
     damping: float = 1e-6  # DLS damping lambda^2, used only if the square system is singular
     joint_margin_rad: float = 0.01  # stay this far inside the joint limits
 
 
 @dataclass
 class IkTargets:
-    """Task references, world frame. Shapes: (3,) vectors, (3, 3) rotations.
-
-    Velocities are linear [m/s] and angular [rad/s]; accelerations likewise.
-    """
+    """Task references, world frame: positions (3,) [m], rotations (3, 3), and the stacked task
+    velocities `xdot` (18,) and accelerations `xddot` (18,) in task order: CoM linear (3), left
+    sole linear + angular (6), right sole linear + angular (6), pelvis angular (3)
+    [m/s, rad/s; m/s^2, rad/s^2] (sole quantities of the frame origin, world axes)."""
 
     p_com: np.ndarray
-    v_com: np.ndarray
-    a_com: np.ndarray
     p_lsole: np.ndarray
     R_lsole: np.ndarray
-    v_lsole: np.ndarray  # (6,) [linear, angular]
-    a_lsole: np.ndarray  # (6,)
     p_rsole: np.ndarray
     R_rsole: np.ndarray
-    v_rsole: np.ndarray
-    a_rsole: np.ndarray
     R_pelvis: np.ndarray
-    w_pelvis: np.ndarray  # (3,)
-    dw_pelvis: np.ndarray  # (3,)
+    xdot: np.ndarray
+    xddot: np.ndarray
+
+    @classmethod
+    def at_rest(cls, p_com, p_lsole, R_lsole, p_rsole, R_rsole, R_pelvis) -> IkTargets:
+        """Targets with zero task velocity and acceleration."""
+        return cls(
+            p_com, p_lsole, R_lsole, p_rsole, R_rsole, R_pelvis, np.zeros(N_TASK), np.zeros(N_TASK)
+        )
 
 
 @dataclass(frozen=True)
@@ -102,16 +103,18 @@ class WholeBodyIK:
         self.leg_q = np.array([model.joints[model.getJointId(j)].idx_q for j in LEG_JOINTS])
         self.q_lo = model.lowerPositionLimit[self.leg_q] + self.config.joint_margin_rad
         self.q_hi = model.upperPositionLimit[self.leg_q] - self.config.joint_margin_rad
+        if not np.array_equal(self.sel, np.arange(N_TASK)):
+            raise ValueError("expected the leg joints right after the free flyer in v (legs first)")
         self._jac = np.zeros((N_TASK, model.nv))
         self._err = np.zeros(N_TASK)
         self._damp = self.config.damping * np.eye(len(self.sel))
-        self._kin_q: np.ndarray | None = None  # configuration of the cached kinematics
+        self._kin_valid = False  # whether `data` holds the kinematics of `self.q`
 
     def set_posture(self, q_upper: dict[int, float]) -> None:
         """Set non-leg joints directly: {q index: angle [rad]}."""
         for i, val in q_upper.items():
             self.q[i] = val
-        self._kin_q = None
+        self._kin_valid = False
 
     def _kinematics(self, q: np.ndarray) -> None:
         m, d = self.model, self.data
@@ -139,7 +142,7 @@ class WholeBodyIK:
 
     def _solve_tasks(self, rhs: np.ndarray) -> np.ndarray:
         """`J_s^-1 rhs` for the square selected Jacobian (LAPACK gesv; damped LS if singular)."""
-        js = self._jac[:, self.sel]
+        js = self._jac[:, :N_TASK]  # the selected columns: free flyer + legs (checked in init)
         _, _, x, info = lapack.dgesv(js, rhs)
         if info != 0:  # singular (e.g. stretched knee): damped least squares instead
             x = np.linalg.solve(js.T @ js + self._damp, js.T @ rhs)
@@ -155,22 +158,22 @@ class WholeBodyIK:
         q = self.q
         dq = np.zeros(m.nv)
         for it in range(self.config.iterations):
-            if it > 0 or self._kin_q is None or not np.array_equal(self._kin_q, q):
+            if it > 0 or not self._kin_valid:
                 self._kinematics(q)
-            dq[self.sel] = self._solve_tasks(self._errors(targets))
+            dq[:N_TASK] = self._solve_tasks(self._errors(targets))
             q = pin.integrate(m, q, dq)
         legs = q[self.leg_q]
-        limited = bool(np.any(legs < self.q_lo) or np.any(legs > self.q_hi))
-        q[self.leg_q] = np.clip(legs, self.q_lo, self.q_hi)
-        self._kinematics(q)
-        self._kin_q = q.copy()
-        residual = float(np.linalg.norm(self._errors(targets)))
-        xdot = np.concatenate([targets.v_com, targets.v_lsole, targets.v_rsole, targets.w_pelvis])
+        clipped = np.clip(legs, self.q_lo, self.q_hi)
+        limited = not np.array_equal(clipped, legs)
+        q[self.leg_q] = clipped
+        self._kinematics(q)  # kept for the next call's first Newton step
+        self._kin_valid = True
+        err = self._errors(targets)
+        residual = float(np.sqrt(err @ err))
         v = np.zeros(m.nv)
-        v[self.sel] = self._solve_tasks(xdot)
-        xddot = np.concatenate([targets.a_com, targets.a_lsole, targets.a_rsole, targets.dw_pelvis])
+        v[:N_TASK] = self._solve_tasks(targets.xdot)
         a = np.zeros(m.nv)
-        a[self.sel] = self._solve_tasks(xddot - self._drift(q, v))
+        a[:N_TASK] = self._solve_tasks(targets.xddot - self._drift(q, v))
         self.q = q
         return IkResult(q=q.copy(), v=v, a=a, residual=residual, limited=limited)
 

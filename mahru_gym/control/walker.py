@@ -13,12 +13,10 @@ import numpy as np
 import pinocchio as pin
 
 from mahru_gym.control.feedforward import Feedforward, left_load_fraction
-from mahru_gym.control.ik import IkConfig, IkResult, IkTargets, WholeBodyIK, rot_z
+from mahru_gym.control.ik import N_TASK, IkConfig, IkResult, IkTargets, WholeBodyIK, rot_z
 from mahru_gym.robot.model import RobotSpec
 from mahru_gym.walking.footsteps import wrap_angle
 from mahru_gym.walking.reference import ReferenceSample, WalkingReference
-
-Z3 = np.zeros(3)
 
 
 @dataclass(frozen=True)
@@ -34,32 +32,25 @@ class ControlOutput:
 
 
 def ik_targets(s: ReferenceSample, com_offset: np.ndarray | None = None) -> IkTargets:
-    """Task references from a reference sample (plus an optional CoM offset (3,) [m])."""
-    yaw_l, yaw_r = s.left_foot[3], s.right_foot[3]
-    yaw_p = yaw_r + wrap_angle(yaw_l - yaw_r) / 2
-    wz = 0.5 * (s.left_foot_vel[3] + s.right_foot_vel[3])
-    dwz = 0.5 * (s.left_foot_acc[3] + s.right_foot_acc[3])
+    """Task references from a reference sample (plus an optional CoM offset (3,) [m]).
 
-    def twist(v4):
-        return np.array([v4[0], v4[1], v4[2], 0.0, 0.0, v4[3]])
-
+    The soles follow the footholds' yaw (flat ground); the pelvis is upright with the mean yaw
+    of the two feet.
+    """
+    lf, rf = s.left_foot, s.right_foot
+    lv, rv, la, ra = s.left_foot_vel, s.right_foot_vel, s.left_foot_acc, s.right_foot_acc
+    yaw_p = rf[3] + wrap_angle(lf[3] - rf[3]) / 2
+    xdot = np.zeros(N_TASK)
+    xddot = np.zeros(N_TASK)
+    xdot[0:3], xddot[0:3] = s.com_vel, s.com_acc
+    xdot[3:6], xddot[3:6] = lv[:3], la[:3]
+    xdot[8], xddot[8] = lv[3], la[3]
+    xdot[9:12], xddot[9:12] = rv[:3], ra[:3]
+    xdot[14], xddot[14] = rv[3], ra[3]
+    xdot[17] = 0.5 * (lv[3] + rv[3])
+    xddot[17] = 0.5 * (la[3] + ra[3])
     p_com = s.com if com_offset is None else s.com + com_offset
-    return IkTargets(
-        p_com=p_com,
-        v_com=s.com_vel,
-        a_com=s.com_acc,
-        p_lsole=s.left_foot[:3],
-        R_lsole=rot_z(yaw_l),
-        v_lsole=twist(s.left_foot_vel),
-        a_lsole=twist(s.left_foot_acc),
-        p_rsole=s.right_foot[:3],
-        R_rsole=rot_z(yaw_r),
-        v_rsole=twist(s.right_foot_vel),
-        a_rsole=twist(s.right_foot_acc),
-        R_pelvis=rot_z(yaw_p),
-        w_pelvis=np.array([0.0, 0.0, wz]),
-        dw_pelvis=np.array([0.0, 0.0, dwz]),
-    )
+    return IkTargets(p_com, lf[:3], rot_z(lf[3]), rf[:3], rot_z(rf[3]), rot_z(yaw_p), xdot, xddot)
 
 
 class WalkingController:

@@ -18,7 +18,7 @@ class SimConfig:
     physics_hz: float = spec(
         1000.0, 200.0, 5000.0, "Hz", "MuJoCo step rate (a multiple of control_hz)"
     )
-    ik_iterations: int = spec(2, 1, 10, "", "Newton steps of the IK per control tick")
+    ik_iterations: int = spec(1, 1, 10, "", "Newton steps of the IK per control tick")
     feedforward: int = spec(1, 0, 1, "", "1: add the inverse-dynamics torque feed-forward")
     fall_height_m: float = spec(0.45, 0.1, 1.0, "m", "the episode ends if the pelvis drops below")
     fall_tilt_rad: float = spec(0.8, 0.1, 1.5, "rad", "the episode ends if the pelvis tilts beyond")
