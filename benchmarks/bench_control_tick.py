@@ -42,7 +42,8 @@ def measure(control_hz: float, physics_hz: float, ticks: int) -> dict[str, float
         res = ctl.ik.solve(ik_targets(s))
         t2 = clock()
         alpha = left_load_fraction(s.zmp, s.left_foot, s.right_foot, int(s.support))
-        tau = ctl.ff.torques(res.q, res.v, res.a, alpha)
+        jac = ctl.ik.task_jacobian
+        tau = ctl.ff.torques(res.q, res.v, res.a, alpha, jac[3:9], jac[9:15])
         d.ctrl[:] = res.q[7:] + (ctl.kv * res.v[6:] + tau) / ctl.kp
         t3 = clock()
         for _ in range(session.config.substeps):

@@ -80,7 +80,10 @@ def from_mapping(cls: type[T], data: Mapping[str, Any] | None, prefix: str = "")
             kwargs[name] = float(value) if isinstance(f.default, float) else value
         else:
             kwargs[name] = value
-    obj = cls(**kwargs)
+    try:
+        obj = cls(**kwargs)  # configs with a __post_init__ validate themselves (no prefix)
+    except ConfigError as exc:
+        raise ConfigError(f"{prefix}{exc}") from None
     validate(obj, prefix)
     return obj
 

@@ -72,7 +72,7 @@ def _reference(args, cfg: WalkingConfig) -> tuple[WalkingReference, list[Command
             schedule.append(CommandChange(t, tuple(cmd)))
             t += dur
         schedule.append(CommandChange(t, None))
-        return WalkingReference(PatternGenerator(cfg.gait, planner)), schedule[1:], "velocity"
+        return WalkingReference(PatternGenerator(cfg.gait, planner)), schedule, "velocity"
     name = args.path or "straight"
     params = {} if args.steps is None else {"steps": args.steps}
     path = named_path(name, cfg.gait, **params)
@@ -108,6 +108,11 @@ def main(argv: list[str] | None = None) -> int:
         recorder.close()
     metrics = {"path": name, **result.metrics, "wall_time_s": wall}
     print(json.dumps(metrics, indent=2))
+    for c in metrics.get("clipped_commands", []):
+        print(
+            f"note: command {c['asked']} at t = {c['t']} s clipped to {c['used']} (step limits)",
+            file=sys.stderr,
+        )
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(metrics, indent=2))

@@ -44,3 +44,16 @@ def test_replace_validates():
     assert GaitConfig().replace(zmp_slope=0.1).zmp_slope == 0.1
     with pytest.raises(ConfigError, match="zmp_slope"):
         GaitConfig().replace(zmp_slope=3.0)
+
+
+def test_sim_yaml_spells_out_the_defaults_and_rates_must_divide():
+    from mahru_gym.sim.config import SimConfig, load_sim_config
+
+    assert load_sim_config(load_yaml(CONFIGS / "sim.yaml")) == SimConfig()
+    with pytest.raises(ConfigError, match="must be an integer >= 1"):
+        SimConfig(control_hz=300.0)
+    with pytest.raises(ConfigError, match="must be an integer >= 1"):
+        load_sim_config({"control_hz": 400.0, "physics_hz": 200.0})
+    with pytest.raises(ConfigError, match="ik_iterations: expected an integer"):
+        load_sim_config({"ik_iterations": 1.5})
+    assert SimConfig(control_hz=100.0, physics_hz=500.0).substeps == 5

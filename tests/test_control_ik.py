@@ -6,7 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from mahru_gym.control.ik import LWA, IkTargets, WholeBodyIK, rot_z
+from mahru_gym.control.ik import IkTargets, WholeBodyIK, rot_z
 from mahru_gym.control.walker import ik_targets
 from mahru_gym.robot import load_mujoco, load_pinocchio, mj_qpos_to_pin
 from mahru_gym.walking.build import reference_for_path
@@ -88,16 +88,19 @@ def test_unreachable_target_respects_joint_limits_and_reports_the_residual():
     assert 0.05 < out.residual < 1.0 and np.isfinite(out.residual)
 
 
-def test_velocity_and_acceleration_realise_the_task_rates():
-    ref = reference_for_path("straight", steps=4)
-    ik = WholeBodyIK(MODEL, HOME)
+@pytest.mark.parametrize(("path", "times"), [("straight", (2.5, 3.3)), ("turn_left", (2.4, 3.5))])
+def test_velocity_and_acceleration_realise_the_task_rates(path, times):
+    """v and a against finite differences of converged IK solutions, in single support (swing)
+    and double support, walking straight and turning (yaw rates and the classical-acceleration
+    drift of rotating frames are exercised by the turn). Times avoid phase boundaries."""
+    ref = reference_for_path(path, steps=4) if path == "straight" else reference_for_path(path)
     h = 1e-4
-    for t in (2.5, 3.3):  # single support (swing) and double support
+    for t in times:
         qs, res = [], None
         for dt in (-h, 0.0, h):
-            ik2 = WholeBodyIK(MODEL, HOME)
+            ik = WholeBodyIK(MODEL, HOME)
             for _ in range(6):
-                r = ik2.solve(ik_targets(ref.sample(t + dt)))
+                r = ik.solve(ik_targets(ref.sample(t + dt)))
             qs.append(r.q)
             if dt == 0.0:
                 res = r
@@ -105,7 +108,20 @@ def test_velocity_and_acceleration_realise_the_task_rates():
         a_fd = (pin.difference(MODEL, qs[1], qs[2]) - pin.difference(MODEL, qs[0], qs[1])) / h**2
         np.testing.assert_allclose(res.v, v_fd, atol=1e-5)
         np.testing.assert_allclose(res.a, a_fd, atol=5e-3 * max(1.0, np.abs(a_fd).max()))
-    assert ik is not None
+        if path == "turn_left":
+            assert np.abs(res.v[5]) > 0.01  # the pelvis really yaws here
+
+
+def test_non_finite_targets_keep_the_last_solution():
+    ik = WholeBodyIK(MODEL, HOME)
+    tg = targets_at(ik, HOME)
+    good = ik.solve(tg).q
+    tg.p_com = np.array([np.nan, 0.0, 0.65])
+    bad = ik.solve(tg)
+    assert bad.residual == float("inf") and np.all(np.isnan(bad.v))
+    np.testing.assert_array_equal(bad.q, good)
+    tg.p_com = targets_at(ik, HOME).p_com
+    assert ik.solve(tg).residual < 1e-9  # and it recovers
 
 
 @pytest.mark.parametrize("yaw", [0.0, 0.4, -2.5])
@@ -116,4 +132,4 @@ def test_ik_targets_follow_the_feet_heading(yaw):
     s.right_foot[3] = yaw
     tg = ik_targets(s)
     np.testing.assert_allclose(tg.R_pelvis, rot_z(yaw), atol=1e-12)
-    assert LWA is not None
+    np.testing.assert_allclose(tg.R_lsole, rot_z(yaw), atol=1e-12)

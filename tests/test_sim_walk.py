@@ -74,9 +74,9 @@ def test_zero_offsets_are_the_nominal_gait_bit_for_bit(session):
         session.reset(reference_for_path("straight", steps=3))
         for _ in range(60):
             tick = session.step() if offsets is None else session.step(*offsets)
-        ticks[offsets is None] = session.data.qpos.copy()
-        assert tick.com is not None
-    assert np.array_equal(ticks[True], ticks[False])
+        ticks[offsets is None] = (session.data.qpos.copy(), tick.control.ctrl.copy())
+    assert np.array_equal(ticks[True][0], ticks[False][0])
+    assert np.array_equal(ticks[True][1], ticks[False][1])
 
 
 def test_a_diverging_simulation_ends_the_episode_with_a_reason(session):
@@ -85,6 +85,28 @@ def test_a_diverging_simulation_ends_the_episode_with_a_reason(session):
     session.data.qvel[:] = np.nan
     session.step()
     assert session.done_reason is not None and session.done_reason.startswith("diverged")
+
+
+def test_a_non_finite_command_ends_the_episode_instead_of_reaching_mujoco(session):
+    session.reset(reference_for_path("straight", steps=3))
+    session.step()
+    session.step(com_offset=np.array([np.nan, 0.0, 0.0]))
+    assert session.done_reason is not None and "non-finite servo command" in session.done_reason
+    assert np.all(np.isfinite(session.data.ctrl))
+
+
+def test_ft_zmp_tracks_the_contact_centre_of_pressure_while_walking(session):
+    """Walking loads the feet with shear forces and roll/pitch moments: the F/T formula's
+    torque and shear terms must have the right signs to match MuJoCo's contact CoP."""
+    session.reset(reference_for_path("turn_left"))
+    errs = []
+    for _ in range(1200):
+        tick = session.step()
+        cop = contact_cop(session.model, session.data)
+        if tick.zmp is not None and cop is not None:
+            errs.append(np.linalg.norm(tick.zmp - cop))
+    assert len(errs) > 1000
+    assert np.sqrt(np.mean(np.square(errs))) < 0.002
 
 
 def test_a_fall_ends_the_episode_with_a_reason(session):

@@ -50,10 +50,10 @@ def contact_wrenches(
         return np.linalg.solve(a_l, tau_base), np.zeros(6)
     if alpha <= EPS:
         return np.zeros(6), np.linalg.solve(a_r, tau_base)
-    a = np.hstack([a_l, a_r])
-    winv = np.concatenate([np.full(6, alpha), np.full(6, 1.0 - alpha)])
-    f = winv * (a.T @ np.linalg.solve((a * winv) @ a.T, tau_base))
-    return f[:6], f[6:]
+    # least-norm solution weighted by alpha: f = W^-1 A^T (A W^-1 A^T)^-1 tau_base with
+    # A = [A_l A_r], W^-1 = diag(alpha I, (1 - alpha) I)
+    y = np.linalg.solve(alpha * (a_l @ a_l.T) + (1.0 - alpha) * (a_r @ a_r.T), tau_base)
+    return alpha * (a_l.T @ y), (1.0 - alpha) * (a_r.T @ y)
 
 
 class Feedforward:
@@ -64,13 +64,27 @@ class Feedforward:
         self.data = model.createData()
         self.fid_l, self.fid_r = fid_l, fid_r
 
-    def torques(self, q: np.ndarray, v: np.ndarray, a: np.ndarray, alpha: float) -> np.ndarray:
+    def torques(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        a: np.ndarray,
+        alpha: float,
+        jac_l: np.ndarray | None = None,
+        jac_r: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Joint torques for the reference `(q, v, a)` and left-load fraction `alpha`.
+
+        `jac_l`, `jac_r`: the sole Jacobians (6, nv, LOCAL_WORLD_ALIGNED) at `q` if the caller
+        already has them (the IK does); computed here otherwise.
+        """
         m, d = self.model, self.data
         tau = pin.rnea(m, d, q, v, a).copy()
         tau += m.damping * v  # the joints' viscous friction, as in the MJCF
-        pin.computeJointJacobians(m, d, q)
-        pin.updateFramePlacements(m, d)
-        jl = pin.getFrameJacobian(m, d, self.fid_l, LWA)
-        jr = pin.getFrameJacobian(m, d, self.fid_r, LWA)
-        f_l, f_r = contact_wrenches(tau[:6], jl, jr, alpha)
-        return (tau - jl.T @ f_l - jr.T @ f_r)[6:]
+        if jac_l is None or jac_r is None:
+            pin.computeJointJacobians(m, d, q)
+            pin.updateFramePlacements(m, d)
+            jac_l = pin.getFrameJacobian(m, d, self.fid_l, LWA)
+            jac_r = pin.getFrameJacobian(m, d, self.fid_r, LWA)
+        f_l, f_r = contact_wrenches(tau[:6], jac_l, jac_r, alpha)
+        return (tau - jac_l.T @ f_l - jac_r.T @ f_r)[6:]

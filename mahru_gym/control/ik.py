@@ -35,6 +35,7 @@ class IkConfig:
     iterations: int = 1  # Newton steps per control tick (warm start: residual ~1e-5 m)
     damping: float = 1e-6  # DLS damping lambda^2, used only if the square system is singular
     joint_margin_rad: float = 0.01  # stay this far inside the joint limits
+    singular_ratio: float = 1e-6  # smallest / largest LU pivot below which DLS takes over
 
 
 @dataclass
@@ -116,14 +117,27 @@ class WholeBodyIK:
             self.q[i] = val
         self._kin_valid = False
 
+    @property
+    def task_jacobian(self) -> np.ndarray:
+        """Task Jacobian (18, nv) at the last solution (CoM, left sole 6D, right sole 6D, pelvis
+        angular; LOCAL_WORLD_ALIGNED). A view: valid until the next `solve`."""
+        return self._jac
+
     def _kinematics(self, q: np.ndarray) -> None:
+        """Frames, CoM, the task Jacobian at `q` and its LU factorisation (reused by every solve
+        until the next call)."""
         m, d = self.model, self.data
         pin.computeJointJacobians(m, d, q)
         pin.updateFramePlacements(m, d)
-        self._jac[0:3] = pin.jacobianCenterOfMass(m, d, q, False)
+        self._jac[0:3] = pin.jacobianCenterOfMass(m, d, False)  # reuses the joint Jacobians
         self._jac[3:9] = pin.getFrameJacobian(m, d, self.fid_l, LWA)
         self._jac[9:15] = pin.getFrameJacobian(m, d, self.fid_r, LWA)
         self._jac[15:18] = pin.getFrameJacobian(m, d, self.fid_pelvis, LWA)[3:6]
+        js = self._jac[:, :N_TASK]  # the selected columns: free flyer + legs (checked in init)
+        self._lu, self._piv, info = lapack.dgetrf(js)
+        pivots = np.abs(np.diagonal(self._lu))
+        # near-singular (e.g. a stretched knee): damped least squares instead of the exact inverse
+        self._singular = info != 0 or pivots.min() < self.config.singular_ratio * pivots.max()
 
     def _errors(self, t: IkTargets) -> np.ndarray:
         """Task errors (18,): CoM, left sole, right sole (position, log of rotation), pelvis."""
@@ -141,18 +155,19 @@ class WholeBodyIK:
         return e
 
     def _solve_tasks(self, rhs: np.ndarray) -> np.ndarray:
-        """`J_s^-1 rhs` for the square selected Jacobian (LAPACK gesv; damped LS if singular)."""
-        js = self._jac[:, :N_TASK]  # the selected columns: free flyer + legs (checked in init)
-        _, _, x, info = lapack.dgesv(js, rhs)
-        if info != 0:  # singular (e.g. stretched knee): damped least squares instead
-            x = np.linalg.solve(js.T @ js + self._damp, js.T @ rhs)
-        return x
+        """`J_s^-1 rhs` (18,) with the factorisation of the last `_kinematics` (DLS if singular)."""
+        if not self._singular:
+            return lapack.dgetrs(self._lu, self._piv, rhs)[0]
+        js = self._jac[:, :N_TASK]
+        return np.linalg.solve(js.T @ js + self._damp, js.T @ rhs)
 
     def solve(self, targets: IkTargets) -> IkResult:
         """Newton steps towards the targets from the last solution, then v and a.
 
-        The kinematics of the last solution are kept from the previous call, so each Newton
-        step costs one kinematics evaluation (plus one for v, a and the residual).
+        The kinematics (and the Jacobian's LU factors) of the last solution are kept from the
+        previous call, so each tick costs one kinematics evaluation per Newton step; the final
+        one serves the residual, v, a and the next tick's first step. Non-finite targets leave
+        the solution unchanged and return NaN rates and an infinite residual.
         """
         m = self.model
         q = self.q
@@ -162,6 +177,10 @@ class WholeBodyIK:
                 self._kinematics(q)
             dq[:N_TASK] = self._solve_tasks(self._errors(targets))
             q = pin.integrate(m, q, dq)
+        if not np.all(np.isfinite(q)):  # non-finite targets: keep the last solution, say so
+            self._kin_valid = False
+            nan = np.full(m.nv, np.nan)
+            return IkResult(q=self.q.copy(), v=nan, a=nan, residual=float("inf"), limited=False)
         legs = q[self.leg_q]
         clipped = np.clip(legs, self.q_lo, self.q_hi)
         limited = not np.array_equal(clipped, legs)

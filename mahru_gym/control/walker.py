@@ -88,7 +88,8 @@ class WalkingController:
         q_ref, qd_ref = res.q[7:], res.v[6:]
         if self.ff is not None:
             alpha = left_load_fraction(s.zmp, s.left_foot, s.right_foot, int(s.support))
-            tau = self.ff.torques(res.q, res.v, res.a, alpha)
+            jac = self.ik.task_jacobian  # at res.q: the IK's last kinematics
+            tau = self.ff.torques(res.q, res.v, res.a, alpha, jac[3:9], jac[9:15])
         else:
             tau = np.zeros_like(q_ref)
         ctrl = q_ref + (self.kv * qd_ref + tau) / self.kp

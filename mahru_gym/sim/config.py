@@ -5,7 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from mahru_gym.config import from_mapping, spec
+from mahru_gym.config import from_mapping, spec, validate
+from mahru_gym.errors import ConfigError
 
 
 @dataclass(frozen=True)
@@ -24,19 +25,21 @@ class SimConfig:
     fall_tilt_rad: float = spec(0.8, 0.1, 1.5, "rad", "the episode ends if the pelvis tilts beyond")
     tail_s: float = spec(1.0, 0.0, 10.0, "s", "standing time simulated after the walk ends")
 
+    def __post_init__(self) -> None:
+        validate(self)
+        ratio = self.physics_hz / self.control_hz
+        if ratio < 1 or abs(ratio - round(ratio)) > 1e-9:
+            raise ConfigError(
+                f"physics_hz / control_hz = {ratio:g} must be an integer >= 1 "
+                f"(physics {self.physics_hz} Hz, control {self.control_hz} Hz)"
+            )
+
     @property
     def substeps(self) -> int:
+        """Physics steps per control tick."""
         return round(self.physics_hz / self.control_hz)
 
 
 def load_sim_config(data: dict[str, Any] | None) -> SimConfig:
-    cfg = from_mapping(SimConfig, data)
-    ratio = cfg.physics_hz / cfg.control_hz
-    if abs(ratio - round(ratio)) > 1e-9:
-        from mahru_gym.errors import ConfigError
-
-        raise ConfigError(
-            f"physics_hz / control_hz = {ratio:g} must be an integer (physics {cfg.physics_hz} Hz, "
-            f"control {cfg.control_hz} Hz)"
-        )
-    return cfg
+    """Validate a mapping of `SimConfig` keys (`configs/sim.yaml`)."""
+    return from_mapping(SimConfig, data)

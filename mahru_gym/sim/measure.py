@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from mahru_gym.robot.model import ANKLE_FT_SITES, PELVIS_BODY, SOLE_SITES
+from mahru_gym.robot.model import ANKLE_FT_SITES, SOLE_SITES
 
 FZ_MIN_N = 15.0  # a foot carrying less than this does not count for the ZMP
 
@@ -49,17 +49,22 @@ class FootWrenchSensors:
 
 def ground_wrenches(model: mujoco.MjModel, data: mujoco.MjData, s: FootWrenchSensors):
     """Ground reaction `(force (3,), torque (3,) about the sensor, sensor position (3,))` per
-    foot, world frame [N, N m, m]."""
-    g = model.opt.gravity
+    foot, world frame [N, N m, m]. Gravity is taken along world z (as in the scenes)."""
+    gz = model.opt.gravity[2]
     out = []
     for k in range(2):
         rot = data.site_xmat[s.site_ids[k]].reshape(3, 3)
-        f = rot @ data.sensordata[s.force_adr[k] : s.force_adr[k] + 3]
-        tau = rot @ data.sensordata[s.torque_adr[k] : s.torque_adr[k] + 3]
+        a = s.force_adr[k]
+        b = s.torque_adr[k]
+        f = rot @ data.sensordata[a : a + 3]
+        tau = rot @ data.sensordata[b : b + 3]
         pos = data.site_xpos[s.site_ids[k]]
-        weight = s.foot_mass[k] * g
+        w = s.foot_mass[k] * gz  # foot weight, along z
         r_c = data.xipos[s.foot_body_ids[k]] - pos
-        out.append((-f - weight, -tau - np.cross(r_c, weight), pos.copy()))
+        f[2] += w
+        # tau_g = -tau - r_c x (0, 0, w)
+        tau_g = np.array([-tau[0] - r_c[1] * w, -tau[1] + r_c[0] * w, -tau[2]])
+        out.append((-f, tau_g, pos.copy()))
     return out
 
 
@@ -82,23 +87,25 @@ def ft_zmp(
 
 
 def contact_cop(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray | None:
-    """Centre of pressure (2,) [m] of all contacts with the floor, from MuJoCo's contact forces
-    (ground truth for the F/T estimate on flat ground)."""
+    """Centre of pressure (2,) [m] of the robot's contacts with the floor (geoms of the world
+    body), from MuJoCo's contact forces: ground truth for the F/T estimate on flat ground."""
     num, den = np.zeros(2), 0.0
     f6 = np.zeros(6)
     for i in range(data.ncon):
         c = data.contact[i]
+        b1, b2 = model.geom_bodyid[c.geom1], model.geom_bodyid[c.geom2]
+        if (b1 == 0) == (b2 == 0):  # not a robot-floor contact (e.g. foot on foot)
+            continue
         mujoco.mj_contactForce(model, data, i, f6)
-        fz = (c.frame.reshape(3, 3).T @ f6[:3])[2]
-        fz = abs(fz)
+        f_world = c.frame.reshape(3, 3).T @ f6[:3]  # force on geom2 from geom1... in world axes
+        fz = f_world[2] if b1 == 0 else -f_world[2]  # vertical force of the floor on the robot
         num += c.pos[:2] * fz
         den += fz
     return num / den if den > 1e-6 else None
 
 
-def pelvis_pose(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.ndarray, float, float]:
-    """Pelvis position (3,) [m], yaw [rad] and tilt from vertical [rad]."""
-    b = model.body(PELVIS_BODY).id
+def pelvis_pose(data: mujoco.MjData, b: int) -> tuple[np.ndarray, float, float]:
+    """Pelvis (body id `b`) position (3,) [m], yaw [rad] and tilt from vertical [rad]."""
     rot = data.xmat[b].reshape(3, 3)
     yaw = float(np.arctan2(rot[1, 0], rot[0, 0]))
     tilt = float(np.arccos(np.clip(rot[2, 2], -1.0, 1.0)))

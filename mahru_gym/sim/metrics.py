@@ -10,12 +10,17 @@ import numpy as np
 from mahru_gym.sim.session import Tick
 from mahru_gym.walking.footsteps import Footstep, wrap_angle
 from mahru_gym.walking.phase import Support
+from mahru_gym.walking.reference import ReferenceSample
 from mahru_gym.walking.support import signed_distance_outside, support_polygon
 
 
 @dataclass
 class WalkLog:
-    """Per-tick arrays of a simulated walk (lists while recording, arrays after `finish`)."""
+    """Per-tick records of a simulated walk (lists while recording; `arrays()` at the end).
+
+    Measurements are taken at the end of each tick and compared with the reference at that
+    same time (`record(tick, reference_at_end)`).
+    """
 
     t: list = field(default_factory=list)
     com: list = field(default_factory=list)
@@ -28,11 +33,13 @@ class WalkLog:
     pelvis: list = field(default_factory=list)
     pelvis_yaw: list = field(default_factory=list)
     torque_ratio: list = field(default_factory=list)
+    torque_demand_ratio: list = field(default_factory=list)
     ik_residual: list = field(default_factory=list)
+    ik_limited: list = field(default_factory=list)
     reason: str | None = None
 
-    def record(self, tick: Tick) -> None:
-        s = tick.control.sample
+    def record(self, tick: Tick, s: ReferenceSample) -> None:
+        """Log one tick against the reference sample `s` at `tick.t` (the tick's end)."""
         self.t.append(tick.t)
         self.com.append(tick.com)
         self.com_ref.append(s.com)
@@ -44,7 +51,9 @@ class WalkLog:
         self.pelvis.append(tick.pelvis)
         self.pelvis_yaw.append(tick.pelvis_yaw)
         self.torque_ratio.append(tick.torque_ratio)
+        self.torque_demand_ratio.append(tick.torque_demand_ratio)
         self.ik_residual.append(tick.control.ik.residual)
+        self.ik_limited.append(tick.control.ik.limited)
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {k: np.asarray(v) for k, v in self.__dict__.items() if isinstance(v, list)}
@@ -75,6 +84,8 @@ def walk_metrics(
     reason: str | None,
 ) -> dict[str, float | bool | str | None]:
     """The walk's metrics (module doc of `mahru_gym.walk`)."""
+    if len(log["t"]) == 0:
+        raise ValueError("walk_metrics: the log is empty (no control tick was simulated)")
     com, ref = log["com"][:, :2], log["com_ref"][:, :2]
     margins = zmp_margins(log, *foot_size)
     valid = ~np.isnan(margins)
@@ -97,5 +108,7 @@ def walk_metrics(
         "zmp_inside_fraction": float(np.mean(margins[valid] <= 0.0)) if valid.any() else 0.0,
         "zmp_max_outside_m": float(np.max(margins[valid])) if valid.any() else math.nan,
         "peak_torque_ratio": float(np.max(log["torque_ratio"])),
+        "peak_torque_demand_ratio": float(np.max(log["torque_demand_ratio"])),
+        "ik_limited_fraction": float(np.mean(log["ik_limited"])),
         "max_ik_residual": float(np.max(log["ik_residual"])),
     }

@@ -47,6 +47,10 @@ def run_walk(
     if schedule and not isinstance(planner, VelocityFootstepPlanner):
         raise TypeError("a command schedule needs a VelocityFootstepPlanner footstep source")
     pending = sorted(schedule, key=lambda c: c.t)
+    stops = [c.t for c in pending if c.command is None]
+    if stops and any(c.command is not None and c.t > stops[0] for c in pending):
+        raise ValueError("schedule: no velocity command may follow the stop request")
+    clipped = []
     log = WalkLog()
     tick = session.reset(reference, seed=seed)
     while session.done_reason is None and session.t < max_s:
@@ -55,9 +59,13 @@ def run_walk(
             if change.command is None:
                 planner.request_stop()
             else:
-                planner.set_command(*change.command)
+                used = planner.set_command(*change.command)
+                if planner.clipped:
+                    clipped.append(
+                        {"t": change.t, "asked": list(change.command), "used": list(used)}
+                    )
         tick = session.step()
-        log.record(tick)
+        log.record(tick, reference.sample(session.t))
         if recorder is not None:
             recorder.maybe_capture(session.model, session.data, session.t)
     reason = session.done_reason or f"time limit {max_s} s"
@@ -76,4 +84,7 @@ def run_walk(
         fell=reason.startswith(("fell", "diverged")),
         reason=reason,
     )
+    if isinstance(planner, VelocityFootstepPlanner):
+        metrics["clipped_commands"] = clipped
+        metrics["clipped_steps"] = planner.clipped_steps
     return WalkResult(arrays, metrics, getattr(recorder, "frames", 0))

@@ -39,7 +39,8 @@ class Tick:
     pelvis: np.ndarray  # pelvis position (3,) [m]
     pelvis_yaw: float  # [rad]
     pelvis_tilt: float  # [rad]
-    torque_ratio: float  # max |actuator force| / limit during the tick
+    torque_ratio: float  # max |actuator force| / limit during the tick (<= 1: MuJoCo clips)
+    torque_demand_ratio: float  # max |servo torque before clipping| / limit during the tick
     control: ControlOutput  # reference sample, IK, servo command used in the tick
 
 
@@ -62,6 +63,8 @@ class WalkSession:
         self.key_id = self.model.key(HOME_KEYFRAME).id
         self.root_body = self.model.body(PELVIS_BODY).id
         self.torque_limit = self.model.actuator_forcerange[:, 1].copy()
+        self.kp = self.model.actuator_gainprm[:, 0].copy()
+        self.kv = -self.model.actuator_biasprm[:, 2].copy()
         self.dt = 1.0 / self.config.control_hz
         self.controller: WalkingController | None = None
         self.t = 0.0
@@ -88,7 +91,7 @@ class WalkSession:
         )
         self.t = reference.generator.t_start
         self.done_reason = None
-        return self._measure(self.controller.compute(self.t), 0.0)
+        return self._measure(self.controller.compute(self.t), 0.0, 0.0)
 
     @property
     def reference(self) -> WalkingReference:
@@ -101,23 +104,29 @@ class WalkSession:
         (34,) [rad] (the residual-policy hooks; zero/None is the nominal gait, bit for bit)."""
         m, d = self.model, self.data
         out = self.controller.compute(self.t, com_offset)
-        d.ctrl[:] = out.ctrl if ctrl_offset is None else out.ctrl + ctrl_offset
-        ratio = 0.0
+        ctrl = out.ctrl if ctrl_offset is None else out.ctrl + ctrl_offset
+        if not np.all(np.isfinite(ctrl)):  # never hand NaN to MuJoCo: end the episode instead
+            self.done_reason = "diverged: non-finite servo command (IK or offsets)"
+            return self._measure(out, 0.0, 0.0)
+        d.ctrl[:] = ctrl
+        ratio = demand = 0.0
         for _ in range(self.config.substeps):
             mujoco.mj_step(m, d)
             ratio = max(ratio, float(np.max(np.abs(d.actuator_force) / self.torque_limit)))
+            # what the servos asked for before MuJoCo clipped it to the torque limits
+            asked = self.kp * (d.ctrl - d.actuator_length) - self.kv * d.actuator_velocity
+            demand = max(demand, float(np.max(np.abs(asked) / self.torque_limit)))
         self.t += self.dt
-        tick = self._measure(out, ratio)
+        tick = self._measure(out, ratio, demand)
         self.done_reason = self._check(tick)
         return tick
 
-    def _measure(self, out: ControlOutput, ratio: float) -> Tick:
+    def _measure(self, out: ControlOutput, ratio: float, demand: float) -> Tick:
         m, d = self.model, self.data
         zmp, fz = ft_zmp(m, d, self.sensors)
-        pos, yaw, tilt = pelvis_pose(m, d)
-        return Tick(
-            self.t, d.subtree_com[self.root_body].copy(), zmp, fz, pos, yaw, tilt, ratio, out
-        )
+        pos, yaw, tilt = pelvis_pose(d, self.root_body)
+        com = d.subtree_com[self.root_body].copy()
+        return Tick(self.t, com, zmp, fz, pos, yaw, tilt, ratio, demand, out)
 
     def _check(self, tick: Tick) -> str | None:
         d, cfg = self.data, self.config
@@ -127,6 +136,7 @@ class WalkSession:
             mujoco.mjtWarning.mjWARN_BADQPOS,
             mujoco.mjtWarning.mjWARN_BADQVEL,
             mujoco.mjtWarning.mjWARN_BADQACC,
+            mujoco.mjtWarning.mjWARN_BADCTRL,
         ):
             if d.warning[w].number > 0:  # MuJoCo has reset the state: the episode is over
                 return f"diverged: MuJoCo warning {w.name}"

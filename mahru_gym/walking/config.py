@@ -10,7 +10,7 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
-from mahru_gym.config import from_mapping, spec
+from mahru_gym.config import from_mapping, spec, validate
 
 
 @dataclass(frozen=True)
@@ -34,6 +34,9 @@ class GaitConfig:
         0.1, 0.0, 0.3, "", "fraction of the SSP at each end with vertical-only swing motion"
     )
     gravity: float = spec(9.81, 9.0, 10.5, "m/s^2", "gravity")
+
+    def __post_init__(self) -> None:
+        validate(self)
 
     @property
     def step_duration(self) -> float:
@@ -65,6 +68,9 @@ class FootstepLimits:
     min_foot_clearance: float = spec(
         0.01, 0.0, 0.1, "m", "smallest gap between the two sole rectangles"
     )
+
+    def __post_init__(self) -> None:
+        validate(self)
 
 
 @dataclass(frozen=True)

@@ -4,8 +4,9 @@ A footstep is the pose of a sole centre on the ground: `(x, y, yaw)` in the worl
 ground height `z` under it. Steps are checked in the frame of the stance foot (x forward, y left).
 
 A *footstep source* feeds the pattern generator one landing at a time (`get(j)`, j = 1, 2, ...)
-and is told which landings are fixed for good (`commit(j)`): the swing target of the phase being
-executed. Two sources live here: `FootstepList` (an explicit, validated list) and
+and is told which landings are fixed for good (`commit(j)`): the swing target of the next single
+support, committed when the phase before it is planned (so during a double support the landing
+after it is fixed too). Two sources live here: `FootstepList` (an explicit, validated list) and
 `VelocityFootstepPlanner` (velocity commands that may change at any time, and a stop request).
 """
 

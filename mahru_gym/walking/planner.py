@@ -105,7 +105,8 @@ class VelocityFootstepPlanner:
 
     Velocities are in the centre frame (x forward, y left) [m/s, m/s, rad/s]. A new command or a
     stop request replaces every landing that is not committed yet; committed landings (the swing
-    target of the phase being executed, and all before it) never change.
+    target of the next single support, fixed when the phase before it is planned, and all
+    before it) never change.
     """
 
     def __init__(
@@ -235,8 +236,8 @@ class VelocityFootstepPlanner:
         cdx = min(max(dx, -lim.max_step_backward), lim.max_step_forward)
         lat = min(max(sign * dy, lim.min_step_width), self.gait.step_width + lim.max_side_step)
         cyaw = min(max(dyaw, -lim.max_turn), lim.max_turn)
-        if (cdx, sign * lat, cyaw) == (dx, dy, dyaw):
-            return foot
+        if max(abs(cdx - dx), abs(sign * lat - dy), abs(cyaw - dyaw)) < 1e-9:
+            return foot  # within the limits (up to rounding)
         self.clipped_steps += 1
         x, y, yaw = compose((stance.x, stance.y, stance.yaw), cdx, sign * lat, cyaw)
         return Footstep(foot.side, x, y, yaw)
