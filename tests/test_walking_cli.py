@@ -101,3 +101,17 @@ def test_module_entry_point_runs(tmp_path):
         check=False,
     )
     assert bad.returncode == 2 and "--dt" in bad.stderr
+
+
+def test_footstep_file_round_trip():
+    from mahru_gym.walking.footstep_file import footsteps_to_json, parse_footstep_file
+    from mahru_gym.walking.paths import named_path
+
+    path = named_path("zigzag")
+    doc = json.loads(
+        json.dumps(footsteps_to_json(path.gait, path.start_left, path.start_right, path.footsteps))
+    )
+    back = parse_footstep_file(doc)
+    assert back.gait == path.gait
+    assert back.footsteps == path.footsteps
+    assert (back.start_left, back.start_right) == (path.start_left, path.start_right)

@@ -126,7 +126,6 @@ class PatternGenerator:
         self.t_start = float(t_start)
         self.phases: list[Phase] = []
         self.n_phases: int | None = None  # N, once the horizon has seen where the walk ends
-        self.last_solution: dict[str, np.ndarray] = {}
 
     # -- footholds and way-points ---------------------------------------------------------------
     def placement(self, m: int) -> Footstep | None:
@@ -261,9 +260,7 @@ class PatternGenerator:
         v_s = self._v
         if not steady:
             wts = tuple(self.weight(i) for i in range(first, first + n))
-            sol = wls.solve_block(self.omega, dts, wts, wps, self._x, v_s, x_f, v_f)
-            self.last_solution = {"waypoints": wps, "beta": sol, "durations": np.array([dts, dts])}
-            return sol, wps
+            return wls.solve_block(self.omega, dts, wts, wps, self._x, v_s, x_f, v_f), wps
         wts, kinds = self._wts_from[first % 2], self._kinds_from[first % 2]
         if _has_equal_run(xy):
             fix, w_s = self.gait.equal_waypoint_fix_duration, self.gait.ssp_weight
@@ -290,11 +287,6 @@ class PatternGenerator:
                 ],
                 axis=2,
             )
-        self.last_solution = {
-            "waypoints": wps,
-            "beta": sol,
-            "durations": np.array([plans[0][0], plans[1][0]]),
-        }
         return sol, wps
 
     def emit_next(self) -> list[Phase]:
