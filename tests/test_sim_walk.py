@@ -117,3 +117,12 @@ def test_a_fall_ends_the_episode_with_a_reason(session):
         if session.done_reason:
             break
     assert session.done_reason is not None and session.done_reason.startswith("fell")
+
+
+def test_torque_demand_is_reported_beyond_the_clipped_actuator_force(session):
+    session.reset(reference_for_path("straight", steps=3))
+    offset = np.zeros(34)
+    offset[3] = 1.0  # left knee target 1 rad off: kp * 1 rad = 1500 N m > 200 N m limit
+    tick = session.step(ctrl_offset=offset)
+    assert tick.torque_ratio == pytest.approx(1.0)
+    assert tick.torque_demand_ratio > 5.0

@@ -63,6 +63,7 @@ class WalkSession:
         self.key_id = self.model.key(HOME_KEYFRAME).id
         self.root_body = self.model.body(PELVIS_BODY).id
         self.torque_limit = self.model.actuator_forcerange[:, 1].copy()
+        self.inv_torque_limit = 1.0 / self.torque_limit
         self.kp = self.model.actuator_gainprm[:, 0].copy()
         self.kv = -self.model.actuator_biasprm[:, 2].copy()
         self.dt = 1.0 / self.config.control_hz
@@ -112,10 +113,12 @@ class WalkSession:
         ratio = demand = 0.0
         for _ in range(self.config.substeps):
             mujoco.mj_step(m, d)
-            ratio = max(ratio, float(np.max(np.abs(d.actuator_force) / self.torque_limit)))
-            # what the servos asked for before MuJoCo clipped it to the torque limits
-            asked = self.kp * (d.ctrl - d.actuator_length) - self.kv * d.actuator_velocity
-            demand = max(demand, float(np.max(np.abs(asked) / self.torque_limit)))
+            r = float(np.max(np.abs(d.actuator_force) * self.inv_torque_limit))
+            ratio = max(ratio, r)
+            if r >= 0.999:  # saturated: what the servos asked for before MuJoCo clipped it
+                asked = self.kp * (d.ctrl - d.actuator_length) - self.kv * d.actuator_velocity
+                r = float(np.max(np.abs(asked) * self.inv_torque_limit))
+            demand = max(demand, r)
         self.t += self.dt
         tick = self._measure(out, ratio, demand)
         self.done_reason = self._check(tick)
