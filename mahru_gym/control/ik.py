@@ -98,24 +98,17 @@ class WholeBodyIK:
         self.fid_l = model.getFrameId(LEFT_SOLE_SITE)
         self.fid_r = model.getFrameId(RIGHT_SOLE_SITE)
         self.fid_pelvis = model.getFrameId(PELVIS_BODY, pin.BODY)
-        # selected tangent-space indices: free flyer 0..5, then the 12 leg joints
+        # unknowns: the free flyer (v 0..5) and the 12 leg joints, which must follow it in v
         leg_v = [model.joints[model.getJointId(j)].idx_v for j in LEG_JOINTS]
-        self.sel = np.array(list(range(6)) + leg_v)
+        if leg_v != list(range(6, N_TASK)):
+            raise ValueError("expected the leg joints right after the free flyer in v (legs first)")
         self.leg_q = np.array([model.joints[model.getJointId(j)].idx_q for j in LEG_JOINTS])
         self.q_lo = model.lowerPositionLimit[self.leg_q] + self.config.joint_margin_rad
         self.q_hi = model.upperPositionLimit[self.leg_q] - self.config.joint_margin_rad
-        if not np.array_equal(self.sel, np.arange(N_TASK)):
-            raise ValueError("expected the leg joints right after the free flyer in v (legs first)")
         self._jac = np.zeros((N_TASK, model.nv))
         self._err = np.zeros(N_TASK)
-        self._damp = self.config.damping * np.eye(len(self.sel))
+        self._damp = self.config.damping * np.eye(N_TASK)
         self._kin_valid = False  # whether `data` holds the kinematics of `self.q`
-
-    def set_posture(self, q_upper: dict[int, float]) -> None:
-        """Set non-leg joints directly: {q index: angle [rad]}."""
-        for i, val in q_upper.items():
-            self.q[i] = val
-        self._kin_valid = False
 
     @property
     def task_jacobian(self) -> np.ndarray:
@@ -133,7 +126,7 @@ class WholeBodyIK:
         self._jac[3:9] = pin.getFrameJacobian(m, d, self.fid_l, LWA)
         self._jac[9:15] = pin.getFrameJacobian(m, d, self.fid_r, LWA)
         self._jac[15:18] = pin.getFrameJacobian(m, d, self.fid_pelvis, LWA)[3:6]
-        js = self._jac[:, :N_TASK]  # the selected columns: free flyer + legs (checked in init)
+        js = self._jac[:, :N_TASK]  # the unknowns' columns: free flyer + legs (checked in init)
         self._lu, self._piv, info = lapack.dgetrf(js)
         pivots = np.abs(np.diagonal(self._lu))
         # near-singular (e.g. a stretched knee): damped least squares instead of the exact inverse

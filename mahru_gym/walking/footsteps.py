@@ -103,7 +103,7 @@ def polygon_gap(pa: np.ndarray, pb: np.ndarray) -> float:
     if not, the smallest vertex-to-edge distance. Vectorised over all edges and vertex-edge pairs
     (walk validation calls it once per footstep, the velocity planner up to 200 times a landing).
     """
-    k, m = len(pa), len(pb)
+    k = len(pa)
     verts = np.concatenate([pa, pb])  # (K+L, 2)
     edges = np.concatenate([pa[1:], pa[:1], pb[1:], pb[:1]]) - verts  # edge i starts at verts[i]
     normals = edges[:, ::-1] * _ROT  # [-e_y, e_x], not normalised
@@ -112,9 +112,6 @@ def polygon_gap(pa: np.ndarray, pb: np.ndarray) -> float:
     overlap = np.minimum(a.max(axis=0) - b.min(axis=0), b.max(axis=0) - a.min(axis=0))
     if overlap.min() > 0:  # no separating axis
         return -float((overlap / np.sqrt((edges * edges).sum(axis=1))).min())
-    if k == m:  # both directions in one pass: vertices of a vs edges of b, and of b vs a
-        v, e = verts.reshape(2, k, 2), edges.reshape(2, k, 2)
-        return _vertex_edge_distance(v, v[::-1], e[::-1])
     return min(_vertex_edge_distance(pa, pb, edges[k:]), _vertex_edge_distance(pb, pa, edges[:k]))
 
 

@@ -18,7 +18,6 @@ calls). KKT factorisations, `A(dT)`, `B(dT)` and `G(dT)` are cached per duration
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -29,7 +28,7 @@ from mahru_gym.walking.config import GaitConfig
 from mahru_gym.walking.footsteps import Footstep, FootstepSource
 from mahru_gym.walking.periodic import periodic_seed
 from mahru_gym.walking.phase import Phase, Support
-from mahru_gym.walking.zmp import rest_waypoint
+from mahru_gym.walking.zmp import rest_waypoint, ssp_waypoints
 
 EQUAL_TOL_M = 1e-9  # way-points closer than this count as equal (§6.1)
 
@@ -114,7 +113,6 @@ class PatternGenerator:
             if arr.shape != (2,) or not np.all(np.isfinite(arr)):
                 raise PlanningError(f"{name}: expected 2 finite numbers, got {arr}")
         self._x = np.stack([self.omega * (c0 - self._p0), v0])  # X_0 (2, 2)
-        self._half_travel = 0.5 * gait.zmp_slope * gait.ssp_duration  # SSP heel-to-toe half [m]
         # P_0..P_n of the emitted boundaries; they depend on committed landings only
         self._wps: list[tuple[float, float]] = [(float(self._p0[0]), float(self._p0[1]))]
         w_d, w_s = gait.dsp_weight, gait.ssp_weight  # by parity of the first horizon phase
@@ -154,11 +152,10 @@ class PatternGenerator:
             return self._wps[i]
         j = (i + 1) // 2
         if self._is_last(i):
-            a, b = self.placement(j - 2), self.placement(j - 1)
-            return 0.5 * (a.x + b.x), 0.5 * (a.y + b.y)  # `zmp.rest_waypoint`
-        foot = self.placement(j - 1)  # `zmp.ssp_waypoints`: heel (i odd) or toe (i even)
-        hx, hy = self._half_travel * math.cos(foot.yaw), self._half_travel * math.sin(foot.yaw)
-        return (foot.x - hx, foot.y - hy) if i % 2 == 1 else (foot.x + hx, foot.y + hy)
+            return rest_waypoint(self.placement(j - 2), self.placement(j - 1))
+        g = self.gait
+        heel, toe = ssp_waypoints(self.placement(j - 1), g.zmp_slope, g.ssp_duration)
+        return heel if i % 2 == 1 else toe
 
     def _waypoints(self, first: int, last: int) -> list[tuple[float, float]]:
         """`P_first..P_last` as (x, y) pairs [m]."""

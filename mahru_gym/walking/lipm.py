@@ -114,26 +114,12 @@ def com_coefficients(omega: float, b: np.ndarray, c0: np.ndarray, v0: np.ndarray
     """
     w2 = omega * omega
     w4 = w2 * w2
-    if np.ndim(b) == 2 and np.shape(c0) == np.shape(v0) == (np.shape(b)[1],):
-        # float arithmetic per axis (a phase has 2 axes; cheaper than a dozen tiny array ops)
-        out = []
-        for b4, b3, b2, b1, b0, c, v in zip(*b.tolist(), c0.tolist(), v0.tolist(), strict=True):
-            q1 = 6 * b3 / w2 + b1
-            q0 = b0 + 2 * b2 / w2 + 24 * b4 / w4
-            out.append((c - q0, v - q1, 12 * b4 / w2 + b2, q1, q0))
-        return np.array(out).T.copy()
-    out = np.empty((5, *np.shape(b[4])))
-    q21 = out[2:4]  # [q2, q1] = [b2, b1] + [12 b4, 6 b3] / w2
-    np.multiply(_Q21, b[0:2], out=q21)
-    q21 /= w2
-    q21 += b[2:4]
-    out[4] = b[4] + 2 * b[2] / w2 + 24 * b[0] / w4  # q0
-    out[0] = c0 - out[4]  # K1
-    out[1] = v0 - out[3]  # K2
-    return out
-
-
-_Q21 = np.array([[12.0], [6.0]])
+    out = []  # float arithmetic per axis: cheaper than a dozen tiny array operations
+    for b4, b3, b2, b1, b0, c, v in zip(*b.tolist(), c0.tolist(), v0.tolist(), strict=True):
+        q1 = 6 * b3 / w2 + b1
+        q0 = b0 + 2 * b2 / w2 + 24 * b4 / w4
+        out.append((c - q0, v - q1, 12 * b4 / w2 + b2, q1, q0))
+    return np.array(out).T.copy()
 
 
 def evaluate_phase(
@@ -150,8 +136,6 @@ def evaluate_phase(
     Returns:
         `(c, c', c'', c''', p, p')`, each (M, n_axes) (or (n_axes,) for scalar tau) [m, m/s, ...].
     """
-    if np.ndim(tau) == 0 and np.ndim(b) == 2:
-        return evaluate_phase_at(omega, b.tolist(), ccoef.tolist(), float(tau))
     tau = np.asarray(tau, dtype=float)
     scalar = tau.ndim == 0
     t = np.atleast_1d(tau)[:, None]

@@ -100,34 +100,17 @@ class WalkingReference:
             return None
         return ph[bisect.bisect_right(self._starts, t) - 1]
 
-    def _feet(self, phase: Phase, tau: np.ndarray) -> dict[str, np.ndarray]:
+    def _feet(self, phase: Phase, tau: np.ndarray | float) -> dict[str, np.ndarray]:
+        """Both soles' `[x, y, z, yaw]` with velocity and acceleration at local time(s) `tau`:
+        (4,) each for a float (the float path `swing_at`), (M, 4) for an array."""
+        scalar = np.ndim(tau) == 0
+        swing_fn = swing_at if scalar else swing_trajectory
         out = {}
-        m = len(tau)
-        for side in ("left", "right"):
-            fr, to = getattr(phase, f"{side}_from"), getattr(phase, f"{side}_to")
-            if phase.swing_side == side:
-                pos, vel, acc = swing_trajectory(
-                    fr.pose4(),
-                    to.pose4(),
-                    tau / phase.duration,
-                    phase.duration,
-                    self.gait.swing_height,
-                    self.gait.swing_horizontal_delay,
-                )
-            else:
-                pos, vel, acc = np.tile(fr.pose4(), (m, 1)), np.zeros((m, 4)), np.zeros((m, 4))
-            out[f"{side}_foot"], out[f"{side}_foot_vel"], out[f"{side}_foot_acc"] = pos, vel, acc
-        return out
-
-    def _feet_at(self, phase: Phase, tau: float) -> dict[str, np.ndarray]:
-        """`_feet` at one local time: each value (4,)."""
-        out = {}
-        swing = phase.swing_side
         for side in ("left", "right"):
             fr = phase.left_from if side == "left" else phase.right_from
-            if swing == side:
+            if phase.swing_side == side:
                 to = phase.left_to if side == "left" else phase.right_to
-                pos, vel, acc = swing_at(
+                pos, vel, acc = swing_fn(
                     fr.pose4(),
                     to.pose4(),
                     tau / phase.duration,
@@ -136,7 +119,8 @@ class WalkingReference:
                     self.gait.swing_horizontal_delay,
                 )
             else:
-                pos, vel, acc = fr.pose4(), np.zeros(4), np.zeros(4)
+                pos = fr.pose4() if scalar else np.tile(fr.pose4(), (len(tau), 1))
+                vel, acc = np.zeros_like(pos), np.zeros_like(pos)
             out[f"{side}_foot"], out[f"{side}_foot_vel"], out[f"{side}_foot_acc"] = pos, vel, acc
         return out
 
@@ -146,7 +130,7 @@ class WalkingReference:
         phase = g.phases[0] if before else g.phases[-1]
         tau = 0.0 if before else phase.duration
         c, cd, cdd, _, p, pd = phase.evaluate(tau)
-        vals = self._feet_at(phase, tau)
+        vals = self._feet(phase, tau)
         vals.update(com=c, com_vel=cd * 0, com_acc=cdd * 0, zmp=p, zmp_vel=pd * 0)
         idx = 0 if before else phase.index + 1
         return vals, Support.DOUBLE, idx
@@ -165,7 +149,7 @@ class WalkingReference:
         else:
             tau = t - phase.t_start
             c, cd, cdd, _, p, pd = phase.evaluate(tau)
-            vals = self._feet_at(phase, tau)
+            vals = self._feet(phase, tau)
             vals.update(com=c, com_vel=cd, com_acc=cdd, zmp=p, zmp_vel=pd)
             support, idx, progress = phase.support, phase.index, tau / phase.duration
         z = self.gait.com_height

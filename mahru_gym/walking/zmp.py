@@ -8,19 +8,21 @@ of the next; the first starts at the measured ZMP and the last ends at the midpo
 
 from __future__ import annotations
 
-import numpy as np
+import math
 
 from mahru_gym.walking.footsteps import Footstep
 
-
-def ssp_waypoints(
-    foot: Footstep, slope_m_s: float, ssp_duration_s: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """`(start, end)` ZMP way-points (2,) [m] of a single support on `foot`."""
-    half = 0.5 * slope_m_s * ssp_duration_s * foot.heading
-    return foot.xy - half, foot.xy + half
+XY = tuple[float, float]
 
 
-def rest_waypoint(a: Footstep, b: Footstep) -> np.ndarray:
-    """Final rest ZMP (2,) [m]: midpoint of the two sole centres."""
-    return 0.5 * (a.xy + b.xy)
+def ssp_waypoints(foot: Footstep, slope_m_s: float, ssp_duration_s: float) -> tuple[XY, XY]:
+    """`(start, end)` ZMP way-points `(x, y)` [m] of a single support on `foot` (floats: the
+    generator calls this for every horizon way-point)."""
+    half = 0.5 * slope_m_s * ssp_duration_s
+    hx, hy = half * math.cos(foot.yaw), half * math.sin(foot.yaw)
+    return (foot.x - hx, foot.y - hy), (foot.x + hx, foot.y + hy)
+
+
+def rest_waypoint(a: Footstep, b: Footstep) -> XY:
+    """Final rest ZMP `(x, y)` [m]: midpoint of the two sole centres."""
+    return 0.5 * (a.x + b.x), 0.5 * (a.y + b.y)
