@@ -53,6 +53,7 @@ def run_walk(
     clipped = []
     log = WalkLog()
     tick = session.reset(reference, seed=seed)
+    last = None  # a tick waits for the reference at its end time, which the next tick samples
     while session.done_reason is None and session.t < max_s:
         while pending and session.t >= pending[0].t:
             change = pending.pop(0)
@@ -65,9 +66,13 @@ def run_walk(
                         {"t": change.t, "asked": list(change.command), "used": list(used)}
                     )
         tick = session.step()
-        log.record(tick, reference.sample(session.t))
+        if last is not None:  # the controller sampled the reference at `last.t` for this tick
+            log.record(last, tick.control.sample)
+        last = tick
         if recorder is not None:
             recorder.maybe_capture(session.model, session.data, session.t)
+    if last is not None:
+        log.record(last, reference.sample(last.t))
     reason = session.done_reason or f"time limit {max_s} s"
     gen = reference.generator
     feet = gen.footholds()
