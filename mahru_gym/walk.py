@@ -22,10 +22,10 @@ from mahru_gym.errors import MahruGymError
 from mahru_gym.sim.config import SimConfig, load_sim_config
 from mahru_gym.sim.runner import CommandChange, run_walk
 from mahru_gym.sim.session import WalkSession
-from mahru_gym.walking.build import reference_from_footsteps
+from mahru_gym.walking.build import reference_for_path
 from mahru_gym.walking.config import WalkingConfig, load_walking_config
 from mahru_gym.walking.generator import PatternGenerator
-from mahru_gym.walking.paths import PATHS, named_path, start_pose
+from mahru_gym.walking.paths import PATHS, start_pose
 from mahru_gym.walking.planner import VelocityFootstepPlanner
 from mahru_gym.walking.reference import WalkingReference
 
@@ -75,10 +75,7 @@ def _reference(args, cfg: WalkingConfig) -> tuple[WalkingReference, list[Command
         return WalkingReference(PatternGenerator(cfg.gait, planner)), schedule, "velocity"
     name = args.path or "straight"
     params = {} if args.steps is None else {"steps": args.steps}
-    path = named_path(name, cfg.gait, **params)
-    ref = reference_from_footsteps(
-        path.gait, path.start_left, path.start_right, path.footsteps, cfg.limits
-    )
+    ref = reference_for_path(name, cfg.gait, cfg.limits, **params)
     return ref, [], name
 
 

@@ -62,10 +62,7 @@ class WalkSession:
         self.sensors = FootWrenchSensors.from_model(self.model)
         self.key_id = self.model.key(HOME_KEYFRAME).id
         self.root_body = self.model.body(PELVIS_BODY).id
-        self.torque_limit = self.model.actuator_forcerange[:, 1].copy()
-        self.inv_torque_limit = 1.0 / self.torque_limit
-        self.kp = self.model.actuator_gainprm[:, 0].copy()
-        self.kv = -self.model.actuator_biasprm[:, 2].copy()
+        self.inv_torque_limit = 1.0 / self.spec.torque_limit  # actuators in joint (ctrl) order
         self.dt = 1.0 / self.config.control_hz
         self.controller: WalkingController | None = None
         self.t = 0.0
@@ -103,7 +100,7 @@ class WalkSession:
     ) -> Tick:
         """Advance one control tick; optional CoM-target offset (3,) [m] and servo-target offset
         (34,) [rad] (the residual-policy hooks; zero/None is the nominal gait, bit for bit)."""
-        m, d = self.model, self.data
+        m, d, spec = self.model, self.data, self.spec
         out = self.controller.compute(self.t, com_offset)
         ctrl = out.ctrl if ctrl_offset is None else out.ctrl + ctrl_offset
         if not np.all(np.isfinite(ctrl)):  # never hand NaN to MuJoCo: end the episode instead
@@ -116,7 +113,7 @@ class WalkSession:
             r = float(np.max(np.abs(d.actuator_force) * self.inv_torque_limit))
             ratio = max(ratio, r)
             if r >= 0.999:  # saturated: what the servos asked for before MuJoCo clipped it
-                asked = self.kp * (d.ctrl - d.actuator_length) - self.kv * d.actuator_velocity
+                asked = spec.kp * (d.ctrl - d.actuator_length) - spec.kv * d.actuator_velocity
                 r = float(np.max(np.abs(asked) * self.inv_torque_limit))
             demand = max(demand, r)
         self.t += self.dt

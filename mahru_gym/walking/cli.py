@@ -18,11 +18,11 @@ import numpy as np
 
 from mahru_gym.config import load_yaml
 from mahru_gym.errors import MahruGymError
-from mahru_gym.walking.build import reference_from_footsteps
+from mahru_gym.walking.build import reference_for_path, reference_from_footsteps
 from mahru_gym.walking.config import WalkingConfig, load_walking_config
 from mahru_gym.walking.footstep_file import load_footstep_file
 from mahru_gym.walking.generator import PatternGenerator
-from mahru_gym.walking.paths import PATHS, named_path, start_pose
+from mahru_gym.walking.paths import PATHS, start_pose
 from mahru_gym.walking.planner import VelocityFootstepPlanner
 from mahru_gym.walking.preview import preview_gains, run_preview, waypoint_reference
 from mahru_gym.walking.reference import WalkingReference
@@ -85,10 +85,7 @@ def _plan(args, cfg: WalkingConfig) -> tuple[WalkingReference, str]:
         return ref, f"footsteps from {args.json}"
     name = args.path or "straight"
     params = {} if args.steps is None else {"steps": args.steps}
-    path = named_path(name, cfg.gait, **params)
-    ref = reference_from_footsteps(
-        path.gait, path.start_left, path.start_right, path.footsteps, cfg.limits
-    )
+    ref = reference_for_path(name, cfg.gait, cfg.limits, **params)
     return ref, f"path {name}"
 
 
