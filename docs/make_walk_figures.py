@@ -14,7 +14,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
-from mahru_gym.plots import _plt, plot_pattern  # noqa: E402
+from mahru_gym.plots import plot_pattern, pyplot  # noqa: E402
 from mahru_gym.robot.model import PELVIS_BODY  # noqa: E402
 from mahru_gym.sim.runner import run_walk  # noqa: E402
 from mahru_gym.sim.session import WalkSession  # noqa: E402
@@ -65,7 +65,7 @@ def main() -> None:
                 extra={"measured": {"t": log["t"], "zmp": log["zmp"], "com": log["com"]}},
             )
         grab.renderer.close()
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, len(montage), figsize=(2.6 * len(montage), 3.2))
     for ax, (name, t, frame) in zip(axes, montage, strict=True):
         ax.imshow(frame)

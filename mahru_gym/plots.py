@@ -11,18 +11,14 @@ import numpy as np
 from mahru_gym.walking.footsteps import Footstep, sole_corners
 
 
-def _plt():
+def pyplot():
+    """`matplotlib.pyplot` with the non-interactive Agg backend (for scripts writing PNGs)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     return plt
-
-
-def pyplot():
-    """`matplotlib.pyplot` with the non-interactive Agg backend (for scripts writing PNGs)."""
-    return _plt()
 
 
 def draw_footprints(
@@ -72,7 +68,7 @@ def plot_pattern(
         sole_colors: colours of the left and right soles.
         panel_titles: titles of the X, Y and footprint panels.
     """
-    plt = _plt()
+    plt = pyplot()
     fig = plt.figure(figsize=(12, 7.5))
     if layout == "top":
         gs = fig.add_gridspec(2, 2, height_ratios=[1, 1])
