@@ -21,3 +21,8 @@ class PlanningError(MahruGymError, ValueError):
 
 class ModelError(MahruGymError):
     """The robot model is inconsistent (missing joint, frame, sensor, ...)."""
+
+
+class SessionError(MahruGymError, RuntimeError):
+    """A walking session or env was used wrongly (stepped after its episode ended, before
+    `reset`, or with arguments of the wrong shape)."""
