@@ -37,7 +37,7 @@ def measure(control_hz: float, physics_hz: float, ticks: int) -> dict[str, float
     t = session.t
     for _ in range(ticks):
         t0 = clock()
-        s = ctl.reference.sample(t)
+        s = ref.sample(t)
         t1 = clock()
         res = ctl.ik.solve(ik_targets(s))
         t2 = clock()

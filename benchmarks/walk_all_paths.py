@@ -17,12 +17,7 @@ from pathlib import Path
 
 from mahru_gym.sim.runner import CommandChange, run_walk
 from mahru_gym.sim.session import WalkSession
-from mahru_gym.walking import GaitConfig, VelocityFootstepPlanner
-from mahru_gym.walking.build import reference_for_path
-from mahru_gym.walking.config import FootstepLimits
-from mahru_gym.walking.generator import PatternGenerator
-from mahru_gym.walking.paths import start_pose
-from mahru_gym.walking.reference import WalkingReference
+from mahru_gym.walking.build import reference_for_path, reference_for_velocity
 
 CASES = {
     "straight (20 x 0.2 m)": ("straight", {"steps": 20}),
@@ -37,10 +32,7 @@ CASES = {
 
 
 def velocity_case():
-    gait = GaitConfig()
-    left, right = start_pose(gait)
-    planner = VelocityFootstepPlanner(gait, FootstepLimits(), left, right, (0.15, 0.0, 0.0))
-    ref = WalkingReference(PatternGenerator(gait, planner))
+    ref = reference_for_velocity((0.15, 0.0, 0.0))
     sched = [
         CommandChange(4.0, (0.05, 0.05, 0.2)),
         CommandChange(9.0, (0.2, 0.0, -0.1)),

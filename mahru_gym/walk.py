@@ -22,11 +22,9 @@ from mahru_gym.errors import MahruGymError
 from mahru_gym.sim.config import SimConfig, load_sim_config
 from mahru_gym.sim.runner import CommandChange, run_walk
 from mahru_gym.sim.session import WalkSession
-from mahru_gym.walking.build import reference_for_path
+from mahru_gym.walking.build import reference_for_path, reference_for_velocity
 from mahru_gym.walking.config import WalkingConfig, load_walking_config
-from mahru_gym.walking.generator import PatternGenerator
-from mahru_gym.walking.paths import PATHS, start_pose
-from mahru_gym.walking.planner import VelocityFootstepPlanner
+from mahru_gym.walking.paths import PATHS
 from mahru_gym.walking.reference import WalkingReference
 
 
@@ -63,16 +61,13 @@ def _reference(args, cfg: WalkingConfig) -> tuple[WalkingReference, list[Command
         durations = args.duration or []
         if len(durations) != len(args.velocity) or not all(0 < d <= 300 for d in durations):
             raise MahruGymError("--duration: give one duration in (0, 300] s per --velocity")
-        left, right = start_pose(cfg.gait)
-        planner = VelocityFootstepPlanner(
-            cfg.gait, cfg.limits, left, right, tuple(args.velocity[0])
-        )
+        ref = reference_for_velocity(tuple(args.velocity[0]), cfg.gait, cfg.limits)
         schedule, t = [], 0.0
         for cmd, dur in zip(args.velocity, durations, strict=True):
             schedule.append(CommandChange(t, tuple(cmd)))
             t += dur
         schedule.append(CommandChange(t, None))
-        return WalkingReference(PatternGenerator(cfg.gait, planner)), schedule, "velocity"
+        return ref, schedule, "velocity"
     name = args.path or "straight"
     params = {} if args.steps is None else {"steps": args.steps}
     ref = reference_for_path(name, cfg.gait, cfg.limits, **params)

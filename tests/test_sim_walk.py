@@ -10,13 +10,10 @@ import pytest
 
 from mahru_gym.sim.measure import contact_cop, ft_zmp
 from mahru_gym.sim.runner import CommandChange, run_walk
-from mahru_gym.sim.session import WalkSession
-from mahru_gym.walking import GaitConfig, VelocityFootstepPlanner
-from mahru_gym.walking.build import reference_for_path
-from mahru_gym.walking.config import FootstepLimits
-from mahru_gym.walking.generator import PatternGenerator
-from mahru_gym.walking.paths import start_pose
-from mahru_gym.walking.reference import WalkingReference
+from mahru_gym.sim.session import EndReason, WalkSession
+from mahru_gym.errors import ConfigError, SessionError
+from mahru_gym.walking import GaitConfig
+from mahru_gym.walking.build import reference_for_path, reference_for_velocity
 
 
 @pytest.fixture(scope="module")
@@ -36,7 +33,7 @@ def assert_walked_well(metrics):
 
 def test_ft_zmp_equals_the_contact_centre_of_pressure_when_standing(session):
     m, d = session.model, session.data
-    mujoco.mj_resetDataKeyframe(m, d, session.key_id)
+    session.reset(reference_for_path("straight", steps=3))
     for _ in range(1500):
         mujoco.mj_step(m, d)
     zmp, fz = ft_zmp(m, d, session.sensors)
@@ -58,10 +55,7 @@ def test_turn_in_place(session):
 
 
 def test_velocity_command_changed_mid_walk(session):
-    gait = GaitConfig()
-    left, right = start_pose(gait)
-    planner = VelocityFootstepPlanner(gait, FootstepLimits(), left, right, (0.15, 0.0, 0.0))
-    ref = WalkingReference(PatternGenerator(gait, planner))
+    ref = reference_for_velocity((0.15, 0.0, 0.0))
     schedule = [CommandChange(3.0, (0.05, 0.04, 0.2)), CommandChange(6.0, None)]
     result = run_walk(session, ref, schedule)
     assert_walked_well(result.metrics)
@@ -84,14 +78,15 @@ def test_a_diverging_simulation_ends_the_episode_with_a_reason(session):
     session.step()
     session.data.qvel[:] = np.nan
     session.step()
-    assert session.done_reason is not None and session.done_reason.startswith("diverged")
+    assert session.end is not None and session.end.reason is EndReason.DIVERGED
 
 
 def test_a_non_finite_command_ends_the_episode_instead_of_reaching_mujoco(session):
     session.reset(reference_for_path("straight", steps=3))
     session.step()
     session.step(com_offset=np.array([np.nan, 0.0, 0.0]))
-    assert session.done_reason is not None and "non-finite servo command" in session.done_reason
+    assert session.end.reason is EndReason.DIVERGED
+    assert "non-finite servo command" in session.end.detail
     assert np.all(np.isfinite(session.data.ctrl))
 
 
@@ -114,9 +109,9 @@ def test_a_fall_ends_the_episode_with_a_reason(session):
     session.data.qvel[0] = 3.0  # a hard shove forward
     for _ in range(400):
         session.step()
-        if session.done_reason:
+        if session.end is not None:
             break
-    assert session.done_reason is not None and session.done_reason.startswith("fell")
+    assert session.end is not None and session.end.reason is EndReason.FELL
 
 
 def test_torque_demand_is_reported_beyond_the_clipped_actuator_force(session):
@@ -126,3 +121,80 @@ def test_torque_demand_is_reported_beyond_the_clipped_actuator_force(session):
     tick = session.step(ctrl_offset=offset)
     assert tick.torque_ratio == pytest.approx(1.0)
     assert tick.torque_demand_ratio > 5.0
+
+
+def test_stepping_an_ended_episode_raises_instead_of_resuming(session):
+    session.reset(reference_for_path("straight", steps=3))
+    session.step(com_offset=np.array([np.nan, 0.0, 0.0]))
+    assert session.end.reason is EndReason.DIVERGED
+    with pytest.raises(SessionError, match="episode has ended"):
+        session.step()
+    assert session.end.reason is EndReason.DIVERGED  # not silently resumed
+
+
+def test_wrong_offsets_and_stepping_before_reset_get_clear_errors(session):
+    with pytest.raises(SessionError, match="reset"):
+        WalkSession().step()
+    session.reset(reference_for_path("straight", steps=3))
+    with pytest.raises(SessionError, match=r"ctrl_offset: expected shape \(34,\)"):
+        session.step(ctrl_offset=np.zeros(3))
+    with pytest.raises(SessionError, match="com_offset: expected 3 numbers"):
+        session.step(com_offset="abc")
+    with pytest.raises(SessionError, match="qpos_noise"):
+        session.reset(reference_for_path("straight", steps=3), qpos_noise=float("nan"))
+
+
+def test_the_tick_pairs_the_measurement_with_the_reference_at_the_same_instant(session):
+    ref = reference_for_path("straight", steps=3)
+    session.reset(ref)
+    for _ in range(50):
+        tick = session.step()
+    assert tick.reference.t == pytest.approx(tick.t)
+    assert tick.sim_time == pytest.approx(50 * session.dt)
+    np.testing.assert_array_equal(tick.reference.com, ref.sample(tick.t).com)
+
+
+def test_the_start_pose_is_solved_for_the_gait_com_height(session):
+    """The start pose comes from the gait, not from a keyframe solved at one CoM height."""
+    for z in (0.62, 0.68):
+        ref = reference_for_path("straight", steps=3, gait=GaitConfig(com_height=z))
+        tick = session.reset(ref)
+        assert tick.com[2] == pytest.approx(z, abs=1e-6)
+        assert tick.com[:2] == pytest.approx(ref.sample(0.0).com[:2], abs=1e-6)
+
+
+def test_an_unreachable_com_height_is_refused_before_walking(session):
+    with pytest.raises(ConfigError, match="com_height"):
+        session.reset(reference_for_path("straight", steps=3, gait=GaitConfig(com_height=0.8)))
+
+
+def test_a_com_offset_moves_the_measured_com_the_same_way(session):
+    """Mutation caught: flipping the sign of the CoM offset in `ik_targets`."""
+    ends = {}
+    for sign in (0.0, 1.0):
+        session.reset(reference_for_path("straight", steps=3))
+        for _ in range(200):
+            tick = session.step(com_offset=np.array([0.0, sign * 0.02, 0.0]))
+        ends[sign] = tick.com[1] - tick.reference.com[1]
+    assert ends[1.0] - ends[0.0] == pytest.approx(0.02, abs=0.006)
+
+
+def test_a_scheduled_push_delivers_its_impulse_exactly():
+    """Free-floating, without gravity (no contact, no weight), the robot's linear momentum changes
+    by exactly F * duration: the push is applied on every physics step inside its window and on
+    no other (one extra or missing 1 ms step would be a 1 % error)."""
+    session = WalkSession()
+    session.reset(reference_for_path("straight", steps=3))
+    m, d = session.model, session.data
+    m.opt.gravity[:] = 0.0
+    d.qpos[2] += 1.0
+    mujoco.mj_forward(m, d)
+    mass = session.spec.total_mass_kg
+    start_s = session.sim_time + 0.0123  # inside a tick, not on a tick boundary
+    session.push(m.body("torso").id, (60.0, -30.0, 10.0), start_s, 0.1)
+    before = session.step().com_vel * mass
+    for _ in range(40):
+        tick = session.step()
+    # 1e-3 N s: implicit joint damping perturbs it ~1e-4; one 1 ms step too many is 0.06 N s
+    np.testing.assert_allclose(tick.com_vel * mass - before, [6.0, -3.0, 1.0], atol=1e-3)
+    assert not np.any(d.xfrc_applied)

@@ -16,7 +16,7 @@ from mahru_gym.control.feedforward import Feedforward, left_load_fraction
 from mahru_gym.control.ik import N_TASK, IkConfig, IkResult, IkTargets, WholeBodyIK, rot_z
 from mahru_gym.robot.model import RobotSpec
 from mahru_gym.walking.footsteps import wrap_angle
-from mahru_gym.walking.reference import ReferenceSample, WalkingReference
+from mahru_gym.walking.reference import ReferenceSample
 
 
 @dataclass(frozen=True)
@@ -31,8 +31,15 @@ class ControlOutput:
     sample: ReferenceSample
 
 
-def ik_targets(s: ReferenceSample, com_offset: np.ndarray | None = None) -> IkTargets:
-    """Task references from a reference sample (plus an optional CoM offset (3,) [m]).
+def ik_targets(
+    s: ReferenceSample,
+    com_offset: np.ndarray | None = None,
+    com_offset_vel: np.ndarray | None = None,
+    com_offset_acc: np.ndarray | None = None,
+) -> IkTargets:
+    """Task references from a reference sample, plus an optional CoM offset (3,) [m] with its
+    velocity (3,) [m/s] and acceleration (3,) [m/s^2] (world frame), so that the IK's joint
+    rates and the feed-forward see the motion the offset causes.
 
     The soles follow the footholds' yaw (flat ground); the pelvis is upright with the mean yaw
     of the two feet.
@@ -49,17 +56,21 @@ def ik_targets(s: ReferenceSample, com_offset: np.ndarray | None = None) -> IkTa
     xdot[14], xddot[14] = rv[3], ra[3]
     xdot[17] = 0.5 * (lv[3] + rv[3])
     xddot[17] = 0.5 * (la[3] + ra[3])
+    if com_offset_vel is not None:
+        xdot[0:3] += com_offset_vel
+    if com_offset_acc is not None:
+        xddot[0:3] += com_offset_acc
     p_com = s.com if com_offset is None else s.com + com_offset
     return IkTargets(p_com, lf[:3], rot_z(lf[3]), rf[:3], rot_z(rf[3]), rot_z(yaw_p), xdot, xddot)
 
 
 class WalkingController:
-    """Tracks a `WalkingReference` with the robot's position servos.
+    """Tracks reference samples (`WalkingReference.sample`) with the robot's position servos.
 
     Args:
-        reference: the walking reference (pattern + footholds).
         model: Pinocchio model of MAHRU-R.
-        spec: robot numbers (servo gains) from the MuJoCo model.
+        spec: the *nominal* robot's numbers (servo gains): the controller never reads the
+            simulated (possibly randomized) model.
         q_home: Pinocchio configuration to start the IK from (bent knees).
         ik_config: IK settings.
         feedforward: add the inverse-dynamics torque feed-forward (FIELD_NOTES: essential).
@@ -67,24 +78,28 @@ class WalkingController:
 
     def __init__(
         self,
-        reference: WalkingReference,
         model: pin.Model,
         spec: RobotSpec,
         q_home: np.ndarray,
         ik_config: IkConfig | None = None,
         feedforward: bool = True,
     ) -> None:
-        self.reference = reference
         self.model = model
         self.spec = spec
         self.ik = WholeBodyIK(model, q_home, ik_config)
         self.ff = Feedforward(model, self.ik.fid_l, self.ik.fid_r) if feedforward else None
         self.kp, self.kv = spec.kp, spec.kv
 
-    def compute(self, t: float, com_offset: np.ndarray | None = None) -> ControlOutput:
-        """Servo command at time `t` [s]."""
-        s = self.reference.sample(t)
-        res = self.ik.solve(ik_targets(s, com_offset))
+    def compute(
+        self,
+        s: ReferenceSample,
+        com_offset: np.ndarray | None = None,
+        com_offset_vel: np.ndarray | None = None,
+        com_offset_acc: np.ndarray | None = None,
+    ) -> ControlOutput:
+        """Servo command for the reference sample `s` (the caller samples the reference once per
+        tick) and an optional CoM offset with its rates (see `ik_targets`)."""
+        res = self.ik.solve(ik_targets(s, com_offset, com_offset_vel, com_offset_acc))
         q_ref, qd_ref = res.q[7:], res.v[6:]
         if self.ff is not None:
             alpha = left_load_fraction(s.zmp, s.left_foot, s.right_foot, int(s.support))

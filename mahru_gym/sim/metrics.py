@@ -10,7 +10,6 @@ import numpy as np
 from mahru_gym.sim.session import Tick
 from mahru_gym.walking.footsteps import Footstep, wrap_angle
 from mahru_gym.walking.phase import Support
-from mahru_gym.walking.reference import ReferenceSample
 from mahru_gym.walking.support import signed_distance_outside, support_polygon
 
 
@@ -19,7 +18,7 @@ class WalkLog:
     """Per-tick records of a simulated walk (lists while recording; `arrays()` at the end).
 
     Measurements are taken at the end of each tick and compared with the reference at that
-    same time (`record(tick, reference_at_end)`).
+    same time (`Tick.reference`).
     """
 
     t: list = field(default_factory=list)
@@ -38,8 +37,9 @@ class WalkLog:
     ik_limited: list = field(default_factory=list)
     reason: str | None = None
 
-    def record(self, tick: Tick, s: ReferenceSample) -> None:
-        """Log one tick against the reference sample `s` at `tick.t` (the tick's end)."""
+    def record(self, tick: Tick) -> None:
+        """Log one tick against the reference sampled at the same instant (`tick.reference`)."""
+        s = tick.reference
         self.t.append(tick.t)
         self.com.append(tick.com)
         self.com_ref.append(s.com)

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mahru_gym.sim.metrics import WalkLog, walk_metrics
-from mahru_gym.sim.session import WalkSession
+from mahru_gym.sim.session import Ending, EndReason, WalkSession
 from mahru_gym.walking.footsteps import wrap_angle
 from mahru_gym.walking.planner import VelocityFootstepPlanner
 from mahru_gym.walking.reference import WalkingReference
@@ -53,9 +53,10 @@ def run_walk(
     clipped = []
     log = WalkLog()
     tick = session.reset(reference, seed=seed)
-    last = None  # a tick waits for the reference at its end time, which the next tick samples
-    while session.done_reason is None and session.t < max_s:
-        while pending and session.t >= pending[0].t:
+    while session.end is None and session.t < max_s:
+        # a change at time T reaches the reference before it is sampled at the first tick end
+        # >= T (the session samples the reference once per tick, at the tick's end)
+        while pending and session.t + session.dt >= pending[0].t - 1e-9:
             change = pending.pop(0)
             if change.command is None:
                 planner.request_stop()
@@ -66,14 +67,10 @@ def run_walk(
                         {"t": change.t, "asked": list(change.command), "used": list(used)}
                     )
         tick = session.step()
-        if last is not None:  # the controller sampled the reference at `last.t` for this tick
-            log.record(last, tick.control.sample)
-        last = tick
+        log.record(tick)
         if recorder is not None:
             recorder.maybe_capture(session.model, session.data, session.t)
-    if last is not None:
-        log.record(last, reference.sample(last.t))
-    reason = session.done_reason or f"time limit {max_s} s"
+    ending = session.end or Ending(EndReason.TIME_LIMIT, f"{max_s} s")
     gen = reference.generator
     feet = gen.footholds()
     last_two = feet[-2:]
@@ -86,8 +83,8 @@ def run_walk(
         final_zmp,
         final_yaw,
         (spec.foot_length_m, spec.foot_width_m),
-        fell=reason.startswith(("fell", "diverged")),
-        reason=reason,
+        fell=ending.reason.is_failure,
+        reason=str(ending),
     )
     if isinstance(planner, VelocityFootstepPlanner):
         metrics["clipped_commands"] = clipped

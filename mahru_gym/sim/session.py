@@ -1,21 +1,38 @@
 """The walking loop as a step-able, seeded object: reference -> controller -> MuJoCo.
 
-`WalkSession` owns one MuJoCo model/data pair and the Pinocchio model; `reset(reference, seed)`
-starts a walk from the `home` keyframe; `step()` advances one control tick (IK, feed-forward,
-`substeps` physics steps) and measures. An episode ends with a reason: the walk is over, the robot
-fell, or the simulation diverged (never an exception out of `step`). The Gymnasium env wraps it.
+`WalkSession` owns the *simulated* MuJoCo model/data pair (which an env may randomize) and the
+*nominal* robot the controller plans on (Pinocchio model and `RobotSpec` read from a separately
+loaded copy of the same MJCF, never modified): nothing in the controller reads the simulated
+model. `reset(reference, seed)` starts a walk standing still in the pose solved (by the IK, from
+the reference's first sample) for the gait, so the CoM height, step width and start feet come
+from one place; `step()` advances one control tick (reference sample, IK, feed-forward,
+`substeps` physics steps) and measures. The measurement at the end of a tick is paired with the
+reference sampled at that same instant (`Tick.reference`), which is also the sample the next
+tick's controller uses: the reference is sampled once per tick.
+
+An episode ends with an `Ending` (a reason from `EndReason` and a detail string): the walk is
+over, the robot fell, or the simulation diverged. A diverging simulation never raises out of
+`step`; a caller's mistake (stepping an ended episode, stepping before `reset`, offsets of the
+wrong shape) raises `SessionError`.
+
+Disturbance hooks: `push(...)` schedules an external force on a body for an exact time window
+(applied through `xfrc_applied` on every physics step inside it), `latency_s` delays the servo
+commands (actuation latency, rounded to physics steps).
 """
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
+from enum import Enum
 
 import mujoco
 import numpy as np
 
-from mahru_gym.control.ik import IkConfig
+from mahru_gym.control.ik import IkConfig, IkTargets, WholeBodyIK, rot_z
 from mahru_gym.control.walker import ControlOutput, WalkingController
-from mahru_gym.robot.convert import mj_qpos_to_pin
+from mahru_gym.errors import ConfigError, SessionError
+from mahru_gym.robot.convert import mj_qpos_to_pin, pin_q_to_mj
 from mahru_gym.robot.model import (
     HOME_KEYFRAME,
     PELVIS_BODY,
@@ -25,15 +42,66 @@ from mahru_gym.robot.model import (
 )
 from mahru_gym.sim.config import SimConfig
 from mahru_gym.sim.measure import FootWrenchSensors, ft_zmp, pelvis_pose
-from mahru_gym.walking.reference import WalkingReference
+from mahru_gym.walking.footsteps import wrap_angle
+from mahru_gym.walking.reference import ReferenceSample, WalkingReference
+
+_DIVERGENCE_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADCTRL,
+)
+N_CTRL = 34
+
+
+class EndReason(Enum):
+    """Why an episode ended. `FELL` and `DIVERGED` are failures (Gymnasium `terminated`);
+    `DONE` (the walk is over) and `TIME_LIMIT` are not (`truncated`)."""
+
+    DONE = "done"
+    FELL = "fell"
+    DIVERGED = "diverged"
+    TIME_LIMIT = "time_limit"
+
+    @property
+    def is_failure(self) -> bool:
+        return self in (EndReason.FELL, EndReason.DIVERGED)
+
+
+@dataclass(frozen=True)
+class Ending:
+    """The end of an episode: `reason` and a human-readable `detail`."""
+
+    reason: EndReason
+    detail: str = ""
+
+    def __str__(self) -> str:
+        return f"{self.reason.value}: {self.detail}" if self.detail else self.reason.value
+
+
+@dataclass(frozen=True)
+class Push:
+    """An external force `force_n` (3,) [N, world frame] on body `body_id`, applied at the body's
+    centre of mass during simulated time `[t_start_s, t_end_s)` (s since reset)."""
+
+    body_id: int
+    force_n: np.ndarray
+    t_start_s: float
+    t_end_s: float
 
 
 @dataclass(frozen=True)
 class Tick:
-    """What one control tick measured (world frame)."""
+    """What one control tick measured (world frame), at the end of the tick.
 
-    t: float  # time at the end of the tick [s]
+    `reference` is the reference sampled at the same instant `t` (what the measurement is to be
+    scored against); `control` is what the controller used during the tick.
+    """
+
+    t: float  # reference time at the end of the tick [s]
+    sim_time: float  # simulated time since reset [s]
     com: np.ndarray  # measured CoM (3,) [m]
+    com_vel: np.ndarray  # measured CoM velocity (3,) [m/s]
     zmp: np.ndarray | None  # measured ZMP from the ankle F/T (2,) [m], None if airborne
     foot_fz: np.ndarray  # vertical ground loads (left, right) [N]
     pelvis: np.ndarray  # pelvis position (3,) [m]
@@ -41,7 +109,21 @@ class Tick:
     pelvis_tilt: float  # [rad]
     torque_ratio: float  # max |actuator force| / limit during the tick (<= 1: MuJoCo clips)
     torque_demand_ratio: float  # max |servo torque before clipping| / limit during the tick
+    reference: ReferenceSample  # the reference at `t`
     control: ControlOutput  # reference sample, IK, servo command used in the tick
+
+
+def _vector(value, n: int, name: str) -> np.ndarray | None:
+    """`value` as a float array of shape (n,), or None; a clear error for the wrong shape."""
+    if value is None:
+        return None
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise SessionError(f"{name}: expected {n} numbers, got {value!r}") from None
+    if arr.shape != (n,):
+        raise SessionError(f"{name}: expected shape ({n},), got {arr.shape}")
+    return arr
 
 
 class WalkSession:
@@ -54,97 +136,257 @@ class WalkSession:
 
     def __init__(self, config: SimConfig | None = None, scene: str = "flat") -> None:
         self.config = config or SimConfig()
-        self.model = load_mujoco(scene)
+        self.model = load_mujoco(scene)  # the simulated ("true") robot
         self.model.opt.timestep = 1.0 / self.config.physics_hz
         self.data = mujoco.MjData(self.model)
-        self.pin_model = load_pinocchio()
-        self.spec = robot_spec(self.model)
+        self.pin_model = load_pinocchio()  # the nominal robot the controller plans on
+        self.spec = robot_spec(load_mujoco(scene))  # nominal numbers, never randomized
         self.sensors = FootWrenchSensors.from_model(self.model)
         self.key_id = self.model.key(HOME_KEYFRAME).id
         self.root_body = self.model.body(PELVIS_BODY).id
-        self.inv_torque_limit = 1.0 / self.spec.torque_limit  # actuators in joint (ctrl) order
         self.dt = 1.0 / self.config.control_hz
+        self.latency_s = 0.0
         self.controller: WalkingController | None = None
+        self.reference: WalkingReference | None = None
         self.t = 0.0
-        self.done_reason: str | None = None
+        self.end: Ending | None = None
+        self._pushes: list[Push] = []
+        self._start_cache: dict[tuple, np.ndarray] = {}
+        self._sample: ReferenceSample | None = None
+
+    # -- episode ---------------------------------------------------------------------------------
+    @property
+    def done_reason(self) -> str | None:
+        """The end of the episode as text (None while it runs)."""
+        return None if self.end is None else str(self.end)
+
+    @property
+    def sim_time(self) -> float:
+        """Simulated time since reset [s]."""
+        return float(self.data.time)
 
     def reset(
         self, reference: WalkingReference, seed: int | None = None, qpos_noise: float = 0.0
     ) -> Tick:
-        """Start a walk at the `home` keyframe (joint noise of `qpos_noise` rad if asked)."""
+        """Start a walk standing still in the pose solved for the reference's first sample.
+
+        Args:
+            reference: the walk.
+            seed: seeds the joint noise.
+            qpos_noise: uniform joint-angle noise [rad] added to the start pose, in [0, 0.1].
+
+        Raises:
+            ConfigError: if the gait's gravity differs from the model's, or the start pose
+                cannot be reached (e.g. a CoM height the legs cannot realise).
+            SessionError: for a bad `qpos_noise`.
+        """
+        if not (isinstance(qpos_noise, (int, float)) and 0.0 <= qpos_noise <= 0.1):
+            raise SessionError(f"qpos_noise = {qpos_noise!r} is out of range; allowed [0, 0.1] rad")
         m, d = self.model, self.data
-        mujoco.mj_resetDataKeyframe(m, d, self.key_id)
+        g_model = -float(m.opt.gravity[2])
+        if abs(reference.gait.gravity - g_model) > 1e-9:
+            raise ConfigError(
+                f"gait.gravity = {reference.gait.gravity} m/s^2 differs from the model's "
+                f"{g_model} m/s^2 (the pattern and the simulation must share gravity)"
+            )
+        self.reference = reference
+        self.t = reference.generator.t_start
+        self._sample = reference.sample(self.t)
+        q_start = self._start_pose(self._sample)
+        mujoco.mj_resetData(m, d)
+        d.qpos[:] = pin_q_to_mj(q_start)
         if qpos_noise > 0.0:
             rng = np.random.default_rng(seed)
             d.qpos[7:] += rng.uniform(-qpos_noise, qpos_noise, m.nq - 7)
         mujoco.mj_forward(m, d)
         cfg = self.config
         self.controller = WalkingController(
-            reference,
             self.pin_model,
             self.spec,
-            mj_qpos_to_pin(m.key_qpos[self.key_id]),
+            q_start,
             IkConfig(iterations=cfg.ik_iterations),
             feedforward=bool(cfg.feedforward),
         )
-        self.t = reference.generator.t_start
-        self.done_reason = None
-        return self._measure(self.controller.compute(self.t), 0.0, 0.0)
+        act = [m.actuator(i) for i in range(m.nu)]
+        self._inv_torque_limit = 1.0 / np.array([a.forcerange[1] for a in act])
+        self._kp = m.actuator_gainprm[:, 0].copy()
+        self._kv = -m.actuator_biasprm[:, 2].copy()
+        self._pushes = []
+        self._ctrl_queue: deque[tuple[int, np.ndarray]] = deque()
+        self._substep = 0
+        self.end = None
+        out = self.controller.compute(self._sample)
+        d.ctrl[:] = out.ctrl
+        return self._measure(out, 0.0, 0.0)
 
-    @property
-    def reference(self) -> WalkingReference:
-        return self.controller.reference
+    def _start_pose(self, s: ReferenceSample) -> np.ndarray:
+        """Pinocchio configuration standing still at the sample's CoM and soles (cached)."""
+        key = (tuple(s.com), tuple(s.left_foot), tuple(s.right_foot))
+        if key not in self._start_cache:
+            q_home = mj_qpos_to_pin(self.model.key_qpos[self.key_id])
+            ik = WholeBodyIK(self.pin_model, q_home, IkConfig(iterations=1))
+            yaw = s.right_foot[3] + wrap_angle(s.left_foot[3] - s.right_foot[3]) / 2
+            targets = IkTargets.at_rest(
+                s.com,
+                s.left_foot[:3],
+                rot_z(s.left_foot[3]),
+                s.right_foot[:3],
+                rot_z(s.right_foot[3]),
+                rot_z(yaw),
+            )
+            res = None
+            for _ in range(50):
+                res = ik.solve(targets)
+                if res.residual < 1e-9:
+                    break
+            if res is None or res.residual > 1e-6 or res.limited:
+                raise ConfigError(
+                    f"the start pose of the gait cannot be reached (CoM height "
+                    f"{s.com[2]:.3f} m, feet {s.left_foot[:2].round(3)} / "
+                    f"{s.right_foot[:2].round(3)}): IK residual {res.residual:.2e}, "
+                    f"joint limit {'hit' if res.limited else 'not hit'}; "
+                    f"check gait.com_height and gait.step_width"
+                )
+            self._start_cache[key] = res.q.copy()
+        return self._start_cache[key].copy()
 
+    # -- disturbances ------------------------------------------------------------------------------
+    def push(self, body_id: int, force_n, t_start_s: float, duration_s: float) -> Push:
+        """Schedule a force (3,) [N, world] on body `body_id` at its CoM for `duration_s` [s]
+        from simulated time `t_start_s` [s since reset]; physics steps inside the window get it.
+        """
+        f = _vector(force_n, 3, "force_n")
+        if not np.all(np.isfinite(f)):
+            raise SessionError(f"force_n: expected finite numbers, got {f}")
+        if not (np.isfinite(duration_s) and duration_s > 0):
+            raise SessionError(f"duration_s = {duration_s!r}: expected a positive duration")
+        if not np.isfinite(t_start_s) or t_start_s < 0:
+            raise SessionError(f"t_start_s = {t_start_s!r}: expected a time >= 0 s")
+        p = Push(int(body_id), f, float(t_start_s), float(t_start_s + duration_s))
+        self._pushes.append(p)
+        return p
+
+    def active_pushes(self) -> list[Push]:
+        """Pushes whose window contains the current simulated time."""
+        t = self.sim_time
+        return [p for p in self._pushes if p.t_start_s <= t < p.t_end_s]
+
+    def _apply_pushes(self) -> None:
+        xfrc = self.data.xfrc_applied
+        xfrc[:] = 0.0
+        t = self.data.time + 1e-9  # physics step k covers [t_k, t_k + h): apply if t_k is inside
+        for p in self._pushes:
+            if p.t_start_s <= t < p.t_end_s:
+                xfrc[p.body_id, :3] += p.force_n
+
+    # -- stepping ------------------------------------------------------------------------------
     def step(
-        self, com_offset: np.ndarray | None = None, ctrl_offset: np.ndarray | None = None
+        self,
+        com_offset=None,
+        ctrl_offset=None,
+        com_offset_vel=None,
+        com_offset_acc=None,
     ) -> Tick:
-        """Advance one control tick; optional CoM-target offset (3,) [m] and servo-target offset
-        (34,) [rad] (the residual-policy hooks; zero/None is the nominal gait, bit for bit)."""
-        m, d, spec = self.model, self.data, self.spec
-        out = self.controller.compute(self.t, com_offset)
+        """Advance one control tick.
+
+        Args:
+            com_offset: CoM-target offset (3,) [m], world frame, added to the pattern's CoM.
+            ctrl_offset: servo-target offset (34,) [rad], in actuator order.
+            com_offset_vel, com_offset_acc: the offset's velocity (3,) [m/s] and acceleration
+                (3,) [m/s^2], fed to the IK's joint rates and the feed-forward.
+            Zero/None offsets are the nominal gait, bit for bit. Non-finite offsets end the
+            episode (`DIVERGED`) without reaching MuJoCo.
+
+        Raises:
+            SessionError: before `reset`, after the episode ended, or for wrong shapes.
+        """
+        if self.controller is None:
+            raise SessionError("step: call reset(reference) first")
+        if self.end is not None:
+            raise SessionError(f"step: the episode has ended ({self.end}); call reset()")
+        com_offset = _vector(com_offset, 3, "com_offset")
+        ctrl_offset = _vector(ctrl_offset, N_CTRL, "ctrl_offset")
+        com_offset_vel = _vector(com_offset_vel, 3, "com_offset_vel")
+        com_offset_acc = _vector(com_offset_acc, 3, "com_offset_acc")
+        m, d = self.model, self.data
+        out = self.controller.compute(self._sample, com_offset, com_offset_vel, com_offset_acc)
         ctrl = out.ctrl if ctrl_offset is None else out.ctrl + ctrl_offset
         if not np.all(np.isfinite(ctrl)):  # never hand NaN to MuJoCo: end the episode instead
-            self.done_reason = "diverged: non-finite servo command (IK or offsets)"
+            self.end = Ending(EndReason.DIVERGED, "non-finite servo command (IK or offsets)")
             return self._measure(out, 0.0, 0.0)
-        d.ctrl[:] = ctrl
+        self._queue_ctrl(ctrl)
         ratio = demand = 0.0
         for _ in range(self.config.substeps):
+            self._apply_ctrl()
+            if self._pushes:
+                self._apply_pushes()
             mujoco.mj_step(m, d)
-            r = float(np.max(np.abs(d.actuator_force) * self.inv_torque_limit))
+            self._substep += 1
+            r = float(np.max(np.abs(d.actuator_force) * self._inv_torque_limit))
             ratio = max(ratio, r)
             if r >= 0.999:  # saturated: what the servos asked for before MuJoCo clipped it
-                asked = spec.kp * (d.ctrl - d.actuator_length) - spec.kv * d.actuator_velocity
-                r = float(np.max(np.abs(asked) * self.inv_torque_limit))
+                asked = self._kp * (d.ctrl - d.actuator_length) - self._kv * d.actuator_velocity
+                r = float(np.max(np.abs(asked) * self._inv_torque_limit))
             demand = max(demand, r)
+        if self._pushes:
+            d.xfrc_applied[:] = 0.0
+            self._pushes = [p for p in self._pushes if p.t_end_s > d.time + 1e-9]
         self.t += self.dt
+        self._sample = self.reference.sample(self.t)
         tick = self._measure(out, ratio, demand)
-        self.done_reason = self._check(tick)
+        self.end = self._check(tick)
         return tick
+
+    def _queue_ctrl(self, ctrl: np.ndarray) -> None:
+        delay = int(round(self.latency_s * self.config.physics_hz))
+        self._ctrl_queue.append((self._substep + delay, ctrl))
+
+    def _apply_ctrl(self) -> None:
+        q = self._ctrl_queue
+        while q and q[0][0] <= self._substep:
+            self.data.ctrl[:] = q.popleft()[1]
 
     def _measure(self, out: ControlOutput, ratio: float, demand: float) -> Tick:
         m, d = self.model, self.data
         zmp, fz = ft_zmp(m, d, self.sensors)
         pos, yaw, tilt = pelvis_pose(d, self.root_body)
-        com = d.subtree_com[self.root_body].copy()
-        return Tick(self.t, com, zmp, fz, pos, yaw, tilt, ratio, demand, out)
+        b = self.root_body
+        com = d.subtree_com[b].copy()
+        # subtree linear momentum is d.subtree_linvel * mass; subtree_linvel needs mj_subtreeVel
+        mujoco.mj_subtreeVel(m, d)
+        com_vel = d.subtree_linvel[b].copy()
+        return Tick(
+            self.t,
+            float(d.time),
+            com,
+            com_vel,
+            zmp,
+            fz,
+            pos,
+            yaw,
+            tilt,
+            ratio,
+            demand,
+            self._sample,
+            out,
+        )
 
-    def _check(self, tick: Tick) -> str | None:
+    def _check(self, tick: Tick) -> Ending | None:
         d, cfg = self.data, self.config
         if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
-            return "diverged: non-finite state"
-        for w in (
-            mujoco.mjtWarning.mjWARN_BADQPOS,
-            mujoco.mjtWarning.mjWARN_BADQVEL,
-            mujoco.mjtWarning.mjWARN_BADQACC,
-            mujoco.mjtWarning.mjWARN_BADCTRL,
-        ):
+            return Ending(EndReason.DIVERGED, "non-finite state")
+        for w in _DIVERGENCE_WARNINGS:
             if d.warning[w].number > 0:  # MuJoCo has reset the state: the episode is over
-                return f"diverged: MuJoCo warning {w.name}"
+                return Ending(EndReason.DIVERGED, f"MuJoCo warning {w.name}")
         if tick.pelvis[2] < cfg.fall_height_m:
-            return f"fell: pelvis height {tick.pelvis[2]:.2f} m < {cfg.fall_height_m} m"
+            return Ending(
+                EndReason.FELL, f"pelvis height {tick.pelvis[2]:.2f} m < {cfg.fall_height_m} m"
+            )
         if tick.pelvis_tilt > cfg.fall_tilt_rad:
-            return f"fell: pelvis tilt {tick.pelvis_tilt:.2f} rad > {cfg.fall_tilt_rad} rad"
+            return Ending(
+                EndReason.FELL, f"pelvis tilt {tick.pelvis_tilt:.2f} rad > {cfg.fall_tilt_rad} rad"
+            )
         ref = self.reference
         if ref.finished and self.t >= ref.t_final + cfg.tail_s:
-            return "done"
+            return Ending(EndReason.DONE)
         return None

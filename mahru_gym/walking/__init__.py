@@ -3,7 +3,11 @@
 Pure numpy (and scipy for the preview-control baseline): no MuJoCo, no Pinocchio.
 """
 
-from mahru_gym.walking.build import reference_for_path, reference_from_footsteps
+from mahru_gym.walking.build import (
+    reference_for_path,
+    reference_for_velocity,
+    reference_from_footsteps,
+)
 from mahru_gym.walking.config import FootstepLimits, GaitConfig, WalkingConfig, load_walking_config
 from mahru_gym.walking.footsteps import Footstep, FootstepList, FootstepSource
 from mahru_gym.walking.generator import PatternGenerator
@@ -30,5 +34,6 @@ __all__ = [
     "load_walking_config",
     "named_path",
     "reference_for_path",
+    "reference_for_velocity",
     "reference_from_footsteps",
 ]

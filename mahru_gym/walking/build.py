@@ -7,7 +7,8 @@ import numpy as np
 from mahru_gym.walking.config import FootstepLimits, GaitConfig
 from mahru_gym.walking.footsteps import Footstep, FootstepList
 from mahru_gym.walking.generator import PatternGenerator
-from mahru_gym.walking.paths import named_path
+from mahru_gym.walking.paths import named_path, start_pose
+from mahru_gym.walking.planner import VelocityFootstepPlanner
 from mahru_gym.walking.reference import WalkingReference
 
 
@@ -41,3 +42,28 @@ def reference_for_path(
     return reference_from_footsteps(
         path.gait, path.start_left, path.start_right, path.footsteps, limits, t_start=t_start
     )
+
+
+def reference_for_velocity(
+    command: tuple[float, float, float],
+    gait: GaitConfig | None = None,
+    limits: FootstepLimits | None = None,
+    start_left: Footstep | None = None,
+    start_right: Footstep | None = None,
+    t_start: float = 0.0,
+) -> WalkingReference:
+    """A reference driven online by velocity commands `(vx, vy, yaw_rate)` [m/s, m/s, rad/s].
+
+    The footstep source is a `VelocityFootstepPlanner` (`reference.generator.source`): change the
+    command with `set_command`, end the walk with `request_stop`. The start feet default to the
+    named paths' start pose (side by side at the nominal width around the origin, heading +x).
+    A command beyond the step limits is clipped by the planner's documented rule
+    (`planner.clipped` says so).
+    """
+    gait = gait or GaitConfig()
+    if start_left is None or start_right is None:
+        start_left, start_right = start_pose(gait)
+    planner = VelocityFootstepPlanner(
+        gait, limits or FootstepLimits(), start_left, start_right, tuple(command)
+    )
+    return WalkingReference(PatternGenerator(gait, planner, t_start=t_start))
