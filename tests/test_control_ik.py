@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -133,3 +135,48 @@ def test_ik_targets_follow_the_feet_heading(yaw):
     tg = ik_targets(s)
     np.testing.assert_allclose(tg.R_pelvis, rot_z(yaw), atol=1e-12)
     np.testing.assert_allclose(tg.R_lsole, rot_z(yaw), atol=1e-12)
+
+
+def test_pelvis_yaw_is_the_wrapped_mean_when_the_feet_straddle_pi():
+    """Feet at +179 deg and -179 deg (heading pi): the pelvis target is the mean across the
+    wrap-around (pi), not the naive mean (0, facing backwards), and the IK reaches it: soles and
+    pelvis at the target rotations (compared as rotation matrices, not raw angles).
+
+    Mutation caught (seen failing): `ik_targets` using the naive mean `(lf[3] + rf[3]) / 2`
+    instead of `rf[3] + wrap_angle(lf[3] - rf[3]) / 2`.
+    """
+    # the home posture turned by pi about the world z axis
+    base = pin.XYZQUATToSE3(HOME[:7])
+    turned = HOME.copy()
+    turned[:7] = pin.SE3ToXYZQUAT(pin.SE3(rot_z(np.pi), np.zeros(3)) * base)
+    ik = WholeBodyIK(MODEL, turned)
+    com, lf, rf, _ = task_values(ik, turned)
+    yaw_l, yaw_r = np.deg2rad(179.0), np.deg2rad(-179.0)
+    s = reference_for_path("straight", steps=4).sample(0.0)
+    s = dataclasses.replace(
+        s,
+        com=com,
+        com_vel=np.zeros(3),
+        com_acc=np.zeros(3),
+        left_foot=np.array([*lf.translation, yaw_l]),
+        right_foot=np.array([*rf.translation, yaw_r]),
+        left_foot_vel=np.zeros(4),
+        left_foot_acc=np.zeros(4),
+        right_foot_vel=np.zeros(4),
+        right_foot_acc=np.zeros(4),
+    )
+    tg = ik_targets(s)
+    np.testing.assert_allclose(tg.R_pelvis, rot_z(np.pi), atol=1e-12)
+    np.testing.assert_allclose(tg.R_lsole, rot_z(yaw_l), atol=1e-12)
+    np.testing.assert_allclose(tg.R_rsole, rot_z(yaw_r), atol=1e-12)
+    for _ in range(6):
+        out = ik.solve(tg)
+    assert out.residual < 1e-10 and not out.limited
+    _, lf, rf, pelvis = task_values(ik, out.q)
+    np.testing.assert_allclose(lf.rotation, rot_z(yaw_l), atol=1e-9)
+    np.testing.assert_allclose(rf.rotation, rot_z(yaw_r), atol=1e-9)
+    np.testing.assert_allclose(pelvis.rotation, rot_z(np.pi), atol=1e-9)
+    np.testing.assert_allclose(lf.translation, s.left_foot[:3], atol=1e-9)
+    np.testing.assert_allclose(rf.translation, s.right_foot[:3], atol=1e-9)
+    # each foot turned 1 deg from the pelvis, in opposite directions: the hips yaw, barely
+    assert np.abs(out.q[7:19] - HOME[7:19]).max() < 0.1

@@ -11,6 +11,7 @@ from mahru_gym.walking.config import FootstepLimits
 from mahru_gym.walking.footsteps import Footstep
 from mahru_gym.walking.generator import PatternGenerator
 from mahru_gym.walking.reference import WalkingReference
+from mahru_gym.walking.swing import swing_at
 
 G = GaitConfig()
 L0, R0 = Footstep("left", 0, 0.09, 0), Footstep("right", 0, -0.09, 0)
@@ -62,17 +63,62 @@ def test_online_command_changes_keep_the_pattern_continuous():
 
 
 def test_command_change_never_moves_a_committed_landing():
+    """A command change inside a single support keeps every committed landing, and the foot in
+    the air keeps flying to its committed landing on the planned swing curve.
+
+    Mutations caught (each seen failing): `_truncate` dropping one committed landing
+    (`k = self._committed - 1`); `_feet` holding the swing foot at its start (`to = fr`) or
+    sending it to the other foot's landing; `_feet` passing a wrong swing height (0.8 h) or
+    horizontal delay (0) to the swing functions.
+    """
     planner = VelocityFootstepPlanner(G, FootstepLimits(), L0, R0, (0.2, 0.0, 0.0))
     ref = WalkingReference(PatternGenerator(G, planner))
-    ref.sample(4.5)  # inside the SSP swinging to landing 2
-    swing_target = (
-        ref.generator.phases[-1].right_to if ref.generator.phases[-1].index % 2 == 0 else None
-    )
-    before = [ref.generator.placement(j) for j in (1, 2)]
+    t_now = 4.5
+    ref.sample(t_now)
+    gen = ref.generator
+    phase = next(p for p in gen.phases if p.t_start <= t_now < p.t_end)
+    # phase 8: right stance, the left foot swings from landing 2 to landing 4
+    assert (phase.index, phase.kind, phase.swing_side) == (8, "S", "left")
+    assert phase.left_to == gen.placement(4) and phase.left_from == gen.placement(2)
+    assert phase.right_from == phase.right_to == gen.placement(3)
+    n_committed = planner._committed
+    assert n_committed >= 4  # the landing of the swing in progress is committed
+    before = [gen.placement(j) for j in range(1, n_committed + 1)]
     planner.set_command(0.0, 0.0, 0.4)
-    assert [ref.generator.placement(j) for j in (1, 2)] == before
-    if swing_target is not None:
-        assert ref.sample(4.6).right_foot[0] <= swing_target.x + 1e-12
+    assert [gen.placement(j) for j in range(1, n_committed + 1)] == before
+    # the swing in progress, sampled after the change: the planned swing curve, bit for bit
+    fr, to = phase.left_from.pose4(), phase.left_to.pose4()
+    stance = phase.right_from.pose4()
+    args = (phase.duration, G.swing_height, G.swing_horizontal_delay)
+    for t in np.linspace(t_now, phase.t_end, 30, endpoint=False):
+        s = ref.sample(t)
+        assert s.phase_index == phase.index
+        pos, vel, acc = swing_at(fr, to, (t - phase.t_start) / phase.duration, *args)
+        np.testing.assert_array_equal(s.left_foot, pos)
+        np.testing.assert_array_equal(s.left_foot_vel, vel)
+        np.testing.assert_array_equal(s.left_foot_acc, acc)
+        np.testing.assert_array_equal(s.right_foot, stance)
+        assert not s.right_foot_vel.any() and not s.right_foot_acc.any()
+    # the curve itself: lift-off at the start foothold, apex at mid-swing, touch-down on landing 4
+    pos, vel, acc = swing_at(fr, to, 0.0, *args)
+    np.testing.assert_array_equal(pos, fr)
+    assert not vel.any() and not acc.any()
+    mid = ref.sample(phase.t_start + 0.5 * phase.duration)
+    np.testing.assert_allclose(mid.left_foot[:2], 0.5 * (fr[:2] + to[:2]), atol=1e-12)
+    assert mid.left_foot[2] == pytest.approx(G.swing_height, abs=1e-12)
+    assert mid.left_foot_vel[2] == pytest.approx(0.0, abs=1e-12)
+    pos, vel, acc = swing_at(fr, to, 1.0, *args)
+    np.testing.assert_allclose(pos, to, atol=1e-12)
+    assert np.abs(vel).max() < 1e-12 and np.abs(acc).max() < 1e-9
+    # the horizontal motion waits for lift-off: still at the start foothold at s = delay
+    early = ref.sample(phase.t_start + G.swing_horizontal_delay * phase.duration)
+    np.testing.assert_array_equal(early.left_foot[[0, 1, 3]], fr[[0, 1, 3]])
+    assert early.left_foot[2] > 0.0
+    # and the next phase (double support) starts with the foot on landing 4, at rest
+    land = ref.sample(phase.t_end)
+    assert land.phase_index == phase.index + 1 and land.support == 0
+    np.testing.assert_array_equal(land.left_foot, to)
+    assert not land.left_foot_vel.any() and not land.left_foot_acc.any()
 
 
 @pytest.mark.parametrize("rate", [200, 500, 1000])
