@@ -11,7 +11,7 @@ Writes (and prints the key numbers of):
 * `fig13_15_zigzag.png`: the zigzag walk, footprints and ZMP/CoM against time (Figs 13-15).
 
 Timing as in the paper: T1 = 1.0 s, Ts = 0.8 s, Td = 0.2 s, step 0.2 m, width 0.18 m (zigzag:
-Ts = 0.95 s, Td = 0.15 s); z_c = 0.65 m (PATTERN_SPEC D10).
+Ts = 0.95 s, Td = 0.15 s); z_c = 0.65 m (docs/METHOD.md §5.2, D10).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""PATTERN_SPEC §9 P5, P6, P9-P17 on whole walks of the generator."""
+"""docs/METHOD.md §10, P5, P6, P9-P17 on whole walks of the generator."""
 
 from __future__ import annotations
 
@@ -47,7 +47,8 @@ def test_boundaries_are_continuous_up_to_jerk(gen):
 
 
 def test_zmp_snap_is_not_continuous_by_design(nominal_gen):
-    """p'' jumps at boundaries (tens of m/s^2, §12.1): only the jerk is made continuous."""
+    """p'' jumps at boundaries (tens of m/s^2, docs/METHOD.md §12.1): only the jerk is made
+    continuous."""
     jumps = []
     for a, b in zip(nominal_gen.phases[3:-4], nominal_gen.phases[4:-3], strict=True):
         dd = lambda p, t: np.polyval(np.polyder(p.zmp_coeffs[:, 0], 2), t)  # noqa: E731
@@ -130,7 +131,7 @@ def test_equal_waypoint_remedy_reduces_the_fluctuation_3x(xs):
                 worst = max(worst, np.abs(zmp - level).max())
         dev[t_fix] = worst
     assert dev[0.0] / dev[1.0] >= 3.0
-    assert dev[0.0] == pytest.approx(0.031, abs=0.005)  # §12.5 reference values
+    assert dev[0.0] == pytest.approx(0.031, abs=0.005)  # docs/METHOD.md §12.5 reference values
     assert dev[1.0] == pytest.approx(0.0086, abs=0.003)
 
 

@@ -1,4 +1,4 @@
-"""PATTERN_SPEC §9 P1-P4: transition matrices, cost matrix, LIPM residual, ODE check."""
+"""docs/METHOD.md §10, P1-P4: transition matrices, cost matrix, LIPM residual, ODE check."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""PATTERN_SPEC §4 and P7: the periodic step module (paper eq 8, corrected)."""
+"""docs/METHOD.md §4.1 and P7 (§10): the periodic step module (paper eq 8, corrected)."""
 
 from __future__ import annotations
 
@@ -74,7 +74,8 @@ def test_closed_form_equals_the_full_6x6_system_of_eq_8():
     ],
 )
 def test_reference_values_of_spec_12_2(wps, c_minus_p, cdot):
-    """§12.2 (lateral: stance on the right foot here, so both signs mirror the table's)."""
+    """docs/METHOD.md §12.2 (lateral: stance on the right foot here, so both signs mirror the
+    table's)."""
     seed = periodic_seed(W, DTS, wps)
     assert seed.x3[0, 0] / W == pytest.approx(c_minus_p, abs=5e-4)
     assert seed.x3[1, 0] == pytest.approx(cdot, abs=5e-4)

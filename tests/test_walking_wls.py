@@ -1,7 +1,7 @@
-"""PATTERN_SPEC §9 P8 and P18: the steady QP(4) block, checked against an independent raw build.
+"""docs/METHOD.md §10, P8 and P18: the steady QP(4) block, checked against an independent raw build.
 
 The raw system here follows the paper's eqs 10-16 literally (raw coefficients, gamma/kappa rows,
-eq 15/16 with W^-1); the library uses the normalised, (u, s)-scaled KKT of §3.1.
+eq 15/16 with W^-1); the library uses the normalised, (u, s)-scaled KKT of docs/METHOD.md §3.1.
 """
 
 from __future__ import annotations
@@ -91,7 +91,8 @@ def test_verbatim_eqs_15_16_agree_with_robust_kkt_at_nominal_timings():
 
 
 def test_long_phases_stay_well_posed_where_raw_rows_are_collinear():
-    """Four 2 s phases: the raw dynamic rows are numerically collinear (§3.1), scaled KKT not."""
+    """Four 2 s phases: the raw dynamic rows are numerically collinear (docs/METHOD.md §3.1), the
+    scaled KKT is not."""
     dts, wts = (2.0, 2.0, 2.0, 2.0), (1.0, 100.0, 1.0, 100.0)
     wps = np.array([[0.0], [0.1], [0.1], [0.3], [0.3]])
     x_s = np.array([[0.05], [0.1]])
@@ -102,7 +103,7 @@ def test_long_phases_stay_well_posed_where_raw_rows_are_collinear():
     # the robust solution still meets every constraint (relative to each row's scale)
     res = (phi @ beta[:, :, 0].reshape(-1) - xi) / np.abs(phi).max(axis=1)
     assert np.abs(res[2:]).max() < 1e-10
-    # and meets the dynamic rows in their scaled (u, s) form (PATTERN_SPEC §3.1 step 2)
+    # and meets the dynamic rows in their scaled (u, s) form (docs/METHOD.md §3.1, step 2)
     t_end = np.cumsum(dts)
     u_terms = [
         np.exp(-W * t_end[k]) * (lipm.transition_b(W, dts[k]).sum(0) @ beta[k, :, 0])

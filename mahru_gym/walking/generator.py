@@ -1,6 +1,6 @@
 """The analytical omni-directional walking pattern generator of Hong, Oh, You & Oh (2009).
 
-Incremental and receding-horizon, as in PATTERN_SPEC §8.2: the start transient (QP(3), seeded by
+Incremental and receding-horizon, as in docs/METHOD.md §4.6: the start transient (QP(3), seeded by
 the periodic module) emits phases 1..3; then at every boundary n the steady module solves QP(4)
 over phases n+1..n+4 and emits only phase n+1; when the footstep source says the walk ends, the
 stop transient (QP(3)) emits the last three phases. Footholds are pulled from a footstep source
@@ -8,7 +8,8 @@ one landing at a time, so a velocity command or a stop request changes the footh
 phase being executed without breaking continuity of c, c', c'', c''', p, p'.
 
 Both horizontal axes share the phase timing and are solved together (one factorisation, two
-right-hand sides) unless the equal-way-point remedy (§6.1) gives them different planning copies.
+right-hand sides) unless the equal-way-point remedy (docs/METHOD.md §4.4) gives them different
+planning copies.
 
 Speed (see `benchmarks/bench_pattern.py`): the way-points `P_0..P_n` of the emitted boundaries
 depend only on committed landings, so they are stored as phases are emitted; the way-points of the
@@ -30,7 +31,7 @@ from mahru_gym.walking.periodic import periodic_seed
 from mahru_gym.walking.phase import Phase, Support
 from mahru_gym.walking.zmp import rest_waypoint, ssp_waypoints
 
-EQUAL_TOL_M = 1e-9  # way-points closer than this count as equal (§6.1)
+EQUAL_TOL_M = 1e-9  # way-points closer than this count as equal (docs/METHOD.md §4.4)
 
 
 def equal_waypoint_plan(
@@ -41,7 +42,8 @@ def equal_waypoint_plan(
     t_fix: float,
     w_ssp: float,
 ) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """Planning copy of a steady horizon after the equal-way-point remedy (§6.1, decision D7).
+    """Planning copy of a steady horizon after the equal-way-point remedy (decision D7,
+    docs/METHOD.md §4.4).
 
     Args:
         waypoints: `P_n..P_{n+4}` of one axis (5,) [m].
@@ -51,7 +53,7 @@ def equal_waypoint_plan(
 
     A run of >= 3 consecutive equal way-points marks every DSP among phases n+2..n+4 whose two
     ends lie in the run: its planning duration becomes `max(dT, t_fix)` and its weight `w_ssp`.
-    DSPs already at least `t_fix` long are left alone (PATTERN_SPEC §12.5 permits it; it spares
+    DSPs already at least `t_fix` long are left alone (docs/METHOD.md §4.4, §5.3; it spares
     the final lengthened DSP of every walk).
     """
     same = [abs(waypoints[i] - waypoints[i - 1]) <= EQUAL_TOL_M for i in range(1, len(waypoints))]

@@ -1,11 +1,11 @@
-"""Linear inverted pendulum: closed-form solution per phase for a quartic ZMP (PATTERN_SPEC §2).
+"""Linear inverted pendulum: closed-form solution per phase for a quartic ZMP (docs/METHOD.md §2).
 
 One horizontal axis at a time, or several at once along a trailing "axis" dimension. Every
 polynomial uses local time `tau = t - t_start` in `[0, dT]`. ZMP coefficients are stored highest
 power first: `b = [b4, b3, b2, b1, b0]`, and the unknown vector of a phase is
 `beta = [b4, b3, b2, b1]` (b0 is the phase's start way-point).
 
-The boundary state is `X = [omega * (c - p), c']` (translation invariant; PATTERN_SPEC §1).
+The boundary state is `X = [omega * (c - p), c']` (translation invariant; docs/METHOD.md §2).
 """
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ def transition_b(omega: float, dt: float) -> np.ndarray:
 
 
 def cost_q(dt: float) -> np.ndarray:
-    """`Q(T) = int_0^T g g^T`, `g = [4 tau^3, 3 tau^2, 2 tau, 1]` (4, 4) (PATTERN_SPEC §2.3)."""
+    """`Q(T) = int_0^T g g^T`, `g = [4 tau^3, 3 tau^2, 2 tau, 1]` (4, 4) (docs/METHOD.md §2.3)."""
     t = dt
     return np.array(
         [

@@ -1,9 +1,10 @@
-"""Periodic step module (PATTERN_SPEC §4, paper eq 8 corrected): the seed of the first step.
+"""Periodic step module (docs/METHOD.md §4.1, paper eq 8 corrected): the seed of the first step.
 
 It assumes the stride made of phases 3 (D), 4 (S), 5 (D), 6 (S) repeats forever, with cubic ZMP in
 the double-support phases and straight lines in single support, and returns the boundary state
 `X_3` that the start transient must reach. The 6x6 system is block triangular and is solved in
-closed form (no least squares; the paper's "WLS" wording does not apply here, §10 E13).
+closed form (no least squares; the paper's "WLS" wording does not apply here: docs/METHOD.md
+§5.1, E13).
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ class PeriodicSeed:
 
 
 def cubic_dsp(dt: float, p_start, p_end, v_start, v_end) -> tuple[np.ndarray, np.ndarray]:
-    """`(b3, b2)` of a cubic ZMP from `p_start` to `p_end` with end velocities (closed form §4)."""
+    """`(b3, b2)` of a cubic ZMP from `p_start` to `p_end` with end velocities (METHOD.md §4.1)."""
     e1 = p_end - p_start - v_start * dt
     e2 = v_end - v_start
     return (e2 * dt - 2 * e1) / dt**3, (3 * e1 - e2 * dt) / dt**2

@@ -25,7 +25,7 @@ class Phase:
     """A single- or double-support phase, both horizontal axes (x, y world frame).
 
     Attributes:
-        index: phase number i (1-based, PATTERN_SPEC §1).
+        index: phase number i (1-based, docs/METHOD.md §1.2).
         kind: "D" (double support) or "S" (single support).
         t_start: boundary time `t_{i-1}` [s].
         duration: `dT_i` [s].

@@ -1,14 +1,14 @@
-"""Constrained weighted least squares over M consecutive quartic ZMP phases (PATTERN_SPEC §3).
+"""Constrained weighted least squares over M consecutive quartic ZMP phases (docs/METHOD.md §3).
 
 `QP(M)` finds the ZMP coefficients of M phases that pass through the way-points, are C1 at the
 internal boundaries, start and end with given ZMP velocities and drive the LIPM from a start state
 to a target state, while minimising `1/2 sum_k w_k int (p' - alpha_k)^2`.
 
-Numerics follow §3.1: time-normalised unknowns `a_kj = b_kj dT_k^j`, dynamic rows in divergent /
-convergent (u, s) form with exponential scaling, unit max-norm rows, and a direct LU solve of the
-KKT system (never `W^-1` of raw coefficients). For fixed timings the map from the right-hand side
-to the solution is linear and is factorised once: `KktOperator` holds the inverse of the scaled
-KKT matrix, and `kkt_operator` caches operators by (omega, durations, weights).
+Numerics follow docs/METHOD.md §3.1: time-normalised unknowns `a_kj = b_kj dT_k^j`, dynamic rows
+in divergent / convergent (u, s) form with exponential scaling, unit max-norm rows, and a direct
+LU solve of the KKT system (never `W^-1` of raw coefficients). For fixed timings the map from the
+right-hand side to the solution is linear and is factorised once: `KktOperator` holds the inverse
+of the scaled KKT matrix, and `kkt_operator` caches operators by (omega, durations, weights).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""ZMP way-points from footholds (PATTERN_SPEC §8.3, decision D11).
+"""ZMP way-points from footholds (docs/METHOD.md §6.4, decision D11).
 
 In single support on a foot with centre `x_f` and heading `h`, the ZMP runs heel to toe from
 `x_f - (d/2) h` to `x_f + (d/2) h` with `d = slope * dT_S`; the slope is applied to every SSP,
