@@ -1,5 +1,6 @@
 # Walking layer: the pattern generator's gait and the footstep limits.
-# Units: m, s, m/s, rad. Unknown keys and out-of-range values are errors (ConfigError).
+# Units: m, s, m/s, rad. Unknown keys and out-of-range values are errors (ConfigError), and so
+# are gait and limits that contradict each other (see WalkingConfig).
 gait:
   com_height: 0.65            # z_c, CoM height above the ZMP plane [m]
   ssp_duration: 0.8           # single support Ts [s]
@@ -23,3 +24,4 @@ limits:
   foot_length: 0.22           # sole [m] (matches mahru_gym/robot/assets/mahru_r.xml)
   foot_width: 0.12            # sole [m]
   min_foot_clearance: 0.01    # gap between sole rectangles [m]
+  max_step_height: 0.15       # |z of a landing - z of the stance foot| [m]

@@ -10,6 +10,7 @@ for users to copy and edit (a test keeps them equal).
 from __future__ import annotations
 
 import dataclasses
+import io
 import math
 from collections.abc import Mapping
 from pathlib import Path
@@ -35,6 +36,21 @@ def _range_text(meta: Mapping[str, Any]) -> str:
     return f"{left}{lo}, {hi}] {meta['unit']}".rstrip()
 
 
+def short_repr(value: Any, limit: int = 40) -> str:
+    """`repr(value)` shortened to about `limit` characters (error messages stay one short line)."""
+    try:
+        text = repr(value)
+    except ValueError:  # an int over Python's str-conversion digit limit
+        return f"an integer of about {int(value.bit_length() * math.log10(2)) + 1} digits"
+    if len(text) <= limit:
+        return text
+    return f"{text[: limit // 2]}...{text[-8:]} ({len(text)} characters)"
+
+
+def _finite(value: int | float) -> bool:
+    return isinstance(value, int) or math.isfinite(value)  # ints are exact (no float overflow)
+
+
 def validate(obj: Any, prefix: str = "") -> None:
     """Check every ranged field of a config dataclass; raise `ConfigError` if one is off."""
     for f in dataclasses.fields(obj):
@@ -44,30 +60,40 @@ def validate(obj: Any, prefix: str = "") -> None:
         if "range" not in meta:
             continue
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{key}: expected a number in {_range_text(meta)}, got {value!r}")
+            raise ConfigError(
+                f"{key}: expected a number in {_range_text(meta)}, got {short_repr(value)}"
+            )
         if (
             isinstance(f.default, int)
             and not isinstance(f.default, bool)
             and not isinstance(value, int)
         ):
-            raise ConfigError(f"{key}: expected an integer in {_range_text(meta)}, got {value!r}")
+            raise ConfigError(
+                f"{key}: expected an integer in {_range_text(meta)}, got {short_repr(value)}"
+            )
         lo, hi = meta["range"]
         bad_lo = value <= lo if meta.get("open_lo") else value < lo
-        if not math.isfinite(value) or bad_lo or value > hi:
-            raise ConfigError(f"{key} = {value!r} is out of range; allowed {_range_text(meta)}")
+        if not _finite(value) or bad_lo or value > hi:
+            raise ConfigError(
+                f"{key} = {short_repr(value)} is out of range; allowed {_range_text(meta)}"
+            )
 
 
 def from_mapping(cls: type[T], data: Mapping[str, Any] | None, prefix: str = "") -> T:
     """Build config `cls` from `data`, keys not given take their default. Strict: see module doc."""
     data = {} if data is None else data
     if not isinstance(data, Mapping):
-        raise ConfigError(f"{prefix.rstrip('.') or cls.__name__}: expected a mapping, got {data!r}")
+        raise ConfigError(
+            f"{prefix.rstrip('.') or cls.__name__}: expected a mapping, got {short_repr(data)}"
+        )
     names = {f.name: f for f in dataclasses.fields(cls)}
+    allowed = f"allowed keys are {', '.join(sorted(names))}"
+    for key in data:
+        if not isinstance(key, str):
+            raise ConfigError(f"{prefix}{short_repr(key)}: unknown key (not a string); {allowed}")
     unknown = sorted(set(data) - set(names))
     if unknown:
-        raise ConfigError(
-            f"{prefix}{unknown[0]}: unknown key; allowed keys are {', '.join(sorted(names))}"
-        )
+        raise ConfigError(f"{prefix}{unknown[0]}: unknown key; {allowed}")
     kwargs: dict[str, Any] = {}
     for name, value in data.items():
         f = names[name]
@@ -77,7 +103,13 @@ def from_mapping(cls: type[T], data: Mapping[str, Any] | None, prefix: str = "")
             sub = f.default_factory if isinstance(f.default_factory, type) else f.type
             kwargs[name] = from_mapping(sub, value, prefix=f"{prefix}{name}.")
         elif "range" in f.metadata and isinstance(value, int) and not isinstance(value, bool):
-            kwargs[name] = float(value) if isinstance(f.default, float) else value
+            try:
+                kwargs[name] = float(value) if isinstance(f.default, float) else value
+            except OverflowError:
+                raise ConfigError(
+                    f"{prefix}{name} = {short_repr(value)} is out of range; "
+                    f"allowed {_range_text(f.metadata)}"
+                ) from None
         else:
             kwargs[name] = value
     try:
@@ -89,15 +121,31 @@ def from_mapping(cls: type[T], data: Mapping[str, Any] | None, prefix: str = "")
 
 
 def load_yaml(path: str | Path) -> dict[str, Any]:
-    """Read a YAML file into a dict (an empty file gives `{}`)."""
+    """Read a UTF-8 YAML file into a dict (an empty file gives `{}`).
+
+    Raises:
+        ConfigError: if the file is missing, a directory, unreadable, not UTF-8, not valid YAML
+            or not a mapping at the top level (one line, naming the file).
+    """
     path = Path(path)
     try:
-        with path.open() as fh:
-            data = yaml.safe_load(fh)
+        stream = io.StringIO(path.read_bytes().decode("utf-8"))
+        stream.name = str(path)  # type: ignore[misc]  # named in YAML error marks
+        data = yaml.safe_load(stream)
     except FileNotFoundError as exc:
         raise ConfigError(f"config file not found: {path}") from exc
+    except IsADirectoryError as exc:
+        raise ConfigError(f"config file {path}: is a directory, expected a YAML file") from exc
+    except OSError as exc:
+        raise ConfigError(f"config file {path}: cannot read it ({exc.strerror or exc})") from exc
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"config file {path}: not UTF-8 text (byte {exc.start})") from exc
     except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML ({exc})") from exc
+        raise ConfigError(f"{path}: not valid YAML ({' '.join(str(exc).split())})") from exc
+    except RecursionError as exc:
+        raise ConfigError(f"{path}: not valid YAML (nested too deeply)") from exc
+    except ValueError as exc:  # e.g. an integer literal over Python's digit limit
+        raise ConfigError(f"{path}: not valid YAML ({str(exc).split(':')[0]})") from exc
     if data is None:
         return {}
     if not isinstance(data, dict):

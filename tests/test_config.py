@@ -8,7 +8,12 @@ import pytest
 
 from mahru_gym.config import load_yaml
 from mahru_gym.errors import ConfigError
-from mahru_gym.walking.config import GaitConfig, WalkingConfig, load_walking_config
+from mahru_gym.walking.config import (
+    FootstepLimits,
+    GaitConfig,
+    WalkingConfig,
+    load_walking_config,
+)
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
@@ -57,3 +62,95 @@ def test_sim_yaml_spells_out_the_defaults_and_rates_must_divide():
     with pytest.raises(ConfigError, match="ik_iterations: expected an integer"):
         load_sim_config({"ik_iterations": 1.5})
     assert SimConfig(control_hz=100.0, physics_hz=500.0).substeps == 5
+
+
+@pytest.mark.parametrize(
+    ("data", "message"),
+    [
+        ({"gait": {"ssp_duration": 10**400}}, "gait.ssp_duration = 1000000000"),
+        ({"limits": {"max_turn": -(10**400)}}, "limits.max_turn = -100000000"),
+        ({1: 2, "foo": 3}, "1: unknown key (not a string); allowed keys are gait, limits"),
+        ({"gait": {1: 2, "foo": 3}}, "gait.1: unknown key (not a string)"),
+        ({"limits": {"max_step_height": 0.6}}, "limits.max_step_height = 0.6 is out of range"),
+    ],
+)
+def test_huge_integers_and_non_string_keys_are_config_errors(data, message):
+    with pytest.raises(ConfigError) as err:
+        load_walking_config(data)
+    assert message in str(err.value)
+    if "100000" in message:
+        assert len(str(err.value)) < 120  # the 401-digit value is shortened
+
+
+def test_huge_integer_in_an_integer_field_is_out_of_range():
+    from mahru_gym.sim.config import load_sim_config
+
+    with pytest.raises(ConfigError, match=r"ik_iterations = 1000.* is out of range"):
+        load_sim_config({"ik_iterations": 10**400})
+
+
+@pytest.mark.parametrize(
+    ("limits", "gait", "message"),
+    [
+        (
+            {"min_step_width": 0.4},
+            {},
+            "limits.min_step_width = 0.4 m is larger than gait.step_width = 0.18 m",
+        ),
+        (
+            {"min_step_width": 0.2},
+            {},
+            "limits.min_step_width = 0.2 m is larger than gait.step_width = 0.18 m",
+        ),
+        (
+            {"foot_length": 0.5},
+            {},
+            "limits.foot_length = 0.5 m with limits.max_turn = 0.4 rad: soles side by side at "
+            "gait.step_width = 0.18 m overlap",
+        ),
+        (
+            {"foot_width": 0.2},
+            {},
+            "limits.foot_width = 0.2 m leaves a gap of -0.020 m between soles side by side at "
+            "gait.step_width = 0.18 m",
+        ),
+        ({}, {"step_width": 0.12}, "limits.min_step_width = 0.14 m is larger than gait.step_width"),
+    ],
+)
+def test_contradicting_gait_and_limits_are_rejected_on_construction(limits, gait, message):
+    with pytest.raises(ConfigError) as err:
+        load_walking_config({"limits": limits, "gait": gait})
+    assert message in str(err.value)
+    with pytest.raises(ConfigError):
+        WalkingConfig(GaitConfig(**gait), FootstepLimits(**limits))
+
+
+def test_limits_that_fit_together_still_plan_every_named_path():
+    from mahru_gym.walking.build import reference_for_path
+    from mahru_gym.walking.paths import PATHS
+
+    cfg = load_walking_config({"limits": {"foot_length": 0.24, "min_step_width": 0.16}})
+    for name in PATHS:
+        reference_for_path(name, cfg.gait, cfg.limits).generator.run_to_end()
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        (None, "is a directory, expected a YAML file"),
+        (b"gait:\n  com_height: 0.7\n# \xff\xfe\n", "not UTF-8 text (byte 26)"),
+        (b"1: 2\nfoo: 3\n", "1: unknown key (not a string)"),
+        (b"gait:\n  ssp_duration: 1" + b"0" * 5000 + b"\n", "not valid YAML (Exceeds the limit"),
+        (b"gait: [1, 2\nlimits: {\n", "not valid YAML (while parsing"),
+    ],
+)
+def test_unreadable_yaml_files_are_one_line_config_errors(tmp_path, content, message):
+    path = tmp_path / "walking.yaml"
+    if content is None:
+        path.mkdir()
+    else:
+        path.write_bytes(content)
+    with pytest.raises(ConfigError) as err:
+        load_walking_config(load_yaml(path))
+    assert message in str(err.value)
+    assert "\n" not in str(err.value)

@@ -16,6 +16,7 @@ from mahru_gym.walking.footsteps import (
     other_side,
     polygon_gap,
     step_violations,
+    turn_in_place_gap,
 )
 from mahru_gym.walking.paths import PATHS, named_path
 from mahru_gym.walking.planner import VelocityFootstepPlanner
@@ -176,3 +177,65 @@ def test_replace_from_validates_and_leaves_the_list_unchanged_on_error():
     with pytest.raises(FootstepError, match="the walk would have 2 footsteps; need >= 3"):
         src.replace_from(3, [])
     assert src.footsteps == before
+
+
+def _steps_from(left: Footstep, right: Footstep) -> list[Footstep]:
+    """Three straight steps of 0.2 m from the stance left foot (right foot first)."""
+    return [
+        Footstep("right", left.x + 0.2, left.y - 0.18, 0.0, left.z),
+        Footstep("left", left.x + 0.4, left.y, 0.0, left.z),
+        Footstep("right", left.x + 0.4, left.y - 0.18, 0.0, left.z),
+    ]
+
+
+@pytest.mark.parametrize(
+    ("right", "message"),
+    [
+        (Footstep("right", 0.0, -4.9, 0.0), "lateral distance 4.990 m is out of range"),
+        (Footstep("right", 0.0, 0.05, 0.0), "soles overlap (gap -0.080 m); need >= 0.01 m"),
+        (Footstep("right", 0.0, -0.04, 0.0), "lateral distance 0.130 m is out of range"),
+        (Footstep("right", 0.05, -0.09, 0.6), "relative yaw 0.600 rad is out of range"),
+        (Footstep("right", 0.5, -0.09, 0.0), "fore-aft offset 0.500 m of the right foot"),
+        (Footstep("right", 0.0, -0.09, 0.0, 0.2), "height difference 0.200 m is out of range"),
+    ],
+)
+def test_infeasible_start_feet_are_rejected(right, message):
+    with pytest.raises(FootstepError) as err:
+        FootstepList(L0, right, _steps_from(L0, right), LIM, 0.18)
+    assert str(err.value).startswith("start (right foot seen from the left): ")
+    assert message in str(err.value)
+
+
+@pytest.mark.parametrize(
+    "right",
+    [
+        Footstep("right", 0.2, -0.09, 0.0),  # staggered
+        Footstep("right", 0.0, -0.24, 0.3),  # wider and turned
+        Footstep("right", 0.0, -0.09, 0.0, 0.1),  # on a 0.1 m step
+    ],
+)
+def test_feasible_start_feet_are_accepted(right):
+    assert FootstepList(L0, right, _steps_from(L0, R0), LIM, 0.18).stance_start == L0
+
+
+def test_footstep_ground_height_is_bounded_relative_to_the_previous_foothold():
+    up = [
+        Footstep("right", 0.2, -0.09, 0.0, 0.1),
+        Footstep("left", 0.4, 0.09, 0.0, 0.2),  # 0.1 m above the previous foothold
+        Footstep("right", 0.4, -0.09, 0.0, 0.2),
+    ]
+    assert FootstepList(L0, R0, up, LIM, 0.18).footsteps == tuple(up)
+    for z, bad in ((5.0, 4.9), (-5.0, -5.1), (0.27, 0.17)):
+        steps = [*up[:1], Footstep("left", 0.4, 0.09, 0.0, z), up[2]]
+        with pytest.raises(FootstepError) as err:
+            FootstepList(L0, R0, steps, LIM, 0.18)
+        assert (
+            f"footsteps[1] (left): step height {bad:.3f} m is out of range; "
+            "allowed [-0.15, 0.15] m" in str(err.value)
+        )
+
+
+def test_turn_in_place_by_max_turn_keeps_the_soles_apart_with_the_default_limits():
+    assert turn_in_place_gap(LIM, G.step_width, LIM.max_turn) > LIM.min_foot_clearance
+    assert turn_in_place_gap(LIM, G.step_width, 0.0) == pytest.approx(0.18 - 0.12)
+    assert turn_in_place_gap(FootstepLimits(foot_length=0.5), 0.18, 0.4) < 0

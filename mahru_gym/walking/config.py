@@ -1,7 +1,8 @@
 """Typed configs of the walking layer: gait timing/shape and footstep limits.
 
 Field names are those of the JSON/YAML inputs (`configs/walking.yaml`, the `gait` block of a
-footstep file). Ranges are enforced by `mahru_gym.config.from_mapping`.
+footstep file). Ranges are enforced by `mahru_gym.config.from_mapping`; `WalkingConfig` also
+checks that gait and limits fit together.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from mahru_gym.config import from_mapping, spec, validate
+from mahru_gym.errors import ConfigError
 
 
 @dataclass(frozen=True)
@@ -68,6 +70,9 @@ class FootstepLimits:
     min_foot_clearance: float = spec(
         0.01, 0.0, 0.1, "m", "smallest gap between the two sole rectangles"
     )
+    max_step_height: float = spec(
+        0.15, 0.0, 0.5, "m", "|ground height z of the landing - z of the stance foot|"
+    )
 
     def __post_init__(self) -> None:
         validate(self)
@@ -75,10 +80,46 @@ class FootstepLimits:
 
 @dataclass(frozen=True)
 class WalkingConfig:
-    """The `configs/walking.yaml` file: gait plus footstep limits."""
+    """The `configs/walking.yaml` file: gait plus footstep limits, validated as a whole.
+
+    Besides the ranges of each key, the gait and the limits must not contradict each other (checked
+    on construction, `ConfigError` naming the keys): the nominal stance, soles side by side at
+    `gait.step_width`, must be an allowed lateral distance (`limits.min_step_width <=
+    gait.step_width`) and keep `limits.min_foot_clearance` between the soles (`gait.step_width -
+    limits.foot_width`), and a turn in place by `limits.max_turn` at that width must not make the
+    soles (`limits.foot_length` x `limits.foot_width`) overlap.
+    """
 
     gait: GaitConfig = dataclasses.field(default_factory=GaitConfig)
     limits: FootstepLimits = dataclasses.field(default_factory=FootstepLimits)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.gait, GaitConfig) or not isinstance(self.limits, FootstepLimits):
+            raise ConfigError("WalkingConfig: expected a GaitConfig and a FootstepLimits")
+        g, lim = self.gait, self.limits
+        if lim.min_step_width > g.step_width:
+            raise ConfigError(
+                f"limits.min_step_width = {lim.min_step_width} m is larger than gait.step_width = "
+                f"{g.step_width} m; the nominal stance must be an allowed lateral distance "
+                "(need min_step_width <= step_width)"
+            )
+        if g.step_width - lim.foot_width < lim.min_foot_clearance - 1e-12:
+            raise ConfigError(
+                f"limits.foot_width = {lim.foot_width} m leaves a gap of "
+                f"{g.step_width - lim.foot_width:.3f} m between soles side by side at "
+                f"gait.step_width = {g.step_width} m; need step_width - foot_width >= "
+                f"limits.min_foot_clearance = {lim.min_foot_clearance} m"
+            )
+        from mahru_gym.walking.footsteps import turn_in_place_gap  # footsteps imports this module
+
+        gap = turn_in_place_gap(lim, g.step_width, lim.max_turn)
+        if gap <= 0:
+            raise ConfigError(
+                f"limits.foot_length = {lim.foot_length} m with limits.max_turn = {lim.max_turn} "
+                f"rad: soles side by side at gait.step_width = {g.step_width} m overlap "
+                f"(gap {gap:.3f} m) when turned by max_turn; shorten foot_length, lower max_turn "
+                "or widen step_width"
+            )
 
 
 def load_walking_config(data: dict[str, Any] | None) -> WalkingConfig:

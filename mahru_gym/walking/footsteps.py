@@ -122,24 +122,24 @@ def foot_gap(a: Footstep, b: Footstep, limits: FootstepLimits) -> float:
     return polygon_gap(ca, cb)
 
 
-def step_violations(
-    stance: Footstep, target: Footstep, limits: FootstepLimits, step_width: float
+def _lateral_turn_gap_height(
+    stance: Footstep,
+    target: Footstep,
+    limits: FootstepLimits,
+    step_width: float,
+    turn_name: str,
+    height_name: str,
 ) -> list[str]:
-    """Why `target` is not a feasible landing next to `stance` (empty list if it is)."""
-    if target.side == stance.side:
-        return [f"side: steps must alternate, but the stance foot is also {stance.side}"]
-    dx, dy, dyaw = target.relative_to(stance)
+    """The lateral, turn, clearance and height checks shared by steps and start feet."""
+    _, dy, dyaw = target.relative_to(stance)
     lateral = dy if target.side == "left" else -dy
     out = []
-    lo, hi = -limits.max_step_backward, limits.max_step_forward
-    if not lo - 1e-9 <= dx <= hi + 1e-9:
-        out.append(f"forward step {dx:.3f} m is out of range; allowed [{lo}, {hi}] m")
     lo, hi = limits.min_step_width, step_width + limits.max_side_step
     if not lo - 1e-9 <= lateral <= hi + 1e-9:
         out.append(f"lateral distance {lateral:.3f} m is out of range; allowed [{lo}, {hi:.3f}] m")
     if abs(dyaw) > limits.max_turn + 1e-9:
         out.append(
-            f"turn {dyaw:.3f} rad is out of range; "
+            f"{turn_name} {dyaw:.3f} rad is out of range; "
             f"allowed [-{limits.max_turn}, {limits.max_turn}] rad"
         )
     gap = foot_gap(stance, target, limits)
@@ -148,7 +148,67 @@ def step_violations(
             f"soles {'overlap' if gap <= 0 else 'too close'} (gap {gap:.3f} m); "
             f"need >= {limits.min_foot_clearance} m"
         )
+    dz, hz = target.z - stance.z, limits.max_step_height
+    if abs(dz) > hz + 1e-9:
+        out.append(f"{height_name} {dz:.3f} m is out of range; allowed [-{hz}, {hz}] m")
     return out
+
+
+def step_violations(
+    stance: Footstep, target: Footstep, limits: FootstepLimits, step_width: float
+) -> list[str]:
+    """Why `target` is not a feasible landing next to `stance` (empty list if it is).
+
+    Checked in the stance frame: forward step in `[-max_step_backward, max_step_forward]`, lateral
+    distance of the sole centres in `[min_step_width, step_width + max_side_step]`, turn within
+    `+-max_turn`, sole gap `>= min_foot_clearance`, and the ground height `z` of the landing within
+    `+-max_step_height` of the stance foot's [m, rad].
+    """
+    if target.side == stance.side:
+        return [f"side: steps must alternate, but the stance foot is also {stance.side}"]
+    dx = target.relative_to(stance)[0]
+    out = []
+    lo, hi = -limits.max_step_backward, limits.max_step_forward
+    if not lo - 1e-9 <= dx <= hi + 1e-9:
+        out.append(f"forward step {dx:.3f} m is out of range; allowed [{lo}, {hi}] m")
+    return out + _lateral_turn_gap_height(stance, target, limits, step_width, "turn", "step height")
+
+
+def start_violations(
+    left: Footstep, right: Footstep, limits: FootstepLimits, step_width: float
+) -> list[str]:
+    """Why the start feet are not a feasible stance (empty list if they are).
+
+    The right foot is measured in the frame of the left one, against the step limits: fore-aft
+    offset within `+-max(max_step_forward, max_step_backward)`, lateral distance in
+    `[min_step_width, step_width + max_side_step]`, relative yaw within `+-max_turn`, sole gap
+    `>= min_foot_clearance`, height difference within `+-max_step_height` [m, rad].
+    """
+    dx = right.relative_to(left)[0]
+    reach = max(limits.max_step_forward, limits.max_step_backward)
+    out = []
+    if abs(dx) > reach + 1e-9:
+        out.append(
+            f"fore-aft offset {dx:.3f} m of the right foot is out of range; "
+            f"allowed [-{reach}, {reach}] m"
+        )
+    return out + _lateral_turn_gap_height(
+        left, right, limits, step_width, "relative yaw", "height difference"
+    )
+
+
+def turn_in_place_gap(limits: FootstepLimits, step_width: float, turn: float) -> float:
+    """Sole gap [m] of a turn in place by `turn` [rad] at the nominal width `step_width` [m].
+
+    The placement rule of `planner`: the centre frame between the feet turns by `turn`; the right
+    foot stays, the left one lands at `+step_width / 2` in the turned frame (mirror for a right
+    turn, same gap).
+    """
+    stance = Footstep("right", 0.0, -step_width / 2, 0.0)
+    landing = Footstep(
+        "left", -math.sin(turn) * step_width / 2, math.cos(turn) * step_width / 2, turn
+    )
+    return foot_gap(stance, landing, limits)
 
 
 class FootstepSource(Protocol):
@@ -175,7 +235,8 @@ def start_feet(left: Footstep, right: Footstep, first_swing: Side) -> tuple[Foot
 
 
 class FootstepList:
-    """An explicit walk: start feet plus successive landings, validated against the limits.
+    """An explicit walk: start feet plus successive landings, validated against the limits
+    (`start_violations`, then `step_violations` of each landing next to the previous one).
 
     The list may be edited while the walk runs (`replace_from`), but only beyond the landings the
     generator has committed; the edit is seen at the generator's next `emit_next`.
@@ -196,6 +257,9 @@ class FootstepList:
             raise FootstepError(
                 f"footsteps: the method needs at least {min_steps} footsteps, got {len(footsteps)}"
             )
+        bad = start_violations(start_left, start_right, limits, step_width)
+        if bad:
+            raise FootstepError("start (right foot seen from the left): " + "; ".join(bad))
         self._first, self._stance = start_feet(start_left, start_right, footsteps[0].side)
         self._limits, self._step_width, self._min_steps = limits, step_width, min_steps
         self._committed = 0
