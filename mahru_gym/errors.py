@@ -26,3 +26,7 @@ class ModelError(MahruGymError):
 class SessionError(MahruGymError, RuntimeError):
     """A walking session or env was used wrongly (stepped after its episode ended, before
     `reset`, or with arguments of the wrong shape)."""
+
+
+class OutputError(MahruGymError, ValueError):
+    """An output cannot be written: bad path or extension, unwritable folder, or too large."""

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -115,3 +117,201 @@ def test_footstep_file_round_trip():
     assert back.gait == path.gait
     assert back.footsteps == path.footsteps
     assert (back.start_left, back.start_right) == (path.start_left, path.start_right)
+
+
+HUGE = 10**400  # json.dumps writes it as a 401-digit integer literal
+
+
+@pytest.mark.parametrize(
+    ("mutate", "message"),
+    [
+        (lambda d: d["footsteps"][0].update(x=HUGE), "footsteps[0].x: expected a finite number"),
+        (lambda d: d["footsteps"][1].update(yaw=-HUGE), "footsteps[1].yaw: expected a finite"),
+        (lambda d: d["start"].update(right=[0, HUGE, 0]), "start.right[1]: expected a finite"),
+        (lambda d: d["gait"].update(ssp_duration=HUGE), "gait.ssp_duration = 100000"),
+        (lambda d: d.update(gait=[1, 2]), "gait: expected an object of GaitConfig keys"),
+        (lambda d: d.update(gait="fast"), "gait: expected an object of GaitConfig keys"),
+        (lambda d: d.update(gait=0), "gait: expected an object of GaitConfig keys"),
+        (lambda d: d.update(gait=None), "gait: expected an object of GaitConfig keys"),
+        (
+            lambda d: d["start"].update(right=[0.0, -4.9, 0.0]),
+            "start (right foot seen from the left): lateral distance 4.990 m is out of range",
+        ),
+        (lambda d: d["start"].update(right=[0.0, 0.05, 0.0]), "soles overlap (gap -0.080 m)"),
+        (
+            lambda d: d["footsteps"][1].update(z=5.0),
+            "footsteps[1] (left): step height 5.000 m is out of range; allowed [-0.15, 0.15] m",
+        ),
+        (
+            lambda d: d["footsteps"][0].update(z=-5.0),
+            "footsteps[0] (right): step height -5.000 m",
+        ),
+    ],
+)
+def test_more_bad_footstep_files_are_one_line_errors(tmp_path, capsys, mutate, message):
+    doc = json.loads(json.dumps(EXAMPLE))
+    mutate(doc)
+    out = tmp_path / "x.npz"
+    assert main(["--json", str(write(tmp_path, doc)), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert message in err
+    assert err.count("\n") == 1 and len(err) < 300
+    assert not out.exists()
+
+
+def test_omitted_gait_still_means_the_defaults(tmp_path):
+    doc = {k: v for k, v in EXAMPLE.items() if k != "gait"}
+    assert main(["--json", str(write(tmp_path, doc)), "--out", str(tmp_path / "x.npz")]) == 0
+
+
+@pytest.mark.parametrize("option", ["--json", "--config"])
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        (None, "is a directory"),
+        (b'{"start": \xff\xfe}', "not UTF-8 text (byte 10)"),
+        (b'{"footsteps": [1' + b"0" * 5000 + b"]}", "Exceeds the limit (4300 digits)"),
+        (b"[" * 100_000, "nested too deeply"),
+    ],
+)
+def test_unreadable_input_files_exit_2_with_one_line(tmp_path, capsys, option, content, message):
+    path = tmp_path / "input"
+    if content is None:
+        path.mkdir()
+    else:
+        path.write_bytes(content)
+    assert main([option, str(path), "--out", str(tmp_path / "x.npz")]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.startswith("error: ") and err.count("\n") == 1
+
+
+def test_config_with_mixed_key_types_exits_2(tmp_path, capsys):
+    cfg = tmp_path / "walking.yaml"
+    cfg.write_text("1: 2\nfoo: 3\n")
+    assert main(["--config", str(cfg), "--out", str(tmp_path / "x.npz")]) == 2
+    assert "error: 1: unknown key (not a string); allowed keys are gait, limits" in (
+        capsys.readouterr().err
+    )
+
+
+def test_contradicting_limits_in_the_config_exit_2(tmp_path, capsys):
+    cfg = tmp_path / "walking.yaml"
+    for text, keys in (
+        ("limits: {min_step_width: 0.4}", ("limits.min_step_width", "gait.step_width")),
+        ("limits: {foot_length: 0.5}", ("limits.foot_length", "limits.max_turn")),
+    ):
+        cfg.write_text(text)
+        assert main(["--config", str(cfg), "--out", str(tmp_path / "x.npz")]) == 2
+        err = capsys.readouterr().err
+        assert all(k in err for k in keys), err
+
+
+def test_missing_output_folders_are_created(tmp_path, capsys):
+    out, png = tmp_path / "a" / "b" / "p.npz", tmp_path / "c" / "d" / "p.png"
+    assert main(["--path", "straight", "--steps", "3", "--out", str(out), "--plot", str(png)]) == 0
+    assert out.is_file() and png.is_file()
+    assert capsys.readouterr().out.splitlines()[-1] == f"wrote {png}"
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--out", "{tmp}"], "--out: expected a file name ending in .npz, got '{tmp}'"),
+        (["--out", "{tmp}/x"], "--out: expected a file name ending in .npz, got '{tmp}/x'"),
+        (["--out", "{tmp}/x.txt"], "--out: expected a file name ending in .npz"),
+        (["--out", "{tmp}/dir.npz"], "--out: '{tmp}/dir.npz' is a folder"),
+        (
+            ["--out", "{tmp}/file/x.npz"],
+            "--out: cannot write '{tmp}/file/x.npz': '{tmp}/file' is not",
+        ),
+        (["--plot", "{tmp}"], "--plot: expected a file name ending in .png, got '{tmp}'"),
+        (["--plot", "{tmp}/x.pdf"], "--plot: expected a file name ending in .png"),
+        (["--plot", "{tmp}/file/x.png"], "--plot: cannot write '{tmp}/file/x.png'"),
+        (["--plot", "--out", "{tmp}/file/x.npz"], "--out: cannot write"),
+    ],
+)
+def test_bad_output_paths_exit_2_before_anything_is_written(tmp_path, capsys, args, message):
+    (tmp_path / "file").write_text("")
+    (tmp_path / "dir.npz").mkdir()
+    args = [a.format(tmp=tmp_path) for a in args]
+    if "--out" not in args:
+        args += ["--out", str(tmp_path / "ok.npz")]
+    assert main(["--path", "straight", "--steps", "3", *args]) == 2
+    err = capsys.readouterr().err
+    assert message.format(tmp=tmp_path) in err and err.count("\n") == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["dir.npz", "file"]  # nothing written
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root may write into read-only folders")
+def test_unwritable_output_folder_exits_2(tmp_path, capsys):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    try:
+        assert main(["--path", "straight", "--out", str(ro / "x.npz")]) == 2
+    finally:
+        ro.chmod(0o755)
+    assert "--out: cannot write" in capsys.readouterr().err
+
+
+@pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="needs Linux /proc")
+def test_output_where_no_file_can_be_created_exits_2_before_computing(tmp_path, capsys):
+    out = tmp_path / "ok.npz"
+    assert main(["--path", "straight", "--out", str(out), "--plot", "/proc/mahru.png"]) == 2
+    assert "--plot: cannot write '/proc/mahru.png'" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_clipped_footsteps_of_a_velocity_command_get_a_note(tmp_path, capsys):
+    out = str(tmp_path / "v.npz")
+    assert main(["--velocity", "-0.2", "0.075", "-0.2", "--duration", "5", "--out", out]) == 0
+    err = capsys.readouterr().err
+    assert "note: 6 of 6 footsteps clipped to the step limits" in err
+    assert main(["--velocity", "0.1", "0.0", "0.0", "--duration", "4", "--out", out]) == 0
+    assert capsys.readouterr().err == ""
+
+
+def test_too_large_outputs_are_refused_before_sampling(tmp_path, capsys, monkeypatch):
+    from mahru_gym.walking import cli
+
+    def no_sampling(*_a, **_k):
+        raise AssertionError("sampled")
+
+    out = tmp_path / "big.npz"
+    with monkeypatch.context() as m:
+        m.setattr(cli, "sample_reference", no_sampling)
+        args = ["--path", "straight", "--steps", "500", "--dt", "0.0001", "--out", str(out)]
+        assert main(args) == 2
+    err = capsys.readouterr().err
+    assert "the limit of 256 MiB" in err and "raise --dt to at least 0.00062 s" in err
+    assert "5,033,001 samples x 41 values x 8 bytes" in err
+    assert not out.exists()
+    ref = cli.reference_for_path("straight", steps=500)
+    assert cli.check_output_size(ref, 0.00062) <= cli.MAX_OUTPUT_BYTES  # the hint fits
+    small = cli.reference_for_path("straight", steps=3)
+    arrays = cli.sample_reference(small, 0.005)
+    m = len(arrays["t"])
+    per_sample = sum(
+        a.size // m for k, a in arrays.items() if k not in ("boundary_times", "waypoints")
+    )
+    assert cli.check_output_size(small, 0.005) == m * per_sample * 8  # the estimate is exact
+
+
+def test_internal_errors_exit_3_with_one_line(tmp_path, capsys, monkeypatch):
+    from mahru_gym.walking import cli
+
+    def broken(*_a, **_k):
+        raise RuntimeError("sampling broke\nsecond line")
+
+    monkeypatch.setattr(cli, "sample_reference", broken)
+    assert main(["--path", "straight", "--out", str(tmp_path / "x.npz")]) == 3
+    err = capsys.readouterr().err
+    assert err == "internal error (RuntimeError): sampling broke second line\n"
+
+
+def test_help_documents_exit_codes_and_output_rules(capsys):
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    text = capsys.readouterr().out
+    assert "exit status:" in text and "3  internal error" in text and "2  bad input" in text
+    assert "must end in .npz" in text and "256 MiB" in text

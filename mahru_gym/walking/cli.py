@@ -5,19 +5,27 @@ Examples:
     python -m mahru_gym.walking --path square --plot
     python -m mahru_gym.walking --velocity 0.15 0.0 0.1 --duration 8 --out out/vel.npz
     python -m mahru_gym.walking --json steps.json --dt 0.002 --method preview
+
+Exit status (`EXIT_OK`, `EXIT_BAD_INPUT`, `EXIT_INTERNAL`): 0 written; 2 bad input (option,
+config, footstep file, infeasible walk, output path or size), one line on stderr; 3 internal error
+(a bug), one line on stderr instead of a traceback.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
+import os
 import sys
+import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
 from mahru_gym.config import load_yaml
-from mahru_gym.errors import MahruGymError
+from mahru_gym.errors import MahruGymError, OutputError
 from mahru_gym.walking.build import reference_for_path, reference_from_footsteps
 from mahru_gym.walking.config import WalkingConfig, load_walking_config
 from mahru_gym.walking.footstep_file import load_footstep_file
@@ -27,9 +35,32 @@ from mahru_gym.walking.planner import VelocityFootstepPlanner
 from mahru_gym.walking.preview import preview_gains, run_preview, waypoint_reference
 from mahru_gym.walking.reference import WalkingReference
 
+EXIT_OK, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 2, 3
+MAX_OUTPUT_BYTES = 256 * 2**20
+"""Largest sampled reference written [bytes]: samples x values x 8 bytes, estimated before
+sampling; a longer walk or a finer --dt is refused (exit 2)."""
+
+EPILOG = f"""\
+outputs:
+  --out must end in .npz and --plot in .png; missing parent folders are created. The
+  sampled reference (samples x values x 8 bytes) may be at most {MAX_OUTPUT_BYTES // 2**20} MiB;
+  raise --dt (or plan a shorter walk) above that.
+
+exit status:
+  {EXIT_OK}  written
+  {EXIT_BAD_INPUT}  bad input: option, config or footstep file, infeasible walk, output path or
+     size (one line on stderr naming the field)
+  {EXIT_INTERNAL}  internal error, a bug (one line on stderr, no traceback)
+"""
+
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="mahru-pattern", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(
+        prog="mahru-pattern",
+        description=__doc__.split("\n\n")[0],
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     src = p.add_mutually_exclusive_group()
     src.add_argument("--path", choices=sorted(PATHS), help="named walk (default: straight)")
     src.add_argument(
@@ -52,19 +83,24 @@ def build_parser() -> argparse.ArgumentParser:
         help="analytic: the paper's generator; preview: Kajita 2003 baseline",
     )
     p.add_argument("--dt", type=float, default=0.005, help="sample step [s] (default 0.005)")
-    p.add_argument("--out", type=Path, default=Path("out/pattern.npz"), help="output .npz")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("out/pattern.npz"),
+        help="output file, must end in .npz (default out/pattern.npz)",
+    )
     p.add_argument(
         "--plot",
         nargs="?",
         const=True,
         default=None,
         metavar="PNG",
-        help="also write paper-style plots (default name: OUT with .png)",
+        help="also write paper-style plots, must end in .png (default name: OUT with .png)",
     )
     return p
 
 
-def _plan(args, cfg: WalkingConfig) -> tuple[WalkingReference, str]:
+def _plan(args: argparse.Namespace, cfg: WalkingConfig) -> tuple[WalkingReference, str]:
     if args.velocity is not None:
         if args.duration is None or not 0 < args.duration <= 600:
             raise MahruGymError("--duration: required with --velocity, in (0, 600] s")
@@ -76,6 +112,12 @@ def _plan(args, cfg: WalkingConfig) -> tuple[WalkingReference, str]:
         gen.extend_to(args.duration)
         planner.request_stop()
         gen.run_to_end()
+        if planner.clipped_steps:
+            print(
+                f"note: {planner.clipped_steps} of {len(gen.footholds()) - 2} footsteps clipped "
+                "to the step limits (forward, lateral or turn in the stance-foot frame)",
+                file=sys.stderr,
+            )
         return WalkingReference(gen), f"velocity {tuple(args.velocity)} for {args.duration} s"
     if args.json is not None:
         ff = load_footstep_file(args.json, cfg.gait)
@@ -87,6 +129,68 @@ def _plan(args, cfg: WalkingConfig) -> tuple[WalkingReference, str]:
     params = {} if args.steps is None else {"steps": args.steps}
     ref = reference_for_path(name, cfg.gait, cfg.limits, **params)
     return ref, f"path {name}"
+
+
+def check_output_path(path: Path, suffix: str, option: str) -> None:
+    """Refuse an output path before anything is computed (`OutputError` naming `option`).
+
+    The name must end in `suffix` and must not be a folder; an existing file must be writable;
+    otherwise the nearest existing ancestor must be a folder in which a file can be created
+    (tried with a temporary file; the missing parent folders are created when writing).
+    """
+    if path.suffix != suffix or not path.stem:
+        raise OutputError(f"{option}: expected a file name ending in {suffix}, got '{path}'")
+    try:
+        if path.is_dir():
+            raise OutputError(
+                f"{option}: '{path}' is a folder; give a file name ending in {suffix}"
+            )
+        if path.exists():
+            if not os.access(path, os.W_OK):
+                raise OutputError(f"{option}: '{path}' exists and is not writable")
+            return
+        parent = path.parent
+        while not parent.exists() and parent != parent.parent:
+            parent = parent.parent
+        if not parent.is_dir():
+            raise OutputError(f"{option}: cannot write '{path}': '{parent}' is not a folder")
+        with tempfile.TemporaryFile(dir=parent):
+            pass
+    except OSError as exc:
+        raise OutputError(f"{option}: cannot write '{path}' ({exc.strerror or exc})") from exc
+
+
+def _write(option: str, path: Path, write: Callable[[Path], object]) -> None:
+    """Create the missing parent folders of `path`, then `write(path)`; `OutputError` on failure."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write(path)
+    except OSError as exc:
+        raise OutputError(f"{option}: cannot write '{path}' ({exc.strerror or exc})") from exc
+
+
+def check_output_size(ref: WalkingReference, dt: float, tail_s: float = 0.5) -> int:
+    """Estimated size [bytes] of `sample_reference(ref, dt, tail_s)`; `OutputError` above
+    `MAX_OUTPUT_BYTES` (computed from the walk's duration, before sampling)."""
+    gen = ref.generator
+    duration = gen.t_end + tail_s - gen.t_start
+    samples = math.floor((duration + 1e-12) / dt) + 1
+    probe = ref.sample_arrays(np.array([gen.t_start]))
+    values = sum(a[0].size for a in probe.values())
+    size = samples * values * 8
+    if size > MAX_OUTPUT_BYTES:
+        need = duration * values * 8 / MAX_OUTPUT_BYTES
+        hint = (
+            f"raise --dt to at least {math.ceil(need * 1e5) / 1e5:g} s"
+            if need <= 0.05
+            else "plan a shorter walk"
+        )
+        raise OutputError(
+            f"--dt = {dt:g} s: the output would be {size / 2**20:.0f} MiB ({samples:,} samples x "
+            f"{values} values x 8 bytes), more than the limit of {MAX_OUTPUT_BYTES // 2**20} MiB; "
+            f"{hint}"
+        )
+    return size
 
 
 def sample_reference(
@@ -121,46 +225,66 @@ def apply_preview(arrays: dict[str, np.ndarray], com_height: float, dt: float) -
     arrays["zmp"] = out["zmp"][k0:]
 
 
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run the CLI; returns the exit status (`EXIT_OK`, `EXIT_BAD_INPUT`, `EXIT_INTERNAL`)."""
     args = build_parser().parse_args(argv)
     try:
-        if not 1e-4 <= args.dt <= 0.05:
-            raise MahruGymError(
-                f"--dt = {args.dt} is out of range; allowed [0.0001, 0.05] s (>= 20 Hz)"
-            )
-        cfg = load_walking_config(load_yaml(args.config)) if args.config else WalkingConfig()
-        t0 = time.perf_counter()
-        ref, what = _plan(args, cfg)
-        ref.generator.run_to_end()
-        t_plan = time.perf_counter() - t0
-        arrays = sample_reference(ref, args.dt)
-        if args.method == "preview":
-            apply_preview(arrays, ref.gait.com_height, args.dt)
+        return _run(args)
     except MahruGymError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    np.savez(args.out, **arrays)
+        print(f"error: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except Exception as exc:  # noqa: BLE001 - a bug: one line, not a traceback
+        print(f"internal error ({type(exc).__name__}): {_one_line(exc)}", file=sys.stderr)
+        return EXIT_INTERNAL
+
+
+def _run(args: argparse.Namespace) -> int:
+    if not 1e-4 <= args.dt <= 0.05:
+        raise MahruGymError(
+            f"--dt = {args.dt} is out of range; allowed [0.0001, 0.05] s (>= 20 Hz)"
+        )
+    check_output_path(args.out, ".npz", "--out")
+    png = None
+    if args.plot is not None:
+        png = args.out.with_suffix(".png") if args.plot is True else Path(args.plot)
+        check_output_path(png, ".png", "--plot")
+    cfg = load_walking_config(load_yaml(args.config)) if args.config else WalkingConfig()
+    t0 = time.perf_counter()
+    ref, what = _plan(args, cfg)
+    ref.generator.run_to_end()
+    t_plan = time.perf_counter() - t0
+    check_output_size(ref, args.dt)
+    arrays = sample_reference(ref, args.dt)
+    if args.method == "preview":
+        apply_preview(arrays, ref.gait.com_height, args.dt)
+    _write("--out", args.out, lambda path: np.savez(path, **arrays))
     gen = ref.generator
     n_steps = len(gen.footholds()) - 2
     print(
         f"{what}: {n_steps} footsteps, {gen.n_phases} phases, {gen.t_end:.2f} s walk, "
         f"planned in {t_plan * 1e3:.1f} ms ({args.method}); wrote {args.out}"
     )
-    if args.plot is not None:
+    if png is not None:
         from mahru_gym.plots import plot_pattern
 
-        png = args.out.with_suffix(".png") if args.plot is True else Path(args.plot)
         lim = cfg.limits
-        plot_pattern(
-            arrays,
-            gen.footholds(),
+        _write(
+            "--plot",
             png,
-            (lim.foot_length, lim.foot_width),
-            title=f"{what} ({args.method})",
+            lambda path: plot_pattern(
+                arrays,
+                gen.footholds(),
+                path,
+                (lim.foot_length, lim.foot_width),
+                title=f"{what} ({args.method})",
+            ),
         )
         print(f"wrote {png}")
-    return 0
+    return EXIT_OK
 
 
 if __name__ == "__main__":
