@@ -12,6 +12,9 @@ from mahru_gym.walking import lipm
 from mahru_gym.walking.footsteps import Footstep
 
 
+_COSH, _SINH = np.cosh, np.sinh
+
+
 class Support(IntEnum):
     """Support state: the values stored in reference files (`support` array)."""
 
@@ -66,6 +69,26 @@ class Phase:
     @cached_property
     def _coeff_lists(self) -> tuple[list[list[float]], list[list[float]]]:
         return self.zmp_coeffs.tolist(), self.com_coeffs.tolist()
+
+    def evaluate_floats(self, tau: float) -> list[float]:
+        """`evaluate(tau)` at one float time as a flat list `[c_x, c_y, c'_x, c'_y, c''_x, c''_y,
+        p_x, p_y, p'_x, p'_y]` (no third derivative): the expressions of
+        `lipm.evaluate_phase_at`, bit for bit (tests/test_walking_sampling.py compares them with
+        the array path), without building arrays (the reference's per-tick path)."""
+        w, t = self.omega, tau
+        ch, sh = float(_COSH(w * t)), float(_SINH(w * t))  # numpy's, as in the array path
+        t2 = t * t
+        t3 = t2 * t
+        w2 = w * w
+        b, cc = self._coeff_lists
+        out = [0.0] * 10
+        for k, (b4, b3, b2, b1, b0, k1, k2, q2, q1, q0) in enumerate(zip(*b, *cc, strict=True)):
+            out[k] = k1 * ch + (k2 / w) * sh + b4 * t2 * t2 + b3 * t3 + q2 * t2 + q1 * t + q0
+            out[2 + k] = w * k1 * sh + k2 * ch + 4 * b4 * t3 + 3 * b3 * t2 + 2 * q2 * t + q1
+            out[4 + k] = w2 * k1 * ch + w * k2 * sh + 12 * b4 * t2 + 6 * b3 * t + 2 * q2
+            out[6 + k] = b4 * t2 * t2 + b3 * t3 + b2 * t2 + b1 * t + b0
+            out[8 + k] = 4 * b4 * t3 + 3 * b3 * t2 + 2 * b2 * t + b1
+        return out
 
     def evaluate(self, tau: np.ndarray | float) -> tuple[np.ndarray, ...]:
         """`(c, c', c'', c''', p, p')` at local times `tau` [s]; see `lipm.evaluate_phase`."""

@@ -16,7 +16,7 @@ import numpy as np
 
 from mahru_gym.walking.generator import PatternGenerator
 from mahru_gym.walking.phase import Phase, Support
-from mahru_gym.walking.swing import swing_at, swing_trajectory
+from mahru_gym.walking.swing import swing_at, swing_at_floats, swing_trajectory
 
 
 @dataclass(frozen=True)
@@ -138,20 +138,15 @@ class WalkingReference:
     def sample(self, t: float) -> ReferenceSample:
         """The reference at time `t` [s] (any time; phases are emitted as needed)."""
         phase = self._phase_at(t)
-        if phase is None:
-            before = not self.generator.phases or t < self.generator.phases[0].t_start
-            if not before and not self.generator.finished:
-                raise RuntimeError("pattern does not cover t (generator did not extend)")
-            if not self.generator.phases:
-                self.generator.emit_next()
-            vals, support, idx = self._rest(t, before)
-            progress = 0.0 if before else 1.0
-        else:
-            tau = t - phase.t_start
-            c, cd, cdd, _, p, pd = phase.evaluate(tau)
-            vals = self._feet(phase, tau)
-            vals.update(com=c, com_vel=cd, com_acc=cdd, zmp=p, zmp_vel=pd)
-            support, idx, progress = phase.support, phase.index, tau / phase.duration
+        if phase is not None:
+            return self._sample_in(phase, t)
+        before = not self.generator.phases or t < self.generator.phases[0].t_start
+        if not before and not self.generator.finished:
+            raise RuntimeError("pattern does not cover t (generator did not extend)")
+        if not self.generator.phases:
+            self.generator.emit_next()
+        vals, support, idx = self._rest(t, before)
+        progress = 0.0 if before else 1.0
         z = self.gait.com_height
         vals["com"] = np.array([*vals["com"], z])
         vals["com_vel"] = np.array([*vals["com_vel"], 0.0])
@@ -159,6 +154,56 @@ class WalkingReference:
         return ReferenceSample(
             t=t, support=Support(support), phase_index=idx, phase_progress=float(progress), **vals
         )
+
+    def _sample_in(self, phase: Phase, t: float) -> ReferenceSample:
+        """`sample` inside a phase: the same float expressions as `_feet` / `Phase.evaluate`,
+        packed into one array (the fields are views of it) and set without the dataclass init
+        (a controller reads one sample per tick)."""
+        tau = t - phase.t_start
+        cx, cy, vx, vy, ax, ay, px, py, pvx, pvy = phase.evaluate_floats(tau)
+        z = self.gait.com_height
+        flat = [cx, cy, z, vx, vy, 0.0, ax, ay, 0.0, px, py, pvx, pvy]
+        swing = phase.swing_side
+        for side in ("left", "right"):
+            fr = phase.left_from if side == "left" else phase.right_from
+            if swing == side:
+                to = phase.left_to if side == "left" else phase.right_to
+                pos, vel, acc = swing_at_floats(
+                    fr.x,
+                    fr.y,
+                    fr.z,
+                    fr.yaw,
+                    (to.x, to.y, to.z, to.yaw),
+                    tau / phase.duration,
+                    phase.duration,
+                    self.gait.swing_height,
+                    self.gait.swing_horizontal_delay,
+                )
+                flat += pos
+                flat += vel
+                flat += acc
+            else:
+                flat += (fr.x, fr.y, fr.z, fr.yaw, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        a = np.array(flat)
+        out = object.__new__(ReferenceSample)
+        out.__dict__.update(
+            t=t,
+            com=a[0:3],
+            com_vel=a[3:6],
+            com_acc=a[6:9],
+            zmp=a[9:11],
+            zmp_vel=a[11:13],
+            left_foot=a[13:17],
+            left_foot_vel=a[17:21],
+            left_foot_acc=a[21:25],
+            right_foot=a[25:29],
+            right_foot_vel=a[29:33],
+            right_foot_acc=a[33:37],
+            support=phase.support,
+            phase_index=phase.index,
+            phase_progress=tau / phase.duration,
+        )
+        return out
 
     def sample_arrays(self, times: np.ndarray) -> dict[str, np.ndarray]:
         """Sample many times at once: a dict of arrays (M, ...) with the `ReferenceSample` fields

@@ -76,38 +76,57 @@ def _min_jerk_at(s: float) -> tuple[float, float, float]:
     return h, 30 * s2 * ((1 - s) * (1 - s)), 60 * s * (1 - s) * (1 - 2 * s)
 
 
+def swing_at_floats(
+    x0: float,
+    y0: float,
+    z0: float,
+    yaw0: float,
+    end: tuple[float, float, float, float],
+    s: float,
+    duration_s: float,
+    height_m: float,
+    delay: float,
+) -> tuple[list[float], list[float], list[float]]:
+    """`swing_at` from floats to lists of floats (the reference's per-tick path)."""
+    d0 = end[0] - x0
+    d1 = end[1] - y0
+    d2 = end[2] - z0
+    d3 = wrap_angle(end[3] - yaw0)
+    span = 1.0 - 2.0 * delay
+    hh, dhh, ddhh = _min_jerk_at((s - delay) / span)
+    hv, dhv, ddhv = _min_jerk_at(s)
+    sc = min(max(s, 0.0), 1.0)
+    # array `x**2` is `x*x`; array `x**3` is numpy's pow, not Python's: keep the array path's bits
+    bump = 64 * float(_POW(sc, 3)) * float(_POW(1 - sc, 3))
+    dbump = 192 * (sc * sc) * ((1 - sc) * (1 - sc)) * (1 - 2 * sc)
+    ddbump = 384 * sc * (1 - sc) * (5 * sc * sc - 5 * sc + 1)
+    v_scale, a_scale = span * duration_s, (span * duration_s) ** 2
+    pos = [x0 + d0 * hh, y0 + d1 * hh, z0 + d2 * hv + height_m * bump, yaw0 + d3 * hh]
+    vel = [
+        d0 * dhh / v_scale,
+        d1 * dhh / v_scale,
+        (d2 * dhv + height_m * dbump) / duration_s,
+        d3 * dhh / v_scale,
+    ]
+    acc = [
+        d0 * ddhh / a_scale,
+        d1 * ddhh / a_scale,
+        (d2 * ddhv + height_m * ddbump) / duration_s**2,
+        d3 * ddhh / a_scale,
+    ]
+    return pos, vel, acc
+
+
+_POW = np.power
+
+
 def swing_at(
     start: np.ndarray, end: np.ndarray, s: float, duration_s: float, height_m: float, delay: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """`swing_trajectory` at one normalised time `s`: position, velocity, acceleration (4,) each,
     in float arithmetic (a controller reads one sample per tick)."""
     x0, y0, z0, yaw0 = (float(v) for v in start)
-    d = [
-        float(end[0]) - x0,
-        float(end[1]) - y0,
-        float(end[2]) - z0,
-        wrap_angle(float(end[3]) - yaw0),
-    ]
-    span = 1.0 - 2.0 * delay
-    hh, dhh, ddhh = _min_jerk_at((s - delay) / span)
-    hv, dhv, ddhv = _min_jerk_at(s)
-    sc = min(max(s, 0.0), 1.0)
-    # array `x**2` is `x*x`; array `x**3` is numpy's pow, not Python's: keep the array path's bits
-    bump = 64 * float(np.power(sc, 3)) * float(np.power(1 - sc, 3))
-    dbump = 192 * (sc * sc) * ((1 - sc) * (1 - sc)) * (1 - 2 * sc)
-    ddbump = 384 * sc * (1 - sc) * (5 * sc * sc - 5 * sc + 1)
-    v_scale, a_scale = span * duration_s, (span * duration_s) ** 2
-    pos = [x0 + d[0] * hh, y0 + d[1] * hh, z0 + d[2] * hv + height_m * bump, yaw0 + d[3] * hh]
-    vel = [
-        d[0] * dhh / v_scale,
-        d[1] * dhh / v_scale,
-        (d[2] * dhv + height_m * dbump) / duration_s,
-        d[3] * dhh / v_scale,
-    ]
-    acc = [
-        d[0] * ddhh / a_scale,
-        d[1] * ddhh / a_scale,
-        (d[2] * ddhv + height_m * ddbump) / duration_s**2,
-        d[3] * ddhh / a_scale,
-    ]
+    pos, vel, acc = swing_at_floats(
+        x0, y0, z0, yaw0, tuple(float(v) for v in end), s, duration_s, height_m, delay
+    )
     return np.array(pos), np.array(vel), np.array(acc)
