@@ -26,13 +26,10 @@
       <default class="collision">
         <geom group="3" contype="0" conaffinity="0" density="0" rgba="0.2 0.6 0.2 0.4"/>
         <default class="foot">
-          <!-- Only the feet touch the world. Sole boxes use collision bit 1 (plane floor and
-               the other foot); the corner spheres use bit 2 (heightfield floor only). -->
+          <!-- Only the feet touch the world: the sole boxes (collision bit 1) touch the floor
+               (plane or heightfield) and the other foot. -->
           <geom type="box" contype="1" conaffinity="1" priority="1" condim="3"
                 friction="1.0 0.02 0.01" solref="0.008 1" solimp="0.95 0.99 0.001"/>
-          <default class="foot_corner">
-            <geom type="sphere" size="0.01" contype="2" conaffinity="0"/>
-          </default>
         </default>
       </default>
       <default class="leg">
@@ -116,10 +113,6 @@
                   <geom class="visual" type="box" size="0.11 0.06 0.015" pos="0.02 0 -0.06"
                         material="sole"/>
                   <geom name="left_foot" class="foot" size="0.11 0.06 0.015" pos="0.02 0 -0.06"/>
-                  <geom name="left_foot_front_left" class="foot_corner" pos="0.13 0.06 -0.065"/>
-                  <geom name="left_foot_front_right" class="foot_corner" pos="0.13 -0.06 -0.065"/>
-                  <geom name="left_foot_rear_left" class="foot_corner" pos="-0.09 0.06 -0.065"/>
-                  <geom name="left_foot_rear_right" class="foot_corner" pos="-0.09 -0.06 -0.065"/>
                   <site name="left_ankle_ft" pos="0 0 0"/>
                   <site name="left_sole" pos="0.02 0 -0.075"/>
                 </body>
@@ -158,10 +151,6 @@
                   <geom class="visual" type="box" size="0.11 0.06 0.015" pos="0.02 0 -0.06"
                         material="sole"/>
                   <geom name="right_foot" class="foot" size="0.11 0.06 0.015" pos="0.02 0 -0.06"/>
-                  <geom name="right_foot_front_left" class="foot_corner" pos="0.13 0.06 -0.065"/>
-                  <geom name="right_foot_front_right" class="foot_corner" pos="0.13 -0.06 -0.065"/>
-                  <geom name="right_foot_rear_left" class="foot_corner" pos="-0.09 0.06 -0.065"/>
-                  <geom name="right_foot_rear_right" class="foot_corner" pos="-0.09 -0.06 -0.065"/>
                   <site name="right_ankle_ft" pos="0 0 0"/>
                   <site name="right_sole" pos="0.02 0 -0.075"/>
                 </body>

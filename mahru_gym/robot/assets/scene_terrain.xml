@@ -1,5 +1,6 @@
 <!--
-  MAHRU-R on a heightfield floor: 128 x 128 samples over 10 m x 10 m (7.9 cm spacing).
+  MAHRU-R on a heightfield floor: 401 x 401 samples over 24 m x 24 m (6 cm spacing), centred on
+  the start pose, so that the longest episode at the fastest command stays on it.
   The elevation data is left at zero here (a flat floor with its surface at z = 0); the env
   writes model.hfield_data (values in [0, 1], scaled by the 0.2 m elevation) at run time and,
   when rendering, uploads it with mujoco.mjr_uploadHField.
@@ -21,13 +22,13 @@
              rgb2="0.1 0.2 0.3" markrgb="0.8 0.8 0.8" width="300" height="300"/>
     <material name="terrain" texture="groundplane" texuniform="true" texrepeat="5 5"/>
     <!-- size: x half-extent, y half-extent, elevation of data = 1, base depth below z = 0 [m]. -->
-    <hfield name="terrain" nrow="128" ncol="128" size="5 5 0.2 0.1"/>
+    <hfield name="terrain" nrow="401" ncol="401" size="12 12 0.5 0.1"/>
   </asset>
 
   <worldbody>
     <light pos="0 0 3" dir="0 0 -1" directional="true"/>
-    <!-- Collision bit 2: touched by the feet's corner spheres, not by the sole boxes. -->
+    <!-- Collision bit 1, like the plane of scene_flat.xml: the whole sole boxes collide. -->
     <geom name="floor" type="hfield" hfield="terrain" material="terrain"
-          contype="2" conaffinity="2" friction="1.0 0.02 0.01"/>
+          contype="1" conaffinity="1" friction="1.0 0.02 0.01"/>
   </worldbody>
 </mujoco>

@@ -1,0 +1,72 @@
+# The Gymnasium env (mahru_gym.envs, `gymnasium.make("MahruWalk-v0", **keys)`): every key below is
+# also a keyword argument of the env. Sections group the keys; unknown keys, wrong types and
+# out-of-range values are errors (ConfigError naming the key and the allowed range).
+# MahruWalkRobust-v0 is the same with pushes, terrain_amplitude_m 0.02, randomize and
+# sensor_noise on.
+episode:
+  policy_hz: 50.0             # policy rate; divides the 200 Hz control rate [Hz]
+  episode_s: 20.0             # time limit (truncation) [s]
+command:
+  command: null               # fixed (vx, vy, yaw_rate) [m/s, m/s, rad/s]; null: drawn per episode
+  path: null                  # a named walk (straight, ..., zigzag) instead of velocity commands
+  command_vx_min: -0.1        # drawn forward velocity range [m/s]
+  command_vx_max: 0.25
+  command_vy_min: -0.07       # drawn lateral velocity range [m/s] (step limit 0.075)
+  command_vy_max: 0.07
+  command_yaw_rate_min: -0.2  # drawn yaw-rate range [rad/s] (step limit 0.2)
+  command_yaw_rate_max: 0.2
+  command_change_min_s: 0.0   # mid-episode command changes every U(min, max) s; max 0: never
+  command_change_max_s: 0.0
+action:
+  foothold_residual: false    # add (foothold_x, foothold_y): landing offset of the current swing
+  com_scale_m: 0.03           # CoM offset at |action| = 1 [m] (heading frame)
+  ankle_pitch_scale_rad: 0.1  # ankle pitch offset at |action| = 1 [rad]
+  ankle_roll_scale_rad: 0.1   # ankle roll offset at |action| = 1 [rad]
+  foothold_scale_m: 0.1       # landing offset at |action| = 1 [m] (stance-sole frame)
+  foothold_cutoff: 0.7        # fraction of the swing after which the landing is fixed
+  action_filter_hz: 0.0       # first-order low-pass of the action [Hz]; 0: off
+pushes:
+  pushes: false               # random pushes on the torso
+  push_interval_min_s: 2.0    # time between pushes [s]
+  push_interval_max_s: 4.0
+  push_duration_min_s: 0.1    # push duration [s]
+  push_duration_max_s: 0.1
+  push_impulse_min_ns: 0.0    # impulse [N s] (force = impulse / duration), random direction
+  push_impulse_max_ns: 20.0
+terrain:
+  terrain_amplitude_m: 0.0    # peak bump height above the floor [m]; 0: the flat scene
+  terrain_scale_m: 0.15       # smoothing length [m] (>= 2 heightfield cells of 6 cm)
+  terrain_slope_rad: 0.0      # incline along +x [rad]
+  terrain_flat_radius_m: 0.5  # flat patch around the start pose [m]
+randomization:
+  randomize: false            # domain randomization at every reset
+  friction_min: 0.6           # sole friction coefficient range
+  friction_max: 1.2
+  mass_scale: 0.1             # link masses and inertias x U(1 - s, 1 + s)
+  com_shift_m: 0.01           # link CoM offsets U(-s, s) per axis [m]
+  kp_scale: 0.1               # servo stiffness and damping x U(1 - s, 1 + s)
+  torque_limit_scale: 0.1     # torque limits x U(1 - s, 1)
+  latency_max_s: 0.02         # actuation latency U(0, max) [s]
+noise:
+  sensor_noise: false         # Gaussian sensor noise and a per-episode IMU tilt bias
+  noise_gyro: 0.02            # [rad/s]
+  noise_accel: 0.2            # [m/s^2]
+  noise_gravity: 0.01         # on the unit gravity direction
+  bias_tilt_rad: 0.01         # IMU tilt bias std [rad]
+  noise_joint_pos: 0.002      # [rad]
+  noise_joint_vel: 0.05       # [rad/s]
+  noise_force_n: 5.0          # ankle F/T force [N]
+  noise_torque_nm: 0.5        # ankle F/T torque [N m]
+reward:
+  w_alive: 1.0                # alive bonus per policy step
+  w_com: 1.0                  # exp(-|CoM error|^2 / com_sigma_m^2), relative to the stance sole
+  w_velocity: 0.5             # exp(-|CoM velocity error|^2 / velocity_sigma^2)
+  w_upright: 0.5              # cos(pelvis tilt)
+  w_zmp: 0.5                  # clip(ZMP margin / zmp_margin_m, -1, 1)
+  w_slip: 1.0                 # - speed of the loaded feet [per m/s]
+  w_action: 0.05              # - mean squared action
+  w_action_rate: 0.2          # - mean squared action change
+  w_fall: 20.0                # - when the episode fails (fall, divergence)
+  com_sigma_m: 0.03           # [m]
+  velocity_sigma: 0.15        # [m/s]
+  zmp_margin_m: 0.03          # [m]

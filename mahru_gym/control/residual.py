@@ -1,0 +1,78 @@
+"""The residual action map: a policy action in [-1, 1] -> offsets on the nominal gait.
+
+Action order (the env's contract): `[com_x, com_y, left_ankle_pitch, left_ankle_roll,
+right_ankle_pitch, right_ankle_roll]`, then `[foothold_x, foothold_y]` with the foothold residual.
+The CoM offset is in the heading frame (x forward, y left) [m]; the ankle offsets are added to the
+servo targets [rad]; the foothold offset [m] is in the stance-sole frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mahru_gym.robot.model import ACTUATED_JOINTS
+
+ANKLE_NAMES = ("left_ankle_pitch", "left_ankle_roll", "right_ankle_pitch", "right_ankle_roll")
+#: indices of the ankle servos in the 34-vector of actuators (ctrl order)
+ANKLE_CTRL = np.array([ACTUATED_JOINTS.index(n) for n in ANKLE_NAMES])
+ACTION_NAMES = ("com_x", "com_y", *ANKLE_NAMES)
+FOOTHOLD_NAMES = ("foothold_x", "foothold_y")
+
+
+@dataclass(frozen=True)
+class ResidualScales:
+    """Offsets at |action| = 1."""
+
+    com_m: float = 0.03
+    ankle_pitch_rad: float = 0.1
+    ankle_roll_rad: float = 0.1
+    foothold_m: float = 0.1
+
+    def vector(self, foothold: bool) -> np.ndarray:
+        base = [self.com_m, self.com_m, *(self.ankle_pitch_rad, self.ankle_roll_rad) * 2]
+        return np.array(base + ([self.foothold_m] * 2 if foothold else []))
+
+
+@dataclass(frozen=True)
+class Residual:
+    """Physical offsets of one action.
+
+    Attributes:
+        com_heading_m: CoM offset (2,) in the heading frame [m].
+        ankle_rad: ankle offsets (4,) in `ANKLE_NAMES` order [rad].
+        foothold_m: landing offset (2,) in the stance-sole frame [m], or None.
+    """
+
+    com_heading_m: np.ndarray
+    ankle_rad: np.ndarray
+    foothold_m: np.ndarray | None
+
+
+def scale_action(action: np.ndarray, scales: np.ndarray) -> Residual:
+    """Map an action (n,) in [-1, 1] (already clipped) to physical offsets."""
+    x = action * scales
+    return Residual(x[0:2], x[2:6], x[6:8] if len(x) > 6 else None)
+
+
+def com_world(com_heading_m: np.ndarray, heading_rad: float) -> np.ndarray:
+    """Heading-frame (2,) offset -> world (3,) [m] (z = 0)."""
+    c, s = np.cos(heading_rad), np.sin(heading_rad)
+    x, y = com_heading_m
+    return np.array([c * x - s * y, s * x + c * y, 0.0])
+
+
+def ctrl_offset(ankle_rad: np.ndarray, n_ctrl: int = len(ACTUATED_JOINTS)) -> np.ndarray:
+    """The 34-vector of servo-target offsets with the ankle entries set."""
+    out = np.zeros(n_ctrl)
+    out[ANKLE_CTRL] = ankle_rad
+    return out
+
+
+def ramp(prev: np.ndarray, new: np.ndarray, k: int, n: int, period_s: float):
+    """Linear ramp from `prev` to `new` over `n` ticks of one policy period: the value after tick
+    `k` (0-based), its velocity [per s] and acceleration (zero). The CoM offset follows it so that
+    the IK and the feed-forward see the motion it causes (no step change of the target)."""
+    frac = (k + 1) / n
+    return prev + frac * (new - prev), (new - prev) / period_s, np.zeros_like(new)

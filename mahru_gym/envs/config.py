@@ -1,0 +1,284 @@
+"""Typed config of the Gymnasium env (`configs/env.yaml`, one section per concern).
+
+Every field is also a keyword argument of the env (`gymnasium.make("MahruWalk-v0", pushes=True)`).
+The YAML groups the same keys into sections (`SECTIONS`); a key in the wrong section, an unknown
+key, a wrong type or an out-of-range value raises `ConfigError` naming the key and what is
+allowed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from mahru_gym.config import spec, validate
+from mahru_gym.errors import ConfigError
+from mahru_gym.walking.paths import PATHS
+
+CONTROL_HZ = 200.0  # the WalkSession's control rate (SimConfig default); the policy divides it
+
+
+def flag(default: bool, doc: str) -> Any:
+    return dataclasses.field(default=default, metadata={"kind": "bool", "doc": doc})
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Everything the env does; see `configs/env.yaml` for the documented defaults."""
+
+    # rates and episode
+    policy_hz: float = spec(50.0, 5.0, 200.0, "Hz", "policy rate (divides the 200 Hz control)")
+    episode_s: float = spec(20.0, 0.5, 300.0, "s", "time limit (truncation)")
+    # commands
+    command: tuple[float, float, float] | None = None  # fixed (vx, vy, yaw_rate); None: drawn
+    path: str | None = None  # a named walk instead of velocity commands
+    command_vx_min: float = spec(-0.1, -0.2, 0.3, "m/s", "drawn forward velocity, lower bound")
+    command_vx_max: float = spec(0.25, -0.2, 0.3, "m/s", "drawn forward velocity, upper bound")
+    command_vy_min: float = spec(-0.07, -0.15, 0.15, "m/s", "drawn lateral velocity, lower")
+    command_vy_max: float = spec(0.07, -0.15, 0.15, "m/s", "drawn lateral velocity, upper")
+    command_yaw_rate_min: float = spec(-0.2, -0.4, 0.4, "rad/s", "drawn yaw rate, lower")
+    command_yaw_rate_max: float = spec(0.2, -0.4, 0.4, "rad/s", "drawn yaw rate, upper")
+    command_change_min_s: float = spec(0.0, 0.0, 300.0, "s", "mid-episode change interval, min")
+    command_change_max_s: float = spec(0.0, 0.0, 300.0, "s", "... max (0: no change)")
+    # action
+    foothold_residual: bool = flag(False, "add the (x, y) landing offset of the current swing")
+    com_scale_m: float = spec(0.03, 0.0, 0.1, "m", "CoM offset at |action| = 1")
+    ankle_pitch_scale_rad: float = spec(0.1, 0.0, 0.3, "rad", "ankle pitch offset at |a| = 1")
+    ankle_roll_scale_rad: float = spec(0.1, 0.0, 0.3, "rad", "ankle roll offset at |a| = 1")
+    foothold_scale_m: float = spec(0.1, 0.0, 0.2, "m", "landing offset at |action| = 1")
+    foothold_cutoff: float = spec(0.7, 0.1, 0.9, "", "swing fraction after which it is fixed")
+    action_filter_hz: float = spec(0.0, 0.0, 100.0, "Hz", "first-order low-pass, 0: off")
+    # pushes
+    pushes: bool = flag(False, "random pushes on the torso")
+    push_interval_min_s: float = spec(2.0, 0.2, 60.0, "s", "time between pushes, min")
+    push_interval_max_s: float = spec(4.0, 0.2, 60.0, "s", "time between pushes, max")
+    push_duration_min_s: float = spec(0.1, 0.01, 1.0, "s", "push duration, min")
+    push_duration_max_s: float = spec(0.1, 0.01, 1.0, "s", "push duration, max")
+    push_impulse_min_ns: float = spec(0.0, 0.0, 100.0, "N s", "push impulse, min")
+    push_impulse_max_ns: float = spec(20.0, 0.0, 100.0, "N s", "push impulse, max")
+    # terrain
+    terrain_amplitude_m: float = spec(0.0, 0.0, 0.1, "m", "peak bump height (0: flat scene)")
+    terrain_scale_m: float = spec(0.15, 0.12, 2.0, "m", "smoothing length (>= 2 cells of 6 cm)")
+    terrain_slope_rad: float = spec(0.0, 0.0, 0.05, "rad", "incline along +x")
+    terrain_flat_radius_m: float = spec(0.5, 0.0, 3.0, "m", "flat patch around the start")
+    # domain randomization
+    randomize: bool = flag(False, "domain randomization at every reset")
+    friction_min: float = spec(0.6, 0.1, 2.0, "", "ground friction coefficient, min")
+    friction_max: float = spec(1.2, 0.1, 2.0, "", "ground friction coefficient, max")
+    mass_scale: float = spec(0.1, 0.0, 0.5, "", "link masses scaled by U(1 - s, 1 + s)")
+    com_shift_m: float = spec(0.01, 0.0, 0.05, "m", "link CoM offsets U(-s, s) per axis")
+    kp_scale: float = spec(0.1, 0.0, 0.5, "", "servo gains scaled by U(1 - s, 1 + s)")
+    torque_limit_scale: float = spec(0.1, 0.0, 0.5, "", "torque limits scaled by U(1 - s, 1)")
+    latency_max_s: float = spec(0.02, 0.0, 0.05, "s", "actuation latency U(0, max)")
+    # sensor noise
+    sensor_noise: bool = flag(False, "Gaussian noise and per-episode bias on the sensors")
+    noise_gyro: float = spec(0.02, 0.0, 1.0, "rad/s", "gyro noise std")
+    noise_accel: float = spec(0.2, 0.0, 5.0, "m/s^2", "accelerometer noise std")
+    noise_gravity: float = spec(0.01, 0.0, 0.2, "", "gravity-direction noise std")
+    bias_tilt_rad: float = spec(0.01, 0.0, 0.1, "rad", "per-episode IMU tilt bias std")
+    noise_joint_pos: float = spec(0.002, 0.0, 0.05, "rad", "encoder noise std")
+    noise_joint_vel: float = spec(0.05, 0.0, 1.0, "rad/s", "joint velocity noise std")
+    noise_force_n: float = spec(5.0, 0.0, 50.0, "N", "F/T force noise std")
+    noise_torque_nm: float = spec(0.5, 0.0, 10.0, "N m", "F/T torque noise std")
+    # reward
+    w_alive: float = spec(1.0, 0.0, 100.0, "", "alive bonus per step")
+    w_com: float = spec(1.0, 0.0, 100.0, "", "CoM tracking (relative to the stance sole)")
+    w_velocity: float = spec(0.5, 0.0, 100.0, "", "CoM velocity tracking of the plan")
+    w_upright: float = spec(0.5, 0.0, 100.0, "", "pelvis upright")
+    w_zmp: float = spec(0.5, 0.0, 100.0, "", "ZMP margin inside the planned support")
+    w_slip: float = spec(1.0, 0.0, 100.0, "", "stance-foot slip penalty per m/s")
+    w_action: float = spec(0.05, 0.0, 100.0, "", "action magnitude penalty")
+    w_action_rate: float = spec(0.2, 0.0, 100.0, "", "action rate penalty")
+    w_fall: float = spec(20.0, 0.0, 1000.0, "", "penalty when the episode fails")
+    com_sigma_m: float = spec(0.03, 0.001, 1.0, "m", "CoM error kernel width")
+    velocity_sigma: float = spec(0.15, 0.001, 2.0, "m/s", "velocity error kernel width")
+    zmp_margin_m: float = spec(0.03, 0.001, 0.2, "m", "ZMP margin that earns the full term")
+
+    def __post_init__(self) -> None:
+        validate(self)
+        for f in dataclasses.fields(self):
+            if f.metadata.get("kind") == "bool" and not isinstance(getattr(self, f.name), bool):
+                raise ConfigError(
+                    f"{f.name}: expected true or false, got {getattr(self, f.name)!r}"
+                )
+        ratio = CONTROL_HZ / self.policy_hz
+        if abs(ratio - round(ratio)) > 1e-9:
+            raise ConfigError(
+                f"policy_hz = {self.policy_hz:g} must divide the {CONTROL_HZ:g} Hz control rate "
+                f"(e.g. 200, 100, 50, 40, 25, 20, 10, 5)"
+            )
+        for lo, hi in (
+            ("command_vx_min", "command_vx_max"),
+            ("command_vy_min", "command_vy_max"),
+            ("command_yaw_rate_min", "command_yaw_rate_max"),
+            ("command_change_min_s", "command_change_max_s"),
+            ("push_interval_min_s", "push_interval_max_s"),
+            ("push_duration_min_s", "push_duration_max_s"),
+            ("push_impulse_min_ns", "push_impulse_max_ns"),
+            ("friction_min", "friction_max"),
+        ):
+            if getattr(self, lo) > getattr(self, hi):
+                raise ConfigError(
+                    f"{lo} = {getattr(self, lo)} is above {hi} = {getattr(self, hi)}; "
+                    f"allowed {lo} <= {hi}"
+                )
+        if self.command is not None:
+            c = self.command
+            if (
+                isinstance(c, (str, bytes))
+                or len(c) != 3
+                or not all(
+                    isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                    for v in c
+                )
+            ):
+                raise ConfigError(f"command: expected (vx, vy, yaw_rate) finite numbers, got {c!r}")
+            object.__setattr__(self, "command", tuple(float(v) for v in c))
+        if self.path is not None and self.path not in PATHS:
+            raise ConfigError(f"path: unknown walk {self.path!r}; allowed: {', '.join(PATHS)}")
+        if self.path is not None and self.command is not None:
+            raise ConfigError("path and command: give one of them (a named walk or a command)")
+
+    @property
+    def decimation(self) -> int:
+        """Control ticks per policy step."""
+        return round(CONTROL_HZ / self.policy_hz)
+
+    def replace(self, **changes: Any) -> EnvConfig:
+        names = {f.name for f in dataclasses.fields(self)}
+        unknown = sorted(set(changes) - names)
+        if unknown:
+            raise ConfigError(
+                f"{unknown[0]}: unknown env argument; allowed: {', '.join(sorted(names))}"
+            )
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+
+#: YAML sections and their keys (every field of `EnvConfig` in exactly one section).
+SECTIONS: dict[str, tuple[str, ...]] = {
+    "episode": ("policy_hz", "episode_s"),
+    "command": (
+        "command",
+        "path",
+        "command_vx_min",
+        "command_vx_max",
+        "command_vy_min",
+        "command_vy_max",
+        "command_yaw_rate_min",
+        "command_yaw_rate_max",
+        "command_change_min_s",
+        "command_change_max_s",
+    ),
+    "action": (
+        "foothold_residual",
+        "com_scale_m",
+        "ankle_pitch_scale_rad",
+        "ankle_roll_scale_rad",
+        "foothold_scale_m",
+        "foothold_cutoff",
+        "action_filter_hz",
+    ),
+    "pushes": (
+        "pushes",
+        "push_interval_min_s",
+        "push_interval_max_s",
+        "push_duration_min_s",
+        "push_duration_max_s",
+        "push_impulse_min_ns",
+        "push_impulse_max_ns",
+    ),
+    "terrain": (
+        "terrain_amplitude_m",
+        "terrain_scale_m",
+        "terrain_slope_rad",
+        "terrain_flat_radius_m",
+    ),
+    "randomization": (
+        "randomize",
+        "friction_min",
+        "friction_max",
+        "mass_scale",
+        "com_shift_m",
+        "kp_scale",
+        "torque_limit_scale",
+        "latency_max_s",
+    ),
+    "noise": (
+        "sensor_noise",
+        "noise_gyro",
+        "noise_accel",
+        "noise_gravity",
+        "bias_tilt_rad",
+        "noise_joint_pos",
+        "noise_joint_vel",
+        "noise_force_n",
+        "noise_torque_nm",
+    ),
+    "reward": (
+        "w_alive",
+        "w_com",
+        "w_velocity",
+        "w_upright",
+        "w_zmp",
+        "w_slip",
+        "w_action",
+        "w_action_rate",
+        "w_fall",
+        "com_sigma_m",
+        "velocity_sigma",
+        "zmp_margin_m",
+    ),
+}
+
+
+def _coerce(name: str, value: Any) -> Any:
+    """YAML integers for float fields, lists for the command tuple."""
+    f = {f.name: f for f in dataclasses.fields(EnvConfig)}.get(name)
+    if f is None:
+        return value  # unknown: EnvConfig.replace names it
+    if "range" in f.metadata and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if name == "command" and isinstance(value, list):
+        return tuple(value)
+    return value
+
+
+def env_config_from_sections(data: Mapping[str, Any] | None) -> EnvConfig:
+    """Build an `EnvConfig` from the sectioned mapping of `configs/env.yaml`."""
+    data = {} if data is None else data
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"env config: expected a mapping of sections, got {data!r}")
+    flat: dict[str, Any] = {}
+    for section, keys in data.items():
+        if section not in SECTIONS:
+            raise ConfigError(
+                f"{section}: unknown section; allowed sections are {', '.join(SECTIONS)}"
+            )
+        if keys is None:
+            continue
+        if not isinstance(keys, Mapping):
+            raise ConfigError(f"{section}: expected a mapping of keys, got {keys!r}")
+        for key, value in keys.items():
+            if key not in SECTIONS[section]:
+                raise ConfigError(
+                    f"{section}.{key}: unknown key; allowed keys are {', '.join(SECTIONS[section])}"
+                )
+            flat[key] = _coerce(key, value)
+    try:
+        return EnvConfig(**flat)
+    except ConfigError:
+        raise
+    except TypeError as exc:  # pragma: no cover - every key was checked above
+        raise ConfigError(str(exc)) from None
+
+
+def make_env_config(base: EnvConfig | None = None, **overrides: Any) -> EnvConfig:
+    """`base` (default `EnvConfig()`) with keyword overrides, validated."""
+    base = base or EnvConfig()
+    return base.replace(**{k: _coerce(k, v) for k, v in overrides.items()}) if overrides else base

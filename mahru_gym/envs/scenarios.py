@@ -1,0 +1,85 @@
+"""Seeded disturbance scenarios on an env, for any policy with `predict`: one push trial, the
+largest impulse survived (bisection), and a rough-ground walk.
+
+A push trial walks from reset until `warmup_s` has passed and the gait phase reaches `phase`
+(in [0, 1) over a stride), pushes the torso for `duration_s` in a heading-frame direction
+(0 forward, pi/2 left) and succeeds if the robot does not fall within `settle_s` after the push.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def _act(policy, obs: np.ndarray) -> np.ndarray:
+    action, _ = policy.predict(obs, deterministic=True)
+    return action
+
+
+def push_trial(
+    env,
+    policy,
+    impulse_ns: float,
+    direction_rad: float,
+    phase: float,
+    duration_s: float = 0.1,
+    warmup_s: float = 4.0,
+    settle_s: float = 3.0,
+    seed: int = 0,
+) -> bool:
+    """Whether the robot survives one push (see module doc)."""
+    u = env.unwrapped
+    obs, info = env.reset(seed=seed)
+    prev = info["gait_phase"]
+    pushed_at = None
+    while True:
+        obs, _, terminated, truncated, info = env.step(_act(policy, obs))
+        if terminated:
+            return False
+        if truncated:
+            return pushed_at is not None
+        ph = info["gait_phase"]
+        if pushed_at is None and u.sim_time >= warmup_s:
+            crossed = (prev < phase <= ph) or (ph < prev and (phase > prev or phase <= ph))
+            if crossed:
+                f = impulse_ns / duration_s
+                force = (f * math.cos(direction_rad), f * math.sin(direction_rad), 0.0)
+                u.schedule_push(force, duration_s)
+                pushed_at = u.sim_time
+        prev = ph
+        if pushed_at is not None and u.sim_time >= pushed_at + duration_s + settle_s:
+            return True
+
+
+def max_impulse(
+    env,
+    policy,
+    direction_rad: float,
+    phase: float,
+    hi_ns: float = 60.0,
+    tol_ns: float = 0.5,
+    **trial,
+) -> float:
+    """Largest impulse [N s] survived, by bisection on [0, hi_ns] to `tol_ns` (assumes survival
+    is monotone in the impulse; 0 if even the smallest push is not survived)."""
+    lo, hi = 0.0, hi_ns
+    if push_trial(env, policy, hi, direction_rad, phase, **trial):
+        return hi
+    while hi - lo > tol_ns:
+        mid = 0.5 * (lo + hi)
+        if push_trial(env, policy, mid, direction_rad, phase, **trial):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def terrain_walk(env, policy, seed: int) -> tuple[bool, float]:
+    """Walk one episode from `reset(seed)`: (survived, seconds walked)."""
+    obs, _ = env.reset(seed=seed)
+    while True:
+        obs, _, terminated, truncated, info = env.step(_act(policy, obs))
+        if terminated or truncated:
+            return not terminated, info["sim_time"]

@@ -1,0 +1,645 @@
+"""MAHRU-R walking on the Hong et al. (2009) pattern, with residual ankle/CoM corrections.
+
+## Description
+The humanoid MAHRU-R (1.35 m, 50 kg) walks open loop on the analytical omni-directional walking
+pattern generator of Hong, Oh, You & Oh (2009) (LIPM, quartic ZMP polynomials, weighted least
+squares over future ZMP way-points, periodic / transient / steady step modules), tracked by a
+whole-body CoM-Jacobian IK and a torque feed-forward (`docs/METHOD.md`). The policy adds
+*residual* corrections: a horizontal CoM offset and ankle pitch/roll offsets (and, optionally,
+a landing offset of the swinging foot) that keep the robot up under pushes, rough ground and
+model errors. A zero action is the nominal gait, bit for bit. The env is a thin layer over
+`mahru_gym.sim.session.WalkSession`: physics 1 kHz, reference + IK + servos 200 Hz, policy at
+`policy_hz` (default 50 Hz, a divisor of 200).
+
+## Action space
+`Box(-1, 1, (6,), float32)` (8 with `foothold_residual=True`), scaled by the `*_scale*` keys:
+
+| index | name | meaning | at +1 (default) |
+|---|---|---|---|
+| 0 | `com_x` | CoM target offset, heading frame, forward | +0.03 m |
+| 1 | `com_y` | CoM target offset, heading frame, left | +0.03 m |
+| 2 | `left_ankle_pitch` | servo target offset | +0.1 rad |
+| 3 | `left_ankle_roll` | servo target offset | +0.1 rad |
+| 4 | `right_ankle_pitch` | servo target offset | +0.1 rad |
+| 5 | `right_ankle_roll` | servo target offset | +0.1 rad |
+| 6, 7 | `foothold_x`, `foothold_y` | landing offset of the swing, stance-sole frame | +0.1 m |
+
+The CoM offset ramps linearly over each policy period (its velocity enters the IK and the
+feed-forward). With `action_filter_hz > 0` the action is low-passed first. Actions are clipped
+to [-1, 1]; a non-finite action ends the episode (`failure = "diverged"`).
+
+## Observation space
+`Box(-inf, inf, (n,), float32)`; the layout is `env.unwrapped.observation_layout` (names, slices,
+units; `observation_layout.table()` prints it). Only what the robot senses (pelvis IMU, leg
+encoders, ankle F/T, with optional noise and bias) and the plan; positions and velocities are
+relative to the stance sole (measured robot vs measured sole, plan vs planned sole).
+
+## Rewards (`info["reward_terms"]`, their sum is the reward; weights `w_*`)
+alive, com_tracking (exp kernel of the CoM error relative to the stance sole), velocity_tracking
+(CoM velocity vs the plan's), upright (cos tilt), zmp_margin (measured ZMP inside the planned
+support polygon, clipped margin), foot_slip (speed of loaded feet), action, action_rate, fall.
+
+## Episode end
+`terminated` on a fall (pelvis height < 0.45 m or tilt > 0.8 rad) or a diverging simulation
+(non-finite state or action, MuJoCo warnings); `info["failure"]` names it ("fell", "diverged").
+`truncated` at `episode_s` (computed from `episode_s` and `policy_hz`) or when a named walk
+(`path=NAME`) is over. Stepping after the end raises `SessionError` (call `reset`).
+
+## Info (every step)
+`failure` (None or "fell"/"diverged"), `failure_detail`, `reward_terms`, `sim_time` [s],
+`gait_phase` (0 at each right-foot lift-off, 0.5 at each left-foot lift-off, linear in time in
+between; 0 before the first lift-off), `support` (0 double, 1 left, 2 right), `push` (None or
+`force_n`, `duration_s`, `impulse_ns`, `direction_rad` of the active push), `foothold_clipped`,
+`command`.
+
+## Arguments
+Every key of `EnvConfig` (`configs/env.yaml`) is a keyword argument, e.g. `command=(vx, vy,
+yaw_rate)` (None: drawn per episode), `path`, `pushes`, `terrain_amplitude_m`, `terrain_scale_m`,
+`randomize`, `sensor_noise`, `episode_s`, `foothold_residual`, `policy_hz`; plus `config`
+(an `EnvConfig`, or the path of a sectioned YAML file) and `render_mode` ("rgb_array", "human").
+
+## Version history
+- v0: first release.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+from mahru_gym.config import load_yaml
+from mahru_gym.control.feedforward import left_load_fraction
+from mahru_gym.control.residual import (
+    ResidualScales,
+    com_world,
+    ctrl_offset,
+    ramp,
+    scale_action,
+)
+from mahru_gym.envs.config import EnvConfig, env_config_from_sections, make_env_config
+from mahru_gym.envs.observations import (
+    GRAVITY,
+    Estimator,
+    ObservationLayout,
+    rotate_yaw,
+    stance_side,
+    yaw_frame,
+)
+from mahru_gym.envs.perturbations import PushDraw, Randomizer, draw_push
+from mahru_gym.envs.rewards import RewardInputs, reward_terms
+from mahru_gym.errors import ConfigError, SessionError
+from mahru_gym.robot.model import FOOT_GEOMS, TORSO_BODY
+from mahru_gym.sim import terrain
+from mahru_gym.sim.sensors import SensorReader
+from mahru_gym.sim.session import EndReason, WalkSession
+from mahru_gym.walking.build import reference_for_path, reference_for_velocity
+from mahru_gym.walking.config import FootstepLimits, GaitConfig
+from mahru_gym.walking.footsteps import Footstep, wrap_angle
+from mahru_gym.walking.phase import Support
+from mahru_gym.walking.support import signed_distance_outside, support_polygon
+
+FIELD_MARGIN_M = 1.0  # keep this far from the heightfield's edge
+#: observation bound; the entries are scaled to order 1, so only a diverging simulation reaches it
+OBS_BOUND = 100.0
+
+
+def heading_of(left: np.ndarray, right: np.ndarray) -> float:
+    """Mean yaw [rad] of two sole poses `[x, y, z, yaw]`."""
+    return float(right[3] + wrap_angle(left[3] - right[3]) / 2)
+
+
+class MahruWalkEnv(gym.Env):
+    __doc__ = __doc__
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
+
+    def __init__(
+        self,
+        config: EnvConfig | str | Path | None = None,
+        render_mode: str | None = None,
+        width: int = 640,
+        height: int = 480,
+        **kwargs: Any,
+    ) -> None:
+        if isinstance(config, (str, Path)):
+            config = env_config_from_sections(load_yaml(config))
+        elif config is not None and not isinstance(config, EnvConfig):
+            raise ConfigError(f"config: expected an EnvConfig or a YAML path, got {config!r}")
+        self.config = make_env_config(config, **kwargs)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ConfigError(
+                f"render_mode = {render_mode!r}; allowed: None, "
+                + ", ".join(self.metadata["render_modes"])
+            )
+        self.render_mode = render_mode
+        self._size = (width, height)
+        self.gait = GaitConfig()
+        self.limits = FootstepLimits()
+        self.scales = ResidualScales(
+            self.config.com_scale_m,
+            self.config.ankle_pitch_scale_rad,
+            self.config.ankle_roll_scale_rad,
+            self.config.foothold_scale_m,
+        )
+        self._check_command_ranges()
+        self._build_session()
+        self.dt = 1.0 / self.config.policy_hz
+        self.metadata = {**self.metadata, "render_fps": int(round(self.config.policy_hz))}
+        self.observation_layout = ObservationLayout(self.config.foothold_residual)
+        n_act = len(self.observation_layout.action_names)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (n_act,), np.float32)
+        self.observation_space = gym.spaces.Box(
+            -OBS_BOUND, OBS_BOUND, (self.observation_layout.size,), np.float32
+        )
+        self._scale_vec = self.scales.vector(self.config.foothold_residual)
+        self._renderer = None
+        self._viewer = None
+        self._pending_pushes: list[tuple[np.ndarray, float, float, str]] = []
+        self._clip_warned = False
+        self._started = False
+
+    # -- construction ------------------------------------------------------------------------------
+    def _build_session(self) -> None:
+        c = self.config
+        rough = c.terrain_amplitude_m > 0 or c.terrain_slope_rad > 0
+        self.scene = "terrain" if rough else "flat"
+        self.session = WalkSession(scene=self.scene)
+        if rough:
+            _, _, _, hx, hy, _ = terrain.hfield_geometry(self.session.model)
+            reach = self._max_speed() * c.episode_s + FIELD_MARGIN_M
+            if reach > min(hx, hy):
+                raise ConfigError(
+                    f"episode_s = {c.episode_s} s: at the fastest command the walk may reach "
+                    f"{reach:.1f} m, beyond the {min(hx, hy):.0f} m terrain; allowed episode_s <= "
+                    f"{(min(hx, hy) - FIELD_MARGIN_M) / max(self._max_speed(), 1e-9):.0f} s here"
+                )
+        self.sensors = SensorReader(self.session.model)
+        self.estimator = Estimator(self.session.pin_model)
+        self.randomizer = Randomizer(self.session.model)
+        self.torso_id = self.session.model.body(TORSO_BODY).id
+        self.foot_bodies = [int(self.session.model.geom(n).bodyid[0]) for n in FOOT_GEOMS]
+
+    def _check_command_ranges(self) -> None:
+        """Drawn commands must lie within the planner's velocity limits (no silent clipping)."""
+        c, lim, t = self.config, self.limits, self.gait.step_duration
+        bounds = {
+            "command_vx": (-lim.max_step_backward / t, lim.max_step_forward / t),
+            "command_vy": (-lim.max_side_step / (2 * t), lim.max_side_step / (2 * t)),
+            "command_yaw_rate": (-lim.max_turn / (2 * t), lim.max_turn / (2 * t)),
+        }
+        for key, (lo, hi) in bounds.items():
+            for end in ("min", "max"):
+                v = getattr(c, f"{key}_{end}")
+                if not lo - 1e-9 <= v <= hi + 1e-9:
+                    raise ConfigError(
+                        f"{key}_{end} = {v} is beyond the step limits; allowed [{lo:g}, {hi:g}]"
+                    )
+
+    def _max_speed(self) -> float:
+        c = self.config
+        if c.command is not None:
+            return math.hypot(c.command[0], c.command[1])
+        vx = max(abs(c.command_vx_min), abs(c.command_vx_max))
+        vy = max(abs(c.command_vy_min), abs(c.command_vy_max))
+        return math.hypot(vx, vy)
+
+    @property
+    def model(self) -> mujoco.MjModel:
+        """The simulated MuJoCo model (randomized if `randomize`)."""
+        return self.session.model
+
+    @property
+    def data(self) -> mujoco.MjData:
+        return self.session.data
+
+    @property
+    def sim_time(self) -> float:
+        """Simulated time since reset [s]."""
+        return self.session.sim_time
+
+    @property
+    def gait_phase(self) -> float:
+        return self._gait_phase(self.session.t)
+
+    @property
+    def support(self) -> int:
+        return int(self._tick.reference.support)
+
+    # -- reset -----------------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        rng = self.np_random
+        c = self.config
+        s = self.session
+        drawn = self.randomizer.apply(s.model, s.data, rng if c.randomize else None, c)
+        s.latency_s = drawn["latency_s"]
+        if self.scene == "terrain":
+            _, nrow, ncol, hx, hy, _ = terrain.hfield_geometry(s.model)
+            heights = terrain.make_heights(
+                rng,
+                (nrow, ncol),
+                (hx, hy),
+                c.terrain_amplitude_m,
+                c.terrain_scale_m,
+                c.terrain_slope_rad,
+                c.terrain_flat_radius_m,
+            )
+            terrain.write_heights(s.model, heights)
+            self._upload_hfield()
+        self._command = self._draw_command(rng)
+        if c.path is not None:
+            reference = reference_for_path(c.path, self.gait, self.limits)
+        else:
+            reference = reference_for_velocity(self._command, self.gait, self.limits)
+            planner = reference.generator.source
+            self._command = planner.command
+            if planner.clipped and not self._clip_warned:
+                warnings.warn(
+                    f"command {c.command} clipped to {planner.command} by the step limits",
+                    stacklevel=2,
+                )
+                self._clip_warned = True
+        self._next_change = self._draw_change(rng, 0.0)
+        self._tick = s.reset(reference)
+        self._bias = self._draw_bias(rng)
+        self._pending_pushes = []
+        self._next_push: PushDraw | None = draw_push(rng, c, 0.0) if c.pushes else None
+        self._push_info: dict | None = None
+        self._prev_action = np.zeros(self.action_space.shape, dtype=np.float64)
+        self._filtered = np.zeros_like(self._prev_action)
+        self._com_heading = np.zeros(2)
+        self._last_ssp: tuple[int, float] | None = None  # (support, start time) of the last SSP
+        self._started = True
+        obs, aux = self._observe()
+        info = self._info(None, {}, aux)
+        info["randomization"] = drawn
+        return obs, info
+
+    def _draw_command(self, rng: np.random.Generator) -> tuple[float, float, float]:
+        c = self.config
+        if c.command is not None:
+            return c.command
+        return (
+            float(rng.uniform(c.command_vx_min, c.command_vx_max)),
+            float(rng.uniform(c.command_vy_min, c.command_vy_max)),
+            float(rng.uniform(c.command_yaw_rate_min, c.command_yaw_rate_max)),
+        )
+
+    def _draw_change(self, rng: np.random.Generator, now: float) -> float:
+        c = self.config
+        if c.command is not None or c.path is not None or c.command_change_max_s <= 0:
+            return math.inf
+        return now + rng.uniform(max(c.command_change_min_s, 0.5), c.command_change_max_s)
+
+    def _draw_bias(self, rng: np.random.Generator) -> np.ndarray:
+        c = self.config
+        if not c.sensor_noise:
+            return np.zeros(2)
+        return rng.normal(0.0, c.bias_tilt_rad, 2)
+
+    # -- pushes ------------------------------------------------------------------------------------
+    def schedule_push(
+        self, force_n, duration_s: float, start_s: float | None = None, frame: str = "heading"
+    ) -> None:
+        """Push the torso (at its CoM) with `force_n` (3,) [N] for `duration_s` [s] from simulated
+        time `start_s` [s since reset] (None: at the next step), in the heading frame (x forward,
+        y left, z up; the planned heading at the push's start, frozen for the push) or "world".
+        Works whatever `pushes` says."""
+        if not self._started:
+            raise SessionError("schedule_push: call reset() first")
+        f = np.asarray(force_n, dtype=float)
+        if f.shape != (3,) or not np.all(np.isfinite(f)):
+            raise ConfigError(f"force_n: expected 3 finite numbers [N], got {force_n!r}")
+        if not (isinstance(duration_s, (int, float)) and 0 < duration_s <= 5.0):
+            raise ConfigError(f"duration_s = {duration_s!r} is out of range; allowed (0, 5] s")
+        if frame not in ("heading", "world"):
+            raise ConfigError(f"frame = {frame!r}; allowed: 'heading', 'world'")
+        start = self.sim_time if start_s is None else float(start_s)
+        if not math.isfinite(start) or start < self.sim_time - 1e-9:
+            raise ConfigError(
+                f"start_s = {start_s!r}: must be >= the current time {self.sim_time:.3f} s"
+            )
+        self._pending_pushes.append((f, float(duration_s), start, frame))
+
+    def _release_pushes(self) -> None:
+        """Hand pushes starting within the coming control tick to the session (world frame)."""
+        s = self.session
+        horizon = s.sim_time + s.dt - 1e-9
+        if self._next_push is not None and self._next_push.start_s <= horizon:
+            p = self._next_push
+            self._pending_pushes.append((p.force_heading_n, p.duration_s, p.start_s, "heading"))
+            self._next_push = draw_push(self.np_random, self.config, p.start_s + p.duration_s)
+        keep = []
+        for f, dur, start, frame in self._pending_pushes:
+            if start > horizon:
+                keep.append((f, dur, start, frame))
+                continue
+            r = self._tick.reference
+            yaw = heading_of(r.left_foot, r.right_foot) if frame == "heading" else 0.0
+            world = np.array([*rotate_yaw(f[:2], -yaw), f[2]])
+            s.push(self.torso_id, world, max(start, s.sim_time), dur)
+            self._push_info = {
+                "force_n": world.tolist(),
+                "duration_s": dur,
+                "impulse_ns": float(np.linalg.norm(world) * dur),
+                "direction_rad": float(math.atan2(f[1], f[0]))
+                if frame == "heading"
+                else float(
+                    wrap_angle(
+                        math.atan2(world[1], world[0]) - heading_of(r.left_foot, r.right_foot)
+                    )
+                ),
+                "start_s": max(start, s.sim_time),
+            }
+        self._pending_pushes = keep
+
+    # -- step --------------------------------------------------------------------------------------
+    def step(self, action):
+        if not self._started:
+            raise SessionError("step: call reset() first")
+        if self.session.end is not None:
+            raise SessionError(f"step: the episode has ended ({self.session.end}); call reset()")
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != self.action_space.shape:
+            raise SessionError(f"action: expected shape {self.action_space.shape}, got {a.shape}")
+        s, c = self.session, self.config
+        if not np.all(np.isfinite(a)):
+            return self._end_nonfinite(a)
+        a = np.clip(a, -1.0, 1.0)
+        if c.action_filter_hz > 0:
+            k = 1.0 - math.exp(-2 * math.pi * c.action_filter_hz * self.dt)
+            self._filtered = self._filtered + k * (a - self._filtered)
+            applied = self._filtered
+        else:
+            applied = a
+        res = scale_action(applied, self._scale_vec)
+        ctrl = ctrl_offset(res.ankle_rad)
+        prev_com = self._com_heading
+        n = c.decimation
+        for k in range(n):
+            self._maybe_change_command()
+            self._release_pushes()
+            com_h, vel_h, acc_h = ramp(prev_com, res.com_heading_m, k, n, self.dt)
+            r = self._tick.reference
+            yaw = heading_of(r.left_foot, r.right_foot)
+            self._tick = s.step(
+                com_world(com_h, yaw), ctrl, com_world(vel_h, yaw), com_world(acc_h, yaw)
+            )
+            self._track_ssp(self._tick.reference)
+            if s.end is not None:
+                break
+        self._com_heading = res.com_heading_m.copy()
+        obs, aux = self._observe()
+        failed = s.end is not None and s.end.reason.is_failure
+        terms = reward_terms(
+            RewardInputs(
+                aux["com_error"],
+                aux["com_vel_error"],
+                self._tick.pelvis_tilt,
+                aux["zmp_margin"],
+                aux["slip"],
+                a,
+                self._prev_action,
+                failed,
+            ),
+            c,
+        )
+        reward = float(sum(terms.values()))
+        self._prev_action = a
+        truncated = False
+        if s.end is None and self.sim_time >= c.episode_s - 1e-9:
+            truncated = True
+            s.end = _time_limit()
+        elif s.end is not None and not failed:
+            truncated = True  # the named walk is over
+        return obs, reward, failed, truncated, self._info(s.end, terms, aux)
+
+    def _end_nonfinite(self, a: np.ndarray):
+        from mahru_gym.sim.session import Ending
+
+        self.session.end = Ending(EndReason.DIVERGED, "non-finite action")
+        obs, aux = self._observe()
+        terms = {"fall": -self.config.w_fall}
+        return obs, float(terms["fall"]), True, False, self._info(self.session.end, terms, aux)
+
+    def _maybe_change_command(self) -> None:
+        if self.sim_time + 1e-9 < self._next_change:
+            return
+        planner = self.session.reference.generator.source
+        self._command = planner.set_command(*self._draw_command(self.np_random))
+        self._next_change = self._draw_change(self.np_random, self.sim_time)
+
+    # -- gait phase ------------------------------------------------------------------------------
+    def _track_ssp(self, r) -> None:
+        if r.support != Support.DOUBLE:
+            start = r.t - r.phase_progress * self.gait.ssp_duration
+            if self._last_ssp is None or abs(self._last_ssp[1] - start) > 1e-6:
+                self._last_ssp = (int(r.support), start)
+
+    def _gait_phase(self, t: float) -> float:
+        if self._last_ssp is None:
+            return 0.0
+        support, start = self._last_ssp
+        base = 0.0 if support == Support.LEFT else 0.5  # right foot lifts off in left support
+        period = self.gait.ssp_duration + self.gait.dsp_duration
+        return base + 0.5 * min((t - start) / period, 1.0 - 1e-9)
+
+    # -- observation -----------------------------------------------------------------------------
+    def _observe(self) -> tuple[np.ndarray, dict]:
+        s, c, lay = self.session, self.config, self.observation_layout
+        tick = self._tick
+        r = tick.reference
+        sf = self.sensors.read(s.data)
+        rng = self.np_random
+        grav = sf.gravity_in_imu
+        gyro, accel = sf.gyro, sf.accel
+        q_leg, qd_leg = sf.q_leg, sf.qd_leg
+        force, torque = sf.ankle_force, sf.ankle_torque
+        if c.sensor_noise:
+            bx, by = self._bias
+            grav = grav + np.array([by, -bx, 0.0]) + rng.normal(0, c.noise_gravity, 3)
+            gyro = gyro + rng.normal(0, c.noise_gyro, 3)
+            accel = accel + rng.normal(0, c.noise_accel, 3)
+            q_leg = q_leg + rng.normal(0, c.noise_joint_pos, 12)
+            qd_leg = qd_leg + rng.normal(0, c.noise_joint_vel, 12)
+            force = force + rng.normal(0, c.noise_force_n, force.shape)
+            torque = torque + rng.normal(0, c.noise_torque_nm, torque.shape)
+        alpha = left_load_fraction(r.zmp, r.left_foot, r.right_foot, int(r.support))
+        side = stance_side(int(r.support), alpha)
+        plan_sole = r.left_foot if side == "left" else r.right_foot
+        other = r.right_foot if side == "left" else r.left_foot
+        to_plan = yaw_frame(np.array([*plan_sole[:2], plan_sole[2]]), float(plan_sole[3]))
+        # measured (estimated) robot from the sensors, nominal model
+        sf_used = type(sf)(sf.quat_wxyz, gyro, accel, q_leg, qd_leg, force, torque)
+        kin = self.estimator.kinematics(sf_used, tick.control.ik.q)
+        p_s, yaw_s, v_s = kin.soles[side]
+        to_meas = yaw_frame(p_s, yaw_s)
+        com_meas = to_meas(kin.com)
+        com_vel_meas = rotate_yaw(kin.com_vel - v_s, yaw_s)
+        # ZMP (world, from F/T) relative to the true stance sole
+        sole_site = s.data.site_xpos[s.sensors.sole_ids[0 if side == "left" else 1]]
+        sole_yaw = self._site_yaw(s.sensors.sole_ids[0 if side == "left" else 1])
+        zmp_meas = (
+            yaw_frame(sole_site, sole_yaw)(np.array([*tick.zmp, sole_site[2]]))[:2]
+            if tick.zmp is not None
+            else np.zeros(2)
+        )
+        com_plan = to_plan(r.com)
+        com_vel_plan = rotate_yaw(r.com_vel[:2], float(plan_sole[3]))
+        zmp_plan = to_plan(np.array([*r.zmp, plan_sole[2]]))[:2]
+        sw = to_plan(other[:3])
+        swing_plan = np.array([sw[0], sw[1], wrap_angle(float(other[3] - plan_sole[3]))])
+        phase = self._gait_phase(s.t)
+        weight = s.spec.total_mass_kg * GRAVITY
+        parts = {
+            "gravity_imu": grav,
+            "gyro": gyro,
+            "accel": accel / GRAVITY,
+            "q_leg": q_leg,
+            "qd_leg": qd_leg,
+            "ankle_force": force.ravel() / weight,
+            "ankle_torque": torque.ravel() / (0.1 * weight),
+            "zmp_meas": zmp_meas,
+            "com_meas": com_meas,
+            "com_vel_meas": com_vel_meas,
+            "com_plan": com_plan,
+            "com_vel_plan": com_vel_plan,
+            "zmp_plan": zmp_plan,
+            "swing_plan": swing_plan,
+            "gait_phase": np.array([math.sin(2 * math.pi * phase), math.cos(2 * math.pi * phase)]),
+            "support": np.eye(3)[int(r.support)],
+            "command": np.asarray(self._command, dtype=float),
+            "prev_action": self._prev_action,
+        }
+        obs = np.empty(lay.size, dtype=np.float32)
+        for f in lay.fields:
+            obs[lay[f.name]] = parts[f.name]
+        if not np.all(np.isfinite(obs)):  # a diverged state: the episode ends at this step
+            obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
+        np.clip(obs, -OBS_BOUND, OBS_BOUND, out=obs)
+        # privileged quantities for the reward: true CoM and soles relative to the true stance
+        sid = s.sensors.sole_ids[0 if side == "left" else 1]
+        to_true = yaw_frame(s.data.site_xpos[sid].copy(), sole_yaw)
+        true_com = to_true(tick.com)
+        com_error = (true_com - com_plan)[:2]
+        com_vel_error = rotate_yaw(tick.com_vel[:2], sole_yaw)[:2] - com_vel_plan
+        aux = {
+            "com_error": com_error,
+            "com_vel_error": com_vel_error,
+            "zmp_margin": self._zmp_margin(tick, r, to_true, to_plan, plan_sole),
+            "slip": self._slip(tick),
+            "phase": phase,
+        }
+        return obs, aux
+
+    def _site_yaw(self, sid: int) -> float:
+        m = self.session.data.site_xmat[sid]
+        return float(math.atan2(m[3], m[0]))
+
+    def _zmp_margin(self, tick, r, to_true, to_plan, plan_sole) -> float | None:
+        """Measured ZMP mapped from the true stance sole onto the planned one, then its signed
+        distance inside the planned support polygon [m] (positive inside)."""
+        if tick.zmp is None:
+            return None
+        local = to_true(np.array([*tick.zmp, 0.0]))
+        c, s_ = math.cos(plan_sole[3]), math.sin(plan_sole[3])
+        zmp_plan_world = plan_sole[:2] + np.array(
+            [c * local[0] - s_ * local[1], s_ * local[0] + c * local[1]]
+        )
+        left = Footstep("left", r.left_foot[0], r.left_foot[1], r.left_foot[3])
+        right = Footstep("right", r.right_foot[0], r.right_foot[1], r.right_foot[3])
+        spec = self.session.spec
+        poly = support_polygon(left, right, r.support, spec.foot_length_m, spec.foot_width_m)
+        return -float(signed_distance_outside(zmp_plan_world, poly))
+
+    def _slip(self, tick) -> float:
+        m, d = self.session.model, self.session.data
+        out = 0.0
+        v6 = np.zeros(6)
+        for k, b in enumerate(self.foot_bodies):
+            if tick.foot_fz[k] > 50.0:
+                mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, b, v6, 0)
+                out += math.hypot(v6[3], v6[4])
+        return out
+
+    def _info(self, end, terms: dict, aux: dict) -> dict:
+        active = self.session.active_pushes()
+        return {
+            "failure": end.reason.value if end is not None and end.reason.is_failure else None,
+            "failure_detail": str(end) if end is not None else None,
+            "reward_terms": terms,
+            "sim_time": self.sim_time,
+            "gait_phase": aux.get("phase", 0.0),
+            "support": int(self._tick.reference.support),
+            "push": self._push_info if active else None,
+            "foothold_clipped": False,
+            "command": tuple(self._command),
+        }
+
+    # -- rendering ------------------------------------------------------------------------------
+    def _upload_hfield(self) -> None:
+        if self._renderer is not None:
+            hid = terrain.hfield_geometry(self.model)[0]
+            ctx = getattr(self._renderer, "_mjr_context", None)
+            if ctx is not None:
+                mujoco.mjr_uploadHField(self.model, ctx, hid)
+        if self._viewer is not None:
+            self._viewer.update_hfield(terrain.hfield_geometry(self.model)[0])
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode")
+            return None
+        if self.render_mode == "human":
+            if self._viewer is None:
+                import mujoco.viewer
+
+                self._viewer = mujoco.viewer.launch_passive(self.model, self.data)
+            self._viewer.sync()
+            return None
+        if self._renderer is None:
+            w, h = self._size
+            self.model.vis.global_.offwidth = max(self.model.vis.global_.offwidth, w)
+            self.model.vis.global_.offheight = max(self.model.vis.global_.offheight, h)
+            self._renderer = mujoco.Renderer(self.model, height=h, width=w)
+            self._camera = mujoco.MjvCamera()
+            self._camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+            self._camera.trackbodyid = self.session.root_body
+            self._camera.distance, self._camera.azimuth, self._camera.elevation = 3.0, 135.0, -15.0
+            if self.scene == "terrain":
+                self._upload_hfield()
+        self._renderer.update_scene(self.data, self._camera)
+        self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+        self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+        return self._renderer.render()
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
+
+    # -- pickling (vector envs, SubprocVecEnv) --------------------------------------------------
+    def __getstate__(self):
+        return {
+            "config": self.config,
+            "render_mode": self.render_mode,
+            "size": self._size,
+        }
+
+    def __setstate__(self, state):
+        self.__init__(state["config"], state["render_mode"], state["size"][0], state["size"][1])
+
+
+def _time_limit():
+    from mahru_gym.sim.session import Ending
+
+    return Ending(EndReason.TIME_LIMIT)

@@ -1,0 +1,84 @@
+"""The robot's own sensors, read from the MJCF's sensors: pelvis IMU, leg encoders, ankle F/T.
+
+Only what a real MAHRU-R measures (no simulator state): `SensorReader.read(data)` returns a
+`SensorFrame`; noise and bias are added by the caller (the env draws them from its generator).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from mahru_gym.robot.model import (
+    FORCE_SENSORS,
+    IMU_ACCEL_SENSOR,
+    IMU_GYRO_SENSOR,
+    IMU_QUAT_SENSOR,
+    LEG_JOINTPOS_SENSORS,
+    LEG_JOINTVEL_SENSORS,
+    TORQUE_SENSORS,
+)
+
+
+@dataclass(frozen=True)
+class SensorFrame:
+    """One reading. Frames: IMU quantities in the IMU (pelvis) frame; F/T in the sensor sites.
+
+    Attributes:
+        quat_wxyz: IMU orientation (4,), w, x, y, z (world from IMU).
+        gyro: angular velocity (3,) [rad/s].
+        accel: specific force (3,) [m/s^2] (reads +g upward when still).
+        q_leg: leg joint angles (12,) [rad], `LEG_JOINTS` order.
+        qd_leg: leg joint velocities (12,) [rad/s].
+        ankle_force: (2, 3) [N], left, right: the ankle link on the foot, sensor frame.
+        ankle_torque: (2, 3) [N m].
+    """
+
+    quat_wxyz: np.ndarray
+    gyro: np.ndarray
+    accel: np.ndarray
+    q_leg: np.ndarray
+    qd_leg: np.ndarray
+    ankle_force: np.ndarray
+    ankle_torque: np.ndarray
+
+    @property
+    def gravity_in_imu(self) -> np.ndarray:
+        """Unit gravity direction (3,) in the IMU frame (0, 0, -1 when upright)."""
+        w, x, y, z = self.quat_wxyz
+        # third row of R (world from IMU) is the world z axis in the IMU frame
+        r2 = np.array([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)])
+        return -r2 / max(np.linalg.norm(r2), 1e-12)
+
+
+class SensorReader:
+    """Addresses of the sensors in `data.sensordata` for one compiled model."""
+
+    def __init__(self, model: mujoco.MjModel) -> None:
+        def adr(name: str, n: int) -> np.ndarray:
+            s = model.sensor(name)
+            if int(s.dim[0]) != n:
+                raise ValueError(f"sensor {name!r}: expected dimension {n}, got {s.dim[0]}")
+            return np.arange(int(s.adr[0]), int(s.adr[0]) + n)
+
+        self._quat = adr(IMU_QUAT_SENSOR, 4)
+        self._gyro = adr(IMU_GYRO_SENSOR, 3)
+        self._accel = adr(IMU_ACCEL_SENSOR, 3)
+        self._q = np.array([adr(n, 1)[0] for n in LEG_JOINTPOS_SENSORS])
+        self._qd = np.array([adr(n, 1)[0] for n in LEG_JOINTVEL_SENSORS])
+        self._force = np.stack([adr(n, 3) for n in FORCE_SENSORS[:2]])
+        self._torque = np.stack([adr(n, 3) for n in TORQUE_SENSORS[:2]])
+
+    def read(self, data: mujoco.MjData) -> SensorFrame:
+        s = data.sensordata
+        return SensorFrame(
+            quat_wxyz=s[self._quat].copy(),
+            gyro=s[self._gyro].copy(),
+            accel=s[self._accel].copy(),
+            q_leg=s[self._q].copy(),
+            qd_leg=s[self._qd].copy(),
+            ankle_force=s[self._force].copy(),
+            ankle_torque=s[self._torque].copy(),
+        )

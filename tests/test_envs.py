@@ -1,0 +1,257 @@
+"""The Gymnasium env: API checks, determinism, the zero action, rewards, pushes, terrain,
+randomization and config errors (CI smoke rollouts)."""
+
+from __future__ import annotations
+
+import pickle
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+import mahru_gym  # noqa: F401  (registers the ids)
+from mahru_gym.envs import MahruWalkEnv
+from mahru_gym.envs.config import SECTIONS, EnvConfig, env_config_from_sections
+from mahru_gym.errors import ConfigError, SessionError
+from mahru_gym.sim import terrain
+from mahru_gym.sim.session import WalkSession
+from mahru_gym.walking.build import reference_for_velocity
+
+
+def rollout(env, actions, seed=0):
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    rewards = []
+    for a in actions:
+        obs, r, term, trunc, info = env.step(a)
+        out.append(obs)
+        rewards.append(r)
+        if term or trunc:
+            break
+    return np.array(out), np.array(rewards), info
+
+
+@pytest.mark.parametrize("env_id", ["MahruWalk-v0", "MahruWalkRobust-v0"])
+def test_gymnasium_and_sb3_checkers_pass_without_warnings(env_id):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        env = gym.make(env_id)
+        check_env(env.unwrapped, skip_render_check=True)
+        sb3_check_env(env.unwrapped)
+
+
+def test_both_make_forms_and_the_robust_kwargs():
+    a = gym.make("mahru_gym:MahruWalk-v0").unwrapped
+    assert isinstance(a, MahruWalkEnv) and not a.config.pushes and a.scene == "flat"
+    b = gym.make("MahruWalkRobust-v0", pushes=False, randomize=False, terrain_amplitude_m=0.02)
+    u = b.unwrapped
+    assert (u.config.pushes, u.config.randomize, u.config.terrain_amplitude_m) == (
+        False,
+        False,
+        0.02,
+    )
+    assert u.scene == "terrain"
+
+
+def test_reset_and_step_are_deterministic_for_a_seed():
+    env = gym.make("MahruWalkRobust-v0", push_impulse_max_ns=30.0, push_interval_min_s=0.5)
+    rng = np.random.default_rng(3)
+    actions = rng.uniform(-1, 1, (120, 6)).astype(np.float32)
+    o1, r1, _ = rollout(env, actions, seed=7)
+    o2, r2, _ = rollout(env, actions, seed=7)
+    np.testing.assert_array_equal(o1, o2)
+    np.testing.assert_array_equal(r1, r2)
+    o3, _, _ = rollout(env, actions, seed=8)
+    assert not np.array_equal(o1[:5], o3[:5])
+
+
+def test_zero_action_is_the_nominal_gait_bit_for_bit():
+    env = gym.make("MahruWalk-v0", command=(0.2, 0.0, 0.0)).unwrapped
+    env.reset(seed=0)
+    for _ in range(50):
+        env.step(np.zeros(6, np.float32))
+    session = WalkSession()
+    session.reset(reference_for_velocity((0.2, 0.0, 0.0)))
+    for _ in range(50 * env.config.decimation):
+        session.step()
+    np.testing.assert_array_equal(env.data.qpos, session.data.qpos)
+    np.testing.assert_array_equal(env.data.ctrl, session.data.ctrl)
+
+
+def test_reward_is_the_sum_of_its_terms():
+    env = gym.make("MahruWalkRobust-v0")
+    env.reset(seed=1)
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        _, r, term, trunc, info = env.step(rng.uniform(-1, 1, 6).astype(np.float32))
+        assert set(info["reward_terms"]) >= {"alive", "com_tracking", "zmp_margin", "action_rate"}
+        assert r == pytest.approx(sum(info["reward_terms"].values()), abs=1e-12)
+        if term or trunc:
+            break
+
+
+def test_info_keys_and_the_observation_layout():
+    env = gym.make("MahruWalk-v0", command=(0.2, 0.0, 0.0))
+    obs, info = env.reset(seed=0)
+    lay = env.unwrapped.observation_layout
+    assert lay.size == obs.shape[0]
+    assert lay["command"].stop - lay["command"].start == 3
+    np.testing.assert_allclose(obs[lay["command"]], [0.2, 0.0, 0.0])
+    np.testing.assert_allclose(obs[lay["gravity_imu"]], [0, 0, -1], atol=1e-6)
+    phases = []
+    for _ in range(150):
+        obs, _, _, _, info = env.step(np.zeros(6, np.float32))
+        phases.append(info["gait_phase"])
+        for k in ("failure", "reward_terms", "sim_time", "support", "push", "foothold_clipped"):
+            assert k in info
+    assert 0.0 <= min(phases) and max(phases) < 1.0
+    # the plan and the measured robot agree relative to their stance soles (no drift)
+    np.testing.assert_allclose(obs[lay["com_meas"]], obs[lay["com_plan"]], atol=0.01)
+
+
+def test_a_scheduled_push_delivers_its_impulse_and_is_reported():
+    env = gym.make("MahruWalk-v0", command=(0.0, 0.0, 0.0)).unwrapped
+    env.reset(seed=0)
+    for _ in range(10):
+        env.step(np.zeros(6, np.float32))
+    applied = []
+    env.schedule_push((0.0, 50.0, 0.0), 0.1)  # left, in the heading frame
+    reported = None
+    for _ in range(10):
+        _, _, _, _, info = env.step(np.zeros(6, np.float32))
+        applied.append(env.data.xfrc_applied[env.torso_id].copy())
+        reported = reported or info["push"]
+    assert reported["impulse_ns"] == pytest.approx(5.0)
+    assert reported["direction_rad"] == pytest.approx(np.pi / 2)
+    np.testing.assert_allclose(reported["force_n"], [0.0, 50.0, 0.0], atol=1e-9)
+
+
+def test_terrain_regenerates_per_seed_and_keeps_a_flat_start():
+    env = gym.make("MahruWalk-v0", terrain_amplitude_m=0.03).unwrapped
+    env.reset(seed=0)
+    h0 = env.model.hfield_data.copy()
+    env.reset(seed=0)
+    np.testing.assert_array_equal(h0, env.model.hfield_data)
+    env.reset(seed=1)
+    assert not np.array_equal(h0, env.model.hfield_data)
+    _, _, _, _, _, elev = terrain.hfield_geometry(env.model)
+    assert h0.max() * elev == pytest.approx(0.03)
+    assert terrain.height_at(env.model, 0.0, 0.0) == 0.0
+
+
+def test_a_random_action_rollout_with_the_strongest_disturbances_never_raises():
+    env = gym.make(
+        "MahruWalkRobust-v0",
+        push_impulse_max_ns=100.0,
+        push_interval_min_s=0.2,
+        push_interval_max_s=0.5,
+        terrain_amplitude_m=0.1,
+        terrain_scale_m=0.12,
+        episode_s=5.0,
+    )
+    rng = np.random.default_rng(0)
+    env.reset(seed=0)
+    ends = 0
+    for _ in range(2000):
+        _, _, term, trunc, info = env.step(rng.uniform(-1, 1, 6).astype(np.float32))
+        if term or trunc:
+            ends += 1
+            if term:
+                assert info["failure"] in ("fell", "diverged")
+            env.reset()
+    assert ends > 0
+
+
+def test_a_nan_action_ends_the_episode_cleanly_and_stepping_on_raises():
+    env = gym.make("MahruWalk-v0").unwrapped
+    env.reset(seed=0)
+    _, _, term, _, info = env.step(np.full(6, np.nan, np.float32))
+    assert term and info["failure"] == "diverged"
+    with pytest.raises(SessionError, match="ended"):
+        env.step(np.zeros(6, np.float32))
+    with pytest.raises(SessionError, match="shape"):
+        env.reset(seed=0)
+        env.step(np.zeros(5, np.float32))
+
+
+def test_randomization_changes_the_simulated_model_only():
+    env = gym.make("MahruWalk-v0", randomize=True).unwrapped
+    nominal_kp = env.session.spec.kp.copy()
+    env.reset(seed=0)
+    m1 = env.model.body_mass.copy()
+    env.reset(seed=1)
+    assert not np.array_equal(m1, env.model.body_mass)
+    assert not np.array_equal(env.model.actuator_gainprm[:, 0], nominal_kp)
+    np.testing.assert_array_equal(env.session.spec.kp, nominal_kp)  # the controller's numbers
+    env2 = gym.make("MahruWalk-v0").unwrapped
+    env2.reset(seed=0)
+    np.testing.assert_array_equal(env2.model.actuator_gainprm[:, 0], nominal_kp)
+
+
+def test_path_mode_truncates_when_the_walk_is_over():
+    env = gym.make("MahruWalk-v0", path="turn_left", episode_s=60.0)
+    env.reset(seed=0)
+    for _ in range(3000):
+        _, _, term, trunc, info = env.step(np.zeros(6, np.float32))
+        if term or trunc:
+            break
+    assert trunc and not term
+    assert 10.0 < info["sim_time"] < 13.0
+
+
+def test_time_limit_comes_from_episode_s_and_policy_hz():
+    env = gym.make("MahruWalk-v0", episode_s=1.0, policy_hz=25.0)
+    env.reset(seed=0)
+    steps = 0
+    while True:
+        steps += 1
+        _, _, term, trunc, _ = env.step(np.zeros(6, np.float32))
+        if term or trunc:
+            break
+    assert trunc and steps == 25
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"policy_hz": 30.0}, "policy_hz = 30 must divide"),
+        ({"episode_s": -1.0}, r"episode_s = -1.0 is out of range; allowed \[0.5, 300.0\] s"),
+        ({"terrain_scale_m": 0.05}, r"terrain_scale_m = 0.05 is out of range; allowed \[0.12"),
+        ({"pushes": 1}, "pushes: expected true or false"),
+        ({"command": (0.1, 0.0)}, "command: expected"),
+        ({"path": "moonwalk"}, "path: unknown walk 'moonwalk'"),
+        ({"command_vy_max": 0.12}, r"command_vy_max = 0.12 is beyond the step limits"),
+        ({"push_impulse_min_ns": 30.0}, "push_impulse_min_ns = 30.0 is above"),
+        ({"color": "red"}, "color: unknown env argument"),
+        ({"terrain_amplitude_m": 0.02, "episode_s": 100.0}, "episode_s = 100.0 s: at the fastest"),
+    ],
+)
+def test_invalid_config_values_raise_clear_errors(kwargs, message):
+    with pytest.raises(ConfigError, match=message):
+        gym.make("MahruWalk-v0", **kwargs)
+
+
+def test_the_yaml_spells_out_every_default_in_its_section():
+    from mahru_gym.config import load_yaml
+
+    path = __import__("pathlib").Path(__file__).resolve().parents[1] / "configs" / "env.yaml"
+    data = load_yaml(path)
+    assert env_config_from_sections(data) == EnvConfig()
+    assert sorted(k for keys in data.values() for k in keys) == sorted(EnvConfig().to_dict())
+    assert set(data) == set(SECTIONS)
+    with pytest.raises(ConfigError, match="pushes.episode_s: unknown key"):
+        env_config_from_sections({"pushes": {"episode_s": 3.0}})
+
+
+def test_the_env_pickles_and_runs_in_vector_envs():
+    env = gym.make("MahruWalk-v0").unwrapped
+    clone = pickle.loads(pickle.dumps(env))
+    assert clone.config == env.config
+    venv = gym.vector.SyncVectorEnv([lambda: gym.make("MahruWalk-v0")] * 2)
+    obs, _ = venv.reset(seed=0)
+    obs, *_ = venv.step(np.zeros((2, 6), np.float32))
+    assert obs.shape == (2, env.observation_layout.size)
+    venv.close()
