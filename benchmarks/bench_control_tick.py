@@ -1,12 +1,19 @@
-"""Cost of one control tick of the walking loop, by part, measured in one run.
+"""Cost of the walking loop's control ticks against the raw physics, measured in one run.
 
-    python benchmarks/bench_control_tick.py [--ticks 1500] [--json FILE]
+    python benchmarks/bench_control_tick.py [--policy-steps 300] [--json FILE]
 
-Parts: reference sample (`WalkingReference.sample`), whole-body IK (`WholeBodyIK.solve`, incl.
-building its targets), torque feed-forward (RNEA + contact split), and MuJoCo stepping (the
-substeps of the tick). Reported as medians in microseconds over a 20-step forward walk, for
-100 Hz control / 500 Hz physics (the issue's reference point) and the default 200 Hz / 1 kHz.
-Target: (IK + reference) <= 30 % of the physics time at 100 Hz / 500 Hz.
+A policy step is `control_hz / policy_hz` calls of `WalkSession.step` (4 at a 50 Hz policy,
+2 at 100 Hz, with 200 Hz control / 1 kHz physics); its cost is compared with the raw physics of
+the same number of physics steps, `mujoco.mj_step(m, d, nstep=...)` timed right after on a copy
+of the same state (so contacts and solver work match). Offsets: `zero` passes zero arrays every
+tick (what an env does; bit for bit the nominal gait), `random` draws a CoM offset (3,) up to
+3 cm and ankle pitch/roll servo offsets (indices 4, 5, 10, 11) up to 0.1 rad at every policy
+step (an episode that ends is reset). Target: policy step <= 1.3 x raw physics.
+
+Per part (a second pass, the parts timed by wrapping them): reference sample, IK solve (incl.
+its targets), feed-forward, physics (`mj_step` calls in the tick), measurement (+ end checks),
+and the rest of `step` (argument checks, interpolation, queueing, torque statistics), as
+medians per tick [us]; IK and feed-forward also per solve.
 """
 
 from __future__ import annotations
@@ -19,75 +26,175 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from mahru_gym.control.feedforward import left_load_fraction
-from mahru_gym.control.walker import ik_targets
 from mahru_gym.sim.config import SimConfig
 from mahru_gym.sim.session import WalkSession
 from mahru_gym.walking.build import reference_for_path
 
+clock = time.perf_counter_ns
+ANKLES = [4, 5, 10, 11]
 
-def measure(control_hz: float, physics_hz: float, ticks: int) -> dict[str, float]:
-    session = WalkSession(SimConfig(control_hz=control_hz, physics_hz=physics_hz))
-    ref = reference_for_path("straight", steps=20)
-    session.reset(ref)
-    ctl = session.controller
+
+def _offsets(rng, mode: str):
+    com, ctrl = np.zeros(3), np.zeros(34)
+    if mode == "random":
+        com = rng.uniform(-0.03, 0.03, 3)
+        ctrl[ANKLES] = rng.uniform(-0.1, 0.1, 4)
+    return com, ctrl
+
+
+def _new_walk(session: WalkSession) -> None:
+    session.reset(reference_for_path("straight", steps=40))
+
+
+def policy_cost(config: SimConfig, policy_hz: float, mode: str, steps: int, seed: int = 0):
+    """Median [us] of one policy step, of the raw physics of its physics steps, their ratio."""
+    session = WalkSession(config)
     m, d = session.model, session.data
-    times = {"reference_us": [], "ik_us": [], "feedforward_us": [], "physics_us": []}
-    clock = time.perf_counter_ns
-    t = session.t
-    for _ in range(ticks):
+    scratch = mujoco.MjData(m)
+    ticks = round(config.control_hz / policy_hz)
+    nstep = ticks * config.substeps
+    rng = np.random.default_rng(seed)
+    _new_walk(session)
+    pol, raw, falls = [], [], 0
+    for k in range(steps + 20):
+        if session.end is not None:
+            falls += session.end.reason.is_failure
+            _new_walk(session)
+        com, ctrl = _offsets(rng, mode)
+        mujoco.mj_copyData(scratch, m, d)
         t0 = clock()
-        s = ref.sample(t)
+        for _ in range(ticks):
+            session.step(com, ctrl)
+            if session.end is not None:
+                break
         t1 = clock()
-        res = ctl.ik.solve(ik_targets(s))
+        mujoco.mj_step(m, scratch, nstep=nstep)
         t2 = clock()
-        alpha = left_load_fraction(s.zmp, s.left_foot, s.right_foot, int(s.support))
-        jac = ctl.ik.task_jacobian
-        tau = ctl.ff.torques(res.q, res.v, res.a, alpha, jac[3:9], jac[9:15])
-        d.ctrl[:] = res.q[7:] + (ctl.kv * res.v[6:] + tau) / ctl.kp
-        t3 = clock()
-        for _ in range(session.config.substeps):
-            mujoco.mj_step(m, d)
-        t4 = clock()
-        t += session.dt
-        for key, dt in zip(times, (t1 - t0, t2 - t1, t3 - t2, t4 - t3), strict=True):
-            times[key].append(dt / 1e3)
-    assert d.qpos[2] > 0.5, "the robot fell during the benchmark"
-    out = {k: float(np.median(v)) for k, v in times.items()}
-    out["mj_step_us"] = out["physics_us"] / session.config.substeps
-    out["ik_plus_reference_share_of_physics"] = (out["ik_us"] + out["reference_us"]) / out[
-        "physics_us"
-    ]
-    out["tick_total_us"] = sum(
-        out[k] for k in ("reference_us", "ik_us", "feedforward_us", "physics_us")
-    )
-    out["realtime_factor"] = 1e6 / control_hz / out["tick_total_us"]
+        if k >= 20 and session.end is None:  # skip the warm-up
+            pol.append((t1 - t0) / 1e3)
+            raw.append((t2 - t1) / 1e3)
+    pol, raw = np.array(pol), np.array(raw)
+    return {
+        "policy_step_us": float(np.median(pol)),
+        "raw_physics_us": float(np.median(raw)),
+        "ratio": float(np.median(pol / raw)),
+        "policy_steps_per_s": 1e6 / float(np.median(pol)),
+        "falls": falls,
+    }
+
+
+class _Timer:
+    """Wraps `obj.name` to time its calls into `sink[key]` (the current tick's total)."""
+
+    def __init__(self, sink: dict, key: str, calls: dict) -> None:
+        self.sink, self.key, self.calls = sink, key, calls
+
+    def wrap(self, obj, name):
+        f = getattr(obj, name)
+
+        def timed(*args, **kwargs):
+            t0 = clock()
+            r = f(*args, **kwargs)
+            dt = clock() - t0
+            self.sink[self.key] = self.sink.get(self.key, 0) + dt
+            self.calls.setdefault(self.key, []).append(dt)
+            return r
+
+        setattr(obj, name, timed)
+        return f
+
+
+def part_costs(config: SimConfig, mode: str, ticks: int, seed: int = 0) -> dict[str, float]:
+    """Per-tick medians [us] of each part of `WalkSession.step` (and IK/feed-forward per call)."""
+    session = WalkSession(config)
+    rng = np.random.default_rng(seed)
+    _new_walk(session)
+    tick, calls, rows = {}, {}, []
+    ctl = session.controller
+    ref = session.reference
+    parts = {
+        "reference_us": [(ref, "sample")],
+        "ik_us": [(ctl.ik, "solve")],
+        "feedforward_us": [(ctl.ff, "torques")],
+        "measure_us": [(session, "_measure"), (session, "_check")],
+    }
+    for key, targets in parts.items():
+        for obj, name in targets:
+            _Timer(tick, key, calls).wrap(obj, name)
+    raw_step = mujoco.mj_step
+
+    def timed_step(*args, **kwargs):
+        t0 = clock()
+        raw_step(*args, **kwargs)
+        dt = clock() - t0
+        tick["physics_us"] = tick.get("physics_us", 0) + dt
+
+    mujoco.mj_step = timed_step
+    try:
+        com, ctrl = _offsets(rng, mode)
+        for k in range(ticks + 40):
+            if k % 4 == 0:
+                com, ctrl = _offsets(rng, mode)
+            tick.clear()
+            t0 = clock()
+            session.step(com, ctrl)
+            total = clock() - t0
+            if session.end is not None:
+                break
+            if k >= 40:
+                row = {key: tick.get(key, 0) / 1e3 for key in (*parts, "physics_us")}
+                row["rest_us"] = total / 1e3 - sum(row.values())
+                row["tick_us"] = total / 1e3
+                rows.append(row)
+    finally:
+        mujoco.mj_step = raw_step
+    out = {key: float(np.mean([r[key] for r in rows])) for key in rows[0]}
+    out = {f"{k} (mean/tick)": v for k, v in out.items()}
+    out["tick_us (median)"] = float(np.median([r["tick_us"] for r in rows]))
+    out["physics_us (median)"] = float(np.median([r["physics_us"] for r in rows]))
+    for key in ("ik_us", "feedforward_us", "reference_us"):
+        if calls.get(key):
+            out[f"{key} (median/call)"] = float(np.median(calls[key][40:]) / 1e3)
+            out[f"{key} calls/tick"] = len(calls[key]) / (ticks + 40)
     return out
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--ticks", type=int, default=1500)
+    ap.add_argument("--policy-steps", type=int, default=300)
+    ap.add_argument("--ticks", type=int, default=1200)
+    ap.add_argument(
+        "--ik-hz", type=float, nargs="*", help="IK rates to compare (default: the config's)"
+    )
     ap.add_argument("--json", type=Path)
     args = ap.parse_args()
+    base = SimConfig()
+    rates = args.ik_hz or [getattr(base, "ik_hz", base.control_hz)]
     results = {}
-    for ctrl, phys in ((100.0, 500.0), (200.0, 1000.0)):
-        results[f"{ctrl:.0f}Hz/{phys:.0f}Hz"] = measure(ctrl, phys, args.ticks)
-    keys = (
-        "reference_us",
-        "ik_us",
-        "feedforward_us",
-        "physics_us",
-        "mj_step_us",
-        "ik_plus_reference_share_of_physics",
-        "realtime_factor",
-    )
-    print(f"{'control/physics':>16} " + " ".join(f"{k:>14}" for k in keys))
-    for name, r in results.items():
-        print(
-            f"{name:>16} "
-            + " ".join(f"{r[k]:14.3f}" if r[k] < 10 else f"{r[k]:14.1f}" for k in keys)
-        )
+    for ik_hz in rates:
+        cfg = SimConfig(ik_hz=ik_hz) if hasattr(base, "ik_hz") else base
+        name = f"ik {ik_hz:g} Hz"
+        res = {}
+        for mode in ("zero", "random"):
+            res[f"parts/{mode}"] = part_costs(cfg, mode, args.ticks)
+            for policy_hz in (50.0, 100.0):
+                res[f"policy {policy_hz:g} Hz/{mode}"] = policy_cost(
+                    cfg, policy_hz, mode, args.policy_steps
+                )
+        results[name] = res
+        print(f"== {name} (control {cfg.control_hz:g} Hz, physics {cfg.physics_hz:g} Hz)")
+        for mode in ("zero", "random"):
+            print(
+                f"  parts, {mode} offsets: "
+                + ", ".join(f"{k} {v:.1f}" for k, v in res[f"parts/{mode}"].items())
+            )
+        for key, r in res.items():
+            if key.startswith("policy"):
+                print(
+                    f"  {key:>20}: step {r['policy_step_us']:7.1f} us, raw physics "
+                    f"{r['raw_physics_us']:7.1f} us, ratio {r['ratio']:.3f}, "
+                    f"{r['policy_steps_per_s']:.0f} policy steps/s, falls {r['falls']}"
+                )
     if args.json:
         args.json.write_text(json.dumps(results, indent=2))
 

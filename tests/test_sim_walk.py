@@ -10,6 +10,7 @@ import pytest
 
 from mahru_gym.sim.measure import contact_cop, ft_zmp
 from mahru_gym.sim.runner import CommandChange, run_walk
+from mahru_gym.sim.config import SimConfig
 from mahru_gym.sim.session import EndReason, WalkSession
 from mahru_gym.errors import ConfigError, SessionError
 from mahru_gym.walking import GaitConfig
@@ -120,7 +121,9 @@ def test_torque_demand_is_reported_beyond_the_clipped_actuator_force(session):
     offset[3] = 1.0  # left knee target 1 rad off: kp * 1 rad = 1500 N m > 200 N m limit
     tick = session.step(ctrl_offset=offset)
     assert tick.torque_ratio == pytest.approx(1.0)
-    assert tick.torque_demand_ratio > 5.0
+    # sampled at the tick's end (one mj_step call per tick): the knee has moved 5 ms towards
+    # the target by then, so the demand is below the 7.5 of the first physics step
+    assert tick.torque_demand_ratio > 3.0
 
 
 def test_stepping_an_ended_episode_raises_instead_of_resuming(session):
@@ -198,3 +201,59 @@ def test_a_scheduled_push_delivers_its_impulse_exactly():
     # 1e-3 N s: implicit joint damping perturbs it ~1e-4; one 1 ms step too many is 0.06 N s
     np.testing.assert_allclose(tick.com_vel * mass - before, [6.0, -3.0, 1.0], atol=1e-3)
     assert not np.any(d.xfrc_applied)
+
+
+def test_the_tick_zmp_is_the_ft_zmp_of_the_measure_module(session):
+    """The session's float-arithmetic F/T ZMP is `measure.ft_zmp`, in single and double support."""
+    session.reset(reference_for_path("straight", steps=3))
+    supports = set()
+    for _ in range(600):
+        tick = session.step()
+        zmp, fz = ft_zmp(session.model, session.data, session.sensors)
+        np.testing.assert_allclose(tick.foot_fz, fz, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(tick.zmp, zmp, rtol=0, atol=1e-12)
+        supports.add(int(tick.reference.support))
+    assert supports == {0, 1, 2}
+
+
+def test_a_delayed_command_reaches_the_servos_on_its_physics_step():
+    """`latency_s` of 2 ms (not a multiple of the 5 ms tick): the tick's command reaches `ctrl`
+    after exactly 2 physics steps (the tick is stepped in two segments)."""
+    session = WalkSession()
+    session.reset(reference_for_path("straight", steps=3))
+    session.latency_s = 0.002
+    m, d = session.model, session.data
+    seen = []
+    step = mujoco.mj_step
+
+    def spy(model, data, nstep=1):
+        seen.append((nstep, data.ctrl.copy()))
+        step(model, data, nstep=nstep)
+
+    mujoco.mj_step = spy
+    try:
+        first = session.step().control.ctrl
+        second = session.step().control.ctrl
+    finally:
+        mujoco.mj_step = step
+    assert [n for n, _ in seen] == [2, 3, 2, 3]
+    np.testing.assert_array_equal(seen[1][1], first)
+    np.testing.assert_array_equal(seen[3][1], second)
+    np.testing.assert_array_equal(seen[2][1], first)
+
+
+@pytest.mark.parametrize("ik_hz", [200.0, 100.0, 50.0])
+def test_a_com_offset_given_between_ik_solves_is_not_ignored(ik_hz):
+    """At any IK rate, a CoM offset set on a tick between two solves re-solves the segment's
+    end with it: the same offset from the same tick moves the CoM alike at every rate."""
+    session = WalkSession(SimConfig(ik_hz=ik_hz))
+    session.reset(reference_for_path("straight", steps=3))
+    for k in range(201):
+        tick = session.step(com_offset=np.array([0.0, 0.02 if k >= 1 else 0.0, 0.0]))
+    assert tick.com[1] - tick.reference.com[1] == pytest.approx(0.02, abs=0.006)
+
+
+def test_the_ik_rate_must_divide_the_control_rate():
+    with pytest.raises(ConfigError, match="ik_hz"):
+        SimConfig(control_hz=200.0, ik_hz=80.0)
+    assert SimConfig(ik_hz=50.0).ik_every == 4

@@ -109,3 +109,127 @@ class WalkingController:
             tau = np.zeros_like(q_ref)
         ctrl = q_ref + (self.kv * qd_ref + tau) / self.kp
         return ControlOutput(ctrl=ctrl, q_ref=q_ref, qd_ref=qd_ref, tau_ff=tau, ik=res, sample=s)
+
+
+def _output(ctrl, q_ref, qd_ref, tau_ff, ik, sample) -> ControlOutput:
+    """A `ControlOutput` without the frozen dataclass's (slower) `__init__`."""
+    out = object.__new__(ControlOutput)
+    out.__dict__.update(ctrl=ctrl, q_ref=q_ref, qd_ref=qd_ref, tau_ff=tau_ff, ik=ik, sample=sample)
+    return out
+
+
+class HermiteTargets:
+    """Servo targets between IK solves: the controller solves every `every` control ticks, one
+    solve interval ahead, and each tick reads a cubic Hermite curve through the last two
+    solutions' joint positions and velocities (C1), with the torque feed-forward linear between
+    them.
+
+    A solve at tick time `t` is for the reference at the next solve time `t + every * dt` (the
+    pattern is analytic, so the sample is known ahead). CoM offsets given at that tick are used
+    there; a tick between solves whose CoM offsets (or their rates) differ from those of the last
+    solve re-solves the segment's end with them and starts the curve afresh from the current
+    targets (so a CoM offset is never ignored; a policy that changes it every tick gets a solve
+    every tick). The resulting `ControlOutput` carries the interpolated `q_ref`, `qd_ref`,
+    `tau_ff` and `ctrl`, the tick's reference sample and the `IkResult` of the segment's end.
+
+    Args:
+        controller: the walking controller (its `compute` solves the knots).
+        knot: the controller's output at time `t` (the first knot, e.g. at reset).
+        t: its time [s]; dt: the control tick [s]; every: control ticks per solve.
+    """
+
+    def __init__(
+        self, controller: WalkingController, knot: ControlOutput, t: float, dt: float, every: int
+    ) -> None:
+        self.controller = controller
+        self.dt, self.every = dt, every
+        inv_kp = 1.0 / controller.kp
+        self._kvkp = controller.kv * inv_kp
+        self._inv_kp = inv_kp
+        # rows: q0, T v0, q1, T v1, tau0, tau1, then kv/kp * (rows 0..3), tau0/kp, tau1/kp
+        self._m = np.zeros((12, len(controller.kp)))
+        self._tick = 0  # ticks since the last solve on the grid
+        self._key = None
+        self._end = knot  # the solution the curve ends at
+        self._t1 = t
+        self._t0, self._T = t, 1.0
+        self._sample1 = knot.sample
+        self._set_start(knot.q_ref, knot.qd_ref, knot.tau_ff)
+
+    def _set_start(self, q, qd, tau) -> None:
+        self._q0, self._qd0, self._tau0 = q, qd, tau
+
+    def _set_segment(self, t0: float, end: ControlOutput) -> None:
+        T = self._t1 - t0
+        m = self._m
+        m[0], m[1], m[2], m[3] = self._q0, T * self._qd0, end.q_ref, T * end.qd_ref
+        m[4], m[5] = self._tau0, end.tau_ff
+        np.multiply(m[0:4], self._kvkp, out=m[6:10])
+        np.multiply(m[4:6], self._inv_kp, out=m[10:12])
+        self._t0, self._T = t0, T
+        self._end = end
+
+    def _at(self, t: float) -> np.ndarray:
+        """(4, n): q_ref, qd_ref, tau_ff, ctrl at time `t` of the current segment."""
+        T = self._T
+        s = (t - self._t0) / T
+        s2 = s * s
+        s3 = s2 * s
+        h = [2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, 3 * s2 - 2 * s3, s3 - s2]
+        dh = [
+            (6 * s2 - 6 * s) / T,
+            (3 * s2 - 4 * s + 1) / T,
+            (6 * s - 6 * s2) / T,
+            (3 * s2 - 2 * s) / T,
+        ]
+        z4 = [0.0, 0.0, 0.0, 0.0]
+        w = np.array(
+            [
+                h + [0.0, 0.0] + z4 + [0.0, 0.0],
+                dh + [0.0, 0.0] + z4 + [0.0, 0.0],
+                z4 + [1.0 - s, s] + z4 + [0.0, 0.0],
+                h + [0.0, 0.0] + dh + [1.0 - s, s],
+            ]
+        )
+        return w @ self._m
+
+    def output(
+        self,
+        t: float,
+        sample,
+        reference,
+        com_offset: np.ndarray | None = None,
+        com_offset_vel: np.ndarray | None = None,
+        com_offset_acc: np.ndarray | None = None,
+    ) -> ControlOutput:
+        """The targets of the tick starting at `t` (its reference sample `sample`); solves when
+        the tick is on the solve grid or the CoM offsets changed."""
+        key = tuple(
+            _ZERO3 if v is None else v.tolist()
+            for v in (com_offset, com_offset_vel, com_offset_acc)
+        )
+        ctl = self.controller
+        if self._tick == 0:
+            end = self._end
+            self._set_start(end.q_ref, end.qd_ref, end.tau_ff)
+            t1 = t
+            for _ in range(self.every):  # the session's own accumulation of tick times
+                t1 += self.dt
+            self._t1 = t1
+            self._sample1 = reference.sample(t1)
+            self._set_segment(
+                t, ctl.compute(self._sample1, com_offset, com_offset_vel, com_offset_acc)
+            )
+        elif key != self._key:
+            q, qd, tau, _ = self._at(t)
+            self._set_start(q, qd, tau)
+            self._set_segment(
+                t, ctl.compute(self._sample1, com_offset, com_offset_vel, com_offset_acc)
+            )
+        self._key = key
+        self._tick = (self._tick + 1) % self.every
+        q, qd, tau, ctrl = self._at(t)
+        return _output(ctrl, q, qd, tau, self._end.ik, sample)
+
+
+_ZERO3 = [0.0, 0.0, 0.0]

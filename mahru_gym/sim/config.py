@@ -19,6 +19,14 @@ class SimConfig:
     physics_hz: float = spec(
         1000.0, 200.0, 5000.0, "Hz", "MuJoCo step rate (a multiple of control_hz)"
     )
+    ik_hz: float = spec(
+        50.0,
+        10.0,
+        1000.0,
+        "Hz",
+        "IK + feed-forward solve rate (divides control_hz); between solves the servo targets "
+        "follow a cubic Hermite curve through the solutions and their joint velocities",
+    )
     ik_iterations: int = spec(1, 1, 10, "", "Newton steps of the IK per control tick")
     feedforward: int = spec(1, 0, 1, "", "1: add the inverse-dynamics torque feed-forward")
     fall_height_m: float = spec(0.45, 0.1, 1.0, "m", "the episode ends if the pelvis drops below")
@@ -33,11 +41,22 @@ class SimConfig:
                 f"physics_hz / control_hz = {ratio:g} must be an integer >= 1 "
                 f"(physics {self.physics_hz} Hz, control {self.control_hz} Hz)"
             )
+        ratio = self.control_hz / self.ik_hz
+        if ratio < 1 or abs(ratio - round(ratio)) > 1e-9:
+            raise ConfigError(
+                f"control_hz / ik_hz = {ratio:g} must be an integer >= 1 "
+                f"(control {self.control_hz} Hz, IK {self.ik_hz} Hz)"
+            )
 
     @property
     def substeps(self) -> int:
         """Physics steps per control tick."""
         return round(self.physics_hz / self.control_hz)
+
+    @property
+    def ik_every(self) -> int:
+        """Control ticks per IK solve."""
+        return round(self.control_hz / self.ik_hz)
 
 
 def load_sim_config(data: dict[str, Any] | None) -> SimConfig:

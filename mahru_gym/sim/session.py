@@ -22,6 +22,7 @@ commands (actuation latency, rounded to physics steps).
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass
 from enum import Enum
@@ -30,7 +31,7 @@ import mujoco
 import numpy as np
 
 from mahru_gym.control.ik import IkConfig, IkTargets, WholeBodyIK, rot_z
-from mahru_gym.control.walker import ControlOutput, WalkingController
+from mahru_gym.control.walker import ControlOutput, HermiteTargets, WalkingController
 from mahru_gym.errors import ConfigError, SessionError
 from mahru_gym.robot.convert import mj_qpos_to_pin, pin_q_to_mj
 from mahru_gym.robot.model import (
@@ -41,7 +42,7 @@ from mahru_gym.robot.model import (
     robot_spec,
 )
 from mahru_gym.sim.config import SimConfig
-from mahru_gym.sim.measure import FootWrenchSensors, ft_zmp, pelvis_pose
+from mahru_gym.sim.measure import FZ_MIN_N, FootWrenchSensors
 from mahru_gym.walking.footsteps import wrap_angle
 from mahru_gym.walking.reference import ReferenceSample, WalkingReference
 
@@ -107,8 +108,10 @@ class Tick:
     pelvis: np.ndarray  # pelvis position (3,) [m]
     pelvis_yaw: float  # [rad]
     pelvis_tilt: float  # [rad]
-    torque_ratio: float  # max |actuator force| / limit during the tick (<= 1: MuJoCo clips)
-    torque_demand_ratio: float  # max |servo torque before clipping| / limit during the tick
+    # torque ratios: sampled at the end of each physics segment of the tick (the tick's end, and
+    # a push-window or delayed-command boundary inside it), not after every physics step
+    torque_ratio: float  # max |actuator force| / limit (<= 1: MuJoCo clips)
+    torque_demand_ratio: float  # max |servo torque before clipping| / limit
     reference: ReferenceSample  # the reference at `t`
     control: ControlOutput  # reference sample, IK, servo command used in the tick
 
@@ -217,6 +220,11 @@ class WalkSession:
         self.end = None
         out = self.controller.compute(self._sample)
         d.ctrl[:] = out.ctrl
+        self._interp = (
+            None
+            if cfg.ik_every == 1
+            else HermiteTargets(self.controller, out, self.t, self.dt, cfg.ik_every)
+        )
         return self._measure(out, 0.0, 0.0)
 
     def _start_pose(self, s: ReferenceSample) -> np.ndarray:
@@ -271,13 +279,28 @@ class WalkSession:
         t = self.sim_time
         return [p for p in self._pushes if p.t_start_s <= t < p.t_end_s]
 
-    def _apply_pushes(self) -> None:
+    def _pushes_at(self, t: float) -> list[int]:
+        """Indices of the pushes applied on the physics step that starts at time `t`."""
+        t += 1e-9  # physics step k covers [t_k, t_k + h): apply if t_k is inside
+        return [i for i, p in enumerate(self._pushes) if p.t_start_s <= t < p.t_end_s]
+
+    def _apply_pushes(self, nstep: int) -> int:
+        """Set `xfrc_applied` for the next physics step; return how many of the next `nstep`
+        steps share that set of pushes (MuJoCo's time advances by adding the timestep)."""
         xfrc = self.data.xfrc_applied
         xfrc[:] = 0.0
-        t = self.data.time + 1e-9  # physics step k covers [t_k, t_k + h): apply if t_k is inside
-        for p in self._pushes:
-            if p.t_start_s <= t < p.t_end_s:
-                xfrc[p.body_id, :3] += p.force_n
+        t = self.data.time
+        active = self._pushes_at(t)
+        for i in active:
+            xfrc[self._pushes[i].body_id, :3] += self._pushes[i].force_n
+        h = self.model.opt.timestep
+        k = 1
+        while k < nstep:
+            t += h
+            if self._pushes_at(t) != active:
+                break
+            k += 1
+        return k
 
     # -- stepping ------------------------------------------------------------------------------
     def step(
@@ -308,20 +331,41 @@ class WalkSession:
         ctrl_offset = _vector(ctrl_offset, N_CTRL, "ctrl_offset")
         com_offset_vel = _vector(com_offset_vel, 3, "com_offset_vel")
         com_offset_acc = _vector(com_offset_acc, 3, "com_offset_acc")
-        m, d = self.model, self.data
-        out = self.controller.compute(self._sample, com_offset, com_offset_vel, com_offset_acc)
+        if self._interp is None:
+            out = self.controller.compute(self._sample, com_offset, com_offset_vel, com_offset_acc)
+        else:
+            out = self._interp.output(
+                self.t, self._sample, self.reference, com_offset, com_offset_vel, com_offset_acc
+            )
         ctrl = out.ctrl if ctrl_offset is None else out.ctrl + ctrl_offset
-        if not np.all(np.isfinite(ctrl)):  # never hand NaN to MuJoCo: end the episode instead
+        if not np.isfinite(ctrl).all():  # never hand NaN to MuJoCo: end the episode instead
             self.end = Ending(EndReason.DIVERGED, "non-finite servo command (IK or offsets)")
             return self._measure(out, 0.0, 0.0)
         self._queue_ctrl(ctrl)
+        ratio, demand = self._physics()
+        self.t += self.dt
+        self._sample = self.reference.sample(self.t)
+        tick = self._measure(out, ratio, demand)
+        self.end = self._check(tick)
+        return tick
+
+    def _physics(self) -> tuple[float, float]:
+        """The tick's `substeps` physics steps, one `mj_step` call per segment: segments end
+        where a delayed command becomes due or the set of active pushes changes. Returns the
+        torque ratios (max over the segment ends)."""
+        m, d = self.model, self.data
+        q = self._ctrl_queue
+        left = self.config.substeps
         ratio = demand = 0.0
-        for _ in range(self.config.substeps):
-            self._apply_ctrl()
+        while left > 0:
+            while q and q[0][0] <= self._substep:
+                d.ctrl[:] = q.popleft()[1]
+            k = left if not q else min(left, q[0][0] - self._substep)
             if self._pushes:
-                self._apply_pushes()
-            mujoco.mj_step(m, d)
-            self._substep += 1
+                k = self._apply_pushes(k)
+            mujoco.mj_step(m, d, nstep=k)
+            self._substep += k
+            left -= k
             r = float(np.max(np.abs(d.actuator_force) * self._inv_torque_limit))
             ratio = max(ratio, r)
             if r >= 0.999:  # saturated: what the servos asked for before MuJoCo clipped it
@@ -331,52 +375,78 @@ class WalkSession:
         if self._pushes:
             d.xfrc_applied[:] = 0.0
             self._pushes = [p for p in self._pushes if p.t_end_s > d.time + 1e-9]
-        self.t += self.dt
-        self._sample = self.reference.sample(self.t)
-        tick = self._measure(out, ratio, demand)
-        self.end = self._check(tick)
-        return tick
+        return ratio, demand
 
     def _queue_ctrl(self, ctrl: np.ndarray) -> None:
         delay = int(round(self.latency_s * self.config.physics_hz))
         self._ctrl_queue.append((self._substep + delay, ctrl))
 
-    def _apply_ctrl(self) -> None:
-        q = self._ctrl_queue
-        while q and q[0][0] <= self._substep:
-            self.data.ctrl[:] = q.popleft()[1]
-
     def _measure(self, out: ControlOutput, ratio: float, demand: float) -> Tick:
         m, d = self.model, self.data
-        zmp, fz = ft_zmp(m, d, self.sensors)
-        pos, yaw, tilt = pelvis_pose(d, self.root_body)
+        zmp, fz = self._ft_zmp()
         b = self.root_body
-        com = d.subtree_com[b].copy()
+        rot = d.xmat[b].tolist()
+        yaw = math.atan2(rot[3], rot[0])
+        tilt = math.acos(min(max(rot[8], -1.0), 1.0))
         # subtree linear momentum is d.subtree_linvel * mass; subtree_linvel needs mj_subtreeVel
         mujoco.mj_subtreeVel(m, d)
-        com_vel = d.subtree_linvel[b].copy()
-        return Tick(
-            self.t,
-            float(d.time),
-            com,
-            com_vel,
-            zmp,
-            fz,
-            pos,
-            yaw,
-            tilt,
-            ratio,
-            demand,
-            self._sample,
-            out,
+        tick = object.__new__(Tick)  # a frozen dataclass, filled without its (slower) __init__
+        tick.__dict__.update(
+            t=self.t,
+            sim_time=float(d.time),
+            com=d.subtree_com[b].copy(),
+            com_vel=d.subtree_linvel[b].copy(),
+            zmp=zmp,
+            foot_fz=fz,
+            pelvis=d.xpos[b].copy(),
+            pelvis_yaw=yaw,
+            pelvis_tilt=tilt,
+            torque_ratio=ratio,
+            torque_demand_ratio=demand,
+            reference=self._sample,
+            control=out,
         )
+        return tick
+
+    def _ft_zmp(self) -> tuple[np.ndarray | None, np.ndarray]:
+        """`measure.ft_zmp` in float arithmetic (the same formula; tested equal to 1e-12)."""
+        m, d, s = self.model, self.data, self.sensors
+        gz = float(m.opt.gravity[2])
+        sd = d.sensordata
+        num_x = num_y = den = 0.0
+        fz = [0.0, 0.0]
+        for k in (0, 1):
+            r0, r1, r2, r3, r4, r5, r6, r7, r8 = d.site_xmat[s.site_ids[k]].tolist()
+            a, b = s.force_adr[k], s.torque_adr[k]
+            f0, f1, f2 = sd[a : a + 3].tolist()
+            t0, t1, t2 = sd[b : b + 3].tolist()
+            px, py, pz = d.site_xpos[s.site_ids[k]].tolist()
+            cx, cy, _ = d.xipos[s.foot_body_ids[k]].tolist()
+            w = s.foot_mass[k] * gz  # foot weight, along z
+            # ground reaction: f_g = -(R f + w e_z), tau_g = -R tau - r_c x (0, 0, w)
+            gx = -(r0 * f0 + r1 * f1 + r2 * f2)
+            gy = -(r3 * f0 + r4 * f1 + r5 * f2)
+            gzf = -(r6 * f0 + r7 * f1 + r8 * f2 + w)
+            tx = -(r0 * t0 + r1 * t1 + r2 * t2) - (cy - py) * w
+            ty = -(r3 * t0 + r4 * t1 + r5 * t2) + (cx - px) * w
+            fz[k] = gzf
+            if gzf < FZ_MIN_N:
+                continue
+            h = pz - float(d.site_xpos[s.sole_ids[k], 2])
+            num_x += (px - (ty + h * gx) / gzf) * gzf
+            num_y += (py + (tx - h * gy) / gzf) * gzf
+            den += gzf
+        zmp = np.array([num_x / den, num_y / den]) if den > 0 else None
+        return zmp, np.array(fz)
 
     def _check(self, tick: Tick) -> Ending | None:
         d, cfg = self.data, self.config
-        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
-            return Ending(EndReason.DIVERGED, "non-finite state")
+        if not math.isfinite(float(d.qpos.sum()) + float(d.qvel.sum())):  # cheap test first
+            if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
+                return Ending(EndReason.DIVERGED, "non-finite state")
+        counts = d.warning.number.tolist()
         for w in _DIVERGENCE_WARNINGS:
-            if d.warning[w].number > 0:  # MuJoCo has reset the state: the episode is over
+            if counts[w] > 0:  # MuJoCo has reset the state: the episode is over
                 return Ending(EndReason.DIVERGED, f"MuJoCo warning {w.name}")
         if tick.pelvis[2] < cfg.fall_height_m:
             return Ending(
