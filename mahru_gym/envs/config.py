@@ -139,6 +139,11 @@ class EnvConfig:
             object.__setattr__(self, "command", tuple(float(v) for v in c))
         if self.path is not None and self.path not in PATHS:
             raise ConfigError(f"path: unknown walk {self.path!r}; allowed: {', '.join(PATHS)}")
+        if self.path is not None and self.foothold_residual:
+            raise ConfigError(
+                "foothold_residual: needs velocity commands (path = None); a named walk's "
+                "footsteps are fixed"
+            )
         if self.path is not None and self.command is not None:
             raise ConfigError("path and command: give one of them (a named walk or a command)")
 

@@ -275,6 +275,8 @@ class MahruWalkEnv(gym.Env):
         self._filtered = np.zeros_like(self._prev_action)
         self._com_heading = np.zeros(2)
         self._last_ssp: tuple[int, float] | None = None  # (support, start time) of the last SSP
+        self._nominal_landings: dict = {}  # landing index -> nominal Footstep (foothold residual)
+        self._foothold_clipped = False
         self._started = True
         obs, aux = self._observe()
         info = self._info(None, {}, aux)
@@ -380,6 +382,9 @@ class MahruWalkEnv(gym.Env):
             applied = a
         res = scale_action(applied, self._scale_vec)
         ctrl = ctrl_offset(res.ankle_rad)
+        self._foothold_clipped = False
+        if res.foothold_m is not None:
+            self._apply_foothold(res.foothold_m)
         prev_com = self._com_heading
         n = c.decimation
         for k in range(n):
@@ -419,6 +424,40 @@ class MahruWalkEnv(gym.Env):
         elif s.end is not None and not failed:
             truncated = True  # the named walk is over
         return obs, reward, failed, truncated, self._info(s.end, terms, aux)
+
+    def _apply_foothold(self, offset_stance_m: np.ndarray) -> None:
+        """Set the landing of the swing under way (or, in double support, of the coming one) to
+        its nominal landing plus `offset_stance_m` (2,) [m] in the stance-sole frame, until the
+        swing passes `foothold_cutoff`; later landings are planned from the moved one."""
+        s, c = self.session, self.config
+        r = self._tick.reference
+        planner = s.reference.generator.source
+        i = r.phase_index
+        if i < 1 or s.reference.finished or planner._stopping:
+            return
+        swinging = r.support != Support.DOUBLE
+        if swinging and r.phase_progress >= c.foothold_cutoff:
+            return
+        j = i // 2 if swinging else (i + 1) // 2
+        if j != planner._committed:
+            return
+        stance = s.reference.generator.placement(j - 1)
+        if j not in self._nominal_landings:
+            self._nominal_landings[j] = planner.get(j)
+        nominal = self._nominal_landings[j]
+        cy, sy = math.cos(stance.yaw), math.sin(stance.yaw)
+        ox, oy = offset_stance_m
+        x = nominal.x + cy * ox - sy * oy
+        y = nominal.y + sy * ox + cy * oy
+        current = planner.get(j)
+        if abs(x - current.x) < 1e-12 and abs(y - current.y) < 1e-12:
+            return
+        used, clipped = planner.move_landing(j, x, y)
+        self._foothold_clipped = clipped
+        delta = (used.x - current.x, used.y - current.y)
+        if swinging and max(abs(delta[0]), abs(delta[1])) > 0.0:
+            s_end = 1.0 - self.gait.swing_horizontal_delay
+            s.reference.retarget_swing(s.t, delta, s_end)
 
     def _end_nonfinite(self, a: np.ndarray):
         from mahru_gym.sim.session import Ending
@@ -578,7 +617,7 @@ class MahruWalkEnv(gym.Env):
             "gait_phase": aux.get("phase", 0.0),
             "support": int(self._tick.reference.support),
             "push": self._push_info if active else None,
-            "foothold_clipped": False,
+            "foothold_clipped": self._foothold_clipped,
             "command": tuple(self._command),
         }
 

@@ -178,6 +178,32 @@ class VelocityFootstepPlanner:
             self._extend()
         self._final = True
 
+    def move_landing(self, j: int, x: float, y: float) -> tuple[Footstep, bool]:
+        """Move landing `j` (the committed frontier: the target of the swing under way, or of
+        the coming one) to `(x, y)` [m, world], clipped by the documented rule in the frame of
+        its stance foot; the uncommitted landings after it are re-planned from the moved one.
+
+        Returns the landing used and whether it was clipped.
+        """
+        if self._stopping:
+            raise FootstepError("move_landing: the walk is stopping")
+        if j != self._committed or j < 1 or j > len(self._steps):
+            raise FootstepError(
+                f"move_landing: landing {j} is not the committed frontier ({self._committed})"
+            )
+        old = self._steps[j - 1]
+        stance = self._stance_of(j)
+        before = self.clipped_steps
+        wanted = Footstep(old.side, float(x), float(y), old.yaw, old.z)
+        foot = self._keep_clear(stance, self._clip_step(stance, wanted))
+        clipped = self.clipped_steps > before or (foot.x, foot.y) != (wanted.x, wanted.y)
+        self.clipped_steps = before  # a clipped residual is reported by the caller, not counted
+        cx, cy, cyaw = self._centres[j]
+        self._centres[j] = (cx + foot.x - old.x, cy + foot.y - old.y, cyaw)
+        self._steps[j - 1] = foot
+        self._truncate()
+        return foot, clipped
+
     def _truncate(self) -> None:
         k = self._committed
         del self._steps[k:], self._closing[k:], self._centres[k + 1 :]

@@ -14,8 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mahru_gym.errors import PlanningError
 from mahru_gym.walking.generator import PatternGenerator
 from mahru_gym.walking.phase import Phase, Support
+from mahru_gym.walking.retarget import SwingChange, correction
 from mahru_gym.walking.swing import swing_at, swing_at_floats, swing_trajectory
 
 
@@ -72,6 +74,7 @@ class WalkingReference:
         self.generator = generator
         self.gait = generator.gait
         self._starts: list[float] = []
+        self._changes: dict[int, list[SwingChange]] = {}  # phase index -> landing changes
 
     @property
     def phases(self) -> list[Phase]:
@@ -139,7 +142,10 @@ class WalkingReference:
         """The reference at time `t` [s] (any time; phases are emitted as needed)."""
         phase = self._phase_at(t)
         if phase is not None:
-            return self._sample_in(phase, t)
+            out = self._sample_in(phase, t)
+            if phase.index in self._changes:  # a landing moved in flight (foothold residual)
+                self._apply_changes(phase, t - phase.t_start, out.__dict__)
+            return out
         before = not self.generator.phases or t < self.generator.phases[0].t_start
         if not before and not self.generator.finished:
             raise RuntimeError("pattern does not cover t (generator did not extend)")
@@ -205,6 +211,28 @@ class WalkingReference:
         )
         return out
 
+    def retarget_swing(self, t: float, delta_xy, s_end: float) -> SwingChange:
+        """Move the landing of the foot swinging at time `t` [s] by `delta_xy` (2,) [m] (world),
+        blended in smoothly until swing fraction `s_end` (`retarget` module). The footstep source
+        must move the landing by the same amount, so that the next phases start from it."""
+        phase = self._phase_at(t)
+        if phase is None or phase.swing_side is None:
+            raise PlanningError(f"retarget_swing: no foot swings at t = {t:.3f} s")
+        s0 = (t - phase.t_start) / phase.duration
+        if not s0 < s_end <= 1.0:
+            raise PlanningError(f"retarget_swing: swing fraction {s0:.2f} is past {s_end:.2f}")
+        change = SwingChange(phase.index, phase.swing_side, s0, s_end, tuple(map(float, delta_xy)))
+        self._changes.setdefault(phase.index, []).append(change)
+        return change
+
+    def _apply_changes(self, phase: Phase, tau, fields: dict) -> None:
+        changes = self._changes[phase.index]
+        side = changes[0].side
+        dp, dv, da = correction(changes, tau / phase.duration, phase.duration)
+        for name, d in (("foot", dp), ("foot_vel", dv), ("foot_acc", da)):
+            arr = fields[f"{side}_{name}"]
+            arr[..., :2] = arr[..., :2] + d
+
     def sample_arrays(self, times: np.ndarray) -> dict[str, np.ndarray]:
         """Sample many times at once: a dict of arrays (M, ...) with the `ReferenceSample` fields
         plus `t` (M,), `support` (M,) int8, `phase_index` (M,) int32 (the values of `sample`)."""
@@ -243,6 +271,8 @@ class WalkingReference:
             c, cd, cdd, _, p, pd = phase.evaluate(tau)
             vals = self._feet(phase, tau)
             vals.update(com=c, com_vel=cd, com_acc=cdd, zmp=p, zmp_vel=pd)
+            if phase.index in self._changes:
+                self._apply_changes(phase, tau, vals)
             for name, v in vals.items():
                 out[name][sel] = v
             support[sel], index[sel] = phase.support, phase.index

@@ -1,0 +1,91 @@
+"""The foothold residual: the landing of the swing under way moves smoothly, within the limits."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import mahru_gym  # noqa: F401
+from mahru_gym.walking.build import reference_for_velocity
+from mahru_gym.walking.footsteps import step_violations
+from mahru_gym.walking.retarget import SwingChange, blend, correction
+
+
+def test_the_blend_starts_and_ends_at_rest():
+    h, hd, hdd = blend(np.array([0.0, 1.0]))
+    np.testing.assert_allclose(h, [0.0, 1.0])
+    np.testing.assert_allclose(hd, [0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(hdd, [0.0, 0.0], atol=1e-12)
+    # derivatives by finite differences of the correction itself
+    ch = [SwingChange(2, "left", 0.3, 0.9, (0.04, -0.02))]
+    s = np.linspace(0.0, 1.0, 2001)
+    p, v, a = correction(ch, s, 0.8)
+    ds = (s[1] - s[0]) * 0.8
+    np.testing.assert_allclose(np.gradient(p[:, 0], ds), v[:, 0], atol=2e-3)
+    np.testing.assert_allclose(np.gradient(v[:, 0], ds), a[:, 0], atol=5e-2)
+
+
+def test_retargeting_is_continuous_and_lands_on_the_new_foothold():
+    """Mutation caught: applying the whole change at once (h = 1 from s_start on)."""
+    ref = reference_for_velocity((0.2, 0.0, 0.0))
+    t_mid = 4.5  # in a single support
+    before = ref.sample(t_mid)
+    assert before.support != 0
+    phase = ref._phase_at(t_mid)
+    side = phase.swing_side
+    ref.retarget_swing(t_mid, (0.03, 0.02), 0.9)
+    after = ref.sample(t_mid)
+    for k in ("foot", "foot_vel", "foot_acc"):
+        np.testing.assert_allclose(
+            getattr(after, f"{side}_{k}"), getattr(before, f"{side}_{k}"), atol=1e-12
+        )
+    t_land = phase.t_start + 0.9 * phase.duration
+    target = getattr(phase, f"{side}_to")
+    np.testing.assert_allclose(
+        getattr(ref.sample(t_land), f"{side}_foot")[:2], [target.x + 0.03, target.y + 0.02]
+    )
+    # smooth in between: no jump between 1 ms samples larger than the swing speed allows
+    ts = np.arange(t_mid, phase.t_end, 1e-3)
+    xs = np.array([getattr(ref.sample(t), f"{side}_foot")[:2] for t in ts])
+    assert np.abs(np.diff(xs, axis=0)).max() < 2e-3
+
+
+def test_the_foothold_residual_moves_the_current_swing_within_the_limits():
+    env = gym.make("MahruWalk-v0", command=(0.2, 0.0, 0.0), foothold_residual=True).unwrapped
+    assert env.action_space.shape == (8,)
+    env.reset(seed=0)
+    a = np.zeros(8, np.float32)
+    for _ in range(110):  # into a single support
+        env.step(a)
+    r = env._tick.reference
+    assert r.support != 0 and r.phase_progress < 0.5
+    planner = env.session.reference.generator.source
+    j = r.phase_index // 2
+    nominal = planner.get(j)
+    a[6:8] = (0.3, 0.0)  # 3 cm forward in the stance frame
+    env.step(a)
+    moved = planner.get(j)
+    assert moved.x - nominal.x == pytest.approx(0.03, abs=1e-6)  # float32 action
+    clipped = []
+    a[6:8] = (1.0, 1.0)  # beyond the limits: clipped and reported
+    for _ in range(300):
+        _, _, term, _, info = env.step(a)
+        clipped.append(info["foothold_clipped"])
+        assert not term
+    assert any(clipped)
+    feet = env.session.reference.generator.footholds()
+    lim = env.limits
+    for prev, foot in zip(feet[1:], feet[2:]):
+        assert not step_violations(prev, foot, lim, env.gait.step_width)
+
+
+def test_a_zero_foothold_action_is_the_nominal_gait():
+    env = gym.make("MahruWalk-v0", command=(0.2, 0.0, 0.0), foothold_residual=True).unwrapped
+    base = gym.make("MahruWalk-v0", command=(0.2, 0.0, 0.0)).unwrapped
+    env.reset(seed=0)
+    base.reset(seed=0)
+    for _ in range(150):
+        env.step(np.zeros(8, np.float32))
+        base.step(np.zeros(6, np.float32))
+    np.testing.assert_array_equal(env.data.qpos, base.data.qpos)
