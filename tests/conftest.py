@@ -1,4 +1,4 @@
-"""Shared builders for the walking tests (PATTERN_SPEC §9 scenario unless stated otherwise)."""
+"""Shared builders for the walking tests (docs/METHOD.md §10 scenario unless stated otherwise)."""
 
 from __future__ import annotations
 

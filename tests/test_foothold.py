@@ -76,7 +76,7 @@ def test_the_foothold_residual_moves_the_current_swing_within_the_limits():
     assert any(clipped)
     feet = env.session.reference.generator.footholds()
     lim = env.limits
-    for prev, foot in zip(feet[1:], feet[2:]):
+    for prev, foot in zip(feet[1:], feet[2:], strict=False):
         assert not step_violations(prev, foot, lim, env.gait.step_width)
 
 

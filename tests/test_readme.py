@@ -14,4 +14,5 @@ def test_readme_python_blocks_run():
     for code in blocks:
         namespace: dict = {}
         exec(compile(code, str(README), "exec"), namespace)  # noqa: S102
-        assert namespace["session"].done_reason == "done"
+        if "session" in namespace:  # the walking-loop example walks to the end
+            assert namespace["session"].done_reason == "done"

@@ -13,7 +13,7 @@ import numpy as np
 import pinocchio as pin
 
 from mahru_gym.control.feedforward import Feedforward, left_load_fraction
-from mahru_gym.control.ik import N_TASK, IkConfig, IkResult, IkTargets, WholeBodyIK, rot_z
+from mahru_gym.control.ik import IkConfig, IkResult, IkTargets, WholeBodyIK, rot_z
 from mahru_gym.robot.model import RobotSpec
 from mahru_gym.walking.footsteps import wrap_angle
 from mahru_gym.walking.reference import ReferenceSample
@@ -45,23 +45,26 @@ def ik_targets(
     of the two feet.
     """
     lf, rf = s.left_foot, s.right_foot
-    lv, rv, la, ra = s.left_foot_vel, s.right_foot_vel, s.left_foot_acc, s.right_foot_acc
-    yaw_p = rf[3] + wrap_angle(lf[3] - rf[3]) / 2
-    xdot = np.zeros(N_TASK)
-    xddot = np.zeros(N_TASK)
-    xdot[0:3], xddot[0:3] = s.com_vel, s.com_acc
-    xdot[3:6], xddot[3:6] = lv[:3], la[:3]
-    xdot[8], xddot[8] = lv[3], la[3]
-    xdot[9:12], xddot[9:12] = rv[:3], ra[:3]
-    xdot[14], xddot[14] = rv[3], ra[3]
-    xdot[17] = 0.5 * (lv[3] + rv[3])
-    xddot[17] = 0.5 * (la[3] + ra[3])
+    lv = s.left_foot_vel.tolist()
+    rv = s.right_foot_vel.tolist()
+    la = s.left_foot_acc.tolist()
+    ra = s.right_foot_acc.tolist()
+    cv, ca = s.com_vel.tolist(), s.com_acc.tolist()
+    yaw_l, yaw_r = float(lf[3]), float(rf[3])
+    yaw_p = yaw_r + wrap_angle(yaw_l - yaw_r) / 2
+    # task order: CoM (3), left sole linear + angular (6), right sole (6), pelvis angular (3)
+    xdot = np.array(
+        [*cv, *lv[:3], 0.0, 0.0, lv[3], *rv[:3], 0.0, 0.0, rv[3], 0.0, 0.0, 0.5 * (lv[3] + rv[3])]
+    )
+    xddot = np.array(
+        [*ca, *la[:3], 0.0, 0.0, la[3], *ra[:3], 0.0, 0.0, ra[3], 0.0, 0.0, 0.5 * (la[3] + ra[3])]
+    )
     if com_offset_vel is not None:
         xdot[0:3] += com_offset_vel
     if com_offset_acc is not None:
         xddot[0:3] += com_offset_acc
     p_com = s.com if com_offset is None else s.com + com_offset
-    return IkTargets(p_com, lf[:3], rot_z(lf[3]), rf[:3], rot_z(rf[3]), rot_z(yaw_p), xdot, xddot)
+    return IkTargets(p_com, lf[:3], rot_z(yaw_l), rf[:3], rot_z(yaw_r), rot_z(yaw_p), xdot, xddot)
 
 
 class WalkingController:
@@ -73,7 +76,7 @@ class WalkingController:
             simulated (possibly randomized) model.
         q_home: Pinocchio configuration to start the IK from (bent knees).
         ik_config: IK settings.
-        feedforward: add the inverse-dynamics torque feed-forward (FIELD_NOTES: essential).
+        feedforward: add the inverse-dynamics torque feed-forward (essential: docs/METHOD.md §8, §13).
     """
 
     def __init__(
@@ -155,6 +158,16 @@ class HermiteTargets:
         self._t0, self._T = t, 1.0
         self._sample1 = knot.sample
         self._set_start(knot.q_ref, knot.qd_ref, knot.tau_ff)
+
+    @property
+    def t_end(self) -> float:
+        """Time of the solve the current segment ends at [s]."""
+        return self._t1
+
+    @property
+    def sample_end(self):
+        """The reference sample at `t_end` (the one the segment's end was solved for)."""
+        return self._sample1
 
     def _set_start(self, q, qd, tau) -> None:
         self._q0, self._qd0, self._tau0 = q, qd, tau

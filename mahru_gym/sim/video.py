@@ -1,7 +1,7 @@
 """Headless video of a simulated walk (`MUJOCO_GL=egl` for offscreen rendering on a CPU box).
 
 Shadows and reflections are off by default: on a CPU (Mesa llvmpipe) they cost 3-10x
-(FIELD_NOTES). The camera tracks the pelvis.
+(docs/METHOD.md §13). The camera tracks the pelvis.
 """
 
 from __future__ import annotations

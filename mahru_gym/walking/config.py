@@ -17,7 +17,7 @@ from mahru_gym.errors import ConfigError
 
 @dataclass(frozen=True)
 class GaitConfig:
-    """Gait of the pattern generator (PATTERN_SPEC §1, §5-§8). Units: m, s, m/s."""
+    """Gait of the pattern generator (docs/METHOD.md §1.2, §4.2-§4.6, §6.4). Units: m, s, m/s."""
 
     com_height: float = spec(0.65, 0.3, 1.2, "m", "CoM height z_c above the ZMP plane")
     ssp_duration: float = spec(0.8, 0.3, 2.0, "s", "single-support duration Ts")
