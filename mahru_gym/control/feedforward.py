@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg import lapack
 
 from mahru_gym.control.ik import LWA
 
@@ -31,8 +32,19 @@ def left_load_fraction(
         return 1.0
     if support == 2:
         return 0.0
-    d = p_left[:2] - p_right[:2]
-    return float(np.clip(np.dot(zmp - p_right[:2], d) / np.dot(d, d), 0.0, 1.0))
+    lx, ly = float(p_left[0]), float(p_left[1])
+    rx, ry = float(p_right[0]), float(p_right[1])
+    dx, dy = lx - rx, ly - ry
+    frac = ((float(zmp[0]) - rx) * dx + (float(zmp[1]) - ry) * dy) / (dx * dx + dy * dy)
+    return min(max(frac, 0.0), 1.0)
+
+
+def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """`np.linalg.solve(a, b)` for one small square system (LAPACK gesv, less overhead)."""
+    x, info = lapack.dgesv(a, b)[2:]
+    if info != 0:
+        raise np.linalg.LinAlgError("singular matrix")
+    return x
 
 
 def contact_wrenches(
@@ -47,12 +59,12 @@ def contact_wrenches(
     """
     a_l, a_r = jac_l[:, :6].T, jac_r[:, :6].T
     if alpha >= 1.0 - EPS:
-        return np.linalg.solve(a_l, tau_base), np.zeros(6)
+        return _solve(a_l, tau_base), np.zeros(6)
     if alpha <= EPS:
-        return np.zeros(6), np.linalg.solve(a_r, tau_base)
+        return np.zeros(6), _solve(a_r, tau_base)
     # least-norm solution weighted by alpha: f = W^-1 A^T (A W^-1 A^T)^-1 tau_base with
     # A = [A_l A_r], W^-1 = diag(alpha I, (1 - alpha) I)
-    y = np.linalg.solve(alpha * (a_l @ a_l.T) + (1.0 - alpha) * (a_r @ a_r.T), tau_base)
+    y = _solve(alpha * (a_l @ a_l.T) + (1.0 - alpha) * (a_r @ a_r.T), tau_base)
     return alpha * (a_l.T @ y), (1.0 - alpha) * (a_r.T @ y)
 
 

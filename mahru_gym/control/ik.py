@@ -16,6 +16,7 @@ quantities of frames in `LOCAL_WORLD_ALIGNED` (origin of the frame, world axes).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -75,7 +76,7 @@ class IkResult:
 
 
 def rot_z(yaw: float) -> np.ndarray:
-    c, s = np.cos(yaw), np.sin(yaw)
+    c, s = math.cos(yaw), math.sin(yaw)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
@@ -103,6 +104,10 @@ class WholeBodyIK:
         if leg_v != list(range(6, N_TASK)):
             raise ValueError("expected the leg joints right after the free flyer in v (legs first)")
         self.leg_q = np.array([model.joints[model.getJointId(j)].idx_q for j in LEG_JOINTS])
+        lq = self.leg_q
+        # the legs' q as a slice (a view, no fancy indexing) when contiguous, as in MAHRU-R
+        contiguous = np.array_equal(lq, np.arange(lq[0], lq[0] + len(lq)))
+        self._leg_slice = slice(int(lq[0]), int(lq[-1]) + 1) if contiguous else lq
         self.q_lo = model.lowerPositionLimit[self.leg_q] + self.config.joint_margin_rad
         self.q_hi = model.upperPositionLimit[self.leg_q] - self.config.joint_margin_rad
         self._jac = np.zeros((N_TASK, model.nv))
@@ -174,10 +179,10 @@ class WholeBodyIK:
             self._kin_valid = False
             nan = np.full(m.nv, np.nan)
             return IkResult(q=self.q.copy(), v=nan, a=nan, residual=float("inf"), limited=False)
-        legs = q[self.leg_q]
-        clipped = np.clip(legs, self.q_lo, self.q_hi)
-        limited = not np.array_equal(clipped, legs)
-        q[self.leg_q] = clipped
+        legs = q[self._leg_slice]
+        limited = bool((legs < self.q_lo).any() or (legs > self.q_hi).any())
+        if limited:
+            q[self._leg_slice] = np.clip(legs, self.q_lo, self.q_hi)
         self._kinematics(q)  # kept for the next call's first Newton step
         self._kin_valid = True
         err = self._errors(targets)

@@ -344,7 +344,11 @@ class WalkSession:
         self._queue_ctrl(ctrl)
         ratio, demand = self._physics()
         self.t += self.dt
-        self._sample = self.reference.sample(self.t)
+        interp = self._interp
+        if interp is not None and interp.t_end == self.t:
+            self._sample = interp.sample_end  # sampled ahead for the solve (emitted phases stay)
+        else:
+            self._sample = self.reference.sample(self.t)
         tick = self._measure(out, ratio, demand)
         self.end = self._check(tick)
         return tick
