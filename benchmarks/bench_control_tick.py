@@ -32,6 +32,7 @@ from mahru_gym.walking.build import reference_for_path
 
 clock = time.perf_counter_ns
 ANKLES = [4, 5, 10, 11]
+PARTS = ("reference_us", "ik_us", "feedforward_us", "measure_us")
 
 
 def _offsets(rng, mode: str):
@@ -108,19 +109,24 @@ def part_costs(config: SimConfig, mode: str, ticks: int, seed: int = 0) -> dict[
     """Per-tick medians [us] of each part of `WalkSession.step` (and IK/feed-forward per call)."""
     session = WalkSession(config)
     rng = np.random.default_rng(seed)
-    _new_walk(session)
     tick, calls, rows = {}, {}, []
-    ctl = session.controller
-    ref = session.reference
-    parts = {
-        "reference_us": [(ref, "sample")],
-        "ik_us": [(ctl.ik, "solve")],
-        "feedforward_us": [(ctl.ff, "torques")],
-        "measure_us": [(session, "_measure"), (session, "_check")],
-    }
-    for key, targets in parts.items():
-        for obj, name in targets:
-            _Timer(tick, key, calls).wrap(obj, name)
+    keys = PARTS
+
+    def start() -> None:  # a new walk (a new reference and controller): wrap their parts
+        _new_walk(session)
+        ctl = session.controller
+        parts = {
+            "reference_us": [(session.reference, "sample")],
+            "ik_us": [(ctl.ik, "solve")],
+            "feedforward_us": [(ctl.ff, "torques")],
+            "measure_us": [(session, "_measure"), (session, "_check")],
+        }
+        for key, targets in parts.items():
+            for obj, name in targets:
+                if obj is not session or name not in session.__dict__:
+                    _Timer(tick, key, calls).wrap(obj, name)
+
+    start()
     raw_step = mujoco.mj_step
 
     def timed_step(*args, **kwargs):
@@ -132,30 +138,38 @@ def part_costs(config: SimConfig, mode: str, ticks: int, seed: int = 0) -> dict[
     mujoco.mj_step = timed_step
     try:
         com, ctrl = _offsets(rng, mode)
+        since_reset = 0
         for k in range(ticks + 40):
-            if k % 4 == 0:
+            if since_reset % 4 == 0:  # a 50 Hz policy, aligned with the walk's start
                 com, ctrl = _offsets(rng, mode)
+            since_reset += 1
             tick.clear()
             t0 = clock()
             session.step(com, ctrl)
             total = clock() - t0
             if session.end is not None:
-                break
+                start()
+                since_reset = 0
+                continue
             if k >= 40:
-                row = {key: tick.get(key, 0) / 1e3 for key in (*parts, "physics_us")}
+                row = {key: tick.get(key, 0) / 1e3 for key in (*keys, "physics_us")}
                 row["rest_us"] = total / 1e3 - sum(row.values())
                 row["tick_us"] = total / 1e3
                 rows.append(row)
     finally:
         mujoco.mj_step = raw_step
-    out = {key: float(np.mean([r[key] for r in rows])) for key in rows[0]}
-    out = {f"{k} (mean/tick)": v for k, v in out.items()}
-    out["tick_us (median)"] = float(np.median([r["tick_us"] for r in rows]))
-    out["physics_us (median)"] = float(np.median([r["physics_us"] for r in rows]))
-    for key in ("ik_us", "feedforward_us", "reference_us"):
-        if calls.get(key):
-            out[f"{key} (median/call)"] = float(np.median(calls[key][40:]) / 1e3)
-            out[f"{key} calls/tick"] = len(calls[key]) / (ticks + 40)
+    n = len(rows)
+    out = {}
+    for key in keys:  # median per call x calls per tick (the IK runs on some ticks only)
+        c = np.array(calls.get(key, [0])[40:]) / 1e3
+        per_tick = len(calls.get(key, [])) / (ticks + 40)
+        out[key] = float(np.median(c)) * per_tick
+        out[f"{key} per call"] = float(np.median(c))
+        out[f"{key} calls/tick"] = per_tick
+    out["physics_us"] = float(np.median([r["physics_us"] for r in rows]))
+    out["tick_us"] = float(np.median([r["tick_us"] for r in rows]))
+    out["rest_us"] = out["tick_us"] - out["physics_us"] - sum(out[k] for k in keys)
+    out["ticks"] = n
     return out
 
 
@@ -177,6 +191,7 @@ def main() -> None:
         res = {}
         for mode in ("zero", "random"):
             res[f"parts/{mode}"] = part_costs(cfg, mode, args.ticks)
+        for mode in ("zero", "random"):
             for policy_hz in (50.0, 100.0):
                 res[f"policy {policy_hz:g} Hz/{mode}"] = policy_cost(
                     cfg, policy_hz, mode, args.policy_steps
@@ -184,9 +199,14 @@ def main() -> None:
         results[name] = res
         print(f"== {name} (control {cfg.control_hz:g} Hz, physics {cfg.physics_hz:g} Hz)")
         for mode in ("zero", "random"):
+            r = res[f"parts/{mode}"]
             print(
-                f"  parts, {mode} offsets: "
-                + ", ".join(f"{k} {v:.1f}" for k, v in res[f"parts/{mode}"].items())
+                f"  parts [us/tick], {mode} offsets: "
+                + ", ".join(f"{k} {r[k]:.1f}" for k in (*PARTS, "physics_us", "rest_us", "tick_us"))
+                + " | per call: "
+                + ", ".join(
+                    f"{k} {r[k + ' per call']:.1f} x {r[k + ' calls/tick']:.2f}" for k in PARTS
+                )
             )
         for key, r in res.items():
             if key.startswith("policy"):

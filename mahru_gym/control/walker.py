@@ -124,8 +124,8 @@ def _output(ctrl, q_ref, qd_ref, tau_ff, ik, sample) -> ControlOutput:
 class HermiteTargets:
     """Servo targets between IK solves: the controller solves every `every` control ticks, one
     solve interval ahead, and each tick reads a cubic Hermite curve through the last two
-    solutions' joint positions and velocities (C1), with the torque feed-forward linear between
-    them.
+    solutions' joint positions and velocities (C1); the joint-rate targets and the torque
+    feed-forward are linear between the solutions' (see `linear_rates`).
 
     A solve at tick time `t` is for the reference at the next solve time `t + every * dt` (the
     pattern is analytic, so the sample is known ahead). CoM offsets given at that tick are used
@@ -140,6 +140,11 @@ class HermiteTargets:
         knot: the controller's output at time `t` (the first knot, e.g. at reset).
         t: its time [s]; dt: the control tick [s]; every: control ticks per solve.
     """
+
+    # qd_ref linear between the solutions' joint velocities (True), or the Hermite curve's own
+    # derivative (False): that one also feeds the ramp of a CoM-offset change into the servo
+    # damping, and the robot fell 17-20 times (vs 5-6) in 1000 policy steps of random offsets
+    linear_rates = True
 
     def __init__(
         self, controller: WalkingController, knot: ControlOutput, t: float, dt: float, every: int
@@ -189,12 +194,15 @@ class HermiteTargets:
         s2 = s * s
         s3 = s2 * s
         h = [2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, 3 * s2 - 2 * s3, s3 - s2]
-        dh = [
-            (6 * s2 - 6 * s) / T,
-            (3 * s2 - 4 * s + 1) / T,
-            (6 * s - 6 * s2) / T,
-            (3 * s2 - 2 * s) / T,
-        ]
+        if self.linear_rates:  # qd_ref: the solutions' joint velocities, linear in between
+            dh = [0.0, (1.0 - s) / T, 0.0, s / T]
+        else:  # qd_ref: the derivative of the Hermite curve
+            dh = [
+                (6 * s2 - 6 * s) / T,
+                (3 * s2 - 4 * s + 1) / T,
+                (6 * s - 6 * s2) / T,
+                (3 * s2 - 2 * s) / T,
+            ]
         z4 = [0.0, 0.0, 0.0, 0.0]
         w = np.array(
             [
