@@ -1,0 +1,135 @@
+"""Env throughput, single process and vectorised, against the raw MuJoCo physics.
+
+Rows: `MahruWalk-v0` with a zero action (flat) and `MahruWalkRobust-v0` with random actions
+(rough); raw `mujoco.mj_step` on the same model/data (after a short walk, so the contacts are
+realistic) for the number of physics substeps of one env step, and the ratio env step / raw
+physics; policy rates 50 and 100 Hz; SB3 `DummyVecEnv(2)` and `SubprocVecEnv(2)` (total env
+steps/s); Gymnasium `Humanoid-v5` for scale. Medians over `--repeats`.
+
+    .venv/bin/python benchmarks/bench_env.py [--steps N] [--repeats R] [--json FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+import mahru_gym  # noqa: F401  (registers the envs)
+
+
+def run_env(env, steps: int, random: bool, seed: int = 0) -> float:
+    """env steps/s over `steps` steps (resets on episode end, reset time included)."""
+    rng = np.random.default_rng(seed)
+    env.reset(seed=seed)
+    zero = np.zeros(env.action_space.shape, np.float32)
+    t = time.perf_counter()
+    for _ in range(steps):
+        a = rng.uniform(-1, 1, env.action_space.shape).astype(np.float32) if random else zero
+        _, _, term, trunc, _ = env.step(a)
+        if term or trunc:
+            env.reset()
+    return steps / (time.perf_counter() - t)
+
+
+def raw_physics(env, n_mj: int) -> float:
+    """Seconds per mj_step on the env's model/data after a short walk."""
+    u = env.unwrapped
+    env.reset(seed=0)
+    for _ in range(50):  # 1 s of walking: feet in contact as during the walk
+        env.step(np.zeros(env.action_space.shape, np.float32))
+    m, d = u.model, u.data
+    saved = mujoco.MjData(m)
+    mujoco.mj_copyData(saved, m, d)
+    t = time.perf_counter()
+    for _ in range(n_mj):
+        mujoco.mj_step(m, d)
+    dt = (time.perf_counter() - t) / n_mj
+    mujoco.mj_copyData(d, m, saved)
+    return dt
+
+
+def run_vec(kind: str, make, n_envs: int, steps: int) -> float:
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    cls = SubprocVecEnv if kind == "subproc" else DummyVecEnv
+    venv = cls([make] * n_envs)
+    venv.seed(0)
+    venv.reset()
+    acts = np.zeros((n_envs, *venv.action_space.shape), np.float32)
+    t = time.perf_counter()
+    for _ in range(steps):
+        venv.step(acts)
+    rate = steps * n_envs / (time.perf_counter() - t)
+    venv.close()
+    return rate
+
+
+def make_flat():
+    return gym.make("MahruWalk-v0", command=(0.2, 0.0, 0.0))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--steps", type=int, default=300, help="env steps per repeat")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--json", help="write the results here")
+    args = ap.parse_args()
+    t0 = time.perf_counter()
+    rows: dict[str, dict] = {}
+
+    def med(name, fn, **extra):
+        vals = [fn() for _ in range(args.repeats)]
+        rows[name] = {"steps_per_s": statistics.median(vals), "all": vals, **extra}
+        print(f"  {name}: {rows[name]['steps_per_s']:.0f} steps/s", flush=True)
+
+    flat = make_flat()
+    rough = gym.make("MahruWalkRobust-v0")
+    med("MahruWalk-v0 zero action (flat), 50 Hz", lambda: run_env(flat, args.steps, False))
+    med("MahruWalkRobust-v0 random action (rough), 50 Hz", lambda: run_env(rough, args.steps, True))
+    for name, env in (("flat", flat), ("rough", rough)):
+        n_sub = round(1000 / env.unwrapped.config.policy_hz)  # 1 kHz physics
+        n_mj = max(2000, n_sub * 100)
+        per = statistics.median(raw_physics(env, n_mj) for _ in range(args.repeats))
+        key = next(k for k in rows if (name in k and "50 Hz" in k))
+        env_s = 1.0 / rows[key]["steps_per_s"]
+        rows[f"raw mj_step x {n_sub} ({name})"] = {
+            "steps_per_s": 1.0 / (per * n_sub),
+            "mj_step_us": per * 1e6,
+            "ratio_env_over_physics": env_s / (per * n_sub),
+        }
+        print(f"  raw {name}: {per * 1e6:.1f} us/mj_step, ratio {env_s / (per * n_sub):.1f}")
+    fast = gym.make("MahruWalk-v0", command=(0.2, 0.0, 0.0), policy_hz=100.0)
+    med("MahruWalk-v0 zero action (flat), 100 Hz", lambda: run_env(fast, 2 * args.steps, False))
+    n_vec = max(args.steps // 2, 50)
+    med("DummyVecEnv(2) flat, total", lambda: run_vec("dummy", make_flat, 2, n_vec))
+    med("SubprocVecEnv(2) flat, total", lambda: run_vec("subproc", make_flat, 2, n_vec))
+    hum = gym.make("Humanoid-v5")
+    med("Gymnasium Humanoid-v5 (random action)", lambda: run_env(hum, 10 * args.steps, True))
+    one = rows["MahruWalk-v0 zero action (flat), 50 Hz"]["steps_per_s"]
+    print("\n| benchmark | env steps/s | note |\n|---|---|---|")
+    for name, r in rows.items():
+        if "mj_step_us" in r:
+            note = f"{r['mj_step_us']:.1f} us/mj_step; env step / raw = {r['ratio_env_over_physics']:.1f}x"
+        elif "VecEnv" in name:
+            note = f"{r['steps_per_s'] / one:.2f}x one process"
+        elif "100 Hz" in name:
+            note = f"{r['steps_per_s'] * 0.01:.1f} x real time"
+        elif "Humanoid" in name:
+            note = "5 substeps of 2 ms"
+        else:
+            note = f"{r['steps_per_s'] * 0.02:.1f} x real time"
+        print(f"| {name} | {r['steps_per_s']:.0f} | {note} |")
+    print(f"\nmedians over {args.repeats} repeats; wall time {time.perf_counter() - t0:.0f} s")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(rows, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
