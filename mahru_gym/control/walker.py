@@ -76,7 +76,8 @@ class WalkingController:
             simulated (possibly randomized) model.
         q_home: Pinocchio configuration to start the IK from (bent knees).
         ik_config: IK settings.
-        feedforward: add the inverse-dynamics torque feed-forward (essential: docs/METHOD.md §8, §13).
+        feedforward: add the inverse-dynamics torque feed-forward (essential: docs/METHOD.md
+            §8, §13).
     """
 
     def __init__(
