@@ -74,7 +74,7 @@ def main() -> None:
         t_push = time.perf_counter() - t0
         walks = pool.map(_terrain_job, tjobs, chunksize=1)
     push_tab = {n: {d: {} for d in DIRECTIONS} for n in POLICIES}
-    for (n, d, p, _, _), v in zip(jobs, pushes):
+    for (n, d, p, _, _), v in zip(jobs, pushes, strict=True):
         push_tab[n][d][p] = v
     print("\n(a) largest impulse survived [N s], per direction: min over phases / median")
     print("| policy | " + " | ".join(DIRECTIONS) + " |\n|---|" + "---|" * len(DIRECTIONS))
@@ -91,7 +91,7 @@ def main() -> None:
         for d in DIRECTIONS:
             print(f"| {n} | {d} | " + " | ".join(f"{push_tab[n][d][p]:.1f}" for p in phases) + " |")
     terr = {n: {a: [] for a in AMPLITUDES} for n in POLICIES}
-    for (n, a, _), (ok, walked) in zip(tjobs, walks):
+    for (n, a, _), (ok, walked) in zip(tjobs, walks, strict=True):
         terr[n][a].append((ok, walked))
     print(f"\n(b) terrain: 20 s walks at {COMMAND[0]} m/s, {args.seeds} seeds, success = no fall")
     print("| policy | " + " | ".join(f"{a * 1000:g} mm" for a in AMPLITUDES) + " |")

@@ -115,7 +115,8 @@ def main() -> None:
     print("\n| benchmark | env steps/s | note |\n|---|---|---|")
     for name, r in rows.items():
         if "mj_step_us" in r:
-            note = f"{r['mj_step_us']:.1f} us/mj_step; env step / raw = {r['ratio_env_over_physics']:.1f}x"
+            ratio = r["ratio_env_over_physics"]
+            note = f"{r['mj_step_us']:.1f} us/mj_step; env step / raw = {ratio:.1f}x"
         elif "VecEnv" in name:
             note = f"{r['steps_per_s'] / one:.2f}x one process"
         elif "100 Hz" in name:

@@ -22,7 +22,6 @@ import time
 from multiprocessing import Pool
 
 import gymnasium as gym
-import numpy as np
 
 import mahru_gym  # noqa: F401  (registers the envs)
 from mahru_gym.envs.scenarios import max_impulse
@@ -58,7 +57,7 @@ def table(pool, gains, phases, hi, tol):
     jobs = [(gains, d, p, hi, tol) for d in DIRECTIONS for p in phases]
     out = pool.map(_job, jobs, chunksize=1)
     res: dict = {d: {} for d in DIRECTIONS}
-    for (_, d, p, _, _), v in zip(jobs, out):
+    for (_, d, p, _, _), v in zip(jobs, out, strict=True):
         res[d][p] = v
     return res
 
@@ -135,8 +134,11 @@ def main() -> None:
                     cand = {**best, key: v}
                     fell, _, per_step, _ = unpushed(cand)
                     if fell or per_step < 0.98 * ref:
-                        print(f"| {short(cand)} | unpushed: fell={fell}, com_tracking/step "
-                              f"{per_step:.3f} (zero {ref:.3f}): rejected |", flush=True)
+                        print(
+                            f"| {short(cand)} | unpushed: fell={fell}, com_tracking/step "
+                            f"{per_step:.3f} (zero {ref:.3f}): rejected |",
+                            flush=True,
+                        )
                         continue
                     tab = table(pool, cand, SEARCH_PHASES, hi, tol)
                     s = score(tab)
@@ -159,7 +161,7 @@ def main() -> None:
         checks = pool.map(unpushed, [None, best])
     print("\nunpushed flat straight walk (path='straight')")
     print("| policy | fell | steps | com_tracking sum | per step |\n|---|---|---|---|---|")
-    for name, (fell, tot, mean, n) in zip(("zero residual", "stabilizer"), checks):
+    for name, (fell, tot, mean, n) in zip(("zero residual", "stabilizer"), checks, strict=True):
         print(f"| {name} | {fell} | {n} | {tot:.2f} | {mean:.4f} |")
     print(f"\nwall time {time.perf_counter() - t0:.0f} s")
     if args.json:
