@@ -8,11 +8,11 @@ import mujoco
 import numpy as np
 import pytest
 
+from mahru_gym.errors import ConfigError, SessionError
+from mahru_gym.sim.config import SimConfig
 from mahru_gym.sim.measure import contact_cop, ft_zmp
 from mahru_gym.sim.runner import CommandChange, run_walk
-from mahru_gym.sim.config import SimConfig
 from mahru_gym.sim.session import EndReason, WalkSession
-from mahru_gym.errors import ConfigError, SessionError
 from mahru_gym.walking import GaitConfig
 from mahru_gym.walking.build import reference_for_path, reference_for_velocity
 
@@ -222,7 +222,6 @@ def test_a_delayed_command_reaches_the_servos_on_its_physics_step():
     session = WalkSession()
     session.reset(reference_for_path("straight", steps=3))
     session.latency_s = 0.002
-    m, d = session.model, session.data
     seen = []
     step = mujoco.mj_step
 
@@ -257,3 +256,15 @@ def test_the_ik_rate_must_divide_the_control_rate():
     with pytest.raises(ConfigError, match="ik_hz"):
         SimConfig(control_hz=200.0, ik_hz=80.0)
     assert SimConfig(ik_hz=50.0).ik_every == 4
+
+
+def test_the_terrain_scene_at_zero_height_walks_like_the_flat_scene():
+    """The whole sole collides with the heightfield: a flat heightfield gives the flat walk
+    (to a few mm; the contact points differ from the plane's)."""
+    metrics = {}
+    for scene in ("flat", "terrain"):
+        result = run_walk(WalkSession(scene=scene), reference_for_path("straight", steps=6))
+        metrics[scene] = result.metrics
+        assert not result.metrics["fell"]
+    for key, tol in (("com_rms_error_m", 0.002), ("final_position_error_m", 0.003)):
+        assert abs(metrics["flat"][key] - metrics["terrain"][key]) < tol, key

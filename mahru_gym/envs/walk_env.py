@@ -179,6 +179,16 @@ class MahruWalkEnv(gym.Env):
                     f"{reach:.1f} m, beyond the {min(hx, hy):.0f} m terrain; allowed episode_s <= "
                     f"{(min(hx, hy) - FIELD_MARGIN_M) / max(self._max_speed(), 1e-9):.0f} s here"
                 )
+        spec = self.session.spec
+        if (self.limits.foot_length, self.limits.foot_width) != (
+            round(spec.foot_length_m, 9),
+            round(spec.foot_width_m, 9),
+        ):
+            raise ConfigError(
+                f"limits.foot_length/foot_width = {self.limits.foot_length}/"
+                f"{self.limits.foot_width} m differ from the model's soles "
+                f"{spec.foot_length_m:.3f}/{spec.foot_width_m:.3f} m"
+            )
         self.sensors = SensorReader(self.session.model)
         self.estimator = Estimator(self.session.pin_model)
         self.randomizer = Randomizer(self.session.model)

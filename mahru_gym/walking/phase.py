@@ -11,7 +11,6 @@ import numpy as np
 from mahru_gym.walking import lipm
 from mahru_gym.walking.footsteps import Footstep
 
-
 _COSH, _SINH = np.cosh, np.sinh
 
 
