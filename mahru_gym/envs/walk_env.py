@@ -164,6 +164,22 @@ class MahruWalkEnv(gym.Env):
         self._clip_warned = False
         self._started = False
 
+    def set_config(self, **changes: Any) -> None:
+        """Change config keys between episodes (a curriculum); they apply from the next reset.
+        Keys that would change the scene, the spaces or the rates are refused."""
+        fixed = {"foothold_residual", "policy_hz", "path"}
+        bad = sorted(fixed & set(changes))
+        if bad:
+            raise ConfigError(f"{bad[0]}: cannot change after construction; make a new env")
+        new = make_env_config(self.config, **changes)
+        rough = new.terrain_amplitude_m > 0 or new.terrain_slope_rad > 0
+        if ("terrain" if rough else "flat") != self.scene:
+            raise ConfigError(
+                f"terrain_amplitude_m = {new.terrain_amplitude_m}: would change the scene "
+                f"({self.scene}); start the env on the terrain scene (amplitude > 0)"
+            )
+        self.config = new
+
     # -- construction ------------------------------------------------------------------------------
     def _build_session(self) -> None:
         c = self.config
@@ -629,6 +645,10 @@ class MahruWalkEnv(gym.Env):
             "push": self._push_info if active else None,
             "foothold_clipped": self._foothold_clipped,
             "command": tuple(self._command),
+            # tracking relative to the stance sole (simulator truth; for evaluation, not policies)
+            "com_error_m": float(np.linalg.norm(aux["com_error"])) if aux else 0.0,
+            "com_vel_error": float(np.linalg.norm(aux["com_vel_error"])) if aux else 0.0,
+            "zmp_margin_m": aux.get("zmp_margin") if aux else None,
         }
 
     # -- rendering ------------------------------------------------------------------------------

@@ -6,5 +6,15 @@ from mahru_gym.policies.baselines import (
     StabilizerGains,
     ZeroResidual,
 )
+from mahru_gym.policies.loading import PolicyError, TrainedPolicy, load_policy, shipped_names
 
-__all__ = ["ClassicStabilizer", "ResidualPolicy", "StabilizerGains", "ZeroResidual"]
+__all__ = [
+    "ClassicStabilizer",
+    "PolicyError",
+    "ResidualPolicy",
+    "StabilizerGains",
+    "TrainedPolicy",
+    "ZeroResidual",
+    "load_policy",
+    "shipped_names",
+]

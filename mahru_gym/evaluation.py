@@ -1,0 +1,277 @@
+"""Seeded evaluation protocols for residual policies: pushes, rough ground, nominal walks.
+
+A protocol (`configs/eval/*.yaml`) is run on several controllers in the same env (the trained
+policy's env, with the protocol's overrides): `zero` (the nominal gait), `stabilizer` (the
+classic stabilizer) and trained policies (folder or shipped name). Trials are independent
+seeded episodes, spread over worker processes.
+
+- Push: walking at `command`, a torso push of `duration_s` at each gait phase in each direction,
+  the largest impulse survived found by bisection to `tol_ns`; success = no fall within
+  `settle_s` after the push. Per direction, the 90 %-success impulse is the largest impulse that
+  at least 90 % of the phases survive.
+- Terrain: `episode_s` walks at `command` over each roughness amplitude, `seeds` each; success =
+  no fall.
+- Nominal: the named flat walks without disturbance: CoM tracking (relative to the stance sole),
+  velocity tracking, ZMP margin, final position error.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from mahru_gym.config import load_yaml
+from mahru_gym.errors import ConfigError
+
+DIRECTIONS = {"forward": 0.0, "left": math.pi / 2, "backward": math.pi, "right": -math.pi / 2}
+
+
+@dataclass(frozen=True)
+class Protocol:
+    command: tuple = (0.2, 0.0, 0.0)
+    push_phases: tuple = (0.0, 0.125, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875)
+    push_directions: tuple = ("forward", "backward", "left", "right")
+    push_duration_s: float = 0.1
+    push_tol_ns: float = 0.5
+    push_max_ns: float = 60.0
+    push_warmup_s: float = 4.0
+    push_settle_s: float = 3.0
+    terrain_amplitudes_m: tuple = (0.0, 0.01, 0.02, 0.03)
+    terrain_seeds: int = 10
+    terrain_episode_s: float = 20.0
+    terrain_scale_m: float = 0.15
+    nominal_paths: tuple = (
+        "straight",
+        "backward",
+        "side_left",
+        "side_right",
+        "turn_left",
+        "turn_right",
+        "square",
+        "zigzag",
+    )
+    seed: int = 0
+    workers: int = 0  # 0: os.cpu_count()
+
+    def __post_init__(self) -> None:
+        for d in self.push_directions:
+            if d not in DIRECTIONS:
+                raise ConfigError(f"push_directions: {d!r}; allowed: {', '.join(DIRECTIONS)}")
+        if any(not 0.0 <= p < 1.0 for p in self.push_phases):
+            raise ConfigError("push_phases: each phase must be in [0, 1)")
+        if self.push_tol_ns <= 0 or self.push_max_ns <= 0:
+            raise ConfigError("push_tol_ns and push_max_ns must be > 0")
+
+
+def load_protocol(path) -> Protocol:
+    data = load_yaml(path) if path else {}
+    names = {f.name for f in dataclasses.fields(Protocol)}
+    for k in data:
+        if k not in names:
+            raise ConfigError(f"{k}: unknown protocol key; allowed: {', '.join(sorted(names))}")
+    data = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
+    return Protocol(**data)
+
+
+# -- controllers (built inside the worker processes) -------------------------------------------
+def make_controller(spec: str, env):
+    from mahru_gym.policies import ClassicStabilizer, ZeroResidual, load_policy
+
+    if spec == "zero":
+        return ZeroResidual(env)
+    if spec == "stabilizer":
+        return ClassicStabilizer(env)
+    policy = load_policy(spec)
+    policy.check_env(env)
+    return policy
+
+
+_ENVS: dict = {}
+
+
+def _env(env_id: str, kwargs: dict):
+    import gymnasium as gym
+
+    import mahru_gym  # noqa: F401
+
+    key = (env_id, repr(sorted(kwargs.items())))
+    if key not in _ENVS:
+        _ENVS[key] = gym.make(env_id, **kwargs)
+    return _ENVS[key]
+
+
+def _push_job(args) -> tuple:
+    env_id, kwargs, spec, direction, phase, p = args
+    from mahru_gym.envs.scenarios import max_impulse
+
+    env = _env(env_id, kwargs)
+    ctrl = make_controller(spec, env)
+    j = max_impulse(
+        env,
+        ctrl,
+        DIRECTIONS[direction],
+        phase,
+        hi_ns=p.push_max_ns,
+        tol_ns=p.push_tol_ns,
+        duration_s=p.push_duration_s,
+        warmup_s=p.push_warmup_s,
+        settle_s=p.push_settle_s,
+        seed=p.seed,
+    )
+    return spec, direction, phase, j
+
+
+def _terrain_job(args) -> tuple:
+    env_id, kwargs, spec, amplitude, seed = args
+    from mahru_gym.envs.scenarios import terrain_walk
+
+    env = _env(env_id, kwargs)
+    ctrl = make_controller(spec, env)
+    ok, t = terrain_walk(env, ctrl, seed)
+    return spec, amplitude, seed, ok, t
+
+
+def _nominal_job(args) -> tuple:
+    env_id, kwargs, spec, path = args
+    env = _env(env_id, kwargs)
+    ctrl = make_controller(spec, env)
+    obs, _ = env.reset(seed=0)
+    com, vel, margin = [], [], []
+    while True:
+        action, _ = ctrl.predict(obs, deterministic=True)
+        obs, _, term, trunc, info = env.step(action)
+        com.append(info["com_error_m"])
+        vel.append(info["com_vel_error"])
+        if info["zmp_margin_m"] is not None:
+            margin.append(info["zmp_margin_m"])
+        if term or trunc:
+            break
+    u = env.unwrapped
+    gen = u.session.reference.generator
+    final = gen.final_zmp() if gen.finished else None
+    final_err = (
+        float(np.linalg.norm(u.session.data.subtree_com[u.session.root_body][:2] - final))
+        if final is not None
+        else math.nan
+    )
+    return (
+        spec,
+        path,
+        {
+            "fell": bool(term),
+            "com_rms_error_m": float(np.sqrt(np.mean(np.square(com)))),
+            "com_vel_rms_error": float(np.sqrt(np.mean(np.square(vel)))),
+            "zmp_min_margin_m": float(np.min(margin)) if margin else math.nan,
+            "final_position_error_m": final_err,
+            "duration_s": float(info["sim_time"]),
+        },
+    )
+
+
+def _pool_map(fn, jobs, workers: int, progress: str | None):
+    n = workers or os.cpu_count() or 1
+    bar = None
+    if progress:
+        try:
+            from tqdm import tqdm
+
+            bar = tqdm(total=len(jobs), desc=progress, leave=False)
+        except ImportError:
+            bar = None
+    out = []
+    if n <= 1:
+        for j in jobs:
+            out.append(fn(j))
+            if bar:
+                bar.update()
+    else:
+        with ProcessPoolExecutor(max_workers=n) as ex:
+            for r in ex.map(fn, jobs):
+                out.append(r)
+                if bar:
+                    bar.update()
+    if bar:
+        bar.close()
+    return out
+
+
+def j90(impulses: list[float]) -> float:
+    """The largest impulse at least 90 % of the phases survive."""
+    s = sorted(impulses)
+    k = math.ceil(0.9 * len(s))
+    return float(s[len(s) - k])
+
+
+def evaluate(
+    controllers: list[str],
+    env_id: str,
+    env_kwargs: dict,
+    protocol: Protocol,
+    parts: tuple = ("push", "terrain", "nominal"),
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Run the protocol on every controller; a JSON-able result."""
+    p = protocol
+    flat = {**env_kwargs, "pushes": False, "randomize": False, "terrain_amplitude_m": 0.0}
+    result: dict[str, Any] = {
+        "protocol": dataclasses.asdict(p),
+        "env_id": env_id,
+        "env_kwargs": env_kwargs,
+    }
+    result["controllers"] = {c: {} for c in controllers}
+    if "push" in parts:
+        kw = {
+            **flat,
+            "command": tuple(p.command),
+            "episode_s": p.push_warmup_s + 1.0 + p.push_settle_s + 2.0,
+        }
+        jobs = [
+            (env_id, kw, c, d, ph, p)
+            for c in controllers
+            for d in p.push_directions
+            for ph in p.push_phases
+        ]
+        for c, d, ph, j in _pool_map(_push_job, jobs, p.workers, "push" if progress else None):
+            table = result["controllers"][c].setdefault("push", {}).setdefault(d, {})
+            table[f"{ph:.3f}"] = j
+        for c in controllers:
+            push = result["controllers"][c]["push"]
+            result["controllers"][c]["push_j90_ns"] = {
+                d: j90(list(v.values())) for d, v in push.items()
+            }
+    if "terrain" in parts:
+        jobs = []
+        for amp in p.terrain_amplitudes_m:
+            kw = {
+                **flat,
+                "command": tuple(p.command),
+                "terrain_amplitude_m": amp,
+                "terrain_scale_m": p.terrain_scale_m,
+                "episode_s": p.terrain_episode_s,
+            }
+            jobs += [
+                (env_id, kw, c, amp, p.seed + s)
+                for c in controllers
+                for s in range(p.terrain_seeds)
+            ]
+        for c, amp, _s, ok, _t in _pool_map(
+            _terrain_job, jobs, p.workers, "terrain" if progress else None
+        ):
+            t = result["controllers"][c].setdefault("terrain", {}).setdefault(f"{amp:.3f}", [0, 0])
+            t[0] += int(ok)
+            t[1] += 1
+    if "nominal" in parts:
+        kw = {**flat, "episode_s": 120.0}
+        kw.pop("command", None)
+        jobs = [
+            (env_id, {**kw, "path": path}, c, path) for c in controllers for path in p.nominal_paths
+        ]
+        for c, path, m in _pool_map(_nominal_job, jobs, p.workers, "nominal" if progress else None):
+            result["controllers"][c].setdefault("nominal", {})[path] = m
+    return result

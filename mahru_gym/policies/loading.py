@@ -1,0 +1,219 @@
+"""Loading a trained residual PPO policy (a run folder or a shipped name) behind `predict`.
+
+A policy folder holds `model.zip` (SB3 PPO), `vecnormalize.pkl` (the observation normalizer)
+and `policy.json` (`env_id`, `env_kwargs`: the env it was trained on, at the final curriculum
+level). Shipped policies (`load_policy("default")`) live in this package's `shipped/` folder with
+`checksums.json` (SHA-256 of each file, checked on load). Loading unpickles data: load only
+trusted files.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import pickle
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mahru_gym.errors import MahruGymError
+
+SHIPPED_DIR = Path(__file__).resolve().parent / "shipped"
+FILES = ("model.zip", "vecnormalize.pkl", "policy.json")
+#: env keys an evaluation protocol may override; every other key must match the training env
+OVERRIDABLE = (
+    "command",
+    "pushes",
+    "terrain_amplitude_m",
+    "terrain_scale_m",
+    "randomize",
+    "episode_s",
+    "path",
+)
+
+
+class PolicyError(MahruGymError):
+    """A policy file is missing, corrupted, or does not match the env."""
+
+
+def shipped_names() -> list[str]:
+    return (
+        sorted(p.name for p in SHIPPED_DIR.iterdir() if (p / "policy.json").exists())
+        if (SHIPPED_DIR.exists())
+        else []
+    )
+
+
+def resolve(path_or_name: str | Path) -> Path:
+    """A folder path, a run folder (its `checkpoint/` if the run has no final model yet), or the
+    name of a shipped policy."""
+    p = Path(path_or_name)
+    if p.is_dir():
+        if not (p / "model.zip").exists() and (p / "checkpoint" / "model.zip").exists():
+            return p / "checkpoint"
+        return p
+    q = SHIPPED_DIR / str(path_or_name)
+    if q.is_dir():
+        return q
+    names = ", ".join(shipped_names()) or "none"
+    raise PolicyError(
+        f"policy {str(path_or_name)!r}: no such folder and no shipped policy of that name (shipped: {names})"
+    )
+
+
+def sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with path.open("rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def write_checksums(folder: Path) -> None:
+    sums = {name: sha256(folder / name) for name in FILES}
+    (folder / "checksums.json").write_text(json.dumps(sums, indent=2) + "\n")
+
+
+def run_meta(run_dir: Path) -> dict:
+    """`policy.json` contents derived from a training run folder (`config.yaml` and the
+    checkpoint's curriculum level)."""
+    import yaml
+
+    cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
+    level = 0
+    state = run_dir / "checkpoint" / "state.json"
+    if state.exists():
+        level = json.loads(state.read_text()).get("curriculum", {}).get("level", 0)
+    kwargs = dict(cfg.get("env_kwargs") or {})
+    levels = cfg.get("curriculum") or []
+    if levels:
+        kwargs.update(levels[min(level, len(levels) - 1)])
+    return {"env_id": cfg["env_id"], "env_kwargs": kwargs, "curriculum_level": level}
+
+
+def _check_files(folder: Path) -> None:
+    if not (folder / "policy.json").exists():
+        run = folder.parent if folder.name == "checkpoint" else folder
+        if (run / "config.yaml").exists():  # a training run: derive the env from its config
+            (folder / "policy.json").write_text(json.dumps(run_meta(run), indent=2) + "\n")
+    for name in FILES:
+        if not (folder / name).is_file():
+            raise PolicyError(f"policy folder {folder}: missing {name}")
+    sums_file = folder / "checksums.json"
+    if sums_file.exists():
+        sums = json.loads(sums_file.read_text())
+        for name in FILES:
+            if sums.get(name) != sha256(folder / name):
+                raise PolicyError(
+                    f"policy folder {folder}: {name} does not match its SHA-256 in "
+                    f"checksums.json (corrupted or edited)"
+                )
+
+
+class TrainedPolicy:
+    """A PPO policy with its observation normalizer: SB3-style `predict` on raw observations.
+
+    Attributes:
+        env_id, env_kwargs: the env it was trained on (`gymnasium.make(env_id, **env_kwargs)`).
+        folder: where it was loaded from.
+    """
+
+    def __init__(self, folder: Path, model, obs_rms, clip_obs: float, epsilon: float, meta: dict):
+        self.folder = folder
+        self.model = model
+        self._mean = np.asarray(obs_rms.mean, dtype=np.float64)
+        self._std = np.sqrt(np.asarray(obs_rms.var, dtype=np.float64) + epsilon)
+        self._clip = float(clip_obs)
+        self.env_id: str = meta["env_id"]
+        self.env_kwargs: dict[str, Any] = dict(meta["env_kwargs"])
+        if "command" in self.env_kwargs and isinstance(self.env_kwargs["command"], list):
+            self.env_kwargs["command"] = tuple(self.env_kwargs["command"])
+        self.meta = meta
+
+    @property
+    def observation_space(self):
+        return self.model.observation_space
+
+    @property
+    def action_space(self):
+        return self.model.action_space
+
+    def normalize(self, obs: np.ndarray) -> np.ndarray:
+        return np.clip((obs - self._mean) / self._std, -self._clip, self._clip).astype(np.float32)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        obs = np.asarray(observation, dtype=np.float64)
+        action, _ = self.model.predict(self.normalize(obs), deterministic=deterministic)
+        return np.clip(action, -1.0, 1.0).astype(np.float32), state
+
+    def make_env(self, **overrides: Any):
+        """The training env with protocol overrides (only the keys in `OVERRIDABLE`)."""
+        import gymnasium as gym
+
+        import mahru_gym  # noqa: F401
+
+        bad = sorted(set(overrides) - set(OVERRIDABLE))
+        if bad:
+            raise PolicyError(
+                f"{bad[0]}: an evaluation may override only {', '.join(OVERRIDABLE)}; every other "
+                f"key must match the policy's training env"
+            )
+        return gym.make(self.env_id, **{**self.env_kwargs, **overrides})
+
+    def check_env(self, env) -> None:
+        """Refuse an env whose spaces or fixed config differ from the training env's."""
+        if env.observation_space.shape != self.observation_space.shape:
+            raise PolicyError(
+                f"observation space {env.observation_space.shape} differs from the policy's "
+                f"{self.observation_space.shape}"
+            )
+        if env.action_space.shape != self.action_space.shape:
+            raise PolicyError(
+                f"action space {env.action_space.shape} differs from the policy's "
+                f"{self.action_space.shape}"
+            )
+        cfg = env.unwrapped.config.to_dict()
+        ref = self.make_env().unwrapped.config.to_dict()
+        diff = sorted(k for k in cfg if k not in OVERRIDABLE and cfg[k] != ref[k])
+        if diff:
+            k = diff[0]
+            raise PolicyError(f"env key {k} = {cfg[k]!r} differs from the policy's {ref[k]!r}")
+
+
+def load_policy(path_or_name: str | Path) -> TrainedPolicy:
+    """Load a policy folder, run folder or shipped name (module doc). Raises `PolicyError`."""
+    folder = resolve(path_or_name)
+    _check_files(folder)
+    try:
+        meta = json.loads((folder / "policy.json").read_text())
+        meta["env_id"], meta["env_kwargs"]
+    except (json.JSONDecodeError, KeyError, TypeError, UnicodeDecodeError) as exc:
+        raise PolicyError(f"{folder / 'policy.json'}: unreadable ({exc})") from None
+    try:
+        with (folder / "vecnormalize.pkl").open("rb") as fh:
+            norm = pickle.load(fh)  # noqa: S301 - trusted files only (module doc)
+        obs_rms, clip_obs, eps = norm.obs_rms, norm.clip_obs, norm.epsilon
+    except Exception as exc:  # noqa: BLE001 - any unpickling failure is a corrupted file
+        raise PolicyError(
+            f"{folder / 'vecnormalize.pkl'}: corrupted or not a VecNormalize file ({type(exc).__name__})"
+        ) from None
+    try:
+        with zipfile.ZipFile(folder / "model.zip") as zf:
+            bad = zf.testzip()
+        if bad is not None:
+            raise zipfile.BadZipFile(f"bad entry {bad}")
+        from stable_baselines3 import PPO
+
+        model = PPO.load(folder / "model.zip", device="cpu")
+    except Exception as exc:  # noqa: BLE001
+        raise PolicyError(
+            f"{folder / 'model.zip'}: corrupted or not an SB3 PPO model ({type(exc).__name__}: {exc})"
+        ) from None
+    policy = TrainedPolicy(folder, model, obs_rms, clip_obs, eps, meta)
+    if policy.observation_space.shape != obs_rms.mean.shape:
+        raise PolicyError(
+            f"{folder}: normalizer shape {obs_rms.mean.shape} differs from the model's"
+        )
+    return policy

@@ -1,0 +1,183 @@
+"""Training and evaluation (CI smoke): a run folder, resuming (also after a kill), evaluating,
+loading policies and refusing bad ones."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+
+from mahru_gym.evaluation import Protocol, evaluate, j90
+from mahru_gym.policies import PolicyError, load_policy, shipped_names
+from training.train import main as train_main
+
+ROOT = Path(__file__).resolve().parents[1]
+SMOKE = ROOT / "configs" / "train" / "smoke.yaml"
+TINY = Protocol(
+    push_phases=(0.25,),
+    push_directions=("left",),
+    push_tol_ns=4.0,
+    push_max_ns=16.0,
+    push_warmup_s=1.5,
+    push_settle_s=1.0,
+    terrain_amplitudes_m=(0.01,),
+    terrain_seeds=1,
+    terrain_episode_s=2.0,
+    nominal_paths=("turn_left",),
+    workers=1,
+)
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory) -> Path:
+    d = tmp_path_factory.mktemp("runs") / "smoke"
+    assert train_main(["--config", str(SMOKE), "--run-dir", str(d), "--no-progress"]) == 0
+    return d
+
+
+def test_a_smoke_run_writes_a_complete_run_folder(run_dir):
+    for name in (
+        "model.zip",
+        "vecnormalize.pkl",
+        "config.yaml",
+        "command.txt",
+        "versions.json",
+        "git_rev.txt",
+        "policy.json",
+        "checkpoint/model.zip",
+        "checkpoint/state.json",
+    ):
+        assert (run_dir / name).exists(), name
+    assert list((run_dir / "tb").glob("*/events*"))
+    state = json.loads((run_dir / "checkpoint" / "state.json").read_text())
+    assert state["num_timesteps"] == 256
+    cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
+    assert cfg["total_timesteps"] == 256 and cfg["ppo"]["n_steps"] == 64
+
+
+def test_resume_continues_the_step_count(run_dir, tmp_path):
+    d = tmp_path / "copy"
+    shutil.copytree(run_dir, d)
+    assert train_main(["--resume", str(d), "--set", "total_timesteps=384", "--no-progress"]) == 0
+    log = [json.loads(x) for x in (d / "train_log.jsonl").read_text().splitlines()]
+    assert log[-1]["num_timesteps"] == 384 and log[-1]["steps_this_call"] == 128
+
+
+def test_a_killed_run_resumes_from_its_last_checkpoint(tmp_path):
+    d = tmp_path / "killed"
+    cmd = [
+        sys.executable,
+        "-m",
+        "training.train",
+        "--config",
+        str(SMOKE),
+        "--run-dir",
+        str(d),
+        "--set",
+        "total_timesteps=100000",
+        "--no-progress",
+    ]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    state = d / "checkpoint" / "state.json"
+    deadline = time.time() + 120
+    while time.time() < deadline and not state.exists():
+        time.sleep(0.5)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert state.exists(), "no checkpoint before the kill"
+    at_kill = json.loads(state.read_text())["num_timesteps"]
+    assert 0 < at_kill < 100000
+    # lost at most one checkpoint interval: resume from it and run one interval more
+    target = at_kill + 128
+    assert (
+        train_main(["--resume", str(d), "--set", f"total_timesteps={target}", "--no-progress"]) == 0
+    )
+    log = json.loads((d / "train_log.jsonl").read_text().splitlines()[-1])
+    assert log["num_timesteps"] == target and log["steps_this_call"] == 128
+
+
+def test_a_bad_config_is_refused_with_exit_2(tmp_path, capsys):
+    assert (
+        train_main(
+            [
+                "--config",
+                str(SMOKE),
+                "--run-dir",
+                str(tmp_path / "x"),
+                "--set",
+                "ppo.batch_size=100",
+            ]
+        )
+        == 2
+    )
+    assert "batch_size = 100 must divide" in capsys.readouterr().err
+
+
+def test_the_evaluation_of_a_tiny_protocol_is_reproducible(run_dir):
+    policy = load_policy(run_dir)
+    specs = ["zero", str(run_dir)]
+    a = evaluate(specs, policy.env_id, policy.env_kwargs, TINY, progress=False)
+    b = evaluate(specs, policy.env_id, policy.env_kwargs, TINY, progress=False)
+    assert a["controllers"] == b["controllers"]
+    z = a["controllers"]["zero"]
+    assert set(z) == {"push", "push_j90_ns", "terrain", "nominal"}
+    assert not z["nominal"]["turn_left"]["fell"]
+
+
+def test_j90_is_the_impulse_ninety_percent_of_phases_survive():
+    assert j90([10, 20, 30, 40, 50, 60, 70, 80]) == 10  # 90 % of 8 phases: all 8
+    assert j90([5] + [20] * 19) == 20  # 19 of 20 phases survive 20 N s: 95 %
+
+
+def test_a_policy_on_a_mismatched_env_is_refused(run_dir):
+    policy = load_policy(run_dir)
+    env = gym.make(policy.env_id, **{**policy.env_kwargs, "foothold_residual": True})
+    with pytest.raises(PolicyError, match="observation space"):
+        policy.check_env(env)
+    with pytest.raises(PolicyError, match="may override only"):
+        policy.make_env(w_alive=2.0)
+    other = gym.make(policy.env_id, **{**policy.env_kwargs, "com_scale_m": 0.05})
+    with pytest.raises(PolicyError, match="com_scale_m = 0.05 differs"):
+        policy.check_env(other)
+
+
+def test_a_corrupted_or_truncated_policy_file_gets_a_clear_error(run_dir, tmp_path):
+    for name, damage in (("model.zip", b"not a zip"), ("vecnormalize.pkl", b"\x80\x04junk")):
+        d = tmp_path / name
+        shutil.copytree(run_dir, d)
+        (d / name).write_bytes(damage)
+        with pytest.raises(PolicyError, match=name.replace(".", r"\.")):
+            load_policy(d)
+    with pytest.raises(PolicyError, match="no shipped policy"):
+        load_policy("no-such-policy")
+
+
+def test_the_shipped_policy_loads_checks_its_checksum_and_walks():
+    if "default" not in shipped_names():
+        pytest.skip("no shipped policy in this checkout")
+    policy = load_policy("default")
+    env = policy.make_env(
+        pushes=False,
+        randomize=False,
+        terrain_amplitude_m=0.0,
+        command=(0.2, 0.0, 0.0),
+        episode_s=3.0,
+    )
+    policy.check_env(env)
+    obs, _ = env.reset(seed=0)
+    while True:
+        obs, _, term, trunc, info = env.step(policy.predict(obs)[0])
+        if term or trunc:
+            break
+    assert not term, info["failure_detail"]
+    assert np.isclose(info["sim_time"], 3.0)

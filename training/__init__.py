@@ -1,0 +1,1 @@
+"""Training and evaluation scripts (thin; the library never imports them)."""

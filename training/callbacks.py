@@ -1,0 +1,146 @@
+"""SB3 callbacks: resumable checkpoints (model + normalizer + curriculum), the disturbance
+curriculum, and TensorBoard logs of the reward terms, the fall rate and the pushes survived."""
+
+from __future__ import annotations
+
+import json
+import os
+from collections import defaultdict, deque
+from pathlib import Path
+
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+
+from training.config import TrainConfig, to_plain
+
+PUSH_SETTLE_S = 3.0  # a push counts as survived if the robot stands this long after it
+
+
+class Curriculum:
+    """Raises the disturbance level when the success rate over the window reaches the bar."""
+
+    def __init__(self, cfg: TrainConfig, level: int = 0, window: list | None = None) -> None:
+        self.cfg = cfg
+        self.level = level
+        self.window: deque = deque(window or [], maxlen=cfg.curriculum_window)
+
+    def state(self) -> dict:
+        return {"level": self.level, "window": list(self.window)}
+
+    def env_changes(self) -> dict:
+        if not self.cfg.curriculum:
+            return {}
+        return to_plain(self.cfg.curriculum[self.level])
+
+    def record(self, success: bool) -> bool:
+        """Add an episode; True if the level was raised."""
+        self.window.append(bool(success))
+        full = len(self.window) == self.window.maxlen
+        last = len(self.cfg.curriculum) - 1
+        if full and self.level < last and np.mean(self.window) >= self.cfg.curriculum_success:
+            self.level += 1
+            self.window.clear()
+            return True
+        return False
+
+
+def save_checkpoint(model, run_dir: Path, curriculum: Curriculum) -> None:
+    """Model, normalizer and curriculum state, written atomically (a kill mid-save keeps the
+    previous checkpoint)."""
+    ck = run_dir / "checkpoint"
+    ck.mkdir(parents=True, exist_ok=True)
+    tmp = run_dir / "checkpoint.tmp"
+    tmp.mkdir(exist_ok=True)
+    model.save(tmp / "model.zip")
+    model.get_vec_normalize_env().save(str(tmp / "vecnormalize.pkl"))
+    (tmp / "state.json").write_text(
+        json.dumps({"num_timesteps": int(model.num_timesteps), "curriculum": curriculum.state()})
+    )
+    (tmp / "policy.json").write_text(json.dumps(policy_meta(curriculum), indent=2) + "\n")
+    for name in ("model.zip", "vecnormalize.pkl", "state.json", "policy.json"):
+        os.replace(tmp / name, ck / name)
+    tmp.rmdir()
+
+
+def policy_meta(curriculum: Curriculum) -> dict:
+    """What `mahru_gym.policies.load_policy` needs: the env at the current curriculum level."""
+    cfg = curriculum.cfg
+    return {
+        "env_id": cfg.env_id,
+        "env_kwargs": {**cfg.env_kwargs, **curriculum.env_changes()},
+        "curriculum_level": curriculum.level,
+    }
+
+
+class TrainingCallback(BaseCallback):
+    """Per-step bookkeeping: reward terms, falls, pushes survived, curriculum, checkpoints."""
+
+    def __init__(self, cfg: TrainConfig, run_dir: Path, curriculum: Curriculum) -> None:
+        super().__init__()
+        self.cfg, self.run_dir, self.curriculum = cfg, run_dir, curriculum
+        self.terms: dict[str, list] = defaultdict(list)
+        self.episodes = self.falls = 0
+        self.pushes: dict[int, list] = defaultdict(list)  # env -> [(end time, impulse)]
+        self.survived: list[float] = []
+        self.lost: list[float] = []
+        self._next_ck = None
+
+    def _on_training_start(self) -> None:
+        self._next_ck = (
+            self.num_timesteps // self.cfg.checkpoint_every + 1
+        ) * self.cfg.checkpoint_every
+        self._apply_level()
+
+    def _apply_level(self) -> None:
+        changes = self.curriculum.env_changes()
+        if changes:
+            self.training_env.env_method("set_config", **changes)
+        self.logger.record("curriculum/level", self.curriculum.level)
+
+    def _on_step(self) -> bool:
+        for k, info in enumerate(self.locals["infos"]):
+            for name, v in info.get("reward_terms", {}).items():
+                self.terms[name].append(v)
+            push = info.get("push")
+            t = info.get("sim_time", 0.0)
+            if push is not None:
+                end = push["start_s"] + push["duration_s"]
+                if not any(abs(e - end) < 1e-9 for e, _ in self.pushes[k]):
+                    self.pushes[k].append((end, push["impulse_ns"]))
+            done = bool(self.locals["dones"][k])
+            failed = done and info.get("failure") is not None
+            keep = []
+            for end, imp in self.pushes[k]:
+                if t >= end + PUSH_SETTLE_S:
+                    self.survived.append(imp)
+                elif failed:
+                    self.lost.append(imp)
+                elif not done:
+                    keep.append((end, imp))
+            self.pushes[k] = keep
+            if done:
+                self.episodes += 1
+                self.falls += failed
+                if self.curriculum.record(not failed):
+                    self._apply_level()
+        if self.num_timesteps >= self._next_ck:
+            save_checkpoint(self.model, self.run_dir, self.curriculum)
+            self._next_ck += self.cfg.checkpoint_every
+        return True
+
+    def _on_rollout_end(self) -> None:
+        for name, vals in self.terms.items():
+            self.logger.record(f"reward_terms/{name}", float(np.mean(vals)))
+        if self.episodes:
+            self.logger.record("episodes/fall_rate", self.falls / self.episodes)
+            self.logger.record("episodes/count", self.episodes)
+        if self.survived:
+            self.logger.record("pushes/survived_impulse_mean_ns", float(np.mean(self.survived)))
+            self.logger.record("pushes/survived_impulse_max_ns", float(np.max(self.survived)))
+        if self.survived or self.lost:
+            n = len(self.survived) + len(self.lost)
+            self.logger.record("pushes/survival_rate", len(self.survived) / n)
+        self.logger.record("curriculum/level", self.curriculum.level)
+        self.terms.clear()
+        self.episodes = self.falls = 0
+        self.survived, self.lost = [], []

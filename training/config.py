@@ -1,0 +1,126 @@
+"""Typed training config (`configs/train/*.yaml`): PPO, vector env, run length, curriculum."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any
+
+from mahru_gym.config import spec, validate
+from mahru_gym.errors import ConfigError
+from mahru_gym.registration import ENV_IDS
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    """SB3 PPO hyperparameters (residual-walker defaults: small initial exploration)."""
+
+    learning_rate: float = spec(3e-4, 1e-6, 1e-2, "", "Adam learning rate")
+    n_steps: int = spec(1024, 8, 100_000, "", "rollout steps per env")
+    batch_size: int = spec(256, 8, 100_000, "", "minibatch size")
+    n_epochs: int = spec(5, 1, 50, "", "epochs per update")
+    gamma: float = spec(0.99, 0.5, 1.0, "", "discount")
+    gae_lambda: float = spec(0.95, 0.5, 1.0, "", "GAE lambda")
+    clip_range: float = spec(0.2, 0.01, 1.0, "", "PPO clip")
+    ent_coef: float = spec(0.0, 0.0, 1.0, "", "entropy bonus")
+    vf_coef: float = spec(0.5, 0.0, 10.0, "", "value loss weight")
+    max_grad_norm: float = spec(0.5, 0.01, 100.0, "", "gradient clip")
+    log_std_init: float = spec(-2.3, -5.0, 1.0, "", "initial log std (std 0.1 over [-1, 1])")
+    net_width: int = spec(128, 8, 1024, "", "hidden units per layer (2 layers, pi and vf)")
+
+
+@dataclass(frozen=True)
+class CurriculumLevel:
+    """Disturbance level: env keys set when the level is reached."""
+
+    push_impulse_max_ns: float = spec(10.0, 0.0, 100.0, "N s", "random push impulse, max")
+    terrain_amplitude_m: float = spec(0.005, 0.0, 0.1, "m", "terrain bump height")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    env_id: str = "MahruWalkRobust-v0"
+    env_kwargs: dict = field(default_factory=dict)  # EnvConfig keys
+    total_timesteps: int = spec(1_000_000, 16, 100_000_000, "", "env steps in all")
+    n_envs: int = spec(2, 1, 64, "", "parallel envs")
+    vec_env: str = "dummy"  # "dummy" or "subproc"
+    seed: int = spec(0, 0, 2**31 - 1, "", "seed of PPO and the envs")
+    torch_threads: int = spec(1, 1, 64, "", "torch.set_num_threads")
+    checkpoint_every: int = spec(50_000, 8, 100_000_000, "", "env steps between checkpoints")
+    eval_every: int = spec(100_000, 8, 100_000_000, "", "env steps between evaluations")
+    eval_episodes: int = spec(4, 1, 1000, "", "episodes per evaluation")
+    curriculum_window: int = spec(20, 1, 10_000, "", "episodes in the success window")
+    curriculum_success: float = spec(0.8, 0.0, 1.0, "", "success rate that raises the level")
+    curriculum: tuple = ()  # CurriculumLevel, in order; empty: none
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+
+    def __post_init__(self) -> None:
+        validate(self)
+        if self.env_id not in ENV_IDS:
+            raise ConfigError(f"env_id: unknown {self.env_id!r}; allowed: {', '.join(ENV_IDS)}")
+        if self.vec_env not in ("dummy", "subproc"):
+            raise ConfigError(f"vec_env: {self.vec_env!r}; allowed: 'dummy', 'subproc'")
+        if not isinstance(self.env_kwargs, dict):
+            raise ConfigError(f"env_kwargs: expected a mapping, got {self.env_kwargs!r}")
+        if (self.ppo.n_steps * self.n_envs) % self.ppo.batch_size:
+            raise ConfigError(
+                f"ppo.batch_size = {self.ppo.batch_size} must divide n_steps x n_envs = "
+                f"{self.ppo.n_steps * self.n_envs}"
+            )
+
+
+def _build(cls, data: Any, prefix: str):
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{prefix or cls.__name__}: expected a mapping, got {data!r}")
+    names = {f.name: f for f in dataclasses.fields(cls)}
+    for key in data:
+        if key not in names:
+            raise ConfigError(
+                f"{prefix}{key}: unknown key; allowed keys are {', '.join(sorted(names))}"
+            )
+    kwargs = {}
+    for key, value in data.items():
+        f = names[key]
+        if key == "ppo":
+            value = _build(PPOConfig, value, f"{prefix}ppo.")
+        elif key == "curriculum":
+            if not isinstance(value, list):
+                raise ConfigError(f"{prefix}curriculum: expected a list of levels")
+            value = tuple(
+                _build(CurriculumLevel, v, f"{prefix}curriculum[{i}].") for i, v in enumerate(value)
+            )
+        elif "range" in f.metadata and isinstance(value, int) and isinstance(f.default, float):
+            value = float(value)
+        kwargs[key] = value
+    try:
+        return cls(**kwargs)
+    except ConfigError as exc:
+        raise ConfigError(f"{prefix}{exc}") from None
+
+
+def train_config_from_mapping(data: dict | None) -> TrainConfig:
+    return _build(TrainConfig, data, "")
+
+
+def set_key(data: dict, dotted: str, value: Any) -> None:
+    """`--set a.b=value`: set a nested key in a mapping."""
+    keys = dotted.split(".")
+    node = data
+    for k in keys[:-1]:
+        node = node.setdefault(k, {})
+        if not isinstance(node, dict):
+            raise ConfigError(f"--set {dotted}: {k} is not a mapping")
+    node[keys[-1]] = value
+
+
+def to_plain(cfg: Any) -> Any:
+    """Config as plain YAML-able data."""
+    if dataclasses.is_dataclass(cfg):
+        return {f.name: to_plain(getattr(cfg, f.name)) for f in dataclasses.fields(cfg)}
+    if isinstance(cfg, (tuple, list)):
+        return [to_plain(v) for v in cfg]
+    if isinstance(cfg, dict):
+        return {k: to_plain(v) for k, v in cfg.items()}
+    return cfg

@@ -1,0 +1,201 @@
+"""Evaluate saved policies against the zero residual and the classic stabilizer.
+
+    python -m training.evaluate --policy default [--policy runs/other] \
+        [--protocol configs/eval/default.yaml] [--parts push,terrain,nominal] \
+        [--json out/eval.json] [--plot out/eval] [--video out/push.mp4]
+
+Every controller runs the same seeded protocol in the same env (the first policy's training env
+with the protocol's overrides). Loading a policy unpickles data: load only trusted files.
+Exit status: 0 done, 2 bad input (one line naming it), 3 internal error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from mahru_gym.errors import MahruGymError
+from mahru_gym.evaluation import evaluate, load_protocol
+from mahru_gym.policies import load_policy
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="python -m training.evaluate", description=__doc__.split("\n")[0]
+    )
+    p.add_argument("--policy", action="append", required=True, help="run folder or shipped name")
+    p.add_argument("--protocol", type=Path, help="protocol YAML (configs/eval/default.yaml)")
+    p.add_argument("--parts", default="push,terrain,nominal", help="comma-separated parts")
+    p.add_argument("--no-baselines", action="store_true", help="skip zero and stabilizer")
+    p.add_argument("--json", type=Path, help="write the results")
+    p.add_argument("--plot", type=Path, metavar="DIR", help="write survival plots (PNG)")
+    p.add_argument("--video", type=Path, metavar="FILE.mp4", help="video of a push recovery")
+    p.add_argument("--video-impulse", type=float, default=20.0, help="its impulse [N s]")
+    return p
+
+
+def print_tables(res: dict) -> None:
+    ctrls = res["controllers"]
+    for name, r in ctrls.items():
+        print(f"\n## {name}")
+        if "push" in r:
+            phases = sorted({ph for d in r["push"].values() for ph in d})
+            print("| direction | " + " | ".join(phases) + " | 90 % impulse [N s] |")
+            print("|---|" + "---|" * (len(phases) + 1))
+            for d, table in r["push"].items():
+                row = " | ".join(f"{table[ph]:.1f}" for ph in phases)
+                print(f"| {d} | {row} | {r['push_j90_ns'][d]:.1f} |")
+        if "terrain" in r:
+            print("| terrain amplitude [m] | survived |")
+            print("|---|---|")
+            for amp, (ok, n) in sorted(r["terrain"].items()):
+                print(f"| {amp} | {ok}/{n} |")
+        if "nominal" in r:
+            print(
+                "| path | fell | CoM RMS [cm] | CoM vel RMS [m/s] | min ZMP margin [cm] | final pos [cm] |"
+            )
+            print("|---|---|---|---|---|---|")
+            for path, m in r["nominal"].items():
+                print(
+                    f"| {path} | {m['fell']} | {100 * m['com_rms_error_m']:.2f} | "
+                    f"{m['com_vel_rms_error']:.3f} | {100 * m['zmp_min_margin_m']:.1f} | "
+                    f"{100 * m['final_position_error_m']:.2f} |"
+                )
+
+
+def plot(res: dict, out: Path) -> list[Path]:
+    from mahru_gym.plots import pyplot
+
+    plt = pyplot()
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    ctrls = res["controllers"]
+    first = next(iter(ctrls.values()))
+    if "push" in first:
+        dirs = list(first["push"])
+        fig, axes = plt.subplots(1, len(dirs), figsize=(4 * len(dirs), 3.2), sharey=True)
+        for ax, d in zip(np.atleast_1d(axes), dirs, strict=True):
+            for name, r in ctrls.items():
+                js = np.sort(list(r["push"][d].values()))
+                grid = np.linspace(0, max(js.max() * 1.2, 1.0), 200)
+                ax.plot(grid, [(js >= g).mean() for g in grid], label=name)
+            ax.set_title(f"push {d}")
+            ax.set_xlabel("impulse [N s]")
+            ax.axhline(0.9, color="grey", lw=0.5, ls="--")
+        np.atleast_1d(axes)[0].set_ylabel("fraction of gait phases survived")
+        np.atleast_1d(axes)[0].legend()
+        fig.tight_layout()
+        written.append(out / "push_survival.png")
+        fig.savefig(written[-1], dpi=110)
+        plt.close(fig)
+    if "terrain" in first:
+        fig, ax = plt.subplots(figsize=(4.5, 3.2))
+        for name, r in ctrls.items():
+            amps = sorted(r["terrain"], key=float)
+            ax.plot(
+                [100 * float(a) for a in amps],
+                [r["terrain"][a][0] / r["terrain"][a][1] for a in amps],
+                "o-",
+                label=name,
+            )
+        ax.set_xlabel("terrain amplitude [cm]")
+        ax.set_ylabel("20 s walks without a fall")
+        ax.legend()
+        fig.tight_layout()
+        written.append(out / "terrain_success.png")
+        fig.savefig(written[-1], dpi=110)
+        plt.close(fig)
+    return written
+
+
+def record_video(spec: str, env, path: Path, impulse: float) -> None:
+    import os
+
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from mahru_gym.evaluation import make_controller
+    from mahru_gym.sim.video import VideoRecorder
+
+    ctrl = make_controller(spec, env)
+    u = env.unwrapped
+    rec = VideoRecorder(path, u.model)
+    obs, _ = env.reset(seed=0)
+    pushed = False
+    while True:
+        action, _ = ctrl.predict(obs, deterministic=True)
+        obs, _, term, trunc, info = env.step(action)
+        rec.maybe_capture(u.model, u.data, u.sim_time)
+        if not pushed and u.sim_time >= 4.0:
+            u.schedule_push((0.0, impulse / 0.1, 0.0), 0.1)
+            pushed = True
+        if term or trunc:
+            break
+    rec.close()
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        protocol = load_protocol(args.protocol)
+        policies = [load_policy(p) for p in args.policy]
+        ref = policies[0]
+        env = ref.make_env()
+        for p, spec in zip(policies, args.policy, strict=True):
+            p.check_env(env)
+        parts = tuple(x.strip() for x in args.parts.split(",") if x.strip())
+        bad = sorted(set(parts) - {"push", "terrain", "nominal"})
+        if bad:
+            raise MahruGymError(
+                f"--parts: unknown part {bad[0]!r}; allowed: push, terrain, nominal"
+            )
+        specs = ([] if args.no_baselines else ["zero", "stabilizer"]) + [
+            str(p.folder) for p in policies
+        ]
+        t0 = time.perf_counter()
+        res = evaluate(specs, ref.env_id, ref.env_kwargs, protocol, parts)
+        res["wall_s"] = time.perf_counter() - t0
+        res["names"] = dict(
+            zip(
+                specs,
+                (["zero", "stabilizer"] if not args.no_baselines else []) + args.policy,
+                strict=True,
+            )
+        )
+    except MahruGymError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print_tables(res)
+    print(f"\nwall time {res['wall_s']:.0f} s")
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(res, indent=2))
+    if args.plot:
+        for f in plot(res, args.plot):
+            print(f"wrote {f}", file=sys.stderr)
+    if args.video:
+        record_video(
+            str(ref.folder),
+            ref.make_env(
+                pushes=False,
+                randomize=False,
+                terrain_amplitude_m=0.0,
+                command=(0.2, 0.0, 0.0),
+                episode_s=8.0,
+            ),
+            args.video,
+            args.video_impulse,
+        )
+        print(f"wrote {args.video}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    try:
+        sys.exit(main())
+    except Exception as exc:  # noqa: BLE001
+        print(f"internal error ({type(exc).__name__}): {exc}", file=sys.stderr)
+        sys.exit(3)

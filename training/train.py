@@ -1,0 +1,233 @@
+"""Train a residual PPO policy on MAHRU-R (SB3).
+
+    python -m training.train --config configs/train/default.yaml [--set ppo.learning_rate=1e-4]
+        [--run-dir runs/NAME]
+    python -m training.train --resume runs/NAME [--set total_timesteps=2000000]
+
+A run folder holds: `model.zip` and `vecnormalize.pkl` (final), `checkpoint/` (the last
+checkpoint: model, normalizer, step count and curriculum state; `--resume` continues from it,
+TensorBoard step included), `best/` (EvalCallback's best model), `config.yaml` (the resolved
+config), `command.txt`, `versions.json`, `git_rev.txt`, `tb/` (TensorBoard: SB3's losses plus
+`reward_terms/*`, `episodes/fall_rate`, `pushes/*`, `curriculum/level`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import torch
+import yaml
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import CallbackList, EvalCallback
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
+
+import mahru_gym  # noqa: F401  (registers the ids)
+from mahru_gym.config import load_yaml
+from mahru_gym.errors import MahruGymError
+from training.callbacks import Curriculum, TrainingCallback, policy_meta, save_checkpoint
+from training.config import TrainConfig, set_key, to_plain, train_config_from_mapping
+
+INFO_KEYS = ("failure",)
+
+
+def make_env_fn(env_id: str, kwargs: dict, seed: int, rank: int):
+    def _init():
+        env = Monitor(gym.make(env_id, **kwargs), info_keywords=INFO_KEYS)
+        env.reset(seed=seed + rank)
+        return env
+
+    return _init
+
+
+def make_vec_env(cfg: TrainConfig, kwargs: dict, n: int, seed: int):
+    fns = [make_env_fn(cfg.env_id, kwargs, seed, k) for k in range(n)]
+    if cfg.vec_env == "subproc" and n > 1:
+        return SubprocVecEnv(fns)
+    return DummyVecEnv(fns)
+
+
+def env_kwargs_at_level(cfg: TrainConfig, curriculum: Curriculum) -> dict:
+    return {**cfg.env_kwargs, **curriculum.env_changes()}
+
+
+def git_revision() -> str:
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True, timeout=10
+        )
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain"], capture_output=True, text=True, timeout=10
+        ).stdout.strip()
+        return out.stdout.strip() + (" (dirty)" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def versions() -> dict:
+    import mujoco
+    import numpy
+    import pinocchio
+    import stable_baselines3
+
+    return {
+        "python": sys.version.split()[0],
+        "mahru_gym": mahru_gym.__version__,
+        "mujoco": mujoco.__version__,
+        "pinocchio": pinocchio.__version__,
+        "gymnasium": gym.__version__,
+        "stable_baselines3": stable_baselines3.__version__,
+        "torch": torch.__version__,
+        "numpy": numpy.__version__,
+    }
+
+
+def write_run_files(run_dir: Path, cfg: TrainConfig, argv: list[str]) -> None:
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "config.yaml").write_text(yaml.safe_dump(to_plain(cfg), sort_keys=False))
+    with (run_dir / "command.txt").open("a") as fh:
+        fh.write("python -m training.train " + " ".join(map(shlex.quote, argv)) + "\n")
+    (run_dir / "versions.json").write_text(json.dumps(versions(), indent=2))
+    (run_dir / "git_rev.txt").write_text(git_revision() + "\n")
+
+
+def parse_value(text: str):
+    return yaml.safe_load(text)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m training.train", description=__doc__.split("\n")[0])
+    p.add_argument("--config", type=Path, help="training YAML (configs/train/*.yaml)")
+    p.add_argument("--resume", type=Path, metavar="RUN_DIR", help="continue a run")
+    p.add_argument("--run-dir", type=Path, help="run folder (default runs/<config name>)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return p
+
+
+def load_config(args) -> tuple[TrainConfig, Path]:
+    if args.resume:
+        run_dir = args.resume
+        data = load_yaml(run_dir / "config.yaml")
+    elif args.config:
+        data = load_yaml(args.config)
+        run_dir = args.run_dir or Path("runs") / args.config.stem
+    else:
+        raise MahruGymError("give --config FILE or --resume RUN_DIR")
+    for item in args.set:
+        if "=" not in item:
+            raise MahruGymError(f"--set {item}: expected KEY=VALUE")
+        key, value = item.split("=", 1)
+        set_key(data, key, parse_value(value))
+    return train_config_from_mapping(data), run_dir
+
+
+def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: list[str]) -> Path:
+    torch.set_num_threads(cfg.torch_threads)
+    state = {}
+    ck = run_dir / "checkpoint"
+    if resume:
+        if not (ck / "model.zip").exists():
+            raise MahruGymError(f"--resume {run_dir}: no checkpoint/model.zip to resume from")
+        state = json.loads((ck / "state.json").read_text())
+    if not resume and (run_dir / "checkpoint").exists():
+        raise MahruGymError(f"run folder {run_dir} has a checkpoint: --resume it or pick another")
+    write_run_files(run_dir, cfg, argv)
+    curriculum = Curriculum(cfg, **state.get("curriculum", {}))
+    kwargs = env_kwargs_at_level(cfg, curriculum)
+    seed = cfg.seed + (state.get("num_timesteps", 0) % 1000)
+    venv = make_vec_env(cfg, kwargs, cfg.n_envs, seed)
+    eval_venv = make_vec_env(cfg, kwargs, 1, seed + 10_000)
+    if resume:
+        venv = VecNormalize.load(str(ck / "vecnormalize.pkl"), venv)
+        model = PPO.load(ck / "model.zip", env=venv, device="cpu")
+    else:
+        venv = VecNormalize(venv, gamma=cfg.ppo.gamma)
+        p = cfg.ppo
+        model = PPO(
+            "MlpPolicy",
+            venv,
+            learning_rate=p.learning_rate,
+            n_steps=p.n_steps,
+            batch_size=p.batch_size,
+            n_epochs=p.n_epochs,
+            gamma=p.gamma,
+            gae_lambda=p.gae_lambda,
+            clip_range=p.clip_range,
+            ent_coef=p.ent_coef,
+            vf_coef=p.vf_coef,
+            max_grad_norm=p.max_grad_norm,
+            policy_kwargs={
+                "log_std_init": p.log_std_init,
+                "net_arch": {"pi": [p.net_width] * 2, "vf": [p.net_width] * 2},
+            },
+            tensorboard_log=str(run_dir / "tb"),
+            seed=cfg.seed,
+            device="cpu",
+            verbose=0,
+        )
+    eval_venv = VecNormalize(eval_venv, training=False, norm_reward=False)
+    eval_cb = EvalCallback(
+        eval_venv,
+        n_eval_episodes=cfg.eval_episodes,
+        eval_freq=max(cfg.eval_every // cfg.n_envs, 1),
+        best_model_save_path=str(run_dir / "best"),
+        log_path=str(run_dir / "eval"),
+        deterministic=True,
+        verbose=0,
+    )
+    cb = TrainingCallback(cfg, run_dir, curriculum)
+    remaining = cfg.total_timesteps - model.num_timesteps
+    t0 = time.perf_counter()
+    start_steps = model.num_timesteps
+    if remaining > 0:
+        model.learn(
+            total_timesteps=remaining,
+            callback=CallbackList([cb, eval_cb]),
+            reset_num_timesteps=False,
+            tb_log_name="ppo",
+            progress_bar=progress,
+        )
+    wall = time.perf_counter() - t0
+    save_checkpoint(model, run_dir, curriculum)
+    model.save(run_dir / "model.zip")
+    venv.save(str(run_dir / "vecnormalize.pkl"))
+    (run_dir / "policy.json").write_text(json.dumps(policy_meta(curriculum), indent=2) + "\n")
+    done = model.num_timesteps - start_steps
+    summary = {
+        "num_timesteps": int(model.num_timesteps),
+        "steps_this_call": int(done),
+        "wall_s": wall,
+        "steps_per_s": done / wall if wall > 0 else 0.0,
+        "curriculum_level": curriculum.level,
+        "env_kwargs_final": env_kwargs_at_level(cfg, curriculum),
+    }
+    with (run_dir / "train_log.jsonl").open("a") as fh:
+        fh.write(json.dumps(summary) + "\n")
+    print(json.dumps(summary, indent=2))
+    venv.close()
+    eval_venv.close()
+    return run_dir
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    args = build_parser().parse_args(argv)
+    try:
+        cfg, run_dir = load_config(args)
+        train(cfg, run_dir, bool(args.resume), not args.no_progress, argv)
+    except MahruGymError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
