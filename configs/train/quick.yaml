@@ -2,9 +2,10 @@
 env_id: MahruWalkRobust-v0
 env_kwargs:
   episode_s: 10.0
+  action_filter_hz: 5.0     # smooths the exploration noise: i.i.d. CoM-offset noise alone trips the gait
   push_interval_min_s: 1.5
   push_interval_max_s: 3.0
-total_timesteps: 300000
+total_timesteps: 150000
 n_envs: 2
 vec_env: dummy            # SubprocVecEnv(2) measured no faster on 2 cores (benchmarks/bench_env.py)
 seed: 0

@@ -1,0 +1,22 @@
+# RL Zoo hyperparameters for the MAHRU-R envs (same PPO setup as configs/train/default.yaml):
+#   python -m rl_zoo3.train --algo ppo --env MahruWalkRobust-v0 --gym-packages mahru_gym \
+#       --conf-file configs/zoo/ppo.yml
+MahruWalkRobust-v0: &mahru
+  normalize: true
+  n_envs: 2
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  n_steps: 1024
+  batch_size: 256
+  n_epochs: 5
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  learning_rate: !!float 3e-4
+  env_kwargs:
+    episode_s: 10.0
+    action_filter_hz: 5.0
+  policy_kwargs: "dict(log_std_init=-2.3, net_arch=dict(pi=[128, 128], vf=[128, 128]))"
+MahruWalk-v0:
+  <<: *mahru

@@ -1,0 +1,78 @@
+"""A two-trial RL Zoo / Optuna hyperparameter search on SQLite, checked end to end.
+
+    pip install -e ".[zoo]"
+    python -m training.zoo_search [--storage sqlite:///out/zoo.db] [--study-name mahru-smoke]
+
+Runs `python -m rl_zoo3.train ... -optimize` with two tiny trials into the given storage and
+checks that the study holds two finished trials. The same command with a PostgreSQL or MySQL URL
+as `--storage` and the same `--study-name` on several machines spreads one search over them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+from pathlib import Path
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m training.zoo_search")
+    p.add_argument("--storage", default="sqlite:///out/zoo_search.db")
+    p.add_argument("--study-name", default="mahru-smoke")
+    p.add_argument("--log-folder", default="out/zoo")
+    args = p.parse_args(argv)
+    if args.storage.startswith("sqlite:///"):
+        Path(args.storage.removeprefix("sqlite:///")).parent.mkdir(parents=True, exist_ok=True)
+    cmd = [
+        sys.executable,
+        "-m",
+        "rl_zoo3.train",
+        "--algo",
+        "ppo",
+        "--env",
+        "MahruWalk-v0",
+        "--gym-packages",
+        "mahru_gym",
+        "--conf-file",
+        "configs/zoo/ppo.yml",
+        "-optimize",
+        "--n-trials",
+        "2",
+        "--n-jobs",
+        "1",
+        "--sampler",
+        "random",
+        "--pruner",
+        "none",
+        "--storage",
+        args.storage,
+        "--study-name",
+        args.study_name,
+        "-n",
+        "256",
+        "--n-evaluations",
+        "1",
+        "--eval-episodes",
+        "1",
+        "--log-folder",
+        args.log_folder,
+        "-params",
+        "n_steps:64",
+        "batch_size:64",
+    ]
+    print(" ".join(cmd), flush=True)
+    proc = subprocess.run(cmd, check=False)
+    if proc.returncode != 0:
+        print(f"error: rl_zoo3 exited with {proc.returncode}", file=sys.stderr)
+        return 1
+    import optuna
+
+    study = optuna.load_study(study_name=args.study_name, storage=args.storage)
+    done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    print(f"study {args.study_name}: {len(done)} complete trials of {len(study.trials)}")
+    return 0 if len(done) >= 2 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
