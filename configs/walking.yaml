@@ -12,7 +12,7 @@ gait:
   dsp_weight: 1.0             # WLS weight of DSPs
   equal_waypoint_fix_duration: 1.0  # T_fix of the >=3 equal way-point remedy [s]; 0 = off
   step_width: 0.18            # nominal lateral distance of the sole centres [m]
-  swing_height: 0.05          # swing-foot apex [m]
+  swing_height: 0.05          # swing-foot apex [m], in [0.01, 0.15] (an unlifted foot scuffs)
   swing_horizontal_delay: 0.1 # fraction of SSP at each end with vertical-only swing motion
   gravity: 9.81               # [m/s^2]
 limits:

@@ -268,3 +268,11 @@ def test_the_terrain_scene_at_zero_height_walks_like_the_flat_scene():
         assert not result.metrics["fell"]
     for key, tol in (("com_rms_error_m", 0.002), ("final_position_error_m", 0.003)):
         assert abs(metrics["flat"][key] - metrics["terrain"][key]) < tol, key
+
+
+def test_reset_refuses_a_fall_height_above_the_start_pelvis():
+    with pytest.raises(ConfigError, match=r"fall_height_m = 0.7 m .* pelvis height 0.6"):
+        WalkSession(SimConfig(fall_height_m=0.7)).reset(reference_for_path("straight", steps=3))
+    with pytest.raises(ConfigError, match="swing_height"):
+        GaitConfig(swing_height=0.0)
+    assert GaitConfig(swing_height=0.01).swing_height == 0.01

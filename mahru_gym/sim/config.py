@@ -28,8 +28,22 @@ class SimConfig:
         "follow a cubic Hermite curve through the solutions and their joint velocities",
     )
     ik_iterations: int = spec(1, 1, 10, "", "Newton steps of the IK per control tick")
-    feedforward: int = spec(1, 0, 1, "", "1: add the inverse-dynamics torque feed-forward")
-    fall_height_m: float = spec(0.45, 0.1, 1.0, "m", "the episode ends if the pelvis drops below")
+    feedforward: int = spec(
+        1,
+        0,
+        1,
+        "",
+        "1: add the inverse-dynamics torque feed-forward; 0 is an ablation only: without it the "
+        "servos sag and the open-loop gait falls (docs/METHOD.md §13)",
+    )
+    fall_height_m: float = spec(
+        0.45,
+        0.1,
+        1.0,
+        "m",
+        "the episode ends if the pelvis drops below; must be below the start pose's pelvis "
+        "height (about 0.66 m for the default gait; `WalkSession.reset` checks it)",
+    )
     fall_tilt_rad: float = spec(0.8, 0.1, 1.5, "rad", "the episode ends if the pelvis tilts beyond")
     tail_s: float = spec(1.0, 0.0, 10.0, "s", "standing time simulated after the walk ends")
 

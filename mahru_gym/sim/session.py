@@ -179,8 +179,9 @@ class WalkSession:
             qpos_noise: uniform joint-angle noise [rad] added to the start pose, in [0, 0.1].
 
         Raises:
-            ConfigError: if the gait's gravity differs from the model's, or the start pose
-                cannot be reached (e.g. a CoM height the legs cannot realise).
+            ConfigError: if the gait's gravity differs from the model's, the start pose
+                cannot be reached (e.g. a CoM height the legs cannot realise), or the config's
+                `fall_height_m` is not below the start pose's pelvis height.
             SessionError: for a bad `qpos_noise`.
         """
         if not (isinstance(qpos_noise, (int, float)) and 0.0 <= qpos_noise <= 0.1):
@@ -196,6 +197,13 @@ class WalkSession:
         self.t = reference.generator.t_start
         self._sample = reference.sample(self.t)
         q_start = self._start_pose(self._sample)
+        pelvis_z = float(q_start[2])  # the free flyer is the pelvis: its height at the start
+        if self.config.fall_height_m >= pelvis_z:
+            raise ConfigError(
+                f"fall_height_m = {self.config.fall_height_m} m is not below the start pose's "
+                f"pelvis height {pelvis_z:.3f} m: the episode would end as a fall at once; "
+                f"allowed [0.1, {pelvis_z:.3f}) m here"
+            )
         mujoco.mj_resetData(m, d)
         d.qpos[:] = pin_q_to_mj(q_start)
         if qpos_noise > 0.0:

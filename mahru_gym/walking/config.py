@@ -31,7 +31,14 @@ class GaitConfig:
         1.0, 0.0, 3.0, "s", "T_fix of the >=3-equal-way-point remedy (§6.1); 0 turns it off"
     )
     step_width: float = spec(0.18, 0.12, 0.30, "m", "nominal lateral distance of the sole centres")
-    swing_height: float = spec(0.05, 0.0, 0.15, "m", "swing-foot apex above the line of its ends")
+    swing_height: float = spec(
+        0.05,
+        0.01,
+        0.15,
+        "m",
+        "swing-foot apex above the line of its ends; at least 0.01 m (a foot that is not lifted "
+        "scuffs the ground and the robot falls)",
+    )
     swing_horizontal_delay: float = spec(
         0.1, 0.0, 0.3, "", "fraction of the SSP at each end with vertical-only swing motion"
     )
