@@ -1,0 +1,51 @@
+"""Copy a trained run into the package as a shipped policy (model, normalizer, env, resolved
+config, evaluation results and plots, SHA-256 checksums).
+
+    python -m training.ship runs/default --name default [--eval out/eval.json --plots out/eval]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+from pathlib import Path
+
+from mahru_gym.policies.loading import FILES, SHIPPED_DIR, load_policy, resolve, write_checksums
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m training.ship")
+    p.add_argument("run", type=Path)
+    p.add_argument("--name", default="default")
+    p.add_argument("--eval", type=Path, help="evaluation JSON to ship beside it")
+    p.add_argument("--plots", type=Path, help="folder of evaluation PNGs to ship beside it")
+    args = p.parse_args(argv)
+    src = resolve(args.run)
+    load_policy(src)  # refuses a broken run before copying
+    dst = SHIPPED_DIR / args.name
+    if dst.exists():
+        shutil.rmtree(dst)
+    dst.mkdir(parents=True)
+    for name in FILES:
+        shutil.copy2(src / name, dst / name)
+    run = src.parent if src.name == "checkpoint" else src
+    for name in ("config.yaml", "command.txt", "versions.json", "git_rev.txt", "train_log.jsonl"):
+        if (run / name).exists():
+            shutil.copy2(run / name, dst / name)
+    if args.eval:
+        shutil.copy2(args.eval, dst / "evaluation.json")
+    if args.plots:
+        for png in sorted(args.plots.glob("*.png")):
+            shutil.copy2(png, dst / png.name)
+    write_checksums(dst)
+    policy = load_policy(args.name)
+    print(
+        json.dumps({"shipped": str(dst), "env_id": policy.env_id, "env_kwargs": policy.env_kwargs})
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
