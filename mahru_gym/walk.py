@@ -7,29 +7,56 @@ a headless video and reference-vs-measured ZMP/CoM plots.
 Examples:
     python -m mahru_gym.walk --path zigzag --json out/zigzag.json --video out/zigzag.mp4 --plot
     python -m mahru_gym.walk --velocity 0.15 0 0 --duration 6 --velocity 0.05 0.04 0.15 --duration 6
+
+Exit status (`EXIT_WALKED`, `EXIT_FELL`, `EXIT_BAD_INPUT`, `EXIT_INTERNAL`): 0 walked, 1 fell or
+diverged, 2 bad input (checked before simulating), 3 internal error; see `EPILOG`.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from pathlib import Path
 
 from mahru_gym.config import load_yaml
-from mahru_gym.errors import MahruGymError
-from mahru_gym.sim.config import SimConfig, load_sim_config
-from mahru_gym.sim.runner import CommandChange, run_walk
-from mahru_gym.sim.session import WalkSession
+from mahru_gym.errors import ConfigError, MahruGymError, OutputError
+from mahru_gym.sim.config import MAX_WALK_S, SimConfig, load_sim_config
 from mahru_gym.walking.build import reference_for_path, reference_for_velocity
+from mahru_gym.walking.cli import check_output_path, one_line, write_output
 from mahru_gym.walking.config import WalkingConfig, load_walking_config
 from mahru_gym.walking.paths import PATHS
-from mahru_gym.walking.reference import WalkingReference
+
+EXIT_WALKED, EXIT_FELL, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
+
+EPILOG = f"""\
+walk length:
+  a --velocity schedule (the sum of its --duration) or a path (its planned walk) may last at
+  most {MAX_WALK_S:g} s (MAX_WALK_S); the robot then stops and stands for the sim config's tail_s.
+
+outputs:
+  --json must end in .json, --video in .mp4 and --plot in .png; missing parent folders are
+  created. Every output path is checked before simulating. --video renders offscreen
+  (MUJOCO_GL=egl unless MUJOCO_GL is set).
+
+exit status:
+  {EXIT_WALKED}  walked: the walk ended standing
+  {EXIT_FELL}  fell or diverged (the metrics are still printed and written)
+  {EXIT_BAD_INPUT}  bad input: option, config, schedule, infeasible walk, output path (one line on
+     stderr naming the field; nothing simulated)
+  {EXIT_INTERNAL}  internal error, a bug (one line on stderr, no traceback)
+"""
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="mahru-walk", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(
+        prog="mahru-walk",
+        description=__doc__.split("\n\n")[0],
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("--path", choices=sorted(PATHS), help="named walk (default: straight)")
     p.add_argument("--steps", type=int, help="steps for straight/backward/side paths")
     p.add_argument(
@@ -40,10 +67,15 @@ def build_parser() -> argparse.ArgumentParser:
         metavar=("VX", "VY", "YAW_RATE"),
         help="velocity command [m/s, m/s, rad/s]; repeat with --duration for a schedule",
     )
-    p.add_argument("--duration", type=float, action="append", help="seconds for each --velocity")
+    p.add_argument(
+        "--duration",
+        type=float,
+        action="append",
+        help=f"seconds for each --velocity, in (0, {MAX_WALK_S:g}], {MAX_WALK_S:g} s in all",
+    )
     p.add_argument("--walking-config", type=Path, help="walking YAML (configs/walking.yaml)")
     p.add_argument("--sim-config", type=Path, help="simulation YAML (configs/sim.yaml)")
-    p.add_argument("--json", type=Path, metavar="FILE", help="write the metrics as JSON")
+    p.add_argument("--json", type=Path, metavar="FILE.json", help="write the metrics as JSON")
     p.add_argument("--video", type=Path, metavar="FILE.mp4", help="record a headless video")
     p.add_argument(
         "--plot",
@@ -51,53 +83,112 @@ def build_parser() -> argparse.ArgumentParser:
         const=True,
         default=None,
         metavar="PNG",
-        help="reference vs measured ZMP/CoM plot (default out/walk_<path>.png)",
+        help="reference vs measured ZMP/CoM plot, must end in .png (default out/walk_<path>.png)",
     )
     return p
 
 
-def _reference(args, cfg: WalkingConfig) -> tuple[WalkingReference, list[CommandChange], str]:
-    if args.velocity:
-        durations = args.duration or []
-        if len(durations) != len(args.velocity) or not all(0 < d <= 300 for d in durations):
-            raise MahruGymError("--duration: give one duration in (0, 300] s per --velocity")
-        ref = reference_for_velocity(tuple(args.velocity[0]), cfg.gait, cfg.limits)
-        schedule, t = [], 0.0
-        for cmd, dur in zip(args.velocity, durations, strict=True):
-            schedule.append(CommandChange(t, tuple(cmd)))
-            t += dur
-        schedule.append(CommandChange(t, None))
-        return ref, schedule, "velocity"
-    name = args.path or "straight"
-    params = {} if args.steps is None else {"steps": args.steps}
-    ref = reference_for_path(name, cfg.gait, cfg.limits, **params)
-    return ref, [], name
+def _schedule(args) -> list[tuple[tuple[float, float, float], float]]:
+    """The `(command, duration)` pairs of the options, every one checked (`ConfigError`)."""
+    velocities, durations = args.velocity or [], args.duration or []
+    if not velocities:
+        if durations:
+            raise ConfigError("--duration: only with --velocity (one duration per --velocity)")
+        return []
+    if len(durations) != len(velocities):
+        raise ConfigError(
+            f"--duration: give one duration per --velocity (got {len(durations)} for "
+            f"{len(velocities)})"
+        )
+    for i, (cmd, dur) in enumerate(zip(velocities, durations, strict=True), start=1):
+        if not all(math.isfinite(c) for c in cmd):
+            raise ConfigError(
+                f"--velocity #{i} = {' '.join(f'{c:g}' for c in cmd)}: expected 3 finite numbers "
+                "VX VY YAW_RATE [m/s, m/s, rad/s]"
+            )
+        if not (math.isfinite(dur) and 0 < dur <= MAX_WALK_S):
+            raise ConfigError(
+                f"--duration #{i} = {dur:g} s is out of range; allowed (0, {MAX_WALK_S:g}] s"
+            )
+    total = math.fsum(durations)
+    if total > MAX_WALK_S:
+        raise ConfigError(
+            f"--duration: the schedule lasts {total:g} s in all; allowed at most {MAX_WALK_S:g} s "
+            "(the sum of --duration)"
+        )
+    return [(tuple(cmd), dur) for cmd, dur in zip(velocities, durations, strict=True)]
+
+
+def _outputs(args, name: str) -> tuple[Path | None, Path | None, Path | None]:
+    """`--json`, `--video` and `--plot` paths, each checked (`OutputError`), or None."""
+    png = None
+    if args.plot is not None:
+        png = Path(f"out/walk_{name}.png") if args.plot is True else Path(args.plot)
+    for path, suffix, option in (
+        (args.json, ".json", "--json"),
+        (args.video, ".mp4", "--video"),
+        (png, ".png", "--plot"),
+    ):
+        if path is not None:
+            check_output_path(path, suffix, option)
+    return args.json, args.video, png
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the CLI; returns the exit status (`EXIT_WALKED`, `EXIT_FELL`, `EXIT_BAD_INPUT`,
+    `EXIT_INTERNAL`)."""
     args = build_parser().parse_args(argv)
     try:
-        wcfg = (
-            load_walking_config(load_yaml(args.walking_config))
-            if args.walking_config
-            else WalkingConfig()
-        )
-        scfg = load_sim_config(load_yaml(args.sim_config)) if args.sim_config else SimConfig()
-        ref, schedule, name = _reference(args, wcfg)
+        return _run(args)
     except MahruGymError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    session = WalkSession(scfg)
-    recorder = None
-    if args.video:
-        from mahru_gym.sim.video import VideoRecorder
+        print(f"error: {one_line(exc)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except Exception as exc:  # noqa: BLE001 - a bug: one line, not a traceback
+        print(f"internal error ({type(exc).__name__}): {one_line(exc)}", file=sys.stderr)
+        return EXIT_INTERNAL
 
-        recorder = VideoRecorder(args.video, session.model)
+
+def _run(args) -> int:
+    wcfg = (
+        load_walking_config(load_yaml(args.walking_config))
+        if args.walking_config
+        else WalkingConfig()
+    )
+    scfg = load_sim_config(load_yaml(args.sim_config)) if args.sim_config else SimConfig()
+    pairs = _schedule(args)
+    name = "velocity" if pairs else (args.path or "straight")
+    json_path, video_path, png = _outputs(args, name)
+    from mahru_gym.sim.runner import CommandChange, check_walk, run_walk
+    from mahru_gym.sim.session import WalkSession
+
+    schedule: list[CommandChange] = []
+    if pairs:
+        ref = reference_for_velocity(pairs[0][0], wcfg.gait, wcfg.limits)
+        t = 0.0
+        for cmd, dur in pairs:
+            schedule.append(CommandChange(t, cmd))
+            t += dur
+        schedule.append(CommandChange(min(t, MAX_WALK_S), None))
+    else:
+        params = {} if args.steps is None else {"steps": args.steps}
+        ref = reference_for_path(name, wcfg.gait, wcfg.limits, **params)
+    check_walk(ref, schedule)
+
+    session = WalkSession(scfg)
+    recorder = None if video_path is None else _open_video(video_path, session.model)
     t0 = time.perf_counter()
-    result = run_walk(session, ref, schedule, recorder)
+    try:
+        result = run_walk(session, ref, schedule, recorder)
+        if session.end is None:
+            raise RuntimeError(f"the walk did not end ({result.metrics['end_reason']})")
+    except BaseException:
+        if recorder is not None:  # no partial video
+            recorder.close()
+            video_path.unlink(missing_ok=True)
+        raise
     wall = time.perf_counter() - t0
     if recorder is not None:
-        recorder.close()
+        write_output("--video", video_path, lambda _: recorder.close())
     metrics = {"path": name, **result.metrics, "wall_time_s": wall}
     print(json.dumps(metrics, indent=2))
     for c in metrics.get("clipped_commands", []):
@@ -105,26 +196,43 @@ def main(argv: list[str] | None = None) -> int:
             f"note: command {c['asked']} at t = {c['t']} s clipped to {c['used']} (step limits)",
             file=sys.stderr,
         )
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(metrics, indent=2))
-    if args.plot is not None:
+    if json_path is not None:
+        write_output("--json", json_path, lambda p: p.write_text(json.dumps(metrics, indent=2)))
+    if png is not None:
         from mahru_gym.plots import plot_pattern
 
-        png = Path(f"out/walk_{name}.png") if args.plot is True else Path(args.plot)
         log = result.log
         arrays = {"t": log["t"], "zmp": log["zmp_ref"], "com": log["com_ref"]}
         measured = {"measured": {"t": log["t"], "zmp": log["zmp"], "com": log["com"]}}
-        plot_pattern(
-            arrays,
-            ref.generator.footholds(),
+        write_output(
+            "--plot",
             png,
-            (session.spec.foot_length_m, session.spec.foot_width_m),
-            title=f"MAHRU-R in MuJoCo, {name}: reference vs measured (ankle F/T) ZMP and CoM",
-            extra=measured,
+            lambda p: plot_pattern(
+                arrays,
+                ref.generator.footholds(),
+                p,
+                (session.spec.foot_length_m, session.spec.foot_width_m),
+                title=f"MAHRU-R in MuJoCo, {name}: reference vs measured (ankle F/T) ZMP and CoM",
+                extra=measured,
+            ),
         )
         print(f"wrote {png}", file=sys.stderr)
-    return 1 if metrics["fell"] else 0
+    return EXIT_FELL if metrics["fell"] else EXIT_WALKED
+
+
+def _open_video(path: Path, model):
+    """A `VideoRecorder` writing `path`; `OutputError` if it cannot be written or rendered."""
+    from mahru_gym.sim.video import VideoRecorder
+
+    try:
+        return VideoRecorder(path, model)
+    except OSError as exc:
+        raise OutputError(f"--video: cannot write '{path}' ({exc.strerror or exc})") from exc
+    except Exception as exc:  # noqa: BLE001 - no offscreen OpenGL (MUJOCO_GL)
+        raise OutputError(
+            f"--video: cannot render offscreen ({one_line(exc)}); MuJoCo needs MUJOCO_GL=egl "
+            "(or osmesa) and its libraries"
+        ) from exc
 
 
 if __name__ == "__main__":

@@ -270,6 +270,13 @@ def test_the_terrain_scene_at_zero_height_walks_like_the_flat_scene():
         assert abs(metrics["flat"][key] - metrics["terrain"][key]) < tol, key
 
 
+def test_a_walk_never_told_to_stop_ends_with_time_limit_at_max_s(session):
+    result = run_walk(session, reference_for_velocity((0.1, 0.0, 0.0)), max_s=0.5)
+    assert session.end is None and not result.metrics["fell"]
+    assert result.metrics["end_reason"].startswith("time_limit")
+    assert result.log["t"][-1] == pytest.approx(0.5)
+
+
 def test_reset_refuses_a_fall_height_above_the_start_pelvis():
     with pytest.raises(ConfigError, match=r"fall_height_m = 0.7 m .* pelvis height 0.6"):
         WalkSession(SimConfig(fall_height_m=0.7)).reset(reference_for_path("straight", steps=3))

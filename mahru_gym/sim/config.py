@@ -8,6 +8,12 @@ from typing import Any
 from mahru_gym.config import from_mapping, spec, validate
 from mahru_gym.errors import ConfigError
 
+MAX_WALK_S = 600.0
+"""Longest walk [s] that `sim.runner.run_walk` and `python -m mahru_gym.walk` simulate: the time
+from the start to a command schedule's stop request (the sum of the walk CLI's `--duration`s), or
+the planned duration of a footstep walk (a named path). Checked before simulating (`ConfigError`);
+the closing steps after the stop and the session's `tail_s` are simulated beyond it."""
+
 
 @dataclass(frozen=True)
 class SimConfig:

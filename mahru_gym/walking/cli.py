@@ -160,7 +160,7 @@ def check_output_path(path: Path, suffix: str, option: str) -> None:
         raise OutputError(f"{option}: cannot write '{path}' ({exc.strerror or exc})") from exc
 
 
-def _write(option: str, path: Path, write: Callable[[Path], object]) -> None:
+def write_output(option: str, path: Path, write: Callable[[Path], object]) -> None:
     """Create the missing parent folders of `path`, then `write(path)`; `OutputError` on failure."""
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -225,7 +225,8 @@ def apply_preview(arrays: dict[str, np.ndarray], com_height: float, dt: float) -
     arrays["zmp"] = out["zmp"][k0:]
 
 
-def _one_line(exc: BaseException) -> str:
+def one_line(exc: BaseException) -> str:
+    """The message of `exc` on one line (its type name if it has none)."""
     return " ".join(str(exc).split()) or type(exc).__name__
 
 
@@ -235,10 +236,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return _run(args)
     except MahruGymError as exc:
-        print(f"error: {_one_line(exc)}", file=sys.stderr)
+        print(f"error: {one_line(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except Exception as exc:  # noqa: BLE001 - a bug: one line, not a traceback
-        print(f"internal error ({type(exc).__name__}): {_one_line(exc)}", file=sys.stderr)
+        print(f"internal error ({type(exc).__name__}): {one_line(exc)}", file=sys.stderr)
         return EXIT_INTERNAL
 
 
@@ -261,7 +262,7 @@ def _run(args: argparse.Namespace) -> int:
     arrays = sample_reference(ref, args.dt)
     if args.method == "preview":
         apply_preview(arrays, ref.gait.com_height, args.dt)
-    _write("--out", args.out, lambda path: np.savez(path, **arrays))
+    write_output("--out", args.out, lambda path: np.savez(path, **arrays))
     gen = ref.generator
     n_steps = len(gen.footholds()) - 2
     print(
@@ -272,7 +273,7 @@ def _run(args: argparse.Namespace) -> int:
         from mahru_gym.plots import plot_pattern
 
         lim = cfg.limits
-        _write(
+        write_output(
             "--plot",
             png,
             lambda path: plot_pattern(

@@ -1,0 +1,216 @@
+"""`python -m mahru_gym.walk`: every input and output is checked before simulating; exit codes."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+from pathlib import Path
+
+import pytest
+
+import mahru_gym.sim.runner as runner
+import mahru_gym.sim.session as session_mod
+from mahru_gym.errors import ConfigError
+from mahru_gym.sim.config import MAX_WALK_S
+from mahru_gym.sim.runner import CommandChange, WalkResult, check_walk, run_walk
+from mahru_gym.sim.session import Ending, EndReason
+from mahru_gym.walk import EXIT_BAD_INPUT, EXIT_FELL, EXIT_INTERNAL, EXIT_WALKED, main
+from mahru_gym.walking.build import reference_for_path, reference_for_velocity
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+@pytest.fixture
+def no_sim(monkeypatch):
+    """Fail (an internal error, exit 3) if the CLI gets as far as building a simulation."""
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("simulated")
+
+    monkeypatch.setattr(session_mod.WalkSession, "__init__", refuse)
+
+
+def run_cli(capsys, argv):
+    rc = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def assert_bad_input(rc, err, *words):
+    assert rc == EXIT_BAD_INPUT, err
+    assert err.startswith("error: ") and err.count("\n") == 1, err
+    for w in words:
+        assert w in err, err
+
+
+# -- 11: the whole schedule is checked up front -------------------------------------------------
+def test_nan_in_a_later_velocity_is_refused_before_simulating(tmp_path, capsys, no_sim):
+    js, mp4 = tmp_path / "m.json", tmp_path / "v.mp4"
+    argv = ["--velocity", 0.1, 0, 0, "--duration", 1, "--velocity", "nan", 0, 0, "--duration", 1]
+    rc, out, err = run_cli(capsys, [*argv, "--json", js, "--video", mp4])
+    assert_bad_input(rc, err, "--velocity #2", "finite")
+    assert out == "" and not js.exists() and not mp4.exists()
+
+
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["--velocity", 0.1, 0, "inf", "--duration", 1], ["--velocity #1", "finite"]),
+        (["--velocity", 0.1, 0, 0, "--duration", "nan"], ["--duration #1", "(0, 600] s"]),
+        (["--velocity", 0.1, 0, 0, "--duration", 0], ["--duration #1", "(0, 600] s"]),
+        (["--velocity", 0.1, 0, 0, "--duration", -2], ["--duration #1", "(0, 600] s"]),
+        (
+            ["--velocity", 0.1, 0, 0, "--duration", 1, "--velocity", 0, 0, 0, "--duration", "inf"],
+            ["--duration #2"],
+        ),
+        (["--velocity", 0.1, 0, 0, "--velocity", 0, 0, 0, "--duration", 2], ["one duration"]),
+        (["--duration", 3], ["--duration", "only with --velocity"]),
+    ],
+)
+def test_bad_schedules_exit_2_with_one_line(capsys, no_sim, argv, words):
+    rc, _, err = run_cli(capsys, argv)
+    assert_bad_input(rc, err, *words)
+
+
+def test_run_walk_checks_the_whole_schedule_before_simulating():
+    ref = reference_for_velocity((0.1, 0.0, 0.0))
+    bad = [
+        [CommandChange(0.0, (0.1, 0.0, 0.0)), CommandChange(1.0, (float("nan"), 0, 0))],
+        [CommandChange(float("inf"), None)],
+        [CommandChange(2.0, None), CommandChange(3.0, (0.1, 0.0, 0.0))],
+    ]
+    for schedule in bad:
+        with pytest.raises(ConfigError, match=r"schedule"):
+            run_walk(object(), ref, schedule)  # refused before the session is touched
+    with pytest.raises(ConfigError, match="velocity reference"):
+        check_walk(reference_for_path("straight", steps=3), [CommandChange(1.0, None)])
+
+
+# -- 12: one documented limit on the walk's length ----------------------------------------------
+def test_the_longest_walk_is_one_documented_limit(capsys, no_sim):
+    assert MAX_WALK_S == runner.MAX_WALK_S == 600.0
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    assert "at most 600 s" in " ".join(capsys.readouterr().out.split())
+    too_long = ["--velocity", 0.1, 0, 0, "--duration", 400, "--velocity", 0, 0, 0.1]
+    rc, _, err = run_cli(capsys, [*too_long, "--duration", 300])
+    assert_bad_input(rc, err, "--duration", "700 s", "at most 600 s")
+    rc, _, err = run_cli(capsys, ["--velocity", 0.1, 0, 0, "--duration", 601])
+    assert_bad_input(rc, err, "--duration #1", "(0, 600] s")
+    rc, _, err = run_cli(capsys, ["--path", "straight", "--steps", 700])
+    assert_bad_input(rc, err, "lasts", "at most 600 s")
+
+
+def test_run_walk_refuses_a_schedule_beyond_its_limit_instead_of_cutting_it():
+    ref = reference_for_velocity((0.1, 0.0, 0.0))
+    ok = [CommandChange(0.0, (0.1, 0.0, 0.0)), CommandChange(450.0, None)]  # > the old 300 s
+    assert check_walk(ref, ok) == ok
+    with pytest.raises(ConfigError, match=r"schedule\[1\]\.t = 601.*allowed \[0, 600\] s"):
+        run_walk(object(), ref, [CommandChange(0.0, (0.1, 0.0, 0.0)), CommandChange(601.0, None)])
+    with pytest.raises(ConfigError, match="max_s"):
+        run_walk(object(), ref, ok, max_s=1200.0)
+
+
+# -- 13: output paths are checked before simulating ---------------------------------------------
+@pytest.mark.parametrize(
+    "option, name, words",
+    [
+        ("--video", "walk", [".mp4"]),  # used to crash at the first frame (KeyError: None)
+        ("--video", "walk.avi", [".mp4"]),
+        ("--json", "m.txt", [".json"]),
+        ("--plot", "p.jpg", [".png"]),
+        ("--json", "folder.json/", ["is a folder"]),
+        ("--video", "afile/v.mp4", ["is not a folder"]),
+        ("--plot", "afile/sub/p.png", ["is not a folder"]),
+    ],
+)
+def test_bad_output_paths_exit_2_before_simulating(tmp_path, capsys, no_sim, option, name, words):
+    (tmp_path / "folder.json").mkdir()
+    (tmp_path / "afile").write_text("a file")
+    rc, _, err = run_cli(capsys, ["--path", "straight", "--steps", 3, option, tmp_path / name])
+    assert_bad_input(rc, err, option, *words)
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root may write into a read-only folder")
+def test_an_unwritable_folder_exits_2_before_simulating(tmp_path, capsys, no_sim):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o500)
+    try:
+        rc, _, err = run_cli(capsys, ["--json", ro / "m.json"])
+    finally:
+        ro.chmod(0o700)
+    assert_bad_input(rc, err, "--json", "cannot write")
+
+
+def test_a_short_walk_writes_its_outputs_into_new_folders(tmp_path, capsys):
+    js, png = tmp_path / "a" / "b" / "m.json", tmp_path / "c" / "p.png"
+    rc, out, _ = run_cli(capsys, ["--path", "straight", "--steps", 3, "--json", js, "--plot", png])
+    assert rc == EXIT_WALKED
+    metrics = json.loads(js.read_text())
+    assert metrics == json.loads(out) and metrics["end_reason"] == "done"
+    assert png.stat().st_size > 0
+
+
+# -- exit codes --------------------------------------------------------------------------------
+def fake_run_walk(ending, fell):
+    def fake(session, reference, schedule=(), recorder=None, **kwargs):
+        session.end = ending
+        metrics = {"fell": fell, "end_reason": str(ending or "time_limit: 600 s")}
+        return WalkResult({}, metrics)
+
+    return fake
+
+
+def test_a_fall_exits_1_and_still_writes_the_metrics(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(runner, "run_walk", fake_run_walk(Ending(EndReason.FELL, "tilt"), True))
+    js = tmp_path / "m.json"
+    rc, _, _ = run_cli(capsys, ["--path", "straight", "--steps", 3, "--json", js])
+    assert rc == EXIT_FELL
+    assert json.loads(js.read_text())["fell"] is True
+
+
+def test_a_walk_that_does_not_end_is_an_internal_error_not_a_success(capsys, monkeypatch):
+    monkeypatch.setattr(runner, "run_walk", fake_run_walk(None, False))
+    rc, out, err = run_cli(capsys, ["--path", "straight", "--steps", 3])
+    assert rc == EXIT_INTERNAL and out == ""
+    assert err.startswith("internal error") and err.count("\n") == 1, err
+
+
+def test_internal_errors_exit_3_with_one_line(capsys, monkeypatch):
+    def boom(*args, **kwargs):
+        raise RuntimeError("boom\nsecond line")
+
+    monkeypatch.setattr(runner, "run_walk", boom)
+    rc, _, err = run_cli(capsys, ["--path", "straight", "--steps", 3])
+    assert rc == EXIT_INTERNAL
+    assert err == "internal error (RuntimeError): boom second line\n"
+
+
+def test_exit_codes_are_documented_in_help_and_readme(capsys):
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    help_text = capsys.readouterr().out
+    text = README.read_text()
+    section = text[text.index("## Nominal walking (open loop)") :]
+    section = section.split("\n## ", 1)[0]
+    for code, word in ((0, "walked"), (1, "fell"), (2, "bad input"), (3, "internal error")):
+        assert re.search(rf"\n  {code}  {word}", help_text), (code, help_text)
+        assert re.search(rf"{code}\W+{word}", section), (code, word)
+
+
+# -- 16: gaits and sim configs that cannot be walked are refused before walking ----------------
+def test_a_fall_height_above_the_start_pelvis_is_refused(tmp_path, capsys):
+    cfg = tmp_path / "sim.yaml"
+    cfg.write_text("fall_height_m: 1.0\n")
+    rc, out, err = run_cli(capsys, ["--path", "straight", "--steps", 3, "--sim-config", cfg])
+    assert_bad_input(rc, err, "fall_height_m = 1.0", "pelvis height")
+    assert out == ""
+
+
+def test_a_swing_height_of_zero_is_refused(tmp_path, capsys, no_sim):
+    cfg = tmp_path / "walking.yaml"
+    cfg.write_text("gait:\n  swing_height: 0.0\n")
+    rc, _, err = run_cli(capsys, ["--walking-config", cfg])
+    assert_bad_input(rc, err, "swing_height", "[0.01, 0.15] m")
