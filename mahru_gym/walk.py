@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -158,6 +159,9 @@ def _run(args) -> int:
     pairs = _schedule(args)
     name = "velocity" if pairs else (args.path or "straight")
     json_path, video_path, png = _outputs(args, name)
+    if video_path is not None:
+        # MuJoCo reads MUJOCO_GL once, when it is first imported (just below): headless EGL
+        os.environ.setdefault("MUJOCO_GL", "egl")
     from mahru_gym.sim.runner import CommandChange, check_walk, run_walk
     from mahru_gym.sim.session import WalkSession
 

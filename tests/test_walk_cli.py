@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 import os
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -214,3 +216,19 @@ def test_a_swing_height_of_zero_is_refused(tmp_path, capsys, no_sim):
     cfg.write_text("gait:\n  swing_height: 0.0\n")
     rc, _, err = run_cli(capsys, ["--walking-config", cfg])
     assert_bad_input(rc, err, "swing_height", "[0.01, 0.15] m")
+
+
+# -- MUJOCO_GL: set by the CLI before MuJoCo is imported ----------------------------------------
+@pytest.mark.slow
+def test_video_renders_headless_without_mujoco_gl_in_the_environment(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
+    code = "import sys, mahru_gym.walk; print('mujoco' in sys.modules)"
+    proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert proc.stdout.strip() == "False", proc.stderr  # the CLI can still choose MUJOCO_GL
+    mp4 = tmp_path / "v" / "walk.mp4"
+    argv = ["--path", "straight", "--steps", "3", "--video", str(mp4)]
+    proc = subprocess.run(
+        [sys.executable, "-m", "mahru_gym.walk", *argv], env=env, capture_output=True, text=True
+    )
+    assert proc.returncode == EXIT_WALKED, proc.stderr
+    assert mp4.stat().st_size > 10_000

@@ -1,4 +1,8 @@
-"""Headless video of a simulated walk (`MUJOCO_GL=egl` for offscreen rendering on a CPU box).
+"""Headless video of a simulated walk.
+
+Offscreen rendering on a CPU box needs `MUJOCO_GL=egl` (or `osmesa`) in the environment. MuJoCo
+reads it once, when `mujoco` is first imported, so it must be set before that (in the shell; the
+walk CLI sets `MUJOCO_GL=egl` for `--video` unless it is set); setting it here would be too late.
 
 Shadows and reflections are off by default: on a CPU (Mesa llvmpipe) they cost 3-10x
 (docs/METHOD.md §13). The camera tracks the pelvis.
@@ -6,7 +10,6 @@ Shadows and reflections are off by default: on a CPU (Mesa llvmpipe) they cost 3
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import mujoco
@@ -29,7 +32,6 @@ class VideoRecorder:
         azimuth: float = 135.0,
         elevation: float = -15.0,
     ) -> None:
-        os.environ.setdefault("MUJOCO_GL", "egl")
         import imageio.v2 as imageio
 
         self.path = Path(path)
