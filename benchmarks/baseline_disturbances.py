@@ -1,4 +1,5 @@
-"""ZeroResidual vs the tuned ClassicStabilizer under pushes and on rough ground (seeded).
+"""ZeroResidual vs the tuned ClassicStabilizer, without (6-D env) and with the foothold residual
+(8-D env, capture-point stepping), under pushes and on rough ground (seeded).
 
 (a) Pushes: `MahruWalk-v0` at 0.2 m/s on flat ground, a 0.1 s torso push at 8 evenly spaced gait
     phases (0, 0.125, ..., 0.875) x 4 directions; the largest impulse survived by bisection to
@@ -7,6 +8,7 @@
     seeds (default 10); success = no fall.
 
     .venv/bin/python benchmarks/baseline_disturbances.py [--quick] [--seeds N] [--json FILE]
+    (--seeds 0: pushes only)
 """
 
 from __future__ import annotations
@@ -25,39 +27,55 @@ from mahru_gym.envs.scenarios import max_impulse, terrain_walk
 from mahru_gym.policies import ClassicStabilizer, StabilizerGains, ZeroResidual
 
 DIRECTIONS = {"forward": 0.0, "backward": math.pi, "left": math.pi / 2, "right": -math.pi / 2}
-POLICIES = {"zero residual": ZeroResidual, "stabilizer": ClassicStabilizer}
+#: name -> (policy class, foothold_residual of its env)
+POLICIES = {
+    "zero residual": (ZeroResidual, False),
+    "stabilizer": (ClassicStabilizer, False),
+    "stabilizer + foothold": (ClassicStabilizer, True),
+}
 AMPLITUDES = (0.0, 0.01, 0.02, 0.03)
 COMMAND = (0.2, 0.0, 0.0)
 _ENVS: dict = {}
 
 
-def _env(amplitude: float | None):
-    if amplitude not in _ENVS:
+def _env(amplitude: float | None, foothold: bool):
+    key = (amplitude, foothold)
+    if key not in _ENVS:
         if amplitude is None:  # push scenario: flat, long enough for warm-up + settle
-            _ENVS[amplitude] = gym.make("MahruWalk-v0", command=COMMAND, episode_s=10.0)
-        else:
-            _ENVS[amplitude] = gym.make(
-                "MahruWalk-v0", command=COMMAND, episode_s=20.0, terrain_amplitude_m=amplitude
+            _ENVS[key] = gym.make(
+                "MahruWalk-v0", command=COMMAND, episode_s=10.0, foothold_residual=foothold
             )
-    return _ENVS[amplitude]
+        else:
+            _ENVS[key] = gym.make(
+                "MahruWalk-v0",
+                command=COMMAND,
+                episode_s=20.0,
+                terrain_amplitude_m=amplitude,
+                foothold_residual=foothold,
+            )
+    return _ENVS[key]
+
+
+def _policy(name, env):
+    return POLICIES[name][0](env)
 
 
 def _push_job(args):
     name, direction, phase, hi, tol = args
-    env = _env(None)
-    return max_impulse(env, POLICIES[name](env), DIRECTIONS[direction], phase, hi_ns=hi, tol_ns=tol)
+    env = _env(None, POLICIES[name][1])
+    return max_impulse(env, _policy(name, env), DIRECTIONS[direction], phase, hi_ns=hi, tol_ns=tol)
 
 
 def _terrain_job(args):
     name, amplitude, seed = args
-    env = _env(amplitude)
-    return terrain_walk(env, POLICIES[name](env), seed)
+    env = _env(amplitude, POLICIES[name][1])
+    return terrain_walk(env, _policy(name, env), seed)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="4 phases, tol 1 N s")
-    ap.add_argument("--seeds", type=int, default=10, help="terrain seeds per amplitude")
+    ap.add_argument("--seeds", type=int, default=10, help="terrain seeds per amplitude (0: none)")
     ap.add_argument("--hi", type=float, default=40.0, help="bisection upper bound [N s]")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--json", help="write the results here")
@@ -93,12 +111,15 @@ def main() -> None:
     terr = {n: {a: [] for a in AMPLITUDES} for n in POLICIES}
     for (n, a, _), (ok, walked) in zip(tjobs, walks, strict=True):
         terr[n][a].append((ok, walked))
-    print(f"\n(b) terrain: 20 s walks at {COMMAND[0]} m/s, {args.seeds} seeds, success = no fall")
-    print("| policy | " + " | ".join(f"{a * 1000:g} mm" for a in AMPLITUDES) + " |")
-    print("|---|" + "---|" * len(AMPLITUDES))
-    for n in POLICIES:
-        cells = [f"{sum(ok for ok, _ in terr[n][a])}/{args.seeds}" for a in AMPLITUDES]
-        print(f"| {n} | " + " | ".join(cells) + " |")
+    if args.seeds == 0:
+        print("\n(b) terrain: skipped (--seeds 0)")
+    else:
+        print(f"\n(b) terrain: 20 s walks at {COMMAND[0]} m/s, {args.seeds} seeds, no fall")
+        print("| policy | " + " | ".join(f"{a * 1000:g} mm" for a in AMPLITUDES) + " |")
+        print("|---|" + "---|" * len(AMPLITUDES))
+        for n in POLICIES:
+            cells = [f"{sum(ok for ok, _ in terr[n][a])}/{args.seeds}" for a in AMPLITUDES]
+            print(f"| {n} | " + " | ".join(cells) + " |")
     wall = time.perf_counter() - t0
     print(f"\nwall time {wall:.0f} s (pushes {t_push:.0f} s, terrain {wall - t_push:.0f} s)")
     if args.json:

@@ -10,6 +10,9 @@ residual).
 
     .venv/bin/python benchmarks/tune_stabilizer.py            # search, ~10 min on 2 cores
     .venv/bin/python benchmarks/tune_stabilizer.py --report   # only evaluate the defaults
+    .venv/bin/python benchmarks/tune_stabilizer.py --foothold [--report]
+        # the stabilizer in the 8-D env (foothold_residual=True: capture-point stepping with
+        # k_step, k_step_y); the zero residual stays the 6-D nominal gait
 """
 
 from __future__ import annotations
@@ -32,14 +35,19 @@ SEARCH_PHASES = (0.125, 0.625)
 REPORT_PHASES = (0.375, 0.875)
 EPISODE_S = 10.0
 
-_ENV = None
+_ENVS: dict = {}
+FOOTHOLD = False  # set by --foothold (inherited by the forked workers)
 
 
-def _env():
-    global _ENV
-    if _ENV is None:
-        _ENV = gym.make("MahruWalk-v0", command=(0.2, 0.0, 0.0), episode_s=EPISODE_S)
-    return _ENV
+def _env(foothold: bool = False):
+    if foothold not in _ENVS:
+        _ENVS[foothold] = gym.make(
+            "MahruWalk-v0",
+            command=(0.2, 0.0, 0.0),
+            episode_s=EPISODE_S,
+            foothold_residual=foothold,
+        )
+    return _ENVS[foothold]
 
 
 def _policy(env, gains):
@@ -48,7 +56,7 @@ def _policy(env, gains):
 
 def _job(args):
     gains, direction, phase, hi, tol = args
-    env = _env()
+    env = _env(FOOTHOLD and gains is not None)
     return max_impulse(env, _policy(env, gains), DIRECTIONS[direction], phase, hi_ns=hi, tol_ns=tol)
 
 
@@ -78,8 +86,18 @@ def header(phases):
 
 
 def unpushed(gains, seed=0):
-    """Flat straight walk: (fell, sum of com_tracking, mean com error proxy, steps)."""
-    env = gym.make("MahruWalk-v0", path="straight", episode_s=60.0)
+    """Flat straight walk: (fell, sum of com_tracking, mean com error proxy, steps); with
+    --foothold a 0.2 m/s walk for 20 s, the stabilizer in the 8-D env (a named path has no
+    foothold residual), the zero residual in the 6-D one."""
+    if FOOTHOLD:
+        env = gym.make(
+            "MahruWalk-v0",
+            command=(0.2, 0.0, 0.0),
+            episode_s=20.0,
+            foothold_residual=gains is not None,
+        )
+    else:
+        env = gym.make("MahruWalk-v0", path="straight", episode_s=60.0)
     pol = _policy(env, gains)
     obs, _ = env.reset(seed=seed)
     total, n = 0.0, 0
@@ -103,8 +121,11 @@ def main() -> None:
     ap.add_argument("--no-zero", action="store_true", help="skip the zero residual's table")
     ap.add_argument("--no-holdout", action="store_true", help="skip the held-out phases")
     ap.add_argument("--report", action="store_true", help="no search: evaluate the defaults")
+    ap.add_argument("--foothold", action="store_true", help="stabilizer in the 8-D env")
     ap.add_argument("--json", help="write the results here")
     args = ap.parse_args()
+    global FOOTHOLD
+    FOOTHOLD = args.foothold
     t0 = time.perf_counter()
     hi, tol = args.hi, args.tol
     defaults = dataclasses.asdict(StabilizerGains())
@@ -124,10 +145,19 @@ def main() -> None:
             grid = {
                 # pass 1 (from k_dcm -0.1: k_dcm -0.15, k_dcm_y -0.2, k_zmp_pitch +-0.5,
                 # k_zmp_roll 0.5) and pass 2 (k_dcm 0, k_tilt 0.5, 1.0) lowered the weakest
-                # impulse or the unpushed tracking; pass 3: the other tilt sign
-                "k_tilt": [-1.0],
-                "k_zmp_roll": [0.5],
+                # impulse or the unpushed tracking; pass 3: the other tilt sign (-0.5 kept).
+                # Pass 4 (tol 1 N s, hi 30; table in the commit / README): k_tilt_pitch 0 (the
+                # pitch tilt term cost 1-2 N s fwd/back), then k_dcm -0.1 with dcm_filter_hz 5
+                # (better than zero everywhere; -0.15 at 5 Hz or -0.1 at 2 Hz lose forward),
+                # k_com -0.2 (position only: forward -1.8), k_zmp_roll 0.2 (weak lateral -1.9).
+                # --foothold: k_step 0.3/0.5/0.75/1/2/3 (both axes), k_step_y 0.3/0.5 with
+                # k_step 0/0.25, dead band 0.02 m, latch, outward-only: k_step_y 0.3, k_step 0
+                # is the best that keeps forward; stepping adds <= the tolerance.
+                "dcm_filter_hz": [2.0],
+                "k_dcm": [-0.15],
             }
+            if FOOTHOLD:
+                grid = {"k_step_y": [0.5], "k_step": [0.25]}
             ref = unpushed(None)[2]
             for key, values in grid.items():
                 for v in values:

@@ -45,79 +45,173 @@ class ZeroResidual(ResidualPolicy):
 @dataclass(frozen=True)
 class StabilizerGains:
     """Gains of `ClassicStabilizer` (the defaults were searched by
-    `benchmarks/tune_stabilizer.py` on the push scenario, gait phases 0.125 and 0.625).
+    `benchmarks/tune_stabilizer.py` on the push scenario: flat, 0.2 m/s, 0.1 s torso pushes,
+    gait phases 0.125 and 0.625, bisection tol 1 N s).
 
     Attributes:
-        k_dcm: sagittal CoM-target shift per metre of DCM error [m/m]; negative, because the
-            stiff position servos realise the CoM target kinematically (moving the body against
-            the error accelerates it that way, which moves the ZMP the right way).
+        k_dcm: sagittal CoM-target shift per metre of (low-passed) DCM error [m/m]; negative,
+            because the stiff position servos realise the CoM target kinematically (moving the
+            body against the error accelerates it that way, which moves the ZMP the right way).
         k_dcm_y: the same, lateral [m/m] (None: equal to `k_dcm`).
+        dcm_filter_hz: cut-off of a first-order low-pass on the DCM error used by `k_dcm`,
+            `k_dcm_zmp` (0: unfiltered). The kinematic CoM velocity (encoder velocities and gyro)
+            is noisy: unfiltered, k_dcm -0.1 lowered the lateral margin; at 5 Hz it helps.
+        k_com: CoM-target shift per metre of CoM *position* error [m/m] (no velocity term).
         k_zmp_pitch, k_zmp_roll: ankle offset per metre of ZMP error [rad/m] (ankle-torque
             feedback from the F/T ZMP toward the desired ZMP); positive = negative feedback in
             the torque sense (an offset presses the sole edge the ZMP should move to).
         k_dcm_zmp: desired-ZMP shift per metre of DCM error [m/m] (the desired ZMP of the ankle
             feedback is the planned ZMP plus this times the DCM error).
-        k_tilt: ankle offset per rad of torso tilt (gravity direction) [rad/rad]; positive
-            would rotate the body back toward upright quasi-statically, but the search found
-            -0.5 best (+0.5 and +1 lowered every direction; -1 falls unpushed).
+        k_tilt: ankle roll offset per rad of torso tilt (gravity direction) [rad/rad]; -0.5 is
+            best (+0.5, +1 lowered every direction; -1 falls unpushed).
+        k_tilt_pitch: the same for ankle pitch (None: equal to `k_tilt`); -0.5 cost 1-2 N s
+            forward and backward, so 0.
+        k_step: capture-point step adjustment (only in an env with `foothold_residual=True`):
+            landing offset of the swing under way (or coming) per metre of the unfiltered DCM
+            error, sagittal [m/m], stance-sole frame; offset = k_step (xi_meas - xi_plan), so a
+            push to the left moves the landing to the left.
+        k_step_y: the same, lateral (None: equal to `k_step`).
+        step_dead_band_m: dead band on the DCM error before `k_step` [m].
+        step_latch: hold the largest offset of each swing (the plan re-plans the CoM toward
+            a moved landing, which shrinks the measured error again).
+        step_outward_only: only widening lateral offsets (no narrowing / cross-over steps).
 
-    Search result (flat, 0.2 m/s, 0.1 s pushes, phases 0.125/0.625, tol 1 N s): no searched set
-    beats the zero residual's weakest direction (10.0 N s); these defaults reach 9.4 N s and
-    track the unpushed straight walk as well as it. DCM feedback (k_dcm -0.1, -0.15) lowers
-    the lateral margin (8.4, 7.5 N s); k_dcm -0.4 (the former default) falls unpushed.
+    Search result: see `benchmarks/tune_stabilizer.py` and the README; in short the 6-D
+    defaults beat the zero residual forward (20.6 vs 18.8 N s), backward (15.0 vs 14.1) and
+    on the weak lateral side (10.3 vs 8.4) at the search phases; capture-point stepping on top
+    does not add a margin larger than the bisection tolerance there.
     """
 
-    k_dcm: float = 0.0
+    k_dcm: float = -0.1
     k_dcm_y: float | None = None
     k_zmp_pitch: float = 0.0
     k_zmp_roll: float = 0.0
     k_dcm_zmp: float = 0.0
     k_tilt: float = -0.5
+    k_tilt_pitch: float | None = 0.0
+    k_com: float = 0.0
+    dcm_filter_hz: float = 5.0
+    k_step: float = 0.0
+    k_step_y: float | None = 0.3
+    step_dead_band_m: float = 0.0
+    step_latch: bool = False
+    step_outward_only: bool = False
 
 
 class ClassicStabilizer(ResidualPolicy):
     """Hand-tuned classic feedback on the same observation and action space.
 
-    - DCM (capture point) feedback on the CoM target: xi = c + c'/omega for the measured CoM
-      (kinematic, relative to the stance sole) and the plan shifted by the last commanded
-      offset dc_prev; dc = K (xi_meas - xi_plan - dc_prev), K = diag(k_dcm, k_dcm_y).
+    - DCM (capture point) feedback on the CoM target: xi = c + c'/omega (omega = sqrt(g/z_c))
+      for the measured CoM (kinematic, relative to the stance sole) and the plan shifted by the
+      last commanded offset dc_prev; dc = K lowpass(xi_meas - xi_plan - dc_prev) + k_com x
+      (c_meas - c_plan - dc_prev), K = diag(k_dcm, k_dcm_y).
     - ZMP / ankle-torque feedback from the ankle F/T ZMP: ankle offsets proportional to the
       desired minus measured ZMP (desired = planned + k_dcm_zmp x DCM error), and to the torso
       tilt from the IMU. Both ankles get the same offsets.
+    - With 8 action dims (`foothold_residual=True`): capture-point stepping, the landing of the
+      swing under way (in double support, of the coming one) offset by
+      diag(k_step, k_step_y) x (xi_meas - xi_plan) in the stance-sole frame (dead band, optional
+      latch / outward-only), saturated by the action bound (foothold_scale_m) and the env's
+      step limits.
     Everything in the stance-sole frame; the CoM offset is applied in the heading frame (the
     stance sole's yaw differs from the heading by at most half a turn step).
+
+    Internal state (the DCM low-pass, the last single support, the latch) is reset by
+    `predict(..., episode_start=True)` (SB3) and whenever the observation shows the state before
+    the first lift-off (gait phase exactly 0), i.e. at every `reset`.
 
     Sign conventions (joint axes in `mahru_r.xml`, checked in simulation): ankle pitch about +y,
     > 0 turns the foot toes-down against the shank: it presses the toes (the ZMP moves forward
     at once) and, the sole being flat on the ground, tilts the body back. Ankle roll about +x,
     > 0 presses the right (-y) sole edge (the ZMP moves to -y) and tilts the body left. The
     gravity direction in the IMU frame has x > 0 when the torso leans forward and y > 0 when it
-    leans left.
+    leans left. The foothold offset: +y is a landing further left (checked: a left push moves
+    the landing left).
     """
 
     def __init__(self, env, gains: StabilizerGains | None = None) -> None:
         super().__init__(env)
         self.gains = gains or StabilizerGains()
         self.omega = float(np.sqrt(GRAVITY / self.com_height))
+        self.dt = float(env.unwrapped.dt)
         g = self.gains
         self._k = np.array([g.k_dcm, g.k_dcm if g.k_dcm_y is None else g.k_dcm_y])
+        self._k_step = np.array([g.k_step, g.k_step if g.k_step_y is None else g.k_step_y])
+        self._rows: dict = {}
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the internal state (DCM low-pass, last single support, step latch)."""
+        self._filt, self._latch, self._latch_key, self._last_ssp = self._fresh()
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        obs = np.asarray(observation, dtype=np.float64)
+        if obs.ndim == 1:
+            if episode_start is not None and bool(np.ravel(episode_start)[0]):
+                self.reset()
+            return self.act(obs).astype(np.float32), state
+        starts = np.zeros(len(obs), bool) if episode_start is None else np.asarray(episode_start)
+        out = []
+        for b, o in enumerate(obs):  # one internal state per row (a vector env's sub-env)
+            self._rows.setdefault(b, self._fresh())
+            self._filt, self._latch, self._latch_key, self._last_ssp = self._rows[b]
+            if bool(starts.ravel()[b]):
+                self.reset()
+            out.append(self.act(o))
+            self._rows[b] = (self._filt, self._latch, self._latch_key, self._last_ssp)
+        return np.stack(out).astype(np.float32), state
+
+    @staticmethod
+    def _fresh():
+        return (None, np.zeros(2), None, None)
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         L, g = self.layout, self.gains
+        ph = obs[L["gait_phase"]]
+        if ph[0] == 0.0 and ph[1] == 1.0:  # before the first lift-off (every episode's start)
+            self.reset()
         c_m, v_m = obs[L["com_meas"]][:2], obs[L["com_vel_meas"]][:2]
         c_p, v_p = obs[L["com_plan"]][:2], obs[L["com_vel_plan"]]
-        # the CoM offset commanded last step is part of the reference the robot now follows
         dc_prev = obs[L["prev_action"]][0:2] * self.scales.com_m
-        dcm_err = (c_m - c_p - dc_prev) + (v_m - v_p) / self.omega
+        pos_err = c_m - c_p - dc_prev
+        raw = pos_err + (v_m - v_p) / self.omega
+        if g.dcm_filter_hz > 0:
+            k = 1.0 - np.exp(-2 * np.pi * g.dcm_filter_hz * self.dt)
+            self._filt = raw.copy() if self._filt is None else self._filt + k * (raw - self._filt)
+            dcm_err = self._filt
+        else:
+            dcm_err = raw
         zmp_des = obs[L["zmp_plan"]] + g.k_dcm_zmp * dcm_err
-        zmp_err = zmp_des - obs[L["zmp_meas"]]  # where the ZMP should move to
+        zmp_err = zmp_des - obs[L["zmp_meas"]]
         grav = obs[L["gravity_imu"]]
         a = np.zeros(self.n_action)
-        a[0:2] = self._k * dcm_err / self.scales.com_m
-        # pitch > 0 moves the ZMP forward and tilts the body back; roll > 0 moves the ZMP to
-        # -y and tilts the body left (class docstring)
-        pitch = g.k_zmp_pitch * zmp_err[0] + g.k_tilt * grav[0]
+        a[0:2] = (self._k * dcm_err + g.k_com * pos_err) / self.scales.com_m
+        k_tp = g.k_tilt if g.k_tilt_pitch is None else g.k_tilt_pitch
+        pitch = g.k_zmp_pitch * zmp_err[0] + k_tp * grav[0]
         roll = -g.k_zmp_roll * zmp_err[1] - g.k_tilt * grav[1]
         a[[2, 4]] = pitch / self.scales.ankle_pitch_rad
         a[[3, 5]] = roll / self.scales.ankle_roll_rad
+        if self.n_action == 8:
+            sup = int(np.argmax(obs[L["support"]]))  # 0 double, 1 left, 2 right (planned)
+            if sup != 0:
+                self._last_ssp = sup
+                swing = "right" if sup == 1 else "left"
+            elif self._last_ssp is not None:  # the coming swing: the last stance foot
+                swing = "left" if self._last_ssp == 1 else "right"
+            else:
+                swing = None
+            e = raw
+            db = g.step_dead_band_m
+            e = np.sign(e) * np.maximum(np.abs(e) - db, 0.0)
+            off = self._k_step * e
+            if g.step_outward_only and swing is not None:
+                off[1] = max(off[1], 0.0) if swing == "left" else min(off[1], 0.0)
+            if g.step_latch:
+                if swing != self._latch_key:
+                    self._latch_key = swing
+                    self._latch = np.zeros(2)
+                big = np.abs(off) > np.abs(self._latch)
+                self._latch = np.where(big, off, self._latch)
+                off = self._latch
+            a[6:8] = off / self.scales.foothold_m
         return np.clip(a, -1.0, 1.0)
