@@ -232,3 +232,22 @@ def test_video_renders_headless_without_mujoco_gl_in_the_environment(tmp_path):
     )
     assert proc.returncode == EXIT_WALKED, proc.stderr
     assert mp4.stat().st_size > 10_000
+
+
+# -- library errors on user input are the project's classes (still ValueError) ------------------
+def test_walking_layer_input_errors_are_mahru_gym_errors():
+    import numpy as np
+
+    from mahru_gym.errors import MahruGymError
+    from mahru_gym.walking import lipm, wls
+
+    calls = [
+        lambda: lipm.omega_of(0.0),
+        lambda: wls.build_operator(3.0, (0.8, 0.2), (1.0,)),
+        lambda: wls.build_operator(3.0, (0.8, -0.2), (1.0, 1.0)),
+        lambda: reference_for_path("straight", steps=3).sample_arrays(np.array([])),
+    ]
+    for call in calls:
+        with pytest.raises(MahruGymError) as info:
+            call()
+        assert isinstance(info.value, ValueError)  # callers catching ValueError still work

@@ -15,13 +15,15 @@ from functools import lru_cache
 
 import numpy as np
 
+from mahru_gym.errors import ConfigError
+
 GRAVITY = 9.81  # [m/s^2]
 
 
 def omega_of(com_height_m: float, gravity: float = GRAVITY) -> float:
     """Natural frequency `omega = sqrt(g / z_c)` [1/s] of the LIPM at CoM height `z_c` [m]."""
     if com_height_m <= 0.0:
-        raise ValueError(f"com_height_m must be > 0, got {com_height_m}")
+        raise ConfigError(f"com_height_m = {com_height_m} m is out of range; allowed > 0 m")
     return math.sqrt(gravity / com_height_m)
 
 

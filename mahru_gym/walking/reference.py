@@ -238,7 +238,7 @@ class WalkingReference:
         plus `t` (M,), `support` (M,) int8, `phase_index` (M,) int32 (the values of `sample`)."""
         times = np.asarray(times, dtype=float)
         if times.ndim != 1 or len(times) == 0:
-            raise ValueError(f"times: expected a non-empty 1-D array, got shape {times.shape}")
+            raise PlanningError(f"times: expected a non-empty 1-D array, got shape {times.shape}")
         gen = self.generator
         gen.extend_to(float(times.max()))
         if not gen.phases:

@@ -19,6 +19,7 @@ from functools import lru_cache
 import numpy as np
 import scipy.linalg
 
+from mahru_gym.errors import PlanningError
 from mahru_gym.walking import lipm
 
 Q1 = lipm.cost_q(1.0)  # normalised cost matrix Q(1), cond 7.0e3
@@ -126,9 +127,9 @@ def build_operator(
     wts = np.asarray(weights, dtype=float)
     m = len(dts)
     if m < 1 or len(wts) != m:
-        raise ValueError("durations and weights must have the same length >= 1")
+        raise PlanningError("durations and weights must have the same length >= 1")
     if np.any(dts <= 0) or np.any(wts <= 0):
-        raise ValueError(f"durations and weights must be > 0, got {dts}, {wts}")
+        raise PlanningError(f"durations and weights must be > 0, got {dts}, {wts}")
     n = 4 * m
     scale = np.concatenate([dt ** -np.arange(4, 0, -1.0) for dt in dts])
     w_mat = np.zeros((n, n))
