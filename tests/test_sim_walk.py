@@ -23,13 +23,18 @@ def session():
 
 
 def assert_walked_well(metrics):
+    """Bounds at about 2x the measured performance of these short walks (CoM RMS 1.3-1.4 mm,
+    final position 1.5-1.6 mm, ZMP >= 4.4 cm inside, torque <= 44 %), not the issue's outer
+    targets (2 cm, 5 cm, 95 %). Mutation caught: dropping the `kv * qd_ref` servo term (the
+    damping feed-forward is too small to show here: tests/test_control_feedforward.py checks it)."""
     assert not metrics["fell"], metrics["end_reason"]
     assert metrics["end_reason"] == "done"
-    assert metrics["com_rms_error_m"] <= 0.02
-    assert metrics["final_position_error_m"] <= 0.05
-    assert metrics["final_heading_error_rad"] <= math.radians(3)
-    assert metrics["zmp_inside_fraction"] >= 0.95
-    assert metrics["peak_torque_ratio"] < 1.0
+    assert metrics["com_rms_error_m"] <= 0.003
+    assert metrics["final_position_error_m"] <= 0.004
+    assert metrics["final_heading_error_rad"] <= math.radians(0.5)
+    assert metrics["zmp_inside_fraction"] == 1.0
+    assert metrics["zmp_max_outside_m"] <= -0.02
+    assert metrics["peak_torque_ratio"] < 0.6
 
 
 def test_ft_zmp_equals_the_contact_centre_of_pressure_when_standing(session):
