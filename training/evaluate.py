@@ -57,7 +57,8 @@ def print_tables(res: dict) -> None:
                 print(f"| {amp} | {ok}/{n} |")
         if "nominal" in r:
             print(
-                "| path | fell | CoM RMS [cm] | CoM vel RMS [m/s] | min ZMP margin [cm] | final pos [cm] |"
+                "| path | fell | CoM RMS [cm] | CoM vel RMS [m/s] | min ZMP margin [cm] "
+                "| final pos [cm] |"
             )
             print("|---|---|---|---|---|---|")
             for path, m in r["nominal"].items():
@@ -144,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
         policies = [load_policy(p) for p in args.policy]
         ref = policies[0]
         env = ref.make_env()
-        for p, spec in zip(policies, args.policy, strict=True):
+        for p in policies:
             p.check_env(env)
         parts = tuple(x.strip() for x in args.parts.split(",") if x.strip())
         bad = sorted(set(parts) - {"push", "terrain", "nominal"})

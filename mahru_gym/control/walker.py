@@ -15,7 +15,7 @@ import pinocchio as pin
 from mahru_gym.control.feedforward import Feedforward, left_load_fraction
 from mahru_gym.control.ik import IkConfig, IkResult, IkTargets, WholeBodyIK, rot_z
 from mahru_gym.robot.model import RobotSpec
-from mahru_gym.walking.footsteps import wrap_angle
+from mahru_gym.walking.footsteps import mean_heading
 from mahru_gym.walking.reference import ReferenceSample
 
 
@@ -51,7 +51,7 @@ def ik_targets(
     ra = s.right_foot_acc.tolist()
     cv, ca = s.com_vel.tolist(), s.com_acc.tolist()
     yaw_l, yaw_r = float(lf[3]), float(rf[3])
-    yaw_p = yaw_r + wrap_angle(yaw_l - yaw_r) / 2
+    yaw_p = mean_heading(yaw_l, yaw_r)
     # task order: CoM (3), left sole linear + angular (6), right sole (6), pelvis angular (3)
     xdot = np.array(
         [*cv, *lv[:3], 0.0, 0.0, lv[3], *rv[:3], 0.0, 0.0, rv[3], 0.0, 0.0, 0.5 * (lv[3] + rv[3])]

@@ -100,7 +100,7 @@ from mahru_gym.sim.sensors import SensorReader
 from mahru_gym.sim.session import EndReason, WalkSession
 from mahru_gym.walking.build import reference_for_path, reference_for_velocity
 from mahru_gym.walking.config import FootstepLimits, GaitConfig
-from mahru_gym.walking.footsteps import Footstep, wrap_angle
+from mahru_gym.walking.footsteps import Footstep, mean_heading, wrap_angle
 from mahru_gym.walking.phase import Support
 from mahru_gym.walking.support import signed_distance_outside, support_polygon
 
@@ -111,7 +111,7 @@ OBS_BOUND = 100.0
 
 def heading_of(left: np.ndarray, right: np.ndarray) -> float:
     """Mean yaw [rad] of two sole poses `[x, y, z, yaw]`."""
-    return float(right[3] + wrap_angle(left[3] - right[3]) / 2)
+    return float(mean_heading(float(left[3]), float(right[3])))
 
 
 class MahruWalkEnv(gym.Env):

@@ -59,7 +59,8 @@ def resolve(path_or_name: str | Path) -> Path:
         return q
     names = ", ".join(shipped_names()) or "none"
     raise PolicyError(
-        f"policy {str(path_or_name)!r}: no such folder and no shipped policy of that name (shipped: {names})"
+        f"policy {str(path_or_name)!r}: no such folder and no shipped policy of that name "
+        f"(shipped: {names})"
     )
 
 
@@ -197,7 +198,8 @@ def load_policy(path_or_name: str | Path) -> TrainedPolicy:
         obs_rms, clip_obs, eps = norm.obs_rms, norm.clip_obs, norm.epsilon
     except Exception as exc:  # noqa: BLE001 - any unpickling failure is a corrupted file
         raise PolicyError(
-            f"{folder / 'vecnormalize.pkl'}: corrupted or not a VecNormalize file ({type(exc).__name__})"
+            f"{folder / 'vecnormalize.pkl'}: corrupted or not a VecNormalize file "
+            f"({type(exc).__name__})"
         ) from None
     try:
         with zipfile.ZipFile(folder / "model.zip") as zf:
@@ -209,7 +211,8 @@ def load_policy(path_or_name: str | Path) -> TrainedPolicy:
         model = PPO.load(folder / "model.zip", device="cpu")
     except Exception as exc:  # noqa: BLE001
         raise PolicyError(
-            f"{folder / 'model.zip'}: corrupted or not an SB3 PPO model ({type(exc).__name__}: {exc})"
+            f"{folder / 'model.zip'}: corrupted or not an SB3 PPO model "
+            f"({type(exc).__name__}: {exc})"
         ) from None
     policy = TrainedPolicy(folder, model, obs_rms, clip_obs, eps, meta)
     if policy.observation_space.shape != obs_rms.mean.shape:

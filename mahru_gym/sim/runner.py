@@ -12,7 +12,7 @@ from mahru_gym.errors import ConfigError
 from mahru_gym.sim.config import MAX_WALK_S
 from mahru_gym.sim.metrics import WalkLog, walk_metrics
 from mahru_gym.sim.session import Ending, EndReason, WalkSession
-from mahru_gym.walking.footsteps import FootstepList, wrap_angle
+from mahru_gym.walking.footsteps import FootstepList, mean_heading
 from mahru_gym.walking.planner import VelocityFootstepPlanner
 from mahru_gym.walking.reference import WalkingReference
 
@@ -169,7 +169,7 @@ def run_walk(
     gen = reference.generator
     feet = gen.footholds()
     last_two = feet[-2:]
-    final_yaw = last_two[0].yaw + wrap_angle(last_two[1].yaw - last_two[0].yaw) / 2
+    final_yaw = mean_heading(last_two[1].yaw, last_two[0].yaw)
     final_zmp = gen.final_zmp() if gen.finished else tick.control.sample.com[:2]
     arrays = log.arrays()
     spec = session.spec

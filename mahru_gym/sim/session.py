@@ -43,7 +43,7 @@ from mahru_gym.robot.model import (
 )
 from mahru_gym.sim.config import SimConfig
 from mahru_gym.sim.measure import FZ_MIN_N, FootWrenchSensors
-from mahru_gym.walking.footsteps import wrap_angle
+from mahru_gym.walking.footsteps import mean_heading
 from mahru_gym.walking.reference import ReferenceSample, WalkingReference
 
 _DIVERGENCE_WARNINGS = (
@@ -241,7 +241,7 @@ class WalkSession:
         if key not in self._start_cache:
             q_home = mj_qpos_to_pin(self.model.key_qpos[self.key_id])
             ik = WholeBodyIK(self.pin_model, q_home, IkConfig(iterations=1))
-            yaw = s.right_foot[3] + wrap_angle(s.left_foot[3] - s.right_foot[3]) / 2
+            yaw = mean_heading(s.left_foot[3], s.right_foot[3])
             targets = IkTargets.at_rest(
                 s.com,
                 s.left_foot[:3],

@@ -33,6 +33,11 @@ def wrap_angle(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
+def mean_heading(yaw_a: float, yaw_b: float) -> float:
+    """The heading halfway between two yaws [rad], across +-pi (not wrapped itself)."""
+    return yaw_b + wrap_angle(yaw_a - yaw_b) / 2
+
+
 @dataclass(frozen=True)
 class Footstep:
     """Pose of one sole centre. `x, y, z` [m] world frame, `yaw` [rad] about world z."""

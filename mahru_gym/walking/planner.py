@@ -32,6 +32,7 @@ from mahru_gym.walking.footsteps import (
     Footstep,
     Side,
     foot_gap,
+    mean_heading,
     other_side,
     start_feet,
     wrap_angle,
@@ -69,7 +70,7 @@ def place_foot(centre: Pose2, side: Side, step_width: float) -> Footstep:
 
 def start_centre(left: Footstep, right: Footstep) -> Pose2:
     """Centre frame of two start feet: midpoint, mean heading."""
-    yaw = right.yaw + wrap_angle(left.yaw - right.yaw) / 2
+    yaw = mean_heading(left.yaw, right.yaw)
     return (left.x + right.x) / 2, (left.y + right.y) / 2, wrap_angle(yaw)
 
 
