@@ -288,3 +288,16 @@ def test_reset_refuses_a_fall_height_above_the_start_pelvis():
     with pytest.raises(ConfigError, match="swing_height"):
         GaitConfig(swing_height=0.0)
     assert GaitConfig(swing_height=0.01).swing_height == 0.01
+
+
+def test_a_seeded_walk_is_reproducible_and_the_seed_matters():
+    """Same seed and joint noise: the same walk bit for bit; another seed: another walk."""
+    ends = []
+    for seed in (3, 3, 4):
+        s = WalkSession()
+        s.reset(reference_for_path("straight", steps=3), seed=seed, qpos_noise=0.01)
+        for _ in range(150):
+            s.step()
+        ends.append(s.data.qpos.copy())
+    np.testing.assert_array_equal(ends[0], ends[1])
+    assert not np.array_equal(ends[0], ends[2])
