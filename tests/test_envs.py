@@ -255,3 +255,20 @@ def test_the_env_pickles_and_runs_in_vector_envs():
     obs, *_ = venv.step(np.zeros((2, 6), np.float32))
     assert obs.shape == (2, env.observation_layout.size)
     venv.close()
+
+
+def test_the_stabilizer_beats_the_zero_residual_on_a_short_push_scenario():
+    # walking 0.2 m/s, a 0.1 s push to the left at gait phase 0.125 (left stance, right swing:
+    # the weakest lateral case). Scan 9.0-11.5 N s: the zero residual survives 9.0, 9.9, 10.2
+    # and falls at 9.3, 9.6, 10.5, 10.8, 11.5 (not monotone); ClassicStabilizer (default gains,
+    # 6-D env) survives 9.0-10.8 and falls at 11.5. Two impulses inside the zero's failures.
+    import math
+
+    from mahru_gym.envs.scenarios import push_trial
+    from mahru_gym.policies import ClassicStabilizer, ZeroResidual
+
+    env = gym.make("MahruWalk-v0", command=(0.2, 0.0, 0.0), episode_s=10.0)
+    for impulse in (9.45, 10.65):
+        push = dict(impulse_ns=impulse, direction_rad=math.pi / 2, phase=0.125)
+        assert not push_trial(env, ZeroResidual(env), **push), impulse
+        assert push_trial(env, ClassicStabilizer(env), **push), impulse
