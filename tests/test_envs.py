@@ -272,3 +272,19 @@ def test_the_stabilizer_beats_the_zero_residual_on_a_short_push_scenario():
         push = dict(impulse_ns=impulse, direction_rad=math.pi / 2, phase=0.125)
         assert not push_trial(env, ZeroResidual(env), **push), impulse
         assert push_trial(env, ClassicStabilizer(env), **push), impulse
+
+
+def test_the_env_runs_in_async_and_subprocess_vector_envs():
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    # worker processes do not inherit the registration: the "module:id" form imports mahru_gym
+    venv = gym.vector.AsyncVectorEnv([lambda: gym.make("mahru_gym:MahruWalk-v0")] * 2)
+    obs, _ = venv.reset(seed=0)
+    obs, *_ = venv.step(np.zeros((2, 6), np.float32))
+    assert obs.shape[0] == 2 and np.all(np.isfinite(obs))
+    venv.close()
+    sb3 = SubprocVecEnv([lambda: gym.make("mahru_gym:MahruWalk-v0")] * 2)
+    obs = sb3.reset()
+    obs, rewards, dones, infos = sb3.step(np.zeros((2, 6), np.float32))
+    assert obs.shape[0] == 2 and len(infos) == 2 and "reward_terms" in infos[0]
+    sb3.close()

@@ -40,6 +40,8 @@ INFO_KEYS = ("failure",)
 
 def make_env_fn(env_id: str, kwargs: dict, seed: int, rank: int):
     def _init():
+        import mahru_gym  # noqa: F401  (a SubprocVecEnv worker registers the ids itself)
+
         env = Monitor(gym.make(env_id, **kwargs), info_keywords=INFO_KEYS)
         env.reset(seed=seed + rank)
         return env
