@@ -39,7 +39,7 @@ class Protocol:
     push_directions: tuple = ("forward", "backward", "left", "right")
     push_duration_s: float = 0.1
     push_tol_ns: float = 0.5
-    push_max_ns: float = 60.0
+    push_max_ns: float = 40.0
     push_warmup_s: float = 4.0
     push_settle_s: float = 3.0
     terrain_amplitudes_m: tuple = (0.0, 0.01, 0.02, 0.03)

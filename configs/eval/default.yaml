@@ -5,7 +5,7 @@ push_phases: [0.0, 0.125, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875]
 push_directions: [forward, backward, left, right]
 push_duration_s: 0.1
 push_tol_ns: 0.5                  # bisection tolerance [N s]
-push_max_ns: 60.0
+push_max_ns: 40.0
 push_warmup_s: 4.0                # walk this long before the push phase is waited for [s]
 push_settle_s: 3.0                # success: no fall within this long after the push [s]
 terrain_amplitudes_m: [0.0, 0.01, 0.02, 0.03]

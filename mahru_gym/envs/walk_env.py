@@ -97,7 +97,7 @@ from mahru_gym.errors import ConfigError, SessionError
 from mahru_gym.robot.model import FOOT_GEOMS, TORSO_BODY
 from mahru_gym.sim import terrain
 from mahru_gym.sim.sensors import SensorReader
-from mahru_gym.sim.session import EndReason, WalkSession
+from mahru_gym.sim.session import Ending, EndReason, WalkSession
 from mahru_gym.walking.build import reference_for_path, reference_for_velocity
 from mahru_gym.walking.config import FootstepLimits, GaitConfig
 from mahru_gym.walking.footsteps import Footstep, mean_heading, wrap_angle
@@ -446,7 +446,7 @@ class MahruWalkEnv(gym.Env):
         truncated = False
         if s.end is None and self.sim_time >= c.episode_s - 1e-9:
             truncated = True
-            s.end = _time_limit()
+            s.end = Ending(EndReason.TIME_LIMIT)
         elif s.end is not None and not failed:
             truncated = True  # the named walk is over
         return obs, reward, failed, truncated, self._info(s.end, terms, aux)
@@ -486,8 +486,6 @@ class MahruWalkEnv(gym.Env):
             s.reference.retarget_swing(s.t, delta, s_end)
 
     def _end_nonfinite(self, a: np.ndarray):
-        from mahru_gym.sim.session import Ending
-
         self.session.end = Ending(EndReason.DIVERGED, "non-finite action")
         obs, aux = self._observe()
         terms = {"fall": -self.config.w_fall}
@@ -706,9 +704,3 @@ class MahruWalkEnv(gym.Env):
 
     def __setstate__(self, state):
         self.__init__(state["config"], state["render_mode"], state["size"][0], state["size"][1])
-
-
-def _time_limit():
-    from mahru_gym.sim.session import Ending
-
-    return Ending(EndReason.TIME_LIMIT)
