@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import multiprocessing
 import os
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -101,6 +102,10 @@ def _env(env_id: str, kwargs: dict):
     import mahru_gym  # noqa: F401
 
     key = (env_id, repr(sorted(kwargs.items())))
+    if not _ENVS:  # first use in this (worker) process: one torch thread per worker
+        import torch
+
+        torch.set_num_threads(1)
     if key not in _ENVS:
         _ENVS[key] = gym.make(env_id, **kwargs)
     return _ENVS[key]
@@ -191,7 +196,9 @@ def _pool_map(fn, jobs, workers: int, progress: str | None):
             if bar:
                 bar.update()
     else:
-        with ProcessPoolExecutor(max_workers=n) as ex:
+        # spawn, not fork: a forked worker of a process that already ran torch can deadlock
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=n, mp_context=ctx) as ex:
             for r in ex.map(fn, jobs):
                 out.append(r)
                 if bar:
