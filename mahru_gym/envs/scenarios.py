@@ -18,6 +18,11 @@ def _act(policy, obs: np.ndarray) -> np.ndarray:
     return action
 
 
+def phase_crossed(prev: float, now: float, phase: float) -> bool:
+    """Whether the gait phase passed `phase` between two readings (it wraps from 1 to 0)."""
+    return (prev < phase <= now) or (now < prev and (phase > prev or phase <= now))
+
+
 def push_trial(
     env,
     policy,
@@ -42,8 +47,7 @@ def push_trial(
             return pushed_at is not None
         ph = info["gait_phase"]
         if pushed_at is None and u.sim_time >= warmup_s:
-            crossed = (prev < phase <= ph) or (ph < prev and (phase > prev or phase <= ph))
-            if crossed:
+            if phase_crossed(prev, ph, phase):
                 f = impulse_ns / duration_s
                 force = (f * math.cos(direction_rad), f * math.sin(direction_rad), 0.0)
                 u.schedule_push(force, duration_s)
