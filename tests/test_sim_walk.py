@@ -43,7 +43,7 @@ def test_ft_zmp_equals_the_contact_centre_of_pressure_when_standing(session):
     for _ in range(1500):
         mujoco.mj_step(m, d)
     zmp, fz = ft_zmp(m, d, session.sensors)
-    np.testing.assert_allclose(zmp, contact_cop(m, d), atol=1e-3)
+    np.testing.assert_allclose(zmp, contact_cop(m, d), atol=1e-7)  # measured: 5e-10 m
     assert abs(fz.sum() - session.spec.total_mass_kg * 9.81) < 5.0
 
 
@@ -79,7 +79,8 @@ def test_zero_offsets_are_the_nominal_gait_bit_for_bit(session):
     assert np.array_equal(ticks[True][1], ticks[False][1])
 
 
-def test_a_diverging_simulation_ends_the_episode_with_a_reason(session):
+def test_a_diverging_simulation_ends_the_episode_with_a_reason(session, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes MUJOCO_LOG.TXT into the working directory
     session.reset(reference_for_path("straight", steps=3))
     session.step()
     session.data.qvel[:] = np.nan

@@ -26,12 +26,14 @@ import numpy as np
 
 from mahru_gym.config import load_yaml
 from mahru_gym.errors import MahruGymError, OutputError
-from mahru_gym.walking.build import reference_for_path, reference_from_footsteps
+from mahru_gym.walking.build import (
+    reference_for_path,
+    reference_for_velocity,
+    reference_from_footsteps,
+)
 from mahru_gym.walking.config import WalkingConfig, load_walking_config
 from mahru_gym.walking.footstep_file import load_footstep_file
-from mahru_gym.walking.generator import PatternGenerator
-from mahru_gym.walking.paths import PATHS, start_pose
-from mahru_gym.walking.planner import VelocityFootstepPlanner
+from mahru_gym.walking.paths import PATHS
 from mahru_gym.walking.preview import preview_gains, run_preview, waypoint_reference
 from mahru_gym.walking.reference import WalkingReference
 
@@ -104,11 +106,11 @@ def _plan(args: argparse.Namespace, cfg: WalkingConfig) -> tuple[WalkingReferenc
     if args.velocity is not None:
         if args.duration is None or not 0 < args.duration <= 600:
             raise MahruGymError("--duration: required with --velocity, in (0, 600] s")
-        left, right = start_pose(cfg.gait)
-        planner = VelocityFootstepPlanner(cfg.gait, cfg.limits, left, right, tuple(args.velocity))
+        ref = reference_for_velocity(tuple(args.velocity), cfg.gait, cfg.limits)
+        gen = ref.generator
+        planner = gen.source
         if planner.clipped:
             print(f"note: command clipped to {planner.command}", file=sys.stderr)
-        gen = PatternGenerator(cfg.gait, planner)
         gen.extend_to(args.duration)
         planner.request_stop()
         gen.run_to_end()
@@ -118,7 +120,7 @@ def _plan(args: argparse.Namespace, cfg: WalkingConfig) -> tuple[WalkingReferenc
                 "to the step limits (forward, lateral or turn in the stance-foot frame)",
                 file=sys.stderr,
             )
-        return WalkingReference(gen), f"velocity {tuple(args.velocity)} for {args.duration} s"
+        return ref, f"velocity {tuple(args.velocity)} for {args.duration} s"
     if args.json is not None:
         ff = load_footstep_file(args.json, cfg.gait)
         ref = reference_from_footsteps(
