@@ -150,6 +150,7 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
     if resume:
         venv = VecNormalize.load(str(ck / "vecnormalize.pkl"), venv)
         model = PPO.load(ck / "model.zip", env=venv, device="cpu")
+        model.tensorboard_log = str(run_dir / "tb")  # the run folder may have moved
     else:
         venv = VecNormalize(venv, gamma=cfg.ppo.gamma)
         p = cfg.ppo
