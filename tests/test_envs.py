@@ -117,13 +117,15 @@ def test_a_scheduled_push_delivers_its_impulse_and_is_reported():
     env.reset(seed=0)
     for _ in range(10):
         env.step(np.zeros(6, np.float32))
-    applied = []
     env.schedule_push((0.0, 50.0, 0.0), 0.1)  # left, in the heading frame
     reported = None
+    vy0 = env.session.data.qvel[1]
     for _ in range(10):
         _, _, _, _, info = env.step(np.zeros(6, np.float32))
-        applied.append(env.data.xfrc_applied[env.torso_id].copy())
         reported = reported or info["push"]
+    # the robot was pushed to the left (the exact impulse is checked free-floating in
+    # tests/test_sim_walk.py)
+    assert env.session.data.qvel[1] - vy0 > 0.02
     assert reported["impulse_ns"] == pytest.approx(5.0)
     assert reported["direction_rad"] == pytest.approx(np.pi / 2)
     np.testing.assert_allclose(reported["force_n"], [0.0, 50.0, 0.0], atol=1e-9)
