@@ -459,13 +459,13 @@ class MahruWalkEnv(gym.Env):
         r = self._tick.reference
         planner = s.reference.generator.source
         i = r.phase_index
-        if i < 1 or s.reference.finished or planner._stopping:
+        if i < 1 or s.reference.finished or planner.stopping:
             return
         swinging = r.support != Support.DOUBLE
         if swinging and r.phase_progress >= c.foothold_cutoff:
             return
         j = i // 2 if swinging else (i + 1) // 2
-        if j != planner._committed:
+        if j != planner.committed:
             return
         stance = s.reference.generator.placement(j - 1)
         if j not in self._nominal_landings:
@@ -546,10 +546,12 @@ class MahruWalkEnv(gym.Env):
         com_meas = to_meas(kin.com)
         com_vel_meas = rotate_yaw(kin.com_vel - v_s, yaw_s)
         # ZMP (world, from F/T) relative to the true stance sole
-        sole_site = s.data.site_xpos[s.sensors.sole_ids[0 if side == "left" else 1]]
-        sole_yaw = self._site_yaw(s.sensors.sole_ids[0 if side == "left" else 1])
+        sid = s.sensors.sole_ids[0 if side == "left" else 1]
+        sole_site = s.data.site_xpos[sid].copy()
+        sole_yaw = self._site_yaw(sid)
+        to_true = yaw_frame(sole_site, sole_yaw)
         zmp_meas = (
-            yaw_frame(sole_site, sole_yaw)(np.array([*tick.zmp, sole_site[2]]))[:2]
+            to_true(np.array([*tick.zmp, sole_site[2]]))[:2]
             if tick.zmp is not None
             else np.zeros(2)
         )
@@ -587,8 +589,6 @@ class MahruWalkEnv(gym.Env):
             obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
         np.clip(obs, -OBS_BOUND, OBS_BOUND, out=obs)
         # privileged quantities for the reward: true CoM and soles relative to the true stance
-        sid = s.sensors.sole_ids[0 if side == "left" else 1]
-        to_true = yaw_frame(s.data.site_xpos[sid].copy(), sole_yaw)
         true_com = to_true(tick.com)
         com_error = (true_com - com_plan)[:2]
         com_vel_error = rotate_yaw(tick.com_vel[:2], sole_yaw)[:2] - com_vel_plan

@@ -179,6 +179,16 @@ class VelocityFootstepPlanner:
             self._extend()
         self._final = True
 
+    @property
+    def committed(self) -> int:
+        """Number of landings fixed for good (the frontier `move_landing` may still move)."""
+        return self._committed
+
+    @property
+    def stopping(self) -> bool:
+        """Whether a stop was requested (no landing moves any more)."""
+        return self._stopping
+
     def move_landing(self, j: int, x: float, y: float) -> tuple[Footstep, bool]:
         """Move landing `j` (the committed frontier: the target of the swing under way, or of
         the coming one) to `(x, y)` [m, world], clipped by the documented rule in the frame of
