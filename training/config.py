@@ -25,6 +25,7 @@ class PPOConfig:
     ent_coef: float = spec(0.0, 0.0, 1.0, "", "entropy bonus")
     vf_coef: float = spec(0.5, 0.0, 10.0, "", "value loss weight")
     max_grad_norm: float = spec(0.5, 0.01, 100.0, "", "gradient clip")
+    target_kl: float = spec(0.0, 0.0, 1.0, "", "stop an update's epochs past this KL (0: never)")
     log_std_init: float = spec(-2.3, -5.0, 1.0, "", "initial log std (std 0.1 over [-1, 1])")
     net_width: int = spec(128, 8, 1024, "", "hidden units per layer (2 layers, pi and vf)")
 

@@ -167,6 +167,7 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
             ent_coef=p.ent_coef,
             vf_coef=p.vf_coef,
             max_grad_norm=p.max_grad_norm,
+            target_kl=p.target_kl or None,
             policy_kwargs={
                 "log_std_init": p.log_std_init,
                 "net_arch": {"pi": [p.net_width] * 2, "vf": [p.net_width] * 2},

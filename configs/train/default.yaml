@@ -1,17 +1,23 @@
 # The shipped policy: residual PPO on MahruWalkRobust-v0 (pushes, rough ground, domain
 # randomization, sensor noise), push and terrain curriculum raised by the success rate.
+# Recipe history (numbers in README "Results"): v1 (lr 3e-4, CoM kernel 3 cm, w_action 0.05)
+# learned a phase-locked CoM sway that walked worse on flat ground than the zero residual, with
+# a PPO clip fraction of 0.35-0.46 throughout; v2 takes smaller, KL-limited updates, a 1.5 cm CoM
+# kernel, a 6x action penalty and calmer stretches between pushes.
 env_id: MahruWalkRobust-v0
 env_kwargs:
   episode_s: 10.0
   action_filter_hz: 5.0     # smooths the exploration noise: i.i.d. CoM-offset noise alone trips the gait
-  push_interval_min_s: 1.5
-  push_interval_max_s: 3.0
-total_timesteps: 700000
+  push_interval_min_s: 2.0
+  push_interval_max_s: 4.0
+  com_sigma_m: 0.015
+  w_action: 0.3
+total_timesteps: 1000000
 n_envs: 2
 vec_env: dummy            # SubprocVecEnv(2) measured no faster on 2 cores (benchmarks/bench_env.py)
 seed: 0
 torch_threads: 1
-checkpoint_every: 50000
+checkpoint_every: 25000
 eval_every: 100000
 eval_episodes: 4
 curriculum_window: 20
@@ -24,13 +30,14 @@ curriculum:
   - {push_impulse_max_ns: 30.0, terrain_amplitude_m: 0.025}
   - {push_impulse_max_ns: 35.0, terrain_amplitude_m: 0.03}
 ppo:
-  learning_rate: 0.0003
+  learning_rate: 0.0001
   n_steps: 1024
   batch_size: 256
   n_epochs: 5
   gamma: 0.99
   gae_lambda: 0.95
   clip_range: 0.2
+  target_kl: 0.02
   ent_coef: 0.0
   log_std_init: -2.3        # std 0.1: i.i.d. std 0.22 noise alone makes the gait fall
   net_width: 128
