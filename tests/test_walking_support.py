@@ -142,3 +142,29 @@ def test_signed_distance_is_invariant_under_rotating_the_sole(yaw):
     for (u, w), dist in cases:
         p = fs.xy + np.array([c * u - s * w, s * u + c * w])
         assert signed_distance_outside(p, poly) == pytest.approx(dist, abs=1e-12)
+
+
+@pytest.mark.parametrize("support", [Support.LEFT, Support.RIGHT, Support.DOUBLE])
+def test_float_support_distance_equals_the_polygon_functions(support):
+    """The env's per-step `support_distance` equals `signed_distance_outside` of
+    `support_polygon`, inside and outside, for random feet (yaw up to a half turn).
+
+    Mutations caught (seen failing): `max(du, dv)` -> `min(du, dv)` inside the rectangle; the
+    outward normal's sign flipped in the double-support hull."""
+    from mahru_gym.walking.support import support_distance
+
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        left = (*rng.uniform(-0.3, 0.3, 2), rng.uniform(-math.pi, math.pi))
+        right = (
+            left[0] + rng.uniform(-0.3, 0.3),
+            left[1] - rng.uniform(0.1, 0.3),
+            left[2] + rng.uniform(-0.5, 0.5),
+        )
+        point = rng.uniform(-0.5, 0.5, 2) * rng.choice([0.1, 1.0]) + np.array(left[:2])
+        poly = support_polygon(
+            Footstep("left", *left), Footstep("right", *right), support, LENGTH, WIDTH
+        )
+        ref = signed_distance_outside(point, poly)
+        got = support_distance(tuple(point), left, right, support, LENGTH, WIDTH)
+        assert got == pytest.approx(ref, abs=1e-12)

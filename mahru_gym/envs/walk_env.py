@@ -100,9 +100,9 @@ from mahru_gym.sim.sensors import SensorReader
 from mahru_gym.sim.session import Ending, EndReason, WalkSession
 from mahru_gym.walking.build import reference_for_path, reference_for_velocity
 from mahru_gym.walking.config import FootstepLimits, GaitConfig
-from mahru_gym.walking.footsteps import Footstep, mean_heading, wrap_angle
+from mahru_gym.walking.footsteps import mean_heading, wrap_angle
 from mahru_gym.walking.phase import Support
-from mahru_gym.walking.support import signed_distance_outside, support_polygon
+from mahru_gym.walking.support import support_distance
 
 FIELD_MARGIN_M = 1.0  # keep this far from the heightfield's edge
 #: observation bound; the entries are scaled to order 1, so only a diverging simulation reaches it
@@ -615,11 +615,16 @@ class MahruWalkEnv(gym.Env):
         zmp_plan_world = plan_sole[:2] + np.array(
             [c * local[0] - s_ * local[1], s_ * local[0] + c * local[1]]
         )
-        left = Footstep("left", r.left_foot[0], r.left_foot[1], r.left_foot[3])
-        right = Footstep("right", r.right_foot[0], r.right_foot[1], r.right_foot[3])
+        lf, rf = r.left_foot, r.right_foot
         spec = self.session.spec
-        poly = support_polygon(left, right, r.support, spec.foot_length_m, spec.foot_width_m)
-        return -float(signed_distance_outside(zmp_plan_world, poly))
+        return -support_distance(
+            (float(zmp_plan_world[0]), float(zmp_plan_world[1])),
+            (float(lf[0]), float(lf[1]), float(lf[3])),
+            (float(rf[0]), float(rf[1]), float(rf[3])),
+            Support(int(r.support)),
+            spec.foot_length_m,
+            spec.foot_width_m,
+        )
 
     def _slip(self, tick) -> float:
         m, d = self.session.model, self.session.data

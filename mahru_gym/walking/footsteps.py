@@ -82,12 +82,12 @@ def sole_corners(fs: Footstep, length: float, width: float) -> np.ndarray:
     return np.array(
         [
             [fs.x + sx * hl * c - sy * hw * s, fs.y + sx * hl * s + sy * hw * c]
-            for sx, sy in _CORNER_SIGNS
+            for sx, sy in SOLE_CORNER_SIGNS
         ]
     )
 
 
-_CORNER_SIGNS = ((1, 1), (-1, 1), (-1, -1), (1, -1))
+SOLE_CORNER_SIGNS = ((1, 1), (-1, 1), (-1, -1), (1, -1))
 _ROT = np.array([-1.0, 1.0])
 
 
