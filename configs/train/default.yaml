@@ -1,9 +1,11 @@
 # The shipped policy: residual PPO on MahruWalkRobust-v0 (pushes, rough ground, domain
 # randomization, sensor noise), push and terrain curriculum raised by the success rate.
-# Recipe history (numbers in README "Results"): v1 (lr 3e-4, CoM kernel 3 cm, w_action 0.05)
-# learned a phase-locked CoM sway that walked worse on flat ground than the zero residual, with
-# a PPO clip fraction of 0.35-0.46 throughout; v2 takes smaller, KL-limited updates, a 1.5 cm CoM
-# kernel, a 6x action penalty and calmer stretches between pushes.
+# Recipe history (numbers in the README): v1 (lr 3e-4, CoM kernel 3 cm, w_action 0.05) learned
+# a phase-locked CoM sway that walked worse on flat ground than the zero residual, with a PPO
+# clip fraction of 0.35-0.46 throughout. v2 took smaller, KL-limited updates (clip fraction
+# 0.12-0.16), a 1.5 cm CoM kernel and calmer stretches between pushes, but with w_action 0.3 it
+# still swayed (CoM RMS 0.65 cm on flat ground at 300k steps; zero residual 0.09 cm). v3 (this
+# file) raises w_action to 3.0, so that a residual must pay for itself.
 env_id: MahruWalkRobust-v0
 env_kwargs:
   episode_s: 10.0
@@ -11,8 +13,8 @@ env_kwargs:
   push_interval_min_s: 2.0
   push_interval_max_s: 4.0
   com_sigma_m: 0.015
-  w_action: 0.3
-total_timesteps: 1000000
+  w_action: 3.0
+total_timesteps: 800000
 n_envs: 2
 vec_env: dummy            # SubprocVecEnv(2) measured no faster on 2 cores (benchmarks/bench_env.py)
 seed: 0

@@ -1,5 +1,5 @@
-# The foothold-residual variant (8-D action: + landing offset), otherwise the default recipe.
-# (The default recipe's history is in default.yaml.)
+# The foothold-residual variant (8-D action: + landing offset) of the v2 recipe (see the history
+# in default.yaml; w_action 0.3 here).
 env_id: MahruWalkRobust-v0
 env_kwargs:
   episode_s: 10.0
