@@ -12,7 +12,10 @@ seeded episodes, spread over worker processes.
 - Terrain: `episode_s` walks at `command` over each roughness amplitude, `seeds` each; success =
   no fall.
 - Nominal: the named flat walks without disturbance: CoM tracking (relative to the stance sole),
-  velocity tracking, ZMP margin, final position error.
+  velocity tracking, ZMP margin, final position error. An env with the foothold residual cannot
+  walk a named path (its footsteps are fixed), so there the nominal part walks
+  `nominal_commands` (velocity commands, `nominal_command_s` each) instead; their final position
+  error is NaN (no end point).
 """
 
 from __future__ import annotations
@@ -57,6 +60,13 @@ class Protocol:
         "square",
         "zigzag",
     )
+    nominal_commands: tuple = (  # name, vx [m/s], vy [m/s], yaw rate [rad/s]; foothold envs
+        ("forward", 0.2, 0.0, 0.0),
+        ("backward", -0.1, 0.0, 0.0),
+        ("left", 0.0, 0.1, 0.0),
+        ("turn_left", 0.1, 0.0, 0.2),
+    )
+    nominal_command_s: float = 12.0
     seed: int = 0
     workers: int = 0  # 0: os.cpu_count()
 
@@ -68,6 +78,11 @@ class Protocol:
             raise ConfigError("push_phases: each phase must be in [0, 1)")
         if self.push_tol_ns <= 0 or self.push_max_ns <= 0:
             raise ConfigError("push_tol_ns and push_max_ns must be > 0")
+        for row in self.nominal_commands:
+            if len(row) != 4 or not isinstance(row[0], str):
+                raise ConfigError(
+                    f"nominal_commands: each entry is [name, vx, vy, yaw_rate], got {row!r}"
+                )
 
 
 def load_protocol(path) -> Protocol:
@@ -77,6 +92,10 @@ def load_protocol(path) -> Protocol:
         if k not in names:
             raise ConfigError(f"{k}: unknown protocol key; allowed: {', '.join(sorted(names))}")
     data = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
+    if "nominal_commands" in data:
+        data["nominal_commands"] = tuple(
+            tuple(r) if isinstance(r, list) else r for r in data["nominal_commands"]
+        )
     return Protocol(**data)
 
 
@@ -274,11 +293,21 @@ def evaluate(
             t[0] += int(ok)
             t[1] += 1
     if "nominal" in parts:
-        kw = {**flat, "episode_s": 120.0}
-        kw.pop("command", None)
-        jobs = [
-            (env_id, {**kw, "path": path}, c, path) for c in controllers for path in p.nominal_paths
-        ]
+        if env_kwargs.get("foothold_residual"):  # no named paths: velocity-command walks
+            kw = {**flat, "episode_s": p.nominal_command_s}
+            jobs = [
+                (env_id, {**kw, "command": tuple(map(float, row[1:]))}, c, row[0])
+                for c in controllers
+                for row in p.nominal_commands
+            ]
+        else:
+            kw = {**flat, "episode_s": 120.0}
+            kw.pop("command", None)
+            jobs = [
+                (env_id, {**kw, "path": path}, c, path)
+                for c in controllers
+                for path in p.nominal_paths
+            ]
         for c, path, m in _pool_map(_nominal_job, jobs, p.workers, "nominal" if progress else None):
             result["controllers"][c].setdefault("nominal", {})[path] = m
     return result

@@ -134,6 +134,29 @@ def test_the_evaluation_of_a_tiny_protocol_is_reproducible(run_dir):
     assert not z["nominal"]["turn_left"]["fell"]
 
 
+def test_the_nominal_part_walks_velocity_commands_in_a_foothold_env():
+    """Named paths are refused with the foothold residual, so the nominal part walks the
+    protocol's velocity commands: zero and stabilizer walk the command without falling, and
+    the zero residual tracks the plan to the millimetre."""
+    proto = Protocol(
+        nominal_commands=(("forward", 0.2, 0.0, 0.0),), nominal_command_s=3.0, workers=1
+    )
+    res = evaluate(
+        ["zero", "stabilizer"],
+        "MahruWalk-v0",
+        {"foothold_residual": True},
+        proto,
+        parts=("nominal",),
+        progress=False,
+    )
+    for c in ("zero", "stabilizer"):
+        m = res["controllers"][c]["nominal"]["forward"]
+        assert not m["fell"]
+        assert m["duration_s"] == pytest.approx(3.0, abs=0.03)
+        assert np.isnan(m["final_position_error_m"])
+    assert res["controllers"]["zero"]["nominal"]["forward"]["com_rms_error_m"] < 0.003
+
+
 def test_j90_is_the_impulse_ninety_percent_of_phases_survive():
     assert j90([10, 20, 30, 40, 50, 60, 70, 80]) == 10  # 90 % of 8 phases: all 8
     assert j90([5] + [20] * 19) == 20  # 19 of 20 phases survive 20 N s: 95 %

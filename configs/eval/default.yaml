@@ -13,5 +13,11 @@ terrain_seeds: 10
 terrain_episode_s: 20.0
 terrain_scale_m: 0.15
 nominal_paths: [straight, backward, side_left, side_right, turn_left, turn_right, square, zigzag]
+nominal_commands:                 # used instead of the paths when the env has the foothold residual
+  - [forward, 0.2, 0.0, 0.0]      # name, vx [m/s], vy [m/s], yaw rate [rad/s]
+  - [backward, -0.1, 0.0, 0.0]
+  - [left, 0.0, 0.1, 0.0]
+  - [turn_left, 0.1, 0.0, 0.2]
+nominal_command_s: 12.0
 seed: 0
 workers: 0                        # 0: one per CPU

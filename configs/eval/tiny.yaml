@@ -10,4 +10,6 @@ terrain_amplitudes_m: [0.01]
 terrain_seeds: 1
 terrain_episode_s: 3.0
 nominal_paths: [turn_left]
+nominal_commands: [[forward, 0.2, 0.0, 0.0]]
+nominal_command_s: 3.0
 workers: 1
