@@ -89,7 +89,6 @@ from mahru_gym.envs.observations import (
     ObservationLayout,
     rotate_yaw,
     stance_side,
-    yaw_frame,
 )
 from mahru_gym.envs.perturbations import PushDraw, Randomizer, draw_push
 from mahru_gym.envs.rewards import RewardInputs, reward_terms
@@ -107,6 +106,7 @@ from mahru_gym.walking.support import support_distance
 FIELD_MARGIN_M = 1.0  # keep this far from the heightfield's edge
 #: observation bound; the entries are scaled to order 1, so only a diverging simulation reaches it
 OBS_BOUND = 100.0
+_SUPPORT_ONE_HOT = np.eye(3)  # rows: double, left, right support
 
 
 def heading_of(left: np.ndarray, right: np.ndarray) -> float:
@@ -515,7 +515,9 @@ class MahruWalkEnv(gym.Env):
 
     # -- observation -----------------------------------------------------------------------------
     def _observe(self) -> tuple[np.ndarray, dict]:
-        s, c, lay = self.session, self.config, self.observation_layout
+        """The observation (float32, `observation_layout`) and the privileged quantities the
+        reward needs. Plane frame changes are written out in floats (this runs every step)."""
+        s, c = self.session, self.config
         tick = self._tick
         r = tick.reference
         sf = self.sensors.read(s.data)
@@ -537,65 +539,81 @@ class MahruWalkEnv(gym.Env):
         side = stance_side(int(r.support), alpha)
         plan_sole = r.left_foot if side == "left" else r.right_foot
         other = r.right_foot if side == "left" else r.left_foot
-        to_plan = yaw_frame(np.array([*plan_sole[:2], plan_sole[2]]), float(plan_sole[3]))
+        # planned stance-sole frame (yaw only)
+        px, py, pz, pyaw = (float(v) for v in plan_sole[:4])
+        pc, ps = math.cos(pyaw), math.sin(pyaw)
         # measured (estimated) robot from the sensors, nominal model
         sf_used = type(sf)(sf.quat_wxyz, gyro, accel, q_leg, qd_leg, force, torque)
         kin = self.estimator.kinematics(sf_used, tick.control.ik.q)
         p_s, yaw_s, v_s = kin.soles[side]
-        to_meas = yaw_frame(p_s, yaw_s)
-        com_meas = to_meas(kin.com)
-        com_vel_meas = rotate_yaw(kin.com_vel - v_s, yaw_s)
-        # ZMP (world, from F/T) relative to the true stance sole
+        mc, ms = math.cos(yaw_s), math.sin(yaw_s)
+        mx, my, mz = (float(v) for v in p_s)
+        cx, cy, cz = (float(v) for v in kin.com)
+        dx, dy = cx - mx, cy - my
+        vx, vy = float(kin.com_vel[0] - v_s[0]), float(kin.com_vel[1] - v_s[1])
+        # ZMP (world, from F/T) and the true CoM relative to the true stance sole
         sid = s.sensors.sole_ids[0 if side == "left" else 1]
-        sole_site = s.data.site_xpos[sid].copy()
+        tx, ty, tz = s.data.site_xpos[sid].tolist()
         sole_yaw = self._site_yaw(sid)
-        to_true = yaw_frame(sole_site, sole_yaw)
-        zmp_meas = (
-            to_true(np.array([*tick.zmp, sole_site[2]]))[:2]
-            if tick.zmp is not None
-            else np.zeros(2)
-        )
-        com_plan = to_plan(r.com)
-        com_vel_plan = rotate_yaw(r.com_vel[:2], float(plan_sole[3]))
-        zmp_plan = to_plan(np.array([*r.zmp, plan_sole[2]]))[:2]
-        sw = to_plan(other[:3])
-        swing_plan = np.array([sw[0], sw[1], wrap_angle(float(other[3] - plan_sole[3]))])
+        tc, ts = math.cos(sole_yaw), math.sin(sole_yaw)
+        if tick.zmp is not None:
+            zx, zy = float(tick.zmp[0]) - tx, float(tick.zmp[1]) - ty
+            zmp_true = (tc * zx + ts * zy, -ts * zx + tc * zy)
+        else:
+            zmp_true = None
+        gx, gy, gz = (float(v) for v in r.com[:3])
+        ex, ey = gx - px, gy - py
+        com_plan = (pc * ex + ps * ey, -ps * ex + pc * ey, gz - pz)
+        rvx, rvy = float(r.com_vel[0]), float(r.com_vel[1])
+        com_vel_plan = (pc * rvx + ps * rvy, -ps * rvx + pc * rvy)
+        ex, ey = float(r.zmp[0]) - px, float(r.zmp[1]) - py
+        ox, oy = float(other[0]) - px, float(other[1]) - py
         phase = self._gait_phase(s.t)
         weight = s.spec.total_mass_kg * GRAVITY
-        parts = {
-            "gravity_imu": grav,
-            "gyro": gyro,
-            "accel": accel / GRAVITY,
-            "q_leg": q_leg,
-            "qd_leg": qd_leg,
-            "ankle_force": force.ravel() / weight,
-            "ankle_torque": torque.ravel() / (0.1 * weight),
-            "zmp_meas": zmp_meas,
-            "com_meas": com_meas,
-            "com_vel_meas": com_vel_meas,
-            "com_plan": com_plan,
-            "com_vel_plan": com_vel_plan,
-            "zmp_plan": zmp_plan,
-            "swing_plan": swing_plan,
-            "gait_phase": np.array([math.sin(2 * math.pi * phase), math.cos(2 * math.pi * phase)]),
-            "support": np.eye(3)[int(r.support)],
-            "command": np.asarray(self._command, dtype=float),
-            "prev_action": self._prev_action,
-        }
-        obs = np.empty(lay.size, dtype=np.float32)
-        for f in lay.fields:
-            obs[lay[f.name]] = parts[f.name]
+        two_pi_phase = 2 * math.pi * phase
+        obs = np.concatenate(
+            (
+                grav,
+                gyro,
+                accel / GRAVITY,
+                q_leg,
+                qd_leg,
+                force.ravel() / weight,
+                torque.ravel() / (0.1 * weight),
+                zmp_true if zmp_true is not None else (0.0, 0.0),
+                (mc * dx + ms * dy, -ms * dx + mc * dy, cz - mz),
+                (mc * vx + ms * vy, -ms * vx + mc * vy, float(kin.com_vel[2] - v_s[2])),
+                com_plan,
+                com_vel_plan,
+                (pc * ex + ps * ey, -ps * ex + pc * ey),
+                (
+                    pc * ox + ps * oy,
+                    -ps * ox + pc * oy,
+                    wrap_angle(float(other[3]) - pyaw),
+                ),
+                (math.sin(two_pi_phase), math.cos(two_pi_phase)),
+                _SUPPORT_ONE_HOT[int(r.support)],
+                self._command,
+                self._prev_action,
+            )
+        ).astype(np.float32)
         if not np.all(np.isfinite(obs)):  # a diverged state: the episode ends at this step
             obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
         np.clip(obs, -OBS_BOUND, OBS_BOUND, out=obs)
         # privileged quantities for the reward: true CoM and soles relative to the true stance
-        true_com = to_true(tick.com)
-        com_error = (true_com - com_plan)[:2]
-        com_vel_error = rotate_yaw(tick.com_vel[:2], sole_yaw)[:2] - com_vel_plan
+        kx, ky = float(tick.com[0]) - tx, float(tick.com[1]) - ty
+        com_error = np.array([tc * kx + ts * ky - com_plan[0], -ts * kx + tc * ky - com_plan[1]])
+        kvx, kvy = float(tick.com_vel[0]), float(tick.com_vel[1])
+        com_vel_error = np.array(
+            [
+                tc * kvx + ts * kvy - com_vel_plan[0],
+                -ts * kvx + tc * kvy - com_vel_plan[1],
+            ]
+        )
         aux = {
             "com_error": com_error,
             "com_vel_error": com_vel_error,
-            "zmp_margin": self._zmp_margin(tick, r, to_true, to_plan, plan_sole),
+            "zmp_margin": self._zmp_margin(zmp_true, r, px, py, pc, ps),
             "slip": self._slip(tick),
             "phase": phase,
         }
@@ -605,20 +623,19 @@ class MahruWalkEnv(gym.Env):
         m = self.session.data.site_xmat[sid]
         return float(math.atan2(m[3], m[0]))
 
-    def _zmp_margin(self, tick, r, to_true, to_plan, plan_sole) -> float | None:
-        """Measured ZMP mapped from the true stance sole onto the planned one, then its signed
-        distance inside the planned support polygon [m] (positive inside)."""
-        if tick.zmp is None:
+    def _zmp_margin(self, zmp_true, r, px: float, py: float, pc: float, ps: float):
+        """Measured ZMP, relative to the true stance sole (`zmp_true`), mapped onto the planned
+        stance sole (at `px`, `py` with yaw cos/sin `pc`, `ps`), then its signed distance inside
+        the planned support polygon [m] (positive inside); None when no foot is loaded."""
+        if zmp_true is None:
             return None
-        local = to_true(np.array([*tick.zmp, 0.0]))
-        c, s_ = math.cos(plan_sole[3]), math.sin(plan_sole[3])
-        zmp_plan_world = plan_sole[:2] + np.array(
-            [c * local[0] - s_ * local[1], s_ * local[0] + c * local[1]]
-        )
         lf, rf = r.left_foot, r.right_foot
+        ux, uy = zmp_true
+        zx = px + pc * ux - ps * uy
+        zy = py + ps * ux + pc * uy
         spec = self.session.spec
         return -support_distance(
-            (float(zmp_plan_world[0]), float(zmp_plan_world[1])),
+            (zx, zy),
             (float(lf[0]), float(lf[1]), float(lf[3])),
             (float(rf[0]), float(rf[1]), float(rf[3])),
             Support(int(r.support)),
