@@ -70,6 +70,72 @@ def run_vec(kind: str, make, n_envs: int, steps: int) -> float:
     return rate
 
 
+def env_parts(env, steps: int, random: bool, seed: int = 0) -> dict[str, float]:
+    """Median cost per env step [us] of its parts, timed by wrapping them on one env: the
+    `WalkSession.step` calls (with their `mj_step` physics split out), the observation, the
+    reward terms, and the rest of `env.step` (action filter, scaling, info)."""
+    import mahru_gym.envs.walk_env as we
+    import mahru_gym.sim.session as ses
+
+    u = env.unwrapped
+    acc = {"physics": 0.0, "session": 0.0, "observation": 0.0, "reward": 0.0}
+    real_step, real_obs, real_rew = ses.mujoco.mj_step, u._observe, we.reward_terms
+    sess_step = type(u.session).step
+
+    def timed(key, fn):
+        def wrap(*a, **k):
+            t = time.perf_counter()
+            out = fn(*a, **k)
+            acc[key] += time.perf_counter() - t
+            return out
+
+        return wrap
+
+    class _Mj:  # the session's `mujoco` with a timed mj_step
+        def __getattr__(self, name):
+            return getattr(mujoco, name)
+
+    mj = _Mj()
+    mj.mj_step = timed("physics", real_step)
+    rng = np.random.default_rng(seed)
+    env.reset(seed=seed)
+    ses.mujoco, u._observe, we.reward_terms = (
+        mj,
+        timed("observation", real_obs),
+        timed("reward", real_rew),
+    )
+    u.session.step = timed("session", sess_step.__get__(u.session))
+    per_step: dict[str, list[float]] = {k: [] for k in (*acc, "total")}
+    try:
+        zero = np.zeros(env.action_space.shape, np.float32)
+        for _ in range(steps):
+            for k in acc:
+                acc[k] = 0.0
+            a = rng.uniform(-1, 1, env.action_space.shape).astype(np.float32) if random else zero
+            t = time.perf_counter()
+            _, _, term, trunc, _ = env.step(a)
+            per_step["total"].append(time.perf_counter() - t)
+            for k, v in acc.items():
+                per_step[k].append(v)
+            if term or trunc:
+                env.reset()
+                u.session.step = timed("session", sess_step.__get__(u.session))
+    finally:
+        ses.mujoco, u._observe, we.reward_terms = mujoco, real_obs, real_rew
+        u.__dict__.pop("_observe", None)
+        u.session.__dict__.pop("step", None)
+    med = {k: 1e6 * statistics.median(v) for k, v in per_step.items()}
+    med["session (without physics)"] = med.pop("session") - med["physics"]
+    med["env (rest)"] = (
+        med["total"]
+        - med["session (without physics)"]
+        - med["physics"]
+        - med["observation"]
+        - med["reward"]
+    )
+    return med
+
+
 def make_flat():
     return gym.make("MahruWalk-v0", command=(0.2, 0.0, 0.0))
 
@@ -104,6 +170,16 @@ def main() -> None:
             "ratio_env_over_physics": env_s / (per * n_sub),
         }
         print(f"  raw {name}: {per * 1e6:.1f} us/mj_step, ratio {env_s / (per * n_sub):.1f}")
+    parts = {
+        "flat, zero action": env_parts(flat, args.steps, False),
+        "rough, random action": env_parts(rough, args.steps, True),
+    }
+    rows["parts_us_per_env_step"] = parts
+    print("\n| part [us per env step, median] | " + " | ".join(parts) + " |")
+    print("|---|" + "---|" * len(parts))
+    for k in next(iter(parts.values())):
+        print(f"| {k} | " + " | ".join(f"{p[k]:.0f}" for p in parts.values()) + " |")
+    print()
     fast = gym.make("MahruWalk-v0", command=(0.2, 0.0, 0.0), policy_hz=100.0)
     med("MahruWalk-v0 zero action (flat), 100 Hz", lambda: run_env(fast, 2 * args.steps, False))
     n_vec = max(args.steps // 2, 50)
@@ -114,6 +190,8 @@ def main() -> None:
     one = rows["MahruWalk-v0 zero action (flat), 50 Hz"]["steps_per_s"]
     print("\n| benchmark | env steps/s | note |\n|---|---|---|")
     for name, r in rows.items():
+        if name == "parts_us_per_env_step":
+            continue
         if "mj_step_us" in r:
             ratio = r["ratio_env_over_physics"]
             note = f"{r['mj_step_us']:.1f} us/mj_step; env step / raw = {ratio:.1f}x"

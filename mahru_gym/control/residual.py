@@ -56,23 +56,8 @@ def scale_action(action: np.ndarray, scales: np.ndarray) -> Residual:
     return Residual(x[0:2], x[2:6], x[6:8] if len(x) > 6 else None)
 
 
-def com_world(com_heading_m: np.ndarray, heading_rad: float) -> np.ndarray:
-    """Heading-frame (2,) offset -> world (3,) [m] (z = 0)."""
-    c, s = np.cos(heading_rad), np.sin(heading_rad)
-    x, y = com_heading_m
-    return np.array([c * x - s * y, s * x + c * y, 0.0])
-
-
 def ctrl_offset(ankle_rad: np.ndarray, n_ctrl: int = len(ACTUATED_JOINTS)) -> np.ndarray:
     """The 34-vector of servo-target offsets with the ankle entries set."""
     out = np.zeros(n_ctrl)
     out[ANKLE_CTRL] = ankle_rad
     return out
-
-
-def ramp(prev: np.ndarray, new: np.ndarray, k: int, n: int, period_s: float):
-    """Linear ramp from `prev` to `new` over `n` ticks of one policy period: the value after tick
-    `k` (0-based), its velocity [per s] and acceleration (zero). The CoM offset follows it so that
-    the IK and the feed-forward see the motion it causes (no step change of the target)."""
-    frac = (k + 1) / n
-    return prev + frac * (new - prev), (new - prev) / period_s, np.zeros_like(new)

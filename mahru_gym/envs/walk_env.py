@@ -77,9 +77,7 @@ from mahru_gym.config import load_yaml
 from mahru_gym.control.feedforward import left_load_fraction
 from mahru_gym.control.residual import (
     ResidualScales,
-    com_world,
     ctrl_offset,
-    ramp,
     scale_action,
 )
 from mahru_gym.envs.config import EnvConfig, env_config_from_sections, make_env_config
@@ -106,6 +104,8 @@ from mahru_gym.walking.support import support_distance
 FIELD_MARGIN_M = 1.0  # keep this far from the heightfield's edge
 #: observation bound; the entries are scaled to order 1, so only a diverging simulation reaches it
 OBS_BOUND = 100.0
+_ZERO3 = np.zeros(3)
+_ZERO3.flags.writeable = False  # shared by every tick: a zero CoM-offset acceleration
 _SUPPORT_ONE_HOT = np.eye(3)  # rows: double, left, right support
 
 
@@ -411,16 +411,26 @@ class MahruWalkEnv(gym.Env):
         self._foothold_clipped = False
         if res.foothold_m is not None:
             self._apply_foothold(res.foothold_m)
-        prev_com = self._com_heading
+        # the CoM offset ramps linearly over the policy period in the heading frame (its
+        # velocity enters the IK and the feed-forward, no step change of the target), turned into
+        # the world frame at each tick's heading
+        x0, y0 = float(self._com_heading[0]), float(self._com_heading[1])
+        x1, y1 = float(res.com_heading_m[0]), float(res.com_heading_m[1])
+        vx, vy = (x1 - x0) / self.dt, (y1 - y0) / self.dt
         n = c.decimation
         for k in range(n):
             self._maybe_change_command()
             self._release_pushes()
-            com_h, vel_h, acc_h = ramp(prev_com, res.com_heading_m, k, n, self.dt)
+            frac = (k + 1) / n
+            hx, hy = x0 + frac * (x1 - x0), y0 + frac * (y1 - y0)
             r = self._tick.reference
             yaw = heading_of(r.left_foot, r.right_foot)
+            cy, sy = math.cos(yaw), math.sin(yaw)
             self._tick = s.step(
-                com_world(com_h, yaw), ctrl, com_world(vel_h, yaw), com_world(acc_h, yaw)
+                np.array([cy * hx - sy * hy, sy * hx + cy * hy, 0.0]),
+                ctrl,
+                np.array([cy * vx - sy * vy, sy * vx + cy * vy, 0.0]),
+                _ZERO3,
             )
             self._track_ssp(self._tick.reference)
             if s.end is not None:
