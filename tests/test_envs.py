@@ -81,41 +81,53 @@ def test_zero_action_is_the_nominal_gait_bit_for_bit():
     np.testing.assert_array_equal(env.data.ctrl, session.data.ctrl)
 
 
-def test_the_com_residual_ramps_over_the_policy_period_with_its_velocity():
-    """The CoM action reaches the session as a linear ramp in the heading frame: after tick k
-    of n the offset is (k + 1) / n of the way, its velocity (target - previous) / period at
-    every tick, both turned by that tick's heading; the ankle offsets are held.
+def test_the_com_residual_reaches_the_ik_once_per_solve_with_the_ramp_velocity():
+    """The CoM action ramps over the policy period in the heading frame; the IK solves once
+    per 50 Hz period for the end of it, so every tick passes the ramp's end value (the target)
+    and its velocity (target - previous) / period, turned by that tick's heading, and a
+    nonzero action costs one IK solve per policy step, not one per tick. The ankle offsets are
+    held over the period.
 
-    Mutation caught (seen failing): the ramp velocity's sign flipped."""
+    Mutations caught (seen failing): the ramp velocity's sign flipped; the per-tick ramp value
+    (k + 1) / n passed instead (four solves per step)."""
     env = gym.make("MahruWalk-v0", command=(0.1, 0.0, 0.2), action_filter_hz=0.0)
     u = env.unwrapped
     env.reset(seed=0)
-    calls = []
-    real = u.session.step
+    calls, solves = [], []
+    real_step, real_compute = u.session.step, u.session.controller.compute
 
     def spy(com, ctrl, vel, acc):
         r = u._tick.reference  # the heading the env used: of the reference before the tick
         calls.append((com.copy(), ctrl.copy(), vel.copy(), acc.copy(), r.left_foot, r.right_foot))
-        return real(com, ctrl, vel, acc)
+        return real_step(com, ctrl, vel, acc)
+
+    def count(*args, **kwargs):
+        solves.append(1)
+        return real_compute(*args, **kwargs)
 
     u.session.step = spy
+    u.session.controller.compute = count
     zero = np.zeros(6, np.float32)
     for _ in range(200):  # walk and turn a while, so the heading is not zero
         env.step(zero)
     a = np.array([0.5, -0.25, 0.1, 0, 0, -0.2], np.float32)
-    calls.clear()
-    env.step(a)
-    n, period = len(calls), u.dt
-    assert n == u.config.decimation == 4
-    target = a[:2].astype(float) * u.config.com_scale_m
-    for k, (com, ctrl, vel, acc, lf, rf) in enumerate(calls):
-        yaw = 0.5 * (lf[3] + rf[3])
-        rot = np.array([[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]])
-        assert abs(yaw) > 0.1
-        np.testing.assert_allclose(com[:2], rot @ ((k + 1) / n * target), atol=1e-12)
-        np.testing.assert_allclose(vel[:2], rot @ (target / period), atol=1e-9)
-        assert com[2] == vel[2] == 0.0 and not acc.any()
-        assert np.count_nonzero(ctrl) == 2  # left pitch and right roll offsets, held
+    for step in range(3):
+        calls.clear()
+        solves.clear()
+        env.step(a)
+        n, period = len(calls), u.dt
+        assert n == u.config.decimation == 4
+        assert len(solves) == 1
+        target = a[:2].astype(float) * u.config.com_scale_m
+        rate = target / period if step == 0 else np.zeros(2)  # held after the first step
+        for com, ctrl, vel, acc, lf, rf in calls:
+            yaw = 0.5 * (lf[3] + rf[3])
+            rot = np.array([[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]])
+            assert abs(yaw) > 0.1
+            np.testing.assert_allclose(com[:2], rot @ target, atol=1e-12)
+            np.testing.assert_allclose(vel[:2], rot @ rate, atol=1e-9)
+            assert com[2] == vel[2] == 0.0 and not acc.any()
+            assert np.count_nonzero(ctrl) == 2  # left pitch and right roll offsets, held
     env.close()
 
 

@@ -300,6 +300,7 @@ class MahruWalkEnv(gym.Env):
         self._prev_action = np.zeros(self.action_space.shape, dtype=np.float64)
         self._filtered = np.zeros_like(self._prev_action)
         self._com_heading = np.zeros(2)
+        self._ticks = 0  # control ticks since reset (the IK's solve grid starts there)
         self._last_ssp: tuple[int, float] | None = None  # (support, start time) of the last SSP
         self._nominal_landings: dict = {}  # landing index -> nominal Footstep (foothold residual)
         self._foothold_clipped = False
@@ -411,17 +412,24 @@ class MahruWalkEnv(gym.Env):
         self._foothold_clipped = False
         if res.foothold_m is not None:
             self._apply_foothold(res.foothold_m)
-        # the CoM offset ramps linearly over the policy period in the heading frame (its
-        # velocity enters the IK and the feed-forward, no step change of the target), turned into
-        # the world frame at each tick's heading
+        # The CoM offset ramps linearly over the policy period in the heading frame (its
+        # velocity enters the IK and the feed-forward: no step change of the target), turned
+        # into the world frame at each tick's heading. The IK solves every `ik_every` ticks for
+        # the end of its interval and interpolates in between (`control.walker.HermiteTargets`),
+        # so each tick passes the ramp's value at the end of the solve interval it is in: with
+        # one solve per policy period that is the target itself, the solve is not repeated at
+        # every tick, and the Hermite curve between the solves carries the ramp.
         x0, y0 = float(self._com_heading[0]), float(self._com_heading[1])
         x1, y1 = float(res.com_heading_m[0]), float(res.com_heading_m[1])
         vx, vy = (x1 - x0) / self.dt, (y1 - y0) / self.dt
         n = c.decimation
+        every = s.config.ik_every
+        g0 = self._ticks
         for k in range(n):
             self._maybe_change_command()
             self._release_pushes()
-            frac = (k + 1) / n
+            g = g0 + k
+            frac = min(((g // every + 1) * every - g0) / n, 1.0)
             hx, hy = x0 + frac * (x1 - x0), y0 + frac * (y1 - y0)
             r = self._tick.reference
             yaw = heading_of(r.left_foot, r.right_foot)
@@ -432,6 +440,7 @@ class MahruWalkEnv(gym.Env):
                 np.array([cy * vx - sy * vy, sy * vx + cy * vy, 0.0]),
                 _ZERO3,
             )
+            self._ticks += 1
             self._track_ssp(self._tick.reference)
             if s.end is not None:
                 break
