@@ -378,11 +378,11 @@ class WalkSession:
             mujoco.mj_step(m, d, nstep=k)
             self._substep += k
             left -= k
-            r = float(np.max(np.abs(d.actuator_force) * self._inv_torque_limit))
+            r = float((np.abs(d.actuator_force) * self._inv_torque_limit).max())
             ratio = max(ratio, r)
             if r >= 0.999:  # saturated: what the servos asked for before MuJoCo clipped it
                 asked = self._kp * (d.ctrl - d.actuator_length) - self._kv * d.actuator_velocity
-                r = float(np.max(np.abs(asked) * self._inv_torque_limit))
+                r = float((np.abs(asked) * self._inv_torque_limit).max())
             demand = max(demand, r)
         if self._pushes:
             d.xfrc_applied[:] = 0.0
