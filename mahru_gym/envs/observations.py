@@ -14,6 +14,7 @@ accumulated error.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,9 +24,12 @@ from mahru_gym.control.ik import LWA
 from mahru_gym.control.residual import ACTION_NAMES, FOOTHOLD_NAMES
 from mahru_gym.robot.model import LEFT_SOLE_SITE, LEG_JOINTS, RIGHT_SOLE_SITE
 from mahru_gym.sim.sensors import SensorFrame
+from mahru_gym.walking.footsteps import wrap_angle
 from mahru_gym.walking.phase import Support
 
 GRAVITY = 9.81
+OBS_BOUND = 100.0  # every observation entry is clipped to +-this (a diverged state stays finite)
+_SUPPORT_ONE_HOT = np.eye(3)  # rows: double, left, right support
 
 
 @dataclass(frozen=True)
@@ -85,17 +89,6 @@ class ObservationLayout:
         return "\n".join(rows)
 
 
-def yaw_frame(p: np.ndarray, yaw: float):
-    """A function mapping world points (3,) to the yaw-only frame at `p` with heading `yaw`."""
-    c, s = np.cos(yaw), np.sin(yaw)
-
-    def to_local(x: np.ndarray) -> np.ndarray:
-        d = x - p
-        return np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], *d[2:]])
-
-    return to_local
-
-
 def rotate_yaw(v: np.ndarray, yaw: float) -> np.ndarray:
     """World vector (2,) or (3,) into a frame of heading `yaw`."""
     c, s = np.cos(yaw), np.sin(yaw)
@@ -152,3 +145,131 @@ class Estimator:
             vel = pin.getFrameVelocity(m, d, fid, LWA).linear
             soles[side] = (oMf.translation.copy(), float(np.arctan2(r[1, 0], r[0, 0])), vel.copy())
         return Kinematics(d.com[0].copy(), d.vcom[0].copy(), soles)
+
+
+def add_sensor_noise(
+    sf: SensorFrame, config, rng: np.random.Generator, bias_rad: np.ndarray
+) -> tuple[np.ndarray, SensorFrame]:
+    """The unit gravity direction in the IMU frame (3,) and the sensor frame, with the
+    config's white noise (`noise_*`) and the episode's IMU tilt bias (`bias_rad` (2,): roll,
+    pitch) added; unchanged when `sensor_noise` is off."""
+    grav = sf.gravity_in_imu
+    if not config.sensor_noise:
+        return grav, sf
+    c = config
+    bx, by = bias_rad
+    grav = grav + np.array([by, -bx, 0.0]) + rng.normal(0, c.noise_gravity, 3)
+    noisy = SensorFrame(
+        sf.quat_wxyz,
+        sf.gyro + rng.normal(0, c.noise_gyro, 3),
+        sf.accel + rng.normal(0, c.noise_accel, 3),
+        sf.q_leg + rng.normal(0, c.noise_joint_pos, 12),
+        sf.qd_leg + rng.normal(0, c.noise_joint_vel, 12),
+        sf.ankle_force + rng.normal(0, c.noise_force_n, sf.ankle_force.shape),
+        sf.ankle_torque + rng.normal(0, c.noise_torque_nm, sf.ankle_torque.shape),
+    )
+    return grav, noisy
+
+
+@dataclass(frozen=True)
+class Observed:
+    """One step's observation and the privileged quantities of the reward.
+
+    Attributes:
+        obs: the observation (n,) float32, in `ObservationLayout` order, clipped to OBS_BOUND.
+        com_error_m: true CoM minus plan, relative to the true vs planned stance sole (2,) [m].
+        com_vel_error: the same for the CoM velocity (2,) [m/s].
+        zmp_true: F/T ZMP relative to the true stance sole (x, y) [m], None if no foot loads.
+        plan_sole: planned stance sole (x, y, cos yaw, sin yaw) [m, m, -, -].
+    """
+
+    obs: np.ndarray
+    com_error_m: np.ndarray
+    com_vel_error: np.ndarray
+    zmp_true: tuple[float, float] | None
+    plan_sole: tuple[float, float, float, float]
+
+
+def observe(
+    tick,
+    side: str,
+    grav: np.ndarray,
+    sf: SensorFrame,
+    kin: Kinematics,
+    true_sole: tuple[float, float, float],
+    phase: float,
+    weight_n: float,
+    command,
+    prev_action: np.ndarray,
+) -> Observed:
+    """Assemble the observation from the (noisy) sensors `grav`, `sf`, the estimated
+    kinematics `kin`, the plan (`tick.reference`) and the stance `side`; and the reward's
+    privileged CoM errors from the simulator (`tick.com`, `tick.com_vel`, the true stance sole
+    `true_sole` = (x, y, yaw) [m, m, rad]). Plane frame changes are written out in floats (this
+    runs every step)."""
+    r = tick.reference
+    plan = r.left_foot if side == "left" else r.right_foot
+    other = r.right_foot if side == "left" else r.left_foot
+    # planned stance-sole frame (yaw only)
+    px, py, pz, pyaw = (float(v) for v in plan[:4])
+    pc, ps = math.cos(pyaw), math.sin(pyaw)
+    # measured (estimated) robot relative to the measured stance sole
+    p_s, yaw_s, v_s = kin.soles[side]
+    mc, ms = math.cos(yaw_s), math.sin(yaw_s)
+    mx, my, mz = (float(v) for v in p_s)
+    cx, cy, cz = (float(v) for v in kin.com)
+    dx, dy = cx - mx, cy - my
+    vx, vy = float(kin.com_vel[0] - v_s[0]), float(kin.com_vel[1] - v_s[1])
+    # F/T ZMP (world) relative to the true stance sole
+    tx, ty, tyaw = true_sole
+    tc, ts = math.cos(tyaw), math.sin(tyaw)
+    if tick.zmp is not None:
+        zx, zy = float(tick.zmp[0]) - tx, float(tick.zmp[1]) - ty
+        zmp_true = (tc * zx + ts * zy, -ts * zx + tc * zy)
+    else:
+        zmp_true = None
+    gx, gy, gz = (float(v) for v in r.com[:3])
+    ex, ey = gx - px, gy - py
+    com_plan = (pc * ex + ps * ey, -ps * ex + pc * ey, gz - pz)
+    rvx, rvy = float(r.com_vel[0]), float(r.com_vel[1])
+    com_vel_plan = (pc * rvx + ps * rvy, -ps * rvx + pc * rvy)
+    ex, ey = float(r.zmp[0]) - px, float(r.zmp[1]) - py
+    ox, oy = float(other[0]) - px, float(other[1]) - py
+    two_pi_phase = 2 * math.pi * phase
+    obs = np.concatenate(
+        (
+            grav,
+            sf.gyro,
+            sf.accel / GRAVITY,
+            sf.q_leg,
+            sf.qd_leg,
+            sf.ankle_force.ravel() / weight_n,
+            sf.ankle_torque.ravel() / (0.1 * weight_n),
+            zmp_true if zmp_true is not None else (0.0, 0.0),
+            (mc * dx + ms * dy, -ms * dx + mc * dy, cz - mz),
+            (mc * vx + ms * vy, -ms * vx + mc * vy, float(kin.com_vel[2] - v_s[2])),
+            com_plan,
+            com_vel_plan,
+            (pc * ex + ps * ey, -ps * ex + pc * ey),
+            (pc * ox + ps * oy, -ps * ox + pc * oy, wrap_angle(float(other[3]) - pyaw)),
+            (math.sin(two_pi_phase), math.cos(two_pi_phase)),
+            _SUPPORT_ONE_HOT[int(r.support)],
+            command,
+            prev_action,
+        )
+    ).astype(np.float32)
+    if not np.all(np.isfinite(obs)):  # a diverged state: the episode ends at this step
+        obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
+    np.clip(obs, -OBS_BOUND, OBS_BOUND, out=obs)
+    # privileged: the true CoM relative to the true stance sole, against the plan
+    kx, ky = float(tick.com[0]) - tx, float(tick.com[1]) - ty
+    kvx, kvy = float(tick.com_vel[0]), float(tick.com_vel[1])
+    return Observed(
+        obs=obs,
+        com_error_m=np.array([tc * kx + ts * ky - com_plan[0], -ts * kx + tc * ky - com_plan[1]]),
+        com_vel_error=np.array(
+            [tc * kvx + ts * kvy - com_vel_plan[0], -ts * kvx + tc * kvy - com_vel_plan[1]]
+        ),
+        zmp_true=zmp_true,
+        plan_sole=(px, py, pc, ps),
+    )

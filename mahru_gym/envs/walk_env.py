@@ -83,8 +83,11 @@ from mahru_gym.control.residual import (
 from mahru_gym.envs.config import EnvConfig, env_config_from_sections, make_env_config
 from mahru_gym.envs.observations import (
     GRAVITY,
+    OBS_BOUND,
     Estimator,
     ObservationLayout,
+    add_sensor_noise,
+    observe,
     rotate_yaw,
     stance_side,
 )
@@ -103,10 +106,8 @@ from mahru_gym.walking.support import support_distance
 
 FIELD_MARGIN_M = 1.0  # keep this far from the heightfield's edge
 #: observation bound; the entries are scaled to order 1, so only a diverging simulation reaches it
-OBS_BOUND = 100.0
 _ZERO3 = np.zeros(3)
 _ZERO3.flags.writeable = False  # shared by every tick: a zero CoM-offset acceleration
-_SUPPORT_ONE_HOT = np.eye(3)  # rows: double, left, right support
 
 
 def heading_of(left: np.ndarray, right: np.ndarray) -> float:
@@ -534,109 +535,40 @@ class MahruWalkEnv(gym.Env):
 
     # -- observation -----------------------------------------------------------------------------
     def _observe(self) -> tuple[np.ndarray, dict]:
-        """The observation (float32, `observation_layout`) and the privileged quantities the
-        reward needs. Plane frame changes are written out in floats (this runs every step)."""
-        s, c = self.session, self.config
+        """The observation and the privileged quantities the reward needs (`observations`)."""
+        s = self.session
         tick = self._tick
         r = tick.reference
-        sf = self.sensors.read(s.data)
-        rng = self.np_random
-        grav = sf.gravity_in_imu
-        gyro, accel = sf.gyro, sf.accel
-        q_leg, qd_leg = sf.q_leg, sf.qd_leg
-        force, torque = sf.ankle_force, sf.ankle_torque
-        if c.sensor_noise:
-            bx, by = self._bias
-            grav = grav + np.array([by, -bx, 0.0]) + rng.normal(0, c.noise_gravity, 3)
-            gyro = gyro + rng.normal(0, c.noise_gyro, 3)
-            accel = accel + rng.normal(0, c.noise_accel, 3)
-            q_leg = q_leg + rng.normal(0, c.noise_joint_pos, 12)
-            qd_leg = qd_leg + rng.normal(0, c.noise_joint_vel, 12)
-            force = force + rng.normal(0, c.noise_force_n, force.shape)
-            torque = torque + rng.normal(0, c.noise_torque_nm, torque.shape)
+        grav, sf = add_sensor_noise(
+            self.sensors.read(s.data), self.config, self.np_random, self._bias
+        )
         alpha = left_load_fraction(r.zmp, r.left_foot, r.right_foot, int(r.support))
         side = stance_side(int(r.support), alpha)
-        plan_sole = r.left_foot if side == "left" else r.right_foot
-        other = r.right_foot if side == "left" else r.left_foot
-        # planned stance-sole frame (yaw only)
-        px, py, pz, pyaw = (float(v) for v in plan_sole[:4])
-        pc, ps = math.cos(pyaw), math.sin(pyaw)
         # measured (estimated) robot from the sensors, nominal model
-        sf_used = type(sf)(sf.quat_wxyz, gyro, accel, q_leg, qd_leg, force, torque)
-        kin = self.estimator.kinematics(sf_used, tick.control.ik.q)
-        p_s, yaw_s, v_s = kin.soles[side]
-        mc, ms = math.cos(yaw_s), math.sin(yaw_s)
-        mx, my, mz = (float(v) for v in p_s)
-        cx, cy, cz = (float(v) for v in kin.com)
-        dx, dy = cx - mx, cy - my
-        vx, vy = float(kin.com_vel[0] - v_s[0]), float(kin.com_vel[1] - v_s[1])
-        # ZMP (world, from F/T) and the true CoM relative to the true stance sole
+        kin = self.estimator.kinematics(sf, tick.control.ik.q)
         sid = s.sensors.sole_ids[0 if side == "left" else 1]
-        tx, ty, tz = s.data.site_xpos[sid].tolist()
-        sole_yaw = self._site_yaw(sid)
-        tc, ts = math.cos(sole_yaw), math.sin(sole_yaw)
-        if tick.zmp is not None:
-            zx, zy = float(tick.zmp[0]) - tx, float(tick.zmp[1]) - ty
-            zmp_true = (tc * zx + ts * zy, -ts * zx + tc * zy)
-        else:
-            zmp_true = None
-        gx, gy, gz = (float(v) for v in r.com[:3])
-        ex, ey = gx - px, gy - py
-        com_plan = (pc * ex + ps * ey, -ps * ex + pc * ey, gz - pz)
-        rvx, rvy = float(r.com_vel[0]), float(r.com_vel[1])
-        com_vel_plan = (pc * rvx + ps * rvy, -ps * rvx + pc * rvy)
-        ex, ey = float(r.zmp[0]) - px, float(r.zmp[1]) - py
-        ox, oy = float(other[0]) - px, float(other[1]) - py
+        tx, ty, _ = s.data.site_xpos[sid].tolist()
         phase = self._gait_phase(s.t)
-        weight = s.spec.total_mass_kg * GRAVITY
-        two_pi_phase = 2 * math.pi * phase
-        obs = np.concatenate(
-            (
-                grav,
-                gyro,
-                accel / GRAVITY,
-                q_leg,
-                qd_leg,
-                force.ravel() / weight,
-                torque.ravel() / (0.1 * weight),
-                zmp_true if zmp_true is not None else (0.0, 0.0),
-                (mc * dx + ms * dy, -ms * dx + mc * dy, cz - mz),
-                (mc * vx + ms * vy, -ms * vx + mc * vy, float(kin.com_vel[2] - v_s[2])),
-                com_plan,
-                com_vel_plan,
-                (pc * ex + ps * ey, -ps * ex + pc * ey),
-                (
-                    pc * ox + ps * oy,
-                    -ps * ox + pc * oy,
-                    wrap_angle(float(other[3]) - pyaw),
-                ),
-                (math.sin(two_pi_phase), math.cos(two_pi_phase)),
-                _SUPPORT_ONE_HOT[int(r.support)],
-                self._command,
-                self._prev_action,
-            )
-        ).astype(np.float32)
-        if not np.all(np.isfinite(obs)):  # a diverged state: the episode ends at this step
-            obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
-        np.clip(obs, -OBS_BOUND, OBS_BOUND, out=obs)
-        # privileged quantities for the reward: true CoM and soles relative to the true stance
-        kx, ky = float(tick.com[0]) - tx, float(tick.com[1]) - ty
-        com_error = np.array([tc * kx + ts * ky - com_plan[0], -ts * kx + tc * ky - com_plan[1]])
-        kvx, kvy = float(tick.com_vel[0]), float(tick.com_vel[1])
-        com_vel_error = np.array(
-            [
-                tc * kvx + ts * kvy - com_vel_plan[0],
-                -ts * kvx + tc * kvy - com_vel_plan[1],
-            ]
+        o = observe(
+            tick,
+            side,
+            grav,
+            sf,
+            kin,
+            (tx, ty, self._site_yaw(sid)),
+            phase,
+            s.spec.total_mass_kg * GRAVITY,
+            self._command,
+            self._prev_action,
         )
         aux = {
-            "com_error": com_error,
-            "com_vel_error": com_vel_error,
-            "zmp_margin": self._zmp_margin(zmp_true, r, px, py, pc, ps),
+            "com_error": o.com_error_m,
+            "com_vel_error": o.com_vel_error,
+            "zmp_margin": self._zmp_margin(o.zmp_true, r, *o.plan_sole),
             "slip": self._slip(tick),
             "phase": phase,
         }
-        return obs, aux
+        return o.obs, aux
 
     def _site_yaw(self, sid: int) -> float:
         m = self.session.data.site_xmat[sid]
