@@ -340,3 +340,25 @@ def test_the_env_runs_in_async_and_subprocess_vector_envs():
     obs, rewards, dones, infos = sb3.step(np.zeros((2, 6), np.float32))
     assert obs.shape[0] == 2 and len(infos) == 2 and "reward_terms" in infos[0]
     sb3.close()
+
+
+def test_rgb_array_frames_render_headless_and_follow_the_robot():
+    """`render_mode="rgb_array"` gives (height, width, 3) uint8 frames of the tracking camera on
+    the terrain scene (EGL, in a fresh process so that MUJOCO_GL applies); a frame after a
+    second of walking differs from the first."""
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import gymnasium as gym, numpy as np, mahru_gym\n"
+        "env = gym.make('MahruWalkRobust-v0', render_mode='rgb_array', width=64, height=48)\n"
+        "env.reset(seed=0); a = env.render()\n"
+        "for _ in range(50): env.step(np.zeros(6, np.float32))\n"
+        "b = env.render(); env.close()\n"
+        "print(a.shape, a.dtype, int(np.abs(a.astype(int) - b).sum() > 0), int(a.std() > 1))\n"
+    )
+    env = {**os.environ, "MUJOCO_GL": "egl"}
+    proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.split("\n")[-2] == "(48, 64, 3) uint8 1 1"

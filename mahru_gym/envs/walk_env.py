@@ -92,6 +92,7 @@ from mahru_gym.envs.observations import (
     stance_side,
 )
 from mahru_gym.envs.perturbations import PushDraw, Randomizer, draw_push
+from mahru_gym.envs.rendering import SceneView
 from mahru_gym.envs.rewards import RewardInputs, reward_terms
 from mahru_gym.errors import ConfigError, SessionError
 from mahru_gym.robot.model import FOOT_GEOMS, TORSO_BODY
@@ -139,7 +140,6 @@ class MahruWalkEnv(gym.Env):
                 + ", ".join(self.metadata["render_modes"])
             )
         self.render_mode = render_mode
-        self._size = (width, height)
         self.gait = GaitConfig()
         self.limits = FootstepLimits()
         self.scales = ResidualScales(
@@ -150,6 +150,7 @@ class MahruWalkEnv(gym.Env):
         )
         self._check_command_ranges()
         self._build_session()
+        self._view = SceneView(width, height, has_terrain=self.scene == "terrain")
         self.dt = 1.0 / self.config.policy_hz
         self.metadata = {**self.metadata, "render_fps": int(round(self.config.policy_hz))}
         self.observation_layout = ObservationLayout(self.config.foothold_residual)
@@ -159,8 +160,6 @@ class MahruWalkEnv(gym.Env):
             -OBS_BOUND, OBS_BOUND, (self.observation_layout.size,), np.float32
         )
         self._scale_vec = self.scales.vector(self.config.foothold_residual)
-        self._renderer = None
-        self._viewer = None
         self._pending_pushes: list[tuple[np.ndarray, float, float, str]] = []
         self._clip_warned = False
         self._started = False
@@ -278,7 +277,7 @@ class MahruWalkEnv(gym.Env):
                 c.terrain_flat_radius_m,
             )
             terrain.write_heights(s.model, heights)
-            self._upload_hfield()
+            self._view.upload_hfield(self.model)
         self._command = self._draw_command(rng)
         if c.path is not None:
             reference = reference_for_path(c.path, self.gait, self.limits)
@@ -623,56 +622,24 @@ class MahruWalkEnv(gym.Env):
         }
 
     # -- rendering ------------------------------------------------------------------------------
-    def _upload_hfield(self) -> None:
-        if self._renderer is not None:
-            hid = terrain.hfield_geometry(self.model)[0]
-            ctx = getattr(self._renderer, "_mjr_context", None)
-            if ctx is not None:
-                mujoco.mjr_uploadHField(self.model, ctx, hid)
-        if self._viewer is not None:
-            self._viewer.update_hfield(terrain.hfield_geometry(self.model)[0])
-
     def render(self):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode")
             return None
         if self.render_mode == "human":
-            if self._viewer is None:
-                from mujoco import viewer
-
-                self._viewer = viewer.launch_passive(self.model, self.data)
-            self._viewer.sync()
+            self._view.human(self.model, self.data)
             return None
-        if self._renderer is None:
-            w, h = self._size
-            self.model.vis.global_.offwidth = max(self.model.vis.global_.offwidth, w)
-            self.model.vis.global_.offheight = max(self.model.vis.global_.offheight, h)
-            self._renderer = mujoco.Renderer(self.model, height=h, width=w)
-            self._camera = mujoco.MjvCamera()
-            self._camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
-            self._camera.trackbodyid = self.session.root_body
-            self._camera.distance, self._camera.azimuth, self._camera.elevation = 3.0, 135.0, -15.0
-            if self.scene == "terrain":
-                self._upload_hfield()
-        self._renderer.update_scene(self.data, self._camera)
-        self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
-        self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
-        return self._renderer.render()
+        return self._view.rgb(self.model, self.data, self.session.root_body)
 
     def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-        if self._viewer is not None:
-            self._viewer.close()
-            self._viewer = None
+        self._view.close()
 
     # -- pickling (vector envs, SubprocVecEnv) --------------------------------------------------
     def __getstate__(self):
         return {
             "config": self.config,
             "render_mode": self.render_mode,
-            "size": self._size,
+            "size": self._view.size,
         }
 
     def __setstate__(self, state):

@@ -1,0 +1,71 @@
+"""Rendering of the walking env: an offscreen tracking camera ("rgb_array") or MuJoCo's passive
+viewer ("human"), created on first use; the terrain heightfield is re-uploaded when it changes."""
+
+from __future__ import annotations
+
+import mujoco
+
+from mahru_gym.sim import terrain
+
+
+class SceneView:
+    """Frames of one MuJoCo model/data pair, tracking `track_body`.
+
+    Args:
+        width, height: offscreen frame size [px] ("rgb_array").
+        has_terrain: the model has the terrain heightfield (uploaded on first render).
+    """
+
+    def __init__(self, width: int, height: int, has_terrain: bool) -> None:
+        self.size = (width, height)
+        self.has_terrain = has_terrain
+        self._renderer: mujoco.Renderer | None = None
+        self._camera: mujoco.MjvCamera | None = None
+        self._viewer = None
+
+    def rgb(self, model: mujoco.MjModel, data: mujoco.MjData, track_body: int):
+        """An (height, width, 3) uint8 frame from the tracking camera."""
+        if self._renderer is None:
+            w, h = self.size
+            model.vis.global_.offwidth = max(model.vis.global_.offwidth, w)
+            model.vis.global_.offheight = max(model.vis.global_.offheight, h)
+            self._renderer = mujoco.Renderer(model, height=h, width=w)
+            cam = mujoco.MjvCamera()
+            cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+            cam.trackbodyid = track_body
+            cam.distance, cam.azimuth, cam.elevation = 3.0, 135.0, -15.0
+            self._camera = cam
+            if self.has_terrain:
+                self.upload_hfield(model)
+        self._renderer.update_scene(data, self._camera)
+        self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+        self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+        return self._renderer.render()
+
+    def human(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        """Show the state in MuJoCo's passive viewer (opened on first call)."""
+        if self._viewer is None:
+            from mujoco import viewer
+
+            self._viewer = viewer.launch_passive(model, data)
+        self._viewer.sync()
+
+    def upload_hfield(self, model: mujoco.MjModel) -> None:
+        """Send a regenerated heightfield to the GPU context and the viewer, where open."""
+        if self._renderer is None and self._viewer is None:
+            return
+        hid = terrain.hfield_geometry(model)[0]
+        if self._renderer is not None:
+            ctx = getattr(self._renderer, "_mjr_context", None)
+            if ctx is not None:
+                mujoco.mjr_uploadHField(model, ctx, hid)
+        if self._viewer is not None:
+            self._viewer.update_hfield(hid)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
