@@ -89,12 +89,6 @@ class ObservationLayout:
         return "\n".join(rows)
 
 
-def rotate_yaw(v: np.ndarray, yaw: float) -> np.ndarray:
-    """World vector (2,) or (3,) into a frame of heading `yaw`."""
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.array([c * v[0] + s * v[1], -s * v[0] + c * v[1], *v[2:]])
-
-
 def stance_side(support: int, alpha_left: float) -> str:
     """The stance sole: the support foot in single support, the loaded one in double support."""
     if support == Support.LEFT:

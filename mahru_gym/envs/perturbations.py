@@ -6,13 +6,16 @@ robot (`WalkSession`), so a randomized mass or gain is a real disturbance, as on
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
 from mahru_gym.envs.config import EnvConfig
+from mahru_gym.errors import ConfigError
 from mahru_gym.robot.model import FOOT_GEOMS
+from mahru_gym.walking.footsteps import mean_heading, wrap_angle
 
 
 @dataclass(frozen=True)
@@ -39,6 +42,69 @@ def draw_push(rng: np.random.Generator, c: EnvConfig, after_s: float) -> PushDra
         impulse_ns=rng.uniform(c.push_impulse_min_ns, c.push_impulse_max_ns),
         direction_rad=rng.uniform(-np.pi, np.pi),
     )
+
+
+def heading_of(left: np.ndarray, right: np.ndarray) -> float:
+    """Mean yaw [rad] of two sole poses `[x, y, z, yaw]`."""
+    return float(mean_heading(float(left[3]), float(right[3])))
+
+
+class PushQueue:
+    """The pushes of one episode not yet handed to the `WalkSession`: scheduled ones
+    (`schedule`) and, with `config.pushes`, the stream of random ones.
+
+    A push in the "heading" frame is turned into the world frame at the planned heading of the
+    tick it starts in, and frozen for its duration. `info` describes the last push released.
+    """
+
+    def __init__(self, rng: np.random.Generator, config: EnvConfig) -> None:
+        self.pending: list[tuple[np.ndarray, float, float, str]] = []
+        self.next_random: PushDraw | None = draw_push(rng, config, 0.0) if config.pushes else None
+        self.info: dict | None = None
+
+    def schedule(self, force_n, duration_s: float, start_s: float, frame: str, now_s: float):
+        """Validate and queue a push (see `MahruWalkEnv.schedule_push`)."""
+        f = np.asarray(force_n, dtype=float)
+        if f.shape != (3,) or not np.all(np.isfinite(f)):
+            raise ConfigError(f"force_n: expected 3 finite numbers [N], got {force_n!r}")
+        if not (isinstance(duration_s, (int, float)) and 0 < duration_s <= 5.0):
+            raise ConfigError(f"duration_s = {duration_s!r} is out of range; allowed (0, 5] s")
+        if frame not in ("heading", "world"):
+            raise ConfigError(f"frame = {frame!r}; allowed: 'heading', 'world'")
+        if not math.isfinite(start_s) or start_s < now_s - 1e-9:
+            raise ConfigError(f"start_s = {start_s!r}: must be >= the current time {now_s:.3f} s")
+        self.pending.append((f, float(duration_s), float(start_s), frame))
+
+    def release(self, session, body_id: int, sample, rng, config: EnvConfig) -> None:
+        """Hand the pushes starting within the coming control tick to `session` (on `body_id`);
+        `sample` is the tick's reference sample (its planned heading)."""
+        horizon = session.sim_time + session.dt - 1e-9
+        nxt = self.next_random
+        if nxt is not None and nxt.start_s <= horizon:
+            self.pending.append((nxt.force_heading_n, nxt.duration_s, nxt.start_s, "heading"))
+            self.next_random = draw_push(rng, config, nxt.start_s + nxt.duration_s)
+        keep = []
+        for f, dur, start, frame in self.pending:
+            if start > horizon:
+                keep.append((f, dur, start, frame))
+                continue
+            heading = heading_of(sample.left_foot, sample.right_foot)
+            yaw = heading if frame == "heading" else 0.0
+            c, s = np.cos(-yaw), np.sin(-yaw)
+            fx, fy = float(f[0]), float(f[1])
+            world = np.array([c * fx + s * fy, -s * fx + c * fy, f[2]])
+            t0 = max(start, session.sim_time)
+            session.push(body_id, world, t0, dur)
+            self.info = {
+                "force_n": world.tolist(),
+                "duration_s": dur,
+                "impulse_ns": float(np.linalg.norm(world) * dur),
+                "direction_rad": float(math.atan2(f[1], f[0]))
+                if frame == "heading"
+                else float(wrap_angle(math.atan2(world[1], world[0]) - heading)),
+                "start_s": t0,
+            }
+        self.pending = keep
 
 
 class Randomizer:

@@ -81,6 +81,7 @@ from mahru_gym.control.residual import (
     scale_action,
 )
 from mahru_gym.envs.config import EnvConfig, env_config_from_sections, make_env_config
+from mahru_gym.envs.foothold import FootholdResidual
 from mahru_gym.envs.observations import (
     GRAVITY,
     OBS_BOUND,
@@ -88,10 +89,9 @@ from mahru_gym.envs.observations import (
     ObservationLayout,
     add_sensor_noise,
     observe,
-    rotate_yaw,
     stance_side,
 )
-from mahru_gym.envs.perturbations import PushDraw, Randomizer, draw_push
+from mahru_gym.envs.perturbations import PushQueue, Randomizer, heading_of
 from mahru_gym.envs.rendering import SceneView
 from mahru_gym.envs.rewards import RewardInputs, reward_terms
 from mahru_gym.errors import ConfigError, SessionError
@@ -101,19 +101,12 @@ from mahru_gym.sim.sensors import SensorReader
 from mahru_gym.sim.session import Ending, EndReason, WalkSession
 from mahru_gym.walking.build import reference_for_path, reference_for_velocity
 from mahru_gym.walking.config import FootstepLimits, GaitConfig
-from mahru_gym.walking.footsteps import mean_heading, wrap_angle
 from mahru_gym.walking.phase import Support
 from mahru_gym.walking.support import support_distance
 
 FIELD_MARGIN_M = 1.0  # keep this far from the heightfield's edge
-#: observation bound; the entries are scaled to order 1, so only a diverging simulation reaches it
 _ZERO3 = np.zeros(3)
 _ZERO3.flags.writeable = False  # shared by every tick: a zero CoM-offset acceleration
-
-
-def heading_of(left: np.ndarray, right: np.ndarray) -> float:
-    """Mean yaw [rad] of two sole poses `[x, y, z, yaw]`."""
-    return float(mean_heading(float(left[3]), float(right[3])))
 
 
 class MahruWalkEnv(gym.Env):
@@ -160,7 +153,6 @@ class MahruWalkEnv(gym.Env):
             -OBS_BOUND, OBS_BOUND, (self.observation_layout.size,), np.float32
         )
         self._scale_vec = self.scales.vector(self.config.foothold_residual)
-        self._pending_pushes: list[tuple[np.ndarray, float, float, str]] = []
         self._clip_warned = False
         self._started = False
 
@@ -294,15 +286,13 @@ class MahruWalkEnv(gym.Env):
         self._next_change = self._draw_change(rng, 0.0)
         self._tick = s.reset(reference)
         self._bias = self._draw_bias(rng)
-        self._pending_pushes = []
-        self._next_push: PushDraw | None = draw_push(rng, c, 0.0) if c.pushes else None
-        self._push_info: dict | None = None
+        self._pushes = PushQueue(rng, c)
         self._prev_action = np.zeros(self.action_space.shape, dtype=np.float64)
         self._filtered = np.zeros_like(self._prev_action)
         self._com_heading = np.zeros(2)
         self._ticks = 0  # control ticks since reset (the IK's solve grid starts there)
         self._last_ssp: tuple[int, float] | None = None  # (support, start time) of the last SSP
-        self._nominal_landings: dict = {}  # landing index -> nominal Footstep (foothold residual)
+        self._foothold = FootholdResidual(c.foothold_cutoff, 1.0 - self.gait.swing_horizontal_delay)
         self._foothold_clipped = False
         self._started = True
         obs, aux = self._observe()
@@ -342,51 +332,8 @@ class MahruWalkEnv(gym.Env):
         Works whatever `pushes` says."""
         if not self._started:
             raise SessionError("schedule_push: call reset() first")
-        f = np.asarray(force_n, dtype=float)
-        if f.shape != (3,) or not np.all(np.isfinite(f)):
-            raise ConfigError(f"force_n: expected 3 finite numbers [N], got {force_n!r}")
-        if not (isinstance(duration_s, (int, float)) and 0 < duration_s <= 5.0):
-            raise ConfigError(f"duration_s = {duration_s!r} is out of range; allowed (0, 5] s")
-        if frame not in ("heading", "world"):
-            raise ConfigError(f"frame = {frame!r}; allowed: 'heading', 'world'")
         start = self.sim_time if start_s is None else float(start_s)
-        if not math.isfinite(start) or start < self.sim_time - 1e-9:
-            raise ConfigError(
-                f"start_s = {start_s!r}: must be >= the current time {self.sim_time:.3f} s"
-            )
-        self._pending_pushes.append((f, float(duration_s), start, frame))
-
-    def _release_pushes(self) -> None:
-        """Hand pushes starting within the coming control tick to the session (world frame)."""
-        s = self.session
-        horizon = s.sim_time + s.dt - 1e-9
-        if self._next_push is not None and self._next_push.start_s <= horizon:
-            p = self._next_push
-            self._pending_pushes.append((p.force_heading_n, p.duration_s, p.start_s, "heading"))
-            self._next_push = draw_push(self.np_random, self.config, p.start_s + p.duration_s)
-        keep = []
-        for f, dur, start, frame in self._pending_pushes:
-            if start > horizon:
-                keep.append((f, dur, start, frame))
-                continue
-            r = self._tick.reference
-            yaw = heading_of(r.left_foot, r.right_foot) if frame == "heading" else 0.0
-            world = np.array([*rotate_yaw(f[:2], -yaw), f[2]])
-            s.push(self.torso_id, world, max(start, s.sim_time), dur)
-            self._push_info = {
-                "force_n": world.tolist(),
-                "duration_s": dur,
-                "impulse_ns": float(np.linalg.norm(world) * dur),
-                "direction_rad": float(math.atan2(f[1], f[0]))
-                if frame == "heading"
-                else float(
-                    wrap_angle(
-                        math.atan2(world[1], world[0]) - heading_of(r.left_foot, r.right_foot)
-                    )
-                ),
-                "start_s": max(start, s.sim_time),
-            }
-        self._pending_pushes = keep
+        self._pushes.schedule(force_n, duration_s, start, frame, self.sim_time)
 
     # -- step --------------------------------------------------------------------------------------
     def step(self, action):
@@ -411,7 +358,7 @@ class MahruWalkEnv(gym.Env):
         ctrl = ctrl_offset(res.ankle_rad)
         self._foothold_clipped = False
         if res.foothold_m is not None:
-            self._apply_foothold(res.foothold_m)
+            self._foothold_clipped = self._foothold.apply(s, self._tick.reference, res.foothold_m)
         # The CoM offset ramps linearly over the policy period in the heading frame (its
         # velocity enters the IK and the feed-forward: no step change of the target), turned
         # into the world frame at each tick's heading. The IK solves every `ik_every` ticks for
@@ -427,7 +374,7 @@ class MahruWalkEnv(gym.Env):
         g0 = self._ticks
         for k in range(n):
             self._maybe_change_command()
-            self._release_pushes()
+            self._pushes.release(s, self.torso_id, self._tick.reference, self.np_random, c)
             g = g0 + k
             frac = min(((g // every + 1) * every - g0) / n, 1.0)
             hx, hy = x0 + frac * (x1 - x0), y0 + frac * (y1 - y0)
@@ -469,40 +416,6 @@ class MahruWalkEnv(gym.Env):
         elif s.end is not None and not failed:
             truncated = True  # the named walk is over
         return obs, reward, failed, truncated, self._info(s.end, terms, aux)
-
-    def _apply_foothold(self, offset_stance_m: np.ndarray) -> None:
-        """Set the landing of the swing under way (or, in double support, of the coming one) to
-        its nominal landing plus `offset_stance_m` (2,) [m] in the stance-sole frame, until the
-        swing passes `foothold_cutoff`; later landings are planned from the moved one."""
-        s, c = self.session, self.config
-        r = self._tick.reference
-        planner = s.reference.generator.source
-        i = r.phase_index
-        if i < 1 or s.reference.finished or planner.stopping:
-            return
-        swinging = r.support != Support.DOUBLE
-        if swinging and r.phase_progress >= c.foothold_cutoff:
-            return
-        j = i // 2 if swinging else (i + 1) // 2
-        if j != planner.committed:
-            return
-        stance = s.reference.generator.placement(j - 1)
-        if j not in self._nominal_landings:
-            self._nominal_landings[j] = planner.get(j)
-        nominal = self._nominal_landings[j]
-        cy, sy = math.cos(stance.yaw), math.sin(stance.yaw)
-        ox, oy = offset_stance_m
-        x = nominal.x + cy * ox - sy * oy
-        y = nominal.y + sy * ox + cy * oy
-        current = planner.get(j)
-        if abs(x - current.x) < 1e-12 and abs(y - current.y) < 1e-12:
-            return
-        used, clipped = planner.move_landing(j, x, y)
-        self._foothold_clipped = clipped
-        delta = (used.x - current.x, used.y - current.y)
-        if swinging and max(abs(delta[0]), abs(delta[1])) > 0.0:
-            s_end = 1.0 - self.gait.swing_horizontal_delay
-            s.reference.retarget_swing(s.t, delta, s_end)
 
     def _end_nonfinite(self, a: np.ndarray):
         self.session.end = Ending(EndReason.DIVERGED, "non-finite action")
@@ -612,7 +525,7 @@ class MahruWalkEnv(gym.Env):
             "sim_time": self.sim_time,
             "gait_phase": aux.get("phase", 0.0),
             "support": int(self._tick.reference.support),
-            "push": self._push_info if active else None,
+            "push": self._pushes.info if active else None,
             "foothold_clipped": self._foothold_clipped,
             "command": tuple(self._command),
             # tracking relative to the stance sole (simulator truth; for evaluation, not policies)

@@ -1,0 +1,59 @@
+"""The foothold residual: the policy moves the landing of the swing under way (in double
+support, of the coming step) in the stance-sole frame. The planner clips the landing to its
+step limits, the swing is retargeted with a quintic blend (`WalkingReference.retarget_swing`)
+and later landings are planned from the moved one."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mahru_gym.walking.phase import Support
+
+
+class FootholdResidual:
+    """Landing offsets relative to each step's *nominal* landing (the one planned before any
+    offset), so an offset held over several policy steps does not accumulate.
+
+    Args:
+        cutoff: swing progress in [0, 1) after which the landing is no longer moved.
+        swing_end: swing progress at which the horizontal swing motion ends (the blend's end).
+    """
+
+    def __init__(self, cutoff: float, swing_end: float) -> None:
+        self.cutoff, self.swing_end = cutoff, swing_end
+        self._nominal: dict = {}  # landing index -> nominal Footstep, for one episode
+
+    def apply(self, session, sample, offset_stance_m: np.ndarray) -> bool:
+        """Move the landing to its nominal plus `offset_stance_m` (2,) [m] (stance-sole frame);
+        `sample` is the reference sample of the current tick. Returns whether the planner clipped
+        the landing. Nothing moves before the first lift-off, once the walk is stopping or over,
+        past the cutoff, or when the landing is already where asked."""
+        ref = session.reference
+        planner = ref.generator.source
+        i = sample.phase_index
+        if i < 1 or ref.finished or planner.stopping:
+            return False
+        swinging = sample.support != Support.DOUBLE
+        if swinging and sample.phase_progress >= self.cutoff:
+            return False
+        j = i // 2 if swinging else (i + 1) // 2
+        if j != planner.committed:
+            return False
+        stance = ref.generator.placement(j - 1)
+        if j not in self._nominal:
+            self._nominal[j] = planner.get(j)
+        nominal = self._nominal[j]
+        cy, sy = math.cos(stance.yaw), math.sin(stance.yaw)
+        ox, oy = offset_stance_m
+        x = nominal.x + cy * ox - sy * oy
+        y = nominal.y + sy * ox + cy * oy
+        current = planner.get(j)
+        if abs(x - current.x) < 1e-12 and abs(y - current.y) < 1e-12:
+            return False
+        used, clipped = planner.move_landing(j, x, y)
+        delta = (used.x - current.x, used.y - current.y)
+        if swinging and max(abs(delta[0]), abs(delta[1])) > 0.0:
+            ref.retarget_swing(session.t, delta, self.swing_end)
+        return clipped
