@@ -23,7 +23,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
-from mahru_gym.robot.model import LEFT_SOLE_SITE, LEG_JOINTS, PELVIS_BODY, RIGHT_SOLE_SITE
+from mahru_gym.robot.names import LEFT_SOLE_SITE, LEG_JOINTS, PELVIS_BODY, RIGHT_SOLE_SITE
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 N_TASK = 18

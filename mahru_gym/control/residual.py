@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mahru_gym.robot.model import ACTUATED_JOINTS
+from mahru_gym.robot.names import ACTUATED_JOINTS
 
 ANKLE_NAMES = ("left_ankle_pitch", "left_ankle_roll", "right_ankle_pitch", "right_ankle_roll")
 #: indices of the ankle servos in the 34-vector of actuators (ctrl order)

@@ -14,7 +14,7 @@ import pinocchio as pin
 
 from mahru_gym.control.feedforward import Feedforward, left_load_fraction
 from mahru_gym.control.ik import IkConfig, IkResult, IkTargets, WholeBodyIK, rot_z
-from mahru_gym.robot.model import RobotSpec
+from mahru_gym.robot.spec import RobotSpec
 from mahru_gym.walking.footsteps import mean_heading
 from mahru_gym.walking.reference import ReferenceSample
 

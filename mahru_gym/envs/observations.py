@@ -22,7 +22,7 @@ import pinocchio as pin
 
 from mahru_gym.control.ik import LWA
 from mahru_gym.control.residual import ACTION_NAMES, FOOTHOLD_NAMES
-from mahru_gym.robot.model import LEFT_SOLE_SITE, LEG_JOINTS, RIGHT_SOLE_SITE
+from mahru_gym.robot.names import LEFT_SOLE_SITE, LEG_JOINTS, RIGHT_SOLE_SITE
 from mahru_gym.sim.sensors import SensorFrame
 from mahru_gym.walking.footsteps import wrap_angle
 from mahru_gym.walking.phase import Support

@@ -2,7 +2,8 @@
 
 The standing-pose solver behind the ``home`` keyframe lives in
 :mod:`mahru_gym.robot.keyframe` (``solve_standing_pose``); it is not re-exported here so that
-``python -m mahru_gym.robot.keyframe`` runs cleanly.
+``python -m mahru_gym.robot.keyframe`` runs cleanly. The names and `RobotSpec` import no
+simulator; the loaders (``load_mujoco``, ``load_pinocchio``, ...) import MuJoCo on first use.
 """
 
 from mahru_gym.robot.convert import (
@@ -15,7 +16,7 @@ from mahru_gym.robot.convert import (
     pin_tau_to_mj,
     pin_v_to_mj,
 )
-from mahru_gym.robot.model import (
+from mahru_gym.robot.names import (
     ACTUATED_JOINTS,
     ANKLE_FT_SITES,
     FOOT_GEOMS,
@@ -49,13 +50,21 @@ from mahru_gym.robot.model import (
     TORQUE_SENSORS,
     TORSO_BODY,
     WRIST_FT_SITES,
-    RobotSpec,
-    add_site_frame,
-    check_mujoco_model,
-    load_mujoco,
-    load_pinocchio,
-    robot_spec,
 )
+from mahru_gym.robot.spec import RobotSpec
+
+_LOADERS = {"add_site_frame", "check_mujoco_model", "load_mujoco", "load_pinocchio", "robot_spec"}
+
+
+def __getattr__(name: str):
+    """The MuJoCo/Pinocchio loaders, imported on first use: importing the names (e.g. from
+    the controllers) does not import MuJoCo."""
+    if name in _LOADERS:
+        from mahru_gym.robot import model
+
+        return getattr(model, name)
+    raise AttributeError(f"module 'mahru_gym.robot' has no attribute {name!r}")
+
 
 __all__ = [
     "ACTUATED_JOINTS",

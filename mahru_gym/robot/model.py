@@ -9,72 +9,49 @@ frames; see :mod:`mahru_gym.robot.convert`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from pathlib import Path
-
 import mujoco
 import numpy as np
 import pinocchio as pin
 
 from mahru_gym.errors import ModelError
 from mahru_gym.robot.convert import mj_qpos_to_pin
-
-ASSETS_DIR = Path(__file__).resolve().parent / "assets"
-ROBOT_XML = ASSETS_DIR / "mahru_r.xml"
-SCENE_XMLS = {"flat": ASSETS_DIR / "scene_flat.xml", "terrain": ASSETS_DIR / "scene_terrain.xml"}
-
-ROOT_JOINT = "root"
-PELVIS_BODY = "pelvis"
-TORSO_BODY = "torso"
-HEAD_GEOM = "head"
-HOME_KEYFRAME = "home"
-TERRAIN_HFIELD = "terrain"
-
-_LEG = ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ankle_pitch", "ankle_roll")
-_ARM = ("shoulder_pitch", "shoulder_roll", "shoulder_yaw", "elbow", "wrist_yaw", "wrist_pitch")
-_HAND = ("thumb", "index", "middle", "ring")
-
-LEFT_LEG_JOINTS = tuple(f"left_{j}" for j in _LEG)
-RIGHT_LEG_JOINTS = tuple(f"right_{j}" for j in _LEG)
-LEFT_ARM_JOINTS = tuple(f"left_{j}" for j in _ARM)
-RIGHT_ARM_JOINTS = tuple(f"right_{j}" for j in _ARM)
-LEFT_HAND_JOINTS = tuple(f"left_{j}" for j in _HAND)
-RIGHT_HAND_JOINTS = tuple(f"right_{j}" for j in _HAND)
-HEAD_JOINTS = ("neck_yaw", "neck_pitch")
-LEG_JOINTS = LEFT_LEG_JOINTS + RIGHT_LEG_JOINTS
-#: The 34 actuated joints in qpos order (qpos[7:], qvel[6:], ctrl[:]).
-ACTUATED_JOINTS = (
-    LEG_JOINTS
-    + LEFT_ARM_JOINTS
-    + LEFT_HAND_JOINTS
-    + RIGHT_ARM_JOINTS
-    + RIGHT_HAND_JOINTS
-    + HEAD_JOINTS
+from mahru_gym.robot.names import (  # noqa: F401  (re-exported)
+    ACTUATED_JOINTS,
+    ANKLE_FT_SITES,
+    ASSETS_DIR,
+    FOOT_GEOMS,
+    FORCE_SENSORS,
+    HEAD_GEOM,
+    HEAD_JOINTS,
+    HOME_KEYFRAME,
+    IMU_ACCEL_SENSOR,
+    IMU_GYRO_SENSOR,
+    IMU_LINVEL_SENSOR,
+    IMU_QUAT_SENSOR,
+    IMU_SENSORS,
+    IMU_SITE,
+    LEFT_ARM_JOINTS,
+    LEFT_HAND_JOINTS,
+    LEFT_LEG_JOINTS,
+    LEFT_SOLE_SITE,
+    LEG_JOINTPOS_SENSORS,
+    LEG_JOINTS,
+    LEG_JOINTVEL_SENSORS,
+    PELVIS_BODY,
+    RIGHT_ARM_JOINTS,
+    RIGHT_HAND_JOINTS,
+    RIGHT_LEG_JOINTS,
+    RIGHT_SOLE_SITE,
+    ROBOT_XML,
+    ROOT_JOINT,
+    SCENE_XMLS,
+    SOLE_SITES,
+    TERRAIN_HFIELD,
+    TORQUE_SENSORS,
+    TORSO_BODY,
+    WRIST_FT_SITES,
 )
-
-IMU_SITE = "imu"
-LEFT_SOLE_SITE = "left_sole"
-RIGHT_SOLE_SITE = "right_sole"
-SOLE_SITES = (LEFT_SOLE_SITE, RIGHT_SOLE_SITE)
-ANKLE_FT_SITES = ("left_ankle_ft", "right_ankle_ft")
-WRIST_FT_SITES = ("left_wrist_ft", "right_wrist_ft")
-FOOT_GEOMS = ("left_foot", "right_foot")
-
-IMU_GYRO_SENSOR = "imu_gyro"
-IMU_ACCEL_SENSOR = "imu_accel"
-IMU_QUAT_SENSOR = "imu_quat"
-IMU_LINVEL_SENSOR = "imu_linvel"
-IMU_SENSORS = (IMU_GYRO_SENSOR, IMU_ACCEL_SENSOR, IMU_QUAT_SENSOR, IMU_LINVEL_SENSOR)
-#: Force/torque sensor names, in the order left ankle, right ankle, left wrist, right wrist.
-FORCE_SENSORS = ("left_ankle_force", "right_ankle_force", "left_wrist_force", "right_wrist_force")
-TORQUE_SENSORS = (
-    "left_ankle_torque",
-    "right_ankle_torque",
-    "left_wrist_torque",
-    "right_wrist_torque",
-)
-LEG_JOINTPOS_SENSORS = tuple(f"{j}_pos" for j in LEG_JOINTS)
-LEG_JOINTVEL_SENSORS = tuple(f"{j}_vel" for j in LEG_JOINTS)
+from mahru_gym.robot.spec import RobotSpec  # noqa: F401  (re-exported)
 
 _REQUIRED = (
     (mujoco.mjtObj.mjOBJ_JOINT, (ROOT_JOINT, *ACTUATED_JOINTS)),
@@ -126,43 +103,6 @@ def check_mujoco_model(model: mujoco.MjModel) -> None:
     adr = [int(model.joint(name).qposadr[0]) for name in ACTUATED_JOINTS]
     if adr != list(range(7, 7 + len(ACTUATED_JOINTS))):
         raise ModelError(f"actuated joints must occupy qpos[7:41] in the order {ACTUATED_JOINTS}")
-
-
-@dataclass(frozen=True)
-class RobotSpec:
-    """Numbers of MAHRU-R that planners and controllers need, read from a compiled model.
-
-    Attributes:
-        total_mass_kg: whole-robot mass [kg].
-        foot_length_m: sole length along the foot x axis [m].
-        foot_width_m: sole width along the foot y axis [m].
-        p_lfoot_lsole: left sole site in the left foot (ankle-roll) body frame, (3,) [m].
-        p_rfoot_rsole: right sole site in the right foot body frame, (3,) [m].
-        hip_spacing_m: lateral distance between the two hip centres [m].
-        thigh_length_m: hip centre to knee axis [m].
-        shank_length_m: knee axis to ankle axis [m].
-        q_lower: lower joint limits of the 34 actuated joints, (34,) [rad].
-        q_upper: upper joint limits, (34,) [rad].
-        torque_limit: actuator torque limits (symmetric), (34,) [N*m].
-        kp: servo stiffness, (34,) [N*m/rad].
-        kv: servo damping, (34,) [N*m*s/rad].
-        timestep_s: physics time step [s].
-    """
-
-    total_mass_kg: float
-    foot_length_m: float
-    foot_width_m: float
-    p_lfoot_lsole: np.ndarray
-    p_rfoot_rsole: np.ndarray
-    hip_spacing_m: float
-    thigh_length_m: float
-    shank_length_m: float
-    q_lower: np.ndarray
-    q_upper: np.ndarray
-    torque_limit: np.ndarray
-    kp: np.ndarray
-    kv: np.ndarray
-    timestep_s: float
 
 
 def robot_spec(model: mujoco.MjModel) -> RobotSpec:
