@@ -6,6 +6,7 @@
 episode:
   policy_hz: 50.0             # policy rate; divides the 200 Hz control rate [Hz]
   episode_s: 20.0             # time limit (truncation) [s]
+  calm_episode_prob: 0.0      # chance that an episode has no pushes, flat ground, nominal model
 command:
   command: null               # fixed (vx, vy, yaw_rate) [m/s, m/s, rad/s]; null: drawn per episode
   path: null                  # a named walk (straight, ..., zigzag) instead of velocity commands

@@ -243,6 +243,40 @@ def test_randomization_changes_the_simulated_model_only():
     np.testing.assert_array_equal(env2.model.actuator_gainprm[:, 0], nominal_kp)
 
 
+def test_calm_episodes_have_no_disturbance_and_come_at_their_rate():
+    """With `calm_episode_prob`, an episode of the robust env is, at that rate, the nominal
+    gait's own conditions: flat heightfield, nominal model, no pushes (sensor noise stays).
+
+    Mutation caught (seen failing): the calm config not passed to the push queue (pushes in
+    calm episodes)."""
+    calm_env = gym.make(
+        "MahruWalkRobust-v0",
+        calm_episode_prob=1.0,
+        push_interval_min_s=0.3,
+        push_interval_max_s=0.4,
+        episode_s=2.0,
+    ).unwrapped
+    nominal = gym.make("MahruWalk-v0").unwrapped
+    nominal.reset(seed=0)
+    for seed in range(2):
+        _, info = calm_env.reset(seed=seed)
+        assert info["calm"]
+        assert not np.any(calm_env.model.hfield_data)
+        np.testing.assert_array_equal(calm_env.model.body_mass, nominal.model.body_mass)
+        pushed = False
+        while True:
+            _, _, term, trunc, info = calm_env.step(np.zeros(6, np.float32))
+            pushed |= info["push"] is not None
+            if term or trunc:
+                break
+        assert not pushed and not term
+    mixed = gym.make("MahruWalkRobust-v0", calm_episode_prob=0.3).unwrapped
+    calm = [mixed.reset(seed=k)[1]["calm"] for k in range(200)]
+    assert 0.2 < np.mean(calm) < 0.4
+    _, info = gym.make("MahruWalkRobust-v0").unwrapped.reset(seed=0)
+    assert not info["calm"]
+
+
 def test_path_mode_truncates_when_the_walk_is_over():
     env = gym.make("MahruWalk-v0", path="turn_left", episode_s=60.0)
     env.reset(seed=0)

@@ -121,7 +121,8 @@ class TrainingCallback(BaseCallback):
             if done:
                 self.episodes += 1
                 self.falls += failed
-                if self.curriculum.record(not failed):
+                # calm episodes (no disturbance) say nothing about the level: not counted
+                if not info.get("calm", False) and self.curriculum.record(not failed):
                     self._apply_level()
         if self.num_timesteps >= self._next_ck:
             save_checkpoint(self.model, self.run_dir, self.curriculum)

@@ -32,6 +32,9 @@ class EnvConfig:
     # rates and episode
     policy_hz: float = spec(50.0, 5.0, 200.0, "Hz", "policy rate (divides the 200 Hz control)")
     episode_s: float = spec(20.0, 0.5, 300.0, "s", "time limit (truncation)")
+    calm_episode_prob: float = spec(
+        0.0, 0.0, 1.0, "", "chance that an episode has no pushes, flat ground, nominal model"
+    )
     # commands
     command: tuple[float, float, float] | None = None  # fixed (vx, vy, yaw_rate); None: drawn
     path: str | None = None  # a named walk instead of velocity commands
@@ -167,7 +170,7 @@ class EnvConfig:
 
 #: YAML sections and their keys (every field of `EnvConfig` in exactly one section).
 SECTIONS: dict[str, tuple[str, ...]] = {
-    "episode": ("policy_hz", "episode_s"),
+    "episode": ("policy_hz", "episode_s", "calm_episode_prob"),
     "command": (
         "command",
         "path",

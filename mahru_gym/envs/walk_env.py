@@ -50,7 +50,7 @@ support polygon, clipped margin), foot_slip (speed of loaded feet), action, acti
 `gait_phase` (0 at each right-foot lift-off, 0.5 at each left-foot lift-off, linear in time in
 between; 0 before the first lift-off), `support` (0 double, 1 left, 2 right), `push` (None or
 `force_n`, `duration_s`, `impulse_ns`, `direction_rad` of the active push), `foothold_clipped`,
-`command`.
+`command`, `calm` (a `calm_episode_prob` episode: no pushes, flat ground, nominal model).
 
 ## Arguments
 Every key of `EnvConfig` (`configs/env.yaml`) is a keyword argument, e.g. `command=(vx, vy,
@@ -255,6 +255,13 @@ class MahruWalkEnv(gym.Env):
         rng = self.np_random
         c = self.config
         s = self.session
+        # a calm episode (`calm_episode_prob`): the nominal gait's own conditions, so that a
+        # policy trained under disturbances also learns what not to correct
+        self._calm = calm = c.calm_episode_prob > 0 and bool(rng.uniform() < c.calm_episode_prob)
+        if calm:
+            c = c.replace(
+                pushes=False, randomize=False, terrain_amplitude_m=0.0, terrain_slope_rad=0.0
+            )
         drawn = self.randomizer.apply(s.model, s.data, rng if c.randomize else None, c)
         s.latency_s = drawn["latency_s"]
         if self.scene == "terrain":
@@ -527,6 +534,7 @@ class MahruWalkEnv(gym.Env):
             "support": int(self._tick.reference.support),
             "push": self._pushes.info if active else None,
             "foothold_clipped": self._foothold_clipped,
+            "calm": self._calm,
             "command": tuple(self._command),
             # tracking relative to the stance sole (simulator truth; for evaluation, not policies)
             "com_error_m": float(np.linalg.norm(aux["com_error"])) if aux else 0.0,
