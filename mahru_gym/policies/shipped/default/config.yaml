@@ -2,14 +2,16 @@ env_id: MahruWalkRobust-v0
 env_kwargs:
   episode_s: 10.0
   action_filter_hz: 5.0
-  push_interval_min_s: 1.5
-  push_interval_max_s: 3.0
-total_timesteps: 700000
+  push_interval_min_s: 2.0
+  push_interval_max_s: 4.0
+  com_sigma_m: 0.015
+  w_action: 3.0
+total_timesteps: 800000
 n_envs: 2
 vec_env: dummy
 seed: 0
 torch_threads: 1
-checkpoint_every: 50000
+checkpoint_every: 25000
 eval_every: 100000
 eval_episodes: 4
 curriculum_window: 20
@@ -28,7 +30,7 @@ curriculum:
 - push_impulse_max_ns: 35.0
   terrain_amplitude_m: 0.03
 ppo:
-  learning_rate: 0.0003
+  learning_rate: 0.0001
   n_steps: 1024
   batch_size: 256
   n_epochs: 5
@@ -38,5 +40,6 @@ ppo:
   ent_coef: 0.0
   vf_coef: 0.5
   max_grad_norm: 0.5
+  target_kl: 0.02
   log_std_init: -2.3
   net_width: 128
