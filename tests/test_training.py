@@ -185,10 +185,10 @@ def test_a_corrupted_or_truncated_policy_file_gets_a_clear_error(run_dir, tmp_pa
         load_policy("no-such-policy")
 
 
-def test_the_shipped_policy_loads_checks_its_checksum_and_walks():
-    if "default" not in shipped_names():
-        pytest.skip("no shipped policy in this checkout")
-    policy = load_policy("default")
+@pytest.mark.parametrize("name", ["default", "foothold"])
+def test_the_shipped_policy_loads_checks_its_checksum_and_walks(name):
+    assert name in shipped_names()
+    policy = load_policy(name)
     env = policy.make_env(
         pushes=False,
         randomize=False,
