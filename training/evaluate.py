@@ -76,6 +76,7 @@ def plot(res: dict, out: Path) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     written = []
     ctrls = res["controllers"]
+    label = res.get("names", {})  # spec -> the name the user gave (e.g. "default")
     first = next(iter(ctrls.values()))
     if "push" in first:
         dirs = list(first["push"])
@@ -84,7 +85,7 @@ def plot(res: dict, out: Path) -> list[Path]:
             for name, r in ctrls.items():
                 js = np.sort(list(r["push"][d].values()))
                 grid = np.linspace(0, max(js.max() * 1.2, 1.0), 200)
-                ax.plot(grid, [(js >= g).mean() for g in grid], label=name)
+                ax.plot(grid, [(js >= g).mean() for g in grid], label=label.get(name, name))
             ax.set_title(f"push {d}")
             ax.set_xlabel("impulse [N s]")
             ax.axhline(0.9, color="grey", lw=0.5, ls="--")
@@ -102,7 +103,7 @@ def plot(res: dict, out: Path) -> list[Path]:
                 [100 * float(a) for a in amps],
                 [r["terrain"][a][0] / r["terrain"][a][1] for a in amps],
                 "o-",
-                label=name,
+                label=label.get(name, name),
             )
         ax.set_xlabel("terrain amplitude [cm]")
         ax.set_ylabel("20 s walks without a fall")
