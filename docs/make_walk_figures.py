@@ -15,7 +15,7 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
 from mahru_gym.plots import plot_pattern, pyplot  # noqa: E402
-from mahru_gym.robot.model import PELVIS_BODY  # noqa: E402
+from mahru_gym.robot.names import PELVIS_BODY  # noqa: E402
 from mahru_gym.sim.runner import run_walk  # noqa: E402
 from mahru_gym.sim.session import WalkSession  # noqa: E402
 from mahru_gym.walking.build import reference_for_path  # noqa: E402

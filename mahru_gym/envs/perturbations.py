@@ -14,7 +14,7 @@ import numpy as np
 
 from mahru_gym.envs.config import EnvConfig
 from mahru_gym.errors import ConfigError
-from mahru_gym.robot.model import FOOT_GEOMS
+from mahru_gym.robot.names import FOOT_GEOMS
 from mahru_gym.walking.footsteps import mean_heading, wrap_angle
 
 

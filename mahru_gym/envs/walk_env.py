@@ -95,7 +95,7 @@ from mahru_gym.envs.perturbations import PushQueue, Randomizer, heading_of
 from mahru_gym.envs.rendering import SceneView
 from mahru_gym.envs.rewards import RewardInputs, reward_terms
 from mahru_gym.errors import ConfigError, SessionError
-from mahru_gym.robot.model import FOOT_GEOMS, TORSO_BODY
+from mahru_gym.robot.names import FOOT_GEOMS, TORSO_BODY
 from mahru_gym.sim import terrain
 from mahru_gym.sim.sensors import SensorReader
 from mahru_gym.sim.session import Ending, EndReason, WalkSession

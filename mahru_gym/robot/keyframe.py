@@ -12,7 +12,7 @@ import mujoco
 import numpy as np
 
 from mahru_gym.errors import ModelError
-from mahru_gym.robot.model import ROBOT_XML, SOLE_SITES
+from mahru_gym.robot.names import ROBOT_XML, SOLE_SITES
 
 #: Arm posture of the home keyframe [rad]: arms slightly away from the body, elbows bent.
 HOME_ARM_POSE = {

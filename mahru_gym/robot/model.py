@@ -15,43 +15,28 @@ import pinocchio as pin
 
 from mahru_gym.errors import ModelError
 from mahru_gym.robot.convert import mj_qpos_to_pin
-from mahru_gym.robot.names import (  # noqa: F401  (re-exported)
+from mahru_gym.robot.names import (
     ACTUATED_JOINTS,
     ANKLE_FT_SITES,
-    ASSETS_DIR,
     FOOT_GEOMS,
     FORCE_SENSORS,
     HEAD_GEOM,
-    HEAD_JOINTS,
     HOME_KEYFRAME,
-    IMU_ACCEL_SENSOR,
-    IMU_GYRO_SENSOR,
-    IMU_LINVEL_SENSOR,
-    IMU_QUAT_SENSOR,
     IMU_SENSORS,
     IMU_SITE,
-    LEFT_ARM_JOINTS,
-    LEFT_HAND_JOINTS,
-    LEFT_LEG_JOINTS,
     LEFT_SOLE_SITE,
     LEG_JOINTPOS_SENSORS,
-    LEG_JOINTS,
     LEG_JOINTVEL_SENSORS,
     PELVIS_BODY,
-    RIGHT_ARM_JOINTS,
-    RIGHT_HAND_JOINTS,
-    RIGHT_LEG_JOINTS,
     RIGHT_SOLE_SITE,
     ROBOT_XML,
     ROOT_JOINT,
     SCENE_XMLS,
     SOLE_SITES,
-    TERRAIN_HFIELD,
     TORQUE_SENSORS,
-    TORSO_BODY,
     WRIST_FT_SITES,
 )
-from mahru_gym.robot.spec import RobotSpec  # noqa: F401  (re-exported)
+from mahru_gym.robot.spec import RobotSpec
 
 _REQUIRED = (
     (mujoco.mjtObj.mjOBJ_JOINT, (ROOT_JOINT, *ACTUATED_JOINTS)),

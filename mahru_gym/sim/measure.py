@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from mahru_gym.robot.model import ANKLE_FT_SITES, SOLE_SITES
+from mahru_gym.robot.names import ANKLE_FT_SITES, SOLE_SITES
 
 FZ_MIN_N = 15.0  # a foot carrying less than this does not count for the ZMP
 

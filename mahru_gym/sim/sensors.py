@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from mahru_gym.robot.model import (
+from mahru_gym.robot.names import (
     FORCE_SENSORS,
     IMU_ACCEL_SENSOR,
     IMU_GYRO_SENSOR,

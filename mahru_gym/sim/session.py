@@ -34,13 +34,8 @@ from mahru_gym.control.ik import IkConfig, IkTargets, WholeBodyIK, rot_z
 from mahru_gym.control.walker import ControlOutput, HermiteTargets, WalkingController
 from mahru_gym.errors import ConfigError, SessionError
 from mahru_gym.robot.convert import mj_qpos_to_pin, pin_q_to_mj
-from mahru_gym.robot.model import (
-    HOME_KEYFRAME,
-    PELVIS_BODY,
-    load_mujoco,
-    load_pinocchio,
-    robot_spec,
-)
+from mahru_gym.robot.model import load_mujoco, load_pinocchio, robot_spec
+from mahru_gym.robot.names import HOME_KEYFRAME, PELVIS_BODY
 from mahru_gym.sim.config import SimConfig
 from mahru_gym.sim.measure import FZ_MIN_N, FootWrenchSensors
 from mahru_gym.walking.footsteps import mean_heading

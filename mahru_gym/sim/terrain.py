@@ -12,7 +12,7 @@ import numpy as np
 from scipy.ndimage import gaussian_filter
 
 from mahru_gym.errors import ConfigError
-from mahru_gym.robot.model import TERRAIN_HFIELD
+from mahru_gym.robot.names import TERRAIN_HFIELD
 
 
 def hfield_geometry(model: mujoco.MjModel) -> tuple[int, int, int, float, float, float]:

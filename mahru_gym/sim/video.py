@@ -15,7 +15,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from mahru_gym.robot.model import PELVIS_BODY
+from mahru_gym.robot.names import PELVIS_BODY
 
 
 class VideoRecorder:
