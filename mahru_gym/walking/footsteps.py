@@ -75,19 +75,24 @@ class Footstep:
         return c * ex + s * ey, -s * ex + c * ey, wrap_angle(self.yaw - ref.yaw)
 
 
+def sole_corner_points(
+    x: float, y: float, yaw: float, length: float, width: float
+) -> list[tuple[float, float]]:
+    """Corners of the sole rectangle centred at (x, y) with `yaw`, counter-clockwise [m], as
+    float pairs (for per-step use; `sole_corners` is the array form)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    hl, hw = length / 2, width / 2
+    return [
+        (x + sx * hl * c - sy * hw * s, y + sx * hl * s + sy * hw * c) for sx, sy in _CORNER_SIGNS
+    ]
+
+
 def sole_corners(fs: Footstep, length: float, width: float) -> np.ndarray:
     """Corners (4, 2) of the sole rectangle, counter-clockwise [m]."""
-    c, s = math.cos(fs.yaw), math.sin(fs.yaw)
-    hl, hw = length / 2, width / 2
-    return np.array(
-        [
-            [fs.x + sx * hl * c - sy * hw * s, fs.y + sx * hl * s + sy * hw * c]
-            for sx, sy in SOLE_CORNER_SIGNS
-        ]
-    )
+    return np.array(sole_corner_points(fs.x, fs.y, fs.yaw, length, width))
 
 
-SOLE_CORNER_SIGNS = ((1, 1), (-1, 1), (-1, -1), (1, -1))
+_CORNER_SIGNS = ((1, 1), (-1, 1), (-1, -1), (1, -1))
 _ROT = np.array([-1.0, 1.0])
 
 

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from mahru_gym.walking.footsteps import SOLE_CORNER_SIGNS, Footstep, sole_corners
+from mahru_gym.walking.footsteps import Footstep, sole_corner_points, sole_corners
 from mahru_gym.walking.phase import Support
 
 
@@ -15,21 +15,27 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
     pts = np.unique(np.round(points, 12), axis=0)
     if len(pts) <= 2:
         return pts
+    return np.array(_monotone_chain(pts.tolist()))
+
+
+def _monotone_chain(pts: list) -> list:
+    """Counter-clockwise hull of >= 3 distinct points (x, y) sorted by x, then y; collinear
+    edge points dropped."""
 
     def cross(o, a, b):
         return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 
-    lower: list[np.ndarray] = []
+    lower: list = []
     for p in pts:
         while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
             lower.pop()
         lower.append(p)
-    upper: list[np.ndarray] = []
-    for p in pts[::-1]:
+    upper: list = []
+    for p in reversed(pts):
         while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
             upper.pop()
         upper.append(p)
-    return np.array(lower[:-1] + upper[:-1])
+    return lower[:-1] + upper[:-1]
 
 
 def support_polygon(
@@ -46,16 +52,30 @@ def support_polygon(
 
 def signed_distance_outside(point: np.ndarray, polygon: np.ndarray) -> float:
     """Distance [m] of `point` (2,) outside a convex CCW polygon; negative inside (depth)."""
-    edges = np.roll(polygon, -1, axis=0) - polygon
-    normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1)
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    side = np.einsum("ij,ij->i", point - polygon, normals)
-    if np.all(side <= 0):
-        return float(side.max())
-    best = np.inf
-    for a, e in zip(polygon, edges, strict=True):
-        t = np.clip(np.dot(point - a, e) / np.dot(e, e), 0.0, 1.0)
-        best = min(best, float(np.linalg.norm(point - (a + t * e))))
+    return _polygon_distance(float(point[0]), float(point[1]), np.asarray(polygon).tolist())
+
+
+def _polygon_distance(px: float, py: float, poly: list) -> float:
+    """`signed_distance_outside` on float pairs: inside, the largest signed edge distance (minus
+    the depth); outside, the distance to the nearest edge segment."""
+    n = len(poly)
+    depth = -math.inf
+    for i in range(n):
+        ax, ay = poly[i]
+        bx, by = poly[(i + 1) % n]
+        ex, ey = bx - ax, by - ay
+        depth = max(
+            depth, ((px - ax) * ey - (py - ay) * ex) / math.hypot(ex, ey)
+        )  # normal (ey, -ex)
+    if depth <= 0.0:
+        return depth
+    best = math.inf
+    for i in range(n):
+        ax, ay = poly[i]
+        bx, by = poly[(i + 1) % n]
+        ex, ey = bx - ax, by - ay
+        t = min(max(((px - ax) * ex + (py - ay) * ey) / (ex * ex + ey * ey), 0.0), 1.0)
+        best = min(best, math.hypot(px - ax - t * ex, py - ay - t * ey))
     return best
 
 
@@ -84,56 +104,10 @@ def support_distance(
     Single support is the closed form for a rectangle; double support the hull of both soles.
     Tested equal to the polygon functions to 1e-12."""
     px, py = float(point[0]), float(point[1])
-    hl, hw = 0.5 * length, 0.5 * width
     if support == Support.LEFT:
-        return _rect_distance(px, py, *left, hl, hw)
+        return _rect_distance(px, py, *left, 0.5 * length, 0.5 * width)
     if support == Support.RIGHT:
-        return _rect_distance(px, py, *right, hl, hw)
-    pts = []
-    for x, y, yaw in (left, right):
-        c, s = math.cos(yaw), math.sin(yaw)
-        for sx, sy in SOLE_CORNER_SIGNS:
-            pts.append((x + sx * hl * c - sy * hw * s, y + sx * hl * s + sy * hw * c))
-    hull = _hull_floats(pts)
-    n = len(hull)
-    inside_depth = -math.inf
-    outside = False
-    for i in range(n):
-        ax, ay = hull[i]
-        bx, by = hull[(i + 1) % n]
-        ex, ey = bx - ax, by - ay
-        norm = math.hypot(ex, ey)
-        side = ((px - ax) * ey - (py - ay) * ex) / norm  # outward normal (ey, -ex) of a CCW hull
-        if side > 0.0:
-            outside = True
-        inside_depth = max(inside_depth, side)
-    if not outside:
-        return inside_depth
-    best = math.inf
-    for i in range(n):
-        ax, ay = hull[i]
-        bx, by = hull[(i + 1) % n]
-        ex, ey = bx - ax, by - ay
-        t = min(max(((px - ax) * ex + (py - ay) * ey) / (ex * ex + ey * ey), 0.0), 1.0)
-        best = min(best, math.hypot(px - ax - t * ex, py - ay - t * ey))
-    return best
-
-
-def _hull_floats(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
-    """`convex_hull` on a list of float pairs (counter-clockwise, monotone chain)."""
-    pts = sorted({(round(x, 12), round(y, 12)) for x, y in points})
-
-    def cross(o, a, b):
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    lower: list = []
-    for p in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
-            lower.pop()
-        lower.append(p)
-    upper: list = []
-    for p in reversed(pts):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
-            upper.pop()
-        upper.append(p)
-    return lower[:-1] + upper[:-1]
+        return _rect_distance(px, py, *right, 0.5 * length, 0.5 * width)
+    pts = sole_corner_points(*left, length, width) + sole_corner_points(*right, length, width)
+    hull = _monotone_chain(sorted({(round(x, 12), round(y, 12)) for x, y in pts}))
+    return _polygon_distance(px, py, hull)
