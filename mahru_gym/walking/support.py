@@ -64,9 +64,8 @@ def _polygon_distance(px: float, py: float, poly: list) -> float:
         ax, ay = poly[i]
         bx, by = poly[(i + 1) % n]
         ex, ey = bx - ax, by - ay
-        depth = max(
-            depth, ((px - ax) * ey - (py - ay) * ex) / math.hypot(ex, ey)
-        )  # normal (ey, -ex)
+        side = ((px - ax) * ey - (py - ay) * ex) / math.hypot(ex, ey)  # outward normal (ey, -ex)
+        depth = max(depth, side)
     if depth <= 0.0:
         return depth
     best = math.inf
