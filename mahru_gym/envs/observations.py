@@ -184,6 +184,11 @@ class Observed:
     plan_sole: tuple[float, float, float, float]
 
 
+def _into(c: float, s: float, x: float, y: float) -> tuple[float, float]:
+    """World-plane vector (x, y) in a yaw frame with cos/sin (c, s)."""
+    return c * x + s * y, -s * x + c * y
+
+
 def observe(
     tick,
     side: str,
@@ -219,14 +224,14 @@ def observe(
     tc, ts = math.cos(tyaw), math.sin(tyaw)
     if tick.zmp is not None:
         zx, zy = float(tick.zmp[0]) - tx, float(tick.zmp[1]) - ty
-        zmp_true = (tc * zx + ts * zy, -ts * zx + tc * zy)
+        zmp_true = _into(tc, ts, zx, zy)
     else:
         zmp_true = None
     gx, gy, gz = (float(v) for v in r.com[:3])
     ex, ey = gx - px, gy - py
-    com_plan = (pc * ex + ps * ey, -ps * ex + pc * ey, gz - pz)
+    com_plan = (*_into(pc, ps, ex, ey), gz - pz)
     rvx, rvy = float(r.com_vel[0]), float(r.com_vel[1])
-    com_vel_plan = (pc * rvx + ps * rvy, -ps * rvx + pc * rvy)
+    com_vel_plan = _into(pc, ps, rvx, rvy)
     ex, ey = float(r.zmp[0]) - px, float(r.zmp[1]) - py
     ox, oy = float(other[0]) - px, float(other[1]) - py
     two_pi_phase = 2 * math.pi * phase
@@ -240,12 +245,12 @@ def observe(
             sf.ankle_force.ravel() / weight_n,
             sf.ankle_torque.ravel() / (0.1 * weight_n),
             zmp_true if zmp_true is not None else (0.0, 0.0),
-            (mc * dx + ms * dy, -ms * dx + mc * dy, cz - mz),
-            (mc * vx + ms * vy, -ms * vx + mc * vy, float(kin.com_vel[2] - v_s[2])),
+            (*_into(mc, ms, dx, dy), cz - mz),
+            (*_into(mc, ms, vx, vy), float(kin.com_vel[2] - v_s[2])),
             com_plan,
             com_vel_plan,
-            (pc * ex + ps * ey, -ps * ex + pc * ey),
-            (pc * ox + ps * oy, -ps * ox + pc * oy, wrap_angle(float(other[3]) - pyaw)),
+            _into(pc, ps, ex, ey),
+            (*_into(pc, ps, ox, oy), wrap_angle(float(other[3]) - pyaw)),
             (math.sin(two_pi_phase), math.cos(two_pi_phase)),
             _SUPPORT_ONE_HOT[int(r.support)],
             command,
@@ -256,14 +261,12 @@ def observe(
         obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
     np.clip(obs, -OBS_BOUND, OBS_BOUND, out=obs)
     # privileged: the true CoM relative to the true stance sole, against the plan
-    kx, ky = float(tick.com[0]) - tx, float(tick.com[1]) - ty
-    kvx, kvy = float(tick.com_vel[0]), float(tick.com_vel[1])
+    kx, ky = _into(tc, ts, float(tick.com[0]) - tx, float(tick.com[1]) - ty)
+    kvx, kvy = _into(tc, ts, float(tick.com_vel[0]), float(tick.com_vel[1]))
     return Observed(
         obs=obs,
-        com_error_m=np.array([tc * kx + ts * ky - com_plan[0], -ts * kx + tc * ky - com_plan[1]]),
-        com_vel_error=np.array(
-            [tc * kvx + ts * kvy - com_vel_plan[0], -ts * kvx + tc * kvy - com_vel_plan[1]]
-        ),
+        com_error_m=np.array([kx - com_plan[0], ky - com_plan[1]]),
+        com_vel_error=np.array([kvx - com_vel_plan[0], kvy - com_vel_plan[1]]),
         zmp_true=zmp_true,
         plan_sole=(px, py, pc, ps),
     )

@@ -44,11 +44,6 @@ def draw_push(rng: np.random.Generator, c: EnvConfig, after_s: float) -> PushDra
     )
 
 
-def heading_of(left: np.ndarray, right: np.ndarray) -> float:
-    """Mean yaw [rad] of two sole poses `[x, y, z, yaw]`."""
-    return float(mean_heading(float(left[3]), float(right[3])))
-
-
 class PushQueue:
     """The pushes of one episode not yet handed to the `WalkSession`: scheduled ones
     (`schedule`) and, with `config.pushes`, the stream of random ones.
@@ -88,7 +83,7 @@ class PushQueue:
             if start > horizon:
                 keep.append((f, dur, start, frame))
                 continue
-            heading = heading_of(sample.left_foot, sample.right_foot)
+            heading = mean_heading(float(sample.left_foot[3]), float(sample.right_foot[3]))
             yaw = heading if frame == "heading" else 0.0
             c, s = np.cos(-yaw), np.sin(-yaw)
             fx, fy = float(f[0]), float(f[1])

@@ -91,7 +91,7 @@ from mahru_gym.envs.observations import (
     observe,
     stance_side,
 )
-from mahru_gym.envs.perturbations import PushQueue, Randomizer, heading_of
+from mahru_gym.envs.perturbations import PushQueue, Randomizer
 from mahru_gym.envs.rendering import SceneView
 from mahru_gym.envs.rewards import RewardInputs, reward_terms
 from mahru_gym.errors import ConfigError, SessionError
@@ -101,6 +101,7 @@ from mahru_gym.sim.sensors import SensorReader
 from mahru_gym.sim.session import Ending, EndReason, WalkSession
 from mahru_gym.walking.build import reference_for_path, reference_for_velocity
 from mahru_gym.walking.config import FootstepLimits, GaitConfig
+from mahru_gym.walking.footsteps import mean_heading
 from mahru_gym.walking.phase import Support
 from mahru_gym.walking.support import support_distance
 
@@ -381,12 +382,12 @@ class MahruWalkEnv(gym.Env):
         g0 = self._ticks
         for k in range(n):
             self._maybe_change_command()
-            self._pushes.release(s, self.torso_id, self._tick.reference, self.np_random, c)
+            r = self._tick.reference
+            self._pushes.release(s, self.torso_id, r, self.np_random, c)
             g = g0 + k
             frac = min(((g // every + 1) * every - g0) / n, 1.0)
             hx, hy = x0 + frac * (x1 - x0), y0 + frac * (y1 - y0)
-            r = self._tick.reference
-            yaw = heading_of(r.left_foot, r.right_foot)
+            yaw = mean_heading(float(r.left_foot[3]), float(r.right_foot[3]))
             cy, sy = math.cos(yaw), math.sin(yaw)
             self._tick = s.step(
                 np.array([cy * hx - sy * hy, sy * hx + cy * hy, 0.0]),
