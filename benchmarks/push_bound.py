@@ -1,0 +1,185 @@
+"""How large a push *any* ankle/CoM/foothold residual could survive: LIPM capture-point bounds
+at the evaluation protocol's push instants, beside the measured thresholds.
+
+The nominal gait walks the protocol (`configs/eval/default.yaml`: 0.2 m/s, 4 s warm-up, the same
+phase crossing as `envs.scenarios.push_trial`); at each push instant the measured CoM state gives
+the capture point xi = c + c_dot / omega, and `walking.capture` gives, per direction, the largest
+impulse m omega s that leaves the robot capturable (necessary for survival under the LIPM):
+
+- ankle: xi stays in the current support polygon (ZMP anywhere in it; no new contact);
+- step: plus the nominal next touchdown (the double support hull after the current single
+  support, `tau` seconds ahead), `d0 + (d1 - d0) e^(-omega tau)`;
+- foothold: the same with that landing moved up to `foothold_scale_m` along the push (in the
+  planner's own clipping, i.e. what the foothold residual may ask for), when the push comes before
+  the foothold cutoff.
+
+The bounds ignore the torso push's angular momentum, its 0.1 s duration and the torque limits, so
+they are estimates, not proofs; `j90` rows take the weakest of the 8 phases, as the protocol does.
+
+    .venv/bin/python benchmarks/push_bound.py [--protocol configs/eval/default.yaml]
+        [--eval mahru_gym/policies/shipped/default/evaluation.json ...] [--json FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import math
+from pathlib import Path
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+import mahru_gym  # noqa: F401  (registers the envs)
+from mahru_gym.envs.scenarios import phase_crossed
+from mahru_gym.evaluation import j90, load_protocol
+from mahru_gym.walking.capture import (
+    capture_point,
+    impulse_of_shift,
+    one_step_shift,
+    ray_exit_distance,
+)
+from mahru_gym.walking.footsteps import mean_heading, sole_corner_points
+from mahru_gym.walking.phase import Support
+from mahru_gym.walking.support import convex_hull
+
+DIRECTIONS = {"forward": 0.0, "backward": math.pi, "left": math.pi / 2, "right": -math.pi / 2}
+ROOT = Path(__file__).resolve().parents[1]
+SHIPPED = ROOT / "mahru_gym" / "policies" / "shipped"
+
+
+def _sole(pose, lim) -> list:
+    x, y, _z, yaw = (float(v) for v in pose)
+    return sole_corner_points(x, y, yaw, lim.foot_length, lim.foot_width)
+
+
+def _footstep_sole(fs, lim) -> list:
+    return sole_corner_points(fs.x, fs.y, fs.yaw, lim.foot_length, lim.foot_width)
+
+
+def bounds_at_phase(phase: float, protocol) -> dict:
+    """Walk the nominal gait to the push instant of `phase`; the bounds [N s] per direction."""
+    env = gym.make(
+        "MahruWalk-v0",
+        command=tuple(protocol.command),
+        foothold_residual=True,
+        episode_s=protocol.push_warmup_s + 4.0,
+    )
+    u = env.unwrapped
+    _obs, info = env.reset(seed=protocol.seed)
+    zero = np.zeros(env.action_space.shape, np.float32)
+    prev = info["gait_phase"]
+    while True:
+        _obs, _r, term, trunc, info = env.step(zero)
+        if term or trunc:
+            raise RuntimeError(f"the nominal walk ended before phase {phase}")
+        if u.sim_time >= protocol.push_warmup_s and phase_crossed(prev, info["gait_phase"], phase):
+            break
+        prev = info["gait_phase"]
+    m, d = u.model, u.data
+    mujoco.mj_subtreeVel(m, d)
+    mass = float(m.body_subtreemass[0])
+    omega = math.sqrt(u.gait.gravity / u.gait.com_height)
+    xi = capture_point(d.subtree_com[0], d.subtree_linvel[0], omega)
+    ref = u.session.reference
+    t = u.sim_time
+    sample = ref.sample(t)
+    if sample.support == Support.DOUBLE:
+        raise RuntimeError("bounds_at_phase: the protocol's phases are in single support")
+    lim = u.limits
+    stance = sample.left_foot if sample.support == Support.LEFT else sample.right_foot
+    current = np.array(_sole(stance, lim))
+    ph = next(q for q in ref.phases if q.index == sample.phase_index)
+    tau = ph.t_start + ph.duration - t
+    swing_to = ph.right_to if sample.support == Support.LEFT else ph.left_to
+    stance_fs = ph.left_to if sample.support == Support.LEFT else ph.right_to
+    nxt = convex_hull(np.array(_footstep_sole(stance_fs, lim) + _footstep_sole(swing_to, lim)))
+    planner = ref.generator.source
+    j = sample.phase_index // 2
+    movable = sample.phase_progress < u.config.foothold_cutoff and j == planner.committed
+    heading = mean_heading(float(sample.left_foot[3]), float(sample.right_foot[3]))  # as pushes
+    out = {"t_s": t, "tau_s": tau, "support": sample.support.name, "xi": xi.tolist()}
+    for name, ang in DIRECTIONS.items():
+        a = ang + heading
+        ray = np.array([math.cos(a), math.sin(a)])
+        d0 = ray_exit_distance(xi, current, ray)
+        d1 = ray_exit_distance(xi, nxt, ray)
+        row = {
+            "ankle": impulse_of_shift(max(d0, 0.0), mass, omega),
+            "step": impulse_of_shift(max(one_step_shift(d0, d1, omega, tau), 0.0), mass, omega),
+        }
+        if movable:
+            s = u.config.foothold_scale_m
+            moved, _clipped = copy.deepcopy(planner).move_landing(
+                j, swing_to.x + s * ray[0], swing_to.y + s * ray[1]
+            )
+            hull = convex_hull(
+                np.array(_footstep_sole(stance_fs, lim) + _footstep_sole(moved, lim))
+            )
+            d2 = max(d1, ray_exit_distance(xi, hull, ray))
+            row["foothold"] = impulse_of_shift(
+                max(one_step_shift(d0, d2, omega, tau), 0.0), mass, omega
+            )
+        else:
+            row["foothold"] = row["step"]
+        out[name] = row
+    out["mass_kg"], out["omega"] = mass, omega
+    env.close()
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--protocol", default=str(ROOT / "configs" / "eval" / "default.yaml"))
+    ap.add_argument(
+        "--eval",
+        nargs="*",
+        default=[str(SHIPPED / n / "evaluation.json") for n in ("default", "foothold")],
+        help="evaluation JSONs whose measured thresholds are printed beside the bounds",
+    )
+    ap.add_argument("--json", help="write the bounds here")
+    args = ap.parse_args()
+    p = load_protocol(args.protocol)
+    per_phase = {f"{ph:.3f}": bounds_at_phase(ph, p) for ph in p.push_phases}
+    measured: dict = {}
+    for path in args.eval:
+        res = json.loads(Path(path).read_text())
+        tag = Path(path).parent.name
+        for c, r in res["controllers"].items():
+            if "push" in r:
+                key = c if c in ("zero", "stabilizer") else tag
+                measured.setdefault(key, r["push"])
+    first = next(iter(per_phase.values()))
+    print(
+        f"mass {first['mass_kg']:.2f} kg, omega {first['omega']:.3f} rad/s; N s per cm of"
+        f" capture-point shift: {impulse_of_shift(0.01, first['mass_kg'], first['omega']):.2f}"
+    )
+    kinds = ("ankle", "step", "foothold")
+    for name in DIRECTIONS:
+        print(f"\n{name}: largest impulse [N s] per gait phase")
+        print(
+            "phase   tau_s "
+            + " ".join(f"{k:>9}" for k in kinds)
+            + " "
+            + " ".join(f"{k[:14]:>14}" for k in measured)
+        )
+        for ph, b in per_phase.items():
+            meas = " ".join(f"{measured[k][name].get(ph, float('nan')):14.1f}" for k in measured)
+            print(
+                f"{ph}  {b['tau_s']:5.2f} "
+                + " ".join(f"{b[name][k]:9.1f}" for k in kinds)
+                + " "
+                + meas
+            )
+        j = " ".join(f"{j90([b[name][k] for b in per_phase.values()]):9.1f}" for k in kinds)
+        jm = " ".join(f"{j90(list(measured[k][name].values())):14.1f}" for k in measured)
+        print(f"j90          {j} {jm}")
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps({"per_phase": per_phase}, indent=1))
+
+
+if __name__ == "__main__":
+    main()

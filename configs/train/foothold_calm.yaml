@@ -1,0 +1,42 @@
+# The foothold-residual variant (8-D action: + landing offset) of the calm recipe (calm.yaml):
+# v3 (default.yaml) plus 30 % calm episodes, with the landing offset; same curriculum.
+# (history in default.yaml)
+env_id: MahruWalkRobust-v0
+env_kwargs:
+  episode_s: 10.0
+  action_filter_hz: 5.0     # smooths the exploration noise: i.i.d. CoM-offset noise alone trips the gait
+  push_interval_min_s: 2.0
+  push_interval_max_s: 4.0
+  com_sigma_m: 0.015
+  w_action: 3.0
+  calm_episode_prob: 0.3
+  foothold_residual: true
+total_timesteps: 800000
+n_envs: 2
+vec_env: dummy            # SubprocVecEnv(2) measured no faster on 2 cores (benchmarks/bench_env.py)
+seed: 0
+torch_threads: 1
+checkpoint_every: 25000
+eval_every: 100000
+eval_episodes: 4
+curriculum_window: 20
+curriculum_success: 0.8
+curriculum:
+  - {push_impulse_max_ns: 10.0, terrain_amplitude_m: 0.005}
+  - {push_impulse_max_ns: 15.0, terrain_amplitude_m: 0.01}
+  - {push_impulse_max_ns: 20.0, terrain_amplitude_m: 0.015}
+  - {push_impulse_max_ns: 25.0, terrain_amplitude_m: 0.02}
+  - {push_impulse_max_ns: 30.0, terrain_amplitude_m: 0.025}
+  - {push_impulse_max_ns: 35.0, terrain_amplitude_m: 0.03}
+ppo:
+  learning_rate: 0.0001
+  n_steps: 1024
+  batch_size: 256
+  n_epochs: 5
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  target_kl: 0.02
+  ent_coef: 0.0
+  log_std_init: -2.3        # std 0.1: i.i.d. std 0.22 noise alone makes the gait fall
+  net_width: 128
