@@ -29,7 +29,7 @@ def test_one_stride_returns_to_its_start_state():
         x = seed.x2
         for k in range(4):
             x = lipm.propagate(W, DTS[k], x, seed.beta[k])
-        assert np.abs(x - seed.x2).max() < 1e-10
+        assert np.abs(x - seed.x2).max() < 1e-12  # P7 asks < 1e-10; refined seed: ~1e-13
 
 
 def test_closed_form_equals_the_full_6x6_system_of_eq_8():

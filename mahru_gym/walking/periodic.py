@@ -75,5 +75,12 @@ def periodic_seed(omega: float, durations: np.ndarray, waypoints: np.ndarray) ->
     c, s = np.cosh(total), np.sinh(total)
     inv_a_minus_i = np.array([[c - 1, -s], [-s, c - 1]]) / (2 - 2 * c)
     x2 = inv_a_minus_i @ (-drive)
+    # One step of iterative refinement against the phase-by-phase propagation the generator
+    # uses: the closed form's rounding, amplified by the stride's e^(omega T) (about 2400 here),
+    # left a one-stride residual |X_6 - X_2| of about 1e-10 (P7 asks < 1e-10); after it, ~1e-13.
+    x = x2
+    for k, dt in enumerate((dt3, dt4, dt5, dt6)):
+        x = lipm.propagate(omega, dt, x, beta[k])
+    x2 = x2 - inv_a_minus_i @ (x - x2)
     x3 = lipm.propagate(omega, dt3, x2, beta[0])
     return PeriodicSeed(x2=x2, x3=x3, zmp_vel_t3=a4, beta=beta)
