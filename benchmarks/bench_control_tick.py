@@ -2,8 +2,9 @@
 
     python benchmarks/bench_control_tick.py [--policy-steps 300] [--json FILE]
 
-A policy step is `control_hz / policy_hz` calls of `WalkSession.step` (4 at a 50 Hz policy,
-2 at 100 Hz, with 200 Hz control / 1 kHz physics); its cost is compared with the raw physics of
+A policy step is `control_hz / policy_hz` calls of `WalkSession.step` (one at a 50 Hz policy
+with the default 50 Hz control; at a 100 Hz policy the control runs at 100 Hz, as in the env,
+with the IK at 50 Hz and a Hermite curve in between); its cost is compared with the raw physics of
 the same number of physics steps, `mujoco.mj_step(m, d, nstep=...)` timed right after on a copy
 of the same state (so contacts and solver work match). Offsets: `zero` passes zero arrays every
 tick (what an env does; bit for bit the nominal gait), `random` draws a CoM offset (3,) up to
@@ -19,6 +20,7 @@ medians per tick [us]; IK and feed-forward also per solve.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import time
 from pathlib import Path
@@ -49,6 +51,8 @@ def _new_walk(session: WalkSession) -> None:
 
 def policy_cost(config: SimConfig, policy_hz: float, mode: str, steps: int, seed: int = 0):
     """Median [us] of one policy step, of the raw physics of its physics steps, their ratio."""
+    if policy_hz > config.control_hz:  # one control tick per policy step, as the env runs it
+        config = dataclasses.replace(config, control_hz=policy_hz)
     session = WalkSession(config)
     m, d = session.model, session.data
     scratch = mujoco.MjData(m)

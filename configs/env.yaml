@@ -4,7 +4,7 @@
 # MahruWalkRobust-v0 is the same with pushes, terrain_amplitude_m 0.02, randomize and
 # sensor_noise on.
 episode:
-  policy_hz: 50.0             # policy rate; divides the 200 Hz control rate [Hz]
+  policy_hz: 50.0             # policy rate, a divisor of 200 Hz; one control tick per step from 50 Hz up [Hz]
   episode_s: 20.0             # time limit (truncation) [s]
   calm_episode_prob: 0.0      # chance that an episode has no pushes, flat ground, nominal model
 command:
@@ -26,6 +26,7 @@ action:
   foothold_scale_m: 0.1       # landing offset at |action| = 1 [m] (stance-sole frame)
   foothold_cutoff: 0.7        # fraction of the swing after which the landing is fixed
   action_filter_hz: 0.0       # first-order low-pass of the action [Hz]; 0: off
+  action_deadband: 0.0        # soft dead band: |a| <= w -> 0, else sign(a) (|a| - w); 0: off
 pushes:
   pushes: false               # random pushes on the torso
   push_interval_min_s: 2.0    # time between pushes [s]

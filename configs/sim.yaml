@@ -1,7 +1,7 @@
 # Simulated walking loop (mahru_gym.sim). Unknown keys / out-of-range values are errors.
-control_hz: 200.0     # reference sampling + IK + servo update [Hz]
+control_hz: 50.0      # reference sampling + servo command [Hz]; MuJoCo ramps the targets in between
 physics_hz: 1000.0    # MuJoCo step rate, an integer multiple of control_hz [Hz]
-ik_hz: 50.0           # IK + feed-forward solve rate; servo targets Hermite-interpolated between [Hz]
+ik_hz: 50.0           # IK + feed-forward solve rate (divides control_hz); Hermite curve between [Hz]
 ik_iterations: 1      # Newton steps of the IK per control tick (warm-started)
 feedforward: 1        # 1: inverse-dynamics torque feed-forward of the planned motion (open loop)
 fall_height_m: 0.45   # episode ends if the pelvis drops below [m]

@@ -81,16 +81,23 @@ def test_zero_action_is_the_nominal_gait_bit_for_bit():
     np.testing.assert_array_equal(env.data.ctrl, session.data.ctrl)
 
 
-def test_the_com_residual_reaches_the_ik_once_per_solve_with_the_ramp_velocity():
-    """The CoM action ramps over the policy period in the heading frame; the IK solves once
-    per 50 Hz period for the end of it, so every tick passes the ramp's end value (the target)
-    and its velocity (target - previous) / period, turned by that tick's heading, and a
-    nonzero action costs one IK solve per policy step, not one per tick. The ankle offsets are
-    held over the period.
+@pytest.mark.parametrize("policy_hz", [50.0, 8.0])
+def test_the_com_residual_reaches_the_ik_once_per_solve_with_the_ramp_velocity(policy_hz):
+    """The CoM action ramps over the policy period in the heading frame, and the IK solves once
+    per solve interval for the end of it. At 50 Hz (one control tick per policy step) the tick
+    passes the target itself and the ramp velocity (target - previous) / period, turned by the
+    tick's heading: one IK solve per step. At 8 Hz (25 ticks of 200 Hz, IK at 50 Hz) every tick
+    passes the ramp's value at the end of the solve interval it is in: one solve per interval,
+    the values on the ramp, the last one the target. The ankle offsets are held over the period.
 
     Mutations caught (seen failing): the ramp velocity's sign flipped; the per-tick ramp value
-    (k + 1) / n passed instead (four solves per step)."""
-    env = gym.make("MahruWalk-v0", command=(0.1, 0.0, 0.2), action_filter_hz=0.0)
+    (k + 1) / n passed instead (a solve per tick at 8 Hz)."""
+    # turning at 50 Hz (the heading rotates the offset); straight at 8 Hz, where a heading that
+    # turns within the 25 ticks would change the world-frame offset, and re-solve, every tick
+    turn = 0.2 if policy_hz == 50.0 else 0.0
+    env = gym.make(
+        "MahruWalk-v0", command=(0.1, 0.0, turn), action_filter_hz=0.0, policy_hz=policy_hz
+    )
     u = env.unwrapped
     env.reset(seed=0)
     calls, solves = [], []
@@ -108,26 +115,42 @@ def test_the_com_residual_reaches_the_ik_once_per_solve_with_the_ramp_velocity()
     u.session.step = spy
     u.session.controller.compute = count
     zero = np.zeros(6, np.float32)
-    for _ in range(200):  # walk and turn a while, so the heading is not zero
+    for _ in range(int(4 * policy_hz)):  # walk and turn a while, so the heading is not zero
         env.step(zero)
     a = np.array([0.5, -0.25, 0.1, 0, 0, -0.2], np.float32)
+    every = u.session.config.ik_every
     for step in range(3):
         calls.clear()
         solves.clear()
+        g0 = u._ticks
         env.step(a)
         n, period = len(calls), u.dt
-        assert n == u.config.decimation == 4
-        assert len(solves) == 1
+        grid = sum(1 for g in range(g0, g0 + n) if g % every == 0)  # the IK's own solve ticks
+        assert n == u.config.decimation == {50.0: 1, 8.0: 25}[policy_hz]
+        assert every == {50.0: 1, 8.0: 4}[policy_hz]
         target = a[:2].astype(float) * u.config.com_scale_m
         rate = target / period if step == 0 else np.zeros(2)  # held after the first step
+        heading_frame = []
         for com, ctrl, vel, acc, lf, rf in calls:
             yaw = 0.5 * (lf[3] + rf[3])
             rot = np.array([[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]])
-            assert abs(yaw) > 0.1
-            np.testing.assert_allclose(com[:2], rot @ target, atol=1e-12)
+            assert abs(yaw) > 0.1 or turn == 0.0
+            heading_frame.append(rot.T @ com[:2])
             np.testing.assert_allclose(vel[:2], rot @ rate, atol=1e-9)
             assert com[2] == vel[2] == 0.0 and not acc.any()
             assert np.count_nonzero(ctrl) == 2  # left pitch and right roll offsets, held
+        h = np.array(heading_frame)
+        np.testing.assert_allclose(h[-1], target, atol=1e-12)
+        distinct = [k for k in range(n) if k == 0 or not np.array_equal(h[k], h[k - 1])]
+        # the CoM offset adds no solve, except one where a step starts between two solves and
+        # changes the offset or its rate there (step 1: the ramp's rate drops to 0)
+        extra = 1 if g0 % every and step < 2 else 0
+        assert len(solves) == grid + extra
+        if step == 0:  # on the ramp from zero: fractions of the target, rising
+            frac = h @ target / (target @ target)
+            np.testing.assert_allclose(h, np.outer(frac, target), atol=1e-12)
+            assert np.all(np.diff(frac) >= 0) and 0 < frac[0] and frac[-1] == pytest.approx(1)
+            assert len(distinct) == grid == (1 if policy_hz == 50.0 else 7)  # a value per solve
     env.close()
 
 
@@ -396,3 +419,58 @@ def test_rgb_array_frames_render_headless_and_follow_the_robot():
     proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert proc.stdout.split("\n")[-2] == "(48, 64, 3) uint8 1 1"
+
+
+def test_action_deadband_is_a_soft_threshold_before_the_filter():
+    """With `action_deadband = w`, actions with |a| <= w walk the nominal gait bit for bit and
+    any action `a` moves the robot exactly as `sign(a) (|a| - w)` without the dead band (the
+    filter runs after it); the action penalty still sees the policy's own action.
+
+    Mutations caught (seen failing): the dead band applied after the filter; a hard threshold
+    (a kept unshrunk above w)."""
+    from mahru_gym.control.residual import deadband
+
+    np.testing.assert_allclose(
+        deadband(np.array([-0.5, -0.2, 0.0, 0.1, 0.3, 1.0]), 0.2),
+        [-0.3, 0.0, 0.0, 0.0, 0.1, 0.8],
+        atol=1e-15,
+    )
+    kw = {"command": (0.15, 0.0, 0.1), "action_filter_hz": 5.0}
+    rng = np.random.default_rng(3)
+    small = rng.uniform(-0.3, 0.3, (60, 6)).astype(np.float32)
+    big = rng.uniform(-1.0, 1.0, (60, 6)).astype(np.float32)
+    runs = {}
+    for name, width, actions in (
+        ("nominal", 0.0, np.zeros_like(small)),
+        ("small", 0.3, small),
+        ("big", 0.3, big),
+        ("shrunk", 0.0, deadband(big.astype(np.float64), 0.3)),
+    ):
+        env = gym.make("MahruWalk-v0", action_deadband=width, **kw)
+        env.reset(seed=0)
+        rewards = []
+        for a in actions:
+            _obs, r, term, trunc, info = env.step(a)
+            rewards.append(info["reward_terms"]["action"])
+            assert not (term or trunc)
+        runs[name] = (env.unwrapped.data.qpos.copy(), rewards)
+    np.testing.assert_array_equal(runs["small"][0], runs["nominal"][0])
+    np.testing.assert_array_equal(runs["big"][0], runs["shrunk"][0])
+    assert not np.array_equal(runs["big"][0], runs["nominal"][0])
+    assert min(runs["small"][1]) < 0.0  # penalised on the policy's action, not the applied one
+
+
+def test_the_control_rate_is_one_tick_per_policy_step_from_50_hz_up():
+    """Policy rates >= 50 Hz get one control tick per step; slower ones the smallest multiple
+    >= 50 Hz with a whole number of 1 ms physics steps per tick; the env's session runs it."""
+    from mahru_gym.envs.config import control_rate
+
+    rates = (5, 8, 10, 20, 25, 40, 50, 100, 200)
+    assert [control_rate(p) for p in rates] == [50, 200, 50, 100, 50, 200, 50, 100, 200]
+    env = gym.make("MahruWalk-v0", policy_hz=20.0)
+    u = env.unwrapped
+    assert u.session.config.control_hz == 100.0 and u.config.decimation == 5
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.zeros(6, np.float32))
+    assert info["sim_time"] == pytest.approx(0.05)
+    env.close()

@@ -102,12 +102,13 @@ def test_ft_zmp_tracks_the_contact_centre_of_pressure_while_walking(session):
     torque and shear terms must have the right signs to match MuJoCo's contact CoP."""
     session.reset(reference_for_path("turn_left"))
     errs = []
-    for _ in range(1200):
+    n = round(6.0 / session.dt)
+    for _ in range(n):
         tick = session.step()
         cop = contact_cop(session.model, session.data)
         if tick.zmp is not None and cop is not None:
             errs.append(np.linalg.norm(tick.zmp - cop))
-    assert len(errs) > 1000
+    assert len(errs) > 0.8 * n
     assert np.sqrt(np.mean(np.square(errs))) < 0.002
 
 
@@ -124,11 +125,12 @@ def test_a_fall_ends_the_episode_with_a_reason(session):
 def test_torque_demand_is_reported_beyond_the_clipped_actuator_force(session):
     session.reset(reference_for_path("straight", steps=3))
     offset = np.zeros(34)
-    offset[3] = 1.0  # left knee target 1 rad off: kp * 1 rad = 1500 N m > 200 N m limit
+    # left ankle pitch target ramped 1 rad off over the tick: the sole is on the ground, so the
+    # joint hardly moves and the servo asks for kp * (up to 1 rad) = up to 1500 N m > 130 N m
+    offset[4] = 1.0
     tick = session.step(ctrl_offset=offset)
     assert tick.torque_ratio == pytest.approx(1.0)
-    # sampled at the tick's end (one mj_step call per tick): the knee has moved 5 ms towards
-    # the target by then, so the demand is below the 7.5 of the first physics step
+    # sampled every 5 ms: the demand is far beyond the limit
     assert tick.torque_demand_ratio > 3.0
 
 
@@ -199,7 +201,7 @@ def test_a_scheduled_push_delivers_its_impulse_exactly():
     d.qpos[2] += 1.0
     mujoco.mj_forward(m, d)
     mass = session.spec.total_mass_kg
-    start_s = session.sim_time + 0.0123  # inside a tick, not on a tick boundary
+    start_s = session.sim_time + 1.5 * session.dt + 0.0023  # inside the second tick
     session.push(m.body("torso").id, (60.0, -30.0, 10.0), start_s, 0.1)
     before = session.step().com_vel * mass
     for _ in range(40):
@@ -213,7 +215,7 @@ def test_the_tick_zmp_is_the_ft_zmp_of_the_measure_module(session):
     """The session's float-arithmetic F/T ZMP is `measure.ft_zmp`, in single and double support."""
     session.reset(reference_for_path("straight", steps=3))
     supports = set()
-    for _ in range(600):
+    for _ in range(round(3.0 / session.dt)):
         tick = session.step()
         zmp, fz = ft_zmp(session.model, session.data, session.sensors)
         np.testing.assert_allclose(tick.foot_fz, fz, rtol=0, atol=1e-9)
@@ -223,16 +225,17 @@ def test_the_tick_zmp_is_the_ft_zmp_of_the_measure_module(session):
 
 
 def test_a_delayed_command_reaches_the_servos_on_its_physics_step():
-    """`latency_s` of 2 ms (not a multiple of the 5 ms tick): the tick's command reaches `ctrl`
-    after exactly 2 physics steps (the tick is stepped in two segments)."""
+    """`latency_s` of 2 ms (not a multiple of the 20 ms tick): each tick's target ramp starts
+    after exactly 2 physics steps and lasts one tick, so the servo target (`act`) is the
+    command 2 ms after the tick's end. Segments: the delay, then every 5 ms (torque samples)."""
     session = WalkSession()
-    session.reset(reference_for_path("straight", steps=3))
+    start = session.reset(reference_for_path("straight", steps=3)).control.ctrl
     session.latency_s = 0.002
     seen = []
     step = mujoco.mj_step
 
     def spy(model, data, nstep=1):
-        seen.append((nstep, data.ctrl.copy()))
+        seen.append((nstep, data.ctrl.copy(), data.act.copy()))
         step(model, data, nstep=nstep)
 
     mujoco.mj_step = spy
@@ -241,17 +244,22 @@ def test_a_delayed_command_reaches_the_servos_on_its_physics_step():
         second = session.step().control.ctrl
     finally:
         mujoco.mj_step = step
-    assert [n for n, _ in seen] == [2, 3, 2, 3]
-    np.testing.assert_array_equal(seen[1][1], first)
-    np.testing.assert_array_equal(seen[3][1], second)
-    np.testing.assert_array_equal(seen[2][1], first)
+    assert [n for n, _, _ in seen] == [2, 5, 5, 5, 3] * 2
+    dt = session.dt
+    assert not seen[0][1].any()  # the rate before the first command: hold the start pose
+    for k in (1, 2, 3, 4, 5):  # the first ramp, from 2 ms into tick 1 to 2 ms into tick 2
+        np.testing.assert_allclose(seen[k][1], (first - start) / dt, rtol=1e-12, atol=1e-12)
+    for k in (6, 7, 8, 9):
+        np.testing.assert_allclose(seen[k][1], (second - first) / dt, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(seen[1][2], start, atol=1e-12)  # the ramps start and end on
+    np.testing.assert_allclose(seen[6][2], first, atol=1e-12)  # the commands
 
 
 @pytest.mark.parametrize("ik_hz", [200.0, 100.0, 50.0])
 def test_a_com_offset_given_between_ik_solves_is_not_ignored(ik_hz):
     """At any IK rate, a CoM offset set on a tick between two solves re-solves the segment's
     end with it: the same offset from the same tick moves the CoM alike at every rate."""
-    session = WalkSession(SimConfig(ik_hz=ik_hz))
+    session = WalkSession(SimConfig(control_hz=200.0, ik_hz=ik_hz))
     session.reset(reference_for_path("straight", steps=3))
     for k in range(201):
         tick = session.step(com_offset=np.array([0.0, 0.02 if k >= 1 else 0.0, 0.0]))
@@ -261,7 +269,8 @@ def test_a_com_offset_given_between_ik_solves_is_not_ignored(ik_hz):
 def test_the_ik_rate_must_divide_the_control_rate():
     with pytest.raises(ConfigError, match="ik_hz"):
         SimConfig(control_hz=200.0, ik_hz=80.0)
-    assert SimConfig(ik_hz=50.0).ik_every == 4
+    assert SimConfig(control_hz=200.0, ik_hz=50.0).ik_every == 4
+    assert SimConfig().ik_every == 1  # the default: one solve per 50 Hz tick
 
 
 def test_the_terrain_scene_at_zero_height_walks_like_the_flat_scene():

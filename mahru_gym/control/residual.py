@@ -50,6 +50,13 @@ class Residual:
     foothold_m: np.ndarray | None
 
 
+def deadband(action: np.ndarray, width: float) -> np.ndarray:
+    """Soft dead band (shrinkage) of an action: 0 where |a| <= width, else a shrunk by width
+    toward 0, `sign(a) (|a| - width)`; continuous, so a residual fades in without a jump. The
+    largest output is 1 - width."""
+    return np.sign(action) * np.maximum(np.abs(action) - width, 0.0)
+
+
 def scale_action(action: np.ndarray, scales: np.ndarray) -> Residual:
     """Map an action (n,) in [-1, 1] (already clipped) to physical offsets."""
     x = action * scales

@@ -133,8 +133,10 @@ class HermiteTargets:
     there; a tick between solves whose CoM offsets (or their rates) differ from those of the last
     solve re-solves the segment's end with them and starts the curve afresh from the current
     targets (so a CoM offset is never ignored; a policy that changes it every tick gets a solve
-    every tick). The resulting `ControlOutput` carries the interpolated `q_ref`, `qd_ref`,
-    `tau_ff` and `ctrl`, the tick's reference sample and the `IkResult` of the segment's end.
+    every tick). A tick reads the curve at its *end* (the session ramps the servo targets to it
+    over the tick). The resulting `ControlOutput` carries the interpolated `q_ref`, `qd_ref`,
+    `tau_ff` and `ctrl` at the tick's end, the reference sample there and the `IkResult` of the
+    segment's end.
 
     Args:
         controller: the walking controller (its `compute` solves the knots).
@@ -218,14 +220,13 @@ class HermiteTargets:
     def output(
         self,
         t: float,
-        sample,
         reference,
         com_offset: np.ndarray | None = None,
         com_offset_vel: np.ndarray | None = None,
         com_offset_acc: np.ndarray | None = None,
     ) -> ControlOutput:
-        """The targets of the tick starting at `t` (its reference sample `sample`); solves when
-        the tick is on the solve grid or the CoM offsets changed."""
+        """The targets at the end `t + dt` of the tick starting at `t`, with the reference
+        sample there; solves when the tick is on the solve grid or the CoM offsets changed."""
         key = tuple(
             _ZERO3 if v is None else v.tolist()
             for v in (com_offset, com_offset_vel, com_offset_acc)
@@ -250,7 +251,10 @@ class HermiteTargets:
             )
         self._key = key
         self._tick = (self._tick + 1) % self.every
-        q, qd, tau, ctrl = self._at(t)
+        t_end = t + self.dt  # the session's own accumulation of tick times
+        # the segment's last tick ends at the solve time: its sample is the one solved for
+        sample = self._sample1 if self._tick == 0 else reference.sample(t_end)
+        q, qd, tau, ctrl = self._at(self._t1 if self._tick == 0 else t_end)
         return _output(ctrl, q, qd, tau, self._end.ik, sample)
 
 

@@ -18,7 +18,22 @@ from mahru_gym.config import spec, validate
 from mahru_gym.errors import ConfigError
 from mahru_gym.walking.paths import PATHS
 
-CONTROL_HZ = 200.0  # the WalkSession's control rate (SimConfig default); the policy divides it
+POLICY_RATES_OF = 200.0  # policy_hz must divide this [Hz] (200, 100, 50, 40, 25, 20, 10, 8, 5)
+PHYSICS_HZ = 1000.0  # the WalkSession's physics rate (SimConfig default) [Hz]
+MIN_CONTROL_HZ = 50.0  # the slowest control tick the walk is verified at [Hz]
+
+
+def control_rate(policy_hz: float) -> float:
+    """The session's control rate for a policy rate [Hz]: the policy rate itself from 50 Hz up
+    (one control tick per policy step), else its smallest multiple >= 50 Hz that divides the
+    1 kHz physics (5 -> 50, 8 -> 200, 10 -> 50, 20 -> 100, 25 -> 50, 40 -> 200)."""
+    m = 1
+    while True:
+        rate = m * policy_hz
+        per_tick = PHYSICS_HZ / rate  # physics steps per tick: a whole number
+        if rate >= MIN_CONTROL_HZ - 1e-9 and abs(per_tick - round(per_tick)) < 1e-9:
+            return rate
+        m += 1
 
 
 def flag(default: bool, doc: str) -> Any:
@@ -30,7 +45,7 @@ class EnvConfig:
     """Everything the env does; see `configs/env.yaml` for the documented defaults."""
 
     # rates and episode
-    policy_hz: float = spec(50.0, 5.0, 200.0, "Hz", "policy rate (divides the 200 Hz control)")
+    policy_hz: float = spec(50.0, 5.0, 200.0, "Hz", "policy rate (divides 200 Hz)")
     episode_s: float = spec(20.0, 0.5, 300.0, "s", "time limit (truncation)")
     calm_episode_prob: float = spec(
         0.0, 0.0, 1.0, "", "chance that an episode has no pushes, flat ground, nominal model"
@@ -54,6 +69,7 @@ class EnvConfig:
     foothold_scale_m: float = spec(0.1, 0.0, 0.2, "m", "landing offset at |action| = 1")
     foothold_cutoff: float = spec(0.7, 0.1, 0.9, "", "swing fraction after which it is fixed")
     action_filter_hz: float = spec(0.0, 0.0, 100.0, "Hz", "first-order low-pass, 0: off")
+    action_deadband: float = spec(0.0, 0.0, 0.5, "", "soft dead band on |action| (0: off)")
     # pushes
     pushes: bool = flag(False, "random pushes on the torso")
     push_interval_min_s: float = spec(2.0, 0.2, 60.0, "s", "time between pushes, min")
@@ -107,11 +123,11 @@ class EnvConfig:
                 raise ConfigError(
                     f"{f.name}: expected true or false, got {getattr(self, f.name)!r}"
                 )
-        ratio = CONTROL_HZ / self.policy_hz
+        ratio = POLICY_RATES_OF / self.policy_hz
         if abs(ratio - round(ratio)) > 1e-9:
             raise ConfigError(
-                f"policy_hz = {self.policy_hz:g} must divide the {CONTROL_HZ:g} Hz control rate "
-                f"(e.g. 200, 100, 50, 40, 25, 20, 10, 5)"
+                f"policy_hz = {self.policy_hz:g} must divide {POLICY_RATES_OF:g} Hz "
+                f"(200, 100, 50, 40, 25, 20, 10, 8, 5)"
             )
         for lo, hi in (
             ("command_vx_min", "command_vx_max"),
@@ -151,9 +167,14 @@ class EnvConfig:
             raise ConfigError("path and command: give one of them (a named walk or a command)")
 
     @property
+    def control_hz(self) -> float:
+        """The session's control rate (`control_rate`) [Hz]."""
+        return control_rate(self.policy_hz)
+
+    @property
     def decimation(self) -> int:
         """Control ticks per policy step."""
-        return round(CONTROL_HZ / self.policy_hz)
+        return round(self.control_hz / self.policy_hz)
 
     def replace(self, **changes: Any) -> EnvConfig:
         names = {f.name for f in dataclasses.fields(self)}
@@ -191,6 +212,7 @@ SECTIONS: dict[str, tuple[str, ...]] = {
         "foothold_scale_m",
         "foothold_cutoff",
         "action_filter_hz",
+        "action_deadband",
     ),
     "pushes": (
         "pushes",

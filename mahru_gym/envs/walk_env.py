@@ -8,8 +8,9 @@ whole-body CoM-Jacobian IK and a torque feed-forward (`docs/METHOD.md`). The pol
 *residual* corrections: a horizontal CoM offset and ankle pitch/roll offsets (and, optionally,
 a landing offset of the swinging foot) that keep the robot up under pushes, rough ground and
 model errors. A zero action is the nominal gait, bit for bit. The env is a thin layer over
-`mahru_gym.sim.session.WalkSession`: physics 1 kHz, reference + IK + servos 200 Hz, policy at
-`policy_hz` (default 50 Hz, a divisor of 200).
+`mahru_gym.sim.session.WalkSession`: physics 1 kHz with the servo targets ramped linearly
+inside MuJoCo; reference, IK and servo commands once per policy step at `policy_hz` (default
+50 Hz, a divisor of 200; below 50 Hz at the smallest multiple >= 50 Hz that divides 1 kHz).
 
 ## Action space
 `Box(-1, 1, (6,), float32)` (8 with `foothold_residual=True`), scaled by the `*_scale*` keys:
@@ -25,8 +26,10 @@ model errors. A zero action is the nominal gait, bit for bit. The env is a thin 
 | 6, 7 | `foothold_x`, `foothold_y` | landing offset of the swing, stance-sole frame | +0.1 m |
 
 The CoM offset ramps linearly over each policy period (its velocity enters the IK and the
-feed-forward). With `action_filter_hz > 0` the action is low-passed first. Actions are clipped
-to [-1, 1]; a non-finite action ends the episode (`failure = "diverged"`).
+feed-forward). Actions are clipped to [-1, 1]; with `action_deadband = w > 0` they then pass a
+soft dead band (0 for |a| <= w, else `sign(a) (|a| - w)`: small outputs are exactly the nominal
+gait), and with `action_filter_hz > 0` a first-order low-pass, before the scales. A non-finite
+action ends the episode (`failure = "diverged"`).
 
 ## Observation space
 `Box(-inf, inf, (n,), float32)`; the layout is `env.unwrapped.observation_layout` (names, slices,
@@ -78,6 +81,7 @@ from mahru_gym.control.feedforward import left_load_fraction
 from mahru_gym.control.residual import (
     ResidualScales,
     ctrl_offset,
+    deadband,
     scale_action,
 )
 from mahru_gym.envs.config import EnvConfig, env_config_from_sections, make_env_config
@@ -97,6 +101,7 @@ from mahru_gym.envs.rewards import RewardInputs, reward_terms
 from mahru_gym.errors import ConfigError, SessionError
 from mahru_gym.robot.names import FOOT_GEOMS, TORSO_BODY
 from mahru_gym.sim import terrain
+from mahru_gym.sim.config import SimConfig
 from mahru_gym.sim.sensors import SensorReader
 from mahru_gym.sim.session import Ending, EndReason, WalkSession
 from mahru_gym.walking.build import reference_for_path, reference_for_velocity
@@ -178,7 +183,7 @@ class MahruWalkEnv(gym.Env):
         c = self.config
         rough = c.terrain_amplitude_m > 0 or c.terrain_slope_rad > 0
         self.scene = "terrain" if rough else "flat"
-        self.session = WalkSession(scene=self.scene)
+        self.session = WalkSession(SimConfig(control_hz=c.control_hz), scene=self.scene)
         if rough:
             _, _, _, hx, hy, _ = terrain.hfield_geometry(self.session.model)
             reach = self._max_speed() * c.episode_s + FIELD_MARGIN_M
@@ -356,12 +361,11 @@ class MahruWalkEnv(gym.Env):
         if not np.all(np.isfinite(a)):
             return self._end_nonfinite(a)
         a = np.clip(a, -1.0, 1.0)
+        applied = a if c.action_deadband == 0.0 else deadband(a, c.action_deadband)
         if c.action_filter_hz > 0:
             k = 1.0 - math.exp(-2 * math.pi * c.action_filter_hz * self.dt)
-            self._filtered = self._filtered + k * (a - self._filtered)
+            self._filtered = self._filtered + k * (applied - self._filtered)
             applied = self._filtered
-        else:
-            applied = a
         res = scale_action(applied, self._scale_vec)
         ctrl = ctrl_offset(res.ankle_rad)
         self._foothold_clipped = False

@@ -51,12 +51,19 @@ _REQUIRED = (
 )
 
 
-def load_mujoco(scene: str = "flat") -> mujoco.MjModel:
+def load_mujoco(scene: str = "flat", ramped_servos: bool = False) -> mujoco.MjModel:
     """Compiles a MuJoCo scene with MAHRU-R in it.
 
     Args:
         scene: ``"flat"`` (plane floor) or ``"terrain"`` (128 x 128 heightfield named
             ``"terrain"`` over 10 m x 10 m, flat until the caller writes ``hfield_data``).
+        ramped_servos: compile the MJCF's position servos with an integrated target: each
+            actuator's activation ``act`` [rad] is its position target and ``ctrl`` is the
+            target's rate [rad/s] (``dyntype="integrator"``, ``actearly``: the force of a step
+            uses the target at its end). The servo law, gains and force limits stay the MJCF's,
+            ``kp (act - q) - kv qd``; a control loop sets ``ctrl = (target - act) / T`` once per
+            tick of length T and MuJoCo ramps the target linearly at the physics rate
+            (`mahru_gym.sim.session`). False: plain position servos, ``ctrl`` is the target.
 
     Returns:
         The compiled model (timestep 1 ms, implicitfast integrator).
@@ -66,7 +73,14 @@ def load_mujoco(scene: str = "flat") -> mujoco.MjModel:
     """
     if scene not in SCENE_XMLS:
         raise ModelError(f"unknown scene {scene!r}; allowed: {', '.join(map(repr, SCENE_XMLS))}")
-    model = mujoco.MjModel.from_xml_path(str(SCENE_XMLS[scene]))
+    if ramped_servos:
+        spec = mujoco.MjSpec.from_file(str(SCENE_XMLS[scene]))
+        for act in spec.actuators:
+            act.dyntype = mujoco.mjtDyn.mjDYN_INTEGRATOR
+            act.actearly = 1
+        model = spec.compile()
+    else:
+        model = mujoco.MjModel.from_xml_path(str(SCENE_XMLS[scene]))
     check_mujoco_model(model)
     return model
 

@@ -20,7 +20,12 @@ class SimConfig:
     """Rates, controller switches and the episode-end rules of a walking session."""
 
     control_hz: float = spec(
-        200.0, 50.0, 1000.0, "Hz", "reference sampling + IK + servo update rate"
+        50.0,
+        50.0,
+        1000.0,
+        "Hz",
+        "reference sampling + servo command rate; MuJoCo ramps the servo targets linearly from "
+        "one command to the next at the physics rate",
     )
     physics_hz: float = spec(
         1000.0, 200.0, 5000.0, "Hz", "MuJoCo step rate (a multiple of control_hz)"

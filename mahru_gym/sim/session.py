@@ -5,10 +5,15 @@
 loaded copy of the same MJCF, never modified): nothing in the controller reads the simulated
 model. `reset(reference, seed)` starts a walk standing still in the pose solved (by the IK, from
 the reference's first sample) for the gait, so the CoM height, step width and start feet come
-from one place; `step()` advances one control tick (reference sample, IK, feed-forward,
-`substeps` physics steps) and measures. The measurement at the end of a tick is paired with the
-reference sampled at that same instant (`Tick.reference`), which is also the sample the next
-tick's controller uses: the reference is sampled once per tick.
+from one place; `step()` advances one control tick and measures. A tick samples the reference
+at its *end*, solves the IK and feed-forward for it (or reads the Hermite curve between solves,
+`control.walker.HermiteTargets`), and MuJoCo ramps the servo targets linearly from the last
+command to this one over the tick's `substeps` physics steps, in one `mj_step` call per segment
+(the servos integrate a commanded target rate: `robot.load_mujoco(ramped_servos=True)`). So the
+targets move at the physics rate without Python in the physics loop: a 50 Hz tick walks as well
+as a 200 Hz tick with held targets did (docs/METHOD.md §8). The measurement at the end of a tick
+is paired with the reference sampled at that same instant (`Tick.reference`), the sample the
+tick's command was computed for: the reference is sampled once per tick.
 
 An episode ends with an `Ending` (a reason from `EndReason` and a detail string): the walk is
 over, the robot fell, or the simulation diverged. A diverging simulation never raises out of
@@ -17,7 +22,8 @@ wrong shape) raises `SessionError`.
 
 Disturbance hooks: `push(...)` schedules an external force on a body for an exact time window
 (applied through `xfrc_applied` on every physics step inside it), `latency_s` delays the servo
-commands (actuation latency, rounded to physics steps).
+commands (actuation latency, rounded to physics steps: each target ramp starts that much later
+and still lasts one tick).
 """
 
 from __future__ import annotations
@@ -48,6 +54,7 @@ _DIVERGENCE_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADCTRL,
 )
 N_CTRL = 34
+TORQUE_SAMPLE_S = 0.005  # the torque ratios are read at least this often [s of simulated time]
 
 
 class EndReason(Enum):
@@ -103,8 +110,9 @@ class Tick:
     pelvis: np.ndarray  # pelvis position (3,) [m]
     pelvis_yaw: float  # [rad]
     pelvis_tilt: float  # [rad]
-    # torque ratios: sampled at the end of each physics segment of the tick (the tick's end, and
-    # a push-window or delayed-command boundary inside it), not after every physics step
+    # torque ratios: sampled every `TORQUE_SAMPLE_S` of simulated time and at the end of each
+    # physics segment of the tick (a push-window or delayed-command boundary), not after every
+    # physics step
     torque_ratio: float  # max |actuator force| / limit (<= 1: MuJoCo clips)
     torque_demand_ratio: float  # max |servo torque before clipping| / limit
     reference: ReferenceSample  # the reference at `t`
@@ -134,7 +142,7 @@ class WalkSession:
 
     def __init__(self, config: SimConfig | None = None, scene: str = "flat") -> None:
         self.config = config or SimConfig()
-        self.model = load_mujoco(scene)  # the simulated ("true") robot
+        self.model = load_mujoco(scene, ramped_servos=True)  # the simulated ("true") robot
         self.model.opt.timestep = 1.0 / self.config.physics_hz
         self.data = mujoco.MjData(self.model)
         self.pin_model = load_pinocchio()  # the nominal robot the controller plans on
@@ -143,6 +151,7 @@ class WalkSession:
         self.key_id = self.model.key(HOME_KEYFRAME).id
         self.root_body = self.model.body(PELVIS_BODY).id
         self.dt = 1.0 / self.config.control_hz
+        self._torque_every = max(1, round(TORQUE_SAMPLE_S * self.config.physics_hz))
         self.latency_s = 0.0
         self.controller: WalkingController | None = None
         self.reference: WalkingReference | None = None
@@ -222,7 +231,9 @@ class WalkSession:
         self._substep = 0
         self.end = None
         out = self.controller.compute(self._sample)
-        d.ctrl[:] = out.ctrl
+        d.act[:] = out.ctrl  # the servo targets start at the start pose's command, held
+        d.ctrl[:] = 0.0  # (target rates)
+        self._ramp_end = out.ctrl.copy()  # where the last commanded ramp ends
         self._interp = (
             None
             if cfg.ik_every == 1
@@ -334,32 +345,31 @@ class WalkSession:
         ctrl_offset = _vector(ctrl_offset, N_CTRL, "ctrl_offset")
         com_offset_vel = _vector(com_offset_vel, 3, "com_offset_vel")
         com_offset_acc = _vector(com_offset_acc, 3, "com_offset_acc")
-        if self._interp is None:
-            out = self.controller.compute(self._sample, com_offset, com_offset_vel, com_offset_acc)
+        t_end = self.t + self.dt
+        if self._interp is None:  # the command for the tick's end
+            nxt = self.reference.sample(t_end)
+            out = self.controller.compute(nxt, com_offset, com_offset_vel, com_offset_acc)
         else:
             out = self._interp.output(
-                self.t, self._sample, self.reference, com_offset, com_offset_vel, com_offset_acc
+                self.t, self.reference, com_offset, com_offset_vel, com_offset_acc
             )
+            nxt = out.sample
         ctrl = out.ctrl if ctrl_offset is None else out.ctrl + ctrl_offset
         if not np.isfinite(ctrl).all():  # never hand NaN to MuJoCo: end the episode instead
             self.end = Ending(EndReason.DIVERGED, "non-finite servo command (IK or offsets)")
             return self._measure(out, 0.0, 0.0)
         self._queue_ctrl(ctrl)
         ratio, demand = self._physics()
-        self.t += self.dt
-        interp = self._interp
-        if interp is not None and interp.t_end == self.t:
-            self._sample = interp.sample_end  # sampled ahead for the solve (emitted phases stay)
-        else:
-            self._sample = self.reference.sample(self.t)
+        self.t = t_end
+        self._sample = nxt
         tick = self._measure(out, ratio, demand)
         self.end = self._check(tick)
         return tick
 
     def _physics(self) -> tuple[float, float]:
         """The tick's `substeps` physics steps, one `mj_step` call per segment: segments end
-        where a delayed command becomes due or the set of active pushes changes. Returns the
-        torque ratios (max over the segment ends)."""
+        where a delayed command becomes due, the set of active pushes changes, or every
+        `TORQUE_SAMPLE_S`. Returns the torque ratios (max over the segment ends)."""
         m, d = self.model, self.data
         q = self._ctrl_queue
         left = self.config.substeps
@@ -367,7 +377,9 @@ class WalkSession:
         while left > 0:
             while q and q[0][0] <= self._substep:
                 d.ctrl[:] = q.popleft()[1]
-            k = left if not q else min(left, q[0][0] - self._substep)
+            k = min(left, self._torque_every)
+            if q:
+                k = min(k, q[0][0] - self._substep)
             if self._pushes:
                 k = self._apply_pushes(k)
             mujoco.mj_step(m, d, nstep=k)
@@ -376,7 +388,7 @@ class WalkSession:
             r = float((np.abs(d.actuator_force) * self._inv_torque_limit).max())
             ratio = max(ratio, r)
             if r >= 0.999:  # saturated: what the servos asked for before MuJoCo clipped it
-                asked = self._kp * (d.ctrl - d.actuator_length) - self._kv * d.actuator_velocity
+                asked = self._kp * (d.act - d.actuator_length) - self._kv * d.actuator_velocity
                 r = float((np.abs(asked) * self._inv_torque_limit).max())
             demand = max(demand, r)
         if self._pushes:
@@ -385,8 +397,12 @@ class WalkSession:
         return ratio, demand
 
     def _queue_ctrl(self, ctrl: np.ndarray) -> None:
+        """Queue the ramp from the last command to `ctrl` over one tick: the target rate
+        [rad/s], due `latency_s` after now (a delayed ramp still ends exactly on `ctrl`)."""
+        rate = (ctrl - self._ramp_end) / self.dt
+        self._ramp_end = ctrl
         delay = int(round(self.latency_s * self.config.physics_hz))
-        self._ctrl_queue.append((self._substep + delay, ctrl))
+        self._ctrl_queue.append((self._substep + delay, rate))
 
     def _measure(self, out: ControlOutput, ratio: float, demand: float) -> Tick:
         m, d = self.model, self.data
