@@ -244,7 +244,15 @@ def evaluate(
 ) -> dict[str, Any]:
     """Run the protocol on every controller; a JSON-able result."""
     p = protocol
-    flat = {**env_kwargs, "pushes": False, "randomize": False, "terrain_amplitude_m": 0.0}
+    # the protocol's conditions, whatever the training env drew: no random pushes, no
+    # randomization, no calm episodes (a calm episode would flatten a terrain walk's ground)
+    flat = {
+        **env_kwargs,
+        "pushes": False,
+        "randomize": False,
+        "terrain_amplitude_m": 0.0,
+        "calm_episode_prob": 0.0,
+    }
     result: dict[str, Any] = {
         "protocol": dataclasses.asdict(p),
         "env_id": env_id,

@@ -204,3 +204,22 @@ def test_the_shipped_policy_loads_checks_its_checksum_and_walks(name):
             break
     assert not term, info["failure_detail"]
     assert np.isclose(info["sim_time"], 3.0)
+
+
+def test_the_evaluation_never_runs_calm_episodes():
+    """A policy trained with `calm_episode_prob` is evaluated under the protocol's conditions:
+    a calm episode would flatten a terrain walk's ground. Mutation caught (seen failing): the
+    protocol kwargs without `calm_episode_prob: 0`."""
+    from mahru_gym import evaluation
+
+    protocol = evaluation.load_protocol(ROOT / "configs" / "eval" / "tiny.yaml")
+    evaluation._ENVS.clear()
+    kwargs = {"calm_episode_prob": 1.0, "episode_s": 10.0}
+    res = evaluation.evaluate(
+        ["zero"], "MahruWalk-v0", kwargs, protocol, parts=("terrain",), progress=False
+    )
+    assert res["controllers"]["zero"]["terrain"]
+    envs = list(evaluation._ENVS.values())
+    assert envs and all(e.unwrapped.config.calm_episode_prob == 0.0 for e in envs)
+    assert all(e.unwrapped.config.terrain_amplitude_m == 0.01 for e in envs)
+    evaluation._ENVS.clear()

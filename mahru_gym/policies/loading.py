@@ -31,6 +31,7 @@ OVERRIDABLE = (
     "randomize",
     "episode_s",
     "path",
+    "calm_episode_prob",
 )
 
 
