@@ -25,7 +25,7 @@ class VideoRecorder:
         self,
         path: str | Path,
         model: mujoco.MjModel,
-        fps: int = 30,
+        fps: int = 25,  # divides the 50 Hz control tick: evenly spaced frames
         width: int = 640,
         height: int = 480,
         distance: float = 3.0,
