@@ -234,6 +234,16 @@ def j90(impulses: list[float]) -> float:
     return float(s[len(s) - k])
 
 
+BASELINES = ("zero", "stabilizer")
+
+
+def _controller_kwargs(spec: str, kwargs: dict) -> dict:
+    """The env of one controller: the baselines run without the policy's `action_deadband`
+    (part of a trained policy's action interface: it leaves the zero residual as it is and
+    would shrink the stabilizer's corrections)."""
+    return {**kwargs, "action_deadband": 0.0} if spec in BASELINES else kwargs
+
+
 def evaluate(
     controllers: list[str],
     env_id: str,
@@ -266,7 +276,7 @@ def evaluate(
             "episode_s": p.push_warmup_s + 1.0 + p.push_settle_s + 2.0,
         }
         jobs = [
-            (env_id, kw, c, d, ph, p)
+            (env_id, _controller_kwargs(c, kw), c, d, ph, p)
             for c in controllers
             for d in p.push_directions
             for ph in p.push_phases
@@ -290,7 +300,7 @@ def evaluate(
                 "episode_s": p.terrain_episode_s,
             }
             jobs += [
-                (env_id, kw, c, amp, p.seed + s)
+                (env_id, _controller_kwargs(c, kw), c, amp, p.seed + s)
                 for c in controllers
                 for s in range(p.terrain_seeds)
             ]
@@ -304,7 +314,12 @@ def evaluate(
         if env_kwargs.get("foothold_residual"):  # no named paths: velocity-command walks
             kw = {**flat, "episode_s": p.nominal_command_s}
             jobs = [
-                (env_id, {**kw, "command": tuple(map(float, row[1:]))}, c, row[0])
+                (
+                    env_id,
+                    _controller_kwargs(c, {**kw, "command": tuple(map(float, row[1:]))}),
+                    c,
+                    row[0],
+                )
                 for c in controllers
                 for row in p.nominal_commands
             ]
@@ -312,7 +327,7 @@ def evaluate(
             kw = {**flat, "episode_s": 120.0}
             kw.pop("command", None)
             jobs = [
-                (env_id, {**kw, "path": path}, c, path)
+                (env_id, _controller_kwargs(c, {**kw, "path": path}), c, path)
                 for c in controllers
                 for path in p.nominal_paths
             ]

@@ -223,3 +223,21 @@ def test_the_evaluation_never_runs_calm_episodes():
     assert envs and all(e.unwrapped.config.calm_episode_prob == 0.0 for e in envs)
     assert all(e.unwrapped.config.terrain_amplitude_m == 0.01 for e in envs)
     evaluation._ENVS.clear()
+
+
+def test_the_baselines_run_without_the_policys_action_deadband():
+    """`action_deadband` belongs to a trained policy's action interface: the stabilizer runs in
+    the policy's env without it (else its corrections shrink), the policy with it. Mutation
+    caught (seen failing): the baselines in the policy's env as it is."""
+    from mahru_gym import evaluation
+
+    protocol = evaluation.load_protocol(ROOT / "configs" / "eval" / "tiny.yaml")
+    evaluation._ENVS.clear()
+    kwargs = {"action_deadband": 0.3, "episode_s": 10.0}
+    evaluation.evaluate(
+        ["stabilizer"], "MahruWalk-v0", kwargs, protocol, parts=("nominal",), progress=False
+    )
+    envs = list(evaluation._ENVS.values())
+    assert envs and all(e.unwrapped.config.action_deadband == 0.0 for e in envs)
+    assert evaluation._controller_kwargs("runs/x", kwargs)["action_deadband"] == 0.3
+    evaluation._ENVS.clear()
