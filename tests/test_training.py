@@ -241,3 +241,24 @@ def test_the_baselines_run_without_the_policys_action_deadband():
     assert envs and all(e.unwrapped.config.action_deadband == 0.0 for e in envs)
     assert evaluation._controller_kwargs("runs/x", kwargs)["action_deadband"] == 0.3
     evaluation._ENVS.clear()
+
+
+def test_evaluate_renders_a_push_video_headless(tmp_path):
+    """`--video` works without MUJOCO_GL in the environment (it picks EGL before MuJoCo's first
+    import). Breakage caught: setting it inside the video function, after the import."""
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
+    out = tmp_path / "push.mp4"
+    cmd = [
+        sys.executable, "-m", "training.evaluate", "--policy", "default", "--no-baselines",
+        "--protocol", str(ROOT / "configs" / "eval" / "tiny.yaml"), "--parts", "nominal",
+        "--video", str(out), "--video-impulse", "5",
+    ]  # fmt: skip
+    proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    import imageio.v3 as iio
+
+    frames = iio.imread(out)
+    assert frames.shape[0] >= 150 and frames.shape[1:] == (480, 640, 3)  # 8 s at 25 fps
+    assert frames.std() > 5.0  # a rendered scene, not a blank image

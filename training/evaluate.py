@@ -13,15 +13,19 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
+if "--video" in sys.argv:  # MuJoCo reads MUJOCO_GL once, at its first import (just below)
+    os.environ.setdefault("MUJOCO_GL", "egl")  # headless EGL unless the user chose one
 
-from mahru_gym.errors import MahruGymError
-from mahru_gym.evaluation import evaluate, load_protocol
-from mahru_gym.policies import load_policy
+import numpy as np  # noqa: E402
+
+from mahru_gym.errors import MahruGymError  # noqa: E402
+from mahru_gym.evaluation import evaluate, load_protocol  # noqa: E402
+from mahru_gym.policies import load_policy  # noqa: E402
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -116,9 +120,6 @@ def plot(res: dict, out: Path) -> list[Path]:
 
 
 def record_video(spec: str, env, path: Path, impulse: float) -> None:
-    import os
-
-    os.environ.setdefault("MUJOCO_GL", "egl")
     from mahru_gym.evaluation import make_controller
     from mahru_gym.sim.video import VideoRecorder
 

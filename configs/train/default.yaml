@@ -1,11 +1,21 @@
 # The shipped policy: residual PPO on MahruWalkRobust-v0 (pushes, rough ground, domain
 # randomization, sensor noise), push and terrain curriculum raised by the success rate.
+# Two stages (v5, shipped as `default`):
+#   python -m training.train --config configs/train/default.yaml --run-dir runs/default
+#   python -m training.train --resume runs/default --set env_kwargs.action_deadband=0.2 \
+#       --set total_timesteps=1300000
+# Stage 2 fine-tunes with a soft dead band of 0.2 on the action: small outputs are exactly the
+# nominal gait, which removed most of the flat-ground sway below. (The shipped run did stage 1
+# on the env before the servo-target ramp, stage 2 on the current env.)
 # Recipe history (numbers in the README): v1 (lr 3e-4, CoM kernel 3 cm, w_action 0.05) learned
 # a phase-locked CoM sway that walked worse on flat ground than the zero residual, with a PPO
 # clip fraction of 0.35-0.46 throughout. v2 took smaller, KL-limited updates (clip fraction
 # 0.12-0.16), a 1.5 cm CoM kernel and calmer stretches between pushes, but with w_action 0.3 it
-# still swayed (CoM RMS 0.65 cm on flat ground at 300k steps; zero residual 0.09 cm). v3 (this
-# file) raises w_action to 3.0, so that a residual must pay for itself.
+# still swayed (CoM RMS 0.65 cm on flat ground at 300k steps; zero residual 0.09 cm). v3 raised
+# w_action to 3.0 (sway 0.42-1.10 cm). v4 added 30 % calm episodes (no pushes, flat ground,
+# nominal model: `calm_episode_prob`), 0.43-0.74 cm. v5 = v4 + the stage-2 dead band:
+# 0.03-0.26 cm (zero residual 0.02-0.03 cm). Training longer (1.8M) let the sway grow back
+# (0.14-0.46 cm) and cost pushes forward and left.
 env_id: MahruWalkRobust-v0
 env_kwargs:
   episode_s: 10.0
@@ -14,6 +24,7 @@ env_kwargs:
   push_interval_max_s: 4.0
   com_sigma_m: 0.015
   w_action: 3.0
+  calm_episode_prob: 0.3
 total_timesteps: 800000
 n_envs: 2
 vec_env: dummy            # SubprocVecEnv(2) measured no faster on 2 cores (benchmarks/bench_env.py)

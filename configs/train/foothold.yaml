@@ -1,5 +1,7 @@
 # The foothold-residual variant (8-D action: + landing offset) of the v2 recipe (see the history
-# in default.yaml; w_action 0.3 here).
+# in default.yaml; w_action 0.3 here). The same with calm episodes and w_action 3.0, trained
+# from scratch for 800k steps on the current env, was worse than the zero residual at the
+# weakest phase in every direction (0.79-0.91x), so this recipe stays.
 env_id: MahruWalkRobust-v0
 env_kwargs:
   episode_s: 10.0

@@ -6,7 +6,9 @@ env_kwargs:
   push_interval_max_s: 4.0
   com_sigma_m: 0.015
   w_action: 3.0
-total_timesteps: 800000
+  calm_episode_prob: 0.3
+  action_deadband: 0.2
+total_timesteps: 1300000
 n_envs: 2
 vec_env: dummy
 seed: 0
