@@ -34,29 +34,19 @@ import numpy as np
 
 import mahru_gym  # noqa: F401  (registers the envs)
 from mahru_gym.envs.scenarios import phase_crossed
-from mahru_gym.evaluation import j90, load_protocol
+from mahru_gym.evaluation import DIRECTIONS, j90, load_protocol
 from mahru_gym.walking.capture import (
     capture_point,
     impulse_of_shift,
     one_step_shift,
     ray_exit_distance,
 )
-from mahru_gym.walking.footsteps import mean_heading, sole_corner_points
+from mahru_gym.walking.footsteps import mean_heading
 from mahru_gym.walking.phase import Support
-from mahru_gym.walking.support import convex_hull
+from mahru_gym.walking.support import support_polygon
 
-DIRECTIONS = {"forward": 0.0, "backward": math.pi, "left": math.pi / 2, "right": -math.pi / 2}
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = ROOT / "mahru_gym" / "policies" / "shipped"
-
-
-def _sole(pose, lim) -> list:
-    x, y, _z, yaw = (float(v) for v in pose)
-    return sole_corner_points(x, y, yaw, lim.foot_length, lim.foot_width)
-
-
-def _footstep_sole(fs, lim) -> list:
-    return sole_corner_points(fs.x, fs.y, fs.yaw, lim.foot_length, lim.foot_width)
 
 
 def bounds_at_phase(phase: float, protocol) -> dict:
@@ -88,14 +78,13 @@ def bounds_at_phase(phase: float, protocol) -> dict:
     sample = ref.sample(t)
     if sample.support == Support.DOUBLE:
         raise RuntimeError("bounds_at_phase: the protocol's phases are in single support")
-    lim = u.limits
-    stance = sample.left_foot if sample.support == Support.LEFT else sample.right_foot
-    current = np.array(_sole(stance, lim))
+    size = (u.limits.foot_length, u.limits.foot_width)
     ph = next(q for q in ref.phases if q.index == sample.phase_index)
     tau = ph.t_start + ph.duration - t
-    swing_to = ph.right_to if sample.support == Support.LEFT else ph.left_to
-    stance_fs = ph.left_to if sample.support == Support.LEFT else ph.right_to
-    nxt = convex_hull(np.array(_footstep_sole(stance_fs, lim) + _footstep_sole(swing_to, lim)))
+    left_swings = sample.support == Support.RIGHT
+    current = support_polygon(ph.left_from, ph.right_from, sample.support, *size)
+    nxt = support_polygon(ph.left_to, ph.right_to, Support.DOUBLE, *size)  # after touchdown
+    swing_to = ph.left_to if left_swings else ph.right_to
     planner = ref.generator.source
     j = sample.phase_index // 2
     movable = sample.phase_progress < u.config.foothold_cutoff and j == planner.committed
@@ -115,9 +104,8 @@ def bounds_at_phase(phase: float, protocol) -> dict:
             moved, _clipped = copy.deepcopy(planner).move_landing(
                 j, swing_to.x + s * ray[0], swing_to.y + s * ray[1]
             )
-            hull = convex_hull(
-                np.array(_footstep_sole(stance_fs, lim) + _footstep_sole(moved, lim))
-            )
+            feet = (moved, ph.right_to) if left_swings else (ph.left_to, moved)
+            hull = support_polygon(*feet, Support.DOUBLE, *size)
             d2 = max(d1, ray_exit_distance(xi, hull, ray))
             row["foothold"] = impulse_of_shift(
                 max(one_step_shift(d0, d2, omega, tau), 0.0), mass, omega

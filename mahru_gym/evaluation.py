@@ -130,12 +130,27 @@ def _env(env_id: str, kwargs: dict):
     return _ENVS[key]
 
 
+BASELINES = ("zero", "stabilizer")
+
+
+def _controller_kwargs(spec: str, kwargs: dict) -> dict:
+    """The env of one controller: the baselines run without the policy's `action_deadband`
+    (part of a trained policy's action interface: it leaves the zero residual as it is and
+    would shrink the stabilizer's corrections)."""
+    return {**kwargs, "action_deadband": 0.0} if spec in BASELINES else kwargs
+
+
+def _setup(env_id: str, kwargs: dict, spec: str):
+    """The (cached) env of one controller and the controller in it."""
+    env = _env(env_id, _controller_kwargs(spec, kwargs))
+    return env, make_controller(spec, env)
+
+
 def _push_job(args) -> tuple:
     env_id, kwargs, spec, direction, phase, p = args
     from mahru_gym.envs.scenarios import max_impulse
 
-    env = _env(env_id, kwargs)
-    ctrl = make_controller(spec, env)
+    env, ctrl = _setup(env_id, kwargs, spec)
     j = max_impulse(
         env,
         ctrl,
@@ -155,16 +170,14 @@ def _terrain_job(args) -> tuple:
     env_id, kwargs, spec, amplitude, seed = args
     from mahru_gym.envs.scenarios import terrain_walk
 
-    env = _env(env_id, kwargs)
-    ctrl = make_controller(spec, env)
+    env, ctrl = _setup(env_id, kwargs, spec)
     ok, t = terrain_walk(env, ctrl, seed)
     return spec, amplitude, seed, ok, t
 
 
 def _nominal_job(args) -> tuple:
     env_id, kwargs, spec, path = args
-    env = _env(env_id, kwargs)
-    ctrl = make_controller(spec, env)
+    env, ctrl = _setup(env_id, kwargs, spec)
     obs, _ = env.reset(seed=0)
     com, vel, margin = [], [], []
     while True:
@@ -234,16 +247,6 @@ def j90(impulses: list[float]) -> float:
     return float(s[len(s) - k])
 
 
-BASELINES = ("zero", "stabilizer")
-
-
-def _controller_kwargs(spec: str, kwargs: dict) -> dict:
-    """The env of one controller: the baselines run without the policy's `action_deadband`
-    (part of a trained policy's action interface: it leaves the zero residual as it is and
-    would shrink the stabilizer's corrections)."""
-    return {**kwargs, "action_deadband": 0.0} if spec in BASELINES else kwargs
-
-
 def evaluate(
     controllers: list[str],
     env_id: str,
@@ -276,7 +279,7 @@ def evaluate(
             "episode_s": p.push_warmup_s + 1.0 + p.push_settle_s + 2.0,
         }
         jobs = [
-            (env_id, _controller_kwargs(c, kw), c, d, ph, p)
+            (env_id, kw, c, d, ph, p)
             for c in controllers
             for d in p.push_directions
             for ph in p.push_phases
@@ -300,7 +303,7 @@ def evaluate(
                 "episode_s": p.terrain_episode_s,
             }
             jobs += [
-                (env_id, _controller_kwargs(c, kw), c, amp, p.seed + s)
+                (env_id, kw, c, amp, p.seed + s)
                 for c in controllers
                 for s in range(p.terrain_seeds)
             ]
@@ -314,12 +317,7 @@ def evaluate(
         if env_kwargs.get("foothold_residual"):  # no named paths: velocity-command walks
             kw = {**flat, "episode_s": p.nominal_command_s}
             jobs = [
-                (
-                    env_id,
-                    _controller_kwargs(c, {**kw, "command": tuple(map(float, row[1:]))}),
-                    c,
-                    row[0],
-                )
+                (env_id, {**kw, "command": tuple(map(float, row[1:]))}, c, row[0])
                 for c in controllers
                 for row in p.nominal_commands
             ]
@@ -327,7 +325,7 @@ def evaluate(
             kw = {**flat, "episode_s": 120.0}
             kw.pop("command", None)
             jobs = [
-                (env_id, _controller_kwargs(c, {**kw, "path": path}), c, path)
+                (env_id, {**kw, "path": path}, c, path)
                 for c in controllers
                 for path in p.nominal_paths
             ]

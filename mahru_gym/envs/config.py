@@ -16,22 +16,23 @@ from typing import Any
 
 from mahru_gym.config import spec, validate
 from mahru_gym.errors import ConfigError
+from mahru_gym.sim.config import SimConfig
 from mahru_gym.walking.paths import PATHS
 
 POLICY_RATES_OF = 200.0  # policy_hz must divide this [Hz] (200, 100, 50, 40, 25, 20, 10, 8, 5)
-PHYSICS_HZ = 1000.0  # the WalkSession's physics rate (SimConfig default) [Hz]
-MIN_CONTROL_HZ = 50.0  # the slowest control tick the walk is verified at [Hz]
+_SIM = SimConfig()  # the session's defaults: 1 kHz physics, 50 Hz control (the slowest verified)
 
 
 def control_rate(policy_hz: float) -> float:
-    """The session's control rate for a policy rate [Hz]: the policy rate itself from 50 Hz up
-    (one control tick per policy step), else its smallest multiple >= 50 Hz that divides the
-    1 kHz physics (5 -> 50, 8 -> 200, 10 -> 50, 20 -> 100, 25 -> 50, 40 -> 200)."""
+    """The session's control rate for a policy rate [Hz]: the policy rate itself from the
+    default 50 Hz control up (one control tick per policy step), else its smallest multiple
+    >= 50 Hz that divides the 1 kHz physics (5 -> 50, 8 -> 200, 10 -> 50, 20 -> 100, 25 -> 50,
+    40 -> 200)."""
     m = 1
     while True:
         rate = m * policy_hz
-        per_tick = PHYSICS_HZ / rate  # physics steps per tick: a whole number
-        if rate >= MIN_CONTROL_HZ - 1e-9 and abs(per_tick - round(per_tick)) < 1e-9:
+        per_tick = _SIM.physics_hz / rate  # physics steps per tick: a whole number
+        if rate >= _SIM.control_hz - 1e-9 and abs(per_tick - round(per_tick)) < 1e-9:
             return rate
         m += 1
 
