@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 import yaml
 
+from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.evaluation import Protocol, evaluate, j90
 from mahru_gym.policies import PolicyError, load_policy, shipped_names
 from training.train import main as train_main
@@ -121,6 +122,47 @@ def test_a_bad_config_is_refused_with_exit_2(tmp_path, capsys):
         == 2
     )
     assert "batch_size = 100 must divide" in capsys.readouterr().err
+
+
+def _smoke_model(tmp_path, **changes):
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from mahru_gym.config import load_yaml
+    from training.config import train_config_from_mapping
+    from training.train import make_vec_env, new_model
+
+    data = {**load_yaml(SMOKE), **changes}
+    cfg = train_config_from_mapping(data)
+    venv = VecNormalize(make_vec_env(cfg, cfg.env_kwargs, 1, 0))
+    return new_model(cfg, venv, tmp_path), venv
+
+
+def test_a_fine_tuning_run_starts_from_the_source_policys_weights_and_normalizer(run_dir, tmp_path):
+    src = load_policy(run_dir)
+    model, venv = _smoke_model(tmp_path, init_from=str(run_dir), seed=7)
+    fresh, _ = _smoke_model(tmp_path, seed=7)
+    theirs = src.model.policy.state_dict()
+    for name, value in model.policy.state_dict().items():
+        assert np.array_equal(value.numpy(), theirs[name].numpy()), name
+    w = "mlp_extractor.policy_net.0.weight"  # a fresh network differs: not a coincidence
+    assert not np.array_equal(fresh.policy.state_dict()[w].numpy(), theirs[w].numpy())
+    assert np.array_equal(venv.obs_rms.mean, src._mean)
+    with pytest.raises(MahruGymError, match="observation space"):
+        _smoke_model(
+            tmp_path,
+            init_from=str(run_dir),
+            env_kwargs={"episode_s": 2.0, "foothold_residual": True},
+        )
+
+
+def test_curriculum_start_must_be_one_of_the_levels():
+    from mahru_gym.config import load_yaml
+    from training.config import train_config_from_mapping
+
+    with pytest.raises(
+        ConfigError, match=r"curriculum_start = 2 is out of range; allowed \[0, 1\]"
+    ):
+        train_config_from_mapping({**load_yaml(SMOKE), "curriculum_start": 2})
 
 
 def test_the_evaluation_of_a_tiny_protocol_is_reproducible(run_dir):

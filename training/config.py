@@ -53,6 +53,10 @@ class TrainConfig:
     curriculum_window: int = spec(20, 1, 10_000, "", "episodes in the success window")
     curriculum_success: float = spec(0.8, 0.0, 1.0, "", "success rate that raises the level")
     curriculum: tuple = ()  # CurriculumLevel, in order; empty: none
+    curriculum_start: int = spec(0, 0, 1000, "", "curriculum level of a new run's first episode")
+    # fine-tuning: a policy folder, run folder or shipped name whose network weights (log std
+    # included) and observation/reward normalizer start a new run; None: a fresh network
+    init_from: str | None = None
     ppo: PPOConfig = field(default_factory=PPOConfig)
 
     def __post_init__(self) -> None:
@@ -63,6 +67,15 @@ class TrainConfig:
             raise ConfigError(f"vec_env: {self.vec_env!r}; allowed: 'dummy', 'subproc'")
         if not isinstance(self.env_kwargs, dict):
             raise ConfigError(f"env_kwargs: expected a mapping, got {self.env_kwargs!r}")
+        if self.curriculum and self.curriculum_start >= len(self.curriculum):
+            raise ConfigError(
+                f"curriculum_start = {self.curriculum_start} is out of range; allowed "
+                f"[0, {len(self.curriculum) - 1}] (the curriculum's levels)"
+            )
+        if self.init_from is not None and not isinstance(self.init_from, str):
+            raise ConfigError(
+                f"init_from: expected a policy name or folder, got {self.init_from!r}"
+            )
         if (self.ppo.n_steps * self.n_envs) % self.ppo.batch_size:
             raise ConfigError(
                 f"ppo.batch_size = {self.ppo.batch_size} must divide n_steps x n_envs = "

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import pickle
 import shlex
 import subprocess
 import sys
@@ -32,6 +33,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNorm
 import mahru_gym  # noqa: F401  (registers the ids)
 from mahru_gym.config import load_yaml
 from mahru_gym.errors import MahruGymError
+from mahru_gym.policies.loading import policy_folder
 from training.callbacks import Curriculum, TrainingCallback, policy_meta, save_checkpoint
 from training.config import TrainConfig, set_key, to_plain, train_config_from_mapping
 
@@ -58,6 +60,68 @@ def make_vec_env(cfg: TrainConfig, kwargs: dict, n: int, seed: int):
 
 def env_kwargs_at_level(cfg: TrainConfig, curriculum: Curriculum) -> dict:
     return {**cfg.env_kwargs, **curriculum.env_changes()}
+
+
+def init_from_policy(model: PPO, venv: VecNormalize, source: str) -> None:
+    """Fine-tuning: copy a saved policy's network weights (log std included) and normalizer
+    statistics into a new run's `model` and `venv`. The spaces must match; the env config may
+    differ (that is the point of fine-tuning)."""
+    folder = policy_folder(source)
+    try:
+        src = PPO.load(folder / "model.zip", device="cpu")
+        with (folder / "vecnormalize.pkl").open("rb") as fh:
+            norm = pickle.load(fh)  # noqa: S301 - trusted files only (README)
+    except Exception as exc:  # noqa: BLE001 - any failure to read is a bad source
+        raise MahruGymError(
+            f"init_from {source}: unreadable ({type(exc).__name__}: {exc})"
+        ) from None
+    for what, mine, theirs in (
+        ("observation", model.observation_space, src.observation_space),
+        ("action", model.action_space, src.action_space),
+    ):
+        if mine.shape != theirs.shape:
+            raise MahruGymError(
+                f"init_from {source}: its {what} space {theirs.shape} differs from this "
+                f"run's {mine.shape}"
+            )
+    try:
+        model.policy.load_state_dict(src.policy.state_dict())
+    except RuntimeError as exc:  # another network shape (ppo.net_width)
+        raise MahruGymError(f"init_from {source}: network does not match ({exc})") from None
+    venv.obs_rms = norm.obs_rms.copy()
+    venv.ret_rms = norm.ret_rms.copy()
+
+
+def new_model(cfg: TrainConfig, venv: VecNormalize, run_dir: Path) -> PPO:
+    """A fresh PPO model on `venv` by `cfg.ppo`, its weights and `venv`'s normalizer copied
+    from `cfg.init_from` if given."""
+    p = cfg.ppo
+    model = PPO(
+        "MlpPolicy",
+        venv,
+        learning_rate=p.learning_rate,
+        n_steps=p.n_steps,
+        batch_size=p.batch_size,
+        n_epochs=p.n_epochs,
+        gamma=p.gamma,
+        gae_lambda=p.gae_lambda,
+        clip_range=p.clip_range,
+        ent_coef=p.ent_coef,
+        vf_coef=p.vf_coef,
+        max_grad_norm=p.max_grad_norm,
+        target_kl=p.target_kl or None,
+        policy_kwargs={
+            "log_std_init": p.log_std_init,
+            "net_arch": {"pi": [p.net_width] * 2, "vf": [p.net_width] * 2},
+        },
+        tensorboard_log=str(run_dir / "tb"),
+        seed=cfg.seed,
+        device="cpu",
+        verbose=0,
+    )
+    if cfg.init_from is not None:
+        init_from_policy(model, venv, cfg.init_from)
+    return model
 
 
 def git_revision() -> str:
@@ -142,7 +206,7 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
     if not resume and (run_dir / "checkpoint").exists():
         raise MahruGymError(f"run folder {run_dir} has a checkpoint: --resume it or pick another")
     write_run_files(run_dir, cfg, argv)
-    curriculum = Curriculum(cfg, **state.get("curriculum", {}))
+    curriculum = Curriculum(cfg, **state.get("curriculum", {"level": cfg.curriculum_start}))
     kwargs = env_kwargs_at_level(cfg, curriculum)
     seed = cfg.seed + (state.get("num_timesteps", 0) % 1000)
     venv = make_vec_env(cfg, kwargs, cfg.n_envs, seed)
@@ -153,30 +217,7 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
         model.tensorboard_log = str(run_dir / "tb")  # the run folder may have moved
     else:
         venv = VecNormalize(venv, gamma=cfg.ppo.gamma)
-        p = cfg.ppo
-        model = PPO(
-            "MlpPolicy",
-            venv,
-            learning_rate=p.learning_rate,
-            n_steps=p.n_steps,
-            batch_size=p.batch_size,
-            n_epochs=p.n_epochs,
-            gamma=p.gamma,
-            gae_lambda=p.gae_lambda,
-            clip_range=p.clip_range,
-            ent_coef=p.ent_coef,
-            vf_coef=p.vf_coef,
-            max_grad_norm=p.max_grad_norm,
-            target_kl=p.target_kl or None,
-            policy_kwargs={
-                "log_std_init": p.log_std_init,
-                "net_arch": {"pi": [p.net_width] * 2, "vf": [p.net_width] * 2},
-            },
-            tensorboard_log=str(run_dir / "tb"),
-            seed=cfg.seed,
-            device="cpu",
-            verbose=0,
-        )
+        model = new_model(cfg, venv, run_dir)
     eval_venv = VecNormalize(eval_venv, training=False, norm_reward=False)
     eval_cb = EvalCallback(
         eval_venv,

@@ -184,10 +184,17 @@ class TrainedPolicy:
             raise PolicyError(f"env key {k} = {cfg[k]!r} differs from the policy's {ref[k]!r}")
 
 
-def load_policy(path_or_name: str | Path) -> TrainedPolicy:
-    """Load a policy folder, run folder or shipped name (module doc). Raises `PolicyError`."""
+def policy_folder(path_or_name: str | Path) -> Path:
+    """The folder of a policy folder, run folder or shipped name, its files present and their
+    checksums (if any) checked. Raises `PolicyError`."""
     folder = resolve(path_or_name)
     _check_files(folder)
+    return folder
+
+
+def load_policy(path_or_name: str | Path) -> TrainedPolicy:
+    """Load a policy folder, run folder or shipped name (module doc). Raises `PolicyError`."""
+    folder = policy_folder(path_or_name)
     try:
         meta = json.loads((folder / "policy.json").read_text())
         meta["env_id"], meta["env_kwargs"]
