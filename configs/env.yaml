@@ -37,7 +37,8 @@ pushes:
   push_impulse_max_ns: 20.0
 terrain:
   terrain_amplitude_m: 0.0    # peak bump height above the floor [m]; 0: the flat scene
-  terrain_scale_m: 0.15       # smoothing length [m] (>= 2 heightfield cells of 6 cm)
+  terrain_scale_m: 0.15       # smoothing length [m] (>= 2 heightfield cells)
+  terrain_cell_m: 0.06        # heightfield sample spacing [m]; 0.12: rough-ground physics ~1.6x cheaper
   terrain_slope_rad: 0.0      # incline along +x [rad]
   terrain_flat_radius_m: 0.5  # flat patch around the start pose [m]
 randomization:

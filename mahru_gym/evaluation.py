@@ -50,6 +50,7 @@ class Protocol:
     terrain_seeds: int = 10
     terrain_episode_s: float = 20.0
     terrain_scale_m: float = 0.15
+    terrain_cell_m: float = 0.06
     nominal_paths: tuple = (
         "straight",
         "backward",
@@ -300,6 +301,7 @@ def evaluate(
                 "command": tuple(p.command),
                 "terrain_amplitude_m": amp,
                 "terrain_scale_m": p.terrain_scale_m,
+                "terrain_cell_m": p.terrain_cell_m,
                 "episode_s": p.terrain_episode_s,
             }
             jobs += [

@@ -217,6 +217,33 @@ def test_terrain_regenerates_per_seed_and_keeps_a_flat_start():
     assert terrain.height_at(env.model, 0.0, 0.0) == 0.0
 
 
+def test_a_coarser_terrain_cell_samples_the_same_area_and_makes_fewer_sole_contacts():
+    def standing_contacts(cell):
+        env = gym.make(
+            "MahruWalk-v0", terrain_amplitude_m=0.02, terrain_cell_m=cell, terrain_scale_m=0.24
+        ).unwrapped
+        env.reset(seed=0)
+        _, nrow, ncol, hx, hy, _ = terrain.hfield_geometry(env.model)
+        assert terrain.cell_size_m(env.model) == pytest.approx(cell)
+        assert (hx, hy) == (12.0, 12.0) and nrow == ncol == round(24 / cell) + 1
+        assert terrain.height_at(env.model, 0.0, 0.0) == 0.0  # the flat start patch
+        env.step(np.zeros(6, np.float32))  # standing at the start: both soles on the ground
+        return env.session.data.ncon
+
+    fine, coarse = standing_contacts(0.06), standing_contacts(0.12)
+    # one contact per triangle prism under a sole: a quarter of the cells, far fewer contacts
+    assert coarse >= 8 and coarse <= fine / 2
+
+
+def test_the_terrain_scale_must_span_two_cells():
+    with pytest.raises(ConfigError, match=r"terrain_scale_m = 0.15: must be >= 2 terrain cells"):
+        gym.make("MahruWalk-v0", terrain_amplitude_m=0.02, terrain_cell_m=0.12)
+    with pytest.raises(ConfigError, match="terrain_cell_m: cannot change after construction"):
+        gym.make("MahruWalk-v0", terrain_amplitude_m=0.02).unwrapped.set_config(
+            terrain_cell_m=0.12, terrain_scale_m=0.24
+        )
+
+
 def test_a_random_action_rollout_with_the_strongest_disturbances_never_raises():
     env = gym.make(
         "MahruWalkRobust-v0",

@@ -12,6 +12,7 @@ terrain_amplitudes_m: [0.0, 0.01, 0.02, 0.03]
 terrain_seeds: 10
 terrain_episode_s: 20.0
 terrain_scale_m: 0.15
+terrain_cell_m: 0.06              # heightfield sample spacing [m]
 nominal_paths: [straight, backward, side_left, side_right, turn_left, turn_right, square, zigzag]
 nominal_commands:                 # used instead of the paths when the env has the foothold residual
   - [forward, 0.2, 0.0, 0.0]      # name, vx [m/s], vy [m/s], yaw rate [rad/s]

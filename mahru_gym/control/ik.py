@@ -112,6 +112,7 @@ class WholeBodyIK:
         self.q_hi = model.upperPositionLimit[self.leg_q] - self.config.joint_margin_rad
         self._jac = np.zeros((N_TASK, model.nv))
         self._err = np.zeros(N_TASK)
+        self._zero_nv = np.zeros(model.nv)
         self._damp = self.config.damping * np.eye(N_TASK)
         self._kin_valid = False  # whether `data` holds the kinematics of `self.q`
 
@@ -131,6 +132,12 @@ class WholeBodyIK:
         self._jac[3:9] = pin.getFrameJacobian(m, d, self.fid_l, LWA)
         self._jac[9:15] = pin.getFrameJacobian(m, d, self.fid_r, LWA)
         self._jac[15:18] = pin.getFrameJacobian(m, d, self.fid_pelvis, LWA)[3:6]
+        # the task positions of `q`, read once (each Pinocchio attribute access is a copy)
+        self._com = d.com[0].copy()
+        oMf = d.oMf
+        lf, rf, pf = oMf[self.fid_l], oMf[self.fid_r], oMf[self.fid_pelvis]
+        self._frames = (lf.translation, lf.rotation.T, rf.translation, rf.rotation.T)
+        self._pelvis_rot_t = pf.rotation.T
         js = self._jac[:, :N_TASK]  # the unknowns' columns: free flyer + legs (checked in init)
         self._lu, self._piv, info = lapack.dgetrf(js)
         pivots = np.abs(np.diagonal(self._lu))
@@ -138,18 +145,16 @@ class WholeBodyIK:
         self._singular = info != 0 or pivots.min() < self.config.singular_ratio * pivots.max()
 
     def _errors(self, t: IkTargets) -> np.ndarray:
-        """Task errors (18,): CoM, left sole, right sole (position, log of rotation), pelvis."""
-        d = self.data
+        """Task errors (18,) at the last `_kinematics`: CoM, left sole, right sole (position, log
+        of rotation), pelvis."""
         e = self._err
-        e[0:3] = t.p_com - d.com[0]
-        for o, fid, p, rot in (
-            (3, self.fid_l, t.p_lsole, t.R_lsole),
-            (9, self.fid_r, t.p_rsole, t.R_rsole),
-        ):
-            frame = d.oMf[fid]
-            e[o : o + 3] = p - frame.translation
-            e[o + 3 : o + 6] = pin.log3(rot @ frame.rotation.T)
-        e[15:18] = pin.log3(t.R_pelvis @ d.oMf[self.fid_pelvis].rotation.T)
+        p_l, rt_l, p_r, rt_r = self._frames
+        e[0:3] = t.p_com - self._com
+        e[3:6] = t.p_lsole - p_l
+        e[6:9] = pin.log3(t.R_lsole.dot(rt_l))
+        e[9:12] = t.p_rsole - p_r
+        e[12:15] = pin.log3(t.R_rsole.dot(rt_r))
+        e[15:18] = pin.log3(t.R_pelvis.dot(self._pelvis_rot_t))
         return e
 
     def _solve_tasks(self, rhs: np.ndarray) -> np.ndarray:
@@ -175,31 +180,35 @@ class WholeBodyIK:
                 self._kinematics(q)
             dq[:N_TASK] = self._solve_tasks(self._errors(targets))
             q = pin.integrate(m, q, dq)
-        if not np.all(np.isfinite(q)):  # non-finite targets: keep the last solution, say so
+        # a sum is finite only if every entry is (the exact test runs only when it is not)
+        if not math.isfinite(q.sum()) and not np.isfinite(q).all():
+            # non-finite targets: keep the last solution, say so
             self._kin_valid = False
             nan = np.full(m.nv, np.nan)
             return IkResult(q=self.q.copy(), v=nan, a=nan, residual=float("inf"), limited=False)
         legs = q[self._leg_slice]
-        limited = bool((legs < self.q_lo).any() or (legs > self.q_hi).any())
+        limited = float((legs - self.q_lo).min()) < 0.0 or float((self.q_hi - legs).min()) < 0.0
         if limited:
             q[self._leg_slice] = np.clip(legs, self.q_lo, self.q_hi)
         self._kinematics(q)  # kept for the next call's first Newton step
         self._kin_valid = True
         err = self._errors(targets)
-        residual = float(np.sqrt(err @ err))
+        residual = math.sqrt(err.dot(err))
         v = np.zeros(m.nv)
         v[:N_TASK] = self._solve_tasks(targets.xdot)
         a = np.zeros(m.nv)
         a[:N_TASK] = self._solve_tasks(targets.xddot - self._drift(q, v))
         self.q = q
-        return IkResult(q=q.copy(), v=v, a=a, residual=residual, limited=limited)
+        res = object.__new__(IkResult)  # a frozen dataclass, filled without its slower __init__
+        res.__dict__.update(q=q.copy(), v=v, a=a, residual=residual, limited=limited)
+        return res
 
     def _drift(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """`Jdot v` of the 18 tasks at (q, v): classical accelerations at zero joint acc."""
         m, d = self.model, self.data
         out = np.empty(N_TASK)
         # second-order forward kinematics (q, v, 0) runs inside centerOfMass
-        pin.centerOfMass(m, d, q, v, np.zeros(m.nv), False)
+        pin.centerOfMass(m, d, q, v, self._zero_nv, False)
         out[0:3] = d.acom[0]
         for k, fid in enumerate((self.fid_l, self.fid_r)):
             acc = pin.getFrameClassicalAcceleration(m, d, fid, LWA)

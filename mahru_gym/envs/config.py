@@ -81,7 +81,8 @@ class EnvConfig:
     push_impulse_max_ns: float = spec(20.0, 0.0, 100.0, "N s", "push impulse, max")
     # terrain
     terrain_amplitude_m: float = spec(0.0, 0.0, 0.1, "m", "peak bump height (0: flat scene)")
-    terrain_scale_m: float = spec(0.15, 0.12, 2.0, "m", "smoothing length (>= 2 cells of 6 cm)")
+    terrain_scale_m: float = spec(0.15, 0.12, 2.0, "m", "smoothing length (>= 2 cells)")
+    terrain_cell_m: float = spec(0.06, 0.03, 0.24, "m", "heightfield sample spacing")
     terrain_slope_rad: float = spec(0.0, 0.0, 0.05, "rad", "incline along +x")
     terrain_flat_radius_m: float = spec(0.5, 0.0, 3.0, "m", "flat patch around the start")
     # domain randomization
@@ -166,6 +167,11 @@ class EnvConfig:
             )
         if self.path is not None and self.command is not None:
             raise ConfigError("path and command: give one of them (a named walk or a command)")
+        if self.terrain_scale_m < 2 * self.terrain_cell_m - 1e-12:
+            raise ConfigError(
+                f"terrain_scale_m = {self.terrain_scale_m}: must be >= 2 terrain cells "
+                f"(terrain_cell_m = {self.terrain_cell_m}), i.e. >= {2 * self.terrain_cell_m:g} m"
+            )
 
     @property
     def control_hz(self) -> float:
@@ -227,6 +233,7 @@ SECTIONS: dict[str, tuple[str, ...]] = {
     "terrain": (
         "terrain_amplitude_m",
         "terrain_scale_m",
+        "terrain_cell_m",
         "terrain_slope_rad",
         "terrain_flat_radius_m",
     ),

@@ -30,6 +30,9 @@ from mahru_gym.walking.phase import Support
 GRAVITY = 9.81
 OBS_BOUND = 100.0  # every observation entry is clipped to +-this (a diverged state stays finite)
 _SUPPORT_ONE_HOT = np.eye(3)  # rows: double, left, right support
+# where `observe` writes the sensor block, the 26 plan/estimate scalars and the previous action
+_N_SENSED = 45  # gravity_imu .. ankle_torque
+_N_FIXED = 71  # .. command
 
 
 @dataclass(frozen=True)
@@ -76,6 +79,9 @@ class ObservationLayout:
             self.slices[f.name] = slice(start, start + f.size)
             start += f.size
         self.size = start
+        # `observe` writes these blocks by position
+        assert self.slices["zmp_meas"].start == _N_SENSED
+        assert self.slices["prev_action"].start == _N_FIXED
 
     def __getitem__(self, name: str) -> slice:
         return self.slices[name]
@@ -137,7 +143,7 @@ class Estimator:
             oMf = pin.updateFramePlacement(m, d, fid)
             r = oMf.rotation
             vel = pin.getFrameVelocity(m, d, fid, LWA).linear
-            soles[side] = (oMf.translation.copy(), float(np.arctan2(r[1, 0], r[0, 0])), vel.copy())
+            soles[side] = (oMf.translation.copy(), math.atan2(r[1, 0], r[0, 0]), vel.copy())
         return Kinematics(d.com[0].copy(), d.vcom[0].copy(), soles)
 
 
@@ -235,29 +241,37 @@ def observe(
     ex, ey = float(r.zmp[0]) - px, float(r.zmp[1]) - py
     ox, oy = float(other[0]) - px, float(other[1]) - py
     two_pi_phase = 2 * math.pi * phase
-    obs = np.concatenate(
-        (
-            grav,
-            sf.gyro,
-            sf.accel / GRAVITY,
-            sf.q_leg,
-            sf.qd_leg,
-            sf.ankle_force.ravel() / weight_n,
-            sf.ankle_torque.ravel() / (0.1 * weight_n),
-            zmp_true if zmp_true is not None else (0.0, 0.0),
-            (*_into(mc, ms, dx, dy), cz - mz),
-            (*_into(mc, ms, vx, vy), float(kin.com_vel[2] - v_s[2])),
-            com_plan,
-            com_vel_plan,
-            _into(pc, ps, ex, ey),
-            (*_into(pc, ps, ox, oy), wrap_angle(float(other[3]) - pyaw)),
-            (math.sin(two_pi_phase), math.cos(two_pi_phase)),
-            _SUPPORT_ONE_HOT[int(r.support)],
-            command,
-            prev_action,
-        )
-    ).astype(np.float32)
-    if not np.all(np.isfinite(obs)):  # a diverged state: the episode ends at this step
+    # the sensor arrays by slices, the 26 plan and estimate scalars in one assignment
+    obs = np.empty(_N_FIXED + len(prev_action))
+    obs[0:3] = grav
+    obs[3:6] = sf.gyro
+    obs[6:9] = sf.accel
+    obs[6:9] /= GRAVITY
+    obs[9:21] = sf.q_leg
+    obs[21:33] = sf.qd_leg
+    obs[33:39] = sf.ankle_force.ravel()
+    obs[33:39] /= weight_n
+    obs[39:45] = sf.ankle_torque.ravel()
+    obs[39:45] /= 0.1 * weight_n
+    obs[_N_SENSED:_N_FIXED] = (
+        *(zmp_true if zmp_true is not None else (0.0, 0.0)),
+        *_into(mc, ms, dx, dy),
+        cz - mz,
+        *_into(mc, ms, vx, vy),
+        float(kin.com_vel[2] - v_s[2]),
+        *com_plan,
+        *com_vel_plan,
+        *_into(pc, ps, ex, ey),
+        *_into(pc, ps, ox, oy),
+        wrap_angle(float(other[3]) - pyaw),
+        math.sin(two_pi_phase),
+        math.cos(two_pi_phase),
+        *_SUPPORT_ONE_HOT[int(r.support)],
+        *command,
+    )
+    obs[_N_FIXED:] = prev_action
+    obs = obs.astype(np.float32)
+    if not math.isfinite(obs.sum()) and not np.isfinite(obs).all():  # diverged: the episode ends
         obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
     np.clip(obs, -OBS_BOUND, OBS_BOUND, out=obs)
     # privileged: the true CoM relative to the true stance sole, against the plan

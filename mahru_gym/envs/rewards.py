@@ -8,6 +8,7 @@ observation).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,16 +43,17 @@ class RewardInputs:
 
 def reward_terms(r: RewardInputs, c: EnvConfig) -> dict[str, float]:
     """The weighted terms (their sum is the reward)."""
-    e2 = float(r.com_error_m @ r.com_error_m)
-    v2 = float(r.com_vel_error @ r.com_vel_error)
+    # scalar terms in `math` (numpy scalar functions cost microseconds each; same values)
+    e2 = float(r.com_error_m.dot(r.com_error_m))
+    v2 = float(r.com_vel_error.dot(r.com_vel_error))
     margin = -c.zmp_margin_m if r.zmp_margin_m is None else r.zmp_margin_m
     da = r.action - r.prev_action
     return {
         "alive": c.w_alive,
-        "com_tracking": c.w_com * float(np.exp(-e2 / c.com_sigma_m**2)),
-        "velocity_tracking": c.w_velocity * float(np.exp(-v2 / c.velocity_sigma**2)),
-        "upright": c.w_upright * float(np.cos(min(r.tilt_rad, np.pi / 2))),
-        "zmp_margin": c.w_zmp * float(np.clip(margin / c.zmp_margin_m, -1.0, 1.0)),
+        "com_tracking": c.w_com * math.exp(-e2 / c.com_sigma_m**2),
+        "velocity_tracking": c.w_velocity * math.exp(-v2 / c.velocity_sigma**2),
+        "upright": c.w_upright * math.cos(min(r.tilt_rad, math.pi / 2)),
+        "zmp_margin": c.w_zmp * min(max(margin / c.zmp_margin_m, -1.0), 1.0),
         "foot_slip": -c.w_slip * r.slip_speed,
         "action": -c.w_action * float(r.action @ r.action) / len(r.action),
         "action_rate": -c.w_action_rate * float(da @ da) / len(r.action),

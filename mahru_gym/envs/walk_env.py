@@ -165,7 +165,7 @@ class MahruWalkEnv(gym.Env):
     def set_config(self, **changes: Any) -> None:
         """Change config keys between episodes (a curriculum); they apply from the next reset.
         Keys that would change the scene, the spaces or the rates are refused."""
-        fixed = {"foothold_residual", "policy_hz", "path"}
+        fixed = {"foothold_residual", "policy_hz", "path", "terrain_cell_m"}
         bad = sorted(fixed & set(changes))
         if bad:
             raise ConfigError(f"{bad[0]}: cannot change after construction; make a new env")
@@ -183,7 +183,11 @@ class MahruWalkEnv(gym.Env):
         c = self.config
         rough = c.terrain_amplitude_m > 0 or c.terrain_slope_rad > 0
         self.scene = "terrain" if rough else "flat"
-        self.session = WalkSession(SimConfig(control_hz=c.control_hz), scene=self.scene)
+        self.session = WalkSession(
+            SimConfig(control_hz=c.control_hz),
+            scene=self.scene,
+            hfield_cell_m=c.terrain_cell_m if rough else None,
+        )
         if rough:
             _, _, _, hx, hy, _ = terrain.hfield_geometry(self.session.model)
             reach = self._max_speed() * c.episode_s + FIELD_MARGIN_M
@@ -358,9 +362,9 @@ class MahruWalkEnv(gym.Env):
         if a.shape != self.action_space.shape:
             raise SessionError(f"action: expected shape {self.action_space.shape}, got {a.shape}")
         s, c = self.session, self.config
-        if not np.all(np.isfinite(a)):
+        if not math.isfinite(a.sum()) and not np.isfinite(a).all():  # the sum: a cheap test
             return self._end_nonfinite(a)
-        a = np.clip(a, -1.0, 1.0)
+        a = a.clip(-1.0, 1.0)
         applied = a if c.action_deadband == 0.0 else deadband(a, c.action_deadband)
         if c.action_filter_hz > 0:
             k = 1.0 - math.exp(-2 * math.pi * c.action_filter_hz * self.dt)
@@ -542,8 +546,8 @@ class MahruWalkEnv(gym.Env):
             "calm": self._calm,
             "command": tuple(self._command),
             # tracking relative to the stance sole (simulator truth; for evaluation, not policies)
-            "com_error_m": float(np.linalg.norm(aux["com_error"])) if aux else 0.0,
-            "com_vel_error": float(np.linalg.norm(aux["com_vel_error"])) if aux else 0.0,
+            "com_error_m": math.hypot(*aux["com_error"].tolist()) if aux else 0.0,
+            "com_vel_error": math.hypot(*aux["com_vel_error"].tolist()) if aux else 0.0,
             "zmp_margin_m": aux.get("zmp_margin") if aux else None,
         }
 

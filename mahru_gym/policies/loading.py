@@ -28,6 +28,7 @@ OVERRIDABLE = (
     "pushes",
     "terrain_amplitude_m",
     "terrain_scale_m",
+    "terrain_cell_m",
     "randomize",
     "episode_s",
     "path",

@@ -9,6 +9,8 @@ frames; see :mod:`mahru_gym.robot.convert`.
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 import pinocchio as pin
@@ -33,6 +35,7 @@ from mahru_gym.robot.names import (
     ROOT_JOINT,
     SCENE_XMLS,
     SOLE_SITES,
+    TERRAIN_HFIELD,
     TORQUE_SENSORS,
     WRIST_FT_SITES,
 )
@@ -51,12 +54,15 @@ _REQUIRED = (
 )
 
 
-def load_mujoco(scene: str = "flat", ramped_servos: bool = False) -> mujoco.MjModel:
+def load_mujoco(
+    scene: str = "flat", ramped_servos: bool = False, hfield_cell_m: float | None = None
+) -> mujoco.MjModel:
     """Compiles a MuJoCo scene with MAHRU-R in it.
 
     Args:
-        scene: ``"flat"`` (plane floor) or ``"terrain"`` (128 x 128 heightfield named
-            ``"terrain"`` over 10 m x 10 m, flat until the caller writes ``hfield_data``).
+        scene: ``"flat"`` (plane floor) or ``"terrain"`` (heightfield named ``"terrain"`` over
+            24 m x 24 m, 401 x 401 samples 6 cm apart, flat until the caller writes
+            ``hfield_data``).
         ramped_servos: compile the MJCF's position servos with an integrated target: each
             actuator's activation ``act`` [rad] is its position target and ``ctrl`` is the
             target's rate [rad/s] (``dyntype="integrator"``, ``actearly``: the force of a step
@@ -64,6 +70,9 @@ def load_mujoco(scene: str = "flat", ramped_servos: bool = False) -> mujoco.MjMo
             ``kp (act - q) - kv qd``; a control loop sets ``ctrl = (target - act) / T`` once per
             tick of length T and MuJoCo ramps the target linearly at the physics rate
             (`mahru_gym.sim.session`). False: plain position servos, ``ctrl`` is the target.
+        hfield_cell_m: terrain scene only: the heightfield's sample spacing [m] over the same
+            area (None: the scene's 6 cm). A sole box collides with every cell under it (one
+            contact per triangle prism), so coarser cells make rough-ground physics cheaper.
 
     Returns:
         The compiled model (timestep 1 ms, implicitfast integrator).
@@ -73,11 +82,21 @@ def load_mujoco(scene: str = "flat", ramped_servos: bool = False) -> mujoco.MjMo
     """
     if scene not in SCENE_XMLS:
         raise ModelError(f"unknown scene {scene!r}; allowed: {', '.join(map(repr, SCENE_XMLS))}")
-    if ramped_servos:
+    if hfield_cell_m is not None and scene != "terrain":
+        raise ModelError(f"hfield_cell_m: only the terrain scene has a heightfield, not {scene!r}")
+    if hfield_cell_m is not None and not (math.isfinite(hfield_cell_m) and hfield_cell_m > 0):
+        raise ModelError(f"hfield_cell_m = {hfield_cell_m}: expected a positive length [m]")
+    if ramped_servos or hfield_cell_m is not None:
         spec = mujoco.MjSpec.from_file(str(SCENE_XMLS[scene]))
-        for act in spec.actuators:
-            act.dyntype = mujoco.mjtDyn.mjDYN_INTEGRATOR
-            act.actearly = 1
+        if ramped_servos:
+            for act in spec.actuators:
+                act.dyntype = mujoco.mjtDyn.mjDYN_INTEGRATOR
+                act.actearly = 1
+        if hfield_cell_m is not None:
+            hf = spec.hfield(TERRAIN_HFIELD)
+            hf.nrow = round(2 * hf.size[1] / hfield_cell_m) + 1  # rows along y
+            hf.ncol = round(2 * hf.size[0] / hfield_cell_m) + 1
+            hf.userdata = np.zeros(hf.nrow * hf.ncol)  # flat, as the scene's own
         model = spec.compile()
     else:
         model = mujoco.MjModel.from_xml_path(str(SCENE_XMLS[scene]))

@@ -6,6 +6,7 @@ Only what a real MAHRU-R measures (no simulator state): `SensorReader.read(data)
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import mujoco
@@ -47,10 +48,11 @@ class SensorFrame:
     @property
     def gravity_in_imu(self) -> np.ndarray:
         """Unit gravity direction (3,) in the IMU frame (0, 0, -1 when upright)."""
-        w, x, y, z = self.quat_wxyz
+        w, x, y, z = self.quat_wxyz.tolist()
         # third row of R (world from IMU) is the world z axis in the IMU frame
-        r2 = np.array([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)])
-        return -r2 / max(np.linalg.norm(r2), 1e-12)
+        r0, r1, r2 = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+        n = -max(math.sqrt(r0 * r0 + r1 * r1 + r2 * r2), 1e-12)
+        return np.array([r0 / n, r1 / n, r2 / n])
 
 
 class SensorReader:
@@ -73,12 +75,14 @@ class SensorReader:
 
     def read(self, data: mujoco.MjData) -> SensorFrame:
         s = data.sensordata
-        return SensorFrame(
-            quat_wxyz=s[self._quat].copy(),
-            gyro=s[self._gyro].copy(),
-            accel=s[self._accel].copy(),
-            q_leg=s[self._q].copy(),
-            qd_leg=s[self._qd].copy(),
-            ankle_force=s[self._force].copy(),
-            ankle_torque=s[self._torque].copy(),
+        frame = object.__new__(SensorFrame)  # frozen: filled without its slower __init__
+        frame.__dict__.update(  # fancy indexing copies
+            quat_wxyz=s[self._quat],
+            gyro=s[self._gyro],
+            accel=s[self._accel],
+            q_leg=s[self._q],
+            qd_leg=s[self._qd],
+            ankle_force=s[self._force],
+            ankle_torque=s[self._torque],
         )
+        return frame

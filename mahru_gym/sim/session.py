@@ -138,11 +138,19 @@ class WalkSession:
     Args:
         config: rates and episode rules.
         scene: "flat" or "terrain".
+        hfield_cell_m: the terrain scene's heightfield sample spacing [m] (None: 6 cm; see
+            `robot.load_mujoco`).
     """
 
-    def __init__(self, config: SimConfig | None = None, scene: str = "flat") -> None:
+    def __init__(
+        self,
+        config: SimConfig | None = None,
+        scene: str = "flat",
+        hfield_cell_m: float | None = None,
+    ) -> None:
         self.config = config or SimConfig()
-        self.model = load_mujoco(scene, ramped_servos=True)  # the simulated ("true") robot
+        # the simulated ("true") robot
+        self.model = load_mujoco(scene, ramped_servos=True, hfield_cell_m=hfield_cell_m)
         self.model.opt.timestep = 1.0 / self.config.physics_hz
         self.data = mujoco.MjData(self.model)
         self.pin_model = load_pinocchio()  # the nominal robot the controller plans on
