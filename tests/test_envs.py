@@ -501,3 +501,29 @@ def test_the_control_rate_is_one_tick_per_policy_step_from_50_hz_up():
     _, _, _, _, info = env.step(np.zeros(6, np.float32))
     assert info["sim_time"] == pytest.approx(0.05)
     env.close()
+
+
+def test_sensor_noise_has_the_configured_spread_per_channel():
+    from mahru_gym.envs.observations import add_sensor_noise
+
+    env = gym.make("MahruWalk-v0", sensor_noise=True).unwrapped
+    env.reset(seed=0)
+    sf = env.sensors.read(env.session.data)
+    c, rng, bias = env.config, np.random.default_rng(0), np.array([0.01, -0.02])
+    draws = [add_sensor_noise(sf, c, rng, bias) for _ in range(4000)]
+    expected = {
+        "gyro": (c.noise_gyro, 3),
+        "accel": (c.noise_accel, 3),
+        "q_leg": (c.noise_joint_pos, 12),
+        "qd_leg": (c.noise_joint_vel, 12),
+        "ankle_force": (c.noise_force_n, 6),
+        "ankle_torque": (c.noise_torque_nm, 6),
+    }
+    for name, (std, n) in expected.items():
+        d = np.array([getattr(f, name).ravel() - getattr(sf, name).ravel() for _, f in draws])
+        assert d.shape[1] == n
+        np.testing.assert_allclose(d.std(axis=0), std, rtol=0.08, err_msg=name)
+        np.testing.assert_allclose(d.mean(axis=0), 0.0, atol=4 * std / np.sqrt(len(d)))
+    g = np.array([gr - sf.gravity_in_imu for gr, _ in draws])  # bias (pitch, -roll, 0) + noise
+    np.testing.assert_allclose(g.mean(axis=0), [-0.02, -0.01, 0.0], atol=1e-3)
+    np.testing.assert_allclose(g.std(axis=0), c.noise_gravity, rtol=0.08)

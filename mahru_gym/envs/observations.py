@@ -158,15 +158,30 @@ def add_sensor_noise(
         return grav, sf
     c = config
     bx, by = bias_rad
-    grav = grav + np.array([by, -bx, 0.0]) + rng.normal(0, c.noise_gravity, 3)
-    noisy = SensorFrame(
-        sf.quat_wxyz,
-        sf.gyro + rng.normal(0, c.noise_gyro, 3),
-        sf.accel + rng.normal(0, c.noise_accel, 3),
-        sf.q_leg + rng.normal(0, c.noise_joint_pos, 12),
-        sf.qd_leg + rng.normal(0, c.noise_joint_vel, 12),
-        sf.ankle_force + rng.normal(0, c.noise_force_n, sf.ankle_force.shape),
-        sf.ankle_torque + rng.normal(0, c.noise_torque_nm, sf.ankle_torque.shape),
+    # one draw for all channels (standard normals scaled per channel)
+    std = np.repeat(
+        [
+            c.noise_gravity,
+            c.noise_gyro,
+            c.noise_accel,
+            c.noise_joint_pos,
+            c.noise_joint_vel,
+            c.noise_force_n,
+            c.noise_torque_nm,
+        ],
+        (3, 3, 3, 12, 12, 6, 6),
+    )
+    w = rng.standard_normal(std.size) * std
+    grav = grav + np.array([by, -bx, 0.0]) + w[0:3]
+    noisy = object.__new__(SensorFrame)  # frozen: filled without its slower __init__
+    noisy.__dict__.update(
+        quat_wxyz=sf.quat_wxyz,
+        gyro=sf.gyro + w[3:6],
+        accel=sf.accel + w[6:9],
+        q_leg=sf.q_leg + w[9:21],
+        qd_leg=sf.qd_leg + w[21:33],
+        ankle_force=sf.ankle_force + w[33:39].reshape(sf.ankle_force.shape),
+        ankle_torque=sf.ankle_torque + w[39:45].reshape(sf.ankle_torque.shape),
     )
     return grav, noisy
 
