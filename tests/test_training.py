@@ -155,6 +155,14 @@ def test_a_fine_tuning_run_starts_from_the_source_policys_weights_and_normalizer
         )
 
 
+def test_a_missing_fine_tuning_source_is_refused_before_the_run_folder_is_made(tmp_path, capsys):
+    d = tmp_path / "x"
+    argv = ["--config", str(SMOKE), "--run-dir", str(d), "--set", "init_from=no_such_policy"]
+    assert train_main(argv) == 2
+    assert "no such folder and no shipped policy" in capsys.readouterr().err
+    assert not d.exists()
+
+
 def test_curriculum_start_must_be_one_of_the_levels():
     from mahru_gym.config import load_yaml
     from training.config import train_config_from_mapping

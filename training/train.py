@@ -205,6 +205,8 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
         state = json.loads((ck / "state.json").read_text())
     if not resume and (run_dir / "checkpoint").exists():
         raise MahruGymError(f"run folder {run_dir} has a checkpoint: --resume it or pick another")
+    if not resume and cfg.init_from is not None:
+        policy_folder(cfg.init_from)  # a missing or corrupted source fails before the run folder
     write_run_files(run_dir, cfg, argv)
     curriculum = Curriculum(cfg, **state.get("curriculum", {"level": cfg.curriculum_start}))
     kwargs = env_kwargs_at_level(cfg, curriculum)
