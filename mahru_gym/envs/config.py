@@ -9,6 +9,7 @@ allowed.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -173,12 +174,12 @@ class EnvConfig:
                 f"(terrain_cell_m = {self.terrain_cell_m}), i.e. >= {2 * self.terrain_cell_m:g} m"
             )
 
-    @property
+    @functools.cached_property  # a frozen config: computed once (read at every env step)
     def control_hz(self) -> float:
         """The session's control rate (`control_rate`) [Hz]."""
         return control_rate(self.policy_hz)
 
-    @property
+    @functools.cached_property
     def decimation(self) -> int:
         """Control ticks per policy step."""
         return round(self.control_hz / self.policy_hz)
