@@ -1,7 +1,7 @@
 """Env throughput, single process and vectorised, against the raw MuJoCo physics.
 
 Rows: `MahruWalk-v0` with a zero action (flat) and `MahruWalkRobust-v0` with random actions
-(rough); raw `mujoco.mj_step` on the same model/data (after a short walk, so the contacts are
+(rough; and on a heightfield of 12 cm cells, `terrain_cell_m=0.12`); raw `mujoco.mj_step` on the same model/data (after a short walk, so the contacts are
 realistic) for the number of physics substeps of one env step, and the ratio env step / raw
 physics; policy rates 50 and 100 Hz; SB3 `DummyVecEnv(2)` and `SubprocVecEnv(2)` (total env
 steps/s); Gymnasium `Humanoid-v5` for scale. Medians over `--repeats`.
@@ -158,7 +158,14 @@ def main() -> None:
     rough = gym.make("MahruWalkRobust-v0")
     med("MahruWalk-v0 zero action (flat), 50 Hz", lambda: run_env(flat, args.steps, False))
     med("MahruWalkRobust-v0 random action (rough), 50 Hz", lambda: run_env(rough, args.steps, True))
-    for name, env in (("flat", flat), ("rough", rough)):
+    # the same on a heightfield of 12 cm cells (terrain_cell_m; the smoothing length must span
+    # two cells): fewer sole contacts, cheaper physics
+    coarse = gym.make("MahruWalkRobust-v0", terrain_cell_m=0.12, terrain_scale_m=0.24)
+    med(
+        "MahruWalkRobust-v0 random action (rough, 12 cm cells), 50 Hz",
+        lambda: run_env(coarse, args.steps, True),
+    )
+    for name, env in (("flat", flat), ("rough", rough), ("12 cm cells", coarse)):
         n_sub = round(1000 / env.unwrapped.config.policy_hz)  # 1 kHz physics
         n_mj = max(2000, n_sub * 100)
         per = statistics.median(raw_physics(env, n_mj) for _ in range(args.repeats))
