@@ -5,6 +5,9 @@
 #   python -m training.train --config configs/train/foothold.yaml --run-dir runs/foothold
 #   python -m training.train --config configs/train/foothold_deadband.yaml --run-dir runs/foothold_db
 # (`--set init_from=foothold` starts from the shipped stage-1 policy instead.)
+# Result (from the shipped policy, 500k steps, 37 min): flat-ground sway 0.67-0.86 -> 0.09-0.38
+# cm, but 5 instead of 9 of 10 rough walks at 2 cm and pushes 11.6 / 15.6 / 9.1 / 8.8 N s (the
+# shipped: 11.9 / 16.2 / 8.8 / 10.0): not shipped; the terrain skill went with the sway.
 env_id: MahruWalkRobust-v0
 init_from: runs/foothold
 env_kwargs:
