@@ -38,7 +38,7 @@ pushes:
 terrain:
   terrain_amplitude_m: 0.0    # peak bump height above the floor [m]; 0: the flat scene
   terrain_scale_m: 0.15       # smoothing length [m] (>= 2 heightfield cells)
-  terrain_cell_m: 0.06        # heightfield sample spacing [m]; 0.12: rough-ground physics ~1.6x cheaper
+  terrain_cell_m: 0.06        # heightfield sample spacing [m]; 0.12: rough-ground mj_step 1.3-1.8x cheaper
   terrain_slope_rad: 0.0      # incline along +x [rad]
   terrain_flat_radius_m: 0.5  # flat patch around the start pose [m]
 randomization:

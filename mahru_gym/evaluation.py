@@ -79,6 +79,11 @@ class Protocol:
             raise ConfigError("push_phases: each phase must be in [0, 1)")
         if self.push_tol_ns <= 0 or self.push_max_ns <= 0:
             raise ConfigError("push_tol_ns and push_max_ns must be > 0")
+        if self.terrain_scale_m < 2 * self.terrain_cell_m - 1e-12:
+            raise ConfigError(
+                f"terrain_scale_m = {self.terrain_scale_m}: must be >= 2 terrain cells "
+                f"(terrain_cell_m = {self.terrain_cell_m}), i.e. >= {2 * self.terrain_cell_m:g} m"
+            )
         for row in self.nominal_commands:
             if len(row) != 4 or not isinstance(row[0], str):
                 raise ConfigError(

@@ -238,6 +238,7 @@ def test_a_coarser_terrain_cell_samples_the_same_area_and_makes_fewer_sole_conta
 def test_the_terrain_scale_must_span_two_cells():
     with pytest.raises(ConfigError, match=r"terrain_scale_m = 0.15: must be >= 2 terrain cells"):
         gym.make("MahruWalk-v0", terrain_amplitude_m=0.02, terrain_cell_m=0.12)
+    gym.make("MahruWalk-v0", terrain_cell_m=0.12)  # flat ground: no heightfield, no rule
     with pytest.raises(ConfigError, match="terrain_cell_m: cannot change after construction"):
         gym.make("MahruWalk-v0", terrain_amplitude_m=0.02).unwrapped.set_config(
             terrain_cell_m=0.12, terrain_scale_m=0.24

@@ -4,6 +4,7 @@ loading policies and refusing bad ones."""
 from __future__ import annotations
 
 import json
+import pickle
 import shutil
 import signal
 import subprocess
@@ -147,6 +148,9 @@ def test_a_fine_tuning_run_starts_from_the_source_policys_weights_and_normalizer
     w = "mlp_extractor.policy_net.0.weight"  # a fresh network differs: not a coincidence
     assert not np.array_equal(fresh.policy.state_dict()[w].numpy(), theirs[w].numpy())
     assert np.array_equal(venv.obs_rms.mean, src._mean)
+    with (run_dir / "vecnormalize.pkl").open("rb") as fh:
+        norm = pickle.load(fh)
+    assert np.array_equal(venv.ret_rms.var, norm.ret_rms.var) and norm.ret_rms.count > 1
     with pytest.raises(MahruGymError, match="observation space"):
         _smoke_model(
             tmp_path,
@@ -155,12 +159,28 @@ def test_a_fine_tuning_run_starts_from_the_source_policys_weights_and_normalizer
         )
 
 
-def test_a_missing_fine_tuning_source_is_refused_before_the_run_folder_is_made(tmp_path, capsys):
-    d = tmp_path / "x"
-    argv = ["--config", str(SMOKE), "--run-dir", str(d), "--set", "init_from=no_such_policy"]
-    assert train_main(argv) == 2
-    assert "no such folder and no shipped policy" in capsys.readouterr().err
-    assert not d.exists()
+def test_a_bad_fine_tuning_source_is_refused_before_the_run_folder_is_made(
+    run_dir, tmp_path, capsys
+):
+    bad_norm = tmp_path / "bad_norm"
+    shutil.copytree(run_dir, bad_norm)
+    with (bad_norm / "vecnormalize.pkl").open("wb") as fh:
+        pickle.dump({"not": "a VecNormalize"}, fh)
+    for source, message in (
+        ("no_such_policy", "no such folder and no shipped policy"),
+        (str(bad_norm), "unreadable (AttributeError"),
+        ("foothold", "its observation space (79,) differs from this run's (77,)"),
+    ):
+        d = tmp_path / "x"
+        argv = ["--config", str(SMOKE), "--run-dir", str(d), "--set", f"init_from={source}"]
+        assert train_main(argv) == 2
+        assert message in capsys.readouterr().err
+        assert not d.exists()
+
+
+def test_a_protocol_refuses_a_terrain_scale_below_two_cells_before_it_runs():
+    with pytest.raises(ConfigError, match=r"terrain_scale_m = 0.15: must be >= 2 terrain cells"):
+        Protocol(terrain_cell_m=0.12)
 
 
 def test_curriculum_start_must_be_one_of_the_levels():

@@ -62,34 +62,61 @@ def env_kwargs_at_level(cfg: TrainConfig, curriculum: Curriculum) -> dict:
     return {**cfg.env_kwargs, **curriculum.env_changes()}
 
 
-def init_from_policy(model: PPO, venv: VecNormalize, source: str) -> None:
-    """Fine-tuning: copy a saved policy's network weights (log std included) and normalizer
-    statistics into a new run's `model` and `venv`. The spaces must match; the env config may
-    differ (that is the point of fine-tuning)."""
+def read_init_source(source: str):
+    """The model and normalizer of a fine-tuning source (`init_from`); `MahruGymError` if it
+    is missing, unreadable or inconsistent."""
     folder = policy_folder(source)
     try:
         src = PPO.load(folder / "model.zip", device="cpu")
         with (folder / "vecnormalize.pkl").open("rb") as fh:
             norm = pickle.load(fh)  # noqa: S301 - trusted files only (README)
+        obs_shape = tuple(norm.obs_rms.mean.shape)
+        norm.ret_rms, norm.norm_reward, norm.gamma  # noqa: B018 - a complete VecNormalize
     except Exception as exc:  # noqa: BLE001 - any failure to read is a bad source
         raise MahruGymError(
             f"init_from {source}: unreadable ({type(exc).__name__}: {exc})"
         ) from None
+    if obs_shape != src.observation_space.shape:
+        raise MahruGymError(
+            f"init_from {source}: its normalizer's shape {obs_shape} differs from its model's "
+            f"observation space {src.observation_space.shape}"
+        )
+    return src, norm
+
+
+def check_init_spaces(src, observation_space, action_space, source: str) -> None:
     for what, mine, theirs in (
-        ("observation", model.observation_space, src.observation_space),
-        ("action", model.action_space, src.action_space),
+        ("observation", observation_space, src.observation_space),
+        ("action", action_space, src.action_space),
     ):
         if mine.shape != theirs.shape:
             raise MahruGymError(
                 f"init_from {source}: its {what} space {theirs.shape} differs from this "
                 f"run's {mine.shape}"
             )
+
+
+def init_from_policy(model: PPO, venv: VecNormalize, source: str) -> None:
+    """Fine-tuning: copy a saved policy's network weights (log std included) and normalizer
+    statistics into a new run's `model` and `venv`. The spaces must match; the env config may
+    differ (that is the point of fine-tuning). The reward normalizer's statistics are copied
+    when the source normalized rewards with the same discount (the copied value network expects
+    that scale); otherwise this run's fresh ones stay, and a line on stderr says so."""
+    src, norm = read_init_source(source)
+    check_init_spaces(src, model.observation_space, model.action_space, source)
     try:
         model.policy.load_state_dict(src.policy.state_dict())
     except RuntimeError as exc:  # another network shape (ppo.net_width)
         raise MahruGymError(f"init_from {source}: network does not match ({exc})") from None
     venv.obs_rms = norm.obs_rms.copy()
-    venv.ret_rms = norm.ret_rms.copy()
+    if norm.norm_reward and venv.norm_reward and abs(norm.gamma - venv.gamma) < 1e-12:
+        venv.ret_rms = norm.ret_rms.copy()
+    else:
+        print(
+            f"init_from {source}: reward normalizer not copied (source norm_reward "
+            f"{norm.norm_reward}, gamma {norm.gamma}; this run {venv.norm_reward}, {venv.gamma})",
+            file=sys.stderr,
+        )
 
 
 def new_model(cfg: TrainConfig, venv: VecNormalize, run_dir: Path) -> PPO:
@@ -205,11 +232,15 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
         state = json.loads((ck / "state.json").read_text())
     if not resume and (run_dir / "checkpoint").exists():
         raise MahruGymError(f"run folder {run_dir} has a checkpoint: --resume it or pick another")
-    if not resume and cfg.init_from is not None:
-        policy_folder(cfg.init_from)  # a missing or corrupted source fails before the run folder
-    write_run_files(run_dir, cfg, argv)
     curriculum = Curriculum(cfg, **state.get("curriculum", {"level": cfg.curriculum_start}))
     kwargs = env_kwargs_at_level(cfg, curriculum)
+    if not resume and cfg.init_from is not None:
+        # a missing, unreadable or mismatched source fails before the run folder is written
+        src, _ = read_init_source(cfg.init_from)
+        probe = gym.make(cfg.env_id, **kwargs)
+        check_init_spaces(src, probe.observation_space, probe.action_space, cfg.init_from)
+        probe.close()
+    write_run_files(run_dir, cfg, argv)
     seed = cfg.seed + (state.get("num_timesteps", 0) % 1000)
     venv = make_vec_env(cfg, kwargs, cfg.n_envs, seed)
     eval_venv = make_vec_env(cfg, kwargs, 1, seed + 10_000)

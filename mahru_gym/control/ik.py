@@ -132,12 +132,18 @@ class WholeBodyIK:
         self._jac[3:9] = pin.getFrameJacobian(m, d, self.fid_l, LWA)
         self._jac[9:15] = pin.getFrameJacobian(m, d, self.fid_r, LWA)
         self._jac[15:18] = pin.getFrameJacobian(m, d, self.fid_pelvis, LWA)[3:6]
-        # the task positions of `q`, read once (each Pinocchio attribute access is a copy)
+        # the task positions of `q`, read once per kinematics (every `_errors` call used to read
+        # them through Pinocchio's Python accessors); copies, not views into `data`
         self._com = d.com[0].copy()
         oMf = d.oMf
         lf, rf, pf = oMf[self.fid_l], oMf[self.fid_r], oMf[self.fid_pelvis]
-        self._frames = (lf.translation, lf.rotation.T, rf.translation, rf.rotation.T)
-        self._pelvis_rot_t = pf.rotation.T
+        self._frames = (
+            lf.translation.copy(),
+            lf.rotation.T.copy(),
+            rf.translation.copy(),
+            rf.rotation.T.copy(),
+        )
+        self._pelvis_rot_t = pf.rotation.T.copy()
         js = self._jac[:, :N_TASK]  # the unknowns' columns: free flyer + legs (checked in init)
         self._lu, self._piv, info = lapack.dgetrf(js)
         pivots = np.abs(np.diagonal(self._lu))

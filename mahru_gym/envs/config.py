@@ -168,7 +168,8 @@ class EnvConfig:
             )
         if self.path is not None and self.command is not None:
             raise ConfigError("path and command: give one of them (a named walk or a command)")
-        if self.terrain_scale_m < 2 * self.terrain_cell_m - 1e-12:
+        rough = self.terrain_amplitude_m > 0 or self.terrain_slope_rad > 0
+        if rough and self.terrain_scale_m < 2 * self.terrain_cell_m - 1e-12:
             raise ConfigError(
                 f"terrain_scale_m = {self.terrain_scale_m}: must be >= 2 terrain cells "
                 f"(terrain_cell_m = {self.terrain_cell_m}), i.e. >= {2 * self.terrain_cell_m:g} m"
