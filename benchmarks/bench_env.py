@@ -1,10 +1,11 @@
 """Env throughput, single process and vectorised, against the raw MuJoCo physics.
 
 Rows: `MahruWalk-v0` with a zero action (flat) and `MahruWalkRobust-v0` with random actions
-(rough; and on a heightfield of 12 cm cells, `terrain_cell_m=0.12`); raw `mujoco.mj_step` on the same model/data (after a short walk, so the contacts are
-realistic) for the number of physics substeps of one env step, and the ratio env step / raw
-physics; policy rates 50 and 100 Hz; SB3 `DummyVecEnv(2)` and `SubprocVecEnv(2)` (total env
-steps/s); Gymnasium `Humanoid-v5` for scale. Medians over `--repeats`.
+(rough; also on a heightfield of 12 cm cells, `terrain_cell_m=0.12`); raw `mujoco.mj_step` on
+the same model/data (after a short walk, so the contacts are realistic) for the number of
+physics substeps of one env step, and the ratio env step / raw physics; policy rates 50 and
+100 Hz; SB3 `DummyVecEnv(2)` and `SubprocVecEnv(2)` (total env steps/s); Gymnasium
+`Humanoid-v5` for scale. Medians over `--repeats`.
 
     .venv/bin/python benchmarks/bench_env.py [--steps N] [--repeats R] [--json FILE]
 """

@@ -58,8 +58,9 @@ between; 0 before the first lift-off), `support` (0 double, 1 left, 2 right), `p
 ## Arguments
 Every key of `EnvConfig` (`configs/env.yaml`) is a keyword argument, e.g. `command=(vx, vy,
 yaw_rate)` (None: drawn per episode), `path`, `pushes`, `terrain_amplitude_m`, `terrain_scale_m`,
-`terrain_cell_m`, `randomize`, `sensor_noise`, `episode_s`, `foothold_residual`, `policy_hz`; plus `config`
-(an `EnvConfig`, or the path of a sectioned YAML file) and `render_mode` ("rgb_array", "human").
+`terrain_cell_m`, `randomize`, `sensor_noise`, `episode_s`, `foothold_residual`, `policy_hz`;
+plus `config` (an `EnvConfig`, or the path of a sectioned YAML file) and `render_mode`
+("rgb_array", "human").
 
 ## Version history
 - v0: first release.
