@@ -3,7 +3,8 @@
     MUJOCO_GL=egl python docs/make_push_strip.py --policy default --impulse 22 --direction left \
         [--phase 0.25] [--out docs/figures/push_recovery.png]
 
-Same env, seed, gait phase and push for both rows; frames every 0.25 s from the push on.
+Same env, seed, gait phase and push for both rows; frames every 0.25 s from the push on; the
+verdict (falls / recovers) is the protocol's, no fall within 3 s of the push.
 """
 
 from __future__ import annotations
@@ -56,6 +57,11 @@ def frames(env, ctrl, impulse, direction, phase, n=8, every_s=0.25):
             break
     while len(out) < n:  # after a fall: repeat the last frame
         out.append((out[-1][0], out[-1][1]))
+    # the verdict is the protocol's: no fall within 3 s of the push (the strip may end earlier)
+    while fell_at is None and not (term or trunc) and u.sim_time < pushed + 0.1 + 3.0:
+        obs, _, term, trunc, info = env.step(ctrl.predict(obs)[0])
+        if term:
+            fell_at = u.sim_time - pushed
     renderer.close()
     return out, fell_at
 

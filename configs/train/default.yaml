@@ -1,12 +1,18 @@
 # The shipped policy: residual PPO on MahruWalkRobust-v0 (pushes, rough ground, domain
 # randomization, sensor noise), push and terrain curriculum raised by the success rate.
-# Two stages (v5, shipped as `default`):
+# Three stages (v6, shipped as `default`):
 #   python -m training.train --config configs/train/default.yaml --run-dir runs/default
 #   python -m training.train --resume runs/default --set env_kwargs.action_deadband=0.2 \
 #       --set total_timesteps=1300000
-# Stage 2 fine-tunes with a soft dead band of 0.2 on the action: small outputs are exactly the
-# nominal gait, which removed most of the flat-ground sway below. (The shipped run did stage 1
-# on the env before the servo-target ramp, stage 2 on the current env.)
+#   python -m training.train --config configs/train/default.yaml --run-dir runs/default_db3 \
+#       --set init_from=runs/default --set env_kwargs.action_deadband=0.3 \
+#       --set curriculum_start=3 --set total_timesteps=300000 --set seed=3
+# Stage 2 fine-tunes with a soft dead band of 0.2 on the action (small outputs are exactly the
+# nominal gait), which removed most of the flat-ground sway; stage 3 is a new run from stage 2's
+# network and normalizer with a dead band of 0.3, which brought the flat-ground walks within
+# 2 mm of the nominal gait's. (The shipped v6 ran stage 1 on the env before the servo-target ramp,
+# stages 2 and 3 on the current env; its stage 3 started from the shipped v5, `init_from=default`
+# at the time, which is stage 2's result.)
 # Recipe history (numbers in the README): v1 (lr 3e-4, CoM kernel 3 cm, w_action 0.05) learned
 # a phase-locked CoM sway that walked worse on flat ground than the zero residual, with a PPO
 # clip fraction of 0.35-0.46 throughout. v2 took smaller, KL-limited updates (clip fraction
@@ -15,7 +21,7 @@
 # w_action to 3.0 (sway 0.42-1.10 cm). v4 added 30 % calm episodes (no pushes, flat ground,
 # nominal model: `calm_episode_prob`), 0.43-0.74 cm. v5 = v4 + the stage-2 dead band:
 # 0.03-0.26 cm (zero residual 0.02-0.03 cm). Training longer (1.8M) let the sway grow back
-# (0.14-0.46 cm) and cost pushes forward and left.
+# (0.14-0.46 cm) and cost pushes forward and left. v6 = v5 + stage 3: 0.02-0.11 cm.
 env_id: MahruWalkRobust-v0
 env_kwargs:
   episode_s: 10.0

@@ -7,11 +7,11 @@ env_kwargs:
   com_sigma_m: 0.015
   w_action: 3.0
   calm_episode_prob: 0.3
-  action_deadband: 0.2
-total_timesteps: 1300000
+  action_deadband: 0.3
+total_timesteps: 300000
 n_envs: 2
 vec_env: dummy
-seed: 0
+seed: 3
 torch_threads: 1
 checkpoint_every: 25000
 eval_every: 100000
@@ -31,6 +31,8 @@ curriculum:
   terrain_amplitude_m: 0.025
 - push_impulse_max_ns: 35.0
   terrain_amplitude_m: 0.03
+curriculum_start: 3
+init_from: default
 ppo:
   learning_rate: 0.0001
   n_steps: 1024
