@@ -7,10 +7,10 @@ env_kwargs:
   com_sigma_m: 0.015
   w_action: 0.3
   foothold_residual: true
-total_timesteps: 1000000
+total_timesteps: 500000
 n_envs: 2
 vec_env: dummy
-seed: 0
+seed: 2
 torch_threads: 1
 checkpoint_every: 25000
 eval_every: 100000
@@ -30,6 +30,8 @@ curriculum:
   terrain_amplitude_m: 0.025
 - push_impulse_max_ns: 35.0
   terrain_amplitude_m: 0.03
+curriculum_start: 3
+init_from: foothold
 ppo:
   learning_rate: 0.0001
   n_steps: 1024
