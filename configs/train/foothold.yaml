@@ -2,10 +2,11 @@
 # in default.yaml; w_action 0.3 here). The same with calm episodes and w_action 3.0, trained
 # from scratch for 800k steps on the current env, was worse than the zero residual at the
 # weakest phase in every direction (0.79-0.91x), so this recipe stays.
-# The shipped `foothold` (v3) is this recipe twice: 775k steps on the env before the servo-target
-# ramp, then a new run of 500k from it on the current env:
+# The shipped `foothold` (v4) is this recipe twice: 775k steps on the env before the servo-target
+# ramp (v2), then a new run of 1M from it on the current env (500k, then resumed):
 #   python -m training.train --config configs/train/foothold.yaml --run-dir runs/foothold_ft \
 #       --set init_from=foothold --set curriculum_start=3 --set total_timesteps=500000 --set seed=2
+#   python -m training.train --resume runs/foothold_ft --set total_timesteps=1000000
 # (init_from=foothold was v2 at the time; from scratch, start from the first run's folder).
 env_id: MahruWalkRobust-v0
 env_kwargs:

@@ -7,7 +7,7 @@ env_kwargs:
   com_sigma_m: 0.015
   w_action: 0.3
   foothold_residual: true
-total_timesteps: 500000
+total_timesteps: 1000000
 n_envs: 2
 vec_env: dummy
 seed: 2
