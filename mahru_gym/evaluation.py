@@ -32,6 +32,7 @@ import numpy as np
 
 from mahru_gym.config import load_yaml
 from mahru_gym.errors import ConfigError
+from mahru_gym.sim.terrain import check_scale
 
 DIRECTIONS = {"forward": 0.0, "left": math.pi / 2, "backward": math.pi, "right": -math.pi / 2}
 
@@ -79,11 +80,7 @@ class Protocol:
             raise ConfigError("push_phases: each phase must be in [0, 1)")
         if self.push_tol_ns <= 0 or self.push_max_ns <= 0:
             raise ConfigError("push_tol_ns and push_max_ns must be > 0")
-        if self.terrain_scale_m < 2 * self.terrain_cell_m - 1e-12:
-            raise ConfigError(
-                f"terrain_scale_m = {self.terrain_scale_m}: must be >= 2 terrain cells "
-                f"(terrain_cell_m = {self.terrain_cell_m}), i.e. >= {2 * self.terrain_cell_m:g} m"
-            )
+        check_scale(self.terrain_scale_m, self.terrain_cell_m)
         for row in self.nominal_commands:
             if len(row) != 4 or not isinstance(row[0], str):
                 raise ConfigError(

@@ -84,18 +84,6 @@ def read_init_source(source: str):
     return src, norm
 
 
-def check_init_spaces(src, observation_space, action_space, source: str) -> None:
-    for what, mine, theirs in (
-        ("observation", observation_space, src.observation_space),
-        ("action", action_space, src.action_space),
-    ):
-        if mine.shape != theirs.shape:
-            raise MahruGymError(
-                f"init_from {source}: its {what} space {theirs.shape} differs from this "
-                f"run's {mine.shape}"
-            )
-
-
 def init_from_policy(model: PPO, venv: VecNormalize, source: str) -> None:
     """Fine-tuning: copy a saved policy's network weights (log std included) and normalizer
     statistics into a new run's `model` and `venv`. The spaces must match; the env config may
@@ -103,7 +91,15 @@ def init_from_policy(model: PPO, venv: VecNormalize, source: str) -> None:
     when the source normalized rewards with the same discount (the copied value network expects
     that scale); otherwise this run's fresh ones stay, and a line on stderr says so."""
     src, norm = read_init_source(source)
-    check_init_spaces(src, model.observation_space, model.action_space, source)
+    for what, mine, theirs in (
+        ("observation", model.observation_space, src.observation_space),
+        ("action", model.action_space, src.action_space),
+    ):
+        if mine.shape != theirs.shape:
+            raise MahruGymError(
+                f"init_from {source}: its {what} space {theirs.shape} differs from this "
+                f"run's {mine.shape}"
+            )
     try:
         model.policy.load_state_dict(src.policy.state_dict())
     except RuntimeError as exc:  # another network shape (ppo.net_width)
@@ -234,13 +230,6 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
         raise MahruGymError(f"run folder {run_dir} has a checkpoint: --resume it or pick another")
     curriculum = Curriculum(cfg, **state.get("curriculum", {"level": cfg.curriculum_start}))
     kwargs = env_kwargs_at_level(cfg, curriculum)
-    if not resume and cfg.init_from is not None:
-        # a missing, unreadable or mismatched source fails before the run folder is written
-        src, _ = read_init_source(cfg.init_from)
-        probe = gym.make(cfg.env_id, **kwargs)
-        check_init_spaces(src, probe.observation_space, probe.action_space, cfg.init_from)
-        probe.close()
-    write_run_files(run_dir, cfg, argv)
     seed = cfg.seed + (state.get("num_timesteps", 0) % 1000)
     venv = make_vec_env(cfg, kwargs, cfg.n_envs, seed)
     eval_venv = make_vec_env(cfg, kwargs, 1, seed + 10_000)
@@ -251,6 +240,9 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
     else:
         venv = VecNormalize(venv, gamma=cfg.ppo.gamma)
         model = new_model(cfg, venv, run_dir)
+    # written only now: a bad env config or a missing, unreadable or mismatched `init_from`
+    # source has failed above without leaving a run folder behind
+    write_run_files(run_dir, cfg, argv)
     eval_venv = VecNormalize(eval_venv, training=False, norm_reward=False)
     eval_cb = EvalCallback(
         eval_venv,

@@ -18,6 +18,7 @@ from typing import Any
 from mahru_gym.config import spec, validate
 from mahru_gym.errors import ConfigError
 from mahru_gym.sim.config import SimConfig
+from mahru_gym.sim.terrain import check_scale
 from mahru_gym.walking.paths import PATHS
 
 POLICY_RATES_OF = 200.0  # policy_hz must divide this [Hz] (200, 100, 50, 40, 25, 20, 10, 8, 5)
@@ -168,12 +169,13 @@ class EnvConfig:
             )
         if self.path is not None and self.command is not None:
             raise ConfigError("path and command: give one of them (a named walk or a command)")
-        rough = self.terrain_amplitude_m > 0 or self.terrain_slope_rad > 0
-        if rough and self.terrain_scale_m < 2 * self.terrain_cell_m - 1e-12:
-            raise ConfigError(
-                f"terrain_scale_m = {self.terrain_scale_m}: must be >= 2 terrain cells "
-                f"(terrain_cell_m = {self.terrain_cell_m}), i.e. >= {2 * self.terrain_cell_m:g} m"
-            )
+        if self.rough:
+            check_scale(self.terrain_scale_m, self.terrain_cell_m)
+
+    @property
+    def rough(self) -> bool:
+        """Whether the env walks the terrain scene (bumps or an incline), not the flat floor."""
+        return self.terrain_amplitude_m > 0 or self.terrain_slope_rad > 0
 
     @functools.cached_property  # a frozen config: computed once (read at every env step)
     def control_hz(self) -> float:

@@ -14,6 +14,7 @@ accumulated error.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -147,6 +148,16 @@ class Estimator:
         return Kinematics(d.com[0].copy(), d.vcom[0].copy(), soles)
 
 
+@functools.lru_cache(maxsize=8)
+def _noise_std(*per_channel: float) -> np.ndarray:
+    """Noise std per channel of `add_sensor_noise`'s single draw (45,): gravity 3, gyro 3,
+    accel 3, joint positions 12, joint velocities 12, ankle forces 6, ankle torques 6. Read-only:
+    cached per config (it does not change within an env)."""
+    std = np.repeat(per_channel, (3, 3, 3, 12, 12, 6, 6))
+    std.flags.writeable = False
+    return std
+
+
 def add_sensor_noise(
     sf: SensorFrame, config, rng: np.random.Generator, bias_rad: np.ndarray
 ) -> tuple[np.ndarray, SensorFrame]:
@@ -159,17 +170,14 @@ def add_sensor_noise(
     c = config
     bx, by = bias_rad
     # one draw for all channels (standard normals scaled per channel)
-    std = np.repeat(
-        [
-            c.noise_gravity,
-            c.noise_gyro,
-            c.noise_accel,
-            c.noise_joint_pos,
-            c.noise_joint_vel,
-            c.noise_force_n,
-            c.noise_torque_nm,
-        ],
-        (3, 3, 3, 12, 12, 6, 6),
+    std = _noise_std(
+        c.noise_gravity,
+        c.noise_gyro,
+        c.noise_accel,
+        c.noise_joint_pos,
+        c.noise_joint_vel,
+        c.noise_force_n,
+        c.noise_torque_nm,
     )
     w = rng.standard_normal(std.size) * std
     grav = grav + np.array([by, -bx, 0.0]) + w[0:3]

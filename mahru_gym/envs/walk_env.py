@@ -171,8 +171,7 @@ class MahruWalkEnv(gym.Env):
         if bad:
             raise ConfigError(f"{bad[0]}: cannot change after construction; make a new env")
         new = make_env_config(self.config, **changes)
-        rough = new.terrain_amplitude_m > 0 or new.terrain_slope_rad > 0
-        if ("terrain" if rough else "flat") != self.scene:
+        if ("terrain" if new.rough else "flat") != self.scene:
             raise ConfigError(
                 f"terrain_amplitude_m = {new.terrain_amplitude_m}: would change the scene "
                 f"({self.scene}); start the env on the terrain scene (amplitude > 0)"
@@ -182,7 +181,7 @@ class MahruWalkEnv(gym.Env):
     # -- construction ------------------------------------------------------------------------------
     def _build_session(self) -> None:
         c = self.config
-        rough = c.terrain_amplitude_m > 0 or c.terrain_slope_rad > 0
+        rough = c.rough
         self.scene = "terrain" if rough else "flat"
         self.session = WalkSession(
             SimConfig(control_hz=c.control_hz),

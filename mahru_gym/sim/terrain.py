@@ -35,6 +35,15 @@ def cell_size_m(model: mujoco.MjModel) -> float:
     return max(2 * hx / (ncol - 1), 2 * hy / (nrow - 1))
 
 
+def check_scale(scale_m: float, cell_m: float) -> None:
+    """The smoothing length must span two heightfield cells; `ConfigError` naming both keys."""
+    if scale_m < 2 * cell_m - 1e-12:
+        raise ConfigError(
+            f"terrain_scale_m = {scale_m}: must be >= 2 terrain cells "
+            f"(terrain_cell_m = {cell_m}), i.e. >= {2 * cell_m:g} m"
+        )
+
+
 def make_heights(
     rng: np.random.Generator,
     shape: tuple[int, int],
