@@ -2,8 +2,10 @@
 
 The zero residual walks 0.2 m/s on flat ground (the evaluation protocol's push scenario: 4 s
 warm-up, a 0.1 s torso push at one gait phase, survival = no fall within 3 s). For `--hold-s`
-seconds after the push starts, the foothold residual asks for a fixed landing offset along the
-push (0: the nominal gait); everything else stays nominal. Per offset: the largest impulse
+seconds from the first policy step that sees the push in force (one 20 ms step after it
+starts, as a controller would), the foothold residual asks for a fixed landing offset along the
+push (0: the nominal gait); everything else stays nominal. The trials are the protocol's
+(`envs.scenarios.push_trial` / `max_impulse`). Per offset: the largest impulse
 survived (bisection to `--tol`), and how the pattern re-plans to the moved landing (the largest
 change of the planned CoM velocity along the push, over the 1.5 s after the push, against the
 unmoved walk at the same impulse-free instant).
@@ -27,53 +29,46 @@ import gymnasium as gym
 import numpy as np
 
 import mahru_gym  # noqa: F401  (registers the envs)
-from mahru_gym.envs.scenarios import phase_crossed
+from mahru_gym.envs.scenarios import max_impulse, push_trial
 from mahru_gym.evaluation import DIRECTIONS
 
-WARMUP_S, DURATION_S, SETTLE_S = 4.0, 0.1, 3.0
+RECORD_S = 1.5  # planned CoM velocity recorded this long after the push [s]
 
 
 def make_env():
     return gym.make("MahruWalk-v0", command=(0.2, 0.0, 0.0), episode_s=12.0, foothold_residual=True)
 
 
-def trial(env, impulse_ns, direction_rad, phase, offset_m, hold_s, record=False):
-    """(survived, planned CoM velocity along the push per step after the push)."""
-    u = env.unwrapped
-    c, s = math.cos(direction_rad), math.sin(direction_rad)
-    # the foothold action is in the stance-sole frame; the walk heads +x (no turning)
-    fx, fy = offset_m * c / u.scales.foothold_m, offset_m * s / u.scales.foothold_m
-    obs, info = env.reset(seed=0)
-    prev, pushed, vel = info["gait_phase"], None, []
-    while True:
-        a = np.zeros(env.action_space.shape, np.float32)
-        if pushed is not None and u.sim_time < pushed + hold_s:
-            a[6:8] = (fx, fy)
-        obs, _, terminated, truncated, info = env.step(a)
-        ph = info["gait_phase"]
-        if pushed is None and u.sim_time >= WARMUP_S and phase_crossed(prev, ph, phase):
-            f = impulse_ns / DURATION_S
-            u.schedule_push((f * c, f * s, 0.0), DURATION_S)
-            pushed = u.sim_time
-        prev = ph
-        if pushed is not None and record and u.sim_time <= pushed + 1.5:
-            v = u._tick.reference.com_vel
-            vel.append(float(v[0] * c + v[1] * s))
-        if terminated:
-            return False, vel
-        if pushed is not None and u.sim_time >= pushed + DURATION_S + SETTLE_S:
-            return True, vel
+class StepAfterPush:
+    """The zero residual, except a fixed landing offset `offset_m` [m] along `direction_rad`
+    for `hold_s` after a push starts (seen through the env's active pushes); records the
+    planned CoM velocity along the push over the `RECORD_S` after it. A policy for
+    `envs.scenarios` (`predict`); its state resets with the env (simulated time going back)."""
 
+    def __init__(self, env, offset_m: float, direction_rad: float, hold_s: float) -> None:
+        self.u = env.unwrapped
+        self.hold_s = hold_s
+        self.dir = (math.cos(direction_rad), math.sin(direction_rad))
+        # the foothold action is in the stance-sole frame; the walk heads +x (no turning)
+        self.offset = np.array(self.dir) * offset_m / self.u.scales.foothold_m
+        self.n = env.action_space.shape[0]
+        self._last_t, self._start, self.vel = math.inf, None, []
 
-def max_impulse(env, direction_rad, phase, offset_m, hold_s, tol, hi=40.0):
-    lo = 0.0
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        if trial(env, mid, direction_rad, phase, offset_m, hold_s)[0]:
-            lo = mid
-        else:
-            hi = mid
-    return lo
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        s, t = self.u.session, self.u.sim_time
+        if t < self._last_t:  # a new episode
+            self._start, self.vel = None, []
+        self._last_t = t
+        if self._start is None and s.active_pushes():
+            self._start = t
+        a = np.zeros(self.n, np.float32)
+        if self._start is not None:
+            if t < self._start + self.hold_s:
+                a[6:8] = self.offset
+            if t <= self._start + RECORD_S:
+                v = s.reference.sample(s.t).com_vel
+                self.vel.append(float(v[0] * self.dir[0] + v[1] * self.dir[1]))
+        return a, state
 
 
 def main() -> None:
@@ -87,16 +82,19 @@ def main() -> None:
     args = ap.parse_args()
     env = make_env()
     d = DIRECTIONS[args.direction]
-    _, v0 = trial(env, 0.0, d, args.phase, 0.0, args.hold_s, record=True)
+    trial = {"warmup_s": 4.0, "duration_s": 0.1, "settle_s": 3.0, "seed": 0}  # the protocol's
+    nominal = StepAfterPush(env, 0.0, d, args.hold_s)
+    push_trial(env, nominal, 0.0, d, args.phase, **trial)  # an empty push: the plan unmoved
     rows = []
     print(f"push {args.direction} at gait phase {args.phase}, offset held {args.hold_s} s")
     print("| landing offset [m] | largest impulse [N s] | planned CoM velocity change [m/s] |")
     print("|---|---|---|")
     for off in (float(v) for v in args.offsets.split(",")):
-        j = max_impulse(env, d, args.phase, off, args.hold_s, args.tol)
-        _, v = trial(env, 0.0, d, args.phase, off, args.hold_s, record=True)
-        n = min(len(v), len(v0))
-        dv = float(np.max(np.abs(np.subtract(v[:n], v0[:n])))) if n else 0.0
+        policy = StepAfterPush(env, off, d, args.hold_s)
+        j = max_impulse(env, policy, d, args.phase, hi_ns=40.0, tol_ns=args.tol, **trial)
+        push_trial(env, policy, 0.0, d, args.phase, **trial)  # the re-plan alone
+        n = min(len(policy.vel), len(nominal.vel))
+        dv = float(np.max(np.abs(np.subtract(policy.vel[:n], nominal.vel[:n])))) if n else 0.0
         rows.append({"offset_m": off, "max_impulse_ns": j, "plan_com_vel_change": dv})
         print(f"| {off:.2f} | {j:.1f} | {dv:.3f} |", flush=True)
     if args.json:
