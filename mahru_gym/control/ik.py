@@ -23,6 +23,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
+from mahru_gym.frozen import filled
 from mahru_gym.robot.names import LEFT_SOLE_SITE, LEG_JOINTS, PELVIS_BODY, RIGHT_SOLE_SITE
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -205,9 +206,7 @@ class WholeBodyIK:
         a = np.zeros(m.nv)
         a[:N_TASK] = self._solve_tasks(targets.xddot - self._drift(q, v))
         self.q = q
-        res = object.__new__(IkResult)  # a frozen dataclass, filled without its slower __init__
-        res.__dict__.update(q=q.copy(), v=v, a=a, residual=residual, limited=limited)
-        return res
+        return filled(IkResult, q=q.copy(), v=v, a=a, residual=residual, limited=limited)
 
     def _drift(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """`Jdot v` of the 18 tasks at (q, v): classical accelerations at zero joint acc."""

@@ -14,6 +14,7 @@ import pinocchio as pin
 
 from mahru_gym.control.feedforward import Feedforward, left_load_fraction
 from mahru_gym.control.ik import IkConfig, IkResult, IkTargets, WholeBodyIK, rot_z
+from mahru_gym.frozen import filled
 from mahru_gym.robot.spec import RobotSpec
 from mahru_gym.walking.footsteps import mean_heading
 from mahru_gym.walking.reference import ReferenceSample
@@ -117,9 +118,9 @@ class WalkingController:
 
 def _output(ctrl, q_ref, qd_ref, tau_ff, ik, sample) -> ControlOutput:
     """A `ControlOutput` without the frozen dataclass's (slower) `__init__`."""
-    out = object.__new__(ControlOutput)
-    out.__dict__.update(ctrl=ctrl, q_ref=q_ref, qd_ref=qd_ref, tau_ff=tau_ff, ik=ik, sample=sample)
-    return out
+    return filled(
+        ControlOutput, ctrl=ctrl, q_ref=q_ref, qd_ref=qd_ref, tau_ff=tau_ff, ik=ik, sample=sample
+    )
 
 
 class HermiteTargets:

@@ -23,6 +23,7 @@ import pinocchio as pin
 
 from mahru_gym.control.ik import LWA
 from mahru_gym.control.residual import ACTION_NAMES, FOOTHOLD_NAMES
+from mahru_gym.frozen import filled
 from mahru_gym.robot.names import LEFT_SOLE_SITE, LEG_JOINTS, RIGHT_SOLE_SITE
 from mahru_gym.sim.sensors import SensorFrame
 from mahru_gym.walking.footsteps import wrap_angle
@@ -181,8 +182,8 @@ def add_sensor_noise(
     )
     w = rng.standard_normal(std.size) * std
     grav = grav + np.array([by, -bx, 0.0]) + w[0:3]
-    noisy = object.__new__(SensorFrame)  # frozen: filled without its slower __init__
-    noisy.__dict__.update(
+    noisy = filled(
+        SensorFrame,
         quat_wxyz=sf.quat_wxyz,
         gyro=sf.gyro + w[3:6],
         accel=sf.accel + w[6:9],

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from mahru_gym.frozen import filled
 from mahru_gym.robot.names import (
     FORCE_SENSORS,
     IMU_ACCEL_SENSOR,
@@ -75,8 +76,8 @@ class SensorReader:
 
     def read(self, data: mujoco.MjData) -> SensorFrame:
         s = data.sensordata
-        frame = object.__new__(SensorFrame)  # frozen: filled without its slower __init__
-        frame.__dict__.update(  # fancy indexing copies
+        return filled(  # fancy indexing copies
+            SensorFrame,
             quat_wxyz=s[self._quat],
             gyro=s[self._gyro],
             accel=s[self._accel],
@@ -85,4 +86,3 @@ class SensorReader:
             ankle_force=s[self._force],
             ankle_torque=s[self._torque],
         )
-        return frame

@@ -39,6 +39,7 @@ import numpy as np
 from mahru_gym.control.ik import IkConfig, IkTargets, WholeBodyIK, rot_z
 from mahru_gym.control.walker import ControlOutput, HermiteTargets, WalkingController
 from mahru_gym.errors import ConfigError, SessionError
+from mahru_gym.frozen import filled
 from mahru_gym.robot.convert import mj_qpos_to_pin, pin_q_to_mj
 from mahru_gym.robot.model import load_mujoco, load_pinocchio, robot_spec
 from mahru_gym.robot.names import HOME_KEYFRAME, PELVIS_BODY
@@ -421,8 +422,8 @@ class WalkSession:
         tilt = math.acos(min(max(rot[8], -1.0), 1.0))
         # subtree linear momentum is d.subtree_linvel * mass; subtree_linvel needs mj_subtreeVel
         mujoco.mj_subtreeVel(m, d)
-        tick = object.__new__(Tick)  # a frozen dataclass, filled without its (slower) __init__
-        tick.__dict__.update(
+        return filled(
+            Tick,
             t=self.t,
             sim_time=float(d.time),
             com=d.subtree_com[b].copy(),
@@ -437,7 +438,6 @@ class WalkSession:
             reference=self._sample,
             control=out,
         )
-        return tick
 
     def _ft_zmp(self) -> tuple[np.ndarray | None, np.ndarray]:
         """`measure.ft_zmp` in float arithmetic (the same formula; tested equal to 1e-12)."""

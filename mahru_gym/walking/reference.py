@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mahru_gym.errors import PlanningError
+from mahru_gym.frozen import filled
 from mahru_gym.walking.generator import PatternGenerator
 from mahru_gym.walking.phase import Phase, Support
 from mahru_gym.walking.retarget import SwingChange, correction
@@ -191,8 +192,8 @@ class WalkingReference:
             else:
                 flat += (fr.x, fr.y, fr.z, fr.yaw, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         a = np.array(flat)
-        out = object.__new__(ReferenceSample)
-        out.__dict__.update(
+        out = filled(
+            ReferenceSample,
             t=t,
             com=a[0:3],
             com_vel=a[3:6],
