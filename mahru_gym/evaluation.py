@@ -33,6 +33,7 @@ import numpy as np
 from mahru_gym.config import load_yaml
 from mahru_gym.errors import ConfigError
 from mahru_gym.sim.terrain import check_scale
+from mahru_gym.threads import single_threaded_workers
 
 DIRECTIONS = {"forward": 0.0, "left": math.pi / 2, "backward": math.pi, "right": -math.pi / 2}
 
@@ -233,7 +234,7 @@ def _pool_map(fn, jobs, workers: int, progress: str | None):
     else:
         # spawn, not fork: a forked worker of a process that already ran torch can deadlock
         ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=n, mp_context=ctx) as ex:
+        with single_threaded_workers(), ProcessPoolExecutor(max_workers=n, mp_context=ctx) as ex:
             for r in ex.map(fn, jobs):
                 out.append(r)
                 if bar:

@@ -34,6 +34,7 @@ import mahru_gym  # noqa: F401  (registers the ids)
 from mahru_gym.config import load_yaml
 from mahru_gym.errors import MahruGymError
 from mahru_gym.policies.loading import policy_folder
+from mahru_gym.threads import single_threaded_workers
 from training.callbacks import Curriculum, TrainingCallback, policy_meta, save_checkpoint
 from training.config import TrainConfig, set_key, to_plain, train_config_from_mapping
 
@@ -54,7 +55,8 @@ def make_env_fn(env_id: str, kwargs: dict, seed: int, rank: int):
 def make_vec_env(cfg: TrainConfig, kwargs: dict, n: int, seed: int):
     fns = [make_env_fn(cfg.env_id, kwargs, seed, k) for k in range(n)]
     if cfg.vec_env == "subproc" and n > 1:
-        return SubprocVecEnv(fns)
+        with single_threaded_workers():
+            return SubprocVecEnv(fns)
     return DummyVecEnv(fns)
 
 
