@@ -1,10 +1,13 @@
 """Env throughput, single process and vectorised, against the raw MuJoCo physics.
 
 Rows: `MahruWalk-v0` with a zero action (flat) and `MahruWalkRobust-v0` with random actions
-(rough; also on a heightfield of 12 cm cells, `terrain_cell_m=0.12`); raw `mujoco.mj_step` on
+(rough; U(-1, 1), also on a heightfield of 12 cm cells, `terrain_cell_m=0.12`, and N(0, 0.1),
+the exploration of training, which walks on over the rough ground); raw `mujoco.mj_step` on
 the same model/data (after a short walk, so the contacts are realistic) for the number of
 physics substeps of one env step, and the ratio env step / raw physics; policy rates 50 and
-100 Hz; SB3 `DummyVecEnv(2)` and `SubprocVecEnv(2)` (total env steps/s); Gymnasium
+100 Hz; the parts of an env step, with the physics timed in place (so "ratio total /
+physics" is the ratio on the states the walk really visits); SB3 `DummyVecEnv(2)` and
+`SubprocVecEnv(2)` (total env steps/s, one BLAS thread per worker); Gymnasium
 `Humanoid-v5` for scale. Medians over `--repeats`.
 
     .venv/bin/python benchmarks/bench_env.py [--steps N] [--repeats R] [--json FILE]
@@ -22,16 +25,28 @@ import mujoco
 import numpy as np
 
 import mahru_gym  # noqa: F401  (registers the envs)
+from mahru_gym.threads import single_threaded_workers
 
 
-def run_env(env, steps: int, random: bool, seed: int = 0) -> float:
-    """env steps/s over `steps` steps (resets on episode end, reset time included)."""
+def draw(rng, mode, shape) -> np.ndarray:
+    """An action: "zero"; "uniform" U(-1, 1) (falls within seconds, much of it on the flat
+    start patch); "explore" N(0, 0.1), the spread of a fresh policy of the shipped recipes
+    (`log_std_init` -2.3): it walks on, over the rough ground, as training does."""
+    if mode == "uniform" or mode is True:
+        return rng.uniform(-1, 1, shape).astype(np.float32)
+    if mode == "explore":
+        return np.clip(rng.normal(0.0, 0.1, shape), -1, 1).astype(np.float32)
+    return np.zeros(shape, np.float32)
+
+
+def run_env(env, steps: int, random, seed: int = 0) -> float:
+    """env steps/s over `steps` steps (resets on episode end, reset time included); `random`:
+    an action mode of `draw` (False: zero)."""
     rng = np.random.default_rng(seed)
     env.reset(seed=seed)
-    zero = np.zeros(env.action_space.shape, np.float32)
     t = time.perf_counter()
     for _ in range(steps):
-        a = rng.uniform(-1, 1, env.action_space.shape).astype(np.float32) if random else zero
+        a = draw(rng, random, env.action_space.shape)
         _, _, term, trunc, _ = env.step(a)
         if term or trunc:
             env.reset()
@@ -59,7 +74,8 @@ def run_vec(kind: str, make, n_envs: int, steps: int) -> float:
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     cls = SubprocVecEnv if kind == "subproc" else DummyVecEnv
-    venv = cls([make] * n_envs)
+    with single_threaded_workers():
+        venv = cls([make] * n_envs)
     venv.seed(0)
     venv.reset()
     acts = np.zeros((n_envs, *venv.action_space.shape), np.float32)
@@ -71,7 +87,7 @@ def run_vec(kind: str, make, n_envs: int, steps: int) -> float:
     return rate
 
 
-def env_parts(env, steps: int, random: bool, seed: int = 0) -> dict[str, float]:
+def env_parts(env, steps: int, random, seed: int = 0) -> dict[str, float]:
     """Median cost per env step [us] of its parts, timed by wrapping them on one env: the
     `WalkSession.step` calls (with their `mj_step` physics split out), the observation, the
     reward terms, and the rest of `env.step` (action filter, scaling, info)."""
@@ -108,11 +124,10 @@ def env_parts(env, steps: int, random: bool, seed: int = 0) -> dict[str, float]:
     u.session.step = timed("session", sess_step.__get__(u.session))
     per_step: dict[str, list[float]] = {k: [] for k in (*acc, "total")}
     try:
-        zero = np.zeros(env.action_space.shape, np.float32)
         for _ in range(steps):
             for k in acc:
                 acc[k] = 0.0
-            a = rng.uniform(-1, 1, env.action_space.shape).astype(np.float32) if random else zero
+            a = draw(rng, random, env.action_space.shape)
             t = time.perf_counter()
             _, _, term, trunc, _ = env.step(a)
             per_step["total"].append(time.perf_counter() - t)
@@ -127,6 +142,7 @@ def env_parts(env, steps: int, random: bool, seed: int = 0) -> dict[str, float]:
         u.session.__dict__.pop("step", None)
     med = {k: 1e6 * statistics.median(v) for k, v in per_step.items()}
     med["session (without physics)"] = med.pop("session") - med["physics"]
+    med["ratio total / physics"] = med["total"] / med["physics"]
     med["env (rest)"] = (
         med["total"]
         - med["session (without physics)"]
@@ -159,6 +175,10 @@ def main() -> None:
     rough = gym.make("MahruWalkRobust-v0")
     med("MahruWalk-v0 zero action (flat), 50 Hz", lambda: run_env(flat, args.steps, False))
     med("MahruWalkRobust-v0 random action (rough), 50 Hz", lambda: run_env(rough, args.steps, True))
+    med(
+        "MahruWalkRobust-v0 exploration N(0, 0.1) (rough, as in training), 50 Hz",
+        lambda: run_env(rough, args.steps, "explore"),
+    )
     # the same on a heightfield of 12 cm cells (terrain_cell_m; the smoothing length must span
     # two cells): fewer sole contacts, cheaper physics
     coarse = gym.make("MahruWalkRobust-v0", terrain_cell_m=0.12, terrain_scale_m=0.24)
@@ -180,13 +200,15 @@ def main() -> None:
         print(f"  raw {name}: {per * 1e6:.1f} us/mj_step, ratio {env_s / (per * n_sub):.1f}")
     parts = {
         "flat, zero action": env_parts(flat, args.steps, False),
-        "rough, random action": env_parts(rough, args.steps, True),
+        "rough, random action": env_parts(rough, args.steps, "uniform"),
+        "rough, exploration": env_parts(rough, args.steps, "explore"),
     }
     rows["parts_us_per_env_step"] = parts
     print("\n| part [us per env step, median] | " + " | ".join(parts) + " |")
     print("|---|" + "---|" * len(parts))
     for k in next(iter(parts.values())):
-        print(f"| {k} | " + " | ".join(f"{p[k]:.0f}" for p in parts.values()) + " |")
+        fmt = ".2f" if k.startswith("ratio") else ".0f"
+        print(f"| {k} | " + " | ".join(f"{p[k]:{fmt}}" for p in parts.values()) + " |")
     print()
     fast = gym.make("MahruWalk-v0", command=(0.2, 0.0, 0.0), policy_hz=100.0)
     med("MahruWalk-v0 zero action (flat), 100 Hz", lambda: run_env(fast, 2 * args.steps, False))
