@@ -35,6 +35,7 @@ pushes:
   push_duration_max_s: 0.1
   push_impulse_min_ns: 0.0    # impulse [N s] (force = impulse / duration), random direction
   push_impulse_max_ns: 20.0
+  push_lateral_scale: 1.0     # impulse range sideways / forward (ellipse over the direction; <1 narrows it)
 terrain:
   terrain_amplitude_m: 0.0    # peak bump height above the floor [m]; 0: the flat scene
   terrain_scale_m: 0.15       # smoothing length [m] (>= 2 heightfield cells)

@@ -528,3 +528,32 @@ def test_sensor_noise_has_the_configured_spread_per_channel():
     g = np.array([gr - sf.gravity_in_imu for gr, _ in draws])  # bias (pitch, -roll, 0) + noise
     np.testing.assert_allclose(g.mean(axis=0), [-0.02, -0.01, 0.0], atol=1e-3)
     np.testing.assert_allclose(g.std(axis=0), c.noise_gravity, rtol=0.08)
+
+
+def test_push_lateral_scale_narrows_the_impulse_range_sideways_only():
+    from mahru_gym.envs.config import EnvConfig
+    from mahru_gym.envs.perturbations import draw_push, lateral_factor
+
+    round_cfg = EnvConfig(pushes=True, push_impulse_min_ns=10.0, push_impulse_max_ns=30.0)
+    oval = round_cfg.replace(push_lateral_scale=0.5)
+    rng_r, rng_o, rng = (np.random.default_rng(5) for _ in range(3))
+    draws = [(draw_push(rng_r, round_cfg, 0.0), draw_push(rng_o, oval, 0.0)) for _ in range(4000)]
+    for r, o in draws:
+        # scale 1: the plain draws, in their order (seeded runs unchanged by the new key)
+        plain = (rng.uniform(2.0, 4.0), rng.uniform(0.1, 0.1), rng.uniform(10, 30))
+        assert (r.start_s, r.duration_s, r.impulse_ns) == plain
+        assert r.direction_rad == rng.uniform(-np.pi, np.pi)
+        # scale 0.5: the same draw, its impulse times the ellipse's radius in its direction
+        assert (o.start_s, o.duration_s, o.direction_rad) == (
+            r.start_s,
+            r.duration_s,
+            r.direction_rad,
+        )
+        c, s = np.cos(r.direction_rad), np.sin(r.direction_rad)
+        assert o.impulse_ns == pytest.approx(r.impulse_ns / np.sqrt(c**2 + (s / 0.5) ** 2))
+    side = [o.impulse_ns for _, o in draws if abs(np.sin(o.direction_rad)) > 0.99]
+    ahead = [o.impulse_ns for _, o in draws if abs(np.cos(o.direction_rad)) > 0.99]
+    assert 14.0 < max(side) <= 15.0 and 5.0 <= min(side) < 6.0  # 0.5 x [10, 30]
+    assert 29.0 < max(ahead) <= 30.0 and min(ahead) >= 9.5
+    assert lateral_factor(0.0, 0.5) == 1.0
+    assert lateral_factor(np.pi / 2, 0.5) == pytest.approx(0.5)

@@ -81,6 +81,9 @@ class EnvConfig:
     push_duration_max_s: float = spec(0.1, 0.01, 1.0, "s", "push duration, max")
     push_impulse_min_ns: float = spec(0.0, 0.0, 100.0, "N s", "push impulse, min")
     push_impulse_max_ns: float = spec(20.0, 0.0, 100.0, "N s", "push impulse, max")
+    push_lateral_scale: float = spec(
+        1.0, 0.1, 1.0, "", "impulse range sideways / forward (an ellipse over the direction)"
+    )
     # terrain
     terrain_amplitude_m: float = spec(0.0, 0.0, 0.1, "m", "peak bump height (0: flat scene)")
     terrain_scale_m: float = spec(0.15, 0.12, 2.0, "m", "smoothing length (>= 2 cells)")
@@ -233,6 +236,7 @@ SECTIONS: dict[str, tuple[str, ...]] = {
         "push_duration_max_s",
         "push_impulse_min_ns",
         "push_impulse_max_ns",
+        "push_lateral_scale",
     ),
     "terrain": (
         "terrain_amplitude_m",

@@ -34,14 +34,26 @@ class PushDraw:
         return np.array([f * np.cos(self.direction_rad), f * np.sin(self.direction_rad), 0.0])
 
 
+def lateral_factor(direction_rad: float, lateral_scale: float) -> float:
+    """Radius in `direction_rad` (heading frame) of an ellipse with semi-axes 1 (forward /
+    backward) and `lateral_scale` (sideways): the factor on a push's impulse range."""
+    c, s = math.cos(direction_rad), math.sin(direction_rad)
+    return 1.0 / math.sqrt(c * c + (s / lateral_scale) ** 2)
+
+
 def draw_push(rng: np.random.Generator, c: EnvConfig, after_s: float) -> PushDraw:
-    """The next random push, at least `push_interval_min_s` after `after_s`."""
-    return PushDraw(
-        start_s=after_s + rng.uniform(c.push_interval_min_s, c.push_interval_max_s),
-        duration_s=rng.uniform(c.push_duration_min_s, c.push_duration_max_s),
-        impulse_ns=rng.uniform(c.push_impulse_min_ns, c.push_impulse_max_ns),
-        direction_rad=rng.uniform(-np.pi, np.pi),
-    )
+    """The next random push, at least `push_interval_min_s` after `after_s`. Its impulse is
+    U(`push_impulse_min_ns`, `push_impulse_max_ns`) times `lateral_factor` of its direction:
+    with `push_lateral_scale` < 1 the range shrinks sideways, where the support is narrower
+    (the LIPM bounds of docs/METHOD.md §14 are about half the sagittal ones); 1 keeps it round
+    (and the draws identical)."""
+    start = after_s + rng.uniform(c.push_interval_min_s, c.push_interval_max_s)
+    duration = rng.uniform(c.push_duration_min_s, c.push_duration_max_s)
+    impulse = rng.uniform(c.push_impulse_min_ns, c.push_impulse_max_ns)
+    direction = rng.uniform(-np.pi, np.pi)
+    if c.push_lateral_scale != 1.0:
+        impulse *= lateral_factor(direction, c.push_lateral_scale)
+    return PushDraw(start, duration, impulse, direction)
 
 
 class PushQueue:
