@@ -88,6 +88,10 @@ def main() -> None:
         if d not in DIRECTIONS:
             ap.error(f"--directions: {d!r} is not one of {', '.join(DIRECTIONS)}")
     phases = [float(p) for p in args.phases.split(",")]
+    if any(not 0.0 <= p < 1.0 for p in phases):
+        ap.error(f"--phases: each must be in [0, 1), got {args.phases}")
+    if not args.tol > 0.0:
+        ap.error(f"--tol: must be > 0 N s, got {args.tol}")
     print(f"policy {args.policy}: largest impulse survived [N s]")
     print("| direction | phase | " + " | ".join(cases) + " |")
     print("|---|---|" + "---|" * len(cases))

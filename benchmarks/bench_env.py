@@ -73,9 +73,11 @@ def raw_physics(env, n_mj: int) -> float:
 def run_vec(kind: str, make, n_envs: int, steps: int) -> float:
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    cls = SubprocVecEnv if kind == "subproc" else DummyVecEnv
     with single_threaded_workers():
-        venv = cls([make] * n_envs)
+        if kind == "subproc":
+            venv = SubprocVecEnv([make] * n_envs, start_method="spawn")  # see mahru_gym.threads
+        else:
+            venv = DummyVecEnv([make] * n_envs)
     venv.seed(0)
     venv.reset()
     acts = np.zeros((n_envs, *venv.action_space.shape), np.float32)
@@ -142,7 +144,6 @@ def env_parts(env, steps: int, random, seed: int = 0) -> dict[str, float]:
         u.session.__dict__.pop("step", None)
     med = {k: 1e6 * statistics.median(v) for k, v in per_step.items()}
     med["session (without physics)"] = med.pop("session") - med["physics"]
-    med["ratio total / physics"] = med["total"] / med["physics"]
     med["env (rest)"] = (
         med["total"]
         - med["session (without physics)"]
@@ -150,6 +151,7 @@ def env_parts(env, steps: int, random, seed: int = 0) -> dict[str, float]:
         - med["observation"]
         - med["reward"]
     )
+    med["ratio total / physics"] = med["total"] / med["physics"]
     return med
 
 

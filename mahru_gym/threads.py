@@ -6,6 +6,10 @@ threads only contend: on this project's 2-core reference machine `SubprocVecEnv(
 env at 811 env steps/s with the default threads and 1109 with one BLAS thread per worker
 (`benchmarks/bench_env.py`). The variables are read when a process loads the library, so they
 must be in the environment the workers start with; a variable the user has set is left alone.
+
+Use it with the "spawn" start method, which starts every worker from the current environment.
+A "forkserver" worker inherits the environment of the fork server, which Python starts once per
+process: one started before the block ignores the setting, one started inside keeps it after.
 """
 
 from __future__ import annotations

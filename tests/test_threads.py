@@ -37,3 +37,12 @@ def test_environment_restored_when_the_block_raises(monkeypatch):
     except RuntimeError:
         pass
     assert not any(k in os.environ for k in THREAD_VARS)
+
+
+def test_the_evaluation_pool_workers_run_one_blas_thread(monkeypatch):
+    from mahru_gym.evaluation import _pool_map
+
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    seen = _pool_map(os.getenv, ["OPENBLAS_NUM_THREADS"] * 4, 2, None)  # spawn workers
+    assert seen == ["1"] * 4
+    assert "OPENBLAS_NUM_THREADS" not in os.environ

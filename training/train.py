@@ -55,8 +55,10 @@ def make_env_fn(env_id: str, kwargs: dict, seed: int, rank: int):
 def make_vec_env(cfg: TrainConfig, kwargs: dict, n: int, seed: int):
     fns = [make_env_fn(cfg.env_id, kwargs, seed, k) for k in range(n)]
     if cfg.vec_env == "subproc" and n > 1:
+        # spawn: each worker starts from the current environment (a forkserver started
+        # earlier in the process would hand on its own, without the thread settings)
         with single_threaded_workers():
-            return SubprocVecEnv(fns)
+            return SubprocVecEnv(fns, start_method="spawn")
     return DummyVecEnv(fns)
 
 
