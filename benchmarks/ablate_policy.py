@@ -1,15 +1,16 @@
 """Which part of a saved residual policy helps, or hurts, against one push? An ablation.
 
-The policy walks the evaluation protocol's push scenario (`envs.scenarios`: 0.2 m/s on flat
-ground, 4 s warm-up, a 0.1 s torso push at one gait phase, survival = no fall within 3 s), with
+The policy walks the evaluation protocol's push scenario (`--protocol`, the trials of
+`evaluation.evaluate`: 0.2 m/s on flat ground, 4 s warm-up, a 0.1 s torso push at one gait
+phase, survival = no fall within 3 s), with
 some of its action groups forced to zero (the nominal value of that correction): the CoM offsets
 (`com_x`, `com_y`), the ankle offsets (the four `*_ankle_*`) and, with the foothold residual,
 the landing offsets (`foothold_*`). Per (direction, phase) it prints the largest impulse survived
-(bisection to `--tol`) for the whole policy, each group removed, each group alone, and the zero
-residual (every group removed), all in the same run.
+(bisection to the protocol's tolerance, or `--tol`) for the whole policy, each group removed,
+each group alone, and the zero residual (every group removed), all in the same run.
 
     .venv/bin/python benchmarks/ablate_policy.py [--policy foothold] [--directions forward]
-        [--phases 0,0.5] [--tol 0.5] [--json FILE]
+        [--phases 0,0.5] [--tol 0.5] [--protocol configs/eval/default.yaml] [--json FILE]
 
 An ablation is a probe, not a controller: a group that is harmful alone may still be needed by
 the others, and the policy was never trained without it.
@@ -18,19 +19,21 @@ the others, and the policy was never trained without it.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import itertools
 import json
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 
 import mahru_gym  # noqa: F401  (registers the envs)
 from mahru_gym.envs.scenarios import max_impulse
-from mahru_gym.evaluation import DIRECTIONS
+from mahru_gym.errors import MahruGymError
+from mahru_gym.evaluation import DIRECTIONS, load_protocol, push_env_kwargs, push_search_kwargs
 from mahru_gym.policies import load_policy
 
 GROUPS = {"com": "com_", "ankle": "_ankle_", "foothold": "foothold_"}  # name substrings
-TRIAL = {"warmup_s": 4.0, "duration_s": 0.1, "settle_s": 3.0, "seed": 0}  # the protocol's
 
 
 class Ablated:
@@ -65,49 +68,37 @@ def main() -> None:
         "--directions", default="forward", help="comma-separated: " + ", ".join(DIRECTIONS)
     )
     ap.add_argument("--phases", default="0,0.5", help="gait phases in [0, 1)")
-    ap.add_argument("--tol", type=float, default=0.5, help="bisection tolerance [N s]")
+    ap.add_argument("--tol", type=float, help="bisection tolerance [N s] (the protocol's)")
+    ap.add_argument("--protocol", type=Path, default=Path("configs/eval/default.yaml"))
     ap.add_argument("--json", type=Path)
     args = ap.parse_args()
     policy = load_policy(args.policy)
-    env = policy.make_env(
-        pushes=False,
-        randomize=False,
-        terrain_amplitude_m=0.0,
-        calm_episode_prob=0.0,
-        command=(0.2, 0.0, 0.0),
-        episode_s=10.0,
-    )
+    try:  # the protocol's push scenario and trials, with the phases, directions and tolerance
+        # asked for (checked by `Protocol`)
+        protocol = dataclasses.replace(
+            load_protocol(args.protocol),
+            push_phases=tuple(float(p) for p in args.phases.split(",")),
+            push_directions=tuple(args.directions.split(",")),
+            **({} if args.tol is None else {"push_tol_ns": args.tol}),
+        )
+    except (MahruGymError, ValueError) as exc:
+        ap.error(str(exc))
+    env = gym.make(policy.env_id, **push_env_kwargs(policy.env_kwargs, protocol))
     names = env.unwrapped.observation_layout.action_names
     groups = tuple(g for g, part in GROUPS.items() if any(part in n for n in names))
     owners = [[g for g in groups if GROUPS[g] in n] for n in names]
     if any(len(o) != 1 for o in owners):  # every action dimension in exactly one group
         raise SystemExit(f"action names {names} do not split into the groups {GROUPS}")
     cases = variants(groups)
-    directions = args.directions.split(",")
-    for d in directions:
-        if d not in DIRECTIONS:
-            ap.error(f"--directions: {d!r} is not one of {', '.join(DIRECTIONS)}")
-    phases = [float(p) for p in args.phases.split(",")]
-    if any(not 0.0 <= p < 1.0 for p in phases):
-        ap.error(f"--phases: each must be in [0, 1), got {args.phases}")
-    if not args.tol > 0.0:
-        ap.error(f"--tol: must be > 0 N s, got {args.tol}")
     print(f"policy {args.policy}: largest impulse survived [N s]")
     print("| direction | phase | " + " | ".join(cases) + " |")
     print("|---|---|" + "---|" * len(cases))
     rows = []
-    for d, ph in itertools.product(directions, phases):
+    for d, ph in itertools.product(protocol.push_directions, protocol.push_phases):
         row = {"direction": d, "phase": ph}
         for name, keep in cases.items():
-            row[name] = max_impulse(
-                env,
-                Ablated(policy, names, keep),
-                DIRECTIONS[d],
-                ph,
-                hi_ns=40.0,
-                tol_ns=args.tol,
-                **TRIAL,
-            )
+            ablated = Ablated(policy, names, keep)
+            row[name] = max_impulse(env, ablated, DIRECTIONS[d], ph, **push_search_kwargs(protocol))
         rows.append(row)
         print(f"| {d} | {ph:g} | " + " | ".join(f"{row[n]:.1f}" for n in cases) + " |", flush=True)
     if args.json:

@@ -32,21 +32,23 @@ def draw(rng, mode, shape) -> np.ndarray:
     """An action: "zero"; "uniform" U(-1, 1) (falls within seconds, much of it on the flat
     start patch); "explore" N(0, 0.1), the spread of a fresh policy of the shipped recipes
     (`log_std_init` -2.3): it walks on, over the rough ground, as training does."""
-    if mode == "uniform" or mode is True:
+    if mode == "uniform":
         return rng.uniform(-1, 1, shape).astype(np.float32)
     if mode == "explore":
         return np.clip(rng.normal(0.0, 0.1, shape), -1, 1).astype(np.float32)
-    return np.zeros(shape, np.float32)
+    if mode == "zero":
+        return np.zeros(shape, np.float32)
+    raise ValueError(f"action mode {mode!r}; allowed: zero, uniform, explore")
 
 
-def run_env(env, steps: int, random, seed: int = 0) -> float:
-    """env steps/s over `steps` steps (resets on episode end, reset time included); `random`:
-    an action mode of `draw` (False: zero)."""
+def run_env(env, steps: int, mode: str, seed: int = 0) -> float:
+    """env steps/s over `steps` steps (resets on episode end, reset time included), actions
+    drawn by `draw` in `mode`."""
     rng = np.random.default_rng(seed)
     env.reset(seed=seed)
     t = time.perf_counter()
     for _ in range(steps):
-        a = draw(rng, random, env.action_space.shape)
+        a = draw(rng, mode, env.action_space.shape)
         _, _, term, trunc, _ = env.step(a)
         if term or trunc:
             env.reset()
@@ -89,7 +91,7 @@ def run_vec(kind: str, make, n_envs: int, steps: int) -> float:
     return rate
 
 
-def env_parts(env, steps: int, random, seed: int = 0) -> dict[str, float]:
+def env_parts(env, steps: int, mode: str, seed: int = 0) -> dict[str, float]:
     """Median cost per env step [us] of its parts, timed by wrapping them on one env: the
     `WalkSession.step` calls (with their `mj_step` physics split out), the observation, the
     reward terms, and the rest of `env.step` (action filter, scaling, info)."""
@@ -129,7 +131,7 @@ def env_parts(env, steps: int, random, seed: int = 0) -> dict[str, float]:
         for _ in range(steps):
             for k in acc:
                 acc[k] = 0.0
-            a = draw(rng, random, env.action_space.shape)
+            a = draw(rng, mode, env.action_space.shape)
             t = time.perf_counter()
             _, _, term, trunc, _ = env.step(a)
             per_step["total"].append(time.perf_counter() - t)
@@ -175,8 +177,11 @@ def main() -> None:
 
     flat = make_flat()
     rough = gym.make("MahruWalkRobust-v0")
-    med("MahruWalk-v0 zero action (flat), 50 Hz", lambda: run_env(flat, args.steps, False))
-    med("MahruWalkRobust-v0 random action (rough), 50 Hz", lambda: run_env(rough, args.steps, True))
+    med("MahruWalk-v0 zero action (flat), 50 Hz", lambda: run_env(flat, args.steps, "zero"))
+    med(
+        "MahruWalkRobust-v0 random action (rough), 50 Hz",
+        lambda: run_env(rough, args.steps, "uniform"),
+    )
     med(
         "MahruWalkRobust-v0 exploration N(0, 0.1) (rough, as in training), 50 Hz",
         lambda: run_env(rough, args.steps, "explore"),
@@ -186,7 +191,7 @@ def main() -> None:
     coarse = gym.make("MahruWalkRobust-v0", terrain_cell_m=0.12, terrain_scale_m=0.24)
     med(
         "MahruWalkRobust-v0 random action (rough, 12 cm cells), 50 Hz",
-        lambda: run_env(coarse, args.steps, True),
+        lambda: run_env(coarse, args.steps, "uniform"),
     )
     for name, env in (("flat", flat), ("rough", rough), ("12 cm cells", coarse)):
         n_sub = round(1000 / env.unwrapped.config.policy_hz)  # 1 kHz physics
@@ -201,7 +206,7 @@ def main() -> None:
         }
         print(f"  raw {name}: {per * 1e6:.1f} us/mj_step, ratio {env_s / (per * n_sub):.1f}")
     parts = {
-        "flat, zero action": env_parts(flat, args.steps, False),
+        "flat, zero action": env_parts(flat, args.steps, "zero"),
         "rough, random action": env_parts(rough, args.steps, "uniform"),
         "rough, exploration": env_parts(rough, args.steps, "explore"),
     }
@@ -213,12 +218,12 @@ def main() -> None:
         print(f"| {k} | " + " | ".join(f"{p[k]:{fmt}}" for p in parts.values()) + " |")
     print()
     fast = gym.make("MahruWalk-v0", command=(0.2, 0.0, 0.0), policy_hz=100.0)
-    med("MahruWalk-v0 zero action (flat), 100 Hz", lambda: run_env(fast, 2 * args.steps, False))
+    med("MahruWalk-v0 zero action (flat), 100 Hz", lambda: run_env(fast, 2 * args.steps, "zero"))
     n_vec = max(args.steps // 2, 50)
     med("DummyVecEnv(2) flat, total", lambda: run_vec("dummy", make_flat, 2, n_vec))
     med("SubprocVecEnv(2) flat, total", lambda: run_vec("subproc", make_flat, 2, n_vec))
     hum = gym.make("Humanoid-v5")
-    med("Gymnasium Humanoid-v5 (random action)", lambda: run_env(hum, 10 * args.steps, True))
+    med("Gymnasium Humanoid-v5 (random action)", lambda: run_env(hum, 10 * args.steps, "uniform"))
     one = rows["MahruWalk-v0 zero action (flat), 50 Hz"]["steps_per_s"]
     print("\n| benchmark | env steps/s | note |\n|---|---|---|")
     for name, r in rows.items():

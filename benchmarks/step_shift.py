@@ -30,7 +30,7 @@ import numpy as np
 
 import mahru_gym  # noqa: F401  (registers the envs)
 from mahru_gym.envs.scenarios import max_impulse, push_trial
-from mahru_gym.evaluation import DIRECTIONS
+from mahru_gym.evaluation import DIRECTIONS, Protocol, push_search_kwargs, push_trial_kwargs
 
 RECORD_S = 1.5  # planned CoM velocity recorded this long after the push [s]
 
@@ -82,7 +82,8 @@ def main() -> None:
     args = ap.parse_args()
     env = make_env()
     d = DIRECTIONS[args.direction]
-    trial = {"warmup_s": 4.0, "duration_s": 0.1, "settle_s": 3.0, "seed": 0}  # the protocol's
+    protocol = Protocol(push_tol_ns=args.tol)  # the default protocol's trials
+    trial = push_trial_kwargs(protocol)
     nominal = StepAfterPush(env, 0.0, d, args.hold_s)
     push_trial(env, nominal, 0.0, d, args.phase, **trial)  # an empty push: the plan unmoved
     rows = []
@@ -91,7 +92,7 @@ def main() -> None:
     print("|---|---|---|")
     for off in (float(v) for v in args.offsets.split(",")):
         policy = StepAfterPush(env, off, d, args.hold_s)
-        j = max_impulse(env, policy, d, args.phase, hi_ns=40.0, tol_ns=args.tol, **trial)
+        j = max_impulse(env, policy, d, args.phase, **push_search_kwargs(protocol))
         push_trial(env, policy, 0.0, d, args.phase, **trial)  # the re-plan alone
         n = min(len(policy.vel), len(nominal.vel))
         dv = float(np.max(np.abs(np.subtract(policy.vel[:n], nominal.vel[:n])))) if n else 0.0

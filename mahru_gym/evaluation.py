@@ -155,18 +155,7 @@ def _push_job(args) -> tuple:
     from mahru_gym.envs.scenarios import max_impulse
 
     env, ctrl = _setup(env_id, kwargs, spec)
-    j = max_impulse(
-        env,
-        ctrl,
-        DIRECTIONS[direction],
-        phase,
-        hi_ns=p.push_max_ns,
-        tol_ns=p.push_tol_ns,
-        duration_s=p.push_duration_s,
-        warmup_s=p.push_warmup_s,
-        settle_s=p.push_settle_s,
-        seed=p.seed,
-    )
+    j = max_impulse(env, ctrl, DIRECTIONS[direction], phase, **push_search_kwargs(p))
     return spec, direction, phase, j
 
 
@@ -251,6 +240,43 @@ def j90(impulses: list[float]) -> float:
     return float(s[len(s) - k])
 
 
+def flat_env_kwargs(env_kwargs: dict) -> dict:
+    """The protocol's conditions, whatever the training env drew: no random pushes, no
+    randomization, no calm episodes (a calm episode would flatten a terrain walk's ground)."""
+    return {
+        **env_kwargs,
+        "pushes": False,
+        "randomize": False,
+        "terrain_amplitude_m": 0.0,
+        "calm_episode_prob": 0.0,
+    }
+
+
+def push_env_kwargs(env_kwargs: dict, p: Protocol) -> dict:
+    """The env of the push scenario: flat conditions, the protocol's command, and an episode
+    long enough for the warm-up, the wait for the phase, the push and the settling time."""
+    return {
+        **flat_env_kwargs(env_kwargs),
+        "command": tuple(p.command),
+        "episode_s": p.push_warmup_s + 1.0 + p.push_settle_s + 2.0,
+    }
+
+
+def push_trial_kwargs(p: Protocol) -> dict:
+    """Keyword arguments of `envs.scenarios.push_trial` for the protocol's push trials."""
+    return {
+        "duration_s": p.push_duration_s,
+        "warmup_s": p.push_warmup_s,
+        "settle_s": p.push_settle_s,
+        "seed": p.seed,
+    }
+
+
+def push_search_kwargs(p: Protocol) -> dict:
+    """Keyword arguments of `envs.scenarios.max_impulse`: the protocol's trials and bisection."""
+    return {"hi_ns": p.push_max_ns, "tol_ns": p.push_tol_ns, **push_trial_kwargs(p)}
+
+
 def evaluate(
     controllers: list[str],
     env_id: str,
@@ -261,15 +287,7 @@ def evaluate(
 ) -> dict[str, Any]:
     """Run the protocol on every controller; a JSON-able result."""
     p = protocol
-    # the protocol's conditions, whatever the training env drew: no random pushes, no
-    # randomization, no calm episodes (a calm episode would flatten a terrain walk's ground)
-    flat = {
-        **env_kwargs,
-        "pushes": False,
-        "randomize": False,
-        "terrain_amplitude_m": 0.0,
-        "calm_episode_prob": 0.0,
-    }
+    flat = flat_env_kwargs(env_kwargs)
     result: dict[str, Any] = {
         "protocol": dataclasses.asdict(p),
         "env_id": env_id,
@@ -277,11 +295,7 @@ def evaluate(
     }
     result["controllers"] = {c: {} for c in controllers}
     if "push" in parts:
-        kw = {
-            **flat,
-            "command": tuple(p.command),
-            "episode_s": p.push_warmup_s + 1.0 + p.push_settle_s + 2.0,
-        }
+        kw = push_env_kwargs(env_kwargs, p)
         jobs = [
             (env_id, kw, c, d, ph, p)
             for c in controllers
