@@ -2,12 +2,13 @@
 
 The policy walks the evaluation protocol's push scenario (`--protocol`, the trials of
 `evaluation.evaluate`: 0.2 m/s on flat ground, 4 s warm-up, a 0.1 s torso push at one gait
-phase, survival = no fall within 3 s), with
-some of its action groups forced to zero (the nominal value of that correction): the CoM offsets
-(`com_x`, `com_y`), the ankle offsets (the four `*_ankle_*`) and, with the foothold residual,
-the landing offsets (`foothold_*`). Per (direction, phase) it prints the largest impulse survived
-(bisection to the protocol's tolerance, or `--tol`) for the whole policy, each group removed,
-each group alone, and the zero residual (every group removed), all in the same run.
+phase, survival = no fall within 3 s), with some of its action groups forced to zero (the
+nominal value of that correction): the CoM offsets (`com_x`, `com_y`), the ankle offsets (the
+four `*_ankle_*`), with the foothold residual the landing offsets (`foothold_*`), and with the
+timing residual the playback rate (`gait_rate`). Per (direction, phase) it prints the largest
+impulse survived (bisection to the protocol's tolerance, or `--tol`) for the whole policy, each
+group removed, each group alone, and the zero residual (every group removed), all in the same
+run.
 
     .venv/bin/python benchmarks/ablate_policy.py [--policy foothold] [--directions forward]
         [--phases 0,0.5] [--tol 0.5] [--protocol configs/eval/default.yaml] [--json FILE]
@@ -33,7 +34,7 @@ from mahru_gym.errors import MahruGymError
 from mahru_gym.evaluation import DIRECTIONS, load_protocol, push_env_kwargs, push_search_kwargs
 from mahru_gym.policies import load_policy
 
-GROUPS = {"com": "com_", "ankle": "_ankle_", "foothold": "foothold_"}  # name substrings
+GROUPS = {"com": "com_", "ankle": "_ankle_", "foothold": "foothold_", "timing": "gait_rate"}
 
 
 class Ablated:

@@ -103,10 +103,11 @@ def test_the_com_residual_reaches_the_ik_once_per_solve_with_the_ramp_velocity(p
     calls, solves = [], []
     real_step, real_compute = u.session.step, u.session.controller.compute
 
-    def spy(com, ctrl, vel, acc):
+    def spy(com, ctrl, vel, acc, time_rate):
+        assert time_rate == 1.0  # no timing residual: the paper's timing
         r = u._tick.reference  # the heading the env used: of the reference before the tick
         calls.append((com.copy(), ctrl.copy(), vel.copy(), acc.copy(), r.left_foot, r.right_foot))
-        return real_step(com, ctrl, vel, acc)
+        return real_step(com, ctrl, vel, acc, time_rate)
 
     def count(*args, **kwargs):
         solves.append(1)
@@ -557,3 +558,35 @@ def test_push_lateral_scale_narrows_the_impulse_range_sideways_only():
     assert 29.0 < max(ahead) <= 30.0 and min(ahead) >= 9.5
     assert lateral_factor(0.0, 0.5) == 1.0
     assert lateral_factor(np.pi / 2, 0.5) == pytest.approx(0.5)
+
+
+def test_the_timing_residual_adds_the_gait_rate_and_its_zero_is_the_paper_timing():
+    kw = dict(command=(0.2, 0.0, 0.0), foothold_residual=True)
+    plain, timed = MahruWalkEnv(**kw), MahruWalkEnv(timing_residual=True, **kw)
+    names = timed.observation_layout.action_names
+    assert names == (*plain.observation_layout.action_names, "gait_rate")
+    assert timed.action_space.shape == (9,) and timed.observation_space.shape == (
+        plain.observation_space.shape[0] + 1,
+    )
+    o1, _ = plain.reset(seed=3)
+    o2, _ = timed.reset(seed=3)
+    for _ in range(60):
+        o1, *_ = plain.step(np.zeros(8, np.float32))
+        o2, *_ = timed.step(np.zeros(9, np.float32))
+    np.testing.assert_array_equal(o2[:-1], o1)
+    np.testing.assert_array_equal(timed.session.data.qpos, plain.session.data.qpos)
+    with pytest.raises(ConfigError, match="timing_residual: cannot change"):
+        timed.set_config(timing_residual=False)
+
+
+@pytest.mark.parametrize("a, rate", [(1.0, 1.5), (-1.0, 0.5), (0.4, 1.2)])
+def test_the_gait_rate_action_plays_the_pattern_that_much_faster(a, rate):
+    env = MahruWalkEnv(command=(0.2, 0.0, 0.0), timing_residual=True, timing_scale=0.5)
+    env.reset(seed=0)
+    action = np.zeros(7, np.float32)
+    action[6] = a
+    t0, sim0 = env.session.t, env.sim_time
+    for _ in range(25):
+        env.step(action)
+    assert env.sim_time - sim0 == pytest.approx(0.5)
+    assert env.session.t - t0 == pytest.approx(rate * 0.5)

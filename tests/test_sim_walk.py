@@ -311,3 +311,57 @@ def test_a_seeded_walk_is_reproducible_and_the_seed_matters():
         ends.append(s.data.qpos.copy())
     np.testing.assert_array_equal(ends[0], ends[1])
     assert not np.array_equal(ends[0], ends[2])
+
+
+def _measured_step_times(session, rate: float) -> tuple[float, float, str | None]:
+    """Simulated times of the first measured lift-off and touchdown (ankle F/T load of the
+    first swing foot < 20 N, then > 150 N) of a straight walk played at `rate`, and the end."""
+    session.reset(reference_for_path("straight", steps=4))
+    lift = land = None
+    while session.end is None and session.data.time < 9.0:
+        tick = session.step(time_rate=rate)
+        fz = tick.foot_fz
+        if lift is None and min(fz) < 20.0:
+            lift = (tick.sim_time, int(np.argmin(fz)))
+        if lift is not None and land is None and fz[lift[1]] > 150.0:
+            land = tick.sim_time
+    assert tick.t == pytest.approx(rate * tick.sim_time, abs=1e-9)  # the reference clock
+    return lift[0], land, session.end and session.end.reason
+
+
+@pytest.mark.parametrize("rate", [1.25, 0.8])
+def test_a_playback_rate_lifts_and_lands_the_feet_that_much_sooner_or_later(session, rate):
+    """The reference runs `rate` times as fast as the simulation: the measured first lift-off
+    and touchdown come at their nominal simulated times / rate, and the walk still ends well."""
+    lift1, land1, end1 = _measured_step_times(session, 1.0)
+    lift, land, end = _measured_step_times(session, rate)
+    assert lift == pytest.approx(lift1 / rate, abs=0.03)
+    assert land == pytest.approx(land1 / rate, abs=0.03)
+    assert end1 is EndReason.DONE
+    assert end in (EndReason.DONE, None)  # a slower walk is still walking at 9 s
+    tick = session.step(time_rate=rate) if session.end is None else None
+    if tick is not None:  # the slower walk tracks its (slower) pattern
+        assert np.abs(tick.com[:2] - tick.reference.com[:2]).max() < 0.005
+
+
+def test_the_playback_rate_scales_the_reference_derivatives_the_controller_gets(session):
+    ref = reference_for_path("straight", steps=3)
+    session.reset(ref)
+    for _ in range(60):
+        tick = session.step(time_rate=1.3)
+    nominal = ref.sample(tick.t)
+    np.testing.assert_array_equal(tick.reference.com, nominal.com)
+    np.testing.assert_allclose(tick.reference.com_vel, 1.3 * nominal.com_vel, rtol=1e-12)
+    np.testing.assert_allclose(tick.control.sample.com_acc, 1.69 * nominal.com_acc, rtol=1e-12)
+
+
+def test_a_bad_playback_rate_gets_a_clear_error(session):
+    session.reset(reference_for_path("straight", steps=3))
+    for bad in (0.0, -1.0, float("nan"), 3.5):
+        with pytest.raises(SessionError, match=r"time_rate: expected in \(0, 3.0\]"):
+            session.step(time_rate=bad)
+    hermite = WalkSession(SimConfig(control_hz=200.0, ik_hz=50.0))
+    hermite.reset(reference_for_path("straight", steps=3))
+    with pytest.raises(SessionError, match="time_rate: a rate other than 1 needs one IK solve"):
+        hermite.step(time_rate=1.1)
+    hermite.step(time_rate=1.0)  # the paper's timing works at any IK rate

@@ -151,11 +151,42 @@ def test_a_fine_tuning_run_starts_from_the_source_policys_weights_and_normalizer
     with (run_dir / "vecnormalize.pkl").open("rb") as fh:
         norm = pickle.load(fh)
     assert np.array_equal(venv.ret_rms.var, norm.ret_rms.var) and norm.ret_rms.count > 1
-    with pytest.raises(MahruGymError, match="observation space"):
-        _smoke_model(
+
+
+def test_a_fine_tuning_run_may_grow_the_source_by_a_residual_and_starts_as_the_source(
+    run_dir, tmp_path
+):
+    """A source without the timing residual into a run with it (one more action, one more
+    observation: its previous value): the grown policy's action means and value are the
+    source's, whatever the new input, and the new action's mean is 0 (the paper's timing)."""
+    import torch
+
+    src = load_policy(run_dir)
+    grown, venv = _smoke_model(
+        tmp_path, init_from=str(run_dir), env_kwargs={"episode_s": 2.0, "timing_residual": True}
+    )
+    assert grown.action_space.shape == (7,) and src.model.action_space.shape == (6,)
+    np.testing.assert_array_equal(venv.obs_rms.mean[:-1], src._mean)
+    assert (venv.obs_rms.mean[-1], venv.obs_rms.var[-1]) == (0.0, 1.0)
+    rng = np.random.default_rng(0)
+    obs = rng.normal(size=(5, src.model.observation_space.shape[0])).astype(np.float32)
+    new_input = rng.uniform(-1, 1, size=(5, 1)).astype(np.float32)
+    with torch.no_grad():
+        theirs = src.model.policy.get_distribution(torch.as_tensor(obs)).distribution
+        mine = grown.policy.get_distribution(
+            torch.as_tensor(np.hstack([obs, new_input]))
+        ).distribution
+        v_theirs = src.model.policy.predict_values(torch.as_tensor(obs))
+        v_mine = grown.policy.predict_values(torch.as_tensor(np.hstack([obs, new_input])))
+    np.testing.assert_allclose(mine.mean[:, :6].numpy(), theirs.mean.numpy(), atol=1e-6)
+    np.testing.assert_array_equal(mine.mean[:, 6].numpy(), 0.0)
+    np.testing.assert_allclose(mine.stddev[:, :6].numpy(), theirs.stddev.numpy(), atol=1e-7)
+    np.testing.assert_allclose(v_mine.numpy(), v_theirs.numpy(), atol=1e-6)
+    with pytest.raises(MahruGymError, match="allowed: equal, or this run adding"):
+        _smoke_model(  # trailing actions only: the foothold run (8) into the timing run (7)
             tmp_path,
-            init_from=str(run_dir),
-            env_kwargs={"episode_s": 2.0, "foothold_residual": True},
+            init_from="foothold",
+            env_kwargs={"episode_s": 2.0, "timing_residual": True},
         )
 
 
@@ -169,7 +200,7 @@ def test_a_bad_fine_tuning_source_is_refused_before_the_run_folder_is_made(
     for source, message in (
         ("no_such_policy", "no such folder and no shipped policy"),
         (str(bad_norm), "unreadable (AttributeError"),
-        ("foothold", "its observation space (79,) differs from this run's (77,)"),
+        ("foothold", "its spaces (observation 79, action 8) differ from this run's (77, 6)"),
     ):
         d = tmp_path / "x"
         argv = ["--config", str(SMOKE), "--run-dir", str(d), "--set", f"init_from={source}"]

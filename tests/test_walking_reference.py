@@ -10,7 +10,7 @@ from mahru_gym.walking.build import reference_for_path
 from mahru_gym.walking.config import FootstepLimits
 from mahru_gym.walking.footsteps import Footstep
 from mahru_gym.walking.generator import PatternGenerator
-from mahru_gym.walking.reference import WalkingReference
+from mahru_gym.walking.reference import WalkingReference, at_rate
 from mahru_gym.walking.swing import swing_at
 
 G = GaitConfig()
@@ -186,3 +186,30 @@ def test_a_stop_request_at_any_time_ends_with_the_stop_module(t_stop):
     assert abs(dx) < 1e-9 and abs(dyaw) < 1e-9 and abs(abs(dy) - G.step_width) < 1e-9
     end = last.evaluate(last.duration)
     assert np.abs(end[1]).max() < 1e-9 and np.abs(end[0] - gen.final_zmp()).max() < 1e-9
+
+
+@pytest.mark.parametrize("t", [1.3, 2.05, 2.7])  # double support, a swing, another swing
+def test_a_sample_at_a_playback_rate_has_the_derivatives_of_the_played_pattern(t):
+    """Played `r` times as fast, the pattern is s(t0 + r tau): its velocity and acceleration in
+    the played time tau are r and r^2 times the pattern's (central differences)."""
+    ref = reference_for_path("straight", steps=4)
+    r, h = 1.6, 1e-4
+    at = at_rate(ref.sample(t), r)
+    before, after = ref.sample(t - r * h), ref.sample(t + r * h)
+    mid = ref.sample(t)
+    for pos, vel, acc in (
+        ("com", "com_vel", "com_acc"),
+        ("left_foot", "left_foot_vel", "left_foot_acc"),
+        ("right_foot", "right_foot_vel", "right_foot_acc"),
+    ):
+        p0, p1, p2 = getattr(before, pos), getattr(mid, pos), getattr(after, pos)
+        np.testing.assert_array_equal(getattr(at, pos), p1)
+        np.testing.assert_allclose(getattr(at, vel), (p2 - p0) / (2 * h), atol=1e-6)
+        np.testing.assert_allclose(getattr(at, acc), (p2 - 2 * p1 + p0) / h**2, atol=2e-3)
+    np.testing.assert_allclose(at.zmp_vel, (after.zmp - before.zmp) / (2 * h), atol=1e-6)
+    assert (at.support, at.phase_index, at.phase_progress) == (
+        mid.support,
+        mid.phase_index,
+        mid.phase_progress,
+    )
+    assert at_rate(mid, 1.0) is mid

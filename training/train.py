@@ -23,6 +23,7 @@ import time
 from pathlib import Path
 
 import gymnasium as gym
+import numpy as np
 import torch
 import yaml
 from stable_baselines3 import PPO
@@ -88,27 +89,65 @@ def read_init_source(source: str):
     return src, norm
 
 
+def grown_state_dict(mine: dict, theirs: dict, n_new: int) -> dict:
+    """The source network `theirs` (a `state_dict`) grown into this run's `mine` by `n_new`
+    trailing action dims and as many trailing observation dims (the previous action is the
+    observation's last block): the source's weights where it has them, zero weights from the new
+    inputs and to the new action means (so the grown policy acts as the source did, with the new
+    actions at 0, the nominal value), this run's own initial log std for the new actions. Every
+    other tensor must have the same shape."""
+    out = {}
+    for key, w in mine.items():
+        src = theirs[key]
+        if src.shape == w.shape:
+            out[key] = src.clone()
+            continue
+        grown = w.clone()
+        if key == "log_std" or key == "action_net.bias" or key == "action_net.weight":
+            if src.shape[0] + n_new != w.shape[0] or src.shape[1:] != w.shape[1:]:
+                raise RuntimeError(f"{key}: {tuple(src.shape)} cannot grow into {tuple(w.shape)}")
+            if key != "log_std":
+                grown[src.shape[0] :] = 0.0
+            grown[: src.shape[0]] = src
+        elif w.ndim == 2 and w.shape[0] == src.shape[0] and w.shape[1] == src.shape[1] + n_new:
+            grown[:, src.shape[1] :] = 0.0  # a first layer: the new observation inputs
+            grown[:, : src.shape[1]] = src
+        else:
+            raise RuntimeError(f"{key}: {tuple(src.shape)} cannot grow into {tuple(w.shape)}")
+        out[key] = grown
+    return out
+
+
 def init_from_policy(model: PPO, venv: VecNormalize, source: str) -> None:
     """Fine-tuning: copy a saved policy's network weights (log std included) and normalizer
-    statistics into a new run's `model` and `venv`. The spaces must match; the env config may
-    differ (that is the point of fine-tuning). The reward normalizer's statistics are copied
-    when the source normalized rewards with the same discount (the copied value network expects
-    that scale); otherwise this run's fresh ones stay, and a line on stderr says so."""
+    statistics into a new run's `model` and `venv`. The spaces must match, or this run's may add
+    trailing action dims (a residual switched on, e.g. `timing_residual`) with the observation
+    grown by as many (their previous values): `grown_state_dict`, the new inputs' normalizer
+    statistics at mean 0, variance 1. The env config may differ (that is the point of
+    fine-tuning). The reward normalizer's statistics are copied when the source normalized
+    rewards with the same discount (the copied value network expects that scale); otherwise
+    this run's fresh ones stay, and a line on stderr says so."""
     src, norm = read_init_source(source)
-    for what, mine, theirs in (
-        ("observation", model.observation_space, src.observation_space),
-        ("action", model.action_space, src.action_space),
-    ):
-        if mine.shape != theirs.shape:
-            raise MahruGymError(
-                f"init_from {source}: its {what} space {theirs.shape} differs from this "
-                f"run's {mine.shape}"
-            )
+    (n_act,), (n_src_act,) = model.action_space.shape, src.action_space.shape
+    (n_obs,), (n_src_obs,) = model.observation_space.shape, src.observation_space.shape
+    n_new = n_act - n_src_act
+    if n_new < 0 or n_obs - n_src_obs != n_new:
+        raise MahruGymError(
+            f"init_from {source}: its spaces (observation {n_src_obs}, action {n_src_act}) "
+            f"differ from this run's ({n_obs}, {n_act}); allowed: equal, or this run adding "
+            "trailing actions with as many trailing observations"
+        )
     try:
-        model.policy.load_state_dict(src.policy.state_dict())
-    except RuntimeError as exc:  # another network shape (ppo.net_width)
+        model.policy.load_state_dict(
+            grown_state_dict(model.policy.state_dict(), src.policy.state_dict(), n_new)
+        )
+    except (RuntimeError, KeyError) as exc:  # another network shape (ppo.net_width)
         raise MahruGymError(f"init_from {source}: network does not match ({exc})") from None
-    venv.obs_rms = norm.obs_rms.copy()
+    rms = norm.obs_rms.copy()
+    if n_new:
+        rms.mean = np.concatenate([rms.mean, np.zeros(n_new)])
+        rms.var = np.concatenate([rms.var, np.ones(n_new)])
+    venv.obs_rms = rms
     if norm.norm_reward and venv.norm_reward and abs(norm.gamma - venv.gamma) < 1e-12:
         venv.ret_rms = norm.ret_rms.copy()
     else:

@@ -1,9 +1,12 @@
 """The residual action map: a policy action in [-1, 1] -> offsets on the nominal gait.
 
 Action order (the env's contract): `[com_x, com_y, left_ankle_pitch, left_ankle_roll,
-right_ankle_pitch, right_ankle_roll]`, then `[foothold_x, foothold_y]` with the foothold residual.
-The CoM offset is in the heading frame (x forward, y left) [m]; the ankle offsets are added to the
-servo targets [rad]; the foothold offset [m] is in the stance-sole frame.
+right_ankle_pitch, right_ankle_roll]`, then `[foothold_x, foothold_y]` with the foothold residual,
+then `[gait_rate]` with the timing residual. The CoM offset is in the heading frame (x forward,
+y left) [m]; the ankle offsets are added to the servo targets [rad]; the foothold offset [m] is in
+the stance-sole frame; the gait rate is the pattern's playback rate, `1 + timing_m * a` (the
+reference clock runs that much faster than the simulated one: shorter or longer steps, with the
+pattern's own footholds and ZMP way-points).
 """
 
 from __future__ import annotations
@@ -19,6 +22,12 @@ ANKLE_NAMES = ("left_ankle_pitch", "left_ankle_roll", "right_ankle_pitch", "righ
 ANKLE_CTRL = np.array([ACTUATED_JOINTS.index(n) for n in ANKLE_NAMES])
 ACTION_NAMES = ("com_x", "com_y", *ANKLE_NAMES)
 FOOTHOLD_NAMES = ("foothold_x", "foothold_y")
+TIMING_NAMES = ("gait_rate",)
+
+
+def action_names(foothold: bool, timing: bool) -> tuple[str, ...]:
+    """The action vector's names, in order, for the residuals switched on."""
+    return ACTION_NAMES + (FOOTHOLD_NAMES if foothold else ()) + (TIMING_NAMES if timing else ())
 
 
 @dataclass(frozen=True)
@@ -29,10 +38,13 @@ class ResidualScales:
     ankle_pitch_rad: float = 0.1
     ankle_roll_rad: float = 0.1
     foothold_m: float = 0.1
+    timing: float = 0.5  # gait-rate change at |action| = 1 (rate in [1 - timing, 1 + timing])
 
-    def vector(self, foothold: bool) -> np.ndarray:
+    def vector(self, foothold: bool, timing: bool = False) -> np.ndarray:
         base = [self.com_m, self.com_m, *(self.ankle_pitch_rad, self.ankle_roll_rad) * 2]
-        return np.array(base + ([self.foothold_m] * 2 if foothold else []))
+        return np.array(
+            base + ([self.foothold_m] * 2 if foothold else []) + ([self.timing] if timing else [])
+        )
 
 
 @dataclass(frozen=True)
@@ -43,11 +55,13 @@ class Residual:
         com_heading_m: CoM offset (2,) in the heading frame [m].
         ankle_rad: ankle offsets (4,) in `ANKLE_NAMES` order [rad].
         foothold_m: landing offset (2,) in the stance-sole frame [m], or None.
+        time_rate: the pattern's playback rate (1: the paper's timing).
     """
 
     com_heading_m: np.ndarray
     ankle_rad: np.ndarray
     foothold_m: np.ndarray | None
+    time_rate: float = 1.0
 
 
 def deadband(action: np.ndarray, width: float) -> np.ndarray:
@@ -57,10 +71,17 @@ def deadband(action: np.ndarray, width: float) -> np.ndarray:
     return np.sign(action) * np.maximum(np.abs(action) - width, 0.0)
 
 
-def scale_action(action: np.ndarray, scales: np.ndarray) -> Residual:
-    """Map an action (n,) in [-1, 1] (already clipped) to physical offsets."""
+def scale_action(
+    action: np.ndarray, scales: np.ndarray, foothold: bool, timing: bool = False
+) -> Residual:
+    """Map an action (n,) in [-1, 1] (already clipped) to physical offsets; `scales` is
+    `ResidualScales.vector(foothold, timing)`."""
     x = action * scales
-    return Residual(x[0:2], x[2:6], x[6:8] if len(x) > 6 else None)
+    n = 6 + 2 * foothold + timing
+    if len(x) != n:
+        raise ValueError(f"action: expected {n} values (foothold {foothold}, timing {timing})")
+    rate = 1.0 + float(x[n - 1]) if timing else 1.0
+    return Residual(x[0:2], x[2:6], x[6:8] if foothold else None, rate)
 
 
 def ctrl_offset(ankle_rad: np.ndarray, n_ctrl: int = len(ACTUATED_JOINTS)) -> np.ndarray:

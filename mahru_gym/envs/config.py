@@ -71,6 +71,8 @@ class EnvConfig:
     ankle_roll_scale_rad: float = spec(0.1, 0.0, 0.3, "rad", "ankle roll offset at |a| = 1")
     foothold_scale_m: float = spec(0.1, 0.0, 0.2, "m", "landing offset at |action| = 1")
     foothold_cutoff: float = spec(0.7, 0.1, 0.9, "", "swing fraction after which it is fixed")
+    timing_residual: bool = flag(False, "add the gait rate: the pattern's playback rate")
+    timing_scale: float = spec(0.5, 0.0, 0.9, "", "gait-rate change at |action| = 1")
     action_filter_hz: float = spec(0.0, 0.0, 100.0, "Hz", "first-order low-pass, 0: off")
     action_deadband: float = spec(0.0, 0.0, 0.5, "", "soft dead band on |action| (0: off)")
     # pushes
@@ -225,6 +227,8 @@ SECTIONS: dict[str, tuple[str, ...]] = {
         "ankle_roll_scale_rad",
         "foothold_scale_m",
         "foothold_cutoff",
+        "timing_residual",
+        "timing_scale",
         "action_filter_hz",
         "action_deadband",
     ),

@@ -22,7 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from mahru_gym.control.ik import LWA
-from mahru_gym.control.residual import ACTION_NAMES, FOOTHOLD_NAMES
+from mahru_gym.control.residual import action_names
 from mahru_gym.frozen import filled
 from mahru_gym.robot.names import LEFT_SOLE_SITE, LEG_JOINTS, RIGHT_SOLE_SITE
 from mahru_gym.sim.sensors import SensorFrame
@@ -71,8 +71,8 @@ def base_fields(n_action: int) -> tuple[Field, ...]:
 class ObservationLayout:
     """Names, slices and units of the observation vector (`env.unwrapped.observation_layout`)."""
 
-    def __init__(self, foothold: bool) -> None:
-        names = ACTION_NAMES + (FOOTHOLD_NAMES if foothold else ())
+    def __init__(self, foothold: bool, timing: bool = False) -> None:
+        names = action_names(foothold, timing)
         self.action_names = names
         self.fields = base_fields(len(names))
         self.slices: dict[str, slice] = {}

@@ -6,14 +6,16 @@ pattern generator of Hong, Oh, You & Oh (2009) (LIPM, quartic ZMP polynomials, w
 squares over future ZMP way-points, periodic / transient / steady step modules), tracked by a
 whole-body CoM-Jacobian IK and a torque feed-forward (`docs/METHOD.md`). The policy adds
 *residual* corrections: a horizontal CoM offset and ankle pitch/roll offsets (and, optionally,
-a landing offset of the swinging foot) that keep the robot up under pushes, rough ground and
-model errors. A zero action is the nominal gait, bit for bit. The env is a thin layer over
-`mahru_gym.sim.session.WalkSession`: physics 1 kHz with the servo targets ramped linearly
-inside MuJoCo; reference, IK and servo commands once per policy step at `policy_hz` (default
-50 Hz, a divisor of 200; below 50 Hz at the smallest multiple >= 50 Hz that divides 1 kHz).
+a landing offset of the swinging foot and the pattern's playback rate) that keep the robot up
+under pushes, rough ground and model errors. A zero action is the nominal gait, bit for bit.
+The env is a thin layer over `mahru_gym.sim.session.WalkSession`: physics 1 kHz with the servo
+targets ramped linearly inside MuJoCo; reference, IK and servo commands once per policy step at
+`policy_hz` (default 50 Hz, a divisor of 200; below 50 Hz at the smallest multiple >= 50 Hz that
+divides 1 kHz).
 
 ## Action space
-`Box(-1, 1, (6,), float32)` (8 with `foothold_residual=True`), scaled by the `*_scale*` keys:
+`Box(-1, 1, (6,), float32)` (+2 with `foothold_residual=True`, +1 with `timing_residual=True`),
+scaled by the `*_scale*` keys:
 
 | index | name | meaning | at +1 (default) |
 |---|---|---|---|
@@ -24,6 +26,12 @@ inside MuJoCo; reference, IK and servo commands once per policy step at `policy_
 | 4 | `right_ankle_pitch` | servo target offset | +0.1 rad |
 | 5 | `right_ankle_roll` | servo target offset | +0.1 rad |
 | 6, 7 | `foothold_x`, `foothold_y` | landing offset of the swing, stance-sole frame | +0.1 m |
+| last | `gait_rate` | pattern playback rate `1 + timing_scale a` (pattern s / simulated s) | 1.5 |
+
+The gait rate runs the paper's pattern faster or slower (shorter or longer steps, the same
+footholds and ZMP way-points; `WalkSession.step(time_rate=...)`); with it the IK solves every
+control tick. Times in `info` and `episode_s` are simulated time; `gait_phase` follows the
+pattern.
 
 The CoM offset ramps linearly over each policy period (its velocity enters the IK and the
 feed-forward). Actions are clipped to [-1, 1]; with `action_deadband = w > 0` they then pass a
@@ -68,6 +76,7 @@ plus `config` (an `EnvConfig`, or the path of a sectioned YAML file) and `render
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from pathlib import Path
@@ -147,26 +156,28 @@ class MahruWalkEnv(gym.Env):
             self.config.ankle_pitch_scale_rad,
             self.config.ankle_roll_scale_rad,
             self.config.foothold_scale_m,
+            self.config.timing_scale,
         )
         self._check_command_ranges()
         self._build_session()
         self._view = SceneView(width, height, has_terrain=self.scene == "terrain")
         self.dt = 1.0 / self.config.policy_hz
         self.metadata = {**self.metadata, "render_fps": int(round(self.config.policy_hz))}
-        self.observation_layout = ObservationLayout(self.config.foothold_residual)
+        c = self.config
+        self.observation_layout = ObservationLayout(c.foothold_residual, c.timing_residual)
         n_act = len(self.observation_layout.action_names)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (n_act,), np.float32)
         self.observation_space = gym.spaces.Box(
             -OBS_BOUND, OBS_BOUND, (self.observation_layout.size,), np.float32
         )
-        self._scale_vec = self.scales.vector(self.config.foothold_residual)
+        self._scale_vec = self.scales.vector(c.foothold_residual, c.timing_residual)
         self._clip_warned = False
         self._started = False
 
     def set_config(self, **changes: Any) -> None:
         """Change config keys between episodes (a curriculum); they apply from the next reset.
         Keys that would change the scene, the spaces or the rates are refused."""
-        fixed = {"foothold_residual", "policy_hz", "path", "terrain_cell_m"}
+        fixed = {"foothold_residual", "timing_residual", "policy_hz", "path", "terrain_cell_m"}
         bad = sorted(fixed & set(changes))
         if bad:
             raise ConfigError(f"{bad[0]}: cannot change after construction; make a new env")
@@ -183,19 +194,27 @@ class MahruWalkEnv(gym.Env):
         c = self.config
         rough = c.rough
         self.scene = "terrain" if rough else "flat"
+        # the timing residual re-samples the pattern at its own rate every tick: one IK solve
+        # per control tick (no Hermite curve between solves, whose knots assume the paper's
+        # timing)
+        sim = SimConfig(control_hz=c.control_hz)
+        if c.timing_residual:
+            sim = dataclasses.replace(sim, ik_hz=c.control_hz)
         self.session = WalkSession(
-            SimConfig(control_hz=c.control_hz),
+            sim,
             scene=self.scene,
             hfield_cell_m=c.terrain_cell_m if rough else None,
         )
         if rough:
             _, _, _, hx, hy, _ = terrain.hfield_geometry(self.session.model)
-            reach = self._max_speed() * c.episode_s + FIELD_MARGIN_M
+            fastest = 1.0 + c.timing_scale if c.timing_residual else 1.0  # playback rate
+            reach = self._max_speed() * fastest * c.episode_s + FIELD_MARGIN_M
             if reach > min(hx, hy):
                 raise ConfigError(
                     f"episode_s = {c.episode_s} s: at the fastest command the walk may reach "
                     f"{reach:.1f} m, beyond the {min(hx, hy):.0f} m terrain; allowed episode_s <= "
-                    f"{(min(hx, hy) - FIELD_MARGIN_M) / max(self._max_speed(), 1e-9):.0f} s here"
+                    f"{(min(hx, hy) - FIELD_MARGIN_M) / max(self._max_speed() * fastest, 1e-9):.0f}"
+                    " s here"
                 )
         spec = self.session.spec
         if (self.limits.foot_length, self.limits.foot_width) != (
@@ -370,7 +389,7 @@ class MahruWalkEnv(gym.Env):
             k = 1.0 - math.exp(-2 * math.pi * c.action_filter_hz * self.dt)
             self._filtered = self._filtered + k * (applied - self._filtered)
             applied = self._filtered
-        res = scale_action(applied, self._scale_vec)
+        res = scale_action(applied, self._scale_vec, c.foothold_residual, c.timing_residual)
         ctrl = ctrl_offset(res.ankle_rad)
         self._foothold_clipped = False
         if res.foothold_m is not None:
@@ -402,6 +421,7 @@ class MahruWalkEnv(gym.Env):
                 ctrl,
                 np.array([cy * vx - sy * vy, sy * vx + cy * vy, 0.0]),
                 _ZERO3,
+                res.time_rate,
             )
             self._ticks += 1
             self._track_ssp(self._tick.reference)

@@ -191,7 +191,7 @@ class ClassicStabilizer(ResidualPolicy):
         roll = -g.k_zmp_roll * zmp_err[1] - g.k_tilt * grav[1]
         a[[2, 4]] = pitch / self.scales.ankle_pitch_rad
         a[[3, 5]] = roll / self.scales.ankle_roll_rad
-        if self.n_action == 8:
+        if "foothold_x" in self.layout.action_names:
             sup = int(np.argmax(obs[L["support"]]))  # 0 double, 1 left, 2 right (planned)
             if sup != 0:
                 self._last_ssp = sup

@@ -46,7 +46,7 @@ from mahru_gym.robot.names import HOME_KEYFRAME, PELVIS_BODY
 from mahru_gym.sim.config import SimConfig
 from mahru_gym.sim.measure import FZ_MIN_N, FootWrenchSensors
 from mahru_gym.walking.footsteps import mean_heading
-from mahru_gym.walking.reference import ReferenceSample, WalkingReference
+from mahru_gym.walking.reference import ReferenceSample, WalkingReference, at_rate
 
 _DIVERGENCE_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQPOS,
@@ -55,6 +55,7 @@ _DIVERGENCE_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADCTRL,
 )
 N_CTRL = 34
+TIME_RATE_MAX = 3.0  # the largest reference playback rate of `WalkSession.step`
 TORQUE_SAMPLE_S = 0.005  # the torque ratios are read at least this often [s of simulated time]
 
 
@@ -332,6 +333,7 @@ class WalkSession:
         ctrl_offset=None,
         com_offset_vel=None,
         com_offset_acc=None,
+        time_rate: float = 1.0,
     ) -> Tick:
         """Advance one control tick.
 
@@ -340,11 +342,18 @@ class WalkSession:
             ctrl_offset: servo-target offset (34,) [rad], in actuator order.
             com_offset_vel, com_offset_acc: the offset's velocity (3,) [m/s] and acceleration
                 (3,) [m/s^2], fed to the IK's joint rates and the feed-forward.
+            time_rate: the reference's playback rate over this tick, in (0, `TIME_RATE_MAX`]:
+                the reference time `t` advances `time_rate * dt` while the physics advances `dt`,
+                and the sample's velocities and accelerations are scaled to simulated time
+                (`walking.reference.at_rate`), for the IK's joint rates, the feed-forward and
+                `Tick.reference`. 1 (the default) is the paper's timing, bit for bit. Needs one
+                IK solve per tick (`ik_hz` = `control_hz`) unless 1.
             Zero/None offsets are the nominal gait, bit for bit. Non-finite offsets end the
             episode (`DIVERGED`) without reaching MuJoCo.
 
         Raises:
-            SessionError: before `reset`, after the episode ended, or for wrong shapes.
+            SessionError: before `reset`, after the episode ended, for wrong shapes, or a
+                `time_rate` out of range.
         """
         if self.controller is None:
             raise SessionError("step: call reset(reference) first")
@@ -354,9 +363,19 @@ class WalkSession:
         ctrl_offset = _vector(ctrl_offset, N_CTRL, "ctrl_offset")
         com_offset_vel = _vector(com_offset_vel, 3, "com_offset_vel")
         com_offset_acc = _vector(com_offset_acc, 3, "com_offset_acc")
-        t_end = self.t + self.dt
+        if time_rate != 1.0:
+            if not 0.0 < time_rate <= TIME_RATE_MAX:  # also refuses NaN
+                raise SessionError(
+                    f"time_rate: expected in (0, {TIME_RATE_MAX}], got {time_rate!r}"
+                )
+            if self._interp is not None:
+                raise SessionError(
+                    "time_rate: a rate other than 1 needs one IK solve per control tick "
+                    f"(ik_hz = control_hz; this session solves every {self.config.ik_every} ticks)"
+                )
+        t_end = self.t + self.dt * time_rate  # x 1.0 is exact: the paper's timing, bit for bit
         if self._interp is None:  # the command for the tick's end
-            nxt = self.reference.sample(t_end)
+            nxt = at_rate(self.reference.sample(t_end), time_rate)
             out = self.controller.compute(nxt, com_offset, com_offset_vel, com_offset_acc)
         else:
             out = self._interp.output(

@@ -68,6 +68,26 @@ ARRAY_FIELDS = (
 )
 
 
+_RATE_ONE = ("com_vel", "zmp_vel", "left_foot_vel", "right_foot_vel")
+_RATE_TWO = ("com_acc", "left_foot_acc", "right_foot_acc")
+
+
+def at_rate(s: ReferenceSample, rate: float) -> ReferenceSample:
+    """The sample `s` as seen by a clock on which the reference runs `rate` times as fast (a
+    playback rate, constant over the sample's tick): the same positions, support and progress,
+    velocities x `rate` and accelerations x `rate`^2 (the rate's own change is not included).
+    `rate` 1 returns `s` itself."""
+    if rate == 1.0:
+        return s
+    fields = dict(s.__dict__)
+    for name in _RATE_ONE:
+        fields[name] = s.__dict__[name] * rate
+    r2 = rate * rate
+    for name in _RATE_TWO:
+        fields[name] = s.__dict__[name] * r2
+    return filled(ReferenceSample, **fields)
+
+
 class WalkingReference:
     """Samples a `PatternGenerator` at arbitrary times, emitting phases on demand."""
 

@@ -1,0 +1,47 @@
+# The foothold recipe (foothold.yaml) with the timing residual on: a 9-D action, the last one the
+# pattern's playback rate 1 + timing_scale a (`WalkSession.step(time_rate=...)`; docs/METHOD.md
+# §14: a forward push at the weakest phases is bounded by the 0.78 s to the next touchdown).
+# Fine-tuned from the shipped `foothold` policy, its network grown by the new action (zero
+# weights: it starts as `foothold` at the paper's timing; `training.train.grown_state_dict`):
+#   python -m training.train --config configs/train/foothold_timing.yaml \
+#       --run-dir runs/foothold_timing --set init_from=foothold --set curriculum_start=3
+env_id: MahruWalkRobust-v0
+env_kwargs:
+  episode_s: 10.0
+  action_filter_hz: 5.0     # smooths the exploration noise: i.i.d. CoM-offset noise alone trips the gait
+  push_interval_min_s: 2.0
+  push_interval_max_s: 4.0
+  com_sigma_m: 0.015
+  w_action: 0.3
+  foothold_residual: true
+  timing_residual: true
+  timing_scale: 0.75        # playback rate in [0.25, 1.75]
+total_timesteps: 500000
+n_envs: 2
+vec_env: dummy            # SubprocVecEnv(2) trained no faster on 2 cores (20k-step quick.yaml runs, README)
+seed: 7
+torch_threads: 1
+checkpoint_every: 25000
+eval_every: 100000
+eval_episodes: 4
+curriculum_window: 20
+curriculum_success: 0.8
+curriculum:
+  - {push_impulse_max_ns: 10.0, terrain_amplitude_m: 0.005}
+  - {push_impulse_max_ns: 15.0, terrain_amplitude_m: 0.01}
+  - {push_impulse_max_ns: 20.0, terrain_amplitude_m: 0.015}
+  - {push_impulse_max_ns: 25.0, terrain_amplitude_m: 0.02}
+  - {push_impulse_max_ns: 30.0, terrain_amplitude_m: 0.025}
+  - {push_impulse_max_ns: 35.0, terrain_amplitude_m: 0.03}
+ppo:
+  learning_rate: 0.0001
+  n_steps: 1024
+  batch_size: 256
+  n_epochs: 5
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  target_kl: 0.02
+  ent_coef: 0.0
+  log_std_init: -2.3        # std 0.1: i.i.d. std 0.22 noise alone makes the gait fall
+  net_width: 128
