@@ -10,7 +10,7 @@ protocol's (`envs.scenarios.max_impulse`). Per (direction, phase, rate): the lar
 survived (bisection to `--tol`).
 
     .venv/bin/python benchmarks/step_timing.py [--directions forward] [--phases 0,0.5]
-        [--rates 1,1.25,1.5,1.75] [--tol 0.5] [--json FILE]
+        [--rates 1,1.25,1.5,1.75] [--tol 0.5] [--protocol configs/eval/default.yaml] [--json FILE]
 
 An experiment on what step timing alone can do in this gait (docs/METHOD.md §14: the weakest
 forward phases are 0.78 s from the next touchdown), not a controller: the rule knows when the
@@ -20,6 +20,7 @@ push came.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -29,20 +30,11 @@ import numpy as np
 
 import mahru_gym  # noqa: F401  (registers the envs)
 from mahru_gym.envs.scenarios import max_impulse
-from mahru_gym.evaluation import DIRECTIONS, Protocol, push_search_kwargs
+from mahru_gym.errors import MahruGymError
+from mahru_gym.evaluation import DIRECTIONS, load_protocol, push_env_kwargs, push_search_kwargs
 from mahru_gym.sim.session import TIME_RATE_MAX
 
 TIMING_SCALE = 0.9  # the env's largest: rates 0.1 to 1.9
-
-
-def make_env():
-    return gym.make(
-        "MahruWalk-v0",
-        command=(0.2, 0.0, 0.0),
-        episode_s=12.0,
-        timing_residual=True,
-        timing_scale=TIMING_SCALE,
-    )
 
 
 class RateAfterPush:
@@ -79,25 +71,29 @@ def main() -> None:
     ap.add_argument("--directions", default="forward", help=", ".join(DIRECTIONS))
     ap.add_argument("--phases", default="0,0.5", help="gait phases in [0, 1)")
     ap.add_argument("--rates", default="1,1.25,1.5,1.75", help="playback rates")
-    ap.add_argument("--tol", type=float, default=0.5, help="bisection tolerance [N s]")
+    ap.add_argument("--tol", type=float, help="bisection tolerance [N s] (the protocol's)")
+    ap.add_argument("--protocol", type=Path, default=Path("configs/eval/default.yaml"))
     ap.add_argument("--json", type=Path)
     args = ap.parse_args()
     rates = [float(v) for v in args.rates.split(",")]
     for r in rates:
         if not 1.0 - TIMING_SCALE <= r <= min(1.0 + TIMING_SCALE, TIME_RATE_MAX):
             ap.error(f"--rates: {r} outside [{1 - TIMING_SCALE:g}, {1 + TIMING_SCALE:g}]")
-    directions = args.directions.split(",")
-    for d in directions:
-        if d not in DIRECTIONS:
-            ap.error(f"--directions: unknown {d!r}; allowed: {', '.join(DIRECTIONS)}")
-    protocol = Protocol(
-        push_tol_ns=args.tol, push_phases=tuple(float(p) for p in args.phases.split(","))
-    )  # the default protocol's trials, with these phases (checked by Protocol)
-    env = make_env()
+    try:  # the protocol's push scenario and trials, with these phases, directions and tolerance
+        protocol = dataclasses.replace(
+            load_protocol(args.protocol),
+            push_phases=tuple(float(p) for p in args.phases.split(",")),
+            push_directions=tuple(args.directions.split(",")),
+            **({} if args.tol is None else {"push_tol_ns": args.tol}),
+        )
+    except (MahruGymError, ValueError) as exc:
+        ap.error(str(exc))
+    timing = {"timing_residual": True, "timing_scale": TIMING_SCALE}
+    env = gym.make("MahruWalk-v0", **push_env_kwargs(timing, protocol))
     rows = []
     print("| direction | phase | " + " | ".join(f"rate {r:g}" for r in rates) + " |")
     print("|---|---|" + "---|" * len(rates))
-    for d in directions:
+    for d in protocol.push_directions:
         for phase in protocol.push_phases:
             js = []
             for r in rates:

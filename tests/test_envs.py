@@ -590,3 +590,25 @@ def test_the_gait_rate_action_plays_the_pattern_that_much_faster(a, rate):
         env.step(action)
     assert env.sim_time - sim0 == pytest.approx(0.5)
     assert env.session.t - t0 == pytest.approx(rate * 0.5)
+
+
+def test_the_terrain_reach_check_counts_the_fastest_playback_rate_and_set_config_checks_it():
+    gym.make("MahruWalkRobust-v0", episode_s=30.0)  # fits the 12 m terrain at the paper's timing
+    with pytest.raises(ConfigError, match="at playback rate 1.9 the walk may reach 15.8 m"):
+        gym.make("MahruWalkRobust-v0", episode_s=30.0, timing_residual=True, timing_scale=0.9)
+    env = MahruWalkEnv(terrain_amplitude_m=0.02, episode_s=20.0)
+    with pytest.raises(ConfigError, match="episode_s = 100.0 s: at the fastest command"):
+        env.set_config(episode_s=100.0)
+    assert env.config.episode_s == 20.0  # refused: unchanged
+
+
+def test_set_config_changes_the_action_scales():
+    env = MahruWalkEnv(command=(0.2, 0.0, 0.0), timing_residual=True, timing_scale=0.5)
+    env.set_config(timing_scale=0.9, com_scale_m=0.05)
+    env.reset(seed=0)
+    action = np.zeros(7, np.float32)
+    action[6] = 1.0
+    t0 = env.session.t
+    env.step(action)
+    assert env.session.t - t0 == pytest.approx(1.9 * env.dt)
+    np.testing.assert_allclose(env.scales.vector(False, True)[[0, 6]], [0.05, 0.9])

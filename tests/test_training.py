@@ -167,7 +167,10 @@ def test_a_fine_tuning_run_may_grow_the_source_by_a_residual_and_starts_as_the_s
     )
     assert grown.action_space.shape == (7,) and src.model.action_space.shape == (6,)
     np.testing.assert_array_equal(venv.obs_rms.mean[:-1], src._mean)
-    assert (venv.obs_rms.mean[-1], venv.obs_rms.var[-1]) == (0.0, 1.0)
+    with (run_dir / "vecnormalize.pkl").open("rb") as fh:
+        prev_var = pickle.load(fh).obs_rms.var[-6:]  # the source's previous actions
+    assert venv.obs_rms.mean[-1] == 0.0
+    assert venv.obs_rms.var[-1] == pytest.approx(prev_var.mean())
     rng = np.random.default_rng(0)
     obs = rng.normal(size=(5, src.model.observation_space.shape[0])).astype(np.float32)
     new_input = rng.uniform(-1, 1, size=(5, 1)).astype(np.float32)
@@ -187,6 +190,15 @@ def test_a_fine_tuning_run_may_grow_the_source_by_a_residual_and_starts_as_the_s
             tmp_path,
             init_from="foothold",
             env_kwargs={"episode_s": 2.0, "timing_residual": True},
+        )
+    timed = tmp_path / "timed"  # a timing source (7 actions) into a foothold + timing run (9)
+    argv = ["--config", str(SMOKE), "--run-dir", str(timed), "--no-progress"]
+    assert train_main([*argv, "--set", "env_kwargs.timing_residual=true"]) == 0
+    with pytest.raises(MahruGymError, match="its actions .*gait_rate are not the first ones"):
+        _smoke_model(
+            tmp_path,
+            init_from=str(timed),
+            env_kwargs={"episode_s": 2.0, "timing_residual": True, "foothold_residual": True},
         )
 
 

@@ -33,6 +33,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNorm
 
 import mahru_gym  # noqa: F401  (registers the ids)
 from mahru_gym.config import load_yaml
+from mahru_gym.control.residual import action_names
 from mahru_gym.errors import MahruGymError
 from mahru_gym.policies.loading import policy_folder
 from mahru_gym.threads import single_threaded_workers
@@ -118,15 +119,22 @@ def grown_state_dict(mine: dict, theirs: dict, n_new: int) -> dict:
     return out
 
 
-def init_from_policy(model: PPO, venv: VecNormalize, source: str) -> None:
+def env_action_names(env_id: str, env_kwargs: dict) -> tuple[str, ...]:
+    """The action names of `gymnasium.make(env_id, **env_kwargs)`, without building it."""
+    kw = {**(gym.spec(env_id).kwargs or {}), **env_kwargs}
+    return action_names(bool(kw.get("foothold_residual")), bool(kw.get("timing_residual")))
+
+
+def init_from_policy(model: PPO, venv: VecNormalize, source: str, names: tuple[str, ...]) -> None:
     """Fine-tuning: copy a saved policy's network weights (log std included) and normalizer
     statistics into a new run's `model` and `venv`. The spaces must match, or this run's may add
     trailing action dims (a residual switched on, e.g. `timing_residual`) with the observation
-    grown by as many (their previous values): `grown_state_dict`, the new inputs' normalizer
-    statistics at mean 0, variance 1. The env config may differ (that is the point of
-    fine-tuning). The reward normalizer's statistics are copied when the source normalized
-    rewards with the same discount (the copied value network expects that scale); otherwise
-    this run's fresh ones stay, and a line on stderr says so."""
+    grown by as many (their previous values; the source's actions, by name, must be this run's
+    first ones of `names`, this run's): `grown_state_dict`, the new inputs' normalizer
+    statistics at mean 0 and the source's mean previous-action variance. The env config may
+    differ (that is the point of fine-tuning). The reward normalizer's statistics are copied
+    when the source normalized rewards with the same discount (the copied value network expects
+    that scale); otherwise this run's fresh ones stay, and a line on stderr says so."""
     src, norm = read_init_source(source)
     (n_act,), (n_src_act,) = model.action_space.shape, src.action_space.shape
     (n_obs,), (n_src_obs,) = model.observation_space.shape, src.observation_space.shape
@@ -137,6 +145,14 @@ def init_from_policy(model: PPO, venv: VecNormalize, source: str) -> None:
             f"differ from this run's ({n_obs}, {n_act}); allowed: equal, or this run adding "
             "trailing actions with as many trailing observations"
         )
+    if n_new:  # the source's actions must be this run's first ones
+        meta = json.loads((policy_folder(source) / "policy.json").read_text())
+        theirs = env_action_names(meta["env_id"], meta["env_kwargs"])
+        if tuple(names[:n_src_act]) != theirs:
+            raise MahruGymError(
+                f"init_from {source}: its actions {', '.join(theirs)} are not the first ones of "
+                f"this run's {', '.join(names)}; a grown network keeps the source's in order"
+            )
     try:
         model.policy.load_state_dict(
             grown_state_dict(model.policy.state_dict(), src.policy.state_dict(), n_new)
@@ -144,9 +160,10 @@ def init_from_policy(model: PPO, venv: VecNormalize, source: str) -> None:
     except (RuntimeError, KeyError) as exc:  # another network shape (ppo.net_width)
         raise MahruGymError(f"init_from {source}: network does not match ({exc})") from None
     rms = norm.obs_rms.copy()
-    if n_new:
+    if n_new:  # the new previous actions: mean 0, the source's mean previous-action variance
+        var = float(np.mean(rms.var[n_src_obs - n_src_act :]))
         rms.mean = np.concatenate([rms.mean, np.zeros(n_new)])
-        rms.var = np.concatenate([rms.var, np.ones(n_new)])
+        rms.var = np.concatenate([rms.var, np.full(n_new, var)])
     venv.obs_rms = rms
     if norm.norm_reward and venv.norm_reward and abs(norm.gamma - venv.gamma) < 1e-12:
         venv.ret_rms = norm.ret_rms.copy()
@@ -186,7 +203,7 @@ def new_model(cfg: TrainConfig, venv: VecNormalize, run_dir: Path) -> PPO:
         verbose=0,
     )
     if cfg.init_from is not None:
-        init_from_policy(model, venv, cfg.init_from)
+        init_from_policy(model, venv, cfg.init_from, env_action_names(cfg.env_id, cfg.env_kwargs))
     return model
 
 

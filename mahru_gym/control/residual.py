@@ -79,7 +79,9 @@ def scale_action(
     x = action * scales
     n = 6 + 2 * foothold + timing
     if len(x) != n:
-        raise ValueError(f"action: expected {n} values (foothold {foothold}, timing {timing})")
+        raise ValueError(
+            f"action: expected {n} values (foothold {foothold}, timing {timing}), got {len(x)}"
+        )
     rate = 1.0 + float(x[n - 1]) if timing else 1.0
     return Residual(x[0:2], x[2:6], x[6:8] if foothold else None, rate)
 

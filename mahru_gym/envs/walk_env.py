@@ -30,8 +30,10 @@ scaled by the `*_scale*` keys:
 
 The gait rate runs the paper's pattern faster or slower (shorter or longer steps, the same
 footholds and ZMP way-points; `WalkSession.step(time_rate=...)`); with it the IK solves every
-control tick. Times in `info` and `episode_s` are simulated time; `gait_phase` follows the
-pattern.
+control tick (at the default 50 Hz it does anyway, and a zero `gait_rate` is the paper's timing
+bit for bit; at control rates above `ik_hz` it replaces the Hermite curve between solves: the
+same gait within about 1e-5, at 2-4x the IK solves). Times in `info` and `episode_s` are
+simulated time; `gait_phase` follows the pattern.
 
 The CoM offset ramps linearly over each policy period (its velocity enters the IK and the
 feed-forward). Actions are clipped to [-1, 1]; with `action_deadband = w > 0` they then pass a
@@ -125,6 +127,16 @@ _ZERO3 = np.zeros(3)
 _ZERO3.flags.writeable = False  # shared by every tick: a zero CoM-offset acceleration
 
 
+def _scales(c: EnvConfig) -> ResidualScales:
+    return ResidualScales(
+        c.com_scale_m,
+        c.ankle_pitch_scale_rad,
+        c.ankle_roll_scale_rad,
+        c.foothold_scale_m,
+        c.timing_scale,
+    )
+
+
 class MahruWalkEnv(gym.Env):
     __doc__ = __doc__
 
@@ -151,14 +163,8 @@ class MahruWalkEnv(gym.Env):
         self.render_mode = render_mode
         self.gait = GaitConfig()
         self.limits = FootstepLimits()
-        self.scales = ResidualScales(
-            self.config.com_scale_m,
-            self.config.ankle_pitch_scale_rad,
-            self.config.ankle_roll_scale_rad,
-            self.config.foothold_scale_m,
-            self.config.timing_scale,
-        )
-        self._check_command_ranges()
+        self.scales = _scales(self.config)
+        self._check_command_ranges(self.config)
         self._build_session()
         self._view = SceneView(width, height, has_terrain=self.scene == "terrain")
         self.dt = 1.0 / self.config.policy_hz
@@ -175,8 +181,10 @@ class MahruWalkEnv(gym.Env):
         self._started = False
 
     def set_config(self, **changes: Any) -> None:
-        """Change config keys between episodes (a curriculum); they apply from the next reset.
-        Keys that would change the scene, the spaces or the rates are refused."""
+        """Change config keys between episodes (a curriculum); they apply from the next reset
+        (the action scales and the reward weights from the next step). Keys that would change
+        the scene, the spaces or the rates are refused, and the new values are checked as at
+        construction (command ranges, the terrain's reach)."""
         fixed = {"foothold_residual", "timing_residual", "policy_hz", "path", "terrain_cell_m"}
         bad = sorted(fixed & set(changes))
         if bad:
@@ -187,7 +195,12 @@ class MahruWalkEnv(gym.Env):
                 f"terrain_amplitude_m = {new.terrain_amplitude_m}: would change the scene "
                 f"({self.scene}); start the env on the terrain scene (amplitude > 0)"
             )
+        self._check_command_ranges(new)
+        if new.rough:
+            self._check_reach(new)
         self.config = new
+        self.scales = _scales(new)
+        self._scale_vec = self.scales.vector(new.foothold_residual, new.timing_residual)
 
     # -- construction ------------------------------------------------------------------------------
     def _build_session(self) -> None:
@@ -206,16 +219,7 @@ class MahruWalkEnv(gym.Env):
             hfield_cell_m=c.terrain_cell_m if rough else None,
         )
         if rough:
-            _, _, _, hx, hy, _ = terrain.hfield_geometry(self.session.model)
-            fastest = 1.0 + c.timing_scale if c.timing_residual else 1.0  # playback rate
-            reach = self._max_speed() * fastest * c.episode_s + FIELD_MARGIN_M
-            if reach > min(hx, hy):
-                raise ConfigError(
-                    f"episode_s = {c.episode_s} s: at the fastest command the walk may reach "
-                    f"{reach:.1f} m, beyond the {min(hx, hy):.0f} m terrain; allowed episode_s <= "
-                    f"{(min(hx, hy) - FIELD_MARGIN_M) / max(self._max_speed() * fastest, 1e-9):.0f}"
-                    " s here"
-                )
+            self._check_reach(c)
         spec = self.session.spec
         if (self.limits.foot_length, self.limits.foot_width) != (
             round(spec.foot_length_m, 9),
@@ -232,9 +236,24 @@ class MahruWalkEnv(gym.Env):
         self.torso_id = self.session.model.body(TORSO_BODY).id
         self.foot_bodies = [int(self.session.model.geom(n).bodyid[0]) for n in FOOT_GEOMS]
 
-    def _check_command_ranges(self) -> None:
+    def _check_reach(self, c: EnvConfig) -> None:
+        """The walk of one episode at the fastest command (and playback rate) stays on the
+        terrain."""
+        _, _, _, hx, hy, _ = terrain.hfield_geometry(self.session.model)
+        fastest = 1.0 + c.timing_scale if c.timing_residual else 1.0  # playback rate
+        speed = self._max_speed(c) * fastest
+        reach = speed * c.episode_s + FIELD_MARGIN_M
+        if reach > min(hx, hy):
+            rate = f" at playback rate {fastest:g}" if c.timing_residual else ""
+            raise ConfigError(
+                f"episode_s = {c.episode_s} s: at the fastest command{rate} the walk may reach "
+                f"{reach:.1f} m, beyond the {min(hx, hy):.0f} m terrain; allowed episode_s <= "
+                f"{(min(hx, hy) - FIELD_MARGIN_M) / max(speed, 1e-9):.0f} s here"
+            )
+
+    def _check_command_ranges(self, c: EnvConfig) -> None:
         """Drawn commands must lie within the planner's velocity limits (no silent clipping)."""
-        c, lim, t = self.config, self.limits, self.gait.step_duration
+        lim, t = self.limits, self.gait.step_duration
         bounds = {
             "command_vx": (-lim.max_step_backward / t, lim.max_step_forward / t),
             "command_vy": (-lim.max_side_step / (2 * t), lim.max_side_step / (2 * t)),
@@ -248,8 +267,8 @@ class MahruWalkEnv(gym.Env):
                         f"{key}_{end} = {v} is beyond the step limits; allowed [{lo:g}, {hi:g}]"
                     )
 
-    def _max_speed(self) -> float:
-        c = self.config
+    @staticmethod
+    def _max_speed(c: EnvConfig) -> float:
         if c.command is not None:
             return math.hypot(c.command[0], c.command[1])
         vx = max(abs(c.command_vx_min), abs(c.command_vx_max))

@@ -108,8 +108,8 @@ class ClassicStabilizer(ResidualPolicy):
     - ZMP / ankle-torque feedback from the ankle F/T ZMP: ankle offsets proportional to the
       desired minus measured ZMP (desired = planned + k_dcm_zmp x DCM error), and to the torso
       tilt from the IMU. Both ankles get the same offsets.
-    - With 8 action dims (`foothold_residual=True`): capture-point stepping, the landing of the
-      swing under way (in double support, of the coming one) offset by
+    - With the foothold residual (`foothold_residual=True`): capture-point stepping, the
+      landing of the swing under way (in double support, of the coming one) offset by
       diag(k_step, k_step_y) x (xi_meas - xi_plan) in the stance-sole frame (dead band, optional
       latch / outward-only), saturated by the action bound (foothold_scale_m) and the env's
       step limits.

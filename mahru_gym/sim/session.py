@@ -347,7 +347,8 @@ class WalkSession:
                 and the sample's velocities and accelerations are scaled to simulated time
                 (`walking.reference.at_rate`), for the IK's joint rates, the feed-forward and
                 `Tick.reference`. 1 (the default) is the paper's timing, bit for bit. Needs one
-                IK solve per tick (`ik_hz` = `control_hz`) unless 1.
+                IK solve per tick (`ik_hz` = `control_hz`) unless 1. The `tail_s` of standing
+                after the walk's end is counted on the reference clock.
             Zero/None offsets are the nominal gait, bit for bit. Non-finite offsets end the
             episode (`DIVERGED`) without reaching MuJoCo.
 
