@@ -2,13 +2,13 @@
 
 Rows: `MahruWalk-v0` with a zero action (flat) and `MahruWalkRobust-v0` with random actions
 (rough; U(-1, 1), also on a heightfield of 12 cm cells, `terrain_cell_m=0.12`, and N(0, 0.1),
-the exploration of training, which walks on over the rough ground); raw `mujoco.mj_step` on
-the same model/data (after a short walk, so the contacts are realistic) for the number of
-physics substeps of one env step, and the ratio env step / raw physics; policy rates 50 and
-100 Hz; the parts of an env step, with the physics timed in place (so "ratio total /
-physics" is the ratio on the states the walk really visits); SB3 `DummyVecEnv(2)` and
-`SubprocVecEnv(2)` (total env steps/s, one BLAS thread per worker); Gymnasium
-`Humanoid-v5` for scale. Medians over `--repeats`.
+the exploration of training, which walks on over the rough ground, also with the foothold and
+timing residuals on); raw `mujoco.mj_step` on the same model/data (after a short walk, so the
+contacts are realistic) for the number of physics substeps of one env step, and the ratio env
+step / raw physics; policy rates 50 and 100 Hz; the parts of an env step, with the physics timed
+in place (so "ratio total / physics" is the ratio on the states the walk really visits); SB3
+`DummyVecEnv(2)` and `SubprocVecEnv(2)` (total env steps/s, one BLAS thread per worker);
+Gymnasium `Humanoid-v5` for scale. Medians over `--repeats`.
 
     .venv/bin/python benchmarks/bench_env.py [--steps N] [--repeats R] [--json FILE]
 """
@@ -186,6 +186,13 @@ def main() -> None:
         "MahruWalkRobust-v0 exploration N(0, 0.1) (rough, as in training), 50 Hz",
         lambda: run_env(rough, args.steps, "explore"),
     )
+    # the same with the foothold and timing residuals (9-D action: landing retargets, the
+    # pattern at its own rate; at 50 Hz still one IK solve per tick)
+    both = gym.make("MahruWalkRobust-v0", foothold_residual=True, timing_residual=True)
+    med(
+        "MahruWalkRobust-v0 exploration N(0, 0.1), foothold + timing residuals (rough), 50 Hz",
+        lambda: run_env(both, args.steps, "explore"),
+    )
     # the same on a heightfield of 12 cm cells (terrain_cell_m; the smoothing length must span
     # two cells): fewer sole contacts, cheaper physics
     coarse = gym.make("MahruWalkRobust-v0", terrain_cell_m=0.12, terrain_scale_m=0.24)
@@ -209,6 +216,7 @@ def main() -> None:
         "flat, zero action": env_parts(flat, args.steps, "zero"),
         "rough, random action": env_parts(rough, args.steps, "uniform"),
         "rough, exploration": env_parts(rough, args.steps, "explore"),
+        "rough, exploration, foothold + timing": env_parts(both, args.steps, "explore"),
     }
     rows["parts_us_per_env_step"] = parts
     print("\n| part [us per env step, median] | " + " | ".join(parts) + " |")

@@ -9,7 +9,7 @@ import pytest
 import mahru_gym  # noqa: F401
 from mahru_gym.walking.build import reference_for_velocity
 from mahru_gym.walking.footsteps import step_violations
-from mahru_gym.walking.retarget import SwingChange, blend, correction
+from mahru_gym.walking.retarget import SwingChange, blend, correction, correction_floats
 
 
 def test_the_blend_starts_and_ends_at_rest():
@@ -24,6 +24,22 @@ def test_the_blend_starts_and_ends_at_rest():
     ds = (s[1] - s[0]) * 0.8
     np.testing.assert_allclose(np.gradient(p[:, 0], ds), v[:, 0], atol=2e-3)
     np.testing.assert_allclose(np.gradient(v[:, 0], ds), a[:, 0], atol=5e-2)
+
+
+def test_the_per_tick_correction_is_the_array_correction_bit_for_bit():
+    """The reference's float path (`correction_floats`, one tick) gives the array path's numbers
+    exactly, for many changes made during a swing (one per policy step), before, inside and after
+    their blends."""
+    rng = np.random.default_rng(4)
+    starts = np.sort(rng.uniform(0.0, 0.68, 30))
+    changes = [
+        SwingChange(3, "right", float(s0), 0.85, tuple(rng.normal(0.0, 0.01, 2).tolist()))
+        for s0 in starts
+    ]
+    for s in [0.0, 0.2, 0.41, 0.7, 0.85, 0.97, 1.0, *rng.uniform(0.0, 1.0, 20)]:
+        p, v, a = correction(changes, float(s), 0.8)
+        f = correction_floats(changes, float(s), 0.8)
+        assert np.array_equal(np.concatenate([p, v, a]), np.array(f)), s
 
 
 def test_retargeting_is_continuous_and_lands_on_the_new_foothold():

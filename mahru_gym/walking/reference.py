@@ -18,7 +18,7 @@ from mahru_gym.errors import PlanningError
 from mahru_gym.frozen import filled
 from mahru_gym.walking.generator import PatternGenerator
 from mahru_gym.walking.phase import Phase, Support
-from mahru_gym.walking.retarget import SwingChange, correction
+from mahru_gym.walking.retarget import SwingChange, correction, correction_floats
 from mahru_gym.walking.swing import swing_at, swing_at_floats, swing_trajectory
 
 
@@ -249,7 +249,11 @@ class WalkingReference:
     def _apply_changes(self, phase: Phase, tau, fields: dict) -> None:
         changes = self._changes[phase.index]
         side = changes[0].side
-        dp, dv, da = correction(changes, tau / phase.duration, phase.duration)
+        if isinstance(tau, float):  # one tick: float arithmetic, the same numbers
+            c = correction_floats(changes, tau / phase.duration, phase.duration)
+            dp, dv, da = c[0:2], c[2:4], c[4:6]
+        else:
+            dp, dv, da = correction(changes, tau / phase.duration, phase.duration)
         for name, d in (("foot", dp), ("foot_vel", dv), ("foot_acc", da)):
             arr = fields[f"{side}_{name}"]
             arr[..., :2] = arr[..., :2] + d

@@ -53,3 +53,30 @@ def correction(changes: list[SwingChange], s, duration_s: float):
         vel += np.multiply.outer(hd * k, d)
         acc += np.multiply.outer(hdd * k * k, d)
     return pos, vel, acc
+
+
+def correction_floats(changes: list[SwingChange], s: float, duration_s: float) -> list[float]:
+    """`correction` at one float swing fraction as `[px, py, vx, vy, ax, ay]`: the same float
+    expressions in the same order, bit for bit (tests/test_foothold.py compares them), without
+    numpy (the reference's per-tick path: a landing re-read every policy step during a swing
+    leaves tens of changes)."""
+    px = py = vx = vy = ax = ay = 0.0
+    for c in changes:
+        span = c.s_end - c.s_start
+        u = (s - c.s_start) / span
+        u = 0.0 if u < 0.0 else (1.0 if u > 1.0 else u)
+        u2 = u * u
+        h = u2 * u * (10.0 - 15.0 * u + 6.0 * u2)
+        hd = 30.0 * u2 * (1.0 - 2.0 * u + u2)
+        hdd = 60.0 * u * (1.0 - 3.0 * u + 2.0 * u2)
+        dx, dy = c.delta_xy
+        k = 1.0 / (span * duration_s)
+        hk = hd * k
+        hkk = hdd * k * k
+        px += h * dx
+        py += h * dy
+        vx += hk * dx
+        vy += hk * dy
+        ax += hkk * dx
+        ay += hkk * dy
+    return [px, py, vx, vy, ax, ay]
