@@ -12,6 +12,7 @@ from mahru_gym.walking.config import FootstepLimits, GaitConfig
 from mahru_gym.walking.footsteps import (
     Footstep,
     FootstepList,
+    clear_by_lateral_axis,
     foot_gap,
     other_side,
     polygon_gap,
@@ -239,3 +240,28 @@ def test_turn_in_place_by_max_turn_keeps_the_soles_apart_with_the_default_limits
     assert turn_in_place_gap(LIM, G.step_width, LIM.max_turn) > LIM.min_foot_clearance
     assert turn_in_place_gap(LIM, G.step_width, 0.0) == pytest.approx(0.18 - 0.12)
     assert turn_in_place_gap(FootstepLimits(foot_length=0.5), 0.18, 0.4) < 0
+
+
+def test_the_lateral_axis_test_never_passes_a_landing_foot_gap_refuses():
+    """`clear_by_lateral_axis` is a sufficient test: over many random landings around a stance
+    foot (the planner's candidates and beyond), it is True only where `foot_gap` meets the
+    clearance, and it passes the side-by-side landings of straight walking."""
+    lim = FootstepLimits()
+    rng = np.random.default_rng(5)
+    stance = Footstep("right", 0.3, -0.09, 0.4)
+    passed = 0
+    for _ in range(3000):
+        dx, dy = rng.uniform(-0.3, 0.3), rng.uniform(0.0, 0.35)
+        c, s = np.cos(stance.yaw), np.sin(stance.yaw)
+        foot = Footstep(
+            "left",
+            stance.x + c * dx - s * dy,
+            stance.y + s * dx + c * dy,
+            stance.yaw + rng.uniform(-0.6, 0.6),
+        )
+        if clear_by_lateral_axis(stance, foot, lim):
+            passed += 1
+            assert foot_gap(stance, foot, lim) >= lim.min_foot_clearance
+    assert passed > 300
+    beside = Footstep("left", 0.3 - np.sin(0.4) * 0.18, -0.09 + np.cos(0.4) * 0.18, 0.4)
+    assert clear_by_lateral_axis(stance, beside, lim)

@@ -125,6 +125,20 @@ def polygon_gap(pa: np.ndarray, pb: np.ndarray) -> float:
     return min(_vertex_edge_distance(pa, pb, edges[k:]), _vertex_edge_distance(pb, pa, edges[:k]))
 
 
+def clear_by_lateral_axis(stance: Footstep, foot: Footstep, limits: FootstepLimits) -> bool:
+    """A sufficient test of `foot_gap(stance, foot) >= limits.min_foot_clearance`, in floats:
+    the gap between the two soles' projections on the stance sole's lateral axis is a lower bound
+    of their distance (convex sets), and it must exceed the clearance by 1e-9 m (rounding), so a
+    True never disagrees with `foot_gap`. Side by side soles pass it; the rest need `foot_gap`
+    (a planner places a landing with many such tests)."""
+    c, s = math.cos(stance.yaw), math.sin(stance.yaw)
+    lateral = -s * (foot.x - stance.x) + c * (foot.y - stance.y)
+    dyaw = foot.yaw - stance.yaw
+    w, length = limits.foot_width, limits.foot_length
+    half_foot = 0.5 * (length * abs(math.sin(dyaw)) + w * abs(math.cos(dyaw)))
+    return abs(lateral) - 0.5 * w - half_foot >= limits.min_foot_clearance + 1e-9
+
+
 def foot_gap(a: Footstep, b: Footstep, limits: FootstepLimits) -> float:
     """Signed gap between the two sole rectangles [m]."""
     ca = sole_corners(a, limits.foot_length, limits.foot_width)

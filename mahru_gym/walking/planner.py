@@ -31,6 +31,7 @@ from mahru_gym.walking.config import FootstepLimits, GaitConfig
 from mahru_gym.walking.footsteps import (
     Footstep,
     Side,
+    clear_by_lateral_axis,
     foot_gap,
     mean_heading,
     other_side,
@@ -284,7 +285,9 @@ class VelocityFootstepPlanner:
         sign = 1.0 if foot.side == "left" else -1.0
         c, s = math.cos(stance.yaw), math.sin(stance.yaw)
         for _ in range(200):
-            if foot_gap(stance, foot, self.limits) >= self.limits.min_foot_clearance:
+            if clear_by_lateral_axis(stance, foot, self.limits) or (
+                foot_gap(stance, foot, self.limits) >= self.limits.min_foot_clearance
+            ):
                 return foot
             foot = Footstep(
                 foot.side, foot.x - s * sign * 0.002, foot.y + c * sign * 0.002, foot.yaw
