@@ -5,6 +5,8 @@
 # weights: it starts as `foothold` at the paper's timing; `training.train.grown_state_dict`):
 #   python -m training.train --config configs/train/foothold_timing.yaml \
 #       --run-dir runs/foothold_timing --set init_from=foothold --set curriculum_start=3
+#   python -m training.train --resume runs/foothold_timing --set total_timesteps=1000000
+# is the shipped `timing` (README: 500k steps, 34 min; the resume 35 min).
 env_id: MahruWalkRobust-v0
 env_kwargs:
   episode_s: 10.0
