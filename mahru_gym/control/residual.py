@@ -4,7 +4,7 @@ Action order (the env's contract): `[com_x, com_y, left_ankle_pitch, left_ankle_
 right_ankle_pitch, right_ankle_roll]`, then `[foothold_x, foothold_y]` with the foothold residual,
 then `[gait_rate]` with the timing residual. The CoM offset is in the heading frame (x forward,
 y left) [m]; the ankle offsets are added to the servo targets [rad]; the foothold offset [m] is in
-the stance-sole frame; the gait rate is the pattern's playback rate, `1 + timing_m * a` (the
+the stance-sole frame; the gait rate is the pattern's playback rate, `1 + timing * a` (the
 reference clock runs that much faster than the simulated one: shorter or longer steps, with the
 pattern's own footholds and ZMP way-points).
 """
