@@ -62,6 +62,11 @@ def variants(groups: tuple[str, ...]) -> dict[str, tuple[str, ...]]:
     return out
 
 
+def _plain(args: dict) -> dict:
+    """The command-line arguments for JSON (paths as strings)."""
+    return {k: str(v) if isinstance(v, Path) else v for k, v in args.items()}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--policy", default="foothold", help="shipped name or run folder")
@@ -104,9 +109,7 @@ def main() -> None:
         print(f"| {d} | {ph:g} | " + " | ".join(f"{row[n]:.1f}" for n in cases) + " |", flush=True)
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(
-            json.dumps({"args": vars(args) | {"json": str(args.json)}, "rows": rows}, indent=2)
-        )
+        args.json.write_text(json.dumps({"args": _plain(vars(args)), "rows": rows}, indent=2))
 
 
 if __name__ == "__main__":

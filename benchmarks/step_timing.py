@@ -66,6 +66,11 @@ class RateAfterPush:
         return a, state
 
 
+def _plain(args: dict) -> dict:
+    """The command-line arguments for JSON (paths as strings)."""
+    return {k: str(v) if isinstance(v, Path) else v for k, v in args.items()}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--directions", default="forward", help=", ".join(DIRECTIONS))
@@ -105,9 +110,7 @@ def main() -> None:
             print(f"| {d} | {phase:g} | " + " | ".join(f"{j:.1f}" for j in js) + " |", flush=True)
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(
-            json.dumps({"args": vars(args) | {"json": str(args.json)}, "rows": rows}, indent=2)
-        )
+        args.json.write_text(json.dumps({"args": _plain(vars(args)), "rows": rows}, indent=2))
 
 
 if __name__ == "__main__":
