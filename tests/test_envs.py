@@ -612,3 +612,19 @@ def test_set_config_changes_the_action_scales():
     env.step(action)
     assert env.session.t - t0 == pytest.approx(1.9 * env.dt)
     np.testing.assert_allclose(env.scales.vector(False, True)[[0, 6]], [0.05, 0.9])
+
+
+def test_above_the_ik_rate_the_timing_env_solves_every_tick_and_walks_the_same_gait():
+    """At a 100 Hz policy (control 100 Hz, IK 50 Hz with a Hermite curve between solves) the
+    timing residual solves the IK every tick instead: a zero gait rate walks the same gait
+    within 1e-4 (m, rad) after 1 s, not bit for bit."""
+    kw = dict(command=(0.2, 0.0, 0.0), policy_hz=100.0)
+    plain, timed = MahruWalkEnv(**kw), MahruWalkEnv(timing_residual=True, **kw)
+    assert (plain.session.config.ik_every, timed.session.config.ik_every) == (2, 1)
+    plain.reset(seed=0)
+    timed.reset(seed=0)
+    for _ in range(100):
+        plain.step(np.zeros(6, np.float32))
+        timed.step(np.zeros(7, np.float32))
+    diff = np.abs(timed.session.data.qpos - plain.session.data.qpos).max()
+    assert 0.0 < diff < 1e-4
