@@ -129,9 +129,9 @@ def init_from_policy(model: PPO, venv: VecNormalize, source: str, names: tuple[s
     """Fine-tuning: copy a saved policy's network weights (log std included) and normalizer
     statistics into a new run's `model` and `venv`. The spaces must match, or this run's may add
     trailing action dims (a residual switched on, e.g. `timing_residual`) with the observation
-    grown by as many (their previous values; the source's actions, by name, must be this run's
-    first ones of `names`, this run's): `grown_state_dict`, the new inputs' normalizer
-    statistics at mean 0 and the source's mean previous-action variance. The env config may
+    grown by as many (their previous values), the source's action names being the first of
+    `names` (this run's): `grown_state_dict`, the new inputs' normalizer statistics at mean 0
+    and the source's mean previous-action variance. The env config may
     differ (that is the point of fine-tuning). The reward normalizer's statistics are copied
     when the source normalized rewards with the same discount (the copied value network expects
     that scale); otherwise this run's fresh ones stay, and a line on stderr says so."""
