@@ -20,7 +20,6 @@ the others, and the policy was never trained without it.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import itertools
 import json
 from pathlib import Path
@@ -31,7 +30,12 @@ import numpy as np
 import mahru_gym  # noqa: F401  (registers the envs)
 from mahru_gym.envs.scenarios import max_impulse
 from mahru_gym.errors import MahruGymError
-from mahru_gym.evaluation import DIRECTIONS, load_protocol, push_env_kwargs, push_search_kwargs
+from mahru_gym.evaluation import (
+    DIRECTIONS,
+    load_push_protocol,
+    push_env_kwargs,
+    push_search_kwargs,
+)
 from mahru_gym.policies import load_policy
 
 GROUPS = {"com": "com_", "ankle": "_ankle_", "foothold": "foothold_", "timing": "gait_rate"}
@@ -62,11 +66,6 @@ def variants(groups: tuple[str, ...]) -> dict[str, tuple[str, ...]]:
     return out
 
 
-def _plain(args: dict) -> dict:
-    """The command-line arguments for JSON (paths as strings)."""
-    return {k: str(v) if isinstance(v, Path) else v for k, v in args.items()}
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--policy", default="foothold", help="shipped name or run folder")
@@ -79,14 +78,8 @@ def main() -> None:
     ap.add_argument("--json", type=Path)
     args = ap.parse_args()
     policy = load_policy(args.policy)
-    try:  # the protocol's push scenario and trials, with the phases, directions and tolerance
-        # asked for (checked by `Protocol`)
-        protocol = dataclasses.replace(
-            load_protocol(args.protocol),
-            push_phases=tuple(float(p) for p in args.phases.split(",")),
-            push_directions=tuple(args.directions.split(",")),
-            **({} if args.tol is None else {"push_tol_ns": args.tol}),
-        )
+    try:  # the protocol's push scenario and trials, with these phases, directions, tolerance
+        protocol = load_push_protocol(args.protocol, args.phases, args.directions, args.tol)
     except (MahruGymError, ValueError) as exc:
         ap.error(str(exc))
     env = gym.make(policy.env_id, **push_env_kwargs(policy.env_kwargs, protocol))
@@ -109,7 +102,7 @@ def main() -> None:
         print(f"| {d} | {ph:g} | " + " | ".join(f"{row[n]:.1f}" for n in cases) + " |", flush=True)
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"args": _plain(vars(args)), "rows": rows}, indent=2))
+        args.json.write_text(json.dumps({"args": vars(args), "rows": rows}, indent=2, default=str))
 
 
 if __name__ == "__main__":

@@ -20,7 +20,6 @@ push came.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import math
 from pathlib import Path
@@ -31,7 +30,12 @@ import numpy as np
 import mahru_gym  # noqa: F401  (registers the envs)
 from mahru_gym.envs.scenarios import max_impulse
 from mahru_gym.errors import MahruGymError
-from mahru_gym.evaluation import DIRECTIONS, load_protocol, push_env_kwargs, push_search_kwargs
+from mahru_gym.evaluation import (
+    DIRECTIONS,
+    load_push_protocol,
+    push_env_kwargs,
+    push_search_kwargs,
+)
 from mahru_gym.sim.session import TIME_RATE_MAX
 
 TIMING_SCALE = 0.9  # the env's largest: rates 0.1 to 1.9
@@ -66,11 +70,6 @@ class RateAfterPush:
         return a, state
 
 
-def _plain(args: dict) -> dict:
-    """The command-line arguments for JSON (paths as strings)."""
-    return {k: str(v) if isinstance(v, Path) else v for k, v in args.items()}
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--directions", default="forward", help=", ".join(DIRECTIONS))
@@ -84,13 +83,8 @@ def main() -> None:
     for r in rates:
         if not 1.0 - TIMING_SCALE <= r <= min(1.0 + TIMING_SCALE, TIME_RATE_MAX):
             ap.error(f"--rates: {r} outside [{1 - TIMING_SCALE:g}, {1 + TIMING_SCALE:g}]")
-    try:  # the protocol's push scenario and trials, with these phases, directions and tolerance
-        protocol = dataclasses.replace(
-            load_protocol(args.protocol),
-            push_phases=tuple(float(p) for p in args.phases.split(",")),
-            push_directions=tuple(args.directions.split(",")),
-            **({} if args.tol is None else {"push_tol_ns": args.tol}),
-        )
+    try:  # the protocol's push scenario and trials, with these phases, directions, tolerance
+        protocol = load_push_protocol(args.protocol, args.phases, args.directions, args.tol)
     except (MahruGymError, ValueError) as exc:
         ap.error(str(exc))
     timing = {"timing_residual": True, "timing_scale": TIMING_SCALE}
@@ -110,7 +104,7 @@ def main() -> None:
             print(f"| {d} | {phase:g} | " + " | ".join(f"{j:.1f}" for j in js) + " |", flush=True)
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"args": _plain(vars(args)), "rows": rows}, indent=2))
+        args.json.write_text(json.dumps({"args": vars(args), "rows": rows}, indent=2, default=str))
 
 
 if __name__ == "__main__":

@@ -103,6 +103,19 @@ def load_protocol(path) -> Protocol:
     return Protocol(**data)
 
 
+def load_push_protocol(path, phases: str, directions: str, tol_ns: float | None) -> Protocol:
+    """The protocol at `path` (`load_protocol`) with its push phases and directions replaced
+    (comma-separated strings, as on a command line) and, if given, its bisection tolerance: the
+    push scenario of a probe of one part of it (`benchmarks/ablate_policy.py`, `step_timing.py`).
+    `Protocol` checks the values; a bad number raises `ValueError`."""
+    return dataclasses.replace(
+        load_protocol(path),
+        push_phases=tuple(float(p) for p in phases.split(",")),
+        push_directions=tuple(directions.split(",")),
+        **({} if tol_ns is None else {"push_tol_ns": tol_ns}),
+    )
+
+
 # -- controllers (built inside the worker processes) -------------------------------------------
 def make_controller(spec: str, env):
     from mahru_gym.policies import ClassicStabilizer, ZeroResidual, load_policy

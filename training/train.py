@@ -69,8 +69,8 @@ def env_kwargs_at_level(cfg: TrainConfig, curriculum: Curriculum) -> dict:
 
 
 def read_init_source(source: str):
-    """The model and normalizer of a fine-tuning source (`init_from`); `MahruGymError` if it
-    is missing, unreadable or inconsistent."""
+    """The model, normalizer and folder of a fine-tuning source (`init_from`);
+    `MahruGymError` if it is missing, unreadable or inconsistent."""
     folder = policy_folder(source)
     try:
         src = PPO.load(folder / "model.zip", device="cpu")
@@ -87,7 +87,7 @@ def read_init_source(source: str):
             f"init_from {source}: its normalizer's shape {obs_shape} differs from its model's "
             f"observation space {src.observation_space.shape}"
         )
-    return src, norm
+    return src, norm, folder
 
 
 def grown_state_dict(mine: dict, theirs: dict, n_new: int) -> dict:
@@ -135,7 +135,7 @@ def init_from_policy(model: PPO, venv: VecNormalize, source: str, names: tuple[s
     differ (that is the point of fine-tuning). The reward normalizer's statistics are copied
     when the source normalized rewards with the same discount (the copied value network expects
     that scale); otherwise this run's fresh ones stay, and a line on stderr says so."""
-    src, norm = read_init_source(source)
+    src, norm, folder = read_init_source(source)
     (n_act,), (n_src_act,) = model.action_space.shape, src.action_space.shape
     (n_obs,), (n_src_obs,) = model.observation_space.shape, src.observation_space.shape
     n_new = n_act - n_src_act
@@ -146,7 +146,7 @@ def init_from_policy(model: PPO, venv: VecNormalize, source: str, names: tuple[s
             "trailing actions with as many trailing observations"
         )
     if n_new:  # the source's actions must be this run's first ones
-        meta = json.loads((policy_folder(source) / "policy.json").read_text())
+        meta = json.loads((folder / "policy.json").read_text())
         theirs = env_action_names(meta["env_id"], meta["env_kwargs"])
         if tuple(names[:n_src_act]) != theirs:
             raise MahruGymError(

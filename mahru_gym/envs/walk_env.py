@@ -127,16 +127,6 @@ _ZERO3 = np.zeros(3)
 _ZERO3.flags.writeable = False  # shared by every tick: a zero CoM-offset acceleration
 
 
-def _scales(c: EnvConfig) -> ResidualScales:
-    return ResidualScales(
-        c.com_scale_m,
-        c.ankle_pitch_scale_rad,
-        c.ankle_roll_scale_rad,
-        c.foothold_scale_m,
-        c.timing_scale,
-    )
-
-
 class MahruWalkEnv(gym.Env):
     __doc__ = __doc__
 
@@ -163,7 +153,7 @@ class MahruWalkEnv(gym.Env):
         self.render_mode = render_mode
         self.gait = GaitConfig()
         self.limits = FootstepLimits()
-        self.scales = _scales(self.config)
+        self._set_scales(self.config)
         self._check_command_ranges(self.config)
         self._build_session()
         self._view = SceneView(width, height, has_terrain=self.scene == "terrain")
@@ -176,7 +166,6 @@ class MahruWalkEnv(gym.Env):
         self.observation_space = gym.spaces.Box(
             -OBS_BOUND, OBS_BOUND, (self.observation_layout.size,), np.float32
         )
-        self._scale_vec = self.scales.vector(c.foothold_residual, c.timing_residual)
         self._clip_warned = False
         self._started = False
 
@@ -199,10 +188,20 @@ class MahruWalkEnv(gym.Env):
         if new.rough:
             self._check_reach(new)
         self.config = new
-        self.scales = _scales(new)
-        self._scale_vec = self.scales.vector(new.foothold_residual, new.timing_residual)
+        self._set_scales(new)
 
     # -- construction ------------------------------------------------------------------------------
+    def _set_scales(self, c: EnvConfig) -> None:
+        """The action scales of `c` (`scales`) and their vector in action order."""
+        self.scales = ResidualScales(
+            c.com_scale_m,
+            c.ankle_pitch_scale_rad,
+            c.ankle_roll_scale_rad,
+            c.foothold_scale_m,
+            c.timing_scale,
+        )
+        self._scale_vec = self.scales.vector(c.foothold_residual, c.timing_residual)
+
     def _build_session(self) -> None:
         c = self.config
         rough = c.rough
