@@ -58,6 +58,31 @@ def test_scene_compiles_with_robot_options(scene: str) -> None:
     assert model.opt.timestep == pytest.approx(0.001)
     assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     assert model.nhfield == (1 if scene == "terrain" else 0)
+    # the terrain scene's own <option> adds sparse Jacobians without resetting the robot's
+    sparse = mujoco.mjtJacobian.mjJAC_SPARSE
+    assert (model.opt.jacobian == sparse) == (scene == "terrain")
+
+
+def test_sparse_jacobians_are_the_same_physics() -> None:
+    """One step of the terrain scene with the feet pressed into bumps: sparse and dense
+    constraint Jacobians give the same accelerations and contact forces (to rounding)."""
+    model = load_mujoco("terrain")
+    hid = model.hfield("terrain").id
+    rng = np.random.default_rng(0)
+    n = int(model.hfield_nrow[hid] * model.hfield_ncol[hid])
+    model.hfield_data[:n] = 0.1 * rng.uniform(size=n)  # up to 2 cm of the 0.2 m elevation
+    out = {}
+    for jac in (mujoco.mjtJacobian.mjJAC_DENSE, mujoco.mjtJacobian.mjJAC_SPARSE):
+        model.opt.jacobian = jac
+        data = mujoco.MjData(model)
+        mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+        data.qpos[2] -= 0.01
+        mujoco.mj_forward(model, data)
+        out[jac] = (data.ncon, data.qacc.copy(), data.efc_force[: data.nefc].copy())
+    (n_d, acc_d, f_d), (n_s, acc_s, f_s) = out.values()
+    assert n_d == n_s > 8, n_d
+    np.testing.assert_allclose(acc_s, acc_d, rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(f_s, f_d, rtol=1e-6, atol=1e-6)
 
 
 def test_unknown_scene_is_a_model_error() -> None:
