@@ -6,7 +6,9 @@
 #   python -m training.train --config configs/train/foothold_timing.yaml \
 #       --run-dir runs/foothold_timing --set init_from=foothold --set curriculum_start=3
 #   python -m training.train --resume runs/foothold_timing --set total_timesteps=1000000
-# is the shipped `timing` (README: 500k steps, 34 min; the resume 35 min).
+#   python -m training.train --resume runs/foothold_timing --set total_timesteps=1500000
+# is the shipped `timing` v2 (README: 500k steps, 34 min; the resumes 35 and 27 min; v1 stopped
+# at 1M).
 env_id: MahruWalkRobust-v0
 env_kwargs:
   episode_s: 10.0

@@ -9,7 +9,7 @@ env_kwargs:
   foothold_residual: true
   timing_residual: true
   timing_scale: 0.75
-total_timesteps: 1000000
+total_timesteps: 1500000
 n_envs: 2
 vec_env: dummy
 seed: 7
