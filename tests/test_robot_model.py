@@ -33,6 +33,7 @@ from mahru_gym.robot import (
     robot_spec,
 )
 from mahru_gym.robot.keyframe import solve_standing_pose
+from mahru_gym.sim.terrain import hfield_geometry, make_heights, write_heights
 
 SCENES = ("flat", "terrain")
 GRAVITY = 9.81
@@ -63,26 +64,32 @@ def test_scene_compiles_with_robot_options(scene: str) -> None:
     assert (model.opt.jacobian == sparse) == (scene == "terrain")
 
 
+def test_terrain_scene_keeps_sparse_jacobians_when_edited() -> None:
+    """The env's path (MjSpec: ramped servos, other cells) compiles the scene's options too."""
+    model = load_mujoco("terrain", ramped_servos=True, hfield_cell_m=0.12)
+    assert model.opt.jacobian == mujoco.mjtJacobian.mjJAC_SPARSE
+    assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+
+
 def test_sparse_jacobians_are_the_same_physics() -> None:
-    """One step of the terrain scene with the feet pressed into bumps: sparse and dense
-    constraint Jacobians give the same accelerations and contact forces (to rounding)."""
+    """MuJoCo's sparse and dense constraint Jacobians (the terrain scene's choice, against
+    MuJoCo's own for this model size) give the same step: the robot at home on 2 cm bumps."""
     model = load_mujoco("terrain")
-    hid = model.hfield("terrain").id
+    _, nrow, ncol, hx, hy, _ = hfield_geometry(model)
     rng = np.random.default_rng(0)
-    n = int(model.hfield_nrow[hid] * model.hfield_ncol[hid])
-    model.hfield_data[:n] = 0.1 * rng.uniform(size=n)  # up to 2 cm of the 0.2 m elevation
-    out = {}
+    write_heights(model, make_heights(rng, (nrow, ncol), (hx, hy), 0.02, 0.15, flat_radius_m=0.0))
+    out = []
     for jac in (mujoco.mjtJacobian.mjJAC_DENSE, mujoco.mjtJacobian.mjJAC_SPARSE):
         model.opt.jacobian = jac
-        data = mujoco.MjData(model)
-        mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
-        data.qpos[2] -= 0.01
-        mujoco.mj_forward(model, data)
-        out[jac] = (data.ncon, data.qacc.copy(), data.efc_force[: data.nefc].copy())
-    (n_d, acc_d, f_d), (n_s, acc_s, f_s) = out.values()
-    assert n_d == n_s > 8, n_d
-    np.testing.assert_allclose(acc_s, acc_d, rtol=1e-6, atol=1e-6)
-    np.testing.assert_allclose(f_s, f_d, rtol=1e-6, atol=1e-6)
+        data = home_data(model)
+        ncon = data.ncon
+        mujoco.mj_step(model, data)
+        out.append((ncon, data.qpos.copy(), data.qvel.copy(), data.efc_force[: data.nefc].copy()))
+    (n_d, q_d, v_d, f_d), (n_s, q_s, v_s, f_s) = out
+    assert n_d == n_s > 8, n_d  # both soles on the bumps
+    np.testing.assert_allclose(q_s, q_d, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(v_s, v_d, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(f_s, f_d, rtol=1e-9, atol=1e-9)
 
 
 def test_unknown_scene_is_a_model_error() -> None:
