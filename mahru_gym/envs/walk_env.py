@@ -67,10 +67,11 @@ between; 0 before the first lift-off), `support` (0 double, 1 left, 2 right), `p
 
 ## Arguments
 Every key of `EnvConfig` (`configs/env.yaml`) is a keyword argument, e.g. `command=(vx, vy,
-yaw_rate)` (None: drawn per episode), `path`, `pushes`, `terrain_amplitude_m`, `terrain_scale_m`,
-`terrain_cell_m`, `randomize`, `sensor_noise`, `episode_s`, `foothold_residual`, `policy_hz`;
-plus `config` (an `EnvConfig`, or the path of a sectioned YAML file) and `render_mode`
-("rgb_array", "human").
+yaw_rate)` (None: drawn per episode; each component within the step limits,
+`walking.planner.command_bounds`, e.g. vx in [-0.2, 0.3] m/s, or a `ConfigError`), `path`,
+`pushes`, `terrain_amplitude_m`, `terrain_scale_m`, `terrain_cell_m`, `randomize`,
+`sensor_noise`, `episode_s`, `foothold_residual`, `policy_hz`; plus `config` (an `EnvConfig`,
+or the path of a sectioned YAML file) and `render_mode` ("rgb_array", "human").
 
 ## Version history
 - v0: first release.
@@ -80,7 +81,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import warnings
 from pathlib import Path
 from typing import Any
 
@@ -120,6 +120,7 @@ from mahru_gym.walking.build import reference_for_path, reference_for_velocity
 from mahru_gym.walking.config import FootstepLimits, GaitConfig
 from mahru_gym.walking.footsteps import mean_heading
 from mahru_gym.walking.phase import Support
+from mahru_gym.walking.planner import command_bounds
 from mahru_gym.walking.support import support_distance
 
 FIELD_MARGIN_M = 1.0  # keep this far from the heightfield's edge
@@ -166,7 +167,6 @@ class MahruWalkEnv(gym.Env):
         self.observation_space = gym.spaces.Box(
             -OBS_BOUND, OBS_BOUND, (self.observation_layout.size,), np.float32
         )
-        self._clip_warned = False
         self._started = False
 
     def set_config(self, **changes: Any) -> None:
@@ -251,19 +251,22 @@ class MahruWalkEnv(gym.Env):
             )
 
     def _check_command_ranges(self, c: EnvConfig) -> None:
-        """Drawn commands must lie within the planner's velocity limits (no silent clipping)."""
-        lim, t = self.limits, self.gait.step_duration
-        bounds = {
-            "command_vx": (-lim.max_step_backward / t, lim.max_step_forward / t),
-            "command_vy": (-lim.max_side_step / (2 * t), lim.max_side_step / (2 * t)),
-            "command_yaw_rate": (-lim.max_turn / (2 * t), lim.max_turn / (2 * t)),
-        }
-        for key, (lo, hi) in bounds.items():
+        """The fixed and the drawn commands must lie within the planner's velocity limits
+        (`walking.planner.command_bounds`): an error, never a clipped command."""
+        bounds = command_bounds(self.limits, self.gait)
+        names = ("vx", "vy", "yaw_rate")
+        for i, (name, (lo, hi)) in enumerate(zip(names, bounds, strict=True)):
+            if c.command is not None and not lo - 1e-9 <= c.command[i] <= hi + 1e-9:
+                raise ConfigError(
+                    f"command: {name} = {c.command[i]} is beyond the step limits; "
+                    f"allowed [{lo:g}, {hi:g}]"
+                )
             for end in ("min", "max"):
-                v = getattr(c, f"{key}_{end}")
+                v = getattr(c, f"command_{name}_{end}")
                 if not lo - 1e-9 <= v <= hi + 1e-9:
                     raise ConfigError(
-                        f"{key}_{end} = {v} is beyond the step limits; allowed [{lo:g}, {hi:g}]"
+                        f"command_{name}_{end} = {v} is beyond the step limits; "
+                        f"allowed [{lo:g}, {hi:g}]"
                     )
 
     @staticmethod
@@ -329,14 +332,7 @@ class MahruWalkEnv(gym.Env):
             reference = reference_for_path(c.path, self.gait, self.limits)
         else:
             reference = reference_for_velocity(self._command, self.gait, self.limits)
-            planner = reference.generator.source
-            self._command = planner.command
-            if planner.clipped and not self._clip_warned:
-                warnings.warn(
-                    f"command {c.command} clipped to {planner.command} by the step limits",
-                    stacklevel=2,
-                )
-                self._clip_warned = True
+            self._command = reference.generator.source.command  # in range: checked at init
         self._next_change = self._draw_change(rng, 0.0)
         self._tick = s.reset(reference)
         self._bias = self._draw_bias(rng)

@@ -49,6 +49,19 @@ def compose(frame: Pose2, dx: float, dy: float, dyaw: float) -> Pose2:
     return x + c * dx - s * dy, y + s * dx + c * dy, wrap_angle(yaw + dyaw)
 
 
+def command_bounds(
+    limits: FootstepLimits, gait: GaitConfig
+) -> tuple[tuple[float, float], tuple[float, float], tuple[float, float]]:
+    """`(lo, hi)` of `vx` [m/s], `vy` [m/s] and `yaw_rate` [rad/s] that the step limits allow
+    (module doc): velocity commands are clipped to these ranges."""
+    t = gait.step_duration
+    return (
+        (-limits.max_step_backward / t, limits.max_step_forward / t),
+        (-limits.max_side_step / (2 * t), limits.max_side_step / (2 * t)),
+        (-limits.max_turn / (2 * t), limits.max_turn / (2 * t)),
+    )
+
+
 def step_increment(
     command: tuple[float, float, float], side: Side, step_duration: float
 ) -> tuple[float, float, float]:
@@ -142,13 +155,7 @@ class VelocityFootstepPlanner:
     def _clip(self, command: tuple[float, float, float]) -> tuple[float, float, float]:
         if len(command) != 3 or not all(math.isfinite(float(c)) for c in command):
             raise FootstepError(f"command: expected finite (vx, vy, yaw_rate), got {command!r}")
-        t = self.gait.step_duration
-        lim = self.limits
-        bounds = (
-            (-lim.max_step_backward / t, lim.max_step_forward / t),
-            (-lim.max_side_step / (2 * t), lim.max_side_step / (2 * t)),
-            (-lim.max_turn / (2 * t), lim.max_turn / (2 * t)),
-        )
+        bounds = command_bounds(self.limits, self.gait)
         out = tuple(min(max(float(c), lo), hi) for c, (lo, hi) in zip(command, bounds, strict=True))
         self.clipped = out != tuple(float(c) for c in command)
         return out  # type: ignore[return-value]
