@@ -66,7 +66,7 @@ class Protocol:
     nominal_commands: tuple = (  # name, vx [m/s], vy [m/s], yaw rate [rad/s]; foothold envs
         ("forward", 0.2, 0.0, 0.0),
         ("backward", -0.1, 0.0, 0.0),
-        ("left", 0.0, 0.1, 0.0),
+        ("left", 0.0, 0.075, 0.0),  # the step limits' largest vy (0.1 was clipped to it)
         ("turn_left", 0.1, 0.0, 0.2),
     )
     nominal_command_s: float = 12.0
@@ -117,6 +117,9 @@ def load_push_protocol(path, phases: str, directions: str, tol_ns: float | None)
 
 
 # -- controllers (built inside the worker processes) -------------------------------------------
+MIRRORED = "mirrored:"  # spec prefix: the policy averaged with its mirror image
+
+
 def make_controller(spec: str, env):
     from mahru_gym.policies import ClassicStabilizer, ZeroResidual, load_policy
 
@@ -124,6 +127,10 @@ def make_controller(spec: str, env):
         return ZeroResidual(env)
     if spec == "stabilizer":
         return ClassicStabilizer(env)
+    if spec.startswith(MIRRORED):
+        from mahru_gym.policies.mirrored import MirroredPolicy
+
+        return MirroredPolicy(make_controller(spec[len(MIRRORED) :], env), env)
     policy = load_policy(spec)
     policy.check_env(env)
     return policy

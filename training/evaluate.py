@@ -24,7 +24,7 @@ if "--video" in sys.argv:  # MuJoCo reads MUJOCO_GL once, at its first import (j
 import numpy as np  # noqa: E402
 
 from mahru_gym.errors import MahruGymError  # noqa: E402
-from mahru_gym.evaluation import evaluate, load_protocol  # noqa: E402
+from mahru_gym.evaluation import MIRRORED, evaluate, load_protocol  # noqa: E402
 from mahru_gym.policies import load_policy  # noqa: E402
 
 
@@ -32,7 +32,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="python -m training.evaluate", description=__doc__.split("\n")[0]
     )
-    p.add_argument("--policy", action="append", required=True, help="run folder or shipped name")
+    p.add_argument(
+        "--policy",
+        action="append",
+        required=True,
+        help="run folder or shipped name; mirrored:NAME averages it with its mirror image",
+    )
     p.add_argument("--protocol", type=Path, help="protocol YAML (configs/eval/default.yaml)")
     p.add_argument("--parts", default="push,terrain,nominal", help="comma-separated parts")
     p.add_argument("--no-baselines", action="store_true", help="skip zero and stabilizer")
@@ -144,7 +149,12 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         protocol = load_protocol(args.protocol)
-        policies = [load_policy(p) for p in args.policy]
+        # "mirrored:NAME": the policy averaged with its mirror image (policies.MirroredPolicy)
+        mirrored = [p.startswith(MIRRORED) for p in args.policy]
+        policies = [
+            load_policy(p[len(MIRRORED) :] if m else p)
+            for p, m in zip(args.policy, mirrored, strict=True)
+        ]
         ref = policies[0]
         env = ref.make_env()
         for p in policies:
@@ -156,7 +166,7 @@ def main(argv: list[str] | None = None) -> int:
                 f"--parts: unknown part {bad[0]!r}; allowed: push, terrain, nominal"
             )
         specs = ([] if args.no_baselines else ["zero", "stabilizer"]) + [
-            str(p.folder) for p in policies
+            (MIRRORED if m else "") + str(p.folder) for p, m in zip(policies, mirrored, strict=True)
         ]
         t0 = time.perf_counter()
         res = evaluate(specs, ref.env_id, ref.env_kwargs, protocol, parts)

@@ -17,7 +17,7 @@ nominal_paths: [straight, backward, side_left, side_right, turn_left, turn_right
 nominal_commands:                 # used instead of the paths when the env has the foothold residual
   - [forward, 0.2, 0.0, 0.0]      # name, vx [m/s], vy [m/s], yaw rate [rad/s]
   - [backward, -0.1, 0.0, 0.0]
-  - [left, 0.0, 0.1, 0.0]
+  - [left, 0.0, 0.075, 0.0]       # the largest lateral command the step limits allow
   - [turn_left, 0.1, 0.0, 0.2]
 nominal_command_s: 12.0
 seed: 0

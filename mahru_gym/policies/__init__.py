@@ -7,14 +7,17 @@ from mahru_gym.policies.baselines import (
     ZeroResidual,
 )
 from mahru_gym.policies.loading import PolicyError, TrainedPolicy, load_policy, shipped_names
+from mahru_gym.policies.mirrored import MirroredPolicy, mirror_asymmetry
 
 __all__ = [
     "ClassicStabilizer",
+    "MirroredPolicy",
     "PolicyError",
     "ResidualPolicy",
     "StabilizerGains",
     "TrainedPolicy",
     "ZeroResidual",
     "load_policy",
+    "mirror_asymmetry",
     "shipped_names",
 ]

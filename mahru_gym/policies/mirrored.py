@@ -1,0 +1,44 @@
+"""A residual policy made left-right symmetric by averaging it with its own mirror image.
+
+`MirroredPolicy(policy, env)` acts `(a(o) + M_a a(M_o o)) / 2` with the env's mirror maps
+(`mahru_gym.envs.mirror`): what the policy does, averaged with what it does in the mirrored
+situation, mirrored back. No training: a trained policy need not be symmetric (the shipped ones
+are not), and the average is, exactly. Evaluation specs: `mirrored:NAME_OR_FOLDER`
+(`training.evaluate --policy mirrored:timing`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mahru_gym.envs.mirror import action_mirror, observation_mirror
+
+
+class MirroredPolicy:
+    """`policy` (anything with `predict`) averaged with its mirror image, for the env it acts
+    in (its observation layout and robot model give the maps). Deterministic actions."""
+
+    def __init__(self, policy, env) -> None:
+        u = env.unwrapped
+        self.policy = policy
+        self.obs_mirror = observation_mirror(u.observation_layout, u.session.model)
+        self.act_mirror = action_mirror(u.observation_layout.action_names)
+
+    def mirror_image(self, observation) -> np.ndarray:
+        """`M_a a(M_o o)`: the policy's action in the mirrored situation, mirrored back."""
+        b, _ = self.policy.predict(self.obs_mirror(observation), deterministic=True)
+        return self.act_mirror(b)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        obs = np.asarray(observation, dtype=np.float64)
+        a, _ = self.policy.predict(obs, deterministic=True)
+        return (0.5 * (a + self.mirror_image(obs))).astype(np.float32), state
+
+
+def mirror_asymmetry(policy, env, observations: np.ndarray) -> float:
+    """RMS of `a(o) - M_a a(M_o o)` over `observations` (n, d) relative to the RMS of `a(o)`:
+    0 for a symmetric policy."""
+    m = MirroredPolicy(policy, env)
+    a = np.array([policy.predict(o, deterministic=True)[0] for o in observations])
+    b = np.array([m.mirror_image(o) for o in observations])
+    return float(np.sqrt(np.mean((a - b) ** 2)) / max(np.sqrt(np.mean(a**2)), 1e-12))

@@ -1,0 +1,105 @@
+"""Left-right mirror maps of observations and actions, and the mirror-averaged policy."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import mahru_gym  # noqa: F401
+from mahru_gym.control.residual import action_names
+from mahru_gym.envs.mirror import action_mirror, leg_joint_signs, observation_mirror
+from mahru_gym.envs.observations import ObservationLayout
+from mahru_gym.errors import ConfigError
+from mahru_gym.policies import MirroredPolicy, load_policy, mirror_asymmetry
+from mahru_gym.robot import load_mujoco
+from mahru_gym.robot.names import LEFT_LEG_JOINTS
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_mujoco("flat")
+
+
+def test_leg_joint_signs_flip_roll_and_yaw_and_keep_pitch(model):
+    signs = dict(zip(LEFT_LEG_JOINTS, leg_joint_signs(model), strict=True))
+    assert signs == {
+        "left_hip_yaw": -1.0,
+        "left_hip_roll": -1.0,
+        "left_hip_pitch": 1.0,
+        "left_knee": 1.0,
+        "left_ankle_pitch": 1.0,
+        "left_ankle_roll": -1.0,
+    }
+
+
+@pytest.mark.parametrize("foothold, timing", [(False, False), (True, False), (True, True)])
+def test_mirroring_twice_is_the_identity(model, foothold, timing):
+    layout = ObservationLayout(foothold, timing)
+    m_obs = observation_mirror(layout, model)
+    m_act = action_mirror(action_names(foothold, timing))
+    x = np.random.default_rng(0).normal(size=(5, layout.size))
+    a = x[:, : len(layout.action_names)]
+    np.testing.assert_array_equal(m_obs(m_obs(x)), x)
+    np.testing.assert_array_equal(m_act(m_act(a)), a)
+    assert sorted(m_obs.index) == list(range(layout.size))  # a permutation
+    assert not np.array_equal(m_obs(x), x)
+
+
+def test_the_action_mirror_swaps_the_ankles_and_flips_the_lateral_offsets():
+    names = action_names(True, True)
+    a = np.arange(1.0, len(names) + 1)  # com x y, l pitch roll, r pitch roll, foothold x y, rate
+    np.testing.assert_array_equal(action_mirror(names)(a), [1, -2, 5, -6, 3, -4, 7, -8, 9])
+    with pytest.raises(ConfigError, match="unknown action layout"):
+        action_mirror(("com_x", "gait_rate"))
+
+
+def test_the_mirrored_walk_is_the_walk_half_a_stride_later():
+    """The nominal gait straight ahead is left-right symmetric: in single support the mirror
+    image of an observation is the observation one step (half a stride) later, to within the
+    gait's own asymmetry. A wrong sign (e.g. a roll joint kept, the ankle torques' x) errs by
+    twice the value: up to 0.35 rad on the hip roll, 0.55 on the ankle torque."""
+    env = gym.make("MahruWalk-v0", command=(0.2, 0.0, 0.0), sensor_noise=False, episode_s=9.0)
+    u = env.unwrapped
+    obs, _ = env.reset(seed=0)
+    seen = [obs]
+    zero = np.zeros(env.action_space.shape, np.float32)
+    while True:
+        obs, _, term, trunc, _ = env.step(zero)
+        seen.append(obs)
+        if term or trunc:
+            break
+    assert not term
+    o = np.array(seen)
+    mirror = observation_mirror(u.observation_layout, u.session.model)
+    step = int(round(u.gait.step_duration / u.dt))
+    now, later = o[200 : 400 - step], o[200 + step : 400]
+    double = u.observation_layout["support"].start  # the one-hot's "double" entry
+    single = (now[:, double] == 0) & (later[:, double] == 0)
+    assert single.sum() > 100
+    err = np.abs(mirror(now[single]) - later[single])
+    layout = u.observation_layout
+    for name in ("com_plan", "com_vel_plan", "zmp_plan", "swing_plan", "gait_phase", "support"):
+        assert err[:, layout[name]].max() < 1e-4, name
+    assert err[:, layout["q_leg"]].max() < 1e-3
+    assert err.max() < 0.02
+
+
+def test_the_mirror_averaged_policy_is_exactly_symmetric():
+    policy = load_policy("timing")
+    env = policy.make_env(pushes=False, randomize=False, terrain_amplitude_m=0.0)
+    obs, _ = env.reset(seed=0)
+    seen = []
+    for _ in range(60):
+        a, _ = policy.predict(obs)
+        obs, _, term, trunc, _ = env.step(a)
+        seen.append(obs)
+        assert not (term or trunc)
+    o = np.array(seen)
+    sym = MirroredPolicy(policy, env)
+    assert mirror_asymmetry(sym, env, o) < 1e-6
+    assert mirror_asymmetry(policy, env, o) > 10 * mirror_asymmetry(sym, env, o)
+    # in the mirrored situation it acts the mirror image of its action
+    for x in o[::10]:
+        mirrored, _ = sym.predict(sym.obs_mirror(x))
+        np.testing.assert_allclose(mirrored, sym.act_mirror(sym.predict(x)[0]), atol=1e-6)
