@@ -161,7 +161,8 @@ def _controller_kwargs(spec: str, kwargs: dict) -> dict:
     """The env of one controller: the baselines run without the policy's `action_deadband`
     (part of a trained policy's action interface: it leaves the zero residual as it is and
     would shrink the stabilizer's corrections)."""
-    return {**kwargs, "action_deadband": 0.0} if spec in BASELINES else kwargs
+    baseline = spec.removeprefix(MIRRORED) in BASELINES
+    return {**kwargs, "action_deadband": 0.0} if baseline else kwargs
 
 
 def _setup(env_id: str, kwargs: dict, spec: str):
@@ -297,6 +298,28 @@ def push_search_kwargs(p: Protocol) -> dict:
     return {"hi_ns": p.push_max_ns, "tol_ns": p.push_tol_ns, **push_trial_kwargs(p)}
 
 
+def check_commands(env_id: str, env_kwargs: dict, p: Protocol) -> None:
+    """The protocol's command and nominal commands within the env's step limits
+    (`walking.planner.command_bounds`): a `ConfigError` before any trial runs, not from a
+    worker after the others."""
+    import gymnasium as gym
+
+    import mahru_gym  # noqa: F401
+    from mahru_gym.walking.planner import command_bounds
+
+    env = gym.make(env_id, **env_kwargs)  # not cached: the trials' envs are the workers'
+    bounds = command_bounds(env.unwrapped.limits, env.unwrapped.gait)
+    env.close()
+    rows = [("command", *p.command)]
+    rows += [(f"nominal_commands {r[0]}", *r[1:]) for r in p.nominal_commands]
+    for name, *cmd in rows:
+        for v, axis, (lo, hi) in zip(cmd, ("vx", "vy", "yaw_rate"), bounds, strict=True):
+            if not lo - 1e-9 <= float(v) <= hi + 1e-9:
+                raise ConfigError(
+                    f"{name}: {axis} = {v} is beyond the step limits; allowed [{lo:g}, {hi:g}]"
+                )
+
+
 def evaluate(
     controllers: list[str],
     env_id: str,
@@ -308,6 +331,7 @@ def evaluate(
     """Run the protocol on every controller; a JSON-able result."""
     p = protocol
     flat = flat_env_kwargs(env_kwargs)
+    check_commands(env_id, flat, p)
     result: dict[str, Any] = {
         "protocol": dataclasses.asdict(p),
         "env_id": env_id,

@@ -37,7 +37,7 @@ def test_leg_joint_signs_flip_roll_and_yaw_and_keep_pitch(model):
 def test_mirroring_twice_is_the_identity(model, foothold, timing):
     layout = ObservationLayout(foothold, timing)
     m_obs = observation_mirror(layout, model)
-    m_act = action_mirror(action_names(foothold, timing))
+    m_act = action_mirror(action_names(foothold, timing), model)
     x = np.random.default_rng(0).normal(size=(5, layout.size))
     a = x[:, : len(layout.action_names)]
     np.testing.assert_array_equal(m_obs(m_obs(x)), x)
@@ -46,19 +46,50 @@ def test_mirroring_twice_is_the_identity(model, foothold, timing):
     assert not np.array_equal(m_obs(x), x)
 
 
-def test_the_action_mirror_swaps_the_ankles_and_flips_the_lateral_offsets():
+def test_the_action_mirror_swaps_the_ankles_and_flips_the_lateral_offsets(model):
     names = action_names(True, True)
     a = np.arange(1.0, len(names) + 1)  # com x y, l pitch roll, r pitch roll, foothold x y, rate
-    np.testing.assert_array_equal(action_mirror(names)(a), [1, -2, 5, -6, 3, -4, 7, -8, 9])
+    np.testing.assert_array_equal(action_mirror(names, model)(a), [1, -2, 5, -6, 3, -4, 7, -8, 9])
     with pytest.raises(ConfigError, match="unknown action layout"):
-        action_mirror(("com_x", "gait_rate"))
+        action_mirror(("com_x", "gait_rate"), model)
+
+
+def test_a_mirrored_walk_sees_the_mirrored_observations_exactly():
+    """Two walks, the second the mirror image of the first: mirrored command and, every step,
+    the mirrored (non-zero, all-residuals) action. The planner starts with the foot on the side
+    of the motion, so from the first lift-off on the second walk's observation is the first's
+    mirror image, in every entry (every one non-zero here, so any wrong sign or swap shows):
+    the maps' physical meaning, not only their bookkeeping. Before the first lift-off the
+    stance side is a tie-break and the phase is held, so the walks differ there."""
+    kw = {"sensor_noise": False, "foothold_residual": True, "timing_residual": True}
+    kw["episode_s"] = 4.0
+    a = np.array([0.1, 0.2, 0.05, 0.1, -0.05, 0.08, 0.1, 0.3, 0.2], np.float32)
+    env_a = gym.make("MahruWalk-v0", command=(0.1, 0.05, 0.15), **kw)
+    env_b = gym.make("MahruWalk-v0", command=(0.1, -0.05, -0.15), **kw)
+    u = env_a.unwrapped
+    m_obs = observation_mirror(u.observation_layout, u.session.model)
+    m_act = action_mirror(u.observation_layout.action_names, u.session.model)
+    oa, _ = env_a.reset(seed=0)
+    ob, _ = env_b.reset(seed=0)
+    double = u.observation_layout["support"].start
+    lifted, compared = False, []
+    for _ in range(150):
+        oa, *_ = env_a.step(a)
+        ob, *_ = env_b.step(m_act(a).astype(np.float32))
+        lifted = lifted or oa[double] == 0
+        if lifted:
+            compared.append((oa, ob))
+    assert len(compared) > 50
+    oa, ob = map(np.array, zip(*compared, strict=True))
+    assert (np.abs(oa) > 1e-4).any(axis=0).all()  # every entry exercised
+    np.testing.assert_allclose(m_obs(oa), ob, rtol=0, atol=1e-6)
 
 
 def test_the_mirrored_walk_is_the_walk_half_a_stride_later():
     """The nominal gait straight ahead is left-right symmetric: in single support the mirror
     image of an observation is the observation one step (half a stride) later, to within the
-    gait's own asymmetry. A wrong sign (e.g. a roll joint kept, the ankle torques' x) errs by
-    twice the value: up to 0.35 rad on the hip roll, 0.55 on the ankle torque."""
+    gait's own asymmetry (a wrong sign of the large entries, e.g. the hip roll, errs by up to
+    0.35 rad; the small ones are the exact test's above)."""
     env = gym.make("MahruWalk-v0", command=(0.2, 0.0, 0.0), sensor_noise=False, episode_s=9.0)
     u = env.unwrapped
     obs, _ = env.reset(seed=0)
@@ -99,7 +130,20 @@ def test_the_mirror_averaged_policy_is_exactly_symmetric():
     sym = MirroredPolicy(policy, env)
     assert mirror_asymmetry(sym, env, o) < 1e-6
     assert mirror_asymmetry(policy, env, o) > 10 * mirror_asymmetry(sym, env, o)
-    # in the mirrored situation it acts the mirror image of its action
+    # in the mirrored situation it acts the mirror image of its action (for any pair of
+    # self-inverse maps: the maps' correctness is the tests above)
     for x in o[::10]:
         mirrored, _ = sym.predict(sym.obs_mirror(x))
         np.testing.assert_allclose(mirrored, sym.act_mirror(sym.predict(x)[0]), atol=1e-6)
+
+
+def test_mirrored_specs_evaluate_the_mirror_averaged_controller():
+    from mahru_gym.evaluation import _controller_kwargs, make_controller
+
+    env = gym.make("MahruWalk-v0")
+    ctrl = make_controller("mirrored:zero", env)
+    assert isinstance(ctrl, MirroredPolicy)
+    assert _controller_kwargs("mirrored:stabilizer", {"action_deadband": 0.3}) == {
+        "action_deadband": 0.0
+    }
+    assert _controller_kwargs("mirrored:runs/x", {"action_deadband": 0.3})["action_deadband"] == 0.3

@@ -375,3 +375,13 @@ def test_evaluate_renders_a_push_video_headless(tmp_path):
     frames = iio.imread(out)
     assert frames.shape[0] >= 150 and frames.shape[1:] == (480, 640, 3)  # 8 s at 25 fps
     assert frames.std() > 5.0  # a rendered scene, not a blank image
+
+
+def test_a_protocol_command_beyond_the_step_limits_is_refused_before_any_trial():
+    """A command the env would refuse fails up front with its name, not from a worker after
+    the other parts ran (the default protocol's 'left' once asked for 0.1 m/s, clipped)."""
+    from mahru_gym import evaluation
+
+    bad = Protocol(nominal_commands=(("left", 0.0, 0.1, 0.0),), workers=1)
+    with pytest.raises(ConfigError, match=r"nominal_commands left: vy = 0.1 is beyond"):
+        evaluation.evaluate(["zero"], "MahruWalk-v0", {}, bad, parts=("push",), progress=False)

@@ -191,7 +191,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"wrote {f}", file=sys.stderr)
     if args.video:
         record_video(
-            str(ref.folder),
+            specs[len(specs) - len(policies)],  # the first policy's spec (mirrored: kept)
             ref.make_env(
                 pushes=False,
                 randomize=False,

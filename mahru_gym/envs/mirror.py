@@ -40,12 +40,15 @@ class MirrorMap:
 
 
 def leg_joint_signs(model: mujoco.MjModel) -> np.ndarray:
-    """(6,) sign of each left leg joint's twin on the right, from the joint axes (module doc).
-    Raises `ConfigError` if a pair is not mirror-symmetric (axes neither equal nor opposite)."""
+    """(6,) sign of each left leg joint's twin on the right, from the joint axes in the world
+    frame at the model's reference pose (module doc). Raises `ConfigError` if a pair is not
+    mirror-symmetric (axes neither equal nor opposite)."""
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
     signs = []
     for left, right in zip(LEFT_LEG_JOINTS, RIGHT_LEG_JOINTS, strict=True):
-        a_l = np.asarray(model.joint(left).axis) * _AXIAL
-        a_r = np.asarray(model.joint(right).axis)
+        a_l = data.xaxis[model.joint(left).id] * _AXIAL
+        a_r = data.xaxis[model.joint(right).id]
         s = float(a_l @ a_r)
         if abs(abs(s) - 1.0) > 1e-9:
             raise ConfigError(f"mirror: joints {left} and {right} are not mirror images")
@@ -96,16 +99,17 @@ def observation_mirror(layout, model: mujoco.MjModel) -> MirrorMap:
     index[s0 + 1], index[s0 + 2] = s0 + 2, s0 + 1
     s0 = at("command")  # (vx, vy, yaw rate)
     sign[s0 + 1] = sign[s0 + 2] = -1.0
-    act = action_mirror(layout.action_names)
+    act = action_mirror(layout.action_names, model)
     s0 = at("prev_action")
     for k in range(len(act.index)):
         index[s0 + k], sign[s0 + k] = s0 + int(act.index[k]), float(act.sign[k])
     return MirrorMap(np.array(index), np.array(sign))
 
 
-def action_mirror(names: tuple[str, ...]) -> MirrorMap:
+def action_mirror(names: tuple[str, ...], model: mujoco.MjModel) -> MirrorMap:
     """The mirror of a residual action with these names (`control.residual.action_names`):
-    lateral CoM and landing offsets flip, the ankles swap sides (roll flips), the rate keeps."""
+    lateral CoM and landing offsets flip, the ankle servo offsets swap sides with their joints'
+    signs (`leg_joint_signs`: roll flips, pitch keeps), the rate keeps."""
     known = {action_names(f, t) for f in (False, True) for t in (False, True)}
     if tuple(names) not in known:
         raise ConfigError(f"mirror: unknown action layout {names!r}")
@@ -114,7 +118,9 @@ def action_mirror(names: tuple[str, ...]) -> MirrorMap:
     for n in ("com_y", "foothold_y"):
         if n in idx:
             sign[idx[n]] = -1.0
-    for joint, s in (("ankle_pitch", 1.0), ("ankle_roll", -1.0)):
+    joint_sign = dict(zip(LEFT_LEG_JOINTS, leg_joint_signs(model), strict=True))
+    for joint in ("ankle_pitch", "ankle_roll"):
+        s = float(joint_sign[f"left_{joint}"])
         left, right = idx[f"left_{joint}"], idx[f"right_{joint}"]
         index[left], index[right] = right, left
         sign[left] = sign[right] = s

@@ -22,7 +22,7 @@ class MirroredPolicy:
         u = env.unwrapped
         self.policy = policy
         self.obs_mirror = observation_mirror(u.observation_layout, u.session.model)
-        self.act_mirror = action_mirror(u.observation_layout.action_names)
+        self.act_mirror = action_mirror(u.observation_layout.action_names, u.session.model)
 
     def mirror_image(self, observation) -> np.ndarray:
         """`M_a a(M_o o)`: the policy's action in the mirrored situation, mirrored back."""
