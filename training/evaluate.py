@@ -50,8 +50,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def print_tables(res: dict) -> None:
     ctrls = res["controllers"]
+    label = res.get("names", {})  # spec -> the name the user gave
     for name, r in ctrls.items():
-        print(f"\n## {name}")
+        given = label.get(name, name)
+        print(f"\n## {given}" + (f" ({name})" if given != name else ""))
         if "push" in r:
             phases = sorted({ph for d in r["push"].values() for ph in d})
             print("| direction | " + " | ".join(phases) + " | 90 % impulse [N s] |")
