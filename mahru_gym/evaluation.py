@@ -130,7 +130,7 @@ def make_controller(spec: str, env):
     if spec.startswith(MIRRORED):
         from mahru_gym.policies.mirrored import MirroredPolicy
 
-        return MirroredPolicy(make_controller(spec[len(MIRRORED) :], env), env)
+        return MirroredPolicy(make_controller(spec.removeprefix(MIRRORED), env), env)
     policy = load_policy(spec)
     policy.check_env(env)
     return policy
@@ -300,24 +300,19 @@ def push_search_kwargs(p: Protocol) -> dict:
 
 def check_commands(env_id: str, env_kwargs: dict, p: Protocol) -> None:
     """The protocol's command and nominal commands within the env's step limits
-    (`walking.planner.command_bounds`): a `ConfigError` before any trial runs, not from a
+    (`walking.planner.check_command`): a `ConfigError` before any trial runs, not from a
     worker after the others."""
     import gymnasium as gym
 
     import mahru_gym  # noqa: F401
-    from mahru_gym.walking.planner import command_bounds
+    from mahru_gym.walking.planner import check_command
 
     env = gym.make(env_id, **env_kwargs)  # not cached: the trials' envs are the workers'
-    bounds = command_bounds(env.unwrapped.limits, env.unwrapped.gait)
+    u = env.unwrapped
+    check_command(p.command, u.limits, u.gait)
+    for name, *cmd in p.nominal_commands:
+        check_command(cmd, u.limits, u.gait, f"nominal_commands {name}")
     env.close()
-    rows = [("command", *p.command)]
-    rows += [(f"nominal_commands {r[0]}", *r[1:]) for r in p.nominal_commands]
-    for name, *cmd in rows:
-        for v, axis, (lo, hi) in zip(cmd, ("vx", "vy", "yaw_rate"), bounds, strict=True):
-            if not lo - 1e-9 <= float(v) <= hi + 1e-9:
-                raise ConfigError(
-                    f"{name}: {axis} = {v} is beyond the step limits; allowed [{lo:g}, {hi:g}]"
-                )
 
 
 def evaluate(

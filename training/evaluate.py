@@ -152,11 +152,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         protocol = load_protocol(args.protocol)
         # "mirrored:NAME": the policy averaged with its mirror image (policies.MirroredPolicy)
-        mirrored = [p.startswith(MIRRORED) for p in args.policy]
-        policies = [
-            load_policy(p[len(MIRRORED) :] if m else p)
-            for p, m in zip(args.policy, mirrored, strict=True)
-        ]
+        policies = [load_policy(p.removeprefix(MIRRORED)) for p in args.policy]
         ref = policies[0]
         env = ref.make_env()
         for p in policies:
@@ -168,7 +164,8 @@ def main(argv: list[str] | None = None) -> int:
                 f"--parts: unknown part {bad[0]!r}; allowed: push, terrain, nominal"
             )
         specs = ([] if args.no_baselines else ["zero", "stabilizer"]) + [
-            (MIRRORED if m else "") + str(p.folder) for p, m in zip(policies, mirrored, strict=True)
+            (MIRRORED if given.startswith(MIRRORED) else "") + str(p.folder)
+            for given, p in zip(args.policy, policies, strict=True)
         ]
         t0 = time.perf_counter()
         res = evaluate(specs, ref.env_id, ref.env_kwargs, protocol, parts)

@@ -120,7 +120,7 @@ from mahru_gym.walking.build import reference_for_path, reference_for_velocity
 from mahru_gym.walking.config import FootstepLimits, GaitConfig
 from mahru_gym.walking.footsteps import mean_heading
 from mahru_gym.walking.phase import Support
-from mahru_gym.walking.planner import command_bounds
+from mahru_gym.walking.planner import check_command, command_bounds
 from mahru_gym.walking.support import support_distance
 
 FIELD_MARGIN_M = 1.0  # keep this far from the heightfield's edge
@@ -253,14 +253,10 @@ class MahruWalkEnv(gym.Env):
     def _check_command_ranges(self, c: EnvConfig) -> None:
         """The fixed and the drawn commands must lie within the planner's velocity limits
         (`walking.planner.command_bounds`): an error, never a clipped command."""
+        if c.command is not None:
+            check_command(c.command, self.limits, self.gait)
         bounds = command_bounds(self.limits, self.gait)
-        names = ("vx", "vy", "yaw_rate")
-        for i, (name, (lo, hi)) in enumerate(zip(names, bounds, strict=True)):
-            if c.command is not None and not lo - 1e-9 <= c.command[i] <= hi + 1e-9:
-                raise ConfigError(
-                    f"command: {name} = {c.command[i]} is beyond the step limits; "
-                    f"allowed [{lo:g}, {hi:g}]"
-                )
+        for name, (lo, hi) in zip(("vx", "vy", "yaw_rate"), bounds, strict=True):
             for end in ("min", "max"):
                 v = getattr(c, f"command_{name}_{end}")
                 if not lo - 1e-9 <= v <= hi + 1e-9:

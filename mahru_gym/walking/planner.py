@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 
-from mahru_gym.errors import FootstepError
+from mahru_gym.errors import ConfigError, FootstepError
 from mahru_gym.walking.config import FootstepLimits, GaitConfig
 from mahru_gym.walking.footsteps import (
     Footstep,
@@ -60,6 +60,19 @@ def command_bounds(
         (-limits.max_side_step / (2 * t), limits.max_side_step / (2 * t)),
         (-limits.max_turn / (2 * t), limits.max_turn / (2 * t)),
     )
+
+
+def check_command(
+    command, limits: FootstepLimits, gait: GaitConfig, field: str = "command"
+) -> None:
+    """A `ConfigError` naming `field`, the component and its range if a command `(vx, vy,
+    yaw_rate)` lies outside `command_bounds` (for callers that refuse instead of clipping)."""
+    bounds = command_bounds(limits, gait)
+    for v, axis, (lo, hi) in zip(command, ("vx", "vy", "yaw_rate"), bounds, strict=True):
+        if not lo - 1e-9 <= float(v) <= hi + 1e-9:
+            raise ConfigError(
+                f"{field}: {axis} = {v} is beyond the step limits; allowed [{lo:g}, {hi:g}]"
+            )
 
 
 def step_increment(
