@@ -28,6 +28,9 @@ class PPOConfig:
     target_kl: float = spec(0.0, 0.0, 1.0, "", "stop an update's epochs past this KL (0: never)")
     log_std_init: float = spec(-2.3, -5.0, 1.0, "", "initial log std (std 0.1 over [-1, 1])")
     net_width: int = spec(128, 8, 1024, "", "hidden units per layer (2 layers, pi and vf)")
+    mirror_loss_weight: float = spec(
+        0.0, 0.0, 100.0, "", "weight of the symmetry loss (training/mirror_loss.py; 0: off)"
+    )
 
 
 @dataclass(frozen=True)

@@ -39,6 +39,7 @@ from mahru_gym.policies.loading import policy_folder
 from mahru_gym.threads import single_threaded_workers
 from training.callbacks import Curriculum, TrainingCallback, policy_meta, save_checkpoint
 from training.config import TrainConfig, set_key, to_plain, train_config_from_mapping
+from training.mirror_loss import install_mirror_loss
 
 INFO_KEYS = ("failure",)
 
@@ -300,6 +301,8 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
     else:
         venv = VecNormalize(venv, gamma=cfg.ppo.gamma)
         model = new_model(cfg, venv, run_dir)
+    if cfg.ppo.mirror_loss_weight > 0:  # hooks, not saved with the model: installed on resume too
+        install_mirror_loss(model, venv, cfg.env_id, kwargs, cfg.ppo.mirror_loss_weight)
     # written only now: a bad env config or a missing, unreadable or mismatched `init_from`
     # source has failed above without leaving a run folder behind
     write_run_files(run_dir, cfg, argv)

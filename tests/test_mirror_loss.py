@@ -1,0 +1,102 @@
+"""The PPO symmetry loss (training/mirror_loss.py): the normalized-space mirror, that an update
+with the loss makes the policy more symmetric, and the trainer switching it on."""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from stable_baselines3 import PPO
+from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+import mahru_gym  # noqa: F401
+from training.mirror_loss import MirrorLoss, env_mirror_maps, mirror_normalized
+from training.train import main as train_main
+
+ROOT = Path(__file__).resolve().parents[1]
+ENV_ID = "MahruWalkRobust-v0"
+KW = {"foothold_residual": True, "episode_s": 2.0}
+
+
+def _venv(n: int = 1) -> VecNormalize:
+    return VecNormalize(DummyVecEnv([lambda: gym.make(ENV_ID, **KW)] * n))
+
+
+def test_the_mirror_of_normalized_observations_is_the_normalized_mirror():
+    obs_mirror, act_mirror = env_mirror_maps(ENV_ID, KW)
+    venv = _venv()
+    venv.seed(3)
+    venv.reset()
+    rng = np.random.default_rng(0)
+    raw = []
+    for _ in range(60):  # walking, with residuals: the normalizer's statistics are not trivial
+        venv.step(rng.uniform(-0.3, 0.3, (1, len(act_mirror.index))).astype(np.float32))
+        raw.append(venv.get_original_obs()[0].astype(np.float64))
+    raw = np.array(raw)
+    assert np.ptp(venv.obs_rms.mean) > 0.1 and np.ptp(venv.obs_rms.var) > 0.1
+    normalized = torch.as_tensor(venv.normalize_obs(raw), dtype=torch.float64)
+    got = mirror_normalized(normalized, obs_mirror, venv).numpy()
+    want = venv.normalize_obs(obs_mirror(raw))
+    assert np.abs(normalized.numpy()).max() < venv.clip_obs  # the input is not clipped
+    np.testing.assert_allclose(got, want, atol=1e-5)  # clipped where VecNormalize clips
+    assert np.mean(np.abs(got) < venv.clip_obs) > 0.9
+
+
+def _tiny_ppo(seed: int = 0) -> PPO:
+    """A tiny PPO whose action head has random weights (an asymmetric policy)."""
+    torch.manual_seed(seed)
+    model = PPO(
+        "MlpPolicy",
+        _venv(2),
+        n_steps=64,
+        batch_size=32,
+        n_epochs=4,
+        learning_rate=1e-3,
+        policy_kwargs={"net_arch": {"pi": [32, 32], "vf": [32, 32]}, "log_std_init": -2.3},
+        seed=seed,
+        device="cpu",
+    )
+    with torch.no_grad():
+        model.policy.action_net.weight.normal_(0.0, 0.3)
+    return model
+
+
+@pytest.mark.parametrize("weight", [0.0, 10.0])
+def test_an_update_with_the_mirror_loss_makes_the_policy_more_symmetric(weight):
+    model = _tiny_ppo()
+    loss = MirrorLoss(model, model.get_env(), *env_mirror_maps(ENV_ID, KW), weight=weight)
+    initial = copy.deepcopy(model.policy.state_dict())
+    model.learn(total_timesteps=128)  # one rollout (2 x 64 steps), one update
+    obs = torch.as_tensor(model.rollout_buffer.observations.reshape(128, -1))
+    with torch.no_grad():
+        after = float(loss.loss(obs))
+        model.policy.load_state_dict(initial)
+        before = float(loss.loss(obs))
+    assert before > 1e-3
+    if weight > 0:
+        assert after < 0.5 * before, (before, after)
+        assert np.isfinite(loss.last_loss)
+    else:  # PPO alone (the hooks add nothing at weight 0) does not symmetrize it
+        assert after > 0.8 * before, (before, after)
+
+
+def test_the_trainer_switches_the_mirror_loss_on_and_keeps_it_on_resume(tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    d = tmp_path / "mirror"
+    smoke = str(ROOT / "configs" / "train" / "smoke.yaml")
+    args = ["--set", "ppo.mirror_loss_weight=2.0", "--no-progress"]
+    assert train_main(["--config", smoke, "--run-dir", str(d), *args]) == 0
+    # two updates each: SB3 writes an update's numbers at the next rollout's end
+    assert train_main(["--resume", str(d), "--set", "total_timesteps=512", "--no-progress"]) == 0
+    files = sorted((d / "tb").glob("*/events*"))
+    assert len(files) == 2
+    for f in files:  # the first run and the resumed one both log the loss
+        ea = EventAccumulator(str(f))
+        ea.Reload()
+        values = [e.value for e in ea.Scalars("train/mirror_loss")]
+        assert values and all(np.isfinite(values)) and all(v > 0 for v in values)
