@@ -16,6 +16,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import yaml
+from stable_baselines3 import PPO
 
 from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.evaluation import Protocol, evaluate, j90
@@ -72,6 +73,24 @@ def test_resume_continues_the_step_count(run_dir, tmp_path):
     assert train_main(["--resume", str(d), "--set", "total_timesteps=384", "--no-progress"]) == 0
     log = [json.loads(x) for x in (d / "train_log.jsonl").read_text().splitlines()]
     assert log[-1]["num_timesteps"] == 384 and log[-1]["steps_this_call"] == 128
+
+
+def test_a_resumed_run_is_seeded_by_its_config(run_dir, tmp_path):
+    """`--resume ... --set seed=N` changes the resumed chunk, and the same seed repeats it (SB3's
+    `PPO.load` reseeds with the seed saved in the model; seen failing without the reseed: all
+    three identical)."""
+
+    def resumed_weights(name: str, seed: int):
+        d = tmp_path / name
+        shutil.copytree(run_dir, d)
+        argv = ["--resume", str(d), "--set", "total_timesteps=384", "--set", f"seed={seed}"]
+        assert train_main([*argv, "--no-progress"]) == 0
+        sd = PPO.load(d / "model.zip", device="cpu").policy.state_dict()
+        return np.concatenate([v.numpy().ravel() for v in sd.values()])
+
+    a, again, other = resumed_weights("a", 1), resumed_weights("again", 1), resumed_weights("b", 2)
+    np.testing.assert_array_equal(a, again)
+    assert np.abs(a - other).max() > 1e-6
 
 
 def test_a_killed_run_resumes_from_its_last_checkpoint(tmp_path):
@@ -298,7 +317,7 @@ def test_a_corrupted_or_truncated_policy_file_gets_a_clear_error(run_dir, tmp_pa
         load_policy("no-such-policy")
 
 
-@pytest.mark.parametrize("name", ["default", "foothold", "timing"])
+@pytest.mark.parametrize("name", ["default", "foothold", "timing", "symmetric"])
 def test_the_shipped_policy_loads_checks_its_checksum_and_walks(name):
     assert name in shipped_names()
     policy = load_policy(name)

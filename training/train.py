@@ -298,6 +298,11 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
         venv = VecNormalize.load(str(ck / "vecnormalize.pkl"), venv)
         model = PPO.load(ck / "model.zip", env=venv, device="cpu")
         model.tensorboard_log = str(run_dir / "tb")  # the run folder may have moved
+        # PPO.load reseeds everything (the envs' next reset included) with the seed saved in
+        # the model: a resumed chunk would replay the run's first episodes and ignore
+        # `--set seed`. The config's seed, offset by the step count, instead.
+        model.seed = seed
+        model.set_random_seed(seed)
     else:
         venv = VecNormalize(venv, gamma=cfg.ppo.gamma)
         model = new_model(cfg, venv, run_dir)
