@@ -147,3 +147,20 @@ def test_mirrored_specs_evaluate_the_mirror_averaged_controller():
         "action_deadband": 0.0
     }
     assert _controller_kwargs("mirrored:runs/x", {"action_deadband": 0.3})["action_deadband"] == 0.3
+
+
+def test_the_policy_trained_with_the_symmetry_loss_is_nearly_symmetric():
+    """The shipped `symmetric` (`timing`'s recipe resumed with `ppo.mirror_loss_weight=4`) on the
+    walk where `timing` measures 1.5: a shipped file that is not what it claims fails here."""
+    ratios = {}
+    for name in ("symmetric", "timing"):
+        policy = load_policy(name)
+        env = policy.make_env(pushes=False, randomize=False, terrain_amplitude_m=0.0)
+        obs, _ = env.reset(seed=0)
+        seen = []
+        for _ in range(150):
+            obs, _, term, trunc, _ = env.step(policy.predict(obs)[0])
+            seen.append(obs)
+            assert not (term or trunc)
+        ratios[name] = mirror_asymmetry(policy, env, np.array(seen))
+    assert ratios["symmetric"] < 0.3 < 1.0 < ratios["timing"], ratios

@@ -8,7 +8,10 @@
 #   python -m training.train --resume runs/foothold_timing --set total_timesteps=1000000
 #   python -m training.train --resume runs/foothold_timing --set total_timesteps=1500000
 # is the shipped `timing` v2 (README: 500k steps, 34 min; the resumes 35 and 27 min; v1 stopped
-# at 1M).
+# at 1M). The shipped `symmetric` is the last resume with the left-right symmetry loss on, run on
+# a copy of the 1M folder (training/mirror_loss.py; 45 min):
+#   python -m training.train --resume runs/foothold_timing_mirror --set total_timesteps=1500000 \
+#       --set ppo.mirror_loss_weight=4
 env_id: MahruWalkRobust-v0
 env_kwargs:
   episode_s: 10.0
