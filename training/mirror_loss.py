@@ -72,15 +72,8 @@ class MirrorLoss:
         self.last_loss = float("nan")
         self._obs: torch.Tensor | None = None
         self._busy = False
-        policy = model.policy
-        self._handles = [
-            policy.features_extractor.register_forward_pre_hook(self._capture),
-            policy.optimizer.register_step_pre_hook(self._add_gradient),
-        ]
-
-    def remove(self) -> None:
-        for h in self._handles:
-            h.remove()
+        model.policy.features_extractor.register_forward_pre_hook(self._capture)
+        model.policy.optimizer.register_step_pre_hook(self._add_gradient)
 
     def loss(self, obs: torch.Tensor) -> torch.Tensor:
         """`L_sym / w` on normalized observations `obs` (batch, d), differentiable."""
