@@ -116,17 +116,21 @@ def test_the_mirrored_walk_is_the_walk_half_a_stride_later():
     assert err.max() < 0.02
 
 
-def test_the_mirror_averaged_policy_is_exactly_symmetric():
-    policy = load_policy("timing")
+def _flat_walk(policy, n: int):
+    """`policy`'s env on flat ground without pushes, and the observations of `n` steps of it."""
     env = policy.make_env(pushes=False, randomize=False, terrain_amplitude_m=0.0)
     obs, _ = env.reset(seed=0)
     seen = []
-    for _ in range(60):
-        a, _ = policy.predict(obs)
-        obs, _, term, trunc, _ = env.step(a)
+    for _ in range(n):
+        obs, _, term, trunc, _ = env.step(policy.predict(obs)[0])
         seen.append(obs)
         assert not (term or trunc)
-    o = np.array(seen)
+    return env, np.array(seen)
+
+
+def test_the_mirror_averaged_policy_is_exactly_symmetric():
+    policy = load_policy("timing")
+    env, o = _flat_walk(policy, 60)
     sym = MirroredPolicy(policy, env)
     assert mirror_asymmetry(sym, env, o) < 1e-6
     assert mirror_asymmetry(policy, env, o) > 10 * mirror_asymmetry(sym, env, o)
@@ -155,12 +159,6 @@ def test_the_policy_trained_with_the_symmetry_loss_is_nearly_symmetric():
     ratios = {}
     for name in ("symmetric", "timing"):
         policy = load_policy(name)
-        env = policy.make_env(pushes=False, randomize=False, terrain_amplitude_m=0.0)
-        obs, _ = env.reset(seed=0)
-        seen = []
-        for _ in range(150):
-            obs, _, term, trunc, _ = env.step(policy.predict(obs)[0])
-            seen.append(obs)
-            assert not (term or trunc)
-        ratios[name] = mirror_asymmetry(policy, env, np.array(seen))
+        env, o = _flat_walk(policy, 150)
+        ratios[name] = mirror_asymmetry(policy, env, o)
     assert ratios["symmetric"] < 0.3 < 1.0 < ratios["timing"], ratios

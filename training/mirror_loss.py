@@ -26,17 +26,14 @@ import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecNormalize
 
-from mahru_gym.envs.mirror import MirrorMap, action_mirror, observation_mirror
+from mahru_gym.envs.mirror import MirrorMap, mirror_maps
 
 
 def env_mirror_maps(env_id: str, env_kwargs: dict) -> tuple[MirrorMap, MirrorMap]:
     """The observation and action mirror maps of `gymnasium.make(env_id, **env_kwargs)`."""
     env = gym.make(env_id, **env_kwargs)
     try:
-        u = env.unwrapped
-        model = u.session.model
-        names = u.observation_layout.action_names
-        return observation_mirror(u.observation_layout, model), action_mirror(names, model)
+        return mirror_maps(env)
     finally:
         env.close()
 

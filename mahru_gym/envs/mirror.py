@@ -125,3 +125,10 @@ def action_mirror(names: tuple[str, ...], model: mujoco.MjModel) -> MirrorMap:
         index[left], index[right] = right, left
         sign[left] = sign[right] = s
     return MirrorMap(np.array(index), np.array(sign))
+
+
+def mirror_maps(env) -> tuple[MirrorMap, MirrorMap]:
+    """The observation and action mirror maps of a `MahruWalkEnv` (wrapped or not)."""
+    u = env.unwrapped
+    layout, model = u.observation_layout, u.session.model
+    return observation_mirror(layout, model), action_mirror(layout.action_names, model)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mahru_gym.envs.mirror import action_mirror, observation_mirror
+from mahru_gym.envs.mirror import mirror_maps
 
 
 class MirroredPolicy:
@@ -19,10 +19,8 @@ class MirroredPolicy:
     in (its observation layout and robot model give the maps). Deterministic actions."""
 
     def __init__(self, policy, env) -> None:
-        u = env.unwrapped
         self.policy = policy
-        self.obs_mirror = observation_mirror(u.observation_layout, u.session.model)
-        self.act_mirror = action_mirror(u.observation_layout.action_names, u.session.model)
+        self.obs_mirror, self.act_mirror = mirror_maps(env)
 
     def mirror_image(self, observation) -> np.ndarray:
         """`M_a a(M_o o)`: the policy's action in the mirrored situation, mirrored back."""
