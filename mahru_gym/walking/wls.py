@@ -153,7 +153,10 @@ def build_operator(
     phi *= row_scale[:, None]
     kkt = np.block([[w_mat, phi.T], [phi, np.zeros((2 * m + 3, 2 * m + 3))]])
     lu = scipy.linalg.lu_factor(kkt)
-    inverse = scipy.linalg.lu_solve(lu, np.eye(kkt.shape[0]))
+    # one right-hand side per solve: OpenBLAS threads the multi-column triangular solve at some
+    # sizes (33 x 33 here), and its last bits then depend on the thread count, so the same seed
+    # walked differently on machines with other core counts; the single-column solve does not
+    inverse = np.column_stack([scipy.linalg.lu_solve(lu, e) for e in np.eye(kkt.shape[0])])
     for arr in (dts, wts, inverse, phi, row_scale, scale):
         arr.setflags(write=False)  # shared through the cache
     return KktOperator(omega, dts, wts, inverse, phi, row_scale, scale)

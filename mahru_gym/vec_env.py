@@ -1,0 +1,259 @@
+"""A Stable-Baselines3 vector env that steps several envs per worker process.
+
+SB3's `SubprocVecEnv` runs one env per process and pays a pipe round trip per env step, and at
+every step it waits for the slowest of its envs. On this project's 2-core reference machine a
+`SubprocVecEnv(1)` stepped `MahruWalkRobust-v0` 15 % slower than the same env in-process (the
+round trip, about 0.8 ms against a 4-5 ms step), and `SubprocVecEnv(2)` reached 1.3x one
+process, not 2x. `BatchedSubprocVecEnv` runs a `DummyVecEnv` of `n_envs / n_workers` envs in
+each of `n_workers` processes (one per core by default): one round trip per worker per step,
+and each worker's time is a sum of several env steps, so the wait for the slowest varies less.
+
+Its results are those of `DummyVecEnv` over the same env functions, bit for bit: each env is
+stepped, auto-reset (`terminal_observation` in its info) and seeded (`seed(s)`: env i gets
+`s + i` at the next `reset`) exactly as there; only where it runs differs (tested). A worker
+that raises re-raises in the main process with the worker's traceback, instead of a bare
+`EOFError`.
+
+Workers start with the "spawn" method inside `threads.single_threaded_workers()`: one BLAS
+thread each (see `mahru_gym.threads`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import multiprocessing as mp
+import traceback
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
+from stable_baselines3.common.vec_env.base_vec_env import CloudpickleWrapper
+
+from mahru_gym.errors import MahruGymError
+from mahru_gym.threads import single_threaded_workers
+
+
+class WorkerError(MahruGymError, RuntimeError):
+    """An env in a worker process raised; the message holds the worker's traceback."""
+
+
+def _worker(remote, parent_remote, fns: CloudpickleWrapper) -> None:
+    parent_remote.close()
+    venv = None
+    while True:
+        try:
+            cmd, data = remote.recv()
+        except (EOFError, KeyboardInterrupt):
+            break
+        try:
+            if venv is None:  # built on the first command: a failing constructor is reported
+                venv = DummyVecEnv(fns.var)
+            if cmd == "step":
+                venv.step_async(data)
+                out = venv.step_wait()
+                out = (*out, list(venv.reset_infos))
+            elif cmd == "reset":
+                venv._seeds, venv._options = data  # what `VecEnv.seed` and `set_options` set
+                out = (venv.reset(), list(venv.reset_infos))
+            elif cmd == "spaces":
+                out = (venv.observation_space, venv.action_space)
+            elif cmd == "get_attr":
+                out = venv.get_attr(*data)
+            elif cmd == "set_attr":
+                out = venv.set_attr(*data)
+            elif cmd == "env_method":
+                name, args, kwargs, indices = data
+                out = venv.env_method(name, *args, indices=indices, **kwargs)
+            elif cmd == "is_wrapped":
+                out = venv.env_is_wrapped(*data)
+            elif cmd == "render":
+                out = venv.get_images()
+            elif cmd == "close":
+                venv.close()
+                remote.send(("ok", None))
+                remote.close()
+                break
+            else:
+                raise NotImplementedError(f"command {cmd!r}")
+            remote.send(("ok", out))
+        except Exception:  # noqa: BLE001  (handed to the main process, which raises it)
+            remote.send(("error", traceback.format_exc()))
+
+
+def split_counts(n_envs: int, n_workers: int) -> list[int]:
+    """Envs per worker: `n_envs` split into `n_workers` contiguous blocks differing by at
+    most one (the first blocks the larger)."""
+    base, extra = divmod(n_envs, n_workers)
+    return [base + (w < extra) for w in range(n_workers)]
+
+
+class BatchedSubprocVecEnv(VecEnv):
+    """`n_envs` envs in `n_workers` processes, each a `DummyVecEnv` of a contiguous block.
+
+    Args:
+        env_fns: one callable per env, returning a `gymnasium.Env` (picklable with cloudpickle).
+        n_workers: processes (default: one per CPU, at most one per env), 1..len(env_fns).
+        start_method: multiprocessing start method ("spawn" by default, see the module doc).
+    """
+
+    def __init__(
+        self,
+        env_fns: Sequence[Callable[[], gym.Env]],
+        n_workers: int | None = None,
+        start_method: str = "spawn",
+    ) -> None:
+        n = len(env_fns)
+        if n < 1:
+            raise ValueError("env_fns: expected at least one env function")
+        if n_workers is None:
+            n_workers = min(n, mp.cpu_count() or 1)
+        if not 1 <= int(n_workers) <= n:
+            raise ValueError(f"n_workers: expected 1..{n} (the number of envs), got {n_workers!r}")
+        self.counts = split_counts(n, int(n_workers))
+        self._bounds = [int(b) for b in np.cumsum([0, *self.counts])]
+        ctx = mp.get_context(start_method)
+        self.remotes, self.processes = [], []
+        with single_threaded_workers():
+            for w, k in enumerate(self.counts):
+                fns = list(env_fns[self._bounds[w] : self._bounds[w] + k])
+                remote, work_remote = ctx.Pipe()
+                p = ctx.Process(
+                    target=_worker, args=(work_remote, remote, CloudpickleWrapper(fns)), daemon=True
+                )
+                p.start()
+                work_remote.close()
+                self.remotes.append(remote)
+                self.processes.append(p)
+        self.closed = False
+        self.waiting = False
+        obs_space, act_space = self._call_one(0, "spaces", None)
+        super().__init__(n, obs_space, act_space)
+
+    # -- messaging --------------------------------------------------------------------------------
+    def _receive(self, w: int):
+        return self._receive_all([w])[0]
+
+    def _receive_all(self, workers) -> list:
+        """The replies of `workers`, in order; every reply is read before an error is raised,
+        so no stale reply is left in a pipe."""
+        replies, error = [], None
+        for w in workers:
+            try:
+                status, out = self.remotes[w].recv()
+            except EOFError:
+                status, out = "exited", None
+            if status != "ok" and error is None:
+                what = "exited" if status == "exited" else f"raised:\n{out}"
+                error = WorkerError(f"worker {w} (envs {self._envs_of(w)}) {what}")
+            replies.append(out)
+        if error is not None:
+            raise error
+        return replies
+
+    def _call_one(self, w: int, cmd: str, data):
+        self.remotes[w].send((cmd, data))
+        return self._receive(w)
+
+    def _call_all(self, cmd: str, datas: Sequence) -> list:
+        for remote, data in zip(self.remotes, datas, strict=True):
+            remote.send((cmd, data))
+        return self._receive_all(range(len(self.remotes)))
+
+    def _envs_of(self, w: int) -> str:
+        return f"{self._bounds[w]}..{self._bounds[w + 1] - 1}"
+
+    def _by_worker(self, indices) -> dict[int, list[int]]:
+        """Global env indices -> {worker: local indices}, in the order given."""
+        out: dict[int, list[int]] = {}
+        for i in self._get_indices(indices):
+            if not 0 <= i < self.num_envs:
+                raise IndexError(f"env index {i} out of range 0..{self.num_envs - 1}")
+            w = int(np.searchsorted(self._bounds, i, side="right")) - 1
+            out.setdefault(w, []).append(i - self._bounds[w])
+        return out
+
+    def _gather(self, cmd: str, indices, make_data) -> list:
+        """Send `make_data(local_indices)` to each worker holding some of `indices` and
+        return the results in the order of `indices`."""
+        idx = list(self._get_indices(indices))
+        groups = self._by_worker(idx)
+        for w, local in groups.items():
+            self.remotes[w].send((cmd, make_data(local)))
+        results = {}
+        for (w, local), reply in zip(groups.items(), self._receive_all(groups), strict=True):
+            for j, r in zip(local, reply, strict=True):
+                results[self._bounds[w] + j] = r
+        return [results[i] for i in idx]
+
+    # -- VecEnv -----------------------------------------------------------------------------------
+    def step_async(self, actions: np.ndarray) -> None:
+        for w, remote in enumerate(self.remotes):
+            remote.send(("step", actions[self._bounds[w] : self._bounds[w + 1]]))
+        self.waiting = True
+
+    def step_wait(self):
+        self.waiting = False
+        outs = self._receive_all(range(len(self.remotes)))
+        obs = self._concat_obs([o[0] for o in outs])
+        rews = np.concatenate([o[1] for o in outs])
+        dones = np.concatenate([o[2] for o in outs])
+        infos = [info for o in outs for info in o[3]]
+        self.reset_infos = [ri for o in outs for ri in o[4]]
+        return obs, rews, dones, infos
+
+    def reset(self):
+        datas = [
+            (self._seeds[a:b], self._options[a:b])
+            for a, b in zip(self._bounds[:-1], self._bounds[1:], strict=True)
+        ]
+        outs = self._call_all("reset", datas)
+        self._reset_seeds()
+        self._reset_options()
+        self.reset_infos = [ri for o in outs for ri in o[1]]
+        return self._concat_obs([o[0] for o in outs])
+
+    def _concat_obs(self, parts: list) -> Any:
+        if isinstance(self.observation_space, gym.spaces.Dict):
+            return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+        if isinstance(self.observation_space, gym.spaces.Tuple):
+            return tuple(np.concatenate([p[i] for p in parts]) for i in range(len(parts[0])))
+        return np.concatenate(parts)
+
+    def close(self) -> None:
+        if self.closed:
+            return
+        if self.waiting:
+            with contextlib.suppress(WorkerError):
+                self._receive_all(range(len(self.remotes)))
+        for remote in self.remotes:
+            try:
+                remote.send(("close", None))
+                remote.recv()
+            except (EOFError, BrokenPipeError, OSError):
+                pass
+        for p in self.processes:
+            p.join(timeout=10)
+        self.closed = True
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        parts = self._call_all("render", [None] * len(self.remotes))
+        return [img for part in parts for img in part]
+
+    def get_attr(self, attr_name: str, indices=None) -> list:
+        return self._gather("get_attr", indices, lambda local: (attr_name, local))
+
+    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
+        groups = self._by_worker(indices)
+        for w, local in groups.items():
+            self.remotes[w].send(("set_attr", (attr_name, value, local)))
+        self._receive_all(groups)
+
+    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list:
+        return self._gather(
+            "env_method", indices, lambda local: (method_name, method_args, method_kwargs, local)
+        )
+
+    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
+        return self._gather("is_wrapped", indices, lambda local: (wrapper_class, local))

@@ -1,0 +1,144 @@
+"""`BatchedSubprocVecEnv` steps, resets and seeds exactly as `DummyVecEnv`, and the env's results
+do not depend on the BLAS thread count (which its workers change)."""
+
+import os
+import subprocess
+import sys
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+import mahru_gym  # noqa: F401
+from mahru_gym.vec_env import BatchedSubprocVecEnv, WorkerError, split_counts
+
+# short episodes with pushes, bumps and randomization: auto-resets within a few dozen steps
+ROUGH = {
+    "episode_s": 0.6,
+    "terrain_amplitude_m": 0.02,
+    "push_impulse_max_ns": 30.0,
+    "push_interval_min_s": 0.2,
+    "push_interval_max_s": 0.4,
+}
+
+
+def _make_rough():
+    return gym.make("MahruWalkRobust-v0", **ROUGH)
+
+
+def test_split_counts_are_contiguous_and_balanced():
+    assert split_counts(5, 2) == [3, 2]
+    assert split_counts(8, 2) == [4, 4]
+    assert split_counts(3, 3) == [1, 1, 1]
+    for n in range(1, 9):
+        for w in range(1, n + 1):
+            c = split_counts(n, w)
+            assert sum(c) == n and max(c) - min(c) <= 1 and len(c) == w
+
+
+def test_batched_workers_step_and_reset_bit_for_bit_as_dummy():
+    fns = [_make_rough] * 3
+    ref, batched = DummyVecEnv(fns), BatchedSubprocVecEnv(fns, n_workers=2)
+    try:
+        assert batched.counts == [2, 1]
+        for v in (ref, batched):
+            v.seed(11)
+        assert np.array_equal(ref.reset(), batched.reset())
+        rng = np.random.default_rng(0)
+        resets = 0
+        for _ in range(60):
+            act = rng.uniform(-1, 1, (3, 6)).astype(np.float32)
+            (o1, r1, d1, i1), (o2, r2, d2, i2) = ref.step(act), batched.step(act)
+            assert np.array_equal(o1, o2) and np.array_equal(r1, r2) and np.array_equal(d1, d2)
+            for a, b in zip(i1, i2, strict=True):
+                assert a.keys() == b.keys() and a["sim_time"] == b["sim_time"]
+                if "terminal_observation" in a:
+                    assert np.array_equal(a["terminal_observation"], b["terminal_observation"])
+            resets += int(d1.sum())
+        assert resets >= 3  # every env ended at least one episode (auto-reset covered)
+        assert [ri.keys() for ri in ref.reset_infos] == [ri.keys() for ri in batched.reset_infos]
+        # a reseed reaches the envs in the workers
+        for v in (ref, batched):
+            v.seed(12)
+        assert np.array_equal(ref.reset(), batched.reset())
+    finally:
+        batched.close()
+
+
+def test_env_methods_and_attributes_reach_the_right_env():
+    fns = [lambda: gym.make("MahruWalk-v0", episode_s=2.0)] * 3
+    v = BatchedSubprocVecEnv(fns, n_workers=2)
+    try:
+        v.env_method("set_config", episode_s=5.0, indices=[2])  # env 2: the second worker's
+        assert [c.episode_s for c in v.get_attr("config")] == [2.0, 2.0, 5.0]
+        assert [c.episode_s for c in v.get_attr("config", indices=[2, 0])] == [5.0, 2.0]
+        v.set_attr("flag_for_test", 7, indices=1)
+        assert v.get_attr("flag_for_test", indices=[1]) == [7]
+        assert v.env_is_wrapped(gym.wrappers.OrderEnforcing) == [True, True, True]
+        first = r"(?s)worker 0 \(envs 0\.\.1\) raised.*no_such_method"
+        with pytest.raises(WorkerError, match=first):
+            v.env_method("no_such_method")
+        v.reset()
+        # a wrong action shape fails inside the env; the worker's error names it, and the
+        # pool keeps working
+        with pytest.raises(WorkerError, match="action: expected shape"):
+            v.step(np.zeros((3, 4), np.float32))
+        obs, *_ = v.step(np.zeros((3, 6), np.float32))
+        assert obs.shape == (3, v.observation_space.shape[0])
+    finally:
+        v.close()
+    v.close()  # closing twice is harmless
+
+
+def test_bad_worker_counts_are_refused():
+    with pytest.raises(ValueError, match=r"n_workers: expected 1\.\.2"):
+        BatchedSubprocVecEnv([_make_rough] * 2, n_workers=3)
+    with pytest.raises(ValueError, match="env_fns"):
+        BatchedSubprocVecEnv([])
+
+
+WALK = """
+import hashlib, numpy as np, gymnasium as gym, mahru_gym
+env = gym.make("MahruWalkRobust-v0", episode_s=1.0, terrain_amplitude_m=0.02,
+               push_impulse_max_ns=30.0, push_interval_min_s=0.3, push_interval_max_s=0.6)
+obs, _ = env.reset(seed=5)
+h = hashlib.sha256(obs.tobytes())
+rng = np.random.default_rng(0)
+for _ in range(45):
+    obs, *_ = env.step(rng.uniform(-1, 1, (3, 6))[0])
+    h.update(obs.tobytes())
+print(h.hexdigest())
+"""
+
+
+def test_a_seeded_walk_does_not_depend_on_the_blas_thread_count():
+    # the pattern's KKT inverse was a multi-column solve that OpenBLAS threads at some sizes:
+    # the walk then differed in its last bits between 1 and 2 threads (a batched worker and
+    # the main process, or machines with other core counts)
+    digests = set()
+    for n in ("1", "2"):
+        env = {**os.environ, "OPENBLAS_NUM_THREADS": n, "OMP_NUM_THREADS": n}
+        out = subprocess.run(
+            [sys.executable, "-c", WALK], env=env, capture_output=True, text=True, check=True
+        )
+        digests.add(out.stdout.strip())
+    assert len(digests) == 1
+
+
+def test_the_kkt_inverse_does_not_depend_on_the_blas_thread_count():
+    code = (
+        "import hashlib, numpy as np; from mahru_gym.walking import wls;"
+        "op = wls.kkt_operator(3.885, (0.2, 0.8, 0.2, 0.8, 0.2), (1.0,) * 5);"
+        "print(hashlib.sha256(np.ascontiguousarray(op.inverse).tobytes()).hexdigest(),"
+        " op.inverse.shape)"
+    )
+    outs = set()
+    for n in ("1", "2"):
+        env = {**os.environ, "OPENBLAS_NUM_THREADS": n}
+        out = subprocess.run(
+            [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+        )
+        outs.add(out.stdout.strip())
+    assert len(outs) == 1, outs
+    assert "(33, 33)" in outs.pop()
