@@ -93,6 +93,21 @@ def test_a_resumed_run_is_seeded_by_its_config(run_dir, tmp_path):
     assert np.abs(a - other).max() > 1e-6
 
 
+def test_a_batched_vector_env_trains_the_same_weights_as_the_dummy_one(run_dir, tmp_path):
+    """`vec_env: batched` (mahru_gym.vec_env: the envs in worker processes, one BLAS thread
+    each) trains bit for bit the network of `vec_env: dummy` (the smoke run)."""
+    d = tmp_path / "batched"
+    argv = ["--config", str(SMOKE), "--run-dir", str(d), "--set", "vec_env=batched"]
+    assert train_main([*argv, "--set", "n_workers=2", "--no-progress"]) == 0
+
+    def weights(folder: Path):
+        sd = PPO.load(folder / "model.zip", device="cpu").policy.state_dict()
+        return np.concatenate([v.numpy().ravel() for v in sd.values()])
+
+    np.testing.assert_array_equal(weights(d), weights(run_dir))
+    assert yaml.safe_load((d / "config.yaml").read_text())["vec_env"] == "batched"
+
+
 def test_a_killed_run_resumes_from_its_last_checkpoint(tmp_path):
     d = tmp_path / "killed"
     cmd = [

@@ -41,13 +41,19 @@ class CurriculumLevel:
     terrain_amplitude_m: float = spec(0.005, 0.0, 0.1, "m", "terrain bump height")
 
 
+VEC_ENVS = ("dummy", "subproc", "batched")
+
+
 @dataclass(frozen=True)
 class TrainConfig:
     env_id: str = "MahruWalkRobust-v0"
     env_kwargs: dict = field(default_factory=dict)  # EnvConfig keys
     total_timesteps: int = spec(1_000_000, 16, 100_000_000, "", "env steps in all")
     n_envs: int = spec(2, 1, 64, "", "parallel envs")
-    vec_env: str = "dummy"  # "dummy" or "subproc"
+    # "dummy" (in the trainer's process), "subproc" (SB3: one process per env) or "batched"
+    # (mahru_gym.vec_env: n_envs split over n_workers processes; results as "dummy", bit for bit)
+    vec_env: str = "dummy"
+    n_workers: int = spec(0, 0, 64, "", "processes of vec_env: batched (0: one per CPU)")
     seed: int = spec(0, 0, 2**31 - 1, "", "seed of PPO and the envs")
     torch_threads: int = spec(1, 1, 64, "", "torch.set_num_threads")
     checkpoint_every: int = spec(50_000, 8, 100_000_000, "", "env steps between checkpoints")
@@ -66,8 +72,10 @@ class TrainConfig:
         validate(self)
         if self.env_id not in ENV_IDS:
             raise ConfigError(f"env_id: unknown {self.env_id!r}; allowed: {', '.join(ENV_IDS)}")
-        if self.vec_env not in ("dummy", "subproc"):
-            raise ConfigError(f"vec_env: {self.vec_env!r}; allowed: 'dummy', 'subproc'")
+        if self.vec_env not in VEC_ENVS:
+            raise ConfigError(
+                f"vec_env: {self.vec_env!r}; allowed: {', '.join(map(repr, VEC_ENVS))}"
+            )
         if not isinstance(self.env_kwargs, dict):
             raise ConfigError(f"env_kwargs: expected a mapping, got {self.env_kwargs!r}")
         if self.curriculum and self.curriculum_start >= len(self.curriculum):

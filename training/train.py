@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import pickle
 import shlex
 import subprocess
@@ -37,6 +38,7 @@ from mahru_gym.control.residual import action_names
 from mahru_gym.errors import MahruGymError
 from mahru_gym.policies.loading import policy_folder
 from mahru_gym.threads import single_threaded_workers
+from mahru_gym.vec_env import BatchedSubprocVecEnv
 from training.callbacks import Curriculum, TrainingCallback, policy_meta, save_checkpoint
 from training.config import TrainConfig, set_key, to_plain, train_config_from_mapping
 from training.mirror_loss import install_mirror_loss
@@ -62,6 +64,9 @@ def make_vec_env(cfg: TrainConfig, kwargs: dict, n: int, seed: int):
         # earlier in the process would hand on its own, without the thread settings)
         with single_threaded_workers():
             return SubprocVecEnv(fns, start_method="spawn")
+    if cfg.vec_env == "batched" and n > 1:
+        workers = min(n, cfg.n_workers or os.cpu_count() or 1)
+        return BatchedSubprocVecEnv(fns, n_workers=workers)  # spawn, one BLAS thread each
     return DummyVecEnv(fns)
 
 
