@@ -42,44 +42,52 @@ class WorkerError(MahruGymError, RuntimeError):
 def _worker(remote, parent_remote, fns: CloudpickleWrapper) -> None:
     parent_remote.close()
     venv = None
-    while True:
-        try:
-            cmd, data = remote.recv()
-        except (EOFError, KeyboardInterrupt):
-            break
-        try:
-            if venv is None:  # built on the first command: a failing constructor is reported
-                venv = DummyVecEnv(fns.var)
-            if cmd == "step":
-                venv.step_async(data)
-                out = venv.step_wait()
-                out = (*out, list(venv.reset_infos))
-            elif cmd == "reset":
-                venv._seeds, venv._options = data  # what `VecEnv.seed` and `set_options` set
-                out = (venv.reset(), list(venv.reset_infos))
-            elif cmd == "spaces":
-                out = (venv.observation_space, venv.action_space)
-            elif cmd == "get_attr":
-                out = venv.get_attr(*data)
-            elif cmd == "set_attr":
-                out = venv.set_attr(*data)
-            elif cmd == "env_method":
-                name, args, kwargs, indices = data
-                out = venv.env_method(name, *args, indices=indices, **kwargs)
-            elif cmd == "is_wrapped":
-                out = venv.env_is_wrapped(*data)
-            elif cmd == "render":
-                out = venv.get_images()
-            elif cmd == "close":
-                venv.close()
+    try:
+        while True:
+            try:
+                cmd, data = remote.recv()
+            except EOFError:
+                break
+            if cmd == "close":
+                if venv is not None:
+                    venv.close()
                 remote.send(("ok", None))
                 remote.close()
                 break
-            else:
-                raise NotImplementedError(f"command {cmd!r}")
+            try:
+                if venv is None:  # built on the first command: a failing constructor is reported
+                    venv = DummyVecEnv(fns.var)
+                out = _command(venv, cmd, data)
+            except Exception:  # noqa: BLE001  (handed to the main process, which raises it)
+                remote.send(("error", traceback.format_exc()))
+                continue
             remote.send(("ok", out))
-        except Exception:  # noqa: BLE001  (handed to the main process, which raises it)
-            remote.send(("error", traceback.format_exc()))
+    except KeyboardInterrupt:  # Ctrl-C reaches the workers too: the main process reports it
+        pass
+
+
+def _command(venv: DummyVecEnv, cmd: str, data):
+    """The reply to one command on a worker's envs."""
+    if cmd == "step":
+        venv.step_async(data)
+        return (*venv.step_wait(), list(venv.reset_infos))
+    if cmd == "reset":
+        venv._seeds, venv._options = data  # what `VecEnv.seed` and `set_options` set
+        return venv.reset(), list(venv.reset_infos)
+    if cmd == "spaces":
+        return venv.observation_space, venv.action_space
+    if cmd == "get_attr":
+        return venv.get_attr(*data)
+    if cmd == "set_attr":
+        return venv.set_attr(*data)
+    if cmd == "env_method":
+        name, args, kwargs, indices = data
+        return venv.env_method(name, *args, indices=indices, **kwargs)
+    if cmd == "is_wrapped":
+        return venv.env_is_wrapped(*data)
+    if cmd == "render":
+        return venv.get_images()
+    raise NotImplementedError(f"command {cmd!r}")
 
 
 def split_counts(n_envs: int, n_workers: int) -> list[int]:
@@ -128,13 +136,14 @@ class BatchedSubprocVecEnv(VecEnv):
                 self.processes.append(p)
         self.closed = False
         self.waiting = False
-        obs_space, act_space = self._call_one(0, "spaces", None)
+        try:  # every worker builds its envs now: a failing constructor fails here
+            (obs_space, act_space), *_ = self._call_all("spaces", [None] * len(self.remotes))
+        except WorkerError:
+            self.close()
+            raise
         super().__init__(n, obs_space, act_space)
 
     # -- messaging --------------------------------------------------------------------------------
-    def _receive(self, w: int):
-        return self._receive_all([w])[0]
-
     def _receive_all(self, workers) -> list:
         """The replies of `workers`, in order; every reply is read before an error is raised,
         so no stale reply is left in a pipe."""
@@ -151,10 +160,6 @@ class BatchedSubprocVecEnv(VecEnv):
         if error is not None:
             raise error
         return replies
-
-    def _call_one(self, w: int, cmd: str, data):
-        self.remotes[w].send((cmd, data))
-        return self._receive(w)
 
     def _call_all(self, cmd: str, datas: Sequence) -> list:
         for remote, data in zip(self.remotes, datas, strict=True):

@@ -91,6 +91,12 @@ def test_env_methods_and_attributes_reach_the_right_env():
     v.close()  # closing twice is harmless
 
 
+def test_an_env_that_fails_to_build_is_reported_with_its_field():
+    fns = [lambda: gym.make("MahruWalk-v0", episode_s=-1.0)] * 2
+    with pytest.raises(WorkerError, match=r"(?s)worker 0 \(envs 0\.\.0\) raised.*episode_s"):
+        BatchedSubprocVecEnv(fns, n_workers=2)
+
+
 def test_bad_worker_counts_are_refused():
     with pytest.raises(ValueError, match=r"n_workers: expected 1\.\.2"):
         BatchedSubprocVecEnv([_make_rough] * 2, n_workers=3)
