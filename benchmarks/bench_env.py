@@ -7,7 +7,9 @@ timing residuals on); raw `mujoco.mj_step` on the same model/data (after a short
 contacts are realistic) for the number of physics substeps of one env step, and the ratio env
 step / raw physics; policy rates 50 and 100 Hz; the parts of an env step, with the physics timed
 in place (so "ratio total / physics" is the ratio on the states the walk really visits); SB3
-`DummyVecEnv(2)` and `SubprocVecEnv(2)` (total env steps/s, one BLAS thread per worker);
+`DummyVecEnv(2)` and `SubprocVecEnv(2)` (total env steps/s, one BLAS thread per worker), and
+on the exploration with the foothold and timing residuals (what the shipped recipe trains) also
+`mahru_gym.vec_env.BatchedSubprocVecEnv` with 2, 4 and 8 envs over one worker per CPU;
 Gymnasium `Humanoid-v5` for scale. Medians over `--repeats`.
 
     .venv/bin/python benchmarks/bench_env.py [--steps N] [--repeats R] [--json FILE]
@@ -72,20 +74,28 @@ def raw_physics(env, n_mj: int) -> float:
     return dt
 
 
-def run_vec(kind: str, make, n_envs: int, steps: int) -> float:
+def run_vec(kind: str, make, n_envs: int, steps: int, mode: str = "zero") -> float:
+    """Total env steps/s of a vector env of `n_envs` (`kind`: dummy, subproc, or batched over
+    one worker per CPU), `steps` vector steps of `mode` actions."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    from mahru_gym.vec_env import BatchedSubprocVecEnv
 
     with single_threaded_workers():
         if kind == "subproc":
             venv = SubprocVecEnv([make] * n_envs, start_method="spawn")  # see mahru_gym.threads
+        elif kind == "batched":
+            venv = BatchedSubprocVecEnv([make] * n_envs)  # spawn, one BLAS thread per worker
         else:
             venv = DummyVecEnv([make] * n_envs)
     venv.seed(0)
     venv.reset()
-    acts = np.zeros((n_envs, *venv.action_space.shape), np.float32)
+    rng = np.random.default_rng(0)
+    shape = (n_envs, *venv.action_space.shape)
+    acts = [draw(rng, mode, shape).astype(np.float32) for _ in range(steps)]
     t = time.perf_counter()
-    for _ in range(steps):
-        venv.step(acts)
+    for a in acts:
+        venv.step(a)
     rate = steps * n_envs / (time.perf_counter() - t)
     venv.close()
     return rate
@@ -161,6 +171,10 @@ def make_flat():
     return gym.make("MahruWalk-v0", command=(0.2, 0.0, 0.0))
 
 
+def make_rough_both():
+    return gym.make("MahruWalkRobust-v0", foothold_residual=True, timing_residual=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--steps", type=int, default=300, help="env steps per repeat")
@@ -230,9 +244,22 @@ def main() -> None:
     n_vec = max(args.steps // 2, 50)
     med("DummyVecEnv(2) flat, total", lambda: run_vec("dummy", make_flat, 2, n_vec))
     med("SubprocVecEnv(2) flat, total", lambda: run_vec("subproc", make_flat, 2, n_vec))
+    # what training steps: the exploration on rough ground, with the foothold + timing
+    # residuals (the shipped recipe), in the trainer's vector envs
+    for kind, n in (("dummy", 2), ("subproc", 2), ("batched", 2), ("batched", 4), ("batched", 8)):
+        name = {"dummy": "DummyVecEnv", "subproc": "SubprocVecEnv"}.get(kind, "Batched")
+        med(
+            f"{name}({n}) rough exploration, foothold + timing, total",
+            lambda kind=kind, n=n: run_vec(
+                kind, make_rough_both, n, max(n_vec * 2 // n, 25), "explore"
+            ),
+        )
     hum = gym.make("Humanoid-v5")
     med("Gymnasium Humanoid-v5 (random action)", lambda: run_env(hum, 10 * args.steps, "uniform"))
     one = rows["MahruWalk-v0 zero action (flat), 50 Hz"]["steps_per_s"]
+    explore = rows[
+        "MahruWalkRobust-v0 exploration N(0, 0.1), foothold + timing residuals (rough), 50 Hz"
+    ]["steps_per_s"]
     print("\n| benchmark | env steps/s | note |\n|---|---|---|")
     for name, r in rows.items():
         if name == "parts_us_per_env_step":
@@ -240,6 +267,8 @@ def main() -> None:
         if "mj_step_us" in r:
             ratio = r["ratio_env_over_physics"]
             note = f"{r['mj_step_us']:.1f} us/mj_step; env step / raw = {ratio:.1f}x"
+        elif "rough exploration" in name:
+            note = f"{r['steps_per_s'] / explore:.2f}x one process"
         elif "VecEnv" in name:
             note = f"{r['steps_per_s'] / one:.2f}x one process"
         elif "100 Hz" in name:

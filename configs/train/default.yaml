@@ -33,7 +33,7 @@ env_kwargs:
   calm_episode_prob: 0.3
 total_timesteps: 800000
 n_envs: 2
-vec_env: dummy            # SubprocVecEnv(2) trained no faster on 2 cores (20k-step quick.yaml runs, README)
+vec_env: dummy            # the shipped runs'; batched with n_envs 8 trains 1.4-1.6x faster here (README)
 seed: 0
 torch_threads: 1
 checkpoint_every: 25000
