@@ -90,7 +90,12 @@ class Protocol:
 
 
 def load_protocol(path) -> Protocol:
-    data = load_yaml(path) if path else {}
+    return protocol_from_mapping(load_yaml(path) if path else {})
+
+
+def protocol_from_mapping(data: dict) -> Protocol:
+    """A `Protocol` from a mapping of its keys (a YAML file's, or an evaluation JSON's
+    "protocol"); unknown keys and bad values raise `ConfigError`."""
     names = {f.name for f in dataclasses.fields(Protocol)}
     for k in data:
         if k not in names:
@@ -157,7 +162,7 @@ def _env(env_id: str, kwargs: dict):
 BASELINES = ("zero", "stabilizer")
 
 
-def _controller_kwargs(spec: str, kwargs: dict) -> dict:
+def controller_env_kwargs(spec: str, kwargs: dict) -> dict:
     """The env of one controller: the baselines run without the policy's `action_deadband`
     (part of a trained policy's action interface: it leaves the zero residual as it is and
     would shrink the stabilizer's corrections)."""
@@ -167,7 +172,7 @@ def _controller_kwargs(spec: str, kwargs: dict) -> dict:
 
 def _setup(env_id: str, kwargs: dict, spec: str):
     """The (cached) env of one controller and the controller in it."""
-    env = _env(env_id, _controller_kwargs(spec, kwargs))
+    env = _env(env_id, controller_env_kwargs(spec, kwargs))
     return env, make_controller(spec, env)
 
 

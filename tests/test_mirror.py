@@ -142,15 +142,17 @@ def test_the_mirror_averaged_policy_is_exactly_symmetric():
 
 
 def test_mirrored_specs_evaluate_the_mirror_averaged_controller():
-    from mahru_gym.evaluation import _controller_kwargs, make_controller
+    from mahru_gym.evaluation import controller_env_kwargs, make_controller
 
     env = gym.make("MahruWalk-v0")
     ctrl = make_controller("mirrored:zero", env)
     assert isinstance(ctrl, MirroredPolicy)
-    assert _controller_kwargs("mirrored:stabilizer", {"action_deadband": 0.3}) == {
+    assert controller_env_kwargs("mirrored:stabilizer", {"action_deadband": 0.3}) == {
         "action_deadband": 0.0
     }
-    assert _controller_kwargs("mirrored:runs/x", {"action_deadband": 0.3})["action_deadband"] == 0.3
+    assert (
+        controller_env_kwargs("mirrored:runs/x", {"action_deadband": 0.3})["action_deadband"] == 0.3
+    )
 
 
 def test_the_policy_trained_with_the_symmetry_loss_is_nearly_symmetric():

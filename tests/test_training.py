@@ -386,7 +386,7 @@ def test_the_baselines_run_without_the_policys_action_deadband():
     )
     envs = list(evaluation._ENVS.values())
     assert envs and all(e.unwrapped.config.action_deadband == 0.0 for e in envs)
-    assert evaluation._controller_kwargs("runs/x", kwargs)["action_deadband"] == 0.3
+    assert evaluation.controller_env_kwargs("runs/x", kwargs)["action_deadband"] == 0.3
     evaluation._ENVS.clear()
 
 
