@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import io
 import math
+import re
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, TypeVar
@@ -120,6 +121,30 @@ def from_mapping(cls: type[T], data: Mapping[str, Any] | None, prefix: str = "")
     return obj
 
 
+class YamlLoader(yaml.SafeLoader):
+    """PyYAML's safe loader with YAML 1.2's floats: YAML 1.1 (PyYAML) reads `1e-5`, a number
+    without a dot, as the string "1e-5", so `learning_rate: 1e-5` failed as a string."""
+
+
+YamlLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(
+        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+        |[-+]?\.(?:inf|Inf|INF)
+        |\.(?:nan|NaN|NAN))$""",
+        re.X,
+    ),
+    list("-+0123456789."),
+)
+
+
+def yaml_value(text: str) -> Any:
+    """One YAML value (a command line's `--set key=VALUE`), read as `load_yaml` reads files."""
+    return yaml.load(text, Loader=YamlLoader)  # noqa: S506  (a SafeLoader subclass)
+
+
 def load_yaml(path: str | Path) -> dict[str, Any]:
     """Read a UTF-8 YAML file into a dict (an empty file gives `{}`).
 
@@ -131,7 +156,7 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
     try:
         stream = io.StringIO(path.read_bytes().decode("utf-8"))
         stream.name = str(path)  # type: ignore[misc]  # named in YAML error marks
-        data = yaml.safe_load(stream)
+        data = yaml.load(stream, Loader=YamlLoader)  # noqa: S506  (a SafeLoader subclass)
     except FileNotFoundError as exc:
         raise ConfigError(f"config file not found: {path}") from exc
     except IsADirectoryError as exc:

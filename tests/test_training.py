@@ -159,6 +159,56 @@ def test_a_bad_config_is_refused_with_exit_2(tmp_path, capsys):
     assert "batch_size = 100 must divide" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize(
+    ("setting", "message"),
+    [
+        ("ppo.learning_rate=abc", "ppo.learning_rate: expected a number in [1e-06, 0.01]"),
+        ("ppo.n_epochs=0", "ppo.n_epochs = 0 is out of range; allowed [1, 50]"),
+        ("curriculum=[{push_impulse_max_ns: -1}]", "curriculum[0].push_impulse_max_ns = -1.0"),
+    ],
+)
+def test_nested_keys_are_checked_and_named(tmp_path, capsys, setting, message):
+    # the ppo section and curriculum levels were not range-checked: a bad value reached SB3
+    argv = ["--config", str(SMOKE), "--run-dir", str(tmp_path / "x"), "--set", setting]
+    assert train_main(argv) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
+
+
+def test_a_number_without_a_dot_is_a_number(tmp_path):
+    """`--set ppo.learning_rate=1e-5` (YAML 1.1, PyYAML's, reads `1e-5` as a string)."""
+    from training.train import build_parser, load_config
+
+    args = build_parser().parse_args(["--config", str(SMOKE), "--set", "ppo.learning_rate=1e-5"])
+    assert load_config(args)[0].ppo.learning_rate == 1e-5
+    f = tmp_path / "c.yaml"
+    text = SMOKE.read_text().replace("ppo: {", "ppo: {learning_rate: 2e-5, ")
+    f.write_text(text)
+    args = build_parser().parse_args(["--config", str(f)])
+    assert load_config(args)[0].ppo.learning_rate == 2e-5
+
+
+def test_a_resumed_chunk_takes_the_configs_update_settings(run_dir, tmp_path):
+    """SB3's `PPO.load` keeps the saved hyperparameters: `--resume RUN --set ppo.n_steps=32`
+    used to run with the saved 64 while the run's config said 32."""
+    d = tmp_path / "chunk"
+    shutil.copytree(run_dir, d)
+    argv = ["--resume", str(d), "--set", "total_timesteps=384", "--set", "ppo.n_steps=32"]
+    argv += ["--set", "ppo.learning_rate=1e-5", "--set", "ppo.clip_range=0.1", "--no-progress"]
+    assert train_main(argv) == 0
+    model = PPO.load(d / "model.zip", device="cpu")
+    assert model.n_steps == 32 and model.learning_rate == 1e-5 and model.clip_range(1.0) == 0.1
+    assert yaml.safe_load((d / "config.yaml").read_text())["ppo"]["n_steps"] == 32
+
+
+def test_a_resume_refuses_to_change_the_network(run_dir, tmp_path, capsys):
+    d = tmp_path / "wider"
+    shutil.copytree(run_dir, d)
+    argv = ["--resume", str(d), "--set", "total_timesteps=384", "--set", "ppo.net_width=64"]
+    assert train_main([*argv, "--no-progress"]) == 2
+    assert "ppo.net_width = 64: the run was trained with 32" in capsys.readouterr().err
+
+
 def _smoke_model(tmp_path, **changes):
     from stable_baselines3.common.vec_env import VecNormalize
 

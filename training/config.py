@@ -120,9 +120,11 @@ def _build(cls, data: Any, prefix: str):
             value = float(value)
         kwargs[key] = value
     try:
-        return cls(**kwargs)
+        obj = cls(**kwargs)
     except ConfigError as exc:
         raise ConfigError(f"{prefix}{exc}") from None
+    validate(obj, prefix)  # the nested configs (ppo, curriculum levels) have no __post_init__
+    return obj
 
 
 def train_config_from_mapping(data: dict | None) -> TrainConfig:

@@ -33,9 +33,9 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
 
 import mahru_gym  # noqa: F401  (registers the ids)
-from mahru_gym.config import load_yaml
+from mahru_gym.config import load_yaml, yaml_value
 from mahru_gym.control.residual import action_names
-from mahru_gym.errors import MahruGymError
+from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.policies.loading import policy_folder
 from mahru_gym.threads import single_threaded_workers
 from mahru_gym.vec_env import BatchedSubprocVecEnv
@@ -254,7 +254,7 @@ def write_run_files(run_dir: Path, cfg: TrainConfig, argv: list[str]) -> None:
 
 
 def parse_value(text: str):
-    return yaml.safe_load(text)
+    return yaml_value(text)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -284,6 +284,41 @@ def load_config(args) -> tuple[TrainConfig, Path]:
     return train_config_from_mapping(data), run_dir
 
 
+def resumed_model(cfg: TrainConfig, ck: Path, venv: VecNormalize) -> PPO:
+    """The checkpoint's model on `venv`, with the config's PPO update settings: a chunk may
+    change them (`--resume RUN --set ppo.n_steps=256`; SB3's `load` alone would keep the saved
+    ones, and the run's config would then misreport them). The network and the discount (which
+    the saved normalizer's return statistics were computed with) may not change:
+    `ConfigError` naming the key."""
+    p = cfg.ppo
+    update = {
+        "learning_rate": p.learning_rate,
+        "n_steps": p.n_steps,
+        "batch_size": p.batch_size,
+        "n_epochs": p.n_epochs,
+        "gae_lambda": p.gae_lambda,
+        "clip_range": p.clip_range,
+        "ent_coef": p.ent_coef,
+        "vf_coef": p.vf_coef,
+        "max_grad_norm": p.max_grad_norm,
+        "target_kl": p.target_kl or None,
+    }
+    model = PPO.load(ck / "model.zip", env=venv, device="cpu", custom_objects=update)
+    saved = model.policy_kwargs
+    fixed = {
+        "ppo.gamma": (p.gamma, model.gamma),
+        "ppo.net_width": (p.net_width, saved["net_arch"]["pi"][0]),
+        "ppo.log_std_init": (p.log_std_init, saved["log_std_init"]),
+    }
+    for key, (new, old) in fixed.items():
+        if new != old:
+            raise ConfigError(
+                f"{key} = {new}: the run was trained with {old}, which --resume keeps; start "
+                "a new run from it instead (init_from)"
+            )
+    return model
+
+
 def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: list[str]) -> Path:
     torch.set_num_threads(cfg.torch_threads)
     state = {}
@@ -301,7 +336,7 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
     eval_venv = make_vec_env(cfg, kwargs, 1, seed + 10_000)
     if resume:
         venv = VecNormalize.load(str(ck / "vecnormalize.pkl"), venv)
-        model = PPO.load(ck / "model.zip", env=venv, device="cpu")
+        model = resumed_model(cfg, ck, venv)
         model.tensorboard_log = str(run_dir / "tb")  # the run folder may have moved
         # PPO.load reseeds everything (the envs' next reset included) with the seed saved in
         # the model: a resumed chunk would replay the run's first episodes and ignore
