@@ -78,8 +78,9 @@ def _command(venv: DummyVecEnv, cmd: str, data):
         return venv.observation_space, venv.action_space
     if cmd == "get_attr":
         return venv.get_attr(*data)
-    if cmd == "set_attr":
-        return venv.set_attr(*data)
+    if cmd == "set_attr":  # one (None) result per env, like the other per-env commands
+        venv.set_attr(*data)
+        return [None] * len(data[2])
     if cmd == "env_method":
         name, args, kwargs, indices = data
         return venv.env_method(name, *args, indices=indices, **kwargs)
@@ -250,10 +251,7 @@ class BatchedSubprocVecEnv(VecEnv):
         return self._gather("get_attr", indices, lambda local: (attr_name, local))
 
     def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
-        groups = self._by_worker(indices)
-        for w, local in groups.items():
-            self.remotes[w].send(("set_attr", (attr_name, value, local)))
-        self._receive_all(groups)
+        self._gather("set_attr", indices, lambda local: (attr_name, value, local))
 
     def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list:
         return self._gather(

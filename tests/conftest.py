@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import importlib.util
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -11,6 +14,15 @@ from mahru_gym.walking.generator import PatternGenerator
 from mahru_gym.walking.planner import footsteps_from_commands
 
 LIMITS = FootstepLimits()
+
+
+def load_benchmark(name: str):
+    """The module of `benchmarks/<name>.py` (the benchmarks are scripts, not a package)."""
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
 
 
 def start_feet(dx: float = 0.0, dy: float = 0.0, width: float = 0.18):

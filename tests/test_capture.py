@@ -12,6 +12,7 @@ from mahru_gym.walking.capture import (
     ray_exit_distance,
 )
 from mahru_gym.walking.footsteps import sole_corner_points
+from tests.conftest import load_benchmark
 
 SQUARE = np.array([[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]])
 
@@ -81,17 +82,6 @@ def test_capture_point_and_impulse():
     assert impulse_of_shift(0.05, 50.0, omega) == pytest.approx(10.0)
 
 
-def _push_bound_module():
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "push_bound.py"
-    spec = importlib.util.spec_from_file_location("push_bound", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def test_push_bound_is_necessary_for_the_nominal_gait():
     """At the weakest forward and stance-side phase (right after lift-off), the LIPM bounds are
     ordered and positive, and a push 10 % above the foothold bound topples the nominal gait (the
@@ -102,7 +92,7 @@ def test_push_bound_is_necessary_for_the_nominal_gait():
     from mahru_gym.evaluation import load_protocol
     from mahru_gym.policies import ZeroResidual
 
-    mod = _push_bound_module()
+    mod = load_benchmark("push_bound")
     protocol = load_protocol(mod.ROOT / "configs" / "eval" / "default.yaml")
     b = mod.bounds_at_phase(0.0, protocol)
     assert b["support"] == "LEFT" and 0.5 < b["tau_s"] <= 0.8

@@ -1,21 +1,12 @@
 """`benchmarks/push_failure.py`: its angles and one fall and one survival, on the simulator."""
 
-import importlib.util
 import math
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 
 from mahru_gym.evaluation import Protocol, make_controller, push_env_kwargs
-
-
-def _module():
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "push_failure.py"
-    spec = importlib.util.spec_from_file_location("push_failure", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+from tests.conftest import load_benchmark
 
 
 def _rot(axis: int, a: float) -> np.ndarray:
@@ -27,7 +18,7 @@ def _rot(axis: int, a: float) -> np.ndarray:
 
 
 def test_zyx_angles_invert_the_composition():
-    pf = _module()
+    pf = load_benchmark("push_failure")
     yaw, pitch, roll = 0.7, -0.3, 0.2
     r = _rot(2, yaw) @ _rot(1, pitch) @ _rot(0, roll)
     np.testing.assert_allclose(pf.zyx_angles(r.ravel()), (yaw, pitch, roll), atol=1e-12)
@@ -37,7 +28,7 @@ def test_zyx_angles_invert_the_composition():
 
 
 def test_a_hard_push_falls_after_it_and_a_light_one_survives():
-    pf = _module()
+    pf = load_benchmark("push_failure")
     p = Protocol(push_warmup_s=1.5, push_settle_s=2.0, workers=1)
     env = gym.make("MahruWalk-v0", **push_env_kwargs({}, p))
     zero = make_controller("zero", env)

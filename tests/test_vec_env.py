@@ -118,18 +118,23 @@ print(h.hexdigest())
 """
 
 
+def _outputs_under_threads(code: str) -> set[str]:
+    """The printed outputs of `code` run in subprocesses with 1 and with 2 BLAS threads."""
+    outs = set()
+    for n in ("1", "2"):
+        env = {**os.environ, "OPENBLAS_NUM_THREADS": n, "OMP_NUM_THREADS": n}
+        out = subprocess.run(
+            [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+        )
+        outs.add(out.stdout.strip())
+    return outs
+
+
 def test_a_seeded_walk_does_not_depend_on_the_blas_thread_count():
     # the pattern's KKT inverse was a multi-column solve that OpenBLAS threads at some sizes:
     # the walk then differed in its last bits between 1 and 2 threads (a batched worker and
     # the main process, or machines with other core counts)
-    digests = set()
-    for n in ("1", "2"):
-        env = {**os.environ, "OPENBLAS_NUM_THREADS": n, "OMP_NUM_THREADS": n}
-        out = subprocess.run(
-            [sys.executable, "-c", WALK], env=env, capture_output=True, text=True, check=True
-        )
-        digests.add(out.stdout.strip())
-    assert len(digests) == 1
+    assert len(_outputs_under_threads(WALK)) == 1
 
 
 def test_the_kkt_inverse_does_not_depend_on_the_blas_thread_count():
@@ -139,12 +144,6 @@ def test_the_kkt_inverse_does_not_depend_on_the_blas_thread_count():
         "print(hashlib.sha256(np.ascontiguousarray(op.inverse).tobytes()).hexdigest(),"
         " op.inverse.shape)"
     )
-    outs = set()
-    for n in ("1", "2"):
-        env = {**os.environ, "OPENBLAS_NUM_THREADS": n}
-        out = subprocess.run(
-            [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
-        )
-        outs.add(out.stdout.strip())
+    outs = _outputs_under_threads(code)
     assert len(outs) == 1, outs
     assert "(33, 33)" in outs.pop()

@@ -253,10 +253,6 @@ def write_run_files(run_dir: Path, cfg: TrainConfig, argv: list[str]) -> None:
     (run_dir / "git_rev.txt").write_text(git_revision() + "\n")
 
 
-def parse_value(text: str):
-    return yaml_value(text)
-
-
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m training.train", description=__doc__.split("\n")[0])
     p.add_argument("--config", type=Path, help="training YAML (configs/train/*.yaml)")
@@ -280,7 +276,7 @@ def load_config(args) -> tuple[TrainConfig, Path]:
         if "=" not in item:
             raise MahruGymError(f"--set {item}: expected KEY=VALUE")
         key, value = item.split("=", 1)
-        set_key(data, key, parse_value(value))
+        set_key(data, key, yaml_value(value))
     return train_config_from_mapping(data), run_dir
 
 

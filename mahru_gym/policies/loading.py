@@ -82,9 +82,9 @@ def write_checksums(folder: Path) -> None:
 def run_meta(run_dir: Path) -> dict:
     """`policy.json` contents derived from a training run folder (`config.yaml` and the
     checkpoint's curriculum level)."""
-    import yaml
+    from mahru_gym.config import load_yaml
 
-    cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
+    cfg = load_yaml(run_dir / "config.yaml")  # as the trainer reads it
     level = 0
     state = run_dir / "checkpoint" / "state.json"
     if state.exists():
