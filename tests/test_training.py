@@ -209,6 +209,15 @@ def test_a_resume_refuses_to_change_the_network(run_dir, tmp_path, capsys):
     assert "ppo.net_width = 64: the run was trained with 32" in capsys.readouterr().err
 
 
+def test_a_resume_refuses_the_keys_of_a_new_runs_start(run_dir, capsys):
+    """`init_from`, `init_log_std` and `curriculum_start` are read when a run starts: on a
+    resumed chunk they would be ignored silently, so they are refused by name."""
+    for key, value in (("curriculum_start", "1"), ("init_log_std", "-1.6"), ("init_from", "x")):
+        argv = ["--resume", str(run_dir), "--set", f"{key}={value}", "--no-progress"]
+        assert train_main(argv) == 2
+        assert f"--set {key}: applies only to a new run's start" in capsys.readouterr().err
+
+
 def _smoke_model(tmp_path, **changes):
     from stable_baselines3.common.vec_env import VecNormalize
 
@@ -235,6 +244,25 @@ def test_a_fine_tuning_run_starts_from_the_source_policys_weights_and_normalizer
     with (run_dir / "vecnormalize.pkl").open("rb") as fh:
         norm = pickle.load(fh)
     assert np.array_equal(venv.ret_rms.var, norm.ret_rms.var) and norm.ret_rms.count > 1
+
+
+def test_a_fine_tuning_run_may_reset_the_exploration_std(run_dir, tmp_path):
+    """`init_log_std` replaces the copied log std of every action, and nothing else."""
+    src = load_policy(run_dir).model.policy.state_dict()
+    model, _ = _smoke_model(tmp_path, init_from=str(run_dir), init_log_std=-1.6)
+    for name, value in model.policy.state_dict().items():
+        if name == "log_std":
+            np.testing.assert_array_equal(value.numpy(), np.full(6, -1.6, np.float32))
+            assert not np.allclose(src[name].numpy(), -1.6)  # the source's differs
+        else:
+            assert np.array_equal(value.numpy(), src[name].numpy()), name
+    for changes, message in (
+        ({"init_log_std": -1.6}, "init_log_std: only with init_from"),
+        ({"init_from": str(run_dir), "init_log_std": 2.0}, r"allowed \[-5.0, 1.0\]"),
+        ({"init_from": str(run_dir), "init_log_std": "wide"}, "expected a number"),
+    ):
+        with pytest.raises(ConfigError, match=message):
+            _smoke_model(tmp_path, **changes)
 
 
 def test_a_fine_tuning_run_may_grow_the_source_by_a_residual_and_starts_as_the_source(

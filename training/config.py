@@ -42,6 +42,7 @@ class CurriculumLevel:
 
 
 VEC_ENVS = ("dummy", "subproc", "batched")
+INIT_LOG_STD_RANGE = (-5.0, 1.0)  # as ppo.log_std_init
 
 
 @dataclass(frozen=True)
@@ -66,6 +67,10 @@ class TrainConfig:
     # fine-tuning: a policy folder, run folder or shipped name whose network weights (log std
     # included) and observation/reward normalizer start a new run; None: a fresh network
     init_from: str | None = None
+    # with init_from: the copied policy's log std reset to this value for every action (its
+    # exploration std e^x over [-1, 1]; a fine-tuned policy's std hardly moves with ent_coef 0);
+    # None keeps the source's
+    init_log_std: float | None = None
     ppo: PPOConfig = field(default_factory=PPOConfig)
 
     def __post_init__(self) -> None:
@@ -87,6 +92,19 @@ class TrainConfig:
             raise ConfigError(
                 f"init_from: expected a policy name or folder, got {self.init_from!r}"
             )
+        if self.init_log_std is not None:
+            lo, hi = INIT_LOG_STD_RANGE
+            value = self.init_log_std
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ConfigError(f"init_log_std: expected a number, got {self.init_log_std!r}")
+            if not lo <= self.init_log_std <= hi:
+                raise ConfigError(
+                    f"init_log_std = {self.init_log_std} is out of range; allowed [{lo}, {hi}]"
+                )
+            if self.init_from is None:
+                raise ConfigError(
+                    "init_log_std: only with init_from (a fresh network starts at ppo.log_std_init)"
+                )
         if (self.ppo.n_steps * self.n_envs) % self.ppo.batch_size:
             raise ConfigError(
                 f"ppo.batch_size = {self.ppo.batch_size} must divide n_steps x n_envs = "

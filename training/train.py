@@ -131,7 +131,13 @@ def env_action_names(env_id: str, env_kwargs: dict) -> tuple[str, ...]:
     return action_names(bool(kw.get("foothold_residual")), bool(kw.get("timing_residual")))
 
 
-def init_from_policy(model: PPO, venv: VecNormalize, source: str, names: tuple[str, ...]) -> None:
+def init_from_policy(
+    model: PPO,
+    venv: VecNormalize,
+    source: str,
+    names: tuple[str, ...],
+    log_std: float | None = None,
+) -> None:
     """Fine-tuning: copy a saved policy's network weights (log std included) and normalizer
     statistics into a new run's `model` and `venv`. The spaces must match, or this run's may add
     trailing action dims (a residual switched on, e.g. `timing_residual`) with the observation
@@ -140,7 +146,8 @@ def init_from_policy(model: PPO, venv: VecNormalize, source: str, names: tuple[s
     and the source's mean previous-action variance. The env config may
     differ (that is the point of fine-tuning). The reward normalizer's statistics are copied
     when the source normalized rewards with the same discount (the copied value network expects
-    that scale); otherwise this run's fresh ones stay, and a line on stderr says so."""
+    that scale); otherwise this run's fresh ones stay, and a line on stderr says so. `log_std`
+    (the config's `init_log_std`), if given, replaces the copied log std of every action."""
     src, norm, folder = read_init_source(source)
     (n_act,), (n_src_act,) = model.action_space.shape, src.action_space.shape
     (n_obs,), (n_src_obs,) = model.observation_space.shape, src.observation_space.shape
@@ -165,6 +172,9 @@ def init_from_policy(model: PPO, venv: VecNormalize, source: str, names: tuple[s
         )
     except (RuntimeError, KeyError) as exc:  # another network shape (ppo.net_width)
         raise MahruGymError(f"init_from {source}: network does not match ({exc})") from None
+    if log_std is not None:
+        with torch.no_grad():
+            model.policy.log_std.fill_(log_std)
     rms = norm.obs_rms.copy()
     if n_new:  # the new previous actions: mean 0, the source's mean previous-action variance
         var = float(np.mean(rms.var[n_src_obs - n_src_act :]))
@@ -209,7 +219,8 @@ def new_model(cfg: TrainConfig, venv: VecNormalize, run_dir: Path) -> PPO:
         verbose=0,
     )
     if cfg.init_from is not None:
-        init_from_policy(model, venv, cfg.init_from, env_action_names(cfg.env_id, cfg.env_kwargs))
+        names = env_action_names(cfg.env_id, cfg.env_kwargs)
+        init_from_policy(model, venv, cfg.init_from, names, cfg.init_log_std)
     return model
 
 
@@ -263,6 +274,10 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+# keys read only when a run starts (a resumed chunk continues from its checkpoint)
+NEW_RUN_KEYS = ("init_from", "init_log_std", "curriculum_start")
+
+
 def load_config(args) -> tuple[TrainConfig, Path]:
     if args.resume:
         run_dir = args.resume
@@ -276,6 +291,12 @@ def load_config(args) -> tuple[TrainConfig, Path]:
         if "=" not in item:
             raise MahruGymError(f"--set {item}: expected KEY=VALUE")
         key, value = item.split("=", 1)
+        if args.resume and key in NEW_RUN_KEYS:
+            raise ConfigError(
+                f"--set {key}: applies only to a new run's start, which --resume does not "
+                f"redo; start a new run from this one instead (--config FILE --set "
+                f"init_from={run_dir})"
+            )
         set_key(data, key, yaml_value(value))
     return train_config_from_mapping(data), run_dir
 
