@@ -42,7 +42,6 @@ class CurriculumLevel:
 
 
 VEC_ENVS = ("dummy", "subproc", "batched")
-INIT_LOG_STD_RANGE = (-5.0, 1.0)  # as ppo.log_std_init
 
 
 @dataclass(frozen=True)
@@ -93,14 +92,12 @@ class TrainConfig:
                 f"init_from: expected a policy name or folder, got {self.init_from!r}"
             )
         if self.init_log_std is not None:
-            lo, hi = INIT_LOG_STD_RANGE
+            lo, hi = PPOConfig.__dataclass_fields__["log_std_init"].metadata["range"]
             value = self.init_log_std
             if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ConfigError(f"init_log_std: expected a number, got {self.init_log_std!r}")
-            if not lo <= self.init_log_std <= hi:
-                raise ConfigError(
-                    f"init_log_std = {self.init_log_std} is out of range; allowed [{lo}, {hi}]"
-                )
+                raise ConfigError(f"init_log_std: expected a number, got {value!r}")
+            if not lo <= value <= hi:
+                raise ConfigError(f"init_log_std = {value} is out of range; allowed [{lo}, {hi}]")
             if self.init_from is None:
                 raise ConfigError(
                     "init_log_std: only with init_from (a fresh network starts at ppo.log_std_init)"
