@@ -431,6 +431,28 @@ def test_the_shipped_policy_loads_checks_its_checksum_and_walks(name):
     assert np.isclose(info["sim_time"], 3.0)
 
 
+def test_the_held_out_push_protocol_is_the_default_one_at_the_phases_between():
+    """configs/eval/offset_phases.yaml checks a result chosen on the default protocol: the same
+    pushes, at phases disjoint from the default's and halfway between them."""
+    from mahru_gym.evaluation import load_protocol
+
+    default = load_protocol(ROOT / "configs" / "eval" / "default.yaml")
+    held_out = load_protocol(ROOT / "configs" / "eval" / "offset_phases.yaml")
+    np.testing.assert_allclose(np.array(held_out.push_phases) - default.push_phases, 1 / 16)
+    for key in (
+        "command",
+        "push_directions",
+        "push_duration_s",
+        "push_tol_ns",
+        "push_max_ns",
+        "push_warmup_s",
+        "push_settle_s",
+        "seed",
+    ):
+        assert getattr(held_out, key) == getattr(default, key), key
+    assert held_out.terrain_amplitudes_m == () and held_out.nominal_paths == ()
+
+
 def test_the_evaluation_never_runs_calm_episodes():
     """A policy trained with `calm_episode_prob` is evaluated under the protocol's conditions:
     a calm episode would flatten a terrain walk's ground. Mutation caught (seen failing): the
