@@ -53,12 +53,13 @@ def _finite(value: int | float) -> bool:
 
 
 def validate(obj: Any, prefix: str = "") -> None:
-    """Check every ranged field of a config dataclass; raise `ConfigError` if one is off."""
+    """Check every ranged field of a config dataclass; raise `ConfigError` if one is off. A
+    ranged field whose default is None is optional: None passes."""
     for f in dataclasses.fields(obj):
         value = getattr(obj, f.name)
         key = f"{prefix}{f.name}"
         meta = f.metadata
-        if "range" not in meta:
+        if "range" not in meta or (value is None and f.default is None):
             continue
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(

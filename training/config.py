@@ -42,6 +42,7 @@ class CurriculumLevel:
 
 
 VEC_ENVS = ("dummy", "subproc", "batched")
+_LOG_STD_RANGE = PPOConfig.__dataclass_fields__["log_std_init"].metadata["range"]
 
 
 @dataclass(frozen=True)
@@ -69,7 +70,9 @@ class TrainConfig:
     # with init_from: the copied policy's log std reset to this value for every action (its
     # exploration std e^x over [-1, 1]; a fine-tuned policy's std hardly moves with ent_coef 0);
     # None keeps the source's
-    init_log_std: float | None = None
+    init_log_std: float | None = spec(
+        None, *_LOG_STD_RANGE, "", "log std of a fine-tuning run's start (None: the source's)"
+    )
     ppo: PPOConfig = field(default_factory=PPOConfig)
 
     def __post_init__(self) -> None:
@@ -91,17 +94,10 @@ class TrainConfig:
             raise ConfigError(
                 f"init_from: expected a policy name or folder, got {self.init_from!r}"
             )
-        if self.init_log_std is not None:
-            lo, hi = PPOConfig.__dataclass_fields__["log_std_init"].metadata["range"]
-            value = self.init_log_std
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ConfigError(f"init_log_std: expected a number, got {value!r}")
-            if not lo <= value <= hi:
-                raise ConfigError(f"init_log_std = {value} is out of range; allowed [{lo}, {hi}]")
-            if self.init_from is None:
-                raise ConfigError(
-                    "init_log_std: only with init_from (a fresh network starts at ppo.log_std_init)"
-                )
+        if self.init_log_std is not None and self.init_from is None:
+            raise ConfigError(
+                "init_log_std: only with init_from (a fresh network starts at ppo.log_std_init)"
+            )
         if (self.ppo.n_steps * self.n_envs) % self.ppo.batch_size:
             raise ConfigError(
                 f"ppo.batch_size = {self.ppo.batch_size} must divide n_steps x n_envs = "
