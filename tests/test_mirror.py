@@ -164,3 +164,65 @@ def test_the_policy_trained_with_the_symmetry_loss_is_nearly_symmetric():
         env, o = _flat_walk(policy, 150)
         ratios[name] = mirror_asymmetry(policy, env, o)
     assert ratios["symmetric"] < 0.3 < 1.0 < ratios["timing"], ratios
+
+
+def _copy_policy(name: str, dst, **meta_changes):
+    """The files of shipped policy `name` in folder `dst` (no checksums), `policy.json` edited."""
+    import json
+    import shutil
+
+    from mahru_gym.policies.loading import FILES, resolve
+
+    src = resolve(name)
+    dst.mkdir(parents=True, exist_ok=True)
+    for f in FILES:
+        shutil.copy2(src / f, dst / f)
+    meta = json.loads((dst / "policy.json").read_text())
+    meta.update(meta_changes)
+    (dst / "policy.json").write_text(json.dumps(meta))
+    return dst
+
+
+def test_a_policy_folder_marked_mirrored_loads_as_its_mirror_average(tmp_path):
+    plain = load_policy("timing")
+    loaded = load_policy(_copy_policy("timing", tmp_path / "m", mirrored=True))
+    assert isinstance(loaded, MirroredPolicy)
+    # the wrapped policy's env interface, delegated
+    assert (loaded.env_id, loaded.env_kwargs) == (plain.env_id, plain.env_kwargs)
+    assert loaded.action_space.shape == plain.action_space.shape
+    env, o = _flat_walk(loaded, 40)
+    loaded.check_env(env)
+    by_hand = MirroredPolicy(plain, env)
+    for x in o[::5]:
+        np.testing.assert_array_equal(loaded.predict(x)[0], by_hand.predict(x)[0])
+    assert mirror_asymmetry(loaded, env, o) < 1e-6 < mirror_asymmetry(plain, env, o)
+    # false (or absent) is the plain policy
+    plain_again = load_policy(_copy_policy("timing", tmp_path / "p", mirrored=False))
+    assert not isinstance(plain_again, MirroredPolicy)
+
+
+def test_a_mirrored_flag_that_is_not_a_bool_is_refused_by_name(tmp_path):
+    from mahru_gym.policies import PolicyError
+
+    with pytest.raises(PolicyError, match=r"mirrored = 'yes'; expected true or false"):
+        load_policy(_copy_policy("timing", tmp_path / "m", mirrored="yes"))
+
+
+def test_ship_mirrored_writes_the_flag_under_the_checksums(tmp_path, monkeypatch, capsys):
+    import json
+
+    import mahru_gym.policies.loading as loading
+    import training.ship as ship
+
+    src = _copy_policy("timing", tmp_path / "run")
+    shipped = tmp_path / "shipped"
+    shipped.mkdir()
+    monkeypatch.setattr(loading, "SHIPPED_DIR", shipped)
+    monkeypatch.setattr(ship, "SHIPPED_DIR", shipped)
+    assert ship.main([str(src), "--name", "mine", "--mirrored"]) == 0
+    assert json.loads(capsys.readouterr().out)["mirrored"] is True
+    assert json.loads((shipped / "mine" / "policy.json").read_text())["mirrored"] is True
+    assert isinstance(load_policy("mine"), MirroredPolicy)  # checksums cover the edited file
+    assert ship.main([str(src), "--name", "plain"]) == 0
+    assert "mirrored" not in json.loads((shipped / "plain" / "policy.json").read_text())
+    assert not isinstance(load_policy("plain"), MirroredPolicy)

@@ -2,6 +2,11 @@
 config, evaluation results and plots, SHA-256 checksums).
 
     python -m training.ship runs/default --name default [--eval out/eval.json --plots out/eval]
+        [--mirrored]
+
+`--mirrored` ships the policy averaged with its own mirror image (`"mirrored": true` in the
+shipped `policy.json`; `load_policy` returns a `MirroredPolicy`): evaluate it as
+`--policy mirrored:RUN` before shipping it so.
 """
 
 from __future__ import annotations
@@ -21,6 +26,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--name", default="default")
     p.add_argument("--eval", type=Path, help="evaluation JSON to ship beside it")
     p.add_argument("--plots", type=Path, help="folder of evaluation PNGs to ship beside it")
+    p.add_argument(
+        "--mirrored",
+        action="store_true",
+        help="ship it averaged with its mirror image (policy.json: mirrored: true)",
+    )
     args = p.parse_args(argv)
     src = resolve(args.run)
     load_policy(src)  # refuses a broken run before copying
@@ -30,6 +40,10 @@ def main(argv: list[str] | None = None) -> int:
     dst.mkdir(parents=True)
     for name in FILES:
         shutil.copy2(src / name, dst / name)
+    if args.mirrored:
+        meta = json.loads((dst / "policy.json").read_text())
+        meta["mirrored"] = True
+        (dst / "policy.json").write_text(json.dumps(meta, indent=2) + "\n")
     run = src.parent if src.name == "checkpoint" else src
     for name in ("config.yaml", "command.txt", "versions.json", "git_rev.txt", "train_log.jsonl"):
         if (run / name).exists():
@@ -42,7 +56,14 @@ def main(argv: list[str] | None = None) -> int:
     write_checksums(dst)
     policy = load_policy(args.name)
     print(
-        json.dumps({"shipped": str(dst), "env_id": policy.env_id, "env_kwargs": policy.env_kwargs})
+        json.dumps(
+            {
+                "shipped": str(dst),
+                "env_id": policy.env_id,
+                "env_kwargs": policy.env_kwargs,
+                "mirrored": args.mirrored,
+            }
+        )
     )
     return 0
 

@@ -2,7 +2,9 @@
 
 A policy folder holds `model.zip` (SB3 PPO), `vecnormalize.pkl` (the observation normalizer)
 and `policy.json` (`env_id`, `env_kwargs`: the env it was trained on, at the final curriculum
-level). Shipped policies (`load_policy("default")`) live in this package's `shipped/` folder with
+level; optional `"mirrored": true`: the policy acts averaged with its own mirror image,
+`mahru_gym.policies.MirroredPolicy`, as `training.ship --mirrored` writes it). Shipped
+policies (`load_policy("default")`) live in this package's `shipped/` folder with
 `checksums.json` (SHA-256 of each file, checked on load). Loading unpickles data: load only
 trusted files.
 """
@@ -193,14 +195,21 @@ def policy_folder(path_or_name: str | Path) -> Path:
     return folder
 
 
-def load_policy(path_or_name: str | Path) -> TrainedPolicy:
-    """Load a policy folder, run folder or shipped name (module doc). Raises `PolicyError`."""
+def load_policy(path_or_name: str | Path):
+    """Load a policy folder, run folder or shipped name (module doc): a `TrainedPolicy`, or a
+    `MirroredPolicy` around it when its `policy.json` says `"mirrored": true`. Raises
+    `PolicyError`."""
     folder = policy_folder(path_or_name)
     try:
         meta = json.loads((folder / "policy.json").read_text())
         meta["env_id"], meta["env_kwargs"]
-    except (json.JSONDecodeError, KeyError, TypeError, UnicodeDecodeError) as exc:
+        mirrored = meta.get("mirrored", False)
+    except (json.JSONDecodeError, KeyError, TypeError, AttributeError, UnicodeDecodeError) as exc:
         raise PolicyError(f"{folder / 'policy.json'}: unreadable ({exc})") from None
+    if not isinstance(mirrored, bool):
+        raise PolicyError(
+            f"{folder / 'policy.json'}: mirrored = {mirrored!r}; expected true or false"
+        )
     try:
         with (folder / "vecnormalize.pkl").open("rb") as fh:
             norm = pickle.load(fh)  # noqa: S301 - trusted files only (module doc)
@@ -228,4 +237,12 @@ def load_policy(path_or_name: str | Path) -> TrainedPolicy:
         raise PolicyError(
             f"{folder}: normalizer shape {obs_rms.mean.shape} differs from the model's"
         )
+    if mirrored:
+        from mahru_gym.policies.mirrored import MirroredPolicy
+
+        env = policy.make_env()  # its observation layout and robot model give the mirror maps
+        try:
+            return MirroredPolicy(policy, env)
+        finally:
+            env.close()
     return policy

@@ -4,7 +4,8 @@
 (`mahru_gym.envs.mirror`): what the policy does, averaged with what it does in the mirrored
 situation, mirrored back. No training: a trained policy need not be symmetric (the shipped ones
 are not), and the average is, exactly. Evaluation specs: `mirrored:NAME_OR_FOLDER`
-(`training.evaluate --policy mirrored:timing`).
+(`training.evaluate --policy mirrored:timing`); a policy folder whose `policy.json` says
+`"mirrored": true` (`training.ship --mirrored`) loads as one (`load_policy`).
 """
 
 from __future__ import annotations
@@ -16,11 +17,18 @@ from mahru_gym.envs.mirror import mirror_maps
 
 class MirroredPolicy:
     """`policy` (anything with `predict`) averaged with its mirror image, for the env it acts
-    in (its observation layout and robot model give the maps). Deterministic actions."""
+    in (its observation layout and robot model give the maps). Deterministic actions. Every
+    other attribute is the wrapped policy's (`env_id`, `env_kwargs`, `make_env`, `check_env`,
+    the spaces of a `TrainedPolicy`)."""
 
     def __init__(self, policy, env) -> None:
         self.policy = policy
         self.obs_mirror, self.act_mirror = mirror_maps(env)
+
+    def __getattr__(self, name: str):
+        if name == "policy":  # not set yet (e.g. while unpickling): no recursion
+            raise AttributeError(name)
+        return getattr(self.policy, name)
 
     def mirror_image(self, observation) -> np.ndarray:
         """`M_a a(M_o o)`: the policy's action in the mirrored situation, mirrored back."""
