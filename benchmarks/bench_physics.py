@@ -9,7 +9,7 @@ itself with dense and sparse constraint Jacobians, alternating in one process (e
     .venv/bin/python benchmarks/bench_physics.py [--states 400] [--repeats 3] [--env-steps 300]
 
 The terrain scene uses sparse Jacobians (`<option jacobian="sparse"/>` in scene_terrain.xml);
-the other variants were measured and not adopted (README, "MuJoCo itself").
+the other variants were measured and not adopted (docs/SPEED.md, "MuJoCo itself").
 """
 
 from __future__ import annotations

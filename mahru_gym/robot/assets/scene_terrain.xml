@@ -11,7 +11,7 @@
   <!-- Sparse constraint Jacobians (the same equations; MuJoCo's "auto" picks dense below 60 DOF):
        on the bumps a sole box touches one triangle prism per cell (16-19 contacts on average in
        the exploration's walks), and each contact row spans only the floating base and one leg,
-       so a step is a little cheaper (benchmarks/bench_physics.py; README, "MuJoCo itself"); on
+       so a step is a little cheaper (benchmarks/bench_physics.py; docs/SPEED.md, "MuJoCo itself"); on
        the plane (scene_flat.xml, 4-8 contacts) dense is about 5 % faster, so only this scene
        sets it. -->
   <option jacobian="sparse"/>
