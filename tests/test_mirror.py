@@ -226,3 +226,17 @@ def test_ship_mirrored_writes_the_flag_under_the_checksums(tmp_path, monkeypatch
     assert ship.main([str(src), "--name", "plain"]) == 0
     assert "mirrored" not in json.loads((shipped / "plain" / "policy.json").read_text())
     assert not isinstance(load_policy("plain"), MirroredPolicy)
+
+
+def test_fine_tuning_from_a_mirrored_policy_says_it_starts_from_the_plain_network(
+    tmp_path, capsys
+):
+    from training.train import read_init_source
+
+    src, _, _ = read_init_source(str(_copy_policy("timing", tmp_path / "m", mirrored=True)))
+    assert "mirror-averaged policy" in capsys.readouterr().err
+    plain, _, _ = read_init_source(str(_copy_policy("timing", tmp_path / "p")))
+    assert capsys.readouterr().err == ""
+    theirs = plain.policy.state_dict()
+    for k, a in src.policy.state_dict().items():
+        assert a.equal(theirs[k]), k  # the same network either way

@@ -76,7 +76,8 @@ def env_kwargs_at_level(cfg: TrainConfig, curriculum: Curriculum) -> dict:
 
 def read_init_source(source: str):
     """The model, normalizer and folder of a fine-tuning source (`init_from`);
-    `MahruGymError` if it is missing, unreadable or inconsistent."""
+    `MahruGymError` if it is missing, unreadable or inconsistent. A mirror-averaged source
+    (`"mirrored": true`) gives its plain network, and a line on stderr says so."""
     folder = policy_folder(source)
     try:
         src = PPO.load(folder / "model.zip", device="cpu")
@@ -84,6 +85,7 @@ def read_init_source(source: str):
             norm = pickle.load(fh)  # noqa: S301 - trusted files only (README)
         obs_shape = tuple(norm.obs_rms.mean.shape)
         norm.ret_rms, norm.norm_reward, norm.gamma  # noqa: B018 - a complete VecNormalize
+        mirrored = json.loads((folder / "policy.json").read_text()).get("mirrored") is True
     except Exception as exc:  # noqa: BLE001 - any failure to read is a bad source
         raise MahruGymError(
             f"init_from {source}: unreadable ({type(exc).__name__}: {exc})"
@@ -92,6 +94,13 @@ def read_init_source(source: str):
         raise MahruGymError(
             f"init_from {source}: its normalizer's shape {obs_shape} differs from its model's "
             f"observation space {src.observation_space.shape}"
+        )
+    if mirrored:
+        print(
+            f"init_from {source}: a mirror-averaged policy (policy.json: mirrored: true); this run "
+            "starts from its plain network, which is not symmetric (ppo.mirror_loss_weight > 0 "
+            "trains one that is)",
+            file=sys.stderr,
         )
     return src, norm, folder
 
