@@ -224,8 +224,13 @@ def test_ship_mirrored_writes_the_flag_under_the_checksums(tmp_path, monkeypatch
     assert json.loads((shipped / "mine" / "policy.json").read_text())["mirrored"] is True
     assert isinstance(load_policy("mine"), MirroredPolicy)  # checksums cover the edited file
     assert ship.main([str(src), "--name", "plain"]) == 0
+    assert json.loads(capsys.readouterr().out)["mirrored"] is False
     assert "mirrored" not in json.loads((shipped / "plain" / "policy.json").read_text())
     assert not isinstance(load_policy("plain"), MirroredPolicy)
+    # a mirror-averaged source stays so, and says so
+    assert ship.main([str(shipped / "mine"), "--name", "again"]) == 0
+    assert json.loads(capsys.readouterr().out)["mirrored"] is True
+    assert isinstance(load_policy("again"), MirroredPolicy)
 
 
 def test_fine_tuning_from_a_mirrored_policy_says_it_starts_from_the_plain_network(tmp_path, capsys):

@@ -61,7 +61,8 @@ def main(argv: list[str] | None = None) -> int:
                 "shipped": str(dst),
                 "env_id": policy.env_id,
                 "env_kwargs": policy.env_kwargs,
-                "mirrored": args.mirrored,
+                # as shipped: also true for a source that was mirror-averaged already
+                "mirrored": json.loads((dst / "policy.json").read_text()).get("mirrored", False),
             }
         )
     )
