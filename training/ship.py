@@ -18,6 +18,7 @@ import sys
 from pathlib import Path
 
 from mahru_gym.policies.loading import FILES, SHIPPED_DIR, load_policy, resolve, write_checksums
+from mahru_gym.policies.mirrored import MirroredPolicy
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -62,7 +63,7 @@ def main(argv: list[str] | None = None) -> int:
                 "env_id": policy.env_id,
                 "env_kwargs": policy.env_kwargs,
                 # as shipped: also true for a source that was mirror-averaged already
-                "mirrored": json.loads((dst / "policy.json").read_text()).get("mirrored", False),
+                "mirrored": isinstance(policy, MirroredPolicy),
             }
         )
     )

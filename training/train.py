@@ -36,7 +36,7 @@ import mahru_gym  # noqa: F401  (registers the ids)
 from mahru_gym.config import load_yaml, yaml_value
 from mahru_gym.control.residual import action_names
 from mahru_gym.errors import ConfigError, MahruGymError
-from mahru_gym.policies.loading import policy_folder
+from mahru_gym.policies.loading import policy_folder, read_meta
 from mahru_gym.threads import single_threaded_workers
 from mahru_gym.vec_env import BatchedSubprocVecEnv
 from training.callbacks import Curriculum, TrainingCallback, policy_meta, save_checkpoint
@@ -85,7 +85,7 @@ def read_init_source(source: str):
             norm = pickle.load(fh)  # noqa: S301 - trusted files only (README)
         obs_shape = tuple(norm.obs_rms.mean.shape)
         norm.ret_rms, norm.norm_reward, norm.gamma  # noqa: B018 - a complete VecNormalize
-        mirrored = json.loads((folder / "policy.json").read_text()).get("mirrored") is True
+        mirrored = read_meta(folder).get("mirrored", False)
     except Exception as exc:  # noqa: BLE001 - any failure to read is a bad source
         raise MahruGymError(
             f"init_from {source}: unreadable ({type(exc).__name__}: {exc})"
@@ -168,7 +168,7 @@ def init_from_policy(
             "trailing actions with as many trailing observations"
         )
     if n_new:  # the source's actions must be this run's first ones
-        meta = json.loads((folder / "policy.json").read_text())
+        meta = read_meta(folder)
         theirs = env_action_names(meta["env_id"], meta["env_kwargs"])
         if tuple(names[:n_src_act]) != theirs:
             raise MahruGymError(

@@ -195,11 +195,9 @@ def policy_folder(path_or_name: str | Path) -> Path:
     return folder
 
 
-def load_policy(path_or_name: str | Path):
-    """Load a policy folder, run folder or shipped name (module doc): a `TrainedPolicy`, or a
-    `MirroredPolicy` around it when its `policy.json` says `"mirrored": true`. Raises
-    `PolicyError`."""
-    folder = policy_folder(path_or_name)
+def read_meta(folder: Path) -> dict:
+    """A policy folder's `policy.json`: `env_id`, `env_kwargs` and the optional `mirrored` flag
+    (a bool) checked. Raises `PolicyError`."""
     try:
         meta = json.loads((folder / "policy.json").read_text())
         meta["env_id"], meta["env_kwargs"]
@@ -210,6 +208,15 @@ def load_policy(path_or_name: str | Path):
         raise PolicyError(
             f"{folder / 'policy.json'}: mirrored = {mirrored!r}; expected true or false"
         )
+    return meta
+
+
+def load_policy(path_or_name: str | Path):
+    """Load a policy folder, run folder or shipped name (module doc): a `TrainedPolicy`, or a
+    `MirroredPolicy` around it when its `policy.json` says `"mirrored": true`. Raises
+    `PolicyError`."""
+    folder = policy_folder(path_or_name)
+    meta = read_meta(folder)
     try:
         with (folder / "vecnormalize.pkl").open("rb") as fh:
             norm = pickle.load(fh)  # noqa: S301 - trusted files only (module doc)
@@ -237,7 +244,7 @@ def load_policy(path_or_name: str | Path):
         raise PolicyError(
             f"{folder}: normalizer shape {obs_rms.mean.shape} differs from the model's"
         )
-    if mirrored:
+    if meta.get("mirrored", False):
         from mahru_gym.policies.mirrored import MirroredPolicy
 
         env = policy.make_env()  # its observation layout and robot model give the mirror maps
