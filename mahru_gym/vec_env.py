@@ -8,6 +8,13 @@ process, not 2x. `BatchedSubprocVecEnv` runs a `DummyVecEnv` of `n_envs / n_work
 each of `n_workers` processes (one per core by default): one round trip per worker per step,
 and each worker's time is a sum of several env steps, so the wait for the slowest varies less.
 
+With `in_main` the calling process (the trainer) steps the first block itself, between handing
+the workers their actions and reading their results: it would otherwise sit in a pipe read
+while they step. On 2 cores that is the trainer plus one worker, one process per core, and the
+pipe round trips of one block. PPO on the shipped recipe's envs collected its rollouts 1.04-1.20x
+faster so (docs/SPEED.md); the trainer's own per-step work (the policy's forward pass, the
+normalizer) still runs while the workers wait.
+
 Its results are those of `DummyVecEnv` over the same env functions, bit for bit: each env is
 stepped, auto-reset (`terminal_observation` in its info) and seeded (`seed(s)`: env i gets
 `s + i` at the next `reset`) exactly as there; only where it runs differs (tested). A worker
@@ -99,12 +106,21 @@ def split_counts(n_envs: int, n_workers: int) -> list[int]:
 
 
 class BatchedSubprocVecEnv(VecEnv):
-    """`n_envs` envs in `n_workers` processes, each a `DummyVecEnv` of a contiguous block.
+    """`n_envs` envs in `n_workers` blocks, each a `DummyVecEnv` of a contiguous block, each
+    block in its own worker process, or the first one in this process (`in_main`).
+
+    With `in_main`, the calling process steps the first block itself between sending the
+    other blocks their actions and reading their results, instead of waiting in a pipe read
+    while the workers step: on a machine with one core per block, one process per core and no
+    process idle during a step. The results stay `DummyVecEnv`'s, bit for bit.
 
     Args:
         env_fns: one callable per env, returning a `gymnasium.Env` (picklable with cloudpickle).
-        n_workers: processes (default: one per CPU, at most one per env), 1..len(env_fns).
+        n_workers: blocks (default: one per CPU, at most one per env), 1..len(env_fns); with
+            `in_main`, the calling process counts as one of them.
         start_method: multiprocessing start method ("spawn" by default, see the module doc).
+        in_main: step the first block in the calling process (its BLAS threads are its own:
+            `mahru_gym.threads` sets only the workers').
     """
 
     def __init__(
@@ -112,6 +128,7 @@ class BatchedSubprocVecEnv(VecEnv):
         env_fns: Sequence[Callable[[], gym.Env]],
         n_workers: int | None = None,
         start_method: str = "spawn",
+        in_main: bool = False,
     ) -> None:
         n = len(env_fns)
         if n < 1:
@@ -122,11 +139,19 @@ class BatchedSubprocVecEnv(VecEnv):
             raise ValueError(f"n_workers: expected 1..{n} (the number of envs), got {n_workers!r}")
         self.counts = split_counts(n, int(n_workers))
         self._bounds = [int(b) for b in np.cumsum([0, *self.counts])]
+        self.in_main = bool(in_main)
+        # the block stepped in this process (block 0 with `in_main`), and its pending reply
+        self._local: DummyVecEnv | None = None
+        self._local_reply: tuple | None = None
         ctx = mp.get_context(start_method)
         self.remotes, self.processes = [], []
         with single_threaded_workers():
             for w, k in enumerate(self.counts):
                 fns = list(env_fns[self._bounds[w] : self._bounds[w] + k])
+                if w == 0 and self.in_main:
+                    self.remotes.append(None)
+                    self.processes.append(None)
+                    continue
                 remote, work_remote = ctx.Pipe()
                 p = ctx.Process(
                     target=_worker, args=(work_remote, remote, CloudpickleWrapper(fns)), daemon=True
@@ -135,6 +160,8 @@ class BatchedSubprocVecEnv(VecEnv):
                 work_remote.close()
                 self.remotes.append(remote)
                 self.processes.append(p)
+        if self.in_main:
+            self._local_fns = list(env_fns[: self._bounds[1]])
         self.closed = False
         self.waiting = False
         try:  # every worker builds its envs now: a failing constructor fails here
@@ -145,26 +172,54 @@ class BatchedSubprocVecEnv(VecEnv):
         super().__init__(n, obs_space, act_space)
 
     # -- messaging --------------------------------------------------------------------------------
+    def _send(self, w: int, cmd: str, data) -> None:
+        """Hand worker `w` a command; the in-process block runs it now and keeps the reply
+        (an error as a traceback, raised by `_receive_all` like a worker's)."""
+        if self.remotes[w] is not None:
+            self.remotes[w].send((cmd, data))
+            return
+        try:
+            if self._local is None:  # built on the first command, as in a worker
+                self._local = DummyVecEnv(self._local_fns)
+            self._local_reply = ("ok", _command(self._local, cmd, data))
+        except Exception:  # noqa: BLE001  (raised by _receive_all after every reply is read)
+            self._local_reply = ("error", traceback.format_exc())
+
+    def _recv(self, w: int) -> tuple:
+        if self.remotes[w] is not None:
+            return self.remotes[w].recv()
+        reply, self._local_reply = self._local_reply, None
+        return reply
+
     def _receive_all(self, workers) -> list:
         """The replies of `workers`, in order; every reply is read before an error is raised,
         so no stale reply is left in a pipe."""
         replies, error = [], None
         for w in workers:
             try:
-                status, out = self.remotes[w].recv()
+                status, out = self._recv(w)
             except EOFError:
                 status, out = "exited", None
             if status != "ok" and error is None:
+                where = "the in-process block" if self.remotes[w] is None else f"worker {w}"
                 what = "exited" if status == "exited" else f"raised:\n{out}"
-                error = WorkerError(f"worker {w} (envs {self._envs_of(w)}) {what}")
+                error = WorkerError(f"{where} (envs {self._envs_of(w)}) {what}")
             replies.append(out)
         if error is not None:
             raise error
         return replies
 
+    def _send_all(self, cmd: str, datas: Sequence) -> None:
+        """Send to the worker processes first, then run the in-process block, so that it
+        steps while they do."""
+        order = sorted(range(len(self.remotes)), key=lambda w: self.remotes[w] is None)
+        for w in order:
+            self._send(w, cmd, datas[w])
+
     def _call_all(self, cmd: str, datas: Sequence) -> list:
-        for remote, data in zip(self.remotes, datas, strict=True):
-            remote.send((cmd, data))
+        if len(datas) != len(self.remotes):
+            raise ValueError(f"{cmd}: {len(datas)} data for {len(self.remotes)} workers")
+        self._send_all(cmd, datas)
         return self._receive_all(range(len(self.remotes)))
 
     def _envs_of(self, w: int) -> str:
@@ -185,8 +240,8 @@ class BatchedSubprocVecEnv(VecEnv):
         return the results in the order of `indices`."""
         idx = list(self._get_indices(indices))
         groups = self._by_worker(idx)
-        for w, local in groups.items():
-            self.remotes[w].send((cmd, make_data(local)))
+        for w in sorted(groups, key=lambda w: self.remotes[w] is None):
+            self._send(w, cmd, make_data(groups[w]))
         results = {}
         for (w, local), reply in zip(groups.items(), self._receive_all(groups), strict=True):
             for j, r in zip(local, reply, strict=True):
@@ -195,8 +250,9 @@ class BatchedSubprocVecEnv(VecEnv):
 
     # -- VecEnv -----------------------------------------------------------------------------------
     def step_async(self, actions: np.ndarray) -> None:
-        for w, remote in enumerate(self.remotes):
-            remote.send(("step", actions[self._bounds[w] : self._bounds[w + 1]]))
+        self._send_all(
+            "step", [actions[a:b] for a, b in zip(self._bounds[:-1], self._bounds[1:], strict=True)]
+        )
         self.waiting = True
 
     def step_wait(self):
@@ -234,13 +290,18 @@ class BatchedSubprocVecEnv(VecEnv):
             with contextlib.suppress(WorkerError):
                 self._receive_all(range(len(self.remotes)))
         for remote in self.remotes:
+            if remote is None:
+                continue
             try:
                 remote.send(("close", None))
                 remote.recv()
             except (EOFError, BrokenPipeError, OSError):
                 pass
         for p in self.processes:
-            p.join(timeout=10)
+            if p is not None:
+                p.join(timeout=10)
+        if self._local is not None:
+            self._local.close()
         self.closed = True
 
     def get_images(self) -> Sequence[np.ndarray | None]:

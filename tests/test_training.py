@@ -93,11 +93,14 @@ def test_a_resumed_run_is_seeded_by_its_config(run_dir, tmp_path):
     assert np.abs(a - other).max() > 1e-6
 
 
-def test_a_batched_vector_env_trains_the_same_weights_as_the_dummy_one(run_dir, tmp_path):
+@pytest.mark.parametrize("in_main", ["false", "true"], ids=["workers", "first-block-in-main"])
+def test_a_batched_vector_env_trains_the_same_weights_as_the_dummy_one(run_dir, tmp_path, in_main):
     """`vec_env: batched` (mahru_gym.vec_env: the envs in worker processes, one BLAS thread
-    each) trains bit for bit the network of `vec_env: dummy` (the smoke run)."""
+    each; with `step_in_main` the first block in the trainer's process) trains bit for bit the
+    network of `vec_env: dummy` (the smoke run)."""
     d = tmp_path / "batched"
     argv = ["--config", str(SMOKE), "--run-dir", str(d), "--set", "vec_env=batched"]
+    argv += ["--set", f"step_in_main={in_main}"]
     assert train_main([*argv, "--set", "n_workers=2", "--no-progress"]) == 0
 
     def weights(folder: Path):
@@ -105,7 +108,17 @@ def test_a_batched_vector_env_trains_the_same_weights_as_the_dummy_one(run_dir, 
         return np.concatenate([v.numpy().ravel() for v in sd.values()])
 
     np.testing.assert_array_equal(weights(d), weights(run_dir))
-    assert yaml.safe_load((d / "config.yaml").read_text())["vec_env"] == "batched"
+    saved = yaml.safe_load((d / "config.yaml").read_text())
+    assert saved["vec_env"] == "batched" and saved["step_in_main"] is (in_main == "true")
+
+
+def test_step_in_main_must_be_a_bool():
+    from training.config import train_config_from_mapping
+
+    base = yaml.safe_load(SMOKE.read_text())
+    assert train_config_from_mapping(base).step_in_main is True  # the default
+    with pytest.raises(ConfigError, match="step_in_main: expected true or false, got 'yes'"):
+        train_config_from_mapping({**base, "step_in_main": "yes"})
 
 
 def test_a_killed_run_resumes_from_its_last_checkpoint(tmp_path):

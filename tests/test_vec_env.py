@@ -37,11 +37,14 @@ def test_split_counts_are_contiguous_and_balanced():
             assert sum(c) == n and max(c) - min(c) <= 1 and len(c) == w
 
 
-def test_batched_workers_step_and_reset_bit_for_bit_as_dummy():
+@pytest.mark.parametrize("in_main", [False, True], ids=["workers", "first-block-in-main"])
+def test_batched_workers_step_and_reset_bit_for_bit_as_dummy(in_main):
     fns = [_make_rough] * 3
-    ref, batched = DummyVecEnv(fns), BatchedSubprocVecEnv(fns, n_workers=2)
+    ref, batched = DummyVecEnv(fns), BatchedSubprocVecEnv(fns, n_workers=2, in_main=in_main)
     try:
         assert batched.counts == [2, 1]
+        # with in_main the first block is stepped by this process: one worker process only
+        assert sum(p is not None for p in batched.processes) == (1 if in_main else 2)
         for v in (ref, batched):
             v.seed(11)
         assert np.array_equal(ref.reset(), batched.reset())
@@ -66,9 +69,10 @@ def test_batched_workers_step_and_reset_bit_for_bit_as_dummy():
         batched.close()
 
 
-def test_env_methods_and_attributes_reach_the_right_env():
+@pytest.mark.parametrize("in_main", [False, True], ids=["workers", "first-block-in-main"])
+def test_env_methods_and_attributes_reach_the_right_env(in_main):
     fns = [lambda: gym.make("MahruWalk-v0", episode_s=2.0)] * 3
-    v = BatchedSubprocVecEnv(fns, n_workers=2)
+    v = BatchedSubprocVecEnv(fns, n_workers=2, in_main=in_main)
     try:
         v.env_method("set_config", episode_s=5.0, indices=[2])  # env 2: the second worker's
         assert [c.episode_s for c in v.get_attr("config")] == [2.0, 2.0, 5.0]
@@ -76,7 +80,8 @@ def test_env_methods_and_attributes_reach_the_right_env():
         v.set_attr("flag_for_test", 7, indices=1)
         assert v.get_attr("flag_for_test", indices=[1]) == [7]
         assert v.env_is_wrapped(gym.wrappers.OrderEnforcing) == [True, True, True]
-        first = r"(?s)worker 0 \(envs 0\.\.1\) raised.*no_such_method"
+        where = "the in-process block" if in_main else "worker 0"
+        first = rf"(?s){where} \(envs 0\.\.1\) raised.*no_such_method"
         with pytest.raises(WorkerError, match=first):
             v.env_method("no_such_method")
         v.reset()
@@ -91,10 +96,12 @@ def test_env_methods_and_attributes_reach_the_right_env():
     v.close()  # closing twice is harmless
 
 
-def test_an_env_that_fails_to_build_is_reported_with_its_field():
+@pytest.mark.parametrize("in_main", [False, True], ids=["workers", "first-block-in-main"])
+def test_an_env_that_fails_to_build_is_reported_with_its_field(in_main):
     fns = [lambda: gym.make("MahruWalk-v0", episode_s=-1.0)] * 2
-    with pytest.raises(WorkerError, match=r"(?s)worker 0 \(envs 0\.\.0\) raised.*episode_s"):
-        BatchedSubprocVecEnv(fns, n_workers=2)
+    where = "the in-process block" if in_main else "worker 0"
+    with pytest.raises(WorkerError, match=rf"(?s){where} \(envs 0\.\.0\) raised.*episode_s"):
+        BatchedSubprocVecEnv(fns, n_workers=2, in_main=in_main)
 
 
 def test_bad_worker_counts_are_refused():

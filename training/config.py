@@ -55,6 +55,10 @@ class TrainConfig:
     # (mahru_gym.vec_env: n_envs split over n_workers processes; results as "dummy", bit for bit)
     vec_env: str = "dummy"
     n_workers: int = spec(0, 0, 64, "", "processes of vec_env: batched (0: one per CPU)")
+    # vec_env: batched: the trainer's process steps the first block of envs itself (one of the
+    # n_workers blocks) instead of waiting in a pipe read while the workers step; the results
+    # are the same, bit for bit (docs/SPEED.md)
+    step_in_main: bool = True
     seed: int = spec(0, 0, 2**31 - 1, "", "seed of PPO and the envs")
     torch_threads: int = spec(1, 1, 64, "", "torch.set_num_threads")
     checkpoint_every: int = spec(50_000, 8, 100_000_000, "", "env steps between checkpoints")
@@ -83,6 +87,8 @@ class TrainConfig:
             raise ConfigError(
                 f"vec_env: {self.vec_env!r}; allowed: {', '.join(map(repr, VEC_ENVS))}"
             )
+        if not isinstance(self.step_in_main, bool):
+            raise ConfigError(f"step_in_main: expected true or false, got {self.step_in_main!r}")
         if not isinstance(self.env_kwargs, dict):
             raise ConfigError(f"env_kwargs: expected a mapping, got {self.env_kwargs!r}")
         if self.curriculum and self.curriculum_start >= len(self.curriculum):

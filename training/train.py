@@ -66,7 +66,8 @@ def make_vec_env(cfg: TrainConfig, kwargs: dict, n: int, seed: int):
             return SubprocVecEnv(fns, start_method="spawn")
     if cfg.vec_env == "batched" and n > 1:
         workers = min(n, cfg.n_workers or os.cpu_count() or 1)
-        return BatchedSubprocVecEnv(fns, n_workers=workers)  # spawn, one BLAS thread each
+        # spawn, one BLAS thread per worker process
+        return BatchedSubprocVecEnv(fns, n_workers=workers, in_main=cfg.step_in_main)
     return DummyVecEnv(fns)
 
 
