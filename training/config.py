@@ -54,7 +54,14 @@ class TrainConfig:
     # "dummy" (in the trainer's process), "subproc" (SB3: one process per env) or "batched"
     # (mahru_gym.vec_env: n_envs split over n_workers processes; results as "dummy", bit for bit)
     vec_env: str = "dummy"
-    n_workers: int = spec(0, 0, 64, "", "processes of vec_env: batched (0: one per CPU)")
+    n_workers: int = spec(
+        0,
+        0,
+        64,
+        "",
+        "blocks of vec_env: batched, each in a worker process or, the first with step_in_main, "
+        "in the trainer's (0: one per CPU)",
+    )
     # vec_env: batched: the trainer's process steps the first block of envs itself (one of the
     # n_workers blocks) instead of waiting in a pipe read while the workers step; the results
     # are the same, bit for bit (docs/SPEED.md)
