@@ -4,7 +4,9 @@ loading policies and refusing bad ones."""
 from __future__ import annotations
 
 import json
+import os
 import pickle
+import re
 import shutil
 import signal
 import subprocess
@@ -153,6 +155,39 @@ def test_a_killed_run_resumes_from_its_last_checkpoint(tmp_path):
     )
     log = json.loads((d / "train_log.jsonl").read_text().splitlines()[-1])
     assert log["num_timesteps"] == target and log["steps_this_call"] == 128
+
+
+def test_ctrl_c_says_where_the_run_goes_on(tmp_path):
+    """Ctrl-C (SIGINT to the process group, as a terminal sends it) during a batched run whose
+    trainer steps envs too: exit 130 and the resume command, no traceback."""
+    d = tmp_path / "interrupted"
+    cmd = [sys.executable, "-m", "training.train", "--config", str(SMOKE), "--run-dir", str(d)]
+    cmd += ["--set", "total_timesteps=100000", "--set", "vec_env=batched", "--no-progress"]
+    proc = subprocess.Popen(
+        cmd,
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        # a shell may start the tests with SIGINT ignored, which a child would inherit
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    state = d / "checkpoint" / "state.json"
+    deadline = time.time() + 120
+    while time.time() < deadline and not state.exists():
+        time.sleep(0.5)
+    time.sleep(1.0)
+    os.killpg(proc.pid, signal.SIGINT)
+    try:
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130, err[-2000:]
+    assert "Traceback" not in err
+    assert re.search(r"interrupted: the last checkpoint \(\d+ env steps\) is in .*checkpoint", err)
+    assert f"python -m training.train --resume {d}" in err
 
 
 def test_a_bad_config_is_refused_with_exit_2(tmp_path, capsys):

@@ -425,13 +425,32 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     args = build_parser().parse_args(argv)
+    run_dir = None
     try:
         cfg, run_dir = load_config(args)
         train(cfg, run_dir, bool(args.resume), not args.no_progress, argv)
     except MahruGymError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # Ctrl-C: say where the run can go on instead of a traceback
+        print(f"\ninterrupted: {interrupted_hint(run_dir)}", file=sys.stderr)
+        return 130
     return 0
+
+
+def interrupted_hint(run_dir: Path | None) -> str:
+    """What an interrupted run left: its last checkpoint and the command that resumes it."""
+    state = None if run_dir is None else run_dir / "checkpoint" / "state.json"
+    if state is None or not state.exists():
+        return "no checkpoint was written yet; start the run again"
+    try:
+        steps = json.loads(state.read_text())["num_timesteps"]
+    except (OSError, ValueError, KeyError):
+        return f"the checkpoint in {state.parent} is unreadable; start the run again"
+    return (
+        f"the last checkpoint ({steps} env steps) is in {state.parent}; continue with "
+        f"python -m training.train --resume {run_dir}"
+    )
 
 
 if __name__ == "__main__":
