@@ -139,16 +139,18 @@ class BatchedSubprocVecEnv(VecEnv):
             raise ValueError(f"n_workers: expected 1..{n} (the number of envs), got {n_workers!r}")
         self.counts = split_counts(n, int(n_workers))
         self._bounds = [int(b) for b in np.cumsum([0, *self.counts])]
-        self.in_main = bool(in_main)
-        # the block stepped in this process (block 0 with `in_main`), and its pending reply
+        # the block stepped in this process (block 0 with `in_main`: its remote is None), its
+        # env functions and its pending reply
         self._local: DummyVecEnv | None = None
+        self._local_fns: list = []
         self._local_reply: tuple | None = None
         ctx = mp.get_context(start_method)
         self.remotes, self.processes = [], []
         with single_threaded_workers():
             for w, k in enumerate(self.counts):
                 fns = list(env_fns[self._bounds[w] : self._bounds[w] + k])
-                if w == 0 and self.in_main:
+                if w == 0 and in_main:
+                    self._local_fns = fns
                     self.remotes.append(None)
                     self.processes.append(None)
                     continue
@@ -160,8 +162,6 @@ class BatchedSubprocVecEnv(VecEnv):
                 work_remote.close()
                 self.remotes.append(remote)
                 self.processes.append(p)
-        if self.in_main:
-            self._local_fns = list(env_fns[: self._bounds[1]])
         self.closed = False
         self.waiting = False
         try:  # every worker builds its envs now: a failing constructor fails here
@@ -209,11 +209,12 @@ class BatchedSubprocVecEnv(VecEnv):
             raise error
         return replies
 
+    def _remote_first(self, workers) -> list[int]:
+        """`workers` with the in-process block last: it runs while the worker processes do."""
+        return sorted(workers, key=lambda w: self.remotes[w] is None)
+
     def _send_all(self, cmd: str, datas: Sequence) -> None:
-        """Send to the worker processes first, then run the in-process block, so that it
-        steps while they do."""
-        order = sorted(range(len(self.remotes)), key=lambda w: self.remotes[w] is None)
-        for w in order:
+        for w in self._remote_first(range(len(self.remotes))):
             self._send(w, cmd, datas[w])
 
     def _call_all(self, cmd: str, datas: Sequence) -> list:
@@ -240,7 +241,7 @@ class BatchedSubprocVecEnv(VecEnv):
         return the results in the order of `indices`."""
         idx = list(self._get_indices(indices))
         groups = self._by_worker(idx)
-        for w in sorted(groups, key=lambda w: self.remotes[w] is None):
+        for w in self._remote_first(groups):
             self._send(w, cmd, make_data(groups[w]))
         results = {}
         for (w, local), reply in zip(groups.items(), self._receive_all(groups), strict=True):

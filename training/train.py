@@ -76,7 +76,7 @@ def env_kwargs_at_level(cfg: TrainConfig, curriculum: Curriculum) -> dict:
 
 
 def read_init_source(source: str):
-    """The model, normalizer and folder of a fine-tuning source (`init_from`);
+    """The model, normalizer and `policy.json` (`read_meta`) of a fine-tuning source (`init_from`);
     `MahruGymError` if it is missing, unreadable or inconsistent. A mirror-averaged source
     (`"mirrored": true`) gives its plain network, and a line on stderr says so."""
     folder = policy_folder(source)
@@ -86,7 +86,7 @@ def read_init_source(source: str):
             norm = pickle.load(fh)  # noqa: S301 - trusted files only (README)
         obs_shape = tuple(norm.obs_rms.mean.shape)
         norm.ret_rms, norm.norm_reward, norm.gamma  # noqa: B018 - a complete VecNormalize
-        mirrored = read_meta(folder).get("mirrored", False)
+        meta = read_meta(folder)
     except Exception as exc:  # noqa: BLE001 - any failure to read is a bad source
         raise MahruGymError(
             f"init_from {source}: unreadable ({type(exc).__name__}: {exc})"
@@ -96,14 +96,14 @@ def read_init_source(source: str):
             f"init_from {source}: its normalizer's shape {obs_shape} differs from its model's "
             f"observation space {src.observation_space.shape}"
         )
-    if mirrored:
+    if meta.get("mirrored", False):
         print(
             f"init_from {source}: a mirror-averaged policy (policy.json: mirrored: true); this run "
             "starts from its plain network, which is not symmetric (ppo.mirror_loss_weight > 0 "
             "trains one that is)",
             file=sys.stderr,
         )
-    return src, norm, folder
+    return src, norm, meta
 
 
 def grown_state_dict(mine: dict, theirs: dict, n_new: int) -> dict:
@@ -158,7 +158,7 @@ def init_from_policy(
     when the source normalized rewards with the same discount (the copied value network expects
     that scale); otherwise this run's fresh ones stay, and a line on stderr says so. `log_std`
     (the config's `init_log_std`), if given, replaces the copied log std of every action."""
-    src, norm, folder = read_init_source(source)
+    src, norm, meta = read_init_source(source)
     (n_act,), (n_src_act,) = model.action_space.shape, src.action_space.shape
     (n_obs,), (n_src_obs,) = model.observation_space.shape, src.observation_space.shape
     n_new = n_act - n_src_act
@@ -169,7 +169,6 @@ def init_from_policy(
             "trailing actions with as many trailing observations"
         )
     if n_new:  # the source's actions must be this run's first ones
-        meta = read_meta(folder)
         theirs = env_action_names(meta["env_id"], meta["env_kwargs"])
         if tuple(names[:n_src_act]) != theirs:
             raise MahruGymError(
