@@ -11,6 +11,10 @@ seeded episodes, spread over worker processes.
   at least 90 % of the phases survive.
 - Terrain: `episode_s` walks at `command` over each roughness amplitude, `seeds` each; success =
   no fall.
+- `randomize`: the push and terrain trials on a robot drawn by the env's domain randomization
+  (friction, masses, CoM offsets, servo gains, torque limits, latency: the policy's env ranges)
+  from the trial's seed, so every controller meets the same robots; the nominal walks stay on the
+  nominal model.
 - Nominal: the named flat walks without disturbance: CoM tracking (relative to the stance sole),
   velocity tracking, ZMP margin, final position error. An env with the foothold residual cannot
   walk a named path (its footsteps are fixed), so there the nominal part walks
@@ -70,10 +74,15 @@ class Protocol:
         ("turn_left", 0.1, 0.0, 0.2),
     )
     nominal_command_s: float = 12.0
+    randomize: bool = False  # pushes and terrain walks on a robot drawn from the trial's seed
     seed: int = 0
     workers: int = 0  # 0: os.cpu_count()
 
     def __post_init__(self) -> None:
+        if not isinstance(self.randomize, bool):
+            raise ConfigError(f"randomize: expected true or false, got {self.randomize!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ConfigError(f"seed: expected an integer >= 0, got {self.seed!r}")
         for d in self.push_directions:
             if d not in DIRECTIONS:
                 raise ConfigError(f"push_directions: {d!r}; allowed: {', '.join(DIRECTIONS)}")
@@ -279,12 +288,28 @@ def flat_env_kwargs(env_kwargs: dict) -> dict:
 
 
 def push_env_kwargs(env_kwargs: dict, p: Protocol) -> dict:
-    """The env of the push scenario: flat conditions, the protocol's command, and an episode
-    long enough for the warm-up, the wait for the phase, the push and the settling time."""
+    """The env of the push scenario: flat conditions (on a randomized robot if the protocol says
+    `randomize`), the protocol's command, and an episode long enough for the warm-up, the wait for
+    the phase, the push and the settling time."""
     return {
         **flat_env_kwargs(env_kwargs),
+        "randomize": p.randomize,
         "command": tuple(p.command),
         "episode_s": p.push_warmup_s + 1.0 + p.push_settle_s + 2.0,
+    }
+
+
+def terrain_env_kwargs(env_kwargs: dict, p: Protocol, amplitude_m: float) -> dict:
+    """The env of the terrain walks at one bump amplitude [m]: flat conditions but the protocol's
+    ground (on a randomized robot if it says `randomize`), command and episode length."""
+    return {
+        **flat_env_kwargs(env_kwargs),
+        "randomize": p.randomize,
+        "command": tuple(p.command),
+        "terrain_amplitude_m": amplitude_m,
+        "terrain_scale_m": p.terrain_scale_m,
+        "terrain_cell_m": p.terrain_cell_m,
+        "episode_s": p.terrain_episode_s,
     }
 
 
@@ -357,14 +382,7 @@ def evaluate(
     if "terrain" in parts:
         jobs = []
         for amp in p.terrain_amplitudes_m:
-            kw = {
-                **flat,
-                "command": tuple(p.command),
-                "terrain_amplitude_m": amp,
-                "terrain_scale_m": p.terrain_scale_m,
-                "terrain_cell_m": p.terrain_cell_m,
-                "episode_s": p.terrain_episode_s,
-            }
+            kw = terrain_env_kwargs(env_kwargs, p, amp)
             jobs += [
                 (env_id, kw, c, amp, p.seed + s)
                 for c in controllers

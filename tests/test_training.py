@@ -520,6 +520,54 @@ def test_the_evaluation_never_runs_calm_episodes():
     evaluation._ENVS.clear()
 
 
+def test_a_randomized_protocol_gives_every_controller_the_same_drawn_robot():
+    """`randomize: true` runs the push and terrain trials on a robot drawn from the trial's seed:
+    the same robot in every env (so for every controller and worker), not the nominal one; the
+    nominal walks stay nominal. Mutation caught (seen failing): the terrain env without the
+    protocol's `randomize`; the push env without it."""
+    import dataclasses
+
+    from mahru_gym import evaluation
+
+    protocol = dataclasses.replace(
+        evaluation.load_protocol(ROOT / "configs" / "eval" / "tiny.yaml"), randomize=True, seed=3
+    )
+    nominal = gym.make("MahruWalk-v0").unwrapped.model
+    evaluation._ENVS.clear()
+    evaluation.evaluate(
+        ["zero", "stabilizer"], "MahruWalk-v0", {}, protocol, parts=("terrain",), progress=False
+    )
+    envs = list(evaluation._ENVS.values())
+    assert envs and all(e.unwrapped.config.randomize for e in envs)
+    drawn = envs[0].unwrapped.model.body_mass.copy()
+    assert np.abs(drawn - nominal.body_mass).max() > 1e-3
+    evaluation._ENVS.clear()
+    # another env (another worker process, another controller) draws the same robot from the
+    # trial's seed, in the push env as in the terrain one
+    push = gym.make("MahruWalk-v0", **evaluation.push_env_kwargs({}, protocol))
+    push.reset(seed=protocol.seed + 1)
+    _, info = push.reset(seed=protocol.seed)
+    assert push.unwrapped.config.randomize and info["randomization"]["latency_s"] > 0.0
+    np.testing.assert_array_equal(push.unwrapped.model.body_mass, drawn)
+    assert not evaluation.flat_env_kwargs({"randomize": True})["randomize"]  # nominal walks
+    with pytest.raises(ConfigError, match="randomize"):
+        Protocol(randomize="yes")
+    with pytest.raises(ConfigError, match="seed"):
+        Protocol(seed=-1)
+
+
+def test_the_randomized_protocol_is_the_default_ones_pushes_on_a_drawn_robot():
+    from mahru_gym.evaluation import load_protocol
+
+    default = load_protocol(ROOT / "configs" / "eval" / "default.yaml")
+    rand = load_protocol(ROOT / "configs" / "eval" / "randomized.yaml")
+    assert rand.randomize and not default.randomize
+    for key in ("command", "push_phases", "push_directions", "push_duration_s", "push_tol_ns",
+                "push_max_ns", "push_warmup_s", "push_settle_s", "seed"):
+        assert getattr(rand, key) == getattr(default, key), key
+    assert rand.terrain_amplitudes_m == () and rand.nominal_paths == () == rand.nominal_commands
+
+
 def test_the_baselines_run_without_the_policys_action_deadband():
     """`action_deadband` belongs to a trained policy's action interface: the stabilizer runs in
     the policy's env without it (else its corrections shrink), the policy with it. Mutation

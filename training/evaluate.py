@@ -2,7 +2,7 @@
 
     python -m training.evaluate --policy default [--policy runs/other] \
         [--protocol configs/eval/default.yaml] [--parts push,terrain,nominal] \
-        [--json out/eval.json] [--plot out/eval] [--video out/push.mp4]
+        [--seed N] [--json out/eval.json] [--plot out/eval] [--video out/push.mp4]
 
 Every controller runs the same seeded protocol in the same env (the first policy's training env
 with the protocol's overrides). Loading a policy unpickles data: load only trusted files.
@@ -12,6 +12,7 @@ Exit status: 0 done, 2 bad input (one line naming it), 3 internal error.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -40,6 +41,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--protocol", type=Path, help="protocol YAML (configs/eval/default.yaml)")
     p.add_argument("--parts", default="push,terrain,nominal", help="comma-separated parts")
+    p.add_argument(
+        "--seed",
+        type=int,
+        help="the protocol's seed instead of its own (with randomize: true, another robot)",
+    )
     p.add_argument("--no-baselines", action="store_true", help="skip zero and stabilizer")
     p.add_argument("--json", type=Path, help="write the results")
     p.add_argument("--plot", type=Path, metavar="DIR", help="write survival plots (PNG)")
@@ -151,6 +157,8 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         protocol = load_protocol(args.protocol)
+        if args.seed is not None:
+            protocol = dataclasses.replace(protocol, seed=args.seed)
         # "mirrored:NAME": the policy averaged with its mirror image (policies.MirroredPolicy)
         policies = [load_policy(p.removeprefix(MIRRORED)) for p in args.policy]
         ref = policies[0]
