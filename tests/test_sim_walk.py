@@ -255,6 +255,45 @@ def test_a_delayed_command_reaches_the_servos_on_its_physics_step():
     np.testing.assert_allclose(seen[6][2], first, atol=1e-12)  # the commands
 
 
+def test_a_session_without_torque_statistics_simulates_the_same_in_fewer_mujoco_calls():
+    """`torque_stats=False` (the env's sessions): the same states bit for bit, under a delayed
+    command and a push that starts and ends inside ticks, with the physics in one `mj_step` call
+    between those events instead of one per 5 ms torque sample, and NaN torque ratios. Mutation
+    caught (seen failing): the segments of the torque samples kept without the statistics."""
+    ref = reference_for_path("straight", steps=3)
+    sessions = [WalkSession(), WalkSession(torque_stats=False)]
+    calls = [[], []]
+    step = mujoco.mj_step
+    for k, s in enumerate(sessions):
+        s.reset(ref)
+        s.latency_s = 0.002
+        s.push(s.model.body("torso").id, (40.0, 20.0, 0.0), s.sim_time + 0.0303, 0.1)
+
+        def spy(model, data, nstep=1, seen=calls[k]):
+            seen.append(nstep)
+            step(model, data, nstep=nstep)
+
+        mujoco.mj_step = spy
+        try:
+            ticks = [s.step() for _ in range(12)]
+        finally:
+            mujoco.mj_step = step
+        if k == 0:
+            assert all(0.0 < t.torque_ratio <= 1.0 for t in ticks)
+        else:
+            assert all(math.isnan(t.torque_ratio) and math.isnan(t.torque_demand_ratio)
+                       for t in ticks)
+    a, b = (s.data for s in sessions)
+    for field in ("qpos", "qvel", "act", "ctrl", "qacc_warmstart"):
+        np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)
+    assert sum(calls[0]) == sum(calls[1]) == 12 * 20
+    # per tick: the 2 ms delay, then one call (split where the push starts and ends)
+    assert calls[1][:2] == [2, 18] and len(calls[1]) == 2 * 12 + 2
+    assert len(calls[0]) > len(calls[1]) + 30
+    with pytest.raises(SessionError, match="torque_stats"):
+        WalkSession(torque_stats=1)
+
+
 @pytest.mark.parametrize("ik_hz", [200.0, 100.0, 50.0])
 def test_a_com_offset_given_between_ik_solves_is_not_ignored(ik_hz):
     """At any IK rate, a CoM offset set on a tick between two solves re-solves the segment's

@@ -216,6 +216,7 @@ class MahruWalkEnv(gym.Env):
             sim,
             scene=self.scene,
             hfield_cell_m=c.terrain_cell_m if rough else None,
+            torque_stats=False,  # nothing here reads them: one `mj_step` call per tick
         )
         if rough:
             self._check_reach(c)

@@ -114,7 +114,7 @@ class Tick:
     pelvis_tilt: float  # [rad]
     # torque ratios: sampled every `TORQUE_SAMPLE_S` of simulated time and at the end of each
     # physics segment of the tick (a push-window or delayed-command boundary), not after every
-    # physics step
+    # physics step; NaN in a session built with `torque_stats=False` (the env's)
     torque_ratio: float  # max |actuator force| / limit (<= 1: MuJoCo clips)
     torque_demand_ratio: float  # max |servo torque before clipping| / limit
     reference: ReferenceSample  # the reference at `t`
@@ -142,6 +142,11 @@ class WalkSession:
         scene: "flat" or "terrain".
         hfield_cell_m: the terrain scene's heightfield sample spacing [m] (None: 6 cm; see
             `robot.load_mujoco`).
+        torque_stats: read the torque ratios of each tick (`Tick.torque_ratio`, for the walk
+            metrics); False leaves them NaN and runs a tick's physics as one `mj_step` call
+            between events (push windows, delayed commands) instead of one per
+            `TORQUE_SAMPLE_S`: the same simulation, bit for bit, for a caller that never reads
+            them (the Gymnasium env).
     """
 
     def __init__(
@@ -149,7 +154,10 @@ class WalkSession:
         config: SimConfig | None = None,
         scene: str = "flat",
         hfield_cell_m: float | None = None,
+        torque_stats: bool = True,
     ) -> None:
+        if not isinstance(torque_stats, bool):
+            raise SessionError(f"torque_stats: expected True or False, got {torque_stats!r}")
         self.config = config or SimConfig()
         # the simulated ("true") robot
         self.model = load_mujoco(scene, ramped_servos=True, hfield_cell_m=hfield_cell_m)
@@ -161,7 +169,13 @@ class WalkSession:
         self.key_id = self.model.key(HOME_KEYFRAME).id
         self.root_body = self.model.body(PELVIS_BODY).id
         self.dt = 1.0 / self.config.control_hz
-        self._torque_every = max(1, round(TORQUE_SAMPLE_S * self.config.physics_hz))
+        self.torque_stats = torque_stats
+        # without torque statistics a tick's physics is one `mj_step` call between events
+        self._torque_every = (
+            max(1, round(TORQUE_SAMPLE_S * self.config.physics_hz))
+            if torque_stats
+            else self.config.substeps
+        )
         self.latency_s = 0.0
         self.controller: WalkingController | None = None
         self.reference: WalkingReference | None = None
@@ -414,6 +428,8 @@ class WalkSession:
             mujoco.mj_step(m, d, nstep=k)
             self._substep += k
             left -= k
+            if not self.torque_stats:
+                continue
             r = float((np.abs(d.actuator_force) * self._inv_torque_limit).max())
             ratio = max(ratio, r)
             if r >= 0.999:  # saturated: what the servos asked for before MuJoCo clipped it
@@ -423,6 +439,8 @@ class WalkSession:
         if self._pushes:
             d.xfrc_applied[:] = 0.0
             self._pushes = [p for p in self._pushes if p.t_end_s > d.time + 1e-9]
+        if not self.torque_stats:
+            return math.nan, math.nan
         return ratio, demand
 
     def _queue_ctrl(self, ctrl: np.ndarray) -> None:
