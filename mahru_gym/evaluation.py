@@ -132,6 +132,19 @@ def load_push_protocol(path, phases: str, directions: str, tol_ns: float | None)
 
 # -- controllers (built inside the worker processes) -------------------------------------------
 MIRRORED = "mirrored:"  # spec prefix: the policy averaged with its mirror image
+STABILIZED = "stabilized:"  # spec prefix: the classic stabilizer's action plus the policy's
+WRAPPERS = (MIRRORED, STABILIZED)
+
+
+def split_spec(spec: str) -> tuple[str, str]:
+    """A controller spec as (its wrapper prefixes, in order, and the name under them):
+    "stabilized:mirrored:timing" -> ("stabilized:mirrored:", "timing")."""
+    prefix = ""
+    while True:
+        w = next((w for w in WRAPPERS if spec.startswith(w)), None)
+        if w is None:
+            return prefix, spec
+        prefix, spec = prefix + w, spec.removeprefix(w)
 
 
 def make_controller(spec: str, env):
@@ -145,6 +158,10 @@ def make_controller(spec: str, env):
         from mahru_gym.policies.mirrored import MirroredPolicy
 
         return MirroredPolicy(make_controller(spec.removeprefix(MIRRORED), env), env)
+    if spec.startswith(STABILIZED):
+        from mahru_gym.policies.stabilized import StabilizedPolicy
+
+        return StabilizedPolicy(make_controller(spec.removeprefix(STABILIZED), env), env)
     policy = load_policy(spec)
     policy.check_env(env)
     return policy
@@ -175,7 +192,7 @@ def controller_env_kwargs(spec: str, kwargs: dict) -> dict:
     """The env of one controller: the baselines run without the policy's `action_deadband`
     (part of a trained policy's action interface: it leaves the zero residual as it is and
     would shrink the stabilizer's corrections)."""
-    baseline = spec.removeprefix(MIRRORED) in BASELINES
+    baseline = split_spec(spec)[1] in BASELINES
     return {**kwargs, "action_deadband": 0.0} if baseline else kwargs
 
 

@@ -25,7 +25,7 @@ if "--video" in sys.argv:  # MuJoCo reads MUJOCO_GL once, at its first import (j
 import numpy as np  # noqa: E402
 
 from mahru_gym.errors import MahruGymError  # noqa: E402
-from mahru_gym.evaluation import MIRRORED, evaluate, load_protocol  # noqa: E402
+from mahru_gym.evaluation import evaluate, load_protocol, split_spec  # noqa: E402
 from mahru_gym.policies import load_policy  # noqa: E402
 
 
@@ -37,7 +37,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--policy",
         action="append",
         required=True,
-        help="run folder or shipped name; mirrored:NAME averages it with its mirror image",
+        help="run folder or shipped name; mirrored:NAME averages it with its mirror image, "
+        "stabilized:NAME adds the classic stabilizer's action to it",
     )
     p.add_argument("--protocol", type=Path, help="protocol YAML (configs/eval/default.yaml)")
     p.add_argument("--parts", default="push,terrain,nominal", help="comma-separated parts")
@@ -159,8 +160,9 @@ def main(argv: list[str] | None = None) -> int:
         protocol = load_protocol(args.protocol)
         if args.seed is not None:
             protocol = dataclasses.replace(protocol, seed=args.seed)
-        # "mirrored:NAME": the policy averaged with its mirror image (policies.MirroredPolicy)
-        policies = [load_policy(p.removeprefix(MIRRORED)) for p in args.policy]
+        # "mirrored:NAME": the policy averaged with its mirror image (policies.MirroredPolicy);
+        # "stabilized:NAME": plus the classic stabilizer's action (policies.StabilizedPolicy)
+        policies = [load_policy(split_spec(p)[1]) for p in args.policy]
         ref = policies[0]
         env = ref.make_env()
         for p in policies:
@@ -172,7 +174,7 @@ def main(argv: list[str] | None = None) -> int:
                 f"--parts: unknown part {bad[0]!r}; allowed: push, terrain, nominal"
             )
         specs = ([] if args.no_baselines else ["zero", "stabilizer"]) + [
-            (MIRRORED if given.startswith(MIRRORED) else "") + str(p.folder)
+            split_spec(given)[0] + str(p.folder)
             for given, p in zip(args.policy, policies, strict=True)
         ]
         t0 = time.perf_counter()
@@ -198,7 +200,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"wrote {f}", file=sys.stderr)
     if args.video:
         record_video(
-            specs[len(specs) - len(policies)],  # the first policy's spec (mirrored: kept)
+            specs[len(specs) - len(policies)],  # the first policy's spec (wrappers kept)
             ref.make_env(
                 pushes=False,
                 randomize=False,
