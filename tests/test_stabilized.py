@@ -74,3 +74,58 @@ def test_the_stabilized_zero_residual_evaluates_as_the_stabilizer():
     assert c["stabilized:zero"]["push"] == c["stabilizer"]["push"]
     assert c["stabilized:zero"]["nominal"] == c["stabilizer"]["nominal"]
     assert c["stabilizer"]["nominal"] != c["zero"]["nominal"]
+
+
+def test_a_policy_in_the_stabilized_env_walks_as_its_stabilized_policy_in_the_plain_env():
+    """`StabilizedEnv` (training's side) and `StabilizedPolicy` (evaluation's side) are the same
+    controller: the same observations, bit for bit, over a walk with a push. Mutation caught
+    (seen failing): the wrapper's stabilizer left on the first observation of the episode."""
+    from mahru_gym.policies import StabilizedEnv
+
+    policy = load_policy("symmetric")
+    kw = {"pushes": False, "randomize": False, "terrain_amplitude_m": 0.0}
+    walks = []
+    for side in ("env", "policy"):
+        env = policy.make_env(**kw)
+        ctrl = policy if side == "env" else StabilizedPolicy(policy, env)
+        if side == "env":
+            env = StabilizedEnv(env)
+        obs, _ = env.reset(seed=1)
+        seen = [obs]
+        for k in range(150):
+            if k == 60:
+                env.unwrapped.schedule_push((0.0, 120.0, 0.0), 0.1)
+            obs, _, term, trunc, _ = env.step(ctrl.predict(obs, deterministic=True)[0])
+            seen.append(obs)
+            assert not (term or trunc)
+        walks.append(np.array(seen))
+    np.testing.assert_array_equal(walks[0], walks[1])
+
+
+def test_a_run_trained_on_the_stabilizer_loads_with_it(tmp_path):
+    """`stabilized: true` trains in `StabilizedEnv` and says so in the run's `policy.json` (the
+    checkpoint's too), so `load_policy` returns the run as a `StabilizedPolicy`; a non-bool flag
+    is refused by name, in the config and in a policy file."""
+    import json
+
+    import pytest
+
+    from mahru_gym.errors import ConfigError
+    from mahru_gym.policies import PolicyError
+    from training.config import train_config_from_mapping
+    from training.train import main as train_main
+
+    run = tmp_path / "stab"
+    smoke = ROOT / "configs" / "train" / "smoke.yaml"
+    args = ["--config", str(smoke), "--run-dir", str(run), "--no-progress"]
+    assert train_main([*args, "--set", "stabilized=true"]) == 0
+    for folder in (run, run / "checkpoint"):
+        assert json.loads((folder / "policy.json").read_text())["stabilized"] is True
+    loaded = load_policy(run)
+    assert isinstance(loaded, StabilizedPolicy)
+    with pytest.raises(ConfigError, match="stabilized"):
+        train_config_from_mapping({"stabilized": "yes"})
+    meta = json.loads((run / "policy.json").read_text())
+    (run / "policy.json").write_text(json.dumps({**meta, "stabilized": 1}))
+    with pytest.raises(PolicyError, match="stabilized"):
+        load_policy(run)

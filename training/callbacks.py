@@ -63,13 +63,17 @@ def save_checkpoint(model, run_dir: Path, curriculum: Curriculum) -> None:
 
 
 def policy_meta(curriculum: Curriculum) -> dict:
-    """What `mahru_gym.policies.load_policy` needs: the env at the current curriculum level."""
+    """What `mahru_gym.policies.load_policy` needs: the env at the current curriculum level (and
+    `"stabilized": true` for a residual trained on top of the classic stabilizer)."""
     cfg = curriculum.cfg
-    return {
+    meta = {
         "env_id": cfg.env_id,
         "env_kwargs": {**cfg.env_kwargs, **curriculum.env_changes()},
         "curriculum_level": curriculum.level,
     }
+    if cfg.stabilized:
+        meta["stabilized"] = True
+    return meta
 
 
 class TrainingCallback(BaseCallback):

@@ -66,6 +66,10 @@ class TrainConfig:
     # n_workers blocks) instead of waiting in a pipe read while the workers step; the results
     # are the same, bit for bit (docs/SPEED.md)
     step_in_main: bool = True
+    # a residual on top of the classic stabilizer (`mahru_gym.policies.StabilizedEnv`): each env
+    # steps with the stabilizer's action plus the policy's; the run's policy.json says
+    # "stabilized": true, so `load_policy` returns it with the stabilizer (`StabilizedPolicy`)
+    stabilized: bool = False
     seed: int = spec(0, 0, 2**31 - 1, "", "seed of PPO and the envs")
     torch_threads: int = spec(1, 1, 64, "", "torch.set_num_threads")
     checkpoint_every: int = spec(50_000, 8, 100_000_000, "", "env steps between checkpoints")
@@ -96,6 +100,8 @@ class TrainConfig:
             )
         if not isinstance(self.step_in_main, bool):
             raise ConfigError(f"step_in_main: expected true or false, got {self.step_in_main!r}")
+        if not isinstance(self.stabilized, bool):
+            raise ConfigError(f"stabilized: expected true or false, got {self.stabilized!r}")
         if not isinstance(self.env_kwargs, dict):
             raise ConfigError(f"env_kwargs: expected a mapping, got {self.env_kwargs!r}")
         if self.curriculum and self.curriculum_start >= len(self.curriculum):

@@ -46,11 +46,15 @@ from training.mirror_loss import install_mirror_loss
 INFO_KEYS = ("failure",)
 
 
-def make_env_fn(env_id: str, kwargs: dict, seed: int, rank: int):
+def make_env_fn(env_id: str, kwargs: dict, seed: int, rank: int, stabilized: bool = False):
     def _init():
         import mahru_gym  # noqa: F401  (a SubprocVecEnv worker registers the ids itself)
+        from mahru_gym.policies import StabilizedEnv
 
-        env = Monitor(gym.make(env_id, **kwargs), info_keywords=INFO_KEYS)
+        env = gym.make(env_id, **kwargs)
+        if stabilized:  # the policy's action is a residual on top of the classic stabilizer's
+            env = StabilizedEnv(env)
+        env = Monitor(env, info_keywords=INFO_KEYS)
         env.reset(seed=seed + rank)
         return env
 
@@ -58,7 +62,7 @@ def make_env_fn(env_id: str, kwargs: dict, seed: int, rank: int):
 
 
 def make_vec_env(cfg: TrainConfig, kwargs: dict, n: int, seed: int):
-    fns = [make_env_fn(cfg.env_id, kwargs, seed, k) for k in range(n)]
+    fns = [make_env_fn(cfg.env_id, kwargs, seed, k, cfg.stabilized) for k in range(n)]
     if cfg.vec_env == "subproc" and n > 1:
         # spawn: each worker starts from the current environment (a forkserver started
         # earlier in the process would hand on its own, without the thread settings)

@@ -8,13 +8,14 @@ from mahru_gym.policies.baselines import (
 )
 from mahru_gym.policies.loading import PolicyError, TrainedPolicy, load_policy, shipped_names
 from mahru_gym.policies.mirrored import MirroredPolicy, mirror_asymmetry
-from mahru_gym.policies.stabilized import StabilizedPolicy
+from mahru_gym.policies.stabilized import StabilizedEnv, StabilizedPolicy
 
 __all__ = [
     "ClassicStabilizer",
     "MirroredPolicy",
     "PolicyError",
     "ResidualPolicy",
+    "StabilizedEnv",
     "StabilizedPolicy",
     "StabilizerGains",
     "TrainedPolicy",

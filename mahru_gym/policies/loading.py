@@ -3,7 +3,9 @@
 A policy folder holds `model.zip` (SB3 PPO), `vecnormalize.pkl` (the observation normalizer)
 and `policy.json` (`env_id`, `env_kwargs`: the env it was trained on, at the final curriculum
 level; optional `"mirrored": true`: the policy acts averaged with its own mirror image,
-`mahru_gym.policies.MirroredPolicy`, as `training.ship --mirrored` writes it). Shipped
+`mahru_gym.policies.MirroredPolicy`, as `training.ship --mirrored` writes it; optional
+`"stabilized": true`: a residual trained on top of the classic stabilizer, which acts with it,
+`mahru_gym.policies.StabilizedPolicy`, as `training.train` writes it for `stabilized: true`). Shipped
 policies (`load_policy("default")`) live in this package's `shipped/` folder with
 `checksums.json` (SHA-256 of each file, checked on load). Loading unpickles data: load only
 trusted files.
@@ -196,25 +198,26 @@ def policy_folder(path_or_name: str | Path) -> Path:
 
 
 def read_meta(folder: Path) -> dict:
-    """A policy folder's `policy.json`: `env_id`, `env_kwargs` and the optional `mirrored` flag
-    (a bool) checked. Raises `PolicyError`."""
+    """A policy folder's `policy.json`: `env_id`, `env_kwargs` and the optional `mirrored` and
+    `stabilized` flags (bools) checked. Raises `PolicyError`."""
     try:
         meta = json.loads((folder / "policy.json").read_text())
         meta["env_id"], meta["env_kwargs"]
-        mirrored = meta.get("mirrored", False)
+        flags = {k: meta.get(k, False) for k in ("mirrored", "stabilized")}
     except (json.JSONDecodeError, KeyError, TypeError, AttributeError, UnicodeDecodeError) as exc:
         raise PolicyError(f"{folder / 'policy.json'}: unreadable ({exc})") from None
-    if not isinstance(mirrored, bool):
-        raise PolicyError(
-            f"{folder / 'policy.json'}: mirrored = {mirrored!r}; expected true or false"
-        )
+    for key, value in flags.items():
+        if not isinstance(value, bool):
+            raise PolicyError(
+                f"{folder / 'policy.json'}: {key} = {value!r}; expected true or false"
+            )
     return meta
 
 
 def load_policy(path_or_name: str | Path):
-    """Load a policy folder, run folder or shipped name (module doc): a `TrainedPolicy`, or a
-    `MirroredPolicy` around it when its `policy.json` says `"mirrored": true`. Raises
-    `PolicyError`."""
+    """Load a policy folder, run folder or shipped name (module doc): a `TrainedPolicy`, a
+    `MirroredPolicy` around it when its `policy.json` says `"mirrored": true`, and a
+    `StabilizedPolicy` around that when it says `"stabilized": true`. Raises `PolicyError`."""
     folder = policy_folder(path_or_name)
     meta = read_meta(folder)
     try:
@@ -244,12 +247,16 @@ def load_policy(path_or_name: str | Path):
         raise PolicyError(
             f"{folder}: normalizer shape {obs_rms.mean.shape} differs from the model's"
         )
-    if meta.get("mirrored", False):
-        from mahru_gym.policies.mirrored import MirroredPolicy
+    if not (meta.get("mirrored", False) or meta.get("stabilized", False)):
+        return policy
+    from mahru_gym.policies.mirrored import MirroredPolicy
+    from mahru_gym.policies.stabilized import StabilizedPolicy
 
-        env = policy.make_env()  # its observation layout and robot model give the mirror maps
-        try:
-            return MirroredPolicy(policy, env)
-        finally:
-            env.close()
-    return policy
+    # its observation layout, action scales and robot model give the mirror maps and the
+    # stabilizer's gains in action units
+    env = policy.make_env()
+    try:
+        out = MirroredPolicy(policy, env) if meta.get("mirrored", False) else policy
+        return StabilizedPolicy(out, env) if meta.get("stabilized", False) else out
+    finally:
+        env.close()

@@ -2,15 +2,21 @@
 
 `StabilizedPolicy(policy, env)` acts `clip(s(o) + a(o), -1, 1)`: the classic stabilizer's
 residual (`policies.baselines.ClassicStabilizer`, its default gains) plus the policy's, in the
-env's action units. No training: the policy was trained on the nominal gait, and the sum asks
-whether the two correct different things. Evaluation specs: `stabilized:NAME_OR_FOLDER`
-(`training.evaluate --policy stabilized:symmetric`), also with `mirrored:` inside
-(`stabilized:mirrored:timing`). The sum runs in the policy's env, so a policy's
-`action_deadband` applies to it (the env's action interface).
+env's action units. For a policy trained on the nominal gait that is a composition without
+training; evaluation specs: `stabilized:NAME_OR_FOLDER` (`training.evaluate --policy
+stabilized:symmetric`), also with `mirrored:` inside (`stabilized:mirrored:timing`). The sum runs
+in the policy's env, so a policy's `action_deadband` applies to it (the env's action interface).
+
+`StabilizedEnv(env)` is the same sum on the env side, for training a residual on top of the
+stabilizer (`training.train` with `stabilized: true`): `step(a)` steps the env with
+`clip(s(o) + a, -1, 1)` for the last observation `o`. Such a run's `policy.json` says
+`"stabilized": true`, and `load_policy` returns it as a `StabilizedPolicy`: a policy acting in
+`StabilizedEnv` and the `StabilizedPolicy` of it in the plain env produce the same walk (tested).
 """
 
 from __future__ import annotations
 
+import gymnasium as gym
 import numpy as np
 
 from mahru_gym.policies.baselines import ClassicStabilizer, StabilizerGains
@@ -35,3 +41,29 @@ class StabilizedPolicy:
         a, _ = self.policy.predict(obs, deterministic=True)
         s, _ = self.stabilizer.predict(obs, episode_start=episode_start)
         return np.clip(np.asarray(a, np.float64) + s, -1.0, 1.0).astype(np.float32), state
+
+
+class StabilizedEnv(gym.Wrapper):
+    """`env` with the classic stabilizer in the loop: an action is a residual on top of the
+    stabilizer's action for the last observation (module doc). The reward, observation and info
+    are the env's, for the summed action (its action-rate and magnitude terms included)."""
+
+    def __init__(self, env: gym.Env, gains: StabilizerGains | None = None) -> None:
+        super().__init__(env)
+        self.stabilizer = ClassicStabilizer(env, gains)
+        self._obs: np.ndarray | None = None
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        self.stabilizer.reset()
+        self._obs = obs
+        return obs, info
+
+    def step(self, action):
+        if self._obs is None:  # the env's own error (step before reset)
+            return self.env.step(action)
+        s, _ = self.stabilizer.predict(self._obs)
+        total = np.clip(np.asarray(action, np.float64) + s, -1.0, 1.0).astype(np.float32)
+        obs, reward, terminated, truncated, info = self.env.step(total)
+        self._obs = obs
+        return obs, reward, terminated, truncated, info
