@@ -161,7 +161,12 @@ def make_controller(spec: str, env):
     if spec.startswith(STABILIZED):
         from mahru_gym.policies.stabilized import StabilizedPolicy
 
-        return StabilizedPolicy(make_controller(spec.removeprefix(STABILIZED), env), env)
+        inner = make_controller(spec.removeprefix(STABILIZED), env)
+        if isinstance(inner, StabilizedPolicy):  # a run trained on top of the stabilizer
+            raise ConfigError(
+                f"{spec}: the policy acts with the stabilizer already (its policy.json)"
+            )
+        return StabilizedPolicy(inner, env)
     policy = load_policy(spec)
     policy.check_env(env)
     return policy

@@ -281,8 +281,9 @@ def test_a_session_without_torque_statistics_simulates_the_same_in_fewer_mujoco_
         if k == 0:
             assert all(0.0 < t.torque_ratio <= 1.0 for t in ticks)
         else:
-            assert all(math.isnan(t.torque_ratio) and math.isnan(t.torque_demand_ratio)
-                       for t in ticks)
+            assert all(
+                math.isnan(t.torque_ratio) and math.isnan(t.torque_demand_ratio) for t in ticks
+            )
     a, b = (s.data for s in sessions)
     for field in ("qpos", "qvel", "act", "ctrl", "qacc_warmstart"):
         np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)

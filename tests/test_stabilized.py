@@ -123,6 +123,8 @@ def test_a_run_trained_on_the_stabilizer_loads_with_it(tmp_path):
         assert json.loads((folder / "policy.json").read_text())["stabilized"] is True
     loaded = load_policy(run)
     assert isinstance(loaded, StabilizedPolicy)
+    with pytest.raises(ConfigError, match="stabilizer already"):  # not twice
+        make_controller(f"stabilized:{run}", loaded.make_env())
     with pytest.raises(ConfigError, match="stabilized"):
         train_config_from_mapping({"stabilized": "yes"})
     meta = json.loads((run / "policy.json").read_text())

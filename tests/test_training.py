@@ -562,8 +562,17 @@ def test_the_randomized_protocol_is_the_default_ones_pushes_on_a_drawn_robot():
     default = load_protocol(ROOT / "configs" / "eval" / "default.yaml")
     rand = load_protocol(ROOT / "configs" / "eval" / "randomized.yaml")
     assert rand.randomize and not default.randomize
-    for key in ("command", "push_phases", "push_directions", "push_duration_s", "push_tol_ns",
-                "push_max_ns", "push_warmup_s", "push_settle_s", "seed"):
+    for key in (
+        "command",
+        "push_phases",
+        "push_directions",
+        "push_duration_s",
+        "push_tol_ns",
+        "push_max_ns",
+        "push_warmup_s",
+        "push_settle_s",
+        "seed",
+    ):
         assert getattr(rand, key) == getattr(default, key), key
     assert rand.terrain_amplitudes_m == () and rand.nominal_paths == () == rand.nominal_commands
 

@@ -5,8 +5,8 @@ and `policy.json` (`env_id`, `env_kwargs`: the env it was trained on, at the fin
 level; optional `"mirrored": true`: the policy acts averaged with its own mirror image,
 `mahru_gym.policies.MirroredPolicy`, as `training.ship --mirrored` writes it; optional
 `"stabilized": true`: a residual trained on top of the classic stabilizer, which acts with it,
-`mahru_gym.policies.StabilizedPolicy`, as `training.train` writes it for `stabilized: true`). Shipped
-policies (`load_policy("default")`) live in this package's `shipped/` folder with
+`mahru_gym.policies.StabilizedPolicy`, as `training.train` writes it for `stabilized: true`).
+Shipped policies (`load_policy("default")`) live in this package's `shipped/` folder with
 `checksums.json` (SHA-256 of each file, checked on load). Loading unpickles data: load only
 trusted files.
 """
