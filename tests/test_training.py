@@ -479,6 +479,19 @@ def test_the_shipped_policy_loads_checks_its_checksum_and_walks(name):
     assert np.isclose(info["sim_time"], 3.0)
 
 
+# what a push trial is, but for its phases (held-out protocols share them with the default)
+PUSH_SCENARIO_KEYS = (
+    "command",
+    "push_directions",
+    "push_duration_s",
+    "push_tol_ns",
+    "push_max_ns",
+    "push_warmup_s",
+    "push_settle_s",
+    "seed",
+)
+
+
 def test_the_held_out_push_protocol_is_the_default_one_at_the_phases_between():
     """configs/eval/offset_phases.yaml checks a result chosen on the default protocol: the same
     pushes, at phases disjoint from the default's and halfway between them."""
@@ -487,16 +500,7 @@ def test_the_held_out_push_protocol_is_the_default_one_at_the_phases_between():
     default = load_protocol(ROOT / "configs" / "eval" / "default.yaml")
     held_out = load_protocol(ROOT / "configs" / "eval" / "offset_phases.yaml")
     np.testing.assert_allclose(np.array(held_out.push_phases) - default.push_phases, 1 / 16)
-    for key in (
-        "command",
-        "push_directions",
-        "push_duration_s",
-        "push_tol_ns",
-        "push_max_ns",
-        "push_warmup_s",
-        "push_settle_s",
-        "seed",
-    ):
+    for key in PUSH_SCENARIO_KEYS:
         assert getattr(held_out, key) == getattr(default, key), key
     assert held_out.terrain_amplitudes_m == () and held_out.nominal_paths == ()
 
@@ -562,17 +566,7 @@ def test_the_randomized_protocol_is_the_default_ones_pushes_on_a_drawn_robot():
     default = load_protocol(ROOT / "configs" / "eval" / "default.yaml")
     rand = load_protocol(ROOT / "configs" / "eval" / "randomized.yaml")
     assert rand.randomize and not default.randomize
-    for key in (
-        "command",
-        "push_phases",
-        "push_directions",
-        "push_duration_s",
-        "push_tol_ns",
-        "push_max_ns",
-        "push_warmup_s",
-        "push_settle_s",
-        "seed",
-    ):
+    for key in ("push_phases", *PUSH_SCENARIO_KEYS):
         assert getattr(rand, key) == getattr(default, key), key
     assert rand.terrain_amplitudes_m == () and rand.nominal_paths == () == rand.nominal_commands
 
