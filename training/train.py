@@ -49,10 +49,11 @@ INFO_KEYS = ("failure",)
 def make_env_fn(env_id: str, kwargs: dict, seed: int, rank: int, stabilized: bool = False):
     def _init():
         import mahru_gym  # noqa: F401  (a SubprocVecEnv worker registers the ids itself)
-        from mahru_gym.policies import StabilizedEnv
 
         env = gym.make(env_id, **kwargs)
         if stabilized:  # the policy's action is a residual on top of the classic stabilizer's
+            from mahru_gym.policies import StabilizedEnv
+
             env = StabilizedEnv(env)
         env = Monitor(env, info_keywords=INFO_KEYS)
         env.reset(seed=seed + rank)

@@ -22,6 +22,13 @@ import numpy as np
 from mahru_gym.policies.baselines import ClassicStabilizer, StabilizerGains
 
 
+def summed(stabilizer_action, residual) -> np.ndarray:
+    """The action the env gets: the stabilizer's plus the residual, clipped to [-1, 1] (float32);
+    the one sum of `StabilizedPolicy` and `StabilizedEnv`."""
+    total = np.asarray(residual, np.float64) + stabilizer_action
+    return np.clip(total, -1.0, 1.0).astype(np.float32)
+
+
 class StabilizedPolicy:
     """`policy` (anything with `predict`) plus the classic stabilizer of the env it acts in.
     Deterministic actions. Every other attribute is the wrapped policy's (`env_id`,
@@ -40,7 +47,7 @@ class StabilizedPolicy:
         obs = np.asarray(observation, dtype=np.float64)
         a, _ = self.policy.predict(obs, deterministic=True)
         s, _ = self.stabilizer.predict(obs, episode_start=episode_start)
-        return np.clip(np.asarray(a, np.float64) + s, -1.0, 1.0).astype(np.float32), state
+        return summed(s, a), state
 
 
 class StabilizedEnv(gym.Wrapper):
@@ -63,7 +70,6 @@ class StabilizedEnv(gym.Wrapper):
         if self._obs is None:  # the env's own error (step before reset)
             return self.env.step(action)
         s, _ = self.stabilizer.predict(self._obs)
-        total = np.clip(np.asarray(action, np.float64) + s, -1.0, 1.0).astype(np.float32)
-        obs, reward, terminated, truncated, info = self.env.step(total)
+        obs, reward, terminated, truncated, info = self.env.step(summed(s, action))
         self._obs = obs
         return obs, reward, terminated, truncated, info
