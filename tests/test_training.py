@@ -618,3 +618,76 @@ def test_a_protocol_command_beyond_the_step_limits_is_refused_before_any_trial()
     bad = Protocol(nominal_commands=(("left", 0.0, 0.1, 0.0),), workers=1)
     with pytest.raises(ConfigError, match=r"nominal_commands left: vy = 0.1 is beyond"):
         evaluation.evaluate(["zero"], "MahruWalk-v0", {}, bad, parts=("push",), progress=False)
+
+
+def _broken_copy(run_dir: Path, tmp_path: Path, name: str, damage) -> Path:
+    d = tmp_path / name
+    shutil.copytree(run_dir, d)
+    damage(d / "checkpoint")
+    return d
+
+
+@pytest.mark.parametrize(
+    ("case", "damage", "message"),
+    [
+        ("no-state", lambda ck: (ck / "state.json").unlink(), "state.json is missing"),
+        ("bad-state", lambda ck: (ck / "state.json").write_text("{bad"), "not JSON"),
+        ("list-state", lambda ck: (ck / "state.json").write_text("[1]"), "num_timesteps >= 0"),
+        (
+            "level-past-curriculum",
+            lambda ck: (ck / "state.json").write_text(
+                '{"num_timesteps": 128, "curriculum": {"level": 99, "window": []}}'
+            ),
+            "curriculum level 99",
+        ),
+        (
+            "truncated-normalizer",
+            lambda ck: (ck / "vecnormalize.pkl").write_bytes(b"\x80\x04junk"),
+            "vecnormalize.pkl is missing or unreadable",
+        ),
+        (
+            "truncated-model",
+            lambda ck: (ck / "model.zip").write_bytes(b"not a zip"),
+            "model.zip cannot be loaded",
+        ),
+    ],
+)
+def test_a_broken_checkpoint_is_refused_by_name_on_resume(
+    run_dir, tmp_path, capsys, case, damage, message
+):
+    """Each used to end in a raw traceback (FileNotFoundError, JSONDecodeError, IndexError in
+    the curriculum, UnpicklingError, SB3's zip error)."""
+    d = _broken_copy(run_dir, tmp_path, case, damage)
+    assert train_main(["--resume", str(d), "--no-progress"]) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_a_resume_refuses_an_env_change_that_alters_the_spaces(run_dir, capsys):
+    argv = ["--resume", str(run_dir), "--set", "env_kwargs.foothold_residual=true"]
+    assert train_main([*argv, "--no-progress"]) == 2
+    assert "needs a new run" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--set", "seed=[1"], "--set seed: the value is not valid YAML"),
+        (["--set", "ppo={n_steps: 64"], "--set ppo: the value is not valid YAML"),
+        (["--resume", "RUN"], "--config with --resume"),
+    ],
+)
+def test_bad_command_lines_are_refused_by_name(run_dir, tmp_path, capsys, argv, message):
+    argv = [str(run_dir) if a == "RUN" else a for a in argv]
+    base = ["--config", str(SMOKE), "--run-dir", str(tmp_path / "x")]
+    if "--resume" in argv:
+        base = ["--config", str(SMOKE)]
+    assert train_main([*base, *argv, "--no-progress"]) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
+
+
+def test_a_run_folder_under_a_file_is_refused_by_name(tmp_path, capsys):
+    (tmp_path / "afile").write_text("")
+    argv = ["--config", str(SMOKE), "--run-dir", str(tmp_path / "afile" / "run")]
+    assert train_main([*argv, "--no-progress"]) == 2
+    assert "is a file, not a folder" in capsys.readouterr().err

@@ -293,6 +293,13 @@ NEW_RUN_KEYS = ("init_from", "init_log_std", "curriculum_start")
 
 
 def load_config(args) -> tuple[TrainConfig, Path]:
+    if args.resume and (args.config or args.run_dir):
+        given = "--config" if args.config else "--run-dir"
+        raise MahruGymError(
+            f"{given} with --resume: a resumed run keeps its own config.yaml and folder; change "
+            "its settings with --set KEY=VALUE, or start a new run from it (--config FILE "
+            f"--set init_from={args.resume})"
+        )
     if args.resume:
         run_dir = args.resume
         data = load_yaml(run_dir / "config.yaml")
@@ -311,8 +318,81 @@ def load_config(args) -> tuple[TrainConfig, Path]:
                 f"redo; start a new run from this one instead (--config FILE --set "
                 f"init_from={run_dir})"
             )
-        set_key(data, key, yaml_value(value))
+        try:
+            parsed = yaml_value(value)
+        except (yaml.YAMLError, ValueError, RecursionError) as exc:
+            detail = " ".join(str(exc).split())[:160]
+            raise ConfigError(f"--set {key}: the value is not valid YAML ({detail})") from None
+        set_key(data, key, parsed)
     return train_config_from_mapping(data), run_dir
+
+
+def read_state(ck: Path, cfg: TrainConfig) -> dict:
+    """A checkpoint's `state.json` (step count, curriculum), checked against the run's config:
+    `MahruGymError` naming the file for a missing, corrupt or mismatched one."""
+    f = ck / "state.json"
+    try:
+        state = json.loads(f.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise MahruGymError(f"--resume: {f} is missing; the checkpoint is incomplete") from None
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise MahruGymError(f"--resume: {f} is unreadable or not JSON ({exc})") from None
+    steps = state.get("num_timesteps") if isinstance(state, dict) else None
+    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 0:
+        raise MahruGymError(f"--resume: {f}: expected an object with num_timesteps >= 0")
+    cur = state.get("curriculum", {"level": cfg.curriculum_start})
+    levels = max(len(cfg.curriculum), 1)
+    if (
+        not isinstance(cur, dict)
+        or set(cur) - {"level", "window"}
+        or isinstance(cur.get("level"), bool)
+        or not isinstance(cur.get("level"), int)
+        or not isinstance(cur.get("window", []), list)
+    ):
+        raise MahruGymError(f"--resume: {f}: curriculum must be {{level: int, window: [...]}}")
+    if not 0 <= cur["level"] < levels:
+        raise MahruGymError(
+            f"--resume: the run is at curriculum level {cur['level']} ({f}), but its "
+            f"curriculum has {len(cfg.curriculum)} level(s); keep the run's curriculum"
+        )
+    return state
+
+
+def load_checkpoint(cfg: TrainConfig, ck: Path, venv) -> tuple[VecNormalize, PPO]:
+    """The checkpoint's normalizer and model on `venv`; `MahruGymError` for an unreadable file
+    or a config whose env no longer has the run's observation or action space."""
+    try:
+        norm = VecNormalize.load(str(ck / "vecnormalize.pkl"), venv)
+    except AssertionError as exc:  # SB3's space check: the env config changed the spaces
+        raise MahruGymError(
+            f"--resume: the env no longer matches the run's ({exc}); an env_kwargs change "
+            "that alters the observation or action space (e.g. foothold_residual) needs a new "
+            "run (--config FILE --set init_from=RUN)"
+        ) from None
+    except Exception as exc:  # noqa: BLE001 - missing, truncated or foreign pickle
+        raise MahruGymError(
+            f"--resume: {ck / 'vecnormalize.pkl'} is missing or unreadable "
+            f"({type(exc).__name__}: {' '.join(str(exc).split())[:160]})"
+        ) from None
+    try:
+        model = resumed_model(cfg, ck, norm)
+    except MahruGymError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - truncated zip, foreign file, other spaces
+        raise MahruGymError(
+            f"--resume: {ck / 'model.zip'} cannot be loaded for this run "
+            f"({type(exc).__name__}: {' '.join(str(exc).split())[:160]})"
+        ) from None
+    return norm, model
+
+
+def check_run_dir(run_dir: Path) -> None:
+    """A run folder must be a folder, or creatable (checked before the envs are built)."""
+    parent = run_dir
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        raise MahruGymError(f"run folder {run_dir}: '{parent}' is a file, not a folder")
 
 
 def resumed_model(cfg: TrainConfig, ck: Path, venv: VecNormalize) -> PPO:
@@ -354,10 +434,11 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
     torch.set_num_threads(cfg.torch_threads)
     state = {}
     ck = run_dir / "checkpoint"
+    check_run_dir(run_dir)
     if resume:
         if not (ck / "model.zip").exists():
             raise MahruGymError(f"--resume {run_dir}: no checkpoint/model.zip to resume from")
-        state = json.loads((ck / "state.json").read_text())
+        state = read_state(ck, cfg)
     if not resume and (run_dir / "checkpoint").exists():
         raise MahruGymError(f"run folder {run_dir} has a checkpoint: --resume it or pick another")
     curriculum = Curriculum(cfg, **state.get("curriculum", {"level": cfg.curriculum_start}))
@@ -366,8 +447,7 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
     venv = make_vec_env(cfg, kwargs, cfg.n_envs, seed)
     eval_venv = make_vec_env(cfg, kwargs, 1, seed + 10_000)
     if resume:
-        venv = VecNormalize.load(str(ck / "vecnormalize.pkl"), venv)
-        model = resumed_model(cfg, ck, venv)
+        venv, model = load_checkpoint(cfg, ck, venv)
         model.tensorboard_log = str(run_dir / "tb")  # the run folder may have moved
         # PPO.load reseeds everything (the envs' next reset included) with the seed saved in
         # the model: a resumed chunk would replay the run's first episodes and ignore
