@@ -30,3 +30,7 @@ class SessionError(MahruGymError, RuntimeError):
 
 class OutputError(MahruGymError, ValueError):
     """An output cannot be written: bad path or extension, unwritable folder, or too large."""
+
+
+class ObservationError(MahruGymError, ValueError):
+    """An observation given to a policy's `predict` has the wrong shape, type or values."""

@@ -27,6 +27,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import multiprocessing
+import numbers
 import os
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -34,29 +35,63 @@ from typing import Any
 
 import numpy as np
 
-from mahru_gym.config import load_yaml
+from mahru_gym.config import load_yaml, short_repr, spec, validate
 from mahru_gym.errors import ConfigError
 from mahru_gym.sim.terrain import check_scale
 from mahru_gym.threads import single_threaded_workers
+from mahru_gym.walking.paths import PATHS
 
 DIRECTIONS = {"forward": 0.0, "left": math.pi / 2, "backward": math.pi, "right": -math.pi / 2}
 
 
+def _real(value: Any) -> bool:
+    """A real number (Python or NumPy), not a bool."""
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+def _numbers(key: str, value: Any, lo: float, hi: float, unit: str, n: int | None = None):
+    """`value` must be a list of finite numbers in [lo, hi] (`n` of them if given; an empty
+    list skips a protocol part)."""
+    what = f"a list of {n if n else 'zero or more'} numbers in [{lo}, {hi}] {unit}".rstrip()
+    if not isinstance(value, tuple) or (n is not None and len(value) != n):
+        raise ConfigError(f"{key}: expected {what}, got {short_repr(value)}")
+    for v in value:
+        if not _real(v) or not math.isfinite(v) or not lo <= v <= hi:
+            raise ConfigError(f"{key}: expected {what}, got {short_repr(v)} in it")
+
+
+def _names(key: str, value: Any, allowed) -> None:
+    """`value` must be a list of distinct names from `allowed` (empty: the part is skipped)."""
+    if not isinstance(value, tuple):
+        raise ConfigError(
+            f"{key}: expected a list of names from {', '.join(allowed)}, got {short_repr(value)}"
+        )
+    for v in value:
+        if not isinstance(v, str) or v not in allowed:
+            raise ConfigError(f"{key}: {short_repr(v)}; allowed: {', '.join(allowed)}")
+    if len(set(value)) != len(value):
+        raise ConfigError(f"{key}: a name is listed twice in {short_repr(value, 80)}")
+
+
 @dataclass(frozen=True)
 class Protocol:
-    command: tuple = (0.2, 0.0, 0.0)
+    """An evaluation protocol (module doc); every value is checked on construction. An empty
+    list of push phases or directions, terrain amplitudes or nominal paths skips that part."""
+
+    command: tuple = (0.2, 0.0, 0.0)  # vx [m/s], vy [m/s], yaw rate [rad/s] (the env's limits)
     push_phases: tuple = (0.0, 0.125, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875)
     push_directions: tuple = ("forward", "backward", "left", "right")
-    push_duration_s: float = 0.1
-    push_tol_ns: float = 0.5
-    push_max_ns: float = 40.0
-    push_warmup_s: float = 4.0
-    push_settle_s: float = 3.0
+    push_duration_s: float = spec(0.1, 0.0, 1.0, "s", "push duration", open_lo=True)
+    push_tol_ns: float = spec(0.5, 0.01, 100.0, "N s", "bisection tolerance")
+    push_max_ns: float = spec(40.0, 0.0, 1000.0, "N s", "bisection bracket", open_lo=True)
+    # warm-up + 1 s + settle + 2 s is the push trial's episode: at most 293 s (the env's <= 300)
+    push_warmup_s: float = spec(4.0, 0.0, 200.0, "s", "walking before the stride pushed")
+    push_settle_s: float = spec(3.0, 0.0, 90.0, "s", "no fall this long after", open_lo=True)
     terrain_amplitudes_m: tuple = (0.0, 0.01, 0.02, 0.03)
-    terrain_seeds: int = 10
-    terrain_episode_s: float = 20.0
-    terrain_scale_m: float = 0.15
-    terrain_cell_m: float = 0.06
+    terrain_seeds: int = spec(10, 1, 100000, "", "walks per amplitude")
+    terrain_episode_s: float = spec(20.0, 0.5, 300.0, "s", "walk length")
+    terrain_scale_m: float = spec(0.15, 0.12, 2.0, "m", "smoothing length (>= 2 cells)")
+    terrain_cell_m: float = spec(0.06, 0.03, 0.24, "m", "heightfield sample spacing")
     nominal_paths: tuple = (
         "straight",
         "backward",
@@ -73,28 +108,44 @@ class Protocol:
         ("left", 0.0, 0.075, 0.0),  # the step limits' largest vy (0.1 was clipped to it)
         ("turn_left", 0.1, 0.0, 0.2),
     )
-    nominal_command_s: float = 12.0
+    nominal_command_s: float = spec(12.0, 0.5, 300.0, "s", "walk per nominal command")
     randomize: bool = False  # pushes and terrain walks on a robot drawn from the trial's seed
     seed: int = 0
-    workers: int = 0  # 0: os.cpu_count()
+    workers: int = spec(0, 0, 1024, "", "worker processes (0: one per CPU)")
 
     def __post_init__(self) -> None:
         if not isinstance(self.randomize, bool):
             raise ConfigError(f"randomize: expected true or false, got {self.randomize!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ConfigError(f"seed: expected an integer >= 0, got {self.seed!r}")
-        for d in self.push_directions:
-            if d not in DIRECTIONS:
-                raise ConfigError(f"push_directions: {d!r}; allowed: {', '.join(DIRECTIONS)}")
-        if any(not 0.0 <= p < 1.0 for p in self.push_phases):
-            raise ConfigError("push_phases: each phase must be in [0, 1)")
-        if self.push_tol_ns <= 0 or self.push_max_ns <= 0:
-            raise ConfigError("push_tol_ns and push_max_ns must be > 0")
+        seed = self.seed
+        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
+            raise ConfigError(f"seed: expected an integer in [0, 2**63), got {short_repr(seed)}")
+        validate(self)
+        # the command's range is the env's step limits, checked against the policy's env
+        _numbers("command", self.command, -10.0, 10.0, "(vx, vy, yaw rate)", n=3)
+        _names("push_directions", self.push_directions, DIRECTIONS)
+        _numbers("push_phases", self.push_phases, 0.0, 1.0, "(a phase must be < 1)")
+        if any(p >= 1.0 for p in self.push_phases):
+            raise ConfigError(f"push_phases: each phase must be in [0, 1), got {self.push_phases}")
+        if len(set(self.push_phases)) != len(self.push_phases):
+            raise ConfigError(f"push_phases: a phase is listed twice in {self.push_phases}")
+        if self.push_tol_ns > self.push_max_ns:
+            raise ConfigError(
+                f"push_tol_ns = {self.push_tol_ns}: must be <= push_max_ns = {self.push_max_ns}"
+            )
+        _numbers("terrain_amplitudes_m", self.terrain_amplitudes_m, 0.0, 0.1, "m")
         check_scale(self.terrain_scale_m, self.terrain_cell_m)
+        _names("nominal_paths", self.nominal_paths, tuple(PATHS))
+        if not isinstance(self.nominal_commands, tuple):
+            raise ConfigError(
+                "nominal_commands: expected a list of [name, vx, vy, yaw_rate], got "
+                f"{short_repr(self.nominal_commands)}"
+            )
         for row in self.nominal_commands:
-            if len(row) != 4 or not isinstance(row[0], str):
+            ok = isinstance(row, tuple) and len(row) == 4 and isinstance(row[0], str)
+            if not ok or not all(_real(v) and math.isfinite(v) for v in row[1:]):
                 raise ConfigError(
-                    f"nominal_commands: each entry is [name, vx, vy, yaw_rate], got {row!r}"
+                    "nominal_commands: each entry is [name, vx [m/s], vy [m/s], yaw_rate "
+                    f"[rad/s]] with finite numbers, got {short_repr(row, 80)}"
                 )
 
 
@@ -385,7 +436,7 @@ def evaluate(
         "env_kwargs": env_kwargs,
     }
     result["controllers"] = {c: {} for c in controllers}
-    if "push" in parts:
+    if "push" in parts and p.push_phases and p.push_directions:  # empty lists skip the part
         kw = push_env_kwargs(env_kwargs, p)
         jobs = [
             (env_id, kw, c, d, ph, p)

@@ -361,7 +361,7 @@ def test_time_limit_comes_from_episode_s_and_policy_hz():
         ({"pushes": 1}, "pushes: expected true or false"),
         ({"command": (0.1, 0.0)}, "command: expected"),
         ({"path": "moonwalk"}, "path: unknown walk 'moonwalk'"),
-        ({"command_vy_max": 0.12}, r"command_vy_max = 0.12 is beyond the step limits"),
+        ({"command_vy_max": 0.12}, r"command_vy_max = 0.12 is out of range; allowed \[-0.075"),
         ({"command": (5.0, 0.0, 0.0)}, r"command: vx = 5.0 is beyond the step limits; allowed \["),
         ({"command": (0.1, 0.0, -0.5)}, r"command: yaw_rate = -0.5 is beyond the step limits"),
         ({"push_impulse_min_ns": 30.0}, "push_impulse_min_ns = 30.0 is above"),

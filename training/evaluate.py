@@ -24,9 +24,10 @@ if "--video" in sys.argv:  # MuJoCo reads MUJOCO_GL once, at its first import (j
 
 import numpy as np  # noqa: E402
 
-from mahru_gym.errors import MahruGymError  # noqa: E402
+from mahru_gym.errors import MahruGymError, OutputError  # noqa: E402
 from mahru_gym.evaluation import evaluate, load_protocol, split_spec  # noqa: E402
 from mahru_gym.policies import load_policy  # noqa: E402
+from mahru_gym.walking.cli import check_output_path, write_output  # noqa: E402
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -139,7 +140,15 @@ def record_video(spec: str, env, path: Path, impulse: float) -> None:
 
     ctrl = make_controller(spec, env)
     u = env.unwrapped
-    rec = VideoRecorder(path, u.model)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        rec = VideoRecorder(path, u.model)
+    except OSError as exc:
+        raise OutputError(f"--video: cannot write '{path}' ({exc.strerror or exc})") from exc
+    except Exception as exc:  # noqa: BLE001 - no offscreen OpenGL (MUJOCO_GL)
+        raise OutputError(
+            f"--video: cannot render offscreen ({exc}); MuJoCo needs MUJOCO_GL=egl (or osmesa)"
+        ) from exc
     obs, _ = env.reset(seed=0)
     pushed = False
     while True:
@@ -154,9 +163,34 @@ def record_video(spec: str, env, path: Path, impulse: float) -> None:
     rec.close()
 
 
+def check_plot_dir(path: Path) -> None:
+    """`--plot DIR`: a folder, or a path where one can be created (`OutputError` otherwise)."""
+    parent = path
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        raise OutputError(f"--plot: cannot create the folder '{path}': '{parent}' is not a folder")
+    if not os.access(parent, os.W_OK):
+        raise OutputError(f"--plot: cannot write into '{parent}'")
+
+
+def check_outputs(args) -> None:
+    """Refuse the output options before the evaluation runs (it takes minutes)."""
+    if args.json is not None:
+        check_output_path(args.json, ".json", "--json")
+    if args.plot is not None:
+        check_plot_dir(args.plot)
+    if args.video is not None:
+        check_output_path(args.video, ".mp4", "--video")
+        imp = args.video_impulse
+        if not 0.0 <= imp <= 1000.0:  # also refuses NaN
+            raise OutputError(f"--video-impulse: expected a number in [0, 1000] N s, got {imp}")
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
+        check_outputs(args)
         protocol = load_protocol(args.protocol)
         if args.seed is not None:
             protocol = dataclasses.replace(protocol, seed=args.seed)
@@ -165,13 +199,19 @@ def main(argv: list[str] | None = None) -> int:
         policies = [load_policy(split_spec(p)[1]) for p in args.policy]
         ref = policies[0]
         env = ref.make_env()
-        for p in policies:
-            p.check_env(env)
+        for given, p in zip(args.policy, policies, strict=True):
+            try:
+                p.check_env(env)
+            except MahruGymError as exc:  # name the policy: the first one's env is the judge
+                raise MahruGymError(
+                    f"--policy {given}: {exc} (the env of the first --policy, {args.policy[0]})"
+                ) from None
         parts = tuple(x.strip() for x in args.parts.split(",") if x.strip())
         bad = sorted(set(parts) - {"push", "terrain", "nominal"})
-        if bad:
+        if bad or not parts:
             raise MahruGymError(
-                f"--parts: unknown part {bad[0]!r}; allowed: push, terrain, nominal"
+                f"--parts: {'unknown part ' + repr(bad[0]) if bad else 'no part given'}; "
+                "allowed: push, terrain, nominal (comma-separated)"
             )
         specs = ([] if args.no_baselines else ["zero", "stabilizer"]) + [
             split_spec(given)[0] + str(p.folder)
@@ -192,16 +232,28 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     print_tables(res)
     print(f"\nwall time {res['wall_s']:.0f} s")
+    try:
+        write_outputs(args, res, specs, policies)
+    except MahruGymError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def write_outputs(args, res: dict, specs: list[str], policies: list) -> None:
+    """The JSON, the plots and the video the options ask for (`OutputError` if one fails)."""
     if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(res, indent=2))
+        write_output("--json", args.json, lambda f: f.write_text(json.dumps(res, indent=2)))
     if args.plot:
-        for f in plot(res, args.plot):
-            print(f"wrote {f}", file=sys.stderr)
+        try:
+            for f in plot(res, args.plot):
+                print(f"wrote {f}", file=sys.stderr)
+        except OSError as exc:
+            raise OutputError(f"--plot: cannot write into '{args.plot}' ({exc})") from exc
     if args.video:
         record_video(
             specs[len(specs) - len(policies)],  # the first policy's spec (wrappers kept)
-            ref.make_env(
+            policies[0].make_env(
                 pushes=False,
                 randomize=False,
                 terrain_amplitude_m=0.0,
@@ -212,7 +264,6 @@ def main(argv: list[str] | None = None) -> int:
             args.video_impulse,
         )
         print(f"wrote {args.video}", file=sys.stderr)
-    return 0
 
 
 if __name__ == "__main__":

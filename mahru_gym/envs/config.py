@@ -15,7 +15,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from mahru_gym.config import spec, validate
+import numpy as np
+
+from mahru_gym.config import short_repr, spec, validate
 from mahru_gym.errors import ConfigError
 from mahru_gym.sim.config import SimConfig
 from mahru_gym.sim.terrain import check_scale
@@ -58,10 +60,11 @@ class EnvConfig:
     path: str | None = None  # a named walk instead of velocity commands
     command_vx_min: float = spec(-0.1, -0.2, 0.3, "m/s", "drawn forward velocity, lower bound")
     command_vx_max: float = spec(0.25, -0.2, 0.3, "m/s", "drawn forward velocity, upper bound")
-    command_vy_min: float = spec(-0.07, -0.15, 0.15, "m/s", "drawn lateral velocity, lower")
-    command_vy_max: float = spec(0.07, -0.15, 0.15, "m/s", "drawn lateral velocity, upper")
-    command_yaw_rate_min: float = spec(-0.2, -0.4, 0.4, "rad/s", "drawn yaw rate, lower")
-    command_yaw_rate_max: float = spec(0.2, -0.4, 0.4, "rad/s", "drawn yaw rate, upper")
+    # the ranges are the default gait's step limits (`walking.planner.command_bounds`)
+    command_vy_min: float = spec(-0.07, -0.075, 0.075, "m/s", "drawn lateral velocity, lower")
+    command_vy_max: float = spec(0.07, -0.075, 0.075, "m/s", "drawn lateral velocity, upper")
+    command_yaw_rate_min: float = spec(-0.2, -0.2, 0.2, "rad/s", "drawn yaw rate, lower")
+    command_yaw_rate_max: float = spec(0.2, -0.2, 0.2, "rad/s", "drawn yaw rate, upper")
     command_change_min_s: float = spec(0.0, 0.0, 300.0, "s", "mid-episode change interval, min")
     command_change_max_s: float = spec(0.0, 0.0, 300.0, "s", "... max (0: no change)")
     # action
@@ -165,7 +168,7 @@ class EnvConfig:
             ):
                 raise ConfigError(f"command: expected (vx, vy, yaw_rate) finite numbers, got {c!r}")
             object.__setattr__(self, "command", tuple(float(v) for v in c))
-        if self.path is not None and self.path not in PATHS:
+        if self.path is not None and (not isinstance(self.path, str) or self.path not in PATHS):
             raise ConfigError(f"path: unknown walk {self.path!r}; allowed: {', '.join(PATHS)}")
         if self.path is not None and self.foothold_residual:
             raise ConfigError(
@@ -288,12 +291,21 @@ SECTIONS: dict[str, tuple[str, ...]] = {
 
 
 def _coerce(name: str, value: Any) -> Any:
-    """YAML integers for float fields, lists for the command tuple."""
+    """NumPy scalars as Python numbers, integers for float fields, lists for the command
+    tuple."""
     f = {f.name: f for f in dataclasses.fields(EnvConfig)}.get(name)
     if f is None:
         return value  # unknown: EnvConfig.replace names it
+    if isinstance(value, np.generic) and not isinstance(value, np.bool_):
+        value = value.item()  # np.float32(0.01) is a number (np.bool_ stays: not a bool)
     if "range" in f.metadata and isinstance(value, int) and not isinstance(value, bool):
-        return float(value)
+        try:
+            return float(value)
+        except OverflowError:
+            raise ConfigError(
+                f"{name} = {short_repr(value)} is out of range; allowed "
+                f"[{f.metadata['range'][0]}, {f.metadata['range'][1]}] {f.metadata['unit']}"
+            ) from None
     if name == "command" and isinstance(value, list):
         return tuple(value)
     return value

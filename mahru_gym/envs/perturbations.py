@@ -71,10 +71,15 @@ class PushQueue:
 
     def schedule(self, force_n, duration_s: float, start_s: float, frame: str, now_s: float):
         """Validate and queue a push (see `MahruWalkEnv.schedule_push`)."""
-        f = np.asarray(force_n, dtype=float)
-        if f.shape != (3,) or not np.all(np.isfinite(f)):
+        try:
+            f = np.asarray(force_n, dtype=float)
+        except (TypeError, ValueError):
+            f = None
+        if f is None or f.shape != (3,) or not np.all(np.isfinite(f)):
             raise ConfigError(f"force_n: expected 3 finite numbers [N], got {force_n!r}")
-        if not (isinstance(duration_s, (int, float)) and 0 < duration_s <= 5.0):
+        if isinstance(duration_s, bool) or not isinstance(duration_s, (int, float)):
+            raise ConfigError(f"duration_s: expected a number in (0, 5] s, got {duration_s!r}")
+        if not 0 < duration_s <= 5.0:
             raise ConfigError(f"duration_s = {duration_s!r} is out of range; allowed (0, 5] s")
         if frame not in ("heading", "world"):
             raise ConfigError(f"frame = {frame!r}; allowed: 'heading', 'world'")

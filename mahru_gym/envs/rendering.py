@@ -3,8 +3,11 @@ viewer ("human"), created on first use; the terrain heightfield is re-uploaded w
 
 from __future__ import annotations
 
+import numbers
+
 import mujoco
 
+from mahru_gym.errors import ConfigError
 from mahru_gym.sim import terrain
 
 
@@ -17,7 +20,10 @@ class SceneView:
     """
 
     def __init__(self, width: int, height: int, has_terrain: bool) -> None:
-        self.size = (width, height)
+        for key, v in (("width", width), ("height", height)):
+            if isinstance(v, bool) or not isinstance(v, numbers.Integral) or not 16 <= v <= 4096:
+                raise ConfigError(f"{key}: expected an integer in [16, 4096] px, got {v!r}")
+        self.size = (int(width), int(height))
         self.has_terrain = has_terrain
         self._renderer: mujoco.Renderer | None = None
         self._camera: mujoco.MjvCamera | None = None

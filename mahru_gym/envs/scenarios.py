@@ -12,6 +12,8 @@ import math
 
 import numpy as np
 
+from mahru_gym.errors import ConfigError
+
 
 def _act(policy, obs: np.ndarray) -> np.ndarray:
     action, _ = policy.predict(obs, deterministic=True)
@@ -67,7 +69,19 @@ def max_impulse(
     **trial,
 ) -> float:
     """Largest impulse [N s] survived, by bisection on [0, hi_ns] to `tol_ns` (assumes survival
-    is monotone in the impulse; 0 if even the smallest push is not survived)."""
+    is monotone in the impulse; 0 if even the smallest push is not survived).
+
+    Raises:
+        ConfigError: `hi_ns` not a finite number > 0, or `tol_ns` not in [1e-6 hi_ns, hi_ns]
+            (a finer tolerance than the impulse's float spacing would bisect forever).
+    """
+    if not (isinstance(hi_ns, (int, float)) and math.isfinite(hi_ns) and hi_ns > 0):
+        raise ConfigError(f"hi_ns: expected a finite number > 0 N s, got {hi_ns!r}")
+    if not (isinstance(tol_ns, (int, float)) and 1e-6 * hi_ns <= tol_ns <= hi_ns):
+        raise ConfigError(
+            f"tol_ns: expected a number in [{1e-6 * hi_ns:g}, {hi_ns:g}] N s (1e-6 hi_ns to "
+            f"hi_ns), got {tol_ns!r}"
+        )
     lo, hi = 0.0, hi_ns
     if push_trial(env, policy, hi, direction_rad, phase, **trial):
         return hi

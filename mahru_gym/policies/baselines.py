@@ -13,14 +13,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from mahru_gym.envs.observations import GRAVITY, ObservationLayout
+from mahru_gym.policies.checks import checked_observation, env_layout
 
 
 class ResidualPolicy:
     """Base class: holds the layout and the action scales of an env."""
 
     def __init__(self, env) -> None:
+        self.layout: ObservationLayout = env_layout(env, type(self).__name__)
         u = env.unwrapped
-        self.layout: ObservationLayout = u.observation_layout
         self.n_action = len(self.layout.action_names)
         self.scales = u.scales
         self.com_height = u.gait.com_height
@@ -29,7 +30,7 @@ class ResidualPolicy:
         raise NotImplementedError
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        obs = np.asarray(observation, dtype=np.float64)
+        obs = checked_observation(observation, self.layout.size)
         if obs.ndim == 1:
             return self.act(obs).astype(np.float32), state
         return np.stack([self.act(o) for o in obs]).astype(np.float32), state
@@ -145,7 +146,7 @@ class ClassicStabilizer(ResidualPolicy):
         self._filt, self._latch, self._latch_key, self._last_ssp = self._fresh()
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        obs = np.asarray(observation, dtype=np.float64)
+        obs = checked_observation(observation, self.layout.size)
         if obs.ndim == 1:
             if episode_start is not None and bool(np.ravel(episode_start)[0]):
                 self.reset()

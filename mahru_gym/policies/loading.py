@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from mahru_gym.errors import MahruGymError
+from mahru_gym.policies.checks import checked_observation
 
 SHIPPED_DIR = Path(__file__).resolve().parent / "shipped"
 FILES = ("model.zip", "vecnormalize.pkl", "policy.json")
@@ -55,6 +56,11 @@ def shipped_names() -> list[str]:
 def resolve(path_or_name: str | Path) -> Path:
     """A folder path, a run folder (its `checkpoint/` if the run has no final model yet), or the
     name of a shipped policy."""
+    if not isinstance(path_or_name, (str, Path)) or not str(path_or_name).strip():
+        raise PolicyError(
+            "policy: expected a policy folder, a run folder or a shipped name "
+            f"({', '.join(shipped_names()) or 'none shipped'}), got {path_or_name!r}"
+        )
     p = Path(path_or_name)
     if p.is_dir():
         if not (p / "model.zip").exists() and (p / "checkpoint" / "model.zip").exists():
@@ -91,13 +97,19 @@ def run_meta(run_dir: Path) -> dict:
     cfg = load_yaml(run_dir / "config.yaml")  # as the trainer reads it
     level = 0
     state = run_dir / "checkpoint" / "state.json"
-    if state.exists():
-        level = json.loads(state.read_text()).get("curriculum", {}).get("level", 0)
-    kwargs = dict(cfg.get("env_kwargs") or {})
-    levels = cfg.get("curriculum") or []
-    if levels:
-        kwargs.update(levels[min(level, len(levels) - 1)])
-    return {"env_id": cfg["env_id"], "env_kwargs": kwargs, "curriculum_level": level}
+    try:
+        if state.exists():
+            level = int(json.loads(state.read_text()).get("curriculum", {}).get("level", 0))
+        kwargs = dict(cfg.get("env_kwargs") or {})
+        levels = cfg.get("curriculum") or []
+        if levels:
+            kwargs.update(levels[min(max(level, 0), len(levels) - 1)])
+        return {"env_id": cfg["env_id"], "env_kwargs": kwargs, "curriculum_level": level}
+    except (ValueError, TypeError, AttributeError, KeyError, UnicodeDecodeError) as exc:
+        raise PolicyError(
+            f"run folder {run_dir}: its config.yaml or checkpoint/state.json does not say "
+            f"which env it trained on ({type(exc).__name__}: {exc})"
+        ) from None
 
 
 def _check_files(folder: Path) -> None:
@@ -110,7 +122,12 @@ def _check_files(folder: Path) -> None:
             raise PolicyError(f"policy folder {folder}: missing {name}")
     sums_file = folder / "checksums.json"
     if sums_file.exists():
-        sums = json.loads(sums_file.read_text())
+        try:
+            sums = json.loads(sums_file.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, ValueError) as exc:
+            raise PolicyError(f"{sums_file}: unreadable or not JSON ({exc})") from None
+        if not isinstance(sums, dict):
+            raise PolicyError(f"{sums_file}: expected an object of file name -> SHA-256")
         for name in FILES:
             if sums.get(name) != sha256(folder / name):
                 raise PolicyError(
@@ -151,7 +168,7 @@ class TrainedPolicy:
         return np.clip((obs - self._mean) / self._std, -self._clip, self._clip).astype(np.float32)
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        obs = np.asarray(observation, dtype=np.float64)
+        obs = checked_observation(observation, self.observation_space.shape[0])
         action, _ = self.model.predict(self.normalize(obs), deterministic=deterministic)
         return np.clip(action, -1.0, 1.0).astype(np.float32), state
 
@@ -206,6 +223,20 @@ def read_meta(folder: Path) -> dict:
         flags = {k: meta.get(k, False) for k in ("mirrored", "stabilized")}
     except (json.JSONDecodeError, KeyError, TypeError, AttributeError, UnicodeDecodeError) as exc:
         raise PolicyError(f"{folder / 'policy.json'}: unreadable ({exc})") from None
+    if not isinstance(meta["env_id"], str) or not isinstance(meta["env_kwargs"], dict):
+        raise PolicyError(
+            f"{folder / 'policy.json'}: expected env_id a string and env_kwargs an object, got "
+            f"{meta['env_id']!r} and {type(meta['env_kwargs']).__name__}"
+        )
+    import gymnasium as gym
+
+    import mahru_gym  # noqa: F401  (registers the ids)
+
+    if meta["env_id"] not in gym.registry:
+        raise PolicyError(
+            f"{folder / 'policy.json'}: env_id {meta['env_id']!r} is not a registered env "
+            "(MahruWalk-v0, MahruWalkRobust-v0)"
+        )
     for key, value in flags.items():
         if not isinstance(value, bool):
             raise PolicyError(

@@ -13,6 +13,8 @@ from __future__ import annotations
 import numpy as np
 
 from mahru_gym.envs.mirror import mirror_maps
+from mahru_gym.errors import ObservationError
+from mahru_gym.policies.checks import env_layout
 
 
 class MirroredPolicy:
@@ -22,6 +24,13 @@ class MirroredPolicy:
     the spaces of a `TrainedPolicy`)."""
 
     def __init__(self, policy, env) -> None:
+        layout = env_layout(env, "MirroredPolicy")
+        space = getattr(policy, "observation_space", None)
+        if space is not None and space.shape != (layout.size,):
+            raise ObservationError(
+                f"MirroredPolicy: the policy's observations {space.shape} are not the env's "
+                f"({layout.size},); mirror it in the env it was trained in"
+            )
         self.policy = policy
         self.obs_mirror, self.act_mirror = mirror_maps(env)
 

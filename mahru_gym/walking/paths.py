@@ -95,11 +95,25 @@ PATHS: dict[str, Callable[..., tuple[list[Command], Side, GaitConfig]]] = {
 }
 
 
+#: the paths with a `steps` parameter, and its largest value (the walk CLI allows 600 s, fewer)
+STEP_COUNT_PATHS = ("straight", "backward", "side_left", "side_right")
+MAX_STEPS = 1000
+
+
 def named_path(name: str, gait: GaitConfig | None = None, **params) -> NamedPath:
     """Build the named walk `name` (one of `PATHS`); `params` override its defaults."""
     if name not in PATHS:
         raise PlanningError(f"path: unknown path {name!r}; allowed: {', '.join(PATHS)}")
     gait = gait or GaitConfig()
+    if "steps" in params:
+        n = params["steps"]
+        if name not in STEP_COUNT_PATHS:
+            raise PlanningError(
+                f"steps: only the paths {', '.join(STEP_COUNT_PATHS)} take a step count; "
+                f"{name!r} does not"
+            )
+        if isinstance(n, bool) or not isinstance(n, int) or not 2 <= n <= MAX_STEPS:
+            raise PlanningError(f"steps: expected an integer in [2, {MAX_STEPS}], got {n!r}")
     try:
         cmds, first, gait = PATHS[name](gait, **params)
     except TypeError as exc:

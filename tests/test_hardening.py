@@ -1,0 +1,194 @@
+"""Bad input gets an error naming the field and its range: evaluation protocols and outputs,
+policies' `predict` and loading, env keyword arguments, named walks."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import mahru_gym  # noqa: F401
+from mahru_gym.envs.scenarios import max_impulse
+from mahru_gym.errors import ConfigError, ObservationError, PlanningError
+from mahru_gym.evaluation import Protocol, evaluate, protocol_from_mapping
+from mahru_gym.policies import ClassicStabilizer, PolicyError, ZeroResidual, load_policy
+from mahru_gym.policies.loading import SHIPPED_DIR
+from mahru_gym.walking.paths import named_path
+from training.evaluate import main as evaluate_main
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = ROOT / "configs" / "eval" / "tiny.yaml"
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "message"),
+    [
+        ("push_phases", 0.25, "push_phases: expected a list"),
+        ("push_phases", ["0.25"], "push_phases: expected a list"),
+        ("push_phases", [0.25, 0.25], "listed twice"),
+        ("push_directions", "left", "push_directions: expected a list of names"),
+        ("push_directions", ["left", "left"], "listed twice"),
+        ("terrain_amplitudes_m", 0.01, "terrain_amplitudes_m: expected a list"),
+        ("command", [0.2, 0.0], "command: expected a list of 3 numbers"),
+        ("command", "fast", "command: expected a list of 3 numbers"),
+        ("push_tol_ns", float("nan"), "push_tol_ns = nan is out of range"),
+        ("push_tol_ns", 1e-20, "push_tol_ns = 1e-20 is out of range"),  # bisected forever
+        ("push_tol_ns", "4", "push_tol_ns: expected a number"),
+        ("push_duration_s", 0, "push_duration_s = 0 is out of range"),
+        ("push_settle_s", 1000, "push_settle_s = 1000 is out of range"),
+        ("push_warmup_s", -5, "push_warmup_s = -5 is out of range"),
+        ("terrain_seeds", 0, "terrain_seeds = 0 is out of range"),
+        ("terrain_seeds", 1.5, "terrain_seeds: expected an integer"),
+        ("workers", "2", "workers: expected a number"),
+        ("nominal_paths", "turn_left", "nominal_paths: expected a list of names"),
+        ("nominal_commands", [["forward", "fast", 0, 0]], "nominal_commands: each entry"),
+        ("seed", 2**70, "seed: expected an integer in [0, 2**63)"),
+    ],
+)
+def test_a_bad_protocol_value_is_refused_by_name_when_loaded(key, value, message):
+    with pytest.raises(ConfigError) as exc:
+        protocol_from_mapping({key: value})
+    assert message in str(exc.value)
+
+
+def test_every_shipped_protocol_and_evaluation_loads():
+    from mahru_gym.evaluation import load_protocol
+
+    for f in sorted((ROOT / "configs" / "eval").glob("*.yaml")):
+        load_protocol(f)
+    for f in sorted(SHIPPED_DIR.glob("*/evaluation.json")):
+        protocol_from_mapping(json.loads(f.read_text())["protocol"])
+
+
+def test_an_empty_push_list_skips_the_push_part():
+    """`push_phases: []` used to end in `KeyError: 'push'`; empty lists skip a part, as the
+    held-out protocol's `terrain_amplitudes_m: []` does."""
+    p = Protocol(push_phases=(), terrain_amplitudes_m=(), nominal_paths=(), workers=1)
+    res = evaluate(["zero"], "MahruWalk-v0", {}, p, ("push", "terrain"), progress=False)
+    assert res["controllers"] == {"zero": {}}
+
+
+def test_the_bisection_refuses_a_tolerance_below_the_impulses_float_spacing():
+    # it bisected forever: hi - lo stops shrinking at adjacent floats (no env is needed to see it)
+    with pytest.raises(ConfigError, match="tol_ns"):
+        max_impulse(None, None, 0.0, 0.0, hi_ns=40.0, tol_ns=1e-20)
+    with pytest.raises(ConfigError, match="hi_ns"):
+        max_impulse(None, None, 0.0, 0.0, hi_ns=float("inf"))
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--json", "DIR"], "--json: expected a file name ending in .json"),
+        (["--json", "FILE/x.json"], "is not a folder"),
+        (["--plot", "FILE"], "--plot: cannot create the folder"),
+        (["--video", "x.txt"], "--video: expected a file name ending in .mp4"),
+        (["--video", "x.mp4", "--video-impulse", "nan"], "--video-impulse: expected a number"),
+        (["--parts", ","], "--parts: no part given"),
+    ],
+)
+def test_evaluate_refuses_bad_outputs_before_it_evaluates(tmp_path, capsys, argv, message):
+    """The output paths were used only after the whole evaluation (minutes on the default
+    protocol): an `IsADirectoryError` at the end lost it."""
+    (tmp_path / "FILE").write_text("")
+    argv = [
+        str(tmp_path / a) if a in ("DIR", "FILE", "FILE/x.json", "x.txt", "x.mp4") else a
+        for a in argv
+    ]
+    rc = evaluate_main(["--policy", "default", "--protocol", str(TINY), *argv])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert message in err and "wall time" not in err
+
+
+@pytest.fixture(scope="module")
+def env():
+    return gym.make("MahruWalkRobust-v0")
+
+
+@pytest.mark.parametrize(
+    ("observation", "message"),
+    [
+        (np.zeros(76), "expected shape (77,) or (batch, 77), got (76,)"),
+        (np.zeros((77, 1)), "got (77, 1)"),  # used to return a (77, 6) batch of actions
+        (np.full(77, np.nan), "non-finite value at index [0]"),
+        (None, "expected shape"),
+        ("abc", "expected numbers"),
+    ],
+)
+def test_predict_refuses_a_bad_observation_by_name(env, observation, message):
+    for policy in (load_policy("default"), ZeroResidual(env), ClassicStabilizer(env)):
+        with pytest.raises(ObservationError) as exc:
+            policy.predict(observation)
+        assert message in str(exc.value), type(policy).__name__
+
+
+def test_a_baseline_needs_a_mahru_gym_env():
+    with pytest.raises(ObservationError, match="expected a mahru_gym env"):
+        ClassicStabilizer(gym.make("CartPole-v1"))
+
+
+def test_a_mirrored_policy_needs_the_env_its_policy_was_trained_in():
+    from mahru_gym.policies import MirroredPolicy
+
+    with pytest.raises(ObservationError, match="MirroredPolicy: the policy's observations"):
+        MirroredPolicy(
+            load_policy("default"), gym.make("MahruWalkRobust-v0", foothold_residual=True)
+        )
+
+
+@pytest.mark.parametrize("name", [None, 123, "", "  "])
+def test_load_policy_refuses_a_name_that_is_not_one(name):
+    with pytest.raises(PolicyError, match="expected a policy folder"):
+        load_policy(name)
+
+
+@pytest.mark.parametrize(
+    ("file", "text", "message"),
+    [
+        ("checksums.json", "{bad", "checksums.json: unreadable or not JSON"),
+        ("checksums.json", "[1]", "expected an object of file name -> SHA-256"),
+        (
+            "policy.json",
+            '{"env_id": "MahruWalkRobust-v0", "env_kwargs": []}',
+            "env_kwargs an object",
+        ),
+        ("policy.json", '{"env_id": "Nope-v0", "env_kwargs": {}}', "'Nope-v0' is not a registered"),
+    ],
+)
+def test_a_broken_policy_folder_file_is_refused_by_name(tmp_path, file, text, message):
+    d = tmp_path / "p"
+    shutil.copytree(SHIPPED_DIR / "default", d)
+    if file == "policy.json":
+        (d / "checksums.json").unlink()  # an edited policy.json: no checksums to stop it first
+    (d / file).write_text(text)
+    with pytest.raises(PolicyError) as exc:
+        load_policy(d)
+    assert message in str(exc.value)
+
+
+def test_env_kwargs_take_numpy_numbers_and_refuse_bad_render_sizes():
+    e = gym.make("MahruWalkRobust-v0", terrain_amplitude_m=np.float32(0.01))
+    assert isinstance(e.unwrapped.config.terrain_amplitude_m, float)
+    for kw, message in (
+        ({"width": 0}, "width: expected an integer in [16, 4096] px"),
+        ({"height": 1.5}, "height: expected an integer"),
+        ({"path": ["square"]}, "path: unknown walk"),
+        ({"episode_s": 10**400}, "episode_s = "),
+        ({"command_vy_max": 0.1}, "[-0.075, 0.075]"),
+    ):
+        with pytest.raises(ConfigError) as exc:
+            gym.make("MahruWalk-v0", **kw)
+        assert message in str(exc.value)
+
+
+def test_a_named_walks_step_count_is_checked_by_name():
+    with pytest.raises(PlanningError, match=r"steps: expected an integer in \[2, 1000\], got -3"):
+        named_path("straight", steps=-3)
+    with pytest.raises(PlanningError, match="'square' does not"):
+        named_path("square", steps=4)
+    assert len(named_path("straight", steps=2).footsteps) >= 3
