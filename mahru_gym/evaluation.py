@@ -114,6 +114,12 @@ class Protocol:
     workers: int = spec(0, 0, 1024, "", "worker processes (0: one per CPU)")
 
     def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):  # lists (YAML's, or a caller's) as tuples
+            v = getattr(self, f.name)
+            if isinstance(f.default, tuple) and isinstance(v, list):
+                if f.name == "nominal_commands":
+                    v = [tuple(r) if isinstance(r, list) else r for r in v]
+                object.__setattr__(self, f.name, tuple(v))
         if not isinstance(self.randomize, bool):
             raise ConfigError(f"randomize: expected true or false, got {self.randomize!r}")
         seed = self.seed
@@ -160,12 +166,7 @@ def protocol_from_mapping(data: dict) -> Protocol:
     for k in data:
         if k not in names:
             raise ConfigError(f"{k}: unknown protocol key; allowed: {', '.join(sorted(names))}")
-    data = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
-    if "nominal_commands" in data:
-        data["nominal_commands"] = tuple(
-            tuple(r) if isinstance(r, list) else r for r in data["nominal_commands"]
-        )
-    return Protocol(**data)
+    return Protocol(**data)  # lists become tuples there
 
 
 def load_push_protocol(path, phases: str, directions: str, tol_ns: float | None) -> Protocol:

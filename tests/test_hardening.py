@@ -186,6 +186,13 @@ def test_env_kwargs_take_numpy_numbers_and_refuse_bad_render_sizes():
         assert message in str(exc.value)
 
 
+def test_reset_refuses_options_it_would_ignore():
+    e = gym.make("MahruWalk-v0")
+    e.reset(seed=0, options={})  # what wrappers pass
+    with pytest.raises(ConfigError, match="reset: options are not used"):
+        e.reset(options={"command": (0.1, 0.0, 0.0)})
+
+
 def test_a_named_walks_step_count_is_checked_by_name():
     with pytest.raises(PlanningError, match=r"steps: expected an integer in \[2, 1000\], got -3"):
         named_path("straight", steps=-3)

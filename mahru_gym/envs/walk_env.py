@@ -298,6 +298,11 @@ class MahruWalkEnv(gym.Env):
 
     # -- reset -----------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        if options:  # None or {} (what wrappers pass); the config is set at construction
+            raise ConfigError(
+                f"reset: options are not used by this env, got {options!r}; set the command, "
+                "pushes and terrain with gymnasium.make(...) keywords or env.unwrapped.set_config"
+            )
         super().reset(seed=seed)
         rng = self.np_random
         c = self.config
