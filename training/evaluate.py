@@ -27,7 +27,7 @@ import numpy as np  # noqa: E402
 from mahru_gym.errors import MahruGymError, OutputError  # noqa: E402
 from mahru_gym.evaluation import evaluate, load_protocol, split_spec  # noqa: E402
 from mahru_gym.policies import load_policy  # noqa: E402
-from mahru_gym.walking.cli import check_output_path, write_output  # noqa: E402
+from mahru_gym.walking.cli import check_output_dir, check_output_path, write_output  # noqa: E402
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -163,23 +163,12 @@ def record_video(spec: str, env, path: Path, impulse: float) -> None:
     rec.close()
 
 
-def check_plot_dir(path: Path) -> None:
-    """`--plot DIR`: a folder, or a path where one can be created (`OutputError` otherwise)."""
-    parent = path
-    while not parent.exists() and parent != parent.parent:
-        parent = parent.parent
-    if not parent.is_dir():
-        raise OutputError(f"--plot: cannot create the folder '{path}': '{parent}' is not a folder")
-    if not os.access(parent, os.W_OK):
-        raise OutputError(f"--plot: cannot write into '{parent}'")
-
-
 def check_outputs(args) -> None:
     """Refuse the output options before the evaluation runs (it takes minutes)."""
     if args.json is not None:
         check_output_path(args.json, ".json", "--json")
     if args.plot is not None:
-        check_plot_dir(args.plot)
+        check_output_dir(args.plot, "--plot")
     if args.video is not None:
         check_output_path(args.video, ".mp4", "--video")
         imp = args.video_impulse

@@ -39,6 +39,7 @@ from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.policies.loading import policy_folder, read_meta
 from mahru_gym.threads import single_threaded_workers
 from mahru_gym.vec_env import BatchedSubprocVecEnv
+from mahru_gym.walking.cli import check_output_dir
 from training.callbacks import Curriculum, TrainingCallback, policy_meta, save_checkpoint
 from training.config import TrainConfig, set_key, to_plain, train_config_from_mapping
 from training.mirror_loss import install_mirror_loss
@@ -386,15 +387,6 @@ def load_checkpoint(cfg: TrainConfig, ck: Path, venv) -> tuple[VecNormalize, PPO
     return norm, model
 
 
-def check_run_dir(run_dir: Path) -> None:
-    """A run folder must be a folder, or creatable (checked before the envs are built)."""
-    parent = run_dir
-    while not parent.exists() and parent != parent.parent:
-        parent = parent.parent
-    if not parent.is_dir():
-        raise MahruGymError(f"run folder {run_dir}: '{parent}' is a file, not a folder")
-
-
 def resumed_model(cfg: TrainConfig, ck: Path, venv: VecNormalize) -> PPO:
     """The checkpoint's model on `venv`, with the config's PPO update settings: a chunk may
     change them (`--resume RUN --set ppo.n_steps=256`; SB3's `load` alone would keep the saved
@@ -434,7 +426,7 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
     torch.set_num_threads(cfg.torch_threads)
     state = {}
     ck = run_dir / "checkpoint"
-    check_run_dir(run_dir)
+    check_output_dir(run_dir, "run folder")  # before the envs are built
     if resume:
         if not (ck / "model.zip").exists():
             raise MahruGymError(f"--resume {run_dir}: no checkpoint/model.zip to resume from")

@@ -133,6 +133,24 @@ def _plan(args: argparse.Namespace, cfg: WalkingConfig) -> tuple[WalkingReferenc
     return ref, f"path {name}"
 
 
+def _nearest_existing(path: Path) -> Path:
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    return path
+
+
+def check_output_dir(path: Path, option: str) -> None:
+    """Refuse an output folder that is a file or cannot be created or written into
+    (`OutputError` naming `option`); the missing folders are created when writing."""
+    parent = _nearest_existing(path)
+    if not parent.is_dir():
+        raise OutputError(
+            f"{option}: cannot create the folder '{path}': '{parent}' is a file, not a folder"
+        )
+    if not os.access(parent, os.W_OK):
+        raise OutputError(f"{option}: cannot write into '{parent}'")
+
+
 def check_output_path(path: Path, suffix: str, option: str) -> None:
     """Refuse an output path before anything is computed (`OutputError` naming `option`).
 
@@ -151,9 +169,7 @@ def check_output_path(path: Path, suffix: str, option: str) -> None:
             if not os.access(path, os.W_OK):
                 raise OutputError(f"{option}: '{path}' exists and is not writable")
             return
-        parent = path.parent
-        while not parent.exists() and parent != parent.parent:
-            parent = parent.parent
+        parent = _nearest_existing(path.parent)
         if not parent.is_dir():
             raise OutputError(f"{option}: cannot write '{path}': '{parent}' is not a folder")
         with tempfile.TemporaryFile(dir=parent):
