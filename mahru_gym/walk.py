@@ -92,6 +92,11 @@ def build_parser() -> argparse.ArgumentParser:
 def _schedule(args) -> list[tuple[tuple[float, float, float], float]]:
     """The `(command, duration)` pairs of the options, every one checked (`ConfigError`)."""
     velocities, durations = args.velocity or [], args.duration or []
+    if velocities and (args.path or args.steps is not None):
+        raise ConfigError(
+            f"{'--path' if args.path else '--steps'}: a named walk, not with --velocity (give one "
+            "or the other)"
+        )
     if not velocities:
         if durations:
             raise ConfigError("--duration: only with --velocity (one duration per --velocity)")

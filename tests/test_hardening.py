@@ -199,3 +199,27 @@ def test_a_named_walks_step_count_is_checked_by_name():
     with pytest.raises(PlanningError, match="'square' does not"):
         named_path("square", steps=4)
     assert len(named_path("straight", steps=2).footsteps) >= 3
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--duration", "3"], "--duration: only with --velocity"),
+        (["--velocity", "0.1", "0", "0", "--duration", "-1"], "--duration = -1 s is out of range"),
+        (["--path", "straight", "--steps", "-3"], "steps: expected an integer in [2, 1000]"),
+    ],
+)
+def test_the_pattern_cli_names_the_bad_option(tmp_path, capsys, argv, message):
+    from mahru_gym.walking.cli import main
+
+    assert main([*argv, "--out", str(tmp_path / "p.npz")]) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "p.npz").exists()
+
+
+def test_the_walk_cli_refuses_a_named_path_with_a_velocity_command(capsys):
+    from mahru_gym.walk import main
+
+    # --path used to be ignored silently
+    assert main(["--path", "square", "--velocity", "0.1", "0", "0", "--duration", "2"]) == 2
+    assert "--path: a named walk, not with --velocity" in capsys.readouterr().err

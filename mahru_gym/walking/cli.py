@@ -103,9 +103,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _plan(args: argparse.Namespace, cfg: WalkingConfig) -> tuple[WalkingReference, str]:
+    if args.velocity is None and args.duration is not None:
+        raise MahruGymError("--duration: only with --velocity (the seconds it is walked)")
     if args.velocity is not None:
-        if args.duration is None or not 0 < args.duration <= 600:
+        if args.duration is None:
             raise MahruGymError("--duration: required with --velocity, in (0, 600] s")
+        if not 0 < args.duration <= 600:  # also refuses NaN
+            raise MahruGymError(
+                f"--duration = {args.duration:g} s is out of range; allowed (0, 600] s"
+            )
         ref = reference_for_velocity(tuple(args.velocity), cfg.gait, cfg.limits)
         gen = ref.generator
         planner = gen.source
