@@ -9,9 +9,14 @@ env_kwargs:
   foothold_residual: true
   timing_residual: true
   timing_scale: 0.75
-total_timesteps: 1500000
-n_envs: 2
-vec_env: dummy
+  terrain_cell_m: 0.12
+  terrain_scale_m: 0.24
+total_timesteps: 500000
+n_envs: 8
+vec_env: batched
+n_workers: 0
+step_in_main: true
+stabilized: false
 seed: 7
 torch_threads: 1
 checkpoint_every: 25000
@@ -32,11 +37,12 @@ curriculum:
   terrain_amplitude_m: 0.025
 - push_impulse_max_ns: 35.0
   terrain_amplitude_m: 0.03
-curriculum_start: 3
-init_from: foothold
+curriculum_start: 4
+init_from: symmetric
+init_log_std: null
 ppo:
   learning_rate: 0.0001
-  n_steps: 1024
+  n_steps: 256
   batch_size: 256
   n_epochs: 5
   gamma: 0.99
