@@ -114,12 +114,17 @@ class Protocol:
     workers: int = spec(0, 0, 1024, "", "worker processes (0: one per CPU)")
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):  # lists (YAML's, or a caller's) as tuples
+        for f in dataclasses.fields(self):  # lists and NumPy values (a caller's) as YAML's
             v = getattr(self, f.name)
-            if isinstance(f.default, tuple) and isinstance(v, list):
+            if isinstance(v, np.ndarray):
+                v = v.tolist()
+            elif isinstance(v, np.generic) and not isinstance(v, np.bool_):
+                v = v.item()
+            if isinstance(f.default, tuple) and isinstance(v, (list, tuple)):
+                v = tuple(x.item() if isinstance(x, np.generic) else x for x in v)
                 if f.name == "nominal_commands":
-                    v = [tuple(r) if isinstance(r, list) else r for r in v]
-                object.__setattr__(self, f.name, tuple(v))
+                    v = tuple(tuple(r) if isinstance(r, list) else r for r in v)
+            object.__setattr__(self, f.name, v)
         if not isinstance(self.randomize, bool):
             raise ConfigError(f"randomize: expected true or false, got {self.randomize!r}")
         seed = self.seed
@@ -132,13 +137,18 @@ class Protocol:
         _numbers("push_phases", self.push_phases, 0.0, 1.0, "(a phase must be < 1)")
         if any(p >= 1.0 for p in self.push_phases):
             raise ConfigError(f"push_phases: each phase must be in [0, 1), got {self.push_phases}")
-        if len(set(self.push_phases)) != len(self.push_phases):
-            raise ConfigError(f"push_phases: a phase is listed twice in {self.push_phases}")
+        if len({f"{p:.3f}" for p in self.push_phases}) != len(self.push_phases):  # result keys
+            raise ConfigError(
+                f"push_phases: two phases are equal to 3 decimals in {self.push_phases}"
+            )
         if self.push_tol_ns > self.push_max_ns:
             raise ConfigError(
                 f"push_tol_ns = {self.push_tol_ns}: must be <= push_max_ns = {self.push_max_ns}"
             )
         _numbers("terrain_amplitudes_m", self.terrain_amplitudes_m, 0.0, 0.1, "m")
+        amps = self.terrain_amplitudes_m
+        if len({f"{a:.3f}" for a in amps}) != len(amps):  # the result keys
+            raise ConfigError(f"terrain_amplitudes_m: two are equal to 3 decimals in {amps}")
         check_scale(self.terrain_scale_m, self.terrain_cell_m)
         _names("nominal_paths", self.nominal_paths, tuple(PATHS))
         if not isinstance(self.nominal_commands, tuple):
@@ -153,6 +163,9 @@ class Protocol:
                     "nominal_commands: each entry is [name, vx [m/s], vy [m/s], yaw_rate "
                     f"[rad/s]] with finite numbers, got {short_repr(row, 80)}"
                 )
+        names = [row[0] for row in self.nominal_commands]
+        if len(set(names)) != len(names):
+            raise ConfigError(f"nominal_commands: a name is listed twice in {names}")
 
 
 def load_protocol(path) -> Protocol:
@@ -431,6 +444,10 @@ def evaluate(
     p = protocol
     flat = flat_env_kwargs(env_kwargs)
     check_commands(env_id, flat, p)
+    if "terrain" in parts and p.terrain_amplitudes_m:  # its walk must stay on the terrain
+        import gymnasium as gym
+
+        gym.make(env_id, **terrain_env_kwargs(env_kwargs, p, max(p.terrain_amplitudes_m))).close()
     result: dict[str, Any] = {
         "protocol": dataclasses.asdict(p),
         "env_id": env_id,

@@ -29,7 +29,7 @@ TINY = ROOT / "configs" / "eval" / "tiny.yaml"
     [
         ("push_phases", 0.25, "push_phases: expected a list"),
         ("push_phases", ["0.25"], "push_phases: expected a list"),
-        ("push_phases", [0.25, 0.25], "listed twice"),
+        ("push_phases", [0.25, 0.25], "two phases are equal"),
         ("push_directions", "left", "push_directions: expected a list of names"),
         ("push_directions", ["left", "left"], "listed twice"),
         ("terrain_amplitudes_m", 0.01, "terrain_amplitudes_m: expected a list"),
@@ -194,7 +194,7 @@ def test_reset_refuses_options_it_would_ignore():
 
 
 def test_a_named_walks_step_count_is_checked_by_name():
-    with pytest.raises(PlanningError, match=r"steps: expected an integer in \[2, 1000\], got -3"):
+    with pytest.raises(PlanningError, match=r"steps: expected an integer in \[2, 10000\], got -3"):
         named_path("straight", steps=-3)
     with pytest.raises(PlanningError, match="'square' does not"):
         named_path("square", steps=4)
@@ -206,7 +206,7 @@ def test_a_named_walks_step_count_is_checked_by_name():
     [
         (["--duration", "3"], "--duration: only with --velocity"),
         (["--velocity", "0.1", "0", "0", "--duration", "-1"], "--duration = -1 s is out of range"),
-        (["--path", "straight", "--steps", "-3"], "steps: expected an integer in [2, 1000]"),
+        (["--path", "straight", "--steps", "-3"], "steps: expected an integer in [2, 10000]"),
     ],
 )
 def test_the_pattern_cli_names_the_bad_option(tmp_path, capsys, argv, message):
@@ -223,3 +223,48 @@ def test_the_walk_cli_refuses_a_named_path_with_a_velocity_command(capsys):
     # --path used to be ignored silently
     assert main(["--path", "square", "--velocity", "0.1", "0", "0", "--duration", "2"]) == 2
     assert "--path: a named walk, not with --velocity" in capsys.readouterr().err
+
+
+def test_a_protocol_takes_numpy_values_and_tuples_of_lists():
+    p = Protocol(
+        push_tol_ns=np.float32(0.5),
+        terrain_seeds=np.int64(3),
+        push_phases=np.array([0.25, 0.5]),
+        nominal_commands=(["forward", 0.2, 0.0, 0.0],),
+    )
+    assert p.terrain_seeds == 3 and isinstance(p.terrain_seeds, int)
+    assert p.push_phases == (0.25, 0.5) and p.nominal_commands == (("forward", 0.2, 0.0, 0.0),)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"terrain_amplitudes_m": (0.01, 0.01)}, "terrain_amplitudes_m: two are equal"),
+        ({"push_phases": (0.1234, 0.1231)}, "push_phases: two phases are equal to 3 decimals"),
+        (
+            {"nominal_commands": (("a", 0.1, 0, 0), ("a", 0.2, 0, 0))},
+            "nominal_commands: a name is listed twice",
+        ),
+    ],
+)
+def test_entries_that_would_share_a_result_key_are_refused(kwargs, message):
+    # their results were stored under one key ("0.010", "0.123"): merged or overwritten
+    with pytest.raises(ConfigError, match=message):
+        Protocol(**kwargs)
+
+
+def test_a_terrain_walk_longer_than_the_terrain_is_refused_before_any_trial():
+    p = Protocol(push_phases=(), terrain_episode_s=60.0, nominal_paths=(), workers=1)
+    with pytest.raises(ConfigError, match="allowed episode_s <="):
+        evaluate(["zero"], "MahruWalk-v0", {}, p, ("push", "terrain"), progress=False)
+
+
+def test_the_wrapping_policies_check_their_observations_too(env):
+    from mahru_gym.policies import MirroredPolicy, StabilizedPolicy
+
+    for policy in (
+        MirroredPolicy(ZeroResidual(env), env),
+        StabilizedPolicy(ZeroResidual(env), env),
+    ):
+        with pytest.raises(ObservationError, match="expected numbers"):
+            policy.predict("abc")

@@ -21,8 +21,14 @@ from mahru_gym.config import short_repr, spec, validate
 from mahru_gym.errors import ConfigError
 from mahru_gym.sim.config import SimConfig
 from mahru_gym.sim.terrain import check_scale
+from mahru_gym.walking.config import FootstepLimits, GaitConfig
 from mahru_gym.walking.paths import PATHS
+from mahru_gym.walking.planner import command_bounds
 
+# the step limits' velocity ranges of the env's gait and limits (the walking defaults) [m/s, rad/s]
+_VX, _VY, _WZ = (
+    (round(lo, 9), round(hi, 9)) for lo, hi in command_bounds(FootstepLimits(), GaitConfig())
+)
 POLICY_RATES_OF = 200.0  # policy_hz must divide this [Hz] (200, 100, 50, 40, 25, 20, 10, 8, 5)
 _SIM = SimConfig()  # the session's defaults: 1 kHz physics, 50 Hz control (the slowest verified)
 
@@ -58,13 +64,13 @@ class EnvConfig:
     # commands
     command: tuple[float, float, float] | None = None  # fixed (vx, vy, yaw_rate); None: drawn
     path: str | None = None  # a named walk instead of velocity commands
-    command_vx_min: float = spec(-0.1, -0.2, 0.3, "m/s", "drawn forward velocity, lower bound")
-    command_vx_max: float = spec(0.25, -0.2, 0.3, "m/s", "drawn forward velocity, upper bound")
-    # the ranges are the default gait's step limits (`walking.planner.command_bounds`)
-    command_vy_min: float = spec(-0.07, -0.075, 0.075, "m/s", "drawn lateral velocity, lower")
-    command_vy_max: float = spec(0.07, -0.075, 0.075, "m/s", "drawn lateral velocity, upper")
-    command_yaw_rate_min: float = spec(-0.2, -0.2, 0.2, "rad/s", "drawn yaw rate, lower")
-    command_yaw_rate_max: float = spec(0.2, -0.2, 0.2, "rad/s", "drawn yaw rate, upper")
+    # drawn command ranges: within the env's step limits (`walking.planner.command_bounds`)
+    command_vx_min: float = spec(-0.1, *_VX, "m/s", "drawn forward velocity, lower bound")
+    command_vx_max: float = spec(0.25, *_VX, "m/s", "drawn forward velocity, upper bound")
+    command_vy_min: float = spec(-0.07, *_VY, "m/s", "drawn lateral velocity, lower")
+    command_vy_max: float = spec(0.07, *_VY, "m/s", "drawn lateral velocity, upper")
+    command_yaw_rate_min: float = spec(-0.2, *_WZ, "rad/s", "drawn yaw rate, lower")
+    command_yaw_rate_max: float = spec(0.2, *_WZ, "rad/s", "drawn yaw rate, upper")
     command_change_min_s: float = spec(0.0, 0.0, 300.0, "s", "mid-episode change interval, min")
     command_change_max_s: float = spec(0.0, 0.0, 300.0, "s", "... max (0: no change)")
     # action

@@ -14,7 +14,7 @@ import numpy as np
 
 from mahru_gym.envs.mirror import mirror_maps
 from mahru_gym.errors import ObservationError
-from mahru_gym.policies.checks import env_layout
+from mahru_gym.policies.checks import checked_observation, env_layout
 
 
 class MirroredPolicy:
@@ -32,6 +32,7 @@ class MirroredPolicy:
                 f"({layout.size},); mirror it in the env it was trained in"
             )
         self.policy = policy
+        self._obs_size = layout.size
         self.obs_mirror, self.act_mirror = mirror_maps(env)
 
     def __getattr__(self, name: str):
@@ -45,7 +46,7 @@ class MirroredPolicy:
         return self.act_mirror(b)
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        obs = np.asarray(observation, dtype=np.float64)
+        obs = checked_observation(observation, self._obs_size)
         a, _ = self.policy.predict(obs, deterministic=True)
         return (0.5 * (a + self.mirror_image(obs))).astype(np.float32), state
 

@@ -20,6 +20,7 @@ import gymnasium as gym
 import numpy as np
 
 from mahru_gym.policies.baselines import ClassicStabilizer, StabilizerGains
+from mahru_gym.policies.checks import checked_observation
 
 
 def summed(stabilizer_action, residual) -> np.ndarray:
@@ -44,7 +45,7 @@ class StabilizedPolicy:
         return getattr(self.policy, name)
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        obs = np.asarray(observation, dtype=np.float64)
+        obs = checked_observation(observation, self.stabilizer.layout.size)
         a, _ = self.policy.predict(obs, deterministic=True)
         s, _ = self.stabilizer.predict(obs, episode_start=episode_start)
         return summed(s, a), state

@@ -10,8 +10,11 @@ strides at 10 deg/stride with Ts 0.95 s, Td 0.15 s (paper Fig 13's timing).
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Callable
 from dataclasses import dataclass
+
+import numpy as np
 
 from mahru_gym.errors import PlanningError
 from mahru_gym.walking.config import GaitConfig
@@ -95,9 +98,9 @@ PATHS: dict[str, Callable[..., tuple[list[Command], Side, GaitConfig]]] = {
 }
 
 
-#: the paths with a `steps` parameter, and its largest value (the walk CLI allows 600 s, fewer)
+#: the paths with a `steps` parameter, and its largest value (the walk CLI allows 600 s: fewer)
 STEP_COUNT_PATHS = ("straight", "backward", "side_left", "side_right")
-MAX_STEPS = 1000
+MAX_STEPS = 10000
 
 
 def named_path(name: str, gait: GaitConfig | None = None, **params) -> NamedPath:
@@ -112,7 +115,10 @@ def named_path(name: str, gait: GaitConfig | None = None, **params) -> NamedPath
                 f"steps: only the paths {', '.join(STEP_COUNT_PATHS)} take a step count; "
                 f"{name!r} does not"
             )
-        if isinstance(n, bool) or not isinstance(n, int) or not 2 <= n <= MAX_STEPS:
+        if isinstance(n, (bool, np.bool_)) or not isinstance(n, numbers.Integral):
+            raise PlanningError(f"steps: expected an integer in [2, {MAX_STEPS}], got {n!r}")
+        n = params["steps"] = int(n)
+        if not 2 <= n <= MAX_STEPS:
             raise PlanningError(f"steps: expected an integer in [2, {MAX_STEPS}], got {n!r}")
     try:
         cmds, first, gait = PATHS[name](gait, **params)
