@@ -52,6 +52,17 @@ def _finite(value: int | float) -> bool:
     return isinstance(value, int) or math.isfinite(value)  # ints are exact (no float overflow)
 
 
+def int_as_float(key: str, value: int, meta: Mapping[str, Any]) -> float:
+    """An integer (a YAML `1`) for a ranged float field; `ConfigError` naming `key` and the
+    field's range (`meta`, a `spec` field's metadata) for one beyond a float (10**400)."""
+    try:
+        return float(value)
+    except OverflowError:
+        raise ConfigError(
+            f"{key} = {short_repr(value)} is out of range; allowed {_range_text(meta)}"
+        ) from None
+
+
 def validate(obj: Any, prefix: str = "") -> None:
     """Check every ranged field of a config dataclass; raise `ConfigError` if one is off. A
     ranged field whose default is None is optional: None passes."""
@@ -105,13 +116,8 @@ def from_mapping(cls: type[T], data: Mapping[str, Any] | None, prefix: str = "")
             sub = f.default_factory if isinstance(f.default_factory, type) else f.type
             kwargs[name] = from_mapping(sub, value, prefix=f"{prefix}{name}.")
         elif "range" in f.metadata and isinstance(value, int) and not isinstance(value, bool):
-            try:
-                kwargs[name] = float(value) if isinstance(f.default, float) else value
-            except OverflowError:
-                raise ConfigError(
-                    f"{prefix}{name} = {short_repr(value)} is out of range; "
-                    f"allowed {_range_text(f.metadata)}"
-                ) from None
+            is_float = isinstance(f.default, float)
+            kwargs[name] = int_as_float(f"{prefix}{name}", value, f.metadata) if is_float else value
         else:
             kwargs[name] = value
     try:

@@ -36,12 +36,28 @@ from typing import Any
 import numpy as np
 
 from mahru_gym.config import load_yaml, short_repr, spec, validate
+from mahru_gym.envs.config import EnvConfig
 from mahru_gym.errors import ConfigError
 from mahru_gym.sim.terrain import check_scale
 from mahru_gym.threads import single_threaded_workers
 from mahru_gym.walking.paths import PATHS
 
 DIRECTIONS = {"forward": 0.0, "left": math.pi / 2, "backward": math.pi, "right": -math.pi / 2}
+
+
+def result_key(value: float) -> str:
+    """The key of a push phase or terrain amplitude in an evaluation's results."""
+    return f"{value:.3f}"
+
+
+def _distinct_keys(key: str, values: tuple, what: str = "") -> None:
+    """Two entries with one result key would merge (or overwrite) their results."""
+    if len({result_key(v) for v in values}) != len(values):
+        raise ConfigError(f"{key}: two {what}are equal to 3 decimals in {values}")
+
+
+# the env's ranges of the keys a protocol sets on it (terrain, episode length)
+_ENV_RANGE = {f.name: f.metadata.get("range") for f in dataclasses.fields(EnvConfig)}
 
 
 def _real(value: Any) -> bool:
@@ -89,9 +105,9 @@ class Protocol:
     push_settle_s: float = spec(3.0, 0.0, 90.0, "s", "no fall this long after", open_lo=True)
     terrain_amplitudes_m: tuple = (0.0, 0.01, 0.02, 0.03)
     terrain_seeds: int = spec(10, 1, 100000, "", "walks per amplitude")
-    terrain_episode_s: float = spec(20.0, 0.5, 300.0, "s", "walk length")
-    terrain_scale_m: float = spec(0.15, 0.12, 2.0, "m", "smoothing length (>= 2 cells)")
-    terrain_cell_m: float = spec(0.06, 0.03, 0.24, "m", "heightfield sample spacing")
+    terrain_episode_s: float = spec(20.0, *_ENV_RANGE["episode_s"], "s", "walk length")
+    terrain_scale_m: float = spec(0.15, *_ENV_RANGE["terrain_scale_m"], "m", "smoothing length")
+    terrain_cell_m: float = spec(0.06, *_ENV_RANGE["terrain_cell_m"], "m", "heightfield spacing")
     nominal_paths: tuple = (
         "straight",
         "backward",
@@ -108,7 +124,7 @@ class Protocol:
         ("left", 0.0, 0.075, 0.0),  # the step limits' largest vy (0.1 was clipped to it)
         ("turn_left", 0.1, 0.0, 0.2),
     )
-    nominal_command_s: float = spec(12.0, 0.5, 300.0, "s", "walk per nominal command")
+    nominal_command_s: float = spec(12.0, *_ENV_RANGE["episode_s"], "s", "per nominal command")
     randomize: bool = False  # pushes and terrain walks on a robot drawn from the trial's seed
     seed: int = 0
     workers: int = spec(0, 0, 1024, "", "worker processes (0: one per CPU)")
@@ -137,18 +153,14 @@ class Protocol:
         _numbers("push_phases", self.push_phases, 0.0, 1.0, "(a phase must be < 1)")
         if any(p >= 1.0 for p in self.push_phases):
             raise ConfigError(f"push_phases: each phase must be in [0, 1), got {self.push_phases}")
-        if len({f"{p:.3f}" for p in self.push_phases}) != len(self.push_phases):  # result keys
-            raise ConfigError(
-                f"push_phases: two phases are equal to 3 decimals in {self.push_phases}"
-            )
+        _distinct_keys("push_phases", self.push_phases, "phases ")
         if self.push_tol_ns > self.push_max_ns:
             raise ConfigError(
                 f"push_tol_ns = {self.push_tol_ns}: must be <= push_max_ns = {self.push_max_ns}"
             )
-        _numbers("terrain_amplitudes_m", self.terrain_amplitudes_m, 0.0, 0.1, "m")
-        amps = self.terrain_amplitudes_m
-        if len({f"{a:.3f}" for a in amps}) != len(amps):  # the result keys
-            raise ConfigError(f"terrain_amplitudes_m: two are equal to 3 decimals in {amps}")
+        amp_range = _ENV_RANGE["terrain_amplitude_m"]
+        _numbers("terrain_amplitudes_m", self.terrain_amplitudes_m, *amp_range, "m")
+        _distinct_keys("terrain_amplitudes_m", self.terrain_amplitudes_m)
         check_scale(self.terrain_scale_m, self.terrain_cell_m)
         _names("nominal_paths", self.nominal_paths, tuple(PATHS))
         if not isinstance(self.nominal_commands, tuple):
@@ -464,7 +476,7 @@ def evaluate(
         ]
         for c, d, ph, j in _pool_map(_push_job, jobs, p.workers, "push" if progress else None):
             table = result["controllers"][c].setdefault("push", {}).setdefault(d, {})
-            table[f"{ph:.3f}"] = j
+            table[result_key(ph)] = j
         for c in controllers:
             push = result["controllers"][c]["push"]
             result["controllers"][c]["push_j90_ns"] = {
@@ -482,7 +494,11 @@ def evaluate(
         for c, amp, _s, ok, _t in _pool_map(
             _terrain_job, jobs, p.workers, "terrain" if progress else None
         ):
-            t = result["controllers"][c].setdefault("terrain", {}).setdefault(f"{amp:.3f}", [0, 0])
+            t = (
+                result["controllers"][c]
+                .setdefault("terrain", {})
+                .setdefault(result_key(amp), [0, 0])
+            )
             t[0] += int(ok)
             t[1] += 1
     if "nominal" in parts:

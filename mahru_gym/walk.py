@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 
 from mahru_gym.config import load_yaml
-from mahru_gym.errors import ConfigError, MahruGymError, OutputError
+from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.sim.config import MAX_WALK_S, SimConfig, load_sim_config
 from mahru_gym.walking.build import reference_for_path, reference_for_velocity
 from mahru_gym.walking.cli import check_output_path, one_line, write_output
@@ -169,6 +169,7 @@ def _run(args) -> int:
         os.environ.setdefault("MUJOCO_GL", "egl")
     from mahru_gym.sim.runner import CommandChange, check_walk, run_walk
     from mahru_gym.sim.session import WalkSession
+    from mahru_gym.sim.video import open_video
 
     schedule: list[CommandChange] = []
     if pairs:
@@ -184,7 +185,7 @@ def _run(args) -> int:
     check_walk(ref, schedule)
 
     session = WalkSession(scfg)
-    recorder = None if video_path is None else _open_video(video_path, session.model)
+    recorder = None if video_path is None else open_video(video_path, session.model)
     t0 = time.perf_counter()
     try:
         result = run_walk(session, ref, schedule, recorder)
@@ -227,21 +228,6 @@ def _run(args) -> int:
         )
         print(f"wrote {png}", file=sys.stderr)
     return EXIT_FELL if metrics["fell"] else EXIT_WALKED
-
-
-def _open_video(path: Path, model):
-    """A `VideoRecorder` writing `path`; `OutputError` if it cannot be written or rendered."""
-    from mahru_gym.sim.video import VideoRecorder
-
-    try:
-        return VideoRecorder(path, model)
-    except OSError as exc:
-        raise OutputError(f"--video: cannot write '{path}' ({exc.strerror or exc})") from exc
-    except Exception as exc:  # noqa: BLE001 - no offscreen OpenGL (MUJOCO_GL)
-        raise OutputError(
-            f"--video: cannot render offscreen ({one_line(exc)}); MuJoCo needs MUJOCO_GL=egl "
-            "(or osmesa) and its libraries"
-        ) from exc
 
 
 if __name__ == "__main__":

@@ -136,19 +136,11 @@ def plot(res: dict, out: Path) -> list[Path]:
 
 def record_video(spec: str, env, path: Path, impulse: float) -> None:
     from mahru_gym.evaluation import make_controller
-    from mahru_gym.sim.video import VideoRecorder
+    from mahru_gym.sim.video import open_video
 
     ctrl = make_controller(spec, env)
     u = env.unwrapped
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        rec = VideoRecorder(path, u.model)
-    except OSError as exc:
-        raise OutputError(f"--video: cannot write '{path}' ({exc.strerror or exc})") from exc
-    except Exception as exc:  # noqa: BLE001 - no offscreen OpenGL (MUJOCO_GL)
-        raise OutputError(
-            f"--video: cannot render offscreen ({exc}); MuJoCo needs MUJOCO_GL=egl (or osmesa)"
-        ) from exc
+    rec = open_video(path, u.model)
     obs, _ = env.reset(seed=0)
     pushed = False
     while True:

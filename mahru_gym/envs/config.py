@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from mahru_gym.config import short_repr, spec, validate
+from mahru_gym.config import int_as_float, spec, validate
 from mahru_gym.errors import ConfigError
 from mahru_gym.sim.config import SimConfig
 from mahru_gym.sim.terrain import check_scale
@@ -305,13 +305,7 @@ def _coerce(name: str, value: Any) -> Any:
     if isinstance(value, np.generic) and not isinstance(value, np.bool_):
         value = value.item()  # np.float32(0.01) is a number (np.bool_ stays: not a bool)
     if "range" in f.metadata and isinstance(value, int) and not isinstance(value, bool):
-        try:
-            return float(value)
-        except OverflowError:
-            raise ConfigError(
-                f"{name} = {short_repr(value)} is out of range; allowed "
-                f"[{f.metadata['range'][0]}, {f.metadata['range'][1]}] {f.metadata['unit']}"
-            ) from None
+        return int_as_float(name, value, f.metadata)
     if name == "command" and isinstance(value, list):
         return tuple(value)
     return value

@@ -83,6 +83,8 @@ class PushQueue:
             raise ConfigError(f"duration_s = {duration_s!r} is out of range; allowed (0, 5] s")
         if frame not in ("heading", "world"):
             raise ConfigError(f"frame = {frame!r}; allowed: 'heading', 'world'")
+        if isinstance(start_s, bool) or not isinstance(start_s, (int, float)):
+            raise ConfigError(f"start_s: expected a time [s since reset] or None, got {start_s!r}")
         if not math.isfinite(start_s) or start_s < now_s - 1e-9:
             raise ConfigError(f"start_s = {start_s!r}: must be >= the current time {now_s:.3f} s")
         self.pending.append((f, float(duration_s), float(start_s), frame))

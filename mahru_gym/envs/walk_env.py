@@ -384,11 +384,7 @@ class MahruWalkEnv(gym.Env):
         Works whatever `pushes` says."""
         if not self._started:
             raise SessionError("schedule_push: call reset() first")
-        if start_s is not None and (
-            isinstance(start_s, bool) or not isinstance(start_s, (int, float))
-        ):
-            raise ConfigError(f"start_s: expected a time [s since reset] or None, got {start_s!r}")
-        start = self.sim_time if start_s is None else float(start_s)
+        start = self.sim_time if start_s is None else start_s
         self._pushes.schedule(force_n, duration_s, start, frame, self.sim_time)
 
     # -- step --------------------------------------------------------------------------------------

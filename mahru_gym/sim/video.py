@@ -15,6 +15,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from mahru_gym.errors import OutputError
 from mahru_gym.robot.names import PELVIS_BODY
 
 
@@ -71,3 +72,18 @@ class VideoRecorder:
     def close(self) -> None:
         self.writer.close()
         self.renderer.close()
+
+
+def open_video(path: str | Path, model: mujoco.MjModel, option: str = "--video") -> VideoRecorder:
+    """A `VideoRecorder` writing `path`; `OutputError` naming `option` (the command line's) if it
+    cannot be written or rendered (no offscreen OpenGL)."""
+    try:
+        return VideoRecorder(path, model)
+    except OSError as exc:
+        raise OutputError(f"{option}: cannot write '{path}' ({exc.strerror or exc})") from exc
+    except Exception as exc:  # noqa: BLE001 - no offscreen OpenGL (MUJOCO_GL)
+        detail = " ".join(str(exc).split()) or type(exc).__name__
+        raise OutputError(
+            f"{option}: cannot render offscreen ({detail}); MuJoCo needs MUJOCO_GL=egl "
+            "(or osmesa) and its libraries"
+        ) from exc
