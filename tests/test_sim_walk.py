@@ -261,7 +261,10 @@ def test_a_session_without_torque_statistics_simulates_the_same_in_fewer_mujoco_
     between those events instead of one per 5 ms torque sample, and NaN torque ratios. Mutation
     caught (seen failing): the segments of the torque samples kept without the statistics."""
     ref = reference_for_path("straight", steps=3)
-    sessions = [WalkSession(), WalkSession(torque_stats=False)]
+    sessions = [
+        WalkSession(substep_sensors=True),
+        WalkSession(torque_stats=False, substep_sensors=True),
+    ]
     calls = [[], []]
     step = mujoco.mj_step
     for k, s in enumerate(sessions):
@@ -293,6 +296,35 @@ def test_a_session_without_torque_statistics_simulates_the_same_in_fewer_mujoco_
     assert len(calls[0]) > len(calls[1]) + 30
     with pytest.raises(SessionError, match="torque_stats"):
         WalkSession(torque_stats=1)
+
+
+@pytest.mark.parametrize("scene", ["flat", "terrain"])
+def test_sensors_computed_only_on_each_ticks_last_physics_step_read_the_same(scene):
+    """Without `substep_sensors` (the default) MuJoCo's sensor stage runs only on a tick's last
+    physics step: the states, every sensor reading and every tick's measurement are the ones of
+    sensors on every step, bit for bit, under a delayed command and a push inside ticks, in the
+    env's one-call physics and the 5 ms torque segments; the model's own flags are restored.
+    Mutation caught (seen failing): the sensors on a tick's first step instead of its last."""
+    ref = reference_for_path("straight", steps=3)
+    runs = []
+    for torque_stats in (True, False):
+        for substep in (True, False):
+            s = WalkSession(scene=scene, torque_stats=torque_stats, substep_sensors=substep)
+            s.reset(ref)
+            s.latency_s = 0.003
+            s.push(s.model.body("torso").id, (40.0, 20.0, 0.0), s.sim_time + 0.0303, 0.1)
+            flags = s.model.opt.disableflags
+            ticks = [s.step() for _ in range(40)]
+            assert s.model.opt.disableflags == flags
+            d = s.data
+            zmps = np.array([t.zmp for t in ticks])
+            runs.append((d.qpos.copy(), d.qvel.copy(), d.sensordata.copy(), zmps))
+    for a, b in ((runs[0], runs[1]), (runs[2], runs[3])):
+        for x, y in zip(a, b):
+            np.testing.assert_array_equal(x, y)
+    assert np.abs(runs[1][2]).sum() > 0.0  # the readings are there
+    with pytest.raises(SessionError, match="substep_sensors"):
+        WalkSession(substep_sensors="no")
 
 
 @pytest.mark.parametrize("ik_hz", [200.0, 100.0, 50.0])

@@ -54,6 +54,7 @@ _DIVERGENCE_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQACC,
     mujoco.mjtWarning.mjWARN_BADCTRL,
 )
+_SENSOR_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
 N_CTRL = 34
 TIME_RATE_MAX = 3.0  # the largest reference playback rate of `WalkSession.step`
 TORQUE_SAMPLE_S = 0.005  # the torque ratios are read at least this often [s of simulated time]
@@ -147,6 +148,12 @@ class WalkSession:
             between events (push windows, delayed commands) instead of one per
             `TORQUE_SAMPLE_S`: the same simulation, bit for bit, for a caller that never reads
             them (the Gymnasium env).
+        substep_sensors: compute MuJoCo's sensors on every physics step (MuJoCo's default).
+            False (the default) computes them only on each tick's last physics step, whose
+            readings are the only ones anything reads (`Tick`, the env's observation): the
+            same simulation and the same readings, bit for bit, without the sensor stage
+            (the F/T sensors' and the accelerometer's post-constraint dynamics) on the other
+            steps.
     """
 
     def __init__(
@@ -155,9 +162,12 @@ class WalkSession:
         scene: str = "flat",
         hfield_cell_m: float | None = None,
         torque_stats: bool = True,
+        substep_sensors: bool = False,
     ) -> None:
         if not isinstance(torque_stats, bool):
             raise SessionError(f"torque_stats: expected True or False, got {torque_stats!r}")
+        if not isinstance(substep_sensors, bool):
+            raise SessionError(f"substep_sensors: expected True or False, got {substep_sensors!r}")
         self.config = config or SimConfig()
         # the simulated ("true") robot
         self.model = load_mujoco(scene, ramped_servos=True, hfield_cell_m=hfield_cell_m)
@@ -170,6 +180,7 @@ class WalkSession:
         self.root_body = self.model.body(PELVIS_BODY).id
         self.dt = 1.0 / self.config.control_hz
         self.torque_stats = torque_stats
+        self.substep_sensors = substep_sensors
         # without torque statistics a tick's physics is one `mj_step` call between events
         self._torque_every = (
             max(1, round(TORQUE_SAMPLE_S * self.config.physics_hz))
@@ -425,7 +436,7 @@ class WalkSession:
                 k = min(k, q[0][0] - self._substep)
             if self._pushes:
                 k = self._apply_pushes(k)
-            mujoco.mj_step(m, d, nstep=k)
+            self._advance(k, last=k == left)
             self._substep += k
             left -= k
             if not self.torque_stats:
@@ -442,6 +453,26 @@ class WalkSession:
         if not self.torque_stats:
             return math.nan, math.nan
         return ratio, demand
+
+    def _advance(self, k: int, last: bool) -> None:
+        """`k` physics steps in one or two `mj_step` calls. Without `substep_sensors` the sensor
+        stage is switched off except on the tick's `last` step: sensors never act on the
+        dynamics, and the last step computes every reading again (`sensordata` of the state
+        before that step, as MuJoCo always reports it)."""
+        m, d = self.model, self.data
+        if self.substep_sensors:
+            mujoco.mj_step(m, d, nstep=k)
+            return
+        n_off = k - 1 if last else k
+        if n_off:
+            flags = m.opt.disableflags
+            m.opt.disableflags = flags | _SENSOR_OFF
+            try:
+                mujoco.mj_step(m, d, nstep=n_off)
+            finally:
+                m.opt.disableflags = flags
+        if last:
+            mujoco.mj_step(m, d)
 
     def _queue_ctrl(self, ctrl: np.ndarray) -> None:
         """Queue the ramp from the last command to `ctrl` over one tick: the target rate
