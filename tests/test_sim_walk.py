@@ -227,8 +227,9 @@ def test_the_tick_zmp_is_the_ft_zmp_of_the_measure_module(session):
 def test_a_delayed_command_reaches_the_servos_on_its_physics_step():
     """`latency_s` of 2 ms (not a multiple of the 20 ms tick): each tick's target ramp starts
     after exactly 2 physics steps and lasts one tick, so the servo target (`act`) is the
-    command 2 ms after the tick's end. Segments: the delay, then every 5 ms (torque samples)."""
-    session = WalkSession()
+    command 2 ms after the tick's end. Segments: the delay, then every 5 ms (torque samples);
+    sensors on every step, so that no segment is split for them."""
+    session = WalkSession(substep_sensors=True)
     start = session.reset(reference_for_path("straight", steps=3)).control.ctrl
     session.latency_s = 0.002
     seen = []
