@@ -321,7 +321,7 @@ def test_sensors_computed_only_on_each_ticks_last_physics_step_read_the_same(sce
             zmps = np.array([t.zmp for t in ticks])
             runs.append((d.qpos.copy(), d.qvel.copy(), d.sensordata.copy(), zmps))
     for a, b in ((runs[0], runs[1]), (runs[2], runs[3])):
-        for x, y in zip(a, b):
+        for x, y in zip(a, b, strict=True):
             np.testing.assert_array_equal(x, y)
     assert np.abs(runs[1][2]).sum() > 0.0  # the readings are there
     with pytest.raises(SessionError, match="substep_sensors"):

@@ -424,7 +424,7 @@ class WalkSession:
         """The tick's `substeps` physics steps, one `mj_step` call per segment: segments end
         where a delayed command becomes due, the set of active pushes changes, or every
         `TORQUE_SAMPLE_S`. Returns the torque ratios (max over the segment ends)."""
-        m, d = self.model, self.data
+        d = self.data
         q = self._ctrl_queue
         left = self.config.substeps
         ratio = demand = 0.0
