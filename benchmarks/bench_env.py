@@ -4,13 +4,14 @@ Rows: `MahruWalk-v0` with a zero action (flat) and `MahruWalkRobust-v0` with ran
 (rough; U(-1, 1), also on a heightfield of 12 cm cells, `terrain_cell_m=0.12`, and N(0, 0.1),
 the exploration of training, which walks on over the rough ground, also with the foothold and
 timing residuals on); raw `mujoco.mj_step` on the same model/data (after a short walk, so the
-contacts are realistic) for the number of physics substeps of one env step, and the ratio env
-step / raw physics; policy rates 50 and 100 Hz; the parts of an env step, with the physics timed
-in place (so "ratio total / physics" is the ratio on the states the walk really visits); SB3
-`DummyVecEnv(2)` and `SubprocVecEnv(2)` (total env steps/s, one BLAS thread per worker), and
-on the exploration with the foothold and timing residuals (what the shipped recipe trains) also
-`mahru_gym.vec_env.BatchedSubprocVecEnv` with 2, 4 and 8 envs over one worker per CPU;
-Gymnasium `Humanoid-v5` for scale. Medians over `--repeats`.
+contacts are realistic) for the number of physics substeps of one env step, with MuJoCo's
+sensors on every step (its default) and on the last one only (as the env runs them), and the
+ratio env step / raw physics; policy rates 50 and 100 Hz; the parts of an env step, with the
+physics timed in place (so "ratio total / physics" is the ratio on the states the walk really
+visits); SB3 `DummyVecEnv(2)` and `SubprocVecEnv(2)` (total env steps/s, one BLAS thread per
+worker), and on the exploration with the foothold and timing residuals (what the shipped recipe
+trains) also `mahru_gym.vec_env.BatchedSubprocVecEnv` with 2, 4 and 8 envs over one worker per
+CPU; Gymnasium `Humanoid-v5` for scale. Medians over `--repeats`.
 
     .venv/bin/python benchmarks/bench_env.py [--steps N] [--repeats R] [--json FILE]
 """
@@ -57,8 +58,11 @@ def run_env(env, steps: int, mode: str, seed: int = 0) -> float:
     return steps / (time.perf_counter() - t)
 
 
-def raw_physics(env, n_mj: int) -> float:
-    """Seconds per mj_step on the env's model/data after a short walk."""
+def raw_physics(env, n_mj: int, n_sub: int | None = None) -> float:
+    """Seconds per mj_step on the env's model/data after a short walk: `n_mj` single `mj_step`
+    calls with MuJoCo's sensors on every step (its default), or with `n_sub` as the env's
+    sessions run them (`WalkSession(substep_sensors=False)`): blocks of `n_sub` steps, the
+    first `n_sub - 1` in one call with the sensor stage off, the last with it on."""
     u = env.unwrapped
     env.reset(seed=0)
     for _ in range(50):  # 1 s of walking: feet in contact as during the walk
@@ -66,9 +70,19 @@ def raw_physics(env, n_mj: int) -> float:
     m, d = u.model, u.data
     saved = mujoco.MjData(m)
     mujoco.mj_copyData(saved, m, d)
+    flags = m.opt.disableflags
+    off = flags | int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
     t = time.perf_counter()
-    for _ in range(n_mj):
-        mujoco.mj_step(m, d)
+    if n_sub is None:
+        for _ in range(n_mj):
+            mujoco.mj_step(m, d)
+    else:
+        for _ in range(n_mj // n_sub):
+            m.opt.disableflags = off
+            mujoco.mj_step(m, d, nstep=n_sub - 1)
+            m.opt.disableflags = flags
+            mujoco.mj_step(m, d)
+        n_mj = n_mj // n_sub * n_sub
     dt = (time.perf_counter() - t) / n_mj
     mujoco.mj_copyData(d, m, saved)
     return dt
@@ -217,15 +231,17 @@ def main() -> None:
     for name, env in (("flat", flat), ("rough", rough), ("12 cm cells", coarse)):
         n_sub = round(1000 / env.unwrapped.config.policy_hz)  # 1 kHz physics
         n_mj = max(2000, n_sub * 100)
-        per = statistics.median(raw_physics(env, n_mj) for _ in range(args.repeats))
         key = next(k for k in rows if (name in k and "50 Hz" in k))
         env_s = 1.0 / rows[key]["steps_per_s"]
-        rows[f"raw mj_step x {n_sub} ({name})"] = {
-            "steps_per_s": 1.0 / (per * n_sub),
-            "mj_step_us": per * 1e6,
-            "ratio_env_over_physics": env_s / (per * n_sub),
-        }
-        print(f"  raw {name}: {per * 1e6:.1f} us/mj_step, ratio {env_s / (per * n_sub):.1f}")
+        for label, block in (("", None), (", sensors on the last step (as the env)", n_sub)):
+            per = statistics.median(raw_physics(env, n_mj, block) for _ in range(args.repeats))
+            rows[f"raw mj_step x {n_sub} ({name}{label})"] = {
+                "steps_per_s": 1.0 / (per * n_sub),
+                "mj_step_us": per * 1e6,
+                "ratio_env_over_physics": env_s / (per * n_sub),
+            }
+            ratio = env_s / (per * n_sub)
+            print(f"  raw {name}{label}: {per * 1e6:.1f} us/mj_step, ratio {ratio:.2f}")
     parts = {
         "flat, zero action": env_parts(flat, args.steps, "zero"),
         "rough, random action": env_parts(rough, args.steps, "uniform"),
@@ -266,7 +282,7 @@ def main() -> None:
             continue
         if "mj_step_us" in r:
             ratio = r["ratio_env_over_physics"]
-            note = f"{r['mj_step_us']:.1f} us/mj_step; env step / raw = {ratio:.1f}x"
+            note = f"{r['mj_step_us']:.1f} us/mj_step; env step / raw = {ratio:.2f}x"
         elif "rough exploration" in name:
             note = f"{r['steps_per_s'] / explore:.2f}x one process"
         elif "VecEnv" in name:

@@ -1,4 +1,4 @@
-# The Gymnasium env (mahru_gym.envs, `gymnasium.make("MahruWalk-v0", **keys)`): every key below is
+# The Gymnasium env (mahru_gym.envs, `gymnasium.make("MahruWalk-v1", **keys)`): every key below is
 # also a keyword argument of the env. Sections group the keys; unknown keys, wrong types and
 # out-of-range values are errors (ConfigError naming the key and the allowed range).
 # MahruWalkRobust-v0 is the same with pushes, terrain_amplitude_m 0.02, randomize and
@@ -54,6 +54,7 @@ randomization:
   torque_limit_scale: 0.1     # torque limits x U(1 - s, 1)
   latency_max_s: 0.02         # actuation latency U(0, max) [s]
 noise:
+  obs_version: 1              # 1: the observation as documented (the -v1 ids); 0: as the shipped policies were trained (the -v0 ids)
   sensor_noise: false         # Gaussian sensor noise and a per-episode IMU tilt bias
   noise_gyro: 0.02            # [rad/s]
   noise_accel: 0.2            # [m/s^2]

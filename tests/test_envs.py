@@ -34,11 +34,18 @@ def rollout(env, actions, seed=0):
     return np.array(out), np.array(rewards), info
 
 
-@pytest.mark.parametrize("env_id", ["MahruWalk-v0", "MahruWalkRobust-v0"])
+@pytest.mark.parametrize(
+    "env_id", ["MahruWalk-v1", "MahruWalkRobust-v1", "MahruWalk-v0", "MahruWalkRobust-v0"]
+)
 def test_gymnasium_and_sb3_checkers_pass_without_warnings(env_id):
+    if env_id.endswith("-v0"):  # Gymnasium says a -v0 id is out of date: made outside
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)
+            env = gym.make(env_id)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        env = gym.make(env_id)
+        if not env_id.endswith("-v0"):
+            env = gym.make(env_id)
         check_env(env.unwrapped, skip_render_check=True)
         sb3_check_env(env.unwrapped)
 

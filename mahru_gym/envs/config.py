@@ -110,6 +110,12 @@ class EnvConfig:
     kp_scale: float = spec(0.1, 0.0, 0.5, "", "servo gains scaled by U(1 - s, 1 + s)")
     torque_limit_scale: float = spec(0.1, 0.0, 0.5, "", "torque limits scaled by U(1 - s, 1)")
     latency_max_s: float = spec(0.02, 0.0, 0.05, "s", "actuation latency U(0, max)")
+    # the observation's version: 1 (the default, the -v1 ids) senses everything the docs say;
+    # 0 (the -v0 ids, the shipped policies' training env) keeps the observation they were
+    # trained on: `prev_action` one step late, `zmp_meas` from the noise-free F/T wrenches and
+    # the true sole poses, the IMU tilt bias on `gravity_imu` only (the kinematics used the true
+    # orientation), and the reset's readings computed before the servo targets were set
+    obs_version: int = spec(1, 0, 1, "", "observation version (0: as the shipped policies')")
     # sensor noise
     sensor_noise: bool = flag(False, "Gaussian noise and per-episode bias on the sensors")
     noise_gyro: float = spec(0.02, 0.0, 1.0, "rad/s", "gyro noise std")
@@ -269,6 +275,7 @@ SECTIONS: dict[str, tuple[str, ...]] = {
         "latency_max_s",
     ),
     "noise": (
+        "obs_version",
         "sensor_noise",
         "noise_gyro",
         "noise_accel",
@@ -304,7 +311,13 @@ def _coerce(name: str, value: Any) -> Any:
         return value  # unknown: EnvConfig.replace names it
     if isinstance(value, np.generic) and not isinstance(value, np.bool_):
         value = value.item()  # np.float32(0.01) is a number (np.bool_ stays: not a bool)
-    if "range" in f.metadata and isinstance(value, int) and not isinstance(value, bool):
+    is_float = isinstance(f.default, float)
+    if (
+        is_float
+        and "range" in f.metadata
+        and isinstance(value, int)
+        and not isinstance(value, bool)
+    ):
         return int_as_float(name, value, f.metadata)
     if name == "command" and isinstance(value, list):
         return tuple(value)

@@ -14,17 +14,20 @@ accumulated error.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 import pinocchio as pin
 
 from mahru_gym.control.ik import LWA
 from mahru_gym.control.residual import action_names
 from mahru_gym.frozen import filled
-from mahru_gym.robot.names import LEFT_SOLE_SITE, LEG_JOINTS, RIGHT_SOLE_SITE
+from mahru_gym.robot.names import ANKLE_FT_SITES, LEFT_SOLE_SITE, LEG_JOINTS, RIGHT_SOLE_SITE
+from mahru_gym.sim.measure import zmp_of_feet
 from mahru_gym.sim.sensors import SensorFrame
 from mahru_gym.walking.footsteps import wrap_angle
 from mahru_gym.walking.phase import Support
@@ -127,6 +130,18 @@ class Estimator:
             "left": model.getFrameId(LEFT_SOLE_SITE),
             "right": model.getFrameId(RIGHT_SOLE_SITE),
         }
+        # the ankle F/T sites and, for the foot-weight compensation, each foot's nominal mass
+        # and CoM in its site frame (the foot is the body of the ankle-roll joint, rigid below
+        # the sensor)
+        self.ft_fids = tuple(model.getFrameId(n) for n in ANKLE_FT_SITES)
+        self._foot_com_site = []
+        self._foot_mass = []
+        for fid in self.ft_fids:
+            frame = model.frames[fid]
+            inertia = model.inertias[frame.parentJoint]
+            self._foot_com_site.append(frame.placement.actInv(inertia.lever))
+            self._foot_mass.append(float(inertia.mass))
+        self._gravity_z = float(model.gravity.linear[2])
 
     def kinematics(self, s: SensorFrame, q_rest: np.ndarray) -> Kinematics:
         """`q_rest`: Pinocchio configuration supplying the unsensed joints (arms, head)."""
@@ -148,6 +163,30 @@ class Estimator:
             soles[side] = (oMf.translation.copy(), math.atan2(r[1, 0], r[0, 0]), vel.copy())
         return Kinematics(d.com[0].copy(), d.vcom[0].copy(), soles)
 
+    def ft_zmp(self, sf: SensorFrame, kin: Kinematics) -> tuple[float, float] | None:
+        """After `kinematics(sf, ...)`: the ZMP from the sensed ankle wrenches (`sf`, noise
+        included) in the estimated frames (world-aligned at the pelvis), by the formula of
+        `sim.measure.zmp_of_feet`; None if no foot carries `FZ_MIN_N`."""
+        m, d = self.model, self.data
+        feet = []
+        for k, (fid, side) in enumerate(zip(self.ft_fids, ("left", "right"), strict=True)):
+            oMf = pin.updateFramePlacement(m, d, fid)
+            rot = oMf.rotation
+            p = oMf.translation
+            c = p + rot @ self._foot_com_site[k]
+            feet.append(
+                (
+                    rot.ravel().tolist(),
+                    sf.ankle_force[k].tolist(),
+                    sf.ankle_torque[k].tolist(),
+                    p.tolist(),
+                    c[:2].tolist(),
+                    self._foot_mass[k] * self._gravity_z,
+                    float(kin.soles[side][0][2]),
+                )
+            )
+        return zmp_of_feet(feet)[0]
+
 
 @functools.lru_cache(maxsize=8)
 def _noise_std(*per_channel: float) -> np.ndarray:
@@ -159,15 +198,41 @@ def _noise_std(*per_channel: float) -> np.ndarray:
     return std
 
 
+def tilted(quat_wxyz: np.ndarray, bias_rad) -> np.ndarray:
+    """The orientation `quat_wxyz` (w, x, y, z) turned by the tilt `bias_rad` (roll, pitch)
+    [rad] about the IMU's own x and y axes: `R exp([roll, pitch, 0])`."""
+    bx, by = float(bias_rad[0]), float(bias_rad[1])
+    angle = math.hypot(bx, by)
+    if angle == 0.0:
+        return np.array(quat_wxyz, dtype=float)
+    k = math.sin(0.5 * angle) / angle
+    out = np.empty(4)
+    mujoco.mju_mulQuat(
+        out,
+        np.asarray(quat_wxyz, dtype=float),
+        np.array([math.cos(0.5 * angle), k * bx, k * by, 0.0]),
+    )
+    return out
+
+
 def add_sensor_noise(
     sf: SensorFrame, config, rng: np.random.Generator, bias_rad: np.ndarray
 ) -> tuple[np.ndarray, SensorFrame]:
     """The unit gravity direction in the IMU frame (3,) and the sensor frame, with the
     config's white noise (`noise_*`) and the episode's IMU tilt bias (`bias_rad` (2,): roll,
-    pitch) added; unchanged when `sensor_noise` is off."""
+    pitch) added; unchanged when `sensor_noise` is off.
+
+    The bias is an error of the IMU's orientation estimate: with `config.obs_version` 1 it
+    turns the returned frame's `quat_wxyz` (what the kinematics use) and the gravity direction
+    comes from that orientation; with 0 (the shipped policies' observation) only the gravity
+    direction carries it, to first order, and the orientation stays the true one."""
     grav = sf.gravity_in_imu
     if not config.sensor_noise:
         return grav, sf
+    quat = sf.quat_wxyz
+    if config.obs_version >= 1:
+        quat = tilted(quat, bias_rad)
+        grav = dataclasses.replace(sf, quat_wxyz=quat).gravity_in_imu
     c = config
     bx, by = bias_rad
     # one draw for all channels (standard normals scaled per channel)
@@ -181,10 +246,13 @@ def add_sensor_noise(
         c.noise_torque_nm,
     )
     w = rng.standard_normal(std.size) * std
-    grav = grav + np.array([by, -bx, 0.0]) + w[0:3]
+    if config.obs_version >= 1:
+        grav = grav + w[0:3]
+    else:
+        grav = grav + np.array([by, -bx, 0.0]) + w[0:3]
     noisy = filled(
         SensorFrame,
-        quat_wxyz=sf.quat_wxyz,
+        quat_wxyz=quat,
         gyro=sf.gyro + w[3:6],
         accel=sf.accel + w[6:9],
         q_leg=sf.q_leg + w[9:21],
@@ -230,12 +298,15 @@ def observe(
     weight_n: float,
     command,
     prev_action: np.ndarray,
+    zmp_sensed: tuple[float, float] | None | bool = True,
 ) -> Observed:
     """Assemble the observation from the (noisy) sensors `grav`, `sf`, the estimated
     kinematics `kin`, the plan (`tick.reference`) and the stance `side`; and the reward's
     privileged CoM errors from the simulator (`tick.com`, `tick.com_vel`, the true stance sole
     `true_sole` = (x, y, yaw) [m, m, rad]). Plane frame changes are written out in floats (this
-    runs every step)."""
+    runs every step). `zmp_sensed`: the observation's ZMP, the F/T ZMP in the estimated frames
+    (world-aligned at the pelvis, `Estimator.ft_zmp`; None: no foot loaded), or True for the
+    simulator's F/T ZMP relative to the true stance sole (observation version 0)."""
     r = tick.reference
     plan = r.left_foot if side == "left" else r.right_foot
     other = r.right_foot if side == "left" else r.left_foot
@@ -257,6 +328,12 @@ def observe(
         zmp_true = _into(tc, ts, zx, zy)
     else:
         zmp_true = None
+    if zmp_sensed is True:
+        zmp_obs = zmp_true
+    elif zmp_sensed is None:
+        zmp_obs = None
+    else:  # estimated frames: relative to the measured stance sole, its yaw frame
+        zmp_obs = _into(mc, ms, float(zmp_sensed[0]) - mx, float(zmp_sensed[1]) - my)
     gx, gy, gz = (float(v) for v in r.com[:3])
     ex, ey = gx - px, gy - py
     com_plan = (*_into(pc, ps, ex, ey), gz - pz)
@@ -278,7 +355,7 @@ def observe(
     obs[39:45] = sf.ankle_torque.ravel()
     obs[39:45] /= 0.1 * weight_n
     obs[_N_SENSED:_N_FIXED] = (
-        *(zmp_true if zmp_true is not None else (0.0, 0.0)),
+        *(zmp_obs if zmp_obs is not None else (0.0, 0.0)),
         *_into(mc, ms, dx, dy),
         cz - mz,
         *_into(mc, ms, vx, vy),

@@ -336,7 +336,7 @@ class MahruWalkEnv(gym.Env):
             reference = reference_for_velocity(self._command, self.gait, self.limits)
             self._command = reference.generator.source.command  # in range: checked at init
         self._next_change = self._draw_change(rng, 0.0)
-        self._tick = s.reset(reference)
+        self._tick = s.reset(reference, forward_before_targets=c.obs_version == 0)
         self._bias = self._draw_bias(rng)
         self._pushes = PushQueue(rng, c)
         self._prev_action = np.zeros(self.action_space.shape, dtype=np.float64)
@@ -444,6 +444,9 @@ class MahruWalkEnv(gym.Env):
             if s.end is not None:
                 break
         self._com_heading = res.com_heading_m.copy()
+        prev = self._prev_action
+        if c.obs_version >= 1:  # the observation's `prev_action` is the action just applied
+            self._prev_action = a
         obs, aux = self._observe()
         failed = s.end is not None and s.end.reason.is_failure
         terms = reward_terms(
@@ -454,7 +457,7 @@ class MahruWalkEnv(gym.Env):
                 aux["zmp_margin"],
                 aux["slip"],
                 a,
-                self._prev_action,
+                prev,
                 failed,
             ),
             c,
@@ -510,6 +513,7 @@ class MahruWalkEnv(gym.Env):
         side = stance_side(int(r.support), alpha)
         # measured (estimated) robot from the sensors, nominal model
         kin = self.estimator.kinematics(sf, tick.control.ik.q)
+        zmp_sensed = self.estimator.ft_zmp(sf, kin) if self.config.obs_version >= 1 else True
         sid = s.sensors.sole_ids[0 if side == "left" else 1]
         tx, ty, _ = s.data.site_xpos[sid].tolist()
         phase = self._gait_phase(s.t)
@@ -524,6 +528,7 @@ class MahruWalkEnv(gym.Env):
             s.spec.total_mass_kg * GRAVITY,
             self._command,
             self._prev_action,
+            zmp_sensed,
         )
         aux = {
             "com_error": o.com_error_m,

@@ -16,6 +16,7 @@ from __future__ import annotations
 import hashlib
 import json
 import pickle
+import warnings
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -184,7 +185,11 @@ class TrainedPolicy:
                 f"{bad[0]}: an evaluation may override only {', '.join(OVERRIDABLE)}; every other "
                 f"key must match the policy's training env"
             )
-        return gym.make(self.env_id, **{**self.env_kwargs, **overrides})
+        with warnings.catch_warnings():  # a policy trained on a -v0 id needs that id
+            warnings.filterwarnings(
+                "ignore", message=".*is out of date", category=DeprecationWarning
+            )
+            return gym.make(self.env_id, **{**self.env_kwargs, **overrides})
 
     def check_env(self, env) -> None:
         """Refuse an env whose spaces or fixed config differ from the training env's."""

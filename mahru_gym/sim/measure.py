@@ -47,6 +47,42 @@ class FootWrenchSensors:
         )
 
 
+def zmp_of_feet(feet) -> tuple[tuple[float, float] | None, list[float]]:
+    """The ZMP of the ground reactions under the feet, from each foot's F/T wrench (float
+    arithmetic; the formula of `ft_zmp`).
+
+    Args:
+        feet: per foot `(rot, f, tau, p, c, w, sole_z)`: the sensor site's rotation (9 floats,
+            row-major, site to world axes), the F/T force and torque in the site frame (3 floats
+            each) [N, N m], the site position (3) and the foot's CoM (x, y) in world axes [m],
+            the foot's weight along z (`mass * gravity_z`, negative) [N] and the sole's height
+            [m].
+
+    Returns:
+        The ZMP (x, y) [m] (None if no foot carries `FZ_MIN_N`) and each foot's vertical ground
+        reaction [N].
+    """
+    num_x = num_y = den = 0.0
+    fz = []
+    for (r0, r1, r2, r3, r4, r5, r6, r7, r8), (f0, f1, f2), (t0, t1, t2), p, c, w, sole_z in feet:
+        px, py, pz = p
+        cx, cy = c
+        # ground reaction: f_g = -(R f + w e_z), tau_g = -R tau - r_c x (0, 0, w)
+        gx = -(r0 * f0 + r1 * f1 + r2 * f2)
+        gy = -(r3 * f0 + r4 * f1 + r5 * f2)
+        gzf = -(r6 * f0 + r7 * f1 + r8 * f2 + w)
+        tx = -(r0 * t0 + r1 * t1 + r2 * t2) - (cy - py) * w
+        ty = -(r3 * t0 + r4 * t1 + r5 * t2) + (cx - px) * w
+        fz.append(gzf)
+        if gzf < FZ_MIN_N:
+            continue
+        h = pz - sole_z
+        num_x += (px - (ty + h * gx) / gzf) * gzf
+        num_y += (py + (tx - h * gy) / gzf) * gzf
+        den += gzf
+    return ((num_x / den, num_y / den) if den > 0 else None), fz
+
+
 def ground_wrenches(model: mujoco.MjModel, data: mujoco.MjData, s: FootWrenchSensors):
     """Ground reaction `(force (3,), torque (3,) about the sensor, sensor position (3,))` per
     foot, world frame [N, N m, m]. Gravity is taken along world z (as in the scenes)."""

@@ -44,7 +44,7 @@ from mahru_gym.robot.convert import mj_qpos_to_pin, pin_q_to_mj
 from mahru_gym.robot.model import load_mujoco, load_pinocchio, robot_spec
 from mahru_gym.robot.names import HOME_KEYFRAME, PELVIS_BODY
 from mahru_gym.sim.config import SimConfig
-from mahru_gym.sim.measure import FZ_MIN_N, FootWrenchSensors
+from mahru_gym.sim.measure import FootWrenchSensors, zmp_of_feet
 from mahru_gym.walking.footsteps import mean_heading
 from mahru_gym.walking.reference import ReferenceSample, WalkingReference, at_rate
 
@@ -208,7 +208,11 @@ class WalkSession:
         return float(self.data.time)
 
     def reset(
-        self, reference: WalkingReference, seed: int | None = None, qpos_noise: float = 0.0
+        self,
+        reference: WalkingReference,
+        seed: int | None = None,
+        qpos_noise: float = 0.0,
+        forward_before_targets: bool = False,
     ) -> Tick:
         """Start a walk standing still in the pose solved for the reference's first sample.
 
@@ -216,6 +220,11 @@ class WalkSession:
             reference: the walk.
             seed: seeds the joint noise.
             qpos_noise: uniform joint-angle noise [rad] added to the start pose, in [0, 0.1].
+            forward_before_targets: compute the start state's sensors and measurement before
+                the servo targets are set, as releases before observation version 1 did: every
+                servo then pulls toward zero (an accelerometer reading of about 8 g, F/T forces
+                of 1.8 body weights). The simulation is the same either way (MuJoCo's forward
+                pass changes no state); only the reset's readings differ.
 
         Raises:
             ConfigError: if the gait's gravity differs from the model's, the start pose
@@ -248,7 +257,8 @@ class WalkSession:
         if qpos_noise > 0.0:
             rng = np.random.default_rng(seed)
             d.qpos[7:] += rng.uniform(-qpos_noise, qpos_noise, m.nq - 7)
-        mujoco.mj_forward(m, d)
+        if forward_before_targets:
+            mujoco.mj_forward(m, d)
         cfg = self.config
         self.controller = WalkingController(
             self.pin_model,
@@ -268,6 +278,8 @@ class WalkSession:
         out = self.controller.compute(self._sample)
         d.act[:] = out.ctrl  # the servo targets start at the start pose's command, held
         d.ctrl[:] = 0.0  # (target rates)
+        if not forward_before_targets:
+            mujoco.mj_forward(m, d)  # the start state's sensors, with the servos holding it
         self._ramp_end = out.ctrl.copy()  # where the last commanded ramp ends
         self._interp = (
             None
@@ -509,35 +521,26 @@ class WalkSession:
         )
 
     def _ft_zmp(self) -> tuple[np.ndarray | None, np.ndarray]:
-        """`measure.ft_zmp` in float arithmetic (the same formula; tested equal to 1e-12)."""
+        """`measure.ft_zmp` in float arithmetic (`measure.zmp_of_feet`; tested equal to 1e-12)."""
         m, d, s = self.model, self.data, self.sensors
         gz = float(m.opt.gravity[2])
         sd = d.sensordata
-        num_x = num_y = den = 0.0
-        fz = [0.0, 0.0]
+        feet = []
         for k in (0, 1):
-            r0, r1, r2, r3, r4, r5, r6, r7, r8 = d.site_xmat[s.site_ids[k]].tolist()
             a, b = s.force_adr[k], s.torque_adr[k]
-            f0, f1, f2 = sd[a : a + 3].tolist()
-            t0, t1, t2 = sd[b : b + 3].tolist()
-            px, py, pz = d.site_xpos[s.site_ids[k]].tolist()
-            cx, cy, _ = d.xipos[s.foot_body_ids[k]].tolist()
-            w = s.foot_mass[k] * gz  # foot weight, along z
-            # ground reaction: f_g = -(R f + w e_z), tau_g = -R tau - r_c x (0, 0, w)
-            gx = -(r0 * f0 + r1 * f1 + r2 * f2)
-            gy = -(r3 * f0 + r4 * f1 + r5 * f2)
-            gzf = -(r6 * f0 + r7 * f1 + r8 * f2 + w)
-            tx = -(r0 * t0 + r1 * t1 + r2 * t2) - (cy - py) * w
-            ty = -(r3 * t0 + r4 * t1 + r5 * t2) + (cx - px) * w
-            fz[k] = gzf
-            if gzf < FZ_MIN_N:
-                continue
-            h = pz - float(d.site_xpos[s.sole_ids[k], 2])
-            num_x += (px - (ty + h * gx) / gzf) * gzf
-            num_y += (py + (tx - h * gy) / gzf) * gzf
-            den += gzf
-        zmp = np.array([num_x / den, num_y / den]) if den > 0 else None
-        return zmp, np.array(fz)
+            feet.append(
+                (
+                    d.site_xmat[s.site_ids[k]].tolist(),
+                    sd[a : a + 3].tolist(),
+                    sd[b : b + 3].tolist(),
+                    d.site_xpos[s.site_ids[k]].tolist(),
+                    d.xipos[s.foot_body_ids[k]].tolist()[:2],
+                    s.foot_mass[k] * gz,  # foot weight, along z
+                    float(d.site_xpos[s.sole_ids[k], 2]),
+                )
+            )
+        zmp, fz = zmp_of_feet(feet)
+        return (None if zmp is None else np.array(zmp)), np.array(fz)
 
     def _check(self, tick: Tick) -> Ending | None:
         d, cfg = self.data, self.config
