@@ -1,7 +1,7 @@
 # The Gymnasium env (mahru_gym.envs, `gymnasium.make("MahruWalk-v1", **keys)`): every key below is
 # also a keyword argument of the env. Sections group the keys; unknown keys, wrong types and
 # out-of-range values are errors (ConfigError naming the key and the allowed range).
-# MahruWalkRobust-v0 is the same with pushes, terrain_amplitude_m 0.02, randomize and
+# MahruWalkRobust-v1 is the same with pushes, terrain_amplitude_m 0.02, randomize and
 # sensor_noise on.
 episode:
   policy_hz: 50.0             # policy rate, a divisor of 200 Hz; one control tick per step from 50 Hz up [Hz]

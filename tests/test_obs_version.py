@@ -18,7 +18,7 @@ from mahru_gym.policies.loading import PolicyError
 def make(version: int, **kwargs):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)  # "-v0 is out of date"
-        return gym.make(f"MahruWalk-v{version}", episode_s=6.0, **kwargs)
+        return gym.make(f"MahruWalk-v{version}", **{"episode_s": 6.0, **kwargs})
 
 
 def rollout(env, steps: int, seed: int = 0, scale: float = 0.3):
@@ -106,3 +106,38 @@ def test_shipped_policies_keep_their_v0_env_and_refuse_a_v1_one():
     assert policy.make_env().unwrapped.config.obs_version == 0
     with pytest.raises(PolicyError, match="obs_version"):
         policy.check_env(gym.make("MahruWalkRobust-v1", **policy.env_kwargs))
+
+
+def test_v1_observes_the_command_of_the_named_walks_step_in_progress():
+    """On a named walk v1's `command` is the step command the swinging footstep was placed
+    from (v0: an unrelated random draw); checked against the plan: in each single support the
+    swing foot lands on the footstep of that command. Mutation caught (seen failing): the
+    command index one phase late."""
+    from mahru_gym.walking.paths import named_path
+    from mahru_gym.walking.phase import Support
+
+    path = named_path("square")
+    env = make(1, path="square", episode_s=30.0)
+    u = env.unwrapped
+    lay = u.observation_layout["command"]
+    env.reset(seed=0)
+    seen = 0
+    for _ in range(1200):
+        obs, _, term, trunc, info = env.step(np.zeros(6, np.float32))
+        r = u._tick.reference
+        if r.support != Support.DOUBLE:
+            j = (r.phase_index - 2) // 2
+            np.testing.assert_allclose(obs[lay], path.commands[j], atol=1e-6)
+            ref = u.session.reference
+            end = ref.sample(r.t + (1.0 - r.phase_progress) * u.gait.ssp_duration + 0.05)
+            foot = end.left_foot if r.support == Support.RIGHT else end.right_foot
+            f = path.footsteps[j]
+            np.testing.assert_allclose([foot[0], foot[1], foot[3]], [f.x, f.y, f.yaw], atol=1e-9)
+            assert info["command"] == tuple(path.commands[j])
+            seen += 1
+        if term or trunc:
+            break
+    assert seen > 500
+    assert len({tuple(c) for c in path.commands}) == 2  # forward and turning steps
+    obs0, _ = make(0, path="square").reset(seed=0)
+    assert not np.allclose(obs0[lay], path.commands[0])  # v0: the random draw

@@ -47,7 +47,7 @@ _LOG_STD_RANGE = PPOConfig.__dataclass_fields__["log_std_init"].metadata["range"
 
 @dataclass(frozen=True)
 class TrainConfig:
-    env_id: str = "MahruWalkRobust-v0"
+    env_id: str = "MahruWalkRobust-v1"
     env_kwargs: dict = field(default_factory=dict)  # EnvConfig keys
     total_timesteps: int = spec(1_000_000, 16, 100_000_000, "", "env steps in all")
     n_envs: int = spec(2, 1, 64, "", "parallel envs")

@@ -31,7 +31,7 @@ def main(argv: list[str] | None = None) -> int:
         "--algo",
         "ppo",
         "--env",
-        "MahruWalk-v0",
+        "MahruWalk-v1",
         "--gym-packages",
         "mahru_gym",
         "--conf-file",

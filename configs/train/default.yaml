@@ -22,6 +22,9 @@
 # nominal model: `calm_episode_prob`), 0.43-0.74 cm. v5 = v4 + the stage-2 dead band:
 # 0.03-0.26 cm (zero residual 0.02-0.03 cm). Training longer (1.8M) let the sway grow back
 # (0.14-0.46 cm) and cost pushes forward and left. v6 = v5 + stage 3: 0.02-0.11 cm.
+# env_id stays MahruWalkRobust-v0 in the shipped policies' recipes (default.yaml, foothold*.yaml):
+# the observation they were trained on (EnvConfig.obs_version 0); a new policy trains on
+# MahruWalkRobust-v1 (quick.yaml, smoke.yaml), whose observation senses what the docs say.
 env_id: MahruWalkRobust-v0
 env_kwargs:
   episode_s: 10.0

@@ -8,6 +8,9 @@
 #       --set init_from=foothold --set curriculum_start=3 --set total_timesteps=500000 --set seed=2
 #   python -m training.train --resume runs/foothold_ft --set total_timesteps=1000000
 # (init_from=foothold was v2 at the time; from scratch, start from the first run's folder).
+# env_id stays MahruWalkRobust-v0 in the shipped policies' recipes (default.yaml, foothold*.yaml):
+# the observation they were trained on (EnvConfig.obs_version 0); a new policy trains on
+# MahruWalkRobust-v1 (quick.yaml, smoke.yaml), whose observation senses what the docs say.
 env_id: MahruWalkRobust-v0
 env_kwargs:
   episode_s: 10.0

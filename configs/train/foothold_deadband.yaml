@@ -8,6 +8,9 @@
 # Result (from the shipped policy, 500k steps, 37 min): flat-ground sway 0.67-0.86 -> 0.09-0.38
 # cm, but 5 instead of 9 of 10 rough walks at 2 cm and pushes 11.6 / 15.6 / 9.1 / 8.8 N s (the
 # shipped: 11.9 / 16.2 / 8.8 / 10.0): not shipped; the terrain skill went with the sway.
+# env_id stays MahruWalkRobust-v0 in the shipped policies' recipes (default.yaml, foothold*.yaml):
+# the observation they were trained on (EnvConfig.obs_version 0); a new policy trains on
+# MahruWalkRobust-v1 (quick.yaml, smoke.yaml), whose observation senses what the docs say.
 env_id: MahruWalkRobust-v0
 init_from: runs/foothold
 env_kwargs:

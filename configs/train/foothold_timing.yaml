@@ -12,6 +12,9 @@
 # a copy of the 1M folder (training/mirror_loss.py; 45 min):
 #   python -m training.train --resume runs/foothold_timing_mirror --set total_timesteps=1500000 \
 #       --set ppo.mirror_loss_weight=4
+# env_id stays MahruWalkRobust-v0 in the shipped policies' recipes (default.yaml, foothold*.yaml):
+# the observation they were trained on (EnvConfig.obs_version 0); a new policy trains on
+# MahruWalkRobust-v1 (quick.yaml, smoke.yaml), whose observation senses what the docs say.
 env_id: MahruWalkRobust-v0
 env_kwargs:
   episode_s: 10.0

@@ -1,5 +1,5 @@
 # A first result in about 15 minutes (same setup as default.yaml, fewer steps).
-env_id: MahruWalkRobust-v0
+env_id: MahruWalkRobust-v1
 env_kwargs:
   episode_s: 10.0
   action_filter_hz: 5.0     # smooths the exploration noise: i.i.d. CoM-offset noise alone trips the gait

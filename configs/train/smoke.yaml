@@ -1,5 +1,5 @@
 # A tiny run for CI: a few hundred steps, seconds.
-env_id: MahruWalkRobust-v0
+env_id: MahruWalkRobust-v1
 env_kwargs: {episode_s: 2.0}
 total_timesteps: 256
 n_envs: 2

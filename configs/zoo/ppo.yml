@@ -1,7 +1,7 @@
 # RL Zoo hyperparameters for the MAHRU-R envs (same PPO setup as configs/train/default.yaml):
-#   python -m rl_zoo3.train --algo ppo --env MahruWalkRobust-v0 --gym-packages mahru_gym \
+#   python -m rl_zoo3.train --algo ppo --env MahruWalkRobust-v1 --gym-packages mahru_gym \
 #       --conf-file configs/zoo/ppo.yml
-MahruWalkRobust-v0: &mahru
+MahruWalkRobust-v1: &mahru
   normalize: true
   n_envs: 2
   n_timesteps: !!float 1e6
@@ -18,5 +18,10 @@ MahruWalkRobust-v0: &mahru
     episode_s: 10.0
     action_filter_hz: 5.0
   policy_kwargs: "dict(log_std_init=-2.3, net_arch=dict(pi=[128, 128], vf=[128, 128]))"
+MahruWalk-v1:
+  <<: *mahru
+# the -v0 ids (the shipped policies' observation, EnvConfig.obs_version 0)
+MahruWalkRobust-v0:
+  <<: *mahru
 MahruWalk-v0:
   <<: *mahru

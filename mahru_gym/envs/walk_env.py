@@ -119,6 +119,7 @@ from mahru_gym.sim.session import Ending, EndReason, WalkSession
 from mahru_gym.walking.build import reference_for_path, reference_for_velocity
 from mahru_gym.walking.config import FootstepLimits, GaitConfig
 from mahru_gym.walking.footsteps import mean_heading
+from mahru_gym.walking.paths import named_path, path_command
 from mahru_gym.walking.phase import Support
 from mahru_gym.walking.planner import check_command, command_bounds
 from mahru_gym.walking.support import support_distance
@@ -330,8 +331,11 @@ class MahruWalkEnv(gym.Env):
             terrain.write_heights(s.model, heights)
             self._view.upload_hfield(self.model)
         self._command = self._draw_command(rng)
+        self._path_commands = None
         if c.path is not None:
             reference = reference_for_path(c.path, self.gait, self.limits)
+            if c.obs_version >= 1:  # the observed command: the one of the step in progress
+                self._path_commands = named_path(c.path, self.gait).commands
         else:
             reference = reference_for_velocity(self._command, self.gait, self.limits)
             self._command = reference.generator.source.command  # in range: checked at init
@@ -509,6 +513,8 @@ class MahruWalkEnv(gym.Env):
         grav, sf = add_sensor_noise(
             self.sensors.read(s.data), self.config, self.np_random, self._bias
         )
+        if self._path_commands is not None:
+            self._command = path_command(self._path_commands, r.phase_index)
         alpha = left_load_fraction(r.zmp, r.left_foot, r.right_foot, int(r.support))
         side = stance_side(int(r.support), alpha)
         # measured (estimated) robot from the sensors, nominal model

@@ -33,6 +33,9 @@ class NamedPath:
     start_left: Footstep
     start_right: Footstep
     footsteps: list[Footstep]
+    #: the step command (vx, vy, yaw_rate) [m/s, m/s, rad/s] each footstep was placed from, in
+    #: order (the closing step, if any, has none)
+    commands: tuple[Command, ...] = ()
 
 
 def start_pose(gait: GaitConfig) -> tuple[Footstep, Footstep]:
@@ -126,4 +129,13 @@ def named_path(name: str, gait: GaitConfig | None = None, **params) -> NamedPath
         raise PlanningError(f"path {name!r}: bad parameters {params} ({exc})") from exc
     left, right = start_pose(gait)
     steps = footsteps_from_commands(left, right, cmds, first, gait)
-    return NamedPath(name, gait, left, right, steps)
+    return NamedPath(name, gait, left, right, steps, tuple(tuple(c) for c in cmds))
+
+
+def path_command(commands: tuple[Command, ...], phase_index: int) -> Command:
+    """The step command of a named walk in progress at a reference phase (`commands`:
+    `NamedPath.commands`; `phase_index`: `ReferenceSample.phase_index`). Phase 1 is the start's
+    double support, footstep j swings in phase 2j + 2 after the double support 2j + 1; before
+    the walk it is the first command, after the last commanded step (0, 0, 0)."""
+    j = max(int(phase_index) - 1, 0) // 2
+    return tuple(commands[j]) if j < len(commands) else (0.0, 0.0, 0.0)
