@@ -73,8 +73,18 @@ yaw_rate)` (None: drawn per episode; each component within the step limits,
 `sensor_noise`, `episode_s`, `foothold_residual`, `policy_hz`; plus `config` (an `EnvConfig`,
 or the path of a sectioned YAML file) and `render_mode` ("rgb_array", "human").
 
-## Version history
-- v0: first release.
+## Version history (`obs_version`; the same physics, controller and reward in every version)
+- v1 (`MahruWalk-v1`, `MahruWalkRobust-v1`, the default of `EnvConfig`): the observation senses
+  what this docstring says. `prev_action` is the action just applied; `zmp_meas` is the ZMP of
+  the sensed (noisy) ankle wrenches in the estimated frames, relative to the measured stance
+  sole; the IMU tilt bias turns the orientation that the kinematic estimate uses (and
+  `gravity_imu` follows from it); the reset's readings are those of the servos holding the
+  start pose; on a named walk `command` is the step command of the footstep in progress.
+- v0 (`MahruWalk-v0`, `MahruWalkRobust-v0`): the first release's observation, on which the
+  shipped policies were trained, kept bit for bit: `prev_action` the action before the one just
+  applied, `zmp_meas` the simulator's noise-free F/T ZMP relative to the true stance sole, the
+  tilt bias on `gravity_imu` only (to first order), the reset's readings from a forward pass
+  before the servo targets were set, and on a named walk a `command` drawn at random.
 """
 
 from __future__ import annotations
