@@ -89,6 +89,11 @@ def _names(key: str, value: Any, allowed) -> None:
         raise ConfigError(f"{key}: a name is listed twice in {short_repr(value, 80)}")
 
 
+#: the longest wait for the pushed phase in a push trial's episode: one stride (2 s at the
+#: paper's timing) at a quarter of the pattern's rate (a timing residual's slowest default)
+PUSH_WAIT_S = 8.0
+
+
 @dataclass(frozen=True)
 class Protocol:
     """An evaluation protocol (module doc); every value is checked on construction. An empty
@@ -100,7 +105,8 @@ class Protocol:
     push_duration_s: float = spec(0.1, 0.0, 1.0, "s", "push duration", open_lo=True)
     push_tol_ns: float = spec(0.5, 0.01, 100.0, "N s", "bisection tolerance")
     push_max_ns: float = spec(40.0, 0.0, 1000.0, "N s", "bisection bracket", open_lo=True)
-    # warm-up + 1 s + settle + 2 s is the push trial's episode: at most 293 s (the env's <= 300)
+    # the push trial's episode: warm-up, up to one stride at a quarter of the pattern's rate
+    # (8 s), the push, settle, 1 s: at most 300 s (the env's limit)
     push_warmup_s: float = spec(4.0, 0.0, 200.0, "s", "walking before the stride pushed")
     push_settle_s: float = spec(3.0, 0.0, 90.0, "s", "no fall this long after", open_lo=True)
     terrain_amplitudes_m: tuple = (0.0, 0.01, 0.02, 0.03)
@@ -394,7 +400,7 @@ def push_env_kwargs(env_kwargs: dict, p: Protocol) -> dict:
         **flat_env_kwargs(env_kwargs),
         "randomize": p.randomize,
         "command": tuple(p.command),
-        "episode_s": p.push_warmup_s + 1.0 + p.push_settle_s + 2.0,
+        "episode_s": p.push_warmup_s + PUSH_WAIT_S + p.push_duration_s + p.push_settle_s + 1.0,
     }
 
 

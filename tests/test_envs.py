@@ -637,3 +637,19 @@ def test_above_the_ik_rate_the_timing_env_solves_every_tick_and_walks_the_same_g
         timed.step(np.zeros(7, np.float32))
     diff = np.abs(timed.session.data.qpos - plain.session.data.qpos).max()
     assert 0.0 < diff < 1e-4
+
+
+def test_a_push_trial_cut_short_by_the_time_limit_is_not_a_success():
+    """A trial whose episode ends before the settling window is over saw no survival; the
+    protocol's push episode leaves room for the wait, the push and the window. Mutation
+    caught (seen failing): a truncated trial after the push counted as survived."""
+    from mahru_gym.envs.scenarios import push_trial
+    from mahru_gym.evaluation import Protocol, push_env_kwargs
+    from mahru_gym.policies import ZeroResidual
+
+    trial = dict(impulse_ns=2.0, direction_rad=0.0, phase=0.25, warmup_s=1.0, settle_s=3.0)
+    short = gym.make("MahruWalk-v1", command=(0.2, 0.0, 0.0), episode_s=3.5)
+    assert not push_trial(short, ZeroResidual(short), **trial)
+    kwargs = push_env_kwargs({}, Protocol(push_warmup_s=1.0, push_settle_s=3.0))
+    env = gym.make("MahruWalk-v1", **kwargs)
+    assert push_trial(env, ZeroResidual(env), **trial)

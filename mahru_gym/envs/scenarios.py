@@ -45,8 +45,8 @@ def push_trial(
         obs, _, terminated, truncated, info = env.step(_act(policy, obs))
         if terminated:
             return False
-        if truncated:
-            return pushed_at is not None
+        if truncated:  # the time limit came before the push or its settling window: no
+            return False  # survival was seen (the protocol's episode leaves room for both)
         ph = info["gait_phase"]
         if pushed_at is None and u.sim_time >= warmup_s:
             if phase_crossed(prev, ph, phase):
