@@ -90,7 +90,9 @@ def _names(key: str, value: Any, allowed) -> None:
 
 
 #: the longest wait for the pushed phase in a push trial's episode: one stride (2 s at the
-#: paper's timing) at a quarter of the pattern's rate (a timing residual's slowest default)
+#: paper's timing) at a quarter of the pattern's rate (the shipped timing recipes' slowest,
+#: `timing_scale` 0.75); a policy that plays the pattern slower than that until the time limit
+#: is never pushed, and its trial is not a success (it scores 0 N s without falling)
 PUSH_WAIT_S = 8.0
 
 

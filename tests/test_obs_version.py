@@ -141,3 +141,13 @@ def test_v1_observes_the_command_of_the_named_walks_step_in_progress():
     assert len({tuple(c) for c in path.commands}) == 2  # forward and turning steps
     obs0, _ = make(0, path="square").reset(seed=0)
     assert not np.allclose(obs0[lay], path.commands[0])  # v0: the random draw
+
+
+def test_the_observation_version_cannot_change_on_a_made_env():
+    from mahru_gym.errors import ConfigError
+
+    env = make(1)
+    with pytest.raises(ConfigError, match="obs_version: cannot change"):
+        env.unwrapped.set_config(obs_version=0)
+    with pytest.raises(ConfigError, match="obs_version"):
+        make(1, obs_version=2)

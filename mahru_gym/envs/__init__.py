@@ -1,8 +1,9 @@
-"""Gymnasium environments of MAHRU-R: `MahruWalk-v0` (flat, no disturbances) and
-`MahruWalkRobust-v0` (random pushes, rough ground, domain randomization, sensor noise).
+"""Gymnasium environments of MAHRU-R: `MahruWalk-v1` (flat, no disturbances) and
+`MahruWalkRobust-v1` (random pushes, rough ground, domain randomization, sensor noise), and
+their `-v0` (the observation the shipped policies were trained on, `EnvConfig.obs_version`).
 
 Registered on `import mahru_gym` (`mahru_gym.registration`); also reachable as
-`gymnasium.make("mahru_gym:MahruWalk-v0")`.
+`gymnasium.make("mahru_gym:MahruWalk-v1")`.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Typed config of the Gymnasium env (`configs/env.yaml`, one section per concern).
 
-Every field is also a keyword argument of the env (`gymnasium.make("MahruWalk-v0", pushes=True)`).
+Every field is also a keyword argument of the env (`gymnasium.make("MahruWalk-v1", pushes=True)`).
 The YAML groups the same keys into sections (`SECTIONS`); a key in the wrong section, an unknown
 key, a wrong type or an out-of-range value raises `ConfigError` naming the key and what is
 allowed.
@@ -114,7 +114,8 @@ class EnvConfig:
     # 0 (the -v0 ids, the shipped policies' training env) keeps the observation they were
     # trained on: `prev_action` one step late, `zmp_meas` from the noise-free F/T wrenches and
     # the true sole poses, the IMU tilt bias on `gravity_imu` only (the kinematics used the true
-    # orientation), and the reset's readings computed before the servo targets were set
+    # orientation), the reset's readings computed before the servo targets were set, and on a
+    # named walk a random `command`
     obs_version: int = spec(1, 0, 1, "", "observation version (0: as the shipped policies')")
     # sensor noise
     sensor_noise: bool = flag(False, "Gaussian noise and per-episode bias on the sensors")

@@ -185,7 +185,14 @@ class MahruWalkEnv(gym.Env):
         (the action scales and the reward weights from the next step). Keys that would change
         the scene, the spaces or the rates are refused, and the new values are checked as at
         construction (command ranges, the terrain's reach)."""
-        fixed = {"foothold_residual", "timing_residual", "policy_hz", "path", "terrain_cell_m"}
+        fixed = {
+            "foothold_residual",
+            "timing_residual",
+            "policy_hz",
+            "path",
+            "terrain_cell_m",
+            "obs_version",
+        }
         bad = sorted(fixed & set(changes))
         if bad:
             raise ConfigError(f"{bad[0]}: cannot change after construction; make a new env")
@@ -227,7 +234,7 @@ class MahruWalkEnv(gym.Env):
             sim,
             scene=self.scene,
             hfield_cell_m=c.terrain_cell_m if rough else None,
-            torque_stats=False,  # nothing here reads them: one `mj_step` call per tick
+            torque_stats=False,  # nothing here reads them: one physics segment per tick
         )
         if rough:
             self._check_reach(c)

@@ -39,7 +39,7 @@ def env_layout(env, who: str):
     layout = getattr(getattr(env, "unwrapped", None), "observation_layout", None)
     if layout is None:
         raise ObservationError(
-            f"{who}: expected a mahru_gym env (MahruWalk-v0, MahruWalkRobust-v0, from "
+            f"{who}: expected a mahru_gym env (MahruWalk-v1, MahruWalkRobust-v1 or their -v0, from "
             f"gymnasium.make), got {type(env).__name__}"
         )
     return layout

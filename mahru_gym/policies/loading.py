@@ -240,7 +240,7 @@ def read_meta(folder: Path) -> dict:
     if meta["env_id"] not in gym.registry:
         raise PolicyError(
             f"{folder / 'policy.json'}: env_id {meta['env_id']!r} is not a registered env "
-            "(MahruWalk-v0, MahruWalkRobust-v0)"
+            "(MahruWalk-v1, MahruWalkRobust-v1, MahruWalk-v0, MahruWalkRobust-v0)"
         )
     for key, value in flags.items():
         if not isinstance(value, bool):

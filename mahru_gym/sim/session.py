@@ -9,7 +9,8 @@ from one place; `step()` advances one control tick and measures. A tick samples 
 at its *end*, solves the IK and feed-forward for it (or reads the Hermite curve between solves,
 `control.walker.HermiteTargets`), and MuJoCo ramps the servo targets linearly from the last
 command to this one over the tick's `substeps` physics steps, in one `mj_step` call per segment
-(the servos integrate a commanded target rate: `robot.load_mujoco(ramped_servos=True)`). So the
+(two for the tick's last: its last step computes the sensors, the others skip them; the
+servos integrate a commanded target rate: `robot.load_mujoco(ramped_servos=True)`). So the
 targets move at the physics rate without Python in the physics loop: a 50 Hz tick walks as well
 as a 200 Hz tick with held targets did (docs/METHOD.md §8). The measurement at the end of a tick
 is paired with the reference sampled at that same instant (`Tick.reference`), the sample the
@@ -144,7 +145,7 @@ class WalkSession:
         hfield_cell_m: the terrain scene's heightfield sample spacing [m] (None: 6 cm; see
             `robot.load_mujoco`).
         torque_stats: read the torque ratios of each tick (`Tick.torque_ratio`, for the walk
-            metrics); False leaves them NaN and runs a tick's physics as one `mj_step` call
+            metrics); False leaves them NaN and runs a tick's physics as one segment
             between events (push windows, delayed commands) instead of one per
             `TORQUE_SAMPLE_S`: the same simulation, bit for bit, for a caller that never reads
             them (the Gymnasium env).
@@ -181,7 +182,7 @@ class WalkSession:
         self.dt = 1.0 / self.config.control_hz
         self.torque_stats = torque_stats
         self.substep_sensors = substep_sensors
-        # without torque statistics a tick's physics is one `mj_step` call between events
+        # without torque statistics a tick's physics is one segment between events
         self._torque_every = (
             max(1, round(TORQUE_SAMPLE_S * self.config.physics_hz))
             if torque_stats
@@ -433,7 +434,7 @@ class WalkSession:
         return tick
 
     def _physics(self) -> tuple[float, float]:
-        """The tick's `substeps` physics steps, one `mj_step` call per segment: segments end
+        """The tick's `substeps` physics steps, one segment at a time (`_advance`): segments end
         where a delayed command becomes due, the set of active pushes changes, or every
         `TORQUE_SAMPLE_S`. Returns the torque ratios (max over the segment ends)."""
         d = self.data
