@@ -14,7 +14,6 @@ accumulated error.
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import math
 from dataclasses import dataclass
@@ -28,7 +27,7 @@ from mahru_gym.control.residual import action_names
 from mahru_gym.frozen import filled
 from mahru_gym.robot.names import ANKLE_FT_SITES, LEFT_SOLE_SITE, LEG_JOINTS, RIGHT_SOLE_SITE
 from mahru_gym.sim.measure import zmp_of_feet
-from mahru_gym.sim.sensors import SensorFrame
+from mahru_gym.sim.sensors import SensorFrame, gravity_in_frame
 from mahru_gym.walking.footsteps import wrap_angle
 from mahru_gym.walking.phase import Support
 
@@ -232,9 +231,8 @@ def add_sensor_noise(
     quat = sf.quat_wxyz
     if config.obs_version >= 1:
         quat = tilted(quat, bias_rad)
-        grav = dataclasses.replace(sf, quat_wxyz=quat).gravity_in_imu
+        grav = gravity_in_frame(quat)
     c = config
-    bx, by = bias_rad
     # one draw for all channels (standard normals scaled per channel)
     std = _noise_std(
         c.noise_gravity,
@@ -249,6 +247,7 @@ def add_sensor_noise(
     if config.obs_version >= 1:
         grav = grav + w[0:3]
     else:
+        bx, by = bias_rad
         grav = grav + np.array([by, -bx, 0.0]) + w[0:3]
     noisy = filled(
         SensorFrame,

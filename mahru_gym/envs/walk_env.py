@@ -126,7 +126,7 @@ from mahru_gym.sim import terrain
 from mahru_gym.sim.config import SimConfig
 from mahru_gym.sim.sensors import SensorReader
 from mahru_gym.sim.session import Ending, EndReason, WalkSession
-from mahru_gym.walking.build import reference_for_path, reference_for_velocity
+from mahru_gym.walking.build import reference_for_velocity, reference_of_path
 from mahru_gym.walking.config import FootstepLimits, GaitConfig
 from mahru_gym.walking.footsteps import mean_heading
 from mahru_gym.walking.paths import named_path, path_command
@@ -350,9 +350,10 @@ class MahruWalkEnv(gym.Env):
         self._command = self._draw_command(rng)
         self._path_commands = None
         if c.path is not None:
-            reference = reference_for_path(c.path, self.gait, self.limits)
+            path = named_path(c.path, self.gait)
+            reference = reference_of_path(path, self.limits)
             if c.obs_version >= 1:  # the observed command: the one of the step in progress
-                self._path_commands = named_path(c.path, self.gait).commands
+                self._path_commands = path.commands
         else:
             reference = reference_for_velocity(self._command, self.gait, self.limits)
             self._command = reference.generator.source.command  # in range: checked at init

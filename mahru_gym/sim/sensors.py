@@ -24,6 +24,16 @@ from mahru_gym.robot.names import (
 )
 
 
+def gravity_in_frame(quat_wxyz: np.ndarray) -> np.ndarray:
+    """Unit gravity direction (3,) in the frame of orientation `quat_wxyz` (w, x, y, z; world
+    from frame): (0, 0, -1) when upright."""
+    w, x, y, z = quat_wxyz.tolist()
+    # third row of R (world from frame) is the world z axis in the frame
+    r0, r1, r2 = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+    n = -max(math.sqrt(r0 * r0 + r1 * r1 + r2 * r2), 1e-12)
+    return np.array([r0 / n, r1 / n, r2 / n])
+
+
 @dataclass(frozen=True)
 class SensorFrame:
     """One reading. Frames: IMU quantities in the IMU (pelvis) frame; F/T in the sensor sites.
@@ -49,11 +59,7 @@ class SensorFrame:
     @property
     def gravity_in_imu(self) -> np.ndarray:
         """Unit gravity direction (3,) in the IMU frame (0, 0, -1 when upright)."""
-        w, x, y, z = self.quat_wxyz.tolist()
-        # third row of R (world from IMU) is the world z axis in the IMU frame
-        r0, r1, r2 = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
-        n = -max(math.sqrt(r0 * r0 + r1 * r1 + r2 * r2), 1e-12)
-        return np.array([r0 / n, r1 / n, r2 / n])
+        return gravity_in_frame(self.quat_wxyz)
 
 
 class SensorReader:

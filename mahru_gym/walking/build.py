@@ -7,7 +7,7 @@ import numpy as np
 from mahru_gym.walking.config import FootstepLimits, GaitConfig
 from mahru_gym.walking.footsteps import Footstep, FootstepList
 from mahru_gym.walking.generator import PatternGenerator
-from mahru_gym.walking.paths import named_path, start_pose
+from mahru_gym.walking.paths import NamedPath, named_path, start_pose
 from mahru_gym.walking.planner import VelocityFootstepPlanner
 from mahru_gym.walking.reference import WalkingReference
 
@@ -38,7 +38,13 @@ def reference_for_path(
     **params,
 ) -> WalkingReference:
     """A reference for a named path (`paths.PATHS`); the path may override the gait timing."""
-    path = named_path(name, gait, **params)
+    return reference_of_path(named_path(name, gait, **params), limits, t_start)
+
+
+def reference_of_path(
+    path: NamedPath, limits: FootstepLimits | None = None, t_start: float = 0.0
+) -> WalkingReference:
+    """A reference for a built named walk (`paths.named_path`), on the path's own gait."""
     return reference_from_footsteps(
         path.gait, path.start_left, path.start_right, path.footsteps, limits, t_start=t_start
     )
