@@ -27,6 +27,8 @@ action:
   foothold_cutoff: 0.7        # fraction of the swing after which the landing is fixed
   timing_residual: false      # add (gait_rate): the pattern's playback rate 1 + timing_scale a
   timing_scale: 0.5           # gait-rate change at |action| = 1 (rate in [1 - s, 1 + s])
+  torso_residual: false       # add (torso_pitch, torso_roll): the pelvis-orientation target
+  torso_scale_rad: 0.1        # pelvis pitch/roll offset at |action| = 1 [rad]
   action_filter_hz: 0.0       # first-order low-pass of the action [Hz]; 0: off
   action_deadband: 0.0        # soft dead band: |a| <= w -> 0, else sign(a) (|a| - w); 0: off
 pushes:

@@ -110,8 +110,9 @@ def test_the_com_residual_reaches_the_ik_once_per_solve_with_the_ramp_velocity(p
     calls, solves = [], []
     real_step, real_compute = u.session.step, u.session.controller.compute
 
-    def spy(com, ctrl, vel, acc, time_rate):
+    def spy(com, ctrl, vel, acc, time_rate, pelvis=None, pelvis_rate=None):
         assert time_rate == 1.0  # no timing residual: the paper's timing
+        assert pelvis is None and pelvis_rate is None  # no torso residual
         r = u._tick.reference  # the heading the env used: of the reference before the tick
         calls.append((com.copy(), ctrl.copy(), vel.copy(), acc.copy(), r.left_foot, r.right_foot))
         return real_step(com, ctrl, vel, acc, time_rate)

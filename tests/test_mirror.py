@@ -33,11 +33,14 @@ def test_leg_joint_signs_flip_roll_and_yaw_and_keep_pitch(model):
     }
 
 
-@pytest.mark.parametrize("foothold, timing", [(False, False), (True, False), (True, True)])
-def test_mirroring_twice_is_the_identity(model, foothold, timing):
-    layout = ObservationLayout(foothold, timing)
+@pytest.mark.parametrize(
+    "foothold, timing, torso",
+    [(False, False, False), (True, False, False), (True, True, False), (False, False, True)],
+)
+def test_mirroring_twice_is_the_identity(model, foothold, timing, torso):
+    layout = ObservationLayout(foothold, timing, torso)
     m_obs = observation_mirror(layout, model)
-    m_act = action_mirror(action_names(foothold, timing), model)
+    m_act = action_mirror(action_names(foothold, timing, torso), model)
     x = np.random.default_rng(0).normal(size=(5, layout.size))
     a = x[:, : len(layout.action_names)]
     np.testing.assert_array_equal(m_obs(m_obs(x)), x)
@@ -50,20 +53,27 @@ def test_the_action_mirror_swaps_the_ankles_and_flips_the_lateral_offsets(model)
     names = action_names(True, True)
     a = np.arange(1.0, len(names) + 1)  # com x y, l pitch roll, r pitch roll, foothold x y, rate
     np.testing.assert_array_equal(action_mirror(names, model)(a), [1, -2, 5, -6, 3, -4, 7, -8, 9])
+    names = action_names(True, True, True)  # + torso pitch, roll: the roll flips
+    a = np.arange(1.0, len(names) + 1)
+    mirrored = [1, -2, 5, -6, 3, -4, 7, -8, 9, 10, -11]
+    np.testing.assert_array_equal(action_mirror(names, model)(a), mirrored)
     with pytest.raises(ConfigError, match="unknown action layout"):
         action_mirror(("com_x", "gait_rate"), model)
 
 
-def test_a_mirrored_walk_sees_the_mirrored_observations_exactly():
+@pytest.mark.parametrize("torso", [False, True])
+def test_a_mirrored_walk_sees_the_mirrored_observations_exactly(torso):
     """Two walks, the second the mirror image of the first: mirrored command and, every step,
-    the mirrored (non-zero, all-residuals) action. The planner starts with the foot on the side
-    of the motion, so from the first lift-off on the second walk's observation is the first's
-    mirror image, in every entry (every one non-zero here, so any wrong sign or swap shows):
-    the maps' physical meaning, not only their bookkeeping. Before the first lift-off the
-    stance side is a tie-break and the phase is held, so the walks differ there."""
+    the mirrored (non-zero, all-residuals) action (with the torso's pitch and roll: the upper
+    body's roll mirrored in the physics, not only in the maps). The planner starts with the foot
+    on the side of the motion, so from the first lift-off on the second walk's observation is
+    the first's mirror image, in every entry (every one non-zero here, so any wrong sign or
+    swap shows): the maps' physical meaning, not only their bookkeeping. Before the first
+    lift-off the stance side is a tie-break and the phase is held, so the walks differ there."""
     kw = {"sensor_noise": False, "foothold_residual": True, "timing_residual": True}
     kw["episode_s"] = 4.0
-    a = np.array([0.1, 0.2, 0.05, 0.1, -0.05, 0.08, 0.1, 0.3, 0.2], np.float32)
+    kw["torso_residual"] = torso
+    a = np.array([0.1, 0.2, 0.05, 0.1, -0.05, 0.08, 0.1, 0.3, 0.2] + [0.4, 0.5] * torso, np.float32)
     env_a = gym.make("MahruWalk-v0", command=(0.1, 0.05, 0.15), **kw)
     env_b = gym.make("MahruWalk-v0", command=(0.1, -0.05, -0.15), **kw)
     u = env_a.unwrapped

@@ -144,7 +144,11 @@ def grown_state_dict(mine: dict, theirs: dict, n_new: int) -> dict:
 def env_action_names(env_id: str, env_kwargs: dict) -> tuple[str, ...]:
     """The action names of `gymnasium.make(env_id, **env_kwargs)`, without building it."""
     kw = {**(gym.spec(env_id).kwargs or {}), **env_kwargs}
-    return action_names(bool(kw.get("foothold_residual")), bool(kw.get("timing_residual")))
+    return action_names(
+        bool(kw.get("foothold_residual")),
+        bool(kw.get("timing_residual")),
+        bool(kw.get("torso_residual")),
+    )
 
 
 def init_from_policy(

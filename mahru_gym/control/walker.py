@@ -7,6 +7,7 @@ stiffness kp and damping kv applies `kp (q_ref - q) + kv (qd_ref - qd) + tau_ff`
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,13 +38,18 @@ def ik_targets(
     com_offset: np.ndarray | None = None,
     com_offset_vel: np.ndarray | None = None,
     com_offset_acc: np.ndarray | None = None,
+    pelvis_offset: np.ndarray | None = None,
+    pelvis_offset_rate: np.ndarray | None = None,
 ) -> IkTargets:
     """Task references from a reference sample, plus an optional CoM offset (3,) [m] with its
     velocity (3,) [m/s] and acceleration (3,) [m/s^2] (world frame), so that the IK's joint
     rates and the feed-forward see the motion the offset causes.
 
     The soles follow the footholds' yaw (flat ground); the pelvis is upright with the mean yaw
-    of the two feet.
+    of the two feet, or, with `pelvis_offset` = (pitch, roll) [rad] and its rates
+    `pelvis_offset_rate` (2,) [rad/s] (angular accelerations 0: a linear ramp), turned by
+    `R = Rz(yaw) Ry(pitch) Rx(roll)` (`pelvis_rotation`), with the exact angular velocity and
+    acceleration of that product in the task rates.
     """
     lf, rf = s.left_foot, s.right_foot
     lv = s.left_foot_vel.tolist()
@@ -65,7 +71,39 @@ def ik_targets(
     if com_offset_acc is not None:
         xddot[0:3] += com_offset_acc
     p_com = s.com if com_offset is None else s.com + com_offset
-    return IkTargets(p_com, lf[:3], rot_z(yaw_l), rf[:3], rot_z(yaw_r), rot_z(yaw_p), xdot, xddot)
+    if pelvis_offset is None:
+        R_p = rot_z(yaw_p)
+    else:
+        yaw_rate = 0.5 * (lv[3] + rv[3])
+        rate = (0.0, 0.0) if pelvis_offset_rate is None else pelvis_offset_rate
+        R_p, w, wd = pelvis_rotation(yaw_p, yaw_rate, pelvis_offset, rate)
+        xdot[15:18] += w
+        xddot[15:18] += wd
+    return IkTargets(p_com, lf[:3], rot_z(yaw_l), rf[:3], rot_z(yaw_r), R_p, xdot, xddot)
+
+
+def pelvis_rotation(
+    yaw: float, yaw_rate: float, offset, offset_rate
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The pelvis orientation `R = Rz(yaw) Ry(pitch) Rx(roll)` for `offset` = (pitch, roll)
+    [rad] about the heading frame's y axis, then the turned x axis, and the angular velocity
+    and acceleration (3,) [rad/s, rad/s^2, world frame] that the offset's rates `offset_rate`
+    (pitch rate, roll rate) add to the yaw's own (`yaw_rate` [rad/s]), for constant offset
+    rates: `w = pitch' Rz e_y + roll' Rz Ry e_x`, differentiated with `d/dt (R e) = w_R x R e`.
+    """
+    pitch, roll = float(offset[0]), float(offset[1])
+    dp, dr = float(offset_rate[0]), float(offset_rate[1])
+    Rz = rot_z(yaw)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cr, sr = math.cos(roll), math.sin(roll)
+    Ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+    Rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+    Rzy = Rz @ Ry
+    e_y, e_x = Rz[:, 1], Rzy[:, 0]  # the pitch axis, the roll axis (world)
+    w = dp * e_y + dr * e_x
+    w_zy = np.array([0.0, 0.0, yaw_rate]) + dp * e_y  # the roll axis turns with yaw and pitch
+    wd = dp * np.cross([0.0, 0.0, yaw_rate], e_y) + dr * np.cross(w_zy, e_x)
+    return Rzy @ Rx, w, wd
 
 
 class WalkingController:
@@ -101,10 +139,16 @@ class WalkingController:
         com_offset: np.ndarray | None = None,
         com_offset_vel: np.ndarray | None = None,
         com_offset_acc: np.ndarray | None = None,
+        pelvis_offset: np.ndarray | None = None,
+        pelvis_offset_rate: np.ndarray | None = None,
     ) -> ControlOutput:
         """Servo command for the reference sample `s` (the caller samples the reference once per
-        tick) and an optional CoM offset with its rates (see `ik_targets`)."""
-        res = self.ik.solve(ik_targets(s, com_offset, com_offset_vel, com_offset_acc))
+        tick) and optional CoM and pelvis offsets with their rates (see `ik_targets`)."""
+        res = self.ik.solve(
+            ik_targets(
+                s, com_offset, com_offset_vel, com_offset_acc, pelvis_offset, pelvis_offset_rate
+            )
+        )
         q_ref, qd_ref = res.q[7:], res.v[6:]
         if self.ff is not None:
             alpha = left_load_fraction(s.zmp, s.left_foot, s.right_foot, int(s.support))
@@ -130,12 +174,12 @@ class HermiteTargets:
     feed-forward are linear between the solutions' (see `linear_rates`).
 
     A solve at tick time `t` is for the reference at the next solve time `t + every * dt` (the
-    pattern is analytic, so the sample is known ahead). CoM offsets given at that tick are used
-    there; a tick between solves whose CoM offsets (or their rates) differ from those of the last
-    solve re-solves the segment's end with them and starts the curve afresh from the current
-    targets (so a CoM offset is never ignored; a policy that changes it every tick gets a solve
-    every tick). A tick reads the curve at its *end* (the session ramps the servo targets to it
-    over the tick). The resulting `ControlOutput` carries the interpolated `q_ref`, `qd_ref`,
+    pattern is analytic, so the sample is known ahead). CoM and pelvis offsets given at that tick
+    are used there; a tick between solves whose offsets (or their rates) differ from those of
+    the last solve re-solves the segment's end with them and starts the curve afresh from the
+    current targets (so an offset is never ignored; a policy that changes it every tick gets a
+    solve every tick). A tick reads the curve at its *end* (the session ramps the servo targets
+    to it over the tick). The resulting `ControlOutput` carries the interpolated `q_ref`, `qd_ref`,
     `tau_ff` and `ctrl` at the tick's end, the reference sample there and the `IkResult` of the
     segment's end.
 
@@ -225,14 +269,18 @@ class HermiteTargets:
         com_offset: np.ndarray | None = None,
         com_offset_vel: np.ndarray | None = None,
         com_offset_acc: np.ndarray | None = None,
+        pelvis_offset: np.ndarray | None = None,
+        pelvis_offset_rate: np.ndarray | None = None,
     ) -> ControlOutput:
         """The targets at the end `t + dt` of the tick starting at `t`, with the reference
-        sample there; solves when the tick is on the solve grid or the CoM offsets changed."""
+        sample there; solves when the tick is on the solve grid or the CoM or pelvis offsets
+        changed."""
         key = tuple(
             _ZERO3 if v is None else v.tolist()
             for v in (com_offset, com_offset_vel, com_offset_acc)
-        )
+        ) + tuple(_ZERO2 if v is None else v.tolist() for v in (pelvis_offset, pelvis_offset_rate))
         ctl = self.controller
+        offsets = (com_offset, com_offset_vel, com_offset_acc, pelvis_offset, pelvis_offset_rate)
         if self._tick == 0:
             end = self._end
             self._set_start(end.q_ref, end.qd_ref, end.tau_ff)
@@ -241,15 +289,11 @@ class HermiteTargets:
                 t1 += self.dt
             self._t1 = t1
             self._sample1 = reference.sample(t1)
-            self._set_segment(
-                t, ctl.compute(self._sample1, com_offset, com_offset_vel, com_offset_acc)
-            )
+            self._set_segment(t, ctl.compute(self._sample1, *offsets))
         elif key != self._key:
             q, qd, tau, _ = self._at(t)
             self._set_start(q, qd, tau)
-            self._set_segment(
-                t, ctl.compute(self._sample1, com_offset, com_offset_vel, com_offset_acc)
-            )
+            self._set_segment(t, ctl.compute(self._sample1, *offsets))
         self._key = key
         self._tick = (self._tick + 1) % self.every
         t_end = t + self.dt  # the session's own accumulation of tick times
@@ -260,3 +304,4 @@ class HermiteTargets:
 
 
 _ZERO3 = [0.0, 0.0, 0.0]
+_ZERO2 = [0.0, 0.0]

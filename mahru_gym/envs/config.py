@@ -82,6 +82,8 @@ class EnvConfig:
     foothold_cutoff: float = spec(0.7, 0.1, 0.9, "", "swing fraction after which it is fixed")
     timing_residual: bool = flag(False, "add the gait rate: the pattern's playback rate")
     timing_scale: float = spec(0.5, 0.0, 0.9, "", "gait-rate change at |action| = 1")
+    torso_residual: bool = flag(False, "add the upper body's (pitch, roll): the pelvis target")
+    torso_scale_rad: float = spec(0.1, 0.0, 0.4, "rad", "pelvis pitch/roll offset at |a| = 1")
     action_filter_hz: float = spec(0.0, 0.0, 100.0, "Hz", "first-order low-pass, 0: off")
     action_deadband: float = spec(0.0, 0.0, 0.5, "", "soft dead band on |action| (0: off)")
     # pushes
@@ -245,6 +247,8 @@ SECTIONS: dict[str, tuple[str, ...]] = {
         "foothold_cutoff",
         "timing_residual",
         "timing_scale",
+        "torso_residual",
+        "torso_scale_rad",
         "action_filter_hz",
         "action_deadband",
     ),

@@ -109,13 +109,15 @@ def observation_mirror(layout, model: mujoco.MjModel) -> MirrorMap:
 def action_mirror(names: tuple[str, ...], model: mujoco.MjModel) -> MirrorMap:
     """The mirror of a residual action with these names (`control.residual.action_names`):
     lateral CoM and landing offsets flip, the ankle servo offsets swap sides with their joints'
-    signs (`leg_joint_signs`: roll flips, pitch keeps), the rate keeps."""
-    known = {action_names(f, t) for f in (False, True) for t in (False, True)}
+    signs (`leg_joint_signs`: roll flips, pitch keeps), the rate and the torso pitch keep, the
+    torso roll flips."""
+    b = (False, True)
+    known = {action_names(f, t, r) for f in b for t in b for r in b}
     if tuple(names) not in known:
         raise ConfigError(f"mirror: unknown action layout {names!r}")
     idx = {n: i for i, n in enumerate(names)}
     index, sign = list(range(len(names))), [1.0] * len(names)
-    for n in ("com_y", "foothold_y"):
+    for n in ("com_y", "foothold_y", "torso_roll"):
         if n in idx:
             sign[idx[n]] = -1.0
     joint_sign = dict(zip(LEFT_LEG_JOINTS, leg_joint_signs(model), strict=True))

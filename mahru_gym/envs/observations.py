@@ -73,8 +73,8 @@ def base_fields(n_action: int) -> tuple[Field, ...]:
 class ObservationLayout:
     """Names, slices and units of the observation vector (`env.unwrapped.observation_layout`)."""
 
-    def __init__(self, foothold: bool, timing: bool = False) -> None:
-        names = action_names(foothold, timing)
+    def __init__(self, foothold: bool, timing: bool = False, torso: bool = False) -> None:
+        names = action_names(foothold, timing, torso)
         self.action_names = names
         self.fields = base_fields(len(names))
         self.slices: dict[str, slice] = {}

@@ -6,7 +6,8 @@ pattern generator of Hong, Oh, You & Oh (2009) (LIPM, quartic ZMP polynomials, w
 squares over future ZMP way-points, periodic / transient / steady step modules), tracked by a
 whole-body CoM-Jacobian IK and a torque feed-forward (`docs/METHOD.md`). The policy adds
 *residual* corrections: a horizontal CoM offset and ankle pitch/roll offsets (and, optionally,
-a landing offset of the swinging foot and the pattern's playback rate) that keep the robot up
+a landing offset of the swinging foot, the pattern's playback rate and an upper-body rotation)
+that keep the robot up
 under pushes, rough ground and model errors. A zero action is the nominal gait, bit for bit.
 The env is a thin layer over `mahru_gym.sim.session.WalkSession`: physics 1 kHz with the servo
 targets ramped linearly inside MuJoCo; reference, IK and servo commands once per policy step at
@@ -14,8 +15,8 @@ targets ramped linearly inside MuJoCo; reference, IK and servo commands once per
 divides 1 kHz).
 
 ## Action space
-`Box(-1, 1, (6,), float32)` (+2 with `foothold_residual=True`, +1 with `timing_residual=True`),
-scaled by the `*_scale*` keys:
+`Box(-1, 1, (6,), float32)` (+2 with `foothold_residual=True`, +1 with `timing_residual=True`,
++2 with `torso_residual=True`, in this order), scaled by the `*_scale*` keys:
 
 | index | name | meaning | at +1 (default) |
 |---|---|---|---|
@@ -26,7 +27,8 @@ scaled by the `*_scale*` keys:
 | 4 | `right_ankle_pitch` | servo target offset | +0.1 rad |
 | 5 | `right_ankle_roll` | servo target offset | +0.1 rad |
 | 6, 7 | `foothold_x`, `foothold_y` | landing offset of the swing, stance-sole frame | +0.1 m |
-| last | `gait_rate` | pattern playback rate `1 + timing_scale a` (pattern s / simulated s) | 1.5 |
+| next | `gait_rate` | pattern playback rate `1 + timing_scale a` (pattern s / simulated s) | 1.5 |
+| last 2 | `torso_pitch`, `torso_roll` | pelvis orientation offset (lean forward, right) | 0.1 rad |
 
 The gait rate runs the paper's pattern faster or slower (shorter or longer steps, the same
 footholds and ZMP way-points; `WalkSession.step(time_rate=...)`); with it the IK solves every
@@ -35,11 +37,14 @@ bit for bit; at control rates above `ik_hz` it replaces the Hermite curve betwee
 same gait within about 1e-5, at 2-4x the IK solves). Times in `info` and `episode_s` are
 simulated time; `gait_phase` follows the pattern.
 
-The CoM offset ramps linearly over each policy period (its velocity enters the IK and the
-feed-forward). Actions are clipped to [-1, 1]; with `action_deadband = w > 0` they then pass a
-soft dead band (0 for |a| <= w, else `sign(a) (|a| - w)`: small outputs are exactly the nominal
-gait), and with `action_filter_hz > 0` a first-order low-pass, before the scales. A non-finite
-action ends the episode (`failure = "diverged"`).
+The CoM and torso offsets ramp linearly over each policy period (their velocities enter the IK
+and the feed-forward). The torso offset turns the IK's pelvis-orientation task (the "hip
+strategy": the upper body rotates about the hips while the CoM task holds the CoM); MAHRU-R has
+no waist joint, so the legs realise it. Actions are clipped to [-1, 1]; with
+`action_deadband = w > 0` they then pass a soft dead band (0 for |a| <= w, else
+`sign(a) (|a| - w)`: small outputs are exactly the nominal gait), and with
+`action_filter_hz > 0` a first-order low-pass, before the scales. A non-finite action ends the
+episode (`failure = "diverged"`).
 
 ## Observation space
 `Box(-inf, inf, (n,), float32)`; the layout is `env.unwrapped.observation_layout` (names, slices,
@@ -172,7 +177,9 @@ class MahruWalkEnv(gym.Env):
         self.dt = 1.0 / self.config.policy_hz
         self.metadata = {**self.metadata, "render_fps": int(round(self.config.policy_hz))}
         c = self.config
-        self.observation_layout = ObservationLayout(c.foothold_residual, c.timing_residual)
+        self.observation_layout = ObservationLayout(
+            c.foothold_residual, c.timing_residual, c.torso_residual
+        )
         n_act = len(self.observation_layout.action_names)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (n_act,), np.float32)
         self.observation_space = gym.spaces.Box(
@@ -188,6 +195,7 @@ class MahruWalkEnv(gym.Env):
         fixed = {
             "foothold_residual",
             "timing_residual",
+            "torso_residual",
             "policy_hz",
             "path",
             "terrain_cell_m",
@@ -217,8 +225,11 @@ class MahruWalkEnv(gym.Env):
             c.ankle_roll_scale_rad,
             c.foothold_scale_m,
             c.timing_scale,
+            c.torso_scale_rad,
         )
-        self._scale_vec = self.scales.vector(c.foothold_residual, c.timing_residual)
+        self._scale_vec = self.scales.vector(
+            c.foothold_residual, c.timing_residual, c.torso_residual
+        )
 
     def _build_session(self) -> None:
         c = self.config
@@ -364,6 +375,7 @@ class MahruWalkEnv(gym.Env):
         self._prev_action = np.zeros(self.action_space.shape, dtype=np.float64)
         self._filtered = np.zeros_like(self._prev_action)
         self._com_heading = np.zeros(2)
+        self._torso = np.zeros(2)
         self._ticks = 0  # control ticks since reset (the IK's solve grid starts there)
         self._last_ssp: tuple[int, float] | None = None  # (support, start time) of the last SSP
         self._foothold = FootholdResidual(c.foothold_cutoff, 1.0 - self.gait.swing_horizontal_delay)
@@ -427,7 +439,9 @@ class MahruWalkEnv(gym.Env):
             k = 1.0 - math.exp(-2 * math.pi * c.action_filter_hz * self.dt)
             self._filtered = self._filtered + k * (applied - self._filtered)
             applied = self._filtered
-        res = scale_action(applied, self._scale_vec, c.foothold_residual, c.timing_residual)
+        res = scale_action(
+            applied, self._scale_vec, c.foothold_residual, c.timing_residual, c.torso_residual
+        )
         ctrl = ctrl_offset(res.ankle_rad)
         self._foothold_clipped = False
         if res.foothold_m is not None:
@@ -442,6 +456,11 @@ class MahruWalkEnv(gym.Env):
         x0, y0 = float(self._com_heading[0]), float(self._com_heading[1])
         x1, y1 = float(res.com_heading_m[0]), float(res.com_heading_m[1])
         vx, vy = (x1 - x0) / self.dt, (y1 - y0) / self.dt
+        tor = res.torso_rad  # (pitch, roll) [rad], ramped the same way, or None
+        if tor is not None:
+            p0, r0 = float(self._torso[0]), float(self._torso[1])
+            p1, r1 = float(tor[0]), float(tor[1])
+            torso_rate = np.array([(p1 - p0) / self.dt, (r1 - r0) / self.dt])
         n = c.decimation
         every = s.config.ik_every
         g0 = self._ticks
@@ -454,18 +473,25 @@ class MahruWalkEnv(gym.Env):
             hx, hy = x0 + frac * (x1 - x0), y0 + frac * (y1 - y0)
             yaw = mean_heading(float(r.left_foot[3]), float(r.right_foot[3]))
             cy, sy = math.cos(yaw), math.sin(yaw)
+            pelvis = None
+            if tor is not None:
+                pelvis = np.array([p0 + frac * (p1 - p0), r0 + frac * (r1 - r0)])
             self._tick = s.step(
                 np.array([cy * hx - sy * hy, sy * hx + cy * hy, 0.0]),
                 ctrl,
                 np.array([cy * vx - sy * vy, sy * vx + cy * vy, 0.0]),
                 _ZERO3,
                 res.time_rate,
+                pelvis,
+                torso_rate if tor is not None else None,
             )
             self._ticks += 1
             self._track_ssp(self._tick.reference)
             if s.end is not None:
                 break
         self._com_heading = res.com_heading_m.copy()
+        if tor is not None:
+            self._torso = tor.copy()
         prev = self._prev_action
         if c.obs_version >= 1:  # the observation's `prev_action` is the action just applied
             self._prev_action = a

@@ -372,6 +372,8 @@ class WalkSession:
         com_offset_vel=None,
         com_offset_acc=None,
         time_rate: float = 1.0,
+        pelvis_offset=None,
+        pelvis_offset_rate=None,
     ) -> Tick:
         """Advance one control tick.
 
@@ -387,6 +389,11 @@ class WalkSession:
                 `Tick.reference`. 1 (the default) is the paper's timing, bit for bit. Needs one
                 IK solve per tick (`ik_hz` = `control_hz`) unless 1. The `tail_s` of standing
                 after the walk's end is counted on the reference clock.
+            pelvis_offset: the pelvis-orientation target turned by (pitch, roll) (2,) [rad]
+                about the heading frame's y axis, then the turned x axis, with the CoM task held
+                (`control.walker.pelvis_rotation`): the upper body's rotation.
+            pelvis_offset_rate: its rates (2,) [rad/s], fed to the IK's joint rates and the
+                feed-forward.
             Zero/None offsets are the nominal gait, bit for bit. Non-finite offsets end the
             episode (`DIVERGED`) without reaching MuJoCo.
 
@@ -402,6 +409,9 @@ class WalkSession:
         ctrl_offset = _vector(ctrl_offset, N_CTRL, "ctrl_offset")
         com_offset_vel = _vector(com_offset_vel, 3, "com_offset_vel")
         com_offset_acc = _vector(com_offset_acc, 3, "com_offset_acc")
+        pelvis_offset = _vector(pelvis_offset, 2, "pelvis_offset")
+        pelvis_offset_rate = _vector(pelvis_offset_rate, 2, "pelvis_offset_rate")
+        offsets = (com_offset, com_offset_vel, com_offset_acc, pelvis_offset, pelvis_offset_rate)
         if time_rate != 1.0:
             if not 0.0 < time_rate <= TIME_RATE_MAX:  # also refuses NaN
                 raise SessionError(
@@ -415,11 +425,9 @@ class WalkSession:
         t_end = self.t + self.dt * time_rate  # x 1.0 is exact: the paper's timing, bit for bit
         if self._interp is None:  # the command for the tick's end
             nxt = at_rate(self.reference.sample(t_end), time_rate)
-            out = self.controller.compute(nxt, com_offset, com_offset_vel, com_offset_acc)
+            out = self.controller.compute(nxt, *offsets)
         else:
-            out = self._interp.output(
-                self.t, self.reference, com_offset, com_offset_vel, com_offset_acc
-            )
+            out = self._interp.output(self.t, self.reference, *offsets)
             nxt = out.sample
         ctrl = out.ctrl if ctrl_offset is None else out.ctrl + ctrl_offset
         if not np.isfinite(ctrl).all():  # never hand NaN to MuJoCo: end the episode instead
