@@ -4,11 +4,11 @@ The policy walks the evaluation protocol's push scenario (`--protocol`, the tria
 `evaluation.evaluate`: 0.2 m/s on flat ground, 4 s warm-up, a 0.1 s torso push at one gait
 phase, survival = no fall within 3 s), with some of its action groups forced to zero (the
 nominal value of that correction): the CoM offsets (`com_x`, `com_y`), the ankle offsets (the
-four `*_ankle_*`), with the foothold residual the landing offsets (`foothold_*`), and with the
-timing residual the playback rate (`gait_rate`). Per (direction, phase) it prints the largest
-impulse survived (bisection to the protocol's tolerance, or `--tol`) for the whole policy, each
-group removed, each group alone, and the zero residual (every group removed), all in the same
-run.
+four `*_ankle_*`), with the foothold residual the landing offsets (`foothold_*`), with the
+timing residual the playback rate (`gait_rate`), and with the torso residual the upper body's
+lean (`torso_*`). Per (direction, phase) it prints the largest impulse survived (bisection to
+the protocol's tolerance, or `--tol`) for the whole policy, each group removed, each group
+alone, and the zero residual (every group removed), all in the same run.
 
     .venv/bin/python benchmarks/ablate_policy.py [--policy foothold] [--directions forward]
         [--phases 0,0.5] [--tol 0.5] [--protocol configs/eval/default.yaml] [--json FILE]
@@ -38,7 +38,13 @@ from mahru_gym.evaluation import (
 )
 from mahru_gym.policies import load_policy
 
-GROUPS = {"com": "com_", "ankle": "_ankle_", "foothold": "foothold_", "timing": "gait_rate"}
+GROUPS = {
+    "com": "com_",
+    "ankle": "_ankle_",
+    "foothold": "foothold_",
+    "timing": "gait_rate",
+    "torso": "torso_",
+}
 
 
 class Ablated:

@@ -41,8 +41,8 @@ def test_pelvis_rotation_is_rz_ry_rx_and_its_rates_are_the_derivatives():
     assert np.linalg.norm(wd) > 0.5  # the test sees the cross terms
 
 
-def _walk(torso: bool, actions: np.ndarray):
-    kw = {"command": (0.15, 0.03, 0.1), "episode_s": 3.0, "foothold_residual": True}
+def _walk(torso: bool, actions: np.ndarray, **kw):
+    kw = {"command": (0.15, 0.03, 0.1), "episode_s": 3.0, "foothold_residual": True, **kw}
     env = gym.make("MahruWalk-v1", torso_residual=torso, **kw)
     env.reset(seed=3)
     d = env.unwrapped.session.data
@@ -54,9 +54,54 @@ def _walk(torso: bool, actions: np.ndarray):
     return np.array(out)
 
 
-def test_a_zero_torso_action_walks_the_same_physics_bit_for_bit():
-    actions = np.random.default_rng(0).uniform(-0.5, 0.5, (120, 8))
-    np.testing.assert_array_equal(_walk(True, actions), _walk(False, actions))
+@pytest.mark.parametrize(
+    "kw, n",
+    [
+        ({}, 120),  # 50 Hz: one IK solve per policy step
+        ({"policy_hz": 8.0, "foothold_residual": False}, 20),  # 200 Hz ticks, Hermite between
+        ({"timing_residual": True}, 120),  # the gait rate before the torso actions
+    ],
+)
+def test_a_zero_torso_action_walks_the_same_physics_bit_for_bit(kw, n):
+    n_act = 6 + 2 * kw.get("foothold_residual", True) + kw.get("timing_residual", False)
+    actions = np.random.default_rng(0).uniform(-0.5, 0.5, (n, n_act))
+    np.testing.assert_array_equal(_walk(True, actions, **kw), _walk(False, actions, **kw))
+
+
+@pytest.mark.parametrize("policy_hz", [50.0, 8.0])
+def test_the_torso_action_reaches_the_session_on_its_ramp_with_its_rate(policy_hz):
+    """The torso action ramps over the policy period as the CoM offset does: each tick passes
+    the ramp's value at the end of the IK solve interval it is in (at 50 Hz the target itself)
+    and the ramp's rate (target - previous) / period, both [rad, rad/s]. Mutations caught (seen
+    failing): the rate left out; the per-tick value (k + 1) / n instead of the solve grid's."""
+    env = gym.make("MahruWalk-v1", torso_residual=True, torso_scale_rad=0.2, policy_hz=policy_hz)
+    u = env.unwrapped
+    env.reset(seed=0)
+    calls = []
+    real_step = u.session.step
+
+    def spy(com, ctrl, vel, acc, time_rate, pelvis=None, pelvis_rate=None):
+        calls.append((pelvis.copy(), pelvis_rate.copy()))
+        return real_step(com, ctrl, vel, acc, time_rate, pelvis, pelvis_rate)
+
+    u.session.step = spy
+    zero = np.zeros(8, np.float32)
+    for _ in range(int(policy_hz)):
+        env.step(zero)
+    previous = np.zeros(2)
+    every, n = u.session.config.ik_every, u.config.decimation
+    for a_torso in ([0.5, -0.25], [-0.3, 0.4]):
+        calls.clear()
+        g0 = u._ticks
+        env.step(np.array([0, 0, 0, 0, 0, 0, *a_torso], np.float32))
+        target = 0.2 * np.array(a_torso, np.float32).astype(float)
+        assert len(calls) == n
+        for k, (pelvis, rate) in enumerate(calls):
+            frac = min(((g0 + k) // every + 1) * every - g0, n) / n
+            np.testing.assert_allclose(pelvis, previous + frac * (target - previous), atol=1e-15)
+            np.testing.assert_allclose(rate, (target - previous) * policy_hz, atol=1e-12)
+        np.testing.assert_allclose(calls[-1][0], target, atol=1e-15)
+        previous = target
 
 
 def _pelvis_tilt(env) -> tuple[float, float]:
