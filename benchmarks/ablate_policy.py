@@ -21,20 +21,19 @@ from __future__ import annotations
 
 import argparse
 import itertools
-import json
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 
 import mahru_gym  # noqa: F401  (registers the envs)
 from mahru_gym.envs.scenarios import max_impulse
-from mahru_gym.errors import MahruGymError
 from mahru_gym.evaluation import (
     DIRECTIONS,
-    load_push_protocol,
+    add_probe_arguments,
+    probe_protocol,
     push_env_kwargs,
     push_search_kwargs,
+    write_probe_json,
 )
 from mahru_gym.policies import load_policy
 
@@ -75,19 +74,10 @@ def variants(groups: tuple[str, ...]) -> dict[str, tuple[str, ...]]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--policy", default="foothold", help="shipped name or run folder")
-    ap.add_argument(
-        "--directions", default="forward", help="comma-separated: " + ", ".join(DIRECTIONS)
-    )
-    ap.add_argument("--phases", default="0,0.5", help="gait phases in [0, 1)")
-    ap.add_argument("--tol", type=float, help="bisection tolerance [N s] (the protocol's)")
-    ap.add_argument("--protocol", type=Path, default=Path("configs/eval/default.yaml"))
-    ap.add_argument("--json", type=Path)
+    add_probe_arguments(ap, "forward")
     args = ap.parse_args()
     policy = load_policy(args.policy)
-    try:  # the protocol's push scenario and trials, with these phases, directions, tolerance
-        protocol = load_push_protocol(args.protocol, args.phases, args.directions, args.tol)
-    except (MahruGymError, ValueError) as exc:
-        ap.error(str(exc))
+    protocol = probe_protocol(ap, args)  # the protocol's trials, these phases and directions
     env = gym.make(policy.env_id, **push_env_kwargs(policy.env_kwargs, protocol))
     names = env.unwrapped.observation_layout.action_names
     groups = tuple(g for g, part in GROUPS.items() if any(part in n for n in names))
@@ -106,9 +96,7 @@ def main() -> None:
             row[name] = max_impulse(env, ablated, DIRECTIONS[d], ph, **push_search_kwargs(protocol))
         rows.append(row)
         print(f"| {d} | {ph:g} | " + " | ".join(f"{row[n]:.1f}" for n in cases) + " |", flush=True)
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"args": vars(args), "rows": rows}, indent=2, default=str))
+    write_probe_json(args, rows)
 
 
 if __name__ == "__main__":

@@ -20,21 +20,20 @@ push came.
 from __future__ import annotations
 
 import argparse
-import json
 import math
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 
 import mahru_gym  # noqa: F401  (registers the envs)
 from mahru_gym.envs.scenarios import max_impulse
-from mahru_gym.errors import MahruGymError
 from mahru_gym.evaluation import (
     DIRECTIONS,
-    load_push_protocol,
+    add_probe_arguments,
+    probe_protocol,
     push_env_kwargs,
     push_search_kwargs,
+    write_probe_json,
 )
 from mahru_gym.sim.session import TIME_RATE_MAX
 
@@ -72,21 +71,14 @@ class RateAfterPush:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--directions", default="forward", help=", ".join(DIRECTIONS))
-    ap.add_argument("--phases", default="0,0.5", help="gait phases in [0, 1)")
+    add_probe_arguments(ap, "forward")
     ap.add_argument("--rates", default="1,1.25,1.5,1.75", help="playback rates")
-    ap.add_argument("--tol", type=float, help="bisection tolerance [N s] (the protocol's)")
-    ap.add_argument("--protocol", type=Path, default=Path("configs/eval/default.yaml"))
-    ap.add_argument("--json", type=Path)
     args = ap.parse_args()
     rates = [float(v) for v in args.rates.split(",")]
     for r in rates:
         if not 1.0 - TIMING_SCALE <= r <= min(1.0 + TIMING_SCALE, TIME_RATE_MAX):
             ap.error(f"--rates: {r} outside [{1 - TIMING_SCALE:g}, {1 + TIMING_SCALE:g}]")
-    try:  # the protocol's push scenario and trials, with these phases, directions, tolerance
-        protocol = load_push_protocol(args.protocol, args.phases, args.directions, args.tol)
-    except (MahruGymError, ValueError) as exc:
-        ap.error(str(exc))
+    protocol = probe_protocol(ap, args)  # the protocol's trials, these phases and directions
     timing = {"timing_residual": True, "timing_scale": TIMING_SCALE}
     env = gym.make("MahruWalk-v0", **push_env_kwargs(timing, protocol))
     rows = []
@@ -102,9 +94,7 @@ def main() -> None:
                 js.append(j)
                 rows.append({"direction": d, "phase": phase, "rate": r, "max_impulse_ns": j})
             print(f"| {d} | {phase:g} | " + " | ".join(f"{j:.1f}" for j in js) + " |", flush=True)
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"args": vars(args), "rows": rows}, indent=2, default=str))
+    write_probe_json(args, rows)
 
 
 if __name__ == "__main__":

@@ -23,9 +23,7 @@ controller: the rule knows when the push came.
 from __future__ import annotations
 
 import argparse
-import json
 import math
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -33,12 +31,13 @@ import numpy as np
 import mahru_gym  # noqa: F401  (registers the envs)
 from mahru_gym.envs.config import EnvConfig
 from mahru_gym.envs.scenarios import max_impulse
-from mahru_gym.errors import MahruGymError
 from mahru_gym.evaluation import (
     DIRECTIONS,
-    load_push_protocol,
+    add_probe_arguments,
+    probe_protocol,
     push_env_kwargs,
     push_search_kwargs,
+    write_probe_json,
 )
 
 TORSO_SCALE = 0.4  # the env's largest torso_scale_rad: actions in [-1, 1] span +-0.4 rad
@@ -85,15 +84,11 @@ class TorsoAfterPush:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--directions", default="forward,left", help=", ".join(DIRECTIONS))
-    ap.add_argument("--phases", default="0,0.5", help="gait phases in [0, 1)")
+    add_probe_arguments(ap, "forward,left")
     ap.add_argument("--amplitudes", default="-0.1,0,0.1", help="peak pitch or roll [rad]")
     ap.add_argument("--rise", type=float, default=0.1, help="rise time [s]")
     ap.add_argument("--hold", type=float, default=1.0, help="hold time [s]")
     ap.add_argument("--fall", type=float, default=0.6, help="return time [s]")
-    ap.add_argument("--tol", type=float, help="bisection tolerance [N s] (the protocol's)")
-    ap.add_argument("--protocol", type=Path, default=Path("configs/eval/default.yaml"))
-    ap.add_argument("--json", type=Path)
     args = ap.parse_args()
     amps = [float(v) for v in args.amplitudes.split(",")]
     for a in amps:
@@ -104,10 +99,7 @@ def main() -> None:
             ap.error(f"--{name}: expected a time > 0 s")
     if not args.hold >= 0:
         ap.error("--hold: expected a time >= 0 s")
-    try:  # the protocol's push scenario and trials, with these phases, directions, tolerance
-        protocol = load_push_protocol(args.protocol, args.phases, args.directions, args.tol)
-    except (MahruGymError, ValueError) as exc:
-        ap.error(str(exc))
+    protocol = probe_protocol(ap, args)  # the protocol's trials, these phases and directions
     torso = {"torso_residual": True, "torso_scale_rad": TORSO_SCALE}
     env = gym.make(f"MahruWalk-v{EnvConfig().obs_version}", **push_env_kwargs(torso, protocol))
     rows = []
@@ -128,9 +120,7 @@ def main() -> None:
                      "max_impulse_ns": j}
                 )  # fmt: skip
             print(f"| {d} | {phase:g} | " + " | ".join(f"{j:.1f}" for j in js) + " |", flush=True)
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"args": vars(args), "rows": rows}, indent=2, default=str))
+    write_probe_json(args, rows)
 
 
 if __name__ == "__main__":

@@ -25,6 +25,7 @@ seeded episodes, spread over worker processes.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import multiprocessing
 import numbers
@@ -37,7 +38,7 @@ import numpy as np
 
 from mahru_gym.config import load_yaml, short_repr, spec, validate
 from mahru_gym.envs.config import EnvConfig
-from mahru_gym.errors import ConfigError
+from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.sim.terrain import check_scale
 from mahru_gym.threads import single_threaded_workers
 from mahru_gym.walking.paths import PATHS
@@ -205,7 +206,8 @@ def protocol_from_mapping(data: dict) -> Protocol:
 def load_push_protocol(path, phases: str, directions: str, tol_ns: float | None) -> Protocol:
     """The protocol at `path` (`load_protocol`) with its push phases and directions replaced
     (comma-separated strings, as on a command line) and, if given, its bisection tolerance: the
-    push scenario of a probe of one part of it (`benchmarks/ablate_policy.py`, `step_timing.py`).
+    push scenario of a probe of one part of it (`benchmarks/ablate_policy.py`, `step_timing.py`,
+    `torso_lever.py`).
     `Protocol` checks the values; a bad number raises `ValueError`."""
     return dataclasses.replace(
         load_protocol(path),
@@ -213,6 +215,38 @@ def load_push_protocol(path, phases: str, directions: str, tol_ns: float | None)
         push_directions=tuple(directions.split(",")),
         **({} if tol_ns is None else {"push_tol_ns": tol_ns}),
     )
+
+
+def add_probe_arguments(parser, directions: str) -> None:
+    """The command-line options of a push probe (`benchmarks/ablate_policy.py`,
+    `step_timing.py`, `torso_lever.py`): `--directions` (default `directions`), `--phases`,
+    `--tol`, `--protocol` and `--json`; `probe_protocol` and `write_probe_json` read them."""
+    parser.add_argument(
+        "--directions", default=directions, help="comma-separated: " + ", ".join(DIRECTIONS)
+    )
+    parser.add_argument("--phases", default="0,0.5", help="gait phases in [0, 1)")
+    parser.add_argument("--tol", type=float, help="bisection tolerance [N s] (the protocol's)")
+    parser.add_argument("--protocol", default="configs/eval/default.yaml", help="protocol YAML")
+    parser.add_argument("--json", help="write the rows here")
+
+
+def probe_protocol(parser, args) -> Protocol:
+    """The push scenario of a probe's options (`load_push_protocol`); a bad value is the
+    parser's error (a usage line and exit status 2), not a traceback."""
+    try:
+        return load_push_protocol(args.protocol, args.phases, args.directions, args.tol)
+    except (MahruGymError, ValueError) as exc:
+        parser.error(str(exc))
+
+
+def write_probe_json(args, rows: list[dict]) -> None:
+    """A probe's options and result rows as JSON at `--json`, if given."""
+    if args.json:
+        from pathlib import Path
+
+        path = Path(args.json)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps({"args": vars(args), "rows": rows}, indent=2, default=str))
 
 
 # -- controllers (built inside the worker processes) -------------------------------------------

@@ -14,7 +14,13 @@ import pytest
 import mahru_gym  # noqa: F401
 from mahru_gym.envs.scenarios import max_impulse
 from mahru_gym.errors import ConfigError, ObservationError, PlanningError
-from mahru_gym.evaluation import Protocol, evaluate, protocol_from_mapping
+from mahru_gym.evaluation import (
+    Protocol,
+    add_probe_arguments,
+    evaluate,
+    probe_protocol,
+    protocol_from_mapping,
+)
 from mahru_gym.policies import ClassicStabilizer, PolicyError, ZeroResidual, load_policy
 from mahru_gym.policies.loading import SHIPPED_DIR
 from mahru_gym.walking.paths import named_path
@@ -70,6 +76,28 @@ def test_an_empty_push_list_skips_the_push_part():
     p = Protocol(push_phases=(), terrain_amplitudes_m=(), nominal_paths=(), workers=1)
     res = evaluate(["zero"], "MahruWalk-v0", {}, p, ("push", "terrain"), progress=False)
     assert res["controllers"] == {"zero": {}}
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--phases", "1.5"], "push_phases: expected a list"),
+        (["--directions", "up"], "push_directions"),
+        (["--tol", "0"], "push_tol_ns"),
+        (["--phases", "a"], "could not convert"),
+    ],
+)
+def test_a_push_probe_names_its_bad_option_as_a_usage_error(capsys, argv, message):
+    """The benchmarks' push probes (`evaluation.add_probe_arguments`, `probe_protocol`): a bad
+    value is the parser's error, exit status 2 with the key named, not a traceback."""
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="probe")
+    add_probe_arguments(ap, "forward")
+    with pytest.raises(SystemExit) as exc:
+        probe_protocol(ap, ap.parse_args(argv))
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err
 
 
 def test_the_bisection_refuses_a_tolerance_below_the_impulses_float_spacing():
