@@ -7,8 +7,8 @@ squares over future ZMP way-points, periodic / transient / steady step modules),
 whole-body CoM-Jacobian IK and a torque feed-forward (`docs/METHOD.md`). The policy adds
 *residual* corrections: a horizontal CoM offset and ankle pitch/roll offsets (and, optionally,
 a landing offset of the swinging foot, the pattern's playback rate and an upper-body rotation)
-that keep the robot up
-under pushes, rough ground and model errors. A zero action is the nominal gait, bit for bit.
+that keep the robot up under pushes, rough ground and model errors. A zero action is the
+nominal gait, bit for bit.
 The env is a thin layer over `mahru_gym.sim.session.WalkSession`: physics 1 kHz with the servo
 targets ramped linearly inside MuJoCo; reference, IK and servo commands once per policy step at
 `policy_hz` (default 50 Hz, a divisor of 200; below 50 Hz at the smallest multiple >= 50 Hz that
@@ -457,6 +457,7 @@ class MahruWalkEnv(gym.Env):
         x1, y1 = float(res.com_heading_m[0]), float(res.com_heading_m[1])
         vx, vy = (x1 - x0) / self.dt, (y1 - y0) / self.dt
         tor = res.torso_rad  # (pitch, roll) [rad], ramped the same way, or None
+        torso_rate = None
         if tor is not None:
             p0, r0 = float(self._torso[0]), float(self._torso[1])
             p1, r1 = float(tor[0]), float(tor[1])
@@ -483,7 +484,7 @@ class MahruWalkEnv(gym.Env):
                 _ZERO3,
                 res.time_rate,
                 pelvis,
-                torso_rate if tor is not None else None,
+                torso_rate,
             )
             self._ticks += 1
             self._track_ssp(self._tick.reference)
