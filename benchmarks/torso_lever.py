@@ -11,9 +11,15 @@ else stays nominal. The trials are the protocol's (`envs.scenarios.max_impulse`)
 phase, amplitude): the largest impulse survived (bisection to `--tol`); amplitude 0 is the
 nominal gait.
 
+With `--reactive` the lean is a classic feedback instead, one that does not know when the push
+came: pitch = k e_x, roll = -k e_y for the capture-point error e = (c - c_plan) + (c' -
+c'_plan) / omega of the observation's measured and planned CoM (stance-sole frame, low-passed at
+5 Hz as the classic stabilizer's), with the `--amplitudes` read as the gains k [rad/m]; the
+trials then survey the phases given, the lean working all the time.
+
     .venv/bin/python benchmarks/torso_lever.py [--directions forward,left] [--phases 0,0.5]
-        [--amplitudes=-0.1,0,0.1] [--rise 0.1] [--hold 1.0] [--fall 0.6] [--tol 0.5]
-        [--protocol configs/eval/default.yaml] [--json FILE]
+        [--amplitudes=-0.1,0,0.1] [--rise 0.1] [--hold 1.0] [--fall 0.6] [--reactive]
+        [--tol 0.5] [--protocol configs/eval/default.yaml] [--json FILE]
 
 An experiment on what the upper body's rotation alone can do in this gait (docs/METHOD.md §14:
 the LIPM bound leaves out the angular momentum about the CoM that such a rotation makes), not a
@@ -39,6 +45,7 @@ from mahru_gym.evaluation import (
     push_search_kwargs,
     write_probe_json,
 )
+from mahru_gym.walking.lipm import GRAVITY
 
 TORSO_SCALE = 0.4  # the env's largest torso_scale_rad: actions in [-1, 1] span +-0.4 rad
 
@@ -82,6 +89,33 @@ class TorsoAfterPush:
         return a, state
 
 
+class ReactiveLean:
+    """The zero residual plus a lean toward the low-passed capture-point error, `k` [rad/m]
+    (see the module doc); a policy for `envs.scenarios`, its filter reset with the env."""
+
+    def __init__(self, env, k: float, filter_hz: float = 5.0) -> None:
+        self.u = env.unwrapped
+        self.n = env.action_space.shape[0]
+        self.k, self.L = k, self.u.observation_layout
+        self.omega = math.sqrt(GRAVITY / self.u.gait.com_height)
+        self.alpha = 1.0 - math.exp(-2 * math.pi * filter_hz * self.u.dt)
+        self._e, self._last_t = None, math.inf
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        t, L = self.u.sim_time, self.L
+        if t < self._last_t:  # a new episode
+            self._e = None
+        self._last_t = t
+        c_err = obs[L["com_meas"]][:2] - obs[L["com_plan"]][:2]
+        v_err = obs[L["com_vel_meas"]][:2] - obs[L["com_vel_plan"]]
+        e = c_err + v_err / self.omega
+        self._e = e if self._e is None else self._e + self.alpha * (e - self._e)
+        a = np.zeros(self.n, np.float32)
+        lean = self.k * np.array([self._e[0], -self._e[1]]) / TORSO_SCALE
+        a[-2:] = np.clip(lean, -1.0, 1.0)
+        return a, state
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     add_probe_arguments(ap, "forward,left")
@@ -89,10 +123,11 @@ def main() -> None:
     ap.add_argument("--rise", type=float, default=0.1, help="rise time [s]")
     ap.add_argument("--hold", type=float, default=1.0, help="hold time [s]")
     ap.add_argument("--fall", type=float, default=0.6, help="return time [s]")
+    ap.add_argument("--reactive", action="store_true", help="amplitudes are gains [rad/m]")
     args = ap.parse_args()
     amps = [float(v) for v in args.amplitudes.split(",")]
     for a in amps:
-        if not abs(a) <= TORSO_SCALE:
+        if not args.reactive and not abs(a) <= TORSO_SCALE:
             ap.error(f"--amplitudes: {a} outside [-{TORSO_SCALE:g}, {TORSO_SCALE:g}] rad")
     for name in ("rise", "fall"):
         if not getattr(args, name) > 0:
@@ -103,8 +138,12 @@ def main() -> None:
     torso = {"torso_residual": True, "torso_scale_rad": TORSO_SCALE}
     env = gym.make(f"MahruWalk-v{EnvConfig().obs_version}", **push_env_kwargs(torso, protocol))
     rows = []
-    print(f"rise {args.rise:g} s, hold {args.hold:g} s, return {args.fall:g} s")
-    print("| direction | phase | " + " | ".join(f"{a:+g} rad" for a in amps) + " |")
+    if args.reactive:
+        print("reactive lean: gains k [rad/m] on the 5 Hz capture-point error")
+    else:
+        print(f"rise {args.rise:g} s, hold {args.hold:g} s, return {args.fall:g} s")
+    unit = "rad/m" if args.reactive else "rad"
+    print("| direction | phase | " + " | ".join(f"{a:+g} {unit}" for a in amps) + " |")
     print("|---|---|" + "---|" * len(amps))
     for d in protocol.push_directions:
         lateral = d in ("left", "right")
@@ -112,13 +151,14 @@ def main() -> None:
             js = []
             for a in amps:
                 pitch, roll = (0.0, a) if lateral else (a, 0.0)
-                rule = TorsoAfterPush(env, pitch, roll, args.rise, args.hold, args.fall)
+                if args.reactive:
+                    rule = ReactiveLean(env, a)
+                else:
+                    rule = TorsoAfterPush(env, pitch, roll, args.rise, args.hold, args.fall)
                 j = max_impulse(env, rule, DIRECTIONS[d], phase, **push_search_kwargs(protocol))
                 js.append(j)
-                rows.append(
-                    {"direction": d, "phase": phase, "pitch": pitch, "roll": roll,
-                     "max_impulse_ns": j}
-                )  # fmt: skip
+                key = {"gain_rad_per_m": a} if args.reactive else {"pitch": pitch, "roll": roll}
+                rows.append({"direction": d, "phase": phase, **key, "max_impulse_ns": j})
             print(f"| {d} | {phase:g} | " + " | ".join(f"{j:.1f}" for j in js) + " |", flush=True)
     write_probe_json(args, rows)
 
