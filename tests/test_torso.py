@@ -13,6 +13,7 @@ import pytest
 import mahru_gym  # noqa: F401
 from mahru_gym.control.walker import pelvis_rotation
 from mahru_gym.errors import ConfigError
+from mahru_gym.policies import ClassicStabilizer
 from mahru_gym.sim.config import SimConfig
 from mahru_gym.sim.session import WalkSession
 from mahru_gym.walking.build import reference_for_path
@@ -168,3 +169,28 @@ def test_torso_settings_are_checked_and_fixed_after_construction():
         s = WalkSession(SimConfig())
         s.reset(reference_for_path("straight", steps=4))
         s.step(pelvis_offset=(0.1, 0.0, 0.0))
+
+
+def test_the_classic_stabilizer_does_not_fight_a_commanded_lean():
+    """With a residual's lean of 0.05 rad to the right held on top (the `StabilizedEnv` sum),
+    the stabilizer's ankle-roll tilt feedback reads the tilt relative to the commanded lean
+    (`lean_gravity_xy`): its roll offsets stay within 0.05 (in action units) of those without
+    the lean. Reading the IMU's gravity as it is (the mutation, seen failing) put them 0.61
+    apart."""
+    rolls = {}
+    for lean in (0.0, 0.5):
+        env = gym.make("MahruWalk-v1", command=(0.2, 0.0, 0.0), torso_residual=True)
+        stab = ClassicStabilizer(env)
+        obs, _ = env.reset(seed=0)
+        out = []
+        for k in range(150):
+            a, _ = stab.predict(obs)
+            assert not a[-2:].any()  # the stabilizer itself does not lean
+            if k >= 25:
+                a[-1] = lean
+            obs, _, term, _, _ = env.step(a)
+            assert not term
+            if k >= 75:
+                out.append(a[[3, 5]])
+        rolls[lean] = np.mean(out, axis=0)
+    assert np.abs(rolls[0.5] - rolls[0.0]).max() < 0.05

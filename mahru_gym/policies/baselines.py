@@ -8,6 +8,7 @@ the observation through the env's layout (`env.unwrapped.observation_layout`), s
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -99,6 +100,14 @@ class StabilizerGains:
     step_outward_only: bool = False
 
 
+def lean_gravity_xy(pitch: float, roll: float) -> np.ndarray:
+    """The (x, y) of the unit gravity direction in the pelvis frame of an upright robot whose
+    pelvis is turned by `Ry(pitch) Rx(roll)` in its heading frame (the torso residual's lean,
+    `control.walker.pelvis_rotation`) [rad]: `(sin pitch, -cos pitch sin roll)`; the IMU reads
+    this much without any tilt of the robot."""
+    return np.array([math.sin(pitch), -math.cos(pitch) * math.sin(roll)])
+
+
 class ClassicStabilizer(ResidualPolicy):
     """Hand-tuned classic feedback on the same observation and action space.
 
@@ -108,7 +117,10 @@ class ClassicStabilizer(ResidualPolicy):
       (c_meas - c_plan - dc_prev), K = diag(k_dcm, k_dcm_y).
     - ZMP / ankle-torque feedback from the ankle F/T ZMP: ankle offsets proportional to the
       desired minus measured ZMP (desired = planned + k_dcm_zmp x DCM error), and to the torso
-      tilt from the IMU. Both ankles get the same offsets.
+      tilt from the IMU. Both ankles get the same offsets. In an env with the torso residual
+      the tilt is read relative to the commanded lean of the last action (`prev_action`,
+      `lean_gravity_xy`), so a lean asked for by a residual on top is not fought as a tilt;
+      the stabilizer itself does not lean (its torso actions are 0).
     - With the foothold residual (`foothold_residual=True`): capture-point stepping, the
       landing of the swing under way (in double support, of the coming one) offset by
       diag(k_step, k_step_y) x (xi_meas - xi_plan) in the stance-sole frame (dead band, optional
@@ -138,6 +150,9 @@ class ClassicStabilizer(ResidualPolicy):
         g = self.gains
         self._k = np.array([g.k_dcm, g.k_dcm if g.k_dcm_y is None else g.k_dcm_y])
         self._k_step = np.array([g.k_step, g.k_step if g.k_step_y is None else g.k_step_y])
+        names = self.layout.action_names
+        i = names.index("torso_pitch") if "torso_pitch" in names else None
+        self._torso = None if i is None else slice(i, i + 2)  # the torso actions, if any
         self._rows: dict = {}
         self.reset()
 
@@ -184,7 +199,10 @@ class ClassicStabilizer(ResidualPolicy):
             dcm_err = raw
         zmp_des = obs[L["zmp_plan"]] + g.k_dcm_zmp * dcm_err
         zmp_err = zmp_des - obs[L["zmp_meas"]]
-        grav = obs[L["gravity_imu"]]
+        grav = obs[L["gravity_imu"]][:2]
+        if self._torso is not None:  # a commanded lean of the upper body is not a tilt error
+            pitch, roll = obs[L["prev_action"]][self._torso] * self.scales.torso_rad
+            grav = grav - lean_gravity_xy(float(pitch), float(roll))
         a = np.zeros(self.n_action)
         a[0:2] = (self._k * dcm_err + g.k_com * pos_err) / self.scales.com_m
         k_tp = g.k_tilt if g.k_tilt_pitch is None else g.k_tilt_pitch
