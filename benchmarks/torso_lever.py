@@ -23,7 +23,7 @@ trials then survey the phases given, the lean working all the time.
 
 An experiment on what the upper body's rotation alone can do in this gait (docs/METHOD.md §14:
 the LIPM bound leaves out the angular momentum about the CoM that such a rotation makes), not a
-controller: the rule knows when the push came.
+controller: the scripted rule knows when the push came (the `--reactive` one does not).
 """
 
 from __future__ import annotations

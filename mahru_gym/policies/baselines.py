@@ -120,7 +120,9 @@ class ClassicStabilizer(ResidualPolicy):
       tilt from the IMU. Both ankles get the same offsets. In an env with the torso residual
       the tilt is read relative to the commanded lean of the last action (`prev_action`,
       `lean_gravity_xy`), so a lean asked for by a residual on top is not fought as a tilt;
-      the stabilizer itself does not lean (its torso actions are 0).
+      the stabilizer itself does not lean (its torso actions are 0). `prev_action` is the
+      action before the env's dead band and low-pass (and, with `obs_version` 0, the one
+      before last), so with those the compensation is approximate, as `dc_prev` is.
     - With the foothold residual (`foothold_residual=True`): capture-point stepping, the
       landing of the swing under way (in double support, of the coming one) offset by
       diag(k_step, k_step_y) x (xi_meas - xi_plan) in the stance-sole frame (dead band, optional
