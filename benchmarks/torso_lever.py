@@ -17,9 +17,15 @@ c'_plan) / omega of the observation's measured and planned CoM (stance-sole fram
 5 Hz as the classic stabilizer's), with the `--amplitudes` read as the gains k [rad/m]; the
 trials then survey the phases given, the lean working all the time.
 
+With `--policy NAME` (a shipped name or run folder without the torso residual) the lean goes on
+top of that policy instead of the zero residual: the policy's own env (its `env_kwargs`, e.g. its
+action low-pass, which smooths the lean too) with the torso actions added, the policy acting on
+the observation without the two torso entries of `prev_action` (the last two: its own
+observation), amplitude 0 being the policy alone.
+
     .venv/bin/python benchmarks/torso_lever.py [--directions forward,left] [--phases 0,0.5]
         [--amplitudes=-0.1,0,0.1] [--rise 0.1] [--hold 1.0] [--fall 0.6] [--reactive]
-        [--tol 0.5] [--protocol configs/eval/default.yaml] [--json FILE]
+        [--policy NAME] [--tol 0.5] [--protocol configs/eval/default.yaml] [--json FILE]
 
 An experiment on what the upper body's rotation alone can do in this gait (docs/METHOD.md §14:
 the LIPM bound leaves out the angular momentum about the CoM that such a rotation makes), not a
@@ -37,6 +43,7 @@ import numpy as np
 import mahru_gym  # noqa: F401  (registers the envs)
 from mahru_gym.envs.config import EnvConfig
 from mahru_gym.envs.scenarios import max_impulse
+from mahru_gym.errors import MahruGymError
 from mahru_gym.evaluation import (
     DIRECTIONS,
     add_probe_arguments,
@@ -45,19 +52,36 @@ from mahru_gym.evaluation import (
     push_search_kwargs,
     write_probe_json,
 )
+from mahru_gym.policies import load_policy
 from mahru_gym.walking.lipm import GRAVITY
 
 TORSO_SCALE = 0.4  # the env's largest torso_scale_rad: actions in [-1, 1] span +-0.4 rad
 
 
-class TorsoAfterPush:
-    """The zero residual, except the torso action's profile (see the module doc) from the first
-    step that sees a push (through the env's active pushes). A policy for `envs.scenarios`
-    (`predict`); its state resets with the env (simulated time going back)."""
+def base_action(policy, n: int):
+    """The action of the controller under the lean, for an env with `n` actions (the last two
+    the torso's): zeros, or `policy`'s on the observation without its last two entries."""
+    if policy is None:
+        return lambda obs: np.zeros(n, np.float32)
 
-    def __init__(self, env, pitch: float, roll: float, rise: float, hold: float, fall: float):
+    def act(obs):
+        a, _ = policy.predict(obs[:-2], deterministic=True)
+        return np.concatenate([np.asarray(a, np.float32), np.zeros(2, np.float32)])
+
+    return act
+
+
+class TorsoAfterPush:
+    """The zero residual (or `policy`), except the torso action's profile (see the module doc)
+    from the first step that sees a push (through the env's active pushes). A policy for
+    `envs.scenarios` (`predict`); its state resets with the env (simulated time going back)."""
+
+    def __init__(
+        self, env, pitch: float, roll: float, rise: float, hold: float, fall: float, policy=None
+    ):
         self.u = env.unwrapped
         self.n = env.action_space.shape[0]
+        self.base = base_action(policy, self.n)
         self.a = np.array([pitch, roll]) / TORSO_SCALE
         self.rise, self.hold, self.fall = rise, hold, fall
         self._t0, self._last_t = None, math.inf
@@ -83,19 +107,21 @@ class TorsoAfterPush:
         self._last_t = t
         if self._t0 is None and self.u.session.active_pushes():
             self._t0 = t
-        a = np.zeros(self.n, np.float32)
+        a = self.base(obs)
         if self._t0 is not None:  # the env ramps to this value over the step: its end's value
             a[-2:] = self.a * self.profile(t + self.u.dt - self._t0)
         return a, state
 
 
 class ReactiveLean:
-    """The zero residual plus a lean toward the low-passed capture-point error, `k` [rad/m]
-    (see the module doc); a policy for `envs.scenarios`, its filter reset with the env."""
+    """The zero residual (or `policy`) plus a lean toward the low-passed capture-point error,
+    `k` [rad/m] (see the module doc); a policy for `envs.scenarios`, its filter reset with the
+    env."""
 
-    def __init__(self, env, k: float, filter_hz: float = 5.0) -> None:
+    def __init__(self, env, k: float, filter_hz: float = 5.0, policy=None) -> None:
         self.u = env.unwrapped
         self.n = env.action_space.shape[0]
+        self.base = base_action(policy, self.n)
         self.k, self.L = k, self.u.observation_layout
         self.omega = math.sqrt(GRAVITY / self.u.gait.com_height)
         self.alpha = 1.0 - math.exp(-2 * math.pi * filter_hz * self.u.dt)
@@ -110,7 +136,7 @@ class ReactiveLean:
         v_err = obs[L["com_vel_meas"]][:2] - obs[L["com_vel_plan"]]
         e = c_err + v_err / self.omega
         self._e = e if self._e is None else self._e + self.alpha * (e - self._e)
-        a = np.zeros(self.n, np.float32)
+        a = self.base(obs)
         lean = self.k * np.array([self._e[0], -self._e[1]]) / TORSO_SCALE
         a[-2:] = np.clip(lean, -1.0, 1.0)
         return a, state
@@ -124,6 +150,7 @@ def main() -> None:
     ap.add_argument("--hold", type=float, default=1.0, help="hold time [s]")
     ap.add_argument("--fall", type=float, default=0.6, help="return time [s]")
     ap.add_argument("--reactive", action="store_true", help="amplitudes are gains [rad/m]")
+    ap.add_argument("--policy", help="lean on top of this saved policy (default: zero residual)")
     args = ap.parse_args()
     amps = [float(v) for v in args.amplitudes.split(",")]
     for a in amps:
@@ -136,8 +163,20 @@ def main() -> None:
         ap.error("--hold: expected a time >= 0 s")
     protocol = probe_protocol(ap, args)  # the protocol's trials, these phases and directions
     torso = {"torso_residual": True, "torso_scale_rad": TORSO_SCALE}
-    env = gym.make(f"MahruWalk-v{EnvConfig().obs_version}", **push_env_kwargs(torso, protocol))
+    policy = None
+    if args.policy:
+        try:
+            policy = load_policy(args.policy)
+        except MahruGymError as exc:
+            ap.error(str(exc))
+        if policy.env_kwargs.get("torso_residual"):
+            ap.error(f"--policy {args.policy}: has the torso residual already")
+        env_id, kwargs = policy.env_id, {**policy.env_kwargs, **torso}
+    else:
+        env_id, kwargs = f"MahruWalk-v{EnvConfig().obs_version}", torso
+    env = gym.make(env_id, **push_env_kwargs(kwargs, protocol))
     rows = []
+    print(f"under the lean: {args.policy or 'the zero residual'} ({env_id})")
     if args.reactive:
         print("reactive lean: gains k [rad/m] on the 5 Hz capture-point error")
     else:
@@ -152,9 +191,11 @@ def main() -> None:
             for a in amps:
                 pitch, roll = (0.0, a) if lateral else (a, 0.0)
                 if args.reactive:
-                    rule = ReactiveLean(env, a)
+                    rule = ReactiveLean(env, a, policy=policy)
                 else:
-                    rule = TorsoAfterPush(env, pitch, roll, args.rise, args.hold, args.fall)
+                    rule = TorsoAfterPush(
+                        env, pitch, roll, args.rise, args.hold, args.fall, policy=policy
+                    )
                 j = max_impulse(env, rule, DIRECTIONS[d], phase, **push_search_kwargs(protocol))
                 js.append(j)
                 key = {"gain_rad_per_m": a} if args.reactive else {"pitch": pitch, "roll": roll}
