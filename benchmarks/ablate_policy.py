@@ -26,13 +26,11 @@ import gymnasium as gym
 import numpy as np
 
 import mahru_gym  # noqa: F401  (registers the envs)
-from mahru_gym.envs.scenarios import max_impulse
 from mahru_gym.evaluation import (
-    DIRECTIONS,
     add_probe_arguments,
     probe_protocol,
+    protocol_max_impulse,
     push_env_kwargs,
-    push_search_kwargs,
     write_probe_json,
 )
 from mahru_gym.policies import load_policy
@@ -93,7 +91,7 @@ def main() -> None:
         row = {"direction": d, "phase": ph}
         for name, keep in cases.items():
             ablated = Ablated(policy, names, keep)
-            row[name] = max_impulse(env, ablated, DIRECTIONS[d], ph, **push_search_kwargs(protocol))
+            row[name] = protocol_max_impulse(env, ablated, d, ph, protocol)
         rows.append(row)
         print(f"| {d} | {ph:g} | " + " | ".join(f"{row[n]:.1f}" for n in cases) + " |", flush=True)
     write_probe_json(args, rows)

@@ -28,6 +28,7 @@ import mujoco
 import numpy as np
 
 import mahru_gym  # noqa: F401  (registers the envs)
+from mahru_gym.sim.session import step_without_sensors
 from mahru_gym.threads import single_threaded_workers
 
 
@@ -70,17 +71,13 @@ def raw_physics(env, n_mj: int, n_sub: int | None = None) -> float:
     m, d = u.model, u.data
     saved = mujoco.MjData(m)
     mujoco.mj_copyData(saved, m, d)
-    flags = m.opt.disableflags
-    off = flags | int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
     t = time.perf_counter()
     if n_sub is None:
         for _ in range(n_mj):
             mujoco.mj_step(m, d)
     else:
         for _ in range(n_mj // n_sub):
-            m.opt.disableflags = off
-            mujoco.mj_step(m, d, nstep=n_sub - 1)
-            m.opt.disableflags = flags
+            step_without_sensors(m, d, n_sub - 1)
             mujoco.mj_step(m, d)
         n_mj = n_mj // n_sub * n_sub
     dt = (time.perf_counter() - t) / n_mj

@@ -26,13 +26,11 @@ import gymnasium as gym
 import numpy as np
 
 import mahru_gym  # noqa: F401  (registers the envs)
-from mahru_gym.envs.scenarios import max_impulse
 from mahru_gym.evaluation import (
-    DIRECTIONS,
     add_probe_arguments,
     probe_protocol,
+    protocol_max_impulse,
     push_env_kwargs,
-    push_search_kwargs,
     write_probe_json,
 )
 from mahru_gym.sim.session import TIME_RATE_MAX
@@ -88,9 +86,7 @@ def main() -> None:
         for phase in protocol.push_phases:
             js = []
             for r in rates:
-                j = max_impulse(
-                    env, RateAfterPush(env, r), DIRECTIONS[d], phase, **push_search_kwargs(protocol)
-                )
+                j = protocol_max_impulse(env, RateAfterPush(env, r), d, phase, protocol)
                 js.append(j)
                 rows.append({"direction": d, "phase": phase, "rate": r, "max_impulse_ns": j})
             print(f"| {d} | {phase:g} | " + " | ".join(f"{j:.1f}" for j in js) + " |", flush=True)

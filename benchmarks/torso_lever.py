@@ -42,14 +42,12 @@ import numpy as np
 
 import mahru_gym  # noqa: F401  (registers the envs)
 from mahru_gym.envs.config import EnvConfig
-from mahru_gym.envs.scenarios import max_impulse
 from mahru_gym.errors import MahruGymError
 from mahru_gym.evaluation import (
-    DIRECTIONS,
     add_probe_arguments,
     probe_protocol,
+    protocol_max_impulse,
     push_env_kwargs,
-    push_search_kwargs,
     write_probe_json,
 )
 from mahru_gym.policies import load_policy
@@ -196,7 +194,7 @@ def main() -> None:
                     rule = TorsoAfterPush(
                         env, pitch, roll, args.rise, args.hold, args.fall, policy=policy
                     )
-                j = max_impulse(env, rule, DIRECTIONS[d], phase, **push_search_kwargs(protocol))
+                j = protocol_max_impulse(env, rule, d, phase, protocol)
                 js.append(j)
                 key = {"gain_rad_per_m": a} if args.reactive else {"pitch": pitch, "roll": roll}
                 rows.append({"direction": d, "phase": phase, **key, "max_impulse_ns": j})

@@ -32,6 +32,7 @@ import numbers
 import os
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -242,8 +243,6 @@ def probe_protocol(parser, args) -> Protocol:
 def write_probe_json(args, rows: list[dict]) -> None:
     """A probe's options and result rows as JSON at `--json`, if given."""
     if args.json:
-        from pathlib import Path
-
         path = Path(args.json)
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps({"args": vars(args), "rows": rows}, indent=2, default=str))
@@ -326,13 +325,19 @@ def _setup(env_id: str, kwargs: dict, spec: str):
     return env, make_controller(spec, env)
 
 
-def _push_job(args) -> tuple:
-    env_id, kwargs, spec, direction, phase, p = args
+def protocol_max_impulse(env, policy, direction: str, phase: float, p: Protocol) -> float:
+    """The largest impulse [N s] `policy` survives in `env` pushed toward `direction` (a name of
+    `DIRECTIONS`) at gait `phase`, in the protocol's trials and bisection
+    (`envs.scenarios.max_impulse`): one cell of the push part, for the protocol and its probes."""
     from mahru_gym.envs.scenarios import max_impulse
 
+    return max_impulse(env, policy, DIRECTIONS[direction], phase, **push_search_kwargs(p))
+
+
+def _push_job(args) -> tuple:
+    env_id, kwargs, spec, direction, phase, p = args
     env, ctrl = _setup(env_id, kwargs, spec)
-    j = max_impulse(env, ctrl, DIRECTIONS[direction], phase, **push_search_kwargs(p))
-    return spec, direction, phase, j
+    return spec, direction, phase, protocol_max_impulse(env, ctrl, direction, phase, p)
 
 
 def _terrain_job(args) -> tuple:

@@ -457,11 +457,8 @@ class MahruWalkEnv(gym.Env):
         x1, y1 = float(res.com_heading_m[0]), float(res.com_heading_m[1])
         vx, vy = (x1 - x0) / self.dt, (y1 - y0) / self.dt
         tor = res.torso_rad  # (pitch, roll) [rad], ramped the same way, or None
-        torso_rate = None
-        if tor is not None:
-            p0, r0 = float(self._torso[0]), float(self._torso[1])
-            p1, r1 = float(tor[0]), float(tor[1])
-            torso_rate = np.array([(p1 - p0) / self.dt, (r1 - r0) / self.dt])
+        t0 = self._torso
+        torso_rate = None if tor is None else (tor - t0) / self.dt
         n = c.decimation
         every = s.config.ik_every
         g0 = self._ticks
@@ -474,9 +471,7 @@ class MahruWalkEnv(gym.Env):
             hx, hy = x0 + frac * (x1 - x0), y0 + frac * (y1 - y0)
             yaw = mean_heading(float(r.left_foot[3]), float(r.right_foot[3]))
             cy, sy = math.cos(yaw), math.sin(yaw)
-            pelvis = None
-            if tor is not None:
-                pelvis = np.array([p0 + frac * (p1 - p0), r0 + frac * (r1 - r0)])
+            pelvis = None if tor is None else t0 + frac * (tor - t0)
             self._tick = s.step(
                 np.array([cy * hx - sy * hy, sy * hx + cy * hy, 0.0]),
                 ctrl,

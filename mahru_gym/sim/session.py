@@ -56,6 +56,20 @@ _DIVERGENCE_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADCTRL,
 )
 _SENSOR_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+
+
+def step_without_sensors(model: mujoco.MjModel, data: mujoco.MjData, nstep: int) -> None:
+    """`nstep` physics steps in one `mj_step` call with MuJoCo's sensor stage switched off (the
+    model's disable flags restored after): the same dynamics, sensors never act on them; the
+    readings of those steps are not computed (`sensordata` keeps the last ones)."""
+    flags = model.opt.disableflags
+    model.opt.disableflags = flags | _SENSOR_OFF
+    try:
+        mujoco.mj_step(model, data, nstep=nstep)
+    finally:
+        model.opt.disableflags = flags
+
+
 N_CTRL = 34
 TIME_RATE_MAX = 3.0  # the largest reference playback rate of `WalkSession.step`
 TORQUE_SAMPLE_S = 0.005  # the torque ratios are read at least this often [s of simulated time]
@@ -486,12 +500,7 @@ class WalkSession:
             return
         n_off = k - 1 if last else k
         if n_off:
-            flags = m.opt.disableflags
-            m.opt.disableflags = flags | _SENSOR_OFF
-            try:
-                mujoco.mj_step(m, d, nstep=n_off)
-            finally:
-                m.opt.disableflags = flags
+            step_without_sensors(m, d, n_off)
         if last:
             mujoco.mj_step(m, d)
 
