@@ -6,7 +6,8 @@ torso residual (`torso_residual=True`: the IK's pelvis-orientation target turned
 roll, the CoM task held). From the first policy step that sees the push in force, the torso
 action follows a fixed profile: a half-cosine rise to `amplitude` [rad] over `--rise` seconds, a
 hold of `--hold` seconds, a half-cosine return over `--fall` seconds; pitch for forward and
-backward pushes, roll for sideways ones (positive: leaning forward, or to the right). Everything
+backward pushes, roll for sideways ones (positive: leaning forward, or to the right); with
+`--delay` the profile starts that many seconds later (how late a push detector may be). Everything
 else stays nominal. The trials are the protocol's (`envs.scenarios.max_impulse`). Per (direction,
 phase, amplitude): the largest impulse survived (bisection to `--tol`); amplitude 0 is the
 nominal gait.
@@ -24,7 +25,7 @@ the observation without the two torso entries of `prev_action` (the last two: it
 observation), amplitude 0 being the policy alone.
 
     .venv/bin/python benchmarks/torso_lever.py [--directions forward,left] [--phases 0,0.5]
-        [--amplitudes=-0.1,0,0.1] [--rise 0.1] [--hold 1.0] [--fall 0.6] [--reactive]
+        [--amplitudes=-0.1,0,0.1] [--delay 0] [--rise 0.1] [--hold 1.0] [--fall 0.6] [--reactive]
         [--policy NAME] [--tol 0.5] [--protocol configs/eval/default.yaml] [--json FILE]
 
 An experiment on what the upper body's rotation alone can do in this gait (docs/METHOD.md §14:
@@ -75,17 +76,26 @@ class TorsoAfterPush:
     `envs.scenarios` (`predict`); its state resets with the env (simulated time going back)."""
 
     def __init__(
-        self, env, pitch: float, roll: float, rise: float, hold: float, fall: float, policy=None
+        self,
+        env,
+        pitch: float,
+        roll: float,
+        rise: float,
+        hold: float,
+        fall: float,
+        policy=None,
+        delay: float = 0.0,
     ):
         self.u = env.unwrapped
         self.n = env.action_space.shape[0]
         self.base = base_action(policy, self.n)
         self.a = np.array([pitch, roll]) / TORSO_SCALE
-        self.rise, self.hold, self.fall = rise, hold, fall
+        self.rise, self.hold, self.fall, self.delay = rise, hold, fall, delay
         self._t0, self._last_t = None, math.inf
 
     def profile(self, tau: float) -> float:
         """The profile's value in [0, 1] at `tau` [s] after the push was seen."""
+        tau -= self.delay
         if tau <= 0.0:
             return 0.0
         if tau < self.rise:
@@ -147,6 +157,9 @@ def main() -> None:
     ap.add_argument("--rise", type=float, default=0.1, help="rise time [s]")
     ap.add_argument("--hold", type=float, default=1.0, help="hold time [s]")
     ap.add_argument("--fall", type=float, default=0.6, help="return time [s]")
+    ap.add_argument(
+        "--delay", type=float, default=0.0, help="start the profile this late after the push [s]"
+    )
     ap.add_argument("--reactive", action="store_true", help="amplitudes are gains [rad/m]")
     ap.add_argument("--policy", help="lean on top of this saved policy (default: zero residual)")
     args = ap.parse_args()
@@ -157,8 +170,9 @@ def main() -> None:
     for name in ("rise", "fall"):
         if not getattr(args, name) > 0:
             ap.error(f"--{name}: expected a time > 0 s")
-    if not args.hold >= 0:
-        ap.error("--hold: expected a time >= 0 s")
+    for name in ("hold", "delay"):
+        if not getattr(args, name) >= 0:
+            ap.error(f"--{name}: expected a time >= 0 s")
     protocol = probe_protocol(ap, args)  # the protocol's trials, these phases and directions
     torso = {"torso_residual": True, "torso_scale_rad": TORSO_SCALE}
     policy = None
@@ -178,7 +192,10 @@ def main() -> None:
     if args.reactive:
         print("reactive lean: gains k [rad/m] on the 5 Hz capture-point error")
     else:
-        print(f"rise {args.rise:g} s, hold {args.hold:g} s, return {args.fall:g} s")
+        print(
+            f"delay {args.delay:g} s, rise {args.rise:g} s, hold {args.hold:g} s,"
+            f" return {args.fall:g} s"
+        )
     unit = "rad/m" if args.reactive else "rad"
     print("| direction | phase | " + " | ".join(f"{a:+g} {unit}" for a in amps) + " |")
     print("|---|---|" + "---|" * len(amps))
@@ -192,7 +209,14 @@ def main() -> None:
                     rule = ReactiveLean(env, a, policy=policy)
                 else:
                     rule = TorsoAfterPush(
-                        env, pitch, roll, args.rise, args.hold, args.fall, policy=policy
+                        env,
+                        pitch,
+                        roll,
+                        args.rise,
+                        args.hold,
+                        args.fall,
+                        policy=policy,
+                        delay=args.delay,
                     )
                 j = protocol_max_impulse(env, rule, d, phase, protocol)
                 js.append(j)

@@ -1,0 +1,368 @@
+"""Distil a push-triggered upper-body lean into a residual policy (teacher-student, DAgger).
+
+    python -m training.distill --from robust_v1 --run-dir runs/lean [--iterations 3]
+        [--steps 40000] [--lean-rad 0.2] [--torso-scale 0.25] [--full-ns 10] [--epochs 10]
+        [--n-envs 8] [--seed 0]
+
+Why: a scripted lean toward the push, started at the first policy step that sees it, adds 9-15 %
+to a saved policy's weakest-phase pushes (`benchmarks/torso_lever.py --policy NAME`; still 5-8 %
+when started 0.12 s late: `--delay`), but PPO fine-tunings given the torso residual did not
+find it (docs/EXPERIMENTS.md). The lean needs to know that a push came, which a policy can only
+infer from its sensors; so it is taught by a teacher that knows.
+
+The **teacher** is the source policy (a saved policy without the torso residual, acting on the
+observation without the two new previous-action entries) plus that scripted lean, from
+privileged information: from the first policy step whose `info["push"]` shows a push in force
+(its direction d in the heading frame, its impulse J), the torso action follows the profile of
+`torso_lever.py` (a half-cosine rise over 0.1 s, a 1 s hold, a half-cosine return over 0.6 s)
+to pitch = A cos d, roll = -A sin d (leaning toward the push: forward, or to the pushed side),
+A = `lean_rad` min(1, J / `full_ns`). The **student** is the source's network grown by the two
+torso actions (`init_from`'s growth: it starts as the source with the lean at 0) and its
+normalizer grown likewise (then frozen); it sees only the observation. It learns the teacher's
+action by regression of its mean action (the deterministic action), squared error with the two
+lean dims weighted `lean_weight`, each sample also mirrored by the env's left-right maps
+(`envs.mirror`). The states come first from the teacher acting, then from the student acting
+with the teacher labelling (DAgger: Ross, Gordon & Bagnell 2011; a privileged teacher as in Lee
+et al. 2020, "Learning quadrupedal locomotion over challenging terrain"), each iteration's data
+added to the previous ones.
+
+The env is the source's (`env_kwargs` of its `policy.json`: its pushes, bumps, randomization and
+noise) with `torso_residual` on. The run folder is an ordinary one (`model.zip`,
+`vecnormalize.pkl`, `policy.json`, `config.yaml`, `command.txt`, `versions.json`,
+`git_rev.txt`, and `distill_log.jsonl` with one line per iteration), so `training.evaluate
+--policy RUN` evaluates it, `load_policy(RUN)` loads it and `training.train --config
+RUN/config.yaml --set init_from=RUN` fine-tunes it with PPO.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import shlex
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+import yaml
+from stable_baselines3.common.vec_env import VecNormalize
+
+import mahru_gym  # noqa: F401  (registers the ids)
+from mahru_gym.errors import ConfigError, MahruGymError
+from mahru_gym.policies import load_policy
+from mahru_gym.policies.loading import policy_folder
+from mahru_gym.walking.cli import check_output_dir
+from training.config import TrainConfig, to_plain, train_config_from_mapping
+from training.mirror_loss import env_mirror_maps
+from training.train import git_revision, make_vec_env, new_model, versions
+
+
+@dataclass(frozen=True)
+class LeanProfile:
+    """The teacher's lean after a push (module doc): times [s], amplitude [rad]."""
+
+    lean_rad: float = 0.2
+    full_ns: float = 10.0
+    rise_s: float = 0.1
+    hold_s: float = 1.0
+    fall_s: float = 0.6
+
+    def value(self, tau: float) -> float:
+        """The profile in [0, 1] at `tau` [s] after the push was first seen."""
+        if tau <= 0.0:
+            return 0.0
+        if tau < self.rise_s:
+            return 0.5 * (1.0 - math.cos(math.pi * tau / self.rise_s))
+        tau -= self.rise_s
+        if tau < self.hold_s:
+            return 1.0
+        tau -= self.hold_s
+        if tau < self.fall_s:
+            return 0.5 * (1.0 + math.cos(math.pi * tau / self.fall_s))
+        return 0.0
+
+    def lean(self, direction_rad: float, impulse_ns: float) -> np.ndarray:
+        """(pitch, roll) [rad] at the profile's hold for a push in `direction_rad` (heading
+        frame: 0 forward, pi/2 left) of `impulse_ns`: toward the push."""
+        a = self.lean_rad * min(1.0, impulse_ns / self.full_ns)
+        return np.array([a * math.cos(direction_rad), -a * math.sin(direction_rad)])
+
+
+class LeanTeacher:
+    """The privileged lean of `n` envs of a vector env, in torso-action units (`scale_rad`).
+
+    Call `lean(dt)` for the action of the coming step, then `observe(infos, dones)` with what
+    that step returned. A push is seen at the first step end whose `info["push"]` is set (the
+    env's push in force then); a new push (another start time) restarts the profile; an ended
+    episode (`dones`, the vector env's auto-reset) forgets it."""
+
+    def __init__(self, n: int, profile: LeanProfile, scale_rad: float) -> None:
+        self.profile, self.scale = profile, float(scale_rad)
+        self.t = np.zeros(n)  # simulated time at the last step end [s]
+        self.t0 = np.full(n, np.nan)  # when the push was first seen [s], nan: none
+        self.start = np.full(n, np.nan)  # the push's start time (tells pushes apart) [s]
+        self.peak = np.zeros((n, 2))  # (pitch, roll) at the hold [rad]
+
+    def observe(self, infos, dones) -> None:
+        for i, (info, done) in enumerate(zip(infos, dones, strict=True)):
+            if done:
+                self.t[i], self.t0[i], self.start[i] = 0.0, np.nan, np.nan
+                self.peak[i] = 0.0
+                continue
+            self.t[i] = info["sim_time"]
+            push = info.get("push")
+            if push is not None and push["start_s"] != self.start[i]:
+                self.start[i], self.t0[i] = push["start_s"], self.t[i]
+                self.peak[i] = self.profile.lean(push["direction_rad"], push["impulse_ns"])
+
+    def lean(self, dt: float) -> np.ndarray:
+        """(n, 2) torso actions for the coming step: the profile's value at its end (the env
+        ramps to the action over the step)."""
+        out = np.zeros_like(self.peak)
+        for i in np.flatnonzero(~np.isnan(self.t0)):
+            out[i] = self.peak[i] * self.profile.value(self.t[i] + dt - self.t0[i])
+        return out / self.scale
+
+
+def student_config(source: str, torso_scale_rad: float, n_envs: int, seed: int) -> TrainConfig:
+    """The source's resolved training config, its env at the source's final level with the
+    torso residual on, and `init_from` the source (how the student network is grown)."""
+    folder = policy_folder(source)
+    meta = json.loads((folder / "policy.json").read_text())
+    if meta["env_kwargs"].get("torso_residual"):
+        raise ConfigError(f"--from {source}: has the torso residual already")
+    if meta.get("mirrored") or meta.get("stabilized"):
+        raise ConfigError(f"--from {source}: a mirror-averaged or stabilized policy; give its run")
+    data = yaml.safe_load((folder / "config.yaml").read_text())
+    data["env_id"] = meta["env_id"]
+    data["env_kwargs"] = {
+        **meta["env_kwargs"],
+        "torso_residual": True,
+        "torso_scale_rad": torso_scale_rad,
+    }
+    data.update(
+        init_from=str(source),
+        init_log_std=None,
+        curriculum_start=int(meta.get("curriculum_level", 0)),
+        n_envs=n_envs,
+        seed=seed,
+    )
+    return train_config_from_mapping(data)
+
+
+def mean_action(policy, obs: torch.Tensor) -> torch.Tensor:
+    return policy.get_distribution(obs).distribution.mean
+
+
+def collect(venv, norm, teacher_policy, teacher, model, steps: int, student_acts: bool, dt: float):
+    """`steps` env steps (all envs together): normalized observations, the teacher's actions
+    and how many episodes ended in a failure / ended."""
+    n = venv.num_envs
+    obs = venv.reset()
+    teacher.observe([{"sim_time": 0.0}] * n, [True] * n)
+    xs, ys = [], []
+    ended = failed = 0
+    for _ in range(max(steps // n, 1)):
+        base, _ = teacher_policy.model.predict(
+            teacher_policy.normalize(obs[:, :-2]), deterministic=True
+        )
+        label = np.concatenate([base, teacher.lean(dt)], axis=1).astype(np.float32)
+        x = norm.normalize_obs(obs).astype(np.float32)
+        if student_acts:
+            with torch.no_grad():
+                act = mean_action(model.policy, torch.as_tensor(x)).numpy()
+        else:
+            act = label
+        xs.append(x)
+        ys.append(label)
+        obs, _, dones, infos = venv.step(np.clip(act, -1.0, 1.0))
+        teacher.observe(infos, dones)
+        for info, done in zip(infos, dones, strict=True):
+            if done:
+                ended += 1
+                failed += info.get("failure") is not None
+    return np.concatenate(xs), np.concatenate(ys), ended, failed
+
+
+def mirrored_normalized(x: np.ndarray, mirror, norm: VecNormalize) -> np.ndarray:
+    """The mirror of normalized observations `x` (batch, d) in raw units (as the symmetry
+    loss takes it)."""
+    std = np.sqrt(norm.obs_rms.var + norm.epsilon)
+    raw = x * std + norm.obs_rms.mean
+    return np.clip((mirror(raw) - norm.obs_rms.mean) / std, -norm.clip_obs, norm.clip_obs).astype(
+        np.float32
+    )
+
+
+def fit(model, x: np.ndarray, y: np.ndarray, weights: np.ndarray, epochs: int, seed: int):
+    """Regress the policy's mean action on (x, y), weighted squared error per action dim;
+    returns the last epoch's mean loss."""
+    policy = model.policy
+    opt = torch.optim.Adam(
+        list(policy.features_extractor.parameters())
+        + list(policy.mlp_extractor.policy_net.parameters())
+        + list(policy.action_net.parameters()),
+        lr=3e-4,
+    )
+    gen = torch.Generator().manual_seed(seed)
+    xt, yt, wt = torch.as_tensor(x), torch.as_tensor(y), torch.as_tensor(weights)
+    batch = 1024
+    loss_sum = 0.0
+    for _ in range(epochs):
+        perm = torch.randperm(len(xt), generator=gen)
+        loss_sum, nb = 0.0, 0
+        for k in range(0, len(xt), batch):
+            idx = perm[k : k + batch]
+            loss = torch.mean(wt * (mean_action(policy, xt[idx]) - yt[idx]) ** 2)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            loss_sum, nb = loss_sum + loss.item(), nb + 1
+        loss_sum /= max(nb, 1)
+    return loss_sum
+
+
+def lean_error(model, x: np.ndarray, y: np.ndarray) -> dict:
+    """The student's lean against the teacher's on data it was not fitted to: RMS error
+    [action units] where the teacher leans and where it does not."""
+    with torch.no_grad():
+        mu = mean_action(model.policy, torch.as_tensor(x)).numpy()[:, -2:]
+    on = np.abs(y[:, -2:]).max(axis=1) > 0.05
+    err = (np.clip(mu, -1, 1) - y[:, -2:]) ** 2
+    rms = lambda m: float(np.sqrt(err[m].mean())) if m.any() else float("nan")  # noqa: E731
+    return {
+        "lean_rms_error_leaning": rms(on),
+        "lean_rms_error_not": rms(~on),
+        "leaning": float(on.mean()),
+    }
+
+
+def distill(args, argv: list[str]) -> Path:
+    torch.manual_seed(args.seed)
+    torch.set_num_threads(1)
+    run_dir = args.run_dir
+    check_output_dir(run_dir, "run folder")
+    if (run_dir / "model.zip").exists():
+        raise MahruGymError(f"run folder {run_dir} has a model.zip already: pick another")
+    teacher_policy = load_policy(args.source)
+    cfg = student_config(args.source, args.torso_scale, args.n_envs, args.seed)
+    venv = VecNormalize(
+        make_vec_env(cfg, cfg.env_kwargs, cfg.n_envs, cfg.seed),
+        training=False,
+        gamma=cfg.ppo.gamma,  # the source's reward statistics are copied and saved (fine-tuning)
+    )
+    try:
+        model = new_model(cfg, venv, run_dir)  # the grown network and normalizer
+        obs_mirror, act_mirror = env_mirror_maps(cfg.env_id, cfg.env_kwargs)
+        profile = LeanProfile(lean_rad=args.lean_rad, full_ns=args.full_ns)
+        teacher = LeanTeacher(venv.num_envs, profile, args.torso_scale)
+        dt = 1.0 / float(cfg.env_kwargs.get("policy_hz", 50.0))
+        n_act = model.action_space.shape[0]
+        weights = np.ones(n_act, np.float32)
+        weights[-2:] = args.lean_weight
+        run_dir.mkdir(parents=True, exist_ok=True)
+        xs, ys, log = [], [], []
+        for it in range(args.iterations + 1):
+            t0 = time.perf_counter()
+            x, y, ended, failed = collect(
+                venv.venv, venv, teacher_policy, teacher, model, args.steps, it > 0, dt
+            )
+            row = {
+                "iteration": it,
+                "acting": "student" if it else "teacher",
+                "steps": len(x),
+                "episodes_ended": ended,
+                "episodes_failed": failed,
+                "collect_s": time.perf_counter() - t0,
+            }
+            if it:
+                row.update(lean_error(model, x, y))  # before fitting to this iteration's data
+            xs += [x, mirrored_normalized(x, obs_mirror, venv)]
+            ys += [y, act_mirror(y).astype(np.float32)]
+            t1 = time.perf_counter()
+            row["loss"] = fit(
+                model, np.concatenate(xs), np.concatenate(ys), weights, args.epochs, args.seed + it
+            )
+            row["fit_s"] = time.perf_counter() - t1
+            log.append(row)
+            print(json.dumps(row), flush=True)
+    finally:
+        venv.close()
+    model.save(run_dir / "model.zip")
+    venv.save(str(run_dir / "vecnormalize.pkl"))
+    meta = {
+        "env_id": cfg.env_id,
+        "env_kwargs": cfg.env_kwargs,
+        "curriculum_level": cfg.curriculum_start,
+    }
+    (run_dir / "policy.json").write_text(json.dumps(meta, indent=2) + "\n")
+    (run_dir / "config.yaml").write_text(yaml.safe_dump(to_plain(cfg), sort_keys=False))
+    with (run_dir / "command.txt").open("a") as fh:
+        fh.write("python -m training.distill " + " ".join(map(shlex.quote, argv)) + "\n")
+    (run_dir / "versions.json").write_text(json.dumps(versions(), indent=2))
+    (run_dir / "git_rev.txt").write_text(git_revision() + "\n")
+    with (run_dir / "distill_log.jsonl").open("a") as fh:
+        for row in log:
+            fh.write(json.dumps(row) + "\n")
+    return run_dir
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="python -m training.distill", description=__doc__.split("\n")[0]
+    )
+    p.add_argument("--from", dest="source", required=True, help="saved policy (name or folder)")
+    p.add_argument("--run-dir", type=Path, required=True, help="the student's run folder")
+    p.add_argument(
+        "--iterations", type=int, default=3, help="DAgger iterations after the teacher's"
+    )
+    p.add_argument("--steps", type=int, default=40000, help="env steps collected per iteration")
+    p.add_argument("--lean-rad", type=float, default=0.2, help="the teacher's largest lean [rad]")
+    p.add_argument("--full-ns", type=float, default=10.0, help="impulse of the full lean [N s]")
+    p.add_argument("--torso-scale", type=float, default=0.25, help="torso_scale_rad of the env")
+    p.add_argument("--lean-weight", type=float, default=4.0, help="loss weight of the lean dims")
+    p.add_argument("--epochs", type=int, default=10, help="passes over the data per iteration")
+    p.add_argument("--n-envs", type=int, default=8, help="envs (the source's vec_env kind)")
+    p.add_argument("--seed", type=int, default=0)
+    return p
+
+
+CHECKS = {  # option: (attribute, low, high, unit); inclusive
+    "--iterations": ("iterations", 0, 20, ""),
+    "--steps": ("steps", 1, 10_000_000, "env steps"),
+    "--lean-rad": ("lean_rad", 0.0, 0.4, "rad"),
+    "--full-ns": ("full_ns", 1e-3, 1000.0, "N s"),
+    "--torso-scale": ("torso_scale", 1e-3, 0.4, "rad"),
+    "--lean-weight": ("lean_weight", 0.0, 1000.0, ""),
+    "--epochs": ("epochs", 1, 1000, ""),
+    "--n-envs": ("n_envs", 1, 64, ""),
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    p = build_parser()
+    args = p.parse_args(argv)
+    for opt, (attr, lo, hi, unit) in CHECKS.items():
+        v = getattr(args, attr)
+        if not (math.isfinite(v) and lo <= v <= hi):
+            p.error(f"{opt} = {v}: allowed [{lo:g}, {hi:g}] {unit}".rstrip())
+    if args.lean_rad > args.torso_scale + 1e-12:
+        p.error(
+            f"--lean-rad = {args.lean_rad}: above --torso-scale {args.torso_scale} "
+            "(the action's range)"
+        )
+    try:
+        run_dir = distill(args, argv)
+    except MahruGymError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(f"student: {run_dir} (python -m training.evaluate --policy {run_dir})")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
