@@ -458,7 +458,9 @@ def test_a_corrupted_or_truncated_policy_file_gets_a_clear_error(run_dir, tmp_pa
         load_policy("no-such-policy")
 
 
-@pytest.mark.parametrize("name", ["default", "foothold", "timing", "symmetric", "robust_v1"])
+@pytest.mark.parametrize(
+    "name", ["default", "foothold", "timing", "symmetric", "robust_v1", "lean"]
+)
 def test_the_shipped_policy_loads_checks_its_checksum_and_walks(name):
     assert name in shipped_names()
     policy = load_policy(name)

@@ -46,7 +46,8 @@ def main(argv: list[str] | None = None) -> int:
         meta["mirrored"] = True
         (dst / "policy.json").write_text(json.dumps(meta, indent=2) + "\n")
     run = src.parent if src.name == "checkpoint" else src
-    for name in ("config.yaml", "command.txt", "versions.json", "git_rev.txt", "train_log.jsonl"):
+    run_files = ("config.yaml", "command.txt", "versions.json", "git_rev.txt", "train_log.jsonl")
+    for name in (*run_files, "distill_log.jsonl"):
         if (run / name).exists():
             shutil.copy2(run / name, dst / name)
     if args.eval:
