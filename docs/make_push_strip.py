@@ -95,7 +95,8 @@ def main() -> None:
             ax.set_title(f"t = {t:+.2f} s", fontsize=8)
         verdict = f"falls {fell:.1f} s after the push" if fell is not None else "recovers"
         axes[r, 0].set_ylabel(f"{name}\n{verdict}", fontsize=9)
-    fig.suptitle(f"{a.impulse:g} N s push to the {a.direction} (0.1 s, gait phase {a.phase})")
+    where = f"to the {a.direction}" if a.direction in ("left", "right") else a.direction
+    fig.suptitle(f"{a.impulse:g} N s push {where} (0.1 s, gait phase {a.phase})")
     fig.tight_layout()
     a.out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(a.out, dpi=80)
