@@ -52,6 +52,7 @@ from mahru_gym.evaluation import (
     write_probe_json,
 )
 from mahru_gym.policies import load_policy
+from mahru_gym.policies.lean import LeanProfile
 from mahru_gym.walking.lipm import GRAVITY
 
 TORSO_SCALE = 0.4  # the env's largest torso_scale_rad: actions in [-1, 1] span +-0.4 rad
@@ -90,23 +91,13 @@ class TorsoAfterPush:
         self.n = env.action_space.shape[0]
         self.base = base_action(policy, self.n)
         self.a = np.array([pitch, roll]) / TORSO_SCALE
-        self.rise, self.hold, self.fall, self.delay = rise, hold, fall, delay
+        self._profile = LeanProfile(rise_s=rise, hold_s=hold, fall_s=fall)
+        self.delay = delay
         self._t0, self._last_t = None, math.inf
 
     def profile(self, tau: float) -> float:
         """The profile's value in [0, 1] at `tau` [s] after the push was seen."""
-        tau -= self.delay
-        if tau <= 0.0:
-            return 0.0
-        if tau < self.rise:
-            return 0.5 * (1.0 - math.cos(math.pi * tau / self.rise))
-        tau -= self.rise
-        if tau < self.hold:
-            return 1.0
-        tau -= self.hold
-        if tau < self.fall:
-            return 0.5 * (1.0 + math.cos(math.pi * tau / self.fall))
-        return 0.0
+        return self._profile.value(tau - self.delay)
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
         t = self.u.sim_time

@@ -12,7 +12,9 @@ import torch
 from stable_baselines3 import PPO
 
 from mahru_gym.policies import load_policy
-from training.distill import LeanProfile, LeanTeacher, fit
+from mahru_gym.policies.lean import LeanProfile
+from tests.conftest import load_benchmark
+from training.distill import LeanTeacher, fit, mirrored_normalized
 from training.distill import main as distill_main
 
 DT = 0.02
@@ -91,7 +93,17 @@ def test_the_regression_fits_the_weighted_mean_action():
                 ** 2
             ).mean()
         )
+    policy = model.policy
+    kept = {  # the value network and the exploration: not the regression's
+        k: v.clone()
+        for k, v in policy.state_dict().items()
+        if k.startswith(("value_net", "mlp_extractor.value_net", "log_std"))
+    }
+    first = policy.mlp_extractor.policy_net[0].weight.detach().clone()
     fit(model, x, y, w, epochs=40, seed=0)
+    for k, v in kept.items():
+        assert torch.equal(policy.state_dict()[k], v), k
+    assert not torch.equal(policy.mlp_extractor.policy_net[0].weight, first)
     with torch.no_grad():
         mu = model.policy.get_distribution(torch.as_tensor(x)).distribution.mean.numpy()
     after = float(((mu - y) ** 2).mean())
@@ -135,3 +147,52 @@ def test_a_smoke_distillation_writes_a_policy_with_the_torso_residual(tmp_path):
     assert action.shape == env.action_space.shape
     # a second distillation into the same folder is refused (it would mix two students)
     assert distill_main(args) == 2
+
+
+def test_the_teacher_starts_the_lean_when_torso_lever_does(tmp_path):
+    """On a real push the teacher (from `info["push"]`, after each step) and
+    `benchmarks/torso_lever.py`'s scripted lean (from the session's active pushes, before each
+    step) give the same torso action at every step, non-zero from the push on."""
+    import gymnasium as gym
+
+    lever = load_benchmark("torso_lever")
+    env = gym.make("MahruWalk-v1", torso_residual=True, torso_scale_rad=0.4, episode_s=3.0)
+    rule = lever.TorsoAfterPush(env, 0.2, 0.0, 0.1, 1.0, 0.6)
+    teacher = LeanTeacher(1, LeanProfile(lean_rad=0.2, full_ns=10.0), scale_rad=0.4)
+    obs, _ = env.reset(seed=0)
+    teacher.observe([{"sim_time": 0.0}], [True])
+    env.unwrapped.schedule_push((150.0, 0.0, 0.0), 0.1, start_s=1.01)  # 15 N s forward
+    dt, leaned, done = env.unwrapped.dt, [], False
+    while not done:
+        scripted = rule.predict(obs)[0][-2:]
+        np.testing.assert_allclose(teacher.lean(dt)[0], scripted, atol=1e-12)
+        leaned.append(scripted[0] > 0)
+        obs, _, term, trunc, info = env.step(np.zeros(env.action_space.shape, np.float32))
+        done = term or trunc
+        teacher.observe([info], [done])
+    first = leaned.index(True)
+    assert 1.01 <= first * dt <= 1.01 + 2 * dt and all(leaned[first : first + 50])
+
+
+def test_mirrored_observations_are_the_symmetry_losss():
+    """`mirrored_normalized` (numpy, the distillation's augmentation) equals
+    `training.mirror_loss.mirror_normalized` (torch) and is its own inverse (off the clip)."""
+    import gymnasium as gym
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from training.mirror_loss import env_mirror_maps
+    from training.mirror_loss import mirror_normalized as torch_mirror
+
+    kwargs = {"torso_residual": True}
+    obs_mirror, _ = env_mirror_maps("MahruWalk-v1", kwargs)
+    norm = VecNormalize(DummyVecEnv([lambda: gym.make("MahruWalk-v1", **kwargs)]), training=False)
+    rng = np.random.default_rng(1)
+    d = norm.observation_space.shape[0]
+    norm.obs_rms.mean = rng.normal(size=d)
+    norm.obs_rms.var = rng.uniform(0.5, 2.0, size=d)
+    x = rng.normal(size=(64, d)).astype(np.float32)
+    mine = mirrored_normalized(x, obs_mirror, norm)
+    theirs = torch_mirror(torch.as_tensor(x), obs_mirror, norm).numpy()
+    np.testing.assert_allclose(mine, theirs, atol=1e-5)
+    np.testing.assert_allclose(mirrored_normalized(mine, obs_mirror, norm), x, atol=1e-5)
+    norm.close()

@@ -4,34 +4,39 @@
         [--steps 40000] [--lean-rad 0.2] [--torso-scale 0.25] [--full-ns 10] [--epochs 10]
         [--n-envs 8] [--seed 0]
 
-Why: a scripted lean toward the push, started at the first policy step that sees it, adds 9-15 %
-to a saved policy's weakest-phase pushes (`benchmarks/torso_lever.py --policy NAME`; still 5-8 %
-when started 0.12 s late: `--delay`), but PPO fine-tunings given the torso residual did not
-find it (docs/EXPERIMENTS.md). The lean needs to know that a push came, which a policy can only
-infer from its sensors; so it is taught by a teacher that knows.
+(`lean` is `--iterations 6 --seed 1`.) Why: a scripted lean toward the push, started at the
+first policy step that sees it, adds 9-15 % to a saved policy's weakest-phase pushes
+(`benchmarks/torso_lever.py --policy NAME`), and 3-10 % when started 0.12 s late (`--delay`);
+but PPO fine-tunings given the torso residual did not find it (docs/EXPERIMENTS.md). The lean
+needs to know that a push came, which a policy can only infer from its sensors; so it is
+taught by a teacher that knows.
 
 The **teacher** is the source policy (a saved policy without the torso residual, acting on the
 observation without the two new previous-action entries) plus that scripted lean, from
 privileged information: from the first policy step whose `info["push"]` shows a push in force
-(its direction d in the heading frame, its impulse J), the torso action follows the profile of
-`torso_lever.py` (a half-cosine rise over 0.1 s, a 1 s hold, a half-cosine return over 0.6 s)
-to pitch = A cos d, roll = -A sin d (leaning toward the push: forward, or to the pushed side),
-A = `lean_rad` min(1, J / `full_ns`). The **student** is the source's network grown by the two
-torso actions (`init_from`'s growth: it starts as the source with the lean at 0) and its
-normalizer grown likewise (then frozen); it sees only the observation. It learns the teacher's
-action by regression of its mean action (the deterministic action), squared error with the two
-lean dims weighted `lean_weight`, each sample also mirrored by the env's left-right maps
-(`envs.mirror`). The states come first from the teacher acting, then from the student acting
-with the teacher labelling (DAgger: Ross, Gordon & Bagnell 2011; a privileged teacher as in Lee
-et al. 2020, "Learning quadrupedal locomotion over challenging terrain"), each iteration's data
-added to the previous ones.
+(its direction d in the heading frame, its impulse J), the torso action follows
+`policies.lean.LeanProfile` (`torso_lever.py`'s: a half-cosine rise over 0.1 s, a 1 s hold, a
+half-cosine return over 0.6 s) to pitch = A cos d, roll = -A sin d (leaning toward the push:
+forward, or to the pushed side), A = `lean_rad` min(1, J / `full_ns`). The **student** is the
+source's network grown by the two torso actions (`init_from`'s growth: it starts as the source
+with the lean at 0) and its normalizer grown likewise (then frozen); it sees only the
+observation. It learns the teacher's action by regression of its mean action (the deterministic
+action; only the policy network and the action head are fitted, the value network and the log
+std stay the source's), squared error with the two lean dims weighted `lean_weight`, each sample
+also mirrored by the env's left-right maps (`envs.mirror`). The states come first from the
+teacher acting (round 0), then from the student acting with the teacher labelling (DAgger:
+Ross, Gordon & Bagnell 2011; a privileged teacher as in Lee et al. 2020, "Learning quadrupedal
+locomotion over challenging terrain"), `--iterations` rounds more, each round's `--steps` env
+steps (all envs together, rounded down to a multiple of `--n-envs`) added to the earlier ones.
 
 The env is the source's (`env_kwargs` of its `policy.json`: its pushes, bumps, randomization and
 noise) with `torso_residual` on. The run folder is an ordinary one (`model.zip`,
 `vecnormalize.pkl`, `policy.json`, `config.yaml`, `command.txt`, `versions.json`,
-`git_rev.txt`, and `distill_log.jsonl` with one line per iteration), so `training.evaluate
---policy RUN` evaluates it, `load_policy(RUN)` loads it and `training.train --config
-RUN/config.yaml --set init_from=RUN` fine-tunes it with PPO.
+`git_rev.txt`, and `distill_log.jsonl` with one line per round), so `training.evaluate --policy
+RUN` evaluates it, `load_policy(RUN)` loads it and `training.train --config RUN/config.yaml
+--run-dir NEW --set init_from=RUN` fine-tunes it with PPO (its `config.yaml` names the source
+in `init_from`, the network the student grew from: without `--set init_from=RUN` that command
+would start from the source again).
 """
 
 from __future__ import annotations
@@ -42,7 +47,6 @@ import math
 import shlex
 import sys
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -53,42 +57,12 @@ from stable_baselines3.common.vec_env import VecNormalize
 import mahru_gym  # noqa: F401  (registers the ids)
 from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.policies import load_policy
+from mahru_gym.policies.lean import LeanProfile
 from mahru_gym.policies.loading import policy_folder
 from mahru_gym.walking.cli import check_output_dir
 from training.config import TrainConfig, to_plain, train_config_from_mapping
 from training.mirror_loss import env_mirror_maps
 from training.train import git_revision, make_vec_env, new_model, versions
-
-
-@dataclass(frozen=True)
-class LeanProfile:
-    """The teacher's lean after a push (module doc): times [s], amplitude [rad]."""
-
-    lean_rad: float = 0.2
-    full_ns: float = 10.0
-    rise_s: float = 0.1
-    hold_s: float = 1.0
-    fall_s: float = 0.6
-
-    def value(self, tau: float) -> float:
-        """The profile in [0, 1] at `tau` [s] after the push was first seen."""
-        if tau <= 0.0:
-            return 0.0
-        if tau < self.rise_s:
-            return 0.5 * (1.0 - math.cos(math.pi * tau / self.rise_s))
-        tau -= self.rise_s
-        if tau < self.hold_s:
-            return 1.0
-        tau -= self.hold_s
-        if tau < self.fall_s:
-            return 0.5 * (1.0 + math.cos(math.pi * tau / self.fall_s))
-        return 0.0
-
-    def lean(self, direction_rad: float, impulse_ns: float) -> np.ndarray:
-        """(pitch, roll) [rad] at the profile's hold for a push in `direction_rad` (heading
-        frame: 0 forward, pi/2 left) of `impulse_ns`: toward the push."""
-        a = self.lean_rad * min(1.0, impulse_ns / self.full_ns)
-        return np.array([a * math.cos(direction_rad), -a * math.sin(direction_rad)])
 
 
 class LeanTeacher:
@@ -132,11 +106,16 @@ def student_config(source: str, torso_scale_rad: float, n_envs: int, seed: int) 
     torso residual on, and `init_from` the source (how the student network is grown)."""
     folder = policy_folder(source)
     meta = json.loads((folder / "policy.json").read_text())
+    run = folder.parent if folder.name == "checkpoint" else folder  # a run's last checkpoint
+    if not (run / "config.yaml").is_file():
+        raise ConfigError(
+            f"--from {source}: no config.yaml (the resolved training config) beside it in {run}"
+        )
     if meta["env_kwargs"].get("torso_residual"):
         raise ConfigError(f"--from {source}: has the torso residual already")
     if meta.get("mirrored") or meta.get("stabilized"):
         raise ConfigError(f"--from {source}: a mirror-averaged or stabilized policy; give its run")
-    data = yaml.safe_load((folder / "config.yaml").read_text())
+    data = yaml.safe_load((run / "config.yaml").read_text())
     data["env_id"] = meta["env_id"]
     data["env_kwargs"] = {
         **meta["env_kwargs"],
@@ -227,12 +206,12 @@ def fit(model, x: np.ndarray, y: np.ndarray, weights: np.ndarray, epochs: int, s
 
 def lean_error(model, x: np.ndarray, y: np.ndarray) -> dict:
     """The student's lean against the teacher's on data it was not fitted to: RMS error
-    [action units] where the teacher leans and where it does not."""
+    [action units] where the teacher leans and where it does not (None: no such sample)."""
     with torch.no_grad():
         mu = mean_action(model.policy, torch.as_tensor(x)).numpy()[:, -2:]
     on = np.abs(y[:, -2:]).max(axis=1) > 0.05
     err = (np.clip(mu, -1, 1) - y[:, -2:]) ** 2
-    rms = lambda m: float(np.sqrt(err[m].mean())) if m.any() else float("nan")  # noqa: E731
+    rms = lambda m: float(np.sqrt(err[m].mean())) if m.any() else None  # noqa: E731
     return {
         "lean_rms_error_leaning": rms(on),
         "lean_rms_error_not": rms(~on),
@@ -245,8 +224,9 @@ def distill(args, argv: list[str]) -> Path:
     torch.set_num_threads(1)
     run_dir = args.run_dir
     check_output_dir(run_dir, "run folder")
-    if (run_dir / "model.zip").exists():
-        raise MahruGymError(f"run folder {run_dir} has a model.zip already: pick another")
+    used = [n for n in ("model.zip", "checkpoint", "policy.json") if (run_dir / n).exists()]
+    if used:
+        raise MahruGymError(f"run folder {run_dir} has a {used[0]} already: pick another")
     teacher_policy = load_policy(args.source)
     cfg = student_config(args.source, args.torso_scale, args.n_envs, args.seed)
     venv = VecNormalize(
