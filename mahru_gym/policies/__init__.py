@@ -6,12 +6,14 @@ from mahru_gym.policies.baselines import (
     StabilizerGains,
     ZeroResidual,
 )
+from mahru_gym.policies.lean import LeanProfile
 from mahru_gym.policies.loading import PolicyError, TrainedPolicy, load_policy, shipped_names
 from mahru_gym.policies.mirrored import MirroredPolicy, mirror_asymmetry
 from mahru_gym.policies.stabilized import StabilizedEnv, StabilizedPolicy
 
 __all__ = [
     "ClassicStabilizer",
+    "LeanProfile",
     "MirroredPolicy",
     "PolicyError",
     "ResidualPolicy",
