@@ -44,7 +44,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import shlex
 import sys
 import time
 from pathlib import Path
@@ -58,11 +57,11 @@ import mahru_gym  # noqa: F401  (registers the ids)
 from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.policies import load_policy
 from mahru_gym.policies.lean import LeanProfile
-from mahru_gym.policies.loading import policy_folder
+from mahru_gym.policies.loading import policy_folder, read_meta
 from mahru_gym.walking.cli import check_output_dir
-from training.config import TrainConfig, to_plain, train_config_from_mapping
+from training.config import TrainConfig, train_config_from_mapping
 from training.mirror_loss import env_mirror_maps
-from training.train import git_revision, make_vec_env, new_model, versions
+from training.train import make_vec_env, new_model, write_run_files
 
 
 class LeanTeacher:
@@ -105,7 +104,7 @@ def student_config(source: str, torso_scale_rad: float, n_envs: int, seed: int) 
     """The source's resolved training config, its env at the source's final level with the
     torso residual on, and `init_from` the source (how the student network is grown)."""
     folder = policy_folder(source)
-    meta = json.loads((folder / "policy.json").read_text())
+    meta = read_meta(folder)
     run = folder.parent if folder.name == "checkpoint" else folder  # a run's last checkpoint
     if not (run / "config.yaml").is_file():
         raise ConfigError(
@@ -279,11 +278,7 @@ def distill(args, argv: list[str]) -> Path:
         "curriculum_level": cfg.curriculum_start,
     }
     (run_dir / "policy.json").write_text(json.dumps(meta, indent=2) + "\n")
-    (run_dir / "config.yaml").write_text(yaml.safe_dump(to_plain(cfg), sort_keys=False))
-    with (run_dir / "command.txt").open("a") as fh:
-        fh.write("python -m training.distill " + " ".join(map(shlex.quote, argv)) + "\n")
-    (run_dir / "versions.json").write_text(json.dumps(versions(), indent=2))
-    (run_dir / "git_rev.txt").write_text(git_revision() + "\n")
+    write_run_files(run_dir, cfg, argv, program="training.distill")
     with (run_dir / "distill_log.jsonl").open("a") as fh:
         for row in log:
             fh.write(json.dumps(row) + "\n")

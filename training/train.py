@@ -274,11 +274,15 @@ def versions() -> dict:
     }
 
 
-def write_run_files(run_dir: Path, cfg: TrainConfig, argv: list[str]) -> None:
+def write_run_files(
+    run_dir: Path, cfg: TrainConfig, argv: list[str], program: str = "training.train"
+) -> None:
+    """The resolved config, the command line (of `python -m program`, appended), the package
+    versions and the git revision."""
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "config.yaml").write_text(yaml.safe_dump(to_plain(cfg), sort_keys=False))
     with (run_dir / "command.txt").open("a") as fh:
-        fh.write("python -m training.train " + " ".join(map(shlex.quote, argv)) + "\n")
+        fh.write(f"python -m {program} " + " ".join(map(shlex.quote, argv)) + "\n")
     (run_dir / "versions.json").write_text(json.dumps(versions(), indent=2))
     (run_dir / "git_rev.txt").write_text(git_revision() + "\n")
 
