@@ -294,6 +294,28 @@ def test_a_fine_tuning_run_starts_from_the_source_policys_weights_and_normalizer
     assert np.array_equal(venv.ret_rms.var, norm.ret_rms.var) and norm.ret_rms.count > 1
 
 
+@pytest.mark.parametrize("warmup, policy_moves", [(256, False), (128, True)])
+def test_a_value_warmup_trains_only_the_critic_until_its_step_count(
+    run_dir, tmp_path, warmup, policy_moves
+):
+    """`ppo.value_warmup_steps`: a fine-tuning run whose warm-up covers all its updates (two
+    rollouts of 128 steps) ends with the source's policy network, log std included, and a
+    refitted value network; one whose warm-up ends after the first update moves the policy in
+    the second."""
+    d = tmp_path / "warm"
+    argv = ["--config", str(SMOKE), "--run-dir", str(d), "--no-progress"]
+    argv += ["--set", f"init_from={run_dir}", "--set", f"ppo.value_warmup_steps={warmup}"]
+    assert train_main(argv) == 0
+    src = load_policy(run_dir).model.policy.state_dict()
+    got = PPO.load(d / "model.zip", device="cpu").policy.state_dict()
+    critic = [n for n in got if n.startswith(("mlp_extractor.value_net.", "value_net."))]
+    actor = [n for n in got if n not in critic]
+    assert "log_std" in actor and "action_net.weight" in actor and len(critic) == 6
+    assert all(not np.array_equal(got[n].numpy(), src[n].numpy()) for n in critic)
+    same = [np.array_equal(got[n].numpy(), src[n].numpy()) for n in actor]
+    assert not any(same) if policy_moves else all(same)
+
+
 def test_a_fine_tuning_run_may_reset_the_exploration_std(run_dir, tmp_path):
     """`init_log_std` replaces the copied log std of every action, and nothing else."""
     src = load_policy(run_dir).model.policy.state_dict()

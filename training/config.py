@@ -31,6 +31,14 @@ class PPOConfig:
     mirror_loss_weight: float = spec(
         0.0, 0.0, 100.0, "", "weight of the symmetry loss (training/mirror_loss.py; 0: off)"
     )
+    value_warmup_steps: int = spec(
+        0,
+        0,
+        100_000_000,
+        "",
+        "env steps of a run's start in which only the value network learns "
+        "(training/value_warmup.py; 0: none)",
+    )
 
 
 @dataclass(frozen=True)

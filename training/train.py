@@ -43,6 +43,7 @@ from mahru_gym.walking.cli import check_output_dir
 from training.callbacks import Curriculum, TrainingCallback, policy_meta, save_checkpoint
 from training.config import TrainConfig, set_key, to_plain, train_config_from_mapping
 from training.mirror_loss import install_mirror_loss
+from training.value_warmup import install_value_warmup
 
 INFO_KEYS = ("failure",)
 
@@ -459,6 +460,8 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
         model = new_model(cfg, venv, run_dir)
     if cfg.ppo.mirror_loss_weight > 0:  # hooks, not saved with the model: installed on resume too
         install_mirror_loss(model, venv, cfg.env_id, kwargs, cfg.ppo.mirror_loss_weight)
+    # after the symmetry loss's hook, so that its policy gradients are dropped too
+    install_value_warmup(model, cfg.ppo.value_warmup_steps)
     # written only now: a bad env config or a missing, unreadable or mismatched `init_from`
     # source has failed above without leaving a run folder behind
     write_run_files(run_dir, cfg, argv)
