@@ -316,6 +316,74 @@ def test_a_value_warmup_trains_only_the_critic_until_its_step_count(
     assert not any(same) if policy_moves else all(same)
 
 
+def test_the_anchor_acts_as_the_source_on_the_same_raw_observation(run_dir, tmp_path):
+    """`AnchorLoss.anchor_action` maps observations normalized by the run's current statistics
+    to the source's mean action under the source's own normalizer."""
+    import torch
+
+    from training.anchor_loss import install_anchor_loss
+    from training.train import env_action_names
+
+    model, venv = _smoke_model(tmp_path, init_from=str(run_dir), seed=7)
+    venv.reset()
+    rng = np.random.default_rng(0)
+    raw = []
+    for _ in range(40):  # the run's statistics move away from the source's
+        venv.step(rng.uniform(-0.5, 0.5, (1, 6)).astype(np.float32))
+        raw.append(venv.get_original_obs()[0])
+    raw = np.array(raw)
+    with (run_dir / "vecnormalize.pkl").open("rb") as fh:
+        src_norm = pickle.load(fh)
+    assert np.abs(venv.obs_rms.mean - src_norm.obs_rms.mean).max() > 0.01
+    names = env_action_names("MahruWalkRobust-v1", {"episode_s": 2.0})
+    anchor = install_anchor_loss(model, venv, str(run_dir), names, 1.0)
+    got = anchor.anchor_action(torch.as_tensor(venv.normalize_obs(raw), dtype=torch.float32))
+    src = load_policy(run_dir).model.policy
+    n0 = torch.as_tensor(src_norm.normalize_obs(raw), dtype=torch.float32)
+    with torch.no_grad():
+        want = src.get_distribution(n0).distribution.mean
+    np.testing.assert_allclose(got.numpy(), want.numpy(), atol=1e-5)
+
+
+def _mean_action_gap(a: Path, b: Path) -> float:
+    """Mean square difference of two run folders' mean actions on the smoke env's walk."""
+    pa, pb = load_policy(a), load_policy(b)
+    env = gym.make(pa.env_id, **pa.env_kwargs)
+    obs, _ = env.reset(seed=0)
+    gap = []
+    for _ in range(60):
+        act_a = pa.predict(obs, deterministic=True)[0]
+        gap.append(np.mean((act_a - pb.predict(obs, deterministic=True)[0]) ** 2))
+        obs, _, term, trunc, _ = env.step(act_a)
+        if term or trunc:
+            obs, _ = env.reset()
+    return float(np.mean(gap))
+
+
+def test_the_anchor_keeps_a_fine_tuned_policy_nearer_its_source(run_dir, tmp_path):
+    """`ppo.anchor_loss_weight`: the same fine-tuning run (a high learning rate, so that it
+    drifts) ends nearer the source with the anchor than without."""
+    gaps = []
+    for weight in (0.0, 20.0):
+        d = tmp_path / f"anchor_{weight}"
+        argv = ["--config", str(SMOKE), "--run-dir", str(d), "--no-progress"]
+        argv += ["--set", f"init_from={run_dir}", "--set", "ppo.learning_rate=0.003"]
+        argv += ["--set", f"ppo.anchor_loss_weight={weight}"]
+        assert train_main(argv) == 0
+        gaps.append(_mean_action_gap(run_dir, d))
+    assert gaps[1] < 0.5 * gaps[0], gaps
+    # a resumed chunk installs it again, toward the same source
+    argv = ["--resume", str(d), "--set", "total_timesteps=384", "--no-progress"]
+    assert train_main(argv) == 0
+    assert json.loads((d / "checkpoint" / "state.json").read_text())["num_timesteps"] == 384
+
+
+def test_the_anchor_needs_a_source(tmp_path, capsys):
+    argv = ["--config", str(SMOKE), "--run-dir", str(tmp_path / "x")]
+    assert train_main([*argv, "--set", "ppo.anchor_loss_weight=1"]) == 2
+    assert "ppo.anchor_loss_weight: only with init_from" in capsys.readouterr().err
+
+
 def test_a_fine_tuning_run_may_reset_the_exploration_std(run_dir, tmp_path):
     """`init_log_std` replaces the copied log std of every action, and nothing else."""
     src = load_policy(run_dir).model.policy.state_dict()
@@ -401,6 +469,11 @@ def test_a_bad_fine_tuning_source_is_refused_before_the_run_folder_is_made(
         assert train_main(argv) == 2
         assert message in capsys.readouterr().err
         assert not d.exists()
+    d = tmp_path / "x"  # another network width than the source's 32
+    argv = ["--config", str(SMOKE), "--run-dir", str(d), "--set", f"init_from={run_dir}"]
+    assert train_main([*argv, "--set", "ppo.net_width=64"]) == 2
+    assert "network does not match (mlp_extractor.policy_net.0.weight" in capsys.readouterr().err
+    assert not d.exists()
 
 
 def test_a_protocol_refuses_a_terrain_scale_below_two_cells_before_it_runs():

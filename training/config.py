@@ -31,6 +31,13 @@ class PPOConfig:
     mirror_loss_weight: float = spec(
         0.0, 0.0, 100.0, "", "weight of the symmetry loss (training/mirror_loss.py; 0: off)"
     )
+    anchor_loss_weight: float = spec(
+        0.0,
+        0.0,
+        100.0,
+        "",
+        "weight of the anchor to the init_from policy (training/anchor_loss.py; 0: off)",
+    )
     value_warmup_steps: int = spec(
         0,
         0,
@@ -120,6 +127,10 @@ class TrainConfig:
         if self.init_from is not None and not isinstance(self.init_from, str):
             raise ConfigError(
                 f"init_from: expected a policy name or folder, got {self.init_from!r}"
+            )
+        if self.ppo.anchor_loss_weight > 0 and self.init_from is None:
+            raise ConfigError(
+                "ppo.anchor_loss_weight: only with init_from (the policy it anchors to)"
             )
         if self.init_log_std is not None and self.init_from is None:
             raise ConfigError(

@@ -40,6 +40,7 @@ from mahru_gym.policies.loading import policy_folder, read_meta
 from mahru_gym.threads import single_threaded_workers
 from mahru_gym.vec_env import BatchedSubprocVecEnv
 from mahru_gym.walking.cli import check_output_dir
+from training.anchor_loss import install_anchor_loss
 from training.callbacks import Curriculum, TrainingCallback, policy_meta, save_checkpoint
 from training.config import TrainConfig, set_key, to_plain, train_config_from_mapping
 from training.mirror_loss import install_mirror_loss
@@ -152,23 +153,13 @@ def env_action_names(env_id: str, env_kwargs: dict) -> tuple[str, ...]:
     )
 
 
-def init_from_policy(
-    model: PPO,
-    venv: VecNormalize,
-    source: str,
-    names: tuple[str, ...],
-    log_std: float | None = None,
-) -> None:
-    """Fine-tuning: copy a saved policy's network weights (log std included) and normalizer
-    statistics into a new run's `model` and `venv`. The spaces must match, or this run's may add
-    trailing action dims (a residual switched on, e.g. `timing_residual`) with the observation
-    grown by as many (their previous values), the source's action names being the first of
-    `names` (this run's): `grown_state_dict`, the new inputs' normalizer statistics at mean 0
-    and the source's mean previous-action variance. The env config may
-    differ (that is the point of fine-tuning). The reward normalizer's statistics are copied
-    when the source normalized rewards with the same discount (the copied value network expects
-    that scale); otherwise this run's fresh ones stay, and a line on stderr says so. `log_std`
-    (the config's `init_log_std`), if given, replaces the copied log std of every action."""
+def source_start(model: PPO, source: str, names: tuple[str, ...]):
+    """A fine-tuning source's network weights and observation statistics as `model`'s run
+    starts from them: (state dict for `model.policy`, `RunningMeanStd`, the source's
+    `VecNormalize`). The spaces must match, or this run's may add trailing action dims (a
+    residual switched on) with the observation grown by as many (their previous values), the
+    source's action names being the first of `names` (this run's): `grown_state_dict`, the new
+    inputs' statistics at mean 0 and the source's mean previous-action variance."""
     src, norm, meta = read_init_source(source)
     (n_act,), (n_src_act,) = model.action_space.shape, src.action_space.shape
     (n_obs,), (n_src_obs,) = model.observation_space.shape, src.observation_space.shape
@@ -187,19 +178,36 @@ def init_from_policy(
                 f"this run's {', '.join(names)}; a grown network keeps the source's in order"
             )
     try:
-        model.policy.load_state_dict(
-            grown_state_dict(model.policy.state_dict(), src.policy.state_dict(), n_new)
-        )
+        state = grown_state_dict(model.policy.state_dict(), src.policy.state_dict(), n_new)
     except (RuntimeError, KeyError) as exc:  # another network shape (ppo.net_width)
         raise MahruGymError(f"init_from {source}: network does not match ({exc})") from None
-    if log_std is not None:
-        with torch.no_grad():
-            model.policy.log_std.fill_(log_std)
     rms = norm.obs_rms.copy()
     if n_new:  # the new previous actions: mean 0, the source's mean previous-action variance
         var = float(np.mean(rms.var[n_src_obs - n_src_act :]))
         rms.mean = np.concatenate([rms.mean, np.zeros(n_new)])
         rms.var = np.concatenate([rms.var, np.full(n_new, var)])
+    return state, rms, norm
+
+
+def init_from_policy(
+    model: PPO,
+    venv: VecNormalize,
+    source: str,
+    names: tuple[str, ...],
+    log_std: float | None = None,
+) -> None:
+    """Fine-tuning: copy a saved policy's network weights (log std included) and normalizer
+    statistics into a new run's `model` and `venv` (`source_start`: equal spaces, or trailing
+    actions added). The env config may differ (that is the point of fine-tuning). The reward
+    normalizer's statistics are copied when the source normalized rewards with the same
+    discount (the copied value network expects that scale); otherwise this run's fresh ones
+    stay, and a line on stderr says so. `log_std` (the config's `init_log_std`), if given,
+    replaces the copied log std of every action."""
+    state, rms, norm = source_start(model, source, names)
+    model.policy.load_state_dict(state)
+    if log_std is not None:
+        with torch.no_grad():
+            model.policy.log_std.fill_(log_std)
     venv.obs_rms = rms
     if norm.norm_reward and venv.norm_reward and abs(norm.gamma - venv.gamma) < 1e-12:
         venv.ret_rms = norm.ret_rms.copy()
@@ -460,7 +468,11 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
         model = new_model(cfg, venv, run_dir)
     if cfg.ppo.mirror_loss_weight > 0:  # hooks, not saved with the model: installed on resume too
         install_mirror_loss(model, venv, cfg.env_id, kwargs, cfg.ppo.mirror_loss_weight)
-    # after the symmetry loss's hook, so that its policy gradients are dropped too
+    if cfg.ppo.anchor_loss_weight > 0:  # toward init_from as the run started from it
+        names = env_action_names(cfg.env_id, cfg.env_kwargs)
+        install_anchor_loss(model, venv, cfg.init_from, names, cfg.ppo.anchor_loss_weight)
+    # after the symmetry loss's and the anchor's hooks, so that their policy gradients are
+    # dropped too
     install_value_warmup(model, cfg.ppo.value_warmup_steps)
     # written only now: a bad env config or a missing, unreadable or mismatched `init_from`
     # source has failed above without leaving a run folder behind
