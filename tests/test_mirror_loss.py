@@ -100,3 +100,50 @@ def test_the_trainer_switches_the_mirror_loss_on_and_keeps_it_on_resume(tmp_path
         ea.Reload()
         values = [e.value for e in ea.Scalars("train/mirror_loss")]
         assert values and all(np.isfinite(values)) and all(v > 0 for v in values)
+
+
+def test_the_symmetry_loss_and_the_anchor_both_see_each_updates_minibatch():
+    """Installed together (the symmetry loss first, as the trainer does), each auxiliary loss
+    computes on the minibatch PPO just stepped on, never on another loss's forward passes (the
+    symmetry loss's mirrored observations)."""
+    from training.anchor_loss import AnchorLoss
+
+    model = _tiny_ppo()
+    venv = model.get_env()
+    mirror = MirrorLoss(model, venv, *env_mirror_maps(ENV_ID, KW), weight=1.0)
+    anchor = AnchorLoss(model, venv, model.policy.state_dict(), venv.obs_rms, weight=1.0)
+    seen = {"mirror": [], "anchor": []}
+    batches = []
+    for name, aux in (("mirror", mirror), ("anchor", anchor)):
+        aux.loss = (lambda f, key: lambda obs: (seen[key].append(obs), f(obs))[1])(aux.loss, name)
+    evaluate = model.policy.evaluate_actions
+    model.policy.evaluate_actions = lambda obs, act: (batches.append(obs), evaluate(obs, act))[1]
+    model.learn(total_timesteps=128)  # one update: 4 epochs x 4 minibatches of 32
+    assert len(batches) == 16 and len(seen["mirror"]) == len(seen["anchor"]) == 16
+    for batch, m, a in zip(batches, seen["mirror"], seen["anchor"], strict=True):
+        assert torch.equal(m, batch) and torch.equal(a, batch)
+
+
+def test_a_minibatch_evaluated_without_a_step_is_not_used_for_the_next_one():
+    """SB3 stops an update's epochs past `target_kl` after `evaluate_actions` and before the
+    step: the next step's auxiliary loss is computed on its own minibatch, not that one."""
+    from training.anchor_loss import AnchorLoss
+
+    from stable_baselines3.common.logger import configure
+
+    model = _tiny_ppo()
+    model.set_logger(configure(None, []))
+    venv = model.get_env()
+    anchor = AnchorLoss(model, venv, model.policy.state_dict(), venv.obs_rms, weight=1.0)
+    seen = []
+    anchor.loss = (lambda f: lambda obs: (seen.append(obs), f(obs))[1])(anchor.loss)
+    policy = model.policy
+    a = torch.randn(8, policy.observation_space.shape[0])
+    b = torch.randn(8, policy.observation_space.shape[0])
+    act = torch.zeros(8, policy.action_space.shape[0])
+    policy.evaluate_actions(a, act)  # an update stopped here
+    values, log_prob, _ = policy.evaluate_actions(b, act)  # the next update's first minibatch
+    policy.optimizer.zero_grad()
+    (values.sum() + log_prob.sum()).backward()
+    policy.optimizer.step()
+    assert len(seen) == 1 and torch.equal(seen[0], b)

@@ -336,7 +336,7 @@ def test_the_anchor_acts_as_the_source_on_the_same_raw_observation(run_dir, tmp_
         src_norm = pickle.load(fh)
     assert np.abs(venv.obs_rms.mean - src_norm.obs_rms.mean).max() > 0.01
     names = env_action_names("MahruWalkRobust-v1", {"episode_s": 2.0})
-    anchor = install_anchor_loss(model, venv, str(run_dir), names, 1.0)
+    anchor = install_anchor_loss(model, venv, str(run_dir), names, 1.0, tmp_path / "a", False)
     got = anchor.anchor_action(torch.as_tensor(venv.normalize_obs(raw), dtype=torch.float32))
     src = load_policy(run_dir).model.policy
     n0 = torch.as_tensor(src_norm.normalize_obs(raw), dtype=torch.float32)
@@ -372,10 +372,40 @@ def test_the_anchor_keeps_a_fine_tuned_policy_nearer_its_source(run_dir, tmp_pat
         assert train_main(argv) == 0
         gaps.append(_mean_action_gap(run_dir, d))
     assert gaps[1] < 0.5 * gaps[0], gaps
-    # a resumed chunk installs it again, toward the same source
-    argv = ["--resume", str(d), "--set", "total_timesteps=384", "--no-progress"]
-    assert train_main(argv) == 0
-    assert json.loads((d / "checkpoint" / "state.json").read_text())["num_timesteps"] == 384
+    # a resumed chunk anchors to the copy saved at the run's start, not to init_from again
+    # (here moved away): its updates log the anchor loss
+    shutil.move(run_dir, tmp_path / "moved")
+    try:
+        argv = ["--resume", str(d), "--set", "total_timesteps=512", "--no-progress"]
+        assert train_main(argv) == 0
+    finally:
+        shutil.move(tmp_path / "moved", run_dir)
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    (resumed,) = [f for f in sorted((d / "tb").glob("*/events*"))][1:]
+    ea = EventAccumulator(str(resumed))
+    ea.Reload()
+    assert [e.value for e in ea.Scalars("train/anchor_loss")]
+    (d / "anchor.pt").unlink()
+    assert train_main([*argv[:-1], "--set", "total_timesteps=640", "--no-progress"]) == 2
+
+
+def test_a_value_warmup_clips_the_critics_gradient_alone(run_dir, tmp_path):
+    """While the warm-up is on, the policy's gradients are zero as soon as they are computed,
+    so that the clipping to max_grad_norm (SB3's, the auxiliary losses') sees the critic's."""
+    import torch
+
+    from training.value_warmup import ValueWarmup
+
+    model, _ = _smoke_model(tmp_path, init_from=str(run_dir))
+    warm = ValueWarmup(model, 10**9)
+    policy = model.policy
+    obs = torch.randn(16, policy.observation_space.shape[0])
+    act = torch.rand(16, policy.action_space.shape[0]) * 2 - 1
+    values, log_prob, _ = policy.evaluate_actions(obs, act)
+    (values.sum() + log_prob.sum()).backward()
+    assert all(float(p.grad.abs().max()) == 0.0 for p in warm.policy_params)
+    assert all(float(p.grad.abs().max()) > 0.0 for p in warm.value_params)
 
 
 def test_the_anchor_needs_a_source(tmp_path, capsys):

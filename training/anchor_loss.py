@@ -13,14 +13,18 @@ run's current statistics, `n = (o - m) / s`, so `mu_0` sees `clip((n s + m - m_0
 runs (a residual added) compare the source grown as the run started (`train.source_start`: zero
 weights to the new actions), so the new actions are drawn toward 0, the nominal value.
 
-Installed like the symmetry loss (`training/mirror_loss.py`, the same hooks): a forward
-pre-hook keeps the first observations the policy sees after each optimizer step (an update's
-minibatch, not the symmetry loss's own forward passes), and an optimizer step pre-hook adds
-`grad L_anchor` and clips the gradient to `max_grad_norm` again. Not saved with the model;
-install it again on a resumed run (the source is read again from `init_from`).
+Installed like the symmetry loss (`training.aux_loss.AuxiliaryLoss`'s hooks: `grad L_anchor` is
+added on each update's minibatch just before Adam's step, and the gradient clipped to
+`max_grad_norm` again). Not saved with the model: a new run saves the anchor's network and
+normalizer statistics as `anchor.pt` in its folder, and a resumed run installs the anchor again
+from that copy (not from `init_from`, which may have changed or moved). The buffer's
+observations are mapped back to raw units with the run's statistics at the update (those of the
+rollout's end, not of each step: the small error the symmetry loss makes too).
 """
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -28,16 +32,21 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.running_mean_std import RunningMeanStd
 from stable_baselines3.common.vec_env import VecNormalize
 
+from mahru_gym.errors import MahruGymError
+from training.aux_loss import AuxiliaryLoss
+
 
 def _torch(x: np.ndarray, dtype) -> torch.Tensor:
     return torch.as_tensor(np.asarray(x), dtype=dtype)
 
 
-class AnchorLoss:
+class AnchorLoss(AuxiliaryLoss):
     """Installs the anchor (module doc) on `model` (an SB3 PPO on `norm`), toward the network
     with `anchor_state` (a state dict of `model.policy`'s shape) on observations normalized by
-    `anchor_rms`. `last_loss` is the last minibatch's `L_anchor / w` (TensorBoard:
-    `train/anchor_loss`, the mean over an update)."""
+    `anchor_rms`; the hooks are `training.aux_loss.AuxiliaryLoss`'s. `last_loss` is the last
+    minibatch's `L_anchor / w` (TensorBoard: `train/anchor_loss`, the mean over an update)."""
+
+    tag = "anchor_loss"
 
     def __init__(
         self,
@@ -46,8 +55,13 @@ class AnchorLoss:
         anchor_state: dict,
         anchor_rms: RunningMeanStd,
         weight: float,
+        epsilon: float | None = None,
+        clip_obs: float | None = None,
     ) -> None:
-        self.model, self.norm, self.weight = model, norm, float(weight)
+        self.norm = norm
+        # the source's normalizer settings (the run's if not given)
+        self.anchor_eps = norm.epsilon if epsilon is None else float(epsilon)
+        self.anchor_clip = norm.clip_obs if clip_obs is None else float(clip_obs)
         # a new network of the policy's class and shape (a deep copy would copy the hooks
         # installed on the policy and its optimizer, and the objects they belong to)
         policy = model.policy
@@ -57,18 +71,19 @@ class AnchorLoss:
         for p in self.anchor.parameters():
             p.requires_grad_(False)
         self.anchor_rms = anchor_rms.copy()
-        self.last_loss = float("nan")
-        self._obs: torch.Tensor | None = None
-        self._busy = False
-        model.policy.features_extractor.register_forward_pre_hook(self._capture)
-        model.policy.optimizer.register_step_pre_hook(self._add_gradient)
+        super().__init__(model, weight)
 
     def anchor_action(self, obs: torch.Tensor) -> torch.Tensor:
         """`mu_0` of observations `obs` (batch, d) normalized by the run's current statistics."""
-        rms, a_rms = self.norm.obs_rms, self.anchor_rms
-        eps, clip = self.norm.epsilon, self.norm.clip_obs
-        raw = obs * _torch(np.sqrt(rms.var + eps), obs.dtype) + _torch(rms.mean, obs.dtype)
-        n0 = (raw - _torch(a_rms.mean, obs.dtype)) / _torch(np.sqrt(a_rms.var + eps), obs.dtype)
+        rms, a_rms, a_eps, clip = (
+            self.norm.obs_rms,
+            self.anchor_rms,
+            self.anchor_eps,
+            self.anchor_clip,
+        )
+        std = _torch(np.sqrt(rms.var + self.norm.epsilon), obs.dtype)
+        raw = obs * std + _torch(rms.mean, obs.dtype)
+        n0 = (raw - _torch(a_rms.mean, obs.dtype)) / _torch(np.sqrt(a_rms.var + a_eps), obs.dtype)
         with torch.no_grad():
             return self.anchor.get_distribution(torch.clamp(n0, -clip, clip)).distribution.mean
 
@@ -79,33 +94,50 @@ class AnchorLoss:
         mu = self.model.policy.get_distribution(obs).distribution.mean
         return torch.mean((mu - target.to(mu.dtype)) ** 2)
 
-    def _capture(self, module, args) -> None:
-        if self._obs is None and not self._busy and torch.is_grad_enabled():
-            self._obs = args[0].detach()
 
-    def _add_gradient(self, optimizer, args, kwargs) -> None:
-        if self._obs is None:
-            return
-        obs = self._obs
-        self._busy = True
-        try:
-            with torch.enable_grad():
-                loss = self.loss(obs)
-                (self.weight * loss).backward()
-        finally:
-            self._busy = False
-            self._obs = None  # the next minibatch's forward is captured
-        params = self.model.policy.parameters()
-        torch.nn.utils.clip_grad_norm_(params, self.model.max_grad_norm)
-        self.last_loss = float(loss.detach())
-        self.model.logger.record_mean("train/anchor_loss", self.last_loss)
+ANCHOR_FILE = "anchor.pt"
 
 
 def install_anchor_loss(
-    model: PPO, norm: VecNormalize, source: str, names: tuple[str, ...], weight: float
+    model: PPO,
+    norm: VecNormalize,
+    source: str,
+    names: tuple[str, ...],
+    weight: float,
+    run_dir: Path,
+    resume: bool,
 ) -> AnchorLoss:
-    """`AnchorLoss` toward the fine-tuning source `source` as the run started from it."""
-    from training.train import source_start  # the trainer imports this module
+    """`AnchorLoss` toward the fine-tuning source `source` as the run started from it. A new run
+    saves that network and its normalizer statistics as `run_dir/anchor.pt`, and a resumed one
+    anchors to the saved copy: the source may have changed (a re-shipped name, a run trained
+    on) or moved since. `MahruGymError` if a resumed run has none."""
+    path = Path(run_dir) / ANCHOR_FILE
+    if resume:
+        if not path.exists():
+            raise MahruGymError(
+                f"--resume {run_dir}: ppo.anchor_loss_weight > 0 but the run has no "
+                f"{ANCHOR_FILE} (the anchor's network, saved when an anchored run starts)"
+            )
+        try:
+            saved = torch.load(path, weights_only=True)
+            rms = RunningMeanStd(shape=tuple(saved["obs_mean"].shape))
+            rms.mean, rms.var = saved["obs_mean"].numpy(), saved["obs_var"].numpy()
+            state, eps, clip = saved["state"], float(saved["epsilon"]), float(saved["clip_obs"])
+        except Exception as exc:  # noqa: BLE001 - any failure to read is a broken run folder
+            raise MahruGymError(f"{path}: unreadable ({type(exc).__name__}: {exc})") from None
+    else:
+        from training.train import source_start  # the trainer imports this module
 
-    state, rms, _ = source_start(model, source, names)
-    return AnchorLoss(model, norm, state, rms, weight)
+        state, rms, src_norm = source_start(model, source, names)
+        eps, clip = float(src_norm.epsilon), float(src_norm.clip_obs)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        saved = {
+            "source": str(source),
+            "state": state,
+            "obs_mean": torch.as_tensor(rms.mean),
+            "obs_var": torch.as_tensor(rms.var),
+            "epsilon": eps,
+            "clip_obs": clip,
+        }
+        torch.save(saved, path)
+    return AnchorLoss(model, norm, state, rms, weight, epsilon=eps, clip_obs=clip)

@@ -7,11 +7,9 @@ on a minibatch of observations `o` is
     L_sym = w * mean over the batch and the action dims of (mu(o) - M_a mu(M_o o))^2,
 
 `mu` the policy's mean action (the deterministic action), gradients through both terms. It is
-added to SB3's PPO loss without changing SB3 (the saved model is a plain `MlpPolicy`): a
-forward pre-hook on the policy's feature extractor keeps the last observations it saw (in an
-update, the minibatch of `evaluate_actions`), and an optimizer step pre-hook adds
-`grad L_sym` to the PPO gradient just before Adam's step, then clips the sum to
-`max_grad_norm` again (SB3 has clipped its own part already).
+added to SB3's PPO loss without changing SB3 (the saved model is a plain `MlpPolicy`) by the
+hooks of `training.aux_loss.AuxiliaryLoss`: on each update's minibatch, `grad L_sym` is added
+to the PPO gradient just before Adam's step, and the sum is clipped to `max_grad_norm` again.
 
 The buffer holds *normalized* observations `n = (o - m) / s` (`VecNormalize`), so the mirror is
 taken in raw units with the normalizer's current statistics: `n' = (M_o (n s + m) - m) / s`,
@@ -27,6 +25,7 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecNormalize
 
 from mahru_gym.envs.mirror import MirrorMap, mirror_maps
+from training.aux_loss import AuxiliaryLoss
 
 
 def env_mirror_maps(env_id: str, env_kwargs: dict) -> tuple[MirrorMap, MirrorMap]:
@@ -49,10 +48,13 @@ def mirror_normalized(obs: torch.Tensor, mirror: MirrorMap, norm: VecNormalize) 
     return torch.clamp((mirrored - mean) / std, -norm.clip_obs, norm.clip_obs)
 
 
-class MirrorLoss:
-    """Installs the symmetry loss (module doc) on `model` (an SB3 PPO on `norm`). Not saved with
-    the model: install it again on a resumed one. `last_loss` is the last minibatch's `L_sym / w`
-    (TensorBoard: `train/mirror_loss`, the mean over an update)."""
+class MirrorLoss(AuxiliaryLoss):
+    """Installs the symmetry loss (module doc) on `model` (an SB3 PPO on `norm`); the hooks are
+    `training.aux_loss.AuxiliaryLoss`'s. Not saved with the model: install it again on a resumed
+    one. `last_loss` is the last minibatch's `L_sym / w` (TensorBoard: `train/mirror_loss`, the
+    mean over an update)."""
+
+    tag = "mirror_loss"
 
     def __init__(
         self,
@@ -62,15 +64,11 @@ class MirrorLoss:
         act_mirror: MirrorMap,
         weight: float,
     ) -> None:
-        self.model, self.norm, self.weight = model, norm, float(weight)
+        self.norm = norm
         self.obs_mirror = obs_mirror
         self.act_index = torch.as_tensor(act_mirror.index)
         self.act_sign = torch.as_tensor(act_mirror.sign, dtype=torch.float32)
-        self.last_loss = float("nan")
-        self._obs: torch.Tensor | None = None
-        self._busy = False
-        model.policy.features_extractor.register_forward_pre_hook(self._capture)
-        model.policy.optimizer.register_step_pre_hook(self._add_gradient)
+        super().__init__(model, weight)
 
     def loss(self, obs: torch.Tensor) -> torch.Tensor:
         """`L_sym / w` on normalized observations `obs` (batch, d), differentiable."""
@@ -80,26 +78,6 @@ class MirrorLoss:
         mu_m = mu_m.distribution.mean
         sign = self.act_sign.to(mu.dtype)
         return torch.mean((mu - sign * mu_m[:, self.act_index]) ** 2)
-
-    def _capture(self, module, args) -> None:
-        if not self._busy and torch.is_grad_enabled():  # an update's forward, not a rollout's
-            self._obs = args[0].detach()
-
-    def _add_gradient(self, optimizer, args, kwargs) -> None:
-        if self._obs is None:
-            return
-        obs, self._obs = self._obs, None
-        self._busy = True
-        try:
-            with torch.enable_grad():
-                loss = self.loss(obs)
-                (self.weight * loss).backward()
-        finally:
-            self._busy = False
-        params = self.model.policy.parameters()
-        torch.nn.utils.clip_grad_norm_(params, self.model.max_grad_norm)
-        self.last_loss = float(loss.detach())
-        self.model.logger.record_mean("train/mirror_loss", self.last_loss)
 
 
 def install_mirror_loss(

@@ -470,7 +470,8 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
         install_mirror_loss(model, venv, cfg.env_id, kwargs, cfg.ppo.mirror_loss_weight)
     if cfg.ppo.anchor_loss_weight > 0:  # toward init_from as the run started from it
         names = env_action_names(cfg.env_id, cfg.env_kwargs)
-        install_anchor_loss(model, venv, cfg.init_from, names, cfg.ppo.anchor_loss_weight)
+        weight = cfg.ppo.anchor_loss_weight
+        install_anchor_loss(model, venv, cfg.init_from, names, weight, run_dir, resume)
     # after the symmetry loss's and the anchor's hooks, so that their policy gradients are
     # dropped too
     install_value_warmup(model, cfg.ppo.value_warmup_steps)

@@ -10,11 +10,14 @@ the source policy's, the value loss fits the critic to them, and from then on PP
 both. It is a hook on the optimizer's step (run after the symmetry loss's, which adds policy
 gradients that are then dropped as well), not saved with the model: install it on a resumed
 run too. Adam skips a parameter whose gradient is `None`, so its moments and the parameter
-stay as they were.
+stay as they were; the policy's gradients are also zeroed as they are computed (tensor hooks),
+so that the gradient clipping to `max_grad_norm` sees the critic's alone. "The first N env
+steps" counts the run's steps across resumes: an update whose rollout ended at step <= N.
 """
 
 from __future__ import annotations
 
+import torch
 from stable_baselines3 import PPO
 
 #: SB3 `ActorCriticPolicy` parameter names of the critic (separate pi / vf networks).
@@ -31,13 +34,21 @@ class ValueWarmup:
         named = list(model.policy.named_parameters())
         self.policy_params = [p for n, p in named if not n.startswith(VALUE_PREFIXES)]
         self.value_params = [p for n, p in named if n.startswith(VALUE_PREFIXES)]
-        if not self.value_params or len(self.value_params) + len(self.policy_params) != len(named):
+        if not self.value_params:
             raise ValueError("value warm-up: the policy has no separate value network")
+        # the policy's gradients are zeroed as they are computed (so that no clipping to
+        # max_grad_norm, SB3's or an auxiliary loss's, scales the critic's by them) and dropped
+        # before the step (so that Adam leaves the policy and its moments alone)
+        for p in self.policy_params:
+            p.register_hook(self._zero_while_active)
         model.policy.optimizer.register_step_pre_hook(self._drop_policy_gradients)
 
     @property
     def active(self) -> bool:
         return self.model.num_timesteps <= self.until_steps
+
+    def _zero_while_active(self, grad: torch.Tensor) -> torch.Tensor:
+        return torch.zeros_like(grad) if self.active else grad
 
     def _drop_policy_gradients(self, optimizer, args, kwargs) -> None:
         active = self.active
