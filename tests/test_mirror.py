@@ -244,7 +244,7 @@ def test_ship_mirrored_writes_the_flag_under_the_checksums(tmp_path, monkeypatch
 
 
 def test_fine_tuning_from_a_mirrored_policy_says_it_starts_from_the_plain_network(tmp_path, capsys):
-    from training.train import read_init_source
+    from training.sources import read_init_source
 
     src, _, _ = read_init_source(str(_copy_policy("timing", tmp_path / "m", mirrored=True)))
     assert "mirror-averaged policy" in capsys.readouterr().err

@@ -127,9 +127,9 @@ def test_the_symmetry_loss_and_the_anchor_both_see_each_updates_minibatch():
 def test_a_minibatch_evaluated_without_a_step_is_not_used_for_the_next_one():
     """SB3 stops an update's epochs past `target_kl` after `evaluate_actions` and before the
     step: the next step's auxiliary loss is computed on its own minibatch, not that one."""
-    from training.anchor_loss import AnchorLoss
-
     from stable_baselines3.common.logger import configure
+
+    from training.anchor_loss import AnchorLoss
 
     model = _tiny_ppo()
     model.set_logger(configure(None, []))

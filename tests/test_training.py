@@ -322,7 +322,7 @@ def test_the_anchor_acts_as_the_source_on_the_same_raw_observation(run_dir, tmp_
     import torch
 
     from training.anchor_loss import install_anchor_loss
-    from training.train import env_action_names
+    from training.sources import env_action_names
 
     model, venv = _smoke_model(tmp_path, init_from=str(run_dir), seed=7)
     venv.reset()

@@ -34,6 +34,7 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 from mahru_gym.errors import MahruGymError
 from training.aux_loss import AuxiliaryLoss
+from training.sources import source_start
 
 
 def _torch(x: np.ndarray, dtype) -> torch.Tensor:
@@ -126,8 +127,6 @@ def install_anchor_loss(
         except Exception as exc:  # noqa: BLE001 - any failure to read is a broken run folder
             raise MahruGymError(f"{path}: unreadable ({type(exc).__name__}: {exc})") from None
     else:
-        from training.train import source_start  # the trainer imports this module
-
         state, rms, src_norm = source_start(model, source, names)
         eps, clip = float(src_norm.epsilon), float(src_norm.clip_obs)
         path.parent.mkdir(parents=True, exist_ok=True)

@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import pickle
 import shlex
 import subprocess
 import sys
@@ -24,7 +23,6 @@ import time
 from pathlib import Path
 
 import gymnasium as gym
-import numpy as np
 import torch
 import yaml
 from stable_baselines3 import PPO
@@ -34,9 +32,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNorm
 
 import mahru_gym  # noqa: F401  (registers the ids)
 from mahru_gym.config import load_yaml, yaml_value
-from mahru_gym.control.residual import action_names
 from mahru_gym.errors import ConfigError, MahruGymError
-from mahru_gym.policies.loading import policy_folder, read_meta
 from mahru_gym.threads import single_threaded_workers
 from mahru_gym.vec_env import BatchedSubprocVecEnv
 from mahru_gym.walking.cli import check_output_dir
@@ -44,6 +40,7 @@ from training.anchor_loss import install_anchor_loss
 from training.callbacks import Curriculum, TrainingCallback, policy_meta, save_checkpoint
 from training.config import TrainConfig, set_key, to_plain, train_config_from_mapping
 from training.mirror_loss import install_mirror_loss
+from training.sources import env_action_names, source_start
 from training.value_warmup import install_value_warmup
 
 INFO_KEYS = ("failure",)
@@ -81,112 +78,6 @@ def make_vec_env(cfg: TrainConfig, kwargs: dict, n: int, seed: int):
 
 def env_kwargs_at_level(cfg: TrainConfig, curriculum: Curriculum) -> dict:
     return {**cfg.env_kwargs, **curriculum.env_changes()}
-
-
-def read_init_source(source: str):
-    """The model, normalizer and `policy.json` (`read_meta`) of a fine-tuning source (`init_from`);
-    `MahruGymError` if it is missing, unreadable or inconsistent. A mirror-averaged source
-    (`"mirrored": true`) gives its plain network, and a line on stderr says so."""
-    folder = policy_folder(source)
-    try:
-        src = PPO.load(folder / "model.zip", device="cpu")
-        with (folder / "vecnormalize.pkl").open("rb") as fh:
-            norm = pickle.load(fh)  # noqa: S301 - trusted files only (README)
-        obs_shape = tuple(norm.obs_rms.mean.shape)
-        norm.ret_rms, norm.norm_reward, norm.gamma  # noqa: B018 - a complete VecNormalize
-        meta = read_meta(folder)
-    except Exception as exc:  # noqa: BLE001 - any failure to read is a bad source
-        raise MahruGymError(
-            f"init_from {source}: unreadable ({type(exc).__name__}: {exc})"
-        ) from None
-    if obs_shape != src.observation_space.shape:
-        raise MahruGymError(
-            f"init_from {source}: its normalizer's shape {obs_shape} differs from its model's "
-            f"observation space {src.observation_space.shape}"
-        )
-    if meta.get("mirrored", False):
-        print(
-            f"init_from {source}: a mirror-averaged policy (policy.json: mirrored: true); this run "
-            "starts from its plain network, which is not symmetric (ppo.mirror_loss_weight > 0 "
-            "trains one that is)",
-            file=sys.stderr,
-        )
-    return src, norm, meta
-
-
-def grown_state_dict(mine: dict, theirs: dict, n_new: int) -> dict:
-    """The source network `theirs` (a `state_dict`) grown into this run's `mine` by `n_new`
-    trailing action dims and as many trailing observation dims (the previous action is the
-    observation's last block): the source's weights where it has them, zero weights from the new
-    inputs and to the new action means (so the grown policy acts as the source did, with the new
-    actions at 0, the nominal value), this run's own initial log std for the new actions. Every
-    other tensor must have the same shape."""
-    out = {}
-    for key, w in mine.items():
-        src = theirs[key]
-        if src.shape == w.shape:
-            out[key] = src.clone()
-            continue
-        grown = w.clone()
-        if key == "log_std" or key == "action_net.bias" or key == "action_net.weight":
-            if src.shape[0] + n_new != w.shape[0] or src.shape[1:] != w.shape[1:]:
-                raise RuntimeError(f"{key}: {tuple(src.shape)} cannot grow into {tuple(w.shape)}")
-            if key != "log_std":
-                grown[src.shape[0] :] = 0.0
-            grown[: src.shape[0]] = src
-        elif w.ndim == 2 and w.shape[0] == src.shape[0] and w.shape[1] == src.shape[1] + n_new:
-            grown[:, src.shape[1] :] = 0.0  # a first layer: the new observation inputs
-            grown[:, : src.shape[1]] = src
-        else:
-            raise RuntimeError(f"{key}: {tuple(src.shape)} cannot grow into {tuple(w.shape)}")
-        out[key] = grown
-    return out
-
-
-def env_action_names(env_id: str, env_kwargs: dict) -> tuple[str, ...]:
-    """The action names of `gymnasium.make(env_id, **env_kwargs)`, without building it."""
-    kw = {**(gym.spec(env_id).kwargs or {}), **env_kwargs}
-    return action_names(
-        bool(kw.get("foothold_residual")),
-        bool(kw.get("timing_residual")),
-        bool(kw.get("torso_residual")),
-    )
-
-
-def source_start(model: PPO, source: str, names: tuple[str, ...]):
-    """A fine-tuning source's network weights and observation statistics as `model`'s run
-    starts from them: (state dict for `model.policy`, `RunningMeanStd`, the source's
-    `VecNormalize`). The spaces must match, or this run's may add trailing action dims (a
-    residual switched on) with the observation grown by as many (their previous values), the
-    source's action names being the first of `names` (this run's): `grown_state_dict`, the new
-    inputs' statistics at mean 0 and the source's mean previous-action variance."""
-    src, norm, meta = read_init_source(source)
-    (n_act,), (n_src_act,) = model.action_space.shape, src.action_space.shape
-    (n_obs,), (n_src_obs,) = model.observation_space.shape, src.observation_space.shape
-    n_new = n_act - n_src_act
-    if n_new < 0 or n_obs - n_src_obs != n_new:
-        raise MahruGymError(
-            f"init_from {source}: its spaces (observation {n_src_obs}, action {n_src_act}) "
-            f"differ from this run's ({n_obs}, {n_act}); allowed: equal, or this run adding "
-            "trailing actions with as many trailing observations"
-        )
-    if n_new:  # the source's actions must be this run's first ones
-        theirs = env_action_names(meta["env_id"], meta["env_kwargs"])
-        if tuple(names[:n_src_act]) != theirs:
-            raise MahruGymError(
-                f"init_from {source}: its actions {', '.join(theirs)} are not the first ones of "
-                f"this run's {', '.join(names)}; a grown network keeps the source's in order"
-            )
-    try:
-        state = grown_state_dict(model.policy.state_dict(), src.policy.state_dict(), n_new)
-    except (RuntimeError, KeyError) as exc:  # another network shape (ppo.net_width)
-        raise MahruGymError(f"init_from {source}: network does not match ({exc})") from None
-    rms = norm.obs_rms.copy()
-    if n_new:  # the new previous actions: mean 0, the source's mean previous-action variance
-        var = float(np.mean(rms.var[n_src_obs - n_src_act :]))
-        rms.mean = np.concatenate([rms.mean, np.zeros(n_new)])
-        rms.var = np.concatenate([rms.var, np.full(n_new, var)])
-    return state, rms, norm
 
 
 def init_from_policy(
