@@ -294,17 +294,27 @@ def test_a_fine_tuning_run_starts_from_the_source_policys_weights_and_normalizer
     assert np.array_equal(venv.ret_rms.var, norm.ret_rms.var) and norm.ret_rms.count > 1
 
 
-@pytest.mark.parametrize("warmup, policy_moves", [(256, False), (128, True)])
+@pytest.mark.parametrize(
+    "warmup, policy_moves, extra",
+    [
+        (256, False, []),
+        (128, True, []),
+        (256, False, ["ppo.mirror_loss_weight=4", "ppo.anchor_loss_weight=4"]),
+    ],
+)
 def test_a_value_warmup_trains_only_the_critic_until_its_step_count(
-    run_dir, tmp_path, warmup, policy_moves
+    run_dir, tmp_path, warmup, policy_moves, extra
 ):
     """`ppo.value_warmup_steps`: a fine-tuning run whose warm-up covers all its updates (two
     rollouts of 128 steps) ends with the source's policy network, log std included, and a
-    refitted value network; one whose warm-up ends after the first update moves the policy in
+    refitted value network, also beside the symmetry loss and the anchor (which add policy
+    gradients of their own); one whose warm-up ends after the first update moves the policy in
     the second."""
     d = tmp_path / "warm"
     argv = ["--config", str(SMOKE), "--run-dir", str(d), "--no-progress"]
     argv += ["--set", f"init_from={run_dir}", "--set", f"ppo.value_warmup_steps={warmup}"]
+    for setting in extra:
+        argv += ["--set", setting]
     assert train_main(argv) == 0
     src = load_policy(run_dir).model.policy.state_dict()
     got = PPO.load(d / "model.zip", device="cpu").policy.state_dict()
