@@ -26,19 +26,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.running_mean_std import RunningMeanStd
 from stable_baselines3.common.vec_env import VecNormalize
 
 from mahru_gym.errors import MahruGymError
-from training.aux_loss import AuxiliaryLoss
+from training.aux_loss import AuxiliaryLoss, normalizer_tensors
 from training.sources import source_start
-
-
-def _torch(x: np.ndarray, dtype) -> torch.Tensor:
-    return torch.as_tensor(np.asarray(x), dtype=dtype)
 
 
 class AnchorLoss(AuxiliaryLoss):
@@ -60,9 +55,12 @@ class AnchorLoss(AuxiliaryLoss):
         clip_obs: float | None = None,
     ) -> None:
         self.norm = norm
-        # the source's normalizer settings (the run's if not given)
-        self.anchor_eps = norm.epsilon if epsilon is None else float(epsilon)
+        # the source's frozen statistics and normalizer settings (the run's if not given)
+        eps = norm.epsilon if epsilon is None else float(epsilon)
         self.anchor_clip = norm.clip_obs if clip_obs is None else float(clip_obs)
+        self.anchor_mean, self.anchor_std = normalizer_tensors(
+            anchor_rms.mean, anchor_rms.var, eps, torch.float32
+        )
         # a new network of the policy's class and shape (a deep copy would copy the hooks
         # installed on the policy and its optimizer, and the objects they belong to)
         policy = model.policy
@@ -71,20 +69,13 @@ class AnchorLoss(AuxiliaryLoss):
         self.anchor.set_training_mode(False)
         for p in self.anchor.parameters():
             p.requires_grad_(False)
-        self.anchor_rms = anchor_rms.copy()
         super().__init__(model, weight)
 
     def anchor_action(self, obs: torch.Tensor) -> torch.Tensor:
         """`mu_0` of observations `obs` (batch, d) normalized by the run's current statistics."""
-        rms, a_rms, a_eps, clip = (
-            self.norm.obs_rms,
-            self.anchor_rms,
-            self.anchor_eps,
-            self.anchor_clip,
-        )
-        std = _torch(np.sqrt(rms.var + self.norm.epsilon), obs.dtype)
-        raw = obs * std + _torch(rms.mean, obs.dtype)
-        n0 = (raw - _torch(a_rms.mean, obs.dtype)) / _torch(np.sqrt(a_rms.var + a_eps), obs.dtype)
+        rms, clip = self.norm.obs_rms, self.anchor_clip
+        mean, std = normalizer_tensors(rms.mean, rms.var, self.norm.epsilon, obs.dtype)
+        n0 = (obs * std + mean - self.anchor_mean.to(obs.dtype)) / self.anchor_std.to(obs.dtype)
         with torch.no_grad():
             return self.anchor.get_distribution(torch.clamp(n0, -clip, clip)).distribution.mean
 

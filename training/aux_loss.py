@@ -12,8 +12,16 @@ install the losses again on a resumed run.
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 from stable_baselines3 import PPO
+
+
+def normalizer_tensors(mean, var, epsilon: float, dtype) -> tuple[torch.Tensor, torch.Tensor]:
+    """`VecNormalize` statistics as tensors: (mean, sqrt(var + epsilon)), so that normalized
+    observations are `(raw - mean) / std` and raw ones `normalized * std + mean`."""
+    mean_t = torch.as_tensor(np.asarray(mean), dtype=dtype)
+    return mean_t, torch.as_tensor(np.sqrt(np.asarray(var) + epsilon), dtype=dtype)
 
 
 class AuxiliaryLoss:

@@ -19,13 +19,12 @@ clipped as `VecNormalize` clips.
 from __future__ import annotations
 
 import gymnasium as gym
-import numpy as np
 import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecNormalize
 
 from mahru_gym.envs.mirror import MirrorMap, mirror_maps
-from training.aux_loss import AuxiliaryLoss
+from training.aux_loss import AuxiliaryLoss, normalizer_tensors
 
 
 def env_mirror_maps(env_id: str, env_kwargs: dict) -> tuple[MirrorMap, MirrorMap]:
@@ -39,9 +38,7 @@ def env_mirror_maps(env_id: str, env_kwargs: dict) -> tuple[MirrorMap, MirrorMap
 
 def mirror_normalized(obs: torch.Tensor, mirror: MirrorMap, norm: VecNormalize) -> torch.Tensor:
     """The mirror of normalized observations `obs` (batch, d) under `norm`'s statistics."""
-    rms = norm.obs_rms
-    std = torch.as_tensor(np.sqrt(rms.var + norm.epsilon), dtype=obs.dtype)
-    mean = torch.as_tensor(rms.mean, dtype=obs.dtype)
+    mean, std = normalizer_tensors(norm.obs_rms.mean, norm.obs_rms.var, norm.epsilon, obs.dtype)
     raw = obs * std + mean
     sign = torch.as_tensor(mirror.sign, dtype=obs.dtype)
     mirrored = sign * raw[:, torch.as_tensor(mirror.index)]
