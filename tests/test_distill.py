@@ -196,3 +196,82 @@ def test_mirrored_observations_are_the_symmetry_losss():
     np.testing.assert_allclose(mine, theirs, atol=1e-5)
     np.testing.assert_allclose(mirrored_normalized(mine, obs_mirror, norm), x, atol=1e-5)
     norm.close()
+
+
+def test_the_timing_rule_speeds_up_toward_the_swing_foot_and_slows_down_away_from_it():
+    """h = clip(cos d + s sin d): forward +1 and backward -1 in either single support; a push
+    to the left +1 while the left foot swings (right support), -1 while the right one does."""
+    from mahru_gym.policies.step_timing import rate_action, timing_urgency
+
+    left_support, right_support = 1, 2
+    for support in (left_support, right_support):
+        assert timing_urgency(0.0, support) == pytest.approx(1.0)
+        assert timing_urgency(math.pi, support) == pytest.approx(-1.0)
+    assert timing_urgency(math.pi / 2, right_support) == pytest.approx(1.0)
+    assert timing_urgency(math.pi / 2, left_support) == pytest.approx(-1.0)
+    assert timing_urgency(-math.pi / 2, left_support) == pytest.approx(1.0)
+    # 45 degrees toward the stance side: no opinion, the policy's own action
+    assert timing_urgency(math.pi / 4, left_support) == pytest.approx(0.0, abs=1e-12)
+    assert rate_action(0.3, 0.0, 0.5, 0.75) == pytest.approx(0.3)
+    assert rate_action(0.3, 1.0, 0.5, 0.75) == pytest.approx(0.5 / 0.75)  # rate 1.5
+    assert rate_action(0.3, -1.0, 0.5, 0.75) == pytest.approx(-0.5 / 0.75)  # rate 0.5
+    assert rate_action(0.0, -0.5, 0.5, 0.75) == pytest.approx(-0.25 / 0.75)
+    with pytest.raises(ValueError, match="support = 0"):
+        timing_urgency(0.0, 0)  # double support: no foot swings
+
+
+def test_the_timing_teacher_acts_for_the_rest_of_the_pushed_single_support():
+    """Only the gait-rate column changes, from the first step end that shows a push in single
+    support until that support ends; a push first seen in double support counts once the
+    single support begins; an ended episode forgets it."""
+    from training.distill import TimingTeacher
+
+    teacher = TimingTeacher(3, index=2, rate_gain=0.5, timing_scale=0.75)
+    base = np.tile(np.array([0.1, -0.2, 0.3, 0.4], np.float32), (3, 1))
+    teacher.observe([{"sim_time": 0.0}] * 3, [True] * 3)
+    label, on = teacher.label(base, DT)
+    assert np.array_equal(label, base) and not on.any()
+
+    def info(t, support, start=None, direction=0.0):
+        push = None if start is None else {"start_s": start, "direction_rad": direction}
+        return {"sim_time": t, "support": support, "push": push}
+
+    # env 0: forward in left support; env 1: to the left in left support (right foot
+    # swinging); env 2: a push in double support
+    teacher.observe(
+        [info(2.0, 1, 1.99), info(2.0, 1, 1.99, math.pi / 2), info(2.0, 0, 1.99)], [False] * 3
+    )
+    label, on = teacher.label(base, DT)
+    np.testing.assert_allclose(label[:, [0, 1, 3]], base[:, [0, 1, 3]])
+    np.testing.assert_allclose(label[:, 2], [0.5 / 0.75, -0.5 / 0.75, 0.3], atol=1e-6)
+    assert on.tolist() == [True, True, False]
+    # the push ends but the support does not: still on; env 2's push, still in force, now in
+    # right support (the left foot swings): forward, speed up
+    teacher.observe([info(2.2, 1), info(2.2, 1), info(2.06, 2, 1.99)], [False] * 3)
+    label, on = teacher.label(base, DT)
+    np.testing.assert_allclose(label[:, 2], [0.5 / 0.75, -0.5 / 0.75, 0.5 / 0.75], atol=1e-6)
+    # env 0's support ends (double support), env 1's episode ends, env 2 goes on
+    teacher.observe([info(2.6, 0), info(0.0, 0), info(2.3, 2)], [False, True, False])
+    label, on = teacher.label(base, DT)
+    np.testing.assert_allclose(label[:, 2], [0.3, 0.3, 0.5 / 0.75], atol=1e-6)
+    assert on.tolist() == [False, False, True]
+    # the same push seen again in a later single support does not restart the rule
+    teacher.observe([info(2.7, 2, 1.99), info(0.1, 1), info(2.9, 1)], [False] * 3)
+    label, on = teacher.label(base, DT)
+    np.testing.assert_allclose(label[:, 2], [0.3, 0.3, 0.3], atol=1e-6)
+
+
+def test_a_smoke_timing_distillation_keeps_the_source_spaces(tmp_path):
+    """`--teach timing` from `lean` (timing residual on): the student has the source's env and
+    spaces; a source without the timing residual is refused by name."""
+    run = tmp_path / "timing"
+    args = ["--from", "lean", "--run-dir", str(run), "--steps", "120", "--iterations", "1"]
+    assert distill_main([*args, "--teach", "timing", "--n-envs", "2", "--epochs", "1"]) == 0
+    log = [json.loads(line) for line in (run / "distill_log.jsonl").read_text().splitlines()]
+    assert [row["acting"] for row in log] == ["teacher", "student"]
+    assert "timing_rms_error_not" in log[1] and "rule_acting" in log[1]
+    source, student = load_policy("lean"), load_policy(run)
+    assert student.env_kwargs == source.env_kwargs
+    assert student.action_space.shape == source.action_space.shape
+    bad = ["--from", "default", "--run-dir", str(tmp_path / "b"), "--teach", "timing"]
+    assert distill_main([*bad, "--steps", "120", "--iterations", "0"]) == 2

@@ -54,13 +54,16 @@ import yaml
 from stable_baselines3.common.vec_env import VecNormalize
 
 import mahru_gym  # noqa: F401  (registers the ids)
+from mahru_gym.envs.config import EnvConfig
 from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.policies import load_policy
 from mahru_gym.policies.lean import LeanProfile
 from mahru_gym.policies.loading import policy_folder, read_meta
+from mahru_gym.policies.step_timing import rate_action, timing_urgency
 from mahru_gym.walking.cli import check_output_dir
 from training.config import TrainConfig, train_config_from_mapping
 from training.mirror_loss import env_mirror_maps
+from training.sources import env_action_names
 from training.train import make_vec_env, new_model, write_run_files
 
 
@@ -99,10 +102,65 @@ class LeanTeacher:
             out[i] = self.peak[i] * self.profile.value(self.t[i] + dt - self.t0[i])
         return out / self.scale
 
+    @staticmethod
+    def source_obs(obs: np.ndarray) -> np.ndarray:
+        """The source's observation: without the two torso previous-action entries."""
+        return obs[:, :-2]
 
-def student_config(source: str, torso_scale_rad: float, n_envs: int, seed: int) -> TrainConfig:
+    def label(self, base: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """The teacher's actions (n, source's + 2) for the source's `base` actions, and where
+        the lean is taught (|lean| > 0.05 in action units)."""
+        lean = self.lean(dt)
+        return np.concatenate([base, lean], axis=1), np.abs(lean).max(axis=1) > 0.05
+
+
+class TimingTeacher:
+    """The privileged step timing of `n` envs (`policies.step_timing`): the source's actions
+    with the `gait_rate` action (column `index`) set by the rule for the rest of the single
+    support in which a push is first seen in force (`info["push"]`, a push still in force when a
+    double support ends counts from there), gain `rate_gain`, in the env's `timing_scale`.
+    Call `label(base, dt)` for the coming step, then `observe(infos, dones)` with what that step
+    returned; an ended episode forgets its push."""
+
+    def __init__(self, n: int, index: int, rate_gain: float, timing_scale: float) -> None:
+        self.index, self.gain, self.scale = index, float(rate_gain), float(timing_scale)
+        self.start = np.full(n, np.nan)  # the push's start time (tells pushes apart) [s]
+        self.support = np.zeros(n, dtype=int)  # the pushed single support; 0: none
+        self.urgency = np.zeros(n)
+
+    def observe(self, infos, dones) -> None:
+        for i, (info, done) in enumerate(zip(infos, dones, strict=True)):
+            if done:
+                self.start[i], self.support[i], self.urgency[i] = np.nan, 0, 0.0
+                continue
+            support = int(info.get("support", 0))
+            if self.support[i] and support != self.support[i]:  # that single support is over
+                self.support[i], self.urgency[i] = 0, 0.0
+            push = info.get("push")
+            if push is not None and push["start_s"] != self.start[i] and support in (1, 2):
+                self.start[i], self.support[i] = push["start_s"], support
+                self.urgency[i] = timing_urgency(push["direction_rad"], support)
+
+    @staticmethod
+    def source_obs(obs: np.ndarray) -> np.ndarray:
+        return obs
+
+    def label(self, base: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """The teacher's actions (n, the source's) and where the rule acts (|h| > 0.05)."""
+        out = np.array(base, dtype=np.float32)
+        on = (self.support != 0) & (np.abs(self.urgency) > 0.05)
+        for i in np.flatnonzero(self.support != 0):
+            own = float(out[i, self.index])
+            out[i, self.index] = rate_action(own, self.urgency[i], self.gain, self.scale)
+        return out, on
+
+
+def student_config(
+    source: str, torso_scale_rad: float, n_envs: int, seed: int, teach: str = "lean"
+) -> TrainConfig:
     """The source's resolved training config, its env at the source's final level with the
-    torso residual on, and `init_from` the source (how the student network is grown)."""
+    torso residual on (`teach` "lean") or as it is (`teach` "timing": it must have the timing
+    residual), and `init_from` the source (how the student network is grown, or copied)."""
     folder = policy_folder(source)
     meta = read_meta(folder)
     run = folder.parent if folder.name == "checkpoint" else folder  # a run's last checkpoint
@@ -110,17 +168,20 @@ def student_config(source: str, torso_scale_rad: float, n_envs: int, seed: int) 
         raise ConfigError(
             f"--from {source}: no config.yaml (the resolved training config) beside it in {run}"
         )
-    if meta["env_kwargs"].get("torso_residual"):
+    if teach == "lean" and meta["env_kwargs"].get("torso_residual"):
         raise ConfigError(f"--from {source}: has the torso residual already")
+    if teach == "timing" and not meta["env_kwargs"].get("timing_residual"):
+        raise ConfigError(
+            f"--from {source}: --teach timing needs a source with the timing residual "
+            "(timing_residual: true in its policy.json env_kwargs)"
+        )
     if meta.get("mirrored") or meta.get("stabilized"):
         raise ConfigError(f"--from {source}: a mirror-averaged or stabilized policy; give its run")
     data = yaml.safe_load((run / "config.yaml").read_text())
     data["env_id"] = meta["env_id"]
-    data["env_kwargs"] = {
-        **meta["env_kwargs"],
-        "torso_residual": True,
-        "torso_scale_rad": torso_scale_rad,
-    }
+    data["env_kwargs"] = dict(meta["env_kwargs"])
+    if teach == "lean":
+        data["env_kwargs"].update(torso_residual=True, torso_scale_rad=torso_scale_rad)
     data.update(
         init_from=str(source),
         init_log_std=None,
@@ -136,18 +197,20 @@ def mean_action(policy, obs: torch.Tensor) -> torch.Tensor:
 
 
 def collect(venv, norm, teacher_policy, teacher, model, steps: int, student_acts: bool, dt: float):
-    """`steps` env steps (all envs together): normalized observations, the teacher's actions
-    and how many episodes ended in a failure / ended."""
+    """`steps` env steps (all envs together): normalized observations, the teacher's actions,
+    where the teacher's rule acted, and how many episodes ended / ended in a failure."""
     n = venv.num_envs
     obs = venv.reset()
     teacher.observe([{"sim_time": 0.0}] * n, [True] * n)
-    xs, ys = [], []
+    xs, ys, ons = [], [], []
     ended = failed = 0
     for _ in range(max(steps // n, 1)):
         base, _ = teacher_policy.model.predict(
-            teacher_policy.normalize(obs[:, :-2]), deterministic=True
+            teacher_policy.normalize(teacher.source_obs(obs)), deterministic=True
         )
-        label = np.concatenate([base, teacher.lean(dt)], axis=1).astype(np.float32)
+        label, on = teacher.label(base, dt)
+        label = label.astype(np.float32)
+        ons.append(on)
         x = norm.normalize_obs(obs).astype(np.float32)
         if student_acts:
             with torch.no_grad():
@@ -162,7 +225,7 @@ def collect(venv, norm, teacher_policy, teacher, model, steps: int, student_acts
             if done:
                 ended += 1
                 failed += info.get("failure") is not None
-    return np.concatenate(xs), np.concatenate(ys), ended, failed
+    return np.concatenate(xs), np.concatenate(ys), np.concatenate(ons), ended, failed
 
 
 def mirrored_normalized(x: np.ndarray, mirror, norm: VecNormalize) -> np.ndarray:
@@ -203,18 +266,19 @@ def fit(model, x: np.ndarray, y: np.ndarray, weights: np.ndarray, epochs: int, s
     return loss_sum
 
 
-def lean_error(model, x: np.ndarray, y: np.ndarray) -> dict:
-    """The student's lean against the teacher's on data it was not fitted to: RMS error
-    [action units] where the teacher leans and where it does not (None: no such sample)."""
+def taught_error(model, x: np.ndarray, y: np.ndarray, on: np.ndarray, dims, what: str) -> dict:
+    """The student's taught action dims `dims` against the teacher's on data it was not fitted
+    to: RMS error [action units] where the teacher's rule acts (`on`) and where it does not
+    (None: no such sample), keys named by `what` ("lean": `lean_rms_error_leaning`, ...)."""
     with torch.no_grad():
-        mu = mean_action(model.policy, torch.as_tensor(x)).numpy()[:, -2:]
-    on = np.abs(y[:, -2:]).max(axis=1) > 0.05
-    err = (np.clip(mu, -1, 1) - y[:, -2:]) ** 2
+        mu = mean_action(model.policy, torch.as_tensor(x)).numpy()[:, dims]
+    err = (np.clip(mu, -1, 1) - y[:, dims]) ** 2
     rms = lambda m: float(np.sqrt(err[m].mean())) if m.any() else None  # noqa: E731
+    active = "leaning" if what == "lean" else "acting"
     return {
-        "lean_rms_error_leaning": rms(on),
-        "lean_rms_error_not": rms(~on),
-        "leaning": float(on.mean()),
+        f"{what}_rms_error_{active}": rms(on),
+        f"{what}_rms_error_not": rms(~on),
+        "leaning" if what == "lean" else "rule_acting": float(on.mean()),
     }
 
 
@@ -227,7 +291,7 @@ def distill(args, argv: list[str]) -> Path:
     if used:
         raise MahruGymError(f"run folder {run_dir} has a {used[0]} already: pick another")
     teacher_policy = load_policy(args.source)
-    cfg = student_config(args.source, args.torso_scale, args.n_envs, args.seed)
+    cfg = student_config(args.source, args.torso_scale, args.n_envs, args.seed, args.teach)
     venv = VecNormalize(
         make_vec_env(cfg, cfg.env_kwargs, cfg.n_envs, cfg.seed),
         training=False,
@@ -236,17 +300,24 @@ def distill(args, argv: list[str]) -> Path:
     try:
         model = new_model(cfg, venv, run_dir)  # the grown network and normalizer
         obs_mirror, act_mirror = env_mirror_maps(cfg.env_id, cfg.env_kwargs)
-        profile = LeanProfile(lean_rad=args.lean_rad, full_ns=args.full_ns)
-        teacher = LeanTeacher(venv.num_envs, profile, args.torso_scale)
         dt = 1.0 / float(cfg.env_kwargs.get("policy_hz", 50.0))
         n_act = model.action_space.shape[0]
         weights = np.ones(n_act, np.float32)
-        weights[-2:] = args.lean_weight
+        if args.teach == "lean":
+            profile = LeanProfile(lean_rad=args.lean_rad, full_ns=args.full_ns)
+            teacher = LeanTeacher(venv.num_envs, profile, args.torso_scale)
+            dims, weights[-2:] = [n_act - 2, n_act - 1], args.lean_weight
+        else:
+            names = env_action_names(cfg.env_id, cfg.env_kwargs)
+            scale = float(cfg.env_kwargs.get("timing_scale", EnvConfig().timing_scale))
+            idx = names.index("gait_rate")
+            teacher = TimingTeacher(venv.num_envs, idx, args.rate_gain, scale)
+            dims, weights[idx] = [idx], args.timing_weight
         run_dir.mkdir(parents=True, exist_ok=True)
         xs, ys, log = [], [], []
         for it in range(args.iterations + 1):
             t0 = time.perf_counter()
-            x, y, ended, failed = collect(
+            x, y, on, ended, failed = collect(
                 venv.venv, venv, teacher_policy, teacher, model, args.steps, it > 0, dt
             )
             row = {
@@ -257,8 +328,8 @@ def distill(args, argv: list[str]) -> Path:
                 "episodes_failed": failed,
                 "collect_s": time.perf_counter() - t0,
             }
-            if it:
-                row.update(lean_error(model, x, y))  # before fitting to this iteration's data
+            if it:  # before fitting to this iteration's data
+                row.update(taught_error(model, x, y, on, dims, args.teach))
             xs += [x, mirrored_normalized(x, obs_mirror, venv)]
             ys += [y, act_mirror(y).astype(np.float32)]
             t1 = time.perf_counter()
@@ -299,6 +370,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--full-ns", type=float, default=10.0, help="impulse of the full lean [N s]")
     p.add_argument("--torso-scale", type=float, default=0.25, help="torso_scale_rad of the env")
     p.add_argument("--lean-weight", type=float, default=4.0, help="loss weight of the lean dims")
+    p.add_argument(
+        "--teach",
+        choices=("lean", "timing"),
+        default="lean",
+        help="lean: grow the source by the torso residual and teach the lean; timing: teach the "
+        "source (with the timing residual) the step timing of policies.step_timing",
+    )
+    p.add_argument(
+        "--rate-gain", type=float, default=0.5, help="--teach timing: the rule's rate 1 +- gain"
+    )
+    p.add_argument(
+        "--timing-weight", type=float, default=4.0, help="--teach timing: loss weight of gait_rate"
+    )
     p.add_argument("--epochs", type=int, default=10, help="passes over the data per iteration")
     p.add_argument("--n-envs", type=int, default=8, help="envs (the source's vec_env kind)")
     p.add_argument("--seed", type=int, default=0)
@@ -312,6 +396,8 @@ CHECKS = {  # option: (attribute, low, high, unit); inclusive
     "--full-ns": ("full_ns", 1e-3, 1000.0, "N s"),
     "--torso-scale": ("torso_scale", 1e-3, 0.4, "rad"),
     "--lean-weight": ("lean_weight", 0.0, 1000.0, ""),
+    "--rate-gain": ("rate_gain", 0.0, 0.9, ""),
+    "--timing-weight": ("timing_weight", 0.0, 1000.0, ""),
     "--epochs": ("epochs", 1, 1000, ""),
     "--n-envs": ("n_envs", 1, 64, ""),
 }
