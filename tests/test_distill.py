@@ -275,3 +275,39 @@ def test_a_smoke_timing_distillation_keeps_the_source_spaces(tmp_path):
     assert student.action_space.shape == source.action_space.shape
     bad = ["--from", "default", "--run-dir", str(tmp_path / "b"), "--teach", "timing"]
     assert distill_main([*bad, "--steps", "120", "--iterations", "0"]) == 2
+
+
+def test_the_timing_teacher_acts_when_the_benchmark_rule_does():
+    """On a real push the teacher (from `info`, after each step) and
+    `benchmarks/timing_rule.py`'s rule (from the session's active pushes and the env's
+    `last_push`, before each step) give the same gait-rate action at every step, the rule's
+    from the push's first step until its single support ends."""
+    import gymnasium as gym
+
+    from training.distill import TimingTeacher
+
+    bench = load_benchmark("timing_rule")
+    env = gym.make("MahruWalk-v1", timing_residual=True, episode_s=3.0)
+    n = env.action_space.shape[0]
+
+    class Zero:
+        def predict(self, obs, deterministic=True):
+            return np.zeros(n, np.float32), None
+
+    rule = bench.TimingAfterPush(env, Zero(), 0.5)
+    teacher = TimingTeacher(1, rule.index, 0.5, env.unwrapped.config.timing_scale)
+    obs, _ = env.reset(seed=0)
+    teacher.observe([{"sim_time": 0.0}], [True])
+    env.unwrapped.schedule_push((0.0, -100.0, 0.0), 0.1, start_s=1.21)  # 10 N s to the right
+    acted, done = [], False
+    while not done:
+        scripted = rule.predict(obs)[0]
+        label, _ = teacher.label(np.zeros((1, n), np.float32), 0.02)
+        np.testing.assert_allclose(label[0], scripted, atol=1e-6)
+        acted.append(scripted[rule.index] != 0.0)
+        obs, _, term, trunc, info = env.step(scripted)
+        done = term or trunc
+        teacher.observe([info], [done])
+    first = acted.index(True)
+    assert 1.21 <= first * 0.02 <= 1.21 + 0.04 and sum(acted) >= 5
+    assert env.unwrapped.last_push["impulse_ns"] == pytest.approx(10.0)

@@ -325,6 +325,15 @@ class MahruWalkEnv(gym.Env):
     def support(self) -> int:
         return int(self._tick.reference.support)
 
+    @property
+    def last_push(self) -> dict | None:
+        """The last push released to the simulation this episode (`info["push"]`'s record:
+        world force [N], duration [s], impulse [N s], direction in the heading frame [rad],
+        start [s]), also after it ended; None before the first. Privileged: for protocols and
+        scripted rules, not for policies."""
+        info = self._pushes.info
+        return None if info is None else dict(info)
+
     # -- reset -----------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         if options:  # None or {} (what wrappers pass); the config is set at construction

@@ -1,0 +1,111 @@
+"""What is a scripted step timing after a push worth on top of a saved policy?
+
+A saved policy with the timing residual (default `lean`) walks the evaluation protocol's push
+scenario (its env, 4 s warm-up, a 0.1 s torso push at one gait phase, survival = no fall within
+3 s). From the first policy step that sees the push in force in a single support until that
+support ends, its `gait_rate` action is replaced by the rule of `policies.step_timing` (rate
+`1 + gain h`, h = clip(cos d + s sin d), blended with the policy's own by |h|); everything else
+is the policy's. The rule knows when and where the push came (privileged, as the teacher of
+`training.distill --teach timing`, which it is). Per (direction, phase, gain): the largest
+impulse survived (bisection to `--tol`); gain 0 is the policy alone. The last line per
+direction is the weakest phase (the protocol's 90 % impulse over the phases given).
+
+    .venv/bin/python benchmarks/timing_rule.py [--policy lean] [--gains 0,0.5]
+        [--directions forward,backward,left,right] [--phases 0,0.125,...] [--tol 0.5]
+        [--protocol configs/eval/default.yaml] [--json FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import gymnasium as gym
+import numpy as np
+
+import mahru_gym  # noqa: F401  (registers the envs)
+from mahru_gym.errors import MahruGymError
+from mahru_gym.evaluation import (
+    add_probe_arguments,
+    probe_protocol,
+    protocol_max_impulse,
+    push_env_kwargs,
+    write_probe_json,
+)
+from mahru_gym.policies import load_policy
+from mahru_gym.policies.step_timing import rate_action, timing_urgency
+
+ALL_PHASES = "0,0.125,0.25,0.375,0.5,0.625,0.75,0.875"
+
+
+class TimingAfterPush:
+    """`policy`'s action with the gait rate of `policies.step_timing` (gain `gain`) for the
+    rest of the single support in which a push is first seen in force (the env's active pushes,
+    before each step; direction from the env's `info["push"]` record); a policy for
+    `envs.scenarios` (`predict`), its state reset with the env (simulated time going back)."""
+
+    def __init__(self, env, policy, gain: float) -> None:
+        self.u = env.unwrapped
+        self.policy, self.gain = policy, gain
+        self.index = list(self.u.observation_layout.action_names).index("gait_rate")
+        self.scale = self.u.config.timing_scale
+        self._last_t, self._support, self._start, self._h = math.inf, 0, None, 0.0
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        a, _ = self.policy.predict(obs, deterministic=True)
+        a = np.array(a, np.float32)
+        u, t = self.u, self.u.sim_time
+        if t < self._last_t:  # a new episode
+            self._support, self._start = 0, None
+        self._last_t = t
+        support = u.support
+        if self._support and support != self._support:  # the pushed single support is over
+            self._support = 0
+        pushes = u.session.active_pushes()
+        if pushes and support in (1, 2) and pushes[0].t_start_s != self._start:
+            self._start, self._support = pushes[0].t_start_s, support
+            self._h = timing_urgency(u.last_push["direction_rad"], support)
+        if self._support and self.gain > 0:
+            a[self.index] = rate_action(float(a[self.index]), self._h, self.gain, self.scale)
+        return a, state
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    add_probe_arguments(ap, "forward,backward,left,right")
+    ap.set_defaults(phases=ALL_PHASES)
+    ap.add_argument("--policy", default="lean", help="a saved policy with the timing residual")
+    ap.add_argument("--gains", default="0,0.5", help="the rule's rate gains (0: the policy)")
+    args = ap.parse_args()
+    gains = [float(v) for v in args.gains.split(",")]
+    for g in gains:
+        if not 0.0 <= g <= 0.9:
+            ap.error(f"--gains: {g} outside [0, 0.9]")
+    protocol = probe_protocol(ap, args)
+    try:
+        policy = load_policy(args.policy)
+    except MahruGymError as exc:
+        ap.error(str(exc))
+    if not policy.env_kwargs.get("timing_residual"):
+        ap.error(f"--policy {args.policy}: has no timing residual (timing_residual: true)")
+    env = gym.make(policy.env_id, **push_env_kwargs(policy.env_kwargs, protocol))
+    print(f"{args.policy} ({policy.env_id}), the step-timing rule after a push")
+    print("| direction | phase | " + " | ".join(f"gain {g:g}" for g in gains) + " |")
+    print("|---|---|" + "---|" * len(gains))
+    rows = []
+    for d in protocol.push_directions:
+        per_gain: list[list[float]] = [[] for _ in gains]
+        for phase in protocol.push_phases:
+            js = []
+            for k, g in enumerate(gains):
+                j = protocol_max_impulse(env, TimingAfterPush(env, policy, g), d, phase, protocol)
+                js.append(j)
+                per_gain[k].append(j)
+                rows.append({"direction": d, "phase": phase, "gain": g, "max_impulse_ns": j})
+            print(f"| {d} | {phase:g} | " + " | ".join(f"{j:.1f}" for j in js) + " |", flush=True)
+        print(f"| {d} | weakest | " + " | ".join(f"{min(v):.1f}" for v in per_gain) + " |")
+    write_probe_json(args, rows)
+
+
+if __name__ == "__main__":
+    main()
