@@ -1,8 +1,10 @@
-"""Distil a push-triggered upper-body lean into a residual policy (teacher-student, DAgger).
+"""Distil a push-triggered lean or step timing into a residual policy (teacher-student, DAgger).
 
     python -m training.distill --from robust_v1 --run-dir runs/lean [--iterations 3]
         [--steps 40000] [--lean-rad 0.2] [--torso-scale 0.25] [--full-ns 10] [--epochs 10]
         [--n-envs 8] [--seed 0]
+    python -m training.distill --teach timing --from lean --run-dir runs/timing [--rate-gain 0.5]
+        [--timing-weight 4] [--iterations 6] ...
 
 (`lean` is `--iterations 6 --seed 1`.) Why: a scripted lean toward the push, started at the
 first policy step that sees it, adds 9-15 % to a saved policy's weakest-phase pushes
@@ -30,13 +32,25 @@ locomotion over challenging terrain"), `--iterations` rounds more, each round's 
 steps (all envs together, rounded down to a multiple of `--n-envs`) added to the earlier ones.
 
 The env is the source's (`env_kwargs` of its `policy.json`: its pushes, bumps, randomization and
-noise) with `torso_residual` on. The run folder is an ordinary one (`model.zip`,
-`vecnormalize.pkl`, `policy.json`, `config.yaml`, `command.txt`, `versions.json`,
-`git_rev.txt`, and `distill_log.jsonl` with one line per round), so `training.evaluate --policy
-RUN` evaluates it, `load_policy(RUN)` loads it and `training.train --config RUN/config.yaml
---run-dir NEW --set init_from=RUN` fine-tunes it with PPO (its `config.yaml` names the source
-in `init_from`, the network the student grew from: without `--set init_from=RUN` that command
-would start from the source again).
+noise) with `torso_residual` on.
+
+With `--teach timing` the source must have the timing residual (`lean` has every residual) and
+the student is the source's own network and normalizer, in the source's env unchanged; the
+teacher is the source acting on the whole observation with its `gait_rate` action replaced, for
+the rest of the single support in which a push is first seen in force, by the rule of
+`policies.step_timing` (rate `1 + rate_gain h`, h = clip(cos d + s sin d), faster when the push
+drives the robot toward the swinging foot's side or forward, slower toward the stance side or
+backward, blended with the source's own by |h|; `benchmarks/timing_rule.py` measures it). The
+regression weights that action `timing_weight`; every other label is the source's own action,
+so the student is held to the source where the rule does not act. The log's
+`timing_rms_error_acting` / `_not` and `rule_acting` are the lean's columns for the rate.
+
+The run folder is an ordinary one (`model.zip`, `vecnormalize.pkl`, `policy.json`, `config.yaml`,
+`command.txt`, `versions.json`, `git_rev.txt`, and `distill_log.jsonl` with one line per round), so
+`training.evaluate --policy RUN` evaluates it, `load_policy(RUN)` loads it and `training.train
+--config RUN/config.yaml --run-dir NEW --set init_from=RUN` fine-tunes it with PPO (its
+`config.yaml` names the source in `init_from`, the network the student grew from: without `--set
+init_from=RUN` that command would start from the source again).
 """
 
 from __future__ import annotations
