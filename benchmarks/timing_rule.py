@@ -13,6 +13,12 @@ direction is the weakest phase (the protocol's 90 % impulse over the phases give
     .venv/bin/python benchmarks/timing_rule.py [--policy lean] [--gains 0,0.5]
         [--directions forward,backward,left,right] [--phases 0,0.125,...] [--tol 0.5]
         [--protocol configs/eval/default.yaml] [--json FILE]
+    .venv/bin/python benchmarks/timing_rule.py --trace [--policy lean]
+
+`--trace` applies no rule: it prints the policy's own playback rate (`1 + timing_scale a` of its
+deterministic `gait_rate` action) walking the protocol's env unpushed, and in the second after a
+0.1 s push at 4 s of 15 N s forward and backward and 9 N s to each side: does the policy time its
+steps by the push?
 """
 
 from __future__ import annotations
@@ -70,12 +76,50 @@ class TimingAfterPush:
         return a, state
 
 
+TRACE_PUSHES = {  # [N] for 0.1 s at 4 s, heading frame
+    "unpushed": None,
+    "15 N s forward": (150.0, 0.0, 0.0),
+    "15 N s backward": (-150.0, 0.0, 0.0),
+    "9 N s left": (0.0, 90.0, 0.0),
+    "9 N s right": (0.0, -90.0, 0.0),
+}
+
+
+def trace(env, policy) -> None:
+    """The policy's own playback rate before and in the second after each push of
+    `TRACE_PUSHES` (7 s episodes from the env's seed-0 reset)."""
+    u = env.unwrapped
+    index = list(u.observation_layout.action_names).index("gait_rate")
+    scale = u.config.timing_scale
+    print("| push | mean abs(rate - 1) before | rate min / max / mean in the second after | fell |")
+    print("|---|---|---|---|")
+    for label, force in TRACE_PUSHES.items():
+        obs, _ = env.reset(seed=0)
+        if force is not None:
+            u.schedule_push(force, 0.1, start_s=4.0)
+        rates, times, fell = [], [], False
+        for _ in range(350):
+            a, _ = policy.predict(obs, deterministic=True)
+            rates.append(1.0 + scale * float(np.clip(a[index], -1.0, 1.0)))
+            times.append(u.sim_time)
+            obs, _, term, trunc, _ = env.step(a)
+            fell = bool(term)
+            if term or trunc:
+                break
+        r, t = np.array(rates), np.array(times)
+        after = r[(t >= 4.0) & (t < 5.0)]
+        during = "" if force is None else " / ".join(f"{v:.2f}" for v in (min(after), max(after)))
+        during += "" if force is None else f" / {after.mean():.2f}"
+        print(f"| {label} | {np.abs(r[t < 4.0] - 1.0).mean():.3f} | {during} | {fell} |")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     add_probe_arguments(ap, "forward,backward,left,right")
     ap.set_defaults(phases=ALL_PHASES)
     ap.add_argument("--policy", default="lean", help="a saved policy with the timing residual")
     ap.add_argument("--gains", default="0,0.5", help="the rule's rate gains (0: the policy)")
+    ap.add_argument("--trace", action="store_true", help="the policy's own rate after pushes")
     args = ap.parse_args()
     gains = [float(v) for v in args.gains.split(",")]
     for g in gains:
@@ -89,6 +133,10 @@ def main() -> None:
     if not policy.env_kwargs.get("timing_residual"):
         ap.error(f"--policy {args.policy}: has no timing residual (timing_residual: true)")
     env = gym.make(policy.env_id, **push_env_kwargs(policy.env_kwargs, protocol))
+    if args.trace:
+        print(f"{args.policy} ({policy.env_id}), its own playback rate")
+        trace(env, policy)
+        return
     print(f"{args.policy} ({policy.env_id}), the step-timing rule after a push")
     print("| direction | phase | " + " | ".join(f"gain {g:g}" for g in gains) + " |")
     print("|---|---|" + "---|" * len(gains))
