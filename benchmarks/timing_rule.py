@@ -5,9 +5,10 @@ scenario (its env, 4 s warm-up, a 0.1 s torso push at one gait phase, survival =
 3 s). From the first policy step that sees the push in force in a single support until that
 support ends, its `gait_rate` action is replaced by the rule of `policies.step_timing` (rate
 `1 + gain h`, h = clip(cos d + s sin d), blended with the policy's own by |h|); everything else
-is the policy's. The rule knows when and where the push came (privileged, as the teacher of
+is the policy's (the env's action low-pass, if the policy has one, smooths the rule's action too).
+The rule knows when and where the push came (privileged, as the teacher of
 `training.distill --teach timing`, which it is). Per (direction, phase, gain): the largest
-impulse survived (bisection to `--tol`); gain 0 is the policy alone. The last line per
+impulse survived (bisection to `--tol`); gain 0 is the policy alone (no blend). The last line per
 direction is the weakest phase (the protocol's 90 % impulse over the phases given).
 
     .venv/bin/python benchmarks/timing_rule.py [--policy lean] [--gains 0,0.5]
@@ -67,10 +68,10 @@ class TimingAfterPush:
         support = u.support
         if self._support and support != self._support:  # the pushed single support is over
             self._support = 0
-        pushes = u.session.active_pushes()
-        if pushes and support in (1, 2) and pushes[0].t_start_s != self._start:
-            self._start, self._support = pushes[0].t_start_s, support
-            self._h = timing_urgency(u.last_push["direction_rad"], support)
+        push = u.last_push if u.session.active_pushes() else None  # = the step's info["push"]
+        if push is not None and support in (1, 2) and push["start_s"] != self._start:
+            self._start, self._support = push["start_s"], support
+            self._h = timing_urgency(push["direction_rad"], support)
         if self._support and self.gain > 0:
             a[self.index] = rate_action(float(a[self.index]), self._h, self.gain, self.scale)
         return a, state
@@ -133,6 +134,10 @@ def main() -> None:
     if not policy.env_kwargs.get("timing_residual"):
         ap.error(f"--policy {args.policy}: has no timing residual (timing_residual: true)")
     env = gym.make(policy.env_id, **push_env_kwargs(policy.env_kwargs, protocol))
+    scale = env.unwrapped.config.timing_scale
+    for g in gains:
+        if g > scale:
+            ap.error(f"--gains: {g} above the policy's timing_scale {scale} (its rates' range)")
     if args.trace:
         print(f"{args.policy} ({policy.env_id}), its own playback rate")
         trace(env, policy)

@@ -261,7 +261,7 @@ def test_the_timing_teacher_acts_for_the_rest_of_the_pushed_single_support():
     np.testing.assert_allclose(label[:, 2], [0.3, 0.3, 0.3], atol=1e-6)
 
 
-def test_a_smoke_timing_distillation_keeps_the_source_spaces(tmp_path):
+def test_a_smoke_timing_distillation_keeps_the_source_spaces(tmp_path, capsys):
     """`--teach timing` from `lean` (timing residual on): the student has the source's env and
     spaces; a source without the timing residual is refused by name."""
     run = tmp_path / "timing"
@@ -275,39 +275,56 @@ def test_a_smoke_timing_distillation_keeps_the_source_spaces(tmp_path):
     assert student.action_space.shape == source.action_space.shape
     bad = ["--from", "default", "--run-dir", str(tmp_path / "b"), "--teach", "timing"]
     assert distill_main([*bad, "--steps", "120", "--iterations", "0"]) == 2
+    assert "--teach timing needs a source with the timing residual" in capsys.readouterr().err
+    # a gain beyond what the source's gait-rate action reaches (lean: timing_scale 0.75)
+    big = ["--from", "lean", "--run-dir", str(tmp_path / "c"), "--teach", "timing"]
+    assert distill_main([*big, "--rate-gain", "0.8", "--steps", "120", "--iterations", "0"]) == 2
+    assert "--rate-gain = 0.8: above the source's timing_scale 0.75" in capsys.readouterr().err
 
 
 def test_the_timing_teacher_acts_when_the_benchmark_rule_does():
-    """On a real push the teacher (from `info`, after each step) and
+    """On real pushes the teacher (from `info`, after each step) and
     `benchmarks/timing_rule.py`'s rule (from the session's active pushes and the env's
-    `last_push`, before each step) give the same gait-rate action at every step, the rule's
-    from the push's first step until its single support ends."""
+    `last_push`, before each step) give the same actions at every step, the policy's own
+    blended in: pushes to the right and backward-left (|h| < 1 in right support), one of
+    them starting in a double support and still in force when the single support begins."""
     import gymnasium as gym
 
     from training.distill import TimingTeacher
 
     bench = load_benchmark("timing_rule")
-    env = gym.make("MahruWalk-v1", timing_residual=True, episode_s=3.0)
+    env = gym.make("MahruWalk-v1", timing_residual=True, episode_s=2.6)
     n = env.action_space.shape[0]
+    own = np.full(n, 0.1, np.float32)
 
-    class Zero:
+    class Constant:
         def predict(self, obs, deterministic=True):
-            return np.zeros(n, np.float32), None
+            return own.copy(), None
 
-    rule = bench.TimingAfterPush(env, Zero(), 0.5)
-    teacher = TimingTeacher(1, rule.index, 0.5, env.unwrapped.config.timing_scale)
-    obs, _ = env.reset(seed=0)
-    teacher.observe([{"sim_time": 0.0}], [True])
-    env.unwrapped.schedule_push((0.0, -100.0, 0.0), 0.1, start_s=1.21)  # 10 N s to the right
-    acted, done = [], False
-    while not done:
-        scripted = rule.predict(obs)[0]
-        label, _ = teacher.label(np.zeros((1, n), np.float32), 0.02)
-        np.testing.assert_allclose(label[0], scripted, atol=1e-6)
-        acted.append(scripted[rule.index] != 0.0)
-        obs, _, term, trunc, info = env.step(scripted)
-        done = term or trunc
-        teacher.observe([info], [done])
-    first = acted.index(True)
-    assert 1.21 <= first * 0.02 <= 1.21 + 0.04 and sum(acted) >= 5
-    assert env.unwrapped.last_push["impulse_ns"] == pytest.approx(10.0)
+    u = env.unwrapped
+    seen_in_double = acted_after_double = episodes_acted = 0
+    back_left = (-38.3, 92.4, 0.0)  # 10 N s at 112.5 degrees: |h| = 0.54 in right support
+    right = (0.0, -100.0, 0.0)
+    # the walk: double support to 0.96 s, left support to 1.72, double to 1.92, right support
+    for start, force in [(1.21, right), (1.41, back_left), (1.85, right), (2.01, back_left)]:
+        rule = bench.TimingAfterPush(env, Constant(), 0.5)
+        teacher = TimingTeacher(1, rule.index, 0.5, u.config.timing_scale)
+        obs, _ = env.reset(seed=0)
+        teacher.observe([{"sim_time": 0.0}], [True])
+        u.schedule_push(force, 0.1, start_s=start)
+        acted, supports, done = [], [], False
+        while not done:
+            scripted = rule.predict(obs)[0]
+            label, _ = teacher.label(own[None], 0.02)
+            np.testing.assert_allclose(label[0], scripted, atol=1e-6)
+            acted.append(bool(scripted[rule.index] != own[rule.index]))
+            obs, _, term, trunc, info = env.step(scripted)
+            supports.append(info["support"])
+            done = term or trunc
+            teacher.observe([info], [done])
+        first_push_step = round(start / 0.02)
+        episodes_acted += any(acted)  # a push at 45 degrees toward the stance side: h = 0
+        if supports[first_push_step] == 0:  # the push began in a double support
+            seen_in_double += 1
+            acted_after_double += any(acted[first_push_step : first_push_step + 5])
+    assert episodes_acted == 4 and seen_in_double == 1 and acted_after_double == 1

@@ -13,23 +13,23 @@ but PPO fine-tunings given the torso residual did not find it (docs/EXPERIMENTS.
 needs to know that a push came, which a policy can only infer from its sensors; so it is
 taught by a teacher that knows.
 
-The **teacher** is the source policy (a saved policy without the torso residual, acting on the
-observation without the two new previous-action entries) plus that scripted lean, from
-privileged information: from the first policy step whose `info["push"]` shows a push in force
-(its direction d in the heading frame, its impulse J), the torso action follows
+With `--teach lean` (the default) the **teacher** is the source policy (a saved policy without the
+torso residual, acting on the observation without the two new previous-action entries) plus that
+scripted lean, from privileged information: from the first policy step whose `info["push"]` shows a
+push in force (its direction d in the heading frame, its impulse J), the torso action follows
 `policies.lean.LeanProfile` (`torso_lever.py`'s: a half-cosine rise over 0.1 s, a 1 s hold, a
 half-cosine return over 0.6 s) to pitch = A cos d, roll = -A sin d (leaning toward the push:
 forward, or to the pushed side), A = `lean_rad` min(1, J / `full_ns`). The **student** is the
-source's network grown by the two torso actions (`init_from`'s growth: it starts as the source
-with the lean at 0) and its normalizer grown likewise (then frozen); it sees only the
-observation. It learns the teacher's action by regression of its mean action (the deterministic
-action; only the policy network and the action head are fitted, the value network and the log
-std stay the source's), squared error with the two lean dims weighted `lean_weight`, each sample
-also mirrored by the env's left-right maps (`envs.mirror`). The states come first from the
-teacher acting (round 0), then from the student acting with the teacher labelling (DAgger:
-Ross, Gordon & Bagnell 2011; a privileged teacher as in Lee et al. 2020, "Learning quadrupedal
-locomotion over challenging terrain"), `--iterations` rounds more, each round's `--steps` env
-steps (all envs together, rounded down to a multiple of `--n-envs`) added to the earlier ones.
+source's network grown by the two torso actions (`init_from`'s growth: it starts as the source with
+the lean at 0) and its normalizer grown likewise (then frozen); it sees only the observation. It
+learns the teacher's action by regression of its mean action (the deterministic action; only the
+policy network and the action head are fitted, the value network and the log std stay the source's),
+squared error with the two lean dims weighted `lean_weight`, each sample also mirrored by the env's
+left-right maps (`envs.mirror`). The states come first from the teacher acting (round 0), then from
+the student acting with the teacher labelling (DAgger: Ross, Gordon & Bagnell 2011; a privileged
+teacher as in Lee et al. 2020, "Learning quadrupedal locomotion over challenging terrain"),
+`--iterations` rounds more, each round's `--steps` env steps (all envs together, rounded down to a
+multiple of `--n-envs`) added to the earlier ones.
 
 The env is the source's (`env_kwargs` of its `policy.json`: its pushes, bumps, randomization and
 noise) with `torso_residual` on.
@@ -68,7 +68,6 @@ import yaml
 from stable_baselines3.common.vec_env import VecNormalize
 
 import mahru_gym  # noqa: F401  (registers the ids)
-from mahru_gym.envs.config import EnvConfig
 from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.policies import load_policy
 from mahru_gym.policies.lean import LeanProfile
@@ -124,8 +123,8 @@ class LeanTeacher:
     def label(self, base: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """The teacher's actions (n, source's + 2) for the source's `base` actions, and where
         the lean is taught (|lean| > 0.05 in action units)."""
-        lean = self.lean(dt)
-        return np.concatenate([base, lean], axis=1), np.abs(lean).max(axis=1) > 0.05
+        label = np.concatenate([base, self.lean(dt)], axis=1).astype(np.float32)
+        return label, np.abs(label[:, -2:]).max(axis=1) > 0.05
 
 
 class TimingTeacher:
@@ -323,7 +322,12 @@ def distill(args, argv: list[str]) -> Path:
             dims, weights[-2:] = [n_act - 2, n_act - 1], args.lean_weight
         else:
             names = env_action_names(cfg.env_id, cfg.env_kwargs)
-            scale = float(cfg.env_kwargs.get("timing_scale", EnvConfig().timing_scale))
+            scale = float(venv.get_attr("config", [0])[0].timing_scale)
+            if not args.rate_gain <= scale:  # the action's range: rates 1 - scale to 1 + scale
+                raise ConfigError(
+                    f"--rate-gain = {args.rate_gain}: above the source's timing_scale {scale} "
+                    "(its gait-rate action reaches rates 1 - timing_scale to 1 + timing_scale)"
+                )
             idx = names.index("gait_rate")
             teacher = TimingTeacher(venv.num_envs, idx, args.rate_gain, scale)
             dims, weights[idx] = [idx], args.timing_weight
@@ -410,7 +414,7 @@ CHECKS = {  # option: (attribute, low, high, unit); inclusive
     "--full-ns": ("full_ns", 1e-3, 1000.0, "N s"),
     "--torso-scale": ("torso_scale", 1e-3, 0.4, "rad"),
     "--lean-weight": ("lean_weight", 0.0, 1000.0, ""),
-    "--rate-gain": ("rate_gain", 0.0, 0.9, ""),
+    "--rate-gain": ("rate_gain", 1e-3, 0.9, ""),
     "--timing-weight": ("timing_weight", 0.0, 1000.0, ""),
     "--epochs": ("epochs", 1, 1000, ""),
     "--n-envs": ("n_envs", 1, 64, ""),
@@ -425,7 +429,7 @@ def main(argv: list[str] | None = None) -> int:
         v = getattr(args, attr)
         if not (math.isfinite(v) and lo <= v <= hi):
             p.error(f"{opt} = {v}: allowed [{lo:g}, {hi:g}] {unit}".rstrip())
-    if args.lean_rad > args.torso_scale + 1e-12:
+    if args.teach == "lean" and args.lean_rad > args.torso_scale + 1e-12:
         p.error(
             f"--lean-rad = {args.lean_rad}: above --torso-scale {args.torso_scale} "
             "(the action's range)"

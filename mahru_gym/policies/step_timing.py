@@ -16,7 +16,8 @@ d the push direction in the heading frame (0 forward, pi/2 left), s = +1 when th
 swings (right support), -1 when the right foot swings (left support). The rate is `1 + k h`,
 blended with the policy's own by |h| (a push at 45 degrees toward the stance side has h = 0 and
 leaves the policy's timing alone), for the rest of the single support in which the push is
-first seen. The privileged teacher of `training/distill.py --teach timing` uses it; a policy only
+first seen (through an env's action low-pass, if it has one, the rate follows over a few
+steps). The privileged teacher of `training/distill.py --teach timing` uses it; a policy only
 sees the push through its sensors.
 """
 
