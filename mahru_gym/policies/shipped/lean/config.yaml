@@ -21,7 +21,7 @@ vec_env: batched
 n_workers: 0
 step_in_main: true
 stabilized: false
-seed: 11
+seed: 1
 torch_threads: 1
 checkpoint_every: 25000
 eval_every: 100000
@@ -42,7 +42,7 @@ curriculum:
 - push_impulse_max_ns: 35.0
   terrain_amplitude_m: 0.03
 curriculum_start: 4
-init_from: runs/lean_v10
+init_from: lean
 init_log_std: null
 ppo:
   learning_rate: 0.0001
