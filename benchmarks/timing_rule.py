@@ -40,40 +40,36 @@ from mahru_gym.evaluation import (
     write_probe_json,
 )
 from mahru_gym.policies import load_policy
-from mahru_gym.policies.step_timing import rate_action, timing_urgency
+from mahru_gym.policies.step_timing import PushTiming
 
 ALL_PHASES = "0,0.125,0.25,0.375,0.5,0.625,0.75,0.875"
 
 
 class TimingAfterPush:
-    """`policy`'s action with the gait rate of `policies.step_timing` (gain `gain`) for the
-    rest of the single support in which a push is first seen in force (the env's active pushes,
-    before each step; direction from the env's `info["push"]` record); a policy for
-    `envs.scenarios` (`predict`), its state reset with the env (simulated time going back)."""
+    """`policy`'s action with the gait rate of `policies.step_timing.PushTiming` (gain `gain`;
+    0: the policy alone), fed at each step's start with the env's planned support and the push
+    in force (the session's active pushes, the env's `last_push` record: what the step before
+    returned in `info`); a policy for `envs.scenarios` (`predict`), its state reset with the env
+    (simulated time going back)."""
 
     def __init__(self, env, policy, gain: float) -> None:
         self.u = env.unwrapped
         self.policy, self.gain = policy, gain
         self.index = list(self.u.observation_layout.action_names).index("gait_rate")
-        self.scale = self.u.config.timing_scale
-        self._last_t, self._support, self._start, self._h = math.inf, 0, None, 0.0
+        self.rule = PushTiming(gain, self.u.config.timing_scale)
+        self._last_t = math.inf
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
         a, _ = self.policy.predict(obs, deterministic=True)
         a = np.array(a, np.float32)
         u, t = self.u, self.u.sim_time
         if t < self._last_t:  # a new episode
-            self._support, self._start = 0, None
+            self.rule.reset()
         self._last_t = t
-        support = u.support
-        if self._support and support != self._support:  # the pushed single support is over
-            self._support = 0
         push = u.last_push if u.session.active_pushes() else None  # = the step's info["push"]
-        if push is not None and support in (1, 2) and push["start_s"] != self._start:
-            self._start, self._support = push["start_s"], support
-            self._h = timing_urgency(push["direction_rad"], support)
-        if self._support and self.gain > 0:
-            a[self.index] = rate_action(float(a[self.index]), self._h, self.gain, self.scale)
+        self.rule.observe(u.support, push)
+        if self.gain > 0:
+            a[self.index] = self.rule.action(float(a[self.index]))
         return a, state
 
 

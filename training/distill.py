@@ -72,7 +72,7 @@ from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.policies import load_policy
 from mahru_gym.policies.lean import LeanProfile
 from mahru_gym.policies.loading import policy_folder, read_meta
-from mahru_gym.policies.step_timing import rate_action, timing_urgency
+from mahru_gym.policies.step_timing import PushTiming
 from mahru_gym.walking.cli import check_output_dir
 from training.config import TrainConfig, train_config_from_mapping
 from training.mirror_loss import env_mirror_maps
@@ -128,31 +128,23 @@ class LeanTeacher:
 
 
 class TimingTeacher:
-    """The privileged step timing of `n` envs (`policies.step_timing`): the source's actions
-    with the `gait_rate` action (column `index`) set by the rule for the rest of the single
-    support in which a push is first seen in force (`info["push"]`, a push still in force when a
-    double support ends counts from there), gain `rate_gain`, in the env's `timing_scale`.
-    Call `label(base, dt)` for the coming step, then `observe(infos, dones)` with what that step
-    returned; an ended episode forgets its push."""
+    """The privileged step timing of `n` envs: the source's actions with the `gait_rate` action
+    (column `index`) set by the rule of `policies.step_timing` (`PushTiming`, gain `rate_gain`,
+    in the env's `timing_scale`) for the rest of the single support in which a push is first
+    seen in force (`info["push"]`; a push still in force when a double support ends counts from
+    there). Call `label(base, dt)` for the coming step, then `observe(infos, dones)` with what
+    that step returned; an ended episode forgets its push."""
 
     def __init__(self, n: int, index: int, rate_gain: float, timing_scale: float) -> None:
-        self.index, self.gain, self.scale = index, float(rate_gain), float(timing_scale)
-        self.start = np.full(n, np.nan)  # the push's start time (tells pushes apart) [s]
-        self.support = np.zeros(n, dtype=int)  # the pushed single support; 0: none
-        self.urgency = np.zeros(n)
+        self.index = index
+        self.rules = [PushTiming(rate_gain, timing_scale) for _ in range(n)]
 
     def observe(self, infos, dones) -> None:
-        for i, (info, done) in enumerate(zip(infos, dones, strict=True)):
+        for rule, info, done in zip(self.rules, infos, dones, strict=True):
             if done:
-                self.start[i], self.support[i], self.urgency[i] = np.nan, 0, 0.0
-                continue
-            support = int(info.get("support", 0))
-            if self.support[i] and support != self.support[i]:  # that single support is over
-                self.support[i], self.urgency[i] = 0, 0.0
-            push = info.get("push")
-            if push is not None and push["start_s"] != self.start[i] and support in (1, 2):
-                self.start[i], self.support[i] = push["start_s"], support
-                self.urgency[i] = timing_urgency(push["direction_rad"], support)
+                rule.reset()
+            else:
+                rule.observe(int(info.get("support", 0)), info.get("push"))
 
     @staticmethod
     def source_obs(obs: np.ndarray) -> np.ndarray:
@@ -161,10 +153,11 @@ class TimingTeacher:
     def label(self, base: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """The teacher's actions (n, the source's) and where the rule acts (|h| > 0.05)."""
         out = np.array(base, dtype=np.float32)
-        on = (self.support != 0) & (np.abs(self.urgency) > 0.05)
-        for i in np.flatnonzero(self.support != 0):
-            own = float(out[i, self.index])
-            out[i, self.index] = rate_action(own, self.urgency[i], self.gain, self.scale)
+        on = np.zeros(len(self.rules), dtype=bool)
+        for i, rule in enumerate(self.rules):
+            if rule.acting:
+                out[i, self.index] = rule.action(float(out[i, self.index]))
+                on[i] = abs(rule.urgency) > 0.05
         return out, on
 
 
@@ -221,8 +214,7 @@ def collect(venv, norm, teacher_policy, teacher, model, steps: int, student_acts
         base, _ = teacher_policy.model.predict(
             teacher_policy.normalize(teacher.source_obs(obs)), deterministic=True
         )
-        label, on = teacher.label(base, dt)
-        label = label.astype(np.float32)
+        label, on = teacher.label(base, dt)  # float32
         ons.append(on)
         x = norm.normalize_obs(obs).astype(np.float32)
         if student_acts:
@@ -287,11 +279,11 @@ def taught_error(model, x: np.ndarray, y: np.ndarray, on: np.ndarray, dims, what
         mu = mean_action(model.policy, torch.as_tensor(x)).numpy()[:, dims]
     err = (np.clip(mu, -1, 1) - y[:, dims]) ** 2
     rms = lambda m: float(np.sqrt(err[m].mean())) if m.any() else None  # noqa: E731
-    active = "leaning" if what == "lean" else "acting"
+    acting, share = ("leaning", "leaning") if what == "lean" else ("acting", "rule_acting")
     return {
-        f"{what}_rms_error_{active}": rms(on),
+        f"{what}_rms_error_{acting}": rms(on),
         f"{what}_rms_error_not": rms(~on),
-        "leaning" if what == "lean" else "rule_acting": float(on.mean()),
+        share: float(on.mean()),
     }
 
 

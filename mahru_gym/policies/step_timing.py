@@ -49,3 +49,38 @@ def rate_action(own: float, urgency: float, rate_gain: float, timing_scale: floa
     `timing_scale`) weighted |h|, the policy's `own` action weighted 1 - |h|."""
     w = abs(urgency)
     return (1.0 - w) * own + w * math.copysign(rate_gain, urgency) / timing_scale
+
+
+class PushTiming:
+    """The rule's state in one env: which single support was pushed, and the push's h.
+
+    Call `observe(support, push)` with the state at each policy step's start (the planned
+    support and the push record in force, `info["support"]` and `info["push"]` of the step
+    before, or `None`), then `action(own)` for that step's gait-rate action; `reset()` at a new
+    episode. A push first seen in a single support acts until that support ends; one first
+    seen in a double support acts from the single support that follows, if still in force then;
+    a push acts once (by its start time)."""
+
+    def __init__(self, rate_gain: float, timing_scale: float) -> None:
+        self.gain, self.scale = float(rate_gain), float(timing_scale)
+        self.reset()
+
+    def reset(self) -> None:
+        self.start_s: float | None = None  # the acting push's start time (tells pushes apart)
+        self.support = 0  # the pushed single support; 0: none
+        self.urgency = 0.0  # its h
+
+    def observe(self, support: int, push: dict | None) -> None:
+        if self.support and support != self.support:  # that single support is over
+            self.support, self.urgency = 0, 0.0
+        if push is not None and push["start_s"] != self.start_s and support in (1, 2):
+            self.start_s, self.support = push["start_s"], support
+            self.urgency = timing_urgency(push["direction_rad"], support)
+
+    @property
+    def acting(self) -> bool:
+        return self.support != 0
+
+    def action(self, own: float) -> float:
+        """The gait-rate action: `rate_action` while acting, `own` otherwise."""
+        return rate_action(own, self.urgency, self.gain, self.scale) if self.support else own
