@@ -328,3 +328,79 @@ def test_the_timing_teacher_acts_when_the_benchmark_rule_does():
             seen_in_double += 1
             acted_after_double += any(acted[first_push_step : first_push_step + 5])
     assert episodes_acted == 4 and seen_in_double == 1 and acted_after_double == 1
+
+
+def test_a_source_with_the_torso_residual_is_taught_the_lean_in_its_own_angles():
+    """From a source with the torso residual (scale 0.25) into an env of scale 0.4: the source
+    sees its torso previous actions in its own units; its torso actions are kept as the same
+    angles until a push is seen, replaced by the lean while the profile acts, kept again after;
+    only the lean marks the taught samples."""
+    teacher = LeanTeacher(2, LeanProfile(lean_rad=0.3), scale_rad=0.4, source_scale_rad=0.25)
+    obs = np.array([[0.5, 0.2, -0.4], [0.1, 0.0, 0.8]])
+    np.testing.assert_allclose(teacher.source_obs(obs), [[0.5, 0.32, -0.64], [0.1, 0.0, 1.28]])
+    assert np.array_equal(obs[:, 1:], [[0.2, -0.4], [0.0, 0.8]])  # not changed in place
+    base = np.array([[0.1, 0.3, 0.8], [0.2, -0.5, 0.1]], np.float32)  # (..., pitch, roll)
+    teacher.observe([{"sim_time": 0.0}] * 2, [True] * 2)
+    label, on = teacher.label(base, DT)
+    np.testing.assert_allclose(label[:, 0], base[:, 0])
+    np.testing.assert_allclose(label[:, 1:], base[:, 1:] * 0.25 / 0.4, atol=1e-7)
+    assert not on.any()
+    # env 0 pushed to the left (20 N s: the full 0.3 rad roll to the left, negative)
+    teacher.observe([push_info(2.0, 1.99, math.pi / 2, 20.0), {"sim_time": 2.0}], [False] * 2)
+    teacher.observe([{"sim_time": 2.5, "push": None}, {"sim_time": 2.5}], [False] * 2)
+    label, on = teacher.label(base, DT)
+    np.testing.assert_allclose(label[0, 1:], [0.0, -0.3 / 0.4], atol=1e-7)
+    np.testing.assert_allclose(label[1, 1:], base[1, 1:] * 0.25 / 0.4, atol=1e-7)
+    assert on.tolist() == [True, False]
+    # the profile over (1.7 s after the push was seen): its own torso again
+    teacher.observe([{"sim_time": 3.8, "push": None}, {"sim_time": 3.8}], [False] * 2)
+    label, on = teacher.label(base, DT)
+    np.testing.assert_allclose(label[:, 1:], base[:, 1:] * 0.25 / 0.4, atol=1e-7)
+    assert not on.any()
+
+
+def test_the_lean_and_timing_teacher_gives_both_labels():
+    """`--teach lean+timing`: the lean's torso columns and the rule's gait rate, each marked in
+    its own column, equal to what each teacher gives alone."""
+    from training.distill import LeanAndTimingTeacher, TimingTeacher
+
+    def pair():
+        return (
+            LeanTeacher(2, LeanProfile(lean_rad=0.3), scale_rad=0.4, source_scale_rad=0.25),
+            TimingTeacher(2, index=1, rate_gain=0.5, timing_scale=0.75),
+        )
+
+    both, alone = LeanAndTimingTeacher(*pair()), pair()
+    base = np.array([[0.1, 0.2, 0.3, 0.4], [0.0, -0.2, -0.1, 0.2]], np.float32)
+    infos = [
+        {**push_info(2.0, 1.99, 0.0, 20.0), "support": 1},  # forward, in left support
+        {"sim_time": 2.0, "support": 0, "push": None},
+    ]
+    for t in (both, *alone):
+        t.observe([{"sim_time": 0.0}] * 2, [True] * 2)
+        t.observe(infos, [False] * 2)
+    label, on = both.label(base, DT)
+    lean, on_lean = alone[0].label(base, DT)
+    timed, on_timing = alone[1].label(base, DT)
+    np.testing.assert_array_equal(label[:, 2:], lean[:, 2:])
+    np.testing.assert_array_equal(label[:, :2], timed[:, :2])
+    assert label[0, 1] != base[0, 1] and label[0, 2] != base[0, 2] * 0.25 / 0.4
+    assert on.tolist() == [[True, True], [False, False]]
+    assert on[:, 0].tolist() == on_lean.tolist() and on[:, 1].tolist() == on_timing.tolist()
+    assert np.array_equal(both.source_obs(base), alone[0].source_obs(base))
+
+
+def test_a_smoke_lean_and_timing_distillation_keeps_the_network_and_raises_the_scale(tmp_path):
+    """`--teach lean+timing` from `lean` (torso and timing residuals): the student keeps the
+    source's spaces, its env the torso scale given; the log has both parts' columns."""
+    run = tmp_path / "both"
+    args = ["--from", "lean", "--run-dir", str(run), "--steps", "120", "--iterations", "1"]
+    args += ["--teach", "lean+timing", "--lean-rad", "0.3", "--torso-scale", "0.4"]
+    assert distill_main([*args, "--n-envs", "2", "--epochs", "1"]) == 0
+    log = [json.loads(line) for line in (run / "distill_log.jsonl").read_text().splitlines()]
+    for key in ("lean_rms_error_not", "leaning", "timing_rms_error_not", "rule_acting"):
+        assert key in log[1], key
+    source, student = load_policy("lean"), load_policy(run)
+    assert student.env_kwargs == {**source.env_kwargs, "torso_scale_rad": 0.4}
+    assert student.action_space.shape == source.action_space.shape
+    assert student.observation_space.shape == source.observation_space.shape

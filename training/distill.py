@@ -5,6 +5,8 @@
         [--n-envs 8] [--seed 0]
     python -m training.distill --teach timing --from lean --run-dir runs/timing [--rate-gain 0.5]
         [--timing-weight 4] [--iterations 6] ...
+    python -m training.distill --teach lean+timing --from lean --run-dir runs/both
+        [--lean-rad 0.3 --torso-scale 0.4] [--rate-gain 0.5] ...
 
 (`lean` is `--iterations 6 --seed 1`.) Why: a scripted lean toward the push, started at the
 first policy step that sees it, adds 9-15 % to a saved policy's weakest-phase pushes
@@ -45,6 +47,15 @@ regression weights that action `timing_weight`; every other label is the source'
 so the student is held to the source where the rule does not act. The log's
 `timing_rms_error_acting` / `_not` and `rule_acting` are the lean's columns for the rate.
 
+A source that has the torso residual already (`lean`) is taught the lean again, at `--lean-rad`
+in an env with `torso_scale_rad` = `--torso-scale` (which may be larger than the source's): the
+student is the source's own network and normalizer, in the source's env with that scale; the
+teacher is the source acting on the whole observation (its torso previous-action entries turned
+into its own units), its torso actions replaced by the lean while the profile acts and kept,
+as the same angles in the new scale, otherwise. `--teach lean+timing` gives both teachers'
+labels at once (the lean's torso actions, the rule's gait rate; each action's weight and log
+columns as above).
+
 The run folder is an ordinary one (`model.zip`, `vecnormalize.pkl`, `policy.json`, `config.yaml`,
 `command.txt`, `versions.json`, `git_rev.txt`, and `distill_log.jsonl` with one line per round), so
 `training.evaluate --policy RUN` evaluates it, `load_policy(RUN)` loads it and `training.train
@@ -68,6 +79,7 @@ import yaml
 from stable_baselines3.common.vec_env import VecNormalize
 
 import mahru_gym  # noqa: F401  (registers the ids)
+from mahru_gym.envs.config import make_env_config
 from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.policies import load_policy
 from mahru_gym.policies.lean import LeanProfile
@@ -86,10 +98,19 @@ class LeanTeacher:
     Call `lean(dt)` for the action of the coming step, then `observe(infos, dones)` with what
     that step returned. A push is seen at the first step end whose `info["push"]` is set (the
     env's push in force then); a new push (another start time) restarts the profile; an ended
-    episode (`dones`, the vector env's auto-reset) forgets it."""
+    episode (`dones`, the vector env's auto-reset) forgets it.
 
-    def __init__(self, n: int, profile: LeanProfile, scale_rad: float) -> None:
+    `source_scale_rad`: None for a source without the torso residual (its observation lacks
+    the two torso previous-action entries, the last two; its label gains the lean's two dims);
+    else the `torso_scale_rad` of a source that has it: its observation's torso entries are
+    turned into its own units, and its label's torso dims are the lean while the profile acts
+    (value > 0) and its own torso action, in this env's units (the same angles), otherwise."""
+
+    def __init__(
+        self, n: int, profile: LeanProfile, scale_rad: float, source_scale_rad: float | None = None
+    ) -> None:
         self.profile, self.scale = profile, float(scale_rad)
+        self.source_scale = None if source_scale_rad is None else float(source_scale_rad)
         self.t = np.zeros(n)  # simulated time at the last step end [s]
         self.t0 = np.full(n, np.nan)  # when the push was first seen [s], nan: none
         self.start = np.full(n, np.nan)  # the push's start time (tells pushes apart) [s]
@@ -107,23 +128,38 @@ class LeanTeacher:
                 self.start[i], self.t0[i] = push["start_s"], self.t[i]
                 self.peak[i] = self.profile.lean(push["direction_rad"], push["impulse_ns"])
 
+    def _profile(self, dt: float) -> np.ndarray:
+        """(n,) the profile's value at the coming step's end, 0 where no push was seen."""
+        out = np.zeros(len(self.t))
+        for i in np.flatnonzero(~np.isnan(self.t0)):
+            out[i] = self.profile.value(self.t[i] + dt - self.t0[i])
+        return out
+
     def lean(self, dt: float) -> np.ndarray:
         """(n, 2) torso actions for the coming step: the profile's value at its end (the env
         ramps to the action over the step)."""
-        out = np.zeros_like(self.peak)
-        for i in np.flatnonzero(~np.isnan(self.t0)):
-            out[i] = self.peak[i] * self.profile.value(self.t[i] + dt - self.t0[i])
-        return out / self.scale
+        return self.peak * self._profile(dt)[:, None] / self.scale
 
-    @staticmethod
-    def source_obs(obs: np.ndarray) -> np.ndarray:
-        """The source's observation: without the two torso previous-action entries."""
-        return obs[:, :-2]
+    def source_obs(self, obs: np.ndarray) -> np.ndarray:
+        """The source's observation: without the two torso previous-action entries, or with
+        them in the source's units."""
+        if self.source_scale is None:
+            return obs[:, :-2]
+        out = np.array(obs, dtype=np.float64)
+        out[:, -2:] *= self.scale / self.source_scale
+        return out
 
     def label(self, base: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """The teacher's actions (n, source's + 2) for the source's `base` actions, and where
+        """The teacher's actions (n, this env's) for the source's `base` actions, and where
         the lean is taught (|lean| > 0.05 in action units)."""
-        label = np.concatenate([base, self.lean(dt)], axis=1).astype(np.float32)
+        lean = self.lean(dt)
+        if self.source_scale is None:
+            label = np.concatenate([base, lean], axis=1).astype(np.float32)
+        else:
+            label = np.array(base, dtype=np.float64)
+            own = label[:, -2:] * (self.source_scale / self.scale)
+            label[:, -2:] = np.where((self._profile(dt) > 0.0)[:, None], lean, own)
+            return label.astype(np.float32), np.abs(lean).max(axis=1) > 0.05
         return label, np.abs(label[:, -2:]).max(axis=1) > 0.05
 
 
@@ -161,12 +197,35 @@ class TimingTeacher:
         return out, on
 
 
+class LeanAndTimingTeacher:
+    """`LeanTeacher`'s torso labels and `TimingTeacher`'s gait-rate label at once (`--teach
+    lean+timing`): the lean's label, its gait-rate action then set by the timing rule; where
+    each part is taught, one column each (lean, timing)."""
+
+    def __init__(self, lean: LeanTeacher, timing: TimingTeacher) -> None:
+        self.lean, self.timing = lean, timing
+
+    def observe(self, infos, dones) -> None:
+        self.lean.observe(infos, dones)
+        self.timing.observe(infos, dones)
+
+    def source_obs(self, obs: np.ndarray) -> np.ndarray:
+        return self.lean.source_obs(obs)
+
+    def label(self, base: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        label, on_lean = self.lean.label(base, dt)
+        label, on_timing = self.timing.label(label, dt)
+        return label, np.stack([on_lean, on_timing], axis=1)
+
+
 def student_config(
     source: str, torso_scale_rad: float, n_envs: int, seed: int, teach: str = "lean"
 ) -> TrainConfig:
     """The source's resolved training config, its env at the source's final level with the
-    torso residual on (`teach` "lean") or as it is (`teach` "timing": it must have the timing
-    residual), and `init_from` the source (how the student network is grown, or copied)."""
+    torso residual on at `torso_scale_rad` (`teach` "lean"; a source with the torso residual
+    keeps its network, one without grows) or as it is (`teach` "timing": it must have the
+    timing residual), and `init_from` the source (how the student network is grown, or
+    copied)."""
     folder = policy_folder(source)
     meta = read_meta(folder)
     run = folder.parent if folder.name == "checkpoint" else folder  # a run's last checkpoint
@@ -174,11 +233,9 @@ def student_config(
         raise ConfigError(
             f"--from {source}: no config.yaml (the resolved training config) beside it in {run}"
         )
-    if teach == "lean" and meta["env_kwargs"].get("torso_residual"):
-        raise ConfigError(f"--from {source}: has the torso residual already")
-    if teach == "timing" and not meta["env_kwargs"].get("timing_residual"):
+    if "timing" in teach and not meta["env_kwargs"].get("timing_residual"):
         raise ConfigError(
-            f"--from {source}: --teach timing needs a source with the timing residual "
+            f"--from {source}: --teach {teach} needs a source with the timing residual "
             "(timing_residual: true in its policy.json env_kwargs)"
         )
     if meta.get("mirrored") or meta.get("stabilized"):
@@ -186,7 +243,7 @@ def student_config(
     data = yaml.safe_load((run / "config.yaml").read_text())
     data["env_id"] = meta["env_id"]
     data["env_kwargs"] = dict(meta["env_kwargs"])
-    if teach == "lean":
+    if "lean" in teach:
         data["env_kwargs"].update(torso_residual=True, torso_scale_rad=torso_scale_rad)
     data.update(
         init_from=str(source),
@@ -308,11 +365,15 @@ def distill(args, argv: list[str]) -> Path:
         dt = 1.0 / float(cfg.env_kwargs.get("policy_hz", 50.0))
         n_act = model.action_space.shape[0]
         weights = np.ones(n_act, np.float32)
-        if args.teach == "lean":
+        teachers, parts = [], []  # parts: (what, taught dims, column of `on`)
+        if "lean" in args.teach:
             profile = LeanProfile(lean_rad=args.lean_rad, full_ns=args.full_ns)
-            teacher = LeanTeacher(venv.num_envs, profile, args.torso_scale)
-            dims, weights[-2:] = [n_act - 2, n_act - 1], args.lean_weight
-        else:
+            src_env = make_env_config(**teacher_policy.env_kwargs)
+            src_scale = src_env.torso_scale_rad if src_env.torso_residual else None
+            teachers.append(LeanTeacher(venv.num_envs, profile, args.torso_scale, src_scale))
+            weights[-2:] = args.lean_weight
+            parts.append(("lean", [n_act - 2, n_act - 1], len(parts)))
+        if "timing" in args.teach:
             names = env_action_names(cfg.env_id, cfg.env_kwargs)
             scale = float(venv.get_attr("config", [0])[0].timing_scale)
             if not args.rate_gain <= scale:  # the action's range: rates 1 - scale to 1 + scale
@@ -321,8 +382,10 @@ def distill(args, argv: list[str]) -> Path:
                     "(its gait-rate action reaches rates 1 - timing_scale to 1 + timing_scale)"
                 )
             idx = names.index("gait_rate")
-            teacher = TimingTeacher(venv.num_envs, idx, args.rate_gain, scale)
-            dims, weights[idx] = [idx], args.timing_weight
+            teachers.append(TimingTeacher(venv.num_envs, idx, args.rate_gain, scale))
+            weights[idx] = args.timing_weight
+            parts.append(("timing", [idx], len(parts)))
+        teacher = teachers[0] if len(teachers) == 1 else LeanAndTimingTeacher(*teachers)
         run_dir.mkdir(parents=True, exist_ok=True)
         xs, ys, log = [], [], []
         for it in range(args.iterations + 1):
@@ -339,7 +402,9 @@ def distill(args, argv: list[str]) -> Path:
                 "collect_s": time.perf_counter() - t0,
             }
             if it:  # before fitting to this iteration's data
-                row.update(taught_error(model, x, y, on, dims, args.teach))
+                for what, dims, col in parts:
+                    mask = on[:, col] if on.ndim == 2 else on
+                    row.update(taught_error(model, x, y, mask, dims, what))
             xs += [x, mirrored_normalized(x, obs_mirror, venv)]
             ys += [y, act_mirror(y).astype(np.float32)]
             t1 = time.perf_counter()
@@ -382,10 +447,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--lean-weight", type=float, default=4.0, help="loss weight of the lean dims")
     p.add_argument(
         "--teach",
-        choices=("lean", "timing"),
+        choices=("lean", "timing", "lean+timing"),
         default="lean",
-        help="lean: grow the source by the torso residual and teach the lean; timing: teach the "
-        "source (with the timing residual) the step timing of policies.step_timing",
+        help="lean: teach the lean (a source without the torso residual grows by it, one with it "
+        "keeps its network); timing: teach the source (with the timing residual) the step timing "
+        "of policies.step_timing; lean+timing: both at once",
     )
     p.add_argument(
         "--rate-gain", type=float, default=0.5, help="--teach timing: the rule's rate 1 +- gain"
@@ -421,7 +487,7 @@ def main(argv: list[str] | None = None) -> int:
         v = getattr(args, attr)
         if not (math.isfinite(v) and lo <= v <= hi):
             p.error(f"{opt} = {v}: allowed [{lo:g}, {hi:g}] {unit}".rstrip())
-    if args.teach == "lean" and args.lean_rad > args.torso_scale + 1e-12:
+    if "lean" in args.teach and args.lean_rad > args.torso_scale + 1e-12:
         p.error(
             f"--lean-rad = {args.lean_rad}: above --torso-scale {args.torso_scale} "
             "(the action's range)"
