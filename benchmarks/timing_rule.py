@@ -12,8 +12,15 @@ impulse survived (bisection to `--tol`); gain 0 is the policy alone (no blend). 
 direction is the weakest phase (the protocol's 90 % impulse over the phases given).
 
     .venv/bin/python benchmarks/timing_rule.py [--policy lean] [--gains 0,0.5]
-        [--directions forward,backward,left,right] [--phases 0,0.125,...] [--tol 0.5]
-        [--protocol configs/eval/default.yaml] [--json FILE]
+        [--lean-rad 0.3 --torso-scale 0.4] [--directions forward,backward,left,right]
+        [--phases 0,0.125,...] [--tol 0.5] [--protocol configs/eval/default.yaml] [--json FILE]
+
+With `--lean-rad A` (a policy with the torso residual) the torso actions follow the scripted lean
+as well (`policies.lean.LeanProfile`: A toward the push, full from 10 N s), in an env with
+`torso_scale_rad` = `--torso-scale` (default the policy's): the teacher of `training.distill
+--teach lean+timing` (gain 0 there is the policy with the lean only). The policy sees its torso
+previous actions in its own units, and its own torso actions are kept as the same angles outside
+the lean's profile.
     .venv/bin/python benchmarks/timing_rule.py --trace [--policy lean]
 
 `--trace` applies no rule: it prints the policy's own playback rate (`1 + timing_scale a` of its
@@ -40,6 +47,7 @@ from mahru_gym.evaluation import (
     write_probe_json,
 )
 from mahru_gym.policies import load_policy
+from mahru_gym.policies.lean import LeanProfile
 from mahru_gym.policies.step_timing import PushTiming
 
 ALL_PHASES = "0,0.125,0.25,0.375,0.5,0.625,0.75,0.875"
@@ -50,26 +58,60 @@ class TimingAfterPush:
     0: the policy alone), fed at each step's start with the env's planned support and the push
     in force (the session's active pushes, the env's `last_push` record: what the step before
     returned in `info`); a policy for `envs.scenarios` (`predict`), its state reset with the env
-    (simulated time going back)."""
+    (simulated time going back).
 
-    def __init__(self, env, policy, gain: float) -> None:
+    With `lean` (a policy with the torso residual, trained at `torso_scale_rad` =
+    `source_torso_scale`) the torso actions follow `lean` from the first step that sees a push
+    (the env's `torso_scale_rad` may differ: the policy sees and acts in its own units)."""
+
+    def __init__(
+        self,
+        env,
+        policy,
+        gain: float,
+        lean: LeanProfile | None = None,
+        source_torso_scale: float | None = None,
+    ) -> None:
         self.u = env.unwrapped
         self.policy, self.gain = policy, gain
-        self.index = list(self.u.observation_layout.action_names).index("gait_rate")
+        names = list(self.u.observation_layout.action_names)
+        self.index = names.index("gait_rate")
         self.rule = PushTiming(gain, self.u.config.timing_scale)
+        self.lean = lean
+        self.own_units = lean is not None or source_torso_scale is not None
+        if self.own_units:
+            self.torso = names.index("torso_pitch")  # pitch, roll: the last two actions
+            self.scale = self.u.config.torso_scale_rad
+            self.source_scale = float(source_torso_scale or self.scale)
+            self.dt = 1.0 / self.u.config.policy_hz
         self._last_t = math.inf
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
-        a, _ = self.policy.predict(obs, deterministic=True)
-        a = np.array(a, np.float32)
         u, t = self.u, self.u.sim_time
         if t < self._last_t:  # a new episode
             self.rule.reset()
+            self._lean_start = self._lean_t0 = None
         self._last_t = t
+        if self.own_units:  # the torso previous actions in the policy's own units
+            obs = np.array(obs, dtype=np.float64)
+            obs[-2:] *= self.scale / self.source_scale
+        a, _ = self.policy.predict(obs, deterministic=True)
+        a = np.array(a, np.float32)
         push = u.last_push if u.session.active_pushes() else None  # = the step's info["push"]
         self.rule.observe(u.support, push)
         if self.gain > 0:
             a[self.index] = self.rule.action(float(a[self.index]))
+        if self.own_units:
+            torso = slice(self.torso, self.torso + 2)
+            a[torso] *= self.source_scale / self.scale
+        if self.lean is not None:
+            if push is not None and push["start_s"] != self._lean_start:
+                self._lean_start, self._lean_t0 = push["start_s"], t
+                self._peak = self.lean.lean(push["direction_rad"], push["impulse_ns"])
+            if self._lean_t0 is not None:
+                v = self.lean.value(t + self.dt - self._lean_t0)
+                if v > 0.0:
+                    a[torso] = self._peak * v / self.scale
         return a, state
 
 
@@ -117,6 +159,8 @@ def main() -> None:
     ap.add_argument("--policy", default="lean", help="a saved policy with the timing residual")
     ap.add_argument("--gains", default="0,0.5", help="the rule's rate gains (0: the policy)")
     ap.add_argument("--trace", action="store_true", help="the policy's own rate after pushes")
+    ap.add_argument("--lean-rad", type=float, default=0.0, help="the scripted lean too [rad]")
+    ap.add_argument("--torso-scale", type=float, help="torso_scale_rad of the env [rad]")
     args = ap.parse_args()
     gains = [float(v) for v in args.gains.split(",")]
     for g in gains:
@@ -129,7 +173,20 @@ def main() -> None:
         ap.error(str(exc))
     if not policy.env_kwargs.get("timing_residual"):
         ap.error(f"--policy {args.policy}: has no timing residual (timing_residual: true)")
-    env = gym.make(policy.env_id, **push_env_kwargs(policy.env_kwargs, protocol))
+    kwargs = push_env_kwargs(policy.env_kwargs, protocol)
+    source_torso = lean = None
+    if args.lean_rad or args.torso_scale is not None:
+        source_torso = policy.env_kwargs.get("torso_scale_rad")
+        if not policy.env_kwargs.get("torso_residual"):
+            ap.error(f"--policy {args.policy}: has no torso residual (torso_residual: true)")
+        torso = source_torso if args.torso_scale is None else args.torso_scale
+        if not 0.0 < torso <= 0.4:
+            ap.error(f"--torso-scale: {torso} outside (0, 0.4] rad")
+        if not 0.0 <= args.lean_rad <= torso:
+            ap.error(f"--lean-rad: {args.lean_rad} outside [0, --torso-scale {torso}] rad")
+        kwargs["torso_scale_rad"] = torso
+        lean = LeanProfile(lean_rad=args.lean_rad) if args.lean_rad > 0 else None
+    env = gym.make(policy.env_id, **kwargs)
     scale = env.unwrapped.config.timing_scale
     for g in gains:
         if g > scale:
@@ -138,7 +195,8 @@ def main() -> None:
         print(f"{args.policy} ({policy.env_id}), its own playback rate")
         trace(env, policy)
         return
-    print(f"{args.policy} ({policy.env_id}), the step-timing rule after a push")
+    what = "the step-timing rule" + (f" and a {args.lean_rad:g} rad lean" if lean else "")
+    print(f"{args.policy} ({policy.env_id}), {what} after a push")
     print("| direction | phase | " + " | ".join(f"gain {g:g}" for g in gains) + " |")
     print("|---|---|" + "---|" * len(gains))
     rows = []
@@ -147,7 +205,8 @@ def main() -> None:
         for phase in protocol.push_phases:
             js = []
             for k, g in enumerate(gains):
-                j = protocol_max_impulse(env, TimingAfterPush(env, policy, g), d, phase, protocol)
+                rule = TimingAfterPush(env, policy, g, lean, source_torso)
+                j = protocol_max_impulse(env, rule, d, phase, protocol)
                 js.append(j)
                 per_gain[k].append(j)
                 rows.append({"direction": d, "phase": phase, "gain": g, "max_impulse_ns": j})

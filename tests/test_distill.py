@@ -404,3 +404,53 @@ def test_a_smoke_lean_and_timing_distillation_keeps_the_network_and_raises_the_s
     assert student.env_kwargs == {**source.env_kwargs, "torso_scale_rad": 0.4}
     assert student.action_space.shape == source.action_space.shape
     assert student.observation_space.shape == source.observation_space.shape
+
+
+def test_the_lean_and_timing_teacher_acts_when_the_benchmark_rule_does():
+    """`benchmarks/timing_rule.py --lean-rad 0.3 --torso-scale 0.4` on a policy trained at
+    scale 0.25 and `--teach lean+timing`'s teacher give the same actions at every step of a
+    pushed walk: the lean from the first step that sees the push, the rule's gait rate, and
+    the policy's own torso actions (here its torso previous actions, as it sees them) in the
+    env's units elsewhere."""
+    import gymnasium as gym
+
+    from training.distill import LeanAndTimingTeacher, TimingTeacher
+
+    bench = load_benchmark("timing_rule")
+    env = gym.make(
+        "MahruWalk-v1",
+        timing_residual=True,
+        torso_residual=True,
+        torso_scale_rad=0.4,
+        episode_s=3.0,
+    )
+    n = env.action_space.shape[0]
+
+    class Echo:  # its torso actions: its torso previous actions (its own units) plus 0.05
+        def predict(self, obs, deterministic=True):
+            a = np.full(n, 0.1, np.float32)
+            a[-2:] = np.asarray(obs[-2:], np.float32) + 0.05
+            return a, None
+
+    u = env.unwrapped
+    prof = LeanProfile(lean_rad=0.3)
+    scripted_policy = bench.TimingAfterPush(env, Echo(), 0.5, prof, 0.25)
+    teacher = LeanAndTimingTeacher(
+        LeanTeacher(1, prof, scale_rad=0.4, source_scale_rad=0.25),
+        TimingTeacher(1, scripted_policy.index, 0.5, u.config.timing_scale),
+    )
+    obs, _ = env.reset(seed=0)
+    teacher.observe([{"sim_time": 0.0}], [True])
+    u.schedule_push((0.0, 120.0, 0.0), 0.1, start_s=1.21)  # 12 N s to the left
+    leaned = timed = 0
+    done = False
+    while not done:
+        scripted = scripted_policy.predict(obs)[0]
+        base, _ = Echo().predict(teacher.source_obs(obs[None])[0])
+        label, on = teacher.label(base[None], 0.02)
+        np.testing.assert_allclose(label[0], scripted, atol=1e-6)
+        leaned, timed = leaned + on[0, 0], timed + on[0, 1]
+        obs, _, term, trunc, info = env.step(scripted)
+        done = term or trunc
+        teacher.observe([info], [done])
+    assert leaned > 20 and timed > 5
