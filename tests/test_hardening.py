@@ -296,3 +296,35 @@ def test_the_wrapping_policies_check_their_observations_too(env):
     ):
         with pytest.raises(ObservationError, match="expected numbers"):
             policy.predict("abc")
+
+
+def test_predict_is_sb3s_predict_bit_for_bit():
+    """`TrainedPolicy.predict` skips SB3's per-call overhead, not its arithmetic: the same
+    actions as `model.predict` on the normalized observation, single and batched,
+    deterministic and (same torch seed) sampled, and in evaluation mode even after the model
+    was put in training mode."""
+    import torch
+
+    policy = load_policy("lean")
+    rng = np.random.default_rng(0)
+    n = policy.observation_space.shape[0]
+
+    def sb3(obs, deterministic=True):
+        a, _ = policy.model.predict(policy.normalize(obs), deterministic=deterministic)
+        return np.clip(a, -1.0, 1.0).astype(np.float32)
+
+    for scale in (0.1, 1.0, 5.0):
+        obs = rng.standard_normal(n) * scale
+        batch = rng.standard_normal((4, n)) * scale
+        assert np.array_equal(policy.predict(obs)[0], sb3(obs))
+        assert np.array_equal(policy.predict(batch)[0], sb3(batch))
+        assert policy.predict(batch)[0].shape == (4, *policy.action_space.shape)
+        torch.manual_seed(3)
+        sampled = policy.predict(obs, deterministic=False)[0]
+        torch.manual_seed(3)
+        assert np.array_equal(sampled, sb3(obs, deterministic=False))
+    policy.model.policy.set_training_mode(True)
+    obs = rng.standard_normal(n)
+    ours = policy.predict(obs)[0]
+    assert not policy.model.policy.training  # (SB3's predict below would set it too)
+    assert np.array_equal(ours, sb3(obs))

@@ -11,7 +11,7 @@ import pinocchio as pin
 import pytest
 
 import mahru_gym  # noqa: F401
-from mahru_gym.control.walker import pelvis_rotation
+from mahru_gym.control.walker import _cross, pelvis_rotation
 from mahru_gym.errors import ConfigError
 from mahru_gym.policies import ClassicStabilizer
 from mahru_gym.sim.config import SimConfig
@@ -22,6 +22,20 @@ from mahru_gym.walking.build import reference_for_path
 def _rotation(t, yaw0, yaw_rate, off0, rate):
     off = (off0[0] + rate[0] * t, off0[1] + rate[1] * t)
     return pelvis_rotation(yaw0 + yaw_rate * t, yaw_rate, off, rate)
+
+
+def test_the_float_cross_product_is_numpys_bit_for_bit():
+    """`walker._cross` replaces `np.cross` in the per-tick pelvis rates: the same products and
+    differences, so the same bits (zeros, signs and large magnitudes included)."""
+    rng = np.random.default_rng(0)
+    for k in range(2000):
+        a = rng.standard_normal(3) * 10.0 ** rng.integers(-6, 6)
+        b = rng.standard_normal(3) * 10.0 ** rng.integers(-6, 6)
+        if k % 5 == 0:
+            a[:2] = 0.0  # the yaw rate's (0, 0, w)
+        got = _cross(*(float(v) for v in a), b)
+        want = np.cross(a, b)
+        assert np.array_equal(got, want) and np.array_equal(np.signbit(got), np.signbit(want))
 
 
 def test_pelvis_rotation_is_rz_ry_rx_and_its_rates_are_the_derivatives():
