@@ -14,19 +14,20 @@ direction is the weakest phase (the protocol's 90 % impulse over the phases give
     .venv/bin/python benchmarks/timing_rule.py [--policy lean] [--gains 0,0.5]
         [--lean-rad 0.3 --torso-scale 0.4] [--directions forward,backward,left,right]
         [--phases 0,0.125,...] [--tol 0.5] [--protocol configs/eval/default.yaml] [--json FILE]
-
-With `--lean-rad A` (a policy with the torso residual) the torso actions follow the scripted lean
-as well (`policies.lean.LeanProfile`: A toward the push, full from 10 N s), in an env with
-`torso_scale_rad` = `--torso-scale` (default the policy's): the teacher of `training.distill
---teach lean+timing` (gain 0 there is the policy with the lean only). The policy sees its torso
-previous actions in its own units, and its own torso actions are kept as the same angles outside
-the lean's profile.
     .venv/bin/python benchmarks/timing_rule.py --trace [--policy lean]
 
 `--trace` applies no rule: it prints the policy's own playback rate (`1 + timing_scale a` of its
 deterministic `gait_rate` action) walking the protocol's env unpushed, and in the second after a
 0.1 s push at 4 s of 15 N s forward and backward and 9 N s to each side: does the policy time its
 steps by the push?
+
+With `--lean-rad A` (a policy with the torso residual) the torso actions follow the scripted lean
+as well (`policies.lean.LeanProfile`: A toward the push, full from 10 N s), in an env with
+`torso_scale_rad` = `--torso-scale` (default the policy's, at least the policy's): the teacher of
+`training.distill --teach lean+timing` (gain 0 there is the policy with the lean only). The
+policy sees its torso previous actions in its own units, and its own torso actions are kept as
+the same angles outside the lean's profile. `--torso-scale S` alone is that conversion only: the
+policy's own torso in an env of scale S (a control for the lean's rows).
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ import gymnasium as gym
 import numpy as np
 
 import mahru_gym  # noqa: F401  (registers the envs)
+from mahru_gym.envs.config import make_env_config
 from mahru_gym.errors import MahruGymError
 from mahru_gym.evaluation import (
     add_probe_arguments,
@@ -82,7 +84,8 @@ class TimingAfterPush:
         if self.own_units:
             self.torso = names.index("torso_pitch")  # pitch, roll: the last two actions
             self.scale = self.u.config.torso_scale_rad
-            self.source_scale = float(source_torso_scale or self.scale)
+            own = self.scale if source_torso_scale is None else source_torso_scale
+            self.source_scale = float(own)
             self.dt = 1.0 / self.u.config.policy_hz
         self._last_t = math.inf
 
@@ -103,7 +106,7 @@ class TimingAfterPush:
             a[self.index] = self.rule.action(float(a[self.index]))
         if self.own_units:
             torso = slice(self.torso, self.torso + 2)
-            a[torso] *= self.source_scale / self.scale
+            a[torso] = np.asarray(a[torso], np.float64) * (self.source_scale / self.scale)
         if self.lean is not None:
             if push is not None and push["start_s"] != self._lean_start:
                 self._lean_start, self._lean_t0 = push["start_s"], t
@@ -176,12 +179,18 @@ def main() -> None:
     kwargs = push_env_kwargs(policy.env_kwargs, protocol)
     source_torso = lean = None
     if args.lean_rad or args.torso_scale is not None:
-        source_torso = policy.env_kwargs.get("torso_scale_rad")
-        if not policy.env_kwargs.get("torso_residual"):
+        if args.trace:
+            ap.error("--trace reads the policy alone: without --lean-rad and --torso-scale")
+        own = make_env_config(**policy.env_kwargs)
+        if not own.torso_residual:
             ap.error(f"--policy {args.policy}: has no torso residual (torso_residual: true)")
+        source_torso = own.torso_scale_rad
         torso = source_torso if args.torso_scale is None else args.torso_scale
-        if not 0.0 < torso <= 0.4:
-            ap.error(f"--torso-scale: {torso} outside (0, 0.4] rad")
+        if not source_torso <= torso <= 0.4:
+            ap.error(
+                f"--torso-scale: {torso} outside [{source_torso:g}, 0.4] rad (from the policy's "
+                "own torso_scale_rad: its torso actions must fit the scale)"
+            )
         if not 0.0 <= args.lean_rad <= torso:
             ap.error(f"--lean-rad: {args.lean_rad} outside [0, --torso-scale {torso}] rad")
         kwargs["torso_scale_rad"] = torso

@@ -407,11 +407,11 @@ def test_a_smoke_lean_and_timing_distillation_keeps_the_network_and_raises_the_s
 
 
 def test_the_lean_and_timing_teacher_acts_when_the_benchmark_rule_does():
-    """`benchmarks/timing_rule.py --lean-rad 0.3 --torso-scale 0.4` on a policy trained at
-    scale 0.25 and `--teach lean+timing`'s teacher give the same actions at every step of a
-    pushed walk: the lean from the first step that sees the push, the rule's gait rate, and
-    the policy's own torso actions (here its torso previous actions, as it sees them) in the
-    env's units elsewhere."""
+    """`benchmarks/timing_rule.py --lean-rad 0.3 --torso-scale 0.3` on a policy trained at
+    scale 0.25 and `--teach lean+timing`'s teacher give the same actions, bit for bit, at every
+    step of a pushed walk: the lean from the first step that sees the push, the rule's gait
+    rate, and the policy's own torso actions (here its torso previous actions, as it sees them)
+    in the env's units elsewhere (a scale ratio that binary fractions do not hold exactly)."""
     import gymnasium as gym
 
     from training.distill import LeanAndTimingTeacher, TimingTeacher
@@ -421,7 +421,7 @@ def test_the_lean_and_timing_teacher_acts_when_the_benchmark_rule_does():
         "MahruWalk-v1",
         timing_residual=True,
         torso_residual=True,
-        torso_scale_rad=0.4,
+        torso_scale_rad=0.3,
         episode_s=3.0,
     )
     n = env.action_space.shape[0]
@@ -436,7 +436,7 @@ def test_the_lean_and_timing_teacher_acts_when_the_benchmark_rule_does():
     prof = LeanProfile(lean_rad=0.3)
     scripted_policy = bench.TimingAfterPush(env, Echo(), 0.5, prof, 0.25)
     teacher = LeanAndTimingTeacher(
-        LeanTeacher(1, prof, scale_rad=0.4, source_scale_rad=0.25),
+        LeanTeacher(1, prof, scale_rad=0.3, source_scale_rad=0.25),
         TimingTeacher(1, scripted_policy.index, 0.5, u.config.timing_scale),
     )
     obs, _ = env.reset(seed=0)
@@ -448,9 +448,49 @@ def test_the_lean_and_timing_teacher_acts_when_the_benchmark_rule_does():
         scripted = scripted_policy.predict(obs)[0]
         base, _ = Echo().predict(teacher.source_obs(obs[None])[0])
         label, on = teacher.label(base[None], 0.02)
-        np.testing.assert_allclose(label[0], scripted, atol=1e-6)
+        np.testing.assert_array_equal(label[0], scripted)
         leaned, timed = leaned + on[0, 0], timed + on[0, 1]
         obs, _, term, trunc, info = env.step(scripted)
         done = term or trunc
         teacher.observe([info], [done])
     assert leaned > 20 and timed > 5
+
+
+def test_a_torso_source_keeps_its_scale_unless_told_and_never_shrinks_it(tmp_path, capsys):
+    """`--teach lean` from a policy with the torso residual at 0.3 rad (a smoke student of
+    `lean` at `--torso-scale 0.3`): without `--torso-scale` the student's env keeps 0.3 (not
+    0.25, the default for a source without it); a smaller scale is refused by name before
+    anything runs, in the distillation and in the benchmark."""
+    smoke = ["--steps", "120", "--iterations", "0", "--n-envs", "2", "--epochs", "1"]
+    source = tmp_path / "at03"
+    assert (
+        distill_main(["--from", "lean", "--run-dir", str(source), "--torso-scale", "0.3", *smoke])
+        == 0
+    )
+    run = tmp_path / "same"
+    assert distill_main(["--from", str(source), "--run-dir", str(run), *smoke]) == 0
+    assert load_policy(run).env_kwargs["torso_scale_rad"] == 0.3
+    small = ["--from", str(source), "--run-dir", str(tmp_path / "s"), "--torso-scale", "0.25"]
+    with pytest.raises(SystemExit) as e:
+        distill_main([*small, "--lean-rad", "0.1"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert "--torso-scale = 0.25: below the source's torso_scale_rad 0.3" in err
+    assert not (tmp_path / "s").exists()
+    bench = load_benchmark("timing_rule")
+    for argv, message in [
+        (["--torso-scale", "0.2"], "--torso-scale: 0.2 outside [0.25, 0.4] rad"),
+        (["--lean-rad", "0.2", "--trace"], "--trace reads the policy alone"),
+        (["--policy", "robust_v1", "--lean-rad", "0.1"], "has no torso residual"),
+    ]:
+        import sys
+
+        old_argv = sys.argv
+        sys.argv = ["timing_rule.py", *argv]
+        try:
+            with pytest.raises(SystemExit) as e:
+                bench.main()
+        finally:
+            sys.argv = old_argv
+        assert e.value.code == 2
+        assert message in capsys.readouterr().err

@@ -48,7 +48,7 @@ so the student is held to the source where the rule does not act. The log's
 `timing_rms_error_acting` / `_not` and `rule_acting` are the lean's columns for the rate.
 
 A source that has the torso residual already (`lean`) is taught the lean again, at `--lean-rad`
-in an env with `torso_scale_rad` = `--torso-scale` (which may be larger than the source's): the
+in an env with `torso_scale_rad` = `--torso-scale` (default and least the source's own): the
 student is the source's own network and normalizer, in the source's env with that scale; the
 teacher is the source acting on the whole observation (its torso previous-action entries turned
 into its own units), its torso actions replaced by the lean while the profile acts and kept,
@@ -218,6 +218,12 @@ class LeanAndTimingTeacher:
         return label, np.stack([on_lean, on_timing], axis=1)
 
 
+def source_torso_scale(source: str) -> float | None:
+    """The `torso_scale_rad` of a saved policy's env, None if it has no torso residual."""
+    env = make_env_config(**read_meta(policy_folder(source))["env_kwargs"])
+    return env.torso_scale_rad if env.torso_residual else None
+
+
 def student_config(
     source: str, torso_scale_rad: float, n_envs: int, seed: int, teach: str = "lean"
 ) -> TrainConfig:
@@ -368,8 +374,7 @@ def distill(args, argv: list[str]) -> Path:
         teachers, parts = [], []  # parts: (what, taught dims, column of `on`)
         if "lean" in args.teach:
             profile = LeanProfile(lean_rad=args.lean_rad, full_ns=args.full_ns)
-            src_env = make_env_config(**teacher_policy.env_kwargs)
-            src_scale = src_env.torso_scale_rad if src_env.torso_residual else None
+            src_scale = source_torso_scale(args.source)
             teachers.append(LeanTeacher(venv.num_envs, profile, args.torso_scale, src_scale))
             weights[-2:] = args.lean_weight
             parts.append(("lean", [n_act - 2, n_act - 1], len(parts)))
@@ -443,7 +448,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=int, default=40000, help="env steps collected per iteration")
     p.add_argument("--lean-rad", type=float, default=0.2, help="the teacher's largest lean [rad]")
     p.add_argument("--full-ns", type=float, default=10.0, help="impulse of the full lean [N s]")
-    p.add_argument("--torso-scale", type=float, default=0.25, help="torso_scale_rad of the env")
+    p.add_argument(
+        "--torso-scale",
+        type=float,
+        help="torso_scale_rad of the env (default: a torso source's own, else 0.25)",
+    )
     p.add_argument("--lean-weight", type=float, default=4.0, help="loss weight of the lean dims")
     p.add_argument(
         "--teach",
@@ -483,10 +492,22 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     p = build_parser()
     args = p.parse_args(argv)
+    try:
+        src_torso = source_torso_scale(args.source)
+    except MahruGymError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    if args.torso_scale is None:
+        args.torso_scale = src_torso if src_torso is not None else 0.25
     for opt, (attr, lo, hi, unit) in CHECKS.items():
         v = getattr(args, attr)
         if not (math.isfinite(v) and lo <= v <= hi):
             p.error(f"{opt} = {v}: allowed [{lo:g}, {hi:g}] {unit}".rstrip())
+    if "lean" in args.teach and src_torso is not None and args.torso_scale < src_torso - 1e-12:
+        p.error(
+            f"--torso-scale = {args.torso_scale}: below the source's torso_scale_rad {src_torso} "
+            "(its own torso actions would not fit the new scale)"
+        )
     if "lean" in args.teach and args.lean_rad > args.torso_scale + 1e-12:
         p.error(
             f"--lean-rad = {args.lean_rad}: above --torso-scale {args.torso_scale} "

@@ -102,13 +102,13 @@ def pelvis_rotation(
     e_y, e_x = Rz[:, 1], Rzy[:, 0]  # the pitch axis, the roll axis (world)
     w = dp * e_y + dr * e_x
     w_zy = np.array([0.0, 0.0, yaw_rate]) + dp * e_y  # the roll axis turns with yaw and pitch
-    wd = dp * _cross(0.0, 0.0, yaw_rate, e_y) + dr * _cross(*(float(v) for v in w_zy), e_x)
+    wd = dp * _cross(0.0, 0.0, float(yaw_rate), e_y) + dr * _cross(*(float(v) for v in w_zy), e_x)
     return Rzy @ Rx, w, wd
 
 
 def _cross(a0: float, a1: float, a2: float, b) -> np.ndarray:
     """`np.cross((a0, a1, a2), b)` for a 3-vector `b`, bit for bit (the same products and
-    differences), without its argument handling (about 50 us a call; two per control tick)."""
+    differences), without its argument handling (about 37 us a call; two per control tick)."""
     b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
     return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 

@@ -171,29 +171,31 @@ class TrainedPolicy:
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """The action (float32, clipped to [-1, 1]) for a raw observation (n,) or a batch (b, n).
 
-        What SB3's `model.predict` computes, bit for bit, without its per-call overhead (it
-        sets the network's training mode on every call, and builds a torch distribution for a
-        deterministic action: together about half of its 0.45 ms here): the Gaussian's mean
-        (deterministic) or the policy's `_predict` on the normalized observation under
-        `no_grad`, clipped to the action space."""
+        SB3's `model.predict` on the normalized observation, bit for bit. For a deterministic
+        action of a plain Gaussian policy (every policy this project trains) it is computed
+        here without SB3's per-call overhead (SB3 sets the network's training mode on every
+        call and builds a torch distribution: about 40 % of its 0.36-0.41 ms here): the
+        Gaussian's mean, the distribution's `mode()`, under `no_grad`, clipped to the action
+        space as SB3 clips it. Anything else (a sampled action, a squashed or state-dependent
+        distribution) goes through `model.predict`."""
         import torch  # with SB3, loaded by `load_policy`
         from stable_baselines3.common.distributions import DiagGaussianDistribution
         from stable_baselines3.common.policies import BaseModel
 
         obs = checked_observation(observation, self.observation_space.shape[0])
+        x = self.normalize(obs)
         policy = self.model.policy
+        plain = type(policy.action_dist) is DiagGaussianDistribution and not policy.squash_output
+        if not (deterministic and plain):
+            action, _ = self.model.predict(x, deterministic=deterministic)
+            return np.clip(action, -1.0, 1.0).astype(np.float32), state
         if policy.training:  # once: the network in evaluation mode (as SB3's predict sets it)
             policy.set_training_mode(False)
-        x = self.normalize(obs)
         batched = x.ndim == 2
-        t = torch.as_tensor(x if batched else x[None])
         with torch.no_grad():
-            if deterministic and type(policy.action_dist) is DiagGaussianDistribution:
-                # the Gaussian's mean, as `get_distribution(t).mode()` (its `loc`) gives it
-                features = BaseModel.extract_features(policy, t, policy.pi_features_extractor)
-                action = policy.action_net(policy.mlp_extractor.forward_actor(features))
-            else:
-                action = policy._predict(t, deterministic)
+            t = torch.as_tensor(x if batched else x[None])
+            features = BaseModel.extract_features(policy, t, policy.pi_features_extractor)
+            action = policy.action_net(policy.mlp_extractor.forward_actor(features))
         space = self.action_space
         action = np.clip(action.numpy().reshape((-1, *space.shape)), space.low, space.high)
         if not batched:
