@@ -26,7 +26,8 @@ as well (`policies.lean.LeanProfile`: A toward the push, full from 10 N s), in a
 `torso_scale_rad` = `--torso-scale` (default the policy's, at least the policy's): the teacher of
 `training.distill --teach lean+timing` (gain 0 there is the policy with the lean only). The
 policy sees its torso previous actions in its own units, and its own torso actions are kept as
-the same angles outside the lean's profile. `--torso-scale S` alone is that conversion only: the
+the same angles outside the lean's profile (`--lean-axes roll`: the pitch always the policy's
+own). `--torso-scale S` alone is that conversion only: the
 policy's own torso in an env of scale S (a control for the lean's rows).
 """
 
@@ -73,13 +74,14 @@ class TimingAfterPush:
         gain: float,
         lean: LeanProfile | None = None,
         source_torso_scale: float | None = None,
+        roll_only: bool = False,
     ) -> None:
         self.u = env.unwrapped
         self.policy, self.gain = policy, gain
         names = list(self.u.observation_layout.action_names)
         self.index = names.index("gait_rate")
         self.rule = PushTiming(gain, self.u.config.timing_scale)
-        self.lean = lean
+        self.lean, self.roll_only = lean, bool(roll_only)
         self.own_units = lean is not None or source_torso_scale is not None
         if self.own_units:
             self.torso = names.index("torso_pitch")  # pitch, roll: the last two actions
@@ -114,7 +116,8 @@ class TimingAfterPush:
             if self._lean_t0 is not None:
                 v = self.lean.value(t + self.dt - self._lean_t0)
                 if v > 0.0:
-                    a[torso] = self._peak * v / self.scale
+                    lean = self._peak * v / self.scale
+                    a[torso] = (a[self.torso], lean[1]) if self.roll_only else lean
         return a, state
 
 
@@ -164,6 +167,9 @@ def main() -> None:
     ap.add_argument("--trace", action="store_true", help="the policy's own rate after pushes")
     ap.add_argument("--lean-rad", type=float, default=0.0, help="the scripted lean too [rad]")
     ap.add_argument("--torso-scale", type=float, help="torso_scale_rad of the env [rad]")
+    ap.add_argument(
+        "--lean-axes", choices=("both", "roll"), default="both", help="roll: the pitch stays own"
+    )
     args = ap.parse_args()
     gains = [float(v) for v in args.gains.split(",")]
     for g in gains:
@@ -214,7 +220,7 @@ def main() -> None:
         for phase in protocol.push_phases:
             js = []
             for k, g in enumerate(gains):
-                rule = TimingAfterPush(env, policy, g, lean, source_torso)
+                rule = TimingAfterPush(env, policy, g, lean, source_torso, args.lean_axes == "roll")
                 j = protocol_max_impulse(env, rule, d, phase, protocol)
                 js.append(j)
                 per_gain[k].append(j)

@@ -352,6 +352,14 @@ def test_a_source_with_the_torso_residual_is_taught_the_lean_in_its_own_angles()
     np.testing.assert_allclose(label[0, 1:], [0.0, -0.3 / 0.4], atol=1e-7)
     np.testing.assert_allclose(label[1, 1:], base[1, 1:] * 0.25 / 0.4, atol=1e-7)
     assert on.tolist() == [True, False]
+    # roll only (`--lean-axes roll`): the pitch stays its own while the roll leans
+    roll = LeanTeacher(2, LeanProfile(lean_rad=0.3), 0.4, source_scale_rad=0.25, roll_only=True)
+    roll.observe([{"sim_time": 0.0}] * 2, [True] * 2)
+    roll.observe([push_info(2.0, 1.99, math.pi / 4, 20.0), {"sim_time": 2.0}], [False] * 2)
+    roll.observe([{"sim_time": 2.5, "push": None}, {"sim_time": 2.5}], [False] * 2)
+    rolled, on_roll = roll.label(base, DT)
+    np.testing.assert_allclose(rolled[0, 1:], [0.3 * 0.25 / 0.4, -0.3 * math.sqrt(0.5) / 0.4])
+    assert on_roll.tolist() == [True, False]
     # the profile over (1.7 s after the push was seen): its own torso again
     teacher.observe([{"sim_time": 3.8, "push": None}, {"sim_time": 3.8}], [False] * 2)
     label, on = teacher.label(base, DT)
@@ -406,7 +414,8 @@ def test_a_smoke_lean_and_timing_distillation_keeps_the_network_and_raises_the_s
     assert student.observation_space.shape == source.observation_space.shape
 
 
-def test_the_lean_and_timing_teacher_acts_when_the_benchmark_rule_does():
+@pytest.mark.parametrize("roll_only", [False, True])
+def test_the_lean_and_timing_teacher_acts_when_the_benchmark_rule_does(roll_only):
     """`benchmarks/timing_rule.py --lean-rad 0.3 --torso-scale 0.3` on a policy trained at
     scale 0.25 and `--teach lean+timing`'s teacher give the same actions, bit for bit, at every
     step of a pushed walk: the lean from the first step that sees the push, the rule's gait
@@ -434,14 +443,14 @@ def test_the_lean_and_timing_teacher_acts_when_the_benchmark_rule_does():
 
     u = env.unwrapped
     prof = LeanProfile(lean_rad=0.3)
-    scripted_policy = bench.TimingAfterPush(env, Echo(), 0.5, prof, 0.25)
+    scripted_policy = bench.TimingAfterPush(env, Echo(), 0.5, prof, 0.25, roll_only)
     teacher = LeanAndTimingTeacher(
-        LeanTeacher(1, prof, scale_rad=0.3, source_scale_rad=0.25),
+        LeanTeacher(1, prof, scale_rad=0.3, source_scale_rad=0.25, roll_only=roll_only),
         TimingTeacher(1, scripted_policy.index, 0.5, u.config.timing_scale),
     )
     obs, _ = env.reset(seed=0)
     teacher.observe([{"sim_time": 0.0}], [True])
-    u.schedule_push((0.0, 120.0, 0.0), 0.1, start_s=1.21)  # 12 N s to the left
+    u.schedule_push((60.0, 120.0, 0.0), 0.1, start_s=1.21)  # 13.4 N s forward-left
     leaned = timed = 0
     done = False
     while not done:

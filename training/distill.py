@@ -52,7 +52,8 @@ in an env with `torso_scale_rad` = `--torso-scale` (default and least the source
 student is the source's own network and normalizer, in the source's env with that scale; the
 teacher is the source acting on the whole observation (its torso previous-action entries turned
 into its own units), its torso actions replaced by the lean while the profile acts and kept,
-as the same angles in the new scale, otherwise. `--teach lean+timing` gives both teachers'
+as the same angles in the new scale, otherwise (`--lean-axes roll`: only the roll is taught,
+the pitch stays the source's own). `--teach lean+timing` gives both teachers'
 labels at once (the lean's torso actions, the rule's gait rate; each action's weight and log
 columns as above).
 
@@ -104,12 +105,20 @@ class LeanTeacher:
     the two torso previous-action entries, the last two; its label gains the lean's two dims);
     else the `torso_scale_rad` of a source that has it: its observation's torso entries are
     turned into its own units, and its label's torso dims are the lean while the profile acts
-    (value > 0) and its own torso action, in this env's units (the same angles), otherwise."""
+    (value > 0) and its own torso action, in this env's units (the same angles), otherwise.
+    `roll_only`: only the roll is taught (the pitch stays the source's own, or 0 for a source
+    without the torso residual)."""
 
     def __init__(
-        self, n: int, profile: LeanProfile, scale_rad: float, source_scale_rad: float | None = None
+        self,
+        n: int,
+        profile: LeanProfile,
+        scale_rad: float,
+        source_scale_rad: float | None = None,
+        roll_only: bool = False,
     ) -> None:
         self.profile, self.scale = profile, float(scale_rad)
+        self.roll_only = bool(roll_only)
         self.source_scale = None if source_scale_rad is None else float(source_scale_rad)
         self.t = np.zeros(n)  # simulated time at the last step end [s]
         self.t0 = np.full(n, np.nan)  # when the push was first seen [s], nan: none
@@ -154,12 +163,16 @@ class LeanTeacher:
         the lean is taught (|lean| > 0.05 in action units)."""
         lean = self.lean(dt)
         if self.source_scale is None:
+            if self.roll_only:
+                lean[:, 0] = 0.0
             label = np.concatenate([base, lean], axis=1).astype(np.float32)
         else:
             label = np.array(base, dtype=np.float64)
             own = label[:, -2:] * (self.source_scale / self.scale)
-            label[:, -2:] = np.where((self._profile(dt) > 0.0)[:, None], lean, own)
-            return label.astype(np.float32), np.abs(lean).max(axis=1) > 0.05
+            acting = (self._profile(dt) > 0.0)[:, None] & np.array([not self.roll_only, True])
+            label[:, -2:] = np.where(acting, lean, own)
+            taught = lean[:, 1:] if self.roll_only else lean
+            return label.astype(np.float32), np.abs(taught).max(axis=1) > 0.05
         return label, np.abs(label[:, -2:]).max(axis=1) > 0.05
 
 
@@ -375,7 +388,9 @@ def distill(args, argv: list[str]) -> Path:
         if "lean" in args.teach:
             profile = LeanProfile(lean_rad=args.lean_rad, full_ns=args.full_ns)
             src_scale = source_torso_scale(args.source)
-            teachers.append(LeanTeacher(venv.num_envs, profile, args.torso_scale, src_scale))
+            roll_only = args.lean_axes == "roll"
+            teacher = LeanTeacher(venv.num_envs, profile, args.torso_scale, src_scale, roll_only)
+            teachers.append(teacher)
             weights[-2:] = args.lean_weight
             parts.append(("lean", [n_act - 2, n_act - 1], len(parts)))
         if "timing" in args.teach:
@@ -454,6 +469,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="torso_scale_rad of the env (default: a torso source's own, else 0.25)",
     )
     p.add_argument("--lean-weight", type=float, default=4.0, help="loss weight of the lean dims")
+    p.add_argument(
+        "--lean-axes",
+        choices=("both", "roll"),
+        default="both",
+        help="roll: teach only the roll (the pitch stays the source's own)",
+    )
     p.add_argument(
         "--teach",
         choices=("lean", "timing", "lean+timing"),
