@@ -50,7 +50,7 @@ from mahru_gym.evaluation import (
     write_probe_json,
 )
 from mahru_gym.policies import load_policy
-from mahru_gym.policies.lean import LeanProfile
+from mahru_gym.policies.lean import LeanProfile, LeanTeacher
 from mahru_gym.policies.step_timing import PushTiming
 
 ALL_PHASES = "0,0.125,0.25,0.375,0.5,0.625,0.75,0.875"
@@ -64,8 +64,10 @@ class TimingAfterPush:
     (simulated time going back).
 
     With `lean` (a policy with the torso residual, trained at `torso_scale_rad` =
-    `source_torso_scale`) the torso actions follow `lean` from the first step that sees a push
-    (the env's `torso_scale_rad` may differ: the policy sees and acts in its own units)."""
+    `source_torso_scale`) the torso actions follow `lean` from the first step that sees a push,
+    by `policies.lean.LeanTeacher` (the distillation's teacher, fed at each step's start; the
+    env's `torso_scale_rad` may differ: the policy sees and acts in its own units; without
+    `lean` only that conversion)."""
 
     def __init__(
         self,
@@ -78,46 +80,35 @@ class TimingAfterPush:
     ) -> None:
         self.u = env.unwrapped
         self.policy, self.gain = policy, gain
-        names = list(self.u.observation_layout.action_names)
-        self.index = names.index("gait_rate")
+        self.index = list(self.u.observation_layout.action_names).index("gait_rate")
         self.rule = PushTiming(gain, self.u.config.timing_scale)
-        self.lean, self.roll_only = lean, bool(roll_only)
-        self.own_units = lean is not None or source_torso_scale is not None
-        if self.own_units:
-            self.torso = names.index("torso_pitch")  # pitch, roll: the last two actions
-            self.scale = self.u.config.torso_scale_rad
-            own = self.scale if source_torso_scale is None else source_torso_scale
-            self.source_scale = float(own)
+        self.leans = lean is not None
+        self.torso = None  # the lean's state, for a policy in its own torso units
+        if lean is not None or source_torso_scale is not None:
+            scale = self.u.config.torso_scale_rad
+            own = scale if source_torso_scale is None else source_torso_scale
+            self.torso = LeanTeacher(1, lean or LeanProfile(), scale, float(own), roll_only)
             self.dt = 1.0 / self.u.config.policy_hz
         self._last_t = math.inf
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
         u, t = self.u, self.u.sim_time
-        if t < self._last_t:  # a new episode
+        if t < self._last_t:  # a new episode: both forget the last push
             self.rule.reset()
-            self._lean_start = self._lean_t0 = None
+            if self.torso is not None:
+                self.torso.observe([{"sim_time": 0.0}], [True])
         self._last_t = t
-        if self.own_units:  # the torso previous actions in the policy's own units
-            obs = np.array(obs, dtype=np.float64)
-            obs[-2:] *= self.scale / self.source_scale
+        push = u.last_push if u.session.active_pushes() else None  # = the step's info["push"]
+        if self.torso is not None:  # pushes fed only with a lean: else it never acts
+            self.torso.observe([{"sim_time": t, "push": push if self.leans else None}], [False])
+            obs = self.torso.source_obs(np.asarray(obs)[None])[0]
         a, _ = self.policy.predict(obs, deterministic=True)
         a = np.array(a, np.float32)
-        push = u.last_push if u.session.active_pushes() else None  # = the step's info["push"]
         self.rule.observe(u.support, push)
         if self.gain > 0:
             a[self.index] = self.rule.action(float(a[self.index]))
-        if self.own_units:
-            torso = slice(self.torso, self.torso + 2)
-            a[torso] = np.asarray(a[torso], np.float64) * (self.source_scale / self.scale)
-        if self.lean is not None:
-            if push is not None and push["start_s"] != self._lean_start:
-                self._lean_start, self._lean_t0 = push["start_s"], t
-                self._peak = self.lean.lean(push["direction_rad"], push["impulse_ns"])
-            if self._lean_t0 is not None:
-                v = self.lean.value(t + self.dt - self._lean_t0)
-                if v > 0.0:
-                    lean = self._peak * v / self.scale
-                    a[torso] = (a[self.torso], lean[1]) if self.roll_only else lean
+        if self.torso is not None:
+            a = self.torso.label(a[None], self.dt)[0][0]
         return a, state
 
 

@@ -83,7 +83,7 @@ import mahru_gym  # noqa: F401  (registers the ids)
 from mahru_gym.envs.config import make_env_config
 from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.policies import load_policy
-from mahru_gym.policies.lean import LeanProfile
+from mahru_gym.policies.lean import LeanProfile, LeanTeacher
 from mahru_gym.policies.loading import policy_folder, read_meta
 from mahru_gym.policies.step_timing import PushTiming
 from mahru_gym.walking.cli import check_output_dir
@@ -91,89 +91,6 @@ from training.config import TrainConfig, train_config_from_mapping
 from training.mirror_loss import env_mirror_maps
 from training.sources import env_action_names
 from training.train import make_vec_env, new_model, write_run_files
-
-
-class LeanTeacher:
-    """The privileged lean of `n` envs of a vector env, in torso-action units (`scale_rad`).
-
-    Call `lean(dt)` for the action of the coming step, then `observe(infos, dones)` with what
-    that step returned. A push is seen at the first step end whose `info["push"]` is set (the
-    env's push in force then); a new push (another start time) restarts the profile; an ended
-    episode (`dones`, the vector env's auto-reset) forgets it.
-
-    `source_scale_rad`: None for a source without the torso residual (its observation lacks
-    the two torso previous-action entries, the last two; its label gains the lean's two dims);
-    else the `torso_scale_rad` of a source that has it: its observation's torso entries are
-    turned into its own units, and its label's torso dims are the lean while the profile acts
-    (value > 0) and its own torso action, in this env's units (the same angles), otherwise.
-    `roll_only`: only the roll is taught (the pitch stays the source's own, or 0 for a source
-    without the torso residual)."""
-
-    def __init__(
-        self,
-        n: int,
-        profile: LeanProfile,
-        scale_rad: float,
-        source_scale_rad: float | None = None,
-        roll_only: bool = False,
-    ) -> None:
-        self.profile, self.scale = profile, float(scale_rad)
-        self.roll_only = bool(roll_only)
-        self.source_scale = None if source_scale_rad is None else float(source_scale_rad)
-        self.t = np.zeros(n)  # simulated time at the last step end [s]
-        self.t0 = np.full(n, np.nan)  # when the push was first seen [s], nan: none
-        self.start = np.full(n, np.nan)  # the push's start time (tells pushes apart) [s]
-        self.peak = np.zeros((n, 2))  # (pitch, roll) at the hold [rad]
-
-    def observe(self, infos, dones) -> None:
-        for i, (info, done) in enumerate(zip(infos, dones, strict=True)):
-            if done:
-                self.t[i], self.t0[i], self.start[i] = 0.0, np.nan, np.nan
-                self.peak[i] = 0.0
-                continue
-            self.t[i] = info["sim_time"]
-            push = info.get("push")
-            if push is not None and push["start_s"] != self.start[i]:
-                self.start[i], self.t0[i] = push["start_s"], self.t[i]
-                self.peak[i] = self.profile.lean(push["direction_rad"], push["impulse_ns"])
-
-    def _profile(self, dt: float) -> np.ndarray:
-        """(n,) the profile's value at the coming step's end, 0 where no push was seen."""
-        out = np.zeros(len(self.t))
-        for i in np.flatnonzero(~np.isnan(self.t0)):
-            out[i] = self.profile.value(self.t[i] + dt - self.t0[i])
-        return out
-
-    def lean(self, dt: float) -> np.ndarray:
-        """(n, 2) torso actions for the coming step: the profile's value at its end (the env
-        ramps to the action over the step)."""
-        return self.peak * self._profile(dt)[:, None] / self.scale
-
-    def source_obs(self, obs: np.ndarray) -> np.ndarray:
-        """The source's observation: without the two torso previous-action entries, or with
-        them in the source's units."""
-        if self.source_scale is None:
-            return obs[:, :-2]
-        out = np.array(obs, dtype=np.float64)
-        out[:, -2:] *= self.scale / self.source_scale
-        return out
-
-    def label(self, base: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """The teacher's actions (n, this env's) for the source's `base` actions, and where
-        the lean is taught (|lean| > 0.05 in action units)."""
-        lean = self.lean(dt)
-        if self.source_scale is None:
-            if self.roll_only:
-                lean[:, 0] = 0.0
-            label = np.concatenate([base, lean], axis=1).astype(np.float32)
-        else:
-            label = np.array(base, dtype=np.float64)
-            own = label[:, -2:] * (self.source_scale / self.scale)
-            acting = (self._profile(dt) > 0.0)[:, None] & np.array([not self.roll_only, True])
-            label[:, -2:] = np.where(acting, lean, own)
-            taught = lean[:, 1:] if self.roll_only else lean
-            return label.astype(np.float32), np.abs(taught).max(axis=1) > 0.05
-        return label, np.abs(label[:, -2:]).max(axis=1) > 0.05
 
 
 class TimingTeacher:
@@ -287,9 +204,7 @@ def collect(venv, norm, teacher_policy, teacher, model, steps: int, student_acts
     xs, ys, ons = [], [], []
     ended = failed = 0
     for _ in range(max(steps // n, 1)):
-        base, _ = teacher_policy.model.predict(
-            teacher_policy.normalize(teacher.source_obs(obs)), deterministic=True
-        )
+        base, _ = teacher_policy.predict(teacher.source_obs(obs))  # deterministic
         label, on = teacher.label(base, dt)  # float32
         ons.append(on)
         x = norm.normalize_obs(obs).astype(np.float32)
@@ -387,10 +302,12 @@ def distill(args, argv: list[str]) -> Path:
         teachers, parts = [], []  # parts: (what, taught dims, column of `on`)
         if "lean" in args.teach:
             profile = LeanProfile(lean_rad=args.lean_rad, full_ns=args.full_ns)
-            src_scale = source_torso_scale(args.source)
             roll_only = args.lean_axes == "roll"
-            teacher = LeanTeacher(venv.num_envs, profile, args.torso_scale, src_scale, roll_only)
-            teachers.append(teacher)
+            teachers.append(
+                LeanTeacher(
+                    venv.num_envs, profile, args.torso_scale, args.source_torso_scale, roll_only
+                )
+            )
             weights[-2:] = args.lean_weight
             parts.append(("lean", [n_act - 2, n_act - 1], len(parts)))
         if "timing" in args.teach:
@@ -514,7 +431,7 @@ def main(argv: list[str] | None = None) -> int:
     p = build_parser()
     args = p.parse_args(argv)
     try:
-        src_torso = source_torso_scale(args.source)
+        src_torso = args.source_torso_scale = source_torso_scale(args.source)  # None: no torso
     except MahruGymError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
