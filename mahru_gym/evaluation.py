@@ -266,7 +266,7 @@ def split_spec(spec: str) -> tuple[str, str]:
 
 
 def make_controller(spec: str, env):
-    from mahru_gym.policies import ClassicStabilizer, ZeroResidual, load_policy
+    from mahru_gym.policies import ClassicStabilizer, ZeroResidual
 
     if spec == "zero":
         return ZeroResidual(env)
@@ -285,9 +285,26 @@ def make_controller(spec: str, env):
                 f"{spec}: the policy acts with the stabilizer already (its policy.json)"
             )
         return StabilizedPolicy(inner, env)
-    policy = load_policy(spec)
+    policy = load_named(spec)
     policy.check_env(env)
     return policy
+
+
+def load_named(name: str):
+    """A controller spec's policy under its wrappers: a policy folder, run folder or shipped
+    name (`load_policy`), or an ensemble `mean:A+B+...` (`policies.ensemble`)."""
+    from mahru_gym.policies import load_policy
+    from mahru_gym.policies.ensemble import PREFIX, load_ensemble
+
+    return load_ensemble(name) if name.startswith(PREFIX) else load_policy(name)
+
+
+def policy_spec(policy) -> str:
+    """The spec that rebuilds a policy of `load_named` in a worker: its folder, or an
+    ensemble's members' folders."""
+    from mahru_gym.policies.ensemble import EnsemblePolicy
+
+    return policy.spec if isinstance(policy, EnsemblePolicy) else str(policy.folder)
 
 
 _ENVS: dict = {}

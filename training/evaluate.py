@@ -25,8 +25,13 @@ if "--video" in sys.argv:  # MuJoCo reads MUJOCO_GL once, at its first import (j
 import numpy as np  # noqa: E402
 
 from mahru_gym.errors import MahruGymError, OutputError  # noqa: E402
-from mahru_gym.evaluation import evaluate, load_protocol, split_spec  # noqa: E402
-from mahru_gym.policies import load_policy  # noqa: E402
+from mahru_gym.evaluation import (  # noqa: E402
+    evaluate,
+    load_named,
+    load_protocol,
+    policy_spec,
+    split_spec,
+)
 from mahru_gym.walking.cli import check_output_dir, check_output_path, write_output  # noqa: E402
 
 
@@ -39,7 +44,8 @@ def build_parser() -> argparse.ArgumentParser:
         action="append",
         required=True,
         help="run folder or shipped name; mirrored:NAME averages it with its mirror image, "
-        "stabilized:NAME adds the classic stabilizer's action to it",
+        "stabilized:NAME adds the classic stabilizer's action to it, mean:A+B acts the mean of "
+        "several policies of one env",
     )
     p.add_argument("--protocol", type=Path, help="protocol YAML (configs/eval/default.yaml)")
     p.add_argument("--parts", default="push,terrain,nominal", help="comma-separated parts")
@@ -177,7 +183,8 @@ def main(argv: list[str] | None = None) -> int:
             protocol = dataclasses.replace(protocol, seed=args.seed)
         # "mirrored:NAME": the policy averaged with its mirror image (policies.MirroredPolicy);
         # "stabilized:NAME": plus the classic stabilizer's action (policies.StabilizedPolicy)
-        policies = [load_policy(split_spec(p)[1]) for p in args.policy]
+        # "mean:A+B": the mean of several policies' actions (policies.EnsemblePolicy)
+        policies = [load_named(split_spec(p)[1]) for p in args.policy]
         ref = policies[0]
         env = ref.make_env()
         for given, p in zip(args.policy, policies, strict=True):
@@ -195,7 +202,7 @@ def main(argv: list[str] | None = None) -> int:
                 "allowed: push, terrain, nominal (comma-separated)"
             )
         specs = ([] if args.no_baselines else ["zero", "stabilizer"]) + [
-            split_spec(given)[0] + str(p.folder)
+            split_spec(given)[0] + policy_spec(p)
             for given, p in zip(args.policy, policies, strict=True)
         ]
         t0 = time.perf_counter()

@@ -1,0 +1,74 @@
+"""Several trained residual policies of one env acting as their mean.
+
+`EnsemblePolicy(members)` acts `mean_i a_i(o)` over the members' deterministic actions. No
+training: policies trained on the same env by the same recipe (other seeds, another stage of
+the recipe) make errors that partly differ, and their mean keeps what they share. Evaluation
+specs: `mean:A+B+C` (`training.evaluate --policy mean:runs/a+runs/b`), each member a run
+folder or shipped name of the same env (`env_id` and `env_kwargs` equal, spaces equal).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mahru_gym.policies.loading import PolicyError
+
+PREFIX = "mean:"
+SEPARATOR = "+"
+
+
+class EnsemblePolicy:
+    """The mean of `members`' deterministic actions (float64 sum, float32 result). Every other
+    attribute is the first member's (`env_id`, `env_kwargs`, `make_env`, `check_env`, the
+    spaces)."""
+
+    def __init__(self, members) -> None:
+        members = list(members)
+        if len(members) < 2:
+            raise PolicyError(f"{PREFIX}: expected at least 2 policies, got {len(members)}")
+        first = members[0]
+        for m in members[1:]:
+            if m.env_id != first.env_id or m.env_kwargs != first.env_kwargs:
+                raise PolicyError(
+                    f"{PREFIX}: {getattr(m, 'folder', m)} was trained on {m.env_id} "
+                    f"{m.env_kwargs}, not on the first policy's {first.env_id} "
+                    f"{first.env_kwargs}; an ensemble's policies must share their env"
+                )
+            for space in ("observation_space", "action_space"):
+                if getattr(m, space).shape != getattr(first, space).shape:
+                    raise PolicyError(
+                        f"{PREFIX}: {getattr(m, 'folder', m)}'s {space} "
+                        f"{getattr(m, space).shape} differs from the first policy's "
+                        f"{getattr(first, space).shape}"
+                    )
+        self.members = members
+
+    def __getattr__(self, name: str):
+        if name == "members":  # not set yet (e.g. while unpickling): no recursion
+            raise AttributeError(name)
+        return getattr(self.members[0], name)
+
+    @property
+    def spec(self) -> str:
+        """The evaluation spec that rebuilds it from its members' folders."""
+        return PREFIX + SEPARATOR.join(str(m.folder) for m in self.members)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        total = None
+        for m in self.members:
+            a, _ = m.predict(observation, deterministic=True)
+            total = a.astype(np.float64) if total is None else total + a
+        return (total / len(self.members)).astype(np.float32), state
+
+
+def load_ensemble(spec: str) -> EnsemblePolicy:
+    """`mean:A+B+...` as an `EnsemblePolicy` of `load_policy(A)`, `load_policy(B)`, ...
+    Raises `PolicyError`."""
+    from mahru_gym.policies.loading import load_policy
+
+    if not spec.startswith(PREFIX):
+        raise PolicyError(f"{spec!r}: an ensemble spec starts with {PREFIX!r}")
+    names = [n.strip() for n in spec.removeprefix(PREFIX).split(SEPARATOR)]
+    if any(not n for n in names):
+        raise PolicyError(f"{spec!r}: an empty policy name between {SEPARATOR!r}")
+    return EnsemblePolicy(load_policy(n) for n in names)
