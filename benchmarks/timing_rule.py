@@ -27,8 +27,10 @@ as well (`policies.lean.LeanProfile`: A toward the push, full from 10 N s), in a
 `training.distill --teach lean+timing` (gain 0 there is the policy with the lean only). The
 policy sees its torso previous actions in its own units, and its own torso actions are kept as
 the same angles outside the lean's profile (`--lean-axes roll`: the pitch always the policy's
-own). `--torso-scale S` alone is that conversion only: the
-policy's own torso in an env of scale S (a control for the lean's rows).
+own; `--lean-pushes lateral`: only pushes within 60 degrees of sideways start the lean;
+`--lean-mode add`: the lean added to the policy's own torso action). `--torso-scale S` alone
+is that conversion only: the policy's own torso in an env of scale S (a control for the lean's
+rows).
 """
 
 from __future__ import annotations
@@ -77,6 +79,8 @@ class TimingAfterPush:
         lean: LeanProfile | None = None,
         source_torso_scale: float | None = None,
         roll_only: bool = False,
+        lateral_only: bool = False,
+        additive: bool = False,
     ) -> None:
         self.u = env.unwrapped
         self.policy, self.gain = policy, gain
@@ -87,7 +91,9 @@ class TimingAfterPush:
         if lean is not None or source_torso_scale is not None:
             scale = self.u.config.torso_scale_rad
             own = scale if source_torso_scale is None else source_torso_scale
-            self.torso = LeanTeacher(1, lean or LeanProfile(), scale, float(own), roll_only)
+            self.torso = LeanTeacher(
+                1, lean or LeanProfile(), scale, float(own), roll_only, lateral_only, additive
+            )
             self.dt = 1.0 / self.u.config.policy_hz
         self._last_t = math.inf
 
@@ -161,6 +167,12 @@ def main() -> None:
     ap.add_argument(
         "--lean-axes", choices=("both", "roll"), default="both", help="roll: the pitch stays own"
     )
+    ap.add_argument(
+        "--lean-pushes", choices=("all", "lateral"), default="all", help="lateral: sideways only"
+    )
+    ap.add_argument(
+        "--lean-mode", choices=("replace", "add"), default="replace", help="add: own + the lean"
+    )
     args = ap.parse_args()
     gains = [float(v) for v in args.gains.split(",")]
     for g in gains:
@@ -211,7 +223,16 @@ def main() -> None:
         for phase in protocol.push_phases:
             js = []
             for k, g in enumerate(gains):
-                rule = TimingAfterPush(env, policy, g, lean, source_torso, args.lean_axes == "roll")
+                rule = TimingAfterPush(
+                    env,
+                    policy,
+                    g,
+                    lean,
+                    source_torso,
+                    args.lean_axes == "roll",
+                    args.lean_pushes == "lateral",
+                    args.lean_mode == "add",
+                )
                 j = protocol_max_impulse(env, rule, d, phase, protocol)
                 js.append(j)
                 per_gain[k].append(j)

@@ -367,6 +367,44 @@ def test_a_source_with_the_torso_residual_is_taught_the_lean_in_its_own_angles()
     assert not on.any()
 
 
+def test_a_lateral_additive_lean_leaves_sagittal_pushes_to_the_source():
+    """`--lean-pushes lateral --lean-mode add`: a near-forward push (which would roll the lean
+    a little) leaves the source's own labels; a push to the side adds the lean to the source's
+    own torso action (clipped to the action's range); a near-forward push after it ends the
+    lean."""
+    teacher = LeanTeacher(
+        2,
+        LeanProfile(lean_rad=0.2),
+        scale_rad=0.25,
+        source_scale_rad=0.25,
+        roll_only=True,
+        lateral_only=True,
+        additive=True,
+    )
+    base = np.array([[0.1, 0.3, 0.2], [0.2, -0.5, 0.9]], np.float32)  # (..., pitch, roll)
+    left, fwd = math.pi / 2, 0.35  # fwd: 20 deg left of forward, not within 60 deg of sideways
+    teacher.observe([{"sim_time": 0.0}] * 2, [True] * 2)
+    teacher.observe(
+        [push_info(2.0, 1.99, fwd, 20.0), push_info(2.0, 1.99, -left, 20.0)], [False] * 2
+    )
+    teacher.observe([{"sim_time": 2.5, "push": None}] * 2, [False] * 2)  # in the hold
+    label, on = teacher.label(base, DT)
+    np.testing.assert_array_equal(label[0], base[0])  # near forward: its own
+    # to the right: its own roll plus 0.2 rad to the right (0.8 units), clipped at 1
+    np.testing.assert_allclose(label[1], [0.2, -0.5, 1.0], atol=1e-7)
+    assert on.tolist() == [False, True]
+    teacher.observe([push_info(2.6, 2.59, left, 20.0), {"sim_time": 2.6}], [False] * 2)
+    teacher.observe([{"sim_time": 2.9, "push": None}, {"sim_time": 2.9}], [False] * 2)
+    label, on = teacher.label(base, DT)
+    np.testing.assert_allclose(label[0], [0.1, 0.3, 0.2 - 0.8], atol=1e-6)  # left: -0.2 rad
+    assert on.tolist() == [True, True]
+    teacher.observe([push_info(3.0, 2.99, fwd, 20.0), {"sim_time": 3.0}], [False] * 2)
+    label, on = teacher.label(base, DT)
+    np.testing.assert_array_equal(label[0], base[0])  # a forward push ends the lean
+    np.testing.assert_allclose(label[1], [0.2, -0.5, 1.0], atol=1e-7)
+    assert on.tolist() == [False, True]
+
+
 def test_the_lean_and_timing_teacher_gives_both_labels():
     """`--teach lean+timing`: the lean's torso columns and the rule's gait rate, each marked in
     its own column, equal to what each teacher gives alone."""
@@ -414,8 +452,13 @@ def test_a_smoke_lean_and_timing_distillation_keeps_the_network_and_raises_the_s
     assert student.observation_space.shape == source.observation_space.shape
 
 
-@pytest.mark.parametrize("roll_only", [False, True])
-def test_the_lean_and_timing_teacher_acts_when_the_benchmark_rule_does(roll_only):
+@pytest.mark.parametrize(
+    "roll_only, lateral, additive",
+    [(False, False, False), (True, False, False), (True, True, True)],
+)
+def test_the_lean_and_timing_teacher_acts_when_the_benchmark_rule_does(
+    roll_only, lateral, additive
+):
     """`benchmarks/timing_rule.py --lean-rad 0.3 --torso-scale 0.3` on a policy trained at
     scale 0.25 and `--teach lean+timing`'s teacher give the same actions, bit for bit, at every
     step of a pushed walk: the lean from the first step that sees the push, the rule's gait
@@ -443,9 +486,11 @@ def test_the_lean_and_timing_teacher_acts_when_the_benchmark_rule_does(roll_only
 
     u = env.unwrapped
     prof = LeanProfile(lean_rad=0.3)
-    scripted_policy = bench.TimingAfterPush(env, Echo(), 0.5, prof, 0.25, roll_only)
+    scripted_policy = bench.TimingAfterPush(
+        env, Echo(), 0.5, prof, 0.25, roll_only, lateral, additive
+    )
     teacher = LeanAndTimingTeacher(
-        LeanTeacher(1, prof, scale_rad=0.3, source_scale_rad=0.25, roll_only=roll_only),
+        LeanTeacher(1, prof, 0.3, 0.25, roll_only, lateral_only=lateral, additive=additive),
         TimingTeacher(1, scripted_policy.index, 0.5, u.config.timing_scale),
     )
     obs, _ = env.reset(seed=0)

@@ -53,9 +53,11 @@ student is the source's own network and normalizer, in the source's env with tha
 teacher is the source acting on the whole observation (its torso previous-action entries turned
 into its own units), its torso actions replaced by the lean while the profile acts and kept,
 as the same angles in the new scale, otherwise (`--lean-axes roll`: only the roll is taught,
-the pitch stays the source's own). `--teach lean+timing` gives both teachers'
-labels at once (the lean's torso actions, the rule's gait rate; each action's weight and log
-columns as above).
+the pitch stays the source's own; `--lean-pushes lateral`: only pushes within 60 degrees of
+sideways start the lean, the others keep the source's own labels; `--lean-mode add`: the lean is
+added to the source's own torso action instead of replacing it). `--teach lean+timing` gives
+both teachers' labels at once (the lean's torso actions, the rule's gait rate; each action's
+weight and log columns as above).
 
 The run folder is an ordinary one (`model.zip`, `vecnormalize.pkl`, `policy.json`, `config.yaml`,
 `command.txt`, `versions.json`, `git_rev.txt`, and `distill_log.jsonl` with one line per round), so
@@ -305,7 +307,13 @@ def distill(args, argv: list[str]) -> Path:
             roll_only = args.lean_axes == "roll"
             teachers.append(
                 LeanTeacher(
-                    venv.num_envs, profile, args.torso_scale, args.source_torso_scale, roll_only
+                    venv.num_envs,
+                    profile,
+                    args.torso_scale,
+                    args.source_torso_scale,
+                    roll_only,
+                    lateral_only=args.lean_pushes == "lateral",
+                    additive=args.lean_mode == "add",
                 )
             )
             weights[-2:] = args.lean_weight
@@ -391,6 +399,18 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("both", "roll"),
         default="both",
         help="roll: teach only the roll (the pitch stays the source's own)",
+    )
+    p.add_argument(
+        "--lean-pushes",
+        choices=("all", "lateral"),
+        default="all",
+        help="lateral: only pushes within 60 deg of sideways start the lean (others: own labels)",
+    )
+    p.add_argument(
+        "--lean-mode",
+        choices=("replace", "add"),
+        default="replace",
+        help="add: the lean is added to the source's own torso action (a torso source)",
     )
     p.add_argument(
         "--teach",

@@ -62,7 +62,11 @@ class LeanTeacher:
     turned into its own units, and its label's torso dims are the lean while the profile acts
     (value > 0) and its own torso action, in this env's units (the same angles), otherwise.
     `roll_only`: only the roll is taught (the pitch stays the source's own, or 0 for a source
-    without the torso residual)."""
+    without the torso residual). `lateral_only`: only a push within 60 degrees of sideways
+    (|sin d| >= 0.5) starts the lean; any other push ends a lean in progress, so the labels of
+    the others are the source's own. `additive`: while the profile acts, the taught dims are the
+    source's own torso action plus the lean (clipped to [-1, 1]), not the lean alone (the same
+    for a source without the torso residual, whose own is 0)."""
 
     def __init__(
         self,
@@ -71,9 +75,12 @@ class LeanTeacher:
         scale_rad: float,
         source_scale_rad: float | None = None,
         roll_only: bool = False,
+        lateral_only: bool = False,
+        additive: bool = False,
     ) -> None:
         self.profile, self.scale = profile, float(scale_rad)
         self.roll_only = bool(roll_only)
+        self.lateral_only, self.additive = bool(lateral_only), bool(additive)
         self.source_scale = None if source_scale_rad is None else float(source_scale_rad)
         self.t = np.zeros(n)  # simulated time at the last step end [s]
         self.t0 = np.full(n, np.nan)  # when the push was first seen [s], nan: none
@@ -91,6 +98,8 @@ class LeanTeacher:
             if push is not None and push["start_s"] != self.start[i]:
                 self.start[i], self.t0[i] = push["start_s"], self.t[i]
                 self.peak[i] = self.profile.lean(push["direction_rad"], push["impulse_ns"])
+                if self.lateral_only and abs(math.sin(push["direction_rad"])) < 0.5:
+                    self.t0[i], self.peak[i] = np.nan, 0.0  # not taught: the source's own
 
     def _profile(self, dt: float) -> np.ndarray:
         """(n,) the profile's value at the coming step's end, 0 where no push was seen."""
@@ -127,7 +136,8 @@ class LeanTeacher:
             label = np.array(base, dtype=np.float64)
             own = label[:, -2:] * (self.source_scale / self.scale)
             acting = (value > 0.0)[:, None] & np.array([not self.roll_only, True])
-            label[:, -2:] = np.where(acting, lean, own)
+            leaned = np.clip(own + lean, -1.0, 1.0) if self.additive else lean
+            label[:, -2:] = np.where(acting, leaned, own)
             taught = lean[:, 1:] if self.roll_only else lean
             return label.astype(np.float32), np.abs(taught).max(axis=1) > 0.05
         return label, np.abs(label[:, -2:]).max(axis=1) > 0.05
