@@ -251,7 +251,8 @@ def write_probe_json(args, rows: list[dict]) -> None:
 # -- controllers (built inside the worker processes) -------------------------------------------
 MIRRORED = "mirrored:"  # spec prefix: the policy averaged with its mirror image
 STABILIZED = "stabilized:"  # spec prefix: the classic stabilizer's action plus the policy's
-WRAPPERS = (MIRRORED, STABILIZED)
+LATCHED = "latched:"  # spec prefix: the policy plus the sensed sideways lean (policies.latch)
+WRAPPERS = (MIRRORED, STABILIZED, LATCHED)
 
 
 def split_spec(spec: str) -> tuple[str, str]:
@@ -285,6 +286,10 @@ def make_controller(spec: str, env):
                 f"{spec}: the policy acts with the stabilizer already (its policy.json)"
             )
         return StabilizedPolicy(inner, env)
+    if spec.startswith(LATCHED):
+        from mahru_gym.policies.latch import LatchedLeanPolicy
+
+        return LatchedLeanPolicy(make_controller(spec.removeprefix(LATCHED), env), env)
     policy = load_named(spec)
     policy.check_env(env)
     return policy

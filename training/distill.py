@@ -59,6 +59,12 @@ added to the source's own torso action instead of replacing it). `--teach lean+t
 both teachers' labels at once (the lean's torso actions, the rule's gait rate; each action's
 weight and log columns as above).
 
+With `--teach latch` the teacher reads nothing privileged: it is the source (with the torso
+residual) plus the sideways lean of `policies.latch` (`LatchedLeanPolicy`, `LeanLatch`'s
+defaults: triggered by the observed lateral CoM velocity error), its roll added to the source's
+own; the student is the source's own network and normalizer in the source's env, every other
+label the source's own action (the roll's weight `--lean-weight`).
+
 The run folder is an ordinary one (`model.zip`, `vecnormalize.pkl`, `policy.json`, `config.yaml`,
 `command.txt`, `versions.json`, `git_rev.txt`, and `distill_log.jsonl` with one line per round), so
 `training.evaluate --policy RUN` evaluates it, `load_policy(RUN)` loads it and `training.train
@@ -150,6 +156,40 @@ class LeanAndTimingTeacher:
         return label, np.stack([on_lean, on_timing], axis=1)
 
 
+class LatchTeacher:
+    """`policies.latch`'s sensed sideways lean on top of the source, for `n` envs (`--teach
+    latch`): nothing privileged, one `LatchRule` per env fed with that env's observation at
+    each step (`see`, before `label`), the roll added to the source's own torso roll action and
+    clipped, as `LatchedLeanPolicy` acts. Where the lean is taught: |lean| > 0.05 in action
+    units."""
+
+    def __init__(self, n: int, layout, latch, dt: float, roll_index: int, scale_rad: float):
+        from mahru_gym.policies.latch import LatchRule
+
+        self.rules = [LatchRule(layout, latch, dt) for _ in range(n)]
+        self.roll, self.scale = roll_index, float(scale_rad)
+        self._lean = np.zeros(n)
+
+    def observe(self, infos, dones) -> None:
+        for rule, done in zip(self.rules, dones, strict=True):
+            if done:
+                rule.reset()
+
+    def see(self, obs: np.ndarray) -> None:
+        """Advance each env's rule on its observation of the coming step."""
+        for i, (rule, o) in enumerate(zip(self.rules, obs, strict=True)):
+            self._lean[i] = rule.roll_rad(np.asarray(o, np.float64)) / self.scale
+
+    @staticmethod
+    def source_obs(obs: np.ndarray) -> np.ndarray:
+        return obs
+
+    def label(self, base: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        out = np.array(base, dtype=np.float64)
+        out[:, self.roll] = np.clip(out[:, self.roll] + self._lean, -1.0, 1.0)
+        return out.astype(np.float32), np.abs(self._lean) > 0.05
+
+
 def source_torso_scale(source: str) -> float | None:
     """The `torso_scale_rad` of a saved policy's env, None if it has no torso residual."""
     env = make_env_config(**read_meta(policy_folder(source))["env_kwargs"])
@@ -206,6 +246,8 @@ def collect(venv, norm, teacher_policy, teacher, model, steps: int, student_acts
     xs, ys, ons = [], [], []
     ended = failed = 0
     for _ in range(max(steps // n, 1)):
+        if hasattr(teacher, "see"):  # a teacher that reads the observation (LatchTeacher)
+            teacher.see(obs)
         base, _ = teacher_policy.predict(teacher.source_obs(obs))  # deterministic
         label, on = teacher.label(base, dt)  # float32
         ons.append(on)
@@ -330,6 +372,18 @@ def distill(args, argv: list[str]) -> Path:
             teachers.append(TimingTeacher(venv.num_envs, idx, args.rate_gain, scale))
             weights[idx] = args.timing_weight
             parts.append(("timing", [idx], len(parts)))
+        if args.teach == "latch":
+            from mahru_gym.policies.latch import LeanLatch
+
+            env0 = venv.get_attr("observation_layout", [0])[0]
+            names = list(env0.action_names)
+            if "torso_roll" not in names:
+                raise ConfigError(f"--from {args.source}: --teach latch needs the torso residual")
+            roll = names.index("torso_roll")
+            scale = float(venv.get_attr("config", [0])[0].torso_scale_rad)  # the source's env
+            teachers.append(LatchTeacher(venv.num_envs, env0, LeanLatch(), dt, roll, scale))
+            weights[roll] = args.lean_weight
+            parts.append(("lean", [roll], 0))
         teacher = teachers[0] if len(teachers) == 1 else LeanAndTimingTeacher(*teachers)
         run_dir.mkdir(parents=True, exist_ok=True)
         xs, ys, log = [], [], []
@@ -414,11 +468,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--teach",
-        choices=("lean", "timing", "lean+timing"),
+        choices=("lean", "timing", "lean+timing", "latch"),
         default="lean",
         help="lean: teach the lean (a source without the torso residual grows by it, one with it "
         "keeps its network); timing: teach the source (with the timing residual) the step timing "
-        "of policies.step_timing; lean+timing: both at once",
+        "of policies.step_timing; lean+timing: both at once; latch: the sensed sideways lean of "
+        "policies.latch (a source with the torso residual)",
     )
     p.add_argument(
         "--rate-gain", type=float, default=0.5, help="--teach timing: the rule's rate 1 +- gain"
@@ -461,6 +516,8 @@ def main(argv: list[str] | None = None) -> int:
         v = getattr(args, attr)
         if not (math.isfinite(v) and lo <= v <= hi):
             p.error(f"{opt} = {v}: allowed [{lo:g}, {hi:g}] {unit}".rstrip())
+    if args.teach == "latch" and src_torso is None:
+        p.error(f"--teach latch: --from {args.source} has no torso residual (torso_residual: true)")
     if "lean" in args.teach and src_torso is not None and args.torso_scale < src_torso - 1e-12:
         p.error(
             f"--torso-scale = {args.torso_scale}: below the source's torso_scale_rad {src_torso} "

@@ -1,0 +1,132 @@
+"""The sensed sideways lean on top of a policy (`policies.latch`)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from mahru_gym.envs.scenarios import phase_crossed
+from mahru_gym.errors import ConfigError
+from mahru_gym.evaluation import make_controller
+from mahru_gym.policies import load_policy
+from mahru_gym.policies.latch import LatchedLeanPolicy, LeanLatch
+
+
+@pytest.fixture(scope="module")
+def lean():
+    return load_policy("lean")
+
+
+def _walk(policy, latched, env, steps, push=None, again_s=None):
+    """(the policy's own actions, the latched ones, the step of the push) along the latched
+    walk; `push`: (impulse N s, direction rad), 0.1 s at the first gait phase 0 after 4 s (and
+    again after `again_s`, if given)."""
+    u = env.unwrapped
+    obs, info = env.reset(seed=0)
+    prev, pushed = info["gait_phase"], None
+    own, acted = [], []
+    for k in range(steps):
+        own.append(policy.predict(obs)[0])
+        a, _ = latched.predict(obs)
+        acted.append(a)
+        obs, _, term, trunc, info = env.step(a)
+        if term or trunc:
+            break
+        due = 4.0 if pushed is None else again_s
+        if push is not None and due is not None and u.sim_time >= due:
+            if phase_crossed(prev, info["gait_phase"], 0.0):
+                again_s = None if pushed is not None else again_s
+                f = push[0] / 0.1
+                u.schedule_push((f * math.cos(push[1]), f * math.sin(push[1]), 0.0), 0.1)
+                pushed = k + 1 if pushed is None else pushed
+        prev = info["gait_phase"]
+    return np.array(own), np.array(acted), pushed
+
+
+def test_unpushed_the_rule_never_triggers_and_a_left_push_rolls_the_body_left(lean):
+    env = lean.make_env(pushes=False, terrain_amplitude_m=0.0, randomize=False, episode_s=12.0)
+    latched = LatchedLeanPolicy(lean, env)
+    roll = list(env.unwrapped.observation_layout.action_names).index("torso_roll")
+    own, acted, _ = _walk(lean, latched, env, 500)
+    assert latched.triggers == 0 and len(acted) == 500
+    np.testing.assert_array_equal(own, acted)
+    # 12 N s to the left at phase 0 (left support, the right foot just lifted): the rule
+    # triggers within 0.2 s and rolls the upper body left (below the policy's own roll)
+    own, acted, pushed = _walk(lean, latched, env, 500, push=(12.0, math.pi / 2))
+    assert latched.triggers == 1 and len(acted) == 500  # survived
+    lean_units = acted[:, roll] - own[:, roll]
+    k0 = np.flatnonzero(lean_units)[0]
+    assert pushed <= k0 <= pushed + 10, (pushed, k0)
+    assert lean_units.min() < -0.4 and lean_units.max() <= 1e-6  # up to 0.15 rad / 0.25 rad
+    # the profile over (rise, hold, return: 1.7 s): the policy's own action again
+    np.testing.assert_array_equal(acted[k0 + 86 :], own[k0 + 86 :])
+    # the other actions are the policy's own
+    others = [i for i in range(acted.shape[1]) if i != roll]
+    np.testing.assert_array_equal(acted[:, others], own[:, others])
+    # it triggers again after the profile has ended: a second push 3.5 s later
+    _walk(lean, latched, env, 600, push=(12.0, math.pi / 2), again_s=7.5)
+    assert latched.triggers == 1 + 2  # counted since the policy was made
+    # a reset forgets the latch: the next unpushed walk is the policy's own again
+    own, acted, _ = _walk(lean, latched, env, 100)
+    np.testing.assert_array_equal(own, acted)
+
+
+def test_latched_specs_and_bad_settings_are_named(lean):
+    env = lean.make_env()
+    assert isinstance(make_controller("latched:lean", env), LatchedLeanPolicy)
+    with pytest.raises(
+        ConfigError, match=r"LeanLatch.trigger_ms: expected a number in \[0.0, 2.0\]"
+    ):
+        LeanLatch(trigger_ms=-1.0)
+    with pytest.raises(ConfigError, match="lean_rad"):
+        LeanLatch(lean_rad=float("nan"))
+    plain = load_policy("symmetric")
+    with pytest.raises(ConfigError, match="no torso residual"):
+        LatchedLeanPolicy(plain, plain.make_env())
+
+
+def test_the_distillation_teacher_acts_as_the_latched_policy(lean):
+    """`training.distill --teach latch`'s teacher labels, bit for bit, what `LatchedLeanPolicy`
+    acts along a pushed walk (fed the same observations), and marks where it leans."""
+    from training.distill import LatchTeacher
+
+    env = lean.make_env(pushes=False, terrain_amplitude_m=0.0, randomize=False, episode_s=8.0)
+    u = env.unwrapped
+    latched = LatchedLeanPolicy(lean, env)
+    roll = list(u.observation_layout.action_names).index("torso_roll")
+    teacher = LatchTeacher(
+        1, u.observation_layout, LeanLatch(), latched.rule.dt, roll, u.config.torso_scale_rad
+    )
+    obs, info = env.reset(seed=1)
+    teacher.observe([{}], [True])
+    prev, pushed, leaned = info["gait_phase"], False, 0
+    for _ in range(400):
+        if not pushed and u.sim_time >= 4.0 and phase_crossed(prev, info["gait_phase"], 0.5):
+            u.schedule_push((0.0, -120.0, 0.0), 0.1)  # 12 N s to the right, in right support
+            pushed = True
+        prev = info["gait_phase"]
+        acted, _ = latched.predict(obs)
+        teacher.see(obs[None])
+        label, on = teacher.label(lean.predict(obs[None])[0], latched.rule.dt)
+        np.testing.assert_array_equal(label[0], acted)
+        leaned += int(on[0])
+        obs, _, term, trunc, info = env.step(acted)
+        teacher.observe([{}], [term or trunc])
+        if term or trunc:
+            break
+    assert latched.triggers >= 1 and leaned > 20
+
+
+def test_a_smoke_latch_distillation_keeps_the_source_env(tmp_path, capsys):
+    from training.distill import main as distill_main
+
+    run = tmp_path / "latch"
+    args = ["--teach", "latch", "--from", "lean", "--run-dir", str(run), "--steps", "120"]
+    assert distill_main([*args, "--iterations", "1", "--n-envs", "2", "--epochs", "1"]) == 0
+    assert load_policy(run).env_kwargs == load_policy("lean").env_kwargs
+    with pytest.raises(SystemExit):  # a source without the torso residual: refused by name
+        distill_main(["--teach", "latch", "--from", "symmetric", "--run-dir", str(tmp_path / "x")])
+    assert "--from symmetric has no torso residual" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
