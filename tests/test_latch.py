@@ -130,3 +130,48 @@ def test_a_smoke_latch_distillation_keeps_the_source_env(tmp_path, capsys):
         distill_main(["--teach", "latch", "--from", "symmetric", "--run-dir", str(tmp_path / "x")])
     assert "--from symmetric has no torso residual" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
+
+
+def test_a_batch_keeps_one_latch_per_row_and_a_latched_folder_loads_as_one(lean, tmp_path):
+    """Batched, each row acts as a policy of its own fed that row's observations; a policy
+    folder whose policy.json says `"latched": true` loads as a `LatchedLeanPolicy`."""
+    import json
+    import shutil
+
+    from mahru_gym.policies.loading import FILES, resolve
+
+    env = lean.make_env(pushes=False, terrain_amplitude_m=0.0, randomize=False, episode_s=12.0)
+
+    class Recording:  # a latched policy that keeps the observations it was given
+        def __init__(self):
+            self.inner, self.seen = LatchedLeanPolicy(lean, env), []
+
+        def predict(self, obs, deterministic=True):
+            self.seen.append(np.array(obs))
+            return self.inner.predict(obs)
+
+    seqs = []
+    for push in ((12.0, math.pi / 2), None):  # pushed to the left; unpushed
+        rec = Recording()
+        _walk(lean, rec, env, 320, push=push)
+        seqs.append(np.array(rec.seen))
+    singles = [LatchedLeanPolicy(lean, env) for _ in seqs]
+    batched = LatchedLeanPolicy(lean, env)
+    for k in range(len(seqs[0])):
+        rows = np.stack([seqs[0][k], seqs[1][k]])
+        got, _ = batched.predict(rows)
+        for b in range(2):
+            want, _ = singles[b].predict(rows[b])
+            np.testing.assert_allclose(got[b], want, atol=1e-6)
+    assert singles[0].triggers == 1 and singles[1].triggers == 0
+    src, dst = resolve("lean"), tmp_path / "latched"
+    dst.mkdir()
+    for f in FILES:
+        shutil.copy2(src / f, dst / f)
+    meta = json.loads((dst / "policy.json").read_text())
+    (dst / "policy.json").write_text(json.dumps({**meta, "latched": True}))
+    loaded = load_policy(dst)
+    assert isinstance(loaded, LatchedLeanPolicy) and loaded.env_id == lean.env_id
+    (dst / "policy.json").write_text(json.dumps({**meta, "latched": "yes"}))
+    with pytest.raises(Exception, match="latched = 'yes'; expected true or false"):
+        load_policy(dst)

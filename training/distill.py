@@ -216,8 +216,10 @@ def student_config(
             f"--from {source}: --teach {teach} needs a source with the timing residual "
             "(timing_residual: true in its policy.json env_kwargs)"
         )
-    if meta.get("mirrored") or meta.get("stabilized"):
-        raise ConfigError(f"--from {source}: a mirror-averaged or stabilized policy; give its run")
+    if meta.get("mirrored") or meta.get("stabilized") or meta.get("latched"):
+        raise ConfigError(
+            f"--from {source}: a mirror-averaged, stabilized or latched policy; give its run"
+        )
     data = yaml.safe_load((run / "config.yaml").read_text())
     data["env_id"] = meta["env_id"]
     data["env_kwargs"] = dict(meta["env_kwargs"])

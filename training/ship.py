@@ -2,11 +2,13 @@
 config, evaluation results and plots, SHA-256 checksums).
 
     python -m training.ship runs/default --name default [--eval out/eval.json --plots out/eval]
-        [--mirrored]
+        [--mirrored] [--latched]
 
-`--mirrored` ships the policy averaged with its own mirror image (`"mirrored": true` in the
-shipped `policy.json`; `load_policy` returns a `MirroredPolicy`): evaluate it as
-`--policy mirrored:RUN` before shipping it so.
+`--latched` ships the policy with the sensed sideways lean of `mahru_gym.policies.latch` added
+(`"latched": true`; `load_policy` returns a `LatchedLeanPolicy`): evaluate it as `--policy
+latched:RUN` before shipping it so. `--mirrored` ships the policy averaged with its own mirror
+image (`"mirrored": true` in the shipped `policy.json`; `load_policy` returns a
+`MirroredPolicy`): evaluate it as `--policy mirrored:RUN` before shipping it so.
 """
 
 from __future__ import annotations
@@ -32,6 +34,11 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="ship it averaged with its mirror image (policy.json: mirrored: true)",
     )
+    p.add_argument(
+        "--latched",
+        action="store_true",
+        help="ship it with the sensed sideways lean of policies.latch (policy.json: latched: true)",
+    )
     args = p.parse_args(argv)
     src = resolve(args.run)
     load_policy(src)  # refuses a broken run before copying
@@ -41,9 +48,9 @@ def main(argv: list[str] | None = None) -> int:
     dst.mkdir(parents=True)
     for name in FILES:
         shutil.copy2(src / name, dst / name)
-    if args.mirrored:
+    if args.mirrored or args.latched:
         meta = json.loads((dst / "policy.json").read_text())
-        meta["mirrored"] = True
+        meta.update({k: True for k in ("mirrored", "latched") if getattr(args, k)})
         (dst / "policy.json").write_text(json.dumps(meta, indent=2) + "\n")
     run = src.parent if src.name == "checkpoint" else src
     run_files = ("config.yaml", "command.txt", "versions.json", "git_rev.txt", "train_log.jsonl")
@@ -65,6 +72,7 @@ def main(argv: list[str] | None = None) -> int:
                 "env_kwargs": policy.env_kwargs,
                 # as shipped: also true for a source that was mirror-averaged already
                 "mirrored": isinstance(policy, MirroredPolicy),
+                "latched": bool(json.loads((dst / "policy.json").read_text()).get("latched")),
             }
         )
     )

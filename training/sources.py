@@ -38,6 +38,12 @@ def read_init_source(source: str):
             f"init_from {source}: its normalizer's shape {obs_shape} differs from its model's "
             f"observation space {src.observation_space.shape}"
         )
+    if meta.get("latched", False):
+        print(
+            f"init_from {source}: a latched policy (policy.json: latched: true); this run starts "
+            "from its network, without the sensed lean of policies.latch",
+            file=sys.stderr,
+        )
     if meta.get("mirrored", False):
         print(
             f"init_from {source}: a mirror-averaged policy (policy.json: mirrored: true); this run "

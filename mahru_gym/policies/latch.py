@@ -119,7 +119,9 @@ class LatchedLeanPolicy:
         layout = env_layout(env, "LatchedLeanPolicy")
         u = env.unwrapped
         self.policy = policy
-        self.rule = LatchRule(layout, latch or LeanLatch(), 1.0 / float(u.config.policy_hz))
+        self._new_rule = lambda: LatchRule(layout, latch or LeanLatch(), 1.0 / u.config.policy_hz)
+        self.rule = self._new_rule()  # a single observation's (rows: a batch's, one per row)
+        self._rows: dict[int, LatchRule] = {}
         self._size = layout.size
         self._scale = float(u.config.torso_scale_rad)
 
@@ -130,19 +132,30 @@ class LatchedLeanPolicy:
 
     @property
     def triggers(self) -> int:
-        """How often the rule has triggered since this policy was made."""
+        """How often the rule has triggered since this policy was made (single observations)."""
         return self.rule.triggers
 
     def reset(self) -> None:
+        """Forget every latch (single and batched)."""
         self.rule.reset()
+        self._rows.clear()
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        """The action for one observation (n,), or a batch (b, n) with one latch per row (a
+        vector env's sub-envs, in a fixed order); `episode_start` resets the rows it marks."""
         obs = checked_observation(observation, self._size)
-        if obs.ndim != 1:
-            raise ConfigError("LatchedLeanPolicy: one observation at a time (it keeps a state)")
-        if episode_start is not None and bool(np.ravel(episode_start)[0]):
-            self.rule.reset()
         a, _ = self.policy.predict(obs, deterministic=True)
         a = np.array(a, np.float64)
-        a[self._roll] += self.rule.roll_rad(np.asarray(obs, np.float64)) / self._scale
+        x = np.asarray(obs, np.float64)
+        if obs.ndim == 1:
+            if episode_start is not None and bool(np.ravel(episode_start)[0]):
+                self.rule.reset()
+            a[self._roll] += self.rule.roll_rad(x) / self._scale
+            return np.clip(a, -1.0, 1.0).astype(np.float32), state
+        starts = np.zeros(len(x), bool) if episode_start is None else np.ravel(episode_start)
+        for b, o in enumerate(x):
+            rule = self._rows.setdefault(b, self._new_rule())
+            if bool(starts[b]):
+                rule.reset()
+            a[b, self._roll] += rule.roll_rad(o) / self._scale
         return np.clip(a, -1.0, 1.0).astype(np.float32), state

@@ -5,7 +5,9 @@ and `policy.json` (`env_id`, `env_kwargs`: the env it was trained on, at the fin
 level; optional `"mirrored": true`: the policy acts averaged with its own mirror image,
 `mahru_gym.policies.MirroredPolicy`, as `training.ship --mirrored` writes it; optional
 `"stabilized": true`: a residual trained on top of the classic stabilizer, which acts with it,
-`mahru_gym.policies.StabilizedPolicy`, as `training.train` writes it for `stabilized: true`).
+`mahru_gym.policies.StabilizedPolicy`, as `training.train` writes it for `stabilized: true`;
+optional `"latched": true`: the policy acts with the sensed sideways lean of
+`mahru_gym.policies.latch` added, `LatchedLeanPolicy`, as `training.ship --latched` writes it).
 Shipped policies (`load_policy("default")`) live in this package's `shipped/` folder with
 `checksums.json` (SHA-256 of each file, checked on load). Loading unpickles data: load only
 trusted files.
@@ -27,6 +29,9 @@ from mahru_gym.errors import MahruGymError
 from mahru_gym.policies.checks import checked_observation
 
 SHIPPED_DIR = Path(__file__).resolve().parent / "shipped"
+#: `policy.json` flags that wrap the network (applied innermost first: latched, mirrored,
+#: stabilized)
+WRAPPER_FLAGS = ("latched", "mirrored", "stabilized")
 FILES = ("model.zip", "vecnormalize.pkl", "policy.json")
 #: env keys an evaluation protocol may override; every other key must match the training env
 OVERRIDABLE = (
@@ -249,12 +254,12 @@ def policy_folder(path_or_name: str | Path) -> Path:
 
 
 def read_meta(folder: Path) -> dict:
-    """A policy folder's `policy.json`: `env_id`, `env_kwargs` and the optional `mirrored` and
-    `stabilized` flags (bools) checked. Raises `PolicyError`."""
+    """A policy folder's `policy.json`: `env_id`, `env_kwargs` and the optional `mirrored`,
+    `stabilized` and `latched` flags (bools) checked. Raises `PolicyError`."""
     try:
         meta = json.loads((folder / "policy.json").read_text())
         meta["env_id"], meta["env_kwargs"]
-        flags = {k: meta.get(k, False) for k in ("mirrored", "stabilized")}
+        flags = {k: meta.get(k, False) for k in WRAPPER_FLAGS}
     except (json.JSONDecodeError, KeyError, TypeError, AttributeError, UnicodeDecodeError) as exc:
         raise PolicyError(f"{folder / 'policy.json'}: unreadable ({exc})") from None
     if not isinstance(meta["env_id"], str) or not isinstance(meta["env_kwargs"], dict):
@@ -281,8 +286,9 @@ def read_meta(folder: Path) -> dict:
 
 def load_policy(path_or_name: str | Path):
     """Load a policy folder, run folder or shipped name (module doc): a `TrainedPolicy`, a
-    `MirroredPolicy` around it when its `policy.json` says `"mirrored": true`, and a
-    `StabilizedPolicy` around that when it says `"stabilized": true`. Raises `PolicyError`."""
+    `LatchedLeanPolicy` around it when its `policy.json` says `"latched": true`, a
+    `MirroredPolicy` around that when it says `"mirrored": true`, and a `StabilizedPolicy`
+    around that when it says `"stabilized": true`. Raises `PolicyError`."""
     folder = policy_folder(path_or_name)
     meta = read_meta(folder)
     try:
@@ -312,16 +318,20 @@ def load_policy(path_or_name: str | Path):
         raise PolicyError(
             f"{folder}: normalizer shape {obs_rms.mean.shape} differs from the model's"
         )
-    if not (meta.get("mirrored", False) or meta.get("stabilized", False)):
+    if not any(meta.get(k, False) for k in WRAPPER_FLAGS):
         return policy
+    from mahru_gym.policies.latch import LatchedLeanPolicy
     from mahru_gym.policies.mirrored import MirroredPolicy
     from mahru_gym.policies.stabilized import StabilizedPolicy
 
-    # its observation layout, action scales and robot model give the mirror maps and the
-    # stabilizer's gains in action units
+    # its observation layout, action scales and robot model give the mirror maps, the
+    # stabilizer's gains in action units and the latch's signals
     env = policy.make_env()
     try:
-        out = MirroredPolicy(policy, env) if meta.get("mirrored", False) else policy
+        out = LatchedLeanPolicy(policy, env) if meta.get("latched", False) else policy
+        out = MirroredPolicy(out, env) if meta.get("mirrored", False) else out
         return StabilizedPolicy(out, env) if meta.get("stabilized", False) else out
+    except MahruGymError as exc:  # e.g. latched without the torso residual
+        raise PolicyError(f"{folder / 'policy.json'}: {exc}") from None
     finally:
         env.close()
