@@ -305,7 +305,7 @@ def test_predict_is_sb3s_predict_bit_for_bit():
     was put in training mode."""
     import torch
 
-    policy = load_policy("lean")
+    policy = load_policy("lean").policy  # the shipped `lean` (v4) is latched: its network
     rng = np.random.default_rng(0)
     n = policy.observation_space.shape[0]
 

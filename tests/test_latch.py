@@ -16,7 +16,10 @@ from mahru_gym.policies.latch import LatchedLeanPolicy, LeanLatch
 
 @pytest.fixture(scope="module")
 def lean():
-    return load_policy("lean")
+    """The shipped `lean`'s network (v3): the shipped policy itself (v4) is it, latched."""
+    shipped = load_policy("lean")
+    assert isinstance(shipped, LatchedLeanPolicy)
+    return shipped.policy
 
 
 def _walk(policy, latched, env, steps, push=None, again_s=None):

@@ -216,10 +216,8 @@ def student_config(
             f"--from {source}: --teach {teach} needs a source with the timing residual "
             "(timing_residual: true in its policy.json env_kwargs)"
         )
-    if meta.get("mirrored") or meta.get("stabilized") or meta.get("latched"):
-        raise ConfigError(
-            f"--from {source}: a mirror-averaged, stabilized or latched policy; give its run"
-        )
+    if meta.get("mirrored") or meta.get("stabilized"):
+        raise ConfigError(f"--from {source}: a mirror-averaged or stabilized policy; give its run")
     data = yaml.safe_load((run / "config.yaml").read_text())
     data["env_id"] = meta["env_id"]
     data["env_kwargs"] = dict(meta["env_kwargs"])
@@ -333,6 +331,15 @@ def distill(args, argv: list[str]) -> Path:
     if used:
         raise MahruGymError(f"run folder {run_dir} has a {used[0]} already: pick another")
     teacher_policy = load_policy(args.source)
+    from mahru_gym.policies.latch import LatchedLeanPolicy
+
+    if isinstance(teacher_policy, LatchedLeanPolicy):  # e.g. the shipped `lean` (v4)
+        print(
+            f"--from {args.source}: a latched policy (policy.json: latched: true); the source is "
+            "its network, without the sensed lean of policies.latch (--teach latch adds it)",
+            file=sys.stderr,
+        )
+        teacher_policy = teacher_policy.policy
     cfg = student_config(args.source, args.torso_scale, args.n_envs, args.seed, args.teach)
     venv = VecNormalize(
         make_vec_env(cfg, cfg.env_kwargs, cfg.n_envs, cfg.seed),
