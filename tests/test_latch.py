@@ -178,3 +178,33 @@ def test_a_batch_keeps_one_latch_per_row_and_a_latched_folder_loads_as_one(lean,
     (dst / "policy.json").write_text(json.dumps({**meta, "latched": "yes"}))
     with pytest.raises(Exception, match="latched = 'yes'; expected true or false"):
         load_policy(dst)
+
+
+def test_the_mirror_average_refuses_a_stateful_policy_and_a_folder_nests_the_latch_outside(
+    lean, tmp_path
+):
+    """The mirror average calls its policy twice a step, which would advance a latch (or the
+    stabilizer's filter) twice: refused by name. A folder that says both mirrored and latched
+    loads as the latch around the mirror average."""
+    import json
+    import shutil
+
+    from mahru_gym.policies import ClassicStabilizer, MirroredPolicy
+    from mahru_gym.policies.loading import FILES, resolve
+
+    env = lean.make_env()
+    for inner in (LatchedLeanPolicy(lean, env), ClassicStabilizer(env)):
+        with pytest.raises(ConfigError, match="twice a step; mirror the policy inside it"):
+            MirroredPolicy(inner, env)
+    with pytest.raises(ConfigError, match="latched:mirrored:NAME"):
+        make_controller("mirrored:lean", env)  # the shipped lean (v4) is latched
+    src, dst = resolve("lean"), tmp_path / "net"
+    dst.mkdir()
+    for f in FILES:
+        shutil.copy2(src / f, dst / f)
+    meta = json.loads((dst / "policy.json").read_text())
+    (dst / "policy.json").write_text(json.dumps({**meta, "latched": False}))  # v3, the network
+    assert isinstance(make_controller(f"latched:mirrored:{dst}", env).policy, MirroredPolicy)
+    (dst / "policy.json").write_text(json.dumps({**meta, "latched": True, "mirrored": True}))
+    loaded = load_policy(dst)
+    assert isinstance(loaded, LatchedLeanPolicy) and isinstance(loaded.policy, MirroredPolicy)

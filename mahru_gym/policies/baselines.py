@@ -144,6 +144,8 @@ class ClassicStabilizer(ResidualPolicy):
     the landing left).
     """
 
+    stateful = True  # the DCM low-pass, the last single support, the step latch
+
     def __init__(self, env, gains: StabilizerGains | None = None) -> None:
         super().__init__(env)
         self.gains = gains or StabilizerGains()

@@ -114,6 +114,8 @@ class LatchedLeanPolicy:
     """`policy` (anything with `predict`, its action with the torso residual) plus `LeanLatch`'s
     roll (module doc). Deterministic actions. Every other attribute is the wrapped policy's."""
 
+    stateful = True  # one call per policy step (`MirroredPolicy` refuses to wrap it)
+
     def __init__(self, policy, env, latch: LeanLatch | None = None) -> None:
         self._roll = torso_roll_index(env, "LatchedLeanPolicy")
         layout = env_layout(env, "LatchedLeanPolicy")

@@ -29,9 +29,9 @@ from mahru_gym.errors import MahruGymError
 from mahru_gym.policies.checks import checked_observation
 
 SHIPPED_DIR = Path(__file__).resolve().parent / "shipped"
-#: `policy.json` flags that wrap the network (applied innermost first: latched, mirrored,
-#: stabilized)
-WRAPPER_FLAGS = ("latched", "mirrored", "stabilized")
+#: `policy.json` flags that wrap the network (applied innermost first: mirrored, latched,
+#: stabilized; the stateful latch outside the mirror average, which calls its policy twice)
+WRAPPER_FLAGS = ("mirrored", "latched", "stabilized")
 FILES = ("model.zip", "vecnormalize.pkl", "policy.json")
 #: env keys an evaluation protocol may override; every other key must match the training env
 OVERRIDABLE = (
@@ -286,8 +286,8 @@ def read_meta(folder: Path) -> dict:
 
 def load_policy(path_or_name: str | Path):
     """Load a policy folder, run folder or shipped name (module doc): a `TrainedPolicy`, a
-    `LatchedLeanPolicy` around it when its `policy.json` says `"latched": true`, a
-    `MirroredPolicy` around that when it says `"mirrored": true`, and a `StabilizedPolicy`
+    `MirroredPolicy` around it when its `policy.json` says `"mirrored": true`, a
+    `LatchedLeanPolicy` around that when it says `"latched": true`, and a `StabilizedPolicy`
     around that when it says `"stabilized": true`. Raises `PolicyError`."""
     folder = policy_folder(path_or_name)
     meta = read_meta(folder)
@@ -328,8 +328,8 @@ def load_policy(path_or_name: str | Path):
     # stabilizer's gains in action units and the latch's signals
     env = policy.make_env()
     try:
-        out = LatchedLeanPolicy(policy, env) if meta.get("latched", False) else policy
-        out = MirroredPolicy(out, env) if meta.get("mirrored", False) else out
+        out = MirroredPolicy(policy, env) if meta.get("mirrored", False) else policy
+        out = LatchedLeanPolicy(out, env) if meta.get("latched", False) else out
         return StabilizedPolicy(out, env) if meta.get("stabilized", False) else out
     except MahruGymError as exc:  # e.g. latched without the torso residual
         raise PolicyError(f"{folder / 'policy.json'}: {exc}") from None

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from mahru_gym.envs.mirror import mirror_maps
-from mahru_gym.errors import ObservationError
+from mahru_gym.errors import ConfigError, ObservationError
 from mahru_gym.policies.checks import checked_observation, env_layout
 
 
@@ -30,6 +30,12 @@ class MirroredPolicy:
             raise ObservationError(
                 f"MirroredPolicy: the policy's observations {space.shape} are not the env's "
                 f"({layout.size},); mirror it in the env it was trained in"
+            )
+        if getattr(policy, "stateful", False):  # its state would advance twice per step
+            raise ConfigError(
+                f"MirroredPolicy: {type(policy).__name__} keeps a state over the steps, and the "
+                "mirror average calls it twice a step; mirror the policy inside it instead "
+                "(e.g. latched:mirrored:NAME, stabilized:mirrored:NAME)"
             )
         self.policy = policy
         self._obs_size = layout.size

@@ -35,6 +35,8 @@ class StabilizedPolicy:
     Deterministic actions. Every other attribute is the wrapped policy's (`env_id`,
     `env_kwargs`, `make_env`, `check_env`, the spaces of a `TrainedPolicy`)."""
 
+    stateful = True  # the stabilizer's filter and latch: one call per policy step
+
     def __init__(self, policy, env, gains: StabilizerGains | None = None) -> None:
         self.policy = policy
         self.stabilizer = ClassicStabilizer(env, gains)
