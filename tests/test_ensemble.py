@@ -53,7 +53,7 @@ def test_ensemble_specs_load_in_the_evaluation_and_rebuild_from_their_spec():
 def test_an_ensemble_of_other_envs_or_of_one_policy_is_refused():
     with pytest.raises(PolicyError, match="trained on MahruWalkRobust-v0 .* must share their env"):
         load_ensemble("mean:symmetric+timing")
-    with pytest.raises(PolicyError, match="at least 2 policies, got 1"):
+    with pytest.raises(PolicyError, match=r"at least 2 policies joined by '\+', got 1"):
         load_ensemble("mean:symmetric")
     with pytest.raises(PolicyError, match="an empty policy name"):
         load_ensemble("mean:symmetric+")

@@ -78,7 +78,15 @@ def test_unpushed_the_rule_never_triggers_and_a_left_push_rolls_the_body_left(le
 
 def test_latched_specs_and_bad_settings_are_named(lean):
     env = lean.make_env()
-    assert isinstance(make_controller("latched:lean", env), LatchedLeanPolicy)
+    assert isinstance(make_controller("lean", env), LatchedLeanPolicy)  # shipped latched (v4)
+    with pytest.raises(ConfigError, match="has the latch already"):  # no second latch
+        make_controller("latched:lean", env)
+    with pytest.raises(ConfigError, match="has the latch already"):  # nor in a wrapper
+        make_controller("latched:stabilized:lean", env)
+    from mahru_gym.policies.ensemble import EnsemblePolicy
+
+    mixed = EnsemblePolicy([lean, load_policy("lean")])  # its second member latched
+    assert mixed.stateful and mixed.has_latch
     with pytest.raises(
         ConfigError, match=r"LeanLatch.trigger_ms: expected a number in \[0.0, 2.0\]"
     ):
@@ -208,3 +216,26 @@ def test_the_mirror_average_refuses_a_stateful_policy_and_a_folder_nests_the_lat
     (dst / "policy.json").write_text(json.dumps({**meta, "latched": True, "mirrored": True}))
     loaded = load_policy(dst)
     assert isinstance(loaded, LatchedLeanPolicy) and isinstance(loaded.policy, MirroredPolicy)
+
+
+def test_episode_start_resets_the_latch_single_and_batched(lean):
+    env = lean.make_env(pushes=False, terrain_amplitude_m=0.0, randomize=False, episode_s=12.0)
+    latched = LatchedLeanPolicy(lean, env)
+    roll = list(env.unwrapped.observation_layout.action_names).index("torso_roll")
+    obs, _ = env.reset(seed=0)  # not a new episode's observation: the reset is episode_start
+    for _ in range(60):  # walk past the first lift-off
+        obs, *_ = env.step(lean.predict(obs)[0])
+    latched.rule.since, latched.rule.sign, latched.rule.peak = 3, 1.0, 0.25  # as if triggered
+    a, _ = latched.predict(obs)
+    assert latched.rule.since == 4 and a[roll] < lean.predict(obs)[0][roll]  # leaning left
+    latched.rule.since = 3
+    a, _ = latched.predict(obs, episode_start=np.array([True]))
+    assert latched.rule.since is None and np.array_equal(a, lean.predict(obs)[0])
+    batch = np.stack([obs, obs])
+    latched.predict(batch)
+    for rule in latched._rows.values():
+        rule.since = 3
+    latched.predict(batch, episode_start=np.array([False, True]))
+    assert latched._rows[0].since == 4 and latched._rows[1].since is None
+    with pytest.raises(ConfigError, match="episode_start has 3 entries for a batch of 2"):
+        latched.predict(batch, episode_start=np.array([False, True, True]))

@@ -496,6 +496,16 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+#: the options of the scripted lean (`--teach lean`, `lean+timing`), not of `--teach latch`
+LEAN_OPTIONS = {
+    "--lean-rad": "lean_rad",
+    "--full-ns": "full_ns",
+    "--torso-scale": "torso_scale",
+    "--lean-axes": "lean_axes",
+    "--lean-pushes": "lean_pushes",
+    "--lean-mode": "lean_mode",
+}
+
 CHECKS = {  # option: (attribute, low, high, unit); inclusive
     "--iterations": ("iterations", 0, 20, ""),
     "--steps": ("steps", 1, 10_000_000, "env steps"),
@@ -514,6 +524,13 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     p = build_parser()
     args = p.parse_args(argv)
+    if args.teach == "latch":  # the rule's settings are LeanLatch's defaults
+        given = [o for o, a in LEAN_OPTIONS.items() if getattr(args, a) != p.get_default(a)]
+        if given:
+            p.error(
+                f"{given[0]}: a lean option; --teach latch teaches policies.latch.LeanLatch's "
+                "defaults in the source's own env"
+            )
     try:
         src_torso = args.source_torso_scale = source_torso_scale(args.source)  # None: no torso
     except MahruGymError as exc:

@@ -44,8 +44,9 @@ def build_parser() -> argparse.ArgumentParser:
         action="append",
         required=True,
         help="run folder or shipped name; mirrored:NAME averages it with its mirror image, "
-        "stabilized:NAME adds the classic stabilizer's action to it, mean:A+B acts the mean of "
-        "several policies of one env",
+        "stabilized:NAME adds the classic stabilizer's action to it, latched:NAME adds the "
+        "sensed sideways lean of policies.latch, mean:A+B acts the mean of several policies of "
+        "one env",
     )
     p.add_argument("--protocol", type=Path, help="protocol YAML (configs/eval/default.yaml)")
     p.add_argument("--parts", default="push,terrain,nominal", help="comma-separated parts")

@@ -41,7 +41,18 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = p.parse_args(argv)
     src = resolve(args.run)
-    load_policy(src)  # refuses a broken run before copying
+    source = load_policy(src)  # refuses a broken run before copying
+    if args.latched:  # refuses a policy without the torso residual before copying
+        from mahru_gym.errors import MahruGymError
+        from mahru_gym.policies.latch import LatchedLeanPolicy
+
+        env = source.make_env()
+        try:
+            LatchedLeanPolicy(source, env)
+        except MahruGymError as exc:
+            p.error(f"--latched: {exc}")
+        finally:
+            env.close()
     dst = SHIPPED_DIR / args.name
     if dst.exists():
         shutil.rmtree(dst)

@@ -25,7 +25,7 @@ class EnsemblePolicy:
     def __init__(self, members) -> None:
         members = list(members)
         if len(members) < 2:
-            raise PolicyError(f"{PREFIX}: expected at least 2 policies, got {len(members)}")
+            raise PolicyError(f"mean: expected at least 2 policies, got {len(members)}")
         first = members[0]
         for m in members[1:]:
             if m.env_id != first.env_id or m.env_kwargs != first.env_kwargs:
@@ -42,6 +42,16 @@ class EnsemblePolicy:
                         f"{getattr(first, space).shape}"
                     )
         self.members = members
+
+    @property
+    def stateful(self) -> bool:
+        """Whether a member keeps a state over the steps (`MirroredPolicy` refuses it)."""
+        return any(getattr(m, "stateful", False) for m in self.members)
+
+    @property
+    def has_latch(self) -> bool:
+        """Whether a member has the latch of `policies.latch` (a second one is refused)."""
+        return any(getattr(m, "has_latch", False) for m in self.members)
 
     def __getattr__(self, name: str):
         if name == "members":  # not set yet (e.g. while unpickling): no recursion
@@ -71,4 +81,6 @@ def load_ensemble(spec: str) -> EnsemblePolicy:
     names = [n.strip() for n in spec.removeprefix(PREFIX).split(SEPARATOR)]
     if any(not n for n in names):
         raise PolicyError(f"{spec!r}: an empty policy name between {SEPARATOR!r}")
+    if len(names) < 2:
+        raise PolicyError(f"{spec!r}: expected at least 2 policies joined by {SEPARATOR!r}, got 1")
     return EnsemblePolicy(load_policy(n) for n in names)

@@ -6,11 +6,13 @@ rule on top of a policy with the torso residual.
 `trigger_ms`, the rule latches: it plays `policies.lean.LeanProfile` (a half-cosine rise over
 0.1 s, a 1 s hold, a half-cosine return over 0.6 s), rolling the upper body toward the error
 (a push to the left, +y, rolls it left) by `lean_rad` min(1, e / `full_ms`), e the largest
-error seen in the first `window_s` after the trigger, added to the policy's own torso roll
+error toward the trigger's side seen in the first `window_s` after the trigger (the amplitude
+grows while it is read), added to the policy's own torso roll
 action and clipped to the action's range. It re-triggers only after the profile has ended.
 Nothing privileged: it reads the observation only (the privileged lean of `training.distill`
-knows the push's start, direction and impulse; this one sees the push 3-4 policy steps later,
-when the velocity error passes the trigger).
+knows the push's start, direction and impulse; this one sees it when the velocity error passes
+the trigger: 5-8 policy steps, 0.10-0.16 s, after the start of the protocol's weakest sideways
+pushes).
 
 Why a rule: the lean toward a sideways push raises the impulse a policy survives at its weakest
 phases (`benchmarks/timing_rule.py --lean-rad`, docs/EXPERIMENTS.md), and the students taught it
@@ -59,7 +61,10 @@ class LeanLatch:
 
 
 class LatchRule:
-    """The rule's state for one env (module doc): `roll_rad(obs)` once per policy step."""
+    """The rule's state for one env (module doc): `roll_rad(obs)` once per policy step. Times
+    are counted in whole policy steps of `dt`: the amplitude window is the trigger's step and
+    the `round(window_s / dt)` after it, and the rule re-arms once the profile has run out
+    (`round((rise_s + hold_s + fall_s) / dt)` steps after the trigger)."""
 
     def __init__(self, layout, latch: LeanLatch, dt: float) -> None:
         self.latch = latch
@@ -68,14 +73,16 @@ class LatchRule:
         self._v_plan = layout.slices["com_vel_plan"].start + 1
         self._phase = layout.slices["gait_phase"]
         self.dt = float(dt)
+        p = self.profile
+        self._window = round(latch.window_s / self.dt)
+        self._length = round((p.rise_s + p.hold_s + p.fall_s) / self.dt)
         self.triggers = 0
         self.reset()
 
     def reset(self) -> None:
         """Forget the latch (a new episode)."""
-        self.t = 0.0  # policy steps seen since the reset, times dt [s]
-        self.t0: float | None = None  # when the rule triggered [s]
-        self.peak = 0.0  # the largest error in the window [m/s]
+        self.since: int | None = None  # policy steps since the trigger; None: not latched
+        self.peak = 0.0  # the largest error toward the trigger's side in the window [m/s]
         self.sign = 0.0  # the error's sign at the trigger
 
     def roll_rad(self, obs: np.ndarray) -> float:
@@ -85,21 +92,21 @@ class LatchRule:
         if ph[0] == 0.0 and ph[1] == 1.0:  # before the first lift-off (every episode's start)
             self.reset()
         e = float(obs[self._v_meas] - obs[self._v_plan])
-        p = self.profile
-        if self.t0 is not None and self.t - self.t0 > p.rise_s + p.hold_s + p.fall_s:
-            self.t0 = None
-        if self.t0 is None:
+        if self.since is not None:
+            self.since += 1
+            if self.since > self._length:  # the profile has run out: re-armed
+                self.since = None
+        if self.since is None:
             if abs(e) > self.latch.trigger_ms:
-                self.t0, self.peak, self.sign = self.t, abs(e), math.copysign(1.0, e)
+                self.since, self.peak, self.sign = 0, abs(e), math.copysign(1.0, e)
                 self.triggers += 1
-        elif self.t - self.t0 <= self.latch.window_s and e * self.sign > self.peak:
+        elif self.since <= self._window and e * self.sign > self.peak:
             self.peak = e * self.sign
-        roll = 0.0
-        if self.t0 is not None:
-            amp = self.latch.lean_rad * min(1.0, self.peak / self.latch.full_ms)
-            roll = -self.sign * amp * p.value(self.t + self.dt - self.t0)
-        self.t += self.dt
-        return roll
+        if self.since is None:
+            return 0.0
+        amp = self.latch.lean_rad * min(1.0, self.peak / self.latch.full_ms)
+        # the profile at the coming step's end (the env ramps to the action over the step)
+        return -self.sign * amp * self.profile.value((self.since + 1) * self.dt)
 
 
 def torso_roll_index(env, who: str) -> int:
@@ -115,13 +122,20 @@ class LatchedLeanPolicy:
     roll (module doc). Deterministic actions. Every other attribute is the wrapped policy's."""
 
     stateful = True  # one call per policy step (`MirroredPolicy` refuses to wrap it)
+    has_latch = True  # (forwarded by the wrappers around it: a second latch is refused)
 
     def __init__(self, policy, env, latch: LeanLatch | None = None) -> None:
         self._roll = torso_roll_index(env, "LatchedLeanPolicy")
         layout = env_layout(env, "LatchedLeanPolicy")
         u = env.unwrapped
+        if getattr(policy, "has_latch", False):
+            raise ConfigError(
+                "LatchedLeanPolicy: the policy has the latch already (a policy.json with "
+                '"latched": true, e.g. the shipped lean): a second one would lean twice'
+            )
         self.policy = policy
-        self._new_rule = lambda: LatchRule(layout, latch or LeanLatch(), 1.0 / u.config.policy_hz)
+        self._layout, self._latch = layout, latch or LeanLatch()
+        self._dt = 1.0 / float(u.config.policy_hz)
         self.rule = self._new_rule()  # a single observation's (rows: a batch's, one per row)
         self._rows: dict[int, LatchRule] = {}
         self._size = layout.size
@@ -131,6 +145,9 @@ class LatchedLeanPolicy:
         if name == "policy":  # not set yet (e.g. while unpickling): no recursion
             raise AttributeError(name)
         return getattr(self.policy, name)
+
+    def _new_rule(self) -> LatchRule:
+        return LatchRule(self._layout, self._latch, self._dt)
 
     @property
     def triggers(self) -> int:
@@ -155,6 +172,11 @@ class LatchedLeanPolicy:
             a[self._roll] += self.rule.roll_rad(x) / self._scale
             return np.clip(a, -1.0, 1.0).astype(np.float32), state
         starts = np.zeros(len(x), bool) if episode_start is None else np.ravel(episode_start)
+        if len(starts) != len(x):
+            raise ConfigError(
+                f"LatchedLeanPolicy: episode_start has {len(starts)} entries for a batch of "
+                f"{len(x)} observations; expected one per row"
+            )
         for b, o in enumerate(x):
             rule = self._rows.setdefault(b, self._new_rule())
             if bool(starts[b]):
