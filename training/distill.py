@@ -246,7 +246,7 @@ def collect(venv, norm, teacher_policy, teacher, model, steps: int, student_acts
     xs, ys, ons = [], [], []
     ended = failed = 0
     for _ in range(max(steps // n, 1)):
-        if hasattr(teacher, "see"):  # a teacher that reads the observation (LatchTeacher)
+        if hasattr(teacher, "see"):  # a teacher whose rule reads the observation (LatchTeacher)
             teacher.see(obs)
         base, _ = teacher_policy.predict(teacher.source_obs(obs))  # deterministic
         label, on = teacher.label(base, dt)  # float32
@@ -384,15 +384,12 @@ def distill(args, argv: list[str]) -> Path:
         if args.teach == "latch":
             from mahru_gym.policies.latch import LeanLatch
 
-            env0 = venv.get_attr("observation_layout", [0])[0]
-            names = list(env0.action_names)
-            if "torso_roll" not in names:
-                raise ConfigError(f"--from {args.source}: --teach latch needs the torso residual")
-            roll = names.index("torso_roll")
+            layout = venv.get_attr("observation_layout", [0])[0]
+            roll = list(layout.action_names).index("torso_roll")  # `main` checked the source
             scale = float(venv.get_attr("config", [0])[0].torso_scale_rad)  # the source's env
-            teachers.append(LatchTeacher(venv.num_envs, env0, LeanLatch(), dt, roll, scale))
+            teachers.append(LatchTeacher(venv.num_envs, layout, LeanLatch(), dt, roll, scale))
             weights[roll] = args.lean_weight
-            parts.append(("lean", [roll], 0))
+            parts.append(("lean", [roll], len(parts)))
         teacher = teachers[0] if len(teachers) == 1 else LeanAndTimingTeacher(*teachers)
         run_dir.mkdir(parents=True, exist_ok=True)
         xs, ys, log = [], [], []

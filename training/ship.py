@@ -20,7 +20,6 @@ import sys
 from pathlib import Path
 
 from mahru_gym.policies.loading import FILES, SHIPPED_DIR, load_policy, resolve, write_checksums
-from mahru_gym.policies.mirrored import MirroredPolicy
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -75,15 +74,15 @@ def main(argv: list[str] | None = None) -> int:
             shutil.copy2(png, dst / png.name)
     write_checksums(dst)
     policy = load_policy(args.name)
+    shipped = json.loads((dst / "policy.json").read_text())
     print(
         json.dumps(
             {
                 "shipped": str(dst),
                 "env_id": policy.env_id,
                 "env_kwargs": policy.env_kwargs,
-                # as shipped: also true for a source that was mirror-averaged already
-                "mirrored": isinstance(policy, MirroredPolicy),
-                "latched": bool(json.loads((dst / "policy.json").read_text()).get("latched")),
+                # as shipped: also true for a source that was mirror-averaged or latched already
+                **{k: bool(shipped.get(k, False)) for k in ("mirrored", "latched")},
             }
         )
     )

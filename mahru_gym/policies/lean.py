@@ -96,10 +96,12 @@ class LeanTeacher:
             self.t[i] = info["sim_time"]
             push = info.get("push")
             if push is not None and push["start_s"] != self.start[i]:
-                self.start[i], self.t0[i] = push["start_s"], self.t[i]
-                self.peak[i] = self.profile.lean(push["direction_rad"], push["impulse_ns"])
-                if self.lateral_only and abs(math.sin(push["direction_rad"])) < 0.5:
-                    self.t0[i], self.peak[i] = np.nan, 0.0  # not taught: the source's own
+                d = push["direction_rad"]
+                self.start[i] = push["start_s"]
+                if self.lateral_only and abs(math.sin(d)) < 0.5:  # not taught: the source's own
+                    self.t0[i], self.peak[i] = np.nan, 0.0
+                else:
+                    self.t0[i], self.peak[i] = self.t[i], self.profile.lean(d, push["impulse_ns"])
 
     def _profile(self, dt: float) -> np.ndarray:
         """(n,) the profile's value at the coming step's end, 0 where no push was seen."""
