@@ -252,7 +252,8 @@ def write_probe_json(args, rows: list[dict]) -> None:
 MIRRORED = "mirrored:"  # spec prefix: the policy averaged with its mirror image
 STABILIZED = "stabilized:"  # spec prefix: the classic stabilizer's action plus the policy's
 LATCHED = "latched:"  # spec prefix: the policy plus the sensed sideways lean (policies.latch)
-WRAPPERS = (MIRRORED, STABILIZED, LATCHED)
+LATCHED_SAGITTAL = "latched-sagittal:"  # the same, the sensed fore-and-aft lean
+WRAPPERS = (MIRRORED, STABILIZED, LATCHED, LATCHED_SAGITTAL)
 
 
 def split_spec(spec: str) -> tuple[str, str]:
@@ -290,6 +291,11 @@ def make_controller(spec: str, env):
         from mahru_gym.policies.latch import LatchedLeanPolicy
 
         return LatchedLeanPolicy(make_controller(spec.removeprefix(LATCHED), env), env)
+    if spec.startswith(LATCHED_SAGITTAL):
+        from mahru_gym.policies.latch import SAGITTAL, LatchedLeanPolicy
+
+        inner = make_controller(spec.removeprefix(LATCHED_SAGITTAL), env)
+        return LatchedLeanPolicy(inner, env, SAGITTAL)
     policy = load_named(spec)
     policy.check_env(env)
     return policy

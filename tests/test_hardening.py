@@ -305,7 +305,9 @@ def test_predict_is_sb3s_predict_bit_for_bit():
     was put in training mode."""
     import torch
 
-    policy = load_policy("lean").policy  # the shipped `lean` (v4) is latched: its network
+    from mahru_gym.policies.latch import unlatched
+
+    policy = unlatched(load_policy("lean"))  # the shipped `lean` is latched: its network
     rng = np.random.default_rng(0)
     n = policy.observation_space.shape[0]
 

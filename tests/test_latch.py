@@ -1,8 +1,9 @@
-"""The sensed sideways lean on top of a policy (`policies.latch`)."""
+"""The sensed sideways and fore-and-aft leans on top of a policy (`policies.latch`)."""
 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,15 +12,23 @@ from mahru_gym.envs.scenarios import phase_crossed
 from mahru_gym.errors import ConfigError
 from mahru_gym.evaluation import make_controller
 from mahru_gym.policies import load_policy
-from mahru_gym.policies.latch import LatchedLeanPolicy, LeanLatch
+from mahru_gym.policies.latch import SAGITTAL, LatchedLeanPolicy, LeanLatch, unlatched
 
 
 @pytest.fixture(scope="module")
 def lean():
-    """The shipped `lean`'s network (v3): the shipped policy itself (v4) is it, latched."""
+    """The shipped `lean`'s network (v3): the shipped policy itself is it, latched."""
     shipped = load_policy("lean")
     assert isinstance(shipped, LatchedLeanPolicy)
-    return shipped.policy
+    return unlatched(shipped)
+
+
+def load_policy_json(folder, meta: dict):
+    """`load_policy(folder)` after writing `meta` as its policy.json."""
+    import json
+
+    (folder / "policy.json").write_text(json.dumps(meta))
+    return load_policy(folder)
 
 
 def _walk(policy, latched, env, steps, push=None, again_s=None):
@@ -79,10 +88,14 @@ def test_unpushed_the_rule_never_triggers_and_a_left_push_rolls_the_body_left(le
 def test_latched_specs_and_bad_settings_are_named(lean):
     env = lean.make_env()
     assert isinstance(make_controller("lean", env), LatchedLeanPolicy)  # shipped latched (v4)
-    with pytest.raises(ConfigError, match="has the latch already"):  # no second latch
+    with pytest.raises(ConfigError, match="has the lateral latch already"):  # no second one
         make_controller("latched:lean", env)
-    with pytest.raises(ConfigError, match="has the latch already"):  # nor in a wrapper
+    with pytest.raises(ConfigError, match="has the lateral latch already"):  # nor in a wrapper
         make_controller("latched:stabilized:lean", env)
+    with pytest.raises(ConfigError, match="has the sagittal latch already"):
+        make_controller("latched-sagittal:latched-sagittal:lean", env)
+    with pytest.raises(ConfigError, match=r"LeanLatch.axis: expected one of \('lateral'"):
+        LeanLatch(axis="vertical")
     from mahru_gym.policies.ensemble import EnsemblePolicy
 
     mixed = EnsemblePolicy([lean, load_policy("lean")])  # its second member latched
@@ -180,9 +193,11 @@ def test_a_batch_keeps_one_latch_per_row_and_a_latched_folder_loads_as_one(lean,
     for f in FILES:
         shutil.copy2(src / f, dst / f)
     meta = json.loads((dst / "policy.json").read_text())
-    (dst / "policy.json").write_text(json.dumps({**meta, "latched": True}))
-    loaded = load_policy(dst)
+    meta = {k: v for k, v in meta.items() if not k.startswith("latched")}  # the network
+    assert not isinstance(load_policy_json(dst, meta), LatchedLeanPolicy)
+    loaded = load_policy_json(dst, {**meta, "latched": True})
     assert isinstance(loaded, LatchedLeanPolicy) and loaded.env_id == lean.env_id
+    assert loaded.latch_axes == ("lateral",)
     (dst / "policy.json").write_text(json.dumps({**meta, "latched": "yes"}))
     with pytest.raises(Exception, match="latched = 'yes'; expected true or false"):
         load_policy(dst)
@@ -211,9 +226,10 @@ def test_the_mirror_average_refuses_a_stateful_policy_and_a_folder_nests_the_lat
     for f in FILES:
         shutil.copy2(src / f, dst / f)
     meta = json.loads((dst / "policy.json").read_text())
-    (dst / "policy.json").write_text(json.dumps({**meta, "latched": False}))  # v3, the network
+    net = {**meta, "latched": False, "latched_sagittal": False}  # v3, the network
+    (dst / "policy.json").write_text(json.dumps(net))
     assert isinstance(make_controller(f"latched:mirrored:{dst}", env).policy, MirroredPolicy)
-    (dst / "policy.json").write_text(json.dumps({**meta, "latched": True, "mirrored": True}))
+    (dst / "policy.json").write_text(json.dumps({**net, "latched": True, "mirrored": True}))
     loaded = load_policy(dst)
     assert isinstance(loaded, LatchedLeanPolicy) and isinstance(loaded.policy, MirroredPolicy)
 
@@ -239,3 +255,101 @@ def test_episode_start_resets_the_latch_single_and_batched(lean):
     assert latched._rows[0].since == 4 and latched._rows[1].since is None
     with pytest.raises(ConfigError, match="episode_start has 3 entries for a batch of 2"):
         latched.predict(batch, episode_start=np.array([False, True, True]))
+
+
+def test_a_forward_push_pitches_the_body_forward_and_the_two_latches_nest(lean):
+    """The sagittal rule watches the x error and leans by the torso pitch only: unpushed it
+    never triggers; 15 N s forward at phase 0 pitches the upper body forward (and only the
+    pitch action differs from the lateral latch's), and it returns to the lateral latch's
+    actions once its profile has run out."""
+    env = lean.make_env(pushes=False, terrain_amplitude_m=0.0, randomize=False, episode_s=12.0)
+    names = list(env.unwrapped.observation_layout.action_names)
+    pitch = names.index("torso_pitch")
+    lateral = LatchedLeanPolicy(lean, env)
+    both = LatchedLeanPolicy(lateral, env, SAGITTAL)
+    assert both.latch_axes == ("lateral", "sagittal") and SAGITTAL.action_name == "torso_pitch"
+
+    class Both:  # the two latches fed the same observations as the walk's own
+        def __init__(self):
+            self.inner = LatchedLeanPolicy(LatchedLeanPolicy(lean, env), env, SAGITTAL)
+
+        def predict(self, obs, deterministic=True):
+            return self.inner.predict(obs)
+
+    rec = Both()
+    own, acted, _ = _walk(lean, rec, env, 500)
+    assert rec.inner.triggers == 0 and rec.inner.policy.triggers == 0
+    np.testing.assert_array_equal(own, acted)
+    # forward: the walk acted by both latches, compared with the lateral latch's own actions
+    # on the same observations (a fresh lateral latch, fed the same sequence)
+    rec = Both()
+    seen = []
+    orig = rec.inner.predict
+    rec.predict = lambda obs, deterministic=True: (seen.append(np.array(obs)), orig(obs))[1]
+    _, acted, pushed = _walk(lean, rec, env, 500, push=(15.0, 0.0))
+    assert rec.inner.triggers == 1 and len(acted) == 500  # survived
+    ref = LatchedLeanPolicy(lean, env)
+    lat = np.array([ref.predict(o)[0] for o in seen])
+    lean_units = acted[:, pitch] - lat[:, pitch]
+    k0 = np.flatnonzero(lean_units)[0]
+    assert pushed <= k0 <= pushed + 10, (pushed, k0)
+    assert lean_units.max() > 0.2 and lean_units.min() >= -1e-6  # forward (up to 0.6 units)
+    others = [i for i in range(acted.shape[1]) if i != pitch]
+    np.testing.assert_array_equal(acted[:, others], lat[:, others])
+    np.testing.assert_array_equal(acted[k0 + 86 :], lat[k0 + 86 :])
+
+
+def test_ship_writes_both_latch_flags_and_refuses_a_second_latch(lean, tmp_path, monkeypatch):
+    import json
+    import shutil
+
+    import mahru_gym.policies.loading as loading
+    import training.ship as ship
+    from mahru_gym.policies.loading import FILES, resolve
+
+    src = tmp_path / "run"
+    src.mkdir()
+    for f in FILES:
+        shutil.copy2(resolve("lean") / f, src / f)
+    meta = json.loads((src / "policy.json").read_text())
+    meta = {k: v for k, v in meta.items() if not k.startswith("latched")}  # the network
+    (src / "policy.json").write_text(json.dumps(meta))
+    shipped = tmp_path / "shipped"
+    shipped.mkdir()
+    monkeypatch.setattr(loading, "SHIPPED_DIR", shipped)
+    monkeypatch.setattr(ship, "SHIPPED_DIR", shipped)
+    assert ship.main([str(src), "--name", "both", "--latched", "--latched-sagittal"]) == 0
+    written = json.loads((shipped / "both" / "policy.json").read_text())
+    assert written["latched"] is True and written["latched_sagittal"] is True
+    loaded = load_policy("both")  # the sagittal latch around the lateral one
+    assert loaded.latch_axes == ("lateral", "sagittal")
+    assert loaded.policy.latch_axes == ("lateral",)
+    with pytest.raises(SystemExit):  # latched already: refused before anything is copied
+        ship.main([str(shipped / "both"), "--name", "again", "--latched-sagittal"])
+    assert not (shipped / "again").exists()
+    with pytest.raises(SystemExit):  # shipping a folder onto itself would delete it
+        ship.main([str(shipped / "both"), "--name", "both"])
+    assert (shipped / "both" / "model.zip").exists()
+    (shipped / "both" / "policy.json").write_text(json.dumps({**meta, "latched_sagittal": 1}))
+    with pytest.raises(Exception, match="latched_sagittal = 1; expected true or false"):
+        loading.read_meta(shipped / "both")
+
+
+def test_the_shipped_lean_is_v5_and_outlasts_v4_forward():
+    """The shipped `lean` (v5) is v3's network with both latches, the sagittal one outside: it
+    survives 21.5 N s forward at gait phase 0 in the default protocol's push trial, where the
+    same network with the lateral latch only (v4) falls (v5 survives 21.9 there, v4 21.2): a
+    shipped folder without its `latched_sagittal` flag fails here."""
+    import gymnasium as gym
+
+    from mahru_gym.envs.scenarios import push_trial
+    from mahru_gym.evaluation import load_protocol, push_env_kwargs, push_trial_kwargs
+
+    v5 = load_policy("lean")
+    assert v5.latch_axes == ("lateral", "sagittal") and v5.policy.latch_axes == ("lateral",)
+    p = load_protocol(Path(__file__).resolve().parents[1] / "configs" / "eval" / "default.yaml")
+    env = gym.make(v5.env_id, **push_env_kwargs(v5.env_kwargs, p))
+    v4 = LatchedLeanPolicy(unlatched(v5), env)
+    trial = push_trial_kwargs(p)
+    assert push_trial(env, LatchedLeanPolicy(v4, env, SAGITTAL), 21.5, 0.0, 0.0, **trial)
+    assert not push_trial(env, v4, 21.5, 0.0, 0.0, **trial)

@@ -178,7 +178,7 @@ class LatchTeacher:
     def see(self, obs: np.ndarray) -> None:
         """Advance each env's rule on its observation of the coming step."""
         for i, (rule, o) in enumerate(zip(self.rules, obs, strict=True)):
-            self._lean[i] = rule.roll_rad(np.asarray(o, np.float64)) / self.scale
+            self._lean[i] = rule.lean_rad(np.asarray(o, np.float64)) / self.scale
 
     @staticmethod
     def source_obs(obs: np.ndarray) -> np.ndarray:
@@ -331,15 +331,16 @@ def distill(args, argv: list[str]) -> Path:
     if used:
         raise MahruGymError(f"run folder {run_dir} has a {used[0]} already: pick another")
     teacher_policy = load_policy(args.source)
-    from mahru_gym.policies.latch import LatchedLeanPolicy
+    from mahru_gym.policies.latch import LatchedLeanPolicy, unlatched
 
-    if isinstance(teacher_policy, LatchedLeanPolicy):  # e.g. the shipped `lean` (v4)
+    if isinstance(teacher_policy, LatchedLeanPolicy):  # e.g. the shipped `lean` (v4, v5)
         print(
-            f"--from {args.source}: a latched policy (policy.json: latched: true); the source is "
-            "its network, without the sensed lean of policies.latch (--teach latch adds it)",
+            f"--from {args.source}: a latched policy (policy.json: latched, latched_sagittal); "
+            "the source is its network, without the sensed leans of policies.latch (--teach "
+            "latch adds the sideways one)",
             file=sys.stderr,
         )
-        teacher_policy = teacher_policy.policy
+        teacher_policy = unlatched(teacher_policy)
     cfg = student_config(args.source, args.torso_scale, args.n_envs, args.seed, args.teach)
     venv = VecNormalize(
         make_vec_env(cfg, cfg.env_kwargs, cfg.n_envs, cfg.seed),
@@ -382,12 +383,12 @@ def distill(args, argv: list[str]) -> Path:
             weights[idx] = args.timing_weight
             parts.append(("timing", [idx], len(parts)))
         if args.teach == "latch":
-            from mahru_gym.policies.latch import LeanLatch
+            from mahru_gym.policies.latch import LATERAL
 
             layout = venv.get_attr("observation_layout", [0])[0]
             roll = list(layout.action_names).index("torso_roll")  # `main` checked the source
             scale = float(venv.get_attr("config", [0])[0].torso_scale_rad)  # the source's env
-            teachers.append(LatchTeacher(venv.num_envs, layout, LeanLatch(), dt, roll, scale))
+            teachers.append(LatchTeacher(venv.num_envs, layout, LATERAL, dt, roll, scale))
             weights[roll] = args.lean_weight
             parts.append(("lean", [roll], len(parts)))
         teacher = teachers[0] if len(teachers) == 1 else LeanAndTimingTeacher(*teachers)

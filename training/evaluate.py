@@ -45,8 +45,8 @@ def build_parser() -> argparse.ArgumentParser:
         required=True,
         help="run folder or shipped name; mirrored:NAME averages it with its mirror image, "
         "stabilized:NAME adds the classic stabilizer's action to it, latched:NAME adds the "
-        "sensed sideways lean of policies.latch, mean:A+B acts the mean of several policies of "
-        "one env",
+        "sensed sideways lean of policies.latch, latched-sagittal:NAME its sensed fore-and-aft "
+        "lean, mean:A+B acts the mean of several policies of one env",
     )
     p.add_argument("--protocol", type=Path, help="protocol YAML (configs/eval/default.yaml)")
     p.add_argument("--parts", default="push,terrain,nominal", help="comma-separated parts")

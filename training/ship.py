@@ -2,11 +2,13 @@
 config, evaluation results and plots, SHA-256 checksums).
 
     python -m training.ship runs/default --name default [--eval out/eval.json --plots out/eval]
-        [--mirrored] [--latched]
+        [--mirrored] [--latched] [--latched-sagittal]
 
 `--latched` ships the policy with the sensed sideways lean of `mahru_gym.policies.latch` added
 (`"latched": true`; `load_policy` returns a `LatchedLeanPolicy`): evaluate it as `--policy
-latched:RUN` before shipping it so. `--mirrored` ships the policy averaged with its own mirror
+latched:RUN` before shipping it so; `--latched-sagittal` likewise the sensed fore-and-aft lean
+(`"latched_sagittal": true`; evaluate `latched-sagittal:RUN`, or with both
+`latched-sagittal:latched:RUN`). `--mirrored` ships the policy averaged with its own mirror
 image (`"mirrored": true` in the shipped `policy.json`; `load_policy` returns a
 `MirroredPolicy`): evaluate it as `--policy mirrored:RUN` before shipping it so.
 """
@@ -38,29 +40,47 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="ship it with the sensed sideways lean of policies.latch (policy.json: latched: true)",
     )
+    p.add_argument(
+        "--latched-sagittal",
+        action="store_true",
+        help="ship it with the sensed fore-and-aft lean of policies.latch (policy.json: "
+        "latched_sagittal: true)",
+    )
     args = p.parse_args(argv)
     src = resolve(args.run)
     source = load_policy(src)  # refuses a broken run before copying
-    if args.latched:  # refuses a policy without the torso residual before copying
-        from mahru_gym.errors import MahruGymError
-        from mahru_gym.policies.latch import LatchedLeanPolicy
+    # refuses a policy without the torso residual, or latched already, before copying
+    from mahru_gym.errors import MahruGymError
+    from mahru_gym.policies.latch import LATERAL, SAGITTAL, LatchedLeanPolicy
 
+    chosen = (
+        ("--latched", args.latched, LATERAL),
+        ("--latched-sagittal", args.latched_sagittal, SAGITTAL),
+    )
+    latches = [(option, latch) for option, on, latch in chosen if on]
+    if latches:
         env = source.make_env()
         try:
-            LatchedLeanPolicy(source, env)
-        except MahruGymError as exc:
-            p.error(f"--latched: {exc}")
+            wrapped = source
+            for option, latch in latches:
+                try:
+                    wrapped = LatchedLeanPolicy(wrapped, env, latch)
+                except MahruGymError as exc:
+                    p.error(f"{option}: {exc}")
         finally:
             env.close()
     dst = SHIPPED_DIR / args.name
+    if dst.resolve() == src.resolve():
+        p.error(f"{args.run}: the shipped folder {args.name!r} itself; ship from its run folder")
     if dst.exists():
         shutil.rmtree(dst)
     dst.mkdir(parents=True)
     for name in FILES:
         shutil.copy2(src / name, dst / name)
-    if args.mirrored or args.latched:
+    flags = ("mirrored", "latched", "latched_sagittal")
+    if any(getattr(args, k) for k in flags):
         meta = json.loads((dst / "policy.json").read_text())
-        meta.update({k: True for k in ("mirrored", "latched") if getattr(args, k)})
+        meta.update({k: True for k in flags if getattr(args, k)})
         (dst / "policy.json").write_text(json.dumps(meta, indent=2) + "\n")
     run = src.parent if src.name == "checkpoint" else src
     run_files = ("config.yaml", "command.txt", "versions.json", "git_rev.txt", "train_log.jsonl")
@@ -82,7 +102,7 @@ def main(argv: list[str] | None = None) -> int:
                 "env_id": policy.env_id,
                 "env_kwargs": policy.env_kwargs,
                 # as shipped: also true for a source that was mirror-averaged or latched already
-                **{k: bool(shipped.get(k, False)) for k in ("mirrored", "latched")},
+                **{k: bool(shipped.get(k, False)) for k in flags},
             }
         )
     )

@@ -38,10 +38,10 @@ def read_init_source(source: str):
             f"init_from {source}: its normalizer's shape {obs_shape} differs from its model's "
             f"observation space {src.observation_space.shape}"
         )
-    if meta.get("latched", False):
+    if meta.get("latched", False) or meta.get("latched_sagittal", False):
         print(
-            f"init_from {source}: a latched policy (policy.json: latched: true); this run starts "
-            "from its network, without the sensed lean of policies.latch",
+            f"init_from {source}: a latched policy (policy.json: latched, latched_sagittal); "
+            "this run starts from its network, without the sensed leans of policies.latch",
             file=sys.stderr,
         )
     if meta.get("mirrored", False):

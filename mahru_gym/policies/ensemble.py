@@ -50,8 +50,16 @@ class EnsemblePolicy:
 
     @property
     def has_latch(self) -> bool:
-        """Whether a member has the latch of `policies.latch` (a second one is refused)."""
+        """Whether a member has a latch of `policies.latch`."""
         return any(getattr(m, "has_latch", False) for m in self.members)
+
+    @property
+    def latch_axes(self) -> tuple:
+        """The axes of the members' latches (a second latch on one of them is refused)."""
+        axes: list = []
+        for m in self.members:
+            axes += [a for a in getattr(m, "latch_axes", ()) if a not in axes]
+        return tuple(axes)
 
     def __getattr__(self, name: str):
         if name == "members":  # not set yet (e.g. while unpickling): no recursion

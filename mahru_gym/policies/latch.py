@@ -1,14 +1,16 @@
-"""A sideways lean of the upper body, started from what the robot senses: the hip strategy as a
-rule on top of a policy with the torso residual.
+"""A lean of the upper body, started from what the robot senses: the hip strategy as a rule on
+top of a policy with the torso residual, sideways (`LeanLatch()`, `LATERAL`) or fore and aft
+(`SAGITTAL`).
 
-`LeanLatch` watches the lateral CoM velocity error of the observation (`com_vel_meas` minus
-`com_vel_plan`, y, in the stance-sole frame [m/s]). When its magnitude first exceeds
-`trigger_ms`, the rule latches: it plays `policies.lean.LeanProfile` (a half-cosine rise over
-0.1 s, a 1 s hold, a half-cosine return over 0.6 s), rolling the upper body toward the error
-(a push to the left, +y, rolls it left) by `lean_rad` min(1, e / `full_ms`), e the largest
+`LeanLatch` watches one component of the observation's CoM velocity error (`com_vel_meas` minus
+`com_vel_plan` in the stance-sole frame [m/s]: y for `axis="lateral"`, x for `"sagittal"`).
+When its magnitude first exceeds `trigger_ms`, the rule latches: it plays
+`policies.lean.LeanProfile` (a half-cosine rise over 0.1 s, a 1 s hold, a half-cosine return
+over 0.6 s), leaning the upper body toward the error (a push to the left, +y, rolls it left; a
+push forward, +x, pitches it forward) by `lean_rad` min(1, e / `full_ms`), e the largest
 error toward the trigger's side seen in the first `window_s` after the trigger (the amplitude
-grows while it is read), added to the policy's own torso roll
-action and clipped to the action's range. It re-triggers only after the profile has ended.
+grows while it is read), added to the policy's own torso roll (pitch) action and clipped to
+the action's range. It re-triggers only after the profile has ended.
 Nothing privileged: it reads the observation only (the privileged lean of `training.distill`
 knows the push's start, direction and impulse; this one sees it when the velocity error passes
 the trigger: 5-8 policy steps, 0.10-0.16 s, after the start of the protocol's weakest sideways
@@ -17,10 +19,14 @@ pushes).
 Why a rule: the lean toward a sideways push raises the impulse a policy survives at its weakest
 phases (`benchmarks/timing_rule.py --lean-rad`, docs/EXPERIMENTS.md), and the students taught it
 lost elsewhere more than they gained. The trigger, 0.15 m/s, is above the largest error of
-20 s of unpushed walking at 0.2 m/s (0.12 m/s; `lean` v3).
+20 s of unpushed walking at 0.2 m/s (0.12 m/s; `lean` v3). The sagittal rule (`SAGITTAL`,
+`lean` v5) triggers at 0.18 m/s, above that walk's largest fore-and-aft error (0.134 m/s;
+`lean` v4), and leans fully from 0.3 m/s; its lean is the lateral one's, 0.15 rad.
 
-`LatchedLeanPolicy(policy, env)`: the policy plus the rule, for the env it acts in (its
-observation layout, torso scale and policy rate). Evaluation specs: `latched:NAME_OR_FOLDER`.
+`LatchedLeanPolicy(policy, env, latch=LATERAL)`: the policy plus one rule, for the env it acts
+in (its observation layout, torso scale and policy rate); one latch per axis (a second on the
+same axis is refused; the two axes nest, the sagittal around the lateral). Evaluation specs:
+`latched:NAME_OR_FOLDER` (lateral) and `latched-sagittal:NAME_OR_FOLDER`.
 Its state is reset by `predict(..., episode_start=True)` and whenever the observation shows the
 state before the first lift-off (gait phase exactly 0), i.e. at every `reset`, as the classic
 stabilizer's.
@@ -37,18 +43,25 @@ from mahru_gym.errors import ConfigError
 from mahru_gym.policies.checks import checked_observation, env_layout
 from mahru_gym.policies.lean import LeanProfile
 
+AXES = ("lateral", "sagittal")
+
 
 @dataclass(frozen=True)
 class LeanLatch:
-    """The rule's settings: trigger and full-lean errors [m/s], largest lean [rad], the window
-    in which the amplitude is read [s]."""
+    """The rule's settings: the axis it watches and leans about (`AXES`: "lateral", the y error
+    and the torso roll; "sagittal", the x error and the torso pitch), trigger and full-lean
+    errors [m/s], largest lean [rad], the window in which the amplitude is read [s]. The
+    defaults are the lateral rule's (`LATERAL`)."""
 
     trigger_ms: float = 0.15
     lean_rad: float = 0.15
     full_ms: float = 0.25
     window_s: float = 0.1
+    axis: str = "lateral"
 
     def __post_init__(self) -> None:
+        if self.axis not in AXES:
+            raise ConfigError(f"LeanLatch.axis: expected one of {AXES}, got {self.axis!r}")
         for name, lo, hi in (
             ("trigger_ms", 0.0, 2.0),
             ("lean_rad", 0.0, 0.4),
@@ -59,9 +72,18 @@ class LeanLatch:
             if not (isinstance(v, (int, float)) and math.isfinite(v) and lo <= v <= hi):
                 raise ConfigError(f"LeanLatch.{name}: expected a number in [{lo}, {hi}], got {v!r}")
 
+    @property
+    def action_name(self) -> str:
+        """The torso residual's action this rule adds to."""
+        return "torso_roll" if self.axis == "lateral" else "torso_pitch"
+
+
+LATERAL = LeanLatch()  # `lean` v4's rule
+SAGITTAL = LeanLatch(trigger_ms=0.18, full_ms=0.30, axis="sagittal")  # added in `lean` v5
+
 
 class LatchRule:
-    """The rule's state for one env (module doc): `roll_rad(obs)` once per policy step. Times
+    """The rule's state for one env (module doc): `lean_rad(obs)` once per policy step. Times
     are counted in whole policy steps of `dt`: the amplitude window is the trigger's step and
     the `round(window_s / dt)` after it, and the rule re-arms once the profile has run out
     (`round((rise_s + hold_s + fall_s) / dt)` steps after the trigger)."""
@@ -69,8 +91,11 @@ class LatchRule:
     def __init__(self, layout, latch: LeanLatch, dt: float) -> None:
         self.latch = latch
         self.profile = LeanProfile(lean_rad=latch.lean_rad)
-        self._v_meas = layout.slices["com_vel_meas"].start + 1  # y
-        self._v_plan = layout.slices["com_vel_plan"].start + 1
+        k = 1 if latch.axis == "lateral" else 0  # y or x of the stance-sole frame
+        self._v_meas = layout.slices["com_vel_meas"].start + k
+        self._v_plan = layout.slices["com_vel_plan"].start + k
+        # a lean toward +y is a negative roll, toward +x a positive pitch
+        self._toward = -1.0 if latch.axis == "lateral" else 1.0
         self._phase = layout.slices["gait_phase"]
         self.dt = float(dt)
         p = self.profile
@@ -85,9 +110,10 @@ class LatchRule:
         self.peak = 0.0  # the largest error toward the trigger's side in the window [m/s]
         self.sign = 0.0  # the error's sign at the trigger
 
-    def roll_rad(self, obs: np.ndarray) -> float:
-        """Advance the rule by one policy step on `obs`; the lean's roll [rad] for the coming
-        step (> 0 to the right), 0 when not latched."""
+    def lean_rad(self, obs: np.ndarray) -> float:
+        """Advance the rule by one policy step on `obs`; the lean [rad] for the coming step, 0
+        when not latched: the torso roll (> 0 to the right) of a lateral rule, the torso pitch
+        (> 0 forward) of a sagittal one."""
         ph = obs[self._phase]
         if ph[0] == 0.0 and ph[1] == 1.0:  # before the first lift-off (every episode's start)
             self.reset()
@@ -106,35 +132,42 @@ class LatchRule:
             return 0.0
         amp = self.latch.lean_rad * min(1.0, self.peak / self.latch.full_ms)
         # the profile at the coming step's end (the env ramps to the action over the step)
-        return -self.sign * amp * self.profile.value((self.since + 1) * self.dt)
+        return self._toward * self.sign * amp * self.profile.value((self.since + 1) * self.dt)
 
 
-def torso_roll_index(env, who: str) -> int:
-    """The env's `torso_roll` action index; `ConfigError` naming `who` without the residual."""
+def torso_action_index(env, who: str, name: str = "torso_roll") -> int:
+    """The env's index of torso action `name`; `ConfigError` naming `who` without the
+    residual."""
     names = list(env_layout(env, who).action_names)
-    if "torso_roll" not in names:
+    if name not in names:
         raise ConfigError(f"{who}: the env has no torso residual (torso_residual: true)")
-    return names.index("torso_roll")
+    return names.index(name)
 
 
 class LatchedLeanPolicy:
-    """`policy` (anything with `predict`, its action with the torso residual) plus `LeanLatch`'s
-    roll (module doc). Deterministic actions. Every other attribute is the wrapped policy's."""
+    """`policy` (anything with `predict`, its action with the torso residual) plus the lean of
+    one `LeanLatch` (module doc; default `LATERAL`). Deterministic actions. Every other
+    attribute is the wrapped policy's."""
 
     stateful = True  # one call per policy step (`MirroredPolicy` refuses to wrap it)
-    has_latch = True  # (forwarded by the wrappers around it: a second latch is refused)
+    has_latch = True  # (forwarded by the wrappers around it)
 
     def __init__(self, policy, env, latch: LeanLatch | None = None) -> None:
-        self._roll = torso_roll_index(env, "LatchedLeanPolicy")
+        latch = latch or LATERAL
+        self._index = torso_action_index(env, "LatchedLeanPolicy", latch.action_name)
         layout = env_layout(env, "LatchedLeanPolicy")
         u = env.unwrapped
-        if getattr(policy, "has_latch", False):
+        inner = tuple(getattr(policy, "latch_axes", ()))
+        if latch.axis in inner:
+            flag = "latched" if latch.axis == "lateral" else "latched_sagittal"
             raise ConfigError(
-                "LatchedLeanPolicy: the policy has the latch already (a policy.json with "
-                '"latched": true, e.g. the shipped lean): a second one would lean twice'
+                f"LatchedLeanPolicy: the policy has the {latch.axis} latch already (a "
+                f'policy.json with "{flag}": true, e.g. the shipped lean): a second one would '
+                "lean twice"
             )
         self.policy = policy
-        self._layout, self._latch = layout, latch or LeanLatch()
+        self.latch_axes = (*inner, latch.axis)  # (forwarded by the wrappers around it)
+        self._layout, self._latch = layout, latch
         self._dt = 1.0 / float(u.config.policy_hz)
         self.rule = self._new_rule()  # a single observation's (rows: a batch's, one per row)
         self._rows: dict[int, LatchRule] = {}
@@ -169,7 +202,7 @@ class LatchedLeanPolicy:
         if obs.ndim == 1:
             if episode_start is not None and bool(np.ravel(episode_start)[0]):
                 self.rule.reset()
-            a[self._roll] += self.rule.roll_rad(x) / self._scale
+            a[self._index] += self.rule.lean_rad(x) / self._scale
             return np.clip(a, -1.0, 1.0).astype(np.float32), state
         starts = np.zeros(len(x), bool) if episode_start is None else np.ravel(episode_start)
         if len(starts) != len(x):
@@ -181,5 +214,13 @@ class LatchedLeanPolicy:
             rule = self._rows.setdefault(b, self._new_rule())
             if bool(starts[b]):
                 rule.reset()
-            a[b, self._roll] += rule.roll_rad(o) / self._scale
+            a[b, self._index] += rule.lean_rad(o) / self._scale
         return np.clip(a, -1.0, 1.0).astype(np.float32), state
+
+
+def unlatched(policy):
+    """`policy` without the `LatchedLeanPolicy` layers around it (the shipped `lean`'s
+    network); any other policy as it is."""
+    while isinstance(policy, LatchedLeanPolicy):
+        policy = policy.policy
+    return policy

@@ -7,7 +7,9 @@ level; optional `"mirrored": true`: the policy acts averaged with its own mirror
 `"stabilized": true`: a residual trained on top of the classic stabilizer, which acts with it,
 `mahru_gym.policies.StabilizedPolicy`, as `training.train` writes it for `stabilized: true`;
 optional `"latched": true`: the policy acts with the sensed sideways lean of
-`mahru_gym.policies.latch` added, `LatchedLeanPolicy`, as `training.ship --latched` writes it).
+`mahru_gym.policies.latch` added, `LatchedLeanPolicy`, as `training.ship --latched` writes it;
+optional `"latched_sagittal": true`: its fore-and-aft lean too, `training.ship
+--latched-sagittal`).
 Shipped policies (`load_policy("default")`) live in this package's `shipped/` folder with
 `checksums.json` (SHA-256 of each file, checked on load). Loading unpickles data: load only
 trusted files.
@@ -30,8 +32,9 @@ from mahru_gym.policies.checks import checked_observation
 
 SHIPPED_DIR = Path(__file__).resolve().parent / "shipped"
 #: `policy.json` flags that wrap the network (applied innermost first: mirrored, latched,
-#: stabilized; the stateful latch outside the mirror average, which calls its policy twice)
-WRAPPER_FLAGS = ("mirrored", "latched", "stabilized")
+#: latched_sagittal, stabilized; the stateful latches outside the mirror average, which calls
+#: its policy twice)
+WRAPPER_FLAGS = ("mirrored", "latched", "latched_sagittal", "stabilized")
 FILES = ("model.zip", "vecnormalize.pkl", "policy.json")
 #: env keys an evaluation protocol may override; every other key must match the training env
 OVERRIDABLE = (
@@ -254,8 +257,8 @@ def policy_folder(path_or_name: str | Path) -> Path:
 
 
 def read_meta(folder: Path) -> dict:
-    """A policy folder's `policy.json`: `env_id`, `env_kwargs` and the optional `mirrored`,
-    `stabilized` and `latched` flags (bools) checked. Raises `PolicyError`."""
+    """A policy folder's `policy.json`: `env_id`, `env_kwargs` and the optional flags of
+    `WRAPPER_FLAGS` (bools) checked. Raises `PolicyError`."""
     try:
         meta = json.loads((folder / "policy.json").read_text())
         meta["env_id"], meta["env_kwargs"]
@@ -287,7 +290,8 @@ def read_meta(folder: Path) -> dict:
 def load_policy(path_or_name: str | Path):
     """Load a policy folder, run folder or shipped name (module doc): a `TrainedPolicy`, a
     `MirroredPolicy` around it when its `policy.json` says `"mirrored": true`, a
-    `LatchedLeanPolicy` around that when it says `"latched": true`, and a `StabilizedPolicy`
+    `LatchedLeanPolicy` around that when it says `"latched": true` (the lateral latch), another
+    around that when it says `"latched_sagittal": true` (the sagittal one), and a `StabilizedPolicy`
     around that when it says `"stabilized": true`. Raises `PolicyError`."""
     folder = policy_folder(path_or_name)
     meta = read_meta(folder)
@@ -320,7 +324,7 @@ def load_policy(path_or_name: str | Path):
         )
     if not any(meta.get(k, False) for k in WRAPPER_FLAGS):
         return policy
-    from mahru_gym.policies.latch import LatchedLeanPolicy
+    from mahru_gym.policies.latch import SAGITTAL, LatchedLeanPolicy
     from mahru_gym.policies.mirrored import MirroredPolicy
     from mahru_gym.policies.stabilized import StabilizedPolicy
 
@@ -330,6 +334,8 @@ def load_policy(path_or_name: str | Path):
     try:
         out = MirroredPolicy(policy, env) if meta.get("mirrored", False) else policy
         out = LatchedLeanPolicy(out, env) if meta.get("latched", False) else out
+        if meta.get("latched_sagittal", False):
+            out = LatchedLeanPolicy(out, env, SAGITTAL)
         return StabilizedPolicy(out, env) if meta.get("stabilized", False) else out
     except MahruGymError as exc:  # e.g. latched without the torso residual
         raise PolicyError(f"{folder / 'policy.json'}: {exc}") from None
