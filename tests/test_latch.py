@@ -12,7 +12,13 @@ from mahru_gym.envs.scenarios import phase_crossed
 from mahru_gym.errors import ConfigError
 from mahru_gym.evaluation import make_controller
 from mahru_gym.policies import load_policy
-from mahru_gym.policies.latch import SAGITTAL, LatchedLeanPolicy, LeanLatch, unlatched
+from mahru_gym.policies.latch import (
+    LATERAL,
+    SAGITTAL,
+    LatchedLeanPolicy,
+    LeanLatch,
+    unlatched,
+)
 
 
 @pytest.fixture(scope="module")
@@ -87,7 +93,7 @@ def test_unpushed_the_rule_never_triggers_and_a_left_push_rolls_the_body_left(le
 
 def test_latched_specs_and_bad_settings_are_named(lean):
     env = lean.make_env()
-    assert isinstance(make_controller("lean", env), LatchedLeanPolicy)  # shipped latched (v4)
+    assert isinstance(make_controller("lean", env), LatchedLeanPolicy)  # shipped latched
     with pytest.raises(ConfigError, match="has the lateral latch already"):  # no second one
         make_controller("latched:lean", env)
     with pytest.raises(ConfigError, match="has the lateral latch already"):  # nor in a wrapper
@@ -100,6 +106,9 @@ def test_latched_specs_and_bad_settings_are_named(lean):
 
     mixed = EnsemblePolicy([lean, load_policy("lean")])  # its second member latched
     assert mixed.stateful and mixed.has_latch
+    assert mixed.latch_axes == ("lateral", "sagittal")  # a latch around it is refused:
+    with pytest.raises(ConfigError, match="has the lateral latch already"):
+        LatchedLeanPolicy(mixed, env)
     with pytest.raises(
         ConfigError, match=r"LeanLatch.trigger_ms: expected a number in \[0.0, 2.0\]"
     ):
@@ -220,7 +229,7 @@ def test_the_mirror_average_refuses_a_stateful_policy_and_a_folder_nests_the_lat
         with pytest.raises(ConfigError, match="twice a step; mirror the policy inside it"):
             MirroredPolicy(inner, env)
     with pytest.raises(ConfigError, match="latched:mirrored:NAME"):
-        make_controller("mirrored:lean", env)  # the shipped lean (v4) is latched
+        make_controller("mirrored:lean", env)  # the shipped lean is latched
     src, dst = resolve("lean"), tmp_path / "net"
     dst.mkdir()
     for f in FILES:
@@ -349,7 +358,53 @@ def test_the_shipped_lean_is_v5_and_outlasts_v4_forward():
     assert v5.latch_axes == ("lateral", "sagittal") and v5.policy.latch_axes == ("lateral",)
     p = load_protocol(Path(__file__).resolve().parents[1] / "configs" / "eval" / "default.yaml")
     env = gym.make(v5.env_id, **push_env_kwargs(v5.env_kwargs, p))
+    assert v5._latch == SAGITTAL and v5.policy._latch == LATERAL  # the settings, as shipped
     v4 = LatchedLeanPolicy(unlatched(v5), env)
     trial = push_trial_kwargs(p)
-    assert push_trial(env, LatchedLeanPolicy(v4, env, SAGITTAL), 21.5, 0.0, 0.0, **trial)
+    assert push_trial(env, v5, 21.5, 0.0, 0.0, **trial)
     assert not push_trial(env, v4, 21.5, 0.0, 0.0, **trial)
+
+
+def test_episode_start_and_reset_reach_a_nested_latch(lean):
+    """Both latches of the shipped `lean` forget their state on `episode_start` (single and
+    batched) and on `reset()`, the inner one too."""
+    shipped = load_policy("lean")
+    env = lean.make_env(pushes=False, terrain_amplitude_m=0.0, randomize=False, episode_s=12.0)
+    obs, _ = env.reset(seed=0)
+    for _ in range(60):  # walk past the first lift-off
+        obs, *_ = env.step(lean.predict(obs)[0])
+    outer, inner = shipped.rule, shipped.policy.rule
+    for rule in (outer, inner):
+        rule.since, rule.sign, rule.peak = 3, 1.0, 0.25  # as if triggered
+    shipped.predict(obs, episode_start=np.array([True]))
+    assert outer.since is None and inner.since is None
+    for rule in (outer, inner):
+        rule.since = 3
+    shipped.reset()
+    assert outer.since is None and inner.since is None
+    batch = np.stack([obs, obs])
+    shipped.predict(batch)
+    for rows in (shipped._rows, shipped.policy._rows):
+        for rule in rows.values():
+            rule.since = 3
+    shipped.predict(batch, episode_start=np.array([False, True]))
+    for rows in (shipped._rows, shipped.policy._rows):
+        assert rows[0].since == 4 and rows[1].since is None
+
+
+def test_a_latch_flag_on_a_policy_without_the_torso_residual_is_named(tmp_path):
+    import json
+    import shutil
+
+    from mahru_gym.policies import PolicyError
+    from mahru_gym.policies.loading import FILES, resolve
+
+    dst = tmp_path / "sym"
+    dst.mkdir()
+    for f in FILES:
+        shutil.copy2(resolve("symmetric") / f, dst / f)
+    meta = json.loads((dst / "policy.json").read_text())
+    with pytest.raises(
+        PolicyError, match="latched_sagittal: true: LatchedLeanPolicy: the env has no"
+    ):
+        load_policy_json(dst, {**meta, "latched_sagittal": True})

@@ -334,10 +334,14 @@ def distill(args, argv: list[str]) -> Path:
     from mahru_gym.policies.latch import LatchedLeanPolicy, unlatched
 
     if isinstance(teacher_policy, LatchedLeanPolicy):  # e.g. the shipped `lean` (v4, v5)
+        flags = ", ".join(
+            "latched" if axis == "lateral" else "latched_sagittal"
+            for axis in teacher_policy.latch_axes
+        )
         print(
-            f"--from {args.source}: a latched policy (policy.json: latched, latched_sagittal); "
-            "the source is its network, without the sensed leans of policies.latch (--teach "
-            "latch adds the sideways one)",
+            f"--from {args.source}: a latched policy (policy.json: {flags}: true); the source "
+            "is its network, without the sensed leans of policies.latch (--teach latch adds "
+            "the sideways one)",
             file=sys.stderr,
         )
         teacher_policy = unlatched(teacher_policy)

@@ -21,7 +21,14 @@ import shutil
 import sys
 from pathlib import Path
 
-from mahru_gym.policies.loading import FILES, SHIPPED_DIR, load_policy, resolve, write_checksums
+from mahru_gym.policies.loading import (
+    FILES,
+    SHIPPED_DIR,
+    WRAPPER_FLAGS,
+    load_policy,
+    resolve,
+    write_checksums,
+)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -101,8 +108,9 @@ def main(argv: list[str] | None = None) -> int:
                 "shipped": str(dst),
                 "env_id": policy.env_id,
                 "env_kwargs": policy.env_kwargs,
-                # as shipped: also true for a source that was mirror-averaged or latched already
-                **{k: bool(shipped.get(k, False)) for k in flags},
+                # as shipped: also true for a source that was mirror-averaged, latched or
+                # trained on the stabilizer already
+                **{k: bool(shipped.get(k, False)) for k in WRAPPER_FLAGS},
             }
         )
     )

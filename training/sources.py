@@ -38,9 +38,10 @@ def read_init_source(source: str):
             f"init_from {source}: its normalizer's shape {obs_shape} differs from its model's "
             f"observation space {src.observation_space.shape}"
         )
-    if meta.get("latched", False) or meta.get("latched_sagittal", False):
+    latched = [k for k in ("latched", "latched_sagittal") if meta.get(k, False)]
+    if latched:
         print(
-            f"init_from {source}: a latched policy (policy.json: latched, latched_sagittal); "
+            f"init_from {source}: a latched policy (policy.json: {', '.join(latched)}: true); "
             "this run starts from its network, without the sensed leans of policies.latch",
             file=sys.stderr,
         )

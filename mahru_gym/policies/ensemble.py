@@ -51,7 +51,7 @@ class EnsemblePolicy:
     @property
     def has_latch(self) -> bool:
         """Whether a member has a latch of `policies.latch`."""
-        return any(getattr(m, "has_latch", False) for m in self.members)
+        return bool(self.latch_axes)
 
     @property
     def latch_axes(self) -> tuple:
@@ -74,7 +74,7 @@ class EnsemblePolicy:
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         total = None
         for m in self.members:
-            a, _ = m.predict(observation, deterministic=True)
+            a, _ = m.predict(observation, episode_start=episode_start, deterministic=True)
             total = a.astype(np.float64) if total is None else total + a
         return (total / len(self.members)).astype(np.float32), state
 

@@ -21,7 +21,8 @@ phases (`benchmarks/timing_rule.py --lean-rad`, docs/EXPERIMENTS.md), and the st
 lost elsewhere more than they gained. The trigger, 0.15 m/s, is above the largest error of
 20 s of unpushed walking at 0.2 m/s (0.12 m/s; `lean` v3). The sagittal rule (`SAGITTAL`,
 `lean` v5) triggers at 0.18 m/s, above that walk's largest fore-and-aft error (0.134 m/s;
-`lean` v4), and leans fully from 0.3 m/s; its lean is the lateral one's, 0.15 rad.
+`lean` v4; it does trigger once on the flat turning walk of the evaluation's nominal commands,
+0.1 m/s and 0.2 rad/s), and leans fully from 0.3 m/s; its lean is the lateral one's, 0.15 rad.
 
 `LatchedLeanPolicy(policy, env, latch=LATERAL)`: the policy plus one rule, for the env it acts
 in (its observation layout, torso scale and policy rate); one latch per axis (a second on the
@@ -150,7 +151,6 @@ class LatchedLeanPolicy:
     attribute is the wrapped policy's."""
 
     stateful = True  # one call per policy step (`MirroredPolicy` refuses to wrap it)
-    has_latch = True  # (forwarded by the wrappers around it)
 
     def __init__(self, policy, env, latch: LeanLatch | None = None) -> None:
         latch = latch or LATERAL
@@ -160,13 +160,15 @@ class LatchedLeanPolicy:
         inner = tuple(getattr(policy, "latch_axes", ()))
         if latch.axis in inner:
             flag = "latched" if latch.axis == "lateral" else "latched_sagittal"
+            prefix = "latched:" if latch.axis == "lateral" else "latched-sagittal:"
             raise ConfigError(
-                f"LatchedLeanPolicy: the policy has the {latch.axis} latch already (a "
-                f'policy.json with "{flag}": true, e.g. the shipped lean): a second one would '
-                "lean twice"
+                f"LatchedLeanPolicy: the policy has the {latch.axis} latch already (a {prefix} "
+                f'spec prefix, or a policy.json with "{flag}": true, e.g. the shipped lean): a '
+                "second one would lean twice"
             )
         self.policy = policy
         self.latch_axes = (*inner, latch.axis)  # (forwarded by the wrappers around it)
+        self.has_latch = True
         self._layout, self._latch = layout, latch
         self._dt = 1.0 / float(u.config.policy_hz)
         self.rule = self._new_rule()  # a single observation's (rows: a batch's, one per row)
@@ -188,15 +190,19 @@ class LatchedLeanPolicy:
         return self.rule.triggers
 
     def reset(self) -> None:
-        """Forget every latch (single and batched)."""
+        """Forget every latch (single and batched), the wrapped policy's too (a nested latch)."""
         self.rule.reset()
         self._rows.clear()
+        inner = getattr(self.policy, "reset", None)
+        if callable(inner):
+            inner()
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """The action for one observation (n,), or a batch (b, n) with one latch per row (a
         vector env's sub-envs, in a fixed order); `episode_start` resets the rows it marks."""
         obs = checked_observation(observation, self._size)
-        a, _ = self.policy.predict(obs, deterministic=True)
+        # `episode_start` reaches a nested latch (or any policy with a state) as well
+        a, _ = self.policy.predict(obs, episode_start=episode_start, deterministic=True)
         a = np.array(a, np.float64)
         x = np.asarray(obs, np.float64)
         if obs.ndim == 1:

@@ -331,13 +331,20 @@ def load_policy(path_or_name: str | Path):
     # its observation layout, action scales and robot model give the mirror maps, the
     # stabilizer's gains in action units and the latch's signals
     env = policy.make_env()
+    wrappers = {
+        "mirrored": lambda p: MirroredPolicy(p, env),
+        "latched": lambda p: LatchedLeanPolicy(p, env),
+        "latched_sagittal": lambda p: LatchedLeanPolicy(p, env, SAGITTAL),
+        "stabilized": lambda p: StabilizedPolicy(p, env),
+    }
+    out = policy
     try:
-        out = MirroredPolicy(policy, env) if meta.get("mirrored", False) else policy
-        out = LatchedLeanPolicy(out, env) if meta.get("latched", False) else out
-        if meta.get("latched_sagittal", False):
-            out = LatchedLeanPolicy(out, env, SAGITTAL)
-        return StabilizedPolicy(out, env) if meta.get("stabilized", False) else out
-    except MahruGymError as exc:  # e.g. latched without the torso residual
-        raise PolicyError(f"{folder / 'policy.json'}: {exc}") from None
+        for flag in WRAPPER_FLAGS:  # innermost first
+            if meta.get(flag, False):
+                try:
+                    out = wrappers[flag](out)
+                except MahruGymError as exc:  # e.g. latched without the torso residual
+                    raise PolicyError(f"{folder / 'policy.json'}: {flag}: true: {exc}") from None
+        return out
     finally:
         env.close()

@@ -35,7 +35,8 @@ class MirroredPolicy:
             raise ConfigError(
                 f"MirroredPolicy: {type(policy).__name__} keeps a state over the steps, and the "
                 "mirror average calls it twice a step; mirror the policy inside it instead "
-                "(e.g. latched:mirrored:NAME, stabilized:mirrored:NAME)"
+                "(e.g. latched:mirrored:NAME, latched-sagittal:latched:mirrored:NAME, "
+                "stabilized:mirrored:NAME)"
             )
         self.policy = policy
         self._obs_size = layout.size

@@ -48,7 +48,7 @@ class StabilizedPolicy:
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         obs = checked_observation(observation, self.stabilizer.layout.size)
-        a, _ = self.policy.predict(obs, deterministic=True)
+        a, _ = self.policy.predict(obs, episode_start=episode_start, deterministic=True)
         s, _ = self.stabilizer.predict(obs, episode_start=episode_start)
         return summed(s, a), state
 
