@@ -11,13 +11,20 @@ impulse m omega s that leaves the robot capturable (necessary for survival under
   support, `tau` seconds ahead), `d0 + (d1 - d0) e^(-omega tau)`;
 - foothold: the same with that landing moved up to `foothold_scale_m` along the push (in the
   planner's own clipping, i.e. what the foothold residual may ask for), when the push comes before
-  the foothold cutoff.
+  the foothold cutoff;
+- timing: the nominal landing, the rest of the single support played up to `1 + timing_scale`
+  times as fast (what the timing residual's `gait_rate` may ask for: `tau / (1 + timing_scale)`;
+  `--timing-scale`, default 0.75, that of the shipped `lean`);
+- both: the moved landing, reached that much sooner.
 
-The bounds ignore the torso push's angular momentum, its 0.1 s duration and the torque limits, so
-they are estimates, not proofs; `j90` rows take the weakest of the 8 phases, as the protocol does.
+The bounds ignore the torso push's angular momentum, its 0.1 s duration, the torque limits, the
+upper body's own angular momentum (the torso residual's lean) and whether the swing leg can
+follow a faster pattern, so they are estimates, not proofs; `j90` rows take the weakest of the 8
+phases, as the protocol does.
 
     .venv/bin/python benchmarks/push_bound.py [--protocol configs/eval/default.yaml]
-        [--eval mahru_gym/policies/shipped/default/evaluation.json ...] [--json FILE]
+        [--eval mahru_gym/policies/shipped/default/evaluation.json ...] [--timing-scale 0.75]
+        [--json FILE]
 """
 
 from __future__ import annotations
@@ -49,8 +56,17 @@ ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = ROOT / "mahru_gym" / "policies" / "shipped"
 
 
-def bounds_at_phase(phase: float, protocol) -> dict:
-    """Walk the nominal gait to the push instant of `phase`; the bounds [N s] per direction."""
+def _one_step_bound(d0: float, d_new: float, tau_s: float, mass: float, omega: float) -> float:
+    """The impulse [N s] of `one_step_shift` (a new support of exit distance `d_new` from
+    `tau_s` on), 0 if the capture point is outside the current support already."""
+    return impulse_of_shift(max(one_step_shift(d0, d_new, omega, tau_s), 0.0), mass, omega)
+
+
+def bounds_at_phase(phase: float, protocol, timing_scale: float = 0.75) -> dict:
+    """Walk the nominal gait to the push instant of `phase`; the bounds [N s] per direction
+    (`timing_scale`: the timing residual's largest rate change, for the timing columns)."""
+    if not (math.isfinite(timing_scale) and 0.0 <= timing_scale <= 0.9):
+        raise ValueError(f"timing_scale: expected a number in [0, 0.9], got {timing_scale!r}")
     env = gym.make(
         "MahruWalk-v0",
         command=tuple(protocol.command),
@@ -89,16 +105,20 @@ def bounds_at_phase(phase: float, protocol) -> dict:
     j = sample.phase_index // 2
     movable = sample.phase_progress < u.config.foothold_cutoff and j == planner.committed
     heading = mean_heading(float(sample.left_foot[3]), float(sample.right_foot[3]))  # as pushes
+    tau_fast = tau / (1.0 + timing_scale)
     out = {"t_s": t, "tau_s": tau, "support": sample.support.name, "xi": xi.tolist()}
     for name, ang in DIRECTIONS.items():
         a = ang + heading
         ray = np.array([math.cos(a), math.sin(a)])
         d0 = ray_exit_distance(xi, current, ray)
         d1 = ray_exit_distance(xi, nxt, ray)
+
         row = {
             "ankle": impulse_of_shift(max(d0, 0.0), mass, omega),
-            "step": impulse_of_shift(max(one_step_shift(d0, d1, omega, tau), 0.0), mass, omega),
+            "step": _one_step_bound(d0, d1, tau, mass, omega),
+            "timing": _one_step_bound(d0, d1, tau_fast, mass, omega),
         }
+        d2 = d1
         if movable:
             s = u.config.foothold_scale_m
             moved, _clipped = copy.deepcopy(planner).move_landing(
@@ -107,11 +127,8 @@ def bounds_at_phase(phase: float, protocol) -> dict:
             feet = (moved, ph.right_to) if left_swings else (ph.left_to, moved)
             hull = support_polygon(*feet, Support.DOUBLE, *size)
             d2 = max(d1, ray_exit_distance(xi, hull, ray))
-            row["foothold"] = impulse_of_shift(
-                max(one_step_shift(d0, d2, omega, tau), 0.0), mass, omega
-            )
-        else:
-            row["foothold"] = row["step"]
+        row["foothold"] = _one_step_bound(d0, d2, tau, mass, omega)
+        row["both"] = _one_step_bound(d0, d2, tau_fast, mass, omega)
         out[name] = row
     out["mass_kg"], out["omega"] = mass, omega
     env.close()
@@ -127,10 +144,18 @@ def main() -> None:
         default=[str(SHIPPED / n / "evaluation.json") for n in ("default", "foothold")],
         help="evaluation JSONs whose measured thresholds are printed beside the bounds",
     )
+    ap.add_argument(
+        "--timing-scale",
+        type=float,
+        default=0.75,
+        help="the timing residual's largest rate change, in [0, 0.9] (the shipped lean's 0.75)",
+    )
     ap.add_argument("--json", help="write the bounds here")
     args = ap.parse_args()
+    if not (math.isfinite(args.timing_scale) and 0.0 <= args.timing_scale <= 0.9):
+        ap.error(f"--timing-scale: expected a number in [0, 0.9], got {args.timing_scale}")
     p = load_protocol(args.protocol)
-    per_phase = {f"{ph:.3f}": bounds_at_phase(ph, p) for ph in p.push_phases}
+    per_phase = {f"{ph:.3f}": bounds_at_phase(ph, p, args.timing_scale) for ph in p.push_phases}
     measured: dict = {}
     for path in args.eval:
         res = json.loads(Path(path).read_text())
@@ -144,7 +169,7 @@ def main() -> None:
         f"mass {first['mass_kg']:.2f} kg, omega {first['omega']:.3f} rad/s; N s per cm of"
         f" capture-point shift: {impulse_of_shift(0.01, first['mass_kg'], first['omega']):.2f}"
     )
-    kinds = ("ankle", "step", "foothold")
+    kinds = ("ankle", "step", "foothold", "timing", "both")
     for name in DIRECTIONS:
         print(f"\n{name}: largest impulse [N s] per gait phase")
         print(

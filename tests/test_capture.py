@@ -100,6 +100,13 @@ def test_push_bound_is_necessary_for_the_nominal_gait():
     zero = ZeroResidual(env)
     for name in ("forward", "left"):
         r = b[name]
-        assert 5.0 < r["ankle"] <= r["step"] <= r["foothold"] < 40.0
+        assert 5.0 < r["ankle"] <= r["step"] <= r["foothold"] <= r["both"] < 40.0
+        assert r["step"] <= r["timing"] <= r["both"]  # a sooner touchdown only adds
         ang = mod.DIRECTIONS[name]
         assert not push_trial(env, zero, 1.1 * r["foothold"], ang, 0.0, warmup_s=4.0)
+    fast = b["forward"]  # 0.78 s before touchdown: the faster pattern catches more
+    assert fast["timing"] > fast["step"] + 1.0 and fast["both"] > fast["foothold"] + 1.0
+    slow = mod.bounds_at_phase(0.0, protocol, timing_scale=0.0)  # no timing residual
+    for name in ("forward", "left"):
+        assert slow[name]["timing"] == pytest.approx(slow[name]["step"])
+        assert slow[name]["both"] == pytest.approx(slow[name]["foothold"])
