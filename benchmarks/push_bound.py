@@ -112,7 +112,6 @@ def bounds_at_phase(phase: float, protocol, timing_scale: float = 0.75) -> dict:
         ray = np.array([math.cos(a), math.sin(a)])
         d0 = ray_exit_distance(xi, current, ray)
         d1 = ray_exit_distance(xi, nxt, ray)
-
         row = {
             "ankle": impulse_of_shift(max(d0, 0.0), mass, omega),
             "step": _one_step_bound(d0, d1, tau, mass, omega),
