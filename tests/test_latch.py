@@ -408,3 +408,62 @@ def test_a_latch_flag_on_a_policy_without_the_torso_residual_is_named(tmp_path):
         PolicyError, match="latched_sagittal: true: LatchedLeanPolicy: the env has no"
     ):
         load_policy_json(dst, {**meta, "latched_sagittal": True})
+
+
+def test_the_latched_env_acts_as_the_latched_policy(lean):
+    """`LatchedEnv` (the latches in the training loop) steps the env with what
+    `LatchedLeanPolicy` acts for the same network and observations, bit for bit, through
+    pushes forward and to the left that trigger both rules."""
+    import gymnasium as gym
+
+    from mahru_gym.policies.latch import LatchedEnv
+
+    env = lean.make_env(pushes=False, terrain_amplitude_m=0.0, randomize=False, episode_s=12.0)
+
+    class Recording(gym.Wrapper):  # the actions that reach the env
+        def step(self, action):
+            self.last = np.array(action)
+            return self.env.step(action)
+
+    rec = Recording(env)
+    looped = LatchedEnv(LatchedEnv(rec, LATERAL), SAGITTAL)
+    acting = LatchedLeanPolicy(LatchedLeanPolicy(lean, env), env, SAGITTAL)
+    u = env.unwrapped
+    obs, _ = looped.reset(seed=0)
+    pushes = {200: (150.0, 0.0), 400: (0.0, 110.0)}  # 15 N s forward, 11 N s left (0.1 s)
+    for k in range(550):
+        if k in pushes:
+            u.schedule_push((*pushes[k], 0.0), 0.1)
+        want, _ = acting.predict(obs)
+        obs, _, term, trunc, _ = looped.step(lean.predict(obs)[0])
+        np.testing.assert_array_equal(rec.last, want)
+        assert not (term or trunc), k
+    assert acting.triggers >= 1 and acting.policy.triggers >= 1  # both rules acted
+    with pytest.raises(ConfigError, match="LatchedEnv: the env has no torso residual"):
+        LatchedEnv(load_policy("symmetric").make_env())
+
+
+def test_a_run_trained_with_the_latches_loads_with_them(tmp_path, capsys):
+    """`latched` / `latched_sagittal: true` train in `LatchedEnv` and say so in the run's
+    policy.json (the checkpoint's too), so `load_policy` returns the run with both rules; an env
+    without the torso residual is refused by name before anything is written."""
+    import json
+
+    from training.train import main as train_main
+
+    smoke = Path(__file__).resolve().parents[1] / "configs" / "train" / "smoke.yaml"
+    run = tmp_path / "latched"
+    args = ["--config", str(smoke), "--run-dir", str(run), "--no-progress"]
+    torso = ["--set", "env_kwargs.torso_residual=true"]
+    flags = ["--set", "latched=true", "--set", "latched_sagittal=true"]
+    assert train_main([*args, *torso, *flags]) == 0
+    for folder in (run, run / "checkpoint"):
+        meta = json.loads((folder / "policy.json").read_text())
+        assert meta["latched"] is True and meta["latched_sagittal"] is True
+    loaded = load_policy(run)
+    assert loaded.latch_axes == ("lateral", "sagittal")
+    bad = tmp_path / "bad"
+    no_torso = ["--config", str(smoke), "--run-dir", str(bad), "--set", "latched=true"]
+    assert train_main(no_torso) == 2
+    assert "latched: true needs the torso residual" in capsys.readouterr().err
+    assert not bad.exists()

@@ -64,15 +64,17 @@ def save_checkpoint(model, run_dir: Path, curriculum: Curriculum) -> None:
 
 def policy_meta(curriculum: Curriculum) -> dict:
     """What `mahru_gym.policies.load_policy` needs: the env at the current curriculum level (and
-    `"stabilized": true` for a residual trained on top of the classic stabilizer)."""
+    `"stabilized": true` for a residual trained on top of the classic stabilizer, `"latched"` /
+    `"latched_sagittal": true` for one trained with the leans of `policies.latch`)."""
     cfg = curriculum.cfg
     meta = {
         "env_id": cfg.env_id,
         "env_kwargs": {**cfg.env_kwargs, **curriculum.env_changes()},
         "curriculum_level": curriculum.level,
     }
-    if cfg.stabilized:
-        meta["stabilized"] = True
+    for flag in ("stabilized", "latched", "latched_sagittal"):
+        if getattr(cfg, flag):
+            meta[flag] = True
     return meta
 
 

@@ -85,6 +85,12 @@ class TrainConfig:
     # steps with the stabilizer's action plus the policy's; the run's policy.json says
     # "stabilized": true, so `load_policy` returns it with the stabilizer (`StabilizedPolicy`)
     stabilized: bool = False
+    # a residual trained with the sensed leans of `mahru_gym.policies.latch` in the loop
+    # (`LatchedEnv`: the sideways one, and the fore-and-aft one around it; an env with the
+    # torso residual); the run's policy.json says "latched" / "latched_sagittal": true, so
+    # `load_policy` returns it with the same rules (`LatchedLeanPolicy`)
+    latched: bool = False
+    latched_sagittal: bool = False
     seed: int = spec(0, 0, 2**31 - 1, "", "seed of PPO and the envs")
     torch_threads: int = spec(1, 1, 64, "", "torch.set_num_threads")
     checkpoint_every: int = spec(50_000, 8, 100_000_000, "", "env steps between checkpoints")
@@ -115,10 +121,16 @@ class TrainConfig:
             )
         if not isinstance(self.step_in_main, bool):
             raise ConfigError(f"step_in_main: expected true or false, got {self.step_in_main!r}")
-        if not isinstance(self.stabilized, bool):
-            raise ConfigError(f"stabilized: expected true or false, got {self.stabilized!r}")
+        for key in ("stabilized", "latched", "latched_sagittal"):
+            if not isinstance(getattr(self, key), bool):
+                raise ConfigError(f"{key}: expected true or false, got {getattr(self, key)!r}")
         if not isinstance(self.env_kwargs, dict):
             raise ConfigError(f"env_kwargs: expected a mapping, got {self.env_kwargs!r}")
+        for key in ("latched", "latched_sagittal"):
+            if getattr(self, key) and self.env_kwargs.get("torso_residual") is not True:
+                raise ConfigError(
+                    f"{key}: true needs the torso residual (env_kwargs.torso_residual: true)"
+                )
         if self.curriculum and self.curriculum_start >= len(self.curriculum):
             raise ConfigError(
                 f"curriculum_start = {self.curriculum_start} is out of range; allowed "

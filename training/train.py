@@ -46,7 +46,15 @@ from training.value_warmup import install_value_warmup
 INFO_KEYS = ("failure",)
 
 
-def make_env_fn(env_id: str, kwargs: dict, seed: int, rank: int, stabilized: bool = False):
+def make_env_fn(
+    env_id: str,
+    kwargs: dict,
+    seed: int,
+    rank: int,
+    stabilized: bool = False,
+    latched: bool = False,
+    latched_sagittal: bool = False,
+):
     def _init():
         import mahru_gym  # noqa: F401  (a SubprocVecEnv worker registers the ids itself)
 
@@ -55,6 +63,13 @@ def make_env_fn(env_id: str, kwargs: dict, seed: int, rank: int, stabilized: boo
             from mahru_gym.policies import StabilizedEnv
 
             env = StabilizedEnv(env)
+        # the leans of policies.latch in the loop, outside the stabilizer (as load_policy nests
+        # them: the stabilizer's action added to the latched network's)
+        if latched or latched_sagittal:
+            from mahru_gym.policies.latch import LATERAL, SAGITTAL, LatchedEnv
+
+            for on, latch in ((latched, LATERAL), (latched_sagittal, SAGITTAL)):
+                env = LatchedEnv(env, latch) if on else env
         env = Monitor(env, info_keywords=INFO_KEYS)
         env.reset(seed=seed + rank)
         return env
@@ -63,7 +78,8 @@ def make_env_fn(env_id: str, kwargs: dict, seed: int, rank: int, stabilized: boo
 
 
 def make_vec_env(cfg: TrainConfig, kwargs: dict, n: int, seed: int):
-    fns = [make_env_fn(cfg.env_id, kwargs, seed, k, cfg.stabilized) for k in range(n)]
+    wrap = (cfg.stabilized, cfg.latched, cfg.latched_sagittal)
+    fns = [make_env_fn(cfg.env_id, kwargs, seed, k, *wrap) for k in range(n)]
     if cfg.vec_env == "subproc" and n > 1:
         # spawn: each worker starts from the current environment (a forkserver started
         # earlier in the process would hand on its own, without the thread settings)

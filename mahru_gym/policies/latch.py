@@ -38,6 +38,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import gymnasium as gym
 import numpy as np
 
 from mahru_gym.errors import ConfigError
@@ -222,6 +223,41 @@ class LatchedLeanPolicy:
                 rule.reset()
             a[b, self._index] += rule.lean_rad(o) / self._scale
         return np.clip(a, -1.0, 1.0).astype(np.float32), state
+
+
+class LatchedEnv(gym.Wrapper):
+    """`env` with a latch in the loop, for training a residual on top of the rule (`training`'s
+    `latched` / `latched_sagittal`): each step's action gets the lean of `latch` for the last
+    observation added to its torso entry and clipped, as `LatchedLeanPolicy` acts (the same
+    arithmetic, so a network trained in it acts the same wrapped by `LatchedLeanPolicy`). The
+    observation, reward and info are the env's for that action; the rule is reset with the
+    env."""
+
+    def __init__(self, env: gym.Env, latch: LeanLatch | None = None) -> None:
+        super().__init__(env)
+        latch = latch or LATERAL
+        self._index = torso_action_index(env, "LatchedEnv", latch.action_name)
+        u = env.unwrapped
+        self.rule = LatchRule(env_layout(env, "LatchedEnv"), latch, 1.0 / float(u.config.policy_hz))
+        self._scale = float(u.config.torso_scale_rad)
+        self._obs: np.ndarray | None = None
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        self.rule.reset()
+        self._obs = np.asarray(obs, np.float64)
+        return obs, info
+
+    def step(self, action):
+        if self._obs is None:  # the env's own error (step before reset)
+            return self.env.step(action)
+        a = np.array(action, np.float64)
+        a[self._index] += self.rule.lean_rad(self._obs) / self._scale
+        obs, reward, terminated, truncated, info = self.env.step(
+            np.clip(a, -1.0, 1.0).astype(np.float32)
+        )
+        self._obs = np.asarray(obs, np.float64)
+        return obs, reward, terminated, truncated, info
 
 
 def unlatched(policy):
