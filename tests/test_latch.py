@@ -462,6 +462,12 @@ def test_a_run_trained_with_the_latches_loads_with_them(tmp_path, capsys):
         assert meta["latched"] is True and meta["latched_sagittal"] is True
     loaded = load_policy(run)
     assert loaded.latch_axes == ("lateral", "sagittal")
+    from training.distill import main as distill_main
+
+    student = ["--teach", "latch", "--from", str(run), "--run-dir", str(tmp_path / "s")]
+    small = ["--steps", "120", "--iterations", "1", "--n-envs", "2", "--epochs", "1"]
+    assert distill_main([*student, *small]) == 2  # its network acts with the rules: refused
+    assert "trained with the leans of policies.latch in the loop" in capsys.readouterr().err
     bad = tmp_path / "bad"
     no_torso = ["--config", str(smoke), "--run-dir", str(bad), "--set", "latched=true"]
     assert train_main(no_torso) == 2

@@ -219,6 +219,13 @@ def student_config(
     if meta.get("mirrored") or meta.get("stabilized"):
         raise ConfigError(f"--from {source}: a mirror-averaged or stabilized policy; give its run")
     data = yaml.safe_load((run / "config.yaml").read_text())
+    trained_latched = [k for k in ("latched", "latched_sagittal") if data.get(k)]
+    if trained_latched:  # its network acts with the rules; the student would be taught without
+        raise ConfigError(
+            f"--from {source}: trained with the leans of policies.latch in the loop "
+            f"({', '.join(trained_latched)}: true in its config.yaml); distill from a run "
+            "trained without them"
+        )
     data["env_id"] = meta["env_id"]
     data["env_kwargs"] = dict(meta["env_kwargs"])
     if "lean" in teach:
