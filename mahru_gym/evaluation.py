@@ -287,15 +287,12 @@ def make_controller(spec: str, env):
                 f"{spec}: the policy acts with the stabilizer already (its policy.json)"
             )
         return StabilizedPolicy(inner, env)
-    if spec.startswith(LATCHED):
-        from mahru_gym.policies.latch import LatchedLeanPolicy
+    if spec.startswith((LATCHED, LATCHED_SAGITTAL)):
+        from mahru_gym.policies.latch import LATCHES, LatchedLeanPolicy
 
-        return LatchedLeanPolicy(make_controller(spec.removeprefix(LATCHED), env), env)
-    if spec.startswith(LATCHED_SAGITTAL):
-        from mahru_gym.policies.latch import SAGITTAL, LatchedLeanPolicy
-
-        inner = make_controller(spec.removeprefix(LATCHED_SAGITTAL), env)
-        return LatchedLeanPolicy(inner, env, SAGITTAL)
+        latch = next(x for x in LATCHES if spec.startswith(x.spec_prefix))
+        inner = make_controller(spec.removeprefix(latch.spec_prefix), env)
+        return LatchedLeanPolicy(inner, env, latch)
     policy = load_named(spec)
     policy.check_env(env)
     return policy

@@ -72,7 +72,9 @@ def policy_meta(curriculum: Curriculum) -> dict:
         "env_kwargs": {**cfg.env_kwargs, **curriculum.env_changes()},
         "curriculum_level": curriculum.level,
     }
-    for flag in ("stabilized", "latched", "latched_sagittal"):
+    from mahru_gym.policies.latch import LATCHES
+
+    for flag in ("stabilized", *(x.flag for x in LATCHES)):
         if getattr(cfg, flag):
             meta[flag] = True
     return meta

@@ -8,6 +8,7 @@ from typing import Any
 
 from mahru_gym.config import spec, validate
 from mahru_gym.errors import ConfigError
+from mahru_gym.policies.latch import LATCHES
 from mahru_gym.registration import ENV_IDS
 
 
@@ -121,12 +122,13 @@ class TrainConfig:
             )
         if not isinstance(self.step_in_main, bool):
             raise ConfigError(f"step_in_main: expected true or false, got {self.step_in_main!r}")
-        for key in ("stabilized", "latched", "latched_sagittal"):
+        latch_flags = tuple(x.flag for x in LATCHES)  # "latched", "latched_sagittal"
+        for key in ("stabilized", *latch_flags):
             if not isinstance(getattr(self, key), bool):
                 raise ConfigError(f"{key}: expected true or false, got {getattr(self, key)!r}")
         if not isinstance(self.env_kwargs, dict):
             raise ConfigError(f"env_kwargs: expected a mapping, got {self.env_kwargs!r}")
-        for key in ("latched", "latched_sagittal"):
+        for key in latch_flags:
             if getattr(self, key) and self.env_kwargs.get("torso_residual") is not True:
                 raise ConfigError(
                     f"{key}: true needs the torso residual (env_kwargs.torso_residual: true)"

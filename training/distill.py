@@ -219,7 +219,9 @@ def student_config(
     if meta.get("mirrored") or meta.get("stabilized"):
         raise ConfigError(f"--from {source}: a mirror-averaged or stabilized policy; give its run")
     data = yaml.safe_load((run / "config.yaml").read_text())
-    trained_latched = [k for k in ("latched", "latched_sagittal") if data.get(k)]
+    from mahru_gym.policies.latch import LATCHES
+
+    trained_latched = [x.flag for x in LATCHES if data.get(x.flag)]
     if trained_latched:  # its network acts with the rules; the student would be taught without
         raise ConfigError(
             f"--from {source}: trained with the leans of policies.latch in the loop "
@@ -338,13 +340,10 @@ def distill(args, argv: list[str]) -> Path:
     if used:
         raise MahruGymError(f"run folder {run_dir} has a {used[0]} already: pick another")
     teacher_policy = load_policy(args.source)
-    from mahru_gym.policies.latch import LatchedLeanPolicy, unlatched
+    from mahru_gym.policies.latch import LATCHES, LatchedLeanPolicy, unlatched
 
     if isinstance(teacher_policy, LatchedLeanPolicy):  # e.g. the shipped `lean` (v4, v5)
-        flags = ", ".join(
-            "latched" if axis == "lateral" else "latched_sagittal"
-            for axis in teacher_policy.latch_axes
-        )
+        flags = ", ".join(x.flag for x in LATCHES if x.axis in teacher_policy.latch_axes)
         print(
             f"--from {args.source}: a latched policy (policy.json: {flags}: true); the source "
             "is its network, without the sensed leans of policies.latch (--teach latch adds "

@@ -58,13 +58,9 @@ def main(argv: list[str] | None = None) -> int:
     source = load_policy(src)  # refuses a broken run before copying
     # refuses a policy without the torso residual, or latched already, before copying
     from mahru_gym.errors import MahruGymError
-    from mahru_gym.policies.latch import LATERAL, SAGITTAL, LatchedLeanPolicy
+    from mahru_gym.policies.latch import LATCHES, LatchedLeanPolicy
 
-    chosen = (
-        ("--latched", args.latched, LATERAL),
-        ("--latched-sagittal", args.latched_sagittal, SAGITTAL),
-    )
-    latches = [(option, latch) for option, on, latch in chosen if on]
+    latches = [("--" + x.spec_prefix[:-1], x) for x in LATCHES if getattr(args, x.flag)]
     if latches:
         env = source.make_env()
         try:
@@ -84,7 +80,7 @@ def main(argv: list[str] | None = None) -> int:
     dst.mkdir(parents=True)
     for name in FILES:
         shutil.copy2(src / name, dst / name)
-    flags = ("mirrored", "latched", "latched_sagittal")
+    flags = ("mirrored", *(x.flag for x in LATCHES))
     if any(getattr(args, k) for k in flags):
         meta = json.loads((dst / "policy.json").read_text())
         meta.update({k: True for k in flags if getattr(args, k)})

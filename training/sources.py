@@ -38,7 +38,9 @@ def read_init_source(source: str):
             f"init_from {source}: its normalizer's shape {obs_shape} differs from its model's "
             f"observation space {src.observation_space.shape}"
         )
-    latched = [k for k in ("latched", "latched_sagittal") if meta.get(k, False)]
+    from mahru_gym.policies.latch import LATCHES
+
+    latched = [x.flag for x in LATCHES if meta.get(x.flag, False)]
     if latched:
         print(
             f"init_from {source}: a latched policy (policy.json: {', '.join(latched)}: true); "

@@ -52,8 +52,7 @@ def make_env_fn(
     seed: int,
     rank: int,
     stabilized: bool = False,
-    latched: bool = False,
-    latched_sagittal: bool = False,
+    latches: tuple = (),
 ):
     def _init():
         import mahru_gym  # noqa: F401  (a SubprocVecEnv worker registers the ids itself)
@@ -63,13 +62,13 @@ def make_env_fn(
             from mahru_gym.policies import StabilizedEnv
 
             env = StabilizedEnv(env)
-        # the leans of policies.latch in the loop, outside the stabilizer (as load_policy nests
-        # them: the stabilizer's action added to the latched network's)
-        if latched or latched_sagittal:
-            from mahru_gym.policies.latch import LATERAL, SAGITTAL, LatchedEnv
+        # the leans of policies.latch in the loop (`latches`, innermost first), outside the
+        # stabilizer (as load_policy nests them: the stabilizer's action added to the latched
+        # network's)
+        for latch in latches:
+            from mahru_gym.policies.latch import LatchedEnv
 
-            for on, latch in ((latched, LATERAL), (latched_sagittal, SAGITTAL)):
-                env = LatchedEnv(env, latch) if on else env
+            env = LatchedEnv(env, latch)
         env = Monitor(env, info_keywords=INFO_KEYS)
         env.reset(seed=seed + rank)
         return env
@@ -78,8 +77,10 @@ def make_env_fn(
 
 
 def make_vec_env(cfg: TrainConfig, kwargs: dict, n: int, seed: int):
-    wrap = (cfg.stabilized, cfg.latched, cfg.latched_sagittal)
-    fns = [make_env_fn(cfg.env_id, kwargs, seed, k, *wrap) for k in range(n)]
+    from mahru_gym.policies.latch import LATCHES
+
+    latches = tuple(x for x in LATCHES if getattr(cfg, x.flag))
+    fns = [make_env_fn(cfg.env_id, kwargs, seed, k, cfg.stabilized, latches) for k in range(n)]
     if cfg.vec_env == "subproc" and n > 1:
         # spawn: each worker starts from the current environment (a forkserver started
         # earlier in the process would hand on its own, without the thread settings)

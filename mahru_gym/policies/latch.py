@@ -79,9 +79,21 @@ class LeanLatch:
         """The torso residual's action this rule adds to."""
         return "torso_roll" if self.axis == "lateral" else "torso_pitch"
 
+    @property
+    def flag(self) -> str:
+        """Its `policy.json` flag and training config key: "latched" or "latched_sagittal"."""
+        return "latched" if self.axis == "lateral" else "latched_sagittal"
+
+    @property
+    def spec_prefix(self) -> str:
+        """Its evaluation spec prefix: "latched:" or "latched-sagittal:"."""
+        return self.flag.replace("_", "-") + ":"
+
 
 LATERAL = LeanLatch()  # `lean` v4's rule
 SAGITTAL = LeanLatch(trigger_ms=0.18, full_ms=0.30, axis="sagittal")  # added in `lean` v5
+#: the shipped rules in their nesting order (innermost first): one per flag, prefix and option
+LATCHES = (LATERAL, SAGITTAL)
 
 
 class LatchRule:
@@ -137,6 +149,14 @@ class LatchRule:
         return self._toward * self.sign * amp * self.profile.value((self.since + 1) * self.dt)
 
 
+def with_lean(action: np.ndarray, index: int, lean_rad: float, scale_rad: float) -> np.ndarray:
+    """`action` (float64, modified) with `lean_rad` added to its torso entry `index` in action
+    units (`scale_rad` per unit), clipped to [-1, 1], as float32: how `LatchedLeanPolicy` and
+    `LatchedEnv` act, one arithmetic for both."""
+    action[index] += lean_rad / scale_rad
+    return np.clip(action, -1.0, 1.0).astype(np.float32)
+
+
 def torso_action_index(env, who: str, name: str = "torso_roll") -> int:
     """The env's index of torso action `name`; `ConfigError` naming `who` without the
     residual."""
@@ -160,16 +180,13 @@ class LatchedLeanPolicy:
         u = env.unwrapped
         inner = tuple(getattr(policy, "latch_axes", ()))
         if latch.axis in inner:
-            flag = "latched" if latch.axis == "lateral" else "latched_sagittal"
-            prefix = "latched:" if latch.axis == "lateral" else "latched-sagittal:"
             raise ConfigError(
-                f"LatchedLeanPolicy: the policy has the {latch.axis} latch already (a {prefix} "
-                f'spec prefix, or a policy.json with "{flag}": true, e.g. the shipped lean): a '
-                "second one would lean twice"
+                f"LatchedLeanPolicy: the policy has the {latch.axis} latch already (a "
+                f'{latch.spec_prefix} spec prefix, or a policy.json with "{latch.flag}": true, '
+                "e.g. the shipped lean): a second one would lean twice"
             )
         self.policy = policy
         self.latch_axes = (*inner, latch.axis)  # (forwarded by the wrappers around it)
-        self.has_latch = True
         self._layout, self._latch = layout, latch
         self._dt = 1.0 / float(u.config.policy_hz)
         self.rule = self._new_rule()  # a single observation's (rows: a batch's, one per row)
@@ -209,8 +226,7 @@ class LatchedLeanPolicy:
         if obs.ndim == 1:
             if episode_start is not None and bool(np.ravel(episode_start)[0]):
                 self.rule.reset()
-            a[self._index] += self.rule.lean_rad(x) / self._scale
-            return np.clip(a, -1.0, 1.0).astype(np.float32), state
+            return with_lean(a, self._index, self.rule.lean_rad(x), self._scale), state
         starts = np.zeros(len(x), bool) if episode_start is None else np.ravel(episode_start)
         if len(starts) != len(x):
             raise ConfigError(
@@ -218,7 +234,9 @@ class LatchedLeanPolicy:
                 f"{len(x)} observations; expected one per row"
             )
         for b, o in enumerate(x):
-            rule = self._rows.setdefault(b, self._new_rule())
+            if b not in self._rows:  # (not setdefault: that would build a rule every step)
+                self._rows[b] = self._new_rule()
+            rule = self._rows[b]
             if bool(starts[b]):
                 rule.reset()
             a[b, self._index] += rule.lean_rad(o) / self._scale
@@ -251,11 +269,9 @@ class LatchedEnv(gym.Wrapper):
     def step(self, action):
         if self._obs is None:  # the env's own error (step before reset)
             return self.env.step(action)
-        a = np.array(action, np.float64)
-        a[self._index] += self.rule.lean_rad(self._obs) / self._scale
-        obs, reward, terminated, truncated, info = self.env.step(
-            np.clip(a, -1.0, 1.0).astype(np.float32)
-        )
+        lean = self.rule.lean_rad(self._obs)
+        a = with_lean(np.array(action, np.float64), self._index, lean, self._scale)
+        obs, reward, terminated, truncated, info = self.env.step(a)
         self._obs = np.asarray(obs, np.float64)
         return obs, reward, terminated, truncated, info
 

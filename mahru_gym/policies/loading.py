@@ -324,7 +324,7 @@ def load_policy(path_or_name: str | Path):
         )
     if not any(meta.get(k, False) for k in WRAPPER_FLAGS):
         return policy
-    from mahru_gym.policies.latch import SAGITTAL, LatchedLeanPolicy
+    from mahru_gym.policies.latch import LATCHES, LatchedLeanPolicy
     from mahru_gym.policies.mirrored import MirroredPolicy
     from mahru_gym.policies.stabilized import StabilizedPolicy
 
@@ -333,8 +333,7 @@ def load_policy(path_or_name: str | Path):
     env = policy.make_env()
     wrappers = {
         "mirrored": lambda p: MirroredPolicy(p, env),
-        "latched": lambda p: LatchedLeanPolicy(p, env),
-        "latched_sagittal": lambda p: LatchedLeanPolicy(p, env, SAGITTAL),
+        **{x.flag: (lambda p, x=x: LatchedLeanPolicy(p, env, x)) for x in LATCHES},
         "stabilized": lambda p: StabilizedPolicy(p, env),
     }
     out = policy
