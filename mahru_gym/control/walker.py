@@ -15,6 +15,7 @@ import pinocchio as pin
 
 from mahru_gym.control.feedforward import Feedforward, left_load_fraction
 from mahru_gym.control.ik import IkConfig, IkResult, IkTargets, WholeBodyIK, rot_z
+from mahru_gym.errors import ModelError
 from mahru_gym.frozen import filled
 from mahru_gym.robot.spec import RobotSpec
 from mahru_gym.walking.footsteps import mean_heading
@@ -113,6 +114,47 @@ def _cross(a0: float, a1: float, a2: float, b) -> np.ndarray:
     return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
+class NativeIk:
+    """The compiled IK + feed-forward (`mahru_gym.native`) for one Pinocchio model and solver
+    config: `WholeBodyIK.solve` and `Feedforward.torques` in one call. Building it costs a few
+    milliseconds (the model crosses over serialised), so a session keeps one and hands it to
+    each new `WalkingController`, which restarts it from its own start configuration.
+
+    Raises:
+        NativeError: the core is not built (the message names the build command).
+        ModelError: the leg joints are not contiguous in q (the core reads them as one block).
+    """
+
+    def __init__(
+        self, model: pin.Model, q_init: np.ndarray, config: IkConfig, feedforward: bool
+    ) -> None:
+        from mahru_gym import native
+
+        mod = native.load()
+        ik = WholeBodyIK(model, q_init, config)  # the frame ids and the joint limits
+        if not isinstance(ik._leg_slice, slice):
+            raise ModelError("the compiled IK needs the leg joints contiguous in q")
+        self.model, self.config, self.feedforward = model, ik.config, bool(feedforward)
+        self._core = mod.IkCore(
+            model.saveToString(), ik.q, ik.fid_l, ik.fid_r, ik.fid_pelvis,
+            ik._leg_slice.start, ik.q_lo, ik.q_hi, ik.config.iterations, ik.config.damping,
+            ik.config.singular_ratio, self.feedforward,
+        )  # fmt: skip
+
+    def reset(self, q: np.ndarray) -> None:
+        """Restart the IK from configuration `q` (nq,)."""
+        self._core.reset(np.asarray(q, dtype=float))
+
+    def solve(self, t: IkTargets, alpha: float) -> tuple[IkResult, np.ndarray]:
+        """`WholeBodyIK.solve(t)` and the joint torques of `Feedforward.torques` for the
+        left-load fraction `alpha` (zeros without the feed-forward)."""
+        q, v, a, residual, limited, tau = self._core.solve(
+            t.p_com, t.p_lsole, t.R_lsole, t.p_rsole, t.R_rsole, t.R_pelvis, t.xdot, t.xddot,
+            alpha,
+        )  # fmt: skip
+        return filled(IkResult, q=q, v=v, a=a, residual=residual, limited=limited), tau
+
+
 class WalkingController:
     """Tracks reference samples (`WalkingReference.sample`) with the robot's position servos.
 
@@ -124,6 +166,8 @@ class WalkingController:
         ik_config: IK settings.
         feedforward: add the inverse-dynamics torque feed-forward (essential: docs/METHOD.md
             §8, §13).
+        native: a `NativeIk` of the same model, solver config and feed-forward switch, to
+            solve in compiled code (restarted here from `q_home`); None: the Python path.
     """
 
     def __init__(
@@ -133,12 +177,27 @@ class WalkingController:
         q_home: np.ndarray,
         ik_config: IkConfig | None = None,
         feedforward: bool = True,
+        native: NativeIk | None = None,
     ) -> None:
         self.model = model
         self.spec = spec
         self.ik = WholeBodyIK(model, q_home, ik_config)
         self.ff = Feedforward(model, self.ik.fid_l, self.ik.fid_r) if feedforward else None
         self.kp, self.kv = spec.kp, spec.kv
+        if native is not None:
+            mismatch = [
+                name
+                for name, ok in (
+                    ("model", native.model is model),
+                    ("ik_config", native.config == self.ik.config),
+                    ("feedforward", native.feedforward == bool(feedforward)),
+                )
+                if not ok
+            ]
+            if mismatch:
+                raise ValueError(f"native: its {mismatch[0]} differs from the controller's")
+            native.reset(self.ik.q)
+        self.native = native
 
     def compute(
         self,
@@ -151,11 +210,15 @@ class WalkingController:
     ) -> ControlOutput:
         """Servo command for the reference sample `s` (the caller samples the reference once per
         tick) and optional CoM and pelvis offsets with their rates (see `ik_targets`)."""
-        res = self.ik.solve(
-            ik_targets(
-                s, com_offset, com_offset_vel, com_offset_acc, pelvis_offset, pelvis_offset_rate
-            )
+        targets = ik_targets(
+            s, com_offset, com_offset_vel, com_offset_acc, pelvis_offset, pelvis_offset_rate
         )
+        if self.native is not None:
+            alpha = left_load_fraction(s.zmp, s.left_foot, s.right_foot, int(s.support))
+            res, tau = self.native.solve(targets, alpha)
+            ctrl = res.q[7:] + (self.kv * res.v[6:] + tau) / self.kp
+            return _output(ctrl, res.q[7:], res.v[6:], tau, res, s)
+        res = self.ik.solve(targets)
         q_ref, qd_ref = res.q[7:], res.v[6:]
         if self.ff is not None:
             alpha = left_load_fraction(s.zmp, s.left_foot, s.right_foot, int(s.support))

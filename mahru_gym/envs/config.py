@@ -61,6 +61,11 @@ class EnvConfig:
     calm_episode_prob: float = spec(
         0.0, 0.0, 1.0, "", "chance that an episode has no pushes, flat ground, nominal model"
     )
+    native_ik: bool = flag(
+        False,
+        "the IK + feed-forward in compiled code (`python -m mahru_gym.native build` first; "
+        "equal to the Python path to rounding)",
+    )
     # commands
     command: tuple[float, float, float] | None = None  # fixed (vx, vy, yaw_rate); None: drawn
     path: str | None = None  # a named walk instead of velocity commands
@@ -225,7 +230,7 @@ class EnvConfig:
 
 #: YAML sections and their keys (every field of `EnvConfig` in exactly one section).
 SECTIONS: dict[str, tuple[str, ...]] = {
-    "episode": ("policy_hz", "episode_s", "calm_episode_prob"),
+    "episode": ("policy_hz", "episode_s", "calm_episode_prob", "native_ik"),
     "command": (
         "command",
         "path",

@@ -238,7 +238,7 @@ class MahruWalkEnv(gym.Env):
         # the timing residual re-samples the pattern at its own rate every tick: one IK solve
         # per control tick (no Hermite curve between solves, whose knots assume the paper's
         # timing)
-        sim = SimConfig(control_hz=c.control_hz)
+        sim = SimConfig(control_hz=c.control_hz, native_ik=int(c.native_ik))
         if c.timing_residual:
             sim = dataclasses.replace(sim, ik_hz=c.control_hz)
         self.session = WalkSession(

@@ -47,6 +47,15 @@ class SimConfig:
         "1: add the inverse-dynamics torque feed-forward; 0 is an ablation only: without it the "
         "servos sag and the open-loop gait falls (docs/METHOD.md §13)",
     )
+    native_ik: int = spec(
+        0,
+        0,
+        1,
+        "",
+        "1: the IK + feed-forward of each solve in compiled code (mahru_gym.native; build it "
+        "first with `python -m mahru_gym.native build`): the same equations, equal to rounding "
+        "(about 1e-13 rad); 0: the Python path",
+    )
     fall_height_m: float = spec(
         0.45,
         0.1,

@@ -38,7 +38,7 @@ import mujoco
 import numpy as np
 
 from mahru_gym.control.ik import IkConfig, IkTargets, WholeBodyIK, rot_z
-from mahru_gym.control.walker import ControlOutput, HermiteTargets, WalkingController
+from mahru_gym.control.walker import ControlOutput, HermiteTargets, NativeIk, WalkingController
 from mahru_gym.errors import ConfigError, SessionError
 from mahru_gym.frozen import filled
 from mahru_gym.robot.convert import mj_qpos_to_pin, pin_q_to_mj
@@ -209,6 +209,7 @@ class WalkSession:
         self.end: Ending | None = None
         self._pushes: list[Push] = []
         self._start_cache: dict[tuple, np.ndarray] = {}
+        self._native: NativeIk | None = None  # the compiled IK (config.native_ik), built once
         self._sample: ReferenceSample | None = None
 
     # -- episode ---------------------------------------------------------------------------------
@@ -275,12 +276,16 @@ class WalkSession:
         if forward_before_targets:
             mujoco.mj_forward(m, d)
         cfg = self.config
+        ik_config = IkConfig(iterations=cfg.ik_iterations)
+        if cfg.native_ik and self._native is None:  # one compiled core per session, reused
+            self._native = NativeIk(self.pin_model, q_start, ik_config, bool(cfg.feedforward))
         self.controller = WalkingController(
             self.pin_model,
             self.spec,
             q_start,
-            IkConfig(iterations=cfg.ik_iterations),
+            ik_config,
             feedforward=bool(cfg.feedforward),
+            native=self._native,
         )
         act = [m.actuator(i) for i in range(m.nu)]
         self._inv_torque_limit = 1.0 / np.array([a.forcerange[1] for a in act])
