@@ -5,11 +5,12 @@ Rows (medians over `--repeats`, the two paths alternating):
 - one control tick's IK + feed-forward alone (`WalkingController.compute` on the same samples,
   a new random CoM offset every tick, as a residual policy gives), with the largest difference
   between the two paths' joint targets and torques;
-- env steps of `MahruWalk-v1` with a zero action (flat) and of `MahruWalkRobust-v1` with
-  N(0, 0.1) actions (the exploration of training; with the foothold and timing residuals too),
-  in wall-clock and in process CPU time (the second is less disturbed by other work on the
-  machine), and each against the raw `mj_step` time of its physics substeps (restored walking
-  state; sensors on the last substep, as the env runs them).
+- the parts of an env step (`bench_env.env_parts`: the physics timed in place, so the ratio is
+  the one on the states the walk visits; a rough walk's physics varies with its contacts, and
+  the two paths' walks part after a few seconds, by rounding) of `MahruWalk-v1` with a zero
+  action (flat) and of `MahruWalkRobust-v1` with N(0, 0.1) actions (the exploration of
+  training; with the foothold and timing residuals too): total, outside the physics, the
+  ratio total / physics and the `WalkSession` without its physics (where the IK runs).
 
     .venv/bin/python -m mahru_gym.native build      # once (about 2 minutes)
     .venv/bin/python benchmarks/bench_native_ik.py [--steps N] [--repeats R] [--json FILE]
@@ -70,60 +71,38 @@ def tick_rows(ticks: int, repeats: int) -> dict:
     }
 
 
-def raw_physics_us(env, n_sub: int, n_mj: int = 400) -> float:
-    """us per env step of raw physics: blocks of `n_sub` mj_steps (sensors on the last one only,
-    as the env runs them) from the env's current walking state, which is restored after."""
-    import mujoco
+def _bench_env():
+    """`benchmarks/bench_env.py` as a module (its `env_parts` times the parts of an env step)."""
+    import importlib.util
+    from pathlib import Path
 
-    from mahru_gym.sim.session import step_without_sensors
-
-    m, d = env.unwrapped.model, env.unwrapped.data
-    saved = mujoco.MjData(m)
-    mujoco.mj_copyData(saved, m, d)
-    t = time.perf_counter()
-    for _ in range(n_mj // n_sub):
-        step_without_sensors(m, d, n_sub - 1)
-        mujoco.mj_step(m, d)
-    dt = (time.perf_counter() - t) / (n_mj // n_sub)
-    mujoco.mj_copyData(d, m, saved)
-    return dt * 1e6
+    path = Path(__file__).resolve().parent / "bench_env.py"
+    spec = importlib.util.spec_from_file_location("bench_env", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
 
 
 def env_rows(name: str, env_id: str, kwargs: dict, mode: str, steps: int, repeats: int) -> dict:
+    """The parts of an env step with each path (`bench_env.env_parts`: the physics timed in
+    place, on the states the walk visits), medians over the repeats, the paths alternating."""
+    parts = _bench_env().env_parts
     envs = {flag: gym.make(env_id, native_ik=flag, **kwargs) for flag in (False, True)}
-    for e in envs.values():
-        e.reset(seed=0)
-        for _ in range(50):  # 1 s of walking before the raw physics state
-            e.step(np.zeros(e.action_space.shape, np.float32))
-    n_sub = envs[False].unwrapped.session.config.substeps
-    raw = statistics.median(raw_physics_us(envs[False], n_sub) for _ in range(repeats))
-    wall, cpu = {False: [], True: []}, {False: [], True: []}
+    runs = {False: [], True: []}
     for rep in range(repeats):
         for flag, e in envs.items():
-            rng = np.random.default_rng(rep)  # both paths get the same actions: the same walk
-            t, c = time.perf_counter(), time.process_time()
-            for _ in range(steps):
-                if mode == "zero":
-                    a = np.zeros(e.action_space.shape, np.float32)
-                else:
-                    a = np.clip(rng.normal(0.0, 0.1, e.action_space.shape), -1, 1)
-                    a = a.astype(np.float32)
-                _, _, term, trunc, _ = e.step(a)
-                if term or trunc:
-                    e.reset()
-            wall[flag].append((time.perf_counter() - t) / steps * 1e6)
-            cpu[flag].append((time.process_time() - c) / steps * 1e6)
-    row = {"raw_physics_us": raw}
+            runs[flag].append(parts(e, steps, mode, seed=rep))
+    row = {}
     for flag, key in ((False, "python"), (True, "native")):
-        row[f"{key}_wall_us"] = statistics.median(wall[flag])
-        row[f"{key}_cpu_us"] = statistics.median(cpu[flag])
-        row[f"{key}_steps_per_s"] = 1e6 / row[f"{key}_wall_us"]
-        row[f"{key}_ratio_raw"] = row[f"{key}_wall_us"] / raw
+        med = {k: statistics.median(r[k] for r in runs[flag]) for k in runs[flag][0]}
+        med["outside physics"] = med["total"] - med["physics"]
+        row[key] = med
+    p, n = row["python"], row["native"]
     print(
-        f"{name:<44} python {row['python_wall_us']:6.0f} us ({row['python_steps_per_s']:4.0f}/s, "
-        f"{row['python_ratio_raw']:.2f}x raw), native {row['native_wall_us']:6.0f} us "
-        f"({row['native_steps_per_s']:4.0f}/s, {row['native_ratio_raw']:.2f}x raw); CPU time "
-        f"{row['python_cpu_us']:.0f} -> {row['native_cpu_us']:.0f} us; raw physics {raw:.0f} us",
+        f"{name:<44} python {p['total']:5.0f} us ({p['outside physics']:4.0f} outside the "
+        f"physics, {p['ratio total / physics']:.2f}x it), native {n['total']:5.0f} us "
+        f"({n['outside physics']:4.0f}, {n['ratio total / physics']:.2f}x); session without "
+        f"physics {p['session (without physics)']:.0f} -> {n['session (without physics)']:.0f} us",
         flush=True,
     )
     return row
