@@ -116,8 +116,8 @@ def _cross(a0: float, a1: float, a2: float, b) -> np.ndarray:
 
 class NativeIk:
     """The compiled IK + feed-forward (`mahru_gym.native`) for one Pinocchio model and solver
-    config: `WholeBodyIK.solve` and `Feedforward.torques` in one call. Building it costs a few
-    milliseconds (the model crosses over serialised), so a session keeps one and hands it to
+    config: `WholeBodyIK.solve` and `Feedforward.torques` in one call. Building it costs about
+    17 ms (the model crosses over serialised), so a session keeps one and hands it to
     each new `WalkingController`, which restarts it from its own start configuration.
 
     Raises:
@@ -197,6 +197,8 @@ class WalkingController:
             if mismatch:
                 raise ValueError(f"native: its {mismatch[0]} differs from the controller's")
             native.reset(self.ik.q)
+        # with `native`, the Python `ik` and `ff` only supply the frame ids, limits and config:
+        # the solution lives in the compiled core (`compute` returns it)
         self.native = native
 
     def compute(
