@@ -1,6 +1,8 @@
 """Nominal gait in MuJoCo on every path of the walking issue; prints the metrics table.
 
-    python benchmarks/walk_all_paths.py [--json out/walk_all.json]
+    python benchmarks/walk_all_paths.py [--json out/walk_all.json] [--native-ik]
+
+`--native-ik`: the IK and feed-forward in compiled code (`mahru_gym.native`, built first).
 
 Open loop (pattern -> IK -> feed-forward -> position servos), flat ground, default configs.
 Targets: no fall; CoM RMS error <= 2 cm; final position within 5 cm and heading within 3 deg of
@@ -15,6 +17,7 @@ import math
 import time
 from pathlib import Path
 
+from mahru_gym.sim.config import SimConfig
 from mahru_gym.sim.runner import CommandChange, run_walk
 from mahru_gym.sim.session import WalkSession
 from mahru_gym.walking.build import reference_for_path, reference_for_velocity
@@ -54,8 +57,9 @@ def passes(m) -> bool:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--json", type=Path)
+    ap.add_argument("--native-ik", action="store_true", help="the compiled IK + feed-forward")
     args = ap.parse_args()
-    session = WalkSession()
+    session = WalkSession(SimConfig(native_ik=int(args.native_ik)))
     rows = {}
     for label, (name, params) in CASES.items():
         t0 = time.perf_counter()
