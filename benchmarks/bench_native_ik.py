@@ -71,22 +71,11 @@ def tick_rows(ticks: int, repeats: int) -> dict:
     }
 
 
-def _bench_env():
-    """`benchmarks/bench_env.py` as a module (its `env_parts` times the parts of an env step)."""
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parent / "bench_env.py"
-    spec = importlib.util.spec_from_file_location("bench_env", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def env_rows(name: str, env_id: str, kwargs: dict, mode: str, steps: int, repeats: int) -> dict:
     """The parts of an env step with each path (`bench_env.env_parts`: the physics timed in
     place, on the states the walk visits), medians over the repeats, the paths alternating."""
-    parts = _bench_env().env_parts
+    from bench_env import env_parts as parts  # this script's folder is on sys.path
+
     envs = {flag: gym.make(env_id, native_ik=flag, **kwargs) for flag in (False, True)}
     runs = {False: [], True: []}
     for rep in range(repeats):

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from mahru_gym.control.feedforward import EPS as LOAD_EPS
 from mahru_gym.control.feedforward import Feedforward, left_load_fraction
 from mahru_gym.control.ik import IkConfig, IkResult, IkTargets, WholeBodyIK, rot_z
 from mahru_gym.errors import ModelError
@@ -138,7 +139,7 @@ class NativeIk:
         self._core = mod.IkCore(
             model.saveToString(), ik.q, ik.fid_l, ik.fid_r, ik.fid_pelvis,
             ik._leg_slice.start, ik.q_lo, ik.q_hi, ik.config.iterations, ik.config.damping,
-            ik.config.singular_ratio, self.feedforward,
+            ik.config.singular_ratio, self.feedforward, LOAD_EPS,
         )  # fmt: skip
 
     def reset(self, q: np.ndarray) -> None:
@@ -218,8 +219,8 @@ class WalkingController:
         if self.native is not None:
             alpha = left_load_fraction(s.zmp, s.left_foot, s.right_foot, int(s.support))
             res, tau = self.native.solve(targets, alpha)
-            ctrl = res.q[7:] + (self.kv * res.v[6:] + tau) / self.kp
-            return _output(ctrl, res.q[7:], res.v[6:], tau, res, s)
+            q_ref, qd_ref = res.q[7:], res.v[6:]
+            return _output(q_ref + (self.kv * qd_ref + tau) / self.kp, q_ref, qd_ref, tau, res, s)
         res = self.ik.solve(targets)
         q_ref, qd_ref = res.q[7:], res.v[6:]
         if self.ff is not None:

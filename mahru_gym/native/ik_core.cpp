@@ -17,9 +17,7 @@
 
 #include <Eigen/LU>
 #include <pybind11/eigen.h>
-#include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
-#include <pybind11/stl.h>
 
 #include <cmath>
 #include <stdexcept>
@@ -32,24 +30,25 @@ using Vec3 = Eigen::Vector3d;
 using Mat3 = Eigen::Matrix3d;
 using RowMat3 = Eigen::Matrix<double, 3, 3, Eigen::RowMajor>;
 constexpr int N_TASK = 18;
-constexpr double EPS_LOAD = 1e-3;
 const auto LWA = pinocchio::LOCAL_WORLD_ALIGNED;
 
 class IkCore {
  public:
   IkCore(const std::string& model_str, const Vec& q_init, int fid_l, int fid_r, int fid_p,
          int leg_q0, const Vec& q_lo, const Vec& q_hi, int iterations, double damping,
-         double singular_ratio, bool feedforward)
+         double singular_ratio, bool feedforward, double eps_load)
       : fid_l_(fid_l), fid_r_(fid_r), fid_p_(fid_p), leg_q0_(leg_q0), q_lo_(q_lo), q_hi_(q_hi),
         iterations_(iterations), damping_(damping), singular_ratio_(singular_ratio),
-        feedforward_(feedforward) {
+        feedforward_(feedforward), eps_load_(eps_load) {
     if (iterations < 1) throw std::invalid_argument("iterations must be >= 1");
     model_.loadFromString(model_str);
     data_ = pinocchio::Data(model_);
     data_ff_ = pinocchio::Data(model_);
     q_ = q_init;
     jac_ = Mat::Zero(N_TASK, model_.nv);
+    frame_jac_ = Mat::Zero(6, model_.nv);
     zero_nv_ = Vec::Zero(model_.nv);
+    q_next_ = Vec::Zero(model_.nq);
   }
 
   // a new start (a new controller on the same model): the IK state only
@@ -69,9 +68,8 @@ class IkCore {
     for (int it = 0; it < iterations_; ++it) {
       if (it > 0 || !kin_valid_) kinematics(q);
       dq.head<N_TASK>() = solve_tasks(errors(p_com, p_l, R_l, p_r, R_r, R_p));
-      Vec qn(model_.nq);
-      pinocchio::integrate(model_, q, dq, qn);
-      q = qn;
+      pinocchio::integrate(model_, q, dq, q_next_);
+      q = q_next_;
     }
     if (!q.allFinite()) {
       kin_valid_ = false;
@@ -98,7 +96,7 @@ class IkCore {
     pinocchio::computeJointJacobians(model_, data_, q);
     pinocchio::updateFramePlacements(model_, data_);
     jac_.topRows<3>() = pinocchio::jacobianCenterOfMass(model_, data_, false);
-    Eigen::Matrix<double, 6, Eigen::Dynamic> J(6, model_.nv);
+    Mat& J = frame_jac_;  // zeroed first: getFrameJacobian fills the supporting joints only
     J.setZero();
     pinocchio::getFrameJacobian(model_, data_, fid_l_, LWA, J);
     jac_.middleRows<6>(3) = J;
@@ -107,7 +105,7 @@ class IkCore {
     jac_.middleRows<6>(9) = J;
     J.setZero();
     pinocchio::getFrameJacobian(model_, data_, fid_p_, LWA, J);
-    jac_.middleRows<3>(15) = J.bottomRows<3>();
+    jac_.middleRows<3>(15) = J.bottomRows<3>();  // the pelvis: angular rows only
     com_ = data_.com[0];
     const auto &lf = data_.oMf[fid_l_], &rf = data_.oMf[fid_r_], &pf = data_.oMf[fid_p_];
     p_lf_ = lf.translation();
@@ -157,13 +155,14 @@ class IkCore {
   Vec feedforward(const Vec& q, const Vec& v, const Vec& a, double alpha) {
     Vec tau = pinocchio::rnea(model_, data_ff_, q, v, a);
     tau += model_.damping.cwiseProduct(v);
-    Mat jl = jac_.middleRows<6>(3), jr = jac_.middleRows<6>(9);
+    const auto jl = jac_.middleRows<6>(3);  // views of the IK's sole Jacobians at q
+    const auto jr = jac_.middleRows<6>(9);
     Eigen::Matrix<double, 6, 6> al = jl.leftCols<6>().transpose(), ar = jr.leftCols<6>().transpose();
     Eigen::Matrix<double, 6, 1> tb = tau.head<6>(), fl = Eigen::Matrix<double, 6, 1>::Zero(),
                                 fr = Eigen::Matrix<double, 6, 1>::Zero();
-    if (alpha >= 1.0 - EPS_LOAD) {
+    if (alpha >= 1.0 - eps_load_) {
       fl = al.partialPivLu().solve(tb);
-    } else if (alpha <= EPS_LOAD) {
+    } else if (alpha <= eps_load_) {
       fr = ar.partialPivLu().solve(tb);
     } else {
       Eigen::Matrix<double, 6, 6> m = alpha * (al * al.transpose()) + (1.0 - alpha) * (ar * ar.transpose());
@@ -182,8 +181,9 @@ class IkCore {
   int iterations_;
   double damping_, singular_ratio_;
   bool feedforward_;
-  Vec q_, zero_nv_;
-  Mat jac_;
+  double eps_load_;  // mahru_gym.control.feedforward.EPS: a load fraction this close to 0 or 1
+  Vec q_, zero_nv_, q_next_;
+  Mat jac_, frame_jac_;
   Eigen::PartialPivLU<Mat> lu_;
   bool singular_ = false, kin_valid_ = false;
   Vec3 com_, p_lf_, p_rf_;
@@ -193,8 +193,7 @@ class IkCore {
 PYBIND11_MODULE(ik_core, m) {
   py::class_<IkCore>(m, "IkCore")
       .def(py::init<const std::string&, const Vec&, int, int, int, int, const Vec&, const Vec&,
-                    int, double, double, bool>())
+                    int, double, double, bool, double>())
       .def("reset", &IkCore::reset)
       .def("solve", &IkCore::solve);
-  m.attr("ABI_KEY") = "ik_core-1";
 }
