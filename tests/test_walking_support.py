@@ -150,7 +150,8 @@ def test_float_support_distance_equals_the_polygon_functions(support):
     `support_polygon`, inside and outside, for random feet (yaw up to a half turn).
 
     Mutations caught (seen failing): `max(du, dv)` -> `min(du, dv)` inside the rectangle; the
-    outward normal's sign flipped in the double-support hull."""
+    outward normal's sign flipped in the double-support hull; the cached hull keyed by the sole
+    size only (not the feet)."""
     from mahru_gym.walking.support import support_distance
 
     rng = np.random.default_rng(7)

@@ -141,16 +141,17 @@ class Estimator:
             self._foot_com_site.append(frame.placement.actInv(inertia.lever))
             self._foot_mass.append(float(inertia.mass))
         self._gravity_z = float(model.gravity.linear[2])
+        self._v = np.zeros(model.nv)  # the velocity `kinematics` hands Pinocchio
 
     def kinematics(self, s: SensorFrame, q_rest: np.ndarray) -> Kinematics:
         """`q_rest`: Pinocchio configuration supplying the unsensed joints (arms, head)."""
         m, d = self.model, self.data
         q = q_rest.copy()
         q[:3] = 0.0
-        w, x, y, z = s.quat_wxyz
+        w, x, y, z = s.quat_wxyz.tolist()
         q[3:7] = (x, y, z, w)
         q[self.leg_q] = s.q_leg
-        v = np.zeros(m.nv)
+        v = self._v  # zero but for the entries set here
         v[3:6] = s.gyro  # free-flyer angular velocity in the base (IMU) frame
         v[self.leg_v] = s.qd_leg
         pin.centerOfMass(m, d, q, v, False)  # also runs first-order forward kinematics
@@ -160,7 +161,7 @@ class Estimator:
             r = oMf.rotation
             vel = pin.getFrameVelocity(m, d, fid, LWA).linear
             soles[side] = (oMf.translation.copy(), math.atan2(r[1, 0], r[0, 0]), vel.copy())
-        return Kinematics(d.com[0].copy(), d.vcom[0].copy(), soles)
+        return filled(Kinematics, com=d.com[0].copy(), com_vel=d.vcom[0].copy(), soles=soles)
 
     def ft_zmp(self, sf: SensorFrame, kin: Kinematics) -> tuple[float, float] | None:
         """After `kinematics(sf, ...)`: the ZMP from the sensed ankle wrenches (`sf`, noise
@@ -310,15 +311,17 @@ def observe(
     plan = r.left_foot if side == "left" else r.right_foot
     other = r.right_foot if side == "left" else r.left_foot
     # planned stance-sole frame (yaw only)
-    px, py, pz, pyaw = (float(v) for v in plan[:4])
+    px, py, pz, pyaw = plan[:4].tolist()
     pc, ps = math.cos(pyaw), math.sin(pyaw)
     # measured (estimated) robot relative to the measured stance sole
     p_s, yaw_s, v_s = kin.soles[side]
     mc, ms = math.cos(yaw_s), math.sin(yaw_s)
-    mx, my, mz = (float(v) for v in p_s)
-    cx, cy, cz = (float(v) for v in kin.com)
+    mx, my, mz = p_s.tolist()
+    cx, cy, cz = kin.com.tolist()
     dx, dy = cx - mx, cy - my
-    vx, vy = float(kin.com_vel[0] - v_s[0]), float(kin.com_vel[1] - v_s[1])
+    wx, wy, wz = kin.com_vel.tolist()
+    sx, sy, sz = v_s.tolist()
+    vx, vy = wx - sx, wy - sy
     # F/T ZMP (world) relative to the true stance sole
     tx, ty, tyaw = true_sole
     tc, ts = math.cos(tyaw), math.sin(tyaw)
@@ -333,7 +336,7 @@ def observe(
         zmp_obs = None
     else:  # estimated frames: relative to the measured stance sole, its yaw frame
         zmp_obs = _into(mc, ms, float(zmp_sensed[0]) - mx, float(zmp_sensed[1]) - my)
-    gx, gy, gz = (float(v) for v in r.com[:3])
+    gx, gy, gz = r.com[:3].tolist()
     ex, ey = gx - px, gy - py
     com_plan = (*_into(pc, ps, ex, ey), gz - pz)
     rvx, rvy = float(r.com_vel[0]), float(r.com_vel[1])
@@ -358,7 +361,7 @@ def observe(
         *_into(mc, ms, dx, dy),
         cz - mz,
         *_into(mc, ms, vx, vy),
-        float(kin.com_vel[2] - v_s[2]),
+        wz - sz,
         *com_plan,
         *com_vel_plan,
         *_into(pc, ps, ex, ey),
@@ -373,7 +376,9 @@ def observe(
     obs = obs.astype(np.float32)
     if not math.isfinite(obs.sum()) and not np.isfinite(obs).all():  # diverged: the episode ends
         obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
-    np.clip(obs, -OBS_BOUND, OBS_BOUND, out=obs)
+    # = np.clip(obs, -OBS_BOUND, OBS_BOUND), without np.clip's dispatch (about 15 us)
+    np.minimum(obs, OBS_BOUND, out=obs)
+    np.maximum(obs, -OBS_BOUND, out=obs)
     # privileged: the true CoM relative to the true stance sole, against the plan
     kx, ky = _into(tc, ts, float(tick.com[0]) - tx, float(tick.com[1]) - ty)
     kvx, kvy = _into(tc, ts, float(tick.com_vel[0]), float(tick.com_vel[1]))

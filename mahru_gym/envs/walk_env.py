@@ -442,7 +442,8 @@ class MahruWalkEnv(gym.Env):
         s, c = self.session, self.config
         if not math.isfinite(a.sum()) and not np.isfinite(a).all():  # the sum: a cheap test
             return self._end_nonfinite(a)
-        a = a.clip(-1.0, 1.0)
+        a = np.minimum(a, 1.0)  # = a.clip(-1, 1) on a new array, without np.clip's dispatch
+        np.maximum(a, -1.0, out=a)
         applied = a if c.action_deadband == 0.0 else deadband(a, c.action_deadband)
         if c.action_filter_hz > 0:
             k = 1.0 - math.exp(-2 * math.pi * c.action_filter_hz * self.dt)

@@ -449,7 +449,8 @@ class WalkSession:
             out = self._interp.output(self.t, self.reference, *offsets)
             nxt = out.sample
         ctrl = out.ctrl if ctrl_offset is None else out.ctrl + ctrl_offset
-        if not np.isfinite(ctrl).all():  # never hand NaN to MuJoCo: end the episode instead
+        # never hand NaN to MuJoCo: end the episode instead (a finite sum: every entry is)
+        if not math.isfinite(ctrl.sum()) and not np.isfinite(ctrl).all():
             self.end = Ending(EndReason.DIVERGED, "non-finite servo command (IK or offsets)")
             return self._measure(out, 0.0, 0.0)
         self._queue_ctrl(ctrl)

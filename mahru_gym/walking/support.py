@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -107,6 +108,16 @@ def support_distance(
         return _rect_distance(px, py, *left, 0.5 * length, 0.5 * width)
     if support == Support.RIGHT:
         return _rect_distance(px, py, *right, 0.5 * length, 0.5 * width)
+    lf = (float(left[0]), float(left[1]), float(left[2]))  # hashable, whatever the sequence
+    rt = (float(right[0]), float(right[1]), float(right[2]))
+    return _polygon_distance(px, py, _double_support_hull(lf, rt, float(length), float(width)))
+
+
+@functools.lru_cache(maxsize=16)
+def _double_support_hull(
+    left: tuple[float, float, float], right: tuple[float, float, float], length: float, width: float
+) -> tuple:
+    """The hull of both soles (`support_distance`), cached: the soles stand still through a
+    double support, so an env computes it once there instead of every step (about 30 us)."""
     pts = sole_corner_points(*left, length, width) + sole_corner_points(*right, length, width)
-    hull = _monotone_chain(sorted({(round(x, 12), round(y, 12)) for x, y in pts}))
-    return _polygon_distance(px, py, hull)
+    return tuple(_monotone_chain(sorted({(round(x, 12), round(y, 12)) for x, y in pts})))
