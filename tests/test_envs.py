@@ -213,6 +213,66 @@ def test_a_scheduled_push_delivers_its_impulse_and_is_reported():
     np.testing.assert_allclose(reported["force_n"], [0.0, 50.0, 0.0], atol=1e-9)
 
 
+def test_a_queued_push_keeps_its_force_when_the_caller_reuses_the_array():
+    """The env's push queue and `WalkSession.push` copy the force: a script that fills one
+    array for several pushes gets each push's own force (the array was once kept, so every
+    queued push took the last one written)."""
+    env = gym.make("MahruWalk-v0", command=(0.0, 0.0, 0.0)).unwrapped
+    env.reset(seed=0)
+    f = np.array([0.0, 50.0, 0.0])
+    env.schedule_push(f, 0.1, start_s=0.2, frame="world")
+    f[:] = (0.0, -80.0, 0.0)
+    env.schedule_push(f, 0.1, start_s=0.5, frame="world")
+    f[:] = np.nan
+    forces = []
+    for _ in range(30):
+        *_, info = env.step(np.zeros(6, np.float32))
+        if info["push"] is not None and (not forces or forces[-1] != info["push"]["force_n"]):
+            forces.append(info["push"]["force_n"])
+    assert [list(v) for v in forces] == [[0.0, 50.0, 0.0], [0.0, -80.0, 0.0]]
+    g = np.array([10.0, 0.0, 0.0])
+    push = env.session.push(env.torso_id, g, 1.0, 0.1)
+    g[:] = np.nan
+    np.testing.assert_array_equal(push.force_n, [10.0, 0.0, 0.0])
+
+
+def test_set_config_refuses_the_compiled_ik_switch():
+    """`native_ik` builds the session's controller: changing it later would be ignored."""
+    env = gym.make("MahruWalk-v0").unwrapped
+    with pytest.raises(ConfigError, match="native_ik: cannot change after construction"):
+        env.set_config(native_ik=True)
+
+
+def test_a_diverging_sensor_reading_is_clipped_to_the_bound_and_nan_becomes_zero():
+    """`observe` clips before the float32 cast: a finite reading beyond float32's range (a
+    diverging joint velocity) is observed as +-OBS_BOUND, as the docs say, not as 0 (the
+    float32 inf that `nan_to_num` used to zero); +-inf the same; NaN as 0."""
+    import dataclasses
+
+    import mahru_gym.envs.walk_env as we
+    from mahru_gym.envs.observations import OBS_BOUND, observe
+
+    env = gym.make("MahruWalk-v1", command=(0.2, 0.0, 0.0)).unwrapped
+    env.reset(seed=0)
+    seen = []
+    real = we.observe
+    we.observe = lambda *a, **k: seen.append((a, k)) or real(*a, **k)
+    try:
+        env.step(np.zeros(6, np.float32))
+    finally:
+        we.observe = real
+    ((args, kwargs),) = seen
+    sf = args[3]
+    qd = sf.qd_leg.copy()
+    qd[:4] = (1e39, -1e39, np.inf, np.nan)
+    obs = observe(*args[:3], dataclasses.replace(sf, qd_leg=qd), *args[4:], **kwargs).obs
+    k = env.observation_layout["qd_leg"].start
+    assert obs.dtype == np.float32
+    np.testing.assert_array_equal(obs[k : k + 4], [OBS_BOUND, -OBS_BOUND, OBS_BOUND, 0.0])
+    untouched = observe(*args, **kwargs).obs
+    np.testing.assert_array_equal(obs[k + 4 :], untouched[k + 4 :])
+
+
 def test_terrain_regenerates_per_seed_and_keeps_a_flat_start():
     env = gym.make("MahruWalk-v0", terrain_amplitude_m=0.03).unwrapped
     env.reset(seed=0)

@@ -268,7 +268,8 @@ class Observed:
     """One step's observation and the privileged quantities of the reward.
 
     Attributes:
-        obs: the observation (n,) float32, in `ObservationLayout` order, clipped to OBS_BOUND.
+        obs: the observation (n,) float32, in `ObservationLayout` order, clipped to OBS_BOUND
+            (NaN, only when the simulation diverges, as 0).
         com_error_m: true CoM minus plan, relative to the true vs planned stance sole (2,) [m].
         com_vel_error: the same for the CoM velocity (2,) [m/s].
         zmp_true: F/T ZMP relative to the true stance sole (x, y) [m], None if no foot loads.
@@ -373,12 +374,15 @@ def observe(
         *command,
     )
     obs[_N_FIXED:] = prev_action
-    obs = obs.astype(np.float32)
+    # clipped in float64, then cast: a finite value beyond float32's range (a diverging state)
+    # becomes +-OBS_BOUND, not inf; NaN becomes 0 (the episode ends there). For every other value
+    # this is the cast then the clip, bit for bit.
     if not math.isfinite(obs.sum()) and not np.isfinite(obs).all():  # diverged: the episode ends
-        obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
+        obs = np.nan_to_num(obs, nan=0.0, posinf=OBS_BOUND, neginf=-OBS_BOUND)
     # = np.clip(obs, -OBS_BOUND, OBS_BOUND), without np.clip's dispatch (about 15 us)
     np.minimum(obs, OBS_BOUND, out=obs)
     np.maximum(obs, -OBS_BOUND, out=obs)
+    obs = obs.astype(np.float32)
     # privileged: the true CoM relative to the true stance sole, against the plan
     kx, ky = _into(tc, ts, float(tick.com[0]) - tx, float(tick.com[1]) - ty)
     kvx, kvy = _into(tc, ts, float(tick.com_vel[0]), float(tick.com_vel[1]))

@@ -72,7 +72,7 @@ class PushQueue:
     def schedule(self, force_n, duration_s: float, start_s: float, frame: str, now_s: float):
         """Validate and queue a push (see `MahruWalkEnv.schedule_push`)."""
         try:
-            f = np.asarray(force_n, dtype=float)
+            f = np.array(force_n, dtype=float)  # a copy: the caller may reuse its array
         except (TypeError, ValueError):
             f = None
         if f is None or f.shape != (3,) or not np.all(np.isfinite(f)):

@@ -80,7 +80,8 @@ or the path of a sectioned YAML file) and `render_mode` ("rgb_array", "human").
 
 ## Version history (`obs_version`; the same physics, controller and reward in every version)
 - v1 (`MahruWalk-v1`, `MahruWalkRobust-v1`, the default of `EnvConfig`): the observation senses
-  what this docstring says. `prev_action` is the action just applied; `zmp_meas` is the ZMP of
+  what this docstring says. `prev_action` is the action just taken (clipped to [-1, 1], before
+  the dead band and the action filter); `zmp_meas` is the ZMP of
   the sensed (noisy) ankle wrenches in the estimated frames, relative to the measured stance
   sole; the IMU tilt bias turns the orientation that the kinematic estimate uses (and
   `gravity_imu` follows from it); the reset's readings are those of the servos holding the
@@ -200,6 +201,7 @@ class MahruWalkEnv(gym.Env):
             "path",
             "terrain_cell_m",
             "obs_version",
+            "native_ik",  # the session is built with it
         }
         bad = sorted(fixed & set(changes))
         if bad:
@@ -499,7 +501,9 @@ class MahruWalkEnv(gym.Env):
         if tor is not None:
             self._torso = tor.copy()
         prev = self._prev_action
-        if c.obs_version >= 1:  # the observation's `prev_action` is the action just applied
+        # the observation's `prev_action`: the action just taken, clipped, before the dead band
+        # and the filter (what the policy chose; `applied` is what reaches the scales)
+        if c.obs_version >= 1:
             self._prev_action = a
         obs, aux = self._observe()
         failed = s.end is not None and s.end.reason.is_failure

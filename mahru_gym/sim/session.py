@@ -344,7 +344,7 @@ class WalkSession:
         """Schedule a force (3,) [N, world] on body `body_id` at its CoM for `duration_s` [s]
         from simulated time `t_start_s` [s since reset]; physics steps inside the window get it.
         """
-        f = _vector(force_n, 3, "force_n")
+        f = _vector(force_n, 3, "force_n").copy()  # kept until the push ends: not the caller's
         if not np.all(np.isfinite(f)):
             raise SessionError(f"force_n: expected finite numbers, got {f}")
         if not (np.isfinite(duration_s) and duration_s > 0):
