@@ -77,6 +77,17 @@ def test_resume_continues_the_step_count(run_dir, tmp_path):
     assert log[-1]["num_timesteps"] == 384 and log[-1]["steps_this_call"] == 128
 
 
+def test_every_chunk_of_a_run_gets_its_own_seed():
+    """A resumed chunk is seeded by the run's seed offset by the whole step count: the step
+    count modulo 1000 gave every mid-run checkpoint of the shipped configs (multiples of 25000)
+    the first chunk's seed."""
+    from training.train import chunk_seed
+
+    starts = (0, 25_000, 50_000, 800_768, 1_000_000)
+    assert len({chunk_seed(1, n) for n in starts}) == len(starts)
+    assert chunk_seed(1, 25_000) != chunk_seed(2, 25_000)
+
+
 def test_a_resumed_run_is_seeded_by_its_config(run_dir, tmp_path):
     """`--resume ... --set seed=N` changes the resumed chunk, and the same seed repeats it (SB3's
     `PPO.load` reseeds with the seed saved in the model; seen failing without the reseed: all
@@ -499,14 +510,18 @@ def test_a_bad_fine_tuning_source_is_refused_before_the_run_folder_is_made(
     shutil.copytree(run_dir, bad_norm)
     with (bad_norm / "vecnormalize.pkl").open("wb") as fh:
         pickle.dump({"not": "a VecNormalize"}, fh)
-    for source, message in (
-        ("no_such_policy", "no such folder and no shipped policy"),
-        (str(bad_norm), "unreadable (AttributeError"),
-        ("foothold", "its spaces (observation 79, action 8) differ from this run's (77, 6)"),
-    ):
+    torso = ["--set", "env_kwargs.torso_residual=true"]  # 8 actions and 79 inputs, as foothold's
+    for source, extra, message in (
+        ("no_such_policy", [], "no such folder and no shipped policy"),
+        (str(bad_norm), [], "unreadable (AttributeError"),
+        ("foothold", [], "its spaces (observation 79, action 8) differ from this run's (77, 6)"),
+        # the same spaces, other actions: once accepted, the landing weights on the lean
+        ("foothold", torso, "its actions com_x, com_y, left_ankle_pitch, left_ankle_roll, "
+         "right_ankle_pitch, right_ankle_roll, foothold_x, foothold_y are not the first ones"),
+    ):  # fmt: skip
         d = tmp_path / "x"
         argv = ["--config", str(SMOKE), "--run-dir", str(d), "--set", f"init_from={source}"]
-        assert train_main(argv) == 2
+        assert train_main([*argv, *extra]) == 2
         assert message in capsys.readouterr().err
         assert not d.exists()
     d = tmp_path / "x"  # another network width than the source's 32

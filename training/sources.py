@@ -113,13 +113,14 @@ def source_start(model: PPO, source: str, names: tuple[str, ...]):
             f"differ from this run's ({n_obs}, {n_act}); allowed: equal, or this run adding "
             "trailing actions with as many trailing observations"
         )
-    if n_new:  # the source's actions must be this run's first ones
-        theirs = env_action_names(meta["env_id"], meta["env_kwargs"])
-        if tuple(names[:n_src_act]) != theirs:
-            raise MahruGymError(
-                f"init_from {source}: its actions {', '.join(theirs)} are not the first ones of "
-                f"this run's {', '.join(names)}; a grown network keeps the source's in order"
-            )
+    # the source's actions must be this run's first ones, in order: also when the counts
+    # match (a foothold source and a torso run both have 8 actions)
+    theirs = env_action_names(meta["env_id"], meta["env_kwargs"])
+    if tuple(names[:n_src_act]) != theirs:
+        raise MahruGymError(
+            f"init_from {source}: its actions {', '.join(theirs)} are not the first ones of "
+            f"this run's {', '.join(names)}; a grown network keeps the source's in order"
+        )
     try:
         state = grown_state_dict(model.policy.state_dict(), src.policy.state_dict(), n_new)
     except (RuntimeError, KeyError) as exc:  # another network shape (ppo.net_width)

@@ -347,6 +347,15 @@ def resumed_model(cfg: TrainConfig, ck: Path, venv: VecNormalize) -> PPO:
     return model
 
 
+def chunk_seed(seed: int, num_timesteps: int) -> int:
+    """The seed of a chunk that starts at step `num_timesteps` of a run seeded `seed`: the
+    seed offset by the whole step count, so that no two chunks of a run share one. (It used to
+    be offset by the step count modulo 1000, so a chunk resumed from a checkpoint on a multiple
+    of 1000 steps, every mid-run checkpoint of the shipped configs, replayed the run's first
+    episodes and exploration noise.)"""
+    return int(seed) + int(num_timesteps)
+
+
 def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: list[str]) -> Path:
     torch.set_num_threads(cfg.torch_threads)
     state = {}
@@ -360,7 +369,7 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
         raise MahruGymError(f"run folder {run_dir} has a checkpoint: --resume it or pick another")
     curriculum = Curriculum(cfg, **state.get("curriculum", {"level": cfg.curriculum_start}))
     kwargs = env_kwargs_at_level(cfg, curriculum)
-    seed = cfg.seed + (state.get("num_timesteps", 0) % 1000)
+    seed = chunk_seed(cfg.seed, state.get("num_timesteps", 0))
     venv = make_vec_env(cfg, kwargs, cfg.n_envs, seed)
     eval_venv = make_vec_env(cfg, kwargs, 1, seed + 10_000)
     if resume:
@@ -368,7 +377,7 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
         model.tensorboard_log = str(run_dir / "tb")  # the run folder may have moved
         # PPO.load reseeds everything (the envs' next reset included) with the seed saved in
         # the model: a resumed chunk would replay the run's first episodes and ignore
-        # `--set seed`. The config's seed, offset by the step count, instead.
+        # `--set seed`. The config's seed, offset by the step count (`chunk_seed`), instead.
         model.seed = seed
         model.set_random_seed(seed)
     else:
