@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 from collections import defaultdict, deque
 from pathlib import Path
 
@@ -44,22 +45,45 @@ class Curriculum:
         return False
 
 
+def _checkpoint_dirs(run_dir: Path) -> tuple[Path, Path, Path]:
+    """The checkpoint folder, the one being written and the one being replaced."""
+    return run_dir / "checkpoint", run_dir / "checkpoint.new", run_dir / "checkpoint.old"
+
+
 def save_checkpoint(model, run_dir: Path, curriculum: Curriculum) -> None:
-    """Model, normalizer and curriculum state, written atomically (a kill mid-save keeps the
-    previous checkpoint)."""
-    ck = run_dir / "checkpoint"
-    ck.mkdir(parents=True, exist_ok=True)
-    tmp = run_dir / "checkpoint.tmp"
-    tmp.mkdir(exist_ok=True)
-    model.save(tmp / "model.zip")
-    model.get_vec_normalize_env().save(str(tmp / "vecnormalize.pkl"))
-    (tmp / "state.json").write_text(
+    """Model, normalizer and curriculum state, swapped in as one folder: they are written into
+    `checkpoint.new/` (`state.json` last), the old `checkpoint/` is renamed away and the new one
+    renamed into its place, so a kill at any point leaves one complete checkpoint, the previous
+    or the new one, never a mix of both or an empty folder (`recover_checkpoint` tidies up)."""
+    ck, new, old = _checkpoint_dirs(run_dir)
+    for d in (new, old):
+        if d.exists():
+            shutil.rmtree(d)
+    new.mkdir(parents=True)
+    model.save(new / "model.zip")
+    model.get_vec_normalize_env().save(str(new / "vecnormalize.pkl"))
+    (new / "policy.json").write_text(json.dumps(policy_meta(curriculum), indent=2) + "\n")
+    (new / "state.json").write_text(
         json.dumps({"num_timesteps": int(model.num_timesteps), "curriculum": curriculum.state()})
     )
-    (tmp / "policy.json").write_text(json.dumps(policy_meta(curriculum), indent=2) + "\n")
-    for name in ("model.zip", "vecnormalize.pkl", "state.json", "policy.json"):
-        os.replace(tmp / name, ck / name)
-    tmp.rmdir()
+    if ck.exists():
+        os.replace(ck, old)
+    os.replace(new, ck)
+    shutil.rmtree(old, ignore_errors=True)
+
+
+def recover_checkpoint(run_dir: Path) -> None:
+    """After a kill inside `save_checkpoint`: the complete checkpoint back at `checkpoint/` (the
+    new one if the kill came between the two renames) and the leftovers removed."""
+    ck, new, old = _checkpoint_dirs(run_dir)
+    if not ck.exists():
+        if old.exists() and (new / "state.json").exists():  # between the renames: new is whole
+            os.replace(new, ck)
+        elif old.exists():
+            os.replace(old, ck)
+    for d in (new, old):
+        if d.exists():
+            shutil.rmtree(d)
 
 
 def policy_meta(curriculum: Curriculum) -> dict:
@@ -83,9 +107,13 @@ def policy_meta(curriculum: Curriculum) -> dict:
 class TrainingCallback(BaseCallback):
     """Per-step bookkeeping: reward terms, falls, pushes survived, curriculum, checkpoints."""
 
-    def __init__(self, cfg: TrainConfig, run_dir: Path, curriculum: Curriculum) -> None:
+    def __init__(
+        self, cfg: TrainConfig, run_dir: Path, curriculum: Curriculum, eval_env=None
+    ) -> None:
         super().__init__()
         self.cfg, self.run_dir, self.curriculum = cfg, run_dir, curriculum
+        self.eval_env = eval_env  # the evaluation's env follows the curriculum too
+        self._episode_level: list[int] = []  # per env: the level its episode started at
         self.terms: dict[str, list] = defaultdict(list)
         self.episodes = self.falls = 0
         self.pushes: dict[int, list] = defaultdict(list)  # env -> [(end time, impulse)]
@@ -97,15 +125,22 @@ class TrainingCallback(BaseCallback):
         self._next_ck = (
             self.num_timesteps // self.cfg.checkpoint_every + 1
         ) * self.cfg.checkpoint_every
+        # the envs were built (and reset) at the current level
+        self._episode_level = [self.curriculum.level] * self.training_env.num_envs
         self._apply_level()
 
     def _apply_level(self) -> None:
         changes = self.curriculum.env_changes()
         if changes:
             self.training_env.env_method("set_config", **changes)
+            if self.eval_env is not None:
+                self.eval_env.env_method("set_config", **changes)
         self.logger.record("curriculum/level", self.curriculum.level)
 
     def _on_step(self) -> bool:
+        # the level whose config the envs that ended now were reset with (a new level applies
+        # from the next reset: the vector env has already started their next episodes)
+        level_now = self.curriculum.level
         for k, info in enumerate(self.locals["infos"]):
             for name, v in info.get("reward_terms", {}).items():
                 self.terms[name].append(v)
@@ -129,8 +164,11 @@ class TrainingCallback(BaseCallback):
             if done:
                 self.episodes += 1
                 self.falls += failed
-                # calm episodes (no disturbance) say nothing about the level: not counted
-                if not info.get("calm", False) and self.curriculum.record(not failed):
+                started, self._episode_level[k] = self._episode_level[k], level_now
+                # calm episodes (no disturbance) say nothing about the level, nor do episodes
+                # that started at an earlier one (in progress when the level rose): not counted
+                counted = not info.get("calm", False) and started == self.curriculum.level
+                if counted and self.curriculum.record(not failed):
                     self._apply_level()
         if self.num_timesteps >= self._next_ck:
             save_checkpoint(self.model, self.run_dir, self.curriculum)

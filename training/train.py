@@ -23,6 +23,7 @@ import time
 from pathlib import Path
 
 import gymnasium as gym
+import numpy as np
 import torch
 import yaml
 from stable_baselines3 import PPO
@@ -37,7 +38,13 @@ from mahru_gym.threads import single_threaded_workers
 from mahru_gym.vec_env import BatchedSubprocVecEnv
 from mahru_gym.walking.cli import check_output_dir
 from training.anchor_loss import install_anchor_loss
-from training.callbacks import Curriculum, TrainingCallback, policy_meta, save_checkpoint
+from training.callbacks import (
+    Curriculum,
+    TrainingCallback,
+    policy_meta,
+    recover_checkpoint,
+    save_checkpoint,
+)
 from training.config import TrainConfig, set_key, to_plain, train_config_from_mapping
 from training.mirror_loss import install_mirror_loss
 from training.sources import env_action_names, source_start
@@ -347,6 +354,38 @@ def resumed_model(cfg: TrainConfig, ck: Path, venv: VecNormalize) -> PPO:
     return model
 
 
+def restore_eval_history(eval_cb: EvalCallback, log_dir: Path, episodes: int, steps: int) -> int:
+    """A resumed chunk's `EvalCallback` continues the run's evaluations: the earlier chunks'
+    `evaluations.npz` up to the resumed step count `steps` (the evaluations of a killed
+    chunk's lost steps dropped), and the best mean reward among them as the bar `best/` must
+    beat (a fresh callback had an empty history, rewritten over the file at its first
+    evaluation, and saved that evaluation as `best/` whatever it scored). Skipped, with a
+    note, for a file that is unreadable or holds another number of episodes per evaluation
+    (`eval_episodes` changed). Returns how many evaluations were kept."""
+    f = log_dir / "evaluations.npz"
+    if not f.exists():
+        return 0
+    try:
+        with np.load(f) as data:
+            t, res, lens = data["timesteps"], data["results"], data["ep_lengths"]
+            succ = data["successes"] if "successes" in data.files else None
+    except Exception as exc:  # noqa: BLE001 - a truncated or foreign file: start afresh
+        print(f"note: {f} is unreadable ({type(exc).__name__}); the evaluations start afresh")
+        return 0
+    if res.ndim != 2 or res.shape[1] != episodes or lens.shape != res.shape or len(t) != len(res):
+        print(f"note: {f} holds other evaluations (eval_episodes changed); they start afresh")
+        return 0
+    keep = [i for i, step in enumerate(t.tolist()) if step <= steps]
+    eval_cb.evaluations_timesteps = [int(t[i]) for i in keep]
+    eval_cb.evaluations_results = [res[i].tolist() for i in keep]
+    eval_cb.evaluations_length = [lens[i].tolist() for i in keep]
+    if succ is not None and succ.shape[0] == len(t):
+        eval_cb.evaluations_successes = [succ[i].tolist() for i in keep]
+    if keep:
+        eval_cb.best_mean_reward = float(max(res[i].mean() for i in keep))
+    return len(keep)
+
+
 def chunk_seed(seed: int, num_timesteps: int) -> int:
     """The seed of a chunk that starts at step `num_timesteps` of a run seeded `seed`: the
     seed offset by the whole step count, so that no two chunks of a run share one. (It used to
@@ -361,6 +400,8 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
     state = {}
     ck = run_dir / "checkpoint"
     check_output_dir(run_dir, "run folder")  # before the envs are built
+    if run_dir.is_dir():
+        recover_checkpoint(run_dir)  # a kill inside a checkpoint save leaves a whole one
     if resume:
         if not (ck / "model.zip").exists():
             raise MahruGymError(f"--resume {run_dir}: no checkpoint/model.zip to resume from")
@@ -405,7 +446,9 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
         deterministic=True,
         verbose=0,
     )
-    cb = TrainingCallback(cfg, run_dir, curriculum)
+    if resume:
+        restore_eval_history(eval_cb, run_dir / "eval", cfg.eval_episodes, model.num_timesteps)
+    cb = TrainingCallback(cfg, run_dir, curriculum, eval_env=eval_venv)
     remaining = cfg.total_timesteps - model.num_timesteps
     t0 = time.perf_counter()
     start_steps = model.num_timesteps

@@ -1,0 +1,153 @@
+"""The trainer's bookkeeping around a curriculum, its evaluations and its checkpoints (found by
+a review): episodes in progress when the level rose, the evaluation env's level, the resumed
+evaluation history and a kill inside a checkpoint save."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+from types import SimpleNamespace
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from stable_baselines3.common.callbacks import EvalCallback
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from training.callbacks import Curriculum, TrainingCallback, recover_checkpoint
+from training.config import train_config_from_mapping
+from training.train import main as train_main
+from training.train import restore_eval_history
+
+ROOT = Path(__file__).resolve().parents[1]
+SMOKE = ROOT / "configs" / "train" / "smoke.yaml"
+
+
+class _Envs:
+    """A vector env's stand-in: counts and records `env_method("set_config", ...)` calls."""
+
+    def __init__(self, n: int) -> None:
+        self.num_envs, self.calls = n, []
+
+    def env_method(self, name, **kw):
+        self.calls.append((name, kw))
+
+
+class _Logger:
+    def record(self, *a, **k):
+        pass
+
+
+def _callback(n_envs: int, window: int):
+    levels = [{"push_impulse_max_ns": float(5 * (k + 1))} for k in range(3)]
+    cfg = train_config_from_mapping(
+        {
+            "env_id": "MahruWalkRobust-v1",
+            "curriculum": levels,
+            "curriculum_window": window,
+            "curriculum_success": 1.0,
+            "checkpoint_every": 10**8,
+        }
+    )
+    train_envs, eval_envs = _Envs(n_envs), _Envs(1)
+    cb = TrainingCallback(cfg, Path("unused"), Curriculum(cfg), eval_env=eval_envs)
+    cb.model = SimpleNamespace(logger=_Logger(), num_timesteps=0, get_env=lambda: train_envs)
+    cb.num_timesteps = 0
+    cb._on_training_start()
+    return cb, train_envs, eval_envs
+
+
+def _step(cb, dones):
+    infos = [{"sim_time": 1.0, "calm": False} for _ in dones]
+    cb.locals = {"infos": infos, "dones": np.array(dones)}
+    cb._on_step()
+
+
+def test_episodes_in_progress_when_the_level_rose_do_not_count_for_the_new_level():
+    """Three envs, a window of two: envs 0 and 1 end (successes) and raise the level to 1. Env
+    2's episode and env 0's next one (reset before the new level applied) started at level 0:
+    they do not count at level 1 (they used to fill its window and raise it again at once);
+    env 0's episode after that does. The evaluation env gets each level too."""
+    cb, train_envs, eval_envs = _callback(n_envs=3, window=2)
+    _step(cb, [True, True, False])
+    assert cb.curriculum.level == 1 and list(cb.curriculum.window) == []
+    _step(cb, [True, False, True])  # both episodes began at level 0
+    assert cb.curriculum.level == 1 and list(cb.curriculum.window) == []
+    _step(cb, [True, False, False])  # env 0's episode began at level 1
+    assert cb.curriculum.level == 1 and list(cb.curriculum.window) == [True]
+    name, changes = train_envs.calls[-1]
+    assert name == "set_config" and changes["push_impulse_max_ns"] == 10.0
+    assert eval_envs.calls == train_envs.calls
+
+
+def test_a_resumed_run_keeps_its_evaluation_history_and_best_bar(tmp_path):
+    """The evaluations of the run before `--resume` stay in `eval/evaluations.npz` (they were
+    rewritten by the resumed chunk's first evaluation), and `best/` is replaced only by a
+    better one (the first evaluation after a resume always was)."""
+    d = tmp_path / "run"
+    argv = ["--config", str(SMOKE), "--run-dir", str(d), "--no-progress"]
+    assert train_main(argv) == 0
+    before = np.load(d / "eval" / "evaluations.npz")["timesteps"].tolist()
+    assert before == [128, 256]
+    argv = ["--resume", str(d), "--set", "total_timesteps=384", "--no-progress"]
+    assert train_main(argv) == 0
+    assert np.load(d / "eval" / "evaluations.npz")["timesteps"].tolist() == [128, 256, 384]
+
+
+def test_restoring_the_evaluation_history_drops_lost_steps_and_other_shapes(tmp_path):
+    log = tmp_path / "eval"
+    log.mkdir()
+    np.savez(
+        log / "evaluations.npz",
+        timesteps=[100, 200, 300],
+        results=[[1.0, 3.0], [5.0, 7.0], [9.0, 9.0]],
+        ep_lengths=[[10, 10], [10, 10], [10, 10]],
+    )
+    env = DummyVecEnv([lambda: gym.make("CartPole-v1")])  # not stepped here
+    cb = EvalCallback(env, n_eval_episodes=2)
+    assert restore_eval_history(cb, log, episodes=2, steps=250) == 2  # 300: after the resume
+    assert cb.evaluations_timesteps == [100, 200] and cb.best_mean_reward == 6.0
+    fresh = EvalCallback(env, n_eval_episodes=3)
+    assert restore_eval_history(fresh, log, episodes=3, steps=250) == 0
+    assert fresh.evaluations_timesteps == [] and fresh.best_mean_reward == -np.inf
+    (log / "evaluations.npz").write_bytes(b"not a zip")
+    assert restore_eval_history(fresh, log, episodes=2, steps=250) == 0
+
+
+@pytest.mark.parametrize("kill_at", ["writing the new one", "between the renames", "after both"])
+def test_a_kill_inside_a_checkpoint_save_leaves_one_whole_checkpoint(tmp_path, kill_at):
+    """`save_checkpoint` writes `checkpoint.new/`, renames `checkpoint/` to `checkpoint.old/`
+    and the new one into its place; the folders a kill leaves at each point give back one
+    whole checkpoint (the old or the new one, never a mix) and `--resume` continues from it."""
+    src = tmp_path / "src"
+    assert train_main(["--config", str(SMOKE), "--run-dir", str(src), "--no-progress"]) == 0
+    d = tmp_path / "run"
+    shutil.copytree(src, d)
+    ck = d / "checkpoint"
+    assert json.loads((ck / "state.json").read_text())["num_timesteps"] == 256
+
+    def marked_old(folder: Path) -> None:  # the previous checkpoint: its state says 128
+        state = json.loads((folder / "state.json").read_text())
+        (folder / "state.json").write_text(json.dumps({**state, "num_timesteps": 128}))
+
+    if kill_at == "writing the new one":  # a partial new folder (no state.json yet)
+        (d / "checkpoint.new").mkdir()
+        shutil.copy(ck / "model.zip", d / "checkpoint.new" / "model.zip")
+        expect = 256
+    elif kill_at == "between the renames":  # no checkpoint/, the whole new one and the old
+        shutil.copytree(ck, d / "checkpoint.new")
+        marked_old(ck)
+        ck.rename(d / "checkpoint.old")
+        expect = 256
+    else:  # the new one in place, the old one not yet removed
+        shutil.copytree(ck, d / "checkpoint.old")
+        marked_old(d / "checkpoint.old")
+        expect = 256
+    recover_checkpoint(d)
+    assert sorted(p.name for p in d.glob("checkpoint*")) == ["checkpoint"]
+    assert json.loads((ck / "state.json").read_text())["num_timesteps"] == expect
+    argv = ["--resume", str(d), "--set", "total_timesteps=384", "--no-progress"]
+    assert train_main(argv) == 0
+    log = json.loads((d / "train_log.jsonl").read_text().splitlines()[-1])
+    assert log["num_timesteps"] == 384 and log["steps_this_call"] == 128
