@@ -45,7 +45,7 @@ terrain:
   terrain_amplitude_m: 0.0    # peak bump height above the floor [m]; 0: the flat scene
   terrain_scale_m: 0.15       # smoothing length [m] (>= 2 heightfield cells)
   terrain_cell_m: 0.06        # heightfield sample spacing [m]; 0.12: rough-ground mj_step 1.3-1.8x cheaper
-  terrain_slope_rad: 0.0      # incline along +x [rad]
+  terrain_slope_rad: 0.0      # incline along +x [rad]; at most 0.0435 (less with bumps): the 0.5 m heightfield
   terrain_flat_radius_m: 0.5  # flat patch around the start pose [m]
 randomization:
   randomize: false            # domain randomization at every reset

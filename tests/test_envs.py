@@ -273,6 +273,18 @@ def test_a_diverging_sensor_reading_is_clipped_to_the_bound_and_nan_becomes_zero
     np.testing.assert_array_equal(obs[k + 4 :], untouched[k + 4 :])
 
 
+def test_an_incline_beyond_the_heightfields_range_is_refused_when_the_env_is_made():
+    """0.05 rad (the key's upper bound) rises 0.575 m over the 11.5 m from the flat patch to
+    the field's edge, above the heightfield's 0.5 m: refused by name at construction and in
+    set_config (it used to fail at every reset with the heights' span); 0.04 rad walks."""
+    with pytest.raises(ConfigError, match=r"terrain_slope_rad = 0.05 .* <= 0.0435 rad"):
+        gym.make("MahruWalk-v1", terrain_slope_rad=0.05)
+    env = gym.make("MahruWalk-v1", terrain_slope_rad=0.04)
+    env.reset(seed=0)
+    with pytest.raises(ConfigError, match=r"terrain_slope_rad = 0.04 with terrain_amplitude_m"):
+        env.unwrapped.set_config(terrain_amplitude_m=0.1)
+
+
 def test_terrain_regenerates_per_seed_and_keeps_a_flat_start():
     env = gym.make("MahruWalk-v0", terrain_amplitude_m=0.03).unwrapped
     env.reset(seed=0)

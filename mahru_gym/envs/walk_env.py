@@ -84,8 +84,11 @@ or the path of a sectioned YAML file) and `render_mode` ("rgb_array", "human").
   the dead band and the action filter); `zmp_meas` is the ZMP of
   the sensed (noisy) ankle wrenches in the estimated frames, relative to the measured stance
   sole; the IMU tilt bias turns the orientation that the kinematic estimate uses (and
-  `gravity_imu` follows from it); the reset's readings are those of the servos holding the
-  start pose; on a named walk `command` is the step command of the footstep in progress.
+  `gravity_imu` follows from it); the reset's readings are those of the start pose with the
+  servo targets set, before any contact force: the soles touch the floor at zero depth, so
+  MuJoCo has no contact yet (the ankle F/T read about 48 N a foot, the accelerometer about
+  0.72 g; from the first step on the walk's, about 250 N and 1 g); on a named walk `command`
+  is the step command of the footstep in progress.
 - v0 (`MahruWalk-v0`, `MahruWalkRobust-v0`): the first release's observation, on which the
   shipped policies were trained, kept bit for bit: `prev_action` the action before the one just
   applied, `zmp_meas` the simulator's noise-free F/T ZMP relative to the true stance sole, the
@@ -269,8 +272,11 @@ class MahruWalkEnv(gym.Env):
 
     def _check_reach(self, c: EnvConfig) -> None:
         """The walk of one episode at the fastest command (and playback rate) stays on the
-        terrain."""
-        _, _, _, hx, hy, _ = terrain.hfield_geometry(self.session.model)
+        terrain, and the terrain's bumps and incline fit its height range."""
+        _, _, _, hx, hy, elev = terrain.hfield_geometry(self.session.model)
+        terrain.check_height_range(
+            c.terrain_amplitude_m, c.terrain_slope_rad, c.terrain_flat_radius_m, hx, elev
+        )
         fastest = 1.0 + c.timing_scale if c.timing_residual else 1.0  # playback rate
         speed = self._max_speed(c) * fastest
         reach = speed * c.episode_s + FIELD_MARGIN_M
@@ -355,7 +361,7 @@ class MahruWalkEnv(gym.Env):
                 pushes=False, randomize=False, terrain_amplitude_m=0.0, terrain_slope_rad=0.0
             )
         drawn = self.randomizer.apply(s.model, s.data, rng if c.randomize else None, c)
-        s.latency_s = drawn["latency_s"]
+        latency_s = drawn["latency_s"]  # the session takes it after its reset (before a step)
         if self.scene == "terrain":
             _, nrow, ncol, hx, hy, _ = terrain.hfield_geometry(s.model)
             heights = terrain.make_heights(
@@ -381,6 +387,7 @@ class MahruWalkEnv(gym.Env):
             self._command = reference.generator.source.command  # in range: checked at init
         self._next_change = self._draw_change(rng, 0.0)
         self._tick = s.reset(reference, forward_before_targets=c.obs_version == 0)
+        s.latency_s = latency_s
         self._bias = self._draw_bias(rng)
         self._pushes = PushQueue(rng, c)
         self._prev_action = np.zeros(self.action_space.shape, dtype=np.float64)

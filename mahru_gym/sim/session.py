@@ -24,7 +24,7 @@ wrong shape) raises `SessionError`.
 Disturbance hooks: `push(...)` schedules an external force on a body for an exact time window
 (applied through `xfrc_applied` on every physics step inside it), `latency_s` delays the servo
 commands (actuation latency, rounded to physics steps: each target ramp starts that much later
-and still lasts one tick).
+and still lasts one tick; set before an episode's first step).
 """
 
 from __future__ import annotations
@@ -72,6 +72,7 @@ def step_without_sensors(model: mujoco.MjModel, data: mujoco.MjData, nstep: int)
 
 N_CTRL = 34
 TIME_RATE_MAX = 3.0  # the largest reference playback rate of `WalkSession.step`
+LATENCY_MAX_S = 1.0  # the largest actuation latency `latency_s` takes [s]
 TORQUE_SAMPLE_S = 0.005  # the torque ratios are read at least this often [s of simulated time]
 
 
@@ -202,7 +203,7 @@ class WalkSession:
             if torque_stats
             else self.config.substeps
         )
-        self.latency_s = 0.0
+        self._latency_s = 0.0
         self.controller: WalkingController | None = None
         self.reference: WalkingReference | None = None
         self.t = 0.0
@@ -211,6 +212,29 @@ class WalkSession:
         self._start_cache: dict[tuple, np.ndarray] = {}
         self._native: NativeIk | None = None  # the compiled IK (config.native_ik), built once
         self._sample: ReferenceSample | None = None
+
+    @property
+    def latency_s(self) -> float:
+        """Actuation latency [s] (module doc): each tick's servo-target ramp starts this much
+        later, rounded to physics steps."""
+        return self._latency_s
+
+    @latency_s.setter
+    def latency_s(self, value: float) -> None:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise SessionError(f"latency_s: expected a number of seconds, got {value!r}")
+        if not (math.isfinite(value) and 0.0 <= value <= LATENCY_MAX_S):
+            raise SessionError(
+                f"latency_s = {value!r} is out of range; allowed [0, {LATENCY_MAX_S}] s"
+            )
+        if self.controller is not None and self._substep > 0 and value != self._latency_s:
+            # the queue holds target *rates*: a ramp in flight would run too long or be cut,
+            # and the servo targets would stay off by the difference for the episode
+            raise SessionError(
+                f"latency_s: can change only before an episode's first step (right after "
+                f"reset()); it is {self._latency_s} s in this episode"
+            )
+        self._latency_s = float(value)
 
     # -- episode ---------------------------------------------------------------------------------
     @property

@@ -44,6 +44,26 @@ def check_scale(scale_m: float, cell_m: float) -> None:
         )
 
 
+def check_height_range(
+    amplitude_m: float, slope_rad: float, flat_radius_m: float, half_x_m: float, elevation_m: float
+) -> None:
+    """The highest point `make_heights` can reach (the bumps' peak on the incline at the field's
+    +x edge) must fit the heightfield's elevation range; `ConfigError` naming
+    `terrain_slope_rad` (and the amplitude) with the largest slope allowed there, so a config
+    fails when it is made, not at every reset."""
+    run = max(half_x_m - flat_radius_m, 0.0)  # the incline's length to the field's edge
+    top = amplitude_m + float(np.tan(slope_rad)) * run
+    if top > elevation_m + 1e-9:
+        room = max(elevation_m - amplitude_m, 0.0)
+        allowed = float(np.arctan(room / run)) if run > 0 else 0.0
+        raise ConfigError(
+            f"terrain_slope_rad = {slope_rad} with terrain_amplitude_m = {amplitude_m}: the "
+            f"terrain would rise to {top:.3f} m at the field's edge ({half_x_m:g} m), above its "
+            f"{elevation_m:g} m range; allowed terrain_slope_rad <= {allowed:.4f} rad here "
+            f"(terrain_flat_radius_m = {flat_radius_m})"
+        )
+
+
 def make_heights(
     rng: np.random.Generator,
     shape: tuple[int, int],

@@ -2,7 +2,7 @@
   MAHRU-R on a heightfield floor: 401 x 401 samples over 24 m x 24 m (6 cm spacing), centred on
   the start pose, so that the longest episode at the fastest command stays on it.
   The elevation data is left at zero here (a flat floor with its surface at z = 0); the env
-  writes model.hfield_data (values in [0, 1], scaled by the 0.2 m elevation) at run time and,
+  writes model.hfield_data (values in [0, 1], scaled by the 0.5 m elevation) at run time and,
   when rendering, uploads it with mujoco.mjr_uploadHField.
 -->
 <mujoco model="mahru_r terrain scene">
