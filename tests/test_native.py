@@ -8,6 +8,10 @@ compiler is available.
 from __future__ import annotations
 
 import os
+import re
+import sys
+import textwrap
+from concurrent.futures import ThreadPoolExecutor
 
 import gymnasium as gym
 import numpy as np
@@ -18,6 +22,7 @@ from mahru_gym import native
 from mahru_gym.control.ik import IkConfig
 from mahru_gym.control.walker import NativeIk, WalkingController
 from mahru_gym.errors import ConfigError
+from mahru_gym.native.__main__ import main as native_main
 from mahru_gym.robot import load_mujoco, load_pinocchio, mj_qpos_to_pin, robot_spec
 from mahru_gym.walking.build import reference_for_path
 
@@ -132,3 +137,97 @@ def test_native_mismatch_and_unbuilt_are_named(built, tmp_path, monkeypatch):
     monkeypatch.setenv("CXX", str(tmp_path / "no-such-compiler"))
     with pytest.raises(native.NativeError, match="no C\\+\\+ compiler"):
         native.build(verbose=False)
+
+
+def fake_cxx(tmp_path, body: str):
+    """A stand-in compiler for `$CXX` (no real compile): a Python script that runs `body` with
+    `out`, the path after `-o`, set."""
+    script = tmp_path / "fake-cxx"
+    script.write_text(
+        f"#!{sys.executable}\nimport os, shutil, sys, time\n"
+        f"out = sys.argv[sys.argv.index('-o') + 1]\n{textwrap.dedent(body)}"
+    )
+    script.chmod(0o755)
+    return script
+
+
+@pytest.fixture
+def fresh_cache(tmp_path, monkeypatch):
+    """An empty build cache, nothing loaded yet; the fake compiler goes beside it."""
+    monkeypatch.setenv("MAHRU_GYM_NATIVE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setattr(native, "_loaded", None)
+    return tmp_path
+
+
+def test_native_broken_build_is_named_and_replaced_by_build_force(built, fresh_cache, monkeypatch):
+    """A broken or truncated cached library: `load` names the file and `build --force` (not a
+    raw ImportError, nor a crash); `build` leaves it, `python -m mahru_gym.native build --force`
+    replaces it and the core loads. The "compiler" copies the real build (no compile)."""
+    monkeypatch.setenv("FAKE_SO", str(built))
+    monkeypatch.setenv("CXX", str(fake_cxx(fresh_cache, "shutil.copy(os.environ['FAKE_SO'], out)")))
+    path = native.build_path()
+    path.parent.mkdir(parents=True)
+    # dlopen fails on the first ("file too short"); the second it maps, and would die of SIGBUS
+    for broken in (b"\x7fELF", built.read_bytes()[:4096]):
+        path.write_bytes(broken)
+        with pytest.raises(native.NativeError, match=re.escape(str(path))) as err:
+            native.load()
+        assert "python -m mahru_gym.native build --force" in str(err.value)
+    assert native.build(verbose=False) == path and path.stat().st_size == 4096  # cached: kept
+    assert native_main(["build", "--force"]) == 0
+    assert path.read_bytes() == built.read_bytes()
+    assert [p.name for p in path.parent.iterdir()] == [path.name]  # no temporary file left
+    assert hasattr(native.load(), "IkCore")
+
+
+def test_native_concurrent_builds_each_publish_a_whole_file(fresh_cache, monkeypatch):
+    """Two builds at once (a slow fake compiler, writing in two halves): each compiles to a
+    temporary file of its own in the cache folder, both succeed, one whole file is left."""
+    log = fresh_cache / "outputs.log"
+    monkeypatch.setenv(
+        "CXX",
+        str(
+            fake_cxx(
+                fresh_cache,
+                f"""
+                with open(out, "wb") as f:
+                    f.write(b"A" * 5000); f.flush(); time.sleep(0.5); f.write(b"B" * 5000)
+                with open({str(log)!r}, "a") as f:
+                    f.write(out + "\\n")
+                """,
+            )
+        ),
+    )
+    with ThreadPoolExecutor(2) as pool:
+        jobs = [pool.submit(native.build, verbose=False, force=True) for _ in range(2)]
+        paths = [j.result() for j in jobs]  # re-raises a build's error
+    path = native.build_path()
+    assert paths == [path, path]
+    assert path.read_bytes() == b"A" * 5000 + b"B" * 5000
+    tmps = log.read_text().split()
+    assert len(set(tmps)) == 2 and path.as_posix() not in tmps  # two own temporary files ...
+    assert all(os.path.dirname(t) == str(path.parent) for t in tmps)  # ... beside the target
+    assert [p.name for p in path.parent.iterdir()] == [path.name]  # and none left over
+
+
+def test_native_failed_compile_gives_its_output_and_leaves_nothing(fresh_cache, monkeypatch):
+    """A compiler that fails half way: `NativeError` with the end of its output, and neither
+    a library nor a temporary file in the cache."""
+    body = """
+    open(out, "wb").write(b"half a library")
+    print("ik_core.cpp:42:1: error: boom", file=sys.stderr)
+    sys.exit(1)
+    """
+    monkeypatch.setenv("CXX", str(fake_cxx(fresh_cache, body)))
+    with pytest.raises(native.NativeError, match="compiling ik_core.cpp failed(.|\\n)*boom"):
+        native.build(verbose=False)
+    path = native.build_path()
+    assert not path.exists() and list(path.parent.iterdir()) == []
+
+
+def test_native_load_names_pybind11_as_needed_to_load(fresh_cache, monkeypatch):
+    """Without pybind11 the cache key (a hash of the compile command, pybind11's include path
+    in it) cannot be computed: `load` says that loading needs it too, and where it is."""
+    monkeypatch.setitem(sys.modules, "pybind11", None)  # `import pybind11` raises ImportError
+    with pytest.raises(native.NativeError, match="to build and to load(.|\\n)*dev extra"):
+        native.load()

@@ -8,11 +8,16 @@ against the installed `pin` wheel's headers and libraries, on this machine, on r
     python -m mahru_gym.native build      # about 2 minutes; needs a C++17 compiler (g++ or clang)
 
 and then used where a session asks for it (`SimConfig.native_ik`, the env's `native_ik=True`).
-Building needs two packages the rest of the project does not (both in the `dev` extra):
-`cmeel-eigen` (Eigen's headers; the `pin` wheel has none) and `pybind11`. The build goes to a
-cache folder (`MAHRU_GYM_NATIVE_DIR`, default `~/.cache/mahru_gym/native`), one subfolder per
-source, compiler flags and `pin` version, so a new `pin` or a changed source builds anew and an
-old build is never loaded against another Pinocchio.
+`python -m mahru_gym.native build --force` compiles again and replaces a cached build (one that
+is broken or truncated: `load` then says so). The build goes to a cache folder
+(`MAHRU_GYM_NATIVE_DIR`, default `~/.cache/mahru_gym/native`), one subfolder per source,
+compiler command (flags, include paths, the `pin` library's rpath) and `pin` version, so a new
+`pin` or a changed source builds anew and an old build is never loaded against another
+Pinocchio. Building and loading both need two packages the rest of the project does not (both
+in the `dev` extra): `cmeel-eigen` (Eigen's headers; the `pin` wheel has none) and `pybind11`;
+loading needs them because the cache key hashes the compile command, pybind11's include path in
+it. A build is compiled to a temporary file of its own beside the target and moved into place
+in one step, so concurrent builds (two test runs on a fresh cache) each leave a whole file.
 
 The compiled path solves the same equations in the same order; its LU factorisation is Eigen's
 partial-pivot one instead of LAPACK's `dgetrf`, so results agree to rounding (about 1e-13 rad in
@@ -25,9 +30,11 @@ import hashlib
 import importlib.util
 import os
 import shutil
+import struct
 import subprocess
 import sys
 import sysconfig
+import tempfile
 from pathlib import Path
 from types import ModuleType
 
@@ -68,19 +75,22 @@ def _prefix() -> Path:
 
 
 def compile_command(out: Path | None = None) -> list[str]:
-    """The compiler command line (the compiler from `$CXX`, else `c++`)."""
+    """The compiler command line (the compiler from `$CXX`, else `c++`). Needs `pybind11` and
+    `cmeel-eigen` (`NativeError` without them), to build and, as the cache key hashes this
+    command, to find a build in the cache (`build_path`, `load`) too."""
     prefix = _prefix()
     try:
         import pybind11
     except ImportError as exc:
         raise NativeError(
-            "building the compiled IK needs pybind11: pip install pybind11 cmeel-eigen "
-            "(or the project's dev extra)"
+            "the compiled IK needs pybind11 to build and to load (the build's cache key hashes "
+            "the compile command, pybind11's include path in it): pip install pybind11 "
+            "cmeel-eigen (or the project's dev extra)"
         ) from exc
     if not (prefix / "include" / "eigen3" / "Eigen").is_dir():
         raise NativeError(
-            f"building the compiled IK needs Eigen's headers under {prefix / 'include/eigen3'}: "
-            "pip install cmeel-eigen (or the project's dev extra)"
+            f"the compiled IK needs Eigen's headers under {prefix / 'include/eigen3'} to build "
+            "and to load: pip install cmeel-eigen (or the project's dev extra)"
         )
     if not (prefix / "include" / "pinocchio").is_dir():
         raise NativeError(f"no Pinocchio headers under {prefix / 'include'} (the pin wheel's)")
@@ -96,7 +106,8 @@ def compile_command(out: Path | None = None) -> list[str]:
 
 
 def build_path() -> Path:
-    """The shared library this source, these flags and this `pin` build to (may not exist)."""
+    """The shared library this source, these flags and this `pin` build to (may not exist;
+    needs `pybind11` and `cmeel-eigen`, see `compile_command`)."""
     import pinocchio
 
     cmd = compile_command()
@@ -106,27 +117,71 @@ def build_path() -> Path:
     return cache_dir() / key / f"ik_core{sysconfig.get_config_var('EXT_SUFFIX')}"
 
 
-def build(verbose: bool = True) -> Path:
-    """Compiles the core into the cache (nothing to do when it is there); returns its path."""
+def build(verbose: bool = True, force: bool = False) -> Path:
+    """Compiles the core into the cache and returns its path: nothing to do when it is there,
+    unless `force` (which compiles again and replaces it, a broken file too).
+
+    The compiler writes to a temporary file of this call's own in the target's folder, which is
+    then moved into place in one step (`os.replace`): concurrent builds each publish a whole
+    file, and a loader never sees half of one. A failed compile removes its temporary file.
+
+    Raises:
+        NativeError: no compiler, a missing `pybind11` / `cmeel-eigen`, or a failed compile
+            (with the end of the compiler's output).
+    """
     out = build_path()
-    if out.exists():
+    if out.exists() and not force:
         return out
-    cmd = compile_command(out.with_suffix(".tmp"))
+    cmd = compile_command()
     if shutil.which(cmd[0]) is None:
         raise NativeError(f"no C++ compiler {cmd[0]!r} on PATH (set CXX to one)")
     out.parent.mkdir(parents=True, exist_ok=True)
-    if verbose:
-        print(f"compiling the IK core into {out} (about 2 minutes) ...", file=sys.stderr)
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise NativeError(f"compiling {SOURCE.name} failed:\n{proc.stderr[-4000:]}")
-    os.replace(out.with_suffix(".tmp"), out)  # atomic: a parallel loader never sees half a file
+    fd, name = tempfile.mkstemp(prefix=f"{out.name}.", suffix=".tmp", dir=out.parent)
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        if verbose:
+            print(f"compiling the IK core into {out} (about 2 minutes) ...", file=sys.stderr)
+        proc = subprocess.run([*cmd, "-o", str(tmp)], capture_output=True, text=True)
+        if proc.returncode != 0:
+            tail = (proc.stdout + proc.stderr)[-4000:]
+            raise NativeError(f"compiling {SOURCE.name} failed ({cmd[0]}):\n{tail}")
+        if tmp.stat().st_size == 0:
+            raise NativeError(f"compiling {SOURCE.name} with {cmd[0]} wrote an empty file")
+        tmp.chmod(0o755)  # mkstemp's 0600, where the compiler kept the file it was given
+        os.replace(tmp, out)  # atomic: a parallel loader never sees half a file
+    finally:
+        tmp.unlink(missing_ok=True)  # a failed compile's leftover (gone after the replace)
     return out
 
 
+def _cut_short(path: Path) -> str | None:
+    """Why an ELF library's file is cut short (its section header table, which the linker
+    writes last, reaches past the end), else None. dlopen maps such a file and the process
+    dies of SIGBUS on the missing pages instead of failing, so `load` checks first."""
+    with path.open("rb") as f:
+        head = f.read(64)
+        size = os.fstat(f.fileno()).st_size
+    if len(head) < 64 or head[:4] != b"\x7fELF" or head[5] not in (1, 2):
+        return None  # not ELF, or shorter than a header (dlopen fails on it by itself)
+    order = "<" if head[5] == 1 else ">"
+    if head[4] == 2:  # ELFCLASS64: e_shoff at 0x28, e_shentsize and e_shnum at 0x3A
+        shoff, shentsize, shnum = struct.unpack_from(order + "Q10xHH", head, 0x28)
+    else:  # ELFCLASS32: at 0x20 and 0x2E
+        shoff, shentsize, shnum = struct.unpack_from(order + "I10xHH", head, 0x20)
+    need = shoff + max(shnum, 1) * shentsize if shoff else 0
+    return f"{size} bytes, its section headers end at {need}" if need > size else None
+
+
 def load() -> ModuleType:
-    """The compiled core's module, built before by `build` (`NativeError` naming the build
-    command when it is not)."""
+    """The compiled core's module, built before by `build`.
+
+    Raises:
+        NativeError: it is not built (the message names the build command), the cached file
+            does not load (broken, truncated, of another Python: the message names the file
+            and `build --force`), or `pybind11` / `cmeel-eigen`, which locating the build
+            needs, are missing.
+    """
     global _loaded
     if _loaded is not None:
         return _loaded
@@ -135,13 +190,16 @@ def load() -> ModuleType:
     path = build_path()
     if not path.exists():
         raise NativeError(f"the compiled IK is not built for this pin and source: run {BUILD_HINT}")
-    spec = importlib.util.spec_from_file_location("ik_core", path)
-    mod = importlib.util.module_from_spec(spec)
-    try:
+    try:  # dlopen fails in module_from_spec, the module's init in exec_module
+        if (short := _cut_short(path)) is not None:
+            raise ImportError(f"the file is cut short ({short})")
+        spec = importlib.util.spec_from_file_location("ik_core", path)
+        mod = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(mod)
-    except ImportError as exc:
+    except Exception as exc:  # noqa: BLE001  (whatever the cause, the remedy is a rebuild)
         raise NativeError(
-            f"the compiled IK at {path} does not load ({exc}): run {BUILD_HINT}"
+            f"the compiled IK at {path} does not load ({type(exc).__name__}: {exc}): "
+            f"run {BUILD_HINT} --force to compile it again and replace it"
         ) from exc
     _loaded = mod
     return mod

@@ -1,5 +1,6 @@
 """`python -m mahru_gym.native build`: compile the opt-in IK + feed-forward core (see the package
-docstring); `python -m mahru_gym.native path`: where this source and `pin` build to."""
+docstring; `build --force` compiles again and replaces a cached, maybe broken, build);
+`python -m mahru_gym.native path`: where this source and `pin` build to."""
 
 from __future__ import annotations
 
@@ -12,9 +13,12 @@ from mahru_gym.native import NativeError, build, build_path
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m mahru_gym.native", description=__doc__)
     ap.add_argument("command", choices=("build", "path"))
+    ap.add_argument(
+        "--force", action="store_true", help="build: compile again and replace a cached build"
+    )
     args = ap.parse_args(argv)
     try:
-        print(build() if args.command == "build" else build_path())
+        print(build(force=args.force) if args.command == "build" else build_path())
     except NativeError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
