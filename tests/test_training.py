@@ -608,6 +608,23 @@ def test_a_corrupted_or_truncated_policy_file_gets_a_clear_error(run_dir, tmp_pa
         load_policy("no-such-policy")
 
 
+def test_a_shipped_policy_without_its_checksums_is_refused(tmp_path, monkeypatch):
+    """Every shipped policy is checked on load: one whose checksums.json is gone (its files
+    then unchecked: an edited policy.json loaded) is refused by name; a user's own folder
+    without checksums still loads."""
+    import mahru_gym.policies.loading as loading
+
+    shipped = tmp_path / "shipped"
+    shutil.copytree(loading.SHIPPED_DIR / "default", shipped / "default")
+    (shipped / "default" / "checksums.json").unlink()
+    monkeypatch.setattr(loading, "SHIPPED_DIR", shipped)
+    with pytest.raises(PolicyError, match="shipped policy folder .* missing checksums.json"):
+        load_policy("default")
+    own = tmp_path / "own"
+    shutil.copytree(shipped / "default", own)
+    assert load_policy(own).env_id == "MahruWalkRobust-v0"
+
+
 @pytest.mark.parametrize(
     "name", ["default", "foothold", "timing", "symmetric", "robust_v1", "lean"]
 )

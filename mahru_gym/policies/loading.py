@@ -130,6 +130,11 @@ def _check_files(folder: Path) -> None:
         if not (folder / name).is_file():
             raise PolicyError(f"policy folder {folder}: missing {name}")
     sums_file = folder / "checksums.json"
+    if not sums_file.exists() and folder.resolve().parent == SHIPPED_DIR.resolve():
+        raise PolicyError(
+            f"shipped policy folder {folder}: missing checksums.json (every shipped policy "
+            "carries one, checked on load; reinstall the package)"
+        )
     if sums_file.exists():
         try:
             sums = json.loads(sums_file.read_text(encoding="utf-8"))
