@@ -20,6 +20,12 @@ seeded episodes, spread over worker processes.
   walk a named path (its footsteps are fixed), so there the nominal part walks
   `nominal_commands` (velocity commands, `nominal_command_s` each) instead; their final position
   error is NaN (no end point).
+
+The protocol's `seed` (`training.evaluate --seed`) reaches the push and terrain trials only: every
+push trial resets its env with `seed`, the terrain walks with `seed`, `seed + 1`, ... (one per
+walk of an amplitude); from it the env draws the terrain walks' ground, the sensor noise and bias
+of an env with `sensor_noise` and, with `randomize`, the robot. The nominal walks always reset
+with seed 0, whatever the protocol's seed (their numbers do not depend on it).
 """
 
 from __future__ import annotations
@@ -136,6 +142,8 @@ class Protocol:
     )
     nominal_command_s: float = spec(12.0, *_ENV_RANGE["episode_s"], "s", "per nominal command")
     randomize: bool = False  # pushes and terrain walks on a robot drawn from the trial's seed
+    # the push trials' reset seed and the first terrain walk's (module doc); not the nominal
+    # walks', always 0
     seed: int = 0
     workers: int = spec(0, 0, 1024, "", "worker processes (0: one per CPU)")
 
@@ -248,7 +256,7 @@ def write_probe_json(args, rows: list[dict]) -> None:
         path.write_text(json.dumps({"args": vars(args), "rows": rows}, indent=2, default=str))
 
 
-# -- controllers (built inside the worker processes) -------------------------------------------
+# -- controllers (built inside the worker processes, and once up front by `check_controllers`) --
 MIRRORED = "mirrored:"  # spec prefix: the policy averaged with its mirror image
 STABILIZED = "stabilized:"  # spec prefix: the classic stabilizer's action plus the policy's
 LATCHED = "latched:"  # spec prefix: the policy plus the sensed sideways lean (policies.latch)
@@ -282,9 +290,11 @@ def make_controller(spec: str, env):
         from mahru_gym.policies.stabilized import StabilizedPolicy
 
         inner = make_controller(spec.removeprefix(STABILIZED), env)
-        if isinstance(inner, StabilizedPolicy):  # a run trained on top of the stabilizer
+        if has_stabilizer(inner):  # e.g. a run trained on top of the stabilizer, at any depth
             raise ConfigError(
-                f"{spec}: the policy acts with the stabilizer already (its policy.json)"
+                f"{spec}: the policy acts with the stabilizer already (a stabilized: prefix "
+                'inside, the stabilizer itself, or a policy.json with "stabilized": true, of '
+                "it or of an ensemble's member)"
             )
         return StabilizedPolicy(inner, env)
     if spec.startswith((LATCHED, LATCHED_SAGITTAL)):
@@ -296,6 +306,68 @@ def make_controller(spec: str, env):
     policy = load_named(spec)
     policy.check_env(env)
     return policy
+
+
+def has_stabilizer(policy) -> bool:
+    """Whether the classic stabilizer acts in `policy` anywhere down its wrapper chain: the
+    policies wrapped (`.policy`) and an ensemble's members (`.members`), to any depth."""
+    from mahru_gym.policies import ClassicStabilizer, StabilizedPolicy
+
+    todo, seen = [policy], set()
+    while todo:
+        p = todo.pop()
+        if id(p) in seen:
+            continue
+        seen.add(id(p))
+        if isinstance(p, (StabilizedPolicy, ClassicStabilizer)):
+            return True
+        own = getattr(p, "__dict__", {})  # not the wrappers' delegating `__getattr__`
+        if own.get("policy") is not None:
+            todo.append(own["policy"])
+        todo.extend(own.get("members", ()))
+    return False
+
+
+def canonical_spec(spec: str) -> str:
+    """What a controller spec loads, as a string (no policy loaded): its wrapper prefixes and
+    the resolved folder of each policy name (`policies.loading.resolve`: a shipped name and its
+    folder, a relative and an absolute path, a run folder and its `checkpoint/` are one); the
+    baselines and a name that does not resolve as they are (building the spec names the
+    error)."""
+    from mahru_gym.policies.ensemble import PREFIX, SEPARATOR
+    from mahru_gym.policies.loading import PolicyError, resolve
+
+    def folder(name: str) -> str:
+        try:
+            return str(resolve(name).resolve())
+        except (PolicyError, OSError):
+            return name
+
+    prefix, name = split_spec(spec)
+    if name in BASELINES:
+        return spec
+    if name.startswith(PREFIX):
+        members = name.removeprefix(PREFIX).split(SEPARATOR)
+        return prefix + PREFIX + SEPARATOR.join(folder(m.strip()) for m in members)
+    return prefix + folder(name)
+
+
+def check_distinct(controllers, option: str = "") -> None:
+    """Refuse a controller given twice, also under another spelling of what it loads
+    (`canonical_spec`): its trials would run twice and its results merge (terrain counts add up,
+    push results are overwritten). `option` prefixes the names in the message ("--policy ")."""
+    seen: dict[str, str] = {}
+    for c in controllers:
+        key = canonical_spec(c)
+        if key in seen:
+            first = seen[key]
+            same = "given twice" if first == c else f"the same controller as {option}{first}"
+            loads = "" if key == c else f" ({key})"
+            raise ConfigError(
+                f"{option}{c}: {same}{loads}; give each controller once (the results of the "
+                "two would merge)"
+            )
+        seen[key] = c
 
 
 def load_named(name: str):
@@ -344,6 +416,33 @@ def controller_env_kwargs(spec: str, kwargs: dict) -> dict:
     return {**kwargs, "action_deadband": 0.0} if baseline else kwargs
 
 
+def check_controllers(env_id: str, controllers, jobs, fallback_kwargs: dict) -> None:
+    """Build every controller once in this process, in the env of its first job (`jobs`: the
+    parts' job lists, `(env_id, kwargs, spec, ...)` each; `fallback_kwargs` for a controller
+    without a job) as a worker would (`controller_env_kwargs`, `make_controller`): a bad spec
+    (a wrapper without the env's residual, a missing policy, a second stabilizer, ...) fails here
+    with the worker's error, before any trial. The envs are not cached: the trials' are the
+    workers'."""
+    import gymnasium as gym
+
+    import mahru_gym  # noqa: F401
+
+    first: dict[str, dict] = {}
+    for job in (j for part in jobs for j in part):
+        first.setdefault(job[2], job[1])
+    envs: dict = {}
+    try:
+        for c in controllers:
+            kw = controller_env_kwargs(c, first.get(c, fallback_kwargs))
+            key = repr(sorted(kw.items()))
+            if key not in envs:
+                envs[key] = gym.make(env_id, **kw)
+            make_controller(c, envs[key])
+    finally:
+        for env in envs.values():
+            env.close()
+
+
 def _setup(env_id: str, kwargs: dict, spec: str):
     """The (cached) env of one controller and the controller in it."""
     env = _env(env_id, controller_env_kwargs(spec, kwargs))
@@ -377,7 +476,7 @@ def _terrain_job(args) -> tuple:
 def _nominal_job(args) -> tuple:
     env_id, kwargs, spec, path = args
     env, ctrl = _setup(env_id, kwargs, spec)
-    obs, _ = env.reset(seed=0)
+    obs, _ = env.reset(seed=0)  # always 0, not the protocol's seed (module doc)
     com, vel, margin = [], [], []
     while True:
         action, _ = ctrl.predict(obs, deterministic=True)
@@ -448,12 +547,15 @@ def j90(impulses: list[float]) -> float:
 
 def flat_env_kwargs(env_kwargs: dict) -> dict:
     """The protocol's conditions, whatever the training env drew: no random pushes, no
-    randomization, no calm episodes (a calm episode would flatten a terrain walk's ground)."""
+    randomization, flat ground (no bumps, no incline: the terrain walks get the protocol's
+    bumps, no incline), no calm episodes (a calm episode would flatten a terrain walk's
+    ground)."""
     return {
         **env_kwargs,
         "pushes": False,
         "randomize": False,
         "terrain_amplitude_m": 0.0,
+        "terrain_slope_rad": 0.0,
         "calm_episode_prob": 0.0,
     }
 
@@ -524,29 +626,62 @@ def evaluate(
     parts: tuple = ("push", "terrain", "nominal"),
     progress: bool = True,
 ) -> dict[str, Any]:
-    """Run the protocol on every controller; a JSON-able result."""
+    """Run the protocol on every controller; a JSON-able result. Before any trial: a controller
+    given twice is refused (`check_distinct`), and every controller is built once here
+    (`check_controllers`), so a bad spec fails at once. The protocol's seed reaches the push and
+    terrain trials; the nominal walks are always seeded 0 (module doc)."""
     p = protocol
+    check_distinct(controllers)
     flat = flat_env_kwargs(env_kwargs)
     check_commands(env_id, flat, p)
     if "terrain" in parts and p.terrain_amplitudes_m:  # its walk must stay on the terrain
         import gymnasium as gym
 
         gym.make(env_id, **terrain_env_kwargs(env_kwargs, p, max(p.terrain_amplitudes_m))).close()
+    push_jobs: list = []
+    if "push" in parts and p.push_phases and p.push_directions:  # empty lists skip the part
+        kw = push_env_kwargs(env_kwargs, p)
+        push_jobs = [
+            (env_id, kw, c, d, ph, p)
+            for c in controllers
+            for d in p.push_directions
+            for ph in p.push_phases
+        ]
+    terrain_jobs: list = []
+    if "terrain" in parts:
+        for amp in p.terrain_amplitudes_m:
+            kw = terrain_env_kwargs(env_kwargs, p, amp)
+            terrain_jobs += [
+                (env_id, kw, c, amp, p.seed + s)
+                for c in controllers
+                for s in range(p.terrain_seeds)
+            ]
+    nominal_jobs: list = []
+    if "nominal" in parts:
+        if env_kwargs.get("foothold_residual"):  # no named paths: velocity-command walks
+            kw = {**flat, "episode_s": p.nominal_command_s}
+            nominal_jobs = [
+                (env_id, {**kw, "command": tuple(map(float, row[1:]))}, c, row[0])
+                for c in controllers
+                for row in p.nominal_commands
+            ]
+        else:
+            kw = {**flat, "episode_s": 120.0}
+            kw.pop("command", None)
+            nominal_jobs = [
+                (env_id, {**kw, "path": path}, c, path)
+                for c in controllers
+                for path in p.nominal_paths
+            ]
+    check_controllers(env_id, controllers, (push_jobs, terrain_jobs, nominal_jobs), flat)
     result: dict[str, Any] = {
         "protocol": dataclasses.asdict(p),
         "env_id": env_id,
         "env_kwargs": env_kwargs,
     }
     result["controllers"] = {c: {} for c in controllers}
-    if "push" in parts and p.push_phases and p.push_directions:  # empty lists skip the part
-        kw = push_env_kwargs(env_kwargs, p)
-        jobs = [
-            (env_id, kw, c, d, ph, p)
-            for c in controllers
-            for d in p.push_directions
-            for ph in p.push_phases
-        ]
-        for c, d, ph, j in _pool_map(_push_job, jobs, p.workers, "push" if progress else None):
+    if push_jobs:
+        for c, d, ph, j in _pool_map(_push_job, push_jobs, p.workers, "push" if progress else None):
             table = result["controllers"][c].setdefault("push", {}).setdefault(d, {})
             table[result_key(ph)] = j
         for c in controllers:
@@ -555,16 +690,8 @@ def evaluate(
                 d: j90(list(v.values())) for d, v in push.items()
             }
     if "terrain" in parts:
-        jobs = []
-        for amp in p.terrain_amplitudes_m:
-            kw = terrain_env_kwargs(env_kwargs, p, amp)
-            jobs += [
-                (env_id, kw, c, amp, p.seed + s)
-                for c in controllers
-                for s in range(p.terrain_seeds)
-            ]
         for c, amp, _s, ok, _t in _pool_map(
-            _terrain_job, jobs, p.workers, "terrain" if progress else None
+            _terrain_job, terrain_jobs, p.workers, "terrain" if progress else None
         ):
             t = (
                 result["controllers"][c]
@@ -574,21 +701,8 @@ def evaluate(
             t[0] += int(ok)
             t[1] += 1
     if "nominal" in parts:
-        if env_kwargs.get("foothold_residual"):  # no named paths: velocity-command walks
-            kw = {**flat, "episode_s": p.nominal_command_s}
-            jobs = [
-                (env_id, {**kw, "command": tuple(map(float, row[1:]))}, c, row[0])
-                for c in controllers
-                for row in p.nominal_commands
-            ]
-        else:
-            kw = {**flat, "episode_s": 120.0}
-            kw.pop("command", None)
-            jobs = [
-                (env_id, {**kw, "path": path}, c, path)
-                for c in controllers
-                for path in p.nominal_paths
-            ]
-        for c, path, m in _pool_map(_nominal_job, jobs, p.workers, "nominal" if progress else None):
+        for c, path, m in _pool_map(
+            _nominal_job, nominal_jobs, p.workers, "nominal" if progress else None
+        ):
             result["controllers"][c].setdefault("nominal", {})[path] = m
     return result

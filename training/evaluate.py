@@ -5,7 +5,10 @@
         [--seed N] [--json out/eval.json] [--plot out/eval] [--video out/push.mp4]
 
 Every controller runs the same seeded protocol in the same env (the first policy's training env
-with the protocol's overrides). Loading a policy unpickles data: load only trusted files.
+with the protocol's overrides). `--seed` reaches the push and terrain trials only; the nominal
+walks are always seeded 0. A controller given twice (also as a shipped name and its folder) is
+refused, and every controller is built once before any trial, so a bad spec fails at once.
+Loading a policy unpickles data: load only trusted files.
 Exit status: 0 done, 2 bad input (one line naming it), 3 internal error.
 """
 
@@ -26,6 +29,7 @@ import numpy as np  # noqa: E402
 
 from mahru_gym.errors import MahruGymError, OutputError  # noqa: E402
 from mahru_gym.evaluation import (  # noqa: E402
+    check_distinct,
     evaluate,
     load_named,
     load_protocol,
@@ -53,7 +57,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--seed",
         type=int,
-        help="the protocol's seed instead of its own (with randomize: true, another robot)",
+        help="the protocol's seed instead of its own: the reset seed of every push trial and the "
+        "first of the terrain walks' (seed, seed + 1, ...), so their ground, the sensor noise of "
+        "an env with it and, with randomize: true, the drawn robot; the nominal walks are always "
+        "seeded 0, whatever --seed",
     )
     p.add_argument("--no-baselines", action="store_true", help="skip zero and stabilizer")
     p.add_argument("--json", type=Path, help="write the results")
@@ -185,6 +192,7 @@ def main(argv: list[str] | None = None) -> int:
         # "mirrored:NAME": the policy averaged with its mirror image (policies.MirroredPolicy);
         # "stabilized:NAME": plus the classic stabilizer's action (policies.StabilizedPolicy)
         # "mean:A+B": the mean of several policies' actions (policies.EnsemblePolicy)
+        check_distinct(args.policy, "--policy ")  # before loading (evaluate checks the specs)
         policies = [load_named(split_spec(p)[1]) for p in args.policy]
         ref = policies[0]
         env = ref.make_env()

@@ -131,9 +131,12 @@ class ClassicStabilizer(ResidualPolicy):
     Everything in the stance-sole frame; the CoM offset is applied in the heading frame (the
     stance sole's yaw differs from the heading by at most half a turn step).
 
-    Internal state (the DCM low-pass, the last single support, the latch) is reset by
-    `predict(..., episode_start=True)` (SB3) and whenever the observation shows the state before
-    the first lift-off (gait phase exactly 0), i.e. at every `reset`.
+    Internal state (the DCM low-pass, the last single support, the latch): one for single
+    observations (n,) and one per row of a batch (B, n) (a vector env's sub-envs, in a fixed
+    order), kept apart as `policies.latch.LatchedLeanPolicy` keeps its latches: a batched call
+    leaves a single-observation walk's state as it was. Each is reset by `predict(...,
+    episode_start=True)` (SB3; per row in a batch) and whenever the observation shows the state
+    before the first lift-off (gait phase exactly 0), i.e. at every `reset`.
 
     Sign conventions (joint axes in `mahru_r.xml`, checked in simulation): ankle pitch about +y,
     > 0 turns the foot toes-down against the shank: it presses the toes (the ZMP moves forward
@@ -161,7 +164,8 @@ class ClassicStabilizer(ResidualPolicy):
         self.reset()
 
     def reset(self) -> None:
-        """Forget the internal state (DCM low-pass, last single support, step latch)."""
+        """Forget the internal state (DCM low-pass, last single support, step latch) of single
+        observations (a batch's rows: `predict`'s `episode_start`)."""
         self._filt, self._latch, self._latch_key, self._last_ssp = self._fresh()
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
@@ -172,13 +176,20 @@ class ClassicStabilizer(ResidualPolicy):
             return self.act(obs).astype(np.float32), state
         starts = np.zeros(len(obs), bool) if episode_start is None else np.asarray(episode_start)
         out = []
-        for b, o in enumerate(obs):  # one internal state per row (a vector env's sub-env)
-            self._rows.setdefault(b, self._fresh())
-            self._filt, self._latch, self._latch_key, self._last_ssp = self._rows[b]
-            if bool(starts.ravel()[b]):
-                self.reset()
-            out.append(self.act(o))
-            self._rows[b] = (self._filt, self._latch, self._latch_key, self._last_ssp)
+        # the rows' states pass through the attributes `act` reads; the single observation's
+        # state is kept aside and put back (a batch does not move a single-observation walk)
+        single = (self._filt, self._latch, self._latch_key, self._last_ssp)
+        try:
+            for b, o in enumerate(obs):  # one internal state per row (a vector env's sub-env)
+                if b not in self._rows:
+                    self._rows[b] = self._fresh()
+                self._filt, self._latch, self._latch_key, self._last_ssp = self._rows[b]
+                if bool(starts.ravel()[b]):
+                    self.reset()
+                out.append(self.act(o))
+                self._rows[b] = (self._filt, self._latch, self._latch_key, self._last_ssp)
+        finally:
+            self._filt, self._latch, self._latch_key, self._last_ssp = single
         return np.stack(out).astype(np.float32), state
 
     @staticmethod

@@ -1,0 +1,179 @@
+"""Mend after a review of the evaluation (`mahru_gym.evaluation`, `training.evaluate`) and the
+classic stabilizer's batched state. Each test was seen failing on the code before the mend."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import mahru_gym  # noqa: F401
+from mahru_gym import evaluation
+from mahru_gym.errors import ConfigError, MahruGymError
+from mahru_gym.policies import ClassicStabilizer
+from mahru_gym.policies.loading import SHIPPED_DIR
+from training.evaluate import build_parser
+from training.evaluate import main as evaluate_main
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = ROOT / "configs" / "eval" / "tiny.yaml"
+
+
+@pytest.fixture
+def no_trials(monkeypatch):
+    """`evaluation._pool_map` replaced: a trial job reaching it fails the test."""
+
+    def refuse(fn, jobs, workers, progress):
+        raise AssertionError(f"a trial ran: {fn.__name__} with {len(jobs)} jobs")
+
+    monkeypatch.setattr(evaluation, "_pool_map", refuse)
+
+
+def _copy(name: str, dst: Path, **flags) -> Path:
+    """A copy of a shipped policy with its `policy.json` flags changed (no checksums)."""
+    shutil.copytree(SHIPPED_DIR / name, dst)
+    (dst / "checksums.json").unlink()
+    meta = json.loads((dst / "policy.json").read_text())
+    (dst / "policy.json").write_text(json.dumps({**meta, **flags}))
+    return dst
+
+
+# 1 --------------------------------------------------------------------------------------------
+def test_a_controller_given_twice_is_refused_before_any_trial(no_trials, capsys, monkeypatch):
+    """`zero` twice merged into one result (terrain counts added up: [2, 2] of 1 seed); a
+    shipped name and its folder, or two spellings of one folder, are one controller too."""
+    monkeypatch.chdir(ROOT)  # the relative folder below
+    protocol = evaluation.load_protocol(TINY)
+    with pytest.raises(ConfigError, match=r"^zero: given twice; give each controller once"):
+        evaluation.evaluate(["zero", "zero"], "MahruWalk-v0", {}, protocol, ("terrain",), False)
+    folder = str(SHIPPED_DIR / "default")
+    rel = str((SHIPPED_DIR / "default").relative_to(ROOT))
+    for a, b in (
+        ("default", folder),
+        ("stabilized:default", f"stabilized:{rel}/"),
+        ("mean:default+symmetric", f"mean:{folder} + symmetric"),
+        ("stabilized:zero", "stabilized:zero"),
+    ):
+        with pytest.raises(ConfigError, match="the same controller as|given twice"):
+            evaluation.check_distinct([a, "stabilizer", b])
+    evaluation.check_distinct(["zero", "stabilizer", "stabilized:zero", "default", "symmetric"])
+    # the command line names both options, before loading or running anything
+    args = ["--policy", "default", "--policy", rel, "--protocol", str(TINY), "--parts", "push"]
+    assert evaluate_main(args) == 2
+    err = capsys.readouterr().err
+    assert f"--policy {rel}: the same controller as --policy default ({folder})" in err
+
+
+# 2 --------------------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("spec", "message"),
+    [
+        ("latched:zero", "no torso residual"),
+        ("latched-sagittal:stabilizer", "no torso residual"),
+        ("mirrored:stabilizer", "keeps a state over the steps"),
+        ("stabilized:", "expected a policy folder"),
+        ("mean:default", "at least 2 policies"),
+    ],
+)
+def test_a_bad_wrapper_spec_fails_before_any_job(no_trials, spec, message):
+    """Built only in the workers, a bad spec failed after the baselines' trials (on the default
+    protocol, all 64 of their bisections); now every spec is built once up front, in an env of
+    the protocol, with the worker's error."""
+    protocol = evaluation.load_protocol(TINY)
+    with pytest.raises(MahruGymError, match=message) as up_front:
+        evaluation.evaluate(["zero", "stabilizer", spec], "MahruWalk-v0", {}, protocol, ("push",))
+    env = gym.make("MahruWalk-v0", **evaluation.push_env_kwargs({}, protocol))
+    with pytest.raises(MahruGymError) as in_worker:
+        evaluation.make_controller(spec, env)
+    assert str(up_front.value) == str(in_worker.value)
+
+
+def test_the_command_line_refuses_a_bad_wrapper_before_any_job(no_trials, capsys):
+    args = ["--policy", "latched:default", "--protocol", str(TINY), "--parts", "push"]
+    assert evaluate_main(args) == 2
+    assert "error: LatchedLeanPolicy: the env has no torso residual" in capsys.readouterr().err
+
+
+# 3 --------------------------------------------------------------------------------------------
+def test_a_second_stabilizer_anywhere_down_the_wrapper_chain_is_refused(tmp_path):
+    """Only one wrapper deep was looked at: `stabilized:latched:stabilized:X`, a run trained
+    stabilized under `latched:`, and an ensemble of stabilized runs got a second stabilizer."""
+    torso = gym.make("MahruWalk-v1", torso_residual=True)
+    assert evaluation.make_controller("stabilized:latched:zero", torso)  # one stabilizer: fine
+    for spec in ("stabilized:latched:stabilized:zero", "stabilized:stabilizer"):
+        with pytest.raises(ConfigError, match=r"the policy acts with the stabilizer already"):
+            evaluation.make_controller(spec, torso)
+    off = {"latched": False, "latched_sagittal": False}
+    run = _copy("lean", tmp_path / "lean_stab", stabilized=True, **off)  # trained stabilized
+    env = gym.make(
+        "MahruWalkRobust-v1", **json.loads((run / "policy.json").read_text())["env_kwargs"]
+    )
+    evaluation.make_controller(f"latched:{run}", env)  # its own stabilizer only: fine
+    with pytest.raises(ConfigError, match=r"^stabilized:latched:.*stabilizer already"):
+        evaluation.make_controller(f"stabilized:latched:{run}", env)
+    a = _copy("symmetric", tmp_path / "a", stabilized=True)
+    b = _copy("symmetric", tmp_path / "b", stabilized=True)
+    env = gym.make(
+        "MahruWalkRobust-v0", **json.loads((a / "policy.json").read_text())["env_kwargs"]
+    )
+    evaluation.make_controller(f"mean:{a}+{b}", env)  # each member one stabilizer: fine
+    with pytest.raises(ConfigError, match=r"^stabilized:mean:.*stabilizer already"):
+        evaluation.make_controller(f"stabilized:mean:{a}+{b}", env)
+
+
+# 4 --------------------------------------------------------------------------------------------
+def test_the_flat_parts_zero_the_training_envs_slope(monkeypatch):
+    """The flat push and nominal walks (and the terrain walks, on the protocol's ground) zero
+    `terrain_slope_rad` as the env's own calm episodes do; no shipped policy has a slope, so
+    none of their numbers moves."""
+    for meta in SHIPPED_DIR.glob("*/policy.json"):
+        assert "terrain_slope_rad" not in json.loads(meta.read_text())["env_kwargs"], meta
+    sloped = {"terrain_slope_rad": 0.03, "foothold_residual": True}
+    protocol = evaluation.load_protocol(TINY)
+    assert evaluation.flat_env_kwargs(sloped)["terrain_slope_rad"] == 0.0
+    assert evaluation.push_env_kwargs(sloped, protocol)["terrain_slope_rad"] == 0.0
+    assert evaluation.terrain_env_kwargs(sloped, protocol, 0.01)["terrain_slope_rad"] == 0.0
+    seen: list = []
+    monkeypatch.setattr(evaluation, "_pool_map", lambda fn, jobs, *a: seen.extend(jobs) or [])
+    for kwargs in (sloped, {"terrain_slope_rad": 0.03}):  # velocity commands and named paths
+        evaluation.evaluate(["zero"], "MahruWalk-v0", kwargs, protocol, ("terrain", "nominal"))
+    assert len(seen) == 4 and all(job[1]["terrain_slope_rad"] == 0.0 for job in seen)
+
+
+# 5 --------------------------------------------------------------------------------------------
+def test_a_batched_stabilizer_call_leaves_the_single_observation_state_alone():
+    """A batch wrote its last row's filter state into the single-observation state (8e-4 in the
+    next single action); the single observations' walk and each row's are now apart."""
+    env = gym.make("MahruWalk-v0")
+    obs, _ = env.reset(seed=0)
+    walk = [obs]
+    zero = np.zeros(env.action_space.shape, np.float32)
+    for _ in range(101):
+        obs, *_ = env.step(zero)
+        walk.append(obs)
+    alone, batched = ClassicStabilizer(env), ClassicStabilizer(env)
+    for o in walk[:100]:
+        np.testing.assert_array_equal(alone.predict(o)[0], batched.predict(o)[0])
+    rows = np.stack([walk[3], walk[60]])
+    row_a, row_b = ClassicStabilizer(env), ClassicStabilizer(env)  # one per row
+    for _ in range(2):
+        got = batched.predict(rows)[0]
+        np.testing.assert_array_equal(got[0], row_a.predict(rows[0])[0])
+        np.testing.assert_array_equal(got[1], row_b.predict(rows[1])[0])
+    np.testing.assert_array_equal(alone.predict(walk[100])[0], batched.predict(walk[100])[0])
+
+
+# 6 --------------------------------------------------------------------------------------------
+def test_the_seed_is_documented_as_what_it_reaches():
+    """`--seed` said it chose the randomized robot only; it seeds the push and terrain trials
+    (their ground and sensor noise too), and the nominal walks are always seeded 0."""
+    seed = next(a for a in build_parser()._actions if a.dest == "seed")
+    for words in ("push trial", "terrain walks", "sensor noise", "nominal walks are always"):
+        assert words in seed.help, words
+    assert "seeded 0" in seed.help
+    assert "nominal walks always reset\nwith seed 0" in evaluation.__doc__
+    assert "nominal walks are always seeded 0" in evaluation.evaluate.__doc__
