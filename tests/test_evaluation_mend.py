@@ -177,3 +177,25 @@ def test_the_seed_is_documented_as_what_it_reaches():
     assert "seeded 0" in seed.help
     assert "nominal walks always reset\nwith seed 0" in evaluation.__doc__
     assert "nominal walks are always seeded 0" in evaluation.evaluate.__doc__
+
+
+def test_the_json_output_is_standard_json(tmp_path):
+    """A foothold env's velocity-command walks have no final position error (NaN): `--json`
+    writes it as null, so a strict parser reads the file (it held `NaN` tokens)."""
+    from training.evaluate import json_safe
+
+    assert json_safe({"a": [1.0, float("nan"), (float("inf"), 2)], "b": "x"}) == {
+        "a": [1.0, None, [None, 2]],
+        "b": "x",
+    }
+    out = tmp_path / "e.json"
+    argv = ["--policy", "foothold", "--no-baselines", "--protocol", str(TINY), "--parts", "nominal"]
+    assert evaluate_main([*argv, "--json", str(out)]) == 0
+
+    def refuse(token):
+        raise ValueError(f"non-standard JSON token {token}")
+
+    res = json.loads(out.read_text(), parse_constant=refuse)
+    (walks,) = (c["nominal"] for c in res["controllers"].values())
+    walk = walks["forward"]
+    assert walk["final_position_error_m"] is None and walk["com_rms_error_m"] > 0.0

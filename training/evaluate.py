@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import os
 import sys
 import time
@@ -237,10 +238,25 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def json_safe(value):
+    """`value` with every NaN or infinite float as None, so that `--json` writes standard JSON
+    (`null`; NaN marks a quantity that is not defined, e.g. the final position error of a
+    velocity-command walk). Evaluation files written before this (the shipped ones among them)
+    hold `NaN` tokens, which Python's `json` reads and strict parsers refuse."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    return value
+
+
 def write_outputs(args, res: dict, specs: list[str], policies: list) -> None:
     """The JSON, the plots and the video the options ask for (`OutputError` if one fails)."""
     if args.json:
-        write_output("--json", args.json, lambda f: f.write_text(json.dumps(res, indent=2)))
+        text = json.dumps(json_safe(res), indent=2, allow_nan=False)
+        write_output("--json", args.json, lambda f: f.write_text(text))
     if args.plot:
         try:
             for f in plot(res, args.plot):
