@@ -608,6 +608,28 @@ def test_a_corrupted_or_truncated_policy_file_gets_a_clear_error(run_dir, tmp_pa
         load_policy("no-such-policy")
 
 
+def test_the_checksums_cover_every_shipped_file(tmp_path):
+    """`checksums.json` lists every file of a shipped folder, not only the three the policy
+    loads: `training.distill` reads a source's `config.yaml` (its PPO settings), which an edit
+    changed unchecked. An edited or missing listed file is refused by name."""
+    import mahru_gym.policies.loading as loading
+
+    src = loading.SHIPPED_DIR / "robust_v1"
+    sums = json.loads((src / "checksums.json").read_text())
+    assert set(sums) == {p.name for p in src.iterdir() if p.name != "checksums.json"}
+    d = tmp_path / "pol"
+    shutil.copytree(src, d)
+    text = (d / "config.yaml").read_text()
+    (d / "config.yaml").write_text(text.replace("learning_rate: 0.0001", "learning_rate: 0.003"))
+    assert (d / "config.yaml").read_text() != text
+    with pytest.raises(PolicyError, match="config.yaml does not match its SHA-256"):
+        load_policy(d)
+    (d / "config.yaml").write_text(text)
+    (d / "evaluation.json").unlink()
+    with pytest.raises(PolicyError, match="evaluation.json is listed in checksums.json but"):
+        load_policy(d)
+
+
 def test_a_shipped_policy_without_its_checksums_is_refused(tmp_path, monkeypatch):
     """Every shipped policy is checked on load: one whose checksums.json is gone (its files
     then unchecked: an edited policy.json loaded) is refused by name; a user's own folder

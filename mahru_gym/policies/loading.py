@@ -11,8 +11,8 @@ optional `"latched": true`: the policy acts with the sensed sideways lean of
 optional `"latched_sagittal": true`: its fore-and-aft lean too, `training.ship
 --latched-sagittal`).
 Shipped policies (`load_policy("default")`) live in this package's `shipped/` folder with
-`checksums.json` (SHA-256 of each file, checked on load). Loading unpickles data: load only
-trusted files.
+`checksums.json` (SHA-256 of every file in the folder, checked on load). Loading unpickles
+data: load only trusted files.
 """
 
 from __future__ import annotations
@@ -94,7 +94,11 @@ def sha256(path: Path) -> str:
 
 
 def write_checksums(folder: Path) -> None:
-    sums = {name: sha256(folder / name) for name in FILES}
+    """`checksums.json`: the SHA-256 of every file in `folder` (the policy's three and what is
+    shipped beside them: `config.yaml`, which `training.distill` reads from a source, the
+    evaluation, the plots, the run's records)."""
+    names = sorted(p.name for p in folder.iterdir() if p.is_file() and p.name != "checksums.json")
+    sums = {name: sha256(folder / name) for name in names}
     (folder / "checksums.json").write_text(json.dumps(sums, indent=2) + "\n")
 
 
@@ -142,8 +146,13 @@ def _check_files(folder: Path) -> None:
             raise PolicyError(f"{sums_file}: unreadable or not JSON ({exc})") from None
         if not isinstance(sums, dict):
             raise PolicyError(f"{sums_file}: expected an object of file name -> SHA-256")
-        for name in FILES:
-            if sums.get(name) != sha256(folder / name):
+        for name in (*FILES, *sorted(set(sums) - set(FILES))):  # the three, then the rest listed
+            f = folder / name
+            if not f.is_file():
+                raise PolicyError(
+                    f"policy folder {folder}: {name} is listed in checksums.json but missing"
+                )
+            if sums.get(name) != sha256(f):
                 raise PolicyError(
                     f"policy folder {folder}: {name} does not match its SHA-256 in "
                     f"checksums.json (corrupted or edited)"
