@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import subprocess
@@ -117,6 +118,12 @@ def test_footstep_file_round_trip():
     assert back.gait == path.gait
     assert back.footsteps == path.footsteps
     assert (back.start_left, back.start_right) == (path.start_left, path.start_right)
+    # step heights survive too (they were dropped on writing)
+    raised = [dataclasses.replace(s, z=0.01 * k) for k, s in enumerate(path.footsteps)]
+    doc = json.loads(
+        json.dumps(footsteps_to_json(path.gait, path.start_left, path.start_right, raised))
+    )
+    assert parse_footstep_file(doc).footsteps == raised
 
 
 HUGE = 10**400  # json.dumps writes it as a 401-digit integer literal

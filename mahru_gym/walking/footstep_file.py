@@ -136,9 +136,16 @@ def load_footstep_file(path: str | Path, base_gait: GaitConfig | None = None) ->
 def footsteps_to_json(
     gait: GaitConfig, left: Footstep, right: Footstep, steps: list[Footstep]
 ) -> dict:
-    """The inverse of `parse_footstep_file` (for writing example files)."""
+    """The inverse of `parse_footstep_file` (for writing example files); a step's `z` is
+    written where it is not 0 (the parser's default), so a walk with step heights survives the
+    round trip."""
+
+    def step(s: Footstep) -> dict:
+        out = {"foot": s.side, "x": s.x, "y": s.y, "yaw": s.yaw}
+        return {**out, "z": s.z} if s.z != 0.0 else out
+
     return {
         "gait": {k: getattr(gait, k) for k in gait.__dataclass_fields__},
         "start": {"left": [left.x, left.y, left.yaw], "right": [right.x, right.y, right.yaw]},
-        "footsteps": [{"foot": s.side, "x": s.x, "y": s.y, "yaw": s.yaw} for s in steps],
+        "footsteps": [step(s) for s in steps],
     }
