@@ -105,3 +105,49 @@ def test_a_zero_foothold_action_is_the_nominal_gait():
         env.step(np.zeros(8, np.float32))
         base.step(np.zeros(6, np.float32))
     np.testing.assert_array_equal(env.data.qpos, base.data.qpos)
+
+
+def _largest_foot_jump(ref, t0: float, t1: float, dt: float = 1e-3) -> float:
+    """The largest change of either sole's (x, y) between samples `dt` apart [m]."""
+    ts = np.arange(t0, t1, dt)
+    xs = np.array([np.r_[ref.sample(t).left_foot[:2], ref.sample(t).right_foot[:2]] for t in ts])
+    return float(np.abs(np.diff(xs, axis=0)).max())
+
+
+def test_a_landing_moved_after_a_sample_ahead_emitted_its_swing_still_lands_smoothly():
+    """In the double support before a swing, a sample ahead (the IK's solve one interval ahead)
+    may have emitted the swing already, with the old landing. Moving the landing then blends
+    that swing to the new one from its start (`retarget_coming_swing`): the foot used to jump
+    by the whole move where the next double support began. Seen failing without it: 0.03 m."""
+    from types import SimpleNamespace
+
+    from mahru_gym.envs.foothold import FootholdResidual
+
+    ref = reference_for_velocity((0.2, 0.0, 0.0))
+    t = 2.9  # in a double support; its swing begins at 3.0 s
+    ref.sample(t + 0.15)  # ahead, into the swing: the generator emits it
+    s = ref.sample(t)
+    assert s.support == 0 and ref.emitted_phase(s.phase_index + 1) is not None
+    j = (s.phase_index + 1) // 2
+    swing = ref.emitted_phase(2 * j)
+    nominal = ref.generator.source.get(j)
+    assert swing.swing_side == nominal.side
+    stance_yaw = ref.generator.placement(j - 1).yaw
+    offset = np.array([0.03 * np.cos(-stance_yaw), 0.03 * np.sin(-stance_yaw)])  # +3 cm in x
+    FootholdResidual(0.7, 0.9).apply(SimpleNamespace(reference=ref, t=t), s, offset)
+    moved = ref.generator.source.get(j)
+    assert moved.x == pytest.approx(nominal.x + 0.03, abs=1e-12)
+    assert _largest_foot_jump(ref, t, swing.t_end + 1.0) < 2e-3
+    land = ref.sample(swing.t_start + 0.9 * swing.duration)
+    np.testing.assert_allclose(getattr(land, f"{swing.swing_side}_foot")[:2], [moved.x, moved.y])
+
+
+def test_a_cutoff_past_the_swings_blend_end_is_refused():
+    """A landing moved between the blend's end and the cutoff could not be retargeted: the
+    planner kept the move while the swing went to the old landing."""
+    from mahru_gym.envs.foothold import FootholdResidual
+    from mahru_gym.errors import ConfigError
+
+    FootholdResidual(0.7, 0.9)
+    with pytest.raises(ConfigError, match=r"foothold_cutoff = 0.8: must lie in \[0, 0.75\]"):
+        FootholdResidual(0.8, 0.75)

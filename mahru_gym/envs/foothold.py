@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 
+from mahru_gym.errors import ConfigError
 from mahru_gym.walking.phase import Support
 
 
@@ -22,6 +23,13 @@ class FootholdResidual:
     """
 
     def __init__(self, cutoff: float, swing_end: float) -> None:
+        if not (0.0 < swing_end <= 1.0 and 0.0 <= cutoff <= swing_end):
+            # a landing moved past the blend's end could not be retargeted: the planner would
+            # keep the moved landing while the swing went to the old one
+            raise ConfigError(
+                f"foothold_cutoff = {cutoff}: must lie in [0, {swing_end}], the swing fraction "
+                f"where its horizontal motion ends (swing_end = {swing_end}, in (0, 1])"
+            )
         self.cutoff, self.swing_end = cutoff, swing_end
         self._nominal: dict = {}  # landing index -> nominal Footstep, for one episode
 
@@ -54,6 +62,11 @@ class FootholdResidual:
             return False
         used, clipped = planner.move_landing(j, x, y)
         delta = (used.x - current.x, used.y - current.y)
-        if swinging and max(abs(delta[0]), abs(delta[1])) > 0.0:
-            ref.retarget_swing(session.t, delta, self.swing_end)
+        if max(abs(delta[0]), abs(delta[1])) > 0.0:
+            if swinging:
+                ref.retarget_swing(session.t, delta, self.swing_end)
+            elif ref.emitted_phase(2 * j) is not None:
+                # the coming swing (phase 2j) was emitted by a sample ahead with the old
+                # landing: blend it to the new one from its start, or the foot would jump there
+                ref.retarget_coming_swing(2 * j, delta, self.swing_end)
         return clipped

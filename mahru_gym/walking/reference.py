@@ -246,6 +246,26 @@ class WalkingReference:
         self._changes.setdefault(phase.index, []).append(change)
         return change
 
+    def emitted_phase(self, index: int) -> Phase | None:
+        """Phase `index` if the generator has emitted it already (a sample ahead emits phases
+        early, e.g. the IK's solve one interval ahead), else None."""
+        ph = self.generator.phases
+        k = index - ph[0].index if ph else -1
+        return ph[k] if 0 <= k < len(ph) and ph[k].index == index else None
+
+    def retarget_coming_swing(self, index: int, delta_xy, s_end: float) -> SwingChange:
+        """`retarget_swing` for the swing of phase `index`, emitted already but not started: a
+        landing moved in the double support before it, after a sample ahead emitted the swing
+        with the old landing. The blend then runs from the swing's start (fraction 0)."""
+        phase = self.emitted_phase(index)
+        if phase is None or phase.swing_side is None:
+            raise PlanningError(f"retarget_coming_swing: phase {index} is no emitted swing")
+        if not 0.0 < s_end <= 1.0:
+            raise PlanningError(f"retarget_coming_swing: s_end = {s_end} is not in (0, 1]")
+        change = SwingChange(index, phase.swing_side, 0.0, s_end, tuple(map(float, delta_xy)))
+        self._changes.setdefault(index, []).append(change)
+        return change
+
     def _apply_changes(self, phase: Phase, tau, fields: dict) -> None:
         changes = self._changes[phase.index]
         side = changes[0].side
