@@ -151,3 +151,25 @@ def test_a_kill_inside_a_checkpoint_save_leaves_one_whole_checkpoint(tmp_path, k
     assert train_main(argv) == 0
     log = json.loads((d / "train_log.jsonl").read_text().splitlines()[-1])
     assert log["num_timesteps"] == 384 and log["steps_this_call"] == 128
+
+
+def test_the_zoo_search_keeps_the_configs_exploration_and_the_fixed_params():
+    """RL Zoo's PPO sampler returns a fresh `policy_kwargs` per trial (the config's
+    `log_std_init` lost: std 1, where the gait falls) and draws `n_steps` / `batch_size` even
+    when `-params` fixes them; `training.zoo_train`'s sampler keeps both (no rl_zoo3 needed)."""
+    from training.zoo_train import config_log_std, fixed_params, project_sampler
+
+    argv = ["--algo", "ppo", "--env", "MahruWalkRobust-v1", "--conf-file",
+            str(ROOT / "configs" / "zoo" / "ppo.yml"), "-optimize", "-params", "n_steps:64",
+            "batch_size:64", "--log-folder", "x"]  # fmt: skip
+    assert config_log_std(argv) == -2.3
+    assert fixed_params(argv) == {"n_steps": 64, "batch_size": 64}
+
+    def rl_zoo_like(trial, n_actions, n_envs, extra):
+        return {"n_steps": 2048, "batch_size": 8, "gamma": 0.98,
+                "policy_kwargs": {"net_arch": [64, 64], "activation_fn": "tanh"}}  # fmt: skip
+
+    got = project_sampler(rl_zoo_like, config_log_std(argv), fixed_params(argv))(None, 6, 2, {})
+    assert got["policy_kwargs"] == {"net_arch": [64, 64], "activation_fn": "tanh",
+                                    "log_std_init": -2.3}  # fmt: skip
+    assert (got["n_steps"], got["batch_size"], got["gamma"]) == (64, 64, 0.98)

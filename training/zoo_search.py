@@ -3,8 +3,10 @@
     pip install -e ".[zoo]"
     python -m training.zoo_search [--storage sqlite:///out/zoo.db] [--study-name mahru-smoke]
 
-Runs `python -m rl_zoo3.train ... -optimize` with two tiny trials into the given storage and
-checks that the study holds two finished trials. The same command with a PostgreSQL or MySQL URL
+Runs `python -m training.zoo_train ... -optimize` (RL Zoo's train with the project's search space:
+the config's `log_std_init` kept, `-params` kept fixed) with two tiny trials (64-step rollouts)
+into the given storage, the evaluation env with the config's `env_kwargs`, and checks that the
+study holds two finished trials. The same command with a PostgreSQL or MySQL URL
 as `--storage` and the same `--study-name` on several machines spreads one search over them.
 """
 
@@ -27,7 +29,7 @@ def main(argv: list[str] | None = None) -> int:
     cmd = [
         sys.executable,
         "-m",
-        "rl_zoo3.train",
+        "training.zoo_train",
         "--algo",
         "ppo",
         "--env",
@@ -57,6 +59,9 @@ def main(argv: list[str] | None = None) -> int:
         "1",
         "--log-folder",
         args.log_folder,
+        "--eval-env-kwargs",  # RL Zoo gives the evaluation env the config's env_kwargs only
+        "episode_s:10.0",  # when they come from the command line
+        "action_filter_hz:5.0",
         "-params",
         "n_steps:64",
         "batch_size:64",

@@ -1,6 +1,10 @@
-# RL Zoo hyperparameters for the MAHRU-R envs (same PPO setup as configs/train/default.yaml):
+# RL Zoo hyperparameters for the MAHRU-R envs (the PPO block of configs/train/quick.yaml; no
+# curriculum, none of default.yaml's reward and push settings):
 #   python -m rl_zoo3.train --algo ppo --env MahruWalkRobust-v1 --gym-packages mahru_gym \
-#       --conf-file configs/zoo/ppo.yml
+#       --conf-file configs/zoo/ppo.yml --eval-env-kwargs episode_s:10.0 action_filter_hz:5.0
+# (RL Zoo hands the evaluation env the env_kwargs below only when they come from the command
+# line.) A hyperparameter search: `python -m training.zoo_train` with the same arguments and
+# -optimize (RL Zoo's sampler would drop log_std_init).
 MahruWalkRobust-v1: &mahru
   normalize: true
   n_envs: 2
