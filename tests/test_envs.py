@@ -285,6 +285,29 @@ def test_an_incline_beyond_the_heightfields_range_is_refused_when_the_env_is_mad
         env.unwrapped.set_config(terrain_amplitude_m=0.1)
 
 
+def test_actions_and_pushes_that_are_not_real_numbers_are_refused_by_name():
+    """Strings, objects, complex numbers, booleans, ragged lists and integers beyond a float
+    (which NumPy raised on deep inside, or converted with a warning) are a `SessionError` /
+    `ConfigError` naming the argument; NumPy's float32 numbers are numbers."""
+    env = gym.make("MahruWalk-v1").unwrapped
+    env.reset(seed=0)
+    for bad in ("abcdef", {"a": 1}, ["a"] * 6, [10**400, 0, 0, 0, 0, 0], np.ones(6, complex),
+                np.ones(6, bool), [[1, 2], [3]]):  # fmt: skip
+        with pytest.raises(SessionError, match="action: expected"):
+            env.step(bad)
+    env.step([0, 0, 0, 0, 0, 0])  # a list of ints is an action
+    for kw, message in (
+        ({"duration_s": 10**400}, "duration_s: expected a number"),
+        ({"duration_s": True}, "duration_s: expected a number"),
+        ({"duration_s": 0.1, "start_s": 10**400}, "start_s: expected a time"),
+    ):
+        with pytest.raises(ConfigError, match=message):
+            env.schedule_push((0.0, 50.0, 0.0), **kw)
+    with pytest.raises(ConfigError, match="force_n: expected 3 finite numbers"):
+        env.schedule_push((10**400, 0, 0), 0.1)
+    env.schedule_push((0.0, 50.0, 0.0), np.float32(0.1), start_s=np.float32(1.0))
+
+
 def test_terrain_regenerates_per_seed_and_keeps_a_flat_start():
     env = gym.make("MahruWalk-v0", terrain_amplitude_m=0.03).unwrapped
     env.reset(seed=0)
@@ -435,11 +458,14 @@ def test_time_limit_comes_from_episode_s_and_policy_hz():
 @pytest.mark.parametrize(
     "kwargs, message",
     [
-        ({"policy_hz": 30.0}, "policy_hz = 30 must divide"),
+        ({"policy_hz": 30.0}, "policy_hz = 30 is not a rate of whole control ticks"),
+        ({"policy_hz": 200 / 3}, "policy_hz = 66.6667 is not a rate of whole control ticks"),
         ({"episode_s": -1.0}, r"episode_s = -1.0 is out of range; allowed \[0.5, 300.0\] s"),
         ({"terrain_scale_m": 0.05}, r"terrain_scale_m = 0.05 is out of range; allowed \[0.12"),
         ({"pushes": 1}, "pushes: expected true or false"),
         ({"command": (0.1, 0.0)}, "command: expected"),
+        ({"command": 5}, r"command: expected \(vx, vy, yaw_rate\), three finite numbers"),
+        ({"command": (10**400, 0, 0)}, r"command: expected \(vx, vy, yaw_rate\)"),
         ({"path": "moonwalk"}, "path: unknown walk 'moonwalk'"),
         ({"command_vy_max": 0.12}, r"command_vy_max = 0.12 is out of range; allowed \[-0.075"),
         ({"command": (5.0, 0.0, 0.0)}, r"command: vx = 5.0 is beyond the step limits; allowed \["),

@@ -882,3 +882,25 @@ def test_a_run_folder_under_a_file_is_refused_by_name(tmp_path, capsys):
     argv = ["--config", str(SMOKE), "--run-dir", str(tmp_path / "afile" / "run")]
     assert train_main([*argv, "--no-progress"]) == 2
     assert "is a file, not a folder" in capsys.readouterr().err
+
+
+def test_a_policy_of_another_env_or_a_bad_env_config_is_refused_on_load(tmp_path):
+    """`policy.json` names one of this project's envs and a valid config of it: a CartPole-v1
+    policy (any registered id used to pass) or an unknown env key (found only at the first
+    `gymnasium.make`) is a `PolicyError` when loaded."""
+    from mahru_gym.policies.loading import SHIPPED_DIR
+
+    src = SHIPPED_DIR / "default"
+    for meta_change, message in (
+        ({"env_id": "CartPole-v1"}, "env_id 'CartPole-v1' is not one of this project's envs"),
+        ({"env_kwargs": {"foo": 1}}, "env_kwargs: .*foo"),
+        ({"env_kwargs": {"episode_s": -1.0}}, r"env_kwargs: episode_s = -1.0 is out of range"),
+    ):
+        d = tmp_path / "p"
+        shutil.rmtree(d, ignore_errors=True)
+        shutil.copytree(src, d)
+        (d / "checksums.json").unlink()
+        meta = json.loads((d / "policy.json").read_text())
+        (d / "policy.json").write_text(json.dumps({**meta, **meta_change}))
+        with pytest.raises(PolicyError, match=message):
+            load_policy(d)

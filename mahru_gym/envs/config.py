@@ -11,13 +11,14 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from mahru_gym.config import int_as_float, spec, validate
+from mahru_gym.config import int_as_float, short_repr, spec, validate
 from mahru_gym.errors import ConfigError
 from mahru_gym.sim.config import SimConfig
 from mahru_gym.sim.terrain import check_scale
@@ -155,11 +156,12 @@ class EnvConfig:
                 raise ConfigError(
                     f"{f.name}: expected true or false, got {getattr(self, f.name)!r}"
                 )
-        ratio = POLICY_RATES_OF / self.policy_hz
-        if abs(ratio - round(ratio)) > 1e-9:
+        ratio = POLICY_RATES_OF / self.policy_hz  # whole control ticks of 5 ms per step, a
+        # divisor of 200 themselves (200 / 3 Hz would need a 66.7 Hz IK grid: not one)
+        if abs(ratio - round(ratio)) > 1e-9 or round(POLICY_RATES_OF) % round(ratio):
             raise ConfigError(
-                f"policy_hz = {self.policy_hz:g} must divide {POLICY_RATES_OF:g} Hz "
-                f"(200, 100, 50, 40, 25, 20, 10, 8, 5)"
+                f"policy_hz = {self.policy_hz:g} is not a rate of whole control ticks; allowed "
+                "200, 100, 50, 40, 25, 20, 10, 8, 5 Hz (200 / policy_hz a divisor of 200)"
             )
         for lo, hi in (
             ("command_vx_min", "command_vx_max"),
@@ -179,14 +181,15 @@ class EnvConfig:
         if self.command is not None:
             c = self.command
             if (
-                isinstance(c, (str, bytes))
+                isinstance(c, (str, bytes, Mapping))
+                or not isinstance(c, (tuple, list, np.ndarray))
                 or len(c) != 3
-                or not all(
-                    isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-                    for v in c
-                )
+                or not all(_finite_number(v) for v in c)
             ):
-                raise ConfigError(f"command: expected (vx, vy, yaw_rate) finite numbers, got {c!r}")
+                raise ConfigError(
+                    f"command: expected (vx, vy, yaw_rate), three finite numbers [m/s, m/s, "
+                    f"rad/s], got {short_repr(c)}"
+                )
             object.__setattr__(self, "command", tuple(float(v) for v in c))
         if self.path is not None and (not isinstance(self.path, str) or self.path not in PATHS):
             raise ConfigError(f"path: unknown walk {self.path!r}; allowed: {', '.join(PATHS)}")
@@ -361,6 +364,16 @@ def env_config_from_sections(data: Mapping[str, Any] | None) -> EnvConfig:
         raise
     except TypeError as exc:  # pragma: no cover - every key was checked above
         raise ConfigError(str(exc)) from None
+
+
+def _finite_number(v) -> bool:
+    """A finite real number (NumPy's too), not a bool, within a float's range."""
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
+        return False
+    try:
+        return math.isfinite(float(v))
+    except OverflowError:  # an int beyond a float (10**400)
+        return False
 
 
 def make_env_config(base: EnvConfig | None = None, **overrides: Any) -> EnvConfig:

@@ -4,11 +4,16 @@ viewer ("human"), created on first use; the terrain heightfield is re-uploaded w
 from __future__ import annotations
 
 import numbers
+import os
 
 import mujoco
 
-from mahru_gym.errors import ConfigError
+from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.sim import terrain
+
+
+class RenderError(MahruGymError, RuntimeError):
+    """A frame cannot be rendered (no OpenGL context: the message says which setting to use)."""
 
 
 class SceneView:
@@ -35,7 +40,15 @@ class SceneView:
             w, h = self.size
             model.vis.global_.offwidth = max(model.vis.global_.offwidth, w)
             model.vis.global_.offheight = max(model.vis.global_.offheight, h)
-            self._renderer = mujoco.Renderer(model, height=h, width=w)
+            try:
+                self._renderer = mujoco.Renderer(model, height=h, width=w)
+            except Exception as exc:  # noqa: BLE001 - no OpenGL context: MuJoCo's FatalError
+                gl = os.environ.get("MUJOCO_GL")
+                raise RenderError(
+                    f"render: MuJoCo could not open an offscreen OpenGL context (MUJOCO_GL = "
+                    f"{gl!r}: {type(exc).__name__}: {exc}); on a machine without a display set "
+                    "MUJOCO_GL=egl (or osmesa) before importing mujoco"
+                ) from None
             cam = mujoco.MjvCamera()
             cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
             cam.trackbodyid = track_body

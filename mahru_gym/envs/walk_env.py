@@ -211,9 +211,10 @@ class MahruWalkEnv(gym.Env):
             raise ConfigError(f"{bad[0]}: cannot change after construction; make a new env")
         new = make_env_config(self.config, **changes)
         if ("terrain" if new.rough else "flat") != self.scene:
+            key = "terrain_slope_rad" if "terrain_slope_rad" in changes else "terrain_amplitude_m"
             raise ConfigError(
-                f"terrain_amplitude_m = {new.terrain_amplitude_m}: would change the scene "
-                f"({self.scene}); start the env on the terrain scene (amplitude > 0)"
+                f"{key} = {getattr(new, key)}: would change the scene ({self.scene}); start the "
+                "env on the terrain scene (an amplitude or a slope > 0)"
             )
         self._check_command_ranges(new)
         if new.rough:
@@ -445,7 +446,18 @@ class MahruWalkEnv(gym.Env):
             raise SessionError("step: call reset() first")
         if self.session.end is not None:
             raise SessionError(f"step: the episode has ended ({self.session.end}); call reset()")
-        a = np.asarray(action, dtype=np.float64)
+        try:
+            raw = np.asarray(action)
+        except (TypeError, ValueError, OverflowError) as exc:  # ragged, unconvertible
+            raise SessionError(
+                f"action: expected {self.action_space.shape} numbers ({exc})"
+            ) from None
+        if raw.dtype.kind not in "fiu":  # not booleans, complex numbers, strings or objects
+            raise SessionError(
+                f"action: expected real numbers in [-1, 1] of shape {self.action_space.shape}, "
+                f"got {raw.dtype} values"
+            )
+        a = raw.astype(np.float64, copy=False)
         if a.shape != self.action_space.shape:
             raise SessionError(f"action: expected shape {self.action_space.shape}, got {a.shape}")
         s, c = self.session, self.config

@@ -18,7 +18,7 @@ def checked_observation(observation, size: int) -> np.ndarray:
     """
     try:
         obs = np.asarray(observation, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise ObservationError(
             f"observation: expected numbers of shape ({size},) or (batch, {size}), got "
             f"{type(observation).__name__} ({exc})"

@@ -287,12 +287,19 @@ def read_meta(folder: Path) -> dict:
     import gymnasium as gym
 
     import mahru_gym  # noqa: F401  (registers the ids)
+    from mahru_gym.envs.config import make_env_config
+    from mahru_gym.errors import ConfigError
+    from mahru_gym.registration import ENV_IDS
 
-    if meta["env_id"] not in gym.registry:
+    if meta["env_id"] not in ENV_IDS:  # any other registered env (CartPole-v1) is no policy's
         raise PolicyError(
-            f"{folder / 'policy.json'}: env_id {meta['env_id']!r} is not a registered env "
-            "(MahruWalk-v1, MahruWalkRobust-v1, MahruWalk-v0, MahruWalkRobust-v0)"
+            f"{folder / 'policy.json'}: env_id {meta['env_id']!r} is not one of this "
+            f"project's envs ({', '.join(ENV_IDS)})"
         )
+    try:  # its env config is checked here, not at the first gymnasium.make
+        make_env_config(**{**(gym.spec(meta["env_id"]).kwargs or {}), **meta["env_kwargs"]})
+    except ConfigError as exc:
+        raise PolicyError(f"{folder / 'policy.json'}: env_kwargs: {exc}") from None
     for key, value in flags.items():
         if not isinstance(value, bool):
             raise PolicyError(
