@@ -67,7 +67,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", type=Path, help="write the results")
     p.add_argument("--plot", type=Path, metavar="DIR", help="write survival plots (PNG)")
     p.add_argument("--video", type=Path, metavar="FILE.mp4", help="video of a push recovery")
-    p.add_argument("--video-impulse", type=float, default=20.0, help="its impulse [N s]")
+    p.add_argument(
+        "--video-impulse", type=float, help="its impulse [N s] (with --video only; default 20)"
+    )
     return p
 
 
@@ -176,8 +178,15 @@ def check_outputs(args) -> None:
         check_output_path(args.json, ".json", "--json")
     if args.plot is not None:
         check_output_dir(args.plot, "--plot")
+    if args.video is None and args.video_impulse is not None:
+        raise OutputError(
+            "--video-impulse: given without --video (it sets the push of the --video recording); "
+            "add --video FILE.mp4 or drop --video-impulse"
+        )
     if args.video is not None:
         check_output_path(args.video, ".mp4", "--video")
+        if args.video_impulse is None:
+            args.video_impulse = 20.0
         imp = args.video_impulse
         if not 0.0 <= imp <= 1000.0:  # also refuses NaN
             raise OutputError(f"--video-impulse: expected a number in [0, 1000] N s, got {imp}")

@@ -11,16 +11,23 @@ latched:RUN` before shipping it so; `--latched-sagittal` likewise the sensed for
 `latched-sagittal:latched:RUN`). `--mirrored` ships the policy averaged with its own mirror
 image (`"mirrored": true` in the shipped `policy.json`; `load_policy` returns a
 `MirroredPolicy`): evaluate it as `--policy mirrored:RUN` before shipping it so.
+Every input is checked before anything is written, and the new folder is written beside the old
+one and swapped in only when complete: a failure leaves the old shipped policy as it was.
+Exit status: 0 shipped, 2 bad input or a folder it cannot write (one line naming it).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import re
+import secrets
 import shutil
 import sys
 from pathlib import Path
 
+from mahru_gym.errors import MahruGymError, OutputError
 from mahru_gym.policies.loading import (
     FILES,
     SHIPPED_DIR,
@@ -30,11 +37,79 @@ from mahru_gym.policies.loading import (
     write_checksums,
 )
 
+#: a shipped policy's name: one plain folder name (no path separator, not hidden, not `..`)
+NAME_RE = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9_.-]*")
+RUN_FILES = ("config.yaml", "command.txt", "versions.json", "git_rev.txt", "train_log.jsonl")
+
+
+class ShipError(MahruGymError):
+    """A `training.ship` option names something it cannot ship (one line naming the option)."""
+
+
+def check_name(name: str) -> str:
+    if not NAME_RE.fullmatch(name):
+        raise ShipError(
+            f"--name: expected a plain folder name (letters, digits, '_', '-', '.', not starting "
+            f"with '.', no path separators), got {name!r}"
+        )
+    return name
+
+
+def read_eval(path: Path) -> bytes:
+    """The bytes of the `--eval` file, refused unless a readable JSON object."""
+    if not path.is_file():
+        what = "a folder" if path.is_dir() else "no such file"
+        raise ShipError(f"--eval: expected an evaluation JSON file, got '{path}' ({what})")
+    try:
+        data = path.read_bytes()
+        value = json.loads(data)
+    except (OSError, ValueError) as exc:  # JSONDecodeError and UnicodeDecodeError are both
+        raise ShipError(f"--eval: '{path}' is not a readable JSON file ({exc})") from None
+    if not isinstance(value, dict):
+        raise ShipError(
+            f"--eval: '{path}' holds a JSON {type(value).__name__}; expected an evaluation "
+            "object (as training.evaluate --json writes it)"
+        )
+    return data
+
+
+def list_plots(folder: Path) -> list[Path]:
+    """The PNGs of the `--plots` folder, refused unless a folder with at least one."""
+    if not folder.is_dir():
+        what = "a file" if folder.exists() else "no such folder"
+        raise ShipError(f"--plots: expected a folder of evaluation PNGs, got '{folder}' ({what})")
+    try:
+        pngs = sorted(f for f in folder.glob("*.png") if f.is_file())
+    except OSError as exc:
+        raise ShipError(f"--plots: cannot read '{folder}' ({exc})") from None
+    if not pngs:
+        raise ShipError(f"--plots: no .png file in '{folder}' (training.evaluate --plot DIR)")
+    return pngs
+
+
+def _sibling(dst: Path, tag: str) -> Path:
+    """An unused hidden folder name beside `dst` (never a valid `--name`: it starts with '.')."""
+    while True:
+        p = dst.with_name(f".{dst.name}.{tag}-{os.getpid()}-{secrets.token_hex(4)}")
+        if not p.exists():
+            return p
+
+
+def _remove(path: Path) -> None:
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path, ignore_errors=True)
+    elif path.exists() or path.is_symlink():
+        path.unlink(missing_ok=True)
+
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m training.ship")
     p.add_argument("run", type=Path)
-    p.add_argument("--name", default="default")
+    p.add_argument(
+        "--name",
+        default="default",
+        help="the shipped folder's name (letters, digits, '_', '-', '.'; not starting with '.')",
+    )
     p.add_argument("--eval", type=Path, help="evaluation JSON to ship beside it")
     p.add_argument("--plots", type=Path, help="folder of evaluation PNGs to ship beside it")
     p.add_argument(
@@ -54,10 +129,22 @@ def main(argv: list[str] | None = None) -> int:
         "latched_sagittal: true)",
     )
     args = p.parse_args(argv)
+    try:
+        return ship(p, args)
+    except MahruGymError as exc:  # PolicyError among them
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+def ship(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    """Every input checked before anything is written; the new folder written beside the old
+    one and swapped in only when complete (and loadable), so a failure leaves the old one."""
+    name = check_name(args.name)
+    eval_bytes = read_eval(args.eval) if args.eval is not None else None
+    pngs = list_plots(args.plots) if args.plots is not None else []
     src = resolve(args.run)
     source = load_policy(src)  # refuses a broken run before copying
     # refuses a policy without the torso residual, or latched already, before copying
-    from mahru_gym.errors import MahruGymError
     from mahru_gym.policies.latch import LATCHES, LatchedLeanPolicy
 
     latches = [("--" + x.spec_prefix[:-1], x) for x in LATCHES if getattr(args, x.flag)]
@@ -72,31 +159,23 @@ def main(argv: list[str] | None = None) -> int:
                     p.error(f"{option}: {exc}")
         finally:
             env.close()
-    dst = SHIPPED_DIR / args.name
+    dst = SHIPPED_DIR / name
     if dst.resolve() == src.resolve():
-        p.error(f"{args.run}: the shipped folder {args.name!r} itself; ship from its run folder")
-    if dst.exists():
-        shutil.rmtree(dst)
-    dst.mkdir(parents=True)
-    for name in FILES:
-        shutil.copy2(src / name, dst / name)
-    flags = ("mirrored", *(x.flag for x in LATCHES))
-    if any(getattr(args, k) for k in flags):
-        meta = json.loads((dst / "policy.json").read_text())
-        meta.update({k: True for k in flags if getattr(args, k)})
-        (dst / "policy.json").write_text(json.dumps(meta, indent=2) + "\n")
-    run = src.parent if src.name == "checkpoint" else src
-    run_files = ("config.yaml", "command.txt", "versions.json", "git_rev.txt", "train_log.jsonl")
-    for name in (*run_files, "distill_log.jsonl"):
-        if (run / name).exists():
-            shutil.copy2(run / name, dst / name)
-    if args.eval:
-        shutil.copy2(args.eval, dst / "evaluation.json")
-    if args.plots:
-        for png in sorted(args.plots.glob("*.png")):
-            shutil.copy2(png, dst / png.name)
-    write_checksums(dst)
-    policy = load_policy(args.name)
+        p.error(f"{args.run}: the shipped folder {name!r} itself; ship from its run folder")
+    if dst.exists() and not dst.is_dir():
+        raise ShipError(f"--name: '{dst}' exists and is not a policy folder; not replacing it")
+    try:
+        SHIPPED_DIR.mkdir(parents=True, exist_ok=True)
+        tmp = _sibling(dst, "new")
+        tmp.mkdir()
+    except OSError as exc:
+        raise OutputError(f"--name: cannot write into '{SHIPPED_DIR}' ({exc})") from None
+    try:
+        policy = _write(tmp, src, args, eval_bytes, pngs, LATCHES)
+        _swap(tmp, dst)
+    except BaseException:
+        _remove(tmp)
+        raise
     shipped = json.loads((dst / "policy.json").read_text())
     print(
         json.dumps(
@@ -111,6 +190,49 @@ def main(argv: list[str] | None = None) -> int:
         )
     )
     return 0
+
+
+def _write(tmp: Path, src: Path, args, eval_bytes: bytes | None, pngs: list[Path], latches):
+    """The shipped folder's files into `tmp`, its checksums, and the policy loaded from it."""
+    try:
+        for f in FILES:
+            shutil.copy2(src / f, tmp / f)
+        flags = ("mirrored", *(x.flag for x in latches))
+        if any(getattr(args, k) for k in flags):
+            meta = json.loads((tmp / "policy.json").read_text())
+            meta.update({k: True for k in flags if getattr(args, k)})
+            (tmp / "policy.json").write_text(json.dumps(meta, indent=2) + "\n")
+        run = src.parent if src.name == "checkpoint" else src
+        for f in (*RUN_FILES, "distill_log.jsonl"):
+            if (run / f).exists():
+                shutil.copy2(run / f, tmp / f)
+        if eval_bytes is not None:
+            (tmp / "evaluation.json").write_bytes(eval_bytes)
+        for png in pngs:
+            shutil.copy2(png, tmp / png.name)
+        write_checksums(tmp)
+    except OSError as exc:
+        raise OutputError(f"cannot write the shipped folder '{tmp}' ({exc})") from None
+    return load_policy(tmp)  # beside the others, so its checksums are checked as on a load
+
+
+def _swap(tmp: Path, dst: Path) -> None:
+    """`tmp` renamed to `dst`; an old `dst` moved aside first and removed once `tmp` is in."""
+    old = _sibling(dst, "old") if dst.exists() else None
+    try:
+        if old is not None:
+            os.replace(dst, old)
+        try:
+            os.replace(tmp, dst)
+        except OSError:
+            if old is not None:
+                os.replace(old, dst)
+            raise
+    except OSError as exc:
+        kept = f"; the old folder is at '{old}'" if old is not None and old.exists() else ""
+        raise OutputError(f"--name: cannot replace '{dst}' ({exc}){kept}") from None
+    if old is not None:
+        _remove(old)
 
 
 if __name__ == "__main__":

@@ -55,8 +55,14 @@ class PolicyError(MahruGymError):
 
 
 def shipped_names() -> list[str]:
+    """The shipped policies' names (hidden folders, e.g. `training.ship`'s half-written one
+    left by a kill, are none)."""
     return (
-        sorted(p.name for p in SHIPPED_DIR.iterdir() if (p / "policy.json").exists())
+        sorted(
+            p.name
+            for p in SHIPPED_DIR.iterdir()
+            if not p.name.startswith(".") and (p / "policy.json").exists()
+        )
         if (SHIPPED_DIR.exists())
         else []
     )

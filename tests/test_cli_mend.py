@@ -1,0 +1,175 @@
+"""Mend after a fuzz review of `training.ship` and `training.evaluate`'s options: bad input gets
+one line naming the option (exit 2), and nothing is removed or written before the input is
+checked. Each test was seen failing on the code before the mend. Every ship test works on a
+copy of the shipped folder (`shipped` below), never on the package's own."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+import mahru_gym.policies.loading as loading
+import training.ship as ship
+from training.evaluate import build_parser, check_outputs
+from training.evaluate import main as evaluate_main
+
+REAL_SHIPPED = loading.SHIPPED_DIR
+
+
+def tree(folder: Path) -> dict[str, str]:
+    """Every file under `folder` (hidden ones too) by relative path, with its SHA-256."""
+    return {
+        str(f.relative_to(folder)): hashlib.sha256(f.read_bytes()).hexdigest()
+        for f in sorted(folder.rglob("*"))
+        if f.is_file()
+    }
+
+
+@pytest.fixture
+def shipped(tmp_path, monkeypatch) -> Path:
+    """A copy of two shipped policies, deep in `tmp_path`, as the package's shipped folder."""
+    d = tmp_path / "a" / "b" / "c" / "shipped"
+    for name in ("default", "lean"):
+        shutil.copytree(REAL_SHIPPED / name, d / name)
+    monkeypatch.setattr(loading, "SHIPPED_DIR", d)
+    monkeypatch.setattr(ship, "SHIPPED_DIR", d)
+    return d
+
+
+@pytest.fixture
+def run(tmp_path) -> Path:
+    """A source folder: the three policy files of the shipped `default`."""
+    src = tmp_path / "run"
+    src.mkdir()
+    for f in loading.FILES:
+        shutil.copy2(REAL_SHIPPED / "default" / f, src / f)
+    return src
+
+
+def refused(capsys, rc: int, *words: str) -> str:
+    """Exit 2 with one line of error naming `words` (no traceback)."""
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    assert err.startswith("error: ") and err.count("\n") == 1, err
+    assert "Traceback" not in err
+    for w in words:
+        assert w in err, (w, err)
+    return err
+
+
+# 1 --------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("name", ["", ".", "..", ".hidden", "../../../../x", "a/b", "ABS", " "])
+def test_ship_name_must_be_a_plain_folder_name(shipped, run, tmp_path, capsys, name):
+    """`--name ""` was the shipped folder itself: ship removed it (every shipped policy) and
+    then failed with a traceback; `--name ../../../../x` wrote outside the package (exit 0)."""
+    name = str(tmp_path / "abs") if name == "ABS" else name
+    before = tree(tmp_path)
+    refused(capsys, ship.main([str(run), "--name", name]), "--name", "plain folder name")
+    assert tree(tmp_path) == before  # nothing removed or written, inside or outside
+
+
+def test_ship_a_plain_name_with_dots_and_dashes_ships(shipped, run, capsys):
+    assert ship.main([str(run), "--name", "v2.1-x_y"]) == 0
+    assert json.loads(capsys.readouterr().out)["shipped"] == str(shipped / "v2.1-x_y")
+    assert loading.load_policy("v2.1-x_y").env_id == "MahruWalkRobust-v0"
+
+
+# 2 --------------------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("option", "value", "words"),
+    [
+        ("--eval", "MISSING.json", ("--eval", "no such file")),
+        ("--eval", "DIR", ("--eval", "a folder")),
+        ("--eval", "BAD.json", ("--eval", "not a readable JSON file")),
+        ("--eval", "LIST.json", ("--eval", "expected an evaluation object")),
+        ("--plots", "FILE.png", ("--plots", "a file")),
+        ("--plots", "MISSING", ("--plots", "no such folder")),
+        ("--plots", "EMPTY", ("--plots", "no .png file")),
+    ],
+)
+def test_ship_checks_eval_and_plots_before_it_touches_the_old_folder(
+    shipped, run, tmp_path, capsys, option, value, words
+):
+    """`--eval /missing.json` emptied the shipped `default` first (then a FileNotFoundError;
+    the half-written folder had no checksums.json); `--eval DIR` an IsADirectoryError;
+    `--plots FILE` was silently ignored."""
+    inputs = tmp_path / "inputs"
+    (inputs / "DIR").mkdir(parents=True)
+    (inputs / "EMPTY").mkdir()
+    (inputs / "BAD.json").write_text("{not json")
+    (inputs / "LIST.json").write_text("[1, 2]")
+    (inputs / "FILE.png").write_bytes(b"\x89PNG")
+    before = tree(tmp_path)
+    rc = ship.main([str(run), "--name", "default", option, str(inputs / value)])
+    refused(capsys, rc, *words)
+    assert tree(tmp_path) == before
+    loading.load_policy("default")  # still whole, its checksums checked
+
+
+def test_a_failure_while_writing_leaves_the_old_shipped_folder(shipped, run, tmp_path, capsys):
+    """The new folder is written beside the old one and swapped in only when complete: a
+    failure part-way (here the checksums) leaves the old one whole and no half-written folder;
+    a good ship then replaces it, evaluation and plots under its checksums."""
+    ev = tmp_path / "eval.json"
+    ev.write_text('{"controllers": {}, "x": NaN}')  # NaN as older evaluation files hold it
+    plots = tmp_path / "plots"
+    plots.mkdir()
+    (plots / "push_survival.png").write_bytes(b"\x89PNG new")
+    before = tree(shipped)
+
+    def broken(folder):
+        raise OSError(28, "No space left on device")
+
+    with pytest.MonkeyPatch.context() as m:
+        m.setattr(ship, "write_checksums", broken)
+        rc = ship.main([str(run), "--name", "default", "--eval", str(ev), "--plots", str(plots)])
+    refused(capsys, rc, "No space left on device")
+    assert tree(shipped) == before  # the old folder whole, nothing left beside it
+    assert ship.main([str(run), "--name", "default", "--eval", str(ev), "--plots", str(plots)]) == 0
+    assert sorted(p.name for p in shipped.iterdir()) == ["default", "lean"]
+    new = shipped / "default"
+    assert (new / "evaluation.json").read_bytes() == ev.read_bytes()
+    assert (new / "push_survival.png").read_bytes() == b"\x89PNG new"
+    assert not (new / "terrain_success.png").exists()  # the old folder's files are gone
+    sums = json.loads((new / "checksums.json").read_text())
+    assert set(sums) == {p.name for p in new.iterdir()} - {"checksums.json"}
+    loading.load_policy("default")
+
+
+# 3 --------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("source", ["MISSING", "EMPTY"])
+def test_ship_a_missing_or_empty_source_is_one_line_exit_2(shipped, tmp_path, capsys, source):
+    """A PolicyError traceback and exit 1 before."""
+    (tmp_path / "EMPTY").mkdir()
+    before = tree(shipped)
+    refused(capsys, ship.main([str(tmp_path / source), "--name", "default"]), str(tmp_path))
+    assert tree(shipped) == before
+
+
+# 4 --------------------------------------------------------------------------------------------
+def test_evaluate_refuses_a_video_impulse_without_a_video(capsys, monkeypatch):
+    """`--video-impulse 5` without `--video` was silently ignored."""
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("loaded a policy")
+
+    monkeypatch.setattr("training.evaluate.load_named", refuse)
+    rc = evaluate_main(["--policy", "default", "--video-impulse", "5"])
+    refused(capsys, rc, "--video-impulse", "--video ")
+    args = build_parser().parse_args(["--policy", "default", "--video", "x.mp4"])
+    check_outputs(args)
+    assert args.video_impulse == 20.0  # the default, with --video
+    args = build_parser().parse_args(["--policy", "d", "--video", "x.mp4", "--video-impulse", "5"])
+    check_outputs(args)
+    assert args.video_impulse == 5.0
+
+
+def test_the_package_shipped_folder_was_not_touched():
+    assert loading.SHIPPED_DIR == REAL_SHIPPED
+    assert {"default", "foothold", "lean", "robust_v1", "symmetric", "timing"} <= {
+        p.name for p in REAL_SHIPPED.iterdir()
+    }
