@@ -6,8 +6,11 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
-from mahru_gym.config import spec, validate
-from mahru_gym.errors import ConfigError
+import gymnasium as gym
+
+from mahru_gym.config import short_repr, spec, validate
+from mahru_gym.envs.config import EnvConfig, make_env_config
+from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.policies.latch import LATCHES
 from mahru_gym.registration import ENV_IDS
 
@@ -138,6 +141,7 @@ class TrainConfig:
                 f"curriculum_start = {self.curriculum_start} is out of range; allowed "
                 f"[0, {len(self.curriculum) - 1}] (the curriculum's levels)"
             )
+        check_env_levels(self)
         if self.init_from is not None and not isinstance(self.init_from, str):
             raise ConfigError(
                 f"init_from: expected a policy name or folder, got {self.init_from!r}"
@@ -157,12 +161,82 @@ class TrainConfig:
             )
 
 
+# what each config's mapping holds, for the message of a value that is not a mapping
+_MAPPING_OF = {
+    TrainConfig: "training keys",
+    PPOConfig: "PPO keys",
+    CurriculumLevel: "curriculum level keys",
+}
+# keyword arguments of the env that are not `EnvConfig` keys (`MahruWalkEnv.__init__`)
+_ENV_EXTRAS = ("config", "render_mode", "width", "height")
+
+
+def _key_message(prefix: str, msg: str, keys) -> str | None:
+    """`msg` with `prefix` glued to the key it starts with (`foo: ...`, `foo = 1 ...`), if that
+    key is one of `keys`; None otherwise."""
+    head = msg.split(":", 1)[0].split(" = ", 1)[0]
+    return f"{prefix}{msg}" if head in keys else None
+
+
+def env_error(msg: str, env_kwargs: dict, level: dict, k: int | None, start: int | None) -> str:
+    """An env's error message `msg` for the trainer's config at curriculum level `k`:
+    prefixed with `curriculum[k].` where it names a key of the level, `env_kwargs.` where it
+    names another env key (`env_kwargs: ` where it names none), and, past the starting level,
+    the level (`curriculum[k]: env_kwargs...`: that level's keys together with env_kwargs)."""
+    if k is not None:
+        named = _key_message(f"curriculum[{k}].", msg, level)
+        if named:
+            return named
+    env_keys = {f.name for f in dataclasses.fields(EnvConfig)} | set(env_kwargs) | set(_ENV_EXTRAS)
+    named = _key_message("env_kwargs.", msg, env_keys) or f"env_kwargs: {msg}"
+    return named if k == start else f"curriculum[{k}]: {named}"
+
+
+def check_env_levels(cfg: TrainConfig) -> None:
+    """The env config at every curriculum level (`{**env_kwargs, **level}`, over the env id's
+    registered keywords), checked as the env checks it (`EnvConfig`), and every level on the
+    scene of the starting one (`set_config` cannot switch a running env between the flat
+    floor and the terrain): `ConfigError` naming `env_kwargs.KEY` or `curriculum[k]`. (The
+    env's own checks beyond its config, e.g. the command ranges, run when the trainer builds
+    one env before its workers, `training.train.check_envs`.)"""
+    if any(key in cfg.env_kwargs for key in _ENV_EXTRAS):
+        return  # `config` (a YAML base) or rendering keys: the env build checks them
+    base = dict(gym.spec(cfg.env_id).kwargs)
+    levels = [None] if not cfg.curriculum else list(range(len(cfg.curriculum)))
+    start = levels[0] if not cfg.curriculum else cfg.curriculum_start
+    configs = {}
+    for k in [start] + [k for k in levels if k != start]:  # the starting level first
+        level = {} if k is None else to_plain(cfg.curriculum[k])
+        try:
+            configs[k] = make_env_config(None, **{**base, **cfg.env_kwargs, **level})
+        except MahruGymError as exc:
+            raise ConfigError(env_error(str(exc), cfg.env_kwargs, level, k, start)) from None
+        except (TypeError, ValueError, AttributeError) as exc:  # a value of a foreign type
+            detail = f"not a valid env config ({type(exc).__name__}: {' '.join(str(exc).split())})"
+            raise ConfigError(env_error(detail[:200], cfg.env_kwargs, {}, k, start)) from None
+    scene = {k: "terrain" if c.rough else "flat" for k, c in configs.items()}
+    for k in levels:
+        if scene[k] != scene[start]:
+            amp = cfg.curriculum[k].terrain_amplitude_m
+            raise ConfigError(
+                f"curriculum[{k}].terrain_amplitude_m = {short_repr(amp)}: would change the "
+                f"scene from {scene[start]} (the envs start at curriculum[{start}]) to "
+                f"{scene[k]}, which a running env cannot; allowed: every level on one scene "
+                "(terrain_amplitude_m > 0 on all of them, or env_kwargs.terrain_slope_rad > 0; "
+                "or 0 on all of them)"
+            )
+
+
 def _build(cls, data: Any, prefix: str):
     if data is None:
         data = {}
-    if not isinstance(data, dict):
-        raise ConfigError(f"{prefix or cls.__name__}: expected a mapping, got {data!r}")
     names = {f.name: f for f in dataclasses.fields(cls)}
+    if not isinstance(data, dict):
+        what = _MAPPING_OF.get(cls, "keys")
+        raise ConfigError(
+            f"{prefix.rstrip('.') or 'training config'}: expected a mapping of {what} "
+            f"({', '.join(sorted(names))}), got {short_repr(data)}"
+        )
     for key in data:
         if key not in names:
             raise ConfigError(
@@ -197,6 +271,18 @@ def train_config_from_mapping(data: dict | None) -> TrainConfig:
 def set_key(data: dict, dotted: str, value: Any) -> None:
     """`--set a.b=value`: set a nested key in a mapping."""
     keys = dotted.split(".")
+    if not isinstance(data, dict):
+        raise ConfigError(f"--set {dotted}: the config is not a mapping of keys, got {data!r}")
+    if not dotted.strip():
+        raise ConfigError(
+            f"--set {dotted}={short_repr(value)}: the key is empty; expected KEY=VALUE "
+            "(e.g. ppo.learning_rate=1e-4)"
+        )
+    if any(not k.strip() for k in keys):
+        raise ConfigError(
+            f"--set {dotted}: an empty key between the dots; expected a key or a dotted path "
+            "of keys (e.g. ppo.learning_rate, env_kwargs.episode_s)"
+        )
     node = data
     for k in keys[:-1]:
         node = node.setdefault(k, {})

@@ -45,7 +45,13 @@ from training.callbacks import (
     recover_checkpoint,
     save_checkpoint,
 )
-from training.config import TrainConfig, set_key, to_plain, train_config_from_mapping
+from training.config import (
+    TrainConfig,
+    env_error,
+    set_key,
+    to_plain,
+    train_config_from_mapping,
+)
 from training.mirror_loss import install_mirror_loss
 from training.sources import env_action_names, source_start
 from training.value_warmup import install_value_warmup
@@ -102,6 +108,37 @@ def make_vec_env(cfg: TrainConfig, kwargs: dict, n: int, seed: int):
 
 def env_kwargs_at_level(cfg: TrainConfig, curriculum: Curriculum) -> dict:
     return {**cfg.env_kwargs, **curriculum.env_changes()}
+
+
+def check_envs(cfg: TrainConfig, curriculum: Curriculum) -> None:
+    """The env config checked in the trainer's process before any env worker starts: one env
+    built at the run's curriculum level (`gym.make`, about 0.3 s) and closed, every other
+    level applied to it as the curriculum would (`set_config`: the command ranges, the
+    terrain's reach, the scene). A worker's refusal would otherwise come back as its
+    traceback, or as a broken pipe (`vec_env: subproc`); and a level that cannot apply would
+    fail mid-run. `ConfigError` naming `env_kwargs.KEY` or `curriculum[k]`."""
+    start = curriculum.level if cfg.curriculum else None
+    level = curriculum.env_changes()
+
+    def refused(exc: Exception, changes: dict, k: int | None) -> ConfigError:
+        msg = str(exc)
+        if not isinstance(exc, MahruGymError):  # a value of a foreign type
+            msg = f"not a valid env config ({type(exc).__name__}: {' '.join(msg.split())[:160]})"
+        return ConfigError(env_error(msg, cfg.env_kwargs, changes, k, start))
+
+    try:
+        env = gym.make(cfg.env_id, **env_kwargs_at_level(cfg, curriculum))
+    except (MahruGymError, TypeError, ValueError) as exc:
+        raise refused(exc, level, start) from None
+    try:
+        for k, changes in enumerate(map(to_plain, cfg.curriculum)):
+            if k != start:
+                try:
+                    env.unwrapped.set_config(**changes)
+                except (MahruGymError, TypeError, ValueError) as exc:
+                    raise refused(exc, changes, k) from None
+    finally:
+        env.close()
 
 
 def init_from_policy(
@@ -409,6 +446,7 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
     if not resume and (run_dir / "checkpoint").exists():
         raise MahruGymError(f"run folder {run_dir} has a checkpoint: --resume it or pick another")
     curriculum = Curriculum(cfg, **state.get("curriculum", {"level": cfg.curriculum_start}))
+    check_envs(cfg, curriculum)  # in this process, before any worker starts
     kwargs = env_kwargs_at_level(cfg, curriculum)
     seed = chunk_seed(cfg.seed, state.get("num_timesteps", 0))
     venv = make_vec_env(cfg, kwargs, cfg.n_envs, seed)
