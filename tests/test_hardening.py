@@ -185,7 +185,11 @@ def test_load_policy_refuses_a_name_that_is_not_one(name):
             '{"env_id": "MahruWalkRobust-v0", "env_kwargs": []}',
             "env_kwargs an object",
         ),
-        ("policy.json", '{"env_id": "Nope-v0", "env_kwargs": {}}', "'Nope-v0' is not one of this project's envs"),
+        (
+            "policy.json",
+            '{"env_id": "Nope-v0", "env_kwargs": {}}',
+            "'Nope-v0' is not one of this project's envs",
+        ),
     ],
 )
 def test_a_broken_policy_folder_file_is_refused_by_name(tmp_path, file, text, message):

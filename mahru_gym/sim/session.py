@@ -30,6 +30,7 @@ and still lasts one tick; set before an episode's first step).
 from __future__ import annotations
 
 import math
+import numbers
 from collections import deque
 from dataclasses import dataclass
 from enum import Enum
@@ -37,6 +38,7 @@ from enum import Enum
 import mujoco
 import numpy as np
 
+from mahru_gym.config import short_repr
 from mahru_gym.control.ik import IkConfig, IkTargets, WholeBodyIK, rot_z
 from mahru_gym.control.walker import ControlOutput, HermiteTargets, NativeIk, WalkingController
 from mahru_gym.errors import ConfigError, SessionError
@@ -144,11 +146,32 @@ def _vector(value, n: int, name: str) -> np.ndarray | None:
         return None
     try:
         arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise SessionError(f"{name}: expected {n} numbers, got {value!r}") from None
+    except (TypeError, ValueError, OverflowError):
+        raise SessionError(f"{name}: expected {n} numbers, got {short_repr(value)}") from None
     if arr.shape != (n,):
         raise SessionError(f"{name}: expected shape ({n},), got {arr.shape}")
     return arr
+
+
+def _is_real(value) -> bool:
+    """A real number (NumPy's too), not a bool."""
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+def _seconds(value, name: str, allowed: str) -> float:
+    """`value` as a finite float for the checks of a time argument (the caller keeps its own
+    arithmetic); `SessionError` naming `name` and what is `allowed` otherwise."""
+    if not _is_real(value):
+        raise SessionError(
+            f"{name}: expected a real number of seconds {allowed}, got {short_repr(value)}"
+        )
+    try:
+        x = float(value)
+    except (OverflowError, ValueError):
+        x = math.inf
+    if not math.isfinite(x):
+        raise SessionError(f"{name} = {short_repr(value)}: expected a finite time {allowed}")
+    return x
 
 
 class WalkSession:
@@ -184,6 +207,11 @@ class WalkSession:
             raise SessionError(f"torque_stats: expected True or False, got {torque_stats!r}")
         if not isinstance(substep_sensors, bool):
             raise SessionError(f"substep_sensors: expected True or False, got {substep_sensors!r}")
+        if config is not None and not isinstance(config, SimConfig):
+            raise SessionError(
+                f"config: expected a SimConfig or None, got {type(config).__name__} "
+                f"{short_repr(config)}"
+            )
         self.config = config or SimConfig()
         # the simulated ("true") robot
         self.model = load_mujoco(scene, ramped_servos=True, hfield_cell_m=hfield_cell_m)
@@ -221,9 +249,10 @@ class WalkSession:
 
     @latency_s.setter
     def latency_s(self, value: float) -> None:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise SessionError(f"latency_s: expected a number of seconds, got {value!r}")
-        if not (math.isfinite(value) and 0.0 <= value <= LATENCY_MAX_S):
+        if not _is_real(value):  # NumPy's numbers too, not bools
+            raise SessionError(f"latency_s: expected a number of seconds, got {short_repr(value)}")
+        value = _seconds(value, "latency_s", f"in [0, {LATENCY_MAX_S}]")
+        if not (0.0 <= value <= LATENCY_MAX_S):
             raise SessionError(
                 f"latency_s = {value!r} is out of range; allowed [0, {LATENCY_MAX_S}] s"
             )
@@ -270,10 +299,26 @@ class WalkSession:
             ConfigError: if the gait's gravity differs from the model's, the start pose
                 cannot be reached (e.g. a CoM height the legs cannot realise), or the config's
                 `fall_height_m` is not below the start pose's pelvis height.
-            SessionError: for a bad `qpos_noise`.
+            SessionError: for a `reference` that is not a `WalkingReference`, a `seed` that is
+                not None or an int >= 0, or a bad `qpos_noise`.
         """
-        if not (isinstance(qpos_noise, (int, float)) and 0.0 <= qpos_noise <= 0.1):
-            raise SessionError(f"qpos_noise = {qpos_noise!r} is out of range; allowed [0, 0.1] rad")
+        if not isinstance(reference, WalkingReference):
+            raise SessionError(
+                f"reference: expected a WalkingReference (e.g. walking.build.reference_for_path),"
+                f" got {type(reference).__name__} {short_repr(reference)}"
+            )
+        if seed is not None and (
+            isinstance(seed, (bool, np.bool_)) or not isinstance(seed, numbers.Integral) or seed < 0
+        ):
+            raise SessionError(f"seed: expected None or an integer >= 0, got {short_repr(seed)}")
+        if not (
+            isinstance(qpos_noise, (int, float))
+            and not isinstance(qpos_noise, bool)
+            and 0.0 <= qpos_noise <= 0.1
+        ):
+            raise SessionError(
+                f"qpos_noise = {short_repr(qpos_noise)} is out of range; allowed [0, 0.1] rad"
+            )
         m, d = self.model, self.data
         g_model = -float(m.opt.gravity[2])
         if abs(reference.gait.gravity - g_model) > 1e-9:
@@ -367,14 +412,34 @@ class WalkSession:
     def push(self, body_id: int, force_n, t_start_s: float, duration_s: float) -> Push:
         """Schedule a force (3,) [N, world] on body `body_id` at its CoM for `duration_s` [s]
         from simulated time `t_start_s` [s since reset]; physics steps inside the window get it.
+
+        Raises:
+            SessionError: for a `body_id` that is not an int in [0, model.nbody), a `force_n`
+                that is not 3 finite numbers, a `duration_s` that is not a real number > 0, or a
+                `t_start_s` that is not a real number >= 0 (bools are refused).
         """
-        f = _vector(force_n, 3, "force_n").copy()  # kept until the push ends: not the caller's
+        nbody = self.model.nbody
+        if (
+            isinstance(body_id, (bool, np.bool_))
+            or not isinstance(body_id, numbers.Integral)
+            or not 0 <= body_id < nbody
+        ):
+            raise SessionError(
+                f"body_id: expected an integer body id in [0, {nbody}) (model.nbody = {nbody}), "
+                f"got {short_repr(body_id)}"
+            )
+        f = _vector(force_n, 3, "force_n")
+        if f is None:
+            raise SessionError("force_n: expected 3 numbers [N], got None")
+        f = f.copy()  # kept until the push ends: not the caller's
         if not np.all(np.isfinite(f)):
             raise SessionError(f"force_n: expected finite numbers, got {f}")
-        if not (np.isfinite(duration_s) and duration_s > 0):
-            raise SessionError(f"duration_s = {duration_s!r}: expected a positive duration")
-        if not np.isfinite(t_start_s) or t_start_s < 0:
-            raise SessionError(f"t_start_s = {t_start_s!r}: expected a time >= 0 s")
+        if _seconds(duration_s, "duration_s", "> 0") <= 0:
+            raise SessionError(
+                f"duration_s = {short_repr(duration_s)}: expected a positive duration"
+            )
+        if _seconds(t_start_s, "t_start_s", ">= 0") < 0:
+            raise SessionError(f"t_start_s = {short_repr(t_start_s)}: expected a time >= 0 s")
         p = Push(int(body_id), f, float(t_start_s), float(t_start_s + duration_s))
         self._pushes.append(p)
         return p
@@ -455,10 +520,15 @@ class WalkSession:
         pelvis_offset = _vector(pelvis_offset, 2, "pelvis_offset")
         pelvis_offset_rate = _vector(pelvis_offset_rate, 2, "pelvis_offset_rate")
         offsets = (com_offset, com_offset_vel, com_offset_acc, pelvis_offset, pelvis_offset_rate)
+        if not _is_real(time_rate):
+            raise SessionError(
+                f"time_rate: expected a real number in (0, {TIME_RATE_MAX}] (not a bool), "
+                f"got {short_repr(time_rate)}"
+            )
         if time_rate != 1.0:
             if not 0.0 < time_rate <= TIME_RATE_MAX:  # also refuses NaN
                 raise SessionError(
-                    f"time_rate: expected in (0, {TIME_RATE_MAX}], got {time_rate!r}"
+                    f"time_rate: expected in (0, {TIME_RATE_MAX}], got {short_repr(time_rate)}"
                 )
             if self._interp is not None:
                 raise SessionError(

@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import numbers
+
 import numpy as np
 
+from mahru_gym.config import short_repr
+from mahru_gym.errors import ConfigError
 from mahru_gym.walking.config import FootstepLimits, GaitConfig
 from mahru_gym.walking.footsteps import Footstep, FootstepList
 from mahru_gym.walking.generator import PatternGenerator
@@ -50,6 +54,38 @@ def reference_of_path(
     )
 
 
+def _velocity_command(command) -> tuple:
+    """`command` as a tuple of 3 real numbers (NumPy's too, not bools); `ConfigError` naming
+    `command` otherwise. The values are kept as given (the planner checks they are finite)."""
+    allowed = "(vx, vy, yaw_rate): 3 real numbers [m/s, m/s, rad/s]"
+    if isinstance(command, (str, bytes)):
+        raise ConfigError(f"command: expected {allowed}, got the string {short_repr(command)}")
+    try:
+        values = tuple(command)
+    except TypeError:
+        raise ConfigError(f"command: expected {allowed}, got {short_repr(command)}") from None
+    if len(values) != 3:
+        raise ConfigError(f"command: expected {allowed}, got {len(values)} values")
+    for v, axis in zip(values, ("vx", "vy", "yaw_rate"), strict=True):
+        if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
+            raise ConfigError(f"command: {axis} = {short_repr(v)}; expected {allowed}")
+        try:
+            float(v)
+        except OverflowError:
+            raise ConfigError(
+                f"command: {axis} = {short_repr(v)} is beyond a float; expected {allowed}"
+            ) from None
+    return values
+
+
+def _check_type(value, cls: type, name: str) -> None:
+    if value is not None and not isinstance(value, cls):
+        raise ConfigError(
+            f"{name}: expected a {cls.__name__} or None, got {type(value).__name__} "
+            f"{short_repr(value)}"
+        )
+
+
 def reference_for_velocity(
     command: tuple[float, float, float],
     gait: GaitConfig | None = None,
@@ -65,11 +101,24 @@ def reference_for_velocity(
     named paths' start pose (side by side at the nominal width around the origin, heading +x).
     A command beyond the step limits is clipped by the planner's documented rule
     (`planner.clipped` says so).
+
+    Raises:
+        ConfigError: for a `command` that is not 3 real numbers, a `gait`, `limits` or start
+            foot of the wrong type, or only one of `start_left` and `start_right`.
     """
+    command = _velocity_command(command)
+    _check_type(gait, GaitConfig, "gait")
+    _check_type(limits, FootstepLimits, "limits")
+    _check_type(start_left, Footstep, "start_left")
+    _check_type(start_right, Footstep, "start_right")
+    if (start_left is None) != (start_right is None):
+        raise ConfigError(
+            "start_left, start_right: give both start feet or neither (the default start pose)"
+        )
     gait = gait or GaitConfig()
     if start_left is None or start_right is None:
         start_left, start_right = start_pose(gait)
     planner = VelocityFootstepPlanner(
-        gait, limits or FootstepLimits(), start_left, start_right, tuple(command)
+        gait, limits or FootstepLimits(), start_left, start_right, command
     )
     return WalkingReference(PatternGenerator(gait, planner, t_start=t_start))

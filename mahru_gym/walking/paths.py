@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mahru_gym.config import short_repr
 from mahru_gym.errors import PlanningError
 from mahru_gym.walking.config import GaitConfig
 from mahru_gym.walking.footsteps import Footstep, Side
@@ -43,20 +44,86 @@ def start_pose(gait: GaitConfig) -> tuple[Footstep, Footstep]:
     return Footstep("left", 0.0, w, 0.0), Footstep("right", 0.0, -w, 0.0)
 
 
+def _amount(
+    path: str, name: str, value, unit: str, positive: bool = False, other: str = ""
+) -> float:
+    """`value` as a float for the checks of parameter `name` of `path`: a real number (NumPy's
+    too, not a bool), finite and >= 0 (> 0 if `positive`); `PlanningError` naming `name` and
+    what is allowed otherwise (`other`: the path that goes the other way, for a negative one).
+    The path keeps the given value for its arithmetic."""
+    allowed = f"{'> 0' if positive else '>= 0'} {unit}"
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise PlanningError(
+            f"path {path!r}: {name}: expected a real number {allowed}, got {short_repr(value)}"
+        )
+    try:
+        x = float(value)
+    except OverflowError:
+        x = math.inf
+    if not math.isfinite(x):
+        raise PlanningError(
+            f"path {path!r}: {name} = {short_repr(value)}: expected a finite number {allowed}"
+        )
+    if x < 0 or (positive and x == 0):
+        hint = f"; for the other direction use the path {other!r}" if other and x < 0 else ""
+        raise PlanningError(
+            f"path {path!r}: {name} = {short_repr(value)}: expected {allowed}{hint}"
+        )
+    return x
+
+
+def _count(path: str, name: str, value) -> int:
+    """A step count parameter: an int (NumPy's too, not a bool) in [0, MAX_STEPS]."""
+    if (
+        isinstance(value, (bool, np.bool_))
+        or not isinstance(value, numbers.Integral)
+        or not 0 <= value <= MAX_STEPS
+    ):
+        raise PlanningError(
+            f"path {path!r}: {name}: expected an integer in [0, {MAX_STEPS}], got "
+            f"{short_repr(value)}"
+        )
+    return int(value)
+
+
+def _at_most(path: str, n_steps: float, what: str) -> None:
+    """Refuse a walk of more than `MAX_STEPS` steps (`n_steps` may be a float, even inf)."""
+    if not n_steps <= MAX_STEPS:
+        raise PlanningError(
+            f"path {path!r}: {what} would make {n_steps:.6g} steps; allowed at most {MAX_STEPS}"
+        )
+
+
+def _strides(ratio: float) -> float:
+    """`round(ratio)`, the stride count of a turn; `ratio` itself where it is beyond any walk
+    (it may be inf, which `round` refuses)."""
+    return round(ratio) if ratio <= 2 * MAX_STEPS else ratio
+
+
 def _straight(g: GaitConfig, steps: int = 10, step_length: float = 0.2):
+    _amount("straight", "step_length", step_length, "m", other="backward")
     return [(step_length / g.step_duration, 0.0, 0.0)] * steps, "right", g
 
 
 def _backward(g: GaitConfig, steps: int = 10, step_length: float = 0.15):
+    _amount("backward", "step_length", step_length, "m", other="straight")
     return [(-step_length / g.step_duration, 0.0, 0.0)] * steps, "right", g
 
 
 def _side(sign: float, g: GaitConfig, steps: int = 10, stride: float = 0.1):
+    path, other = ("side_left", "side_right") if sign > 0 else ("side_right", "side_left")
+    _amount(path, "stride", stride, "m", other=other)
     vy = sign * stride / (2 * g.step_duration)
     return [(0.0, vy, 0.0)] * steps, ("left" if sign > 0 else "right"), g
 
 
 def _turn(sign: float, g: GaitConfig, angle_deg: float = 90.0, per_stride_deg: float = 22.5):
+    path, other = ("turn_left", "turn_right") if sign > 0 else ("turn_right", "turn_left")
+    angle = _amount(path, "angle_deg", angle_deg, "deg", other=other)
+    per_stride = _amount(path, "per_stride_deg", per_stride_deg, "deg", positive=True)
+    _at_most(
+        path, 2 * _strides(angle / per_stride), "angle_deg / per_stride_deg (2 steps a stride)"
+    )
     strides = max(1, round(angle_deg / per_stride_deg))
     wz = sign * math.radians(angle_deg / strides) / (2 * g.step_duration)
     return [(0.0, 0.0, wz)] * (2 * strides), ("left" if sign > 0 else "right"), g
@@ -65,6 +132,11 @@ def _turn(sign: float, g: GaitConfig, angle_deg: float = 90.0, per_stride_deg: f
 def _square(
     g: GaitConfig, side_steps: int = 6, step_length: float = 0.2, per_stride_deg: float = 15.0
 ):
+    n_side = _count("square", "side_steps", side_steps)
+    _amount("square", "step_length", step_length, "m")
+    per_stride = _amount("square", "per_stride_deg", per_stride_deg, "deg", positive=True)
+    n_turn = 2 * _strides(90.0 / per_stride)
+    _at_most("square", 4 * (n_side + n_turn), "side_steps and per_stride_deg")
     fwd = (step_length / g.step_duration, 0.0, 0.0)
     strides = round(90.0 / per_stride_deg)
     turn = (0.0, 0.0, math.radians(per_stride_deg) / (2 * g.step_duration))
@@ -80,6 +152,25 @@ def _zigzag(
     per_stride_deg: float = 10.0,
     segments: tuple[int, ...] = (2, -4, 4, -2),
 ):
+    _amount("zigzag", "step_length", step_length, "m")
+    _amount("zigzag", "per_stride_deg", per_stride_deg, "deg (the segments' signs set the turn)")
+    if isinstance(segments, (str, bytes)) or not hasattr(segments, "__iter__"):
+        raise PlanningError(
+            f"path 'zigzag': segments: expected a sequence of integers (strides per heading "
+            f"segment, signed: + turns left), got {short_repr(segments)}"
+        )
+    segments = tuple(segments)
+    for seg in segments:
+        if (
+            isinstance(seg, (bool, np.bool_))
+            or not isinstance(seg, numbers.Integral)
+            or abs(seg) > MAX_STEPS
+        ):
+            raise PlanningError(
+                f"path 'zigzag': segments: expected integers in [-{MAX_STEPS}, {MAX_STEPS}], got "
+                f"{short_repr(seg)}"
+            )
+    _at_most("zigzag", 2 * sum(abs(int(seg)) for seg in segments), "the segments")
     g = g.replace(ssp_duration=0.95, dsp_duration=0.15)
     vx = step_length / g.step_duration
     wz = math.radians(per_stride_deg) / (2 * g.step_duration)
@@ -107,7 +198,21 @@ MAX_STEPS = 10000
 
 
 def named_path(name: str, gait: GaitConfig | None = None, **params) -> NamedPath:
-    """Build the named walk `name` (one of `PATHS`); `params` override its defaults."""
+    """Build the named walk `name` (one of `PATHS`); `params` override its defaults.
+
+    Raises:
+        PlanningError: for an unknown `name`, or parameters of the wrong type or out of range
+            (named in the message).
+    """
+    if not isinstance(name, str):
+        raise PlanningError(
+            f"path: expected a path name (a string), one of {', '.join(PATHS)}; got "
+            f"{type(name).__name__} {short_repr(name)}"
+        )
+    if gait is not None and not isinstance(gait, GaitConfig):
+        raise PlanningError(
+            f"gait: expected a GaitConfig or None, got {type(gait).__name__} {short_repr(gait)}"
+        )
     if name not in PATHS:
         raise PlanningError(f"path: unknown path {name!r}; allowed: {', '.join(PATHS)}")
     gait = gait or GaitConfig()
