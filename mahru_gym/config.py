@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import io
 import math
+import numbers
 import re
 from collections.abc import Mapping
 from pathlib import Path
@@ -46,6 +47,23 @@ def short_repr(value: Any, limit: int = 40) -> str:
     if len(text) <= limit:
         return text
     return f"{text[: limit // 2]}...{text[-8:]} ({len(text)} characters)"
+
+
+def is_real(value: Any) -> bool:
+    """A real number, Python's or NumPy's, not a bool (NumPy's bool is no `numbers.Real`)."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
+def finite_float(value: Any) -> float | None:
+    """A real number (`is_real`) as a finite float; None for anything else: not a number, a
+    bool, NaN, an infinity, an integer beyond a float (10**400)."""
+    if not is_real(value):
+        return None
+    try:
+        x = float(value)
+    except (OverflowError, ValueError):
+        return None
+    return x if math.isfinite(x) else None
 
 
 def _finite(value: int | float) -> bool:

@@ -34,7 +34,6 @@ import dataclasses
 import json
 import math
 import multiprocessing
-import numbers
 import os
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -43,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-from mahru_gym.config import load_yaml, short_repr, spec, validate
+from mahru_gym.config import is_real, load_yaml, short_repr, spec, validate
 from mahru_gym.envs.config import EnvConfig
 from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.sim.terrain import check_scale
@@ -68,11 +67,6 @@ def _distinct_keys(key: str, values: tuple, what: str = "") -> None:
 _ENV_RANGE = {f.name: f.metadata.get("range") for f in dataclasses.fields(EnvConfig)}
 
 
-def _real(value: Any) -> bool:
-    """A real number (Python or NumPy), not a bool."""
-    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
-
-
 def _numbers(key: str, value: Any, lo: float, hi: float, unit: str, n: int | None = None):
     """`value` must be a list of finite numbers in [lo, hi] (`n` of them if given; an empty
     list skips a protocol part)."""
@@ -80,7 +74,7 @@ def _numbers(key: str, value: Any, lo: float, hi: float, unit: str, n: int | Non
     if not isinstance(value, tuple) or (n is not None and len(value) != n):
         raise ConfigError(f"{key}: expected {what}, got {short_repr(value)}")
     for v in value:
-        if not _real(v) or not math.isfinite(v) or not lo <= v <= hi:
+        if not is_real(v) or not math.isfinite(v) or not lo <= v <= hi:
             raise ConfigError(f"{key}: expected {what}, got {short_repr(v)} in it")
 
 
@@ -188,7 +182,7 @@ class Protocol:
             )
         for row in self.nominal_commands:
             ok = isinstance(row, tuple) and len(row) == 4 and isinstance(row[0], str)
-            if not ok or not all(_real(v) and math.isfinite(v) for v in row[1:]):
+            if not ok or not all(is_real(v) and math.isfinite(v) for v in row[1:]):
                 raise ConfigError(
                     "nominal_commands: each entry is [name, vx [m/s], vy [m/s], yaw_rate "
                     f"[rad/s]] with finite numbers, got {short_repr(row, 80)}"

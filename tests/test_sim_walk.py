@@ -259,21 +259,26 @@ def test_a_delayed_command_reaches_the_servos_on_its_physics_step():
 def test_the_latency_changes_only_before_an_episodes_first_step():
     """The command queue holds target rates: a latency changed mid-episode ran one ramp too
     long or cut it, and the servo targets stayed off (3.6e-4 rad) for the rest of the episode.
-    It is refused there by name; before the first step, and out of range, as before."""
+    A step after such a change is refused by name; set before a reset (also after an episode
+    that stepped) or before the first step, it applies; out of range, refused as before."""
+    ref = reference_for_path("straight", steps=3)
     session = WalkSession()
     session.latency_s = 0.01  # before any reset
-    session.reset(reference_for_path("straight", steps=3))
+    session.reset(ref)
     session.latency_s = 0.002  # right after the reset
     session.step()
     session.latency_s = 0.002  # the same value: nothing changes
-    with pytest.raises(SessionError, match="latency_s: can change only before an episode's"):
-        session.latency_s = 0.0
-    session.reset(reference_for_path("straight", steps=3))
-    session.latency_s = 0.0  # a new episode
+    session.step()
+    session.latency_s = 0.0
+    with pytest.raises(SessionError, match="latency_s = 0.0 s was set during the episode"):
+        session.step()
+    session.latency_s = np.float32(0.004)  # before the next reset: fine, a NumPy number too
+    session.reset(ref)
+    session.step()
+    assert session.latency_s == pytest.approx(0.004)
     for bad in (-0.001, 2.0, float("nan"), True, "0.01"):
         with pytest.raises(SessionError, match="latency_s"):
             session.latency_s = bad
-    assert session.latency_s == 0.0
 
 
 def test_a_session_without_torque_statistics_simulates_the_same_in_fewer_mujoco_calls():

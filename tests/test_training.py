@@ -904,3 +904,10 @@ def test_a_policy_of_another_env_or_a_bad_env_config_is_refused_on_load(tmp_path
         (d / "policy.json").write_text(json.dumps({**meta, **meta_change}))
         with pytest.raises(PolicyError, match=message):
             load_policy(d)
+    # the env's keyword arguments that are no config keys still load (the trainer writes them)
+    meta = json.loads((src / "policy.json").read_text())
+    extra = {"render_mode": "rgb_array", "width": 320, "config": str(ROOT / "configs/env.yaml")}
+    (d / "policy.json").write_text(
+        json.dumps({**meta, "env_kwargs": {**meta["env_kwargs"], **extra}})
+    )
+    assert load_policy(d).env_kwargs["width"] == 320

@@ -9,7 +9,7 @@ from typing import Any
 import gymnasium as gym
 
 from mahru_gym.config import short_repr, spec, validate
-from mahru_gym.envs.config import EnvConfig, make_env_config
+from mahru_gym.envs.config import ENV_EXTRAS, EnvConfig, make_env_config
 from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.policies.latch import LATCHES
 from mahru_gym.registration import ENV_IDS
@@ -167,8 +167,6 @@ _MAPPING_OF = {
     PPOConfig: "PPO keys",
     CurriculumLevel: "curriculum level keys",
 }
-# keyword arguments of the env that are not `EnvConfig` keys (`MahruWalkEnv.__init__`)
-_ENV_EXTRAS = ("config", "render_mode", "width", "height")
 
 
 def _key_message(prefix: str, msg: str, keys) -> str | None:
@@ -187,7 +185,7 @@ def env_error(msg: str, env_kwargs: dict, level: dict, k: int | None, start: int
         named = _key_message(f"curriculum[{k}].", msg, level)
         if named:
             return named
-    env_keys = {f.name for f in dataclasses.fields(EnvConfig)} | set(env_kwargs) | set(_ENV_EXTRAS)
+    env_keys = {f.name for f in dataclasses.fields(EnvConfig)} | set(env_kwargs) | set(ENV_EXTRAS)
     named = _key_message("env_kwargs.", msg, env_keys) or f"env_kwargs: {msg}"
     return named if k == start else f"curriculum[{k}]: {named}"
 
@@ -199,7 +197,7 @@ def check_env_levels(cfg: TrainConfig) -> None:
     floor and the terrain): `ConfigError` naming `env_kwargs.KEY` or `curriculum[k]`. (The
     env's own checks beyond its config, e.g. the command ranges, run when the trainer builds
     one env before its workers, `training.train.check_envs`.)"""
-    if any(key in cfg.env_kwargs for key in _ENV_EXTRAS):
+    if any(key in cfg.env_kwargs for key in ENV_EXTRAS):
         return  # `config` (a YAML base) or rendering keys: the env build checks them
     base = dict(gym.spec(cfg.env_id).kwargs)
     levels = [None] if not cfg.curriculum else list(range(len(cfg.curriculum)))

@@ -10,15 +10,13 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import math
-import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from mahru_gym.config import int_as_float, short_repr, spec, validate
+from mahru_gym.config import finite_float, int_as_float, short_repr, spec, validate
 from mahru_gym.errors import ConfigError
 from mahru_gym.sim.config import SimConfig
 from mahru_gym.sim.terrain import check_scale
@@ -184,7 +182,7 @@ class EnvConfig:
                 isinstance(c, (str, bytes, Mapping))
                 or not isinstance(c, (tuple, list, np.ndarray))
                 or len(c) != 3
-                or not all(_finite_number(v) for v in c)
+                or not all(finite_float(v) is not None for v in c)
             ):
                 raise ConfigError(
                     f"command: expected (vx, vy, yaw_rate), three finite numbers [m/s, m/s, "
@@ -366,14 +364,8 @@ def env_config_from_sections(data: Mapping[str, Any] | None) -> EnvConfig:
         raise ConfigError(str(exc)) from None
 
 
-def _finite_number(v) -> bool:
-    """A finite real number (NumPy's too), not a bool, within a float's range."""
-    if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
-        return False
-    try:
-        return math.isfinite(float(v))
-    except OverflowError:  # an int beyond a float (10**400)
-        return False
+#: keyword arguments of the env that are not `EnvConfig` keys (`MahruWalkEnv.__init__`)
+ENV_EXTRAS = ("config", "render_mode", "width", "height")
 
 
 def make_env_config(base: EnvConfig | None = None, **overrides: Any) -> EnvConfig:

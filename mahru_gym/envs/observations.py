@@ -379,7 +379,7 @@ def observe(
     # this is the cast then the clip, bit for bit.
     if not math.isfinite(obs.sum()) and not np.isfinite(obs).all():  # diverged: the episode ends
         obs = np.nan_to_num(obs, nan=0.0, posinf=OBS_BOUND, neginf=-OBS_BOUND)
-    # = np.clip(obs, -OBS_BOUND, OBS_BOUND), without np.clip's dispatch (about 15 us)
+    # = np.clip(obs, -OBS_BOUND, OBS_BOUND) (about 1 us less: 2.7 -> 1.7 us timed alone)
     np.minimum(obs, OBS_BOUND, out=obs)
     np.maximum(obs, -OBS_BOUND, out=obs)
     obs = obs.astype(np.float32)

@@ -7,13 +7,12 @@ robot (`WalkSession`), so a randomized mass or gain is a real disturbance, as on
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
-from mahru_gym.config import short_repr
+from mahru_gym.config import finite_float, short_repr
 from mahru_gym.envs.config import EnvConfig
 from mahru_gym.errors import ConfigError
 from mahru_gym.robot.names import FOOT_GEOMS
@@ -58,17 +57,6 @@ def draw_push(rng: np.random.Generator, c: EnvConfig, after_s: float) -> PushDra
     return PushDraw(start, duration, impulse, direction)
 
 
-def _real(value) -> bool:
-    """A real number (NumPy's too), not a bool, within a float's range."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
-        return False
-    try:
-        float(value)
-    except OverflowError:
-        return False
-    return True
-
-
 class PushQueue:
     """The pushes of one episode not yet handed to the `WalkSession`: scheduled ones
     (`schedule`) and, with `config.pushes`, the stream of random ones.
@@ -90,7 +78,7 @@ class PushQueue:
             f = None
         if f is None or f.shape != (3,) or not np.all(np.isfinite(f)):
             raise ConfigError(f"force_n: expected 3 finite numbers [N], got {force_n!r}")
-        if not _real(duration_s):
+        if finite_float(duration_s) is None:
             raise ConfigError(
                 f"duration_s: expected a number in (0, 5] s, got {short_repr(duration_s)}"
             )
@@ -98,11 +86,11 @@ class PushQueue:
             raise ConfigError(f"duration_s = {duration_s!r} is out of range; allowed (0, 5] s")
         if frame not in ("heading", "world"):
             raise ConfigError(f"frame = {frame!r}; allowed: 'heading', 'world'")
-        if not _real(start_s):
+        if finite_float(start_s) is None:
             raise ConfigError(
                 f"start_s: expected a time [s since reset] or None, got {short_repr(start_s)}"
             )
-        if not math.isfinite(float(start_s)) or start_s < now_s - 1e-9:
+        if start_s < now_s - 1e-9:
             raise ConfigError(f"start_s = {start_s!r}: must be >= the current time {now_s:.3f} s")
         self.pending.append((f, float(duration_s), float(start_s), frame))
 

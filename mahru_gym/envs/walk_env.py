@@ -211,7 +211,11 @@ class MahruWalkEnv(gym.Env):
             raise ConfigError(f"{bad[0]}: cannot change after construction; make a new env")
         new = make_env_config(self.config, **changes)
         if ("terrain" if new.rough else "flat") != self.scene:
-            key = "terrain_slope_rad" if "terrain_slope_rad" in changes else "terrain_amplitude_m"
+            if new.rough:  # flat -> terrain: the key that is > 0
+                key = "terrain_amplitude_m" if new.terrain_amplitude_m > 0 else "terrain_slope_rad"
+            else:  # terrain -> flat: the key given (the amplitude if both are)
+                only_slope = "terrain_slope_rad" in changes and "terrain_amplitude_m" not in changes
+                key = "terrain_slope_rad" if only_slope else "terrain_amplitude_m"
             raise ConfigError(
                 f"{key} = {getattr(new, key)}: would change the scene ({self.scene}); start the "
                 "env on the terrain scene (an amplitude or a slope > 0)"
@@ -463,8 +467,7 @@ class MahruWalkEnv(gym.Env):
         s, c = self.session, self.config
         if not math.isfinite(a.sum()) and not np.isfinite(a).all():  # the sum: a cheap test
             return self._end_nonfinite(a)
-        a = np.minimum(a, 1.0)  # = a.clip(-1, 1) on a new array, without np.clip's dispatch
-        np.maximum(a, -1.0, out=a)
+        a = a.clip(-1.0, 1.0)
         applied = a if c.action_deadband == 0.0 else deadband(a, c.action_deadband)
         if c.action_filter_hz > 0:
             k = 1.0 - math.exp(-2 * math.pi * c.action_filter_hz * self.dt)

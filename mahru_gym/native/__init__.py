@@ -74,7 +74,7 @@ def _prefix() -> Path:
     return Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix"
 
 
-def compile_command(out: Path | None = None) -> list[str]:
+def compile_command() -> list[str]:
     """The compiler command line (the compiler from `$CXX`, else `c++`). Needs `pybind11` and
     `cmeel-eigen` (`NativeError` without them), to build and, as the cache key hashes this
     command, to find a build in the cache (`build_path`, `load`) too."""
@@ -102,7 +102,7 @@ def compile_command(out: Path | None = None) -> list[str]:
         f"-L{prefix / 'lib'}", "-lpinocchio_default", "-lboost_serialization",
         f"-Wl,-rpath,{prefix / 'lib'}",
     ]  # fmt: skip
-    return cmd + (["-o", str(out)] if out is not None else [])
+    return cmd  # `build` adds its own `-o` (a temporary file of its own)
 
 
 def build_path() -> Path:

@@ -293,7 +293,7 @@ def read_meta(folder: Path) -> dict:
     import gymnasium as gym
 
     import mahru_gym  # noqa: F401  (registers the ids)
-    from mahru_gym.envs.config import make_env_config
+    from mahru_gym.envs.config import ENV_EXTRAS, make_env_config
     from mahru_gym.errors import ConfigError
     from mahru_gym.registration import ENV_IDS
 
@@ -302,8 +302,11 @@ def read_meta(folder: Path) -> dict:
             f"{folder / 'policy.json'}: env_id {meta['env_id']!r} is not one of this "
             f"project's envs ({', '.join(ENV_IDS)})"
         )
-    try:  # its env config is checked here, not at the first gymnasium.make
-        make_env_config(**{**(gym.spec(meta["env_id"]).kwargs or {}), **meta["env_kwargs"]})
+    kwargs = {**(gym.spec(meta["env_id"]).kwargs or {}), **meta["env_kwargs"]}
+    try:  # its env config is checked here, not at the first gymnasium.make (a YAML `config`
+        # base and the rendering keys, which are not config keys, are the env's to check)
+        if "config" not in kwargs:
+            make_env_config(**{k: v for k, v in kwargs.items() if k not in ENV_EXTRAS})
     except ConfigError as exc:
         raise PolicyError(f"{folder / 'policy.json'}: env_kwargs: {exc}") from None
     for key, value in flags.items():

@@ -38,7 +38,7 @@ from enum import Enum
 import mujoco
 import numpy as np
 
-from mahru_gym.config import short_repr
+from mahru_gym.config import finite_float, is_real, short_repr
 from mahru_gym.control.ik import IkConfig, IkTargets, WholeBodyIK, rot_z
 from mahru_gym.control.walker import ControlOutput, HermiteTargets, NativeIk, WalkingController
 from mahru_gym.errors import ConfigError, SessionError
@@ -153,23 +153,15 @@ def _vector(value, n: int, name: str) -> np.ndarray | None:
     return arr
 
 
-def _is_real(value) -> bool:
-    """A real number (NumPy's too), not a bool."""
-    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
-
-
 def _seconds(value, name: str, allowed: str) -> float:
     """`value` as a finite float for the checks of a time argument (the caller keeps its own
     arithmetic); `SessionError` naming `name` and what is `allowed` otherwise."""
-    if not _is_real(value):
+    if not is_real(value):
         raise SessionError(
             f"{name}: expected a real number of seconds {allowed}, got {short_repr(value)}"
         )
-    try:
-        x = float(value)
-    except (OverflowError, ValueError):
-        x = math.inf
-    if not math.isfinite(x):
+    x = finite_float(value)
+    if x is None:
         raise SessionError(f"{name} = {short_repr(value)}: expected a finite time {allowed}")
     return x
 
@@ -249,21 +241,15 @@ class WalkSession:
 
     @latency_s.setter
     def latency_s(self, value: float) -> None:
-        if not _is_real(value):  # NumPy's numbers too, not bools
-            raise SessionError(f"latency_s: expected a number of seconds, got {short_repr(value)}")
-        value = _seconds(value, "latency_s", f"in [0, {LATENCY_MAX_S}]")
+        """Set it between episodes or before an episode's first step; `step` refuses an episode
+        whose latency changed after its first step (the queue holds target *rates*: a ramp in
+        flight would run too long or be cut, and the servo targets would stay off for good)."""
+        value = _seconds(value, "latency_s", f"in [0, {LATENCY_MAX_S}]")  # NumPy's, not bools
         if not (0.0 <= value <= LATENCY_MAX_S):
             raise SessionError(
                 f"latency_s = {value!r} is out of range; allowed [0, {LATENCY_MAX_S}] s"
             )
-        if self.controller is not None and self._substep > 0 and value != self._latency_s:
-            # the queue holds target *rates*: a ramp in flight would run too long or be cut,
-            # and the servo targets would stay off by the difference for the episode
-            raise SessionError(
-                f"latency_s: can change only before an episode's first step (right after "
-                f"reset()); it is {self._latency_s} s in this episode"
-            )
-        self._latency_s = float(value)
+        self._latency_s = value
 
     # -- episode ---------------------------------------------------------------------------------
     @property
@@ -311,11 +297,7 @@ class WalkSession:
             isinstance(seed, (bool, np.bool_)) or not isinstance(seed, numbers.Integral) or seed < 0
         ):
             raise SessionError(f"seed: expected None or an integer >= 0, got {short_repr(seed)}")
-        if not (
-            isinstance(qpos_noise, (int, float))
-            and not isinstance(qpos_noise, bool)
-            and 0.0 <= qpos_noise <= 0.1
-        ):
+        if not (is_real(qpos_noise) and 0.0 <= qpos_noise <= 0.1):  # NumPy's numbers too
             raise SessionError(
                 f"qpos_noise = {short_repr(qpos_noise)} is out of range; allowed [0, 0.1] rad"
             )
@@ -363,6 +345,7 @@ class WalkSession:
         self._pushes = []
         self._ctrl_queue: deque[tuple[int, np.ndarray]] = deque()
         self._substep = 0
+        self._episode_latency_s: float | None = None  # fixed by the episode's first step
         self.end = None
         out = self.controller.compute(self._sample)
         d.act[:] = out.ctrl  # the servo targets start at the start pose's command, held
@@ -520,7 +503,14 @@ class WalkSession:
         pelvis_offset = _vector(pelvis_offset, 2, "pelvis_offset")
         pelvis_offset_rate = _vector(pelvis_offset_rate, 2, "pelvis_offset_rate")
         offsets = (com_offset, com_offset_vel, com_offset_acc, pelvis_offset, pelvis_offset_rate)
-        if not _is_real(time_rate):
+        if self._episode_latency_s is None:
+            self._episode_latency_s = self._latency_s
+        elif self._latency_s != self._episode_latency_s:
+            raise SessionError(
+                f"latency_s = {self._latency_s} s was set during the episode (it started with "
+                f"{self._episode_latency_s} s): set it before reset() or before the first step"
+            )
+        if type(time_rate) is not float and not is_real(time_rate):
             raise SessionError(
                 f"time_rate: expected a real number in (0, {TIME_RATE_MAX}] (not a bool), "
                 f"got {short_repr(time_rate)}"

@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import numbers
-
 import numpy as np
 
-from mahru_gym.config import short_repr
+from mahru_gym.config import is_real, short_repr
 from mahru_gym.errors import ConfigError
 from mahru_gym.walking.config import FootstepLimits, GaitConfig
 from mahru_gym.walking.footsteps import Footstep, FootstepList
@@ -67,7 +65,7 @@ def _velocity_command(command) -> tuple:
     if len(values) != 3:
         raise ConfigError(f"command: expected {allowed}, got {len(values)} values")
     for v, axis in zip(values, ("vx", "vy", "yaw_rate"), strict=True):
-        if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
+        if not is_real(v):
             raise ConfigError(f"command: {axis} = {short_repr(v)}; expected {allowed}")
         try:
             float(v)

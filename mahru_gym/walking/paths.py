@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mahru_gym.config import short_repr
+from mahru_gym.config import is_real, short_repr
 from mahru_gym.errors import PlanningError
 from mahru_gym.walking.config import GaitConfig
 from mahru_gym.walking.footsteps import Footstep, Side
@@ -52,7 +52,7 @@ def _amount(
     what is allowed otherwise (`other`: the path that goes the other way, for a negative one).
     The path keeps the given value for its arithmetic."""
     allowed = f"{'> 0' if positive else '>= 0'} {unit}"
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+    if not is_real(value):
         raise PlanningError(
             f"path {path!r}: {name}: expected a real number {allowed}, got {short_repr(value)}"
         )

@@ -25,9 +25,8 @@ rejected with a `FootstepError` (`footsteps.FootstepList`).
 from __future__ import annotations
 
 import math
-import numbers
 
-from mahru_gym.config import short_repr
+from mahru_gym.config import finite_float, short_repr
 from mahru_gym.errors import ConfigError, FootstepError
 from mahru_gym.walking.config import FootstepLimits, GaitConfig
 from mahru_gym.walking.footsteps import (
@@ -42,16 +41,6 @@ from mahru_gym.walking.footsteps import (
 )
 
 Pose2 = tuple[float, float, float]  # (x [m], y [m], yaw [rad])
-
-
-def _finite_real(value) -> bool:
-    """A finite real number (NumPy's too), not a bool."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):  # NumPy's bool: not Real
-        return False
-    try:
-        return math.isfinite(float(value))
-    except (OverflowError, ValueError):
-        return False
 
 
 def compose(frame: Pose2, dx: float, dy: float, dyaw: float) -> Pose2:
@@ -184,7 +173,7 @@ class VelocityFootstepPlanner:
             command = tuple(command)
         except TypeError:
             command = (command,)
-        if len(command) != 3 or not all(_finite_real(c) for c in command):
+        if len(command) != 3 or not all((finite_float(c) is not None) for c in command):
             raise FootstepError(
                 f"command: expected finite (vx, vy, yaw_rate), 3 real numbers, got "
                 f"{short_repr(command)}"
