@@ -10,6 +10,10 @@ import numpy as np
 
 from mahru_gym.walking.footsteps import Footstep, sole_corners
 
+#: colours of the overlaid trajectories (ZMP, CoM), one pair each, none of the reference's
+#: (red ZMP, blue CoM) or the soles' (blue left, red right by default)
+_EXTRA_COLORS = (("tab:orange", "tab:purple"), ("tab:brown", "tab:pink"), ("tab:olive", "tab:cyan"))
+
 
 def pyplot():
     """`matplotlib.pyplot` with the non-interactive Agg backend (for scripts writing PNGs)."""
@@ -78,13 +82,13 @@ def plot_pattern(
         axes = [fig.add_subplot(gs[0, 0]), fig.add_subplot(gs[1, 0]), fig.add_subplot(gs[:, 1])]
     t = arrays["t"]
     for k, (ax, lab) in enumerate(zip(axes[:2], ("X", "Y"), strict=True)):
-        ax.plot(t, arrays["zmp"][:, k], label="ZMP", color="tab:red")
-        ax.plot(t, arrays["com"][:, k], label="CoM", color="tab:blue")
-        for name, tr in (extra or {}).items():
+        ax.plot(t, arrays["zmp"][:, k], label="ZMP reference", color="tab:red")
+        ax.plot(t, arrays["com"][:, k], label="CoM reference", color="tab:blue")
+        for (name, tr), (zc, cc) in zip((extra or {}).items(), _EXTRA_COLORS, strict=False):
             if "zmp" in tr:
-                ax.plot(tr["t"], tr["zmp"][:, k], lw=0.8, alpha=0.8, label=f"ZMP {name}")
+                ax.plot(tr["t"], tr["zmp"][:, k], lw=0.8, color=zc, label=f"ZMP {name}")
             if "com" in tr:
-                ax.plot(tr["t"], tr["com"][:, k], lw=0.8, ls="--", label=f"CoM {name}")
+                ax.plot(tr["t"], tr["com"][:, k], lw=0.8, ls="--", color=cc, label=f"CoM {name}")
         ax.set_ylabel(f"{lab} [m]")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="best")
@@ -93,11 +97,15 @@ def plot_pattern(
         axes[0].set_xlabel("time [s]")
     ax = axes[2]
     draw_footprints(ax, feet, *foot_size, colors=sole_colors)
-    ax.plot(arrays["zmp"][:, 0], arrays["zmp"][:, 1], color="tab:red", lw=1, label="ZMP")
-    ax.plot(arrays["com"][:, 0], arrays["com"][:, 1], color="tab:blue", lw=1, label="CoM")
-    for name, tr in (extra or {}).items():
+    ax.plot(arrays["zmp"][:, 0], arrays["zmp"][:, 1], color="tab:red", lw=1, label="ZMP reference")
+    ax.plot(arrays["com"][:, 0], arrays["com"][:, 1], color="tab:blue", lw=1, label="CoM reference")
+    for (name, tr), (zc, cc) in zip((extra or {}).items(), _EXTRA_COLORS, strict=False):
         if "zmp" in tr:
-            ax.plot(tr["zmp"][:, 0], tr["zmp"][:, 1], lw=0.6, alpha=0.7, label=f"ZMP {name}")
+            ax.plot(tr["zmp"][:, 0], tr["zmp"][:, 1], lw=0.6, color=zc, label=f"ZMP {name}")
+        if "com" in tr:
+            ax.plot(
+                tr["com"][:, 0], tr["com"][:, 1], lw=0.6, ls="--", color=cc, label=f"CoM {name}"
+            )
     ax.set_aspect("equal", "datalim")
     ax.set_xlabel("X [m]")
     ax.set_ylabel("Y [m]")

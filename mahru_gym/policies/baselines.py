@@ -117,7 +117,11 @@ class ClassicStabilizer(ResidualPolicy):
       (c_meas - c_plan - dc_prev), K = diag(k_dcm, k_dcm_y).
     - ZMP / ankle-torque feedback from the ankle F/T ZMP: ankle offsets proportional to the
       desired minus measured ZMP (desired = planned + k_dcm_zmp x DCM error), and to the torso
-      tilt from the IMU. Both ankles get the same offsets. In an env with the torso residual
+      tilt from the IMU. Both ankles get the same offsets. The tuned defaults
+      (`StabilizerGains`) switch the ZMP terms off (`k_zmp_pitch = k_zmp_roll = k_dcm_zmp =
+      0`): the default stabilizer is the DCM feedback on the CoM, the tilt feedback on the
+      ankle roll (`k_tilt` -0.5, the value and sign the gain search found best) and, with the
+      foothold residual, the lateral capture-point step. In an env with the torso residual
       the tilt is read relative to the commanded lean of the last action (`prev_action`,
       `lean_gravity_xy`), so a lean asked for by a residual on top is not fought as a tilt;
       the stabilizer itself does not lean (its torso actions are 0). `prev_action` is the
