@@ -5,14 +5,16 @@
 A policy step is `control_hz / policy_hz` calls of `WalkSession.step` (one at a 50 Hz policy
 with the default 50 Hz control; at a 100 Hz policy the control runs at 100 Hz, as in the env,
 with the IK at 50 Hz and a Hermite curve in between); its cost is compared with the raw physics of
-the same number of physics steps, `mujoco.mj_step(m, d, nstep=...)` timed right after on a copy
-of the same state (so contacts and solver work match). Offsets: `zero` passes zero arrays every
-tick (what an env does; bit for bit the nominal gait), `random` draws a CoM offset (3,) up to
-3 cm and ankle pitch/roll servo offsets (indices 4, 5, 10, 11) up to 0.1 rad at every policy
-step (an episode that ends is reset). Target: policy step <= 1.3 x raw physics.
+the same number of physics steps, timed right after on a copy of the same state (so contacts and
+solver work match) with MuJoCo's sensors on each tick's last step only, as the session runs them
+(`step_without_sensors`; it was `mj_step(nstep=...)` with sensors on every step, about 6 % more).
+Offsets: `zero` passes zero arrays every tick (what an env does; bit for bit the nominal gait),
+`random` draws a CoM offset (3,) up to 3 cm and ankle pitch/roll servo offsets (indices 4, 5,
+10, 11) up to 0.1 rad at every policy step (an episode that ends is reset). Target: policy step
+<= 1.3 x raw physics.
 
 Per part (a second pass, the parts timed by wrapping them): reference sample, IK solve (incl.
-its targets), feed-forward, physics (`mj_step` calls in the tick), measurement (+ end checks),
+its targets), feed-forward, physics (`mj_step` calls in the tick), measurement, end checks,
 and the rest of `step` (argument checks, interpolation, queueing, torque statistics), as
 medians per tick [us]; IK and feed-forward also per solve.
 """
@@ -29,12 +31,12 @@ import mujoco
 import numpy as np
 
 from mahru_gym.sim.config import SimConfig
-from mahru_gym.sim.session import WalkSession
+from mahru_gym.sim.session import WalkSession, step_without_sensors
 from mahru_gym.walking.build import reference_for_path
 
 clock = time.perf_counter_ns
 ANKLES = [4, 5, 10, 11]
-PARTS = ("reference_us", "ik_us", "feedforward_us", "measure_us")
+PARTS = ("reference_us", "ik_us", "feedforward_us", "measure_us", "check_us")
 
 
 def _offsets(rng, mode: str):
@@ -57,7 +59,6 @@ def policy_cost(config: SimConfig, policy_hz: float, mode: str, steps: int, seed
     m, d = session.model, session.data
     scratch = mujoco.MjData(m)
     ticks = round(config.control_hz / policy_hz)
-    nstep = ticks * config.substeps
     rng = np.random.default_rng(seed)
     _new_walk(session)
     pol, raw, falls = [], [], 0
@@ -73,7 +74,9 @@ def policy_cost(config: SimConfig, policy_hz: float, mode: str, steps: int, seed
             if session.end is not None:
                 break
         t1 = clock()
-        mujoco.mj_step(m, scratch, nstep=nstep)
+        for _ in range(ticks):  # as the session runs them: sensors on each tick's last step only
+            step_without_sensors(m, scratch, config.substeps - 1)
+            mujoco.mj_step(m, scratch)
         t2 = clock()
         if k >= 20 and session.end is None:  # skip the warm-up
             pol.append((t1 - t0) / 1e3)
@@ -115,6 +118,7 @@ def part_costs(config: SimConfig, mode: str, ticks: int, seed: int = 0) -> dict[
     rng = np.random.default_rng(seed)
     tick, calls, rows = {}, {}, []
     keys = PARTS
+    per_policy = max(1, round(config.control_hz / 50.0))  # control ticks per 50 Hz policy step
 
     def start() -> None:  # a new walk (a new reference and controller): wrap their parts
         _new_walk(session)
@@ -123,7 +127,8 @@ def part_costs(config: SimConfig, mode: str, ticks: int, seed: int = 0) -> dict[
             "reference_us": [(session.reference, "sample")],
             "ik_us": [(ctl.ik, "solve")],
             "feedforward_us": [(ctl.ff, "torques")],
-            "measure_us": [(session, "_measure"), (session, "_check")],
+            "measure_us": [(session, "_measure")],  # one call per tick each (they were one
+            "check_us": [(session, "_check")],  # key: its median per call x 2 overstated both)
         }
         for key, targets in parts.items():
             for obj, name in targets:
@@ -144,7 +149,7 @@ def part_costs(config: SimConfig, mode: str, ticks: int, seed: int = 0) -> dict[
         com, ctrl = _offsets(rng, mode)
         since_reset = 0
         for k in range(ticks + 40):
-            if since_reset % 4 == 0:  # a 50 Hz policy, aligned with the walk's start
+            if since_reset % per_policy == 0:  # a 50 Hz policy, aligned with the walk's start
                 com, ctrl = _offsets(rng, mode)
             since_reset += 1
             tick.clear()

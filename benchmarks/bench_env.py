@@ -71,6 +71,10 @@ def raw_physics(env, n_mj: int, n_sub: int | None = None) -> float:
     m, d = u.model, u.data
     saved = mujoco.MjData(m)
     mujoco.mj_copyData(saved, m, d)
+    # `ctrl` is the servo targets' rate (integrating actuators): held at 0, the targets stay
+    # where the walk left them (a frozen last rate drifted them by up to 0.2 rad over the
+    # timed steps, and the feet lost most of their contacts)
+    d.ctrl[:] = 0.0
     t = time.perf_counter()
     if n_sub is None:
         for _ in range(n_mj):
@@ -165,16 +169,22 @@ def env_parts(env, steps: int, mode: str, seed: int = 0) -> dict[str, float]:
         ses.mujoco, u._observe, we.reward_terms = mujoco, real_obs, real_rew
         u.__dict__.pop("_observe", None)
         u.session.__dict__.pop("step", None)
+    # the derived parts per step, then their medians (not differences of medians)
+    steps_ = range(len(per_step["total"]))
+    per_step["session (without physics)"] = [
+        per_step["session"][i] - per_step["physics"][i] for i in steps_
+    ]
+    per_step["env (rest)"] = [
+        per_step["total"][i]
+        - per_step["session"][i]
+        - per_step["observation"][i]
+        - per_step["reward"][i]
+        for i in steps_
+    ]
+    ratios = [per_step["total"][i] / per_step["physics"][i] for i in steps_]
+    del per_step["session"]
     med = {k: 1e6 * statistics.median(v) for k, v in per_step.items()}
-    med["session (without physics)"] = med.pop("session") - med["physics"]
-    med["env (rest)"] = (
-        med["total"]
-        - med["session (without physics)"]
-        - med["physics"]
-        - med["observation"]
-        - med["reward"]
-    )
-    med["ratio total / physics"] = med["total"] / med["physics"]
+    med["ratio total / physics"] = statistics.median(ratios)
     return med
 
 

@@ -1,8 +1,9 @@
 """A fingerprint of seeded env rollouts, to show that a change of the env's code is bit for bit.
 
 Six envs (flat and rough, `-v0` and `-v1`, the residual groups, a named path) step seeded
-actions (zero, N(0, 0.1) or U(-1, 1)) through resets; a SHA-256 over every observation's
-bytes, reward, end flags and the repr of every info entry is printed per env (16 hex digits).
+actions (zero, N(0, 0.1) or U(-1, 1)) through resets, 7100 steps in all; a SHA-256 over every
+observation's bytes, reward, end flags and the repr of every info entry, the resets' infos
+(the randomization drawn) included, is printed per env (16 hex digits).
 Run it before and after a change, on the same machine and package versions (MuJoCo's and
 NumPy's arithmetic may differ between versions), and compare the JSON:
 
@@ -52,8 +53,9 @@ def action(rng: np.random.Generator, mode: str, shape) -> np.ndarray:
 def fingerprint(env_id: str, kwargs: dict, mode: str, steps: int, native_ik: bool) -> str:
     env = gym.make(env_id, native_ik=native_ik, **kwargs)
     h = hashlib.sha256()
-    obs, _ = env.reset(seed=3)
+    obs, info = env.reset(seed=3)
     h.update(obs.tobytes())
+    h.update(repr(sorted((k, repr(v)) for k, v in info.items())).encode())
     rng = np.random.default_rng(5)
     for _ in range(steps):
         obs, reward, term, trunc, info = env.step(action(rng, mode, env.action_space.shape))
@@ -61,8 +63,9 @@ def fingerprint(env_id: str, kwargs: dict, mode: str, steps: int, native_ik: boo
         items = sorted((k, repr(v)) for k, v in info.items())
         h.update(repr((float(reward), term, trunc, items)).encode())
         if term or trunc:
-            obs, _ = env.reset()
+            obs, info = env.reset()
             h.update(obs.tobytes())
+            h.update(repr(sorted((k, repr(v)) for k, v in info.items())).encode())
     env.close()
     return h.hexdigest()[:16]
 
