@@ -54,6 +54,11 @@ def is_real(value: Any) -> bool:
     return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
+def is_integer(value: Any) -> bool:
+    """An integer, Python's or NumPy's, not a bool (NumPy's bool is no `numbers.Integral`)."""
+    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
+
+
 def finite_float(value: Any) -> float | None:
     """A real number (`is_real`) as a finite float; None for anything else: not a number, a
     bool, NaN, an infinity, an integer beyond a float (10**400)."""

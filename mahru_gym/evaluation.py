@@ -42,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-from mahru_gym.config import is_real, load_yaml, short_repr, spec, validate
+from mahru_gym.config import finite_float, load_yaml, short_repr, spec, validate
 from mahru_gym.envs.config import EnvConfig
 from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.sim.terrain import check_scale
@@ -74,7 +74,7 @@ def _numbers(key: str, value: Any, lo: float, hi: float, unit: str, n: int | Non
     if not isinstance(value, tuple) or (n is not None and len(value) != n):
         raise ConfigError(f"{key}: expected {what}, got {short_repr(value)}")
     for v in value:
-        if not is_real(v) or not math.isfinite(v) or not lo <= v <= hi:
+        if finite_float(v) is None or not lo <= v <= hi:
             raise ConfigError(f"{key}: expected {what}, got {short_repr(v)} in it")
 
 
@@ -182,7 +182,7 @@ class Protocol:
             )
         for row in self.nominal_commands:
             ok = isinstance(row, tuple) and len(row) == 4 and isinstance(row[0], str)
-            if not ok or not all(is_real(v) and math.isfinite(v) for v in row[1:]):
+            if not ok or not all(finite_float(v) is not None for v in row[1:]):
                 raise ConfigError(
                     "nominal_commands: each entry is [name, vx [m/s], vy [m/s], yaw_rate "
                     f"[rad/s]] with finite numbers, got {short_repr(row, 80)}"

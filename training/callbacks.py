@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
+from mahru_gym.walking.cli import replace_folder
 from training.config import TrainConfig, to_plain
 
 PUSH_SETTLE_S = 3.0  # a push counts as survived if the robot stands this long after it
@@ -66,10 +67,7 @@ def save_checkpoint(model, run_dir: Path, curriculum: Curriculum) -> None:
     (new / "state.json").write_text(
         json.dumps({"num_timesteps": int(model.num_timesteps), "curriculum": curriculum.state()})
     )
-    if ck.exists():
-        os.replace(ck, old)
-    os.replace(new, ck)
-    shutil.rmtree(old, ignore_errors=True)
+    replace_folder(new, ck, old)
 
 
 def recover_checkpoint(run_dir: Path) -> None:

@@ -36,6 +36,7 @@ from mahru_gym.policies.loading import (
     resolve,
     write_checksums,
 )
+from mahru_gym.walking.cli import replace_folder
 
 #: a shipped policy's name: one plain folder name (no path separator, not hidden, not `..`)
 NAME_RE = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9_.-]*")
@@ -218,21 +219,12 @@ def _write(tmp: Path, src: Path, args, eval_bytes: bytes | None, pngs: list[Path
 
 def _swap(tmp: Path, dst: Path) -> None:
     """`tmp` renamed to `dst`; an old `dst` moved aside first and removed once `tmp` is in."""
-    old = _sibling(dst, "old") if dst.exists() else None
+    old = _sibling(dst, "old")
     try:
-        if old is not None:
-            os.replace(dst, old)
-        try:
-            os.replace(tmp, dst)
-        except OSError:
-            if old is not None:
-                os.replace(old, dst)
-            raise
+        replace_folder(tmp, dst, old)
     except OSError as exc:
-        kept = f"; the old folder is at '{old}'" if old is not None and old.exists() else ""
+        kept = f"; the old folder is at '{old}'" if old.exists() else ""
         raise OutputError(f"--name: cannot replace '{dst}' ({exc}){kept}") from None
-    if old is not None:
-        _remove(old)
 
 
 if __name__ == "__main__":

@@ -366,7 +366,7 @@ class MahruWalkEnv(gym.Env):
                 pushes=False, randomize=False, terrain_amplitude_m=0.0, terrain_slope_rad=0.0
             )
         drawn = self.randomizer.apply(s.model, s.data, rng if c.randomize else None, c)
-        latency_s = drawn["latency_s"]  # the session takes it after its reset (before a step)
+        s.latency_s = drawn["latency_s"]
         if self.scene == "terrain":
             _, nrow, ncol, hx, hy, _ = terrain.hfield_geometry(s.model)
             heights = terrain.make_heights(
@@ -392,7 +392,6 @@ class MahruWalkEnv(gym.Env):
             self._command = reference.generator.source.command  # in range: checked at init
         self._next_change = self._draw_change(rng, 0.0)
         self._tick = s.reset(reference, forward_before_targets=c.obs_version == 0)
-        s.latency_s = latency_s
         self._bias = self._draw_bias(rng)
         self._pushes = PushQueue(rng, c)
         self._prev_action = np.zeros(self.action_space.shape, dtype=np.float64)

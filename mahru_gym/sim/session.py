@@ -30,7 +30,6 @@ and still lasts one tick; set before an episode's first step).
 from __future__ import annotations
 
 import math
-import numbers
 from collections import deque
 from dataclasses import dataclass
 from enum import Enum
@@ -38,7 +37,7 @@ from enum import Enum
 import mujoco
 import numpy as np
 
-from mahru_gym.config import finite_float, is_real, short_repr
+from mahru_gym.config import finite_float, is_integer, is_real, short_repr
 from mahru_gym.control.ik import IkConfig, IkTargets, WholeBodyIK, rot_z
 from mahru_gym.control.walker import ControlOutput, HermiteTargets, NativeIk, WalkingController
 from mahru_gym.errors import ConfigError, SessionError
@@ -293,9 +292,7 @@ class WalkSession:
                 f"reference: expected a WalkingReference (e.g. walking.build.reference_for_path),"
                 f" got {type(reference).__name__} {short_repr(reference)}"
             )
-        if seed is not None and (
-            isinstance(seed, (bool, np.bool_)) or not isinstance(seed, numbers.Integral) or seed < 0
-        ):
+        if seed is not None and (not is_integer(seed) or seed < 0):
             raise SessionError(f"seed: expected None or an integer >= 0, got {short_repr(seed)}")
         if not (is_real(qpos_noise) and 0.0 <= qpos_noise <= 0.1):  # NumPy's numbers too
             raise SessionError(
@@ -402,11 +399,7 @@ class WalkSession:
                 `t_start_s` that is not a real number >= 0 (bools are refused).
         """
         nbody = self.model.nbody
-        if (
-            isinstance(body_id, (bool, np.bool_))
-            or not isinstance(body_id, numbers.Integral)
-            or not 0 <= body_id < nbody
-        ):
+        if not is_integer(body_id) or not 0 <= body_id < nbody:
             raise SessionError(
                 f"body_id: expected an integer body id in [0, {nbody}) (model.nbody = {nbody}), "
                 f"got {short_repr(body_id)}"

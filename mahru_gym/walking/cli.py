@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import shutil
 import sys
 import tempfile
 import time
@@ -191,6 +192,24 @@ def write_output(option: str, path: Path, write: Callable[[Path], object]) -> No
         write(path)
     except OSError as exc:
         raise OutputError(f"{option}: cannot write '{path}' ({exc.strerror or exc})") from exc
+
+
+def replace_folder(new: Path, dst: Path, old: Path) -> None:
+    """Swap the whole folder `new` in as `dst`: an existing `dst` renamed to `old`, `new`
+    renamed to `dst`, then `old` removed; if the second rename fails, `old` goes back to `dst`.
+    A kill at any point leaves a whole folder at `dst`, `new` or `old` (never a mix of files).
+    Raises OSError (the caller names it)."""
+    had = dst.exists()
+    if had:
+        os.replace(dst, old)
+    try:
+        os.replace(new, dst)
+    except OSError:
+        if had:
+            os.replace(old, dst)
+        raise
+    if had:
+        shutil.rmtree(old, ignore_errors=True)
 
 
 def check_output_size(ref: WalkingReference, dt: float, tail_s: float = 0.5) -> int:

@@ -10,13 +10,10 @@ strides at 10 deg/stride with Ts 0.95 s, Td 0.15 s (paper Fig 13's timing).
 from __future__ import annotations
 
 import math
-import numbers
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import numpy as np
-
-from mahru_gym.config import is_real, short_repr
+from mahru_gym.config import finite_float, is_integer, is_real, short_repr
 from mahru_gym.errors import PlanningError
 from mahru_gym.walking.config import GaitConfig
 from mahru_gym.walking.footsteps import Footstep, Side
@@ -56,11 +53,8 @@ def _amount(
         raise PlanningError(
             f"path {path!r}: {name}: expected a real number {allowed}, got {short_repr(value)}"
         )
-    try:
-        x = float(value)
-    except OverflowError:
-        x = math.inf
-    if not math.isfinite(x):
+    x = finite_float(value)
+    if x is None:
         raise PlanningError(
             f"path {path!r}: {name} = {short_repr(value)}: expected a finite number {allowed}"
         )
@@ -74,11 +68,7 @@ def _amount(
 
 def _count(path: str, name: str, value) -> int:
     """A step count parameter: an int (NumPy's too, not a bool) in [0, MAX_STEPS]."""
-    if (
-        isinstance(value, (bool, np.bool_))
-        or not isinstance(value, numbers.Integral)
-        or not 0 <= value <= MAX_STEPS
-    ):
+    if not is_integer(value) or not 0 <= value <= MAX_STEPS:
         raise PlanningError(
             f"path {path!r}: {name}: expected an integer in [0, {MAX_STEPS}], got "
             f"{short_repr(value)}"
@@ -161,11 +151,7 @@ def _zigzag(
         )
     segments = tuple(segments)
     for seg in segments:
-        if (
-            isinstance(seg, (bool, np.bool_))
-            or not isinstance(seg, numbers.Integral)
-            or abs(seg) > MAX_STEPS
-        ):
+        if not is_integer(seg) or abs(seg) > MAX_STEPS:
             raise PlanningError(
                 f"path 'zigzag': segments: expected integers in [-{MAX_STEPS}, {MAX_STEPS}], got "
                 f"{short_repr(seg)}"
@@ -223,7 +209,7 @@ def named_path(name: str, gait: GaitConfig | None = None, **params) -> NamedPath
                 f"steps: only the paths {', '.join(STEP_COUNT_PATHS)} take a step count; "
                 f"{name!r} does not"
             )
-        if isinstance(n, (bool, np.bool_)) or not isinstance(n, numbers.Integral):
+        if not is_integer(n):
             raise PlanningError(f"steps: expected an integer in [2, {MAX_STEPS}], got {n!r}")
         n = params["steps"] = int(n)
         if not 2 <= n <= MAX_STEPS:
