@@ -255,7 +255,8 @@ MIRRORED = "mirrored:"  # spec prefix: the policy averaged with its mirror image
 STABILIZED = "stabilized:"  # spec prefix: the classic stabilizer's action plus the policy's
 LATCHED = "latched:"  # spec prefix: the policy plus the sensed sideways lean (policies.latch)
 LATCHED_SAGITTAL = "latched-sagittal:"  # the same, the sensed fore-and-aft lean
-WRAPPERS = (MIRRORED, STABILIZED, LATCHED, LATCHED_SAGITTAL)
+GATED = "gated:"  # spec prefix: the policy behind the disturbance gate (policies.gate)
+WRAPPERS = (MIRRORED, STABILIZED, LATCHED, LATCHED_SAGITTAL, GATED)
 
 
 def split_spec(spec: str) -> tuple[str, str]:
@@ -297,6 +298,10 @@ def make_controller(spec: str, env):
         latch = next(x for x in LATCHES if spec.startswith(x.spec_prefix))
         inner = make_controller(spec.removeprefix(latch.spec_prefix), env)
         return LatchedLeanPolicy(inner, env, latch)
+    if spec.startswith(GATED):
+        from mahru_gym.policies.gate import GatedPolicy
+
+        return GatedPolicy(make_controller(spec.removeprefix(GATED), env), env)
     policy = load_named(spec)
     policy.check_env(env)
     return policy

@@ -2,7 +2,7 @@
 config, evaluation results and plots, SHA-256 checksums).
 
     python -m training.ship runs/default --name default [--eval out/eval.json --plots out/eval]
-        [--mirrored] [--latched] [--latched-sagittal]
+        [--mirrored] [--latched] [--latched-sagittal] [--gated]
 
 `--latched` ships the policy with the sensed sideways lean of `mahru_gym.policies.latch` added
 (`"latched": true`; `load_policy` returns a `LatchedLeanPolicy`): evaluate it as `--policy
@@ -10,7 +10,10 @@ latched:RUN` before shipping it so; `--latched-sagittal` likewise the sensed for
 (`"latched_sagittal": true`; evaluate `latched-sagittal:RUN`, or with both
 `latched-sagittal:latched:RUN`). `--mirrored` ships the policy averaged with its own mirror
 image (`"mirrored": true` in the shipped `policy.json`; `load_policy` returns a
-`MirroredPolicy`): evaluate it as `--policy mirrored:RUN` before shipping it so.
+`MirroredPolicy`): evaluate it as `--policy mirrored:RUN` before shipping it so. `--gated`
+ships it behind the disturbance gate of `mahru_gym.policies.gate` (`"gated": true`; `load_policy`
+returns a `GatedPolicy` around the rest): evaluate it as `--policy gated:RUN`. The source may be
+a shipped name (`python -m training.ship lean --name default --gated`): its flags are kept.
 Every input is checked before anything is written, and the new folder is written beside the old
 one and swapped in only when complete: a failure leaves the old shipped policy as it was.
 Exit status: 0 shipped, 2 bad input or a folder it cannot write (one line naming it).
@@ -23,6 +26,7 @@ import json
 import os
 import re
 import secrets
+import shlex
 import shutil
 import sys
 from pathlib import Path
@@ -33,6 +37,7 @@ from mahru_gym.policies.loading import (
     SHIPPED_DIR,
     WRAPPER_FLAGS,
     load_policy,
+    read_meta,
     resolve,
     write_checksums,
 )
@@ -129,7 +134,13 @@ def main(argv: list[str] | None = None) -> int:
         help="ship it with the sensed fore-and-aft lean of policies.latch (policy.json: "
         "latched_sagittal: true)",
     )
+    p.add_argument(
+        "--gated",
+        action="store_true",
+        help="ship it behind the disturbance gate of policies.gate (policy.json: gated: true)",
+    )
     args = p.parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)
     try:
         return ship(p, args)
     except MahruGymError as exc:  # PolicyError among them
@@ -160,6 +171,8 @@ def ship(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
                     p.error(f"{option}: {exc}")
         finally:
             env.close()
+    if args.gated and read_meta(src).get("gated", False):
+        p.error(f"--gated: {args.run} is gated already (its policy.json says gated: true)")
     dst = SHIPPED_DIR / name
     if dst.resolve() == src.resolve():
         p.error(f"{args.run}: the shipped folder {name!r} itself; ship from its run folder")
@@ -198,7 +211,7 @@ def _write(tmp: Path, src: Path, args, eval_bytes: bytes | None, pngs: list[Path
     try:
         for f in FILES:
             shutil.copy2(src / f, tmp / f)
-        flags = ("mirrored", *(x.flag for x in latches))
+        flags = ("mirrored", *(x.flag for x in latches), "gated")
         if any(getattr(args, k) for k in flags):
             meta = json.loads((tmp / "policy.json").read_text())
             meta.update({k: True for k in flags if getattr(args, k)})
@@ -207,6 +220,12 @@ def _write(tmp: Path, src: Path, args, eval_bytes: bytes | None, pngs: list[Path
         for f in (*RUN_FILES, "distill_log.jsonl"):
             if (run / f).exists():
                 shutil.copy2(run / f, tmp / f)
+        # the chain that reproduces it ends with this command
+        chain = (tmp / "command.txt").read_text() if (tmp / "command.txt").exists() else ""
+        if chain and not chain.endswith("\n"):
+            chain += "\n"
+        line = shlex.join(["python", "-m", "training.ship", *getattr(args, "argv", [])])
+        (tmp / "command.txt").write_text(chain + line + "\n")
         if eval_bytes is not None:
             (tmp / "evaluation.json").write_bytes(eval_bytes)
         for png in pngs:

@@ -6,6 +6,7 @@ from mahru_gym.policies.baselines import (
     StabilizerGains,
     ZeroResidual,
 )
+from mahru_gym.policies.gate import DisturbanceGate, GatedPolicy
 from mahru_gym.policies.lean import LeanProfile
 from mahru_gym.policies.loading import PolicyError, TrainedPolicy, load_policy, shipped_names
 from mahru_gym.policies.mirrored import MirroredPolicy, mirror_asymmetry
@@ -13,6 +14,8 @@ from mahru_gym.policies.stabilized import StabilizedEnv, StabilizedPolicy
 
 __all__ = [
     "ClassicStabilizer",
+    "DisturbanceGate",
+    "GatedPolicy",
     "LeanProfile",
     "MirroredPolicy",
     "PolicyError",

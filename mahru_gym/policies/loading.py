@@ -9,7 +9,9 @@ level; optional `"mirrored": true`: the policy acts averaged with its own mirror
 optional `"latched": true`: the policy acts with the sensed sideways lean of
 `mahru_gym.policies.latch` added, `LatchedLeanPolicy`, as `training.ship --latched` writes it;
 optional `"latched_sagittal": true`: its fore-and-aft lean too, `training.ship
---latched-sagittal`).
+--latched-sagittal`; optional `"gated": true`: the policy acts only once the robot is disturbed,
+behind the disturbance gate of `mahru_gym.policies.gate`, `GatedPolicy`, outermost, as
+`training.ship --gated` writes it).
 Shipped policies (`load_policy("default")`) live in this package's `shipped/` folder with
 `checksums.json` (SHA-256 of every file in the folder, checked on load). Loading unpickles
 data: load only trusted files.
@@ -32,9 +34,9 @@ from mahru_gym.policies.checks import checked_observation
 
 SHIPPED_DIR = Path(__file__).resolve().parent / "shipped"
 #: `policy.json` flags that wrap the network (applied innermost first: mirrored, latched,
-#: latched_sagittal, stabilized; the stateful latches outside the mirror average, which calls
-#: its policy twice)
-WRAPPER_FLAGS = ("mirrored", "latched", "latched_sagittal", "stabilized")
+#: latched_sagittal, stabilized, gated; the stateful latches outside the mirror average, which
+#: calls its policy twice; the gate outermost, so that a closed gate is the zero residual)
+WRAPPER_FLAGS = ("mirrored", "latched", "latched_sagittal", "stabilized", "gated")
 FILES = ("model.zip", "vecnormalize.pkl", "policy.json")
 #: env keys an evaluation protocol may override; every other key must match the training env
 OVERRIDABLE = (
@@ -321,8 +323,9 @@ def load_policy(path_or_name: str | Path):
     """Load a policy folder, run folder or shipped name (module doc): a `TrainedPolicy`, a
     `MirroredPolicy` around it when its `policy.json` says `"mirrored": true`, a
     `LatchedLeanPolicy` around that when it says `"latched": true` (the lateral latch), another
-    around that when it says `"latched_sagittal": true` (the sagittal one), and a `StabilizedPolicy`
-    around that when it says `"stabilized": true`. Raises `PolicyError`."""
+    around that when it says `"latched_sagittal": true` (the sagittal one), a `StabilizedPolicy`
+    around that when it says `"stabilized": true`, and a `GatedPolicy` around all of it when it
+    says `"gated": true`. Raises `PolicyError`."""
     folder = policy_folder(path_or_name)
     meta = read_meta(folder)
     try:
@@ -354,6 +357,7 @@ def load_policy(path_or_name: str | Path):
         )
     if not any(meta.get(k, False) for k in WRAPPER_FLAGS):
         return policy
+    from mahru_gym.policies.gate import GatedPolicy
     from mahru_gym.policies.latch import LATCHES, LatchedLeanPolicy
     from mahru_gym.policies.mirrored import MirroredPolicy
     from mahru_gym.policies.stabilized import StabilizedPolicy
@@ -365,6 +369,7 @@ def load_policy(path_or_name: str | Path):
         "mirrored": lambda p: MirroredPolicy(p, env),
         **{x.flag: (lambda p, x=x: LatchedLeanPolicy(p, env, x)) for x in LATCHES},
         "stabilized": lambda p: StabilizedPolicy(p, env),
+        "gated": lambda p: GatedPolicy(p, env),
     }
     out = policy
     try:

@@ -1,0 +1,174 @@
+"""A residual that acts only when the robot is disturbed: the policy behind a gate opened by
+what the robot senses.
+
+`DisturbanceGate` watches the observation's CoM velocity error (`com_vel_meas` minus
+`com_vel_plan` in the stance-sole frame [m/s], its horizontal norm). The gate is closed at
+the start of an episode: the action is the zero residual, and the robot walks the nominal
+gait exactly. The first policy step at which the error exceeds `trigger_ms` opens it: from
+that step on the action is the policy's. It stays open while the error keeps passing
+`trigger_ms`, and `hold_s` after its last pass it closes again over `fade_s` (the action
+scaled down linearly to the zero residual). Nothing privileged: the observation only.
+
+Why: the residual policies that raise the push impulses the robot survives also move the CoM
+on flat ground (`lean`'s flat CoM RMS error is 0.27-0.46 cm against the nominal gait's
+0.02-0.03), so a policy that gains under pushes loses the no-degradation target. Behind the
+gate an undisturbed walk is the nominal gait's, bit for bit, and a push or a bump that drives
+the CoM off its plan hands the robot to the policy. The price is the delay of the trigger: a
+push is seen only once the error passes `trigger_ms` (0.15 m/s by default: the nominal gait's
+largest error in unpushed flat walks, sensor noise included, is 0.12 m/s;
+docs/EXPERIMENTS.md), and the policy's first reaction is that much later than ungated.
+
+`GatedPolicy(policy, env, gate)`: evaluation spec `gated:NAME_OR_FOLDER`. Its state is reset by
+`predict(..., episode_start=True)` and whenever the observation shows the state before the
+first lift-off (gait phase exactly 0), as the latches' (`policies.latch`). The wrapped policy
+is called at every step, the gate open or not, so a stateful policy inside (a latch) keeps
+its own time.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from mahru_gym.errors import ConfigError
+from mahru_gym.policies.checks import checked_observation, env_layout
+
+
+@dataclass(frozen=True)
+class DisturbanceGate:
+    """The gate's settings: the CoM velocity error [m/s] that opens it, how long [s] it stays
+    open after the error's last pass, and how long [s] it takes to close."""
+
+    trigger_ms: float = 0.15
+    hold_s: float = 3.0
+    fade_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name, lo, hi in (
+            ("trigger_ms", 0.0, 2.0),
+            ("hold_s", 0.0, 60.0),
+            ("fade_s", 0.0, 60.0),
+        ):
+            v = getattr(self, name)
+            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+            if not (ok and lo <= v <= hi):
+                raise ConfigError(
+                    f"DisturbanceGate.{name}: expected a number in [{lo}, {hi}], got {v!r}"
+                )
+
+
+GATE = DisturbanceGate()
+
+
+class GateRule:
+    """The gate's state for one env: `weight(obs)` once per policy step, the share [0, 1] of the
+    policy's action in the coming step. Times are whole policy steps of `dt`."""
+
+    def __init__(self, layout, gate: DisturbanceGate, dt: float) -> None:
+        self.gate = gate
+        self._v_meas = layout.slices["com_vel_meas"]
+        self._v_plan = layout.slices["com_vel_plan"]
+        self._phase = layout.slices["gait_phase"]
+        self._hold = round(gate.hold_s / dt)
+        self._fade = round(gate.fade_s / dt)
+        self.opened = 0  # how often the gate has opened (since this rule was made)
+        self.reset()
+
+    def reset(self) -> None:
+        """Close the gate (a new episode)."""
+        self.since: int | None = None  # policy steps since the error's last pass; None: closed
+
+    def weight(self, obs: np.ndarray) -> float:
+        """Advance the gate by one policy step on `obs`; the policy's share of the action."""
+        ph = obs[self._phase]
+        if ph[0] == 0.0 and ph[1] == 1.0:  # before the first lift-off (every episode's start)
+            self.reset()
+        vm, vp = obs[self._v_meas], obs[self._v_plan]
+        e = math.hypot(float(vm[0] - vp[0]), float(vm[1] - vp[1]))
+        if e > self.gate.trigger_ms:
+            if self.since is None:
+                self.opened += 1
+            self.since = 0
+        elif self.since is not None:
+            self.since += 1
+            if self.since > self._hold + self._fade:
+                self.since = None
+        if self.since is None:
+            return 0.0
+        if self.since <= self._hold:
+            return 1.0
+        return 1.0 - (self.since - self._hold) / (self._fade + 1)
+
+
+class GatedPolicy:
+    """`policy` (anything with `predict`) behind a `DisturbanceGate` (module doc; default
+    `GATE`). Deterministic actions. Every other attribute is the wrapped policy's."""
+
+    stateful = True  # one call per policy step (`MirroredPolicy` refuses to wrap it)
+
+    def __init__(self, policy, env, gate: DisturbanceGate | None = None) -> None:
+        layout = env_layout(env, "GatedPolicy")
+        u = env.unwrapped
+        self.policy = policy
+        self._layout, self._gate = layout, gate or GATE
+        self._dt = 1.0 / float(u.config.policy_hz)
+        self.rule = self._new_rule()
+        self._rows: dict[int, GateRule] = {}
+        self._size = layout.size
+
+    def __getattr__(self, name: str):
+        if name == "policy":  # not set yet (e.g. while unpickling): no recursion
+            raise AttributeError(name)
+        return getattr(self.policy, name)
+
+    def _new_rule(self) -> GateRule:
+        return GateRule(self._layout, self._gate, self._dt)
+
+    @property
+    def gate(self) -> DisturbanceGate:
+        """The gate's settings."""
+        return self._gate
+
+    @property
+    def opened(self) -> int:
+        """How often the gate has opened since this policy was made (single observations)."""
+        return self.rule.opened
+
+    def reset(self) -> None:
+        """Close every gate (single and batched), and reset the wrapped policy's state."""
+        self.rule.reset()
+        self._rows.clear()
+        inner = getattr(self.policy, "reset", None)
+        if callable(inner):
+            inner()
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        """The action for one observation (n,), or a batch (b, n) with one gate per row;
+        `episode_start` resets the rows it marks."""
+        obs = checked_observation(observation, self._size)
+        a, _ = self.policy.predict(obs, episode_start=episode_start, deterministic=True)
+        a = np.array(a, np.float64)
+        if obs.ndim == 1:
+            if episode_start is not None and bool(np.ravel(episode_start)[0]):
+                self.rule.reset()
+            w = self.rule.weight(obs)
+            if w == 0.0:  # the zero residual itself (not -0.0 entries)
+                return np.zeros_like(a, np.float32), state
+            return (w * a).astype(np.float32), state
+        starts = np.zeros(len(obs), bool) if episode_start is None else np.ravel(episode_start)
+        if len(starts) != len(obs):
+            raise ConfigError(
+                f"GatedPolicy: episode_start has {len(starts)} entries for a batch of "
+                f"{len(obs)} observations; expected one per row"
+            )
+        for b, o in enumerate(obs):
+            if b not in self._rows:
+                self._rows[b] = self._new_rule()
+            rule = self._rows[b]
+            if bool(starts[b]):
+                rule.reset()
+            w = rule.weight(o)
+            a[b] = a[b] * w if w != 0.0 else 0.0
+        return a.astype(np.float32), state

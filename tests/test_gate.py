@@ -1,0 +1,198 @@
+"""The disturbance gate around a policy (`policies.gate`): the zero residual until the robot is
+disturbed, the policy after."""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+
+import numpy as np
+import pytest
+
+from mahru_gym.envs.scenarios import phase_crossed
+from mahru_gym.errors import ConfigError
+from mahru_gym.evaluation import make_controller
+from mahru_gym.policies import ZeroResidual, load_policy
+from mahru_gym.policies.gate import GATE, DisturbanceGate, GatedPolicy, GateRule
+from mahru_gym.policies.latch import LatchedLeanPolicy
+from mahru_gym.policies.loading import FILES, resolve
+
+
+@pytest.fixture(scope="module")
+def lean():
+    return load_policy("lean")
+
+
+@pytest.fixture(scope="module")
+def flat_env(lean):
+    env = lean.make_env(pushes=False, terrain_amplitude_m=0.0, randomize=False, episode_s=12.0)
+    yield env
+    env.close()
+
+
+def _obs(layout, err=(0.0, 0.0), phase=(1.0, 0.0)):
+    """A synthetic observation: the CoM velocity error `err` [m/s] (x, y), a gait phase."""
+    o = np.zeros(layout.size)
+    o[layout.slices["com_vel_plan"]] = 0.2
+    o[layout.slices["com_vel_meas"].start] = 0.2 + err[0]
+    o[layout.slices["com_vel_meas"].start + 1] = 0.2 + err[1]
+    o[layout.slices["gait_phase"]] = phase
+    return o
+
+
+def test_the_gate_opens_on_the_error_norm_holds_fades_and_rearms(flat_env):
+    layout = flat_env.unwrapped.observation_layout
+    dt = 1.0 / flat_env.unwrapped.config.policy_hz
+    gate = DisturbanceGate(trigger_ms=0.15, hold_s=0.2, fade_s=0.1)
+    rule = GateRule(layout, gate, dt)
+    hold, fade = round(0.2 / dt), round(0.1 / dt)
+    assert rule.weight(_obs(layout, (0.149, 0.0))) == 0.0 and rule.opened == 0
+    # each component below the trigger, their norm above it: open
+    assert rule.weight(_obs(layout, (0.11, -0.11))) == 1.0 and rule.opened == 1
+    w = [rule.weight(_obs(layout)) for _ in range(hold + fade + 2)]
+    assert w[:hold] == [1.0] * hold  # held while the error stays small
+    fading = w[hold : hold + fade]
+    assert all(0.0 < a < 1.0 for a in fading) and fading == sorted(fading, reverse=True)
+    assert w[hold + fade :] == [0.0, 0.0]  # closed
+    # a new pass during the hold restarts it; the count is of openings
+    rule.weight(_obs(layout, (-0.3, 0.0)))
+    for _ in range(hold - 1):
+        rule.weight(_obs(layout))
+    assert rule.weight(_obs(layout, (0.0, 0.2))) == 1.0 and rule.opened == 2
+    assert [rule.weight(_obs(layout)) for _ in range(hold)] == [1.0] * hold
+    # the state before the first lift-off (gait phase exactly 0) closes it: a new episode
+    assert rule.weight(_obs(layout, phase=(0.0, 1.0))) == 0.0 and rule.since is None
+
+
+def test_bad_gate_settings_are_named():
+    for kwargs, field in (
+        ({"trigger_ms": -0.1}, "trigger_ms"),
+        ({"hold_s": math.nan}, "hold_s"),
+        ({"fade_s": True}, "fade_s"),
+        ({"trigger_ms": "0.15"}, "trigger_ms"),
+    ):
+        with pytest.raises(ConfigError, match=rf"DisturbanceGate\.{field}: expected a number in"):
+            DisturbanceGate(**kwargs)
+    assert GATE == DisturbanceGate(0.15, 3.0, 1.0)
+
+
+def _pushed_walk(ctrl, env, steps, push=None):
+    """(observations seen, actions taken, the step of the push) along a walk of `ctrl`;
+    `push`: (impulse N s, direction rad), 0.1 s at the first gait phase 0 after 4 s."""
+    u = env.unwrapped
+    obs, info = env.reset(seed=0)
+    prev, pushed = info["gait_phase"], None
+    seen, acted = [], []
+    for k in range(steps):
+        seen.append(obs)
+        a, _ = ctrl.predict(obs)
+        acted.append(np.asarray(a))
+        obs, _, term, trunc, info = env.step(a)
+        if term or trunc:
+            break
+        if push is not None and pushed is None and u.sim_time >= 4.0:
+            if phase_crossed(prev, info["gait_phase"], 0.0):
+                f = push[0] / 0.1
+                u.schedule_push((f * math.cos(push[1]), f * math.sin(push[1]), 0.0), 0.1)
+                pushed = k + 1
+        prev = info["gait_phase"]
+    return np.array(seen), np.array(acted), pushed
+
+
+def test_closed_the_gate_walks_the_nominal_gait_bit_for_bit_and_a_push_opens_it(lean, flat_env):
+    gated = GatedPolicy(lean, flat_env)
+    obs_g, act_g, _ = _pushed_walk(gated, flat_env, 300)
+    obs_z, act_z, _ = _pushed_walk(ZeroResidual(flat_env), flat_env, 300)
+    assert gated.opened == 0 and len(obs_g) == 300
+    np.testing.assert_array_equal(obs_g, obs_z)  # the same walk: the zero residual's
+    assert not act_g.any() and not np.signbit(act_g).any()  # zeros, not -0.0
+    # 15 N s forward at phase 0: the gate opens within 0.2 s of the push, and from then on the
+    # actions are the wrapped policy's own for the observations it was given
+    gated.reset()
+    obs, act, pushed = _pushed_walk(gated, flat_env, 400, push=(15.0, 0.0))
+    assert gated.opened >= 1 and len(act) == 400  # survived
+    k0 = int(np.flatnonzero(np.abs(act).sum(1))[0])
+    assert pushed < k0 <= pushed + 10, (pushed, k0)
+    lean.reset()  # its latches, fed the same observations again (the gate calls it every step)
+    own = [lean.predict(o)[0] for o in obs]
+    np.testing.assert_array_equal(act[k0 : k0 + 100], np.array(own)[k0 : k0 + 100])
+
+
+def test_a_batch_keeps_one_gate_per_row_and_episode_start_closes_it(flat_env):
+    layout = flat_env.unwrapped.observation_layout
+    n = len(flat_env.unwrapped.observation_layout.action_names)
+
+    class Ones:  # a policy acting 0.5 everywhere
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            return np.full((*np.shape(obs)[:-1], n), 0.5, np.float32), state
+
+    errs = [(0.0, 0.0), (0.3, 0.0), (0.0, 0.0), (0.0, 0.0)] + [(0.0, 0.0)] * 200
+    rows = [[_obs(layout, e) for e in errs], [_obs(layout) for _ in errs]]
+    batched = GatedPolicy(Ones(), flat_env)
+    singles = [GatedPolicy(Ones(), flat_env) for _ in rows]
+    for k in range(len(errs)):
+        got, _ = batched.predict(np.stack([rows[0][k], rows[1][k]]))
+        for b in range(2):
+            np.testing.assert_array_equal(got[b], singles[b].predict(rows[b][k])[0])
+    assert singles[0].opened == 1 and singles[1].opened == 0
+    g = GatedPolicy(Ones(), flat_env)
+    g.predict(_obs(layout, (0.3, 0.0)))
+    assert g.predict(_obs(layout))[0][0] == 0.5
+    assert g.predict(_obs(layout), episode_start=np.array([True]))[0][0] == 0.0
+    g.predict(np.stack([_obs(layout, (0.3, 0.0))] * 2))
+    a, _ = g.predict(np.stack([_obs(layout)] * 2), episode_start=np.array([True, False]))
+    assert a[0, 0] == 0.0 and a[1, 0] == 0.5
+    with pytest.raises(ConfigError, match="episode_start has 1 entries for a batch of 2"):
+        g.predict(np.stack([_obs(layout)] * 2), episode_start=np.array([True]))
+
+
+def test_the_gated_flag_loads_outermost_and_ship_writes_it(lean, flat_env, tmp_path, monkeypatch):
+    import mahru_gym.policies.loading as loading
+    import training.ship as ship
+
+    src = tmp_path / "run"
+    src.mkdir()
+    for f in (*FILES, "command.txt"):
+        shutil.copy2(resolve("lean") / f, src / f)
+    meta = json.loads((src / "policy.json").read_text())
+    assert "gated" not in meta
+    shipped = tmp_path / "shipped"
+    shipped.mkdir()
+    monkeypatch.setattr(loading, "SHIPPED_DIR", shipped)
+    monkeypatch.setattr(ship, "SHIPPED_DIR", shipped)
+    assert ship.main([str(src), "--name", "g", "--gated"]) == 0
+    written = json.loads((shipped / "g" / "policy.json").read_text())
+    assert written["gated"] is True and written["latched"] and written["latched_sagittal"]
+    # its command chain: the source's, then the ship command itself
+    chain = (shipped / "g" / "command.txt").read_text().splitlines()
+    assert chain[:-1] == (src / "command.txt").read_text().splitlines()
+    assert chain[0].startswith("python -m training.distill --from robust_v1")
+    assert chain[-1] == f"python -m training.ship {src} --name g --gated"
+    loaded = load_policy("g")
+    assert isinstance(loaded, GatedPolicy) and isinstance(loaded.policy, LatchedLeanPolicy)
+    assert loaded.latch_axes == ("lateral", "sagittal") and loaded.env_id == lean.env_id
+    with pytest.raises(SystemExit):  # gated already: refused before anything is copied
+        ship.main([str(shipped / "g"), "--name", "again", "--gated"])
+    assert not (shipped / "again").exists()
+    (shipped / "g" / "policy.json").write_text(json.dumps({**meta, "gated": "yes"}))
+    with pytest.raises(Exception, match="gated = 'yes'; expected true or false"):
+        loading.read_meta(shipped / "g")
+    # evaluation specs: the prefix wraps anything; the mirror average refuses the gate's state
+    assert isinstance(make_controller("gated:zero", flat_env), GatedPolicy)
+    with pytest.raises(ConfigError, match="GatedPolicy keeps a state over the steps"):
+        make_controller("mirrored:gated:zero", flat_env)
+
+
+def test_the_shipped_default_is_lean_behind_the_gate():
+    """`load_policy("default")` (v7) is the shipped `lean`'s network and both latches, behind
+    the gate: the same model and normalizer files, the same env."""
+    from mahru_gym.policies.loading import sha256
+
+    default, lean = load_policy("default"), load_policy("lean")
+    assert isinstance(default, GatedPolicy) and default.gate == GATE
+    assert isinstance(default.policy, LatchedLeanPolicy)
+    assert default.latch_axes == lean.latch_axes == ("lateral", "sagittal")
+    assert (default.env_id, default.env_kwargs) == (lean.env_id, lean.env_kwargs)
+    for f in ("model.zip", "vecnormalize.pkl"):
+        assert sha256(resolve("default") / f) == sha256(resolve("lean") / f), f
