@@ -42,11 +42,11 @@ def shipped(tmp_path, monkeypatch) -> Path:
 
 @pytest.fixture
 def run(tmp_path) -> Path:
-    """A source folder: the three policy files of the shipped `default`."""
+    """A source folder: the three policy files of the shipped `calm` (a plain network)."""
     src = tmp_path / "run"
     src.mkdir()
     for f in loading.FILES:
-        shutil.copy2(REAL_SHIPPED / "default" / f, src / f)
+        shutil.copy2(REAL_SHIPPED / "calm" / f, src / f)
     return src
 
 
@@ -170,6 +170,6 @@ def test_evaluate_refuses_a_video_impulse_without_a_video(capsys, monkeypatch):
 
 def test_the_package_shipped_folder_was_not_touched():
     assert loading.SHIPPED_DIR == REAL_SHIPPED
-    assert {"default", "foothold", "lean", "robust_v1", "symmetric", "timing"} <= {
+    assert {"default", "calm", "foothold", "lean", "robust_v1", "symmetric", "timing"} <= {
         p.name for p in REAL_SHIPPED.iterdir()
     }

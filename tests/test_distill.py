@@ -273,7 +273,7 @@ def test_a_smoke_timing_distillation_keeps_the_source_spaces(tmp_path, capsys):
     source, student = load_policy("lean"), load_policy(run)
     assert student.env_kwargs == source.env_kwargs
     assert student.action_space.shape == source.action_space.shape
-    bad = ["--from", "default", "--run-dir", str(tmp_path / "b"), "--teach", "timing"]
+    bad = ["--from", "calm", "--run-dir", str(tmp_path / "b"), "--teach", "timing"]
     assert distill_main([*bad, "--steps", "120", "--iterations", "0"]) == 2
     assert "--teach timing needs a source with the timing residual" in capsys.readouterr().err
     # a gain beyond what the source's gait-rate action reaches (lean: timing_scale 0.75)

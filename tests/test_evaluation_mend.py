@@ -93,7 +93,7 @@ def test_a_bad_wrapper_spec_fails_before_any_job(no_trials, spec, message):
 
 
 def test_the_command_line_refuses_a_bad_wrapper_before_any_job(no_trials, capsys):
-    args = ["--policy", "latched:default", "--protocol", str(TINY), "--parts", "push"]
+    args = ["--policy", "latched:calm", "--protocol", str(TINY), "--parts", "push"]
     assert evaluate_main(args) == 2
     assert "error: LatchedLeanPolicy: the env has no torso residual" in capsys.readouterr().err
 

@@ -127,7 +127,7 @@ def test_evaluate_refuses_bad_outputs_before_it_evaluates(tmp_path, capsys, argv
         str(tmp_path / a) if a in ("DIR", "FILE", "FILE/x.json", "x.txt", "x.mp4") else a
         for a in argv
     ]
-    rc = evaluate_main(["--policy", "default", "--protocol", str(TINY), *argv])
+    rc = evaluate_main(["--policy", "calm", "--protocol", str(TINY), *argv])
     assert rc == 2
     err = capsys.readouterr().err
     assert message in err and "wall time" not in err
@@ -149,7 +149,7 @@ def env():
     ],
 )
 def test_predict_refuses_a_bad_observation_by_name(env, observation, message):
-    for policy in (load_policy("default"), ZeroResidual(env), ClassicStabilizer(env)):
+    for policy in (load_policy("calm"), ZeroResidual(env), ClassicStabilizer(env)):
         with pytest.raises(ObservationError) as exc:
             policy.predict(observation)
         assert message in str(exc.value), type(policy).__name__
@@ -164,9 +164,7 @@ def test_a_mirrored_policy_needs_the_env_its_policy_was_trained_in():
     from mahru_gym.policies import MirroredPolicy
 
     with pytest.raises(ObservationError, match="MirroredPolicy: the policy's observations"):
-        MirroredPolicy(
-            load_policy("default"), gym.make("MahruWalkRobust-v0", foothold_residual=True)
-        )
+        MirroredPolicy(load_policy("calm"), gym.make("MahruWalkRobust-v0", foothold_residual=True))
 
 
 @pytest.mark.parametrize("name", [None, 123, "", "  "])
@@ -194,7 +192,7 @@ def test_load_policy_refuses_a_name_that_is_not_one(name):
 )
 def test_a_broken_policy_folder_file_is_refused_by_name(tmp_path, file, text, message):
     d = tmp_path / "p"
-    shutil.copytree(SHIPPED_DIR / "default", d)
+    shutil.copytree(SHIPPED_DIR / "calm", d)
     if file == "policy.json":
         (d / "checksums.json").unlink()  # an edited policy.json: no checksums to stop it first
     (d / file).write_text(text)

@@ -101,7 +101,7 @@ def test_v1_imu_tilt_bias_enters_the_kinematic_estimate():
 
 
 def test_shipped_policies_keep_their_v0_env_and_refuse_a_v1_one():
-    policy = load_policy("default")
+    policy = load_policy("calm")
     assert policy.env_id.endswith("-v0")
     assert policy.make_env().unwrapped.config.obs_version == 0
     with pytest.raises(PolicyError, match="obs_version"):

@@ -637,18 +637,18 @@ def test_a_shipped_policy_without_its_checksums_is_refused(tmp_path, monkeypatch
     import mahru_gym.policies.loading as loading
 
     shipped = tmp_path / "shipped"
-    shutil.copytree(loading.SHIPPED_DIR / "default", shipped / "default")
-    (shipped / "default" / "checksums.json").unlink()
+    shutil.copytree(loading.SHIPPED_DIR / "calm", shipped / "calm")
+    (shipped / "calm" / "checksums.json").unlink()
     monkeypatch.setattr(loading, "SHIPPED_DIR", shipped)
     with pytest.raises(PolicyError, match="shipped policy folder .* missing checksums.json"):
-        load_policy("default")
+        load_policy("calm")
     own = tmp_path / "own"
-    shutil.copytree(shipped / "default", own)
+    shutil.copytree(shipped / "calm", own)
     assert load_policy(own).env_id == "MahruWalkRobust-v0"
 
 
 @pytest.mark.parametrize(
-    "name", ["default", "foothold", "timing", "symmetric", "robust_v1", "lean"]
+    "name", ["default", "calm", "foothold", "timing", "symmetric", "robust_v1", "lean"]
 )
 def test_the_shipped_policy_loads_checks_its_checksum_and_walks(name):
     assert name in shipped_names()
@@ -788,7 +788,7 @@ def test_evaluate_renders_a_push_video_headless(tmp_path):
     env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
     out = tmp_path / "push.mp4"
     cmd = [
-        sys.executable, "-m", "training.evaluate", "--policy", "default", "--no-baselines",
+        sys.executable, "-m", "training.evaluate", "--policy", "calm", "--no-baselines",
         "--protocol", str(ROOT / "configs" / "eval" / "tiny.yaml"), "--parts", "nominal",
         "--video", str(out), "--video-impulse", "5",
     ]  # fmt: skip
@@ -890,7 +890,7 @@ def test_a_policy_of_another_env_or_a_bad_env_config_is_refused_on_load(tmp_path
     `gymnasium.make`) is a `PolicyError` when loaded."""
     from mahru_gym.policies.loading import SHIPPED_DIR
 
-    src = SHIPPED_DIR / "default"
+    src = SHIPPED_DIR / "calm"
     for meta_change, message in (
         ({"env_id": "CartPole-v1"}, "env_id 'CartPole-v1' is not one of this project's envs"),
         ({"env_kwargs": {"foo": 1}}, "env_kwargs: .*foo"),

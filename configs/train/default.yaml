@@ -1,6 +1,7 @@
-# The shipped policy: residual PPO on MahruWalkRobust-v0 (pushes, rough ground, domain
+# The shipped `calm` (`default` until v7, which is `lean` behind the disturbance gate and has no
+# recipe of its own): residual PPO on MahruWalkRobust-v0 (pushes, rough ground, domain
 # randomization, sensor noise), push and terrain curriculum raised by the success rate.
-# Three stages (v6, shipped as `default`):
+# Three stages (v6, shipped as `default`, now `calm`):
 #   python -m training.train --config configs/train/default.yaml --run-dir runs/default
 #   python -m training.train --resume runs/default --set env_kwargs.action_deadband=0.2 \
 #       --set total_timesteps=1300000
