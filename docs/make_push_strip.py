@@ -1,7 +1,7 @@
 """Frame strip of one push: the zero residual (nominal gait) against a trained policy.
 
     MUJOCO_GL=egl python docs/make_push_strip.py --policy default --impulse 22 --direction left \
-        [--phase 0.25] [--out docs/figures/push_recovery.png]
+        [--phase 0.25] [--out out/push_strip.png]
 
 Same env, seed, gait phase and push for both rows; frames every 0.25 s from the push on; the
 verdict (falls / recovers) is the protocol's, no fall within 3 s of the push.
@@ -72,7 +72,8 @@ def main() -> None:
     p.add_argument("--impulse", type=float, default=20.0)
     p.add_argument("--direction", default="left", choices=sorted(DIRECTIONS))
     p.add_argument("--phase", type=float, default=0.25)
-    p.add_argument("--out", type=Path, default=Path("docs/figures/push_recovery.png"))
+    # (not a committed figure's name: a run with no --out must not replace one)
+    p.add_argument("--out", type=Path, default=Path("out/push_strip.png"))
     a = p.parse_args()
     policy = load_policy(a.policy)
     env = policy.make_env(

@@ -31,12 +31,13 @@ def flat_env(lean):
     env.close()
 
 
-def _obs(layout, err=(0.0, 0.0), phase=(1.0, 0.0)):
-    """A synthetic observation: the CoM velocity error `err` [m/s] (x, y), a gait phase."""
+def _obs(layout, err=(0.0, 0.0), phase=(1.0, 0.0), plan=0.2):
+    """A synthetic observation: the CoM velocity error `err` [m/s] (x, y) on a planned CoM
+    velocity `plan` [m/s] (each horizontal component), a gait phase."""
     o = np.zeros(layout.size)
-    o[layout.slices["com_vel_plan"]] = 0.2
-    o[layout.slices["com_vel_meas"].start] = 0.2 + err[0]
-    o[layout.slices["com_vel_meas"].start + 1] = 0.2 + err[1]
+    o[layout.slices["com_vel_plan"]] = plan
+    o[layout.slices["com_vel_meas"].start] = plan + err[0]
+    o[layout.slices["com_vel_meas"].start + 1] = plan + err[1]
     o[layout.slices["gait_phase"]] = phase
     return o
 
@@ -48,12 +49,13 @@ def test_the_gate_opens_on_the_error_norm_holds_fades_and_rearms(flat_env):
     rule = GateRule(layout, gate, dt)
     hold, fade = round(0.2 / dt), round(0.1 / dt)
     assert rule.weight(_obs(layout, (0.149, 0.0))) == 0.0 and rule.opened == 0
+    assert rule.weight(_obs(layout, (0.0, 0.15), plan=0.0)) == 0.0  # exactly the trigger: not past
     # each component below the trigger, their norm above it: open
     assert rule.weight(_obs(layout, (0.11, -0.11))) == 1.0 and rule.opened == 1
     w = [rule.weight(_obs(layout)) for _ in range(hold + fade + 2)]
     assert w[:hold] == [1.0] * hold  # held while the error stays small
     fading = w[hold : hold + fade]
-    assert all(0.0 < a < 1.0 for a in fading) and fading == sorted(fading, reverse=True)
+    assert fading == [1.0 - i / (fade + 1) for i in range(1, fade + 1)]  # METHOD §16
     assert w[hold + fade :] == [0.0, 0.0]  # closed
     # a new pass during the hold restarts it; the count is of openings
     rule.weight(_obs(layout, (-0.3, 0.0)))
@@ -61,8 +63,12 @@ def test_the_gate_opens_on_the_error_norm_holds_fades_and_rearms(flat_env):
         rule.weight(_obs(layout))
     assert rule.weight(_obs(layout, (0.0, 0.2))) == 1.0 and rule.opened == 2
     assert [rule.weight(_obs(layout)) for _ in range(hold)] == [1.0] * hold
-    # the state before the first lift-off (gait phase exactly 0) closes it: a new episode
-    assert rule.weight(_obs(layout, phase=(0.0, 1.0))) == 0.0 and rule.since is None
+    # entering the state before the first lift-off (gait phase exactly 0) closes it: a new
+    # episode; while the phase stays there (the first second) the gate holds as anywhere else
+    start = (0.0, 1.0)
+    assert rule.weight(_obs(layout, phase=start)) == 0.0 and rule.since is None
+    assert rule.weight(_obs(layout, (0.2, 0.0), phase=start)) == 1.0 and rule.opened == 3
+    assert [rule.weight(_obs(layout, phase=start)) for _ in range(hold)] == [1.0] * hold
 
 
 def test_bad_gate_settings_are_named():
@@ -71,10 +77,12 @@ def test_bad_gate_settings_are_named():
         ({"hold_s": math.nan}, "hold_s"),
         ({"fade_s": True}, "fade_s"),
         ({"trigger_ms": "0.15"}, "trigger_ms"),
+        ({"hold_s": 61.0}, "hold_s"),
     ):
         with pytest.raises(ConfigError, match=rf"DisturbanceGate\.{field}: expected a number in"):
             DisturbanceGate(**kwargs)
     assert GATE == DisturbanceGate(0.15, 3.0, 1.0)
+    DisturbanceGate(trigger_ms=np.float32(0.2), hold_s=np.int64(2))  # numpy numbers are numbers
 
 
 def _pushed_walk(ctrl, env, steps, push=None):
@@ -123,21 +131,34 @@ def test_a_batch_keeps_one_gate_per_row_and_episode_start_closes_it(flat_env):
     layout = flat_env.unwrapped.observation_layout
     n = len(flat_env.unwrapped.observation_layout.action_names)
 
-    class Ones:  # a policy acting 0.5 everywhere
-        def predict(self, obs, state=None, episode_start=None, deterministic=True):
-            return np.full((*np.shape(obs)[:-1], n), 0.5, np.float32), state
+    class Ones:  # a policy acting 0.5 everywhere (-0.5: negative), counting its calls
+        def __init__(self, value=0.5):
+            self.value, self.calls, self.resets = value, 0, 0
 
-    errs = [(0.0, 0.0), (0.3, 0.0), (0.0, 0.0), (0.0, 0.0)] + [(0.0, 0.0)] * 200
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            self.calls += 1
+            return np.full((*np.shape(obs)[:-1], n), self.value, np.float32), state
+
+        def reset(self):
+            self.resets += 1
+
+    errs = [(0.0, 0.0), (0.3, 0.0), (0.0, 0.0), (0.0, 0.0)] + [(0.0, 0.0)] * 250
     rows = [[_obs(layout, e) for e in errs], [_obs(layout) for _ in errs]]
-    batched = GatedPolicy(Ones(), flat_env)
-    singles = [GatedPolicy(Ones(), flat_env) for _ in rows]
+    inner = Ones(-0.5)
+    batched = GatedPolicy(inner, flat_env)
+    singles = [GatedPolicy(Ones(-0.5), flat_env) for _ in rows]
     for k in range(len(errs)):
         got, _ = batched.predict(np.stack([rows[0][k], rows[1][k]]))
+        assert not np.signbit(got[got == 0.0]).any()  # closed: zeros, not -0.0
         for b in range(2):
             np.testing.assert_array_equal(got[b], singles[b].predict(rows[b][k])[0])
     assert singles[0].opened == 1 and singles[1].opened == 0
+    assert inner.calls == len(errs)  # called at every step, the gate open or not
+    assert got[0, 0] == 0.0 and got[1, 0] == 0.0  # the first row's gate closed again
+    batched.reset()  # every row's gate and the wrapped policy's state
+    assert batched._rows == {} and inner.resets == 1
     g = GatedPolicy(Ones(), flat_env)
-    g.predict(_obs(layout, (0.3, 0.0)))
+    assert g.predict(_obs(layout, (0.3, 0.0)))[0][0] == 0.5  # acting from the passing step on
     assert g.predict(_obs(layout))[0][0] == 0.5
     assert g.predict(_obs(layout), episode_start=np.array([True]))[0][0] == 0.0
     g.predict(np.stack([_obs(layout, (0.3, 0.0))] * 2))
@@ -169,19 +190,28 @@ def test_the_gated_flag_loads_outermost_and_ship_writes_it(lean, flat_env, tmp_p
     assert chain[:-1] == (src / "command.txt").read_text().splitlines()
     assert chain[0].startswith("python -m training.distill --from robust_v1")
     assert chain[-1] == f"python -m training.ship {src} --name g --gated"
+    by = json.loads((shipped / "g" / "ship.json").read_text())
+    assert by["command"] == chain[-1] and by["versions"]["mujoco"] and by["git_rev"]
     loaded = load_policy("g")
     assert isinstance(loaded, GatedPolicy) and isinstance(loaded.policy, LatchedLeanPolicy)
     assert loaded.latch_axes == ("lateral", "sagittal") and loaded.env_id == lean.env_id
     with pytest.raises(SystemExit):  # gated already: refused before anything is copied
         ship.main([str(shipped / "g"), "--name", "again", "--gated"])
     assert not (shipped / "again").exists()
+    # evaluation specs: the prefix wraps anything once; the mirror average refuses the gate's
+    # state
+    from mahru_gym.evaluation import split_spec
+
+    assert split_spec("gated:latched:lean") == ("gated:latched:", "lean")
+    assert isinstance(make_controller("gated:zero", flat_env), GatedPolicy)
+    for twice in ("gated:gated:zero", "gated:stabilized:gated:zero", "gated:g"):
+        with pytest.raises(ConfigError, match="GatedPolicy: the policy is gated already"):
+            make_controller(twice, flat_env)
+    with pytest.raises(ConfigError, match="GatedPolicy keeps a state over the steps"):
+        make_controller("mirrored:gated:zero", flat_env)
     (shipped / "g" / "policy.json").write_text(json.dumps({**meta, "gated": "yes"}))
     with pytest.raises(Exception, match="gated = 'yes'; expected true or false"):
         loading.read_meta(shipped / "g")
-    # evaluation specs: the prefix wraps anything; the mirror average refuses the gate's state
-    assert isinstance(make_controller("gated:zero", flat_env), GatedPolicy)
-    with pytest.raises(ConfigError, match="GatedPolicy keeps a state over the steps"):
-        make_controller("mirrored:gated:zero", flat_env)
 
 
 def test_the_shipped_default_is_lean_behind_the_gate():

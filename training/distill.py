@@ -340,8 +340,16 @@ def distill(args, argv: list[str]) -> Path:
     if used:
         raise MahruGymError(f"run folder {run_dir} has a {used[0]} already: pick another")
     teacher_policy = load_policy(args.source)
+    from mahru_gym.policies.gate import GatedPolicy
     from mahru_gym.policies.latch import LATCHES, LatchedLeanPolicy, unlatched
 
+    if isinstance(teacher_policy, GatedPolicy):  # e.g. the shipped `default` (v7)
+        print(
+            f"--from {args.source}: a gated policy (policy.json: gated: true); the source acts "
+            "without the disturbance gate of policies.gate",
+            file=sys.stderr,
+        )
+        teacher_policy = teacher_policy.policy
     if isinstance(teacher_policy, LatchedLeanPolicy):  # e.g. the shipped `lean` (v4, v5)
         flags = ", ".join(x.flag for x in LATCHES if x.axis in teacher_policy.latch_axes)
         print(

@@ -1,5 +1,7 @@
 """Copy a trained run into the package as a shipped policy (model, normalizer, env, resolved
-config, evaluation results and plots, SHA-256 checksums).
+config, evaluation results and plots, SHA-256 checksums; `command.txt`, the run's command chain
+with this command appended; `ship.json`, the command, git revision and package versions that
+shipped it).
 
     python -m training.ship runs/default --name default [--eval out/eval.json --plots out/eval]
         [--mirrored] [--latched] [--latched-sagittal] [--gated]
@@ -220,12 +222,18 @@ def _write(tmp: Path, src: Path, args, eval_bytes: bytes | None, pngs: list[Path
         for f in (*RUN_FILES, "distill_log.jsonl"):
             if (run / f).exists():
                 shutil.copy2(run / f, tmp / f)
-        # the chain that reproduces it ends with this command
+        # the chain that reproduces it ends with this command; `ship.json` says what shipped
+        # it (the run's `versions.json` and `git_rev.txt` are the training's)
         chain = (tmp / "command.txt").read_text() if (tmp / "command.txt").exists() else ""
         if chain and not chain.endswith("\n"):
             chain += "\n"
-        line = shlex.join(["python", "-m", "training.ship", *getattr(args, "argv", [])])
+        argv = [str(a) for a in getattr(args, "argv", [])]
+        line = shlex.join(["python", "-m", "training.ship", *argv])
         (tmp / "command.txt").write_text(chain + line + "\n")
+        from training.train import git_revision, versions
+
+        shipped_by = {"command": line, "git_rev": git_revision(), "versions": versions()}
+        (tmp / "ship.json").write_text(json.dumps(shipped_by, indent=2) + "\n")
         if eval_bytes is not None:
             (tmp / "evaluation.json").write_bytes(eval_bytes)
         for png in pngs:

@@ -47,6 +47,12 @@ def read_init_source(source: str):
             "this run starts from its network, without the sensed leans of policies.latch",
             file=sys.stderr,
         )
+    if meta.get("gated", False):
+        print(
+            f"init_from {source}: a gated policy (policy.json: gated: true); this run starts "
+            "from its network, without the disturbance gate of policies.gate",
+            file=sys.stderr,
+        )
     if meta.get("mirrored", False):
         print(
             f"init_from {source}: a mirror-averaged policy (policy.json: mirrored: true); this run "

@@ -15,19 +15,23 @@ on flat ground (`lean`'s flat CoM RMS error is 0.27-0.46 cm against the nominal 
 gate an undisturbed walk is the nominal gait's, bit for bit, and a push or a bump that drives
 the CoM off its plan hands the robot to the policy. The price is the delay of the trigger: a
 push is seen only once the error passes `trigger_ms` (0.15 m/s by default: the nominal gait's
-largest error in unpushed flat walks, sensor noise included, is 0.12 m/s;
-docs/EXPERIMENTS.md), and the policy's first reaction is that much later than ungated.
+largest error in unpushed flat walks, sensor noise included, is 0.132 m/s;
+docs/EXPERIMENTS.md), and the policy's first reaction is that much later than ungated (2-5
+policy steps into a 0.1 s push at the nominal gait's thresholds).
 
-`GatedPolicy(policy, env, gate)`: evaluation spec `gated:NAME_OR_FOLDER`. Its state is reset by
-`predict(..., episode_start=True)` and whenever the observation shows the state before the
-first lift-off (gait phase exactly 0), as the latches' (`policies.latch`). The wrapped policy
-is called at every step, the gate open or not, so a stateful policy inside (a latch) keeps
-its own time.
+`GatedPolicy(policy, env, gate)`: evaluation spec `gated:NAME_OR_FOLDER` (a policy gated already,
+at any depth, is refused: two gates would square the fade). The gate belongs outermost: a
+wrapper around it (`latched:gated:X`, `stabilized:gated:X`) acts while it is closed. Its state
+is reset by `predict(..., episode_start=True)` and when the observation enters the state before
+the first lift-off (gait phase exactly 0, held there for the first second of an episode): at
+every `reset`. The wrapped policy is called at every step, the gate open or not, so a stateful
+policy inside (a latch) keeps its own time.
 """
 
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -52,7 +56,7 @@ class DisturbanceGate:
             ("fade_s", 0.0, 60.0),
         ):
             v = getattr(self, name)
-            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+            ok = isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v)
             if not (ok and lo <= v <= hi):
                 raise ConfigError(
                     f"DisturbanceGate.{name}: expected a number in [{lo}, {hi}], got {v!r}"
@@ -79,12 +83,15 @@ class GateRule:
     def reset(self) -> None:
         """Close the gate (a new episode)."""
         self.since: int | None = None  # policy steps since the error's last pass; None: closed
+        self._at_start = False  # the last observation was before the first lift-off
 
     def weight(self, obs: np.ndarray) -> float:
         """Advance the gate by one policy step on `obs`; the policy's share of the action."""
         ph = obs[self._phase]
-        if ph[0] == 0.0 and ph[1] == 1.0:  # before the first lift-off (every episode's start)
+        at_start = ph[0] == 0.0 and ph[1] == 1.0  # before the first lift-off
+        if at_start and not self._at_start:  # entered it: an episode's start
             self.reset()
+        self._at_start = at_start
         vm, vp = obs[self._v_meas], obs[self._v_plan]
         e = math.hypot(float(vm[0] - vp[0]), float(vm[1] - vp[1]))
         if e > self.gate.trigger_ms:
@@ -102,6 +109,17 @@ class GateRule:
         return 1.0 - (self.since - self._hold) / (self._fade + 1)
 
 
+def is_gated(policy) -> bool:
+    """Whether a `GatedPolicy` acts anywhere down `policy`'s wrapper chain (`.policy`)."""
+    seen = set()
+    while policy is not None and id(policy) not in seen:
+        if isinstance(policy, GatedPolicy):
+            return True
+        seen.add(id(policy))
+        policy = getattr(policy, "__dict__", {}).get("policy")  # not a delegating __getattr__
+    return False
+
+
 class GatedPolicy:
     """`policy` (anything with `predict`) behind a `DisturbanceGate` (module doc; default
     `GATE`). Deterministic actions. Every other attribute is the wrapped policy's."""
@@ -110,6 +128,12 @@ class GatedPolicy:
 
     def __init__(self, policy, env, gate: DisturbanceGate | None = None) -> None:
         layout = env_layout(env, "GatedPolicy")
+        if is_gated(policy):
+            raise ConfigError(
+                "GatedPolicy: the policy is gated already (a gated: prefix inside, or a "
+                'policy.json with "gated": true, e.g. the shipped default): a second gate would '
+                "square the fade"
+            )
         u = env.unwrapped
         self.policy = policy
         self._layout, self._gate = layout, gate or GATE

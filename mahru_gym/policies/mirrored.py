@@ -36,7 +36,7 @@ class MirroredPolicy:
                 f"MirroredPolicy: {type(policy).__name__} keeps a state over the steps, and the "
                 "mirror average calls it twice a step; mirror the policy inside it instead "
                 "(e.g. latched:mirrored:NAME, latched-sagittal:latched:mirrored:NAME, "
-                "stabilized:mirrored:NAME)"
+                "stabilized:mirrored:NAME, gated:mirrored:NAME)"
             )
         self.policy = policy
         self._obs_size = layout.size
