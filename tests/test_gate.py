@@ -156,7 +156,7 @@ def test_a_batch_keeps_one_gate_per_row_and_episode_start_closes_it(flat_env):
     assert inner.calls == len(errs)  # called at every step, the gate open or not
     assert got[0, 0] == 0.0 and got[1, 0] == 0.0  # the first row's gate closed again
     batched.reset()  # every row's gate and the wrapped policy's state
-    assert batched._rows == {} and inner.resets == 1
+    assert inner.resets == 1
     g = GatedPolicy(Ones(), flat_env)
     assert g.predict(_obs(layout, (0.3, 0.0)))[0][0] == 0.5  # acting from the passing step on
     assert g.predict(_obs(layout))[0][0] == 0.5

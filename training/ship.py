@@ -232,7 +232,9 @@ def _write(tmp: Path, src: Path, args, eval_bytes: bytes | None, pngs: list[Path
         (tmp / "command.txt").write_text(chain + line + "\n")
         from training.train import git_revision, versions
 
-        shipped_by = {"command": line, "git_rev": git_revision(), "versions": versions()}
+        # the code's revision: the shipped folders (this one being written among them) aside
+        rev = git_revision(exclude=SHIPPED_DIR)
+        shipped_by = {"command": line, "git_rev": rev, "versions": versions()}
         (tmp / "ship.json").write_text(json.dumps(shipped_by, indent=2) + "\n")
         if eval_bytes is not None:
             (tmp / "evaluation.json").write_bytes(eval_bytes)

@@ -204,13 +204,15 @@ def new_model(cfg: TrainConfig, venv: VecNormalize, run_dir: Path) -> PPO:
     return model
 
 
-def git_revision() -> str:
+def git_revision(exclude: Path | None = None) -> str:
+    """The checkout's HEAD, with " (dirty)" if it has changes (outside `exclude`, a folder)."""
+    spec = ["--", ".", f":(exclude){Path(exclude).resolve()}"] if exclude is not None else []
     try:
         out = subprocess.run(
             ["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True, timeout=10
         )
         dirty = subprocess.run(
-            ["git", "status", "--porcelain"], capture_output=True, text=True, timeout=10
+            ["git", "status", "--porcelain", *spec], capture_output=True, text=True, timeout=10
         ).stdout.strip()
         return out.stdout.strip() + (" (dirty)" if dirty else "")
     except (OSError, subprocess.SubprocessError):

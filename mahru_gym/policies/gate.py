@@ -38,6 +38,7 @@ import numpy as np
 
 from mahru_gym.errors import ConfigError
 from mahru_gym.policies.checks import checked_observation, env_layout
+from mahru_gym.policies.rows import RowRules, RuleWrapper
 
 
 @dataclass(frozen=True)
@@ -120,11 +121,10 @@ def is_gated(policy) -> bool:
     return False
 
 
-class GatedPolicy:
+class GatedPolicy(RuleWrapper):
     """`policy` (anything with `predict`) behind a `DisturbanceGate` (module doc; default
-    `GATE`). Deterministic actions. Every other attribute is the wrapped policy's."""
-
-    stateful = True  # one call per policy step (`MirroredPolicy` refuses to wrap it)
+    `GATE`). Deterministic actions. Every other attribute is the wrapped policy's; `reset()`
+    closes every gate and resets the wrapped policy."""
 
     def __init__(self, policy, env, gate: DisturbanceGate | None = None) -> None:
         layout = env_layout(env, "GatedPolicy")
@@ -138,14 +138,9 @@ class GatedPolicy:
         self.policy = policy
         self._layout, self._gate = layout, gate or GATE
         self._dt = 1.0 / float(u.config.policy_hz)
-        self.rule = self._new_rule()
-        self._rows: dict[int, GateRule] = {}
+        self._rules = RowRules(self._new_rule, "GatedPolicy")
+        self.rule = self._rules.single  # a single observation's (a batch has one per row)
         self._size = layout.size
-
-    def __getattr__(self, name: str):
-        if name == "policy":  # not set yet (e.g. while unpickling): no recursion
-            raise AttributeError(name)
-        return getattr(self.policy, name)
 
     def _new_rule(self) -> GateRule:
         return GateRule(self._layout, self._gate, self._dt)
@@ -160,14 +155,6 @@ class GatedPolicy:
         """How often the gate has opened since this policy was made (single observations)."""
         return self.rule.opened
 
-    def reset(self) -> None:
-        """Close every gate (single and batched), and reset the wrapped policy's state."""
-        self.rule.reset()
-        self._rows.clear()
-        inner = getattr(self.policy, "reset", None)
-        if callable(inner):
-            inner()
-
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """The action for one observation (n,), or a batch (b, n) with one gate per row;
         `episode_start` resets the rows it marks."""
@@ -175,24 +162,12 @@ class GatedPolicy:
         a, _ = self.policy.predict(obs, episode_start=episode_start, deterministic=True)
         a = np.array(a, np.float64)
         if obs.ndim == 1:
-            if episode_start is not None and bool(np.ravel(episode_start)[0]):
-                self.rule.reset()
-            w = self.rule.weight(obs)
+            w = self._rules.for_single(episode_start).weight(obs)
             if w == 0.0:  # the zero residual itself (not -0.0 entries)
                 return np.zeros_like(a, np.float32), state
             return (w * a).astype(np.float32), state
-        starts = np.zeros(len(obs), bool) if episode_start is None else np.ravel(episode_start)
-        if len(starts) != len(obs):
-            raise ConfigError(
-                f"GatedPolicy: episode_start has {len(starts)} entries for a batch of "
-                f"{len(obs)} observations; expected one per row"
-            )
-        for b, o in enumerate(obs):
-            if b not in self._rows:
-                self._rows[b] = self._new_rule()
-            rule = self._rows[b]
-            if bool(starts[b]):
-                rule.reset()
+        rules = self._rules.for_rows(len(obs), episode_start)
+        for b, (o, rule) in enumerate(zip(obs, rules, strict=True)):
             w = rule.weight(o)
             a[b] = a[b] * w if w != 0.0 else 0.0
         return a.astype(np.float32), state

@@ -44,6 +44,7 @@ import numpy as np
 from mahru_gym.errors import ConfigError
 from mahru_gym.policies.checks import checked_observation, env_layout
 from mahru_gym.policies.lean import LeanProfile
+from mahru_gym.policies.rows import RowRules, RuleWrapper
 
 AXES = ("lateral", "sagittal")
 
@@ -166,12 +167,11 @@ def torso_action_index(env, who: str, name: str = "torso_roll") -> int:
     return names.index(name)
 
 
-class LatchedLeanPolicy:
+class LatchedLeanPolicy(RuleWrapper):
     """`policy` (anything with `predict`, its action with the torso residual) plus the lean of
     one `LeanLatch` (module doc; default `LATERAL`). Deterministic actions. Every other
-    attribute is the wrapped policy's."""
-
-    stateful = True  # one call per policy step (`MirroredPolicy` refuses to wrap it)
+    attribute is the wrapped policy's; `reset()` forgets every latch, the wrapped policy's too
+    (a nested latch)."""
 
     def __init__(self, policy, env, latch: LeanLatch | None = None) -> None:
         latch = latch or LATERAL
@@ -189,15 +189,10 @@ class LatchedLeanPolicy:
         self.latch_axes = (*inner, latch.axis)  # (forwarded by the wrappers around it)
         self._layout, self._latch = layout, latch
         self._dt = 1.0 / float(u.config.policy_hz)
-        self.rule = self._new_rule()  # a single observation's (rows: a batch's, one per row)
-        self._rows: dict[int, LatchRule] = {}
+        self._rules = RowRules(self._new_rule, "LatchedLeanPolicy")
+        self.rule = self._rules.single  # a single observation's (a batch has one per row)
         self._size = layout.size
         self._scale = float(u.config.torso_scale_rad)
-
-    def __getattr__(self, name: str):
-        if name == "policy":  # not set yet (e.g. while unpickling): no recursion
-            raise AttributeError(name)
-        return getattr(self.policy, name)
 
     def _new_rule(self) -> LatchRule:
         return LatchRule(self._layout, self._latch, self._dt)
@@ -206,14 +201,6 @@ class LatchedLeanPolicy:
     def triggers(self) -> int:
         """How often the rule has triggered since this policy was made (single observations)."""
         return self.rule.triggers
-
-    def reset(self) -> None:
-        """Forget every latch (single and batched), the wrapped policy's too (a nested latch)."""
-        self.rule.reset()
-        self._rows.clear()
-        inner = getattr(self.policy, "reset", None)
-        if callable(inner):
-            inner()
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """The action for one observation (n,), or a batch (b, n) with one latch per row (a
@@ -224,21 +211,10 @@ class LatchedLeanPolicy:
         a = np.array(a, np.float64)
         x = np.asarray(obs, np.float64)
         if obs.ndim == 1:
-            if episode_start is not None and bool(np.ravel(episode_start)[0]):
-                self.rule.reset()
-            return with_lean(a, self._index, self.rule.lean_rad(x), self._scale), state
-        starts = np.zeros(len(x), bool) if episode_start is None else np.ravel(episode_start)
-        if len(starts) != len(x):
-            raise ConfigError(
-                f"LatchedLeanPolicy: episode_start has {len(starts)} entries for a batch of "
-                f"{len(x)} observations; expected one per row"
-            )
-        for b, o in enumerate(x):
-            if b not in self._rows:  # (not setdefault: that would build a rule every step)
-                self._rows[b] = self._new_rule()
-            rule = self._rows[b]
-            if bool(starts[b]):
-                rule.reset()
+            rule = self._rules.for_single(episode_start)
+            return with_lean(a, self._index, rule.lean_rad(x), self._scale), state
+        rules = self._rules.for_rows(len(x), episode_start)
+        for b, (o, rule) in enumerate(zip(x, rules, strict=True)):
             a[b, self._index] += rule.lean_rad(o) / self._scale
         return np.clip(a, -1.0, 1.0).astype(np.float32), state
 

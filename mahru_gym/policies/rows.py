@@ -1,0 +1,75 @@
+"""The state of a stateful policy wrapper per env: one rule for single observations and one per
+row of a batch (a vector env's sub-envs, in a fixed order), and the wrapper's base class, shared
+by the latches (`policies.latch`) and the disturbance gate (`policies.gate`)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from mahru_gym.errors import ConfigError
+
+
+class RowRules:
+    """Rules made by `new_rule()` (anything with `reset()`): `single` for one observation,
+    `for_rows(n, episode_start)` for a batch; `who` names the wrapper in errors."""
+
+    def __init__(self, new_rule: Callable, who: str) -> None:
+        self._new_rule, self._who = new_rule, who
+        self.single = new_rule()
+        self.rows: dict = {}  # a batch's rules, by row
+
+    def reset(self) -> None:
+        """Forget every rule's state, single and batched."""
+        self.single.reset()
+        self.rows.clear()
+
+    def for_single(self, episode_start) -> object:
+        """The single observations' rule, reset if `episode_start` marks a new episode."""
+        if episode_start is not None and bool(np.ravel(episode_start)[0]):
+            self.single.reset()
+        return self.single
+
+    def for_rows(self, n: int, episode_start) -> list:
+        """One rule per row of a batch of `n`, the rows that `episode_start` marks reset."""
+        starts = np.zeros(n, bool) if episode_start is None else np.ravel(episode_start)
+        if len(starts) != n:
+            raise ConfigError(
+                f"{self._who}: episode_start has {len(starts)} entries for a batch of {n} "
+                "observations; expected one per row"
+            )
+        out = []
+        for b in range(n):
+            if b not in self.rows:  # (not setdefault: that would build a rule every step)
+                self.rows[b] = self._new_rule()
+            rule = self.rows[b]
+            if bool(starts[b]):
+                rule.reset()
+            out.append(rule)
+        return out
+
+
+class RuleWrapper:
+    """Base of a stateful wrapper of `self.policy` whose rules are `self._rules` (a `RowRules`):
+    every attribute it lacks is the wrapped policy's."""
+
+    stateful = True  # one call per policy step (`MirroredPolicy` refuses to wrap it)
+
+    def __getattr__(self, name: str):
+        if name == "policy":  # not set yet (e.g. while unpickling): no recursion
+            raise AttributeError(name)
+        return getattr(self.policy, name)
+
+    @property
+    def _rows(self) -> dict:
+        """A batch's rules, by row."""
+        return self._rules.rows
+
+    def reset(self) -> None:
+        """Forget every rule's state (single and batched), and the wrapped policy's (a nested
+        wrapper's, a latch inside a gate)."""
+        self._rules.reset()
+        inner = getattr(self.policy, "reset", None)
+        if callable(inner):
+            inner()
