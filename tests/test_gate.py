@@ -226,3 +226,18 @@ def test_the_shipped_default_is_lean_behind_the_gate():
     assert (default.env_id, default.env_kwargs) == (lean.env_id, lean.env_kwargs)
     for f in ("model.zip", "vecnormalize.pkl"):
         assert sha256(resolve("default") / f) == sha256(resolve("lean") / f), f
+
+
+def test_a_gated_source_of_training_is_named_and_acts_without_its_gate(tmp_path, capsys):
+    """`init_from` and `training.distill --from` take a gated policy's network (and, for the
+    distillation, its latches): the gate is dropped, and said so."""
+    from training.distill import main as distill_main
+    from training.sources import read_init_source
+
+    read_init_source("default")
+    assert "init_from default: a gated policy (policy.json: gated: true)" in capsys.readouterr().err
+    args = ["--from", "default", "--run-dir", str(tmp_path / "d"), "--steps", "120"]
+    assert distill_main([*args, "--iterations", "1", "--n-envs", "2", "--epochs", "1"]) == 0
+    err = capsys.readouterr().err
+    assert "--from default: a gated policy (policy.json: gated: true)" in err
+    assert "--from default: a latched policy" in err  # the gate peeled first, then the latches
