@@ -10,7 +10,7 @@ that step on the action is the policy's. It stays open while the error keeps pas
 scaled down linearly to the zero residual). Nothing privileged: the observation only.
 
 Why: the residual policies that raise the push impulses the robot survives also move the CoM
-on flat ground (`lean`'s flat CoM RMS error is 0.27-0.46 cm against the nominal gait's
+on flat ground (`lean`'s flat CoM RMS error is 0.27-0.45 cm against the nominal gait's
 0.02-0.03), so a policy that gains under pushes loses the no-degradation target. Behind the
 gate an undisturbed walk is the nominal gait's, bit for bit, and a push or a bump that drives
 the CoM off its plan hands the robot to the policy. The price is the delay of the trigger: a
