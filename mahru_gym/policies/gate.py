@@ -13,11 +13,11 @@ Why: the residual policies that raise the push impulses the robot survives also 
 on flat ground (`lean`'s flat CoM RMS error is 0.27-0.45 cm against the nominal gait's
 0.02-0.03), so a policy that gains under pushes loses the no-degradation target. Behind the
 gate an undisturbed walk is the nominal gait's, bit for bit, and a push or a bump that drives
-the CoM off its plan hands the robot to the policy. The price is the delay of the trigger: a
-push is seen only once the error passes `trigger_ms` (0.15 m/s by default: the nominal gait's
-largest error in unpushed flat walks, sensor noise included, is 0.132 m/s;
-docs/EXPERIMENTS.md), and the policy's first reaction is that much later than ungated (2-5
-policy steps into a 0.1 s push at the nominal gait's thresholds).
+the CoM off its plan hands the robot to the policy. The price: the walk before a push is the
+nominal gait's, not the policy's, and a push is seen only once the error passes `trigger_ms`
+(0.15 m/s by default: the nominal gait's largest error in unpushed flat walks, sensor noise
+included, is 0.132 m/s; docs/EXPERIMENTS.md), so the policy's first reaction is that much later
+than ungated (2-5 policy steps into a 0.1 s push at the nominal gait's thresholds).
 
 `GatedPolicy(policy, env, gate)`: evaluation spec `gated:NAME_OR_FOLDER` (a policy gated already,
 at any depth, is refused: two gates would square the fade). The gate belongs outermost: a
