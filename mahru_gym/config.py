@@ -71,6 +71,15 @@ def finite_float(value: Any) -> float | None:
     return x if math.isfinite(x) else None
 
 
+def check_optional_type(value: Any, cls: type, name: str, error: type = ConfigError) -> None:
+    """Raise `error` naming `name` unless `value` is None or a `cls`."""
+    if value is not None and not isinstance(value, cls):
+        raise error(
+            f"{name}: expected a {cls.__name__} or None, got {type(value).__name__} "
+            f"{short_repr(value)}"
+        )
+
+
 def _finite(value: int | float) -> bool:
     return isinstance(value, int) or math.isfinite(value)  # ints are exact (no float overflow)
 

@@ -311,20 +311,10 @@ def has_stabilizer(policy) -> bool:
     """Whether the classic stabilizer acts in `policy` anywhere down its wrapper chain: the
     policies wrapped (`.policy`) and an ensemble's members (`.members`), to any depth."""
     from mahru_gym.policies import ClassicStabilizer, StabilizedPolicy
+    from mahru_gym.policies.rows import wrapper_chain
 
-    todo, seen = [policy], set()
-    while todo:
-        p = todo.pop()
-        if id(p) in seen:
-            continue
-        seen.add(id(p))
-        if isinstance(p, (StabilizedPolicy, ClassicStabilizer)):
-            return True
-        own = getattr(p, "__dict__", {})  # not the wrappers' delegating `__getattr__`
-        if own.get("policy") is not None:
-            todo.append(own["policy"])
-        todo.extend(own.get("members", ()))
-    return False
+    stabilizers = (StabilizedPolicy, ClassicStabilizer)
+    return any(isinstance(p, stabilizers) for p in wrapper_chain(policy, members=True))
 
 
 def canonical_spec(spec: str) -> str:

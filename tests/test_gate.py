@@ -214,12 +214,12 @@ def test_the_gated_flag_loads_outermost_and_ship_writes_it(lean, flat_env, tmp_p
         loading.read_meta(shipped / "g")
 
 
-def test_the_shipped_default_is_lean_behind_the_gate():
+def test_the_shipped_default_is_lean_behind_the_gate(lean):
     """`load_policy("default")` (v7) is the shipped `lean`'s network and both latches, behind
     the gate: the same model and normalizer files, the same env."""
     from mahru_gym.policies.loading import sha256
 
-    default, lean = load_policy("default"), load_policy("lean")
+    default = load_policy("default")
     assert isinstance(default, GatedPolicy) and default.gate == GATE
     assert isinstance(default.policy, LatchedLeanPolicy)
     assert default.latch_axes == lean.latch_axes == ("lateral", "sagittal")

@@ -81,13 +81,20 @@ def test_episodes_in_progress_when_the_level_rose_do_not_count_for_the_new_level
     assert eval_envs.calls == train_envs.calls
 
 
-def test_a_resumed_run_keeps_its_evaluation_history_and_best_bar(tmp_path):
+@pytest.fixture(scope="module")
+def smoke_run(tmp_path_factory) -> Path:
+    """One `smoke.yaml` run (256 steps), trained once for the tests that copy it."""
+    src = tmp_path_factory.mktemp("smoke") / "run"
+    assert train_main(["--config", str(SMOKE), "--run-dir", str(src), "--no-progress"]) == 0
+    return src
+
+
+def test_a_resumed_run_keeps_its_evaluation_history_and_best_bar(tmp_path, smoke_run):
     """The evaluations of the run before `--resume` stay in `eval/evaluations.npz` (they were
     rewritten by the resumed chunk's first evaluation), and `best/` is replaced only by a
     better one (the first evaluation after a resume always was)."""
     d = tmp_path / "run"
-    argv = ["--config", str(SMOKE), "--run-dir", str(d), "--no-progress"]
-    assert train_main(argv) == 0
+    shutil.copytree(smoke_run, d)
     before = np.load(d / "eval" / "evaluations.npz")["timesteps"].tolist()
     assert before == [128, 256]
     argv = ["--resume", str(d), "--set", "total_timesteps=384", "--no-progress"]
@@ -116,14 +123,12 @@ def test_restoring_the_evaluation_history_drops_lost_steps_and_other_shapes(tmp_
 
 
 @pytest.mark.parametrize("kill_at", ["writing the new one", "between the renames", "after both"])
-def test_a_kill_inside_a_checkpoint_save_leaves_one_whole_checkpoint(tmp_path, kill_at):
+def test_a_kill_inside_a_checkpoint_save_leaves_one_whole_checkpoint(tmp_path, smoke_run, kill_at):
     """`save_checkpoint` writes `checkpoint.new/`, renames `checkpoint/` to `checkpoint.old/`
     and the new one into its place; the folders a kill leaves at each point give back one
     whole checkpoint (the old or the new one, never a mix) and `--resume` continues from it."""
-    src = tmp_path / "src"
-    assert train_main(["--config", str(SMOKE), "--run-dir", str(src), "--no-progress"]) == 0
     d = tmp_path / "run"
-    shutil.copytree(src, d)
+    shutil.copytree(smoke_run, d)
     ck = d / "checkpoint"
     assert json.loads((ck / "state.json").read_text())["num_timesteps"] == 256
 
@@ -134,19 +139,16 @@ def test_a_kill_inside_a_checkpoint_save_leaves_one_whole_checkpoint(tmp_path, k
     if kill_at == "writing the new one":  # a partial new folder (no state.json yet)
         (d / "checkpoint.new").mkdir()
         shutil.copy(ck / "model.zip", d / "checkpoint.new" / "model.zip")
-        expect = 256
     elif kill_at == "between the renames":  # no checkpoint/, the whole new one and the old
         shutil.copytree(ck, d / "checkpoint.new")
         marked_old(ck)
         ck.rename(d / "checkpoint.old")
-        expect = 256
     else:  # the new one in place, the old one not yet removed
         shutil.copytree(ck, d / "checkpoint.old")
         marked_old(d / "checkpoint.old")
-        expect = 256
     recover_checkpoint(d)
     assert sorted(p.name for p in d.glob("checkpoint*")) == ["checkpoint"]
-    assert json.loads((ck / "state.json").read_text())["num_timesteps"] == expect
+    assert json.loads((ck / "state.json").read_text())["num_timesteps"] == 256  # the new one
     argv = ["--resume", str(d), "--set", "total_timesteps=384", "--no-progress"]
     assert train_main(argv) == 0
     log = json.loads((d / "train_log.jsonl").read_text().splitlines()[-1])

@@ -34,12 +34,12 @@ import sys
 from pathlib import Path
 
 from mahru_gym.errors import MahruGymError, OutputError
+from mahru_gym.policies.gate import is_gated
 from mahru_gym.policies.loading import (
     FILES,
     SHIPPED_DIR,
     WRAPPER_FLAGS,
     load_policy,
-    read_meta,
     resolve,
     write_checksums,
 )
@@ -47,7 +47,14 @@ from mahru_gym.walking.cli import replace_folder
 
 #: a shipped policy's name: one plain folder name (no path separator, not hidden, not `..`)
 NAME_RE = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9_.-]*")
-RUN_FILES = ("config.yaml", "command.txt", "versions.json", "git_rev.txt", "train_log.jsonl")
+RUN_FILES = (
+    "config.yaml",
+    "command.txt",
+    "versions.json",
+    "git_rev.txt",
+    "train_log.jsonl",
+    "distill_log.jsonl",
+)
 
 
 class ShipError(MahruGymError):
@@ -101,13 +108,6 @@ def _sibling(dst: Path, tag: str) -> Path:
         p = dst.with_name(f".{dst.name}.{tag}-{os.getpid()}-{secrets.token_hex(4)}")
         if not p.exists():
             return p
-
-
-def _remove(path: Path) -> None:
-    if path.is_dir() and not path.is_symlink():
-        shutil.rmtree(path, ignore_errors=True)
-    elif path.exists() or path.is_symlink():
-        path.unlink(missing_ok=True)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -173,7 +173,7 @@ def ship(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
                     p.error(f"{option}: {exc}")
         finally:
             env.close()
-    if args.gated and read_meta(src).get("gated", False):
+    if args.gated and is_gated(source):
         p.error(f"--gated: {args.run} is gated already (its policy.json says gated: true)")
     dst = SHIPPED_DIR / name
     if dst.resolve() == src.resolve():
@@ -187,10 +187,10 @@ def ship(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     except OSError as exc:
         raise OutputError(f"--name: cannot write into '{SHIPPED_DIR}' ({exc})") from None
     try:
-        policy = _write(tmp, src, args, eval_bytes, pngs, LATCHES)
+        policy = _write(tmp, src, args, eval_bytes, pngs)
         _swap(tmp, dst)
     except BaseException:
-        _remove(tmp)
+        shutil.rmtree(tmp, ignore_errors=True)  # the folder this call made (gone once swapped)
         raise
     shipped = json.loads((dst / "policy.json").read_text())
     print(
@@ -208,18 +208,18 @@ def ship(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     return 0
 
 
-def _write(tmp: Path, src: Path, args, eval_bytes: bytes | None, pngs: list[Path], latches):
+def _write(tmp: Path, src: Path, args, eval_bytes: bytes | None, pngs: list[Path]):
     """The shipped folder's files into `tmp`, its checksums, and the policy loaded from it."""
     try:
         for f in FILES:
             shutil.copy2(src / f, tmp / f)
-        flags = ("mirrored", *(x.flag for x in latches), "gated")
-        if any(getattr(args, k) for k in flags):
+        flags = [k for k in WRAPPER_FLAGS if getattr(args, k, False)]  # the options given
+        if flags:
             meta = json.loads((tmp / "policy.json").read_text())
-            meta.update({k: True for k in flags if getattr(args, k)})
+            meta.update(dict.fromkeys(flags, True))
             (tmp / "policy.json").write_text(json.dumps(meta, indent=2) + "\n")
         run = src.parent if src.name == "checkpoint" else src
-        for f in (*RUN_FILES, "distill_log.jsonl"):
+        for f in RUN_FILES:
             if (run / f).exists():
                 shutil.copy2(run / f, tmp / f)
         # the chain that reproduces it ends with this command; `ship.json` says what shipped

@@ -179,8 +179,7 @@ class EnvConfig:
         if self.command is not None:
             c = self.command
             if (
-                isinstance(c, (str, bytes, Mapping))
-                or not isinstance(c, (tuple, list, np.ndarray))
+                not isinstance(c, (tuple, list, np.ndarray))
                 or len(c) != 3
                 or not all(finite_float(v) is not None for v in c)
             ):

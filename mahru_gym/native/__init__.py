@@ -108,9 +108,13 @@ def compile_command() -> list[str]:
 def build_path() -> Path:
     """The shared library this source, these flags and this `pin` build to (may not exist;
     needs `pybind11` and `cmeel-eigen`, see `compile_command`)."""
+    return _path_for(compile_command())
+
+
+def _path_for(cmd: list[str]) -> Path:
+    """`build_path` for the compile command `cmd`."""
     import pinocchio
 
-    cmd = compile_command()
     key = hashlib.sha256(
         "\n".join([SOURCE.read_text(), " ".join(cmd), pinocchio.__version__, sys.version]).encode()
     ).hexdigest()[:16]
@@ -129,10 +133,10 @@ def build(verbose: bool = True, force: bool = False) -> Path:
         NativeError: no compiler, a missing `pybind11` / `cmeel-eigen`, or a failed compile
             (with the end of the compiler's output).
     """
-    out = build_path()
+    cmd = compile_command()
+    out = _path_for(cmd)
     if out.exists() and not force:
         return out
-    cmd = compile_command()
     if shutil.which(cmd[0]) is None:
         raise NativeError(f"no C++ compiler {cmd[0]!r} on PATH (set CXX to one)")
     out.parent.mkdir(parents=True, exist_ok=True)

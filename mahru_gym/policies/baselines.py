@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mahru_gym.envs.observations import GRAVITY, ObservationLayout
-from mahru_gym.policies.checks import checked_observation, env_layout
+from mahru_gym.policies.checks import before_lift_off, checked_observation, env_layout
 
 
 class ResidualPolicy:
@@ -202,8 +202,7 @@ class ClassicStabilizer(ResidualPolicy):
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         L, g = self.layout, self.gains
-        ph = obs[L["gait_phase"]]
-        if ph[0] == 0.0 and ph[1] == 1.0:  # before the first lift-off (every episode's start)
+        if before_lift_off(obs[L["gait_phase"]]):  # every episode's start
             self.reset()
         c_m, v_m = obs[L["com_meas"]][:2], obs[L["com_vel_meas"]][:2]
         c_p, v_p = obs[L["com_plan"]][:2], obs[L["com_vel_plan"]]

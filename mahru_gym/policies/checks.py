@@ -43,3 +43,10 @@ def env_layout(env, who: str):
             f"gymnasium.make), got {type(env).__name__}"
         )
     return layout
+
+
+def before_lift_off(gait_phase) -> bool:
+    """Whether the observation's `gait_phase` entries (sin, cos of 2 pi phase) are exactly those
+    before the first lift-off (phase 0, held for an episode's first second): the state every
+    `reset` starts in."""
+    return gait_phase[0] == 0.0 and gait_phase[1] == 1.0

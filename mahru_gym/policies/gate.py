@@ -31,14 +31,14 @@ policy inside (a latch) keeps its own time.
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass
 
 import numpy as np
 
+from mahru_gym.config import finite_float
 from mahru_gym.errors import ConfigError
-from mahru_gym.policies.checks import checked_observation, env_layout
-from mahru_gym.policies.rows import RowRules, RuleWrapper
+from mahru_gym.policies.checks import before_lift_off, checked_observation, env_layout
+from mahru_gym.policies.rows import RowRules, RuleWrapper, wrapper_chain
 
 
 @dataclass(frozen=True)
@@ -57,8 +57,8 @@ class DisturbanceGate:
             ("fade_s", 0.0, 60.0),
         ):
             v = getattr(self, name)
-            ok = isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v)
-            if not (ok and lo <= v <= hi):
+            x = finite_float(v)  # a real number, not a bool, finite
+            if x is None or not lo <= x <= hi:
                 raise ConfigError(
                     f"DisturbanceGate.{name}: expected a number in [{lo}, {hi}], got {v!r}"
                 )
@@ -88,8 +88,7 @@ class GateRule:
 
     def weight(self, obs: np.ndarray) -> float:
         """Advance the gate by one policy step on `obs`; the policy's share of the action."""
-        ph = obs[self._phase]
-        at_start = ph[0] == 0.0 and ph[1] == 1.0  # before the first lift-off
+        at_start = before_lift_off(obs[self._phase])
         if at_start and not self._at_start:  # entered it: an episode's start
             self.reset()
         self._at_start = at_start
@@ -112,13 +111,7 @@ class GateRule:
 
 def is_gated(policy) -> bool:
     """Whether a `GatedPolicy` acts anywhere down `policy`'s wrapper chain (`.policy`)."""
-    seen = set()
-    while policy is not None and id(policy) not in seen:
-        if isinstance(policy, GatedPolicy):
-            return True
-        seen.add(id(policy))
-        policy = getattr(policy, "__dict__", {}).get("policy")  # not a delegating __getattr__
-    return False
+    return any(isinstance(p, GatedPolicy) for p in wrapper_chain(policy))
 
 
 class GatedPolicy(RuleWrapper):

@@ -42,7 +42,7 @@ import gymnasium as gym
 import numpy as np
 
 from mahru_gym.errors import ConfigError
-from mahru_gym.policies.checks import checked_observation, env_layout
+from mahru_gym.policies.checks import before_lift_off, checked_observation, env_layout
 from mahru_gym.policies.lean import LeanProfile
 from mahru_gym.policies.rows import RowRules, RuleWrapper
 
@@ -129,8 +129,7 @@ class LatchRule:
         """Advance the rule by one policy step on `obs`; the lean [rad] for the coming step, 0
         when not latched: the torso roll (> 0 to the right) of a lateral rule, the torso pitch
         (> 0 forward) of a sagittal one."""
-        ph = obs[self._phase]
-        if ph[0] == 0.0 and ph[1] == 1.0:  # before the first lift-off (every episode's start)
+        if before_lift_off(obs[self._phase]):  # every episode's start
             self.reset()
         e = float(obs[self._v_meas] - obs[self._v_plan])
         if self.since is not None:

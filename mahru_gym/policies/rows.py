@@ -4,7 +4,7 @@ by the latches (`policies.latch`) and the disturbance gate (`policies.gate`)."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 
 import numpy as np
 
@@ -73,3 +73,20 @@ class RuleWrapper:
         inner = getattr(self.policy, "reset", None)
         if callable(inner):
             inner()
+
+
+def wrapper_chain(policy, members: bool = False) -> Iterator:
+    """`policy` and every policy it wraps (`.policy`, to any depth), each once; with `members`,
+    an ensemble's members (`.members`) and theirs too. Read from each layer's own `__dict__`,
+    not through the wrappers' delegating `__getattr__`."""
+    todo, seen = [policy], set()
+    while todo:
+        p = todo.pop()
+        if p is None or id(p) in seen:
+            continue
+        seen.add(id(p))
+        yield p
+        own = getattr(p, "__dict__", {})
+        todo.append(own.get("policy"))
+        if members:
+            todo.extend(own.get("members", ()))

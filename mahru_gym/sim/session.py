@@ -37,7 +37,7 @@ from enum import Enum
 import mujoco
 import numpy as np
 
-from mahru_gym.config import finite_float, is_integer, is_real, short_repr
+from mahru_gym.config import check_optional_type, finite_float, is_integer, is_real, short_repr
 from mahru_gym.control.ik import IkConfig, IkTargets, WholeBodyIK, rot_z
 from mahru_gym.control.walker import ControlOutput, HermiteTargets, NativeIk, WalkingController
 from mahru_gym.errors import ConfigError, SessionError
@@ -198,11 +198,7 @@ class WalkSession:
             raise SessionError(f"torque_stats: expected True or False, got {torque_stats!r}")
         if not isinstance(substep_sensors, bool):
             raise SessionError(f"substep_sensors: expected True or False, got {substep_sensors!r}")
-        if config is not None and not isinstance(config, SimConfig):
-            raise SessionError(
-                f"config: expected a SimConfig or None, got {type(config).__name__} "
-                f"{short_repr(config)}"
-            )
+        check_optional_type(config, SimConfig, "config", SessionError)
         self.config = config or SimConfig()
         # the simulated ("true") robot
         self.model = load_mujoco(scene, ramped_servos=True, hfield_cell_m=hfield_cell_m)
@@ -498,6 +494,7 @@ class WalkSession:
         offsets = (com_offset, com_offset_vel, com_offset_acc, pelvis_offset, pelvis_offset_rate)
         if self._episode_latency_s is None:
             self._episode_latency_s = self._latency_s
+            self._delay_steps = int(round(self._latency_s * self.config.physics_hz))
         elif self._latency_s != self._episode_latency_s:
             raise SessionError(
                 f"latency_s = {self._latency_s} s was set during the episode (it started with "
@@ -592,8 +589,8 @@ class WalkSession:
         [rad/s], due `latency_s` after now (a delayed ramp still ends exactly on `ctrl`)."""
         rate = (ctrl - self._ramp_end) / self.dt
         self._ramp_end = ctrl
-        delay = int(round(self.latency_s * self.config.physics_hz))
-        self._ctrl_queue.append((self._substep + delay, rate))
+        # the episode's latency in physics steps (fixed at its first step: `step` checks it)
+        self._ctrl_queue.append((self._substep + self._delay_steps, rate))
 
     def _measure(self, out: ControlOutput, ratio: float, demand: float) -> Tick:
         m, d = self.model, self.data

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mahru_gym.config import is_real, short_repr
+from mahru_gym.config import check_optional_type, is_real, short_repr
 from mahru_gym.errors import ConfigError
 from mahru_gym.walking.config import FootstepLimits, GaitConfig
 from mahru_gym.walking.footsteps import Footstep, FootstepList
@@ -76,14 +76,6 @@ def _velocity_command(command) -> tuple:
     return values
 
 
-def _check_type(value, cls: type, name: str) -> None:
-    if value is not None and not isinstance(value, cls):
-        raise ConfigError(
-            f"{name}: expected a {cls.__name__} or None, got {type(value).__name__} "
-            f"{short_repr(value)}"
-        )
-
-
 def reference_for_velocity(
     command: tuple[float, float, float],
     gait: GaitConfig | None = None,
@@ -105,10 +97,10 @@ def reference_for_velocity(
             foot of the wrong type, or only one of `start_left` and `start_right`.
     """
     command = _velocity_command(command)
-    _check_type(gait, GaitConfig, "gait")
-    _check_type(limits, FootstepLimits, "limits")
-    _check_type(start_left, Footstep, "start_left")
-    _check_type(start_right, Footstep, "start_right")
+    check_optional_type(gait, GaitConfig, "gait")
+    check_optional_type(limits, FootstepLimits, "limits")
+    check_optional_type(start_left, Footstep, "start_left")
+    check_optional_type(start_right, Footstep, "start_right")
     if (start_left is None) != (start_right is None):
         raise ConfigError(
             "start_left, start_right: give both start feet or neither (the default start pose)"

@@ -13,7 +13,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from mahru_gym.config import finite_float, is_integer, is_real, short_repr
+from mahru_gym.config import check_optional_type, finite_float, is_integer, is_real, short_repr
 from mahru_gym.errors import PlanningError
 from mahru_gym.walking.config import GaitConfig
 from mahru_gym.walking.footsteps import Footstep, Side
@@ -195,10 +195,7 @@ def named_path(name: str, gait: GaitConfig | None = None, **params) -> NamedPath
             f"path: expected a path name (a string), one of {', '.join(PATHS)}; got "
             f"{type(name).__name__} {short_repr(name)}"
         )
-    if gait is not None and not isinstance(gait, GaitConfig):
-        raise PlanningError(
-            f"gait: expected a GaitConfig or None, got {type(gait).__name__} {short_repr(gait)}"
-        )
+    check_optional_type(gait, GaitConfig, "gait", PlanningError)
     if name not in PATHS:
         raise PlanningError(f"path: unknown path {name!r}; allowed: {', '.join(PATHS)}")
     gait = gait or GaitConfig()
