@@ -1,4 +1,5 @@
-"""The compiled IK + feed-forward (`mahru_gym.native`): the Python path's results to rounding.
+"""The compiled IK + feed-forward and estimator (`mahru_gym.native`): the Python path's results
+to rounding.
 
 The first test in a fresh cache builds the core (about 2 minutes; `cmeel-eigen` and `pybind11`
 come with the dev extra). Set `MAHRU_GYM_SKIP_NATIVE=1` to skip these tests where no C++
@@ -116,6 +117,40 @@ def test_native_env_walks_as_the_python_env(built):
     core = envs[1].unwrapped.session._native
     envs[1].reset(seed=2)
     assert envs[1].unwrapped.session._native is core
+
+
+def test_native_estimator_equals_the_python_estimator(built):
+    """The compiled estimator's kinematics (CoM, its velocity, both soles' positions, yaws and
+    velocities) and its F/T ZMP agree with `Estimator`'s to rounding, on the noisy sensor
+    frames of a pushed walk with random residual actions and a tilted IMU."""
+    from mahru_gym.envs.observations import Estimator, NativeEstimator, add_sensor_noise
+
+    env = gym.make("MahruWalk-v1", sensor_noise=True, bias_tilt_rad=0.05)
+    u = env.unwrapped
+    env.reset(seed=4)
+    py, nat = Estimator(u.session.pin_model), NativeEstimator(u.session.pin_model)
+    rng = np.random.default_rng(1)
+    zmps = 0
+    for _ in range(120):
+        env.step(rng.uniform(-0.3, 0.3, env.action_space.shape).astype(np.float32))
+        _, sf = add_sensor_noise(u.sensors.read(u.session.data), u.config, rng, u._bias)
+        q_rest = u._tick.control.ik.q
+        a, b = py.kinematics(sf, q_rest), nat.kinematics(sf, q_rest)
+        for x, y in ((a.com, b.com), (a.com_vel, b.com_vel)):
+            np.testing.assert_allclose(y, x, rtol=0, atol=1e-12)
+        for side in ("left", "right"):
+            (pa, ya, va), (pb, yb, vb) = a.soles[side], b.soles[side]
+            np.testing.assert_allclose(pb, pa, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(vb, va, rtol=0, atol=1e-12)
+            assert yb == pytest.approx(ya, abs=1e-12)
+        za, zb = py.ft_zmp(sf, a), nat.ft_zmp(sf, b)
+        assert (za is None) == (zb is None)
+        if za is not None:
+            zmps += 1
+            np.testing.assert_allclose(zb, za, rtol=0, atol=1e-10)
+    assert zmps > 100  # the feet carry the robot: the ZMP was compared
+    with pytest.raises(RuntimeError, match="kinematics call first"):
+        NativeEstimator(u.session.pin_model).ft_zmp(sf, a)
 
 
 def test_native_mismatch_and_unbuilt_are_named(built, tmp_path, monkeypatch):

@@ -188,6 +188,63 @@ class Estimator:
         return zmp_of_feet(feet)[0]
 
 
+class NativeEstimator(Estimator):
+    """`Estimator` with its forward kinematics in compiled code (`mahru_gym.native`, the env's
+    `native_ik`): one call per step instead of about 20 Pinocchio and NumPy calls. The same
+    Pinocchio algorithms in the same order on the same model (it crosses over serialised), so
+    the two agree to rounding (tests/test_native.py); the ZMP formula stays `zmp_of_feet`.
+
+    Raises:
+        NativeError: the core is not built (the message names the build command).
+    """
+
+    def __init__(self, model: pin.Model) -> None:
+        from mahru_gym import native
+
+        super().__init__(model)
+        self._core = native.load().EstimatorCore(
+            model.saveToString(),
+            self.leg_q.astype(np.int32),
+            self.leg_v.astype(np.int32),
+            self.fids["left"],
+            self.fids["right"],
+            *self.ft_fids,
+            *(np.asarray(c, dtype=float) for c in self._foot_com_site),
+        )
+        self._ft_frames: list | None = None  # the F/T sites of the last `kinematics`
+
+    def kinematics(self, s: SensorFrame, q_rest: np.ndarray) -> Kinematics:
+        """As `Estimator.kinematics` (and the F/T sites' frames for `ft_zmp`)."""
+        out = self._core.kinematics(q_rest, s.quat_wxyz, s.gyro, s.q_leg, s.qd_leg)
+        self._ft_frames = out[20:].tolist()
+        soles = {
+            "left": (out[6:9], float(out[9]), out[10:13]),
+            "right": (out[13:16], float(out[16]), out[17:20]),
+        }
+        return filled(Kinematics, com=out[0:3], com_vel=out[3:6], soles=soles)
+
+    def ft_zmp(self, sf: SensorFrame, kin: Kinematics) -> tuple[float, float] | None:
+        """As `Estimator.ft_zmp`, with the F/T sites' frames of the last `kinematics`."""
+        f = self._ft_frames
+        if f is None:
+            raise RuntimeError("NativeEstimator.ft_zmp needs a kinematics call first")
+        feet = []
+        for k, side in enumerate(("left", "right")):
+            o = 14 * k
+            feet.append(
+                (
+                    f[o : o + 9],
+                    sf.ankle_force[k].tolist(),
+                    sf.ankle_torque[k].tolist(),
+                    f[o + 9 : o + 12],
+                    f[o + 12 : o + 14],
+                    self._foot_mass[k] * self._gravity_z,
+                    float(kin.soles[side][0][2]),
+                )
+            )
+        return zmp_of_feet(feet)[0]
+
+
 @functools.lru_cache(maxsize=8)
 def _noise_std(*per_channel: float) -> np.ndarray:
     """Noise std per channel of `add_sensor_noise`'s single draw (45,): gravity 3, gyro 3,

@@ -121,6 +121,7 @@ from mahru_gym.envs.observations import (
     GRAVITY,
     OBS_BOUND,
     Estimator,
+    NativeEstimator,
     ObservationLayout,
     add_sensor_noise,
     observe,
@@ -270,7 +271,9 @@ class MahruWalkEnv(gym.Env):
                 f"{spec.foot_length_m:.3f}/{spec.foot_width_m:.3f} m"
             )
         self.sensors = SensorReader(self.session.model)
-        self.estimator = Estimator(self.session.pin_model)
+        # the compiled estimator with the compiled IK (`native_ik`): one switch for compiled code
+        est = NativeEstimator if c.native_ik else Estimator
+        self.estimator = est(self.session.pin_model)
         self.randomizer = Randomizer(self.session.model)
         self.torso_id = self.session.model.body(TORSO_BODY).id
         self.foot_bodies = [int(self.session.model.geom(n).bodyid[0]) for n in FOOT_GEOMS]

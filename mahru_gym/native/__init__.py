@@ -1,8 +1,10 @@
-"""The compiled IK + feed-forward of a control tick (opt-in; the Python path is the default).
+"""The compiled IK + feed-forward of a control tick and the env's estimator (opt-in; the Python
+path is the default).
 
 `ik_core.cpp` (beside this file) ports `WholeBodyIK.solve` and `Feedforward.torques` to
 Pinocchio's C++ API, so that one tick's IK and feed-forward are one call instead of about 40
-small Pinocchio and numpy calls (docs/SPEED.md: "The compiled IK and feed-forward"). It is built
+small Pinocchio and numpy calls (docs/SPEED.md: "The compiled IK and feed-forward"), and the
+forward kinematics of the env's `Estimator` (`envs.observations.NativeEstimator`). It is built
 against the installed `pin` wheel's headers and libraries, on this machine, on request:
 
     python -m mahru_gym.native build      # about 2 minutes; needs a C++17 compiler (g++ or clang)
@@ -94,8 +96,11 @@ def compile_command() -> list[str]:
         )
     if not (prefix / "include" / "pinocchio").is_dir():
         raise NativeError(f"no Pinocchio headers under {prefix / 'include'} (the pin wheel's)")
+    # -DNDEBUG: Pinocchio asserts `model.check(data)` (a walk over every joint) in each
+    # algorithm; without it a tick's solve cost about 100 us instead of 32 (docs/SPEED.md)
     cmd = [
-        os.environ.get("CXX", "c++"), "-O2", "-w", "-shared", "-fPIC", "-std=c++17", str(SOURCE),
+        os.environ.get("CXX", "c++"), "-O2", "-DNDEBUG", "-w", "-shared", "-fPIC", "-std=c++17",
+        str(SOURCE),
         *(f"-D{d}" for d in _DEFINES),
         f"-I{prefix / 'include'}", f"-I{prefix / 'include' / 'eigen3'}",
         f"-I{pybind11.get_include()}", f"-I{sysconfig.get_paths()['include']}",

@@ -1,6 +1,8 @@
-// The compiled IK + feed-forward of one control tick (mahru_gym.native, opt-in: SimConfig
-// native_ik / the env's `native_ik`): a port of mahru_gym.control.ik.WholeBodyIK.solve and
-// mahru_gym.control.feedforward.Feedforward.torques on Pinocchio's C++ API, through pybind11.
+// The compiled IK + feed-forward of one control tick and the env's estimator (mahru_gym.native,
+// opt-in: SimConfig native_ik / the env's `native_ik`): ports of
+// mahru_gym.control.ik.WholeBodyIK.solve, mahru_gym.control.feedforward.Feedforward.torques and
+// the forward kinematics of mahru_gym.envs.observations.Estimator on Pinocchio's C++ API, through
+// pybind11.
 // The Pinocchio model is the package's own (`load_pinocchio()`, serialised with
 // `Model.saveToString`), so both paths solve on one model built from the one MJCF. The same steps
 // in the same order as the Python code; the LU is Eigen's partial-pivot one instead of LAPACK's
@@ -31,6 +33,8 @@ using Mat3 = Eigen::Matrix3d;
 using RowMat3 = Eigen::Matrix<double, 3, 3, Eigen::RowMajor>;
 constexpr int N_TASK = 18;
 const auto LWA = pinocchio::LOCAL_WORLD_ALIGNED;
+template <typename T>
+using CRef = Eigen::Ref<const T>;
 
 class IkCore {
  public:
@@ -59,9 +63,16 @@ class IkCore {
   }
 
   // one tick: targets -> (q, v, a, residual, limited, tau_ff[nv - 6])
-  py::tuple solve(const Vec3& p_com, const Vec3& p_l, const RowMat3& R_l, const Vec3& p_r,
-                  const RowMat3& R_r, const RowMat3& R_p, const Vec& xdot, const Vec& xddot,
-                  double alpha) {
+  // (the arguments as Eigen::Ref: NumPy's float64 C-order arrays are read in place, not copied)
+  py::tuple solve(const CRef<Vec3>& p_com_in, const CRef<Vec3>& p_l_in, const CRef<RowMat3>& R_l_in,
+                  const CRef<Vec3>& p_r_in, const CRef<RowMat3>& R_r_in,
+                  const CRef<RowMat3>& R_p_in, const CRef<Vec>& xdot_in,
+                  const CRef<Vec>& xddot_in, double alpha) {
+    if (xdot_in.size() != N_TASK || xddot_in.size() != N_TASK)
+      throw std::invalid_argument("xdot and xddot must have 18 entries");
+    const Vec3 p_com = p_com_in, p_l = p_l_in, p_r = p_r_in;
+    const RowMat3 R_l = R_l_in, R_r = R_r_in, R_p = R_p_in;
+    const Vec xdot = xdot_in, xddot = xddot_in;
     const int nv = model_.nv;
     Vec q = q_;
     Vec dq = Vec::Zero(nv);
@@ -190,10 +201,88 @@ class IkCore {
   Mat3 rt_lf_, rt_rf_, rt_pf_;
 };
 
+// The env's estimator (mahru_gym.envs.observations.Estimator.kinematics and the frames of its
+// ft_zmp): forward kinematics of the nominal model from the encoders and the IMU, in one call.
+class EstimatorCore {
+ public:
+  EstimatorCore(const std::string& model_str, const Eigen::VectorXi& leg_q,
+                const Eigen::VectorXi& leg_v, int fid_l, int fid_r, int ft_l, int ft_r,
+                const Vec3& foot_com_l, const Vec3& foot_com_r)
+      : leg_q_(leg_q), leg_v_(leg_v), fid_{fid_l, fid_r}, ft_{ft_l, ft_r},
+        foot_com_{foot_com_l, foot_com_r} {
+    model_.loadFromString(model_str);
+    data_ = pinocchio::Data(model_);
+    if (leg_q.size() != leg_v.size()) throw std::invalid_argument("leg_q and leg_v differ in size");
+    for (int k = 0; k < leg_q.size(); ++k)
+      if (leg_q[k] < 7 || leg_q[k] >= model_.nq || leg_v[k] < 6 || leg_v[k] >= model_.nv)
+        throw std::invalid_argument("a leg index is outside the model's q or v");
+    for (int f : {fid_l, fid_r, ft_l, ft_r})
+      if (f < 0 || f >= static_cast<int>(model_.nframes))
+        throw std::invalid_argument("a frame id is outside the model's frames");
+    q_ = Vec::Zero(model_.nq);
+    v_ = Vec::Zero(model_.nv);
+  }
+
+  // -> (48,): CoM (3), CoM velocity (3), per sole (left, right) position (3), yaw, linear
+  // velocity (3) of the frame origin in world axes; per ankle F/T site (left, right) its
+  // rotation (9, row-major) and position (3) and the foot's CoM x, y (2), world axes
+  Vec kinematics(const CRef<Vec>& q_rest, const CRef<Eigen::Vector4d>& quat_wxyz,
+                 const CRef<Vec3>& gyro, const CRef<Vec>& q_leg, const CRef<Vec>& qd_leg) {
+    if (q_rest.size() != model_.nq) throw std::invalid_argument("q_rest has the wrong size");
+    if (q_leg.size() != leg_q_.size() || qd_leg.size() != leg_q_.size())
+      throw std::invalid_argument("q_leg / qd_leg have the wrong size");
+    q_ = q_rest;
+    q_.head<3>().setZero();
+    q_[3] = quat_wxyz[1];
+    q_[4] = quat_wxyz[2];
+    q_[5] = quat_wxyz[3];
+    q_[6] = quat_wxyz[0];
+    v_.setZero();
+    v_.segment<3>(3) = gyro;  // free-flyer angular velocity in the base (IMU) frame
+    for (int k = 0; k < leg_q_.size(); ++k) {
+      q_[leg_q_[k]] = q_leg[k];
+      v_[leg_v_[k]] = qd_leg[k];
+    }
+    pinocchio::centerOfMass(model_, data_, q_, v_, false);  // first-order kinematics inside
+    Vec out(48);
+    out.segment<3>(0) = data_.com[0];
+    out.segment<3>(3) = data_.vcom[0];
+    for (int k = 0; k < 2; ++k) {
+      const auto& oMf = pinocchio::updateFramePlacement(model_, data_, fid_[k]);
+      const auto& r = oMf.rotation();
+      out.segment<3>(6 + 7 * k) = oMf.translation();
+      out[9 + 7 * k] = std::atan2(r(1, 0), r(0, 0));
+      out.segment<3>(10 + 7 * k) = pinocchio::getFrameVelocity(model_, data_, fid_[k], LWA).linear();
+    }
+    for (int k = 0; k < 2; ++k) {
+      const auto& oMf = pinocchio::updateFramePlacement(model_, data_, ft_[k]);
+      const RowMat3 r = oMf.rotation();
+      const Vec3 p = oMf.translation();
+      const Vec3 c = p + oMf.rotation() * foot_com_[k];
+      out.segment<9>(20 + 14 * k) = Eigen::Map<const Eigen::Matrix<double, 9, 1>>(r.data());
+      out.segment<3>(29 + 14 * k) = p;
+      out.segment<2>(32 + 14 * k) = c.head<2>();
+    }
+    return out;
+  }
+
+ private:
+  pinocchio::Model model_;
+  pinocchio::Data data_;
+  Eigen::VectorXi leg_q_, leg_v_;
+  int fid_[2], ft_[2];
+  Vec3 foot_com_[2];
+  Vec q_, v_;
+};
+
 PYBIND11_MODULE(ik_core, m) {
   py::class_<IkCore>(m, "IkCore")
       .def(py::init<const std::string&, const Vec&, int, int, int, int, const Vec&, const Vec&,
                     int, double, double, bool, double>())
       .def("reset", &IkCore::reset)
       .def("solve", &IkCore::solve);
+  py::class_<EstimatorCore>(m, "EstimatorCore")
+      .def(py::init<const std::string&, const Eigen::VectorXi&, const Eigen::VectorXi&, int, int,
+                    int, int, const Vec3&, const Vec3&>())
+      .def("kinematics", &EstimatorCore::kinematics);
 }
