@@ -580,6 +580,24 @@ def test_the_nominal_part_walks_velocity_commands_in_a_foothold_env():
     assert res["controllers"]["zero"]["nominal"]["forward"]["com_rms_error_m"] < 0.003
 
 
+def test_the_nominal_part_reports_the_plan_rate_a_timing_residual_slows():
+    """The tracking errors compare the robot with the plan as played, so a policy that plays
+    the plan slower walks slower than commanded without a larger error there: `plan_rate`
+    (reference clock over simulated time) shows it. The zero residual plays the paper's timing
+    (1); the shipped `lean`, whose timing residual slows its unpushed gait, less."""
+    lean = load_policy("lean")
+    proto = Protocol(
+        nominal_commands=(("forward", 0.2, 0.0, 0.0),), nominal_command_s=4.0, workers=1
+    )
+    res = evaluate(
+        ["zero", "lean"], lean.env_id, lean.env_kwargs, proto, parts=("nominal",), progress=False
+    )
+    zero = res["controllers"]["zero"]["nominal"]["forward"]
+    walked = res["controllers"]["lean"]["nominal"]["forward"]
+    assert zero["plan_rate"] == pytest.approx(1.0, abs=1e-9)
+    assert not walked["fell"] and walked["plan_rate"] < 0.95
+
+
 def test_j90_is_the_impulse_ninety_percent_of_phases_survive():
     assert j90([10, 20, 30, 40, 50, 60, 70, 80]) == 10  # 90 % of 8 phases: all 8
     assert j90([5] + [20] * 19) == 20  # 19 of 20 phases survive 20 N s: 95 %

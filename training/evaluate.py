@@ -94,14 +94,16 @@ def print_tables(res: dict) -> None:
         if "nominal" in r:
             print(
                 "| path | fell | CoM RMS [cm] | CoM vel RMS [m/s] | min ZMP margin [cm] "
-                "| final pos [cm] |"
+                "| final pos [cm] | plan rate |"
             )
-            print("|---|---|---|---|---|---|")
+            print("|---|---|---|---|---|---|---|")
             for path, m in r["nominal"].items():
+                # evaluations saved before the plan rate was measured have none
+                rate = f"{m['plan_rate']:.3f}" if "plan_rate" in m else "-"
                 print(
                     f"| {path} | {m['fell']} | {100 * m['com_rms_error_m']:.2f} | "
                     f"{m['com_vel_rms_error']:.3f} | {100 * m['zmp_min_margin_m']:.1f} | "
-                    f"{100 * m['final_position_error_m']:.2f} |"
+                    f"{100 * m['final_position_error_m']:.2f} | {rate} |"
                 )
 
 
