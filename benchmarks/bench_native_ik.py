@@ -1,4 +1,5 @@
-"""The compiled IK + feed-forward (`mahru_gym.native`) against the Python path, in one process.
+"""The compiled IK + feed-forward and estimator (`mahru_gym.native`) against the Python path, in
+one process.
 
 Rows (medians over `--repeats`, the two paths alternating):
 

@@ -12,7 +12,8 @@ NumPy's arithmetic may differ between versions), and compare the JSON:
     .venv/bin/python benchmarks/rollout_fingerprint.py --json after.json
     diff before.json after.json
 
-`--native-ik` runs the same envs on the compiled IK (`python -m mahru_gym.native build` first).
+`--native-ik` runs the same envs on the compiled IK and estimator (`python -m mahru_gym.native
+build` first).
 About 20 s.
 """
 
@@ -73,7 +74,9 @@ def fingerprint(env_id: str, kwargs: dict, mode: str, steps: int, native_ik: boo
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--json", help="write the fingerprints here")
-    ap.add_argument("--native-ik", action="store_true", help="the compiled IK + feed-forward")
+    ap.add_argument(
+        "--native-ik", action="store_true", help="the compiled IK, feed-forward and estimator"
+    )
     args = ap.parse_args()
     out = {}
     for env_id, kwargs, mode, steps in CASES:

@@ -16,10 +16,11 @@ seeded episodes, spread over worker processes.
   from the trial's seed, so every controller meets the same robots; the nominal walks stay on the
   nominal model.
 - Nominal: the named flat walks without disturbance: CoM tracking (relative to the stance sole),
-  velocity tracking, ZMP margin, final position error, and the plan's playback rate
-  (`plan_rate`: the reference clock walked over the simulated time, 1 on the paper's timing;
-  the tracking errors are measured against the plan as played, so a timing residual that plays
-  it slower, and walks slower than commanded, shows here and only here). An env with the
+  velocity tracking, ZMP margin, final position error, and the pattern's playback rate
+  (`plan_rate`: the reference clock walked over the simulated time, 1 on the paper's timing).
+  The tracking errors are measured against the plan as played, so a timing residual that plays
+  it slower (and so walks slower than commanded) does not raise them; `plan_rate` shows it,
+  as does a longer `duration_s` of a named walk. An env with the
   foothold residual cannot walk a named path (its footsteps are fixed), so there the nominal
   part walks `nominal_commands` (velocity commands, `nominal_command_s` each) instead; their
   final position error is NaN (no end point).
@@ -496,7 +497,7 @@ def _nominal_job(args) -> tuple:
             "com_vel_rms_error": float(np.sqrt(np.mean(np.square(vel)))),
             "zmp_min_margin_m": float(np.min(margin)) if margin else math.nan,
             "final_position_error_m": final_err,
-            "plan_rate": float(u.session.t / info["sim_time"]),
+            "plan_rate": float((u.session.t - gen.t_start) / info["sim_time"]),
             "duration_s": float(info["sim_time"]),
         },
     )

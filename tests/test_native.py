@@ -105,6 +105,10 @@ def test_native_env_walks_as_the_python_env(built):
         e.reset(seed=1)
     assert envs[1].unwrapped.session.controller.native is not None
     assert envs[0].unwrapped.session.controller.native is None
+    from mahru_gym.envs.observations import NativeEstimator
+
+    assert isinstance(envs[1].unwrapped.estimator, NativeEstimator)
+    assert not isinstance(envs[0].unwrapped.estimator, NativeEstimator)
     rng = np.random.default_rng(0)
     for _ in range(150):
         act = rng.uniform(-0.2, 0.2, envs[0].action_space.shape).astype(np.float32)
@@ -122,17 +126,26 @@ def test_native_env_walks_as_the_python_env(built):
 def test_native_estimator_equals_the_python_estimator(built):
     """The compiled estimator's kinematics (CoM, its velocity, both soles' positions, yaws and
     velocities) and its F/T ZMP agree with `Estimator`'s to rounding, on the noisy sensor
-    frames of a pushed walk with random residual actions and a tilted IMU."""
+    frames of a walk with random pushes, random residual actions and a tilted IMU."""
     from mahru_gym.envs.observations import Estimator, NativeEstimator, add_sensor_noise
 
-    env = gym.make("MahruWalk-v1", sensor_noise=True, bias_tilt_rad=0.05)
+    env = gym.make(
+        "MahruWalk-v1",
+        sensor_noise=True,
+        bias_tilt_rad=0.05,
+        pushes=True,
+        push_interval_min_s=0.5,
+        push_interval_max_s=1.0,
+        push_impulse_max_ns=8.0,
+    )
     u = env.unwrapped
     env.reset(seed=4)
     py, nat = Estimator(u.session.pin_model), NativeEstimator(u.session.pin_model)
     rng = np.random.default_rng(1)
-    zmps = 0
+    zmps = pushed = 0
     for _ in range(120):
-        env.step(rng.uniform(-0.3, 0.3, env.action_space.shape).astype(np.float32))
+        *_, info = env.step(rng.uniform(-0.3, 0.3, env.action_space.shape).astype(np.float32))
+        pushed += info["push"] is not None
         _, sf = add_sensor_noise(u.sensors.read(u.session.data), u.config, rng, u._bias)
         q_rest = u._tick.control.ik.q
         a, b = py.kinematics(sf, q_rest), nat.kinematics(sf, q_rest)
@@ -149,8 +162,43 @@ def test_native_estimator_equals_the_python_estimator(built):
             zmps += 1
             np.testing.assert_allclose(zb, za, rtol=0, atol=1e-10)
     assert zmps > 100  # the feet carry the robot: the ZMP was compared
+    assert pushed > 0
     with pytest.raises(RuntimeError, match="kinematics call first"):
         NativeEstimator(u.session.pin_model).ft_zmp(sf, a)
+
+
+def test_native_cores_refuse_wrong_sizes(built):
+    """Built without Eigen's and Pinocchio's asserts (-DNDEBUG), the cores check the sizes
+    themselves: a wrong-sized input is an exception, not a read past an array."""
+    from mahru_gym.envs.observations import NativeEstimator
+
+    est = NativeEstimator(MODEL)
+    core = est._core
+    q, quat, gyro, leg = HOME.copy(), np.array([1.0, 0, 0, 0]), np.zeros(3), np.zeros(12)
+    assert core.kinematics(q, quat, gyro, leg, leg).shape == (48,)
+    for args in (
+        (q[:-1], quat, gyro, leg, leg),
+        (q, quat, gyro, leg[:-1], leg),
+        (q, quat, gyro, leg, np.zeros(13)),
+    ):
+        with pytest.raises(ValueError, match="wrong size"):
+            core.kinematics(*args)
+    with pytest.raises(TypeError):  # a fixed-size argument of another size: pybind11's refusal
+        core.kinematics(q, quat[:3], gyro, leg, leg)
+    nat = NativeIk(MODEL, HOME, IkConfig(iterations=1), True)
+    mod = native.load()
+    with pytest.raises(ValueError, match="q_init has the wrong size"):
+        mod.IkCore(MODEL.saveToString(), HOME[:-1], 0, 0, 0, 7, np.zeros(12), np.zeros(12),
+                   1, 1e-6, 1e-6, True, 1e-3)  # fmt: skip
+    with pytest.raises(ValueError, match="one entry per leg joint"):
+        mod.IkCore(MODEL.saveToString(), HOME, 0, 0, 0, 7, np.zeros(11), np.zeros(11),
+                   1, 1e-6, 1e-6, True, 1e-3)  # fmt: skip
+    with pytest.raises(ValueError, match="outside the model's q"):
+        mod.IkCore(MODEL.saveToString(), HOME, 0, 0, 0, MODEL.nq - 5, np.zeros(12),
+                   np.zeros(12), 1, 1e-6, 1e-6, True, 1e-3)  # fmt: skip
+    with pytest.raises(ValueError, match="18 entries"):
+        nat._core.solve(np.zeros(3), np.zeros(3), np.eye(3), np.zeros(3), np.eye(3), np.eye(3),
+                        np.zeros(17), np.zeros(18), 0.5)  # fmt: skip
 
 
 def test_native_mismatch_and_unbuilt_are_named(built, tmp_path, monkeypatch):

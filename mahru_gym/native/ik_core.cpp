@@ -46,6 +46,17 @@ class IkCore {
         feedforward_(feedforward), eps_load_(eps_load) {
     if (iterations < 1) throw std::invalid_argument("iterations must be >= 1");
     model_.loadFromString(model_str);
+    // the sizes checked here: with -DNDEBUG neither Eigen nor Pinocchio asserts them later
+    if (model_.nq < 7 || model_.nv < N_TASK)
+      throw std::invalid_argument("the model needs a free flyer and the 12 leg joints");
+    if (q_init.size() != model_.nq) throw std::invalid_argument("q_init has the wrong size");
+    if (q_lo.size() != q_hi.size() || q_lo.size() != N_TASK - 6)
+      throw std::invalid_argument("q_lo and q_hi must have one entry per leg joint (12)");
+    if (leg_q0 < 7 || leg_q0 + q_lo.size() > model_.nq)
+      throw std::invalid_argument("the leg joints' q block is outside the model's q");
+    for (int f : {fid_l, fid_r, fid_p})
+      if (f < 0 || f >= static_cast<int>(model_.nframes))
+        throw std::invalid_argument("a frame id is outside the model's frames");
     data_ = pinocchio::Data(model_);
     data_ff_ = pinocchio::Data(model_);
     q_ = q_init;
@@ -212,6 +223,7 @@ class EstimatorCore {
         foot_com_{foot_com_l, foot_com_r} {
     model_.loadFromString(model_str);
     data_ = pinocchio::Data(model_);
+    if (model_.nq < 7 || model_.nv < 6) throw std::invalid_argument("the model needs a free flyer");
     if (leg_q.size() != leg_v.size()) throw std::invalid_argument("leg_q and leg_v differ in size");
     for (int k = 0; k < leg_q.size(); ++k)
       if (leg_q[k] < 7 || leg_q[k] >= model_.nq || leg_v[k] < 6 || leg_v[k] >= model_.nv)
