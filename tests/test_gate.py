@@ -241,3 +241,59 @@ def test_a_gated_source_of_training_is_named_and_acts_without_its_gate(tmp_path,
     err = capsys.readouterr().err
     assert "--from default: a gated policy (policy.json: gated: true)" in err
     assert "--from default: a latched policy" in err  # the gate peeled first, then the latches
+
+
+def test_the_gated_env_acts_as_the_gated_policy(lean):
+    """`GatedEnv` (the gate in the training loop), inside the latches as the trainer nests them,
+    steps the env with what the gated `lean` (`GatedPolicy` around both latches) acts for the
+    same network and observations, bit for bit: the zero residual before the push, the
+    network's scaled action after it opens, through the hold and the fade."""
+    import gymnasium as gym
+
+    from mahru_gym.policies.gate import GatedEnv
+    from mahru_gym.policies.latch import SAGITTAL, LatchedEnv, unlatched
+
+    env = lean.make_env(pushes=False, terrain_amplitude_m=0.0, randomize=False, episode_s=12.0)
+
+    class Recording(gym.Wrapper):  # the actions that reach the env
+        def step(self, action):
+            self.last = np.array(action)
+            return self.env.step(action)
+
+    rec = Recording(env)
+    looped = LatchedEnv(LatchedEnv(GatedEnv(rec)), SAGITTAL)
+    acting = GatedPolicy(lean, env)
+    net = unlatched(lean)
+    u = env.unwrapped
+    obs, _ = looped.reset(seed=0)
+    weights = []
+    for k in range(520):
+        if k == 200:
+            u.schedule_push((150.0, 0.0, 0.0), 0.1)  # 15 N s forward
+        want, _ = acting.predict(obs)
+        weights.append(looped.env.env.rule.since)
+        obs, _, term, trunc, _ = looped.step(net.predict(obs)[0])
+        np.testing.assert_array_equal(rec.last, want)
+        if k < 200:
+            assert not rec.last.any()  # closed: the zero residual
+        assert not (term or trunc), k
+    assert acting.opened == 1 and looped.env.env.rule.opened == 1
+    assert any(s is not None and s > 150 for s in weights)  # it faded (hold 150 steps)
+
+
+def test_a_run_trained_behind_the_gate_loads_with_it(tmp_path):
+    """`gated: true` trains in `GatedEnv` and says so in the run's policy.json (the
+    checkpoint's too), so `load_policy` returns the run behind the gate."""
+    from pathlib import Path
+
+    from mahru_gym.policies.gate import is_gated
+    from training.train import main as train_main
+
+    smoke = Path(__file__).resolve().parents[1] / "configs" / "train" / "smoke.yaml"
+    run = tmp_path / "gated"
+    args = ["--config", str(smoke), "--run-dir", str(run), "--no-progress"]
+    assert train_main([*args, "--set", "gated=true"]) == 0
+    for folder in (run, run / "checkpoint"):
+        assert json.loads((folder / "policy.json").read_text())["gated"] is True
+    assert is_gated(load_policy(run))
+    assert train_main([*args[:2], "--run-dir", str(tmp_path / "b"), "--set", "gated=1"]) == 2

@@ -87,7 +87,8 @@ def recover_checkpoint(run_dir: Path) -> None:
 def policy_meta(curriculum: Curriculum) -> dict:
     """What `mahru_gym.policies.load_policy` needs: the env at the current curriculum level (and
     `"stabilized": true` for a residual trained on top of the classic stabilizer, `"latched"` /
-    `"latched_sagittal": true` for one trained with the leans of `policies.latch`)."""
+    `"latched_sagittal": true` for one trained with the leans of `policies.latch`, `"gated": true`
+    for one trained behind the disturbance gate)."""
     cfg = curriculum.cfg
     meta = {
         "env_id": cfg.env_id,
@@ -96,7 +97,7 @@ def policy_meta(curriculum: Curriculum) -> dict:
     }
     from mahru_gym.policies.latch import LATCHES
 
-    for flag in ("stabilized", *(x.flag for x in LATCHES)):
+    for flag in ("stabilized", *(x.flag for x in LATCHES), "gated"):
         if getattr(cfg, flag):
             meta[flag] = True
     return meta

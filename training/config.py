@@ -95,6 +95,10 @@ class TrainConfig:
     # `load_policy` returns it with the same rules (`LatchedLeanPolicy`)
     latched: bool = False
     latched_sagittal: bool = False
+    # a residual trained behind the disturbance gate of `mahru_gym.policies.gate` (`GatedEnv`,
+    # the innermost wrapper: the zero residual until the sensed CoM velocity error opens it);
+    # the run's policy.json says "gated": true, so `load_policy` returns it behind the same gate
+    gated: bool = False
     seed: int = spec(0, 0, 2**31 - 1, "", "seed of PPO and the envs")
     torch_threads: int = spec(1, 1, 64, "", "torch.set_num_threads")
     checkpoint_every: int = spec(50_000, 8, 100_000_000, "", "env steps between checkpoints")
@@ -126,7 +130,7 @@ class TrainConfig:
         if not isinstance(self.step_in_main, bool):
             raise ConfigError(f"step_in_main: expected true or false, got {self.step_in_main!r}")
         latch_flags = tuple(x.flag for x in LATCHES)  # "latched", "latched_sagittal"
-        for key in ("stabilized", *latch_flags):
+        for key in ("stabilized", *latch_flags, "gated"):
             if not isinstance(getattr(self, key), bool):
                 raise ConfigError(f"{key}: expected true or false, got {getattr(self, key)!r}")
         if not isinstance(self.env_kwargs, dict):

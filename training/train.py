@@ -66,11 +66,16 @@ def make_env_fn(
     rank: int,
     stabilized: bool = False,
     latches: tuple = (),
+    gated: bool = False,
 ):
     def _init():
         import mahru_gym  # noqa: F401  (a SubprocVecEnv worker registers the ids itself)
 
         env = gym.make(env_id, **kwargs)
+        if gated:  # innermost: the gate scales everything added outside it (load_policy's order)
+            from mahru_gym.policies.gate import GatedEnv
+
+            env = GatedEnv(env)
         if stabilized:  # the policy's action is a residual on top of the classic stabilizer's
             from mahru_gym.policies import StabilizedEnv
 
@@ -93,7 +98,10 @@ def make_vec_env(cfg: TrainConfig, kwargs: dict, n: int, seed: int):
     from mahru_gym.policies.latch import LATCHES
 
     latches = tuple(x for x in LATCHES if getattr(cfg, x.flag))
-    fns = [make_env_fn(cfg.env_id, kwargs, seed, k, cfg.stabilized, latches) for k in range(n)]
+    fns = [
+        make_env_fn(cfg.env_id, kwargs, seed, k, cfg.stabilized, latches, cfg.gated)
+        for k in range(n)
+    ]
     if cfg.vec_env == "subproc" and n > 1:
         # spawn: each worker starts from the current environment (a forkserver started
         # earlier in the process would hand on its own, without the thread settings)

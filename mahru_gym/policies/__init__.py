@@ -6,7 +6,7 @@ from mahru_gym.policies.baselines import (
     StabilizerGains,
     ZeroResidual,
 )
-from mahru_gym.policies.gate import DisturbanceGate, GatedPolicy
+from mahru_gym.policies.gate import DisturbanceGate, GatedEnv, GatedPolicy
 from mahru_gym.policies.lean import LeanProfile
 from mahru_gym.policies.loading import PolicyError, TrainedPolicy, load_policy, shipped_names
 from mahru_gym.policies.mirrored import MirroredPolicy, mirror_asymmetry
@@ -15,6 +15,7 @@ from mahru_gym.policies.stabilized import StabilizedEnv, StabilizedPolicy
 __all__ = [
     "ClassicStabilizer",
     "DisturbanceGate",
+    "GatedEnv",
     "GatedPolicy",
     "LeanProfile",
     "MirroredPolicy",

@@ -26,6 +26,10 @@ is reset by `predict(..., episode_start=True)` and when the observation enters t
 the first lift-off (gait phase exactly 0, held there for the first second of an episode): at
 every `reset`. The wrapped policy is called at every step, the gate open or not, so a stateful
 policy inside (a latch) keeps its own time.
+
+`GatedEnv(env, gate)`: the gate in the loop, for training a residual that acts behind it
+(`training`'s `gated`): the same rule on the same observations, so a network trained in it acts
+the same wrapped by `GatedPolicy` (its run's `policy.json` says `"gated": true`).
 """
 
 from __future__ import annotations
@@ -33,6 +37,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import gymnasium as gym
 import numpy as np
 
 from mahru_gym.config import finite_float
@@ -164,3 +169,36 @@ class GatedPolicy(RuleWrapper):
             w = rule.weight(o)
             a[b] = a[b] * w if w != 0.0 else 0.0
         return a.astype(np.float32), state
+
+
+class GatedEnv(gym.Wrapper):
+    """`env` with a `DisturbanceGate` in the loop (module doc): each step's action is scaled by
+    the gate's weight for the last observation, and is the zero residual while it is closed,
+    as `GatedPolicy` acts (the same rule and arithmetic, the action cast to float32 as the
+    policy returns it). The observation, reward and info are the env's for that action; the
+    gate closes at every reset. The innermost of the training wrappers: the gate scales the
+    stabilizer's and the latches' actions too, as it does outermost around the policy."""
+
+    def __init__(self, env: gym.Env, gate: DisturbanceGate | None = None) -> None:
+        super().__init__(env)
+        u = env.unwrapped
+        self.rule = GateRule(
+            env_layout(env, "GatedEnv"), gate or GATE, 1.0 / float(u.config.policy_hz)
+        )
+        self._obs: np.ndarray | None = None
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        self.rule.reset()
+        self._obs = np.asarray(obs, np.float64)
+        return obs, info
+
+    def step(self, action):
+        if self._obs is None:  # the env's own error (step before reset)
+            return self.env.step(action)
+        w = self.rule.weight(self._obs)
+        a = np.array(action, np.float64)
+        a = np.zeros_like(a, np.float32) if w == 0.0 else (w * a).astype(np.float32)
+        obs, reward, terminated, truncated, info = self.env.step(a)
+        self._obs = np.asarray(obs, np.float64)
+        return obs, reward, terminated, truncated, info
