@@ -83,3 +83,16 @@ def dense(gen: PatternGenerator, per_phase: int = 200):
 @pytest.fixture(scope="session")
 def nominal_gen() -> PatternGenerator:
     return straight_generator()
+
+
+def recording(env):
+    """`env` in a wrapper that keeps the last action reaching it (`.last`): to compare a rule
+    in the training loop with its policy wrapper."""
+    import gymnasium as gym
+
+    class Recording(gym.Wrapper):
+        def step(self, action):
+            self.last = np.array(action)
+            return self.env.step(action)
+
+    return Recording(env)

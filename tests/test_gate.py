@@ -17,6 +17,7 @@ from mahru_gym.policies import ZeroResidual, load_policy
 from mahru_gym.policies.gate import GATE, DisturbanceGate, GatedPolicy, GateRule
 from mahru_gym.policies.latch import LatchedLeanPolicy
 from mahru_gym.policies.loading import FILES, resolve
+from tests.conftest import recording
 
 
 @pytest.fixture(scope="module")
@@ -248,19 +249,11 @@ def test_the_gated_env_acts_as_the_gated_policy(lean):
     steps the env with what the gated `lean` (`GatedPolicy` around both latches) acts for the
     same network and observations, bit for bit: the zero residual before the push, the
     network's scaled action after it opens, through the hold and the fade."""
-    import gymnasium as gym
-
     from mahru_gym.policies.gate import GatedEnv
     from mahru_gym.policies.latch import SAGITTAL, LatchedEnv, unlatched
 
     env = lean.make_env(pushes=False, terrain_amplitude_m=0.0, randomize=False, episode_s=12.0)
-
-    class Recording(gym.Wrapper):  # the actions that reach the env
-        def step(self, action):
-            self.last = np.array(action)
-            return self.env.step(action)
-
-    rec = Recording(env)
+    rec = recording(env)  # the actions that reach the env
     looped = LatchedEnv(LatchedEnv(GatedEnv(rec)), SAGITTAL)
     acting = GatedPolicy(lean, env)
     net = unlatched(lean)

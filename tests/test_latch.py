@@ -19,6 +19,7 @@ from mahru_gym.policies.latch import (
     LeanLatch,
     unlatched,
 )
+from tests.conftest import recording
 
 
 @pytest.fixture(scope="module")
@@ -414,18 +415,10 @@ def test_the_latched_env_acts_as_the_latched_policy(lean):
     """`LatchedEnv` (the latches in the training loop) steps the env with what
     `LatchedLeanPolicy` acts for the same network and observations, bit for bit, through
     pushes forward and to the left that trigger both rules."""
-    import gymnasium as gym
-
     from mahru_gym.policies.latch import LatchedEnv
 
     env = lean.make_env(pushes=False, terrain_amplitude_m=0.0, randomize=False, episode_s=12.0)
-
-    class Recording(gym.Wrapper):  # the actions that reach the env
-        def step(self, action):
-            self.last = np.array(action)
-            return self.env.step(action)
-
-    rec = Recording(env)
+    rec = recording(env)  # the actions that reach the env
     looped = LatchedEnv(LatchedEnv(rec, LATERAL), SAGITTAL)
     acting = LatchedLeanPolicy(LatchedLeanPolicy(lean, env), env, SAGITTAL)
     u = env.unwrapped

@@ -43,7 +43,7 @@ import numpy as np
 from mahru_gym.config import finite_float
 from mahru_gym.errors import ConfigError
 from mahru_gym.policies.checks import before_lift_off, checked_observation, env_layout
-from mahru_gym.policies.rows import RowRules, RuleWrapper, wrapper_chain
+from mahru_gym.policies.rows import RowRules, RuleEnv, RuleWrapper, wrapper_chain
 
 
 @dataclass(frozen=True)
@@ -171,7 +171,7 @@ class GatedPolicy(RuleWrapper):
         return a.astype(np.float32), state
 
 
-class GatedEnv(gym.Wrapper):
+class GatedEnv(RuleEnv):
     """`env` with a `DisturbanceGate` in the loop (module doc): each step's action is scaled by
     the gate's weight for the last observation, and is the zero residual while it is closed,
     as `GatedPolicy` acts (the same rule and arithmetic, the action cast to float32 as the
@@ -180,25 +180,10 @@ class GatedEnv(gym.Wrapper):
     stabilizer's and the latches' actions too, as it does outermost around the policy."""
 
     def __init__(self, env: gym.Env, gate: DisturbanceGate | None = None) -> None:
-        super().__init__(env)
         u = env.unwrapped
-        self.rule = GateRule(
-            env_layout(env, "GatedEnv"), gate or GATE, 1.0 / float(u.config.policy_hz)
-        )
-        self._obs: np.ndarray | None = None
+        dt = 1.0 / float(u.config.policy_hz)
+        super().__init__(env, GateRule(env_layout(env, "GatedEnv"), gate or GATE, dt))
 
-    def reset(self, **kwargs):
-        obs, info = self.env.reset(**kwargs)
-        self.rule.reset()
-        self._obs = np.asarray(obs, np.float64)
-        return obs, info
-
-    def step(self, action):
-        if self._obs is None:  # the env's own error (step before reset)
-            return self.env.step(action)
+    def _act(self, action: np.ndarray) -> np.ndarray:
         w = self.rule.weight(self._obs)
-        a = np.array(action, np.float64)
-        a = np.zeros_like(a, np.float32) if w == 0.0 else (w * a).astype(np.float32)
-        obs, reward, terminated, truncated, info = self.env.step(a)
-        self._obs = np.asarray(obs, np.float64)
-        return obs, reward, terminated, truncated, info
+        return np.zeros_like(action, np.float32) if w == 0.0 else (w * action).astype(np.float32)

@@ -44,7 +44,7 @@ import numpy as np
 from mahru_gym.errors import ConfigError
 from mahru_gym.policies.checks import before_lift_off, checked_observation, env_layout
 from mahru_gym.policies.lean import LeanProfile
-from mahru_gym.policies.rows import RowRules, RuleWrapper
+from mahru_gym.policies.rows import RowRules, RuleEnv, RuleWrapper
 
 AXES = ("lateral", "sagittal")
 
@@ -218,7 +218,7 @@ class LatchedLeanPolicy(RuleWrapper):
         return np.clip(a, -1.0, 1.0).astype(np.float32), state
 
 
-class LatchedEnv(gym.Wrapper):
+class LatchedEnv(RuleEnv):
     """`env` with a latch in the loop, for training a residual on top of the rule (`training`'s
     `latched` / `latched_sagittal`): each step's action gets the lean of `latch` for the last
     observation added to its torso entry and clipped, as `LatchedLeanPolicy` acts (the same
@@ -227,28 +227,16 @@ class LatchedEnv(gym.Wrapper):
     env."""
 
     def __init__(self, env: gym.Env, latch: LeanLatch | None = None) -> None:
-        super().__init__(env)
         latch = latch or LATERAL
-        self._index = torso_action_index(env, "LatchedEnv", latch.action_name)
+        index = torso_action_index(env, "LatchedEnv", latch.action_name)
         u = env.unwrapped
-        self.rule = LatchRule(env_layout(env, "LatchedEnv"), latch, 1.0 / float(u.config.policy_hz))
+        dt = 1.0 / float(u.config.policy_hz)
+        super().__init__(env, LatchRule(env_layout(env, "LatchedEnv"), latch, dt))
+        self._index = index
         self._scale = float(u.config.torso_scale_rad)
-        self._obs: np.ndarray | None = None
 
-    def reset(self, **kwargs):
-        obs, info = self.env.reset(**kwargs)
-        self.rule.reset()
-        self._obs = np.asarray(obs, np.float64)
-        return obs, info
-
-    def step(self, action):
-        if self._obs is None:  # the env's own error (step before reset)
-            return self.env.step(action)
-        lean = self.rule.lean_rad(self._obs)
-        a = with_lean(np.array(action, np.float64), self._index, lean, self._scale)
-        obs, reward, terminated, truncated, info = self.env.step(a)
-        self._obs = np.asarray(obs, np.float64)
-        return obs, reward, terminated, truncated, info
+    def _act(self, action: np.ndarray) -> np.ndarray:
+        return with_lean(action, self._index, self.rule.lean_rad(self._obs), self._scale)
 
 
 def unlatched(policy):

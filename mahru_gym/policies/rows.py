@@ -1,11 +1,13 @@
 """The state of a stateful policy wrapper per env: one rule for single observations and one per
-row of a batch (a vector env's sub-envs, in a fixed order), and the wrapper's base class, shared
-by the latches (`policies.latch`) and the disturbance gate (`policies.gate`)."""
+row of a batch (a vector env's sub-envs, in a fixed order), the wrapper's base class, and the
+base of the same rule in a training loop (`RuleEnv`), shared by the latches (`policies.latch`)
+and the disturbance gate (`policies.gate`)."""
 
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 
+import gymnasium as gym
 import numpy as np
 
 from mahru_gym.errors import ConfigError
@@ -73,6 +75,36 @@ class RuleWrapper:
         inner = getattr(self.policy, "reset", None)
         if callable(inner):
             inner()
+
+
+class RuleEnv(gym.Wrapper):
+    """`env` with a rule in the loop (`self.rule`, anything with `reset()`): each step's action
+    is `self._act(action)` (float64 in) for the last observation (`self._obs`), as the rule's
+    policy wrapper acts; the observation, reward and info are the env's for that action, and
+    the rule is reset with the env."""
+
+    def __init__(self, env: gym.Env, rule) -> None:
+        super().__init__(env)
+        self.rule = rule
+        self._obs: np.ndarray | None = None
+
+    def _act(self, action: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        self.rule.reset()
+        self._obs = np.asarray(obs, np.float64)
+        return obs, info
+
+    def step(self, action):
+        if self._obs is None:  # the env's own error (step before reset)
+            return self.env.step(action)
+        obs, reward, terminated, truncated, info = self.env.step(
+            self._act(np.array(action, np.float64))
+        )
+        self._obs = np.asarray(obs, np.float64)
+        return obs, reward, terminated, truncated, info
 
 
 def wrapper_chain(policy, members: bool = False) -> Iterator:
