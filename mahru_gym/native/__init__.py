@@ -97,7 +97,8 @@ def compile_command() -> list[str]:
     if not (prefix / "include" / "pinocchio").is_dir():
         raise NativeError(f"no Pinocchio headers under {prefix / 'include'} (the pin wheel's)")
     # -DNDEBUG: Pinocchio asserts `model.check(data)` (a walk over every joint) in each
-    # algorithm; without it a tick's solve cost about 100 us instead of 32 (docs/SPEED.md)
+    # algorithm, and Eigen checks every index; with the asserts a tick's solve cost about 100 us
+    # instead of 32 (docs/SPEED.md). The cores check their inputs' sizes themselves.
     cmd = [
         os.environ.get("CXX", "c++"), "-O2", "-DNDEBUG", "-w", "-shared", "-fPIC", "-std=c++17",
         str(SOURCE),
