@@ -274,9 +274,10 @@ def test_the_gated_env_acts_as_the_gated_policy(lean):
     assert any(s is not None and s > 150 for s in weights)  # it faded (hold 150 steps)
 
 
-def test_a_run_trained_behind_the_gate_loads_with_it(tmp_path):
+def test_a_run_trained_behind_the_gate_loads_with_it(tmp_path, capsys):
     """`gated: true` trains in `GatedEnv` and says so in the run's policy.json (the
-    checkpoint's too), so `load_policy` returns the run behind the gate."""
+    checkpoint's too), so `load_policy` returns the run behind the gate, also from a run folder
+    without policy.json; distilling from it is refused (its config would gate the student)."""
     from pathlib import Path
 
     from mahru_gym.policies.gate import is_gated
@@ -285,8 +286,46 @@ def test_a_run_trained_behind_the_gate_loads_with_it(tmp_path):
     smoke = Path(__file__).resolve().parents[1] / "configs" / "train" / "smoke.yaml"
     run = tmp_path / "gated"
     args = ["--config", str(smoke), "--run-dir", str(run), "--no-progress"]
-    assert train_main([*args, "--set", "gated=true"]) == 0
+    torso = ["--set", "env_kwargs.torso_residual=true"]
+    assert train_main([*args, *torso, "--set", "gated=true"]) == 0
     for folder in (run, run / "checkpoint"):
         assert json.loads((folder / "policy.json").read_text())["gated"] is True
     assert is_gated(load_policy(run))
     assert train_main([*args[:2], "--run-dir", str(tmp_path / "b"), "--set", "gated=1"]) == 2
+    # a run folder without policy.json (derived from config.yaml) keeps the gate
+    (run / "policy.json").unlink()
+    assert is_gated(load_policy(run))
+    from training.distill import main as distill_main
+
+    student = ["--teach", "latch", "--from", str(run), "--run-dir", str(tmp_path / "s")]
+    small = ["--steps", "120", "--iterations", "1", "--n-envs", "2", "--epochs", "1"]
+    assert distill_main([*student, *small]) == 2  # its config would gate the student: refused
+    assert "trained behind the disturbance gate" in capsys.readouterr().err
+
+
+def test_the_trainer_nests_the_rules_in_load_policys_order():
+    """`make_env_fn` wraps the env so that a trained network's action passes the rules in the
+    order `load_policy` applies them around it (`WRAPPER_FLAGS`, innermost first: the latches,
+    the stabilizer, the gate): the env's outermost wrapper acts first on the action, so the
+    gate is the innermost, the stabilizer outside it, the latches outermost (the two latches in
+    either order: they act on different action entries)."""
+    from mahru_gym.policies import StabilizedEnv
+    from mahru_gym.policies.gate import GatedEnv
+    from mahru_gym.policies.latch import LATCHES, LatchedEnv
+    from mahru_gym.policies.loading import WRAPPER_FLAGS
+    from training.train import make_env_fn
+
+    kwargs = {"torso_residual": True, "episode_s": 2.0}
+    env = make_env_fn("MahruWalk-v1", kwargs, 0, 0, True, LATCHES, True)()
+    acting = []  # the rules' flags, in the order they act on an action (outermost first)
+    while env is not env.unwrapped:
+        if isinstance(env, LatchedEnv):
+            acting.append(env.rule.latch.flag)
+        elif isinstance(env, StabilizedEnv):
+            acting.append("stabilized")
+        elif isinstance(env, GatedEnv):
+            acting.append("gated")
+        env = env.env
+    order = [f for f in WRAPPER_FLAGS if f != "mirrored"]  # innermost first around the network
+    assert acting[2:] == order[2:] == ["stabilized", "gated"]
+    assert set(acting[:2]) == set(order[:2]) == {"latched", "latched_sagittal"}

@@ -275,6 +275,10 @@ def test_a_resume_refuses_the_keys_of_a_new_runs_start(run_dir, capsys):
         argv = ["--resume", str(run_dir), "--set", f"{key}={value}", "--no-progress"]
         assert train_main(argv) == 2
         assert f"--set {key}: applies only to a new run's start" in capsys.readouterr().err
+    for key in ("gated", "stabilized", "latched", "latched_sagittal"):
+        argv = ["--resume", str(run_dir), "--set", f"{key}=true", "--no-progress"]
+        assert train_main(argv) == 2
+        assert f"--set {key}: the rules in the training loop are fixed" in capsys.readouterr().err
 
 
 def _smoke_model(tmp_path, **changes):

@@ -228,6 +228,11 @@ def student_config(
             f"({', '.join(trained_latched)}: true in its config.yaml); distill from a run "
             "trained without them"
         )
+    if data.get("gated"):  # its network acts behind the gate; the config would gate the student
+        raise ConfigError(
+            f"--from {source}: trained behind the disturbance gate (gated: true in its "
+            "config.yaml); distill from a run trained without it"
+        )
     data["env_id"] = meta["env_id"]
     data["env_kwargs"] = dict(meta["env_kwargs"])
     if "lean" in teach:

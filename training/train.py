@@ -270,6 +270,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 # keys read only when a run starts (a resumed chunk continues from its checkpoint)
 NEW_RUN_KEYS = ("init_from", "init_log_std", "curriculum_start")
+# the rules in the loop: fixed for a run, whose policy.json names them for all of it
+RULE_KEYS = ("stabilized", "latched", "latched_sagittal", "gated")
 
 
 def load_config(args) -> tuple[TrainConfig, Path]:
@@ -292,6 +294,12 @@ def load_config(args) -> tuple[TrainConfig, Path]:
         if "=" not in item:
             raise MahruGymError(f"--set {item}: expected KEY=VALUE")
         key, value = item.split("=", 1)
+        if args.resume and key in RULE_KEYS:
+            raise ConfigError(
+                f"--set {key}: the rules in the training loop are fixed for a run (its "
+                "policy.json names them for all of it); start a new run from this one instead "
+                f"(--config FILE --set init_from={run_dir})"
+            )
         if args.resume and key in NEW_RUN_KEYS:
             raise ConfigError(
                 f"--set {key}: applies only to a new run's start, which --resume does not "

@@ -180,9 +180,9 @@ class GatedEnv(RuleEnv):
     stabilizer's and the latches' actions too, as it does outermost around the policy."""
 
     def __init__(self, env: gym.Env, gate: DisturbanceGate | None = None) -> None:
-        u = env.unwrapped
-        dt = 1.0 / float(u.config.policy_hz)
-        super().__init__(env, GateRule(env_layout(env, "GatedEnv"), gate or GATE, dt))
+        layout = env_layout(env, "GatedEnv")  # first: it names GatedEnv for another env
+        dt = 1.0 / float(env.unwrapped.config.policy_hz)
+        super().__init__(env, GateRule(layout, gate or GATE, dt))
 
     def _act(self, action: np.ndarray) -> np.ndarray:
         w = self.rule.weight(self._obs)

@@ -125,7 +125,10 @@ def run_meta(run_dir: Path) -> dict:
         levels = cfg.get("curriculum") or []
         if levels:
             kwargs.update(levels[min(max(level, 0), len(levels) - 1)])
-        return {"env_id": cfg["env_id"], "env_kwargs": kwargs, "curriculum_level": level}
+        meta = {"env_id": cfg["env_id"], "env_kwargs": kwargs, "curriculum_level": level}
+        # the rules it trained with in the loop (training.callbacks.policy_meta writes them too)
+        meta.update({k: True for k in WRAPPER_FLAGS if k != "mirrored" and cfg.get(k) is True})
+        return meta
     except (ValueError, TypeError, AttributeError, KeyError, UnicodeDecodeError) as exc:
         raise PolicyError(
             f"run folder {run_dir}: its config.yaml or checkpoint/state.json does not say "
