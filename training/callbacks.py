@@ -95,9 +95,9 @@ def policy_meta(curriculum: Curriculum) -> dict:
         "env_kwargs": {**cfg.env_kwargs, **curriculum.env_changes()},
         "curriculum_level": curriculum.level,
     }
-    from mahru_gym.policies.latch import LATCHES
+    from mahru_gym.policies.loading import RULE_FLAGS
 
-    for flag in ("stabilized", *(x.flag for x in LATCHES), "gated"):
+    for flag in RULE_FLAGS:
         if getattr(cfg, flag):
             meta[flag] = True
     return meta

@@ -12,6 +12,7 @@ from mahru_gym.config import short_repr, spec, validate
 from mahru_gym.envs.config import ENV_EXTRAS, EnvConfig, make_env_config
 from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.policies.latch import LATCHES
+from mahru_gym.policies.loading import RULE_FLAGS
 from mahru_gym.registration import ENV_IDS
 
 
@@ -130,7 +131,7 @@ class TrainConfig:
         if not isinstance(self.step_in_main, bool):
             raise ConfigError(f"step_in_main: expected true or false, got {self.step_in_main!r}")
         latch_flags = tuple(x.flag for x in LATCHES)  # "latched", "latched_sagittal"
-        for key in ("stabilized", *latch_flags, "gated"):
+        for key in RULE_FLAGS:
             if not isinstance(getattr(self, key), bool):
                 raise ConfigError(f"{key}: expected true or false, got {getattr(self, key)!r}")
         if not isinstance(self.env_kwargs, dict):

@@ -34,6 +34,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNorm
 import mahru_gym  # noqa: F401  (registers the ids)
 from mahru_gym.config import load_yaml, yaml_value
 from mahru_gym.errors import ConfigError, MahruGymError
+from mahru_gym.policies.loading import RULE_FLAGS
 from mahru_gym.threads import single_threaded_workers
 from mahru_gym.vec_env import BatchedSubprocVecEnv
 from mahru_gym.walking.cli import check_output_dir
@@ -270,8 +271,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 # keys read only when a run starts (a resumed chunk continues from its checkpoint)
 NEW_RUN_KEYS = ("init_from", "init_log_std", "curriculum_start")
-# the rules in the loop: fixed for a run, whose policy.json names them for all of it
-RULE_KEYS = ("stabilized", "latched", "latched_sagittal", "gated")
+# the rules in the loop (`RULE_FLAGS`): fixed for a run, whose policy.json names them for all of it
 
 
 def load_config(args) -> tuple[TrainConfig, Path]:
@@ -294,7 +294,7 @@ def load_config(args) -> tuple[TrainConfig, Path]:
         if "=" not in item:
             raise MahruGymError(f"--set {item}: expected KEY=VALUE")
         key, value = item.split("=", 1)
-        if args.resume and key in RULE_KEYS:
+        if args.resume and key in RULE_FLAGS:
             raise ConfigError(
                 f"--set {key}: the rules in the training loop are fixed for a run (its "
                 "policy.json names them for all of it); start a new run from this one instead "

@@ -167,25 +167,34 @@ class Estimator:
         """After `kinematics(sf, ...)`: the ZMP from the sensed ankle wrenches (`sf`, noise
         included) in the estimated frames (world-aligned at the pelvis), by the formula of
         `sim.measure.zmp_of_feet`; None if no foot carries `FZ_MIN_N`."""
-        m, d = self.model, self.data
         feet = []
-        for k, (fid, side) in enumerate(zip(self.ft_fids, ("left", "right"), strict=True)):
-            oMf = pin.updateFramePlacement(m, d, fid)
-            rot = oMf.rotation
-            p = oMf.translation
-            c = p + rot @ self._foot_com_site[k]
+        sites = zip(("left", "right"), self._ft_sites(), strict=True)
+        for k, (side, (rot, p, c)) in enumerate(sites):
             feet.append(
                 (
-                    rot.ravel().tolist(),
+                    rot,
                     sf.ankle_force[k].tolist(),
                     sf.ankle_torque[k].tolist(),
-                    p.tolist(),
-                    c[:2].tolist(),
+                    p,
+                    c,
                     self._foot_mass[k] * self._gravity_z,
                     float(kin.soles[side][0][2]),
                 )
             )
         return zmp_of_feet(feet)[0]
+
+    def _ft_sites(self) -> list:
+        """Per ankle F/T site (left, right), from the last `kinematics`: its rotation (9 floats,
+        row-major), position (3) and the foot's CoM x, y (2), world-aligned at the pelvis."""
+        m, d = self.model, self.data
+        out = []
+        for k, fid in enumerate(self.ft_fids):
+            oMf = pin.updateFramePlacement(m, d, fid)
+            rot = oMf.rotation
+            p = oMf.translation
+            c = p + rot @ self._foot_com_site[k]
+            out.append((rot.ravel().tolist(), p.tolist(), c[:2].tolist()))
+        return out
 
 
 class NativeEstimator(Estimator):
@@ -211,38 +220,23 @@ class NativeEstimator(Estimator):
             *self.ft_fids,
             *(np.asarray(c, dtype=float) for c in self._foot_com_site),
         )
-        self._ft_frames: list | None = None  # the F/T sites of the last `kinematics`
+        self._last: np.ndarray | None = None  # the last `kinematics` call's output (48,)
 
     def kinematics(self, s: SensorFrame, q_rest: np.ndarray) -> Kinematics:
-        """As `Estimator.kinematics` (and the F/T sites' frames for `ft_zmp`)."""
+        """As `Estimator.kinematics` (the F/T sites' frames are kept for `ft_zmp`)."""
         out = self._core.kinematics(q_rest, s.quat_wxyz, s.gyro, s.q_leg, s.qd_leg)
-        self._ft_frames = out[20:].tolist()
+        self._last = out
         soles = {
             "left": (out[6:9], float(out[9]), out[10:13]),
             "right": (out[13:16], float(out[16]), out[17:20]),
         }
         return filled(Kinematics, com=out[0:3], com_vel=out[3:6], soles=soles)
 
-    def ft_zmp(self, sf: SensorFrame, kin: Kinematics) -> tuple[float, float] | None:
-        """As `Estimator.ft_zmp`, with the F/T sites' frames of the last `kinematics`."""
-        f = self._ft_frames
-        if f is None:
+    def _ft_sites(self) -> list:
+        if self._last is None:
             raise RuntimeError("NativeEstimator.ft_zmp needs a kinematics call first")
-        feet = []
-        for k, side in enumerate(("left", "right")):
-            o = 14 * k
-            feet.append(
-                (
-                    f[o : o + 9],
-                    sf.ankle_force[k].tolist(),
-                    sf.ankle_torque[k].tolist(),
-                    f[o + 9 : o + 12],
-                    f[o + 12 : o + 14],
-                    self._foot_mass[k] * self._gravity_z,
-                    float(kin.soles[side][0][2]),
-                )
-            )
-        return zmp_of_feet(feet)[0]
+        f = self._last[20:].tolist()  # per site 14: rotation 9, position 3, foot CoM x, y
+        return [(f[o : o + 9], f[o + 9 : o + 12], f[o + 12 : o + 14]) for o in (0, 14)]
 
 
 @functools.lru_cache(maxsize=8)

@@ -114,6 +114,14 @@ class GateRule:
         return 1.0 - (self.since - self._hold) / (self._fade + 1)
 
 
+def gated(weight: float, action: np.ndarray) -> np.ndarray:
+    """The action (float64 in) the gate lets through at `weight`, as float32: the zero residual
+    itself (not -0.0 entries) when closed."""
+    if weight == 0.0:
+        return np.zeros_like(action, np.float32)
+    return (weight * action).astype(np.float32)
+
+
 def is_gated(policy) -> bool:
     """Whether a `GatedPolicy` acts anywhere down `policy`'s wrapper chain (`.policy`)."""
     return any(isinstance(p, GatedPolicy) for p in wrapper_chain(policy))
@@ -160,15 +168,10 @@ class GatedPolicy(RuleWrapper):
         a, _ = self.policy.predict(obs, episode_start=episode_start, deterministic=True)
         a = np.array(a, np.float64)
         if obs.ndim == 1:
-            w = self._rules.for_single(episode_start).weight(obs)
-            if w == 0.0:  # the zero residual itself (not -0.0 entries)
-                return np.zeros_like(a, np.float32), state
-            return (w * a).astype(np.float32), state
+            return gated(self._rules.for_single(episode_start).weight(obs), a), state
         rules = self._rules.for_rows(len(obs), episode_start)
-        for b, (o, rule) in enumerate(zip(obs, rules, strict=True)):
-            w = rule.weight(o)
-            a[b] = a[b] * w if w != 0.0 else 0.0
-        return a.astype(np.float32), state
+        rows = [gated(rule.weight(o), x) for o, rule, x in zip(obs, rules, a, strict=True)]
+        return np.asarray(rows, np.float32).reshape(a.shape), state
 
 
 class GatedEnv(RuleEnv):
@@ -185,5 +188,4 @@ class GatedEnv(RuleEnv):
         super().__init__(env, GateRule(layout, gate or GATE, dt))
 
     def _act(self, action: np.ndarray) -> np.ndarray:
-        w = self.rule.weight(self._obs)
-        return np.zeros_like(action, np.float32) if w == 0.0 else (w * action).astype(np.float32)
+        return gated(self.rule.weight(self._obs), action)

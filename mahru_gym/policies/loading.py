@@ -37,6 +37,9 @@ SHIPPED_DIR = Path(__file__).resolve().parent / "shipped"
 #: latched_sagittal, stabilized, gated; the stateful latches outside the mirror average, which
 #: calls its policy twice; the gate outermost, so that a closed gate is the zero residual)
 WRAPPER_FLAGS = ("mirrored", "latched", "latched_sagittal", "stabilized", "gated")
+#: the flags a run can train with in the loop (training's config keys of the same names): every
+#: wrapper but the mirror average
+RULE_FLAGS = WRAPPER_FLAGS[1:]
 FILES = ("model.zip", "vecnormalize.pkl", "policy.json")
 #: env keys an evaluation protocol may override; every other key must match the training env
 OVERRIDABLE = (
@@ -127,7 +130,7 @@ def run_meta(run_dir: Path) -> dict:
             kwargs.update(levels[min(max(level, 0), len(levels) - 1)])
         meta = {"env_id": cfg["env_id"], "env_kwargs": kwargs, "curriculum_level": level}
         # the rules it trained with in the loop (training.callbacks.policy_meta writes them too)
-        meta.update({k: True for k in WRAPPER_FLAGS if k != "mirrored" and cfg.get(k) is True})
+        meta.update({k: True for k in RULE_FLAGS if cfg.get(k) is True})
         return meta
     except (ValueError, TypeError, AttributeError, KeyError, UnicodeDecodeError) as exc:
         raise PolicyError(
