@@ -23,12 +23,21 @@ that raises re-raises in the main process with the worker's traceback, instead o
 
 Workers start with the "spawn" method inside `threads.single_threaded_workers()`: one BLAS
 thread each (see `mahru_gym.threads`).
+
+Ctrl-C belongs to the main process: a terminal sends SIGINT to the whole process group, and a
+worker that died of it would fail the main process's next step even where the main process
+defers the interrupt to a safe point (the trainer does: `training.interrupt`). The workers
+ignore SIGINT from their start (they inherit the ignored disposition across the spawn, so an
+interrupt during their imports cannot kill them either); they end when the main process closes
+them or exits (a closed pipe ends their loop, and they are daemons).
 """
 
 from __future__ import annotations
 
 import contextlib
 import multiprocessing as mp
+import signal
+import threading
 import traceback
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -47,30 +56,46 @@ class WorkerError(MahruGymError, RuntimeError):
 
 
 def _worker(remote, parent_remote, fns: CloudpickleWrapper) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the main process's (module doc)
     parent_remote.close()
     venv = None
+    while True:
+        try:
+            cmd, data = remote.recv()
+        except EOFError:
+            break
+        if cmd == "close":
+            if venv is not None:
+                venv.close()
+            remote.send(("ok", None))
+            remote.close()
+            break
+        try:
+            if venv is None:  # built on the first command: a failing constructor is reported
+                venv = DummyVecEnv(fns.var)
+            out = _command(venv, cmd, data)
+        except Exception:  # noqa: BLE001  (handed to the main process, which raises it)
+            remote.send(("error", traceback.format_exc()))
+            continue
+        remote.send(("ok", out))
+
+
+@contextlib.contextmanager
+def workers_ignore_sigint():
+    """Processes started inside this block start with SIGINT ignored (an ignored disposition
+    survives the exec of a spawned interpreter, which then installs no handler of its own), so
+    an interrupt during their imports cannot kill them. The calling process ignores it too
+    while the block lasts (the start calls, milliseconds: the children's imports run after).
+    Only the main thread may change a handler; elsewhere nothing changes (`_worker` still
+    ignores SIGINT from its first line on; SB3's `SubprocVecEnv` workers would not)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
-        while True:
-            try:
-                cmd, data = remote.recv()
-            except EOFError:
-                break
-            if cmd == "close":
-                if venv is not None:
-                    venv.close()
-                remote.send(("ok", None))
-                remote.close()
-                break
-            try:
-                if venv is None:  # built on the first command: a failing constructor is reported
-                    venv = DummyVecEnv(fns.var)
-                out = _command(venv, cmd, data)
-            except Exception:  # noqa: BLE001  (handed to the main process, which raises it)
-                remote.send(("error", traceback.format_exc()))
-                continue
-            remote.send(("ok", out))
-    except KeyboardInterrupt:  # Ctrl-C reaches the workers too: the main process reports it
-        pass
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
 
 
 def _command(venv: DummyVecEnv, cmd: str, data):
@@ -146,7 +171,7 @@ class BatchedSubprocVecEnv(VecEnv):
         self._local_reply: tuple | None = None
         ctx = mp.get_context(start_method)
         self.remotes, self.processes = [], []
-        with single_threaded_workers():
+        with single_threaded_workers(), workers_ignore_sigint():
             for w, k in enumerate(self.counts):
                 fns = list(env_fns[self._bounds[w] : self._bounds[w] + k])
                 if w == 0 and in_main:

@@ -201,6 +201,55 @@ def test_ctrl_c_says_where_the_run_goes_on(tmp_path):
     assert f"python -m training.train --resume {d}" in err
 
 
+def test_ctrl_c_inside_a_save_lets_the_save_finish(tmp_path, monkeypatch, capsys):
+    """A Ctrl-C that lands while EvalCallback writes best/best_model.zip (in CI one came inside
+    torch's zip writer, which then failed in its cleanup with a RuntimeError and a traceback):
+    the file is finished and loads, the run stops at the next env step with a checkpoint there
+    and exits 130 with the resume hint."""
+    original = PPO.save
+    sent = []
+
+    def save(self, path, *args, **kwargs):
+        if "best_model" in str(path) and not sent:
+            sent.append(self.num_timesteps)
+            os.kill(os.getpid(), signal.SIGINT)  # delivered before the write below starts
+        return original(self, path, *args, **kwargs)
+
+    monkeypatch.setattr(PPO, "save", save)
+    d = tmp_path / "run"
+    args = ["--config", str(SMOKE), "--run-dir", str(d), "--no-progress"]
+    assert train_main([*args, "--set", "total_timesteps=100000"]) == 130
+    assert sent == [128]  # the first evaluation's new best
+    PPO.load(d / "best" / "best_model.zip", device="cpu")
+    steps = json.loads((d / "checkpoint" / "state.json").read_text())["num_timesteps"]
+    assert steps == 128 + 2  # one step of both envs after the interrupt
+    assert "interrupted: the last checkpoint (130 env steps)" in capsys.readouterr().err
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_deferred_interrupt_defers_one_sigint_and_passes_a_second():
+    from training.interrupt import DeferredInterrupt
+
+    before = signal.getsignal(signal.SIGINT)
+    with DeferredInterrupt() as interrupt:
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.01)  # the handler runs between bytecodes: it has run by now
+        assert interrupt.requested
+        with pytest.raises(KeyboardInterrupt):
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(1.0)
+    assert signal.getsignal(signal.SIGINT) is before
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)  # a run started deaf to Ctrl-C stays so
+    try:
+        with DeferredInterrupt() as interrupt:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.01)
+            assert not interrupt.requested
+            assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
 def test_a_bad_config_is_refused_with_exit_2(tmp_path, capsys):
     assert (
         train_main(

@@ -104,6 +104,27 @@ def test_an_env_that_fails_to_build_is_reported_with_its_field(in_main):
         BatchedSubprocVecEnv(fns, n_workers=2, in_main=in_main)
 
 
+def test_workers_outlive_a_ctrl_c_which_is_the_main_process_s():
+    """A terminal's Ctrl-C reaches every process of the group; the trainer defers it to the next
+    env step, so a worker that died of it would fail that step. Sent to the workers: they go on
+    stepping, and the calling process's handler is its own again after the start."""
+    import signal
+
+    fns = [lambda: gym.make("MahruWalk-v0", episode_s=2.0)] * 2
+    v = BatchedSubprocVecEnv(fns, n_workers=2)
+    try:
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        v.reset()
+        for p in v.processes:
+            os.kill(p.pid, signal.SIGINT)
+        for _ in range(3):
+            v.step(np.zeros((2, 6), np.float32))
+        assert all(p.is_alive() for p in v.processes)
+    finally:
+        v.close()
+    assert not any(p.is_alive() for p in v.processes)  # closed, they end
+
+
 def test_bad_worker_counts_are_refused():
     with pytest.raises(ValueError, match=r"n_workers: expected 1\.\.2"):
         BatchedSubprocVecEnv([_make_rough] * 2, n_workers=3)

@@ -14,6 +14,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from mahru_gym.walking.cli import replace_folder
 from training.config import TrainConfig, to_plain
+from training.interrupt import DeferredInterrupt
 
 PUSH_SETTLE_S = 3.0  # a push counts as survived if the robot stands this long after it
 
@@ -107,11 +108,17 @@ class TrainingCallback(BaseCallback):
     """Per-step bookkeeping: reward terms, falls, pushes survived, curriculum, checkpoints."""
 
     def __init__(
-        self, cfg: TrainConfig, run_dir: Path, curriculum: Curriculum, eval_env=None
+        self,
+        cfg: TrainConfig,
+        run_dir: Path,
+        curriculum: Curriculum,
+        eval_env=None,
+        interrupt: DeferredInterrupt | None = None,
     ) -> None:
         super().__init__()
         self.cfg, self.run_dir, self.curriculum = cfg, run_dir, curriculum
         self.eval_env = eval_env  # the evaluation's env follows the curriculum too
+        self.interrupt = interrupt  # a Ctrl-C ends `learn` after the step it came in
         self._episode_level: list[int] = []  # per env: the level its episode started at
         self.terms: dict[str, list] = defaultdict(list)
         self.episodes = self.falls = 0
@@ -172,7 +179,7 @@ class TrainingCallback(BaseCallback):
         if self.num_timesteps >= self._next_ck:
             save_checkpoint(self.model, self.run_dir, self.curriculum)
             self._next_ck += self.cfg.checkpoint_every
-        return True
+        return self.interrupt is None or not self.interrupt.requested
 
     def _on_rollout_end(self) -> None:
         for name, vals in self.terms.items():

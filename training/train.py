@@ -36,7 +36,7 @@ from mahru_gym.config import load_yaml, yaml_value
 from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.policies.loading import RULE_FLAGS
 from mahru_gym.threads import single_threaded_workers
-from mahru_gym.vec_env import BatchedSubprocVecEnv
+from mahru_gym.vec_env import BatchedSubprocVecEnv, workers_ignore_sigint
 from mahru_gym.walking.cli import check_output_dir
 from training.anchor_loss import install_anchor_loss
 from training.callbacks import (
@@ -53,6 +53,7 @@ from training.config import (
     to_plain,
     train_config_from_mapping,
 )
+from training.interrupt import DeferredInterrupt
 from training.mirror_loss import install_mirror_loss
 from training.sources import env_action_names, source_start
 from training.value_warmup import install_value_warmup
@@ -106,7 +107,8 @@ def make_vec_env(cfg: TrainConfig, kwargs: dict, n: int, seed: int):
     if cfg.vec_env == "subproc" and n > 1:
         # spawn: each worker starts from the current environment (a forkserver started
         # earlier in the process would hand on its own, without the thread settings)
-        with single_threaded_workers():
+        # and SIGINT ignored: Ctrl-C is the trainer's to handle (training.interrupt)
+        with single_threaded_workers(), workers_ignore_sigint():
             return SubprocVecEnv(fns, start_method="spawn")
     if cfg.vec_env == "batched" and n > 1:
         workers = min(n, cfg.n_workers or os.cpu_count() or 1)
@@ -504,35 +506,42 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
     )
     if resume:
         restore_eval_history(eval_cb, run_dir / "eval", cfg.eval_episodes, model.num_timesteps)
-    cb = TrainingCallback(cfg, run_dir, curriculum, eval_env=eval_venv)
     remaining = cfg.total_timesteps - model.num_timesteps
     t0 = time.perf_counter()
     start_steps = model.num_timesteps
-    if remaining > 0:
-        model.learn(
-            total_timesteps=remaining,
-            callback=CallbackList([cb, eval_cb]),
-            reset_num_timesteps=False,
-            tb_log_name="ppo",
-            progress_bar=progress,
-        )
-    wall = time.perf_counter() - t0
-    save_checkpoint(model, run_dir, curriculum)
-    model.save(run_dir / "model.zip")
-    venv.save(str(run_dir / "vecnormalize.pkl"))
-    (run_dir / "policy.json").write_text(json.dumps(policy_meta(curriculum), indent=2) + "\n")
-    done = model.num_timesteps - start_steps
-    summary = {
-        "num_timesteps": int(model.num_timesteps),
-        "steps_this_call": int(done),
-        "wall_s": wall,
-        "steps_per_s": done / wall if wall > 0 else 0.0,
-        "curriculum_level": curriculum.level,
-        "env_kwargs_final": env_kwargs_at_level(cfg, curriculum),
-    }
-    with (run_dir / "train_log.jsonl").open("a") as fh:
-        fh.write(json.dumps(summary) + "\n")
-    print(json.dumps(summary, indent=2))
+    # Ctrl-C while learning: a checkpoint at the next env step; while writing the final files:
+    # they are finished first (training.interrupt)
+    with DeferredInterrupt() as interrupt:
+        cb = TrainingCallback(cfg, run_dir, curriculum, eval_env=eval_venv, interrupt=interrupt)
+        if remaining > 0:
+            model.learn(
+                total_timesteps=remaining,
+                callback=CallbackList([cb, eval_cb]),
+                reset_num_timesteps=False,
+                tb_log_name="ppo",
+                progress_bar=progress,
+            )
+        wall = time.perf_counter() - t0
+        save_checkpoint(model, run_dir, curriculum)
+        if interrupt.requested and model.num_timesteps < cfg.total_timesteps:
+            venv.close()
+            eval_venv.close()
+            raise KeyboardInterrupt  # `main` prints where the run goes on
+        model.save(run_dir / "model.zip")
+        venv.save(str(run_dir / "vecnormalize.pkl"))
+        (run_dir / "policy.json").write_text(json.dumps(policy_meta(curriculum), indent=2) + "\n")
+        done = model.num_timesteps - start_steps
+        summary = {
+            "num_timesteps": int(model.num_timesteps),
+            "steps_this_call": int(done),
+            "wall_s": wall,
+            "steps_per_s": done / wall if wall > 0 else 0.0,
+            "curriculum_level": curriculum.level,
+            "env_kwargs_final": env_kwargs_at_level(cfg, curriculum),
+        }
+        with (run_dir / "train_log.jsonl").open("a") as fh:
+            fh.write(json.dumps(summary) + "\n")
+        print(json.dumps(summary, indent=2))
     venv.close()
     eval_venv.close()
     return run_dir
