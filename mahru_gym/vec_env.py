@@ -81,13 +81,14 @@ def _worker(remote, parent_remote, fns: CloudpickleWrapper) -> None:
 
 
 @contextlib.contextmanager
-def workers_ignore_sigint():
+def _children_ignore_sigint():
     """Processes started inside this block start with SIGINT ignored (an ignored disposition
     survives the exec of a spawned interpreter, which then installs no handler of its own), so
     an interrupt during their imports cannot kill them. The calling process ignores it too
-    while the block lasts (the start calls, milliseconds: the children's imports run after).
-    Only the main thread may change a handler; elsewhere nothing changes (`_worker` still
-    ignores SIGINT from its first line on; SB3's `SubprocVecEnv` workers would not)."""
+    while the block lasts: only the `Process.start` calls, milliseconds (the children's imports
+    run after it, while `__init__` waits for their spaces with the handler back). Only the main
+    thread may change a handler; elsewhere nothing changes (`_worker` still ignores SIGINT from
+    its first line on)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -95,7 +96,21 @@ def workers_ignore_sigint():
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, old)
+        if old is not None:  # None: a handler not installed from Python, which cannot be restored
+            signal.signal(signal.SIGINT, old)
+
+
+class IgnoringSigint:
+    """An env function that makes its process ignore SIGINT before building the env: for the
+    workers of SB3's `SubprocVecEnv`, which build their env first thing (picklable by
+    cloudpickle like the function it wraps)."""
+
+    def __init__(self, fn: Callable[[], gym.Env]) -> None:
+        self.fn = fn
+
+    def __call__(self) -> gym.Env:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        return self.fn()
 
 
 def _command(venv: DummyVecEnv, cmd: str, data):
@@ -171,7 +186,7 @@ class BatchedSubprocVecEnv(VecEnv):
         self._local_reply: tuple | None = None
         ctx = mp.get_context(start_method)
         self.remotes, self.processes = [], []
-        with single_threaded_workers(), workers_ignore_sigint():
+        with single_threaded_workers(), _children_ignore_sigint():
             for w, k in enumerate(self.counts):
                 fns = list(env_fns[self._bounds[w] : self._bounds[w] + k])
                 if w == 0 and in_main:

@@ -168,12 +168,14 @@ def test_a_killed_run_resumes_from_its_last_checkpoint(tmp_path):
     assert log["num_timesteps"] == target and log["steps_this_call"] == 128
 
 
-def test_ctrl_c_says_where_the_run_goes_on(tmp_path):
-    """Ctrl-C (SIGINT to the process group, as a terminal sends it) during a batched run whose
-    trainer steps envs too: exit 130 and the resume command, no traceback."""
+@pytest.mark.parametrize("vec_env", ["batched", "subproc"])
+def test_ctrl_c_says_where_the_run_goes_on(tmp_path, vec_env):
+    """Ctrl-C (SIGINT to the process group, as a terminal sends it) during a run in worker
+    processes (batched: the trainer steps envs too; SB3's subproc): exit 130 and the resume
+    command, no traceback."""
     d = tmp_path / "interrupted"
     cmd = [sys.executable, "-m", "training.train", "--config", str(SMOKE), "--run-dir", str(d)]
-    cmd += ["--set", "total_timesteps=100000", "--set", "vec_env=batched", "--no-progress"]
+    cmd += ["--set", "total_timesteps=100000", "--set", f"vec_env={vec_env}", "--no-progress"]
     proc = subprocess.Popen(
         cmd,
         cwd=ROOT,
@@ -201,21 +203,40 @@ def test_ctrl_c_says_where_the_run_goes_on(tmp_path):
     assert f"python -m training.train --resume {d}" in err
 
 
-def test_ctrl_c_inside_a_save_lets_the_save_finish(tmp_path, monkeypatch, capsys):
-    """A Ctrl-C that lands while EvalCallback writes best/best_model.zip (in CI one came inside
-    torch's zip writer, which then failed in its cleanup with a RuntimeError and a traceback):
-    the file is finished and loads, the run stops at the next env step with a checkpoint there
-    and exits 130 with the resume hint."""
+@pytest.fixture
+def python_sigint():
+    """Python's own SIGINT handler for the test (pytest may have been started with SIGINT
+    ignored, by a non-interactive shell), the one before it restored after."""
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, before)
+
+
+def _patch_best_model_save(monkeypatch, then):
+    """PPO.save calling `then(model)` before the first write of best/best_model.zip; returns
+    the list of step counts it was called at."""
     original = PPO.save
     sent = []
 
     def save(self, path, *args, **kwargs):
         if "best_model" in str(path) and not sent:
             sent.append(self.num_timesteps)
-            os.kill(os.getpid(), signal.SIGINT)  # delivered before the write below starts
+            then()
         return original(self, path, *args, **kwargs)
 
     monkeypatch.setattr(PPO, "save", save)
+    return sent
+
+
+def test_ctrl_c_inside_a_save_lets_the_save_finish(tmp_path, monkeypatch, capsys, python_sigint):
+    """A Ctrl-C that lands while EvalCallback writes best/best_model.zip (in CI one came inside
+    torch's zip writer, which then failed in its cleanup with a RuntimeError and a traceback):
+    the file is finished and loads, the run stops at the next env step with a checkpoint there
+    and exits 130 with the resume hint."""
+    # os.kill to this process: the handler has run when the call returns, before the write
+    sent = _patch_best_model_save(monkeypatch, lambda: os.kill(os.getpid(), signal.SIGINT))
     d = tmp_path / "run"
     args = ["--config", str(SMOKE), "--run-dir", str(d), "--no-progress"]
     assert train_main([*args, "--set", "total_timesteps=100000"]) == 130
@@ -227,27 +248,53 @@ def test_ctrl_c_inside_a_save_lets_the_save_finish(tmp_path, monkeypatch, capsys
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
 
 
-def test_deferred_interrupt_defers_one_sigint_and_passes_a_second():
+def test_a_second_ctrl_c_inside_a_save_is_still_an_interrupt(
+    tmp_path, monkeypatch, capsys, python_sigint
+):
+    """The second Ctrl-C is not deferred; inside torch's zip writer it leaves the writer's own
+    RuntimeError, raised from its cleanup with the interrupt as its context (what CI saw):
+    still exit 130 and the hint."""
+
+    def two_interrupts():
+        os.kill(os.getpid(), signal.SIGINT)  # deferred
+        try:
+            os.kill(os.getpid(), signal.SIGINT)  # KeyboardInterrupt here
+        finally:
+            raise RuntimeError("[enforce fail at inline_container.cc:672] . unexpected pos")
+
+    sent = _patch_best_model_save(monkeypatch, two_interrupts)
+    d = tmp_path / "run"
+    args = ["--config", str(SMOKE), "--run-dir", str(d), "--no-progress"]
+    assert train_main([*args, "--set", "total_timesteps=100000"]) == 130
+    assert sent == [128]
+    err = capsys.readouterr().err
+    assert "interrupted: the last checkpoint (128 env steps)" in err  # the periodic one
+    # any other error is still raised
+    monkeypatch.undo()
+    _patch_best_model_save(monkeypatch, lambda: (_ for _ in ()).throw(RuntimeError("disk")))
+    with pytest.raises(RuntimeError, match="disk"):
+        train_main([*args, "--run-dir", str(tmp_path / "run2")])
+
+
+def test_deferred_interrupt_defers_one_sigint_and_passes_a_second(python_sigint):
     from training.interrupt import DeferredInterrupt
 
     before = signal.getsignal(signal.SIGINT)
     with DeferredInterrupt() as interrupt:
-        os.kill(os.getpid(), signal.SIGINT)
-        time.sleep(0.01)  # the handler runs between bytecodes: it has run by now
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+        except KeyboardInterrupt:  # not deferred: fail this test, not the whole session
+            pytest.fail("the first SIGINT raised KeyboardInterrupt")
         assert interrupt.requested
         with pytest.raises(KeyboardInterrupt):
             os.kill(os.getpid(), signal.SIGINT)
             time.sleep(1.0)
     assert signal.getsignal(signal.SIGINT) is before
-    old = signal.signal(signal.SIGINT, signal.SIG_IGN)  # a run started deaf to Ctrl-C stays so
-    try:
-        with DeferredInterrupt() as interrupt:
-            os.kill(os.getpid(), signal.SIGINT)
-            time.sleep(0.01)
-            assert not interrupt.requested
-            assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
-    finally:
-        signal.signal(signal.SIGINT, old)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # a run started deaf to Ctrl-C stays so
+    with DeferredInterrupt() as interrupt:
+        os.kill(os.getpid(), signal.SIGINT)
+        assert not interrupt.requested
+        assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
 
 
 def test_a_bad_config_is_refused_with_exit_2(tmp_path, capsys):

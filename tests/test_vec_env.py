@@ -2,6 +2,7 @@
 do not depend on the BLAS thread count (which its workers change)."""
 
 import os
+import signal
 import subprocess
 import sys
 
@@ -11,7 +12,12 @@ import pytest
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 import mahru_gym  # noqa: F401
-from mahru_gym.vec_env import BatchedSubprocVecEnv, WorkerError, split_counts
+from mahru_gym.vec_env import (
+    BatchedSubprocVecEnv,
+    WorkerError,
+    _children_ignore_sigint,
+    split_counts,
+)
 
 # short episodes with pushes, bumps and randomization: auto-resets within a few dozen steps
 ROUGH = {
@@ -108,8 +114,31 @@ def test_workers_outlive_a_ctrl_c_which_is_the_main_process_s():
     """A terminal's Ctrl-C reaches every process of the group; the trainer defers it to the next
     env step, so a worker that died of it would fail that step. Sent to the workers: they go on
     stepping, and the calling process's handler is its own again after the start."""
-    import signal
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        _workers_outlive_a_ctrl_c()
+    finally:
+        signal.signal(signal.SIGINT, before)
 
+
+def test_processes_started_for_the_workers_inherit_an_ignored_sigint():
+    """What keeps a worker alive through a Ctrl-C during its imports, before `_worker` runs: a
+    process started inside the block (fork and exec, as "spawn" starts one) begins with SIGINT
+    ignored; the caller's handler is back after the block."""
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    code = "import signal; h = signal.getsignal(signal.SIGINT); print(h is signal.SIG_IGN, h)"
+    try:
+        with _children_ignore_sigint():
+            inside = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        after = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    finally:
+        signal.signal(signal.SIGINT, before)
+    assert inside.stdout.startswith("True"), inside.stdout + inside.stderr
+    assert after.stdout.startswith("False <built-in function default_int_handler>"), after.stdout
+
+
+def _workers_outlive_a_ctrl_c():
     fns = [lambda: gym.make("MahruWalk-v0", episode_s=2.0)] * 2
     v = BatchedSubprocVecEnv(fns, n_workers=2)
     try:

@@ -179,7 +179,10 @@ class TrainingCallback(BaseCallback):
         if self.num_timesteps >= self._next_ck:
             save_checkpoint(self.model, self.run_dir, self.curriculum)
             self._next_ck += self.cfg.checkpoint_every
-        return self.interrupt is None or not self.interrupt.requested
+        # a Ctrl-C ends `learn` here, unless the run is at its step count already: then the
+        # rollout's update still runs, and the run ends as a finished one
+        stop = self.interrupt is not None and self.interrupt.requested
+        return not stop or self.num_timesteps >= self.cfg.total_timesteps
 
     def _on_rollout_end(self) -> None:
         for name, vals in self.terms.items():

@@ -7,7 +7,8 @@ checkpoint's `model.zip`. torch's zip writer then fails in its own cleanup
 the run ends with a traceback and a half-written file instead of the resume hint (this happened
 in CI). `DeferredInterrupt` records the first SIGINT instead; the trainer's callback ends
 `model.learn` at the next env step, and the trainer writes a checkpoint there and stops. A second
-SIGINT interrupts at once, as an impatient user expects.
+SIGINT interrupts at once, as an impatient user expects; if that one lands inside a write, the
+error it leaves is still reported as an interrupt (`caused_by_interrupt`).
 """
 
 from __future__ import annotations
@@ -32,7 +33,8 @@ class DeferredInterrupt:
             return self
         old = signal.getsignal(signal.SIGINT)
         if old not in (None, signal.SIG_IGN):
-            self._old = signal.signal(signal.SIGINT, self._handle)
+            self._old = old  # before the handler is in: a SIGINT at once finds it
+            signal.signal(signal.SIGINT, self._handle)
         return self
 
     def _handle(self, signum, frame) -> None:
@@ -43,3 +45,16 @@ class DeferredInterrupt:
         if self._old is not None:
             signal.signal(signal.SIGINT, self._old)
             self._old = None
+
+
+def caused_by_interrupt(exc: BaseException) -> bool:
+    """Whether `exc` is a `KeyboardInterrupt` or was raised while one was being handled (its
+    `__context__` / `__cause__` chain holds one): torch's zip writer, interrupted, raises a
+    `RuntimeError` from its cleanup that hides the interrupt."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False

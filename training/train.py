@@ -14,6 +14,7 @@ config), `command.txt`, `versions.json`, `git_rev.txt`, `tb/` (TensorBoard: SB3'
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import shlex
@@ -36,7 +37,7 @@ from mahru_gym.config import load_yaml, yaml_value
 from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.policies.loading import RULE_FLAGS
 from mahru_gym.threads import single_threaded_workers
-from mahru_gym.vec_env import BatchedSubprocVecEnv, workers_ignore_sigint
+from mahru_gym.vec_env import BatchedSubprocVecEnv, IgnoringSigint
 from mahru_gym.walking.cli import check_output_dir
 from training.anchor_loss import install_anchor_loss
 from training.callbacks import (
@@ -53,7 +54,7 @@ from training.config import (
     to_plain,
     train_config_from_mapping,
 )
-from training.interrupt import DeferredInterrupt
+from training.interrupt import DeferredInterrupt, caused_by_interrupt
 from training.mirror_loss import install_mirror_loss
 from training.sources import env_action_names, source_start
 from training.value_warmup import install_value_warmup
@@ -107,9 +108,21 @@ def make_vec_env(cfg: TrainConfig, kwargs: dict, n: int, seed: int):
     if cfg.vec_env == "subproc" and n > 1:
         # spawn: each worker starts from the current environment (a forkserver started
         # earlier in the process would hand on its own, without the thread settings)
-        # and SIGINT ignored: Ctrl-C is the trainer's to handle (training.interrupt)
-        with single_threaded_workers(), workers_ignore_sigint():
-            return SubprocVecEnv(fns, start_method="spawn")
+        # and each worker ignores SIGINT before it builds its env: Ctrl-C is the trainer's
+        # (training.interrupt). One while SB3 waits for the workers' spaces (their imports,
+        # seconds) kills those still importing: it ends the run as the interrupt it is.
+        with single_threaded_workers(), DeferredInterrupt() as interrupt:
+            try:
+                venv = SubprocVecEnv([IgnoringSigint(f) for f in fns], start_method="spawn")
+            except Exception as exc:
+                if interrupt.requested:
+                    raise KeyboardInterrupt from exc
+                raise
+        if interrupt.requested:
+            with contextlib.suppress(Exception):  # workers may have died of it
+                venv.close()
+            raise KeyboardInterrupt
+        return venv
     if cfg.vec_env == "batched" and n > 1:
         workers = min(n, cfg.n_workers or os.cpu_count() or 1)
         # spawn, one BLAS thread per worker process
@@ -443,6 +456,21 @@ def restore_eval_history(eval_cb: EvalCallback, log_dir: Path, episodes: int, st
     return len(keep)
 
 
+class InterruptibleEvalCallback(EvalCallback):
+    """SB3's `EvalCallback`, idle once a Ctrl-C is pending: `CallbackList` calls every callback
+    on the step where the trainer's returns False, and an evaluation (and a `best_model.zip`
+    written with the interrupt handler back to Python's) would delay the stop for nothing."""
+
+    def __init__(self, interrupt: DeferredInterrupt, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.interrupt = interrupt
+
+    def _on_step(self) -> bool:
+        if self.interrupt.requested:
+            return True  # whether to stop is `TrainingCallback`'s to say
+        return super()._on_step()
+
+
 def chunk_seed(seed: int, num_timesteps: int) -> int:
     """The seed of a chunk that starts at step `num_timesteps` of a run seeded `seed`: the
     seed offset by the whole step count, so that no two chunks of a run share one. (It used to
@@ -495,7 +523,9 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
     # source has failed above without leaving a run folder behind
     write_run_files(run_dir, cfg, argv)
     eval_venv = VecNormalize(eval_venv, training=False, norm_reward=False)
-    eval_cb = EvalCallback(
+    interrupt = DeferredInterrupt()  # entered around `learn` below
+    eval_cb = InterruptibleEvalCallback(
+        interrupt,
         eval_venv,
         n_eval_episodes=cfg.eval_episodes,
         eval_freq=max(cfg.eval_every // cfg.n_envs, 1),
@@ -511,7 +541,7 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
     start_steps = model.num_timesteps
     # Ctrl-C while learning: a checkpoint at the next env step; while writing the final files:
     # they are finished first (training.interrupt)
-    with DeferredInterrupt() as interrupt:
+    with interrupt:
         cb = TrainingCallback(cfg, run_dir, curriculum, eval_env=eval_venv, interrupt=interrupt)
         if remaining > 0:
             model.learn(
@@ -558,6 +588,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # Ctrl-C: say where the run can go on instead of a traceback
+        print(f"\ninterrupted: {interrupted_hint(run_dir)}", file=sys.stderr)
+        return 130
+    except Exception as exc:  # a second Ctrl-C inside a write: the writer's error hides it
+        if not caused_by_interrupt(exc):
+            raise
         print(f"\ninterrupted: {interrupted_hint(run_dir)}", file=sys.stderr)
         return 130
     return 0
