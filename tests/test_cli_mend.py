@@ -160,12 +160,28 @@ def test_evaluate_refuses_a_video_impulse_without_a_video(capsys, monkeypatch):
     monkeypatch.setattr("training.evaluate.load_named", refuse)
     rc = evaluate_main(["--policy", "default", "--video-impulse", "5"])
     refused(capsys, rc, "--video-impulse", "--video ")
-    args = build_parser().parse_args(["--policy", "default", "--video", "x.mp4"])
-    check_outputs(args)
-    assert args.video_impulse == 20.0  # the default, with --video
+    rc = evaluate_main(["--policy", "default", "--video-direction", "right"])
+    refused(capsys, rc, "--video-direction", "--video ")
     args = build_parser().parse_args(["--policy", "d", "--video", "x.mp4", "--video-impulse", "5"])
     check_outputs(args)
     assert args.video_impulse == 5.0
+
+
+def test_the_video_push_defaults_to_what_the_policy_survived_in_this_run():
+    """The --video push once defaulted to 20 N s to the left, beyond every shipped policy's
+    90 %-success impulse there: the "push recovery" video of the README's command showed a
+    fall. By default it is the policy's own 90 % impulse in that direction from the run's push
+    part, else 10 N s."""
+    from training.evaluate import VIDEO_IMPULSE_NS, video_impulse
+
+    res = {"controllers": {"p": {"push_j90_ns": {"left": 12.2, "forward": 18.8}}}}
+    assert video_impulse(res, "p", "left") == 12.2
+    assert video_impulse(res, "p", "forward") == 18.8
+    assert video_impulse(res, "p", "right") == VIDEO_IMPULSE_NS  # not measured
+    assert video_impulse({"controllers": {"p": {}}}, "p", "left") == VIDEO_IMPULSE_NS
+    args = build_parser().parse_args(["--policy", "default", "--video", "x.mp4"])
+    check_outputs(args)
+    assert args.video_impulse is None and args.video_direction is None
 
 
 def test_the_package_shipped_folder_was_not_touched():

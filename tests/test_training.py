@@ -715,6 +715,31 @@ def test_a_policy_on_a_mismatched_env_is_refused(run_dir):
         policy.check_env(other)
 
 
+def test_a_run_says_when_it_trains_other_than_its_total_timesteps(run_dir, tmp_path, capsys):
+    """SB3 collects whole rollouts (ppo.n_steps x n_envs = 128 in smoke.yaml) and a finished
+    run resumed trains nothing: both once happened without a word."""
+    d = tmp_path / "r"
+    args = ["--config", str(SMOKE), "--run-dir", str(d), "--no-progress"]
+    assert train_main([*args, "--set", "total_timesteps=200"]) == 0
+    err = capsys.readouterr().err
+    assert "whole rollouts of ppo.n_steps x n_envs = 128 env steps: this run ends at 256" in err
+    assert json.loads((d / "train_log.jsonl").read_text())["num_timesteps"] == 256
+    done = tmp_path / "done"
+    shutil.copytree(run_dir, done)
+    assert train_main(["--resume", str(done), "--no-progress"]) == 0
+    err = capsys.readouterr().err
+    assert "note: the run is at 256 env steps, its total_timesteps 256: nothing to train" in err
+    assert f"--resume {done} --set total_timesteps=N" in err
+
+
+def test_a_policy_given_as_its_model_file_names_the_folder_to_give(run_dir):
+    """`load_policy("RUN/model.zip")` said there was no such folder, of a file that exists."""
+    with pytest.raises(PolicyError, match=r"model.zip': a file; give the folder that holds it"):
+        load_policy(run_dir / "model.zip")
+    with pytest.raises(PolicyError, match=re.escape(f"e.g. '{run_dir}'")):
+        load_policy(str(run_dir / "model.zip"))
+
+
 def test_a_corrupted_or_truncated_policy_file_gets_a_clear_error(run_dir, tmp_path):
     for name, damage in (("model.zip", b"not a zip"), ("vecnormalize.pkl", b"\x80\x04junk")):
         d = tmp_path / name
@@ -900,7 +925,8 @@ def test_the_baselines_run_without_the_policys_action_deadband():
 
 def test_evaluate_renders_a_push_video_headless(tmp_path):
     """`--video` works without MUJOCO_GL in the environment (it picks EGL before MuJoCo's first
-    import). Breakage caught: setting it inside the video function, after the import."""
+    import), also written `--video=FILE` (which once was not seen, and failed after the
+    evaluation). Breakage caught: setting it inside the video function, after the import."""
     import os
 
     env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
@@ -908,10 +934,11 @@ def test_evaluate_renders_a_push_video_headless(tmp_path):
     cmd = [
         sys.executable, "-m", "training.evaluate", "--policy", "calm", "--no-baselines",
         "--protocol", str(ROOT / "configs" / "eval" / "tiny.yaml"), "--parts", "nominal",
-        "--video", str(out), "--video-impulse", "5",
+        f"--video={out}", "--video-impulse", "5", "--video-direction", "forward",
     ]  # fmt: skip
     proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "5 N s push forward at 4 s: no fall by the walk's end at 8.0 s" in proc.stderr
     import imageio.v3 as iio
 
     frames = iio.imread(out)

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import sys
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -175,3 +176,23 @@ def test_the_zoo_search_keeps_the_configs_exploration_and_the_fixed_params():
     assert got["policy_kwargs"] == {"net_arch": [64, 64], "activation_fn": "tanh",
                                     "log_std_init": -2.3}  # fmt: skip
     assert (got["n_steps"], got["batch_size"], got["gamma"]) == (64, 64, 0.98)
+
+
+def test_the_zoo_commands_without_the_zoo_extra_say_how_to_install_it(monkeypatch, capsys):
+    """Without rl_zoo3 (the optional extra `zoo`) both commands once ended in a raw
+    ModuleNotFoundError traceback."""
+    import importlib.util
+
+    from training import zoo_search, zoo_train
+
+    monkeypatch.setitem(sys.modules, "rl_zoo3", None)  # `import rl_zoo3` now fails
+    monkeypatch.delitem(sys.modules, "rl_zoo3.train", raising=False)
+    monkeypatch.delitem(sys.modules, "rl_zoo3.hyperparams_opt", raising=False)
+    assert zoo_train.main(["--algo", "ppo"]) == 2
+    assert 'the optional extra `zoo`: pip install -e ".[zoo]"' in capsys.readouterr().err
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda n, *a: None if n == "rl_zoo3" else real(n, *a)
+    )
+    assert zoo_search.main([]) == 2
+    assert "(missing: rl_zoo3)" in capsys.readouterr().err

@@ -23,13 +23,15 @@ import sys
 import time
 from pathlib import Path
 
-if "--video" in sys.argv:  # MuJoCo reads MUJOCO_GL once, at its first import (just below)
+# MuJoCo reads MUJOCO_GL once, at its first import (just below); `--video FILE`, `--video=FILE`
+if any(a == "--video" or a.startswith("--video=") for a in sys.argv):
     os.environ.setdefault("MUJOCO_GL", "egl")  # headless EGL unless the user chose one
 
 import numpy as np  # noqa: E402
 
 from mahru_gym.errors import MahruGymError, OutputError  # noqa: E402
 from mahru_gym.evaluation import (  # noqa: E402
+    DIRECTIONS,
     check_distinct,
     evaluate,
     load_named,
@@ -38,6 +40,10 @@ from mahru_gym.evaluation import (  # noqa: E402
     split_spec,
 )
 from mahru_gym.walking.cli import check_output_dir, check_output_path, write_output  # noqa: E402
+
+VIDEO_IMPULSE_NS = 10.0  # the --video push without a push part to take it from
+VIDEO_PUSH_START_S = 4.0
+VIDEO_PUSH_S = 0.1
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -51,10 +57,16 @@ def build_parser() -> argparse.ArgumentParser:
         help="run folder or shipped name; mirrored:NAME averages it with its mirror image, "
         "stabilized:NAME adds the classic stabilizer's action to it, latched:NAME adds the "
         "sensed sideways lean of policies.latch, latched-sagittal:NAME its sensed fore-and-aft "
-        "lean, mean:A+B acts the mean of several policies of one env",
+        "lean, gated:NAME puts it behind the disturbance gate of policies.gate (the shipped "
+        "default is gated:lean), mean:A+B acts the mean of several policies of one env; "
+        "repeat --policy to compare several",
     )
     p.add_argument("--protocol", type=Path, help="protocol YAML (configs/eval/default.yaml)")
-    p.add_argument("--parts", default="push,terrain,nominal", help="comma-separated parts")
+    p.add_argument(
+        "--parts",
+        default="push,terrain,nominal",
+        help="comma-separated parts of the protocol to run: push, terrain, nominal (default all)",
+    )
     p.add_argument(
         "--seed",
         type=int,
@@ -66,16 +78,43 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-baselines", action="store_true", help="skip zero and stabilizer")
     p.add_argument("--json", type=Path, help="write the results")
     p.add_argument("--plot", type=Path, metavar="DIR", help="write survival plots (PNG)")
-    p.add_argument("--video", type=Path, metavar="FILE.mp4", help="video of a push recovery")
     p.add_argument(
-        "--video-impulse", type=float, help="its impulse [N s] (with --video only; default 20)"
+        "--video",
+        type=Path,
+        metavar="FILE.mp4",
+        help="video of the first policy taking a 0.1 s push 4 s into an 8 s walk at 0.2 m/s "
+        "(whether it fell is printed)",
+    )
+    p.add_argument(
+        "--video-impulse",
+        type=float,
+        help="its impulse [N s] (with --video only; default: the policy's 90 %%-success impulse "
+        f"in that direction from this run's push part, else {VIDEO_IMPULSE_NS:g})",
+    )
+    p.add_argument(
+        "--video-direction",
+        choices=sorted(DIRECTIONS),
+        help="its direction (with --video only; default left)",
     )
     return p
+
+
+def _cm(value_m) -> str:
+    """A length in cm, or "-" where it is not defined (None/NaN: the final position error of a
+    velocity-command walk, which has no planned end)."""
+    if value_m is None or not math.isfinite(value_m):
+        return "-"
+    return f"{100 * value_m:.2f}"
 
 
 def print_tables(res: dict) -> None:
     ctrls = res["controllers"]
     label = res.get("names", {})  # spec -> the name the user gave
+    cap = res.get("protocol", {}).get("push_max_ns")  # a bisection's ceiling: ">=" it
+
+    def impulse(v: float) -> str:
+        return f">={v:.1f}" if cap is not None and v >= cap - 1e-9 else f"{v:.1f}"
+
     for name, r in ctrls.items():
         given = label.get(name, name)
         print(f"\n## {given}" + (f" ({name})" if given != name else ""))
@@ -84,8 +123,8 @@ def print_tables(res: dict) -> None:
             print("| direction | " + " | ".join(phases) + " | 90 % impulse [N s] |")
             print("|---|" + "---|" * (len(phases) + 1))
             for d, table in r["push"].items():
-                row = " | ".join(f"{table[ph]:.1f}" for ph in phases)
-                print(f"| {d} | {row} | {r['push_j90_ns'][d]:.1f} |")
+                row = " | ".join(impulse(table[ph]) for ph in phases)
+                print(f"| {d} | {row} | {impulse(r['push_j90_ns'][d])} |")
         if "terrain" in r:
             print("| terrain amplitude [m] | survived |")
             print("|---|---|")
@@ -103,7 +142,7 @@ def print_tables(res: dict) -> None:
                 print(
                     f"| {path} | {m['fell']} | {100 * m['com_rms_error_m']:.2f} | "
                     f"{m['com_vel_rms_error']:.3f} | {100 * m['zmp_min_margin_m']:.1f} | "
-                    f"{100 * m['final_position_error_m']:.2f} | {rate} |"
+                    f"{_cm(m['final_position_error_m'])} | {rate} |"
                 )
 
 
@@ -153,7 +192,10 @@ def plot(res: dict, out: Path) -> list[Path]:
     return written
 
 
-def record_video(spec: str, env, path: Path, impulse: float) -> None:
+def record_video(spec: str, env, path: Path, impulse: float, direction: str) -> str:
+    """Record `spec` walking in `env`, pushed by `impulse` [N s] over 0.1 s toward `direction`
+    (`DIRECTIONS`, from the world x axis, along which the walk heads) 4 s in; returns what
+    happened (a fall and its time, or no fall)."""
     from mahru_gym.evaluation import make_controller
     from mahru_gym.sim.video import open_video
 
@@ -162,16 +204,29 @@ def record_video(spec: str, env, path: Path, impulse: float) -> None:
     rec = open_video(path, u.model)
     obs, _ = env.reset(seed=0)
     pushed = False
+    a = DIRECTIONS[direction]
+    force = impulse / VIDEO_PUSH_S
     while True:
         action, _ = ctrl.predict(obs, deterministic=True)
         obs, _, term, trunc, info = env.step(action)
         rec.maybe_capture(u.model, u.data, u.sim_time)
-        if not pushed and u.sim_time >= 4.0:
-            u.schedule_push((0.0, impulse / 0.1, 0.0), 0.1)
+        if not pushed and u.sim_time >= VIDEO_PUSH_START_S:
+            u.schedule_push((force * math.cos(a), force * math.sin(a), 0.0), VIDEO_PUSH_S)
             pushed = True
         if term or trunc:
             break
     rec.close()
+    push = f"{impulse:g} N s push {direction} at {VIDEO_PUSH_START_S:g} s"
+    if term:
+        return f"{push}: it fell at {u.sim_time:.2f} s ({info.get('failure_detail')})"
+    return f"{push}: no fall by the walk's end at {u.sim_time:.1f} s"
+
+
+def video_impulse(res: dict, spec: str, direction: str) -> float:
+    """The --video push by default: the policy's 90 %-success impulse toward `direction` in
+    this run's push part, else `VIDEO_IMPULSE_NS`."""
+    j = res.get("controllers", {}).get(spec, {}).get("push_j90_ns", {}).get(direction)
+    return float(j) if j is not None and math.isfinite(j) and j > 0 else VIDEO_IMPULSE_NS
 
 
 def check_outputs(args) -> None:
@@ -180,17 +235,17 @@ def check_outputs(args) -> None:
         check_output_path(args.json, ".json", "--json")
     if args.plot is not None:
         check_output_dir(args.plot, "--plot")
-    if args.video is None and args.video_impulse is not None:
-        raise OutputError(
-            "--video-impulse: given without --video (it sets the push of the --video recording); "
-            "add --video FILE.mp4 or drop --video-impulse"
-        )
+    for opt in ("video_impulse", "video_direction"):
+        if args.video is None and getattr(args, opt) is not None:
+            name = "--" + opt.replace("_", "-")
+            raise OutputError(
+                f"{name}: given without --video (it sets the push of the --video recording); "
+                f"add --video FILE.mp4 or drop {name}"
+            )
     if args.video is not None:
         check_output_path(args.video, ".mp4", "--video")
-        if args.video_impulse is None:
-            args.video_impulse = 20.0
         imp = args.video_impulse
-        if not 0.0 <= imp <= 1000.0:  # also refuses NaN
+        if imp is not None and not 0.0 <= imp <= 1000.0:  # also refuses NaN
             raise OutputError(f"--video-impulse: expected a number in [0, 1000] N s, got {imp}")
 
 
@@ -275,8 +330,13 @@ def write_outputs(args, res: dict, specs: list[str], policies: list) -> None:
         except OSError as exc:
             raise OutputError(f"--plot: cannot write into '{args.plot}' ({exc})") from exc
     if args.video:
-        record_video(
-            specs[len(specs) - len(policies)],  # the first policy's spec (wrappers kept)
+        spec = specs[len(specs) - len(policies)]  # the first policy's spec (wrappers kept)
+        direction = args.video_direction or "left"
+        impulse = args.video_impulse
+        if impulse is None:
+            impulse = video_impulse(res, spec, direction)
+        what = record_video(
+            spec,
             policies[0].make_env(
                 pushes=False,
                 randomize=False,
@@ -285,9 +345,10 @@ def write_outputs(args, res: dict, specs: list[str], policies: list) -> None:
                 episode_s=8.0,
             ),
             args.video,
-            args.video_impulse,
+            impulse,
+            direction,
         )
-        print(f"wrote {args.video}", file=sys.stderr)
+        print(f"wrote {args.video}: {what}", file=sys.stderr)
 
 
 if __name__ == "__main__":

@@ -537,6 +537,21 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
     if resume:
         restore_eval_history(eval_cb, run_dir / "eval", cfg.eval_episodes, model.num_timesteps)
     remaining = cfg.total_timesteps - model.num_timesteps
+    rollout = cfg.ppo.n_steps * cfg.n_envs
+    if remaining <= 0:
+        print(
+            f"note: the run is at {model.num_timesteps} env steps, its total_timesteps "
+            f"{cfg.total_timesteps}: nothing to train (continue with --resume {run_dir} --set "
+            "total_timesteps=N)",
+            file=sys.stderr,
+        )
+    elif remaining % rollout:
+        end = model.num_timesteps + -(-remaining // rollout) * rollout
+        print(
+            f"note: PPO collects whole rollouts of ppo.n_steps x n_envs = {rollout} env steps: "
+            f"this run ends at {end} env steps, not at total_timesteps {cfg.total_timesteps}",
+            file=sys.stderr,
+        )
     t0 = time.perf_counter()
     start_steps = model.num_timesteps
     # Ctrl-C while learning: a checkpoint at the next env step; while writing the final files:

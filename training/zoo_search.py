@@ -24,6 +24,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--study-name", default="mahru-smoke")
     p.add_argument("--log-folder", default="out/zoo")
     args = p.parse_args(argv)
+    import importlib.util
+
+    missing = [m for m in ("rl_zoo3", "optuna") if importlib.util.find_spec(m) is None]
+    if missing:
+        from training.zoo_train import ZOO_MISSING
+
+        print(f"{ZOO_MISSING} (missing: {', '.join(missing)})", file=sys.stderr)
+        return 2
     if args.storage.startswith("sqlite:///"):
         Path(args.storage.removeprefix("sqlite:///")).parent.mkdir(parents=True, exist_ok=True)
     cmd = [

@@ -75,10 +75,22 @@ def project_sampler(sample, log_std_init: float | None, fixed: dict):
     return sampled
 
 
-def main(argv: list[str] | None = None) -> None:
+ZOO_MISSING = (
+    "error: RL Zoo is not installed; it is the optional extra `zoo`: "
+    'pip install -e ".[zoo]" (rl_zoo3, optuna, pandas)'
+)
+
+
+def main(argv: list[str] | None = None) -> int | None:
     argv = sys.argv[1:] if argv is None else argv
-    from rl_zoo3 import hyperparams_opt
-    from rl_zoo3.train import train
+    try:
+        from rl_zoo3 import hyperparams_opt
+        from rl_zoo3.train import train
+    except ModuleNotFoundError as exc:
+        if exc.name is None or exc.name.split(".")[0] not in ("rl_zoo3", "optuna", "pandas"):
+            raise
+        print(f"{ZOO_MISSING} ({exc})", file=sys.stderr)
+        return 2
 
     algo = _arg(argv, "--algo") or "ppo"
     if "-optimize" in argv or "--optimize-hyperparameters" in argv:
@@ -86,7 +98,8 @@ def main(argv: list[str] | None = None) -> None:
         samplers[algo] = project_sampler(samplers[algo], config_log_std(argv), fixed_params(argv))
     sys.argv = ["rl_zoo3.train", *argv]
     train()
+    return None
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -89,6 +89,12 @@ def resolve(path_or_name: str | Path) -> Path:
     q = SHIPPED_DIR / str(path_or_name)
     if q.is_dir():
         return q
+    if p.is_file():  # e.g. the model.zip itself: its folder holds the normalizer and the env
+        raise PolicyError(
+            f"policy {str(path_or_name)!r}: a file; give the folder that holds it with "
+            f"vecnormalize.pkl and policy.json (a run folder or its checkpoint/), e.g. "
+            f"{str(p.parent)!r}"
+        )
     names = ", ".join(shipped_names()) or "none"
     raise PolicyError(
         f"policy {str(path_or_name)!r}: no such folder and no shipped policy of that name "
