@@ -39,7 +39,7 @@ import json
 import math
 import multiprocessing
 import os
-from concurrent.futures import ProcessPoolExecutor
+import signal
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -503,6 +503,13 @@ def _nominal_job(args) -> tuple:
     )
 
 
+def _ignore_sigint() -> None:
+    """A trial worker ignores Ctrl-C (it started so already: `children_ignore_sigint`; this
+    covers a pool started outside the main thread): the calling process gets the interrupt and
+    terminates the pool, one message instead of a traceback per worker."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _pool_map(fn, jobs, workers: int, progress: str | None):
     n = workers or os.cpu_count() or 1
     bar = None
@@ -520,13 +527,27 @@ def _pool_map(fn, jobs, workers: int, progress: str | None):
             if bar:
                 bar.update()
     else:
-        # spawn, not fork: a forked worker of a process that already ran torch can deadlock
+        from mahru_gym.vec_env import children_ignore_sigint
+
+        # spawn, not fork: a forked worker of a process that already ran torch can deadlock.
+        # A multiprocessing pool, not concurrent.futures': on Ctrl-C its workers are terminated
+        # at once (`ProcessPoolExecutor` waits for the running trials, or, with its workers
+        # dead of the signal, its manager thread raises InvalidStateError on the cancelled
+        # futures: CPython 3.11)
         ctx = multiprocessing.get_context("spawn")
-        with single_threaded_workers(), ProcessPoolExecutor(max_workers=n, mp_context=ctx) as ex:
-            for r in ex.map(fn, jobs):
+        with single_threaded_workers(), children_ignore_sigint():
+            pool = ctx.Pool(n, initializer=_ignore_sigint)
+        try:
+            for r in pool.imap(fn, jobs):
                 out.append(r)
                 if bar:
                     bar.update()
+        except BaseException:
+            pool.terminate()
+            pool.join()
+            raise
+        pool.close()
+        pool.join()
     if bar:
         bar.close()
     return out

@@ -81,7 +81,7 @@ def _worker(remote, parent_remote, fns: CloudpickleWrapper) -> None:
 
 
 @contextlib.contextmanager
-def _children_ignore_sigint():
+def children_ignore_sigint():
     """Processes started inside this block start with SIGINT ignored (an ignored disposition
     survives the exec of a spawned interpreter, which then installs no handler of its own), so
     an interrupt during their imports cannot kill them. The calling process ignores it too
@@ -186,7 +186,7 @@ class BatchedSubprocVecEnv(VecEnv):
         self._local_reply: tuple | None = None
         ctx = mp.get_context(start_method)
         self.remotes, self.processes = [], []
-        with single_threaded_workers(), _children_ignore_sigint():
+        with single_threaded_workers(), children_ignore_sigint():
             for w, k in enumerate(self.counts):
                 fns = list(env_fns[self._bounds[w] : self._bounds[w] + k])
                 if w == 0 and in_main:

@@ -189,3 +189,42 @@ def test_the_package_shipped_folder_was_not_touched():
     assert {"default", "calm", "foothold", "lean", "robust_v1", "symmetric", "timing"} <= {
         p.name for p in REAL_SHIPPED.iterdir()
     }
+
+
+def test_ctrl_c_ends_an_evaluation_with_one_message(tmp_path):
+    """Ctrl-C (SIGINT to the process group) in the middle of a pool of trial workers: exit 130
+    and one line, not a traceback from the parent and one from every worker."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import threading
+    import time
+
+    cmd = [sys.executable, "-m", "training.evaluate", "--policy", "calm", "--parts", "push"]
+    proc = subprocess.Popen(
+        cmd,
+        cwd=Path(__file__).resolve().parents[1],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    err: list[str] = []
+    reader = threading.Thread(target=lambda: err.extend(iter(lambda: proc.stderr.read(1), "")))
+    reader.start()
+    try:
+        deadline = time.time() + 300
+        while "| 1/" not in "".join(err) and time.time() < deadline:  # a trial came back
+            time.sleep(0.2)
+        os.killpg(proc.pid, signal.SIGINT)
+        proc.wait(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+        reader.join(timeout=10)
+    text = "".join(err)
+    assert proc.returncode == 130, text[-2000:]
+    assert "interrupted: no results were written" in text
+    assert "Traceback" not in text, text[-2000:]

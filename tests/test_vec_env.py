@@ -15,7 +15,7 @@ import mahru_gym  # noqa: F401
 from mahru_gym.vec_env import (
     BatchedSubprocVecEnv,
     WorkerError,
-    _children_ignore_sigint,
+    children_ignore_sigint,
     split_counts,
 )
 
@@ -128,7 +128,7 @@ def test_processes_started_for_the_workers_inherit_an_ignored_sigint():
     before = signal.signal(signal.SIGINT, signal.default_int_handler)
     code = "import signal; h = signal.getsignal(signal.SIGINT); print(h is signal.SIG_IGN, h)"
     try:
-        with _children_ignore_sigint():
+        with children_ignore_sigint():
             inside = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
         assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
         after = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)

@@ -96,6 +96,7 @@ from mahru_gym.policies.loading import policy_folder, read_meta
 from mahru_gym.policies.step_timing import PushTiming
 from mahru_gym.walking.cli import check_output_dir
 from training.config import TrainConfig, train_config_from_mapping
+from training.interrupt import DeferredInterrupt, caused_by_interrupt
 from training.mirror_loss import env_mirror_maps
 from training.sources import env_action_names
 from training.train import make_vec_env, new_model, write_run_files
@@ -445,18 +446,19 @@ def distill(args, argv: list[str]) -> Path:
             print(json.dumps(row), flush=True)
     finally:
         venv.close()
-    model.save(run_dir / "model.zip")
-    venv.save(str(run_dir / "vecnormalize.pkl"))
-    meta = {
-        "env_id": cfg.env_id,
-        "env_kwargs": cfg.env_kwargs,
-        "curriculum_level": cfg.curriculum_start,
-    }
-    (run_dir / "policy.json").write_text(json.dumps(meta, indent=2) + "\n")
-    write_run_files(run_dir, cfg, argv, program="training.distill")
-    with (run_dir / "distill_log.jsonl").open("a") as fh:
-        for row in log:
-            fh.write(json.dumps(row) + "\n")
+    with DeferredInterrupt():  # the rounds are done: the student's files are written whole
+        model.save(run_dir / "model.zip")
+        venv.save(str(run_dir / "vecnormalize.pkl"))
+        meta = {
+            "env_id": cfg.env_id,
+            "env_kwargs": cfg.env_kwargs,
+            "curriculum_level": cfg.curriculum_start,
+        }
+        (run_dir / "policy.json").write_text(json.dumps(meta, indent=2) + "\n")
+        write_run_files(run_dir, cfg, argv, program="training.distill")
+        with (run_dir / "distill_log.jsonl").open("a") as fh:
+            for row in log:
+                fh.write(json.dumps(row) + "\n")
     return run_dir
 
 
@@ -580,8 +582,25 @@ def main(argv: list[str] | None = None) -> int:
     except MahruGymError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except Exception as exc:  # a Ctrl-C inside a write leaves the writer's error
+        if not caused_by_interrupt(exc):
+            raise
+        return _interrupted(args.run_dir)
+    except KeyboardInterrupt:
+        return _interrupted(args.run_dir)
     print(f"student: {run_dir} (python -m training.evaluate --policy {run_dir})")
     return 0
+
+
+def _interrupted(run_dir: Path) -> int:
+    """Ctrl-C during the rounds: a distillation keeps no checkpoint (its rounds' data live in
+    memory), so it starts again."""
+    print(
+        f"\ninterrupted: a distillation keeps no checkpoint; nothing usable is in {run_dir} "
+        "(remove it) and the command starts it again",
+        file=sys.stderr,
+    )
+    return 130
 
 
 if __name__ == "__main__":

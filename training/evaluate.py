@@ -354,6 +354,13 @@ def write_outputs(args, res: dict, specs: list[str], policies: list) -> None:
 if __name__ == "__main__":
     try:
         sys.exit(main())
-    except Exception as exc:  # noqa: BLE001
+    except BaseException as exc:  # noqa: BLE001
+        if isinstance(exc, SystemExit):
+            raise
+        from training.interrupt import caused_by_interrupt
+
+        if caused_by_interrupt(exc):  # Ctrl-C (the trial workers end quietly on it)
+            print("\ninterrupted: no results were written", file=sys.stderr)
+            sys.exit(130)
         print(f"internal error ({type(exc).__name__}): {exc}", file=sys.stderr)
         sys.exit(3)
