@@ -50,6 +50,8 @@ from stable_baselines3.common.vec_env.base_vec_env import CloudpickleWrapper
 from mahru_gym.errors import MahruGymError
 from mahru_gym.threads import single_threaded_workers
 
+CLOSE_TIMEOUT_S = 10.0  # how long `close` waits for a worker before terminating it
+
 
 class WorkerError(MahruGymError, RuntimeError):
     """An env in a worker process raised; the message holds the worker's traceback."""
@@ -335,12 +337,16 @@ class BatchedSubprocVecEnv(VecEnv):
                 continue
             try:
                 remote.send(("close", None))
-                remote.recv()
+                if remote.poll(CLOSE_TIMEOUT_S):  # a stuck worker is terminated below
+                    remote.recv()
             except (EOFError, BrokenPipeError, OSError):
                 pass
         for p in self.processes:
             if p is not None:
-                p.join(timeout=10)
+                p.join(timeout=CLOSE_TIMEOUT_S)
+                if p.is_alive():  # stuck (it ignores SIGINT; SIGTERM waits on a stopped one)
+                    p.kill()
+                    p.join(timeout=CLOSE_TIMEOUT_S)
         if self._local is not None:
             self._local.close()
         self.closed = True

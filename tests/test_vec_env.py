@@ -138,6 +138,18 @@ def test_processes_started_for_the_workers_inherit_an_ignored_sigint():
     assert after.stdout.startswith("False <built-in function default_int_handler>"), after.stdout
 
 
+def test_close_ends_a_stuck_worker(monkeypatch):
+    """Workers ignore Ctrl-C, so a stuck one (here stopped) would hang `close` for good; it is
+    killed after `CLOSE_TIMEOUT_S`."""
+    import mahru_gym.vec_env as vec_env
+
+    monkeypatch.setattr(vec_env, "CLOSE_TIMEOUT_S", 0.5)
+    v = BatchedSubprocVecEnv([lambda: gym.make("MahruWalk-v0", episode_s=2.0)] * 2, n_workers=2)
+    os.kill(v.processes[1].pid, signal.SIGSTOP)
+    v.close()
+    assert not any(p.is_alive() for p in v.processes)
+
+
 def _workers_outlive_a_ctrl_c():
     fns = [lambda: gym.make("MahruWalk-v0", episode_s=2.0)] * 2
     v = BatchedSubprocVecEnv(fns, n_workers=2)
