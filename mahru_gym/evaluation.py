@@ -39,7 +39,7 @@ import json
 import math
 import multiprocessing
 import os
-import signal
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -503,15 +503,10 @@ def _nominal_job(args) -> tuple:
     )
 
 
-def _ignore_sigint() -> None:
-    """A trial worker ignores Ctrl-C (it started so already: `children_ignore_sigint`; this
-    covers a pool started outside the main thread): the calling process gets the interrupt and
-    terminates the pool, one message instead of a traceback per worker."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
 def _pool_map(fn, jobs, workers: int, progress: str | None):
-    n = workers or os.cpu_count() or 1
+    n = min(workers or os.cpu_count() or 1, max(len(jobs), 1))  # no idle worker to start
+    if not jobs:
+        return []
     bar = None
     if progress:
         try:
@@ -527,27 +522,30 @@ def _pool_map(fn, jobs, workers: int, progress: str | None):
             if bar:
                 bar.update()
     else:
-        from mahru_gym.vec_env import children_ignore_sigint
+        from mahru_gym.vec_env import children_ignore_sigint, ignore_sigint
 
         # spawn, not fork: a forked worker of a process that already ran torch can deadlock.
-        # A multiprocessing pool, not concurrent.futures': on Ctrl-C its workers are terminated
-        # at once (`ProcessPoolExecutor` waits for the running trials, or, with its workers
-        # dead of the signal, its manager thread raises InvalidStateError on the cancelled
-        # futures: CPython 3.11)
+        # The workers start (at the submits) ignoring SIGINT. On Ctrl-C, or a trial's error,
+        # they are killed and the pool left without waiting for the trials they run; the
+        # futures are not cancelled (`Executor.map` would: its manager thread, finding the
+        # pool broken, then raises InvalidStateError on the cancelled ones, CPython 3.11). A
+        # worker that dies (a crash, the OOM killer) still raises BrokenProcessPool here.
         ctx = multiprocessing.get_context("spawn")
-        with single_threaded_workers(), children_ignore_sigint():
-            pool = ctx.Pool(n, initializer=_ignore_sigint)
+        pool = ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=ignore_sigint)
         try:
-            for r in pool.imap(fn, jobs):
-                out.append(r)
+            with single_threaded_workers(), children_ignore_sigint():
+                futures = [pool.submit(fn, j) for j in jobs]
+            for f in futures:
+                out.append(f.result())
                 if bar:
                     bar.update()
         except BaseException:
-            pool.terminate()
-            pool.join()
+            procs = getattr(pool, "_processes", None) or {}  # private: pid -> worker process
+            for proc in list(procs.values()):
+                proc.kill()
+            pool.shutdown(wait=False)
             raise
-        pool.close()
-        pool.join()
+        pool.shutdown()
     if bar:
         bar.close()
     return out

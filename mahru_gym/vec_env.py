@@ -38,6 +38,7 @@ import contextlib
 import multiprocessing as mp
 import signal
 import threading
+import time
 import traceback
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -58,7 +59,7 @@ class WorkerError(MahruGymError, RuntimeError):
 
 
 def _worker(remote, parent_remote, fns: CloudpickleWrapper) -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the main process's (module doc)
+    ignore_sigint()
     parent_remote.close()
     venv = None
     while True:
@@ -91,15 +92,23 @@ def children_ignore_sigint():
     run after it, while `__init__` waits for their spaces with the handler back). Only the main
     thread may change a handler; elsewhere nothing changes (`_worker` still ignores SIGINT from
     its first line on)."""
-    if threading.current_thread() is not threading.main_thread():
+    # None: a handler not installed from Python, which could not be put back
+    if threading.current_thread() is not threading.main_thread() or (
+        signal.getsignal(signal.SIGINT) is None
+    ):
         yield
         return
     old = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         yield
     finally:
-        if old is not None:  # None: a handler not installed from Python, which cannot be restored
-            signal.signal(signal.SIGINT, old)
+        signal.signal(signal.SIGINT, old)
+
+
+def ignore_sigint() -> None:
+    """This process ignores SIGINT from now on: a worker's first line (Ctrl-C is the main
+    process's, module doc)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 class IgnoringSigint:
@@ -111,7 +120,7 @@ class IgnoringSigint:
         self.fn = fn
 
     def __call__(self) -> gym.Env:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        ignore_sigint()
         return self.fn()
 
 
@@ -329,22 +338,30 @@ class BatchedSubprocVecEnv(VecEnv):
     def close(self) -> None:
         if self.closed:
             return
-        if self.waiting:
-            with contextlib.suppress(WorkerError):
-                self._receive_all(range(len(self.remotes)))
+        # one wait for all the workers, for a pending step's reply and the close's: a stuck one
+        # (it ignores Ctrl-C, so nothing else would end it) is killed after it
+        deadline = time.monotonic() + CLOSE_TIMEOUT_S
+
+        def left() -> float:
+            return max(0.0, deadline - time.monotonic())
+
         for remote in self.remotes:
             if remote is None:
                 continue
             try:
+                if self.waiting and remote.poll(left()):
+                    remote.recv()  # the pending step's reply, dropped
                 remote.send(("close", None))
-                if remote.poll(CLOSE_TIMEOUT_S):  # a stuck worker is terminated below
+                if remote.poll(left()):
                     remote.recv()
             except (EOFError, BrokenPipeError, OSError):
                 pass
+        self._local_reply = None
+        self.waiting = False
         for p in self.processes:
             if p is not None:
-                p.join(timeout=CLOSE_TIMEOUT_S)
-                if p.is_alive():  # stuck (it ignores SIGINT; SIGTERM waits on a stopped one)
+                p.join(timeout=left())
+                if p.is_alive():  # stuck (SIGKILL: SIGTERM would wait on a stopped one)
                     p.kill()
                     p.join(timeout=CLOSE_TIMEOUT_S)
         if self._local is not None:

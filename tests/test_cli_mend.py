@@ -226,5 +226,5 @@ def test_ctrl_c_ends_an_evaluation_with_one_message(tmp_path):
         reader.join(timeout=10)
     text = "".join(err)
     assert proc.returncode == 130, text[-2000:]
-    assert "interrupted: no results were written" in text
+    assert "interrupted: the files reported above as written are whole" in text
     assert "Traceback" not in text, text[-2000:]

@@ -5,6 +5,8 @@ import os
 import subprocess
 import sys
 
+import pytest
+
 from mahru_gym.threads import THREAD_VARS, single_threaded_workers
 
 READ = f"import json, os; print(json.dumps({{k: os.environ.get(k) for k in {THREAD_VARS!r}}}))"
@@ -46,3 +48,18 @@ def test_the_evaluation_pool_workers_run_one_blas_thread(monkeypatch):
     seen = _pool_map(os.getenv, ["OPENBLAS_NUM_THREADS"] * 4, 2, None)  # spawn workers
     assert seen == ["1"] * 4
     assert "OPENBLAS_NUM_THREADS" not in os.environ
+
+
+def test_the_evaluation_pool_reports_a_trial_error_and_a_dead_worker():
+    """A trial's exception reaches the caller; a worker that dies (a crash, the OOM killer)
+    raises BrokenProcessPool instead of a hang (`multiprocessing.Pool` would wait forever for
+    the lost trial)."""
+    from concurrent.futures.process import BrokenProcessPool
+
+    from mahru_gym.evaluation import _pool_map
+
+    assert _pool_map(int, ["1", "2", "3"], 2, None) == [1, 2, 3]  # in order
+    with pytest.raises(ValueError, match="invalid literal"):
+        _pool_map(int, ["1", "x", "3"], 2, None)
+    with pytest.raises(BrokenProcessPool):
+        _pool_map(os._exit, [3, 3, 3], 2, None)

@@ -144,10 +144,14 @@ def test_close_ends_a_stuck_worker(monkeypatch):
     import mahru_gym.vec_env as vec_env
 
     monkeypatch.setattr(vec_env, "CLOSE_TIMEOUT_S", 0.5)
-    v = BatchedSubprocVecEnv([lambda: gym.make("MahruWalk-v0", episode_s=2.0)] * 2, n_workers=2)
-    os.kill(v.processes[1].pid, signal.SIGSTOP)
-    v.close()
-    assert not any(p.is_alive() for p in v.processes)
+    for pending_step in (False, True):  # closing between steps, and with a step's reply due
+        v = BatchedSubprocVecEnv([lambda: gym.make("MahruWalk-v0", episode_s=2.0)] * 2, 2)
+        v.reset()
+        os.kill(v.processes[1].pid, signal.SIGSTOP)
+        if pending_step:
+            v.step_async(np.zeros((2, 6), np.float32))
+        v.close()
+        assert not any(p.is_alive() for p in v.processes)
 
 
 def _workers_outlive_a_ctrl_c():

@@ -446,7 +446,9 @@ def distill(args, argv: list[str]) -> Path:
             print(json.dumps(row), flush=True)
     finally:
         venv.close()
-    with DeferredInterrupt():  # the rounds are done: the student's files are written whole
+    # the rounds are done: the student's files are written whole, and a Ctrl-C meanwhile lets
+    # the run end as a finished one (exit 0, the student printed)
+    with DeferredInterrupt():
         model.save(run_dir / "model.zip")
         venv.save(str(run_dir / "vecnormalize.pkl"))
         meta = {
@@ -582,11 +584,11 @@ def main(argv: list[str] | None = None) -> int:
     except MahruGymError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        return _interrupted(args.run_dir)
     except Exception as exc:  # a Ctrl-C inside a write leaves the writer's error
         if not caused_by_interrupt(exc):
             raise
-        return _interrupted(args.run_dir)
-    except KeyboardInterrupt:
         return _interrupted(args.run_dir)
     print(f"student: {run_dir} (python -m training.evaluate --policy {run_dir})")
     return 0
@@ -595,9 +597,10 @@ def main(argv: list[str] | None = None) -> int:
 def _interrupted(run_dir: Path) -> int:
     """Ctrl-C during the rounds: a distillation keeps no checkpoint (its rounds' data live in
     memory), so it starts again."""
+    left = f"; nothing usable is in {run_dir} (remove it)" if run_dir.exists() else ""
     print(
-        f"\ninterrupted: a distillation keeps no checkpoint; nothing usable is in {run_dir} "
-        "(remove it) and the command starts it again",
+        f"\ninterrupted: a distillation keeps no checkpoint{left}; the same command starts it "
+        "again",
         file=sys.stderr,
     )
     return 130

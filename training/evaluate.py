@@ -304,6 +304,15 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def _interrupted() -> None:
+    """Ctrl-C (the trial workers end with the pool, quietly): exit 130 with one line."""
+    print(
+        "\ninterrupted: the files reported above as written are whole; nothing else was written",
+        file=sys.stderr,
+    )
+    sys.exit(130)
+
+
 def json_safe(value):
     """`value` with every NaN or infinite float as None, so that `--json` writes standard JSON
     (`null`; NaN marks a quantity that is not defined, e.g. the final position error of a
@@ -335,32 +344,35 @@ def write_outputs(args, res: dict, specs: list[str], policies: list) -> None:
         impulse = args.video_impulse
         if impulse is None:
             impulse = video_impulse(res, spec, direction)
-        what = record_video(
-            spec,
-            policies[0].make_env(
-                pushes=False,
-                randomize=False,
-                terrain_amplitude_m=0.0,
-                command=(0.2, 0.0, 0.0),
-                episode_s=8.0,
-            ),
-            args.video,
-            impulse,
-            direction,
-        )
+        try:
+            what = record_video(
+                spec,
+                policies[0].make_env(
+                    pushes=False,
+                    randomize=False,
+                    terrain_amplitude_m=0.0,
+                    command=(0.2, 0.0, 0.0),
+                    episode_s=8.0,
+                ),
+                args.video,
+                impulse,
+                direction,
+            )
+        except BaseException:  # a partial video is no video (Ctrl-C, a render error)
+            args.video.unlink(missing_ok=True)
+            raise
         print(f"wrote {args.video}: {what}", file=sys.stderr)
 
 
 if __name__ == "__main__":
     try:
         sys.exit(main())
-    except BaseException as exc:  # noqa: BLE001
-        if isinstance(exc, SystemExit):
-            raise
+    except KeyboardInterrupt:
+        _interrupted()
+    except Exception as exc:  # noqa: BLE001
         from training.interrupt import caused_by_interrupt
 
-        if caused_by_interrupt(exc):  # Ctrl-C (the trial workers end quietly on it)
-            print("\ninterrupted: no results were written", file=sys.stderr)
-            sys.exit(130)
+        if caused_by_interrupt(exc):  # Ctrl-C inside a write: the writer's error hides it
+            _interrupted()
         print(f"internal error ({type(exc).__name__}): {exc}", file=sys.stderr)
         sys.exit(3)

@@ -602,10 +602,9 @@ def main(argv: list[str] | None = None) -> int:
     except MahruGymError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:  # Ctrl-C: say where the run can go on instead of a traceback
-        print(f"\ninterrupted: {interrupted_hint(run_dir)}", file=sys.stderr)
-        return 130
-    except Exception as exc:  # a second Ctrl-C inside a write: the writer's error hides it
+    except BaseException as exc:
+        # Ctrl-C: say where the run can go on instead of a traceback; a second Ctrl-C inside a
+        # write too, where the writer's own error hides it
         if not caused_by_interrupt(exc):
             raise
         print(f"\ninterrupted: {interrupted_hint(run_dir)}", file=sys.stderr)
