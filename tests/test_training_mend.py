@@ -195,4 +195,4 @@ def test_the_zoo_commands_without_the_zoo_extra_say_how_to_install_it(monkeypatc
         importlib.util, "find_spec", lambda n, *a: None if n == "rl_zoo3" else real(n, *a)
     )
     assert zoo_search.main([]) == 2
-    assert "(missing: rl_zoo3)" in capsys.readouterr().err
+    assert "(missing: rl_zoo3" in capsys.readouterr().err  # optuna too where the extra is out
