@@ -168,11 +168,16 @@ def test_a_killed_run_resumes_from_its_last_checkpoint(tmp_path):
     assert log["num_timesteps"] == target and log["steps_this_call"] == 128
 
 
-@pytest.mark.parametrize("vec_env", ["batched", "subproc"])
-def test_ctrl_c_says_where_the_run_goes_on(tmp_path, vec_env):
+@pytest.mark.parametrize(
+    ("vec_env", "sig"),
+    [("batched", signal.SIGINT), ("subproc", signal.SIGINT), ("batched", signal.SIGTERM)],
+    ids=["batched-ctrl-c", "subproc-ctrl-c", "batched-sigterm"],
+)
+def test_ctrl_c_says_where_the_run_goes_on(tmp_path, vec_env, sig):
     """Ctrl-C (SIGINT to the process group, as a terminal sends it) during a run in worker
     processes (batched: the trainer steps envs too; SB3's subproc): exit 130 and the resume
-    command, no traceback."""
+    command, no traceback. SIGTERM to the group (a job runner's) kills the workers, whose
+    death fails the trainer's next step: the checkpoint is written all the same, exit 143."""
     d = tmp_path / "interrupted"
     cmd = [sys.executable, "-m", "training.train", "--config", str(SMOKE), "--run-dir", str(d)]
     cmd += ["--set", "total_timesteps=100000", "--set", f"vec_env={vec_env}", "--no-progress"]
@@ -191,13 +196,13 @@ def test_ctrl_c_says_where_the_run_goes_on(tmp_path, vec_env):
     while time.time() < deadline and not state.exists():
         time.sleep(0.5)
     time.sleep(1.0)
-    os.killpg(proc.pid, signal.SIGINT)
+    os.killpg(proc.pid, sig)
     try:
         _, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
-    assert proc.returncode == 130, err[-2000:]
+    assert proc.returncode == 128 + sig, err[-2000:]
     assert "Traceback" not in err
     assert re.search(r"interrupted: the last checkpoint \(\d+ env steps\) is in .*checkpoint", err)
     assert f"python -m training.train --resume {d}" in err
@@ -290,6 +295,14 @@ def test_deferred_interrupt_defers_one_sigint_and_passes_a_second(python_sigint)
             os.kill(os.getpid(), signal.SIGINT)
             time.sleep(1.0)
     assert signal.getsignal(signal.SIGINT) is before
+    term = signal.getsignal(signal.SIGTERM)
+    with DeferredInterrupt() as interrupt:  # SIGTERM (a job runner's) is deferred the same way
+        os.kill(os.getpid(), signal.SIGTERM)
+        assert interrupt.signum == signal.SIGTERM
+        assert signal.getsignal(signal.SIGTERM) is term  # a second one would act at once
+        os.kill(os.getpid(), signal.SIGINT)  # the first signal is the one reported
+        assert interrupt.signum == signal.SIGTERM
+    assert signal.getsignal(signal.SIGTERM) is term
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # a run started deaf to Ctrl-C stays so
     with DeferredInterrupt() as interrupt:
         os.kill(os.getpid(), signal.SIGINT)

@@ -54,7 +54,7 @@ from training.config import (
     to_plain,
     train_config_from_mapping,
 )
-from training.interrupt import DeferredInterrupt, caused_by_interrupt
+from training.interrupt import DeferredInterrupt, Interrupted, interrupt_signal
 from training.mirror_loss import install_mirror_loss
 from training.sources import env_action_names, source_start
 from training.value_warmup import install_value_warmup
@@ -116,12 +116,12 @@ def make_vec_env(cfg: TrainConfig, kwargs: dict, n: int, seed: int):
                 venv = SubprocVecEnv([IgnoringSigint(f) for f in fns], start_method="spawn")
             except Exception as exc:
                 if interrupt.requested:
-                    raise KeyboardInterrupt from exc
+                    raise Interrupted(interrupt.signum) from exc
                 raise
         if interrupt.requested:
             with contextlib.suppress(Exception):  # workers may have died of it
                 venv.close()
-            raise KeyboardInterrupt
+            raise Interrupted(interrupt.signum)
         return venv
     if cfg.vec_env == "batched" and n > 1:
         workers = min(n, cfg.n_workers or os.cpu_count() or 1)
@@ -559,19 +559,28 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
     with interrupt:
         cb = TrainingCallback(cfg, run_dir, curriculum, eval_env=eval_venv, interrupt=interrupt)
         if remaining > 0:
-            model.learn(
-                total_timesteps=remaining,
-                callback=CallbackList([cb, eval_cb]),
-                reset_num_timesteps=False,
-                tb_log_name="ppo",
-                progress_bar=progress,
-            )
+            try:
+                model.learn(
+                    total_timesteps=remaining,
+                    callback=CallbackList([cb, eval_cb]),
+                    reset_num_timesteps=False,
+                    tb_log_name="ppo",
+                    progress_bar=progress,
+                )
+            except Exception as exc:
+                if not interrupt.requested:
+                    raise
+                # the signal ended env workers too (SIGTERM to the process group): the step
+                # failed before it reached the normalizer, the model and its statistics are
+                # those of the last whole step, and they are written below
+                print(f"note: the env step after the signal failed ({exc})", file=sys.stderr)
         wall = time.perf_counter() - t0
         save_checkpoint(model, run_dir, curriculum)
         if interrupt.requested and model.num_timesteps < cfg.total_timesteps:
-            venv.close()
-            eval_venv.close()
-            raise KeyboardInterrupt  # `main` prints where the run goes on
+            for v in (venv, eval_venv):
+                with contextlib.suppress(Exception):  # workers may have died of the signal
+                    v.close()
+            raise Interrupted(interrupt.signum)  # `main` prints where the run goes on
         model.save(run_dir / "model.zip")
         venv.save(str(run_dir / "vecnormalize.pkl"))
         (run_dir / "policy.json").write_text(json.dumps(policy_meta(curriculum), indent=2) + "\n")
@@ -603,12 +612,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except BaseException as exc:
-        # Ctrl-C: say where the run can go on instead of a traceback; a second Ctrl-C inside a
-        # write too, where the writer's own error hides it
-        if not caused_by_interrupt(exc):
+        # Ctrl-C or SIGTERM: say where the run can go on instead of a traceback; a second
+        # Ctrl-C inside a write too, where the writer's own error hides it
+        signum = interrupt_signal(exc)
+        if signum is None:
             raise
         print(f"\ninterrupted: {interrupted_hint(run_dir)}", file=sys.stderr)
-        return 130
+        return 128 + signum
     return 0
 
 
