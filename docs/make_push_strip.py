@@ -18,7 +18,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import mujoco  # noqa: E402
 
-from mahru_gym.envs.scenarios import phase_crossed  # noqa: E402
+from mahru_gym.envs.scenarios import phase_crossed, push_force  # noqa: E402
 from mahru_gym.evaluation import DIRECTIONS  # noqa: E402
 from mahru_gym.plots import pyplot  # noqa: E402
 from mahru_gym.policies import ZeroResidual, load_policy  # noqa: E402
@@ -41,9 +41,7 @@ def frames(env, ctrl, impulse, direction, phase, n=8, every_s=0.25):
         obs, _, term, trunc, info = env.step(ctrl.predict(obs)[0])
         ph = info["gait_phase"]
         if pushed is None and u.sim_time >= 4.0 and phase_crossed(prev, ph, phase):
-            f = impulse / 0.1
-            a = DIRECTIONS[direction]
-            u.schedule_push((f * math.cos(a), f * math.sin(a), 0.0), 0.1)
+            u.schedule_push(push_force(impulse, DIRECTIONS[direction], 0.1), 0.1)
             pushed = next_t = u.sim_time
         prev = ph
         if next_t is not None and u.sim_time >= next_t - 1e-9:

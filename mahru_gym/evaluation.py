@@ -50,7 +50,7 @@ from mahru_gym.config import finite_float, load_yaml, short_repr, spec, validate
 from mahru_gym.envs.config import EnvConfig
 from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.sim.terrain import check_scale
-from mahru_gym.threads import single_threaded_workers
+from mahru_gym.threads import children_ignore_sigint, ignore_sigint, single_threaded_workers
 from mahru_gym.walking.paths import PATHS
 
 DIRECTIONS = {"forward": 0.0, "left": math.pi / 2, "backward": math.pi, "right": -math.pi / 2}
@@ -522,8 +522,6 @@ def _pool_map(fn, jobs, workers: int, progress: str | None):
             if bar:
                 bar.update()
     else:
-        from mahru_gym.vec_env import children_ignore_sigint, ignore_sigint
-
         # spawn, not fork: a forked worker of a process that already ran torch can deadlock.
         # The workers start (at the submits) ignoring SIGINT. On Ctrl-C, or a trial's error,
         # they are killed and the pool left without waiting for the trials they run; the

@@ -34,10 +34,7 @@ them or exits (a closed pipe ends their loop, and they are daemons).
 
 from __future__ import annotations
 
-import contextlib
 import multiprocessing as mp
-import signal
-import threading
 import time
 import traceback
 from collections.abc import Callable, Sequence
@@ -49,7 +46,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import CloudpickleWrapper
 
 from mahru_gym.errors import MahruGymError
-from mahru_gym.threads import single_threaded_workers
+from mahru_gym.threads import children_ignore_sigint, ignore_sigint, single_threaded_workers
 
 CLOSE_TIMEOUT_S = 10.0  # how long `close` waits for a worker before terminating it
 
@@ -81,34 +78,6 @@ def _worker(remote, parent_remote, fns: CloudpickleWrapper) -> None:
             remote.send(("error", traceback.format_exc()))
             continue
         remote.send(("ok", out))
-
-
-@contextlib.contextmanager
-def children_ignore_sigint():
-    """Processes started inside this block start with SIGINT ignored (an ignored disposition
-    survives the exec of a spawned interpreter, which then installs no handler of its own), so
-    an interrupt during their imports cannot kill them. The calling process ignores it too
-    while the block lasts: only the `Process.start` calls, milliseconds (the children's imports
-    run after it, while `__init__` waits for their spaces with the handler back). Only the main
-    thread may change a handler; elsewhere nothing changes (`_worker` still ignores SIGINT from
-    its first line on)."""
-    # None: a handler not installed from Python, which could not be put back
-    if threading.current_thread() is not threading.main_thread() or (
-        signal.getsignal(signal.SIGINT) is None
-    ):
-        yield
-        return
-    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, old)
-
-
-def ignore_sigint() -> None:
-    """This process ignores SIGINT from now on: a worker's first line (Ctrl-C is the main
-    process's, module doc)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 class IgnoringSigint:

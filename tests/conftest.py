@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import signal
 from pathlib import Path
 
 import numpy as np
@@ -78,6 +79,17 @@ def dense(gen: PatternGenerator, per_phase: int = 200):
         tau = np.linspace(0.0, p.duration, per_phase)
         out.append((p, tau, p.evaluate(tau)))
     return out
+
+
+@pytest.fixture
+def python_sigint():
+    """Python's own SIGINT handler for the test (pytest may have been started with SIGINT
+    ignored, by a non-interactive shell), the one before it restored after."""
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, before)
 
 
 @pytest.fixture(scope="session")

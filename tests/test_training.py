@@ -208,17 +208,6 @@ def test_ctrl_c_says_where_the_run_goes_on(tmp_path, vec_env, sig):
     assert f"python -m training.train --resume {d}" in err
 
 
-@pytest.fixture
-def python_sigint():
-    """Python's own SIGINT handler for the test (pytest may have been started with SIGINT
-    ignored, by a non-interactive shell), the one before it restored after."""
-    before = signal.signal(signal.SIGINT, signal.default_int_handler)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, before)
-
-
 def _patch_best_model_save(monkeypatch, then):
     """PPO.save calling `then(model)` before the first write of best/best_model.zip; returns
     the list of step counts it was called at."""

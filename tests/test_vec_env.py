@@ -12,10 +12,10 @@ import pytest
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 import mahru_gym  # noqa: F401
+from mahru_gym.threads import children_ignore_sigint
 from mahru_gym.vec_env import (
     BatchedSubprocVecEnv,
     WorkerError,
-    children_ignore_sigint,
     split_counts,
 )
 
@@ -110,30 +110,34 @@ def test_an_env_that_fails_to_build_is_reported_with_its_field(in_main):
         BatchedSubprocVecEnv(fns, n_workers=2, in_main=in_main)
 
 
-def test_workers_outlive_a_ctrl_c_which_is_the_main_process_s():
+def test_workers_outlive_a_ctrl_c_which_is_the_main_process_s(python_sigint):
     """A terminal's Ctrl-C reaches every process of the group; the trainer defers it to the next
     env step, so a worker that died of it would fail that step. Sent to the workers: they go on
     stepping, and the calling process's handler is its own again after the start."""
-    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    fns = [lambda: gym.make("MahruWalk-v0", episode_s=2.0)] * 2
+    v = BatchedSubprocVecEnv(fns, n_workers=2)
     try:
-        _workers_outlive_a_ctrl_c()
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        v.reset()
+        for p in v.processes:
+            os.kill(p.pid, signal.SIGINT)
+        for _ in range(3):
+            v.step(np.zeros((2, 6), np.float32))
+        assert all(p.is_alive() for p in v.processes)
     finally:
-        signal.signal(signal.SIGINT, before)
+        v.close()
+    assert not any(p.is_alive() for p in v.processes)  # closed, they end
 
 
-def test_processes_started_for_the_workers_inherit_an_ignored_sigint():
+def test_processes_started_for_the_workers_inherit_an_ignored_sigint(python_sigint):
     """What keeps a worker alive through a Ctrl-C during its imports, before `_worker` runs: a
     process started inside the block (fork and exec, as "spawn" starts one) begins with SIGINT
     ignored; the caller's handler is back after the block."""
-    before = signal.signal(signal.SIGINT, signal.default_int_handler)
     code = "import signal; h = signal.getsignal(signal.SIGINT); print(h is signal.SIG_IGN, h)"
-    try:
-        with children_ignore_sigint():
-            inside = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
-        after = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    finally:
-        signal.signal(signal.SIGINT, before)
+    with children_ignore_sigint():
+        inside = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    after = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert inside.stdout.startswith("True"), inside.stdout + inside.stderr
     assert after.stdout.startswith("False <built-in function default_int_handler>"), after.stdout
 
@@ -152,22 +156,6 @@ def test_close_ends_a_stuck_worker(monkeypatch):
             v.step_async(np.zeros((2, 6), np.float32))
         v.close()
         assert not any(p.is_alive() for p in v.processes)
-
-
-def _workers_outlive_a_ctrl_c():
-    fns = [lambda: gym.make("MahruWalk-v0", episode_s=2.0)] * 2
-    v = BatchedSubprocVecEnv(fns, n_workers=2)
-    try:
-        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
-        v.reset()
-        for p in v.processes:
-            os.kill(p.pid, signal.SIGINT)
-        for _ in range(3):
-            v.step(np.zeros((2, 6), np.float32))
-        assert all(p.is_alive() for p in v.processes)
-    finally:
-        v.close()
-    assert not any(p.is_alive() for p in v.processes)  # closed, they end
 
 
 def test_bad_worker_counts_are_refused():

@@ -96,7 +96,7 @@ from mahru_gym.policies.loading import policy_folder, read_meta
 from mahru_gym.policies.step_timing import PushTiming
 from mahru_gym.walking.cli import check_output_dir
 from training.config import TrainConfig, train_config_from_mapping
-from training.interrupt import DeferredInterrupt, caused_by_interrupt
+from training.interrupt import DeferredInterrupt, interrupt_signal
 from training.mirror_loss import env_mirror_maps
 from training.sources import env_action_names
 from training.train import make_vec_env, new_model, write_run_files
@@ -584,10 +584,8 @@ def main(argv: list[str] | None = None) -> int:
     except MahruGymError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        return _interrupted(args.run_dir)
-    except Exception as exc:  # a Ctrl-C inside a write leaves the writer's error
-        if not caused_by_interrupt(exc):
+    except BaseException as exc:  # Ctrl-C, also inside a write (the writer's error hides it)
+        if interrupt_signal(exc) is None:
             raise
         return _interrupted(args.run_dir)
     print(f"student: {run_dir} (python -m training.evaluate --policy {run_dir})")

@@ -196,6 +196,7 @@ def record_video(spec: str, env, path: Path, impulse: float, direction: str) -> 
     """Record `spec` walking in `env`, pushed by `impulse` [N s] over 0.1 s toward `direction`
     (`DIRECTIONS`, from the world x axis, along which the walk heads) 4 s in; returns what
     happened (a fall and its time, or no fall)."""
+    from mahru_gym.envs.scenarios import push_force
     from mahru_gym.evaluation import make_controller
     from mahru_gym.sim.video import open_video
 
@@ -204,14 +205,13 @@ def record_video(spec: str, env, path: Path, impulse: float, direction: str) -> 
     rec = open_video(path, u.model)
     obs, _ = env.reset(seed=0)
     pushed = False
-    a = DIRECTIONS[direction]
-    force = impulse / VIDEO_PUSH_S
+    force = push_force(impulse, DIRECTIONS[direction], VIDEO_PUSH_S)
     while True:
         action, _ = ctrl.predict(obs, deterministic=True)
         obs, _, term, trunc, info = env.step(action)
         rec.maybe_capture(u.model, u.data, u.sim_time)
         if not pushed and u.sim_time >= VIDEO_PUSH_START_S:
-            u.schedule_push((force * math.cos(a), force * math.sin(a), 0.0), VIDEO_PUSH_S)
+            u.schedule_push(force, VIDEO_PUSH_S)
             pushed = True
         if term or trunc:
             break
@@ -367,12 +367,10 @@ def write_outputs(args, res: dict, specs: list[str], policies: list) -> None:
 if __name__ == "__main__":
     try:
         sys.exit(main())
-    except KeyboardInterrupt:
-        _interrupted()
-    except Exception as exc:  # noqa: BLE001
-        from training.interrupt import caused_by_interrupt
+    except (KeyboardInterrupt, Exception) as exc:  # noqa: BLE001
+        from training.interrupt import interrupt_signal
 
-        if caused_by_interrupt(exc):  # Ctrl-C inside a write: the writer's error hides it
+        if interrupt_signal(exc) is not None:  # Ctrl-C, also inside a write
             _interrupted()
         print(f"internal error ({type(exc).__name__}): {exc}", file=sys.stderr)
         sys.exit(3)

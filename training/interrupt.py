@@ -78,8 +78,3 @@ def interrupt_signal(exc: BaseException) -> int | None:
         seen.add(id(exc))
         exc = exc.__cause__ or exc.__context__
     return None
-
-
-def caused_by_interrupt(exc: BaseException) -> bool:
-    """Whether `exc` is, or hides, an interrupt (`interrupt_signal`)."""
-    return interrupt_signal(exc) is not None

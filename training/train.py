@@ -286,7 +286,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 # keys read only when a run starts (a resumed chunk continues from its checkpoint)
 NEW_RUN_KEYS = ("init_from", "init_log_std", "curriculum_start")
-# the rules in the loop (`RULE_FLAGS`): fixed for a run, whose policy.json names them for all of it
 
 
 def load_config(args) -> tuple[TrainConfig, Path]:

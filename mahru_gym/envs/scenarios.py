@@ -25,6 +25,14 @@ def phase_crossed(prev: float, now: float, phase: float) -> bool:
     return (prev < phase <= now) or (now < prev and (phase > prev or phase <= now))
 
 
+def push_force(impulse_ns: float, direction_rad: float, duration_s: float) -> tuple:
+    """The constant force (x, y, z) [N] that gives `impulse_ns` over `duration_s` toward
+    `direction_rad` (0 along x, pi/2 along y; the heading frame of a walk that heads along
+    world x)."""
+    f = impulse_ns / duration_s
+    return (f * math.cos(direction_rad), f * math.sin(direction_rad), 0.0)
+
+
 def push_trial(
     env,
     policy,
@@ -50,9 +58,7 @@ def push_trial(
         ph = info["gait_phase"]
         if pushed_at is None and u.sim_time >= warmup_s:
             if phase_crossed(prev, ph, phase):
-                f = impulse_ns / duration_s
-                force = (f * math.cos(direction_rad), f * math.sin(direction_rad), 0.0)
-                u.schedule_push(force, duration_s)
+                u.schedule_push(push_force(impulse_ns, direction_rad, duration_s), duration_s)
                 pushed_at = u.sim_time
         prev = ph
         if pushed_at is not None and u.sim_time >= pushed_at + duration_s + settle_s:
