@@ -66,8 +66,11 @@ def test_every_shipped_protocol_and_evaluation_loads():
 
     for f in sorted((ROOT / "configs" / "eval").glob("*.yaml")):
         load_protocol(f)
+    def refuse(token):  # NaN / Infinity: Python's json reads them, strict JSON parsers do not
+        raise ValueError(f"non-standard JSON token {token}")
+
     for f in sorted(SHIPPED_DIR.glob("*/evaluation.json")):
-        protocol_from_mapping(json.loads(f.read_text())["protocol"])
+        protocol_from_mapping(json.loads(f.read_text(), parse_constant=refuse)["protocol"])
 
 
 def test_an_empty_push_list_skips_the_push_part():

@@ -316,8 +316,8 @@ def _interrupted() -> None:
 def json_safe(value):
     """`value` with every NaN or infinite float as None, so that `--json` writes standard JSON
     (`null`; NaN marks a quantity that is not defined, e.g. the final position error of a
-    velocity-command walk). Evaluation files written before this (the shipped ones among them)
-    hold `NaN` tokens, which Python's `json` reads and strict parsers refuse."""
+    velocity-command walk), which strict parsers read, not the `NaN` token of Python's `json`
+    (the shipped evaluations written before this were rewritten so, their checksums with them)."""
     if isinstance(value, float):
         return value if math.isfinite(value) else None
     if isinstance(value, dict):
