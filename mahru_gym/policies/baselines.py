@@ -65,7 +65,10 @@ class StabilizerGains:
         k_dcm_zmp: desired-ZMP shift per metre of DCM error [m/m] (the desired ZMP of the ankle
             feedback is the planned ZMP plus this times the DCM error).
         k_tilt: ankle roll offset per rad of torso tilt (gravity direction) [rad/rad]; -0.5 is
-            best (+0.5, +1 lowered every direction; -1 falls unpushed).
+            best (+0.5, +1 lowered every direction; -1 falls unpushed). At -0.5 it rolls the
+            ankles *with* a torso tilting sideways, keeping the soles flat under it (ankle
+            compliance): the opposite sign of a textbook attitude loop, which would press the
+            ZMP toward the tilt's side, is what the search found worse.
         k_tilt_pitch: the same for ankle pitch (None: equal to `k_tilt`); -0.5 cost 1-2 N s
             forward and backward, so 0.
         k_step: capture-point step adjustment (only in an env with `foothold_residual=True`):

@@ -27,6 +27,10 @@ class FootWrenchSensors:
     force_adr: tuple[int, int]
     torque_adr: tuple[int, int]
     foot_body_ids: tuple[int, int]
+    # the foot's mass below the sensor [kg], read when the session is built: under domain
+    # randomization (link masses +-10 %) the weight compensation keeps this nominal mass, as a
+    # robot's own estimator would (about 1 N of a 250 N load), while the foot's CoM position is
+    # the simulated one's (`xipos`)
     foot_mass: tuple[float, float]
 
     @classmethod

@@ -119,6 +119,12 @@ class Tick:
 
     `reference` is the reference sampled at the same instant `t` (what the measurement is to be
     scored against); `control` is what the controller used during the tick.
+
+    The kinematic quantities (CoM, its velocity, the pelvis, the F/T sites) and the sensor
+    readings are MuJoCo's of the state before the tick's last physics step (`mj_step` computes
+    them from the state it starts from), so they lag `t` and `sim_time` by one physics step
+    (1 ms at 1 kHz: about 0.2 mm of CoM at 0.2 m/s). Every quantity of a tick describes that
+    one state, so they are consistent with each other.
     """
 
     t: float  # reference time at the end of the tick [s]
