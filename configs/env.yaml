@@ -17,7 +17,7 @@ command:
   command_vy_max: 0.07
   command_yaw_rate_min: -0.2  # drawn yaw-rate range [rad/s] (step limit 0.2)
   command_yaw_rate_max: 0.2
-  command_change_min_s: 0.0   # mid-episode command changes every U(min, max) s; max 0: never
+  command_change_min_s: 0.0   # mid-episode command changes every U(min, max) s; max 0: never; min >= 0.5 where max > 0
   command_change_max_s: 0.0
 action:
   foothold_residual: false    # add (foothold_x, foothold_y): landing offset of the current swing

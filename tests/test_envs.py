@@ -4,6 +4,7 @@ randomization and config errors (CI smoke rollouts)."""
 from __future__ import annotations
 
 import pickle
+import sys
 import warnings
 
 import gymnasium as gym
@@ -459,7 +460,9 @@ def test_time_limit_comes_from_episode_s_and_policy_hz():
     "kwargs, message",
     [
         ({"policy_hz": 30.0}, "policy_hz = 30 is not a rate of whole control ticks"),
-        ({"policy_hz": 200 / 3}, "policy_hz = 66.6667 is not a rate of whole control ticks"),
+        ({"policy_hz": 200 / 3}, "policy_hz = 66.66666667 is not a rate of whole control"),
+        ({"policy_hz": 50.0000001}, "policy_hz = 50.0000001 is not a rate of whole control"),
+        ({"terrain_amplitude_m": np.True_}, "terrain_amplitude_m"),
         ({"episode_s": -1.0}, r"episode_s = -1.0 is out of range; allowed \[0.5, 300.0\] s"),
         ({"terrain_scale_m": 0.05}, r"terrain_scale_m = 0.05 is out of range; allowed \[0.12"),
         ({"pushes": 1}, "pushes: expected true or false"),
@@ -471,6 +474,8 @@ def test_time_limit_comes_from_episode_s_and_policy_hz():
         ({"command": (5.0, 0.0, 0.0)}, r"command: vx = 5.0 is beyond the step limits; allowed \["),
         ({"command": (0.1, 0.0, -0.5)}, r"command: yaw_rate = -0.5 is beyond the step limits"),
         ({"push_impulse_min_ns": 30.0}, "push_impulse_min_ns = 30.0 is above"),
+        ({"command_change_max_s": 0.3}, r"command_change_min_s = 0.0 s with command_change_max_s"),
+        ({"command_change_max_s": 5.0}, r"allowed command_change_min_s in \[0.5, "),
         ({"color": "red"}, "color: unknown env argument"),
         ({"terrain_amplitude_m": 0.02, "episode_s": 100.0}, "episode_s = 100.0 s: at the fastest"),
     ],
@@ -478,6 +483,23 @@ def test_time_limit_comes_from_episode_s_and_policy_hz():
 def test_invalid_config_values_raise_clear_errors(kwargs, message):
     with pytest.raises(ConfigError, match=message):
         gym.make("MahruWalk-v0", **kwargs)
+
+
+def test_command_changes_come_at_the_configured_intervals():
+    """Mid-episode command changes every U(min, max) s, as configured (the draw used to raise
+    the minimum to 0.5 s silently, and a maximum below that crashed every reset)."""
+    env = gym.make("MahruWalk-v1", command_change_min_s=0.5, command_change_max_s=0.6).unwrapped
+    k = env.observation_layout["command"]
+    obs, _ = env.reset(seed=3)
+    times, last = [], obs[k].copy()
+    for step in range(1, 150):  # 3 s at 50 Hz
+        obs, _, term, trunc, _ = env.step(np.zeros(env.action_space.shape, np.float32))
+        assert not (term or trunc)
+        if not np.array_equal(obs[k], last):
+            times.append(step * 0.02)
+            last = obs[k].copy()
+    gaps = np.diff([0.0, *times])
+    assert len(times) >= 4 and gaps.min() >= 0.5 - 1e-9 and gaps.max() <= 0.6 + 0.02 + 1e-9
 
 
 def test_the_yaml_spells_out_every_default_in_its_section():
@@ -752,3 +774,17 @@ def test_a_push_trial_cut_short_by_the_time_limit_is_not_a_success():
     kwargs = push_env_kwargs({}, Protocol(push_warmup_s=1.0, push_settle_s=3.0))
     env = gym.make("MahruWalk-v1", **kwargs)
     assert push_trial(env, ZeroResidual(env), **trial)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the display check is Linux's")
+def test_human_rendering_without_a_display_raises_instead_of_ending_the_interpreter(monkeypatch):
+    """GLFW's failure inside MuJoCo's viewer ended the process (exit status 1, no exception)."""
+    from mahru_gym.envs.rendering import RenderError
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    env = gym.make("MahruWalk-v0", render_mode="human")
+    env.reset(seed=0)
+    with pytest.raises(RenderError, match='use render_mode="rgb_array" with MUJOCO_GL=egl'):
+        env.render()
+    env.close()

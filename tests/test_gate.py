@@ -64,12 +64,38 @@ def test_the_gate_opens_on_the_error_norm_holds_fades_and_rearms(flat_env):
         rule.weight(_obs(layout))
     assert rule.weight(_obs(layout, (0.0, 0.2))) == 1.0 and rule.opened == 2
     assert [rule.weight(_obs(layout)) for _ in range(hold)] == [1.0] * hold
-    # entering the state before the first lift-off (gait phase exactly 0) closes it: a new
-    # episode; while the phase stays there (the first second) the gate holds as anywhere else
+    # the state before the first lift-off (gait phase exactly 0: every episode's first second)
+    # closes it at every step, so that a new episode starts closed even after one that ended
+    # there; there it is open on the steps past the trigger, and the hold runs from the last
+    # of them on after the lift-off
     start = (0.0, 1.0)
     assert rule.weight(_obs(layout, phase=start)) == 0.0 and rule.since is None
     assert rule.weight(_obs(layout, (0.2, 0.0), phase=start)) == 1.0 and rule.opened == 3
-    assert [rule.weight(_obs(layout, phase=start)) for _ in range(hold)] == [1.0] * hold
+    assert rule.weight(_obs(layout, phase=start)) == 0.0 and rule.since is None
+    assert rule.weight(_obs(layout, (0.2, 0.0), phase=start)) == 1.0 and rule.opened == 4
+    assert [rule.weight(_obs(layout)) for _ in range(hold)] == [1.0] * hold
+
+
+def test_the_gate_closes_at_a_reset_after_an_episode_that_ended_before_lift_off():
+    """The gate reset only on *entering* the state before the first lift-off: after an episode
+    that ended in that state with the gate open (a fall, a short episode), the next episode
+    started with it open, without `episode_start`."""
+    p = load_policy("default")
+    env = p.make_env(episode_s=0.8, pushes=False)
+    try:
+        o, _ = env.reset(seed=0)
+        env.unwrapped.schedule_push((150.0, 0.0, 0.0), 0.1, start_s=0.3)
+        done = False
+        while not done:
+            a, _ = p.predict(o)
+            o, _, term, trunc, _ = env.step(a)
+            done = term or trunc
+        assert p.opened >= 1  # the push opened it before the first lift-off
+        o, _ = env.reset(seed=1)
+        a, _ = p.predict(o)
+        assert not a.any()  # closed: the nominal gait
+    finally:
+        env.close()
 
 
 def test_bad_gate_settings_are_named():

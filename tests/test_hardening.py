@@ -66,6 +66,7 @@ def test_every_shipped_protocol_and_evaluation_loads():
 
     for f in sorted((ROOT / "configs" / "eval").glob("*.yaml")):
         load_protocol(f)
+
     def refuse(token):  # NaN / Infinity: Python's json reads them, strict JSON parsers do not
         raise ValueError(f"non-standard JSON token {token}")
 

@@ -775,6 +775,50 @@ def test_the_checksums_cover_every_shipped_file(tmp_path):
         load_policy(d)
 
 
+def test_a_policy_folder_without_policy_json_is_refused_and_nothing_is_written(tmp_path):
+    """A shipped folder (or a copy of one) without `policy.json` is refused by name: its
+    config.yaml does not hold what shipping added (the gate, the latches), so deriving the env
+    from it loaded `default` as a plain, ungated network at curriculum level 0. The loader
+    writes nothing (it wrote a policy.json, which then failed the checksum)."""
+    import mahru_gym.policies.loading as loading
+
+    for drop in (("policy.json",), ("policy.json", "checksums.json")):
+        d = tmp_path / "-".join(drop)
+        shutil.copytree(loading.SHIPPED_DIR / "default", d)
+        for name in drop:
+            (d / name).unlink()
+        with pytest.raises(PolicyError, match="missing policy.json"):
+            load_policy(d)
+        assert not (d / "policy.json").exists()
+
+
+def test_a_run_folder_without_policy_json_is_derived_from_its_config(run_dir, tmp_path):
+    """A training run written before every model had a policy.json beside it: the env comes
+    from its config.yaml and checkpoint state, in memory."""
+    d = tmp_path / "run"
+    shutil.copytree(run_dir, d)
+    want = load_policy(d)
+    for folder in (d, d / "checkpoint"):
+        (folder / "policy.json").unlink()
+    got = load_policy(d)
+    assert (got.env_id, got.env_kwargs) == (want.env_id, want.env_kwargs)
+    assert not (d / "policy.json").exists()
+
+
+def test_a_shipped_name_is_the_shipped_policy_beside_a_folder_of_that_name(tmp_path, monkeypatch):
+    """`load_policy("default")` from a folder holding `default/` (a run folder seen from
+    `runs/`) is still the shipped policy; the folder is reached as a path."""
+    import mahru_gym.policies.loading as loading
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "default").mkdir()
+    assert loading.resolve("default") == loading.SHIPPED_DIR / "default"
+    with pytest.raises(PolicyError, match="missing model.zip"):
+        load_policy("./default")
+    with pytest.raises(PolicyError, match="missing model.zip"):
+        load_policy(tmp_path / "default")
+
+
 def test_a_shipped_policy_without_its_checksums_is_refused(tmp_path, monkeypatch):
     """Every shipped policy is checked on load: one whose checksums.json is gone (its files
     then unchecked: an edited policy.json loaded) is refused by name; a user's own folder

@@ -29,6 +29,7 @@ _VX, _VY, _WZ = (
     (round(lo, 9), round(hi, 9)) for lo, hi in command_bounds(FootstepLimits(), GaitConfig())
 )
 POLICY_RATES_OF = 200.0  # policy_hz must divide this [Hz] (200, 100, 50, 40, 25, 20, 10, 8, 5)
+COMMAND_CHANGE_MIN_S = 0.5  # the shortest interval between mid-episode command changes [s]
 _SIM = SimConfig()  # the session's defaults: 1 kHz physics, 50 Hz control (the slowest verified)
 
 
@@ -75,7 +76,9 @@ class EnvConfig:
     command_vy_max: float = spec(0.07, *_VY, "m/s", "drawn lateral velocity, upper")
     command_yaw_rate_min: float = spec(-0.2, *_WZ, "rad/s", "drawn yaw rate, lower")
     command_yaw_rate_max: float = spec(0.2, *_WZ, "rad/s", "drawn yaw rate, upper")
-    command_change_min_s: float = spec(0.0, 0.0, 300.0, "s", "mid-episode change interval, min")
+    command_change_min_s: float = spec(
+        0.0, 0.0, 300.0, "s", "mid-episode change interval, min (>= 0.5 where max > 0)"
+    )
     command_change_max_s: float = spec(0.0, 0.0, 300.0, "s", "... max (0: no change)")
     # action
     foothold_residual: bool = flag(False, "add the (x, y) landing offset of the current swing")
@@ -158,7 +161,7 @@ class EnvConfig:
         # divisor of 200 themselves (200 / 3 Hz would need a 66.7 Hz IK grid: not one)
         if abs(ratio - round(ratio)) > 1e-9 or round(POLICY_RATES_OF) % round(ratio):
             raise ConfigError(
-                f"policy_hz = {self.policy_hz:g} is not a rate of whole control ticks; allowed "
+                f"policy_hz = {self.policy_hz:.10g} is not a rate of whole control ticks; allowed "
                 "200, 100, 50, 40, 25, 20, 10, 8, 5 Hz (200 / policy_hz a divisor of 200)"
             )
         for lo, hi in (
@@ -176,6 +179,13 @@ class EnvConfig:
                     f"{lo} = {getattr(self, lo)} is above {hi} = {getattr(self, hi)}; "
                     f"allowed {lo} <= {hi}"
                 )
+        if self.command_change_max_s > 0 and self.command_change_min_s < COMMAND_CHANGE_MIN_S:
+            raise ConfigError(
+                f"command_change_min_s = {self.command_change_min_s} s with command_change_max_s "
+                f"= {self.command_change_max_s} s: with command changes on (max > 0) the interval "
+                f"between them must be at least {COMMAND_CHANGE_MIN_S} s; allowed "
+                f"command_change_min_s in [{COMMAND_CHANGE_MIN_S}, command_change_max_s]"
+            )
         if self.command is not None:
             c = self.command
             if (
@@ -319,8 +329,10 @@ def _coerce(name: str, value: Any) -> Any:
     f = {f.name: f for f in dataclasses.fields(EnvConfig)}.get(name)
     if f is None:
         return value  # unknown: EnvConfig.replace names it
+    if isinstance(value, np.bool_) and f.metadata.get("kind") == "bool":
+        return bool(value)  # np.True_ for a flag (for a number it stays, and is refused)
     if isinstance(value, np.generic) and not isinstance(value, np.bool_):
-        value = value.item()  # np.float32(0.01) is a number (np.bool_ stays: not a bool)
+        value = value.item()  # np.float32(0.01) is a number (np.bool_ stays: not a number)
     is_float = isinstance(f.default, float)
     if (
         is_float

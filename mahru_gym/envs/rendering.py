@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numbers
 import os
+import sys
 
 import mujoco
 
@@ -64,6 +65,13 @@ class SceneView:
     def human(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         """Show the state in MuJoCo's passive viewer (opened on first call)."""
         if self._viewer is None:
+            if sys.platform.startswith("linux") and not (
+                os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+            ):  # GLFW would fail inside MuJoCo and end the interpreter, not raise
+                raise RenderError(
+                    'render_mode="human": no display (neither DISPLAY nor WAYLAND_DISPLAY is '
+                    'set); on a headless machine use render_mode="rgb_array" with MUJOCO_GL=egl'
+                )
             from mujoco import viewer
 
             self._viewer = viewer.launch_passive(model, data)

@@ -47,10 +47,12 @@ no waist joint, so the legs realise it. Actions are clipped to [-1, 1]; with
 episode (`failure = "diverged"`).
 
 ## Observation space
-`Box(-inf, inf, (n,), float32)`; the layout is `env.unwrapped.observation_layout` (names, slices,
-units; `observation_layout.table()` prints it). Only what the robot senses (pelvis IMU, leg
-encoders, ankle F/T, with optional noise and bias) and the plan; positions and velocities are
-relative to the stance sole (measured robot vs measured sole, plan vs planned sole).
+`Box(-OBS_BOUND, OBS_BOUND, (n,), float32)` (`OBS_BOUND` = 100: every entry is clipped there; a
+diverging simulation's NaN reads 0, and the episode ends); the layout is
+`env.unwrapped.observation_layout` (names, slices, units; `observation_layout.table()` prints
+it). Only what the robot senses (pelvis IMU, leg encoders, ankle F/T, with optional noise and
+bias) and the plan; positions and velocities are relative to the stance sole (measured robot vs
+measured sole, plan vs planned sole).
 
 ## Rewards (`info["reward_terms"]`, their sum is the reward; weights `w_*`)
 alive, com_tracking (exp kernel of the CoM error relative to the stance sole), velocity_tracking
@@ -425,7 +427,7 @@ class MahruWalkEnv(gym.Env):
         c = self.config
         if c.command is not None or c.path is not None or c.command_change_max_s <= 0:
             return math.inf
-        return now + rng.uniform(max(c.command_change_min_s, 0.5), c.command_change_max_s)
+        return now + rng.uniform(c.command_change_min_s, c.command_change_max_s)
 
     def _draw_bias(self, rng: np.random.Generator) -> np.ndarray:
         c = self.config

@@ -22,10 +22,11 @@ than ungated (2-5 policy steps into a 0.1 s push at the nominal gait's threshold
 `GatedPolicy(policy, env, gate)`: evaluation spec `gated:NAME_OR_FOLDER` (a policy gated already,
 at any depth, is refused: two gates would square the fade). The gate belongs outermost: a
 wrapper around it (`latched:gated:X`, `stabilized:gated:X`) acts while it is closed. Its state
-is reset by `predict(..., episode_start=True)` and when the observation enters the state before
-the first lift-off (gait phase exactly 0, held there for the first second of an episode): at
-every `reset`. The wrapped policy is called at every step, the gate open or not, so a stateful
-policy inside (a latch) keeps its own time.
+is reset by `predict(..., episode_start=True)` and at every step of the state before the first
+lift-off (gait phase exactly 0, held there for the first second of an episode): at every
+`reset`, also after an episode that ended in its first second (there the gate is open only on
+the steps whose error passes the trigger). The wrapped policy is called at every step, the
+gate open or not, so a stateful policy inside (a latch) keeps its own time.
 
 `GatedEnv(env, gate)`: the gate in the loop, for training a residual that acts behind it
 (`training`'s `gated`): the same rule on the same observations, so a network trained in it acts
@@ -89,14 +90,15 @@ class GateRule:
     def reset(self) -> None:
         """Close the gate (a new episode)."""
         self.since: int | None = None  # policy steps since the error's last pass; None: closed
-        self._at_start = False  # the last observation was before the first lift-off
 
     def weight(self, obs: np.ndarray) -> float:
         """Advance the gate by one policy step on `obs`; the policy's share of the action."""
-        at_start = before_lift_off(obs[self._phase])
-        if at_start and not self._at_start:  # entered it: an episode's start
+        if before_lift_off(obs[self._phase]):
+            # every episode starts here (the first second), and an observation cannot tell a
+            # new episode from the one before that ended here too (a fall in its first second):
+            # before the first lift-off the gate is open only on the steps whose error passes
+            # the trigger, its hold and fade start at the lift-off
             self.reset()
-        self._at_start = at_start
         vm, vp = obs[self._v_meas], obs[self._v_plan]
         e = math.hypot(float(vm[0] - vp[0]), float(vm[1] - vp[1]))
         if e > self.gate.trigger_ms:

@@ -75,12 +75,17 @@ def shipped_names() -> list[str]:
 
 def resolve(path_or_name: str | Path) -> Path:
     """A folder path, a run folder (its `checkpoint/` if the run has no final model yet), or the
-    name of a shipped policy."""
+    name of a shipped policy. A shipped name given as a string (`"default"`) is the shipped
+    policy even where the working directory holds a folder of that name (a training run's
+    `runs/default`, seen from `runs/`): scripts find it from anywhere. That folder is reached
+    as a path: `"./default"` or `Path("default")`."""
     if not isinstance(path_or_name, (str, Path)) or not str(path_or_name).strip():
         raise PolicyError(
             "policy: expected a policy folder, a run folder or a shipped name "
             f"({', '.join(shipped_names()) or 'none shipped'}), got {path_or_name!r}"
         )
+    if isinstance(path_or_name, str) and path_or_name in shipped_names():
+        return SHIPPED_DIR / path_or_name
     p = Path(path_or_name)
     if p.is_dir():
         if not (p / "model.zip").exists() and (p / "checkpoint" / "model.zip").exists():
@@ -123,8 +128,12 @@ def run_meta(run_dir: Path) -> dict:
     """`policy.json` contents derived from a training run folder (`config.yaml` and the
     checkpoint's curriculum level)."""
     from mahru_gym.config import load_yaml
+    from mahru_gym.errors import ConfigError
 
-    cfg = load_yaml(run_dir / "config.yaml")  # as the trainer reads it
+    try:
+        cfg = load_yaml(run_dir / "config.yaml")  # as the trainer reads it
+    except (ConfigError, OSError) as exc:
+        raise PolicyError(f"run folder {run_dir}: config.yaml: {exc}") from None
     level = 0
     state = run_dir / "checkpoint" / "state.json"
     try:
@@ -145,12 +154,24 @@ def run_meta(run_dir: Path) -> dict:
         ) from None
 
 
+def _derived_run(folder: Path) -> Path | None:
+    """The training run whose `config.yaml` stands in for the missing `policy.json` of
+    `folder` (a run folder, with its `checkpoint/`, written before every model had one beside
+    it), or None. A shipped policy's folder (`checksums.json`, no `checkpoint/`), or a copy of
+    one, never: its `policy.json` carries what shipping added (the gate, the latches), which no
+    training config holds."""
+    if (folder / "policy.json").exists() or (folder / "checksums.json").exists():
+        return None
+    run = folder.parent if folder.name == "checkpoint" else folder
+    if (run / "config.yaml").is_file() and (run / "checkpoint").is_dir():
+        return run
+    return None
+
+
 def _check_files(folder: Path) -> None:
-    if not (folder / "policy.json").exists():
-        run = folder.parent if folder.name == "checkpoint" else folder
-        if (run / "config.yaml").exists():  # a training run: derive the env from its config
-            (folder / "policy.json").write_text(json.dumps(run_meta(run), indent=2) + "\n")
     for name in FILES:
+        if name == "policy.json" and _derived_run(folder) is not None:
+            continue  # read_meta derives it from the run's config (nothing is written)
         if not (folder / name).is_file():
             raise PolicyError(f"policy folder {folder}: missing {name}")
     sums_file = folder / "checksums.json"
@@ -292,12 +313,24 @@ def policy_folder(path_or_name: str | Path) -> Path:
 
 def read_meta(folder: Path) -> dict:
     """A policy folder's `policy.json`: `env_id`, `env_kwargs` and the optional flags of
-    `WRAPPER_FLAGS` (bools) checked. Raises `PolicyError`."""
+    `WRAPPER_FLAGS` (bools) checked; for a training run folder without one, what `run_meta`
+    derives from its config (in memory: a loader writes nothing). Raises `PolicyError`."""
     try:
-        meta = json.loads((folder / "policy.json").read_text())
+        run = _derived_run(folder)
+        if run is not None:
+            meta = run_meta(run)
+        else:
+            meta = json.loads((folder / "policy.json").read_text())
         meta["env_id"], meta["env_kwargs"]
         flags = {k: meta.get(k, False) for k in WRAPPER_FLAGS}
-    except (json.JSONDecodeError, KeyError, TypeError, AttributeError, UnicodeDecodeError) as exc:
+    except (
+        OSError,
+        json.JSONDecodeError,
+        KeyError,
+        TypeError,
+        AttributeError,
+        UnicodeDecodeError,
+    ) as exc:
         raise PolicyError(f"{folder / 'policy.json'}: unreadable ({exc})") from None
     if not isinstance(meta["env_id"], str) or not isinstance(meta["env_kwargs"], dict):
         raise PolicyError(
