@@ -16,6 +16,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 import mahru_gym  # noqa: F401  (registers the ids)
 from mahru_gym.envs import MahruWalkEnv
 from mahru_gym.envs.config import SECTIONS, EnvConfig, env_config_from_sections
+from mahru_gym.envs.rewards import TERMS
 from mahru_gym.errors import ConfigError, SessionError
 from mahru_gym.sim import terrain
 from mahru_gym.sim.session import WalkSession
@@ -171,6 +172,7 @@ def test_reward_is_the_sum_of_its_terms():
     for _ in range(30):
         _, r, term, trunc, info = env.step(rng.uniform(-1, 1, 6).astype(np.float32))
         assert set(info["reward_terms"]) >= {"alive", "com_tracking", "zmp_margin", "action_rate"}
+        assert tuple(info["reward_terms"]) == TERMS
         assert r == pytest.approx(sum(info["reward_terms"].values()), abs=1e-12)
         if term or trunc:
             break
@@ -376,8 +378,10 @@ def test_a_random_action_rollout_with_the_strongest_disturbances_never_raises():
 def test_a_nan_action_ends_the_episode_cleanly_and_stepping_on_raises():
     env = gym.make("MahruWalk-v0").unwrapped
     env.reset(seed=0)
-    _, _, term, _, info = env.step(np.full(6, np.nan, np.float32))
+    _, r, term, _, info = env.step(np.full(6, np.nan, np.float32))
     assert term and info["failure"] == "diverged"
+    # every term named, as on any other step (the fall only: a logger of terms by name)
+    assert tuple(info["reward_terms"]) == TERMS and r == sum(info["reward_terms"].values()) < 0
     with pytest.raises(SessionError, match="ended"):
         env.step(np.zeros(6, np.float32))
     with pytest.raises(SessionError, match="shape"):

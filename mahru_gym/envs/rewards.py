@@ -41,6 +41,20 @@ class RewardInputs:
     failed: bool
 
 
+#: the names of `reward_terms`, in its order (every step's `info["reward_terms"]` has them all)
+TERMS = (
+    "alive",
+    "com_tracking",
+    "velocity_tracking",
+    "upright",
+    "zmp_margin",
+    "foot_slip",
+    "action",
+    "action_rate",
+    "fall",
+)
+
+
 def reward_terms(r: RewardInputs, c: EnvConfig) -> dict[str, float]:
     """The weighted terms (their sum is the reward)."""
     # scalar terms in `math` (numpy scalar functions cost microseconds each; same values)

@@ -131,7 +131,7 @@ from mahru_gym.envs.observations import (
 )
 from mahru_gym.envs.perturbations import PushQueue, Randomizer
 from mahru_gym.envs.rendering import SceneView
-from mahru_gym.envs.rewards import RewardInputs, reward_terms
+from mahru_gym.envs.rewards import TERMS, RewardInputs, reward_terms
 from mahru_gym.errors import ConfigError, SessionError
 from mahru_gym.robot.names import FOOT_GEOMS, TORSO_BODY
 from mahru_gym.sim import terrain
@@ -559,7 +559,7 @@ class MahruWalkEnv(gym.Env):
     def _end_nonfinite(self, a: np.ndarray):
         self.session.end = Ending(EndReason.DIVERGED, "non-finite action")
         obs, aux = self._observe()
-        terms = {"fall": -self.config.w_fall}
+        terms = {**dict.fromkeys(TERMS, 0.0), "fall": -self.config.w_fall}  # every term named
         return obs, float(terms["fall"]), True, False, self._info(self.session.end, terms, aux)
 
     def _maybe_change_command(self) -> None:
