@@ -164,11 +164,17 @@ def test_a_baseline_needs_a_mahru_gym_env():
         ClassicStabilizer(gym.make("CartPole-v1"))
 
 
-def test_a_mirrored_policy_needs_the_env_its_policy_was_trained_in():
+def test_a_wrapper_needs_the_env_its_policy_was_trained_in():
+    """Every wrapper refuses, when built, an env whose observations are not its policy's (the
+    gate and the stabilizer failed only at their first predict)."""
     from mahru_gym.policies import MirroredPolicy
+    from mahru_gym.policies.gate import GatedPolicy
+    from mahru_gym.policies.stabilized import StabilizedPolicy
 
-    with pytest.raises(ObservationError, match="MirroredPolicy: the policy's observations"):
-        MirroredPolicy(load_policy("calm"), gym.make("MahruWalkRobust-v0", foothold_residual=True))
+    calm, other = load_policy("calm"), gym.make("MahruWalkRobust-v0", foothold_residual=True)
+    for wrapper in (MirroredPolicy, GatedPolicy, StabilizedPolicy):
+        with pytest.raises(ObservationError, match=f"{wrapper.__name__}: the policy's obs"):
+            wrapper(calm, other)
 
 
 @pytest.mark.parametrize("name", [None, 123, "", "  "])

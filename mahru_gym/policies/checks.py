@@ -33,14 +33,23 @@ def checked_observation(observation, size: int) -> np.ndarray:
     return obs
 
 
-def env_layout(env, who: str):
+def env_layout(env, who: str, policy=None):
     """The observation layout of a mahru_gym env (`env.unwrapped.observation_layout`), or
-    `ObservationError` naming `who` for any other object."""
+    `ObservationError` naming `who` for any other object, or, with the `policy` a wrapper
+    wraps, for an env whose observations differ in size from the policy's
+    (`observation_space`, where it has one): refused when the wrapper is built, not at its
+    first `predict`."""
     layout = getattr(getattr(env, "unwrapped", None), "observation_layout", None)
     if layout is None:
         raise ObservationError(
             f"{who}: expected a mahru_gym env (MahruWalk-v1, MahruWalkRobust-v1 or their -v0, from "
             f"gymnasium.make), got {type(env).__name__}"
+        )
+    space = getattr(policy, "observation_space", None)
+    if space is not None and space.shape != (layout.size,):
+        raise ObservationError(
+            f"{who}: the policy's observations {space.shape} are not the env's "
+            f"({layout.size},); wrap it in the env it was trained in"
         )
     return layout
 

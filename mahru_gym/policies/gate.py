@@ -135,7 +135,7 @@ class GatedPolicy(RuleWrapper):
     closes every gate and resets the wrapped policy."""
 
     def __init__(self, policy, env, gate: DisturbanceGate | None = None) -> None:
-        layout = env_layout(env, "GatedPolicy")
+        layout = env_layout(env, "GatedPolicy", policy)
         if is_gated(policy):
             raise ConfigError(
                 "GatedPolicy: the policy is gated already (a gated: prefix inside, or a "

@@ -175,7 +175,7 @@ class LatchedLeanPolicy(RuleWrapper):
     def __init__(self, policy, env, latch: LeanLatch | None = None) -> None:
         latch = latch or LATERAL
         self._index = torso_action_index(env, "LatchedLeanPolicy", latch.action_name)
-        layout = env_layout(env, "LatchedLeanPolicy")
+        layout = env_layout(env, "LatchedLeanPolicy", policy)
         u = env.unwrapped
         inner = tuple(getattr(policy, "latch_axes", ()))
         if latch.axis in inner:

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from mahru_gym.envs.mirror import mirror_maps
-from mahru_gym.errors import ConfigError, ObservationError
+from mahru_gym.errors import ConfigError
 from mahru_gym.policies.checks import checked_observation, env_layout
 
 
@@ -24,13 +24,7 @@ class MirroredPolicy:
     the spaces of a `TrainedPolicy`)."""
 
     def __init__(self, policy, env) -> None:
-        layout = env_layout(env, "MirroredPolicy")
-        space = getattr(policy, "observation_space", None)
-        if space is not None and space.shape != (layout.size,):
-            raise ObservationError(
-                f"MirroredPolicy: the policy's observations {space.shape} are not the env's "
-                f"({layout.size},); mirror it in the env it was trained in"
-            )
+        layout = env_layout(env, "MirroredPolicy", policy)
         if getattr(policy, "stateful", False):  # its state would advance twice per step
             raise ConfigError(
                 f"MirroredPolicy: {type(policy).__name__} keeps a state over the steps, and the "

@@ -20,7 +20,7 @@ import gymnasium as gym
 import numpy as np
 
 from mahru_gym.policies.baselines import ClassicStabilizer, StabilizerGains
-from mahru_gym.policies.checks import checked_observation
+from mahru_gym.policies.checks import checked_observation, env_layout
 
 
 def summed(stabilizer_action, residual) -> np.ndarray:
@@ -38,6 +38,7 @@ class StabilizedPolicy:
     stateful = True  # the stabilizer's filter and latch: one call per policy step
 
     def __init__(self, policy, env, gains: StabilizerGains | None = None) -> None:
+        env_layout(env, "StabilizedPolicy", policy)  # an env of the policy's observations
         self.policy = policy
         self.stabilizer = ClassicStabilizer(env, gains)
 
