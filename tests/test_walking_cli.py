@@ -273,9 +273,81 @@ def test_clipped_footsteps_of_a_velocity_command_get_a_note(tmp_path, capsys):
     out = str(tmp_path / "v.npz")
     assert main(["--velocity", "-0.2", "0.075", "-0.2", "--duration", "5", "--out", out]) == 0
     err = capsys.readouterr().err
-    assert "note: 6 of 6 footsteps clipped to the step limits" in err
+    # the walk's own landings: the two closing ones are not clipped (the count was of every
+    # landing planned ahead, re-planned ones too: "7 of 6" at another command)
+    assert "note: 4 of 6 footsteps clipped to the step limits" in err
     assert main(["--velocity", "0.1", "0.0", "0.0", "--duration", "4", "--out", out]) == 0
     assert capsys.readouterr().err == ""
+    for vel, dur in ((("-0.2", "-0.075", "-0.2"), "5"), (("-0.2", "-0.075", "-0.2"), "1e-9")):
+        assert main(["--velocity", *vel, "--duration", dur, "--out", out]) == 0
+        n, of = (int(w) for w in capsys.readouterr().err.split()[1:4:2])
+        assert 0 < n <= of
+
+
+def test_the_walked_command_is_the_summarys_and_steps_only_go_with_a_path(tmp_path, capsys):
+    out = str(tmp_path / "v.npz")
+    assert main(["--velocity", "0.5", "0.0", "0.0", "--duration", "2", "--out", out]) == 0
+    cap = capsys.readouterr()
+    assert "note: command clipped to (0.3, 0.0, 0.0)" in cap.err
+    assert cap.out.startswith("velocity (0.3, 0.0, 0.0) for 2.0 s:")
+    assert (
+        main(["--velocity", "0.1", "0", "0", "--duration", "2", "--steps", "4", "--out", out]) == 2
+    )
+    assert "--steps: only with --path" in capsys.readouterr().err
+    assert main(["--path", "side_left", "--steps", "2", "--out", out]) == 2
+    assert "path 'side_left' with steps = 2 makes 2 footsteps" in capsys.readouterr().err
+
+
+def test_a_pattern_whose_zmp_leaves_the_soles_gets_a_note(tmp_path, capsys):
+    """The generator assumes its way-points reachable; gait settings inside their ranges can
+    still put the ZMP outside the soles (here 2.9 cm in the start transient): the CLI says so."""
+    out = str(tmp_path / "p.npz")
+    fast = {**EXAMPLE, "gait": {**EXAMPLE["gait"], "ssp_duration": 0.4, "dsp_duration": 0.1}}
+    assert main(["--json", str(write(tmp_path, fast)), "--out", out]) == 0
+    assert "note: the planned ZMP leaves the planned support polygon by up to 2.9 cm" in (
+        capsys.readouterr().err
+    )
+    for args in (["--json", str(write(tmp_path, EXAMPLE))], ["--path", "square"], []):
+        assert main([*args, "--out", out]) == 0
+        assert "planned ZMP leaves" not in capsys.readouterr().err
+    steep = {**EXAMPLE, "gait": {**EXAMPLE["gait"], "zmp_slope": 0.3}}
+    assert main(["--json", str(write(tmp_path, steep)), "--out", out]) == 2
+    assert "gait.zmp_slope = 0.3 m/s over gait.ssp_duration = 0.8 s" in capsys.readouterr().err
+
+
+def test_the_files_foot_yaw_is_continuous_through_a_turn_past_pi(tmp_path):
+    out = tmp_path / "sq.npz"
+    assert main(["--path", "square", "--out", str(out)]) == 0
+    d = np.load(out)
+    for side in ("left_foot", "right_foot"):
+        assert np.abs(np.diff(d[side][:, 3])).max() < 0.01  # a 2 pi jump at a touchdown before
+        assert d[side][-1, 3] == pytest.approx(2 * np.pi)  # a full turn
+
+
+def test_the_preview_files_zmp_rate_is_its_own(tmp_path):
+    """`--method preview` wrote the analytic pattern's ZMP rate beside the preview ZMP."""
+    out = tmp_path / "pv.npz"
+    assert main(["--method", "preview", "--out", str(out)]) == 0
+    d = np.load(out)
+    fwd = np.diff(d["zmp"], axis=0) / np.diff(d["t"])[:, None]
+    assert np.abs(fwd - d["zmp_vel"][:-1]).max() < 0.005  # m/s (the analytic one: 0.63)
+
+
+def test_footstep_heights_get_a_note(tmp_path, capsys):
+    steps = [dict(f) for f in EXAMPLE["footsteps"]]
+    steps[1]["z"] = 0.03
+    assert (
+        main(
+            [
+                "--json",
+                str(write(tmp_path, {**EXAMPLE, "footsteps": steps})),
+                "--out",
+                str(tmp_path / "z.npz"),
+            ]
+        )
+        == 0
+    )
+    assert "note: 1 footsteps at ground heights other than 0" in capsys.readouterr().err
 
 
 def test_too_large_outputs_are_refused_before_sampling(tmp_path, capsys, monkeypatch):

@@ -213,3 +213,45 @@ def test_a_sample_at_a_playback_rate_has_the_derivatives_of_the_played_pattern(t
         mid.phase_progress,
     )
     assert at_rate(mid, 1.0) is mid
+
+
+def test_a_time_that_is_not_finite_is_refused():
+    """`sample(inf)` on a velocity walk emitted phases forever; NaN returned the rest state."""
+    from mahru_gym.errors import PlanningError
+
+    planner = VelocityFootstepPlanner(G, FootstepLimits(), L0, R0, (0.2, 0.0, 0.0))
+    ref = WalkingReference(PatternGenerator(G, planner))
+    for t in (float("inf"), float("nan"), "3.0", None):
+        with pytest.raises(PlanningError, match="is not a finite time"):
+            ref.sample(t)
+    with pytest.raises(PlanningError, match=r"times\[1\] = nan is not a finite time"):
+        ref.sample_arrays(np.array([1.0, np.nan]))
+    with pytest.raises(PlanningError, match="t_start: expected a finite time"):
+        PatternGenerator(G, planner, t_start=float("nan"))
+
+
+def test_footsteps_added_after_the_stop_is_planned_are_refused():
+    """`replace_from` after the generator planned the stop was accepted and ignored: the walk
+    ended at the old last landing. Before the stop it still extends the walk."""
+    from mahru_gym.errors import FootstepError
+    from mahru_gym.walking.build import reference_from_footsteps
+    from mahru_gym.walking.paths import named_path
+
+    p = named_path("straight", steps=4)
+    for t, extends in ((4.1, True), (6.0, False), (8.0, False)):
+        ref = reference_from_footsteps(p.gait, p.start_left, p.start_right, p.footsteps)
+        src = ref.generator.source
+        ref.sample(t)
+        n, last = len(src.footsteps), src.footsteps[-1]
+        more = [
+            Footstep("left", last.x + 0.2, 0.09, 0.0),
+            Footstep("right", last.x + 0.4, -0.09, 0.0),
+            Footstep("left", last.x + 0.4, 0.09, 0.0),
+        ]
+        if extends:
+            src.replace_from(n + 1, more)
+            ref.generator.run_to_end()
+            assert ref.generator.footholds()[-1].x == pytest.approx(last.x + 0.4)
+        else:
+            with pytest.raises(FootstepError, match="the walk's stop is planned already"):
+                src.replace_from(n + 1, more)

@@ -34,9 +34,11 @@ from mahru_gym.walking.build import (
 )
 from mahru_gym.walking.config import WalkingConfig, load_walking_config
 from mahru_gym.walking.footstep_file import load_footstep_file
+from mahru_gym.walking.lipm import GRAVITY
 from mahru_gym.walking.paths import PATHS
 from mahru_gym.walking.preview import preview_gains, run_preview, waypoint_reference
 from mahru_gym.walking.reference import WalkingReference
+from mahru_gym.walking.support import planned_zmp_outside
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 2, 3
 MAX_OUTPUT_BYTES = 256 * 2**20
@@ -104,6 +106,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _plan(args: argparse.Namespace, cfg: WalkingConfig) -> tuple[WalkingReference, str]:
+    if args.steps is not None and (args.velocity is not None or args.json is not None):
+        raise MahruGymError(
+            "--steps: only with --path (or the default straight walk); a --velocity walk is "
+            "set by --duration, a --json walk by its footsteps"
+        )
     if args.velocity is None and args.duration is not None:
         raise MahruGymError("--duration: only with --velocity (the seconds it is walked)")
     if args.velocity is not None:
@@ -118,21 +125,32 @@ def _plan(args: argparse.Namespace, cfg: WalkingConfig) -> tuple[WalkingReferenc
         planner = gen.source
         if planner.clipped:
             print(f"note: command clipped to {planner.command}", file=sys.stderr)
+        command = planner.command  # the walked one (before the stop)
         gen.extend_to(args.duration)
         planner.request_stop()
         gen.run_to_end()
-        if planner.clipped_steps:
+        if planner.clipped_landings:
             print(
-                f"note: {planner.clipped_steps} of {len(gen.footholds()) - 2} footsteps clipped "
-                "to the step limits (forward, lateral or turn in the stance-foot frame)",
+                f"note: {planner.clipped_landings} of {len(gen.footholds()) - 2} footsteps "
+                "clipped to the step limits (forward, lateral or turn in the stance-foot frame)",
                 file=sys.stderr,
             )
-        return ref, f"velocity {tuple(args.velocity)} for {args.duration} s"
+        return ref, f"velocity {command} for {args.duration} s"
     if args.json is not None:
         ff = load_footstep_file(args.json, cfg.gait)
+        WalkingConfig(ff.gait, cfg.limits)  # the file's gait against the limits (ConfigError)
         ref = reference_from_footsteps(
             ff.gait, ff.start_left, ff.start_right, ff.footsteps, cfg.limits
         )
+        heights = [f.z for f in ff.footsteps if f.z != 0.0]
+        if heights:
+            print(
+                f"note: {len(heights)} footsteps at ground heights other than 0 (z in "
+                f"[{min(heights):g}, {max(heights):g}] m): z moves the swing feet only; the CoM "
+                f"stays com_height = {ff.gait.com_height} m above z = 0 (the paper's flat ZMP "
+                "plane), so a landing more than a few cm up or down is out of the legs' reach",
+                file=sys.stderr,
+            )
         return ref, f"footsteps from {args.json}"
     name = args.path or "straight"
     params = {} if args.steps is None else {"steps": args.steps}
@@ -239,19 +257,26 @@ def check_output_size(ref: WalkingReference, dt: float, tail_s: float = 0.5) -> 
 def sample_reference(
     ref: WalkingReference, dt: float, tail_s: float = 0.5
 ) -> dict[str, np.ndarray]:
-    """Sample the whole walk (plus `tail_s` of rest) every `dt` seconds."""
+    """Sample the whole walk (plus `tail_s` of rest) every `dt` seconds, the soles' yaw unwrapped
+    over time (a sample's is the landing's, in (-pi, pi], and a swing's runs from its lift-off
+    yaw the short way, so a walk turning past +-pi would jump by 2 pi at the touchdown)."""
     gen = ref.generator
     gen.run_to_end()
     times = np.arange(gen.t_start, gen.t_end + tail_s + 1e-12, dt)
     arrays = ref.sample_arrays(times)
+    for side in ("left_foot", "right_foot"):  # continuous in the file (module doc of reference)
+        arrays[side][:, 3] = np.unwrap(arrays[side][:, 3])
     arrays["boundary_times"], arrays["waypoints"] = gen.waypoint_table()
     return arrays
 
 
-def apply_preview(arrays: dict[str, np.ndarray], com_height: float, dt: float) -> None:
-    """Replace CoM and ZMP by the Kajita preview-control pattern on the same way-points."""
+def apply_preview(
+    arrays: dict[str, np.ndarray], com_height: float, dt: float, gravity: float = GRAVITY
+) -> None:
+    """Replace CoM and ZMP (and their rates) by the Kajita preview-control pattern on the same
+    way-points."""
     tb, wp = arrays["boundary_times"], arrays["waypoints"]
-    gains = preview_gains(com_height, dt)
+    gains = preview_gains(com_height, dt, gravity=gravity)
     lead = gains.n_preview * dt  # start one preview horizon early: no start-up transient
     out = run_preview(
         gains,
@@ -266,6 +291,8 @@ def apply_preview(arrays: dict[str, np.ndarray], com_height: float, dt: float) -
     arrays["com_vel"] = np.hstack([out["com_vel"][k0:], 0 * z])
     arrays["com_acc"] = np.hstack([out["com_acc"][k0:], 0 * z])
     arrays["zmp"] = out["zmp"][k0:]
+    # the cart-table model's own ZMP rate, zmp' = com' - (z_c / g) jerk (not the analytic one's)
+    arrays["zmp_vel"] = out["com_vel"][k0:] - (com_height / gravity) * out["com_jerk"][k0:]
 
 
 def one_line(exc: BaseException) -> str:
@@ -304,7 +331,17 @@ def _run(args: argparse.Namespace) -> int:
     check_output_size(ref, args.dt)
     arrays = sample_reference(ref, args.dt)
     if args.method == "preview":
-        apply_preview(arrays, ref.gait.com_height, args.dt)
+        apply_preview(arrays, ref.gait.com_height, args.dt, ref.gait.gravity)
+    lim = cfg.limits
+    outside, t_out = planned_zmp_outside(arrays, lim.foot_length, lim.foot_width)
+    if outside > 1e-3:
+        print(
+            f"note: the planned ZMP leaves the planned support polygon by up to "
+            f"{outside * 100:.1f} cm (at t = {t_out:.2f} s): the gait settings ask for more "
+            "than the soles allow (fast steps, a steep zmp_slope, extreme WLS weights, "
+            "a far start offset); a robot cannot walk this pattern",
+            file=sys.stderr,
+        )
     write_output("--out", args.out, lambda path: np.savez(path, **arrays))
     gen = ref.generator
     n_steps = len(gen.footholds()) - 2
@@ -315,7 +352,6 @@ def _run(args: argparse.Namespace) -> int:
     if png is not None:
         from mahru_gym.plots import plot_pattern
 
-        lim = cfg.limits
         write_output(
             "--plot",
             png,

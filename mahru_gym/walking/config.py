@@ -94,7 +94,9 @@ class WalkingConfig:
     `gait.step_width`, must be an allowed lateral distance (`limits.min_step_width <=
     gait.step_width`) and keep `limits.min_foot_clearance` between the soles (`gait.step_width -
     limits.foot_width`), and a turn in place by `limits.max_turn` at that width must not make the
-    soles (`limits.foot_length` x `limits.foot_width`) overlap.
+    soles (`limits.foot_length` x `limits.foot_width`) overlap, and the heel-to-toe ZMP travel of
+    a single support (`gait.zmp_slope * gait.ssp_duration`) must fit on the sole
+    (`limits.foot_length`).
     """
 
     gait: GaitConfig = dataclasses.field(default_factory=GaitConfig)
@@ -116,6 +118,15 @@ class WalkingConfig:
                 f"{g.step_width - lim.foot_width:.3f} m between soles side by side at "
                 f"gait.step_width = {g.step_width} m; need step_width - foot_width >= "
                 f"limits.min_foot_clearance = {lim.min_foot_clearance} m"
+            )
+        travel = g.zmp_slope * g.ssp_duration  # the heel-to-toe way-points' distance
+        if travel > lim.foot_length + 1e-12:
+            raise ConfigError(
+                f"gait.zmp_slope = {g.zmp_slope} m/s over gait.ssp_duration = {g.ssp_duration} s "
+                f"moves the ZMP {travel:.3f} m heel to toe, beyond the sole "
+                f"(limits.foot_length = {lim.foot_length} m): the way-points would lie off the "
+                "foot; need zmp_slope * ssp_duration <= foot_length (docs/METHOD.md §12.3: up to "
+                "0.125 m/s at 0.8 s keeps the ZMP within 0.05 m of the foot centre)"
             )
         from mahru_gym.walking.footsteps import turn_in_place_gap  # footsteps imports this module
 

@@ -320,12 +320,18 @@ class FootstepList:
         """Replace landings `j, j+1, ...` by `footsteps` (validated); the walk then ends with them.
 
         Raises:
-            FootstepError: if landing j is committed (`j <= committed`), beyond the end of the list,
+            FootstepError: if the stop is planned already (every landing committed), if
+                landing j is committed (`j <= committed`), beyond the end of the list,
                 if a new landing is infeasible (named `footsteps[index]` in the whole walk), or if
                 the walk would get shorter than `min_steps` or lose the landing after the committed
                 ones. The list is left unchanged then.
         """
         c, n = self._committed, len(self.footsteps)
+        if c >= n:  # the generator commits the last landing as it plans the stop (emit_next)
+            raise FootstepError(
+                f"replace_from: the walk's stop is planned already (all {n} landings are "
+                "committed); start a new walk to go on"
+            )
         if not c < j <= n + 1:
             raise FootstepError(
                 f"replace_from: landing {j} cannot change; landings 1..{c} are committed, "

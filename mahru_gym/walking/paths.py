@@ -217,6 +217,12 @@ def named_path(name: str, gait: GaitConfig | None = None, **params) -> NamedPath
         raise PlanningError(f"path {name!r}: bad parameters {params} ({exc})") from exc
     left, right = start_pose(gait)
     steps = footsteps_from_commands(left, right, cmds, first, gait)
+    if len(steps) < 3:  # the generator's minimum (N >= 7 phases); a side walk has no closing step
+        given = ", ".join(f"{k} = {v!r}" for k, v in params.items()) or "its defaults"
+        raise PlanningError(
+            f"path {name!r} with {given} makes {len(steps)} footsteps; the method needs at "
+            "least 3 (more steps, or a larger angle_deg)"
+        )
     return NamedPath(name, gait, left, right, steps, tuple(tuple(c) for c in cmds))
 
 

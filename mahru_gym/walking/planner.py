@@ -151,6 +151,7 @@ class VelocityFootstepPlanner:
         self.gait, self.limits, self.min_steps = gait, limits, min_steps
         self.clipped = False
         self.clipped_steps = 0
+        self._clip_flags: list[bool] = []  # per landing of `_steps`: clipped when planned
         self._command = self._clip(command)
         if first_swing is None:
             vx, vy, wz = self._command
@@ -248,7 +249,13 @@ class VelocityFootstepPlanner:
 
     def _truncate(self) -> None:
         k = self._committed
-        del self._steps[k:], self._closing[k:], self._centres[k + 1 :]
+        del self._steps[k:], self._closing[k:], self._centres[k + 1 :], self._clip_flags[k:]
+
+    @property
+    def clipped_landings(self) -> int:
+        """How many of the walk's landings as planned now were clipped to the limits
+        (`clipped_steps` also counts the clips of landings planned ahead and re-planned since)."""
+        return sum(self._clip_flags)
 
     # -- FootstepSource -------------------------------------------------------------------------
     @property
@@ -288,12 +295,14 @@ class VelocityFootstepPlanner:
         inc = step_increment(cmd, side, self.gait.step_duration)
         centre = compose(self._centres[-1], *inc)
         stance = self._stance_of(j)
+        before = self.clipped_steps
         foot = self._keep_clear(
             stance, self._clip_step(stance, place_foot(centre, side, self.gait.step_width))
         )
         self._steps.append(foot)
         self._centres.append(centre)
         self._closing.append(self._stopping or all(abs(v) < 1e-12 for v in cmd))
+        self._clip_flags.append(self.clipped_steps > before)
         return foot
 
     def _clip_step(self, stance: Footstep, foot: Footstep) -> Footstep:

@@ -10,6 +10,7 @@ uses the float-arithmetic paths `Phase.evaluate(float)` and `swing.swing_at`; `s
 from __future__ import annotations
 
 import bisect
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,7 +31,11 @@ class ReferenceSample:
         com, com_vel, com_acc: CoM position (3,) [m], velocity [m/s], acceleration [m/s^2]
             (z is the constant CoM height).
         zmp, zmp_vel: ZMP (2,) [m] and its velocity (2,) [m/s].
-        left_foot, right_foot: (4,) sole poses; `*_vel`, `*_acc` their derivatives.
+        left_foot, right_foot: (4,) sole poses; `*_vel`, `*_acc` their derivatives. The yaw
+            of a sole at rest is its foothold's, in (-pi, pi]; a swinging sole's runs from its
+            lift-off yaw the short way to the landing's, so where a turn passes +-pi it may end
+            2 pi from the landing's value, which the next phase holds (the same orientation;
+            the walking CLI's files unwrap it over time).
         support: `Support` (0 double, 1 left, 2 right).
         phase_index: phase number i (0 before the walk, N+1 after it).
         phase_progress: `tau / dT` in [0, 1].
@@ -160,7 +165,18 @@ class WalkingReference:
         return vals, Support.DOUBLE, idx
 
     def sample(self, t: float) -> ReferenceSample:
-        """The reference at time `t` [s] (any time; phases are emitted as needed)."""
+        """The reference at time `t` [s] (any finite time; phases are emitted as needed).
+
+        Raises:
+            PlanningError: `t` is not a finite number (an infinite one would emit phases of a
+                velocity walk forever).
+        """
+        try:
+            finite = math.isfinite(t)
+        except TypeError:  # a string, None
+            finite = False
+        if not finite:
+            raise PlanningError(f"sample: t = {t!r} is not a finite time [s]")
         phase = self._phase_at(t)
         if phase is not None:
             out = self._sample_in(phase, t)
@@ -284,6 +300,9 @@ class WalkingReference:
         times = np.asarray(times, dtype=float)
         if times.ndim != 1 or len(times) == 0:
             raise PlanningError(f"times: expected a non-empty 1-D array, got shape {times.shape}")
+        if not np.isfinite(times).all():
+            k = int(np.flatnonzero(~np.isfinite(times))[0])
+            raise PlanningError(f"times: times[{k}] = {times[k]} is not a finite time [s]")
         gen = self.generator
         gen.extend_to(float(times.max()))
         if not gen.phases:

@@ -121,3 +121,28 @@ def _double_support_hull(
     double support, so an env computes it once there instead of every step (about 30 us)."""
     pts = sole_corner_points(*left, length, width) + sole_corner_points(*right, length, width)
     return tuple(_monotone_chain(sorted({(round(x, 12), round(y, 12)) for x, y in pts})))
+
+
+def planned_zmp_outside(
+    arrays: dict[str, np.ndarray], length: float, width: float, max_points: int = 200_000
+) -> tuple[float, float]:
+    """The largest distance [m] of the planned ZMP outside the planned support polygon over a
+    sampled walk (`WalkingReference.sample_arrays`: `t`, `zmp`, `support`, `left_foot`,
+    `right_foot`), and its time [s]; negative: inside everywhere, by that much at the closest.
+    The generator assumes its way-points reachable (docs/METHOD.md §6.4) and never checks this;
+    gait settings beyond the soles (fast steps, a steep `zmp_slope`, extreme WLS weights) put
+    the ZMP outside. At most `max_points` samples, evenly strided, are checked."""
+    n = len(arrays["t"])
+    step = max(1, -(-n // max_points))
+    worst, t_worst = -math.inf, math.nan
+    zmp, sup, lf, rf, t = (
+        arrays[k][::step] for k in ("zmp", "support", "left_foot", "right_foot", "t")
+    )
+    rows = zip(zmp.tolist(), sup.tolist(), lf.tolist(), rf.tolist(), t.tolist(), strict=True)
+    for z, s, l4, r4, tk in rows:
+        d = support_distance(
+            z, (l4[0], l4[1], l4[3]), (r4[0], r4[1], r4[3]), Support(s), length, width
+        )
+        if d > worst:
+            worst, t_worst = d, tk
+    return worst, t_worst
