@@ -77,7 +77,12 @@ def _worker(remote, parent_remote, fns: CloudpickleWrapper) -> None:
         except Exception:  # noqa: BLE001  (handed to the main process, which raises it)
             remote.send(("error", traceback.format_exc()))
             continue
-        remote.send(("ok", out))
+        try:  # pickled before a byte is written: a reply that cannot be is reported instead
+            remote.send(("ok", out))
+        except (BrokenPipeError, EOFError):
+            break
+        except Exception:  # noqa: BLE001  (e.g. an info holding a lambda)
+            remote.send(("error", "the reply could not be sent:\n" + traceback.format_exc()))
 
 
 class IgnoringSigint:
@@ -164,24 +169,34 @@ class BatchedSubprocVecEnv(VecEnv):
         self._local: DummyVecEnv | None = None
         self._local_fns: list = []
         self._local_reply: tuple | None = None
+        self._unsent: set[int] = set()  # workers a command could not reach (exited)
         ctx = mp.get_context(start_method)
         self.remotes, self.processes = [], []
         with single_threaded_workers(), children_ignore_sigint():
-            for w, k in enumerate(self.counts):
-                fns = list(env_fns[self._bounds[w] : self._bounds[w] + k])
-                if w == 0 and in_main:
-                    self._local_fns = fns
-                    self.remotes.append(None)
-                    self.processes.append(None)
-                    continue
-                remote, work_remote = ctx.Pipe()
-                p = ctx.Process(
-                    target=_worker, args=(work_remote, remote, CloudpickleWrapper(fns)), daemon=True
-                )
-                p.start()
-                work_remote.close()
-                self.remotes.append(remote)
-                self.processes.append(p)
+            try:
+                for w, k in enumerate(self.counts):
+                    fns = list(env_fns[self._bounds[w] : self._bounds[w] + k])
+                    if w == 0 and in_main:
+                        self._local_fns = fns
+                        self.remotes.append(None)
+                        self.processes.append(None)
+                        continue
+                    remote, work_remote = ctx.Pipe()
+                    p = ctx.Process(
+                        target=_worker,
+                        args=(work_remote, remote, CloudpickleWrapper(fns)),
+                        daemon=True,
+                    )
+                    p.start()  # an env function that cannot be pickled raises here
+                    work_remote.close()
+                    self.remotes.append(remote)
+                    self.processes.append(p)
+            except BaseException:  # the workers started before it would be left running
+                for p in self.processes:
+                    if p is not None:
+                        p.kill()
+                        p.join(timeout=5)
+                raise
         self.closed = False
         self.waiting = False
         try:  # every worker builds its envs now: a failing constructor fails here
@@ -196,7 +211,10 @@ class BatchedSubprocVecEnv(VecEnv):
         """Hand worker `w` a command; the in-process block runs it now and keeps the reply
         (an error as a traceback, raised by `_receive_all` like a worker's)."""
         if self.remotes[w] is not None:
-            self.remotes[w].send((cmd, data))
+            try:
+                self.remotes[w].send((cmd, data))
+            except (BrokenPipeError, EOFError, OSError):  # it has exited: `_receive_all` says so
+                self._unsent.add(w)
             return
         try:
             if self._local is None:  # built on the first command, as in a worker
@@ -216,10 +234,14 @@ class BatchedSubprocVecEnv(VecEnv):
         so no stale reply is left in a pipe."""
         replies, error = [], None
         for w in workers:
-            try:
-                status, out = self._recv(w)
-            except EOFError:
+            if w in self._unsent:  # the command never reached it: no reply to read
+                self._unsent.discard(w)
                 status, out = "exited", None
+            else:
+                try:
+                    status, out = self._recv(w)
+                except (EOFError, ConnectionResetError):
+                    status, out = "exited", None
             if status != "ok" and error is None:
                 where = "the in-process block" if self.remotes[w] is None else f"worker {w}"
                 what = "exited" if status == "exited" else f"raised:\n{out}"

@@ -177,6 +177,25 @@ def test_the_zoo_search_keeps_the_configs_exploration_and_the_fixed_params():
                                     "log_std_init": -2.3}  # fmt: skip
     assert (got["n_steps"], got["batch_size"], got["gamma"]) == (64, 64, 0.98)
 
+    class Trial:  # what the sampler touches of an Optuna trial
+        def __init__(self):
+            self.user_attrs = {"n_steps": 2048, "batch_size": 8, "gamma": 0.98}
+
+        def set_user_attr(self, key, value):
+            self.user_attrs[key] = value
+
+    # the trial records the values used, not the sampler's draws (a study's best trial said
+    # n_steps 2048 for a run with 64)
+    trial = Trial()
+    project_sampler(rl_zoo_like, -2.3, fixed_params(argv))(trial, 6, 2, {})
+    assert trial.user_attrs == {"n_steps": 64, "batch_size": 64, "gamma": 0.98,
+                                "fixed_params": ["batch_size", "n_steps"]}  # fmt: skip
+    # RL Zoo's other spellings: --opt=value, -conf, --hyperparams, values as Python code
+    eq = ["--env=MahruWalkRobust-v1", f"-conf={ROOT / 'configs' / 'zoo' / 'ppo.yml'}",
+          "--hyperparams", "policy_kwargs:dict(net_arch=[64])", "-optimize"]  # fmt: skip
+    assert config_log_std(eq) == -2.3
+    assert fixed_params(eq) == {"policy_kwargs": {"net_arch": [64]}}
+
 
 def test_the_zoo_commands_without_the_zoo_extra_say_how_to_install_it(monkeypatch, capsys):
     """Without rl_zoo3 (the optional extra `zoo`) both commands once ended in a raw
@@ -196,3 +215,26 @@ def test_the_zoo_commands_without_the_zoo_extra_say_how_to_install_it(monkeypatc
     )
     assert zoo_search.main([]) == 2
     assert "(missing: rl_zoo3" in capsys.readouterr().err  # optuna too where the extra is out
+
+
+def test_a_curriculum_start_without_a_curriculum_is_refused():
+    """It was accepted, recorded as the run's level, and the run could not be resumed."""
+    from mahru_gym.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="curriculum_start = 2: without a curriculum"):
+        train_config_from_mapping({"curriculum": [], "curriculum_start": 2})
+    train_config_from_mapping({"curriculum": [], "curriculum_start": 0})
+
+
+def test_a_new_run_is_refused_in_the_folder_of_a_run_killed_before_its_checkpoint(
+    tmp_path, capsys
+):
+    """A run killed before its first checkpoint leaves config.yaml and tb/; a new run there
+    logged into the dead run's TensorBoard run and command.txt."""
+    d = tmp_path / "r"
+    (d / "tb" / "ppo_0").mkdir(parents=True)
+    (d / "config.yaml").write_text("seed: 0\n")
+    argv = ["--config", str(SMOKE), "--run-dir", str(d), "--no-progress"]
+    assert train_main(argv) == 2
+    assert "holds a run without a checkpoint" in capsys.readouterr().err
+    assert not (d / "command.txt").exists()

@@ -208,3 +208,42 @@ def test_the_kkt_inverse_does_not_depend_on_the_blas_thread_count():
     outs = _outputs_under_threads(code)
     assert len(outs) == 1, outs
     assert "(33, 33)" in outs.pop()
+
+
+class _LambdaInfo(gym.Wrapper):
+    """An env whose step info holds a lambda (no pickle can send it back from a worker)."""
+
+    def step(self, action):
+        obs, r, term, trunc, info = self.env.step(action)
+        return obs, r, term, trunc, {**info, "f": lambda: 0}
+
+
+def _make_lambda_info():
+    return _LambdaInfo(gym.make("MahruWalk-v0", episode_s=2.0))
+
+
+def test_a_dead_worker_or_an_unsendable_reply_is_a_worker_error_and_leaves_no_stale_reply():
+    """A worker killed between steps made the next `step` raise a bare BrokenPipeError and
+    left the other workers' replies in their pipes (the next `get_attr` read a step's reply);
+    a reply that cannot be pickled ended its worker without a reason."""
+    v = BatchedSubprocVecEnv([lambda: gym.make("MahruWalk-v0", episode_s=2.0)] * 3, 2)
+    try:
+        v.reset()
+        v.processes[1].kill()
+        v.processes[1].join(timeout=10)
+        with pytest.raises(WorkerError, match=r"worker 1 \(envs 2..2\) exited"):
+            v.step(np.zeros((3, 6), np.float32))
+        assert v.get_attr("spec", [0, 1])[1].id == "MahruWalk-v0"  # worker 0's own reply
+    finally:
+        v.close()
+    v = BatchedSubprocVecEnv(
+        [lambda: gym.make("MahruWalk-v0", episode_s=2.0), _make_lambda_info], 2
+    )
+    try:
+        v.reset()
+        with pytest.raises(WorkerError, match="the reply could not be sent"):
+            v.step(np.zeros((2, 6), np.float32))
+        assert v.processes[1].is_alive()
+        assert len(v.env_method("reset")) == 2  # it serves on
+    finally:
+        v.close()

@@ -141,6 +141,11 @@ class TrainConfig:
                 raise ConfigError(
                     f"{key}: true needs the torso residual (env_kwargs.torso_residual: true)"
                 )
+        if not self.curriculum and self.curriculum_start != 0:
+            raise ConfigError(
+                f"curriculum_start = {self.curriculum_start}: without a curriculum (curriculum: "
+                "[]) the only level is 0; allowed 0"
+            )
         if self.curriculum and self.curriculum_start >= len(self.curriculum):
             raise ConfigError(
                 f"curriculum_start = {self.curriculum_start} is out of range; allowed "

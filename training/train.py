@@ -492,6 +492,13 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
         state = read_state(ck, cfg)
     if not resume and (run_dir / "checkpoint").exists():
         raise MahruGymError(f"run folder {run_dir} has a checkpoint: --resume it or pick another")
+    if not resume and ((run_dir / "config.yaml").exists() or (run_dir / "tb").exists()):
+        # a run killed before its first checkpoint: a new one there would log into its
+        # TensorBoard run and append to its command.txt
+        raise MahruGymError(
+            f"run folder {run_dir} holds a run without a checkpoint (its config.yaml or tb/; "
+            "killed before its first checkpoint?): remove it or pick another"
+        )
     curriculum = Curriculum(cfg, **state.get("curriculum", {"level": cfg.curriculum_start}))
     check_envs(cfg, curriculum)  # in this process, before any worker starts
     kwargs = env_kwargs_at_level(cfg, curriculum)

@@ -16,6 +16,7 @@ anew: `-params n_steps:64` had no effect in a search).
 
 from __future__ import annotations
 
+import argparse
 import ast
 import sys
 from pathlib import Path
@@ -23,31 +24,44 @@ from pathlib import Path
 import yaml
 
 
-def _arg(argv: list[str], name: str) -> str | None:
-    """The value after option `name` in `argv` (None if absent)."""
-    return argv[argv.index(name) + 1] if name in argv[:-1] else None
+def _zoo_args(argv: list[str]) -> argparse.Namespace:
+    """The options of RL Zoo's command line this module reads, parsed as RL Zoo parses them
+    (`--env X` and `--env=X`, the `-conf` / `--conf-file` and `-params` / `--hyperparams`
+    aliases: the last given wins); every other argument is RL Zoo's alone."""
+    p = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
+    p.add_argument("--algo", default="ppo")
+    p.add_argument("--env")
+    p.add_argument("-conf", "--conf-file", dest="conf")
+    p.add_argument("-params", "--hyperparams", dest="params", nargs="+", default=[])
+    return p.parse_known_args(argv)[0]
+
+
+def _value(text: str):
+    """A `-params` value as RL Zoo's `StoreDict` reads it (Python code: `64`, `0.99`,
+    `dict(net_arch=[64])`); one that is no expression stays a string."""
+    try:
+        return ast.literal_eval(text)
+    except (ValueError, SyntaxError):
+        pass
+    try:  # RL Zoo evaluates it (e.g. dict(...)); the builtins it needs, nothing else
+        return eval(text, {"__builtins__": {}, "dict": dict, "list": list, "tuple": tuple})  # noqa: S307
+    except Exception:  # noqa: BLE001 - not an expression: RL Zoo would refuse it itself
+        return text
 
 
 def fixed_params(argv: list[str]) -> dict:
-    """The `-params KEY:VALUE ...` of `argv` (values parsed as Python literals, as RL Zoo
-    does; a value that is not one stays a string)."""
-    if "-params" not in argv and "--hyperparams" not in argv:
-        return {}
-    k = argv.index("-params" if "-params" in argv else "--hyperparams") + 1
+    """The `-params KEY:VALUE ...` of `argv` (values read as RL Zoo reads them, `_value`)."""
     out = {}
-    while k < len(argv) and not argv[k].startswith("-"):
-        key, _, value = argv[k].partition(":")
-        try:
-            out[key] = ast.literal_eval(value)
-        except (ValueError, SyntaxError):
-            out[key] = value
-        k += 1
+    for item in _zoo_args(argv).params:
+        key, _, value = item.partition(":")
+        out[key] = _value(value)
     return out
 
 
 def config_log_std(argv: list[str]) -> float | None:
     """`log_std_init` of the `--conf-file` entry of `--env` (its `policy_kwargs` string)."""
-    conf, env = _arg(argv, "--conf-file") or _arg(argv, "-conf"), _arg(argv, "--env")
+    args = _zoo_args(argv)
+    conf, env = args.conf, args.env
     if conf is None or env is None:
         return None
     entry = (yaml.safe_load(Path(conf).read_text()) or {}).get(env) or {}
@@ -68,8 +82,17 @@ def project_sampler(sample, log_std_init: float | None, fixed: dict):
         if log_std_init is not None:
             kwargs_ = params.get("policy_kwargs", {})
             params["policy_kwargs"] = {**kwargs_, "log_std_init": log_std_init}
-        for key in set(fixed) & set(params):
+        kept = sorted(set(fixed) & set(params))
+        for key in kept:
             params[key] = fixed[key]
+        if trial is not None and kept:
+            # RL Zoo's sampler has suggested them (the trial's `params` hold its draws, e.g.
+            # n_steps_pow) and recorded its values as user attributes: record the used ones
+            attrs = getattr(trial, "user_attrs", {})
+            for key in kept:
+                if key in attrs:
+                    trial.set_user_attr(key, fixed[key])
+            trial.set_user_attr("fixed_params", kept)
         return params
 
     return sampled
@@ -92,7 +115,7 @@ def main(argv: list[str] | None = None) -> int | None:
         print(f"{ZOO_MISSING} ({exc})", file=sys.stderr)
         return 2
 
-    algo = _arg(argv, "--algo") or "ppo"
+    algo = _zoo_args(argv).algo
     if "-optimize" in argv or "--optimize-hyperparameters" in argv:
         samplers = hyperparams_opt.HYPERPARAMS_SAMPLER  # the dict the experiment manager reads
         samplers[algo] = project_sampler(samplers[algo], config_log_std(argv), fixed_params(argv))
