@@ -226,9 +226,7 @@ def test_a_curriculum_start_without_a_curriculum_is_refused():
     train_config_from_mapping({"curriculum": [], "curriculum_start": 0})
 
 
-def test_a_new_run_is_refused_in_the_folder_of_a_run_killed_before_its_checkpoint(
-    tmp_path, capsys
-):
+def test_a_new_run_is_refused_in_the_folder_of_a_run_killed_before_its_checkpoint(tmp_path, capsys):
     """A run killed before its first checkpoint leaves config.yaml and tb/; a new run there
     logged into the dead run's TensorBoard run and command.txt."""
     d = tmp_path / "r"
