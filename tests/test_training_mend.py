@@ -154,6 +154,9 @@ def test_a_kill_inside_a_checkpoint_save_leaves_one_whole_checkpoint(tmp_path, s
     assert train_main(argv) == 0
     log = json.loads((d / "train_log.jsonl").read_text().splitlines()[-1])
     assert log["num_timesteps"] == 384 and log["steps_this_call"] == 128
+    # each chunk's code is in the log (git_rev.txt and versions.json hold the last chunk's)
+    assert log["git_rev"] == (d / "git_rev.txt").read_text().strip()
+    assert log["versions"]["mujoco"] == json.loads((d / "versions.json").read_text())["mujoco"]
 
 
 def test_the_zoo_search_keeps_the_configs_exploration_and_the_fixed_params():
@@ -236,3 +239,14 @@ def test_a_new_run_is_refused_in_the_folder_of_a_run_killed_before_its_checkpoin
     assert train_main(argv) == 2
     assert "holds a run without a checkpoint" in capsys.readouterr().err
     assert not (d / "command.txt").exists()
+
+
+def test_the_git_revision_is_the_packages_checkouts_from_any_directory(tmp_path, monkeypatch):
+    """It ran `git` in the working directory: a run started elsewhere recorded "unknown"."""
+    from training.train import git_revision
+
+    here = git_revision()
+    monkeypatch.chdir(tmp_path)
+    assert git_revision() == here
+    if here != "unknown":  # a checkout (CI's clone is one)
+        assert len(here.split()[0]) == 40

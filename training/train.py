@@ -229,16 +229,20 @@ def new_model(cfg: TrainConfig, venv: VecNormalize, run_dir: Path) -> PPO:
 
 
 def git_revision(exclude: Path | None = None) -> str:
-    """The checkout's HEAD, with " (dirty)" if it has changes (outside `exclude`, a folder)."""
-    spec = ["--", ".", f":(exclude){Path(exclude).resolve()}"] if exclude is not None else []
+    """The HEAD of the checkout that holds the running `mahru_gym` (not the working
+    directory's), with " (dirty)" if it has changes outside `exclude` (a folder; ignored when
+    outside the checkout); "unknown" for an installed package outside a checkout."""
+    src = Path(mahru_gym.__file__).resolve().parent
+    run = {"capture_output": True, "text": True, "timeout": 10, "cwd": src}
     try:
-        out = subprocess.run(
-            ["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True, timeout=10
-        )
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain", *spec], capture_output=True, text=True, timeout=10
-        ).stdout.strip()
-        return out.stdout.strip() + (" (dirty)" if dirty else "")
+        top = subprocess.run(["git", "rev-parse", "--show-toplevel"], check=True, **run)
+        root = Path(top.stdout.strip()).resolve()
+        spec = ["--", str(root)]
+        if exclude is not None and Path(exclude).resolve().is_relative_to(root):
+            spec.append(f":(exclude){Path(exclude).resolve()}")
+        out = subprocess.run(["git", "rev-parse", "HEAD"], check=True, **run)
+        status = subprocess.run(["git", "status", "--porcelain", *spec], check=True, **run)
+        return out.stdout.strip() + (" (dirty)" if status.stdout.strip() else "")
     except (OSError, subprocess.SubprocessError):
         return "unknown"
 
@@ -271,7 +275,7 @@ def write_run_files(
     with (run_dir / "command.txt").open("a") as fh:
         fh.write(f"python -m {program} " + " ".join(map(shlex.quote, argv)) + "\n")
     (run_dir / "versions.json").write_text(json.dumps(versions(), indent=2))
-    (run_dir / "git_rev.txt").write_text(git_revision() + "\n")
+    (run_dir / "git_rev.txt").write_text(git_revision(exclude=run_dir) + "\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -598,6 +602,9 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
             "steps_per_s": done / wall if wall > 0 else 0.0,
             "curriculum_level": curriculum.level,
             "env_kwargs_final": env_kwargs_at_level(cfg, curriculum),
+            # each chunk's code (git_rev.txt and versions.json hold the last chunk's)
+            "git_rev": (run_dir / "git_rev.txt").read_text().strip(),
+            "versions": versions(),
         }
         with (run_dir / "train_log.jsonl").open("a") as fh:
             fh.write(json.dumps(summary) + "\n")
