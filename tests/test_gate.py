@@ -64,16 +64,14 @@ def test_the_gate_opens_on_the_error_norm_holds_fades_and_rearms(flat_env):
         rule.weight(_obs(layout))
     assert rule.weight(_obs(layout, (0.0, 0.2))) == 1.0 and rule.opened == 2
     assert [rule.weight(_obs(layout)) for _ in range(hold)] == [1.0] * hold
-    # the state before the first lift-off (gait phase exactly 0: every episode's first second)
-    # closes it at every step, so that a new episode starts closed even after one that ended
-    # there; there it is open on the steps past the trigger, and the hold runs from the last
-    # of them on after the lift-off
+    # a reset's observation (gait phase exactly 0 before the first lift-off, the plan at rest)
+    # closes it: a new episode; while the phase stays there (the first second, the plan
+    # moving) the gate holds as anywhere else
     start = (0.0, 1.0)
-    assert rule.weight(_obs(layout, phase=start)) == 0.0 and rule.since is None
+    assert rule.weight(_obs(layout, phase=start)) > 0.0  # the phase alone: still fading
+    assert rule.weight(_obs(layout, phase=start, plan=0.0)) == 0.0 and rule.since is None
     assert rule.weight(_obs(layout, (0.2, 0.0), phase=start)) == 1.0 and rule.opened == 3
-    assert rule.weight(_obs(layout, phase=start)) == 0.0 and rule.since is None
-    assert rule.weight(_obs(layout, (0.2, 0.0), phase=start)) == 1.0 and rule.opened == 4
-    assert [rule.weight(_obs(layout)) for _ in range(hold)] == [1.0] * hold
+    assert [rule.weight(_obs(layout, phase=start)) for _ in range(hold)] == [1.0] * hold
 
 
 def test_the_gate_closes_at_a_reset_after_an_episode_that_ended_before_lift_off():
@@ -90,7 +88,7 @@ def test_the_gate_closes_at_a_reset_after_an_episode_that_ended_before_lift_off(
             a, _ = p.predict(o)
             o, _, term, trunc, _ = env.step(a)
             done = term or trunc
-        assert p.opened >= 1  # the push opened it before the first lift-off
+        assert p.opened == 1  # the push opened it before the first lift-off, once
         o, _ = env.reset(seed=1)
         a, _ = p.predict(o)
         assert not a.any()  # closed: the nominal gait

@@ -22,10 +22,9 @@ than ungated (2-5 policy steps into a 0.1 s push at the nominal gait's threshold
 `GatedPolicy(policy, env, gate)`: evaluation spec `gated:NAME_OR_FOLDER` (a policy gated already,
 at any depth, is refused: two gates would square the fade). The gate belongs outermost: a
 wrapper around it (`latched:gated:X`, `stabilized:gated:X`) acts while it is closed. Its state
-is reset by `predict(..., episode_start=True)` and at every step of the state before the first
-lift-off (gait phase exactly 0, held there for the first second of an episode): at every
-`reset`, also after an episode that ended in its first second (there the gate is open only on
-the steps whose error passes the trigger). The wrapped policy is called at every step, the
+is reset by `predict(..., episode_start=True)` and by the observation of a `reset` (the gait
+phase before the first lift-off, exactly 0, with the plan at rest), also after an episode that
+ended in its first second. The wrapped policy is called at every step, the
 gate open or not, so a stateful policy inside (a latch) keeps its own time.
 
 `GatedEnv(env, gate)`: the gate in the loop, for training a residual that acts behind it
@@ -93,13 +92,13 @@ class GateRule:
 
     def weight(self, obs: np.ndarray) -> float:
         """Advance the gate by one policy step on `obs`; the policy's share of the action."""
-        if before_lift_off(obs[self._phase]):
-            # every episode starts here (the first second), and an observation cannot tell a
-            # new episode from the one before that ended here too (a fall in its first second):
-            # before the first lift-off the gate is open only on the steps whose error passes
-            # the trigger, its hold and fade start at the lift-off
-            self.reset()
         vm, vp = obs[self._v_meas], obs[self._v_plan]
+        if before_lift_off(obs[self._phase]) and not vp.any():
+            # the observation of a `reset`: the gait phase before the first lift-off and the
+            # plan at rest (exactly 0; it moves from the first step on). An episode's start is
+            # told by it, not by entering the phase: one that ended in its first second (a
+            # fall) left the phase unchanged, and the next episode started with the gate open
+            self.reset()
         e = math.hypot(float(vm[0] - vp[0]), float(vm[1] - vp[1]))
         if e > self.gate.trigger_ms:
             if self.since is None:
