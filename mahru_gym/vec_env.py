@@ -79,7 +79,7 @@ def _worker(remote, parent_remote, fns: CloudpickleWrapper) -> None:
             continue
         try:  # pickled before a byte is written: a reply that cannot be is reported instead
             remote.send(("ok", out))
-        except (BrokenPipeError, EOFError):
+        except OSError:  # the main process has gone (a broken pipe, a reset connection)
             break
         except Exception:  # noqa: BLE001  (e.g. an info holding a lambda)
             remote.send(("error", "the reply could not be sent:\n" + traceback.format_exc()))
@@ -213,7 +213,7 @@ class BatchedSubprocVecEnv(VecEnv):
         if self.remotes[w] is not None:
             try:
                 self.remotes[w].send((cmd, data))
-            except (BrokenPipeError, EOFError, OSError):  # it has exited: `_receive_all` says so
+            except OSError:  # it has exited (a broken pipe): `_receive_all` says so
                 self._unsent.add(w)
             return
         try:

@@ -228,3 +228,20 @@ def test_ctrl_c_ends_an_evaluation_with_one_message(tmp_path):
     assert proc.returncode == 130, text[-2000:]
     assert "interrupted: the files reported above as written are whole" in text
     assert "Traceback" not in text, text[-2000:]
+
+
+def test_ship_an_old_run_without_policy_json_writes_it_from_the_runs_config(
+    shipped, tmp_path, capsys
+):
+    """`load_policy` derives such a run's env from its config in memory (it wrote a
+    policy.json into the run); shipping copied that file and failed without it."""
+    src = tmp_path / "legacy"
+    shutil.copytree(REAL_SHIPPED / "calm", src)
+    for name in ("policy.json", "checksums.json"):
+        (src / name).unlink()
+    (src / "checkpoint").mkdir()  # a run folder (its checkpoint's files are not needed here)
+    want = json.loads((REAL_SHIPPED / "calm" / "policy.json").read_text())
+    assert ship.main([str(src), "--name", "old_run"]) == 0
+    capsys.readouterr()
+    got = json.loads((shipped / "old_run" / "policy.json").read_text())
+    assert got["env_id"] == want["env_id"] and not (src / "policy.json").exists()

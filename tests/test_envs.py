@@ -489,6 +489,12 @@ def test_invalid_config_values_raise_clear_errors(kwargs, message):
         gym.make("MahruWalk-v0", **kwargs)
 
 
+def test_a_numpy_bool_is_a_flag():
+    """`pushes=np.True_` (a mask's element) was refused as "expected true or false"."""
+    env = gym.make("MahruWalk-v1", pushes=np.True_, randomize=np.False_)
+    assert env.unwrapped.config.pushes is True and env.unwrapped.config.randomize is False
+
+
 def test_command_changes_come_at_the_configured_intervals():
     """Mid-episode command changes every U(min, max) s, as configured (the draw used to raise
     the minimum to 0.5 s silently, and a maximum below that crashed every reset)."""

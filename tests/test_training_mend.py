@@ -198,6 +198,9 @@ def test_the_zoo_search_keeps_the_configs_exploration_and_the_fixed_params():
           "--hyperparams", "policy_kwargs:dict(net_arch=[64])", "-optimize"]  # fmt: skip
     assert config_log_std(eq) == -2.3
     assert fixed_params(eq) == {"policy_kwargs": {"net_arch": [64]}}
+    # a fixed policy_kwargs keeps the config's exploration (it replaced the merged one: std 1)
+    got = project_sampler(rl_zoo_like, -2.3, fixed_params(eq))(None, 6, 2, {})
+    assert got["policy_kwargs"] == {"net_arch": [64], "log_std_init": -2.3}
 
 
 def test_the_zoo_commands_without_the_zoo_extra_say_how_to_install_it(monkeypatch, capsys):

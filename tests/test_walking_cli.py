@@ -347,7 +347,7 @@ def test_footstep_heights_get_a_note(tmp_path, capsys):
         )
         == 0
     )
-    assert "note: 1 footsteps at ground heights other than 0" in capsys.readouterr().err
+    assert "note: 1 footstep at ground heights other than 0" in capsys.readouterr().err
 
 
 def test_too_large_outputs_are_refused_before_sampling(tmp_path, capsys, monkeypatch):

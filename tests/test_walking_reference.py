@@ -226,8 +226,11 @@ def test_a_time_that_is_not_finite_is_refused():
             ref.sample(t)
     with pytest.raises(PlanningError, match=r"times\[1\] = nan is not a finite time"):
         ref.sample_arrays(np.array([1.0, np.nan]))
-    with pytest.raises(PlanningError, match="t_start: expected a finite time"):
-        PatternGenerator(G, planner, t_start=float("nan"))
+    for bad in (float("nan"), True):
+        with pytest.raises(PlanningError, match="t_start: expected a finite time"):
+            PatternGenerator(G, planner, t_start=bad)
+    for good in (np.float32(1.0), np.int64(1)):  # NumPy's numbers are times too
+        assert PatternGenerator(G, planner, t_start=good).t_start == 1.0
 
 
 def test_footsteps_added_after_the_stop_is_planned_are_refused():

@@ -40,6 +40,7 @@ from mahru_gym.policies.loading import (
     SHIPPED_DIR,
     WRAPPER_FLAGS,
     load_policy,
+    read_meta,
     resolve,
     write_checksums,
 )
@@ -212,6 +213,9 @@ def _write(tmp: Path, src: Path, args, eval_bytes: bytes | None, pngs: list[Path
     """The shipped folder's files into `tmp`, its checksums, and the policy loaded from it."""
     try:
         for f in FILES:
+            if f == "policy.json" and not (src / f).exists():  # an old run's, from its config
+                (tmp / f).write_text(json.dumps(read_meta(src), indent=2) + "\n")
+                continue
             shutil.copy2(src / f, tmp / f)
         flags = [k for k in WRAPPER_FLAGS if getattr(args, k, False)]  # the options given
         if flags:

@@ -43,18 +43,30 @@ def _value(text: str):
         return ast.literal_eval(text)
     except (ValueError, SyntaxError):
         pass
-    try:  # RL Zoo evaluates it (e.g. dict(...)); the builtins it needs, nothing else
-        return eval(text, {"__builtins__": {}, "dict": dict, "list": list, "tuple": tuple})  # noqa: S307
-    except Exception:  # noqa: BLE001 - not an expression: RL Zoo would refuse it itself
-        return text
+    try:  # as RL Zoo's StoreDict: Python code in the namespace of rl_zoo3.utils (nn, th, ...)
+        import rl_zoo3.utils as zoo_utils
+
+        namespace = dict(vars(zoo_utils))
+    except ImportError:
+        namespace = {"dict": dict, "list": list, "tuple": tuple}
+    try:
+        return eval(text, namespace)  # noqa: S307 - the user's own command line, as RL Zoo does
+    except Exception:  # noqa: BLE001 - RL Zoo refuses it itself; `project_sampler` leaves it
+        return _UNREAD
+
+
+_UNREAD = object()  # a -params value that is no Python expression here
 
 
 def fixed_params(argv: list[str]) -> dict:
-    """The `-params KEY:VALUE ...` of `argv` (values read as RL Zoo reads them, `_value`)."""
+    """The `-params KEY:VALUE ...` of `argv` (values read as RL Zoo reads them, `_value`; one
+    that cannot be read is left out: the sampler's draw stays, and RL Zoo reports it)."""
     out = {}
     for item in _zoo_args(argv).params:
         key, _, value = item.partition(":")
-        out[key] = _value(value)
+        v = _value(value)
+        if v is not _UNREAD:
+            out[key] = v
     return out
 
 
@@ -79,12 +91,18 @@ def project_sampler(sample, log_std_init: float | None, fixed: dict):
 
     def sampled(trial, *args, **kwargs) -> dict:
         params = dict(sample(trial, *args, **kwargs))
-        if log_std_init is not None:
-            kwargs_ = params.get("policy_kwargs", {})
-            params["policy_kwargs"] = {**kwargs_, "log_std_init": log_std_init}
         kept = sorted(set(fixed) & set(params))
         for key in kept:
             params[key] = fixed[key]
+        kwargs_ = params.get("policy_kwargs", {})
+        if log_std_init is not None and isinstance(kwargs_, dict):
+            # the config's over a sampled one; a fixed policy_kwargs (-params) keeps its own
+            # log_std_init where it gives one, and gets the config's where it does not
+            params["policy_kwargs"] = (
+                {"log_std_init": log_std_init, **kwargs_}
+                if "policy_kwargs" in kept
+                else {**kwargs_, "log_std_init": log_std_init}
+            )
         if trial is not None and kept:
             # RL Zoo's sampler has suggested them (the trial's `params` hold its draws, e.g.
             # n_steps_pow) and recorded its values as user attributes: record the used ones

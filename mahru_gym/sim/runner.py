@@ -183,5 +183,5 @@ def run_walk(
     )
     if isinstance(planner, VelocityFootstepPlanner):
         metrics["clipped_commands"] = clipped
-        metrics["clipped_steps"] = planner.clipped_steps
+        metrics["clipped_steps"] = planner.clipped_landings  # of the walk's own landings
     return WalkResult(arrays, metrics, getattr(recorder, "frames", 0))

@@ -6,7 +6,7 @@ import numpy as np
 
 from mahru_gym.config import check_optional_type, is_real, short_repr
 from mahru_gym.errors import ConfigError
-from mahru_gym.walking.config import FootstepLimits, GaitConfig
+from mahru_gym.walking.config import FootstepLimits, GaitConfig, WalkingConfig
 from mahru_gym.walking.footsteps import Footstep, FootstepList
 from mahru_gym.walking.generator import PatternGenerator
 from mahru_gym.walking.paths import NamedPath, named_path, start_pose
@@ -24,10 +24,11 @@ def reference_from_footsteps(
     zmp_xy: np.ndarray | None = None,
     t_start: float = 0.0,
 ) -> WalkingReference:
-    """A reference for an explicit, validated footstep list (raises `FootstepError`)."""
-    source = FootstepList(
-        start_left, start_right, footsteps, limits or FootstepLimits(), gait.step_width
-    )
+    """A reference for an explicit, validated footstep list (raises `FootstepError`; and
+    `ConfigError` for a gait that contradicts the limits, `WalkingConfig`'s checks)."""
+    limits = limits or FootstepLimits()
+    WalkingConfig(gait, limits)
+    source = FootstepList(start_left, start_right, footsteps, limits, gait.step_width)
     gen = PatternGenerator(gait, source, com_xy=com_xy, zmp_xy=zmp_xy, t_start=t_start)
     return WalkingReference(gen)
 
@@ -105,10 +106,9 @@ def reference_for_velocity(
         raise ConfigError(
             "start_left, start_right: give both start feet or neither (the default start pose)"
         )
-    gait = gait or GaitConfig()
+    gait, limits = gait or GaitConfig(), limits or FootstepLimits()
+    WalkingConfig(gait, limits)  # the gait against the limits (ConfigError)
     if start_left is None or start_right is None:
         start_left, start_right = start_pose(gait)
-    planner = VelocityFootstepPlanner(
-        gait, limits or FootstepLimits(), start_left, start_right, command
-    )
+    planner = VelocityFootstepPlanner(gait, limits, start_left, start_right, command)
     return WalkingReference(PatternGenerator(gait, planner, t_start=t_start))

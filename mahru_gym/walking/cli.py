@@ -138,14 +138,14 @@ def _plan(args: argparse.Namespace, cfg: WalkingConfig) -> tuple[WalkingReferenc
         return ref, f"velocity {command} for {args.duration} s"
     if args.json is not None:
         ff = load_footstep_file(args.json, cfg.gait)
-        WalkingConfig(ff.gait, cfg.limits)  # the file's gait against the limits (ConfigError)
-        ref = reference_from_footsteps(
+        ref = reference_from_footsteps(  # the file's gait checked against the limits too
             ff.gait, ff.start_left, ff.start_right, ff.footsteps, cfg.limits
         )
         heights = [f.z for f in ff.footsteps if f.z != 0.0]
         if heights:
             print(
-                f"note: {len(heights)} footsteps at ground heights other than 0 (z in "
+                f"note: {len(heights)} footstep{'s' * (len(heights) > 1)} at ground heights "
+                "other than 0 (z in "
                 f"[{min(heights):g}, {max(heights):g}] m): z moves the swing feet only; the CoM "
                 f"stays com_height = {ff.gait.com_height} m above z = 0 (the paper's flat ZMP "
                 "plane), so a landing more than a few cm up or down is out of the legs' reach",

@@ -241,6 +241,7 @@ class VelocityFootstepPlanner:
         foot = self._keep_clear(stance, self._clip_step(stance, wanted))
         clipped = self.clipped_steps > before or (foot.x, foot.y) != (wanted.x, wanted.y)
         self.clipped_steps = before  # a clipped residual is reported by the caller, not counted
+        self._clip_flags[j - 1] = clipped  # the landing as it stands now
         cx, cy, cyaw = self._centres[j]
         self._centres[j] = (cx + foot.x - old.x, cy + foot.y - old.y, cyaw)
         self._steps[j - 1] = foot
