@@ -150,6 +150,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {one_line(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except Exception as exc:  # noqa: BLE001 - a bug: one line, not a traceback
+        if "MUJOCO_GL" in str(exc):  # MuJoCo's import refuses the variable: the user's setting
+            print(
+                f"error: {one_line(exc)}; allowed e.g. egl (headless), osmesa, glfw",
+                file=sys.stderr,
+            )
+            return EXIT_BAD_INPUT
         print(f"internal error ({type(exc).__name__}): {one_line(exc)}", file=sys.stderr)
         return EXIT_INTERNAL
 
@@ -167,7 +173,7 @@ def _run(args) -> int:
     if video_path is not None:
         # MuJoCo reads MUJOCO_GL once, when it is first imported (just below): headless EGL
         os.environ.setdefault("MUJOCO_GL", "egl")
-    from mahru_gym.sim.runner import CommandChange, check_walk, run_walk
+    from mahru_gym.sim.runner import CommandChange, check_sole_limits, check_walk, run_walk
     from mahru_gym.sim.session import WalkSession
     from mahru_gym.sim.video import open_video
 
@@ -185,6 +191,7 @@ def _run(args) -> int:
     check_walk(ref, schedule)
 
     session = WalkSession(scfg)
+    check_sole_limits(wcfg.limits, session.spec)  # the planner's soles are the model's
     recorder = None if video_path is None else open_video(video_path, session.model)
     t0 = time.perf_counter()
     try:

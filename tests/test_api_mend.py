@@ -47,12 +47,12 @@ def test_step_still_takes_numpy_rates_and_refuses_huge_ones(session, reference):
         session.step(time_rate=10**400)
 
 
-@pytest.mark.parametrize("bad", ["a", None, 999, -1, 1.7, True, np.float64(1.0), 10**400])
+@pytest.mark.parametrize("bad", ["a", None, 999, -1, 0, 1.7, True, np.float64(1.0), 10**400])
 def test_push_refuses_a_body_id_that_is_not_a_body_of_the_model(session, reference, bad):
     session.reset(reference)
     nbody = session.model.nbody
     with pytest.raises(
-        SessionError, match=rf"body_id: expected an integer body id in \[0, {nbody}\)"
+        SessionError, match=rf"body_id: expected an integer body id in \[1, {nbody}\)"
     ):
         session.push(bad, [10.0, 0.0, 0.0], 0.0, 0.1)
     assert session.active_pushes() == [] and session._pushes == []
@@ -77,7 +77,7 @@ def test_push_takes_numpy_integers_and_the_last_body(session, reference):
         ({"t_start_s": "a"}, "t_start_s: expected a real number of seconds >= 0"),
         ({"t_start_s": None}, "t_start_s: expected a real number of seconds >= 0"),
         ({"t_start_s": False}, "t_start_s: expected a real number of seconds >= 0"),
-        ({"t_start_s": -1.0}, "t_start_s = -1.0: expected a time >= 0 s"),
+        ({"t_start_s": -1.0}, "t_start_s = -1.0: expected a time >= the current simulated time"),
         ({"force_n": None}, "force_n: expected 3 numbers"),
         ({"force_n": [10**400, 0, 0]}, "force_n: expected 3 numbers"),
     ],

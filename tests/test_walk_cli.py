@@ -251,3 +251,44 @@ def test_walking_layer_input_errors_are_mahru_gym_errors():
         with pytest.raises(MahruGymError) as info:
             call()
         assert isinstance(info.value, ValueError)  # callers catching ValueError still work
+
+
+def test_planner_soles_other_than_the_models_are_refused(tmp_path, capsys):
+    """The walking config's sole size is the planner's; the MJCF's is the robot's (one source of
+    truth): smaller ones planned the soles into each other, and the walk still exited 0."""
+    cfg = tmp_path / "fl.yaml"
+    cfg.write_text(
+        "limits:\n  foot_length: 0.12\n  foot_width: 0.06\n  min_step_width: 0.12\n"
+        "  min_foot_clearance: 0\ngait:\n  step_width: 0.12\n"
+    )
+    assert main(["--walking-config", str(cfg), "--steps", "3"]) == EXIT_BAD_INPUT
+    assert "differ from the model's soles 0.220/0.120 m" in capsys.readouterr().err
+
+
+def test_a_bad_mujoco_gl_is_bad_input():
+    env = {**os.environ, "MUJOCO_GL": "bogus"}
+    out = subprocess.run(
+        [sys.executable, "-m", "mahru_gym.walk", "--steps", "3"],
+        capture_output=True, text=True, env=env, timeout=120,
+    )  # fmt: skip
+    assert out.returncode == EXIT_BAD_INPUT, out.stderr
+    assert out.stderr.startswith("error: invalid value for environment variable MUJOCO_GL")
+
+
+def test_a_push_before_reset_or_in_the_past_is_refused():
+    """`reset` clears the pushes, so one scheduled before it was dropped without a word; one
+    whose window had passed was accepted and never applied; the world body moves nowhere."""
+    from mahru_gym.errors import SessionError
+    from mahru_gym.sim.session import WalkSession
+
+    s = WalkSession()
+    with pytest.raises(SessionError, match="call reset"):
+        s.push(1, [200.0, 0.0, 0.0], 0.2, 0.1)
+    s.reset(reference_for_path("straight", steps=3))
+    for _ in range(25):
+        s.step()
+    with pytest.raises(SessionError, match="the current simulated time"):
+        s.push(1, [200.0, 0.0, 0.0], 0.1, 0.2)
+    with pytest.raises(SessionError, match="0 is the world"):
+        s.push(0, [200.0, 0.0, 0.0], 1.0, 0.1)
+    s.push(1, [200.0, 0.0, 0.0], s.sim_time, 0.1)  # from now: accepted

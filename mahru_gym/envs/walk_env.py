@@ -136,6 +136,7 @@ from mahru_gym.errors import ConfigError, SessionError
 from mahru_gym.robot.names import FOOT_GEOMS, TORSO_BODY
 from mahru_gym.sim import terrain
 from mahru_gym.sim.config import SimConfig
+from mahru_gym.sim.runner import check_sole_limits
 from mahru_gym.sim.sensors import SensorReader
 from mahru_gym.sim.session import Ending, EndReason, WalkSession
 from mahru_gym.walking.build import reference_for_velocity, reference_of_path
@@ -262,16 +263,7 @@ class MahruWalkEnv(gym.Env):
         )
         if rough:
             self._check_reach(c)
-        spec = self.session.spec
-        if (self.limits.foot_length, self.limits.foot_width) != (
-            round(spec.foot_length_m, 9),
-            round(spec.foot_width_m, 9),
-        ):
-            raise ConfigError(
-                f"limits.foot_length/foot_width = {self.limits.foot_length}/"
-                f"{self.limits.foot_width} m differ from the model's soles "
-                f"{spec.foot_length_m:.3f}/{spec.foot_width_m:.3f} m"
-            )
+        check_sole_limits(self.limits, self.session.spec)
         self.sensors = SensorReader(self.session.model)
         # the compiled estimator with the compiled IK (`native_ik`): one switch for compiled code
         est = NativeEstimator if c.native_ik else Estimator

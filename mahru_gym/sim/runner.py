@@ -58,6 +58,21 @@ def _finite_command(command) -> bool:
         return False
 
 
+def check_sole_limits(limits, spec) -> None:
+    """The planner's sole size (`FootstepLimits.foot_length`, `foot_width`) must be the robot's
+    (`RobotSpec`, read from the MJCF: one source of truth): a smaller one plans soles into each
+    other. `ConfigError` naming the keys otherwise."""
+    if (limits.foot_length, limits.foot_width) != (
+        round(spec.foot_length_m, 9),
+        round(spec.foot_width_m, 9),
+    ):
+        raise ConfigError(
+            f"limits.foot_length/foot_width = {limits.foot_length}/{limits.foot_width} m differ "
+            f"from the model's soles {spec.foot_length_m:.3f}/{spec.foot_width_m:.3f} m (the "
+            "MJCF's); allowed: the model's"
+        )
+
+
 def check_walk(
     reference: WalkingReference,
     schedule: Sequence[CommandChange] = (),

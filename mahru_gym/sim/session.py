@@ -396,15 +396,20 @@ class WalkSession:
         from simulated time `t_start_s` [s since reset]; physics steps inside the window get it.
 
         Raises:
-            SessionError: for a `body_id` that is not an int in [0, model.nbody), a `force_n`
-                that is not 3 finite numbers, a `duration_s` that is not a real number > 0, or a
-                `t_start_s` that is not a real number >= 0 (bools are refused).
+            SessionError: before `reset` (which clears the pushes: one scheduled before it was
+                dropped), for a `body_id` that is not an int in [1, model.nbody) (0 is the
+                world, which no force moves), a `force_n` that is not 3 finite numbers, a
+                `duration_s` that is not a real number > 0, or a `t_start_s` that is not a real
+                number at or after the current simulated time (a window already passed was
+                accepted and never applied; bools are refused).
         """
+        if self.controller is None:
+            raise SessionError("push: call reset(reference) first (reset clears the pushes)")
         nbody = self.model.nbody
-        if not is_integer(body_id) or not 0 <= body_id < nbody:
+        if not is_integer(body_id) or not 1 <= body_id < nbody:
             raise SessionError(
-                f"body_id: expected an integer body id in [0, {nbody}) (model.nbody = {nbody}), "
-                f"got {short_repr(body_id)}"
+                f"body_id: expected an integer body id in [1, {nbody}) (model.nbody = {nbody}; "
+                f"0 is the world), got {short_repr(body_id)}"
             )
         f = _vector(force_n, 3, "force_n")
         if f is None:
@@ -416,8 +421,12 @@ class WalkSession:
             raise SessionError(
                 f"duration_s = {short_repr(duration_s)}: expected a positive duration"
             )
-        if _seconds(t_start_s, "t_start_s", ">= 0") < 0:
-            raise SessionError(f"t_start_s = {short_repr(t_start_s)}: expected a time >= 0 s")
+        now = float(self.data.time)
+        if _seconds(t_start_s, "t_start_s", ">= 0") < now - 1e-9:
+            raise SessionError(
+                f"t_start_s = {short_repr(t_start_s)}: expected a time >= the current simulated "
+                f"time {now:.3f} s"
+            )
         p = Push(int(body_id), f, float(t_start_s), float(t_start_s + duration_s))
         self._pushes.append(p)
         return p
