@@ -162,7 +162,26 @@ def from_mapping(cls: type[T], data: Mapping[str, Any] | None, prefix: str = "")
 
 class YamlLoader(yaml.SafeLoader):
     """PyYAML's safe loader with YAML 1.2's floats: YAML 1.1 (PyYAML) reads `1e-5`, a number
-    without a dot, as the string "1e-5", so `learning_rate: 1e-5` failed as a string."""
+    without a dot, as the string "1e-5", so `learning_rate: 1e-5` failed as a string. A key
+    given twice in one mapping is an error (PyYAML keeps the last one silently)."""
+
+    def construct_mapping(self, node, deep=False):
+        if isinstance(node, yaml.MappingNode):
+            seen = set()
+            for key_node, _ in node.value:  # its own keys (a `<<` merge may be overridden)
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    continue
+                key = self.construct_object(key_node, deep=deep)
+                try:
+                    repeated = key in seen
+                except TypeError:  # unhashable: the base class says so
+                    continue
+                if repeated:
+                    raise yaml.constructor.ConstructorError(
+                        None, None, f"key {key!r} is given twice", key_node.start_mark
+                    )
+                seen.add(key)
+        return super().construct_mapping(node, deep=deep)
 
 
 YamlLoader.add_implicit_resolver(

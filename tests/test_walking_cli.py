@@ -394,3 +394,19 @@ def test_help_documents_exit_codes_and_output_rules(capsys):
     text = capsys.readouterr().out
     assert "exit status:" in text and "3  internal error" in text and "2  bad input" in text
     assert "must end in .npz" in text and "256 MiB" in text
+
+
+def test_a_key_given_twice_is_refused_in_footstep_files_and_configs(tmp_path, capsys):
+    """JSON and PyYAML keep the last of two equal keys silently; a typo'd copy won silently."""
+    steps = tmp_path / "steps.json"
+    steps.write_text(json.dumps(EXAMPLE).replace('"gait": {', '"gait": {"ssp_duration": 0.5, ', 1))
+    assert main(["--json", str(steps), "--out", str(tmp_path / "x.npz")]) == 2
+    assert "key 'ssp_duration' is given twice in one object" in capsys.readouterr().err
+    cfg = tmp_path / "walking.yaml"
+    cfg.write_text("gait:\n  ssp_duration: 0.8\n  ssp_duration: 0.5\n")
+    assert main(["--config", str(cfg), "--out", str(tmp_path / "x.npz")]) == 2
+    assert "key 'ssp_duration' is given twice" in capsys.readouterr().err
+    cfg.write_text("base: &b {ssp_duration: 0.8}\ngait:\n  <<: *b\n  ssp_duration: 0.7\n")
+    from mahru_gym.config import load_yaml
+
+    assert load_yaml(cfg)["gait"] == {"ssp_duration": 0.7}  # a merge's key may be overridden

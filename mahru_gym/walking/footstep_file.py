@@ -104,6 +104,20 @@ def parse_footstep_file(data: Any, base_gait: GaitConfig | None = None) -> Foots
     )
 
 
+class _DuplicateKey(ValueError):
+    pass
+
+
+def _unique_keys(pairs: list) -> dict:
+    """A JSON object with each key once (Python's json keeps the last of two silently)."""
+    out = {}
+    for k, v in pairs:
+        if k in out:
+            raise _DuplicateKey(k)
+        out[k] = v
+    return out
+
+
 def load_footstep_file(path: str | Path, base_gait: GaitConfig | None = None) -> FootstepFile:
     """Read and validate a UTF-8 JSON footstep file.
 
@@ -123,7 +137,9 @@ def load_footstep_file(path: str | Path, base_gait: GaitConfig | None = None) ->
     except UnicodeDecodeError as exc:
         raise ConfigError(f"--json: {path} is not UTF-8 text (byte {exc.start})") from exc
     try:
-        data = json.loads(text)
+        data = json.loads(text, object_pairs_hook=_unique_keys)
+    except _DuplicateKey as exc:
+        raise ConfigError(f"{path}: key {exc.args[0]!r} is given twice in one object") from None
     except json.JSONDecodeError as exc:
         raise ConfigError(f"{path}: not valid JSON ({exc})") from exc
     except RecursionError as exc:
