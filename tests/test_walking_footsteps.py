@@ -265,3 +265,10 @@ def test_the_lateral_axis_test_never_passes_a_landing_foot_gap_refuses():
     assert passed > 300
     beside = Footstep("left", 0.3 - np.sin(0.4) * 0.18, -0.09 + np.cos(0.4) * 0.18, 0.4)
     assert clear_by_lateral_axis(stance, beside, lim)
+
+
+@pytest.mark.parametrize("bad", ["0", None, True, float("nan")])
+def test_a_footstep_coordinate_that_is_no_finite_number_is_named(bad):
+    """A string or None reached `math.isfinite` and ended in a raw TypeError."""
+    with pytest.raises(FootstepError, match=r"x: expected a finite number, got"):
+        Footstep("left", bad, 0.0, 0.0)

@@ -52,8 +52,13 @@ class Footstep:
         if self.side not in ("left", "right"):
             raise FootstepError(f"side: expected 'left' or 'right', got {self.side!r}")
         for name in ("x", "y", "yaw", "z"):
-            if not math.isfinite(getattr(self, name)):
-                raise FootstepError(f"{name}: expected a finite number, got {getattr(self, name)}")
+            v = getattr(self, name)
+            try:
+                finite = not isinstance(v, bool) and math.isfinite(v)
+            except TypeError:  # a string, None
+                finite = False
+            if not finite:
+                raise FootstepError(f"{name}: expected a finite number, got {v!r}")
 
     @property
     def xy(self) -> np.ndarray:
