@@ -245,3 +245,21 @@ def test_ship_an_old_run_without_policy_json_writes_it_from_the_runs_config(
     capsys.readouterr()
     got = json.loads((shipped / "old_run" / "policy.json").read_text())
     assert got["env_id"] == want["env_id"] and not (src / "policy.json").exists()
+
+
+def test_evaluate_with_a_bad_mujoco_gl_is_one_line_exit_2():
+    """MuJoCo's import refused the variable with a traceback, exit 1."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    out = subprocess.run(
+        [sys.executable, "-m", "training.evaluate", "--policy", "calm"],
+        capture_output=True, text=True, cwd=root, timeout=120,
+        env={**os.environ, "MUJOCO_GL": "bogus"},
+    )  # fmt: skip
+    assert out.returncode == 2, out.stderr
+    assert out.stderr.startswith("error: invalid value for environment variable MUJOCO_GL")
+    assert out.stderr.count("\n") == 1

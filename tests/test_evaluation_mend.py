@@ -199,3 +199,15 @@ def test_the_json_output_is_standard_json(tmp_path):
     (walks,) = (c["nominal"] for c in res["controllers"].values())
     walk = walks["forward"]
     assert walk["final_position_error_m"] is None and walk["com_rms_error_m"] > 0.0
+
+
+def test_a_policy_trained_on_a_slope_is_evaluated_on_the_flat_protocols():
+    """The protocols zero the slope, which `make_env` refused as a key a protocol may not
+    change: a policy trained on an incline could not be evaluated at all."""
+    from mahru_gym.policies import load_policy
+
+    p = load_policy("calm")
+    p.env_kwargs = {**p.env_kwargs, "terrain_slope_rad": 0.02}
+    env = p.make_env(terrain_slope_rad=0.0, pushes=False)
+    assert env.unwrapped.config.terrain_slope_rad == 0.0
+    env.close()

@@ -26,6 +26,14 @@ from pathlib import Path
 # MuJoCo reads MUJOCO_GL once, at its first import (just below); `--video FILE`, `--video=FILE`
 if any(a == "--video" or a.startswith("--video=") for a in sys.argv):
     os.environ.setdefault("MUJOCO_GL", "egl")  # headless EGL unless the user chose one
+if __name__ == "__main__":  # the command: MuJoCo's import refusing MUJOCO_GL is bad input
+    try:
+        import mujoco  # noqa: F401
+    except RuntimeError as exc:
+        if "MUJOCO_GL" not in str(exc):
+            raise
+        print(f"error: {exc}; allowed e.g. egl (headless), osmesa, glfw", file=sys.stderr)
+        sys.exit(2)
 
 import numpy as np  # noqa: E402
 
@@ -132,8 +140,8 @@ def print_tables(res: dict) -> None:
                 print(f"| {amp} | {ok}/{n} |")
         if "nominal" in r:
             print(
-                "| path | fell | CoM RMS [cm] | CoM vel RMS [m/s] | min ZMP margin [cm] "
-                "| final pos [cm] | plan rate |"
+                "| path | fell | CoM RMS [cm] | CoM vel RMS [m/s] "
+                "| min ZMP margin (planned soles) [cm] | final pos [cm] | plan rate |"
             )
             print("|---|---|---|---|---|---|---|")
             for path, m in r["nominal"].items():
@@ -183,7 +191,7 @@ def plot(res: dict, out: Path) -> list[Path]:
                 label=label.get(name, name),
             )
         ax.set_xlabel("terrain amplitude [cm]")
-        ax.set_ylabel("20 s walks without a fall")
+        ax.set_ylabel(f"{res['protocol']['terrain_episode_s']:g} s walks without a fall")
         ax.legend()
         fig.tight_layout()
         written.append(out / "terrain_success.png")
@@ -277,6 +285,14 @@ def main(argv: list[str] | None = None) -> int:
                 f"--parts: {'unknown part ' + repr(bad[0]) if bad else 'no part given'}; "
                 "allowed: push, terrain, nominal (comma-separated)"
             )
+        empty = {
+            "push": not (protocol.push_phases and protocol.push_directions),
+            "terrain": not (protocol.terrain_amplitudes_m and protocol.terrain_seeds),
+            "nominal": not (protocol.nominal_paths or protocol.nominal_commands),
+        }
+        for part in parts:
+            if empty[part]:
+                print(f"note: --parts {part}: the protocol lists no trial of it", file=sys.stderr)
         specs = ([] if args.no_baselines else ["zero", "stabilizer"]) + [
             split_spec(given)[0] + policy_spec(p)
             for given, p in zip(args.policy, policies, strict=True)

@@ -48,6 +48,7 @@ OVERRIDABLE = (
     "terrain_amplitude_m",
     "terrain_scale_m",
     "terrain_cell_m",
+    "terrain_slope_rad",
     "randomize",
     "episode_s",
     "path",
