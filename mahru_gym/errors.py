@@ -34,3 +34,11 @@ class OutputError(MahruGymError, ValueError):
 
 class ObservationError(MahruGymError, ValueError):
     """An observation given to a policy's `predict` has the wrong shape, type or values."""
+
+
+def mujoco_gl_message(exc: BaseException) -> str | None:
+    """The one-line error for MuJoCo's import refusing the `MUJOCO_GL` variable (a user's
+    setting, bad input for a command), or None for any other exception."""
+    if "MUJOCO_GL" not in str(exc):
+        return None
+    return f"error: {' '.join(str(exc).split())}; allowed e.g. egl (headless), osmesa, glfw"

@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 
 from mahru_gym.config import load_yaml
-from mahru_gym.errors import ConfigError, MahruGymError
+from mahru_gym.errors import ConfigError, MahruGymError, mujoco_gl_message
 from mahru_gym.sim.config import MAX_WALK_S, SimConfig, load_sim_config
 from mahru_gym.walking.build import reference_for_path, reference_for_velocity
 from mahru_gym.walking.cli import check_output_path, one_line, write_output
@@ -150,11 +150,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {one_line(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except Exception as exc:  # noqa: BLE001 - a bug: one line, not a traceback
-        if "MUJOCO_GL" in str(exc):  # MuJoCo's import refuses the variable: the user's setting
-            print(
-                f"error: {one_line(exc)}; allowed e.g. egl (headless), osmesa, glfw",
-                file=sys.stderr,
-            )
+        gl = mujoco_gl_message(exc)  # MuJoCo's import refused the user's MUJOCO_GL
+        if gl is not None:
+            print(gl, file=sys.stderr)
             return EXIT_BAD_INPUT
         print(f"internal error ({type(exc).__name__}): {one_line(exc)}", file=sys.stderr)
         return EXIT_INTERNAL

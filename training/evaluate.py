@@ -30,9 +30,11 @@ if __name__ == "__main__":  # the command: MuJoCo's import refusing MUJOCO_GL is
     try:
         import mujoco  # noqa: F401
     except RuntimeError as exc:
-        if "MUJOCO_GL" not in str(exc):
+        from mahru_gym.errors import mujoco_gl_message
+
+        if mujoco_gl_message(exc) is None:
             raise
-        print(f"error: {exc}; allowed e.g. egl (headless), osmesa, glfw", file=sys.stderr)
+        print(mujoco_gl_message(exc), file=sys.stderr)
         sys.exit(2)
 
 import numpy as np  # noqa: E402

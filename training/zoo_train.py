@@ -33,12 +33,13 @@ def _zoo_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--env")
     p.add_argument("-conf", "--conf-file", dest="conf")
     p.add_argument("-params", "--hyperparams", dest="params", nargs="+", default=[])
+    p.add_argument("-optimize", "--optimize-hyperparameters", dest="optimize", action="store_true")
     return p.parse_known_args(argv)[0]
 
 
 def _value(text: str):
     """A `-params` value as RL Zoo's `StoreDict` reads it (Python code: `64`, `0.99`,
-    `dict(net_arch=[64])`); one that is no expression stays a string."""
+    `dict(net_arch=[64])`); `_UNREAD` for one that is no expression here."""
     try:
         return ast.literal_eval(text)
     except (ValueError, SyntaxError):
@@ -133,8 +134,9 @@ def main(argv: list[str] | None = None) -> int | None:
         print(f"{ZOO_MISSING} ({exc})", file=sys.stderr)
         return 2
 
-    algo = _zoo_args(argv).algo
-    if "-optimize" in argv or "--optimize-hyperparameters" in argv:
+    args = _zoo_args(argv)
+    algo = args.algo
+    if args.optimize:
         samplers = hyperparams_opt.HYPERPARAMS_SAMPLER  # the dict the experiment manager reads
         samplers[algo] = project_sampler(samplers[algo], config_log_std(argv), fixed_params(argv))
     sys.argv = ["rl_zoo3.train", *argv]

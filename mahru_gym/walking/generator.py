@@ -19,12 +19,11 @@ calls). KKT factorisations, `A(dT)`, `B(dT)` and `G(dT)` are cached per duration
 
 from __future__ import annotations
 
-import math
-import numbers
 from collections.abc import Sequence
 
 import numpy as np
 
+from mahru_gym.config import finite_float
 from mahru_gym.errors import PlanningError
 from mahru_gym.walking import lipm, wls
 from mahru_gym.walking.config import GaitConfig
@@ -116,11 +115,7 @@ class PatternGenerator:
         for name, arr in (("zmp_xy", self._p0), ("com_xy", c0), ("com_vel_xy", v0)):
             if arr.shape != (2,) or not np.all(np.isfinite(arr)):
                 raise PlanningError(f"{name}: expected 2 finite numbers, got {arr}")
-        if not (
-            isinstance(t_start, numbers.Real)
-            and not isinstance(t_start, bool)
-            and math.isfinite(t_start)
-        ):
+        if finite_float(t_start) is None:  # a real number (NumPy's too), not a bool, finite
             raise PlanningError(f"t_start: expected a finite time [s], got {t_start!r}")
         self._x = np.stack([self.omega * (c0 - self._p0), v0])  # X_0 (2, 2)
         # P_0..P_n of the emitted boundaries; they depend on committed landings only
