@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mahru_gym.envs.observations import GRAVITY, ObservationLayout
+from mahru_gym.errors import ConfigError
 from mahru_gym.policies.checks import before_lift_off, checked_observation, env_layout
 
 
@@ -24,8 +25,14 @@ class ResidualPolicy:
         self.layout: ObservationLayout = env_layout(env, type(self).__name__)
         u = env.unwrapped
         self.n_action = len(self.layout.action_names)
-        self.scales = u.scales
+        self._env = u
         self.com_height = u.gait.com_height
+
+    @property
+    def scales(self):
+        """The env's action scales now (`ResidualScales`; `set_config` may change them between
+        episodes)."""
+        return self._env.scales
 
     def act(self, obs: np.ndarray) -> np.ndarray:  # one observation (n,)
         raise NotImplementedError
@@ -73,8 +80,9 @@ class StabilizerGains:
             forward and backward, so 0.
         k_step: capture-point step adjustment (only in an env with `foothold_residual=True`):
             landing offset of the swing under way (or coming) per metre of the unfiltered DCM
-            error, sagittal [m/m], stance-sole frame; offset = k_step (xi_meas - xi_plan), so a
-            push to the left moves the landing to the left.
+            error, sagittal [m/m], stance-sole frame; offset = k_step (xi_meas - xi_plan -
+            dc_prev), the DCM error of `ClassicStabilizer` (the plan shifted by the last CoM
+            offset), so a push to the left moves the landing to the left.
         k_step_y: the same, lateral (None: equal to `k_step`).
         step_dead_band_m: dead band on the DCM error before `k_step` [m].
         step_latch: hold the largest offset of each swing (the plan re-plans the CoM toward
@@ -132,7 +140,8 @@ class ClassicStabilizer(ResidualPolicy):
       before last), so with those the compensation is approximate, as `dc_prev` is.
     - With the foothold residual (`foothold_residual=True`): capture-point stepping, the
       landing of the swing under way (in double support, of the coming one) offset by
-      diag(k_step, k_step_y) x (xi_meas - xi_plan) in the stance-sole frame (dead band, optional
+      diag(k_step, k_step_y) x (xi_meas - xi_plan - dc_prev), the unfiltered DCM error above,
+      in the stance-sole frame (dead band, optional
       latch / outward-only), saturated by the action bound (foothold_scale_m) and the env's
       step limits.
     Everything in the stance-sole frame; the CoM offset is applied in the heading frame (the
@@ -142,8 +151,11 @@ class ClassicStabilizer(ResidualPolicy):
     observations (n,) and one per row of a batch (B, n) (a vector env's sub-envs, in a fixed
     order), kept apart as `policies.latch.LatchedLeanPolicy` keeps its latches: a batched call
     leaves a single-observation walk's state as it was. Each is reset by `predict(...,
-    episode_start=True)` (SB3; per row in a batch) and whenever the observation shows the state
-    before the first lift-off (gait phase exactly 0), i.e. at every `reset`.
+    episode_start=True)` (SB3; per row in a batch) and at every step before the first lift-off
+    (gait phase exactly 0: a `reset` and the first second of walking), so the DCM feedback runs
+    unfiltered there and the low-pass starts at the first lift-off (unlike the lean latch and
+    the disturbance gate, which reset on a `reset`'s own observation only; kept, as the baseline
+    every shipped evaluation measured).
 
     Sign conventions (joint axes in `mahru_r.xml`, checked in simulation): ankle pitch about +y,
     > 0 turns the foot toes-down against the shank: it presses the toes (the ZMP moves forward
@@ -181,7 +193,12 @@ class ClassicStabilizer(ResidualPolicy):
             if episode_start is not None and bool(np.ravel(episode_start)[0]):
                 self.reset()
             return self.act(obs).astype(np.float32), state
-        starts = np.zeros(len(obs), bool) if episode_start is None else np.asarray(episode_start)
+        starts = np.zeros(len(obs), bool) if episode_start is None else np.ravel(episode_start)
+        if len(starts) != len(obs):
+            raise ConfigError(
+                f"{type(self).__name__}: episode_start has {len(starts)} entries for a batch of "
+                f"{len(obs)} observations; expected one per row"
+            )
         out = []
         # the rows' states pass through the attributes `act` reads; the single observation's
         # state is kept aside and put back (a batch does not move a single-observation walk)
@@ -191,7 +208,7 @@ class ClassicStabilizer(ResidualPolicy):
                 if b not in self._rows:
                     self._rows[b] = self._fresh()
                 self._filt, self._latch, self._latch_key, self._last_ssp = self._rows[b]
-                if bool(starts.ravel()[b]):
+                if bool(starts[b]):
                     self.reset()
                 out.append(self.act(o))
                 self._rows[b] = (self._filt, self._latch, self._latch_key, self._last_ssp)
@@ -205,7 +222,7 @@ class ClassicStabilizer(ResidualPolicy):
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         L, g = self.layout, self.gains
-        if before_lift_off(obs[L["gait_phase"]]):  # every episode's start
+        if before_lift_off(obs[L["gait_phase"]]):  # a reset and the first second (class doc)
             self.reset()
         c_m, v_m = obs[L["com_meas"]][:2], obs[L["com_vel_meas"]][:2]
         c_p, v_p = obs[L["com_plan"]][:2], obs[L["com_vel_plan"]]

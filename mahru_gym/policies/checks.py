@@ -33,12 +33,34 @@ def checked_observation(observation, size: int) -> np.ndarray:
     return obs
 
 
+def policy_action_names(policy) -> tuple[str, ...] | None:
+    """The action names `policy` acts with, where it tells: a baseline's env layout (`layout`),
+    or the residual switches of the env a trained policy names (`env_kwargs`); None for a
+    policy that tells neither."""
+    from mahru_gym.control.residual import action_names
+
+    layout = getattr(policy, "layout", None)
+    names = getattr(layout, "action_names", None)
+    if names is not None:
+        return tuple(names)
+    kw = getattr(policy, "env_kwargs", None)
+    if isinstance(kw, dict):
+        return action_names(
+            bool(kw.get("foothold_residual", False)),
+            bool(kw.get("timing_residual", False)),
+            bool(kw.get("torso_residual", False)),
+        )
+    return None
+
+
 def env_layout(env, who: str, policy=None):
     """The observation layout of a mahru_gym env (`env.unwrapped.observation_layout`), or
     `ObservationError` naming `who` for any other object, or, with the `policy` a wrapper
     wraps, for an env whose observations differ in size from the policy's
-    (`observation_space`, where it has one): refused when the wrapper is built, not at its
-    first `predict`."""
+    (`observation_space`, where it has one) or whose actions are other residuals than the
+    policy's (`policy_action_names`; two layouts can share a size: the foothold and the torso
+    residual both make 79 observations): refused when the wrapper is built, not at its first
+    `predict`."""
     layout = getattr(getattr(env, "unwrapped", None), "observation_layout", None)
     if layout is None:
         raise ObservationError(
@@ -51,6 +73,15 @@ def env_layout(env, who: str, policy=None):
             f"{who}: the policy's observations {space.shape} are not the env's "
             f"({layout.size},); wrap it in the env it was trained in"
         )
+    names = None if policy is None else policy_action_names(policy)
+    if names is not None and names != tuple(layout.action_names):
+        extra = [n for n in names if n not in layout.action_names]
+        missing = [n for n in layout.action_names if n not in names]
+        raise ObservationError(
+            f"{who}: the policy acts on {len(names)} residuals and the env on "
+            f"{len(layout.action_names)} (policy only: {extra or 'none'}; env only: "
+            f"{missing or 'none'}); wrap it in an env with the residuals it was made for"
+        )
     return layout
 
 
@@ -59,3 +90,13 @@ def before_lift_off(gait_phase) -> bool:
     before the first lift-off (phase 0, held for an episode's first second): the state every
     `reset` starts in."""
     return gait_phase[0] == 0.0 and gait_phase[1] == 1.0
+
+
+def at_reset(gait_phase, com_vel_plan) -> bool:
+    """Whether an observation is that of a `reset`: its `gait_phase` entries before the first
+    lift-off (`before_lift_off`) and its planned CoM velocity `com_vel_plan` at rest (exactly 0;
+    the plan moves from the first step on). An episode's start is told by it, not by the phase
+    alone, which is held through the first second of walking: a rule that reset on the phase
+    would reset at every step of that second (and one that ended in its first second, a fall,
+    left the phase unchanged for the next episode)."""
+    return before_lift_off(gait_phase) and not np.any(com_vel_plan)

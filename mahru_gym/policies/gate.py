@@ -42,7 +42,7 @@ import numpy as np
 
 from mahru_gym.config import finite_float
 from mahru_gym.errors import ConfigError
-from mahru_gym.policies.checks import before_lift_off, checked_observation, env_layout
+from mahru_gym.policies.checks import at_reset, checked_observation, env_layout
 from mahru_gym.policies.rows import RowRules, RuleEnv, RuleWrapper, wrapper_chain
 
 
@@ -93,11 +93,7 @@ class GateRule:
     def weight(self, obs: np.ndarray) -> float:
         """Advance the gate by one policy step on `obs`; the policy's share of the action."""
         vm, vp = obs[self._v_meas], obs[self._v_plan]
-        if before_lift_off(obs[self._phase]) and not vp.any():
-            # the observation of a `reset`: the gait phase before the first lift-off and the
-            # plan at rest (exactly 0; it moves from the first step on). An episode's start is
-            # told by it, not by entering the phase: one that ended in its first second (a
-            # fall) left the phase unchanged, and the next episode started with the gate open
+        if at_reset(obs[self._phase], vp):  # a new episode (`checks.at_reset`)
             self.reset()
         e = math.hypot(float(vm[0] - vp[0]), float(vm[1] - vp[1]))
         if e > self.gate.trigger_ms:
@@ -124,8 +120,9 @@ def gated(weight: float, action: np.ndarray) -> np.ndarray:
 
 
 def is_gated(policy) -> bool:
-    """Whether a `GatedPolicy` acts anywhere down `policy`'s wrapper chain (`.policy`)."""
-    return any(isinstance(p, GatedPolicy) for p in wrapper_chain(policy))
+    """Whether a `GatedPolicy` acts anywhere down `policy`'s wrapper chain (`.policy`), an
+    ensemble's members included."""
+    return any(isinstance(p, GatedPolicy) for p in wrapper_chain(policy, members=True))
 
 
 class GatedPolicy(RuleWrapper):

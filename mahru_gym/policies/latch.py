@@ -28,9 +28,11 @@ lost elsewhere more than they gained. The trigger, 0.15 m/s, is above the larges
 in (its observation layout, torso scale and policy rate); one latch per axis (a second on the
 same axis is refused; the two axes nest, the sagittal around the lateral). Evaluation specs:
 `latched:NAME_OR_FOLDER` (lateral) and `latched-sagittal:NAME_OR_FOLDER`.
-Its state is reset by `predict(..., episode_start=True)` and whenever the observation shows the
-state before the first lift-off (gait phase exactly 0), i.e. at every `reset`, as the classic
-stabilizer's.
+Its state is reset by `predict(..., episode_start=True)` and by the observation of a `reset`
+(`policies.checks.at_reset`: the gait phase before the first lift-off with the plan at rest), as
+the disturbance gate's. (Until this release it reset at every step before the first lift-off,
+the first second of walking: a push there re-triggered it at every step and its profile never
+played. Pushes after the first lift-off, those of every evaluation protocol, are unchanged.)
 """
 
 from __future__ import annotations
@@ -42,7 +44,7 @@ import gymnasium as gym
 import numpy as np
 
 from mahru_gym.errors import ConfigError
-from mahru_gym.policies.checks import before_lift_off, checked_observation, env_layout
+from mahru_gym.policies.checks import at_reset, checked_observation, env_layout
 from mahru_gym.policies.lean import LeanProfile
 from mahru_gym.policies.rows import RowRules, RuleEnv, RuleWrapper
 
@@ -112,6 +114,7 @@ class LatchRule:
         # a lean toward +y is a negative roll, toward +x a positive pitch
         self._toward = -1.0 if latch.axis == "lateral" else 1.0
         self._phase = layout.slices["gait_phase"]
+        self._vel_plan = layout.slices["com_vel_plan"]
         self.dt = float(dt)
         p = self.profile
         self._window = round(latch.window_s / self.dt)
@@ -129,7 +132,7 @@ class LatchRule:
         """Advance the rule by one policy step on `obs`; the lean [rad] for the coming step, 0
         when not latched: the torso roll (> 0 to the right) of a lateral rule, the torso pitch
         (> 0 forward) of a sagittal one."""
-        if before_lift_off(obs[self._phase]):  # every episode's start
+        if at_reset(obs[self._phase], obs[self._vel_plan]):  # a new episode (`checks.at_reset`)
             self.reset()
         e = float(obs[self._v_meas] - obs[self._v_plan])
         if self.since is not None:
@@ -191,7 +194,12 @@ class LatchedLeanPolicy(RuleWrapper):
         self._rules = RowRules(self._new_rule, "LatchedLeanPolicy")
         self.rule = self._rules.single  # a single observation's (a batch has one per row)
         self._size = layout.size
-        self._scale = float(u.config.torso_scale_rad)
+        self._env = u
+
+    @property
+    def _scale(self) -> float:
+        """The env's torso action scale [rad per unit] now (`set_config` may change it)."""
+        return float(self._env.config.torso_scale_rad)
 
     def _new_rule(self) -> LatchRule:
         return LatchRule(self._layout, self._latch, self._dt)
@@ -233,10 +241,10 @@ class LatchedEnv(RuleEnv):
         dt = 1.0 / float(u.config.policy_hz)
         super().__init__(env, LatchRule(env_layout(env, "LatchedEnv"), latch, dt))
         self._index = index
-        self._scale = float(u.config.torso_scale_rad)
 
     def _act(self, action: np.ndarray) -> np.ndarray:
-        return with_lean(action, self._index, self.rule.lean_rad(self._obs), self._scale)
+        scale = float(self.env.unwrapped.config.torso_scale_rad)  # now: `set_config` may change it
+        return with_lean(action, self._index, self.rule.lean_rad(self._obs), scale)
 
 
 def unlatched(policy):

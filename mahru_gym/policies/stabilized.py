@@ -47,6 +47,15 @@ class StabilizedPolicy:
             raise AttributeError(name)
         return getattr(self.policy, name)
 
+    def reset(self) -> None:
+        """Forget the stabilizer's state (single and batched) and the wrapped policy's, where it
+        has one (a latch or gate inside)."""
+        self.stabilizer.reset()
+        self.stabilizer._rows.clear()
+        inner = getattr(self.policy, "reset", None)
+        if callable(inner):
+            inner()
+
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         obs = checked_observation(observation, self.stabilizer.layout.size)
         a, _ = self.policy.predict(obs, episode_start=episode_start, deterministic=True)
