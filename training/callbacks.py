@@ -85,6 +85,52 @@ def recover_checkpoint(run_dir: Path) -> None:
             shutil.rmtree(d)
 
 
+BEST_FILE = "best.json"  # in `best/`: the evaluation that saved it (steps, mean reward, level)
+
+
+class SaveBestPolicy(BaseCallback):
+    """`EvalCallback`'s `callback_on_new_best`: beside the `best_model.zip` it has just saved,
+    the rest of a loadable policy folder (`mahru_gym.policies.load_policy("RUN/best")`):
+    `model.zip` (a copy), the training normalizer of that moment (`vecnormalize.pkl`),
+    `policy.json` at the current curriculum level, and `best.json` (the evaluation's step
+    count, mean reward and curriculum level, which a resumed run's bar reads)."""
+
+    def __init__(self, curriculum: Curriculum) -> None:
+        super().__init__()
+        self.curriculum = curriculum
+
+    def _on_step(self) -> bool:
+        parent = self.parent
+        folder = Path(parent.best_model_save_path)
+        shutil.copyfile(folder / "best_model.zip", folder / "model.zip")
+        self.model.get_vec_normalize_env().save(str(folder / "vecnormalize.pkl"))
+        meta = policy_meta(self.curriculum)
+        (folder / "policy.json").write_text(json.dumps(meta, indent=2) + "\n")
+        best = {
+            "num_timesteps": int(self.num_timesteps),
+            "mean_reward": float(parent.best_mean_reward),
+            "curriculum_level": self.curriculum.level,
+        }
+        (folder / BEST_FILE).write_text(json.dumps(best) + "\n")
+        return True
+
+
+def best_bar(best_dir: Path, level: int) -> float | None:
+    """The mean reward a resumed run's `best/` must beat at curriculum `level`: the saved best's
+    (`best.json`) if it was evaluated at that level, -inf if at another (an easier level's
+    reward is no bar for a harder one), None without the file (a run from before it: the
+    evaluation history's best stands)."""
+    f = best_dir / BEST_FILE
+    if not f.exists():
+        return None
+    try:
+        best = json.loads(f.read_text())
+        saved_level, reward = int(best["curriculum_level"]), float(best["mean_reward"])
+    except (ValueError, KeyError, TypeError):  # unreadable: no bar
+        return -np.inf
+    return reward if saved_level == level else -np.inf
+
+
 def policy_meta(curriculum: Curriculum) -> dict:
     """What `mahru_gym.policies.load_policy` needs: the env at the current curriculum level (and
     `"stabilized": true` for a residual trained on top of the classic stabilizer, `"latched"` /
@@ -145,7 +191,8 @@ class TrainingCallback(BaseCallback):
 
     def _on_step(self) -> bool:
         # the level whose config the envs that ended now were reset with (a new level applies
-        # from the next reset: the vector env has already started their next episodes)
+        # from the next reset, its random pushes from the next one drawn: the vector env has
+        # already started their next episodes)
         level_now = self.curriculum.level
         for k, info in enumerate(self.locals["infos"]):
             for name, v in info.get("reward_terms", {}).items():

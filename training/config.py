@@ -8,7 +8,7 @@ from typing import Any
 
 import gymnasium as gym
 
-from mahru_gym.config import short_repr, spec, validate
+from mahru_gym.config import int_as_float, short_repr, spec, validate
 from mahru_gym.envs.config import ENV_EXTRAS, EnvConfig, make_env_config
 from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.policies.latch import LATCHES
@@ -222,6 +222,13 @@ def check_env_levels(cfg: TrainConfig) -> None:
         except (TypeError, ValueError, AttributeError) as exc:  # a value of a foreign type
             detail = f"not a valid env config ({type(exc).__name__}: {' '.join(str(exc).split())})"
             raise ConfigError(env_error(detail[:200], cfg.env_kwargs, {}, k, start)) from None
+    if cfg.curriculum:  # env_kwargs' own values of the keys every level sets: checked too,
+        # on the starting level's config (the levels override them; `shadowed_env_keys`)
+        for key in shadowed_env_keys(cfg, changed_only=False):
+            try:
+                make_env_config(configs[start], **{key: cfg.env_kwargs[key]})
+            except MahruGymError as exc:
+                raise ConfigError(env_error(str(exc), cfg.env_kwargs, {}, start, start)) from None
     scene = {k: "terrain" if c.rough else "flat" for k, c in configs.items()}
     for k in levels:
         if scene[k] != scene[start]:
@@ -233,6 +240,24 @@ def check_env_levels(cfg: TrainConfig) -> None:
                 "(terrain_amplitude_m > 0 on all of them, or env_kwargs.terrain_slope_rad > 0; "
                 "or 0 on all of them)"
             )
+
+
+def shadowed_env_keys(cfg: TrainConfig, changed_only: bool = True) -> list[str]:
+    """The `env_kwargs` keys that every curriculum level sets (`CurriculumLevel`'s), so their
+    `env_kwargs` value applies at no level; with `changed_only`, only those whose value is no
+    level's (a value equal to one level's, as in the shipped configs written at the final
+    level, is not lost)."""
+    if not cfg.curriculum:
+        return []
+    out = []
+    for f in dataclasses.fields(CurriculumLevel):
+        if f.name not in cfg.env_kwargs:
+            continue
+        value = cfg.env_kwargs[f.name]
+        if changed_only and any(getattr(lv, f.name) == value for lv in cfg.curriculum):
+            continue
+        out.append(f.name)
+    return out
 
 
 def _build(cls, data: Any, prefix: str):
@@ -261,8 +286,13 @@ def _build(cls, data: Any, prefix: str):
             value = tuple(
                 _build(CurriculumLevel, v, f"{prefix}curriculum[{i}].") for i, v in enumerate(value)
             )
-        elif "range" in f.metadata and isinstance(value, int) and isinstance(f.default, float):
-            value = float(value)
+        elif (
+            "range" in f.metadata
+            and isinstance(value, int)
+            and not isinstance(value, bool)  # True is no 1.0: `validate` names it
+            and isinstance(f.default, float)
+        ):
+            value = int_as_float(f"{prefix}{key}", value, f.metadata)
         kwargs[key] = value
     try:
         obj = cls(**kwargs)

@@ -6,7 +6,8 @@
 
 A run folder holds: `model.zip` and `vecnormalize.pkl` (final), `checkpoint/` (the last
 checkpoint: model, normalizer, step count and curriculum state; `--resume` continues from it,
-TensorBoard step included), `best/` (EvalCallback's best model), `config.yaml` (the resolved
+TensorBoard step included), `best/` (EvalCallback's best model, a loadable policy folder:
+`callbacks.SaveBestPolicy`), `config.yaml` (the resolved
 config), `command.txt`, `versions.json`, `git_rev.txt`, `tb/` (TensorBoard: SB3's losses plus
 `reward_terms/*`, `episodes/fall_rate`, `pushes/*`, `curriculum/level`).
 """
@@ -42,7 +43,9 @@ from mahru_gym.walking.cli import check_output_dir
 from training.anchor_loss import install_anchor_loss
 from training.callbacks import (
     Curriculum,
+    SaveBestPolicy,
     TrainingCallback,
+    best_bar,
     policy_meta,
     recover_checkpoint,
     save_checkpoint,
@@ -51,6 +54,7 @@ from training.config import (
     TrainConfig,
     env_error,
     set_key,
+    shadowed_env_keys,
     to_plain,
     train_config_from_mapping,
 )
@@ -462,15 +466,25 @@ def restore_eval_history(eval_cb: EvalCallback, log_dir: Path, episodes: int, st
 class InterruptibleEvalCallback(EvalCallback):
     """SB3's `EvalCallback`, idle once a Ctrl-C is pending: `CallbackList` calls every callback
     on the step where the trainer's returns False, and an evaluation (and a `best_model.zip`
-    written with the interrupt handler back to Python's) would delay the stop for nothing."""
+    written with the interrupt handler back to Python's) would delay the stop for nothing.
+    `best/` is a loadable policy folder (`callbacks.SaveBestPolicy`), and the best mean reward
+    is compared within one curriculum level: the first evaluation after a level is raised
+    starts the bar afresh (the evaluation env follows the curriculum, and an easier level's
+    reward would otherwise keep every harder level's model out of `best/`)."""
 
-    def __init__(self, interrupt: DeferredInterrupt, *args, **kwargs) -> None:
-        super().__init__(*args, **kwargs)
+    def __init__(self, interrupt: DeferredInterrupt, curriculum: Curriculum, *args, **kwargs):
+        super().__init__(*args, callback_on_new_best=SaveBestPolicy(curriculum), **kwargs)
         self.interrupt = interrupt
+        self.curriculum = curriculum
+        self.bar_level = curriculum.level  # the level `best_mean_reward` was reached at
 
     def _on_step(self) -> bool:
         if self.interrupt.requested:
             return True  # whether to stop is `TrainingCallback`'s to say
+        evaluates = self.eval_freq > 0 and self.n_calls % self.eval_freq == 0
+        if evaluates and self.curriculum.level != self.bar_level:
+            self.best_mean_reward = -np.inf
+            self.bar_level = self.curriculum.level
         return super()._on_step()
 
 
@@ -504,6 +518,13 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
             "killed before its first checkpoint?): remove it or pick another"
         )
     curriculum = Curriculum(cfg, **state.get("curriculum", {"level": cfg.curriculum_start}))
+    for key in shadowed_env_keys(cfg):
+        values = ", ".join(str(getattr(lv, key)) for lv in cfg.curriculum)
+        print(
+            f"note: env_kwargs.{key} = {cfg.env_kwargs[key]} applies at no curriculum level "
+            f"(every level sets {key}: {values})",
+            file=sys.stderr,
+        )
     check_envs(cfg, curriculum)  # in this process, before any worker starts
     kwargs = env_kwargs_at_level(cfg, curriculum)
     seed = chunk_seed(cfg.seed, state.get("num_timesteps", 0))
@@ -536,6 +557,7 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
     interrupt = DeferredInterrupt()  # entered around `learn` below
     eval_cb = InterruptibleEvalCallback(
         interrupt,
+        curriculum,
         eval_venv,
         n_eval_episodes=cfg.eval_episodes,
         eval_freq=max(cfg.eval_every // cfg.n_envs, 1),
@@ -546,6 +568,9 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
     )
     if resume:
         restore_eval_history(eval_cb, run_dir / "eval", cfg.eval_episodes, model.num_timesteps)
+        bar = best_bar(run_dir / "best", curriculum.level)
+        if bar is not None:  # the saved best's, at this level (else the history's, above)
+            eval_cb.best_mean_reward = bar
     remaining = cfg.total_timesteps - model.num_timesteps
     rollout = cfg.ppo.n_steps * cfg.n_envs
     if remaining <= 0:

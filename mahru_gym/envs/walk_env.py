@@ -197,7 +197,9 @@ class MahruWalkEnv(gym.Env):
 
     def set_config(self, **changes: Any) -> None:
         """Change config keys between episodes (a curriculum); they apply from the next reset
-        (the action scales and the reward weights from the next step). Keys that would change
+        (the action scales and the reward weights from the next step, and the random pushes
+        from the next one drawn: an episode under way keeps the push it has drawn already, and
+        the ones after it are drawn by the new keys). Keys that would change
         the scene, the spaces or the rates are refused, and the new values are checked as at
         construction (command ranges, the terrain's reach)."""
         fixed = {
