@@ -136,3 +136,10 @@ def test_feedforward_includes_the_joint_damping_torque():
     # at v = 0 the damping does not matter
     zero = np.zeros(MODEL.nv)
     np.testing.assert_allclose(ff.torques(q, zero, a, 0.3), ff0.torques(q, zero, a, 0.3), atol=1e-9)
+
+
+def test_the_load_split_of_coincident_soles_is_even_not_a_division_by_zero():
+    p = np.array([0.1, 0.2, 0.0])
+    assert left_load_fraction(np.array([0.3, 0.0]), p, p.copy(), 0) == 0.5
+    # apart, the ZMP's projection on the line from the right sole to the left one
+    assert left_load_fraction(np.array([0.0, 0.05]), [0.0, 0.1], [0.0, -0.1], 0) == 0.75

@@ -180,3 +180,15 @@ def test_pelvis_yaw_is_the_wrapped_mean_when_the_feet_straddle_pi():
     np.testing.assert_allclose(rf.translation, s.right_foot[:3], atol=1e-9)
     # each foot turned 1 deg from the pelvis, in opposite directions: the hips yaw, barely
     assert np.abs(out.q[7:19] - HOME[7:19]).max() < 0.1
+
+
+def test_ik_config_needs_at_least_one_newton_step():
+    """`iterations=0` never moved the solution (the compiled core refused it, the Python path
+    accepted it)."""
+    from mahru_gym.control.ik import IkConfig
+    from mahru_gym.errors import ConfigError
+
+    assert IkConfig(iterations=np.int64(2)).iterations == 2
+    for bad in (0, -1, True, 1.5):
+        with pytest.raises(ConfigError, match="iterations: expected an integer >= 1"):
+            IkConfig(iterations=bad)

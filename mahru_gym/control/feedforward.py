@@ -35,7 +35,10 @@ def left_load_fraction(
     lx, ly = float(p_left[0]), float(p_left[1])
     rx, ry = float(p_right[0]), float(p_right[1])
     dx, dy = lx - rx, ly - ry
-    frac = ((float(zmp[0]) - rx) * dx + (float(zmp[1]) - ry) * dy) / (dx * dx + dy * dy)
+    d2 = dx * dx + dy * dy
+    if d2 < 1e-12:  # the two sole centres on one point (no walk plans it): an even split
+        return 0.5
+    frac = ((float(zmp[0]) - rx) * dx + (float(zmp[1]) - ry) * dy) / d2
     return min(max(frac, 0.0), 1.0)
 
 

@@ -17,12 +17,14 @@ quantities of frames in `LOCAL_WORLD_ALIGNED` (origin of the frame, world axes).
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
+from mahru_gym.errors import ConfigError
 from mahru_gym.frozen import filled
 from mahru_gym.robot.names import LEFT_SOLE_SITE, LEG_JOINTS, PELVIS_BODY, RIGHT_SOLE_SITE
 
@@ -34,10 +36,17 @@ N_TASK = 18
 class IkConfig:
     """Settings of the CLIK solver."""
 
-    iterations: int = 1  # Newton steps per control tick (warm start: residual ~1e-5 m)
+    # Newton steps per solve (warm start; at 50 Hz with 1 the task residual is about 1e-4,
+    # at most about 6e-4, m and rad together)
+    iterations: int = 1
     damping: float = 1e-6  # DLS damping lambda^2, used only if the square system is singular
     joint_margin_rad: float = 0.01  # stay this far inside the joint limits
     singular_ratio: float = 1e-6  # smallest / largest LU pivot below which DLS takes over
+
+    def __post_init__(self) -> None:
+        it = self.iterations
+        if isinstance(it, (bool, np.bool_)) or not isinstance(it, numbers.Integral) or it < 1:
+            raise ConfigError(f"iterations: expected an integer >= 1, got {it!r}")
 
 
 @dataclass
@@ -179,8 +188,10 @@ class WholeBodyIK:
 
         The kinematics (and the Jacobian's LU factors) of the last solution are kept from the
         previous call, so each tick costs one kinematics evaluation per Newton step; the final
-        one serves the residual, v, a and the next tick's first step. Non-finite targets leave
-        the solution unchanged and return NaN rates and an infinite residual.
+        one serves the residual, v, a and the next tick's first step. Non-finite position or
+        orientation targets leave the solution unchanged and return NaN rates and an infinite
+        residual; non-finite task rates (`xdot`, `xddot`) alone give NaN joint rates after a
+        normal Newton step (the session ends the episode on the non-finite servo command).
         """
         m = self.model
         q = self.q
