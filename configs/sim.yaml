@@ -2,7 +2,7 @@
 control_hz: 50.0      # reference sampling + servo command [Hz]; MuJoCo ramps the targets in between
 physics_hz: 1000.0    # MuJoCo step rate, an integer multiple of control_hz [Hz]
 ik_hz: 50.0           # IK + feed-forward solve rate (divides control_hz); Hermite curve between [Hz]
-ik_iterations: 1      # Newton steps of the IK per control tick (warm-started)
+ik_iterations: 1      # Newton steps of the IK per solve (warm-started); raise it for ik_hz < 50
 feedforward: 1        # 1: inverse-dynamics torque feed-forward of the planned motion (open loop)
 native_ik: 0          # 1: the IK + feed-forward compiled (python -m mahru_gym.native build first)
 fall_height_m: 0.45   # episode ends if the pelvis drops below [m]

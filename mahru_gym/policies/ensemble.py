@@ -5,6 +5,10 @@ training: policies trained on the same env by the same recipe (other seeds, anot
 the recipe) make errors that partly differ, and their mean keeps what they share. Evaluation
 specs: `mean:A+B+C` (`training.evaluate --policy mean:runs/a+runs/b`), each member a run
 folder or shipped name of the same env (`env_id` and `env_kwargs` equal, spaces equal).
+A member's rules (a shipped policy's gate or latches) act inside that member only, so in a mean
+of N their share is 1/N: `mean:default+lean` with `default`'s gate closed acts half of `lean`'s
+action. Put a rule around the mean (`gated:mean:A+B`) to apply it to the whole ensemble (a rule
+already inside a member is refused there: one gate per chain, one latch per axis).
 """
 
 from __future__ import annotations

@@ -38,7 +38,15 @@ class SimConfig:
         "IK + feed-forward solve rate (divides control_hz); between solves the servo targets "
         "follow a cubic Hermite curve through the solutions and their joint velocities",
     )
-    ik_iterations: int = spec(1, 1, 10, "", "Newton steps of the IK per control tick")
+    ik_iterations: int = spec(
+        1,
+        1,
+        10,
+        "",
+        "Newton steps of the IK per solve (warm-started from the last); at ik_hz 50 one step "
+        "leaves a task residual of about 1e-4 (at most 6e-4, m and rad), at 10 Hz up to 1.6e-2: "
+        "raise it for slow solve rates (3 steps at 10 Hz: 2e-7)",
+    )
     feedforward: int = spec(
         1,
         0,
