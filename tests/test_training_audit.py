@@ -124,3 +124,25 @@ def test_env_kwargs_that_every_level_overrides_are_named():
     )
     assert shadowed_env_keys(cfg) == []  # the final level's value, as the shipped configs write
     assert shadowed_env_keys(cfg, changed_only=False) == ["push_impulse_max_ns"]
+
+
+def test_a_checkpoint_holds_the_update_of_every_step_it_counts(tmp_path, monkeypatch):
+    """Checkpoints are written between an update and the next rollout: their weights have learnt
+    from every step their count holds (a checkpoint inside a rollout counted steps whose update
+    a resume never ran)."""
+    import training.callbacks as cb
+
+    seen = []
+    real = cb.save_checkpoint
+
+    def spy(model, run_dir, curriculum):
+        seen.append((model.num_timesteps, model._n_updates))
+        real(model, run_dir, curriculum)
+
+    monkeypatch.setattr(cb, "save_checkpoint", spy)
+    argv = ["--config", str(SMOKE), "--run-dir", str(tmp_path / "r"), "--no-progress"]
+    argv += ["--set", "total_timesteps=384", "--set", "checkpoint_every=100"]
+    assert train_main(argv) == 0
+    rollout, epochs = 64 * 2, 2  # smoke.yaml: ppo.n_steps x n_envs, ppo.n_epochs
+    assert [t for t, _ in seen] == [128, 256]  # the rollout starts past 100 and 200
+    assert all(n == epochs * t // rollout for t, n in seen), seen

@@ -223,13 +223,19 @@ class TrainingCallback(BaseCallback):
                 counted = not info.get("calm", False) and started == self.curriculum.level
                 if counted and self.curriculum.record(not failed):
                     self._apply_level()
-        if self.num_timesteps >= self._next_ck:
-            save_checkpoint(self.model, self.run_dir, self.curriculum)
-            self._next_ck += self.cfg.checkpoint_every
         # a Ctrl-C ends `learn` here, unless the run is at its step count already: then the
         # rollout's update still runs, and the run ends as a finished one
         stop = self.interrupt is not None and self.interrupt.requested
         return not stop or self.num_timesteps >= self.cfg.total_timesteps
+
+    def _on_rollout_start(self) -> None:
+        # checkpoints between an update and the next rollout: the saved weights have learnt from
+        # every step the saved step count holds (one saved inside a rollout counted its steps,
+        # whose update a resume never ran)
+        if self.num_timesteps >= self._next_ck:
+            save_checkpoint(self.model, self.run_dir, self.curriculum)
+            while self._next_ck <= self.num_timesteps:
+                self._next_ck += self.cfg.checkpoint_every
 
     def _on_rollout_end(self) -> None:
         for name, vals in self.terms.items():

@@ -102,7 +102,13 @@ class TrainConfig:
     gated: bool = False
     seed: int = spec(0, 0, 2**31 - 1, "", "seed of PPO and the envs")
     torch_threads: int = spec(1, 1, 64, "", "torch.set_num_threads")
-    checkpoint_every: int = spec(50_000, 8, 100_000_000, "", "env steps between checkpoints")
+    checkpoint_every: int = spec(
+        50_000,
+        8,
+        100_000_000,
+        "",
+        "env steps between checkpoints (each at the first rollout start past its interval)",
+    )
     eval_every: int = spec(100_000, 8, 100_000_000, "", "env steps between evaluations")
     eval_episodes: int = spec(4, 1, 1000, "", "episodes per evaluation")
     curriculum_window: int = spec(20, 1, 10_000, "", "episodes in the success window")
