@@ -155,6 +155,17 @@ def test_a_short_walk_writes_its_outputs_into_new_folders(tmp_path, capsys):
     assert png.stat().st_size > 0
 
 
+def test_a_walk_whose_planned_zmp_leaves_the_soles_gets_the_walking_clis_note(tmp_path, capsys):
+    """Short steps with a 50 ms double support plan the ZMP far outside the soles: the walk CLI
+    says so, as the walking CLI does (it said nothing); the default gait gets no note."""
+    cfg = tmp_path / "fast.yaml"
+    cfg.write_text("gait:\n  ssp_duration: 0.3\n  dsp_duration: 0.05\n")
+    _, _, err = run_cli(capsys, ["--path", "straight", "--steps", 3, "--walking-config", cfg])
+    assert "note: the planned ZMP leaves the planned support polygon by up to" in err
+    _, _, err = run_cli(capsys, ["--path", "straight", "--steps", 3])
+    assert "planned ZMP leaves" not in err
+
+
 # -- exit codes --------------------------------------------------------------------------------
 def fake_run_walk(ending, fell):
     def fake(session, reference, schedule=(), recorder=None, **kwargs):

@@ -265,3 +265,44 @@ def test_cached_and_inline_waypoints_equal_the_zmp_module():
             expect = heel if i % 2 == 1 else toe
         np.testing.assert_array_equal(table[i], expect)
         np.testing.assert_array_equal(gen.waypoint(i), expect)
+
+
+def test_a_waypoint_past_the_walks_end_is_refused_and_leaves_the_walk_intact():
+    """`waypoint(i)` for i > N returned a made-up point or failed after setting the walk's end
+    wrong (the reference could not be sampled any more); a negative index read from the end."""
+    from mahru_gym.errors import PlanningError
+    from mahru_gym.walking.build import reference_for_path
+
+    for run_first in (False, True):
+        ref = reference_for_path("straight", steps=3)
+        gen = ref.generator
+        if run_first:
+            gen.run_to_end()
+        for bad in (10, 11, 12, -1, 1.0, True):
+            with pytest.raises(PlanningError, match="waypoint"):
+                gen.waypoint(bad)
+        np.testing.assert_allclose(gen.waypoint(9), [0.6, 0.0], atol=1e-12)
+        gen.run_to_end()
+        assert gen.n_phases == 9 and ref.finished
+        np.testing.assert_allclose(ref.sample(ref.t_final + 1.0).com[:2], [0.6, 0.0], atol=1e-9)
+
+
+def test_a_velocity_walk_refuses_infeasible_start_feet():
+    """As `FootstepList` refuses them: the velocity planner walked crossed or far-apart feet."""
+    from mahru_gym.errors import FootstepError
+    from mahru_gym.walking.build import reference_for_velocity
+    from mahru_gym.walking.footsteps import Footstep
+
+    for left_y, right_y, words in ((-0.09, 0.09, "lateral distance"), (1.0, -1.0, "lateral")):
+        with pytest.raises(FootstepError, match=words):
+            reference_for_velocity(
+                (0.1, 0.0, 0.0),
+                start_left=Footstep("left", 0.0, left_y, 0.0),
+                start_right=Footstep("right", 0.0, right_y, 0.0),
+            )
+    with pytest.raises(FootstepError, match="a left and a right foot"):
+        reference_for_velocity(
+            (0.1, 0.0, 0.0),
+            start_left=Footstep("right", 0.0, 0.09, 0.0),
+            start_right=Footstep("right", 0.0, -0.09, 0.0),
+        )

@@ -37,7 +37,8 @@ class GaitConfig:
         0.15,
         "m",
         "swing-foot apex above the line of its ends; at least 0.01 m (a foot that is not lifted "
-        "scuffs the ground and the robot falls)",
+        "scuffs the ground and the robot falls); below about 0.045 m the swinging foot can touch "
+        "the stance foot on fast turning walks (docs/METHOD.md section 6.5)",
     )
     swing_horizontal_delay: float = spec(
         0.1, 0.0, 0.3, "", "fraction of the SSP at each end with vertical-only swing motion"

@@ -19,6 +19,7 @@ calls). KKT factorisations, `A(dT)`, `B(dT)` and `G(dT)` are cached per duration
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Sequence
 
 import numpy as np
@@ -149,8 +150,33 @@ class PatternGenerator:
         return last
 
     def waypoint(self, i: int) -> np.ndarray:
-        """ZMP way-point `P_i` (2,) [m]."""
+        """ZMP way-point `P_i` (2,) [m], `0 <= i <= N`. Past the emitted phases it asks the
+        footstep source for the landings `P_i` needs (a velocity planner places them by its
+        current command, as the next `emit_next` would).
+
+        Raises:
+            PlanningError: `i` not an integer in `[0, N]` (past the walk's end there is no
+                way-point; an index beyond it used to return a made-up point, or fail and leave
+                the walk's end set wrong).
+        """
+        if isinstance(i, (bool, np.bool_)) or not isinstance(i, numbers.Integral) or i < 0:
+            raise PlanningError(f"waypoint: expected an index i >= 0, got {i!r}")
+        i = int(i)
+        if i >= len(self._wps):
+            end = self._end_by(i)
+            if end is not None and i > end:
+                raise PlanningError(f"waypoint {i}: the walk ends at its way-point N = {end}")
         return np.array(self._waypoint_xy(i))
+
+    def _end_by(self, i: int) -> int | None:
+        """N if the walk ends at a boundary up to `i`, else None (`n_phases` left as it is: the
+        horizon sets it)."""
+        # N is odd, the first odd boundary whose landing is missing, and at least the last
+        # emitted one (`len(self._wps) - 1`)
+        for k in range((len(self._wps) - 1) | 1, i + 1, 2):
+            if self.placement((k + 1) // 2) is None:
+                return k
+        return None
 
     def _waypoint_xy(self, i: int) -> tuple[float, float]:
         if i < len(self._wps):  # an emitted boundary (or P_0)

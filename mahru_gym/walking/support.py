@@ -146,3 +146,15 @@ def planned_zmp_outside(
         if d > worst:
             worst, t_worst = d, tk
     return worst, t_worst
+
+
+def zmp_outside_note(outside_m: float, t_s: float) -> str | None:
+    """The CLIs' note for `planned_zmp_outside`'s result: None within 1 mm of the soles."""
+    if outside_m <= 1e-3:
+        return None
+    return (
+        f"note: the planned ZMP leaves the planned support polygon by up to "
+        f"{outside_m * 100:.1f} cm (at t = {t_s:.2f} s): the gait settings ask for more than the "
+        "soles allow (fast steps, a short double support, a steep zmp_slope, extreme WLS "
+        "weights, a far start offset); a robot cannot walk this pattern"
+    )
