@@ -590,6 +590,30 @@ def test_rgb_array_frames_render_headless_and_follow_the_robot():
     assert proc.stdout.split("\n")[-2] == "(48, 64, 3) uint8 1 1"
 
 
+def test_two_rendering_envs_in_one_process_each_show_their_own_terrain():
+    """A reset's new heightfield goes to the resetting env's own OpenGL context: with two envs
+    rendering in one process it went to whichever rendered last (the resetting env kept its
+    old terrain, the other showed the new one)."""
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import gymnasium as gym, numpy as np, mahru_gym\n"
+        "kw = dict(render_mode='rgb_array', terrain_amplitude_m=0.08, terrain_scale_m=0.3,\n"
+        "          width=96, height=72)\n"
+        "a, b, fresh = (gym.make('MahruWalk-v1', **kw) for _ in range(3))\n"
+        "a.reset(seed=1); a.render(); b.reset(seed=2); b2 = b.render()\n"
+        "a.reset(seed=3); a3 = a.render(); fresh.reset(seed=3); f3 = fresh.render()\n"
+        "d = lambda x, y: float(np.abs(x.astype(int) - y).mean())\n"
+        "print(d(a3, f3), d(b.render(), b2), d(b2, f3) > 1)\n"
+    )
+    env = {**os.environ, "MUJOCO_GL": "egl"}
+    proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.split("\n")[-2] == "0.0 0.0 True"
+
+
 def test_action_deadband_is_a_soft_threshold_before_the_filter():
     """With `action_deadband = w`, actions with |a| <= w walk the nominal gait bit for bit and
     any action `a` moves the robot exactly as `sign(a) (|a| - w)` without the dead band (the

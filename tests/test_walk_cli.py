@@ -303,3 +303,25 @@ def test_a_push_before_reset_or_in_the_past_is_refused():
     with pytest.raises(SessionError, match="0 is the world"):
         s.push(0, [200.0, 0.0, 0.0], 1.0, 0.1)
     s.push(1, [200.0, 0.0, 0.0], s.sim_time, 0.1)  # from now: accepted
+
+
+def test_a_video_plays_in_real_time_when_captured_less_often_than_its_frame_rate(tmp_path):
+    """A 25 fps recorder called at 20 Hz (a 20 Hz policy) repeats frames to keep the clock (it
+    wrote one frame per call: 1.25x fast); at 50 Hz it keeps one frame per period."""
+    code = (
+        "import mujoco, numpy as np, sys\n"
+        "from mahru_gym.robot import load_mujoco\n"
+        "from mahru_gym.sim.video import VideoRecorder\n"
+        "model = load_mujoco(); data = mujoco.MjData(model)\n"
+        "for hz in (20, 50):\n"
+        "    rec = VideoRecorder(sys.argv[1] + f'/{hz}.mp4', model, width=64, height=48)\n"
+        "    for k in range(2 * hz + 1):\n"
+        "        rec.maybe_capture(model, data, k / hz)\n"
+        "    rec.close(); print(rec.frames)\n"
+    )
+    env = {**os.environ, "MUJOCO_GL": "egl"}
+    proc = subprocess.run(
+        [sys.executable, "-c", code, str(tmp_path)], env=env, capture_output=True, text=True
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.split() == ["51", "51"]  # frames at 0, 0.04, ..., 2.0 s

@@ -84,7 +84,13 @@ class SceneView:
         hid = terrain.hfield_geometry(model)[0]
         if self._renderer is not None:
             ctx = getattr(self._renderer, "_mjr_context", None)
-            if ctx is not None:
+            gl = getattr(self._renderer, "_gl_context", None)
+            if ctx is not None and gl is not None:
+                # into this renderer's own OpenGL context: the current one is whichever
+                # rendered last, another env's where several render in one process
+                with gl.as_current():
+                    mujoco.mjr_uploadHField(model, ctx, hid)
+            elif ctx is not None:
                 mujoco.mjr_uploadHField(model, ctx, hid)
         if self._viewer is not None:
             self._viewer.update_hfield(hid)

@@ -57,17 +57,27 @@ class VideoRecorder:
         self.last_frame: np.ndarray | None = None
 
     def maybe_capture(self, model: mujoco.MjModel, data: mujoco.MjData, t: float) -> None:
+        """Capture the state at simulated time `t` [s] for every video frame due by then: one
+        frame per period, the same picture repeated where the calls come less often than the
+        frames (a policy below the video's rate), so the video plays in real time."""
         if t + 1e-9 < self.next_t:
             return
-        self.next_t = t + self.period if self.next_t == -np.inf else self.next_t + self.period
+        if self.next_t == -np.inf:
+            due, self.next_t = 1, t + self.period
+        else:
+            due = 0
+            while self.next_t <= t + 1e-9:
+                due += 1
+                self.next_t += self.period
         self.renderer.update_scene(data, self.camera)
         scn = self.renderer.scene
         scn.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
         scn.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
         frame = self.renderer.render()
-        self.writer.append_data(frame)
+        for _ in range(due):
+            self.writer.append_data(frame)
         self.last_frame = frame
-        self.frames += 1
+        self.frames += due
 
     def close(self) -> None:
         self.writer.close()
