@@ -177,7 +177,8 @@ def part_costs(config: SimConfig, mode: str, ticks: int, seed: int = 0) -> dict[
         out[f"{key} calls/tick"] = per_tick
     out["physics_us"] = float(np.median([r["physics_us"] for r in rows]))
     out["tick_us"] = float(np.median([r["tick_us"] for r in rows]))
-    out["rest_us"] = out["tick_us"] - out["physics_us"] - sum(out[k] for k in keys)
+    # the median of each tick's own rest (a difference of the medians overstated it by ~16 %)
+    out["rest_us"] = float(np.median([r["rest_us"] for r in rows]))
     out["ticks"] = n
     return out
 

@@ -119,7 +119,8 @@ def run_vec(kind: str, make, n_envs: int, steps: int, mode: str = "zero") -> flo
 def env_parts(env, steps: int, mode: str, seed: int = 0) -> dict[str, float]:
     """Median cost per env step [us] of its parts, timed by wrapping them on one env: the
     `WalkSession.step` calls (with their `mj_step` physics split out), the observation, the
-    reward terms, and the rest of `env.step` (action filter, scaling, info)."""
+    reward terms, the rest of `env.step` (action filter, scaling, info), everything outside the
+    physics, and the ratio total / physics: each the median of its per-step values."""
     import mahru_gym.envs.walk_env as we
     import mahru_gym.sim.session as ses
 
@@ -181,6 +182,7 @@ def env_parts(env, steps: int, mode: str, seed: int = 0) -> dict[str, float]:
         - per_step["reward"][i]
         for i in steps_
     ]
+    per_step["outside physics"] = [per_step["total"][i] - per_step["physics"][i] for i in steps_]
     ratios = [per_step["total"][i] / per_step["physics"][i] for i in steps_]
     del per_step["session"]
     med = {k: 1e6 * statistics.median(v) for k, v in per_step.items()}

@@ -85,7 +85,6 @@ def env_rows(name: str, env_id: str, kwargs: dict, mode: str, steps: int, repeat
     row = {}
     for flag, key in ((False, "python"), (True, "native")):
         med = {k: statistics.median(r[k] for r in runs[flag]) for k in runs[flag][0]}
-        med["outside physics"] = med["total"] - med["physics"]
         row[key] = med
     p, n = row["python"], row["native"]
     print(
@@ -99,7 +98,7 @@ def env_rows(name: str, env_id: str, kwargs: dict, mode: str, steps: int, repeat
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0].replace("\n", " "))
     ap.add_argument("--steps", type=int, default=300, help="env steps (and IK ticks) per repeat")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--json", help="write the rows here")

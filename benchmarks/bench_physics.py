@@ -46,15 +46,18 @@ def explore(env, rng) -> np.ndarray:
 
 
 def record_states(env, n: int, seed: int = 0) -> list[np.ndarray]:
-    """The physics state after each of `n` env steps of the exploration's walk."""
+    """The physics state after each of up to `n` env steps of the exploration's walk, within its
+    first episode: a reset draws another heightfield and robot, and the states are replayed on
+    the model as it is at the end (a note says when the episode ended first)."""
     m, d = env.unwrapped.session.model, env.unwrapped.session.data
     rng = np.random.default_rng(seed)
     env.reset(seed=seed)
     states = []
-    for _ in range(n):
+    for k in range(n):
         _, _, term, trunc, _ = env.step(explore(env, rng))
         if term or trunc:
-            env.reset()
+            print(f"note: the episode ended after {k} of {n} steps: {k} states", flush=True)
+            break
         st = np.empty(mujoco.mj_stateSize(m, SPEC))
         mujoco.mj_getState(m, d, st, SPEC)
         states.append(st)

@@ -171,11 +171,12 @@ def main() -> None:
     kinds = ("ankle", "step", "foothold", "timing", "both")
     for name in DIRECTIONS:
         print(f"\n{name}: largest impulse [N s] per gait phase")
-        print(
+        print(  # the bounds' columns, then the measured controllers' (a policy named like a
+            # bound, the shipped `foothold`, prefixed: "meas. foothold")
             "phase   tau_s "
             + " ".join(f"{k:>9}" for k in kinds)
             + " "
-            + " ".join(f"{k[:14]:>14}" for k in measured)
+            + " ".join(f"{('meas. ' + k)[:14]:>14}" for k in measured)
         )
         for ph, b in per_phase.items():
             meas = " ".join(f"{measured[k][name].get(ph, float('nan')):14.1f}" for k in measured)

@@ -1,10 +1,12 @@
 """Frame strip of one push: the zero residual (nominal gait) against a trained policy.
 
-    MUJOCO_GL=egl python docs/make_push_strip.py --policy default --impulse 22 --direction left \
+    MUJOCO_GL=egl python docs/make_push_strip.py --policy default --impulse 18 --direction forward \
         [--phase 0.25] [--out out/push_strip.png]
 
-Same env, seed, gait phase and push for both rows; frames every 0.25 s from the push on; the
-verdict (falls / recovers) is the protocol's, no fall within 3 s of the push.
+Same env, seed, gait phase and push for both rows; frames about every 0.25 s from the push on
+(on the 20 ms policy-step grid: +0.26, +0.50, +0.76 s, ...; each titled with its own time, and
+after a fall the last frame repeats); the verdict (falls / recovers) is the protocol's, no fall
+within 3 s of the push.
 """
 
 from __future__ import annotations

@@ -1,11 +1,12 @@
 """Figures of the nominal gait in MuJoCo (README): measured vs reference ZMP/CoM of the zigzag
 walk (the paper's Figs 14-15 on the simulated robot) and a montage of video frames.
 
-    MUJOCO_GL=egl python docs/make_walk_figures.py
+    MUJOCO_GL=egl python docs/make_walk_figures.py [--out docs/figures]
 """
 
 from __future__ import annotations
 
+import argparse
 import os
 from pathlib import Path
 
@@ -44,7 +45,10 @@ class FrameGrabber:
 
 
 def main() -> None:
-    OUT.mkdir(parents=True, exist_ok=True)
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, default=OUT, help="output folder (docs/figures)")
+    out = ap.parse_args().out
+    out.mkdir(parents=True, exist_ok=True)
     session = WalkSession()
     walks = [("zigzag", (9.0, 9.4, 9.8)), ("side_left", (4.4, 4.8)), ("turn_left", (5.0,))]
     montage = []
@@ -58,11 +62,12 @@ def main() -> None:
             plot_pattern(
                 {"t": log["t"], "zmp": log["zmp_ref"], "com": log["com_ref"]},
                 ref.generator.footholds(),
-                OUT / "walk_zigzag_measured.png",
+                out / "walk_zigzag_measured.png",
                 (session.spec.foot_length_m, session.spec.foot_width_m),
                 title="Zigzag walk of MAHRU-R in MuJoCo (cf. paper Figs 13-15): reference vs "
                 "measured (ankle F/T) ZMP, reference vs simulated CoM",
                 extra={"measured": {"t": log["t"], "zmp": log["zmp"], "com": log["com"]}},
+                layout="top",  # a long, narrow path: the footprints across the top
             )
         grab.renderer.close()
     plt = pyplot()
@@ -72,8 +77,8 @@ def main() -> None:
         ax.set_title(f"{name}, t = {t:.1f} s", fontsize=8)
         ax.axis("off")
     fig.tight_layout()
-    fig.savefig(OUT / "walk_frames.png", dpi=90)
-    print("wrote", OUT / "walk_zigzag_measured.png", OUT / "walk_frames.png")
+    fig.savefig(out / "walk_frames.png", dpi=90)
+    print("wrote", out / "walk_zigzag_measured.png", out / "walk_frames.png")
 
 
 if __name__ == "__main__":

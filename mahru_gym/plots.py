@@ -57,7 +57,7 @@ def plot_pattern(
     extra: dict[str, dict[str, np.ndarray]] | None = None,
     dpi: int = 110,
     layout: str = "side",
-    sole_colors: tuple[str, str] = ("tab:blue", "tab:red"),
+    sole_colors: tuple[str, str] = ("tab:green", "tab:purple"),
     panel_titles: tuple[str, str, str] | None = None,
 ) -> Path:
     """ZMP and CoM in x and y against time, and the footprints from above (paper Figs 10-15).
@@ -69,7 +69,7 @@ def plot_pattern(
         dpi: resolution of the PNG.
         layout: "side" (footprints right of the time plots) or "top" (footprints above them,
             for long, narrow paths).
-        sole_colors: colours of the left and right soles.
+        sole_colors: colours of the left and right soles (not the ZMP's red and the CoM's blue).
         panel_titles: titles of the X, Y and footprint panels.
     """
     plt = pyplot()

@@ -165,6 +165,17 @@ def plot(res: dict, out: Path) -> list[Path]:
     ctrls = res["controllers"]
     label = res.get("names", {})  # spec -> the name the user gave (e.g. "default")
     first = next(iter(ctrls.values()))
+    # one style per controller, each drawn thinner and smaller than the one before, so that a
+    # controller with the same values as an earlier one does not hide it
+    styles = {
+        name: {
+            "ls": ("-", "--", "-.", ":")[k % 4],
+            "marker": "osD^v"[k % 5],
+            "lw": max(2.6 - 0.6 * k, 0.8),
+            "ms": max(8.0 - 1.8 * k, 3.0),
+        }
+        for k, name in enumerate(ctrls)
+    }
     if "push" in first:
         dirs = list(first["push"])
         fig, axes = plt.subplots(1, len(dirs), figsize=(4 * len(dirs), 3.2), sharey=True)
@@ -172,7 +183,8 @@ def plot(res: dict, out: Path) -> list[Path]:
             for name, r in ctrls.items():
                 js = np.sort(list(r["push"][d].values()))
                 grid = np.linspace(0, max(js.max() * 1.2, 1.0), 200)
-                ax.plot(grid, [(js >= g).mean() for g in grid], label=label.get(name, name))
+                st = {k: v for k, v in styles[name].items() if k != "marker"}
+                ax.plot(grid, [(js >= g).mean() for g in grid], label=label.get(name, name), **st)
             ax.set_title(f"push {d}")
             ax.set_xlabel("impulse [N s]")
             ax.axhline(0.9, color="grey", lw=0.5, ls="--")
@@ -189,8 +201,8 @@ def plot(res: dict, out: Path) -> list[Path]:
             ax.plot(
                 [100 * float(a) for a in amps],
                 [r["terrain"][a][0] / r["terrain"][a][1] for a in amps],
-                "o-",
                 label=label.get(name, name),
+                **styles[name],
             )
         ax.set_xlabel("terrain amplitude [cm]")
         ax.set_ylabel(f"{res['protocol']['terrain_episode_s']:g} s walks without a fall")
