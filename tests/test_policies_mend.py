@@ -108,3 +108,25 @@ def test_stabilized_policy_reset_forgets_the_stabilizer_and_the_inner_state(tors
     assert policy.stabilizer._filt is None and not policy.stabilizer._rows
     assert inner.since is None
     StabilizedPolicy(ZeroResidual(torso_env), torso_env).reset()  # no inner reset: fine
+
+
+def test_a_trained_policys_actions_are_read_from_its_env_config_file_too(tmp_path):
+    """A policy trained with `env_kwargs.config: FILE.yaml` has the residuals of that file: the
+    wrappers' layout check reads them as the env does (top-level keys alone miss them)."""
+    from types import SimpleNamespace
+
+    from mahru_gym.policies.checks import policy_action_names
+
+    f = tmp_path / "env.yaml"
+    f.write_text("action: {torso_residual: true}\n")
+    meta = SimpleNamespace(env_id="MahruWalk-v0", env_kwargs={"config": str(f)})
+    assert policy_action_names(meta)[-2:] == ("torso_pitch", "torso_roll")
+    env = gym.make("MahruWalk-v0", config=str(f))
+    try:
+        LatchedLeanPolicy(ZeroResidual(env), env)  # the same residuals: accepted
+        plain = gym.make("MahruWalk-v0")
+        with pytest.raises(ObservationError, match="policy only: \\['torso_pitch'"):
+            StabilizedPolicy(SimpleNamespace(**vars(meta), predict=None), plain)
+        plain.close()
+    finally:
+        env.close()

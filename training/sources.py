@@ -6,22 +6,13 @@ from __future__ import annotations
 
 import pickle
 import sys
-from pathlib import Path
 
-import gymnasium as gym
 import numpy as np
 from stable_baselines3 import PPO
 
 import mahru_gym  # noqa: F401  (registers the ids that env_action_names looks up)
-from mahru_gym.config import load_yaml
-from mahru_gym.control.residual import action_names
-from mahru_gym.envs.config import (
-    ENV_EXTRAS,
-    EnvConfig,
-    env_config_from_sections,
-    make_env_config,
-)
-from mahru_gym.errors import ConfigError, MahruGymError
+from mahru_gym.envs.config import env_action_names
+from mahru_gym.errors import MahruGymError
 from mahru_gym.policies.loading import policy_folder, read_meta
 
 
@@ -98,22 +89,6 @@ def grown_state_dict(mine: dict, theirs: dict, n_new: int) -> dict:
             raise RuntimeError(f"{key}: {tuple(src.shape)} cannot grow into {tuple(w.shape)}")
         out[key] = grown
     return out
-
-
-def env_action_names(env_id: str, env_kwargs: dict) -> tuple[str, ...]:
-    """The action names of `gymnasium.make(env_id, **env_kwargs)`, without building it: its
-    config resolved as the env resolves it (the id's keys, a `config` YAML file's, then the
-    keywords; a bad value is the env's `ConfigError`)."""
-    kw = {**(gym.spec(env_id).kwargs or {}), **env_kwargs}
-    base = kw.pop("config", None)
-    for extra in ENV_EXTRAS:
-        kw.pop(extra, None)
-    if isinstance(base, (str, Path)):
-        base = env_config_from_sections(load_yaml(base))
-    elif base is not None and not isinstance(base, EnvConfig):
-        raise ConfigError(f"config: expected an EnvConfig or a YAML path, got {base!r}")
-    cfg = make_env_config(base, **kw)
-    return action_names(cfg.foothold_residual, cfg.timing_residual, cfg.torso_residual)
 
 
 def source_start(model: PPO, source: str, names: tuple[str, ...]):

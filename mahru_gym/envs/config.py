@@ -383,3 +383,36 @@ def make_env_config(base: EnvConfig | None = None, **overrides: Any) -> EnvConfi
     """`base` (default `EnvConfig()`) with keyword overrides, validated."""
     base = base or EnvConfig()
     return base.replace(**{k: _coerce(k, v) for k, v in overrides.items()}) if overrides else base
+
+
+def resolved_env_config(env_id: str, env_kwargs: Mapping[str, Any]) -> EnvConfig:
+    """The `EnvConfig` of `gymnasium.make(env_id, **env_kwargs)`, without building the env: the
+    id's registered keys, a `config` YAML file's (or `EnvConfig`), then the keywords, checked as
+    the env checks them (`ConfigError`)."""
+    from pathlib import Path
+
+    import gymnasium as gym
+
+    from mahru_gym.config import load_yaml
+
+    try:
+        registered = gym.spec(env_id).kwargs or {}
+    except gym.error.Error as exc:  # not registered (or another namespace)
+        raise ConfigError(f"env_id {env_id!r}: not a registered env ({exc})") from None
+    kw = {**registered, **env_kwargs}
+    base = kw.pop("config", None)
+    for extra in ENV_EXTRAS:
+        kw.pop(extra, None)
+    if isinstance(base, (str, Path)):
+        base = env_config_from_sections(load_yaml(base))
+    elif base is not None and not isinstance(base, EnvConfig):
+        raise ConfigError(f"config: expected an EnvConfig or a YAML path, got {base!r}")
+    return make_env_config(base, **kw)
+
+
+def env_action_names(env_id: str, env_kwargs: Mapping[str, Any]) -> tuple[str, ...]:
+    """The action names of `gymnasium.make(env_id, **env_kwargs)` (`resolved_env_config`)."""
+    from mahru_gym.control.residual import action_names
+
+    cfg = resolved_env_config(env_id, env_kwargs)
+    return action_names(cfg.foothold_residual, cfg.timing_residual, cfg.torso_residual)

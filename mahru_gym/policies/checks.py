@@ -35,21 +35,17 @@ def checked_observation(observation, size: int) -> np.ndarray:
 
 def policy_action_names(policy) -> tuple[str, ...] | None:
     """The action names `policy` acts with, where it tells: a baseline's env layout (`layout`),
-    or the residual switches of the env a trained policy names (`env_kwargs`); None for a
-    policy that tells neither."""
-    from mahru_gym.control.residual import action_names
+    or those of the env a trained policy names (`env_id`, `env_kwargs`, resolved as the env
+    resolves them: `envs.config.env_action_names`); None for a policy that tells neither."""
+    from mahru_gym.envs.config import env_action_names
 
     layout = getattr(policy, "layout", None)
     names = getattr(layout, "action_names", None)
     if names is not None:
         return tuple(names)
-    kw = getattr(policy, "env_kwargs", None)
-    if isinstance(kw, dict):
-        return action_names(
-            bool(kw.get("foothold_residual", False)),
-            bool(kw.get("timing_residual", False)),
-            bool(kw.get("torso_residual", False)),
-        )
+    env_id, kw = getattr(policy, "env_id", None), getattr(policy, "env_kwargs", None)
+    if isinstance(env_id, str) and isinstance(kw, dict):
+        return env_action_names(env_id, kw)
     return None
 
 
