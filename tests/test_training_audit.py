@@ -86,6 +86,9 @@ def test_a_raised_level_starts_the_best_bar_afresh(smoke_run, tmp_path):
     assert best_bar(tmp_path / "best", 1) == saved["mean_reward"]
     assert best_bar(tmp_path / "best", 0) == -np.inf  # another level's: no bar
     assert best_bar(tmp_path / "nothing", 0) is None
+    steps = saved["num_timesteps"]
+    assert best_bar(tmp_path / "best", 1, steps) == saved["mean_reward"]
+    assert best_bar(tmp_path / "best", 1, steps - 1) is None  # saved by lost steps: no bar
 
 
 def test_the_action_names_of_an_env_config_file_are_the_envs(tmp_path):

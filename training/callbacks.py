@@ -115,19 +115,23 @@ class SaveBestPolicy(BaseCallback):
         return True
 
 
-def best_bar(best_dir: Path, level: int) -> float | None:
+def best_bar(best_dir: Path, level: int, steps: int | None = None) -> float | None:
     """The mean reward a resumed run's `best/` must beat at curriculum `level`: the saved best's
     (`best.json`) if it was evaluated at that level, -inf if at another (an easier level's
-    reward is no bar for a harder one), None without the file (a run from before it: the
-    evaluation history's best stands)."""
+    reward is no bar for a harder one), None without the file (a run from before it) or for a
+    best saved after the resumed step count `steps` (by a killed chunk's lost steps): the
+    evaluation history's best stands then."""
     f = best_dir / BEST_FILE
     if not f.exists():
         return None
     try:
         best = json.loads(f.read_text())
         saved_level, reward = int(best["curriculum_level"]), float(best["mean_reward"])
+        saved_steps = int(best["num_timesteps"])
     except (ValueError, KeyError, TypeError):  # unreadable: no bar
         return -np.inf
+    if steps is not None and saved_steps > steps:
+        return None
     return reward if saved_level == level else -np.inf
 
 

@@ -568,7 +568,7 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
     )
     if resume:
         restore_eval_history(eval_cb, run_dir / "eval", cfg.eval_episodes, model.num_timesteps)
-        bar = best_bar(run_dir / "best", curriculum.level)
+        bar = best_bar(run_dir / "best", curriculum.level, model.num_timesteps)
         if bar is not None:  # the saved best's, at this level (else the history's, above)
             eval_cb.best_mean_reward = bar
     remaining = cfg.total_timesteps - model.num_timesteps
