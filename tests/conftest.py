@@ -93,6 +93,18 @@ def python_sigint():
 
 
 @pytest.fixture(scope="session")
+def smoke_run(tmp_path_factory) -> Path:
+    """One `configs/train/smoke.yaml` run (256 steps), trained once for the session; tests that
+    resume or edit it copy it first."""
+    from training.train import main as train_main
+
+    d = tmp_path_factory.mktemp("smoke") / "run"
+    smoke = Path(__file__).resolve().parents[1] / "configs" / "train" / "smoke.yaml"
+    assert train_main(["--config", str(smoke), "--run-dir", str(d), "--no-progress"]) == 0
+    return d
+
+
+@pytest.fixture(scope="session")
 def nominal_gen() -> PatternGenerator:
     return straight_generator()
 

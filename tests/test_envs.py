@@ -568,13 +568,23 @@ def test_the_env_runs_in_async_and_subprocess_vector_envs():
     sb3.close()
 
 
+def egl_python(code: str) -> str:
+    """The last line `code` prints, run in a fresh Python with `MUJOCO_GL=egl` (it applies only
+    before MuJoCo's first import)."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "MUJOCO_GL": "egl"}
+    proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return proc.stdout.split("\n")[-2]
+
+
 def test_rgb_array_frames_render_headless_and_follow_the_robot():
     """`render_mode="rgb_array"` gives (height, width, 3) uint8 frames of the tracking camera on
     the terrain scene (EGL, in a fresh process so that MUJOCO_GL applies); a frame after a
     second of walking differs from the first."""
-    import os
-    import subprocess
-    import sys
 
     code = (
         "import gymnasium as gym, numpy as np, mahru_gym\n"
@@ -584,19 +594,13 @@ def test_rgb_array_frames_render_headless_and_follow_the_robot():
         "b = env.render(); env.close()\n"
         "print(a.shape, a.dtype, int(np.abs(a.astype(int) - b).sum() > 0), int(a.std() > 1))\n"
     )
-    env = {**os.environ, "MUJOCO_GL": "egl"}
-    proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    assert proc.stdout.split("\n")[-2] == "(48, 64, 3) uint8 1 1"
+    assert egl_python(code) == "(48, 64, 3) uint8 1 1"
 
 
 def test_two_rendering_envs_in_one_process_each_show_their_own_terrain():
     """A reset's new heightfield goes to the resetting env's own OpenGL context: with two envs
     rendering in one process it went to whichever rendered last (the resetting env kept its
     old terrain, the other showed the new one)."""
-    import os
-    import subprocess
-    import sys
 
     code = (
         "import gymnasium as gym, numpy as np, mahru_gym\n"
@@ -608,10 +612,7 @@ def test_two_rendering_envs_in_one_process_each_show_their_own_terrain():
         "d = lambda x, y: float(np.abs(x.astype(int) - y).mean())\n"
         "print(d(a3, f3), d(b.render(), b2), d(b2, f3) > 1)\n"
     )
-    env = {**os.environ, "MUJOCO_GL": "egl"}
-    proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    assert proc.stdout.split("\n")[-2] == "0.0 0.0 True"
+    assert egl_python(code) == "0.0 0.0 True"
 
 
 def test_action_deadband_is_a_soft_threshold_before_the_filter():

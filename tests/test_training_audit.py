@@ -26,13 +26,6 @@ ROOT = Path(__file__).resolve().parents[1]
 SMOKE = ROOT / "configs" / "train" / "smoke.yaml"
 
 
-@pytest.fixture(scope="module")
-def smoke_run(tmp_path_factory) -> Path:
-    d = tmp_path_factory.mktemp("smoke") / "run"
-    assert train_main(["--config", str(SMOKE), "--run-dir", str(d), "--no-progress"]) == 0
-    return d
-
-
 def test_best_is_a_loadable_policy_with_the_normalizer_of_its_evaluation(smoke_run):
     best = smoke_run / "best"
     saved = json.loads((best / BEST_FILE).read_text())

@@ -82,14 +82,6 @@ def test_episodes_in_progress_when_the_level_rose_do_not_count_for_the_new_level
     assert eval_envs.calls == train_envs.calls
 
 
-@pytest.fixture(scope="module")
-def smoke_run(tmp_path_factory) -> Path:
-    """One `smoke.yaml` run (256 steps), trained once for the tests that copy it."""
-    src = tmp_path_factory.mktemp("smoke") / "run"
-    assert train_main(["--config", str(SMOKE), "--run-dir", str(src), "--no-progress"]) == 0
-    return src
-
-
 def test_a_resumed_run_keeps_its_evaluation_history_and_best_bar(tmp_path, smoke_run):
     """The evaluations of the run before `--resume` stay in `eval/evaluations.npz` (they were
     rewritten by the resumed chunk's first evaluation), and `best/` is replaced only by a
