@@ -263,3 +263,35 @@ def test_evaluate_with_a_bad_mujoco_gl_is_one_line_exit_2():
     assert out.returncode == 2, out.stderr
     assert out.stderr.startswith("error: invalid value for environment variable MUJOCO_GL")
     assert out.stderr.count("\n") == 1
+
+
+def test_ship_from_a_runs_best_keeps_the_runs_records(shipped, smoke_run, tmp_path, capsys):
+    """`RUN/best` is a policy folder of its own; its run's config, versions and revision are in
+    the folder above it, as for `RUN/checkpoint` (they were dropped, so `training.distill
+    --from` the shipped policy failed for want of its config.yaml)."""
+    run = tmp_path / "run"
+    shutil.copytree(smoke_run, run)
+    assert ship.main([str(run / "best"), "--name", "from_best"]) == 0
+    capsys.readouterr()
+    for f in ("config.yaml", "versions.json", "git_rev.txt"):
+        assert (shipped / "from_best" / f).exists(), f
+    assert loading.load_policy("from_best").env_id == "MahruWalkRobust-v1"
+
+
+def test_ship_refuses_mirroring_a_mirrored_policy(shipped, run, capsys):
+    assert ship.main([str(run), "--name", "m", "--mirrored"]) == 0
+    capsys.readouterr()
+    rc = ship.main([str(shipped / "m"), "--name", "m2", "--mirrored"])
+    refused(capsys, rc, "mirrored already")
+
+
+def test_a_policy_json_naming_other_residuals_than_the_model_is_refused(shipped, run, capsys):
+    """The model acts on 6 residuals; a policy.json that switches the torso residual on named
+    an env of 8 actions: it loaded, shipped, and failed at its first step."""
+    meta = json.loads((run / "policy.json").read_text())
+    meta["env_kwargs"]["torso_residual"] = True
+    (run / "policy.json").write_text(json.dumps(meta))
+    with pytest.raises(loading.PolicyError, match="the model's spaces"):
+        loading.load_policy(run)
+    refused(capsys, ship.main([str(run), "--name", "bad"]), "the model's spaces")
+    assert not (shipped / "bad").exists()

@@ -220,8 +220,8 @@ def test_the_gated_flag_loads_outermost_and_ship_writes_it(lean, flat_env, tmp_p
     loaded = load_policy("g")
     assert isinstance(loaded, GatedPolicy) and isinstance(loaded.policy, LatchedLeanPolicy)
     assert loaded.latch_axes == ("lateral", "sagittal") and loaded.env_id == lean.env_id
-    with pytest.raises(SystemExit):  # gated already: refused before anything is copied
-        ship.main([str(shipped / "g"), "--name", "again", "--gated"])
+    # gated already: refused before anything is copied (one line, exit 2)
+    assert ship.main([str(shipped / "g"), "--name", "again", "--gated"]) == 2
     assert not (shipped / "again").exists()
     # evaluation specs: the prefix wraps anything once; the mirror average refuses the gate's
     # state

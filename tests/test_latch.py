@@ -334,11 +334,11 @@ def test_ship_writes_both_latch_flags_and_refuses_a_second_latch(lean, tmp_path,
     loaded = load_policy("both")  # the sagittal latch around the lateral one
     assert loaded.latch_axes == ("lateral", "sagittal")
     assert loaded.policy.latch_axes == ("lateral",)
-    with pytest.raises(SystemExit):  # latched already: refused before anything is copied
-        ship.main([str(shipped / "both"), "--name", "again", "--latched-sagittal"])
+    # latched already: refused before anything is copied (one line, exit 2)
+    assert ship.main([str(shipped / "both"), "--name", "again", "--latched-sagittal"]) == 2
     assert not (shipped / "again").exists()
-    with pytest.raises(SystemExit):  # shipping a folder onto itself would delete it
-        ship.main([str(shipped / "both"), "--name", "both"])
+    # shipping a folder onto itself would delete it
+    assert ship.main([str(shipped / "both"), "--name", "both"]) == 2
     assert (shipped / "both" / "model.zip").exists()
     (shipped / "both" / "policy.json").write_text(json.dumps({**meta, "latched_sagittal": 1}))
     with pytest.raises(Exception, match="latched_sagittal = 1; expected true or false"):

@@ -256,11 +256,27 @@ def test_native_broken_build_is_named_and_replaced_by_build_force(built, fresh_c
         with pytest.raises(native.NativeError, match=re.escape(str(path))) as err:
             native.load()
         assert "python -m mahru_gym.native build --force" in str(err.value)
-    assert native.build(verbose=False) == path and path.stat().st_size == 4096  # cached: kept
+    # cut short (the 4096 bytes): `build` compiles it again (it said "built" and kept it)
+    assert native.build(verbose=False) == path and path.read_bytes() == built.read_bytes()
+    path.write_bytes(b"\x7fELF")  # too short to tell: dlopen's own error at load; kept
+    assert native.build(verbose=False) == path and path.stat().st_size == 4
     assert native_main(["build", "--force"]) == 0
     assert path.read_bytes() == built.read_bytes()
     assert [p.name for p in path.parent.iterdir()] == [path.name]  # no temporary file left
     assert hasattr(native.load(), "IkCore")
+
+
+def test_native_an_unwritable_cache_is_named_with_its_variable(fresh_cache, monkeypatch):
+    """A file where the cache folder goes: `NativeError` naming the folder and
+    MAHRU_GYM_NATIVE_DIR (a raw NotADirectoryError before)."""
+    monkeypatch.setenv("CXX", str(fake_cxx(fresh_cache, "open(out, 'wb').write(b'x')")))
+    blocker = fresh_cache / "a-file"
+    blocker.write_text("")
+    monkeypatch.setenv("MAHRU_GYM_NATIVE_DIR", str(blocker))
+    with pytest.raises(
+        native.NativeError, match="cannot write the build cache .*MAHRU_GYM_NATIVE_DIR"
+    ):
+        native.build(verbose=False)
 
 
 def test_native_concurrent_builds_each_publish_a_whole_file(fresh_cache, monkeypatch):

@@ -171,14 +171,18 @@ def ship(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
                 try:
                     wrapped = LatchedLeanPolicy(wrapped, env, latch)
                 except MahruGymError as exc:
-                    p.error(f"{option}: {exc}")
+                    raise ShipError(f"{option}: {exc}") from None
         finally:
             env.close()
+    if args.mirrored and read_meta(src).get("mirrored", False):
+        raise ShipError(
+            f"--mirrored: {args.run} is mirrored already (its policy.json says mirrored: true)"
+        )
     if args.gated and is_gated(source):
-        p.error(f"--gated: {args.run} is gated already (its policy.json says gated: true)")
+        raise ShipError(f"--gated: {args.run} is gated already (its policy.json says gated: true)")
     dst = SHIPPED_DIR / name
     if dst.resolve() == src.resolve():
-        p.error(f"{args.run}: the shipped folder {name!r} itself; ship from its run folder")
+        raise ShipError(f"{args.run}: the shipped folder {name!r} itself; ship from its run folder")
     if dst.exists() and not dst.is_dir():
         raise ShipError(f"--name: '{dst}' exists and is not a policy folder; not replacing it")
     try:
@@ -222,7 +226,9 @@ def _write(tmp: Path, src: Path, args, eval_bytes: bytes | None, pngs: list[Path
             meta = json.loads((tmp / "policy.json").read_text())
             meta.update(dict.fromkeys(flags, True))
             (tmp / "policy.json").write_text(json.dumps(meta, indent=2) + "\n")
-        run = src.parent if src.name == "checkpoint" else src
+        # a run's checkpoint/ or best/ (a loadable policy folder of its own): the run's records
+        # are in the run folder above it
+        run = src.parent if src.name in ("checkpoint", "best") else src
         for f in RUN_FILES:
             if (run / f).exists():
                 shutil.copy2(run / f, tmp / f)

@@ -142,11 +142,24 @@ def build(verbose: bool = True, force: bool = False) -> Path:
     cmd = compile_command()
     out = _path_for(cmd)
     if out.exists() and not force:
-        return out
+        short = _cut_short(out)
+        if short is None:
+            return out
+        if verbose:  # a kill inside an old copy, a full disk: compiled again
+            print(f"the cached {out} is cut short ({short}); compiling again", file=sys.stderr)
     if shutil.which(cmd[0]) is None:
-        raise NativeError(f"no C++ compiler {cmd[0]!r} on PATH (set CXX to one)")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(prefix=f"{out.name}.", suffix=".tmp", dir=out.parent)
+        raise NativeError(
+            f"no C++ compiler {cmd[0]!r} on PATH (set CXX to one executable; a wrapper with "
+            "arguments, e.g. 'ccache g++', goes in a script)"
+        )
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        fd, name = tempfile.mkstemp(prefix=f"{out.name}.", suffix=".tmp", dir=out.parent)
+    except OSError as exc:  # a file in the way, no permission, a full disk
+        raise NativeError(
+            f"cannot write the build cache {out.parent} ({exc.strerror or exc}); set "
+            "MAHRU_GYM_NATIVE_DIR to a writable folder"
+        ) from None
     os.close(fd)
     tmp = Path(name)
     try:
@@ -199,7 +212,11 @@ def load() -> ModuleType:
 
     path = build_path()
     if not path.exists():
-        raise NativeError(f"the compiled IK is not built for this pin and source: run {BUILD_HINT}")
+        raise NativeError(
+            f"the compiled IK is not built for this pin, source and compiler (no {path}): run "
+            f"{BUILD_HINT} (with the same CXX and MAHRU_GYM_NATIVE_DIR as here: both select "
+            "the build)"
+        )
     try:  # dlopen fails in module_from_spec, the module's init in exec_module
         if (short := _cut_short(path)) is not None:
             raise ImportError(f"the file is cut short ({short})")

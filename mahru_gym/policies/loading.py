@@ -304,6 +304,28 @@ class TrainedPolicy:
             raise PolicyError(f"env key {k} = {cfg[k]!r} differs from the policy's {ref[k]!r}")
 
 
+def _check_spaces_of_env(folder: Path, policy: TrainedPolicy) -> None:
+    """`PolicyError` where the model's spaces are not those of the env its `policy.json` names
+    (a residual added or dropped there: the policy loaded and failed at its first step)."""
+    from mahru_gym.control.residual import action_names
+    from mahru_gym.envs.config import resolved_env_config
+    from mahru_gym.envs.observations import ObservationLayout
+
+    try:
+        cfg = resolved_env_config(policy.env_id, policy.env_kwargs)
+    except MahruGymError as exc:
+        raise PolicyError(f"{folder / 'policy.json'}: env_kwargs: {exc}") from None
+    flags = (cfg.foothold_residual, cfg.timing_residual, cfg.torso_residual)
+    n_obs, n_act = ObservationLayout(*flags).size, len(action_names(*flags))
+    model_obs, model_act = policy.observation_space.shape, policy.action_space.shape
+    if model_obs != (n_obs,) or model_act != (n_act,):
+        raise PolicyError(
+            f"{folder}: the model's spaces (observation {model_obs}, action {model_act}) are not "
+            f"those of the env its policy.json names ({policy.env_id}: ({n_obs},), ({n_act},)); "
+            "its residual switches (foothold, timing, torso) differ from the training env's"
+        )
+
+
 def policy_folder(path_or_name: str | Path) -> Path:
     """The folder of a policy folder, run folder or shipped name, its files present and their
     checksums (if any) checked. Raises `PolicyError`."""
@@ -401,6 +423,7 @@ def load_policy(path_or_name: str | Path):
         raise PolicyError(
             f"{folder}: normalizer shape {obs_rms.mean.shape} differs from the model's"
         )
+    _check_spaces_of_env(folder, policy)
     if not any(meta.get(k, False) for k in WRAPPER_FLAGS):
         return policy
     from mahru_gym.policies.gate import GatedPolicy
