@@ -548,3 +548,22 @@ def test_a_torso_source_keeps_its_scale_unless_told_and_never_shrinks_it(tmp_pat
             sys.argv = old_argv
         assert e.value.code == 2
         assert message in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("teach", "option", "kind"),
+    [
+        ("timing", "--lean-rad", "a lean"),
+        ("timing", "--torso-scale", "a lean"),
+        ("lean", "--rate-gain", "a timing"),
+        ("lean", "--timing-weight", "a timing"),
+        ("latch", "--rate-gain", "a timing"),
+    ],
+)
+def test_an_option_the_teaching_does_not_use_is_refused(tmp_path, capsys, teach, option, kind):
+    """They were accepted and ignored (a --teach timing run with --lean-rad 0.3 ran as without)."""
+    argv = ["--teach", teach, "--from", "lean", "--run-dir", str(tmp_path / "x"), option, "0.3"]
+    with pytest.raises(SystemExit):
+        distill_main(argv)
+    assert f"{option}: {kind} option, which --teach {teach} does not use" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()

@@ -207,7 +207,8 @@ def student_config(
     copied)."""
     folder = policy_folder(source)
     meta = read_meta(folder)
-    run = folder.parent if folder.name == "checkpoint" else folder  # a run's last checkpoint
+    # a run's last checkpoint or its best/: the run's config is in the folder above
+    run = folder.parent if folder.name in ("checkpoint", "best") else folder
     if not (run / "config.yaml").is_file():
         raise ConfigError(
             f"--from {source}: no config.yaml (the resolved training config) beside it in {run}"
@@ -531,6 +532,9 @@ LEAN_OPTIONS = {
     "--lean-mode": "lean_mode",
 }
 
+#: the options of the step-timing rule (`--teach timing`, `lean+timing`)
+TIMING_OPTIONS = {"--rate-gain": "rate_gain", "--timing-weight": "timing_weight"}
+
 CHECKS = {  # option: (attribute, low, high, unit); inclusive
     "--iterations": ("iterations", 0, 20, ""),
     "--steps": ("steps", 1, 10_000_000, "env steps"),
@@ -556,6 +560,12 @@ def main(argv: list[str] | None = None) -> int:
                 f"{given[0]}: a lean option; --teach latch teaches policies.latch.LeanLatch's "
                 "defaults in the source's own env"
             )
+    applies = {**(LEAN_OPTIONS if "lean" in args.teach else {})}
+    applies.update(TIMING_OPTIONS if "timing" in args.teach else {})
+    for option, attr in {**LEAN_OPTIONS, **TIMING_OPTIONS}.items():
+        if option not in applies and getattr(args, attr) != p.get_default(attr):
+            kind = "a lean" if option in LEAN_OPTIONS else "a timing"
+            p.error(f"{option}: {kind} option, which --teach {args.teach} does not use")
     try:
         src_torso = args.source_torso_scale = source_torso_scale(args.source)  # None: no torso
     except MahruGymError as exc:
