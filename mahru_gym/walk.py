@@ -248,7 +248,9 @@ def zmp_outside_note(ref, limits) -> None:
     gen = ref.generator
     if gen.t_end <= gen.t_start:  # nothing planned (a walk that ended before its first phase)
         return
-    times = np.arange(gen.t_start, gen.t_end + 1e-9, 0.005)
+    # before the last emitted phase's end: a sample at it would plan the next phase (a walk
+    # that fell would show a landing it never planned)
+    times = np.arange(gen.t_start, gen.t_end - 1e-9, 0.005)
     arrays = ref.sample_arrays(times)
     note = message(*planned_zmp_outside(arrays, limits.foot_length, limits.foot_width))
     if note:

@@ -295,3 +295,16 @@ def test_a_policy_json_naming_other_residuals_than_the_model_is_refused(shipped,
         loading.load_policy(run)
     refused(capsys, ship.main([str(run), "--name", "bad"]), "the model's spaces")
     assert not (shipped / "bad").exists()
+
+
+def test_a_run_folder_named_best_or_checkpoint_is_its_own_run(tmp_path):
+    """`run_folder_of` goes up from a run's `best/` or `checkpoint/` (no config.yaml of their
+    own), not from a run that is itself named so (ship and distill lost its records)."""
+    run = tmp_path / "runs" / "best"
+    shutil.copytree(REAL_SHIPPED / "robust_v1", run)
+    (tmp_path / "runs" / "config.yaml").write_text("env_id: MahruWalk-v1\n")
+    assert loading.run_folder_of(run) == run  # has its own config.yaml
+    inner = run / "best"
+    inner.mkdir()
+    assert loading.run_folder_of(inner) == run
+    assert loading.run_folder_of(tmp_path / "elsewhere" / "best") == tmp_path / "elsewhere" / "best"

@@ -555,6 +555,7 @@ def test_a_torso_source_keeps_its_scale_unless_told_and_never_shrinks_it(tmp_pat
     [
         ("timing", "--lean-rad", "a lean"),
         ("timing", "--torso-scale", "a lean"),
+        ("timing", "--lean-weight", "a lean"),
         ("lean", "--rate-gain", "a timing"),
         ("lean", "--timing-weight", "a timing"),
         ("latch", "--rate-gain", "a timing"),

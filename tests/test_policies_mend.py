@@ -67,7 +67,15 @@ def test_the_baselines_and_latches_read_the_scales_after_set_config(torso_env):
         u.set_config(com_scale_m=0.05, torso_scale_rad=0.2)
         assert stab.scales.com_m == 0.05
         assert policy._scale == 0.2
-        assert latched.env.unwrapped.config.torso_scale_rad == 0.2
+        # the lean the rule asks for, in action units of the scale now: half at 0.2 of 0.1 rad
+        latched.reset(seed=0)
+        latched.step(np.zeros(latched.action_space.shape))  # past the reset's own observation
+        acts = []
+        for _ in range(2):
+            latched.rule.since, latched.rule.peak, latched.rule.sign = 0, 1.0, 1.0
+            acts.append(latched._act(np.zeros(latched.action_space.shape))[latched._index])
+            u.set_config(torso_scale_rad=0.1)
+        assert acts[0] == pytest.approx(0.5 * acts[1]) and acts[1] != 0.0
     finally:
         u.set_config(com_scale_m=old[0], torso_scale_rad=old[1])
 

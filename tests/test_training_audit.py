@@ -7,19 +7,21 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import pytest
 from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import EvalCallback
 from stable_baselines3.common.logger import configure
-from stable_baselines3.common.vec_env import VecNormalize
+from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 from mahru_gym.config import load_yaml
 from mahru_gym.policies import load_policy
-from training.callbacks import BEST_FILE, Curriculum, best_bar
+from training.callbacks import BEST_FILE, Curriculum, eval_levels, record_eval_level
 from training.config import shadowed_env_keys, train_config_from_mapping
 from training.interrupt import DeferredInterrupt
 from training.sources import env_action_names
-from training.train import InterruptibleEvalCallback, make_vec_env
+from training.train import InterruptibleEvalCallback, make_vec_env, restore_eval_history
 from training.train import main as train_main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -35,6 +37,10 @@ def test_best_is_a_loadable_policy_with_the_normalizer_of_its_evaluation(smoke_r
     policy = load_policy(best)
     meta = json.loads((best / "policy.json").read_text())
     assert meta["curriculum_level"] == saved["curriculum_level"]
+    # its normalizer is that of its evaluation's step: the run's final one only if it is last
+    final = load_policy(smoke_run)
+    same = np.array_equal(policy._mean, final._mean) and np.array_equal(policy._std, final._std)
+    assert same == (saved["num_timesteps"] == evals["timesteps"][-1])
     env = policy.make_env()
     try:
         obs, _ = env.reset(seed=0)
@@ -76,12 +82,42 @@ def test_a_raised_level_starts_the_best_bar_afresh(smoke_run, tmp_path):
     finally:
         venv.close()
         eval_env.close()
-    assert best_bar(tmp_path / "best", 1) == saved["mean_reward"]
-    assert best_bar(tmp_path / "best", 0) == -np.inf  # another level's: no bar
-    assert best_bar(tmp_path / "nothing", 0) is None
-    steps = saved["num_timesteps"]
-    assert best_bar(tmp_path / "best", 1, steps) == saved["mean_reward"]
-    assert best_bar(tmp_path / "best", 1, steps - 1) is None  # saved by lost steps: no bar
+    assert sorted(p.name for p in (tmp_path / "best").iterdir()) == [
+        "best.json", "best_model.zip", "model.zip", "policy.json", "vecnormalize.pkl"
+    ]  # fmt: skip
+    assert not (tmp_path / "best.new").exists() and not (tmp_path / "best.old").exists()
+
+
+def test_a_resumed_runs_best_bar_is_the_best_at_its_level(tmp_path):
+    """The evaluations' levels (`eval/levels.jsonl`) make the bar after a resume the best mean
+    reward at the run's level; a run without the file keeps the best of all."""
+    log = tmp_path / "eval"
+    log.mkdir()
+    np.savez(
+        log / "evaluations.npz",
+        timesteps=[100, 200, 300],
+        results=[[10.0, 10.0], [5.0, 5.0], [7.0, 7.0]],
+        ep_lengths=[[10, 10], [10, 10], [10, 10]],
+    )
+    env = DummyVecEnv([lambda: gym.make("CartPole-v1")])  # not stepped here
+    cb = EvalCallback(env, n_eval_episodes=2)
+    assert restore_eval_history(cb, log, 2, 250, level=1) == 2
+    assert cb.best_mean_reward == 10.0  # no levels recorded: the best of all (a run from before)
+    for t, level in ((100, 0), (200, 1), (300, 1)):
+        record_eval_level(log, t, level)
+    assert eval_levels(log) == {100: 0, 200: 1, 300: 1}
+    restore_eval_history(cb, log, 2, 250, level=1)
+    assert cb.best_mean_reward == 5.0  # level 1's best among the kept (300: a lost step)
+    restore_eval_history(cb, log, 2, 250, level=2)
+    assert cb.best_mean_reward == -np.inf
+
+
+def test_a_smoke_run_records_the_level_of_each_evaluation(smoke_run):
+    levels = eval_levels(smoke_run / "eval")
+    evals = np.load(smoke_run / "eval" / "evaluations.npz")
+    assert sorted(levels) == evals["timesteps"].tolist() == [128, 256]
+    saved = json.loads((smoke_run / "best" / BEST_FILE).read_text())
+    assert levels[saved["num_timesteps"]] == saved["curriculum_level"]
 
 
 def test_the_action_names_of_an_env_config_file_are_the_envs(tmp_path):

@@ -89,11 +89,13 @@ BEST_FILE = "best.json"  # in `best/`: the evaluation that saved it (steps, mean
 
 
 class SaveBestPolicy(BaseCallback):
-    """`EvalCallback`'s `callback_on_new_best`: beside the `best_model.zip` it has just saved,
-    the rest of a loadable policy folder (`mahru_gym.policies.load_policy("RUN/best")`):
-    `model.zip` (a copy), the training normalizer of that moment (`vecnormalize.pkl`),
-    `policy.json` at the current curriculum level, and `best.json` (the evaluation's step
-    count, mean reward and curriculum level, which a resumed run's bar reads)."""
+    """`EvalCallback`'s `callback_on_new_best`: `best/` as a loadable policy folder
+    (`mahru_gym.policies.load_policy("RUN/best")`): the `best_model.zip` EvalCallback has just
+    saved, with `model.zip` (a copy), the training normalizer of that moment
+    (`vecnormalize.pkl`), `policy.json` at the current curriculum level and `best.json` (the
+    evaluation's step count, mean reward and level), written into `best.new/` and swapped in
+    as one folder (`replace_folder`: a kill leaves the previous or the new best, never a mix
+    of one evaluation's model and another's normalizer)."""
 
     def __init__(self, curriculum: Curriculum) -> None:
         super().__init__()
@@ -101,38 +103,50 @@ class SaveBestPolicy(BaseCallback):
 
     def _on_step(self) -> bool:
         parent = self.parent
-        folder = Path(parent.best_model_save_path)
-        shutil.copyfile(folder / "best_model.zip", folder / "model.zip")
-        self.model.get_vec_normalize_env().save(str(folder / "vecnormalize.pkl"))
+        best = Path(parent.best_model_save_path)
+        new, old = best.with_name(best.name + ".new"), best.with_name(best.name + ".old")
+        for d in (new, old):
+            if d.exists():
+                shutil.rmtree(d)
+        new.mkdir(parents=True)
+        for name in ("best_model.zip", "model.zip"):
+            shutil.copyfile(best / "best_model.zip", new / name)
+        self.model.get_vec_normalize_env().save(str(new / "vecnormalize.pkl"))
         meta = policy_meta(self.curriculum)
-        (folder / "policy.json").write_text(json.dumps(meta, indent=2) + "\n")
-        best = {
+        (new / "policy.json").write_text(json.dumps(meta, indent=2) + "\n")
+        record = {
             "num_timesteps": int(self.num_timesteps),
             "mean_reward": float(parent.best_mean_reward),
             "curriculum_level": self.curriculum.level,
         }
-        (folder / BEST_FILE).write_text(json.dumps(best) + "\n")
+        (new / BEST_FILE).write_text(json.dumps(record) + "\n")
+        replace_folder(new, best, old)
         return True
 
 
-def best_bar(best_dir: Path, level: int, steps: int | None = None) -> float | None:
-    """The mean reward a resumed run's `best/` must beat at curriculum `level`: the saved best's
-    (`best.json`) if it was evaluated at that level, -inf if at another (an easier level's
-    reward is no bar for a harder one), None without the file (a run from before it) or for a
-    best saved after the resumed step count `steps` (by a killed chunk's lost steps): the
-    evaluation history's best stands then."""
-    f = best_dir / BEST_FILE
+LEVELS_FILE = "levels.jsonl"  # in `eval/`: each evaluation's step count and curriculum level
+
+
+def record_eval_level(log_dir: Path, num_timesteps: int, level: int) -> None:
+    """Append one evaluation's step count and curriculum level to `log_dir/levels.jsonl` (the
+    bar `best/` must beat after a resume is the best mean reward at the run's level)."""
+    log_dir.mkdir(parents=True, exist_ok=True)
+    with (log_dir / LEVELS_FILE).open("a") as f:
+        f.write(json.dumps({"num_timesteps": int(num_timesteps), "level": int(level)}) + "\n")
+
+
+def eval_levels(log_dir: Path) -> dict[int, int] | None:
+    """Step count -> curriculum level of a run's evaluations (`record_eval_level`), the last
+    record of a step count winning (a resumed chunk evaluates a lost step count again); None
+    without the file (a run from before it) or for an unreadable one."""
+    f = log_dir / LEVELS_FILE
     if not f.exists():
         return None
     try:
-        best = json.loads(f.read_text())
-        saved_level, reward = int(best["curriculum_level"]), float(best["mean_reward"])
-        saved_steps = int(best["num_timesteps"])
-    except (ValueError, KeyError, TypeError):  # unreadable: no bar
-        return -np.inf
-    if steps is not None and saved_steps > steps:
+        rows = [json.loads(line) for line in f.read_text().splitlines() if line.strip()]
+        return {int(r["num_timesteps"]): int(r["level"]) for r in rows}
+    except (ValueError, KeyError, TypeError):
         return None
-    return reward if saved_level == level else -np.inf
 
 
 def policy_meta(curriculum: Curriculum) -> dict:

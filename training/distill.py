@@ -92,7 +92,7 @@ from mahru_gym.envs.config import make_env_config
 from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.policies import load_policy
 from mahru_gym.policies.lean import LeanProfile, LeanTeacher
-from mahru_gym.policies.loading import policy_folder, read_meta
+from mahru_gym.policies.loading import policy_folder, read_meta, run_folder_of
 from mahru_gym.policies.step_timing import PushTiming
 from mahru_gym.walking.cli import check_output_dir
 from training.config import TrainConfig, train_config_from_mapping
@@ -207,8 +207,7 @@ def student_config(
     copied)."""
     folder = policy_folder(source)
     meta = read_meta(folder)
-    # a run's last checkpoint or its best/: the run's config is in the folder above
-    run = folder.parent if folder.name in ("checkpoint", "best") else folder
+    run = run_folder_of(folder)  # a run's checkpoint/ or best/: its config is above it
     if not (run / "config.yaml").is_file():
         raise ConfigError(
             f"--from {source}: no config.yaml (the resolved training config) beside it in {run}"
@@ -562,9 +561,11 @@ def main(argv: list[str] | None = None) -> int:
             )
     applies = {**(LEAN_OPTIONS if "lean" in args.teach else {})}
     applies.update(TIMING_OPTIONS if "timing" in args.teach else {})
-    for option, attr in {**LEAN_OPTIONS, **TIMING_OPTIONS}.items():
+    if "lean" in args.teach or args.teach == "latch":  # the lean dims' weight: the latch's too
+        applies["--lean-weight"] = "lean_weight"
+    for option, attr in {**LEAN_OPTIONS, **TIMING_OPTIONS, "--lean-weight": "lean_weight"}.items():
         if option not in applies and getattr(args, attr) != p.get_default(attr):
-            kind = "a lean" if option in LEAN_OPTIONS else "a timing"
+            kind = "a timing" if option in TIMING_OPTIONS else "a lean"
             p.error(f"{option}: {kind} option, which --teach {args.teach} does not use")
     try:
         src_torso = args.source_torso_scale = source_torso_scale(args.source)  # None: no torso

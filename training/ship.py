@@ -42,6 +42,7 @@ from mahru_gym.policies.loading import (
     load_policy,
     read_meta,
     resolve,
+    run_folder_of,
     write_checksums,
 )
 from mahru_gym.walking.cli import replace_folder
@@ -226,9 +227,7 @@ def _write(tmp: Path, src: Path, args, eval_bytes: bytes | None, pngs: list[Path
             meta = json.loads((tmp / "policy.json").read_text())
             meta.update(dict.fromkeys(flags, True))
             (tmp / "policy.json").write_text(json.dumps(meta, indent=2) + "\n")
-        # a run's checkpoint/ or best/ (a loadable policy folder of its own): the run's records
-        # are in the run folder above it
-        run = src.parent if src.name in ("checkpoint", "best") else src
+        run = run_folder_of(src)  # a run's checkpoint/ or best/: its records are above it
         for f in RUN_FILES:
             if (run / f).exists():
                 shutil.copy2(run / f, tmp / f)

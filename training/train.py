@@ -45,8 +45,9 @@ from training.callbacks import (
     Curriculum,
     SaveBestPolicy,
     TrainingCallback,
-    best_bar,
+    eval_levels,
     policy_meta,
+    record_eval_level,
     recover_checkpoint,
     save_checkpoint,
 )
@@ -431,14 +432,19 @@ def resumed_model(cfg: TrainConfig, ck: Path, venv: VecNormalize) -> PPO:
     return model
 
 
-def restore_eval_history(eval_cb: EvalCallback, log_dir: Path, episodes: int, steps: int) -> int:
+def restore_eval_history(
+    eval_cb: EvalCallback, log_dir: Path, episodes: int, steps: int, level: int | None = None
+) -> int:
     """A resumed chunk's `EvalCallback` continues the run's evaluations: the earlier chunks'
     `evaluations.npz` up to the resumed step count `steps` (the evaluations of a killed
     chunk's lost steps dropped), and the best mean reward among them as the bar `best/` must
     beat (a fresh callback had an empty history, rewritten over the file at its first
-    evaluation, and saved that evaluation as `best/` whatever it scored). Skipped, with a
-    note, for a file that is unreadable or holds another number of episodes per evaluation
-    (`eval_episodes` changed). Returns how many evaluations were kept."""
+    evaluation, and saved that evaluation as `best/` whatever it scored): among those at the
+    run's curriculum `level` where `eval/levels.jsonl` records the levels (-inf if none is,
+    an easier level's reward is no bar for a harder one), among all for a run from before the
+    file. Skipped, with a note, for a file that is unreadable or holds another number of
+    episodes per evaluation (`eval_episodes` changed). Returns how many evaluations were
+    kept."""
     f = log_dir / "evaluations.npz"
     if not f.exists():
         return 0
@@ -458,7 +464,13 @@ def restore_eval_history(eval_cb: EvalCallback, log_dir: Path, episodes: int, st
     eval_cb.evaluations_length = [lens[i].tolist() for i in keep]
     if succ is not None and succ.shape[0] == len(t):
         eval_cb.evaluations_successes = [succ[i].tolist() for i in keep]
-    if keep:
+    levels = eval_levels(log_dir) if level is not None else None
+    if levels is not None and all(int(t[i]) in levels for i in keep):
+        at_level = [i for i in keep if levels[int(t[i])] == level]
+        eval_cb.best_mean_reward = (
+            float(max(res[i].mean() for i in at_level)) if at_level else -np.inf
+        )
+    elif keep:
         eval_cb.best_mean_reward = float(max(res[i].mean() for i in keep))
     return len(keep)
 
@@ -485,7 +497,11 @@ class InterruptibleEvalCallback(EvalCallback):
         if evaluates and self.curriculum.level != self.bar_level:
             self.best_mean_reward = -np.inf
             self.bar_level = self.curriculum.level
-        return super()._on_step()
+        n = len(self.evaluations_timesteps)
+        out = super()._on_step()
+        if len(self.evaluations_timesteps) > n and self.log_path is not None:
+            record_eval_level(Path(self.log_path).parent, self.num_timesteps, self.bar_level)
+        return out
 
 
 def chunk_seed(seed: int, num_timesteps: int) -> int:
@@ -567,10 +583,8 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
         verbose=0,
     )
     if resume:
-        restore_eval_history(eval_cb, run_dir / "eval", cfg.eval_episodes, model.num_timesteps)
-        bar = best_bar(run_dir / "best", curriculum.level, model.num_timesteps)
-        if bar is not None:  # the saved best's, at this level (else the history's, above)
-            eval_cb.best_mean_reward = bar
+        steps, level = model.num_timesteps, curriculum.level
+        restore_eval_history(eval_cb, run_dir / "eval", cfg.eval_episodes, steps, level)
     remaining = cfg.total_timesteps - model.num_timesteps
     rollout = cfg.ppo.n_steps * cfg.n_envs
     if remaining <= 0:

@@ -389,11 +389,7 @@ def resolved_env_config(env_id: str, env_kwargs: Mapping[str, Any]) -> EnvConfig
     """The `EnvConfig` of `gymnasium.make(env_id, **env_kwargs)`, without building the env: the
     id's registered keys, a `config` YAML file's (or `EnvConfig`), then the keywords, checked as
     the env checks them (`ConfigError`)."""
-    from pathlib import Path
-
     import gymnasium as gym
-
-    from mahru_gym.config import load_yaml
 
     try:
         registered = gym.spec(env_id).kwargs or {}
@@ -403,11 +399,22 @@ def resolved_env_config(env_id: str, env_kwargs: Mapping[str, Any]) -> EnvConfig
     base = kw.pop("config", None)
     for extra in ENV_EXTRAS:
         kw.pop(extra, None)
+    return env_config_over(base, **kw)
+
+
+def env_config_over(base: Any = None, **overrides: Any) -> EnvConfig:
+    """The env's config: `base` (an `EnvConfig`, a YAML file of `configs/env.yaml`'s sections,
+    or None for the defaults) with keyword `overrides` (`make_env_config`), as
+    `MahruWalkEnv(config=..., **kwargs)` resolves it."""
+    from pathlib import Path
+
+    from mahru_gym.config import load_yaml
+
     if isinstance(base, (str, Path)):
         base = env_config_from_sections(load_yaml(base))
     elif base is not None and not isinstance(base, EnvConfig):
         raise ConfigError(f"config: expected an EnvConfig or a YAML path, got {base!r}")
-    return make_env_config(base, **kw)
+    return make_env_config(base, **overrides)
 
 
 def env_action_names(env_id: str, env_kwargs: Mapping[str, Any]) -> tuple[str, ...]:

@@ -109,7 +109,6 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from mahru_gym.config import load_yaml
 from mahru_gym.control.feedforward import left_load_fraction
 from mahru_gym.control.residual import (
     ResidualScales,
@@ -117,7 +116,7 @@ from mahru_gym.control.residual import (
     deadband,
     scale_action,
 )
-from mahru_gym.envs.config import EnvConfig, env_config_from_sections, make_env_config
+from mahru_gym.envs.config import EnvConfig, env_config_over, make_env_config
 from mahru_gym.envs.foothold import FootholdResidual
 from mahru_gym.envs.observations import (
     GRAVITY,
@@ -165,11 +164,7 @@ class MahruWalkEnv(gym.Env):
         height: int = 480,
         **kwargs: Any,
     ) -> None:
-        if isinstance(config, (str, Path)):
-            config = env_config_from_sections(load_yaml(config))
-        elif config is not None and not isinstance(config, EnvConfig):
-            raise ConfigError(f"config: expected an EnvConfig or a YAML path, got {config!r}")
-        self.config = make_env_config(config, **kwargs)
+        self.config = env_config_over(config, **kwargs)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ConfigError(
                 f"render_mode = {render_mode!r}; allowed: None, "

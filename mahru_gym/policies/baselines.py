@@ -14,8 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from mahru_gym.envs.observations import GRAVITY, ObservationLayout
-from mahru_gym.errors import ConfigError
 from mahru_gym.policies.checks import before_lift_off, checked_observation, env_layout
+from mahru_gym.policies.rows import batch_starts
 
 
 class ResidualPolicy:
@@ -184,8 +184,13 @@ class ClassicStabilizer(ResidualPolicy):
 
     def reset(self) -> None:
         """Forget the internal state (DCM low-pass, last single support, step latch) of single
-        observations (a batch's rows: `predict`'s `episode_start`)."""
+        observations (a batch's rows: `predict`'s `episode_start`, or `reset_all`)."""
         self._filt, self._latch, self._latch_key, self._last_ssp = self._fresh()
+
+    def reset_all(self) -> None:
+        """Forget the internal state of single observations and of every batch row."""
+        self.reset()
+        self._rows.clear()
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         obs = checked_observation(observation, self.layout.size)
@@ -193,12 +198,7 @@ class ClassicStabilizer(ResidualPolicy):
             if episode_start is not None and bool(np.ravel(episode_start)[0]):
                 self.reset()
             return self.act(obs).astype(np.float32), state
-        starts = np.zeros(len(obs), bool) if episode_start is None else np.ravel(episode_start)
-        if len(starts) != len(obs):
-            raise ConfigError(
-                f"{type(self).__name__}: episode_start has {len(starts)} entries for a batch of "
-                f"{len(obs)} observations; expected one per row"
-            )
+        starts = batch_starts(type(self).__name__, episode_start, len(obs))
         out = []
         # the rows' states pass through the attributes `act` reads; the single observation's
         # state is kept aside and put back (a batch does not move a single-observation walk)

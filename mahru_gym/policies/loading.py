@@ -313,8 +313,8 @@ def _check_spaces_of_env(folder: Path, policy: TrainedPolicy) -> None:
 
     try:
         cfg = resolved_env_config(policy.env_id, policy.env_kwargs)
-    except MahruGymError as exc:
-        raise PolicyError(f"{folder / 'policy.json'}: env_kwargs: {exc}") from None
+    except MahruGymError:  # a `config` YAML base not found from here: the env's to report
+        return
     flags = (cfg.foothold_residual, cfg.timing_residual, cfg.torso_residual)
     n_obs, n_act = ObservationLayout(*flags).size, len(action_names(*flags))
     model_obs, model_act = policy.observation_space.shape, policy.action_space.shape
@@ -324,6 +324,17 @@ def _check_spaces_of_env(folder: Path, policy: TrainedPolicy) -> None:
             f"those of the env its policy.json names ({policy.env_id}: ({n_obs},), ({n_act},)); "
             "its residual switches (foothold, timing, torso) differ from the training env's"
         )
+
+
+def run_folder_of(folder: Path) -> Path:
+    """The training run a policy folder belongs to: the folder itself, or for a run's
+    `checkpoint/` or `best/` (policy folders of their own, without the run's records) the run
+    folder above it, where its `config.yaml` is."""
+    folder = Path(folder)
+    if folder.name in ("checkpoint", "best") and not (folder / "config.yaml").is_file():
+        if (folder.parent / "config.yaml").is_file():
+            return folder.parent
+    return folder
 
 
 def policy_folder(path_or_name: str | Path) -> Path:

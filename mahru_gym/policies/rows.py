@@ -13,6 +13,18 @@ import numpy as np
 from mahru_gym.errors import ConfigError
 
 
+def batch_starts(who: str, episode_start, n: int) -> np.ndarray:
+    """`episode_start` of a batch of `n` observations as one flag per row (all False for
+    None); `ConfigError` naming `who` for another number of entries."""
+    starts = np.zeros(n, bool) if episode_start is None else np.ravel(episode_start)
+    if len(starts) != n:
+        raise ConfigError(
+            f"{who}: episode_start has {len(starts)} entries for a batch of {n} "
+            "observations; expected one per row"
+        )
+    return starts
+
+
 class RowRules:
     """Rules made by `new_rule()` (anything with `reset()`): `single` for one observation,
     `for_rows(n, episode_start)` for a batch; `who` names the wrapper in errors."""
@@ -35,12 +47,7 @@ class RowRules:
 
     def for_rows(self, n: int, episode_start) -> list:
         """One rule per row of a batch of `n`, the rows that `episode_start` marks reset."""
-        starts = np.zeros(n, bool) if episode_start is None else np.ravel(episode_start)
-        if len(starts) != n:
-            raise ConfigError(
-                f"{self._who}: episode_start has {len(starts)} entries for a batch of {n} "
-                "observations; expected one per row"
-            )
+        starts = batch_starts(self._who, episode_start, n)
         out = []
         for b in range(n):
             if b not in self.rows:  # (not setdefault: that would build a rule every step)

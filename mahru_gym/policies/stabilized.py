@@ -50,8 +50,7 @@ class StabilizedPolicy:
     def reset(self) -> None:
         """Forget the stabilizer's state (single and batched) and the wrapped policy's, where it
         has one (a latch or gate inside)."""
-        self.stabilizer.reset()
-        self.stabilizer._rows.clear()
+        self.stabilizer.reset_all()
         inner = getattr(self.policy, "reset", None)
         if callable(inner):
             inner()

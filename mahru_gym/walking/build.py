@@ -96,6 +96,8 @@ def reference_for_velocity(
     Raises:
         ConfigError: for a `command` that is not 3 real numbers, a `gait`, `limits` or start
             foot of the wrong type, or only one of `start_left` and `start_right`.
+        FootstepError: start feet that are not a left and a right foot in a feasible stance
+            (`footsteps.check_start_feet`, as `FootstepList` checks them).
     """
     command = _velocity_command(command)
     check_optional_type(gait, GaitConfig, "gait")

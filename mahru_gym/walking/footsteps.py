@@ -226,6 +226,18 @@ def start_violations(
     )
 
 
+def check_start_feet(
+    left: Footstep, right: Footstep, limits: FootstepLimits, step_width: float
+) -> None:
+    """`FootstepError` unless `left` and `right` are a left and a right foot in a feasible
+    stance (`start_violations`): the start of every walk, listed or commanded."""
+    if left.side != "left" or right.side != "right":
+        raise FootstepError("start: expected a left and a right foot")
+    bad = start_violations(left, right, limits, step_width)
+    if bad:
+        raise FootstepError("start (right foot seen from the left): " + "; ".join(bad))
+
+
 def turn_in_place_gap(limits: FootstepLimits, step_width: float, turn: float) -> float:
     """Sole gap [m] of a turn in place by `turn` [rad] at the nominal width `step_width` [m].
 
@@ -280,15 +292,11 @@ class FootstepList:
         step_width: float,
         min_steps: int = 3,
     ) -> None:
-        if start_left.side != "left" or start_right.side != "right":
-            raise FootstepError("start: expected a left and a right foot")
+        check_start_feet(start_left, start_right, limits, step_width)
         if len(footsteps) < min_steps:
             raise FootstepError(
                 f"footsteps: the method needs at least {min_steps} footsteps, got {len(footsteps)}"
             )
-        bad = start_violations(start_left, start_right, limits, step_width)
-        if bad:
-            raise FootstepError("start (right foot seen from the left): " + "; ".join(bad))
         self._first, self._stance = start_feet(start_left, start_right, footsteps[0].side)
         self._limits, self._step_width, self._min_steps = limits, step_width, min_steps
         self._committed = 0

@@ -32,12 +32,12 @@ from mahru_gym.walking.config import FootstepLimits, GaitConfig
 from mahru_gym.walking.footsteps import (
     Footstep,
     Side,
+    check_start_feet,
     clear_by_lateral_axis,
     foot_gap,
     mean_heading,
     other_side,
     start_feet,
-    start_violations,
     wrap_angle,
 )
 
@@ -149,11 +149,8 @@ class VelocityFootstepPlanner:
         first_swing: Side | None = None,
         min_steps: int = 3,
     ) -> None:
-        if start_left.side != "left" or start_right.side != "right":
-            raise FootstepError("start: expected a left and a right foot")
-        bad = start_violations(start_left, start_right, limits, gait.step_width)
-        if bad:  # as `FootstepList` refuses them (crossed, overlapping or too distant feet)
-            raise FootstepError("start (right foot seen from the left): " + "; ".join(bad))
+        # as `FootstepList` refuses them (crossed, overlapping or too distant feet)
+        check_start_feet(start_left, start_right, limits, gait.step_width)
         self.gait, self.limits, self.min_steps = gait, limits, min_steps
         self.clipped = False
         self.clipped_steps = 0
