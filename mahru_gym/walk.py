@@ -211,7 +211,7 @@ def _run(args) -> int:
             f"note: command {c['asked']} at t = {c['t']} s clipped to {c['used']} (step limits)",
             file=sys.stderr,
         )
-    zmp_outside_note(ref, wcfg.limits)
+    print_zmp_outside_note(ref, wcfg.limits)
     if json_path is not None:
         write_output("--json", json_path, lambda p: p.write_text(json.dumps(metrics, indent=2)))
     if png is not None:
@@ -236,14 +236,13 @@ def _run(args) -> int:
     return EXIT_FELL if metrics["fell"] else EXIT_WALKED
 
 
-def zmp_outside_note(ref, limits) -> None:
+def print_zmp_outside_note(ref, limits) -> None:
     """The walking CLI's note (`python -m mahru_gym.walking`) where the planned ZMP leaves the
-    planned soles: the plan's emitted phases (the whole walk, or up to a fall) sampled every 5 ms
-    (`walking.support.planned_zmp_outside`)."""
+    planned soles (`walking.support.zmp_outside_note`): the plan's emitted phases (the whole
+    walk, or up to a fall) sampled every 5 ms."""
     import numpy as np
 
-    from mahru_gym.walking.support import planned_zmp_outside
-    from mahru_gym.walking.support import zmp_outside_note as message
+    from mahru_gym.walking.support import zmp_outside_note
 
     gen = ref.generator
     if gen.t_end <= gen.t_start:  # nothing planned (a walk that ended before its first phase)
@@ -252,7 +251,7 @@ def zmp_outside_note(ref, limits) -> None:
     # that fell would show a landing it never planned)
     times = np.arange(gen.t_start, gen.t_end - 1e-9, 0.005)
     arrays = ref.sample_arrays(times)
-    note = message(*planned_zmp_outside(arrays, limits.foot_length, limits.foot_width))
+    note = zmp_outside_note(arrays, limits.foot_length, limits.foot_width)
     if note:
         print(note, file=sys.stderr)
 

@@ -47,9 +47,28 @@ class Curriculum:
         return False
 
 
+def _swap_dirs(dst: Path) -> tuple[Path, Path]:
+    """The folders `write_whole_folder` writes `dst` into and moves the previous one to."""
+    return dst.with_name(dst.name + ".new"), dst.with_name(dst.name + ".old")
+
+
+def write_whole_folder(dst: Path, fill) -> None:
+    """`dst` written as one folder: `fill(new)` writes its files into `DST.new/` (the leftovers
+    of a killed write removed first), which is then swapped in (`replace_folder`), so a kill at
+    any point leaves the previous folder or the new one, never a mix of both."""
+    new, old = _swap_dirs(dst)
+    for d in (new, old):
+        if d.exists():
+            shutil.rmtree(d)
+    new.mkdir(parents=True)
+    fill(new)
+    replace_folder(new, dst, old)
+
+
 def _checkpoint_dirs(run_dir: Path) -> tuple[Path, Path, Path]:
     """The checkpoint folder, the one being written and the one being replaced."""
-    return run_dir / "checkpoint", run_dir / "checkpoint.new", run_dir / "checkpoint.old"
+    ck = run_dir / "checkpoint"
+    return (ck, *_swap_dirs(ck))
 
 
 def save_checkpoint(model, run_dir: Path, curriculum: Curriculum) -> None:
@@ -57,18 +76,15 @@ def save_checkpoint(model, run_dir: Path, curriculum: Curriculum) -> None:
     `checkpoint.new/` (`state.json` last), the old `checkpoint/` is renamed away and the new one
     renamed into its place, so a kill at any point leaves one complete checkpoint, the previous
     or the new one, never a mix of both or an empty folder (`recover_checkpoint` tidies up)."""
-    ck, new, old = _checkpoint_dirs(run_dir)
-    for d in (new, old):
-        if d.exists():
-            shutil.rmtree(d)
-    new.mkdir(parents=True)
-    model.save(new / "model.zip")
-    model.get_vec_normalize_env().save(str(new / "vecnormalize.pkl"))
-    (new / "policy.json").write_text(json.dumps(policy_meta(curriculum), indent=2) + "\n")
-    (new / "state.json").write_text(
-        json.dumps({"num_timesteps": int(model.num_timesteps), "curriculum": curriculum.state()})
-    )
-    replace_folder(new, ck, old)
+
+    def fill(new: Path) -> None:
+        model.save(new / "model.zip")
+        model.get_vec_normalize_env().save(str(new / "vecnormalize.pkl"))
+        (new / "policy.json").write_text(json.dumps(policy_meta(curriculum), indent=2) + "\n")
+        state = {"num_timesteps": int(model.num_timesteps), "curriculum": curriculum.state()}
+        (new / "state.json").write_text(json.dumps(state))
+
+    write_whole_folder(run_dir / "checkpoint", fill)
 
 
 def recover_checkpoint(run_dir: Path) -> None:
@@ -93,9 +109,9 @@ class SaveBestPolicy(BaseCallback):
     (`mahru_gym.policies.load_policy("RUN/best")`): the `best_model.zip` EvalCallback has just
     saved, with `model.zip` (a copy), the training normalizer of that moment
     (`vecnormalize.pkl`), `policy.json` at the current curriculum level and `best.json` (the
-    evaluation's step count, mean reward and level), written into `best.new/` and swapped in
-    as one folder (`replace_folder`: a kill leaves the previous or the new best, never a mix
-    of one evaluation's model and another's normalizer)."""
+    evaluation's step count, mean reward and level), written as one folder
+    (`write_whole_folder`: a kill leaves the previous or the new best, never a mix of one
+    evaluation's model and another's normalizer)."""
 
     def __init__(self, curriculum: Curriculum) -> None:
         super().__init__()
@@ -104,23 +120,21 @@ class SaveBestPolicy(BaseCallback):
     def _on_step(self) -> bool:
         parent = self.parent
         best = Path(parent.best_model_save_path)
-        new, old = best.with_name(best.name + ".new"), best.with_name(best.name + ".old")
-        for d in (new, old):
-            if d.exists():
-                shutil.rmtree(d)
-        new.mkdir(parents=True)
-        for name in ("best_model.zip", "model.zip"):
-            shutil.copyfile(best / "best_model.zip", new / name)
-        self.model.get_vec_normalize_env().save(str(new / "vecnormalize.pkl"))
-        meta = policy_meta(self.curriculum)
-        (new / "policy.json").write_text(json.dumps(meta, indent=2) + "\n")
-        record = {
-            "num_timesteps": int(self.num_timesteps),
-            "mean_reward": float(parent.best_mean_reward),
-            "curriculum_level": self.curriculum.level,
-        }
-        (new / BEST_FILE).write_text(json.dumps(record) + "\n")
-        replace_folder(new, best, old)
+
+        def fill(new: Path) -> None:
+            for name in ("best_model.zip", "model.zip"):
+                shutil.copyfile(best / "best_model.zip", new / name)
+            self.model.get_vec_normalize_env().save(str(new / "vecnormalize.pkl"))
+            meta = policy_meta(self.curriculum)
+            (new / "policy.json").write_text(json.dumps(meta, indent=2) + "\n")
+            record = {
+                "num_timesteps": int(self.num_timesteps),
+                "mean_reward": float(parent.best_mean_reward),
+                "curriculum_level": self.curriculum.level,
+            }
+            (new / BEST_FILE).write_text(json.dumps(record) + "\n")
+
+        write_whole_folder(best, fill)
         return True
 
 

@@ -552,21 +552,20 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     p = build_parser()
     args = p.parse_args(argv)
-    if args.teach == "latch":  # the rule's settings are LeanLatch's defaults
-        given = [o for o, a in LEAN_OPTIONS.items() if getattr(args, a) != p.get_default(a)]
-        if given:
+    uses = set(LEAN_OPTIONS) if "lean" in args.teach else set()
+    uses |= set(TIMING_OPTIONS) if "timing" in args.teach else set()
+    if "lean" in args.teach or args.teach == "latch":  # the lean dims' weight: the latch's too
+        uses.add("--lean-weight")
+    for option, attr in {**LEAN_OPTIONS, **TIMING_OPTIONS, "--lean-weight": "lean_weight"}.items():
+        if option in uses or getattr(args, attr) == p.get_default(attr):
+            continue
+        if args.teach == "latch" and option in LEAN_OPTIONS:  # the rule's: LeanLatch's defaults
             p.error(
-                f"{given[0]}: a lean option; --teach latch teaches policies.latch.LeanLatch's "
+                f"{option}: a lean option; --teach latch teaches policies.latch.LeanLatch's "
                 "defaults in the source's own env"
             )
-    applies = {**(LEAN_OPTIONS if "lean" in args.teach else {})}
-    applies.update(TIMING_OPTIONS if "timing" in args.teach else {})
-    if "lean" in args.teach or args.teach == "latch":  # the lean dims' weight: the latch's too
-        applies["--lean-weight"] = "lean_weight"
-    for option, attr in {**LEAN_OPTIONS, **TIMING_OPTIONS, "--lean-weight": "lean_weight"}.items():
-        if option not in applies and getattr(args, attr) != p.get_default(attr):
-            kind = "a timing" if option in TIMING_OPTIONS else "a lean"
-            p.error(f"{option}: {kind} option, which --teach {args.teach} does not use")
+        kind = "a timing" if option in TIMING_OPTIONS else "a lean"
+        p.error(f"{option}: {kind} option, which --teach {args.teach} does not use")
     try:
         src_torso = args.source_torso_scale = source_torso_scale(args.source)  # None: no torso
     except MahruGymError as exc:

@@ -32,9 +32,10 @@ if __name__ == "__main__":  # the command: MuJoCo's import refusing MUJOCO_GL is
     except RuntimeError as exc:
         from mahru_gym.errors import mujoco_gl_message
 
-        if mujoco_gl_message(exc) is None:
+        message = mujoco_gl_message(exc)
+        if message is None:
             raise
-        print(mujoco_gl_message(exc), file=sys.stderr)
+        print(message, file=sys.stderr)
         sys.exit(2)
 
 import numpy as np  # noqa: E402

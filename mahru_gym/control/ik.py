@@ -158,9 +158,9 @@ class WholeBodyIK:
         self._lu, self._piv, info = lapack.dgetrf(js)
         pivots = np.abs(np.diagonal(self._lu))
         # singular: damped least squares instead of the exact inverse. Only an exactly stretched
-        # knee gets there: within the joint margin (0.01 rad) the pivot ratio stays >= 3e-3
-        # (knee 0.011 rad), so a target out of reach takes undamped Newton steps, bounded by
-        # the joint-limit clip (`limited`), not the damped step toward the nearest pose
+        # knee gets there: within the joint margin (0.01 rad) the pivot ratio stays >= 2.9e-3
+        # (the clip's knee, 0.01 rad), so a target out of reach takes undamped Newton steps,
+        # bounded by the joint-limit clip (`limited`), not the damped step toward the nearest pose
         self._singular = info != 0 or pivots.min() < self.config.singular_ratio * pivots.max()
 
     def _errors(self, t: IkTargets) -> np.ndarray:

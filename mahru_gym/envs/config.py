@@ -12,11 +12,12 @@ import dataclasses
 import functools
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from mahru_gym.config import finite_float, int_as_float, short_repr, spec, validate
+from mahru_gym.config import finite_float, int_as_float, load_yaml, short_repr, spec, validate
 from mahru_gym.errors import ConfigError
 from mahru_gym.sim.config import SimConfig
 from mahru_gym.sim.terrain import check_scale
@@ -406,10 +407,6 @@ def env_config_over(base: Any = None, **overrides: Any) -> EnvConfig:
     """The env's config: `base` (an `EnvConfig`, a YAML file of `configs/env.yaml`'s sections,
     or None for the defaults) with keyword `overrides` (`make_env_config`), as
     `MahruWalkEnv(config=..., **kwargs)` resolves it."""
-    from pathlib import Path
-
-    from mahru_gym.config import load_yaml
-
     if isinstance(base, (str, Path)):
         base = env_config_from_sections(load_yaml(base))
     elif base is not None and not isinstance(base, EnvConfig):

@@ -3,6 +3,7 @@ viewer ("human"), created on first use; the terrain heightfield is re-uploaded w
 
 from __future__ import annotations
 
+import contextlib
 import numbers
 import os
 import sys
@@ -85,13 +86,11 @@ class SceneView:
         if self._renderer is not None:
             ctx = getattr(self._renderer, "_mjr_context", None)
             gl = getattr(self._renderer, "_gl_context", None)
-            if ctx is not None and gl is not None:
+            if ctx is not None:
                 # into this renderer's own OpenGL context: the current one is whichever
                 # rendered last, another env's where several render in one process
-                with gl.as_current():
+                with gl.as_current() if gl is not None else contextlib.nullcontext():
                     mujoco.mjr_uploadHField(model, ctx, hid)
-            elif ctx is not None:
-                mujoco.mjr_uploadHField(model, ctx, hid)
         if self._viewer is not None:
             self._viewer.update_hfield(hid)
 

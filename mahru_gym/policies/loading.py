@@ -307,7 +307,6 @@ class TrainedPolicy:
 def _check_spaces_of_env(folder: Path, policy: TrainedPolicy) -> None:
     """`PolicyError` where the model's spaces are not those of the env its `policy.json` names
     (a residual added or dropped there: the policy loaded and failed at its first step)."""
-    from mahru_gym.control.residual import action_names
     from mahru_gym.envs.config import resolved_env_config
     from mahru_gym.envs.observations import ObservationLayout
 
@@ -315,8 +314,8 @@ def _check_spaces_of_env(folder: Path, policy: TrainedPolicy) -> None:
         cfg = resolved_env_config(policy.env_id, policy.env_kwargs)
     except MahruGymError:  # a `config` YAML base not found from here: the env's to report
         return
-    flags = (cfg.foothold_residual, cfg.timing_residual, cfg.torso_residual)
-    n_obs, n_act = ObservationLayout(*flags).size, len(action_names(*flags))
+    layout = ObservationLayout(cfg.foothold_residual, cfg.timing_residual, cfg.torso_residual)
+    n_obs, n_act = layout.size, len(layout.action_names)
     model_obs, model_act = policy.observation_space.shape, policy.action_space.shape
     if model_obs != (n_obs,) or model_act != (n_act,):
         raise PolicyError(

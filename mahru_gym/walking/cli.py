@@ -38,7 +38,7 @@ from mahru_gym.walking.lipm import GRAVITY
 from mahru_gym.walking.paths import PATHS
 from mahru_gym.walking.preview import preview_gains, run_preview, waypoint_reference
 from mahru_gym.walking.reference import WalkingReference
-from mahru_gym.walking.support import planned_zmp_outside, zmp_outside_note
+from mahru_gym.walking.support import zmp_outside_note
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 2, 3
 MAX_OUTPUT_BYTES = 256 * 2**20
@@ -333,7 +333,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.method == "preview":
         apply_preview(arrays, ref.gait.com_height, args.dt, ref.gait.gravity)
     lim = cfg.limits
-    note = zmp_outside_note(*planned_zmp_outside(arrays, lim.foot_length, lim.foot_width))
+    note = zmp_outside_note(arrays, lim.foot_length, lim.foot_width)
     if note:
         print(note, file=sys.stderr)
     write_output("--out", args.out, lambda path: np.savez(path, **arrays))

@@ -148,8 +148,10 @@ def planned_zmp_outside(
     return worst, t_worst
 
 
-def zmp_outside_note(outside_m: float, t_s: float) -> str | None:
-    """The CLIs' note for `planned_zmp_outside`'s result: None within 1 mm of the soles."""
+def zmp_outside_note(arrays: dict[str, np.ndarray], length: float, width: float) -> str | None:
+    """The CLIs' note where the planned ZMP of a sampled walk leaves the planned soles
+    (`planned_zmp_outside`): None within 1 mm of them."""
+    outside_m, t_s = planned_zmp_outside(arrays, length, width)
     if outside_m <= 1e-3:
         return None
     return (
