@@ -252,18 +252,17 @@ def test_a_diverging_sensor_reading_is_clipped_to_the_bound_and_nan_becomes_zero
     float32 inf that `nan_to_num` used to zero); +-inf the same; NaN as 0."""
     import dataclasses
 
-    import mahru_gym.envs.walk_env as we
+    import mahru_gym.envs.observations as ob
     from mahru_gym.envs.observations import OBS_BOUND, observe
 
     env = gym.make("MahruWalk-v1", command=(0.2, 0.0, 0.0)).unwrapped
     env.reset(seed=0)
     seen = []
-    real = we.observe
-    we.observe = lambda *a, **k: seen.append((a, k)) or real(*a, **k)
+    ob.observe = lambda *a, **k: seen.append((a, k)) or observe(*a, **k)  # Estimator.observe's
     try:
         env.step(np.zeros(6, np.float32))
     finally:
-        we.observe = real
+        ob.observe = observe
     ((args, kwargs),) = seen
     sf = args[3]
     qd = sf.qd_leg.copy()

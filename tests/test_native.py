@@ -167,6 +167,96 @@ def test_native_estimator_equals_the_python_estimator(built):
         NativeEstimator(u.session.pin_model).ft_zmp(sf, a)
 
 
+def _observe_args(u, rng):
+    """The arguments of `Estimator.observe` as the env's `_observe` builds them (its sensor
+    noise drawn from `rng`)."""
+    from mahru_gym.control.feedforward import left_load_fraction
+    from mahru_gym.envs.observations import GRAVITY, add_sensor_noise, stance_side
+
+    s, tick = u.session, u._tick
+    r = tick.reference
+    grav, sf = add_sensor_noise(u.sensors.read(s.data), u.config, rng, u._bias)
+    side = stance_side(
+        int(r.support), left_load_fraction(r.zmp, r.left_foot, r.right_foot, int(r.support))
+    )
+    sid = s.sensors.sole_ids[0 if side == "left" else 1]
+    tx, ty, _ = s.data.site_xpos[sid].tolist()
+    return [
+        tick, side, grav, sf, tick.control.ik.q, (tx, ty, u._site_yaw(sid)),
+        u._gait_phase(s.t), s.spec.total_mass_kg * GRAVITY, u._command, u._prev_action,
+        u.config.obs_version >= 1,
+    ]  # fmt: skip
+
+
+def _assert_same_observed(a, b) -> None:
+    # float32 entries: one rounding of the float64 value may land a float32 step apart
+    np.testing.assert_allclose(b.obs, a.obs, rtol=1e-6, atol=1e-6)
+    assert b.obs.dtype == a.obs.dtype == np.float32 and b.obs.shape == a.obs.shape
+    np.testing.assert_allclose(b.com_error_m, a.com_error_m, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(b.com_vel_error, a.com_vel_error, rtol=0, atol=1e-12)
+    assert (b.zmp_true is None) == (a.zmp_true is None)
+    if a.zmp_true is not None:
+        np.testing.assert_allclose(b.zmp_true, a.zmp_true, rtol=0, atol=1e-12)
+    assert b.plan_sole == a.plan_sole
+
+
+@pytest.mark.parametrize(
+    "obs_version, residuals",
+    [(0, {}), (1, {"foothold_residual": True, "timing_residual": True, "torso_residual": True})],
+)
+def test_native_observation_equals_the_python_observation(built, obs_version, residuals):
+    """The compiled observation (`NativeEstimator.observe`: kinematics, F/T ZMP and the
+    observation in one call) agrees with `Estimator.observe`'s on the same noisy sensor frames:
+    a walk with random pushes, turning commands, random residual actions and a tilted IMU, in
+    every support and from either stance sole (observation version 0 with the six ankle and
+    CoM residuals; version 1 with all eleven); and a tick without a loaded foot, a NaN and a
+    huge sensor value are handled alike (0, the bound)."""
+    assert gym.make("MahruWalk-v1", **residuals).action_space.shape == (11 if residuals else 6,)
+    import dataclasses
+
+    from mahru_gym.envs.observations import Estimator, NativeEstimator
+
+    env = gym.make(
+        "MahruWalk-v1",
+        obs_version=obs_version,
+        sensor_noise=True,
+        bias_tilt_rad=0.05,
+        pushes=True,
+        push_interval_min_s=0.5,
+        push_interval_max_s=1.0,
+        push_impulse_max_ns=8.0,
+        command_change_min_s=1.0,
+        command_change_max_s=2.0,
+        **residuals,
+    )
+    u = env.unwrapped
+    env.reset(seed=5)
+    py, nat = Estimator(u.session.pin_model), NativeEstimator(u.session.pin_model)
+    rng = np.random.default_rng(2)
+    seen = set()
+    for _ in range(150):
+        *_, term, trunc, info = env.step(
+            rng.uniform(-0.3, 0.3, env.action_space.shape).astype(np.float32)
+        )
+        if term or trunc:
+            env.reset(seed=int(rng.integers(100)))
+        args = _observe_args(u, rng)
+        seen.add((int(args[0].reference.support), args[1]))
+        _assert_same_observed(py.observe(*args), nat.observe(*args))
+    assert {s for s, _ in seen} == {0, 1, 2} and {side for _, side in seen} == {"left", "right"}
+    args[0] = dataclasses.replace(args[0], zmp=None)  # no foot loaded
+    a, b = py.observe(*args), nat.observe(*args)
+    assert a.zmp_true is None
+    _assert_same_observed(a, b)
+    sf = args[3]
+    args[3] = dataclasses.replace(
+        sf, gyro=np.array([np.nan, 1e30, -np.inf]), q_leg=np.full(12, 1e300)
+    )
+    a, b = py.observe(*args), nat.observe(*args)
+    assert a.obs[3] == 0.0 and a.obs[4] == 100.0 and a.obs[5] == -100.0
+    _assert_same_observed(a, b)
+
+
 def test_native_cores_refuse_wrong_sizes(built):
     """Built without Eigen's and Pinocchio's asserts (-DNDEBUG), the cores check the sizes
     themselves: a wrong-sized input is an exception, not a read past an array."""
@@ -185,6 +275,22 @@ def test_native_cores_refuse_wrong_sizes(built):
             core.kinematics(*args)
     with pytest.raises(TypeError):  # a fixed-size argument of another size: pybind11's refusal
         core.kinematics(q, quat[:3], gyro, leg, leg)
+    sensed, foot, scalars = np.r_[quat, np.zeros(45)], np.zeros(4), np.zeros(17)
+    obs, aux = core.observe(q, sensed, foot, foot, foot[:3], foot[:2], foot[:2], scalars,
+                            np.zeros(3), True)  # fmt: skip
+    assert obs.shape == (74,) and obs.dtype == np.float32 and aux.shape == (10,)
+    for k, bad, match in (
+        (1, sensed[:-1], "sensed has the wrong size"),
+        (2, foot[:3], "too short"),
+        (4, foot[:2], "too short"),
+        (7, scalars[:-1], "17 entries"),
+        (7, np.r_[3.0, scalars[1:]], "support or side"),
+        (7, np.r_[0.0, 2.0, scalars[2:]], "support or side"),
+    ):
+        args = [q, sensed, foot, foot, foot[:3], foot[:2], foot[:2], scalars, np.zeros(3), True]
+        args[k] = bad
+        with pytest.raises(ValueError, match=match):
+            core.observe(*args)
     nat = NativeIk(MODEL, HOME, IkConfig(iterations=1), True)
     mod = native.load()
     with pytest.raises(ValueError, match="q_init has the wrong size"):

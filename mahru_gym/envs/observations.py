@@ -196,12 +196,39 @@ class Estimator:
             out.append((rot.ravel().tolist(), p.tolist(), c[:2].tolist()))
         return out
 
+    def observe(
+        self,
+        tick,
+        side: str,
+        grav: np.ndarray,
+        sf: SensorFrame,
+        q_rest: np.ndarray,
+        true_sole: tuple[float, float, float],
+        phase: float,
+        weight_n: float,
+        command,
+        prev_action: np.ndarray,
+        zmp_estimated: bool,
+    ) -> Observed:
+        """The step's observation: the kinematics from the (noisy) sensors `grav`, `sf` and
+        `q_rest` (as `kinematics`), the ZMP from the sensed wrenches in the estimated frames
+        (`ft_zmp`) if `zmp_estimated` (observation version >= 1) else the simulator's relative
+        to the true stance sole, and `observe` with the rest of the arguments."""
+        kin = self.kinematics(sf, q_rest)
+        zmp_sensed = self.ft_zmp(sf, kin) if zmp_estimated else True
+        return observe(
+            tick, side, grav, sf, kin, true_sole, phase, weight_n, command, prev_action, zmp_sensed
+        )
+
 
 class NativeEstimator(Estimator):
     """`Estimator` with its forward kinematics in compiled code (`mahru_gym.native`, the env's
     `native_ik`): one call per step instead of about 20 Pinocchio and NumPy calls. The same
     Pinocchio algorithms in the same order on the same model (it crosses over serialised), so
-    the two agree to rounding (tests/test_native.py); the ZMP formula stays `zmp_of_feet`.
+    the two agree to rounding (tests/test_native.py). `kinematics` and `ft_zmp` (by
+    `zmp_of_feet`) are `Estimator`'s on the compiled kinematics; `observe` is the whole
+    observation (kinematics, F/T ZMP and `observations.observe`) in one compiled call, the same
+    expressions in the same order.
 
     Raises:
         NativeError: the core is not built (the message names the build command).
@@ -219,8 +246,10 @@ class NativeEstimator(Estimator):
             self.fids["right"],
             *self.ft_fids,
             *(np.asarray(c, dtype=float) for c in self._foot_com_site),
+            *(mass * self._gravity_z for mass in self._foot_mass),
         )
         self._last: np.ndarray | None = None  # the last `kinematics` call's output (48,)
+        self._sensed = np.empty(49)  # `observe`'s sensor block, in the core's order
 
     def kinematics(self, s: SensorFrame, q_rest: np.ndarray) -> Kinematics:
         """As `Estimator.kinematics` (the F/T sites' frames are kept for `ft_zmp`)."""
@@ -237,6 +266,70 @@ class NativeEstimator(Estimator):
             raise RuntimeError("NativeEstimator.ft_zmp needs a kinematics call first")
         f = self._last[20:].tolist()  # per site 14: rotation 9, position 3, foot CoM x, y
         return [(f[o : o + 9], f[o + 9 : o + 12], f[o + 12 : o + 14]) for o in (0, 14)]
+
+    def observe(
+        self,
+        tick,
+        side: str,
+        grav: np.ndarray,
+        sf: SensorFrame,
+        q_rest: np.ndarray,
+        true_sole: tuple[float, float, float],
+        phase: float,
+        weight_n: float,
+        command,
+        prev_action: np.ndarray,
+        zmp_estimated: bool,
+    ) -> Observed:
+        """As `Estimator.observe`, in one compiled call (`EstimatorCore.observe`)."""
+        x = self._sensed
+        x[0:4] = sf.quat_wxyz
+        x[4:7] = grav
+        x[7:10] = sf.gyro
+        x[10:13] = sf.accel
+        x[13:25] = sf.q_leg
+        x[25:37] = sf.qd_leg
+        x[37:43] = sf.ankle_force.ravel()
+        x[43:49] = sf.ankle_torque.ravel()
+        r = tick.reference
+        z = tick.zmp
+        com, cv = tick.com.tolist(), tick.com_vel.tolist()
+        scalars = np.array(
+            [
+                int(r.support),
+                0 if side == "left" else 1,
+                *true_sole,
+                *((0.0, 0.0, 0.0) if z is None else (1.0, float(z[0]), float(z[1]))),
+                com[0],
+                com[1],
+                cv[0],
+                cv[1],
+                phase,
+                weight_n,
+                *command,
+            ]
+        )
+        obs, aux = self._core.observe(
+            q_rest,
+            x,
+            r.left_foot,
+            r.right_foot,
+            r.com,
+            r.com_vel,
+            r.zmp,
+            scalars,
+            np.asarray(prev_action, dtype=float),
+            zmp_estimated,
+        )
+        a = aux.tolist()
+        return filled(
+            Observed,
+            obs=obs,
+            com_error_m=aux[0:2],
+            com_vel_error=aux[2:4],
+            zmp_true=None if z is None else (a[4], a[5]),
+            plan_sole=(a[6], a[7], a[8], a[9]),
+        )
 
 
 @functools.lru_cache(maxsize=8)

@@ -125,7 +125,6 @@ from mahru_gym.envs.observations import (
     NativeEstimator,
     ObservationLayout,
     add_sensor_noise,
-    observe,
     stance_side,
 )
 from mahru_gym.envs.perturbations import PushQueue, Randomizer
@@ -586,24 +585,22 @@ class MahruWalkEnv(gym.Env):
             self._command = path_command(self._path_commands, r.phase_index)
         alpha = left_load_fraction(r.zmp, r.left_foot, r.right_foot, int(r.support))
         side = stance_side(int(r.support), alpha)
-        # measured (estimated) robot from the sensors, nominal model
-        kin = self.estimator.kinematics(sf, tick.control.ik.q)
-        zmp_sensed = self.estimator.ft_zmp(sf, kin) if self.config.obs_version >= 1 else True
         sid = s.sensors.sole_ids[0 if side == "left" else 1]
         tx, ty, _ = s.data.site_xpos[sid].tolist()
         phase = self._gait_phase(s.t)
-        o = observe(
+        # the measured (estimated) robot from the sensors, nominal model, and the observation
+        o = self.estimator.observe(
             tick,
             side,
             grav,
             sf,
-            kin,
+            tick.control.ik.q,
             (tx, ty, self._site_yaw(sid)),
             phase,
             s.spec.total_mass_kg * GRAVITY,
             self._command,
             self._prev_action,
-            zmp_sensed,
+            self.config.obs_version >= 1,
         )
         aux = {
             "com_error": o.com_error_m,

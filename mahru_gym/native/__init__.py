@@ -1,10 +1,11 @@
-"""The compiled IK + feed-forward of a control tick and the env's estimator (opt-in; the Python
-path is the default).
+"""The compiled IK + feed-forward of a control tick and the env's estimator and observation
+(opt-in; the Python path is the default).
 
 `ik_core.cpp` (beside this file) ports `WholeBodyIK.solve` and `Feedforward.torques` to
 Pinocchio's C++ API, so that one tick's IK and feed-forward are one call instead of about 40
 small Pinocchio and numpy calls (docs/SPEED.md: "The compiled IK and feed-forward"), and the
-forward kinematics of the env's `Estimator` (`envs.observations.NativeEstimator`). It is built
+env's `Estimator.observe` (`envs.observations.NativeEstimator`: the forward kinematics of the
+nominal model, the F/T ZMP in its frames and the observation's assembly, in one call). It is built
 against the installed `pin` wheel's headers and libraries, on this machine, on request:
 
     python -m mahru_gym.native build      # about 2 minutes; needs a C++17 compiler (g++ or clang)

@@ -218,9 +218,10 @@ class EstimatorCore {
  public:
   EstimatorCore(const std::string& model_str, const Eigen::VectorXi& leg_q,
                 const Eigen::VectorXi& leg_v, int fid_l, int fid_r, int ft_l, int ft_r,
-                const Vec3& foot_com_l, const Vec3& foot_com_r)
+                const Vec3& foot_com_l, const Vec3& foot_com_r, double foot_weight_l,
+                double foot_weight_r)
       : leg_q_(leg_q), leg_v_(leg_v), fid_{fid_l, fid_r}, ft_{ft_l, ft_r},
-        foot_com_{foot_com_l, foot_com_r} {
+        foot_com_{foot_com_l, foot_com_r}, foot_weight_{foot_weight_l, foot_weight_r} {
     model_.loadFromString(model_str);
     data_ = pinocchio::Data(model_);
     if (model_.nq < 7 || model_.nv < 6) throw std::invalid_argument("the model needs a free flyer");
@@ -278,12 +279,173 @@ class EstimatorCore {
     return out;
   }
 
+  // The whole observation of mahru_gym.envs.observations.Estimator.observe (its kinematics,
+  // F/T ZMP and `observe`) in one call, the same expressions in the same order:
+  //   sensed (49): quat_wxyz 4, gravity direction 3, gyro 3, accel 3, q_leg 12, qd_leg 12,
+  //     ankle forces 6 (left xyz, right xyz), ankle torques 6 (the noisy sensor frame);
+  //   left_foot, right_foot (4): the planned soles (x, y, z, yaw); com (3), com_vel (>= 2),
+  //     zmp (>= 2): the reference sample's;
+  //   scalars (17): support (0 double, 1 left, 2 right), stance side (0 left, 1 right), the true
+  //     stance sole x, y, yaw, whether the simulator's F/T ZMP is there (1) or not (0: no foot
+  //     loaded) and its x, y, the true CoM x, y and its velocity x, y, the gait phase, the
+  //     robot's weight [N], the command (3);
+  //   prev_action (n); zmp_estimated: the observation's ZMP from `sensed` in the estimated frames
+  //     (observation version >= 1), else the simulator's relative to the true stance sole.
+  // -> (obs (45 + 26 + n,) float32, clipped; aux (10,): com_error_m (2), com_vel_error (2), the
+  //     true ZMP x, y (NaN: None), plan_sole (4))
+  py::tuple observe(const CRef<Vec>& q_rest, const CRef<Vec>& sensed, const CRef<Vec>& left_foot,
+                    const CRef<Vec>& right_foot, const CRef<Vec>& com, const CRef<Vec>& com_vel,
+                    const CRef<Vec>& zmp, const CRef<Vec>& scalars, const CRef<Vec>& prev_action,
+                    bool zmp_estimated) {
+    const int n_leg = static_cast<int>(leg_q_.size());
+    if (sensed.size() != 4 + 3 + 3 + 3 + 2 * n_leg + 12)
+      throw std::invalid_argument("sensed has the wrong size");
+    if (left_foot.size() < 4 || right_foot.size() < 4 || com.size() < 3 || com_vel.size() < 2 ||
+        zmp.size() < 2)
+      throw std::invalid_argument("a reference array is too short");
+    if (scalars.size() != 17) throw std::invalid_argument("scalars must have 17 entries");
+    const int o_q = 13, o_qd = 13 + n_leg, o_f = 13 + 2 * n_leg, o_t = o_f + 6;
+    const Vec k = kinematics(q_rest, sensed.segment<4>(0), sensed.segment<3>(7),
+                             sensed.segment(o_q, n_leg), sensed.segment(o_qd, n_leg));
+    const int support = static_cast<int>(scalars[0]), side = static_cast<int>(scalars[1]);
+    if (support < 0 || support > 2 || (side != 0 && side != 1))
+      throw std::invalid_argument("support or side out of range");
+    const auto& plan = side == 0 ? left_foot : right_foot;
+    const auto& other = side == 0 ? right_foot : left_foot;
+    const double px = plan[0], py = plan[1], pz = plan[2], pyaw = plan[3];
+    const double pc = std::cos(pyaw), ps = std::sin(pyaw);
+    const int so = 6 + 7 * side;  // the measured stance sole in `k`
+    const double mx = k[so], my = k[so + 1], mz = k[so + 2], yaw_s = k[so + 3];
+    const double mc = std::cos(yaw_s), ms = std::sin(yaw_s);
+    const double cx = k[0], cy = k[1], cz = k[2], wx = k[3], wy = k[4], wz = k[5];
+    const double sx = k[so + 4], sy = k[so + 5], sz = k[so + 6];
+    const double dx = cx - mx, dy = cy - my, vx = wx - sx, vy = wy - sy;
+    const double tx = scalars[2], ty = scalars[3], tyaw = scalars[4];
+    const double tc = std::cos(tyaw), ts = std::sin(tyaw);
+    double zt[2] = {NAN, NAN};  // the true ZMP rel. the true stance sole
+    const bool has_true = scalars[5] != 0.0;
+    if (has_true) into(tc, ts, scalars[6] - tx, scalars[7] - ty, zt);
+    double zo[2] = {0.0, 0.0};
+    bool has_obs = has_true;
+    if (!zmp_estimated) {
+      if (has_true) zo[0] = zt[0], zo[1] = zt[1];
+    } else {
+      double z[2];
+      has_obs = ft_zmp(k, sensed, o_f, o_t, z);
+      if (has_obs) into(mc, ms, z[0] - mx, z[1] - my, zo);
+    }
+    double com_plan[3], cvp[2], zp[2], op[2], tmp[2];
+    into(pc, ps, com[0] - px, com[1] - py, com_plan);
+    com_plan[2] = com[2] - pz;
+    into(pc, ps, com_vel[0], com_vel[1], cvp);
+    into(pc, ps, zmp[0] - px, zmp[1] - py, zp);
+    into(pc, ps, other[0] - px, other[1] - py, op);
+    const double two_pi_phase = 2 * M_PI * scalars[12];
+    const double weight = scalars[13];
+    const int n_act = static_cast<int>(prev_action.size());
+    Vec obs(71 + n_act);
+    obs.segment<3>(0) = sensed.segment<3>(4);
+    obs.segment<3>(3) = sensed.segment<3>(7);
+    for (int i = 0; i < 3; ++i) obs[6 + i] = sensed[10 + i] / GRAVITY;
+    obs.segment(9, n_leg) = sensed.segment(o_q, n_leg);
+    obs.segment(9 + n_leg, n_leg) = sensed.segment(o_qd, n_leg);
+    int o = 9 + 2 * n_leg;
+    for (int i = 0; i < 6; ++i) obs[o + i] = sensed[o_f + i] / weight;
+    const double tw = 0.1 * weight;
+    for (int i = 0; i < 6; ++i) obs[o + 6 + i] = sensed[o_t + i] / tw;
+    o += 12;
+    obs[o++] = zo[0];
+    obs[o++] = zo[1];
+    into(mc, ms, dx, dy, tmp);
+    obs[o++] = tmp[0];
+    obs[o++] = tmp[1];
+    obs[o++] = cz - mz;
+    into(mc, ms, vx, vy, tmp);
+    obs[o++] = tmp[0];
+    obs[o++] = tmp[1];
+    obs[o++] = wz - sz;
+    for (double x : com_plan) obs[o++] = x;
+    for (double x : cvp) obs[o++] = x;
+    for (double x : zp) obs[o++] = x;
+    for (double x : op) obs[o++] = x;
+    obs[o++] = wrap_angle(other[3] - pyaw);
+    obs[o++] = std::sin(two_pi_phase);
+    obs[o++] = std::cos(two_pi_phase);
+    for (int i = 0; i < 3; ++i) obs[o++] = i == support ? 1.0 : 0.0;
+    for (int i = 0; i < 3; ++i) obs[o++] = scalars[14 + i];
+    if (o != 71) throw std::logic_error("observation layout");
+    obs.tail(n_act) = prev_action;
+    // NaN -> 0, the rest clipped to +-OBS_BOUND in float64, then cast (as `observe`)
+    Eigen::VectorXf out(obs.size());
+    for (int i = 0; i < obs.size(); ++i) {
+      const double x = obs[i];
+      out[i] = static_cast<float>(std::isnan(x) ? 0.0 : std::min(std::max(x, -OBS_BOUND), OBS_BOUND));
+    }
+    Vec aux(10);
+    double kp[2], kv[2];
+    into(tc, ts, scalars[8] - tx, scalars[9] - ty, kp);
+    into(tc, ts, scalars[10], scalars[11], kv);
+    aux << kp[0] - com_plan[0], kp[1] - com_plan[1], kv[0] - cvp[0], kv[1] - cvp[1], zt[0], zt[1],
+        px, py, pc, ps;
+    return py::make_tuple(out, aux);
+  }
+
  private:
+  static constexpr double GRAVITY = 9.81, OBS_BOUND = 100.0, FZ_MIN_N = 15.0;
+
+  // a world-plane vector (x, y) in the yaw frame with cos / sin (c, s): `observations._into`
+  static void into(double c, double s, double x, double y, double* out) {
+    out[0] = c * x + s * y;
+    out[1] = -s * x + c * y;
+  }
+
+  // `walking.footsteps.wrap_angle`: Python's floored float modulo, then minus pi
+  static double wrap_angle(double a) {
+    const double m = 2 * M_PI;
+    double r = std::fmod(a + M_PI, m);
+    if (r != 0.0) {
+      if (r < 0.0) r += m;
+    } else {
+      r = 0.0;
+    }
+    return r - M_PI;
+  }
+
+  // `sim.measure.zmp_of_feet` on the sensed wrenches in the frames of `kinematics`' output `k`
+  // (`Estimator.ft_zmp`); false if no foot carries FZ_MIN_N
+  bool ft_zmp(const Vec& k, const CRef<Vec>& sensed, int o_f, int o_t, double* out) const {
+    double num_x = 0.0, num_y = 0.0, den = 0.0;
+    for (int f = 0; f < 2; ++f) {
+      const int b = 20 + 14 * f;
+      const double *r = k.data() + b, *p = k.data() + b + 9, *c = k.data() + b + 12;
+      const double f0 = sensed[o_f + 3 * f], f1 = sensed[o_f + 3 * f + 1],
+                   f2 = sensed[o_f + 3 * f + 2];
+      const double t0 = sensed[o_t + 3 * f], t1 = sensed[o_t + 3 * f + 1],
+                   t2 = sensed[o_t + 3 * f + 2];
+      const double w = foot_weight_[f], sole_z = k[8 + 7 * f];
+      const double gx = -(r[0] * f0 + r[1] * f1 + r[2] * f2);
+      const double gy = -(r[3] * f0 + r[4] * f1 + r[5] * f2);
+      const double gzf = -(r[6] * f0 + r[7] * f1 + r[8] * f2 + w);
+      const double tx = -(r[0] * t0 + r[1] * t1 + r[2] * t2) - (c[1] - p[1]) * w;
+      const double ty = -(r[3] * t0 + r[4] * t1 + r[5] * t2) + (c[0] - p[0]) * w;
+      if (gzf < FZ_MIN_N) continue;
+      const double h = p[2] - sole_z;
+      num_x += (p[0] - (ty + h * gx) / gzf) * gzf;
+      num_y += (p[1] + (tx - h * gy) / gzf) * gzf;
+      den += gzf;
+    }
+    if (!(den > 0)) return false;
+    out[0] = num_x / den;
+    out[1] = num_y / den;
+    return true;
+  }
+
   pinocchio::Model model_;
   pinocchio::Data data_;
   Eigen::VectorXi leg_q_, leg_v_;
   int fid_[2], ft_[2];
   Vec3 foot_com_[2];
+  double foot_weight_[2];
   Vec q_, v_;
 };
 
@@ -295,6 +457,7 @@ PYBIND11_MODULE(ik_core, m) {
       .def("solve", &IkCore::solve);
   py::class_<EstimatorCore>(m, "EstimatorCore")
       .def(py::init<const std::string&, const Eigen::VectorXi&, const Eigen::VectorXi&, int, int,
-                    int, int, const Vec3&, const Vec3&>())
-      .def("kinematics", &EstimatorCore::kinematics);
+                    int, int, const Vec3&, const Vec3&, double, double>())
+      .def("kinematics", &EstimatorCore::kinematics)
+      .def("observe", &EstimatorCore::observe);
 }
