@@ -243,7 +243,7 @@ def test_native_observation_equals_the_python_observation(built, obs_version, re
         args = _observe_args(u, rng)
         seen.add((int(args[0].reference.support), args[1]))
         _assert_same_observed(py.observe(*args), nat.observe(*args))
-    assert {s for s, _ in seen} == {0, 1, 2} and {side for _, side in seen} == {"left", "right"}
+    assert seen == {(0, "left"), (0, "right"), (1, "left"), (2, "right")}  # every valid pair
     args[0] = dataclasses.replace(args[0], zmp=None)  # no foot loaded
     a, b = py.observe(*args), nat.observe(*args)
     assert a.zmp_true is None

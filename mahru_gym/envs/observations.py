@@ -281,7 +281,8 @@ class NativeEstimator(Estimator):
         prev_action: np.ndarray,
         zmp_estimated: bool,
     ) -> Observed:
-        """As `Estimator.observe`, in one compiled call (`EstimatorCore.observe`)."""
+        """As `Estimator.observe`, in one compiled call (`EstimatorCore.observe`; `ft_zmp`
+        still reads the frames of the last `kinematics` call, not of this one)."""
         x = self._sensed
         x[0:4] = sf.quat_wxyz
         x[4:7] = grav

@@ -292,7 +292,7 @@ class EstimatorCore {
   //   prev_action (n); zmp_estimated: the observation's ZMP from `sensed` in the estimated frames
   //     (observation version >= 1), else the simulator's relative to the true stance sole.
   // -> (obs (45 + 26 + n,) float32, clipped; aux (10,): com_error_m (2), com_vel_error (2), the
-  //     true ZMP x, y (NaN: None), plan_sole (4))
+  //     true ZMP x, y (NaN, NaN where the scalars' flag says no ZMP), plan_sole (4))
   py::tuple observe(const CRef<Vec>& q_rest, const CRef<Vec>& sensed, const CRef<Vec>& left_foot,
                     const CRef<Vec>& right_foot, const CRef<Vec>& com, const CRef<Vec>& com_vel,
                     const CRef<Vec>& zmp, const CRef<Vec>& scalars, const CRef<Vec>& prev_action,
