@@ -19,7 +19,10 @@ Its results are those of `DummyVecEnv` over the same env functions, bit for bit:
 stepped, auto-reset (`terminal_observation` in its info) and seeded (`seed(s)`: env i gets
 `s + i` at the next `reset`) exactly as there; only where it runs differs (tested). A worker
 that raises re-raises in the main process with the worker's traceback, instead of a bare
-`EOFError`.
+`EOFError` (a `WorkerAttributeError`, also an `AttributeError`, for a missing attribute, so
+SB3's `has_attr` answers as over a `DummyVecEnv`). Indices count from the end when negative,
+as in a `DummyVecEnv`. A Ctrl-C inside the block this process steps reads the workers' replies
+of that command before it propagates, so none is left for the next command.
 
 Workers start with the "spawn" method inside `threads.single_threaded_workers()`: one BLAS
 thread each (see `mahru_gym.threads`).
@@ -35,6 +38,7 @@ them or exits (a closed pipe ends their loop, and they are daemons).
 from __future__ import annotations
 
 import multiprocessing as mp
+import sys
 import time
 import traceback
 from collections.abc import Callable, Sequence
@@ -53,6 +57,17 @@ CLOSE_TIMEOUT_S = 10.0  # how long `close` waits for a worker before terminating
 
 class WorkerError(MahruGymError, RuntimeError):
     """An env in a worker process raised; the message holds the worker's traceback."""
+
+
+class WorkerAttributeError(WorkerError, AttributeError):
+    """The env's error was an `AttributeError` (a missing attribute or method): also an
+    `AttributeError`, as `DummyVecEnv` raises it, so SB3's `VecEnv.has_attr` answers False."""
+
+
+def _error_reply() -> tuple[str, str]:
+    """The reply for the exception being handled: its traceback, tagged with its kind."""
+    kind = "attribute_error" if isinstance(sys.exc_info()[1], AttributeError) else "error"
+    return kind, traceback.format_exc()
 
 
 def _worker(remote, parent_remote, fns: CloudpickleWrapper) -> None:
@@ -75,7 +90,7 @@ def _worker(remote, parent_remote, fns: CloudpickleWrapper) -> None:
                 venv = DummyVecEnv(fns.var)
             out = _command(venv, cmd, data)
         except Exception:  # noqa: BLE001  (handed to the main process, which raises it)
-            remote.send(("error", traceback.format_exc()))
+            remote.send(_error_reply())
             continue
         try:  # pickled before a byte is written: a reply that cannot be is reported instead
             remote.send(("ok", out))
@@ -170,6 +185,7 @@ class BatchedSubprocVecEnv(VecEnv):
         self._local_fns: list = []
         self._local_reply: tuple | None = None
         self._unsent: set[int] = set()  # workers a command could not reach (exited)
+        self._pending: set[int] = set()  # workers sent a command whose reply is not read yet
         ctx = mp.get_context(start_method)
         self.remotes, self.processes = [], []
         with single_threaded_workers(), children_ignore_sigint():
@@ -196,15 +212,19 @@ class BatchedSubprocVecEnv(VecEnv):
                     if p is not None:
                         p.kill()
                         p.join(timeout=5)
+                for remote in self.remotes:
+                    if remote is not None:
+                        remote.close()
                 raise
         self.closed = False
         self.waiting = False
         try:  # every worker builds its envs now: a failing constructor fails here
             (obs_space, act_space), *_ = self._call_all("spaces", [None] * len(self.remotes))
-        except WorkerError:
+            # SB3's own checks (e.g. every env's render_mode the same) may refuse the envs too
+            super().__init__(n, obs_space, act_space)
+        except BaseException:
             self.close()
             raise
-        super().__init__(n, obs_space, act_space)
 
     # -- messaging --------------------------------------------------------------------------------
     def _send(self, w: int, cmd: str, data) -> None:
@@ -213,6 +233,7 @@ class BatchedSubprocVecEnv(VecEnv):
         if self.remotes[w] is not None:
             try:
                 self.remotes[w].send((cmd, data))
+                self._pending.add(w)
             except OSError:  # it has exited (a broken pipe): `_receive_all` says so
                 self._unsent.add(w)
             return
@@ -221,13 +242,33 @@ class BatchedSubprocVecEnv(VecEnv):
                 self._local = DummyVecEnv(self._local_fns)
             self._local_reply = ("ok", _command(self._local, cmd, data))
         except Exception:  # noqa: BLE001  (raised by _receive_all after every reply is read)
-            self._local_reply = ("error", traceback.format_exc())
+            self._local_reply = _error_reply()
+        except BaseException:  # a Ctrl-C inside the local block: the workers' replies of this
+            self._drain()  # command are read first, so that none is left for the next one
+            raise
 
     def _recv(self, w: int) -> tuple:
         if self.remotes[w] is not None:
+            self._pending.discard(w)
             return self.remotes[w].recv()
         reply, self._local_reply = self._local_reply, None
         return reply
+
+    def _drain(self) -> None:
+        """Read and drop the replies still due (each waited for up to `CLOSE_TIMEOUT_S`; a
+        worker that does not answer in time is treated as exited by the next command)."""
+        for w in sorted(self._pending):
+            remote = self.remotes[w]
+            try:
+                if remote.poll(CLOSE_TIMEOUT_S):
+                    remote.recv()
+                else:
+                    self._unsent.add(w)  # stuck: the next command reports it
+            except (EOFError, OSError):
+                pass
+        self._pending.clear()
+        self._local_reply = None
+        self.waiting = False
 
     def _receive_all(self, workers) -> list:
         """The replies of `workers`, in order; every reply is read before an error is raised,
@@ -245,7 +286,8 @@ class BatchedSubprocVecEnv(VecEnv):
             if status != "ok" and error is None:
                 where = "the in-process block" if self.remotes[w] is None else f"worker {w}"
                 what = "exited" if status == "exited" else f"raised:\n{out}"
-                error = WorkerError(f"{where} (envs {self._envs_of(w)}) {what}")
+                kind = WorkerAttributeError if status == "attribute_error" else WorkerError
+                error = kind(f"{where} (envs {self._envs_of(w)}) {what}")
             replies.append(out)
         if error is not None:
             raise error
@@ -272,8 +314,9 @@ class BatchedSubprocVecEnv(VecEnv):
         """Global env indices -> {worker: local indices}, in the order given."""
         out: dict[int, list[int]] = {}
         for i in self._get_indices(indices):
-            if not 0 <= i < self.num_envs:
+            if not -self.num_envs <= i < self.num_envs:
                 raise IndexError(f"env index {i} out of range 0..{self.num_envs - 1}")
+            i %= self.num_envs  # a negative index counts from the end, as in a list
             w = int(np.searchsorted(self._bounds, i, side="right")) - 1
             out.setdefault(w, []).append(i - self._bounds[w])
         return out
@@ -281,8 +324,8 @@ class BatchedSubprocVecEnv(VecEnv):
     def _gather(self, cmd: str, indices, make_data) -> list:
         """Send `make_data(local_indices)` to each worker holding some of `indices` and
         return the results in the order of `indices`."""
-        idx = list(self._get_indices(indices))
-        groups = self._by_worker(idx)
+        groups = self._by_worker(indices)
+        idx = [i % self.num_envs for i in self._get_indices(indices)]
         for w in self._remote_first(groups):
             self._send(w, cmd, make_data(groups[w]))
         results = {}
@@ -336,17 +379,20 @@ class BatchedSubprocVecEnv(VecEnv):
         def left() -> float:
             return max(0.0, deadline - time.monotonic())
 
-        for remote in self.remotes:
+        for w, remote in enumerate(self.remotes):
             if remote is None:
                 continue
             try:
-                if self.waiting and remote.poll(left()):
-                    remote.recv()  # the pending step's reply, dropped
+                if w in self._pending and remote.poll(left()):
+                    remote.recv()  # a pending command's reply (a step's), dropped
                 remote.send(("close", None))
                 if remote.poll(left()):
                     remote.recv()
             except (EOFError, BrokenPipeError, OSError):
                 pass
+            finally:
+                remote.close()  # this process's end of the pipe: no descriptor left open
+        self._pending.clear()
         self._local_reply = None
         self.waiting = False
         for p in self.processes:

@@ -247,3 +247,82 @@ def test_a_dead_worker_or_an_unsendable_reply_is_a_worker_error_and_leaves_no_st
         assert len(v.env_method("reset")) == 2  # it serves on
     finally:
         v.close()
+
+
+class _InterruptOnce(gym.Wrapper):
+    """An env whose first `step` raises KeyboardInterrupt (a second Ctrl-C inside a step)."""
+
+    def __init__(self, env):
+        super().__init__(env)
+        self.fired = False
+
+    def step(self, action):
+        if not self.fired:
+            self.fired = True
+            raise KeyboardInterrupt
+        return self.env.step(action)
+
+
+def _make_interrupting():
+    return _InterruptOnce(gym.make("MahruWalk-v0", episode_s=2.0))
+
+
+def _make_flat():
+    return gym.make("MahruWalk-v0", episode_s=2.0)
+
+
+def _make_rendering():
+    return gym.make("MahruWalk-v0", episode_s=2.0, render_mode="rgb_array")
+
+
+@pytest.mark.parametrize("in_main", [False, True], ids=["workers", "first-block-in-main"])
+def test_attributes_as_sb3_expects_them_missing_negative_and_closed_pipes(in_main):
+    """A missing attribute is an AttributeError (SB3's `has_attr` answers False, as with
+    `DummyVecEnv`; it was a bare WorkerError), a negative index counts from the end as in
+    `DummyVecEnv`, and `close` closes this process's ends of the pipes."""
+    v = BatchedSubprocVecEnv([_make_flat] * 3, n_workers=2, in_main=in_main)
+    try:
+        assert v.has_attr("config") and not v.has_attr("no_such_attribute")
+        with pytest.raises(AttributeError, match="no_such_attribute"):
+            v.get_attr("no_such_attribute", indices=[2])
+        v.env_method("set_config", episode_s=5.0, indices=-1)
+        assert [c.episode_s for c in v.get_attr("config", indices=[-1, 0, -3])] == [5.0, 2.0, 2.0]
+        with pytest.raises(IndexError, match="out of range"):
+            v.get_attr("config", indices=-4)
+    finally:
+        v.close()
+    assert all(r.closed for r in v.remotes if r is not None)
+
+
+def test_a_ctrl_c_inside_the_in_process_block_leaves_no_reply_for_the_next_command():
+    """A KeyboardInterrupt inside the block this process steps used to leave the workers'
+    step replies in their pipes: the next `reset` returned step observations and rewards."""
+    v = BatchedSubprocVecEnv([_make_interrupting, _make_flat, _make_flat], 2, in_main=True)
+    ref = DummyVecEnv([_make_flat] * 3)
+    try:
+        for e in (v, ref):
+            e.seed(3)
+        v.reset()
+        with pytest.raises(KeyboardInterrupt):
+            v.step(np.zeros((3, 6), np.float32))
+        for e in (v, ref):
+            e.seed(3)
+        assert np.array_equal(v.reset(), ref.reset())  # a reset's replies, not a step's
+        for a, b in zip(v.reset_infos, ref.reset_infos, strict=True):
+            assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+        act = np.zeros((3, 6), np.float32)
+        (o1, r1, *_), (o2, r2, *_) = v.step(act), ref.step(act)
+        assert np.array_equal(o1, o2) and np.array_equal(r1, r2)
+    finally:
+        v.close()
+
+
+def test_workers_are_ended_when_sb3_refuses_the_envs():
+    """SB3's `VecEnv.__init__` refuses envs of different render modes; the workers started
+    for them used to stay alive until the interpreter exited."""
+    import multiprocessing as mp
+
+    before = set(mp.active_children())
+    with pytest.raises(AssertionError, match="render_mode"):
+        BatchedSubprocVecEnv([_make_rendering, _make_flat], n_workers=2)
+    assert not [p for p in mp.active_children() if p not in before and p.is_alive()]
