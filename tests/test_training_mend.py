@@ -195,6 +195,81 @@ def test_the_zoo_search_keeps_the_configs_exploration_and_the_fixed_params():
     assert got["policy_kwargs"] == {"net_arch": [64], "log_std_init": -2.3}
 
 
+def test_the_zoo_wrapper_refuses_abbreviations_of_the_options_it_reads():
+    """RL Zoo's parser takes `--optimize` for `--optimize-hyperparameters`; `zoo_train` did not
+    see it, and the search ran without its fixes (log std 0, the fixed -params drawn)."""
+    from training.zoo_train import abbreviation_error
+
+    base = ["--algo", "ppo", "--env", "MahruWalk-v1", "--conf-file", "c.yml"]
+    for ok in (base, [*base, "-optimize"], [*base, "--optimize-hyperparameters"],
+               [*base, "--eval-env-kwargs", "episode_s:10.0", "--env-kwargs", "a:1"],
+               [*base, "-params", "gamma:-0.5", "-n", "-1", "--", "--optimize"],
+               ["--env=MahruWalk-v1", "-conf=c.yml", "--trial-id", "3"]):  # fmt: skip
+        assert abbreviation_error(ok) is None, ok
+    for bad, full in (("--optimize", "--optimize-hyperparameters or -optimize"),
+                      ("--conf=c.yml", "--conf-file or -conf"), ("--hyper", "--hyperparams"),
+                      ("--study", "--study-name"), ("-optim", "-optimize"),
+                      ("-par", "-params")):  # fmt: skip
+        msg = abbreviation_error([*base, bad])
+        assert msg is not None and f"({full}" in msg and bad.split("=")[0] in msg, (bad, msg)
+
+
+def test_a_retrained_zoo_trial_keeps_the_configs_exploration_and_its_fixed_params():
+    """Retraining a trial (`--trial-id`) rebuilt its hyperparameters through RL Zoo's
+    converter, without `log_std_init` (std 1, where the gait falls), and with the trial's
+    ignored draws of the keys its search fixed by -params; and RL Zoo ignores trial 0."""
+    from training.zoo_train import _TrialZero, project_converter, trial_fixed_error
+
+    def rl_zoo_like(params):
+        return {"policy_kwargs": {"net_arch": [64]}, "n_steps": 2 ** params["n_steps_pow"]}
+
+    got = project_converter(rl_zoo_like, -2.3)({"n_steps_pow": 11})
+    assert got == {"policy_kwargs": {"net_arch": [64], "log_std_init": -2.3}, "n_steps": 2048}
+    assert project_converter(rl_zoo_like, None)({"n_steps_pow": 5})["policy_kwargs"] == {
+        "net_arch": [64]
+    }
+    attrs = {"fixed_params": ["batch_size", "n_steps"], "n_steps": 64}
+    msg = trial_fixed_error(attrs, {"batch_size": 64}, 4)
+    want = "error: trial 4 was searched with n_steps fixed by -params; give them again"
+    assert msg == want + " (-params n_steps:64)"
+    assert trial_fixed_error(attrs, {"batch_size": 64, "n_steps": 64}, 4) is None
+    assert trial_fixed_error({}, {}, 0) is None
+    assert _TrialZero(0) == 0 and bool(_TrialZero(0)) and [5, 6][_TrialZero(0)] == 5
+
+
+def test_the_zoo_wrapper_names_a_storage_study_or_trial_it_cannot_open(tmp_path, capsys):
+    """A bad `--storage` ended in SQLAlchemy's traceback, an unknown study with `--trial-id`
+    in `KeyError: 'Record does not exist.'`; a search now says if it joins or creates."""
+    optuna = pytest.importorskip("optuna")  # the `zoo` extra
+    from types import SimpleNamespace as NS
+
+    from training.zoo_train import open_study_checks
+
+    def args(**kw):
+        return NS(**{"storage": None, "study_name": None, "trial_id": None, "optimize": False,
+                     **kw})  # fmt: skip
+
+    for url in ("out/optuna.db", "bogus://x", f"sqlite:///{tmp_path}/no/such/dir/x.db"):
+        msg = open_study_checks(optuna, args(storage=url, study_name="s"), {})
+        assert msg.startswith(f"error: --storage {url!r} cannot be opened"), msg
+    url = f"sqlite:///{tmp_path}/z.db"
+    assert open_study_checks(optuna, args(storage=url, study_name="s", optimize=True), {}) is None
+    assert "creating study 's'" in capsys.readouterr().out
+    study = optuna.create_study(study_name="s", storage=url)
+    study.enqueue_trial({"x": 1.0}, user_attrs={"fixed_params": ["n_steps"], "n_steps": 64})
+    study.optimize(lambda t: t.suggest_float("x", 0, 2), n_trials=1)
+    assert open_study_checks(optuna, args(storage=url, study_name="s", optimize=True), {}) is None
+    assert "joining study 's' (1 trials so far)" in capsys.readouterr().out
+    msg = open_study_checks(optuna, args(storage=url, study_name="t", trial_id=0), {})
+    assert msg == "error: --study-name 't': no such study (the storage holds ['s'])"
+    msg = open_study_checks(optuna, args(storage=url, study_name="s", trial_id=1), {})
+    assert msg == "error: --trial-id 1: the study has trials 0..0"
+    msg = open_study_checks(optuna, args(storage=url, study_name="s", trial_id=0), {})
+    assert "trial 0 was searched with n_steps fixed" in msg
+    ok = args(storage=url, study_name="s", trial_id=0)
+    assert open_study_checks(optuna, ok, {"n_steps": 64}) is None
+
+
 def test_the_zoo_commands_without_the_zoo_extra_say_how_to_install_it(monkeypatch, capsys):
     """Without rl_zoo3 (the optional extra `zoo`) both commands once ended in a raw
     ModuleNotFoundError traceback."""

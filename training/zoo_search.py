@@ -74,17 +74,34 @@ def main(argv: list[str] | None = None) -> int:
         "n_steps:64",
         "batch_size:64",
     ]
+    import optuna
+
+    def complete() -> tuple[int, int]:
+        """Complete trials and all trials of the study (0, 0 before it exists)."""
+        try:
+            study = optuna.load_study(study_name=args.study_name, storage=args.storage)
+        except KeyError:  # no such study yet
+            return 0, 0
+        done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+        return len(done), len(study.trials)
+
+    try:
+        before, _ = complete()
+    except Exception as exc:  # noqa: BLE001  (a storage URL that cannot be opened)
+        print(f"error: --storage {args.storage!r}: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 2
     print(" ".join(cmd), flush=True)
     proc = subprocess.run(cmd, check=False)
     if proc.returncode != 0:
         print(f"error: rl_zoo3 exited with {proc.returncode}", file=sys.stderr)
         return 1
-    import optuna
-
-    study = optuna.load_study(study_name=args.study_name, storage=args.storage)
-    done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
-    print(f"study {args.study_name}: {len(done)} complete trials of {len(study.trials)}")
-    return 0 if len(done) >= 2 else 1
+    done, total = complete()
+    # this run's two trials: a study of earlier runs' trials must not pass for them
+    print(
+        f"study {args.study_name}: {done - before} complete trials of this run ({done} of "
+        f"{total} in the study)"
+    )
+    return 0 if done - before >= 2 else 1
 
 
 if __name__ == "__main__":

@@ -12,6 +12,15 @@ of std 0.22 already trips the gait, so the search would compare policies that fa
 trial keeps the config's `log_std_init` beside the sampled network, and the hyperparameters
 fixed on the command line with `-params KEY:VALUE` stay fixed (the sampler would draw them
 anew: `-params n_steps:64` had no effect in a search).
+
+Retraining a trial (`--storage URL --study-name NAME --trial-id N`, without `-optimize`) rebuilds
+its hyperparameters from the trial's draws through RL Zoo's converter, which drops
+`log_std_init` the same way: it is put back, the run must repeat the trial's fixed `-params`
+(refused otherwise, naming them), and trial 0 is retrained too (RL Zoo 2.9 tests the id for
+truth and ignores 0). `--storage` is opened first (a URL it cannot open is one line naming it),
+and a search says whether it joins a study or creates one (a misspelt name on a second machine
+would start another search). The options read here are taken in full or in their short forms
+only: RL Zoo's parser also takes abbreviations (`--optimize`), which would bypass this module.
 """
 
 from __future__ import annotations
@@ -34,7 +43,44 @@ def _zoo_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("-conf", "--conf-file", dest="conf")
     p.add_argument("-params", "--hyperparams", dest="params", nargs="+", default=[])
     p.add_argument("-optimize", "--optimize-hyperparameters", dest="optimize", action="store_true")
+    p.add_argument("--storage")
+    p.add_argument("--study-name")
+    p.add_argument("--trial-id", type=int)
     return p.parse_known_args(argv)[0]
+
+
+# the options `_zoo_args` reads, long and short forms
+_READ_OPTIONS = (
+    "--algo", "--env", "--conf-file", "--hyperparams", "--optimize-hyperparameters",
+    "--storage", "--study-name", "--trial-id", "-conf", "-params", "-optimize",
+)  # fmt: skip
+_SHORT = {
+    "--conf-file": "-conf",
+    "--hyperparams": "-params",
+    "--optimize-hyperparameters": "-optimize",
+}
+
+
+def abbreviation_error(argv: list[str]) -> str | None:
+    """The error for an abbreviation of an option this module reads (RL Zoo's parser takes
+    `--optimize` for `--optimize-hyperparameters` and `--conf` for `--conf-file`; this module
+    would not see them, so a search would run without its fixes), else None."""
+    for token in argv:
+        if token == "--":
+            break
+        name = token.split("=", 1)[0]
+        if not name.startswith("-") or len(name) < 3 or name in _READ_OPTIONS:
+            continue
+        if name[1] != "-" and not name[1:].isalpha():  # a negative number, a short flag
+            continue
+        full = [o for o in _READ_OPTIONS if o.startswith(name)]
+        full += [_SHORT[o] for o in full if o in _SHORT and _SHORT[o] not in full]
+        if full:
+            return (
+                f"error: {name}: write the option in full ({' or '.join(full)}): "
+                "training.zoo_train reads it, and RL Zoo alone would take an abbreviation"
+            )
+    return None
 
 
 def _value(text: str):
@@ -86,6 +132,81 @@ def config_log_std(argv: list[str]) -> float | None:
     return kwargs.get("log_std_init") if isinstance(kwargs, dict) else None
 
 
+def project_converter(convert, log_std_init: float | None):
+    """RL Zoo's converter of a trial's draws to hyperparameters (`HYPERPARAMS_CONVERTER`, used
+    when a trial is retrained), with the config's `log_std_init` put back into `policy_kwargs`
+    (RL Zoo's `-params` still apply after it)."""
+
+    def converted(params: dict) -> dict:
+        out = dict(convert(params))
+        kwargs_ = out.get("policy_kwargs")
+        if log_std_init is not None and isinstance(kwargs_, dict) and "log_std_init" not in kwargs_:
+            out["policy_kwargs"] = {**kwargs_, "log_std_init": log_std_init}
+        return out
+
+    return converted
+
+
+def trial_fixed_error(user_attrs: dict, given: dict, trial_id: int) -> str | None:
+    """The error for a retrained trial whose search fixed hyperparameters (`-params`, recorded
+    in its user attributes as `fixed_params` by `project_sampler`) that this run does not fix
+    again (the trial's own draws of them had no effect), else None."""
+    missing = [k for k in user_attrs.get("fixed_params", ()) if k not in given]
+    if not missing:
+        return None
+    known = " ".join(f"{k}:{user_attrs[k]}" for k in missing if k in user_attrs)
+    return (
+        f"error: trial {trial_id} was searched with {', '.join(missing)} fixed by -params; give "
+        f"them again (-params {known or ' '.join(f'{k}:...' for k in missing)})"
+    )
+
+
+def open_study_checks(optuna, args, given: dict) -> str | None:
+    """Opens `--storage` and, to retrain `--trial-id`, its study and trial: the error of one
+    that cannot be opened, else None; for a search, prints whether it joins the study or
+    creates it."""
+    if args.storage is None:
+        return None
+    try:
+        if args.storage.endswith(".log"):  # RL Zoo's journal file storage
+            storage = optuna.storages.JournalStorage(
+                optuna.storages.journal.JournalFileBackend(args.storage)
+            )
+        else:
+            storage = optuna.storages.get_storage(args.storage)
+    except Exception as exc:  # noqa: BLE001  (SQLAlchemy's and the drivers' own errors)
+        return (
+            f"error: --storage {args.storage!r} cannot be opened ({type(exc).__name__}: "
+            f"{str(exc).splitlines()[0] if str(exc) else exc!r}); expected an RDB URL such as "
+            "sqlite:///out/optuna.db, or postgresql://... / mysql+pymysql://... with its driver"
+        )
+    if args.study_name is None:
+        return None
+    names = optuna.get_all_study_names(storage)
+    if args.optimize:
+        if args.study_name in names:
+            n = len(optuna.load_study(study_name=args.study_name, storage=storage).trials)
+            print(f"joining study {args.study_name!r} ({n} trials so far)", flush=True)
+        else:
+            print(f"creating study {args.study_name!r} (the storage holds {names})", flush=True)
+        return None
+    if args.trial_id is None:
+        return None
+    if args.study_name not in names:
+        return f"error: --study-name {args.study_name!r}: no such study (the storage holds {names})"
+    trials = optuna.load_study(study_name=args.study_name, storage=storage).trials
+    if not 0 <= args.trial_id < len(trials):
+        return f"error: --trial-id {args.trial_id}: the study has trials 0..{len(trials) - 1}"
+    return trial_fixed_error(trials[args.trial_id].user_attrs, given, args.trial_id)
+
+
+class _TrialZero(int):
+    """Trial id 0 that tests true: RL Zoo 2.9 retrains a trial only `if ... self.trial_id`."""
+
+    def __bool__(self) -> bool:
+        return True
+
+
 def project_sampler(sample, log_std_init: float | None, fixed: dict):
     """RL Zoo's sampler `sample`, with `log_std_init` put back into each trial's
     `policy_kwargs` and the `fixed` hyperparameters kept."""
@@ -134,11 +255,34 @@ def main(argv: list[str] | None = None) -> int | None:
         print(f"{ZOO_MISSING} ({exc})", file=sys.stderr)
         return 2
 
-    args = _zoo_args(argv)
+    error = abbreviation_error(argv)
+    if error is None:
+        args = _zoo_args(argv)
+        import optuna
+
+        error = open_study_checks(optuna, args, fixed_params(argv))
+    if error is not None:
+        print(error, file=sys.stderr)
+        return 2
     algo = args.algo
     if args.optimize:
         samplers = hyperparams_opt.HYPERPARAMS_SAMPLER  # the dict the experiment manager reads
         samplers[algo] = project_sampler(samplers[algo], config_log_std(argv), fixed_params(argv))
+    elif args.trial_id is not None:  # retraining a trial: its draws through RL Zoo's converter
+        converters = hyperparams_opt.HYPERPARAMS_CONVERTER
+        if algo in converters:
+            converters[algo] = project_converter(converters[algo], config_log_std(argv))
+        if args.trial_id == 0:
+            from rl_zoo3.exp_manager import ExperimentManager
+
+            init = ExperimentManager.__init__
+
+            def init_seeing_trial_zero(self, *a, **kw):
+                init(self, *a, **kw)
+                if self.trial_id == 0:
+                    self.trial_id = _TrialZero(0)
+
+            ExperimentManager.__init__ = init_seeing_trial_zero
     sys.argv = ["rl_zoo3.train", *argv]
     train()
     return None
