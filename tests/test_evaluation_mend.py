@@ -211,3 +211,61 @@ def test_a_policy_trained_on_a_slope_is_evaluated_on_the_flat_protocols():
     env = p.make_env(terrain_slope_rad=0.0, pushes=False)
     assert env.unwrapped.config.terrain_slope_rad == 0.0
     env.close()
+
+
+class _Recorder(gym.Wrapper):
+    """Records every observation and `qpos` the env hands out."""
+
+    def __init__(self, env):
+        super().__init__(env)
+        self.log = []
+
+    def reset(self, **kw):
+        obs, info = self.env.reset(**kw)
+        self.log = [(obs.copy(), self.env.unwrapped.data.qpos.copy())]
+        return obs, info
+
+    def step(self, action):
+        out = self.env.step(action)
+        self.log.append((out[0].copy(), self.env.unwrapped.data.qpos.copy()))
+        return out
+
+
+@pytest.mark.parametrize("spec", ["zero", "stabilizer", "default"])
+def test_a_push_trial_is_the_same_after_other_trials_in_its_env_and_controller(spec):
+    """The protocol reuses one env and controller for every trial of a worker (the bisection,
+    the cells): a trial must not depend on what ran before it. One trial in a fresh env and
+    controller against the same trial after a survived push and a fall elsewhere in the same
+    env and controller: the same observations and `qpos` bit for bit, the same outcome (the
+    zero residual, the stabilizer with its integrators, `default` with its gate and latches).
+    Without the gate's reset at a new episode, `default`'s trial differs."""
+    from mahru_gym.envs.scenarios import push_trial
+    from mahru_gym.evaluation import (
+        DIRECTIONS,
+        controller_env_kwargs,
+        load_protocol,
+        make_controller,
+        push_env_kwargs,
+        push_trial_kwargs,
+    )
+    from mahru_gym.policies import load_policy
+
+    p = load_protocol(ROOT / "configs" / "eval" / "default.yaml")
+    pol = load_policy("default")
+    kw = controller_env_kwargs(spec, push_env_kwargs(pol.env_kwargs, p))
+    tk = push_trial_kwargs(p)
+    runs = []
+    # the fall last: a controller's state at a fall (the gate open, a latch playing, the
+    # stabilizer's integrators wound up) is what a missing reset would carry into the trial
+    for before in ([], [(5.0, "forward", 0.75), (40.0, "left", 0.5)]):
+        env = _Recorder(gym.make(pol.env_id, **kw))
+        ctl = make_controller(spec, env)
+        outcomes = [push_trial(env, ctl, i, DIRECTIONS[d], ph, **tk) for i, d, ph in before]
+        assert outcomes in ([], [True, False])  # a survived push, then a fall, before it
+        ok = push_trial(env, ctl, 12.0, DIRECTIONS["left"], 0.25, **tk)
+        runs.append((ok, env.log))
+        env.close()
+    (ok_a, log_a), (ok_b, log_b) = runs
+    assert ok_a == ok_b and len(log_a) == len(log_b) > 200
+    for (oa, qa), (ob, qb) in zip(log_a, log_b, strict=True):
+        assert np.array_equal(oa, ob) and np.array_equal(qa, qb)
