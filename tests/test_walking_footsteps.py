@@ -272,3 +272,34 @@ def test_a_footstep_coordinate_that_is_no_finite_number_is_named(bad):
     """A string or None reached `math.isfinite` and ended in a raw TypeError."""
     with pytest.raises(FootstepError, match=r"x: expected a finite number, got"):
         Footstep("left", bad, 0.0, 0.0)
+
+
+def _heading_frame_velocity(command) -> tuple[float, float, float]:
+    """The plan's mean CoM velocity over four strides (4-12 s) in the frame of the feet's mean
+    yaw, and its yaw rate (the pattern, `reference_for_velocity`)."""
+    from mahru_gym.walking.build import reference_for_velocity
+    from mahru_gym.walking.footsteps import mean_heading
+
+    ref = reference_for_velocity(command)
+    samples = [ref.sample(t) for t in np.arange(4.0, 12.0001, 0.01)]
+    yaw = np.unwrap([mean_heading(float(s.left_foot[3]), float(s.right_foot[3])) for s in samples])
+    v = np.array([s.com_vel[:2] for s in samples])
+    c, s_ = np.cos(yaw), np.sin(yaw)
+    fwd, lat = (c * v[:, 0] + s_ * v[:, 1]).mean(), (-s_ * v[:, 0] + c * v[:, 1]).mean()
+    return float(fwd), float(lat), float((yaw[-1] - yaw[0]) / 8.0)
+
+
+def test_the_planned_walk_moves_at_the_command_and_turning_adds_the_documented_drift():
+    """Without a yaw rate the plan walks at the command in the heading frame (to 1 mm/s); with
+    one it turns at the command's rate, and translates with the lateral drift of about
+    -vx yaw_rate T / 2 that planner.py and docs/METHOD.md §6.2 document (measured by an audit;
+    a change of the placement rule that removes it must update them)."""
+    for command in ((0.2, 0.0, 0.0), (0.0, 0.07, 0.0), (-0.1, -0.07, 0.0), (0.25, 0.05, 0.0)):
+        fwd, lat, rate = _heading_frame_velocity(command)
+        assert abs(fwd - command[0]) < 1e-3 and abs(lat - command[1]) < 1e-3, (command, fwd, lat)
+        assert abs(rate) < 1e-4
+    fwd, lat, rate = _heading_frame_velocity((0.2, 0.0, 0.2))
+    assert rate == pytest.approx(0.2, abs=1e-3) and fwd == pytest.approx(0.197, abs=2e-3)
+    assert lat == pytest.approx(-0.2 * 0.2 * 1.0 / 2, abs=3e-3)  # T = 1 s here: -0.02 m/s
+    _, lat, rate = _heading_frame_velocity((0.0, 0.0, -0.2))
+    assert rate == pytest.approx(-0.2, abs=1e-3) and abs(lat) < 3e-3

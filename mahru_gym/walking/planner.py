@@ -8,8 +8,12 @@ command `(vx, vy, yaw_rate)` and step duration `T = Ts + Td` the centre moves, i
 * `dy = 2 vy T` on steps of the *leading* foot (the left foot for vy > 0), 0 on the others;
 * `dyaw = 2 yaw_rate T` on steps of the leading foot (the left foot for yaw_rate > 0), 0 otherwise,
 
-so the mean velocity is the command while the feet never cross: the foot on the side of the
-motion opens first and the other one closes.
+so the feet never cross: the foot on the side of the motion opens first and the other one
+closes. Without turning the mean velocity is the command. With a yaw rate, each step translates
+before it turns, so the heading (the feet's mean yaw) leads the direction of travel by about
+`yaw_rate T / 2`: in the heading frame the walk gains a lateral velocity of about
+`-vx yaw_rate T / 2` (-0.022 m/s at (0.2, 0, 0.2); docs/METHOD.md §6.2 has the measured table
+and the fix that was not adopted).
 
 Clipping rule for velocity commands (documented, never silent: `VelocityFootstepPlanner.clipped`):
 each component is clipped to the range implied by the step limits, `vx` in
