@@ -288,7 +288,10 @@ class MahruWalkEnv(gym.Env):
 
     def _check_command_ranges(self, c: EnvConfig) -> None:
         """The fixed and the drawn commands must lie within the planner's velocity limits
-        (`walking.planner.command_bounds`): an error, never a clipped command."""
+        (`walking.planner.command_bounds`): an error, never a clipped command. Each component
+        is checked on its own: at a corner of the ranges (e.g. (-0.2, 0.075, 0.2), faster back
+        than the drawn ranges' default reach) the planner may still clip single landings
+        relative to their stance foot, its documented second rule (`planner.clipped_steps`)."""
         if c.command is not None:
             check_command(c.command, self.limits, self.gait)
         bounds = command_bounds(self.limits, self.gait)
