@@ -123,13 +123,9 @@ def test_native_env_walks_as_the_python_env(built):
     assert envs[1].unwrapped.session._native is core
 
 
-def test_native_estimator_equals_the_python_estimator(built):
-    """The compiled estimator's kinematics (CoM, its velocity, both soles' positions, yaws and
-    velocities) and its F/T ZMP agree with `Estimator`'s to rounding, on the noisy sensor
-    frames of a walk with random pushes, random residual actions and a tilted IMU."""
-    from mahru_gym.envs.observations import Estimator, NativeEstimator, add_sensor_noise
-
-    env = gym.make(
+def _noisy_pushed_env(**kwargs):
+    """A flat `-v1` env with sensor noise, a tilted IMU and random pushes every 0.5-1 s."""
+    return gym.make(
         "MahruWalk-v1",
         sensor_noise=True,
         bias_tilt_rad=0.05,
@@ -137,7 +133,17 @@ def test_native_estimator_equals_the_python_estimator(built):
         push_interval_min_s=0.5,
         push_interval_max_s=1.0,
         push_impulse_max_ns=8.0,
+        **kwargs,
     )
+
+
+def test_native_estimator_equals_the_python_estimator(built):
+    """The compiled estimator's kinematics (CoM, its velocity, both soles' positions, yaws and
+    velocities) and its F/T ZMP agree with `Estimator`'s to rounding, on the noisy sensor
+    frames of a walk with random pushes, random residual actions and a tilted IMU."""
+    from mahru_gym.envs.observations import Estimator, NativeEstimator, add_sensor_noise
+
+    env = _noisy_pushed_env()
     u = env.unwrapped
     env.reset(seed=4)
     py, nat = Estimator(u.session.pin_model), NativeEstimator(u.session.pin_model)
@@ -216,18 +222,8 @@ def test_native_observation_equals_the_python_observation(built, obs_version, re
 
     from mahru_gym.envs.observations import Estimator, NativeEstimator
 
-    env = gym.make(
-        "MahruWalk-v1",
-        obs_version=obs_version,
-        sensor_noise=True,
-        bias_tilt_rad=0.05,
-        pushes=True,
-        push_interval_min_s=0.5,
-        push_interval_max_s=1.0,
-        push_impulse_max_ns=8.0,
-        command_change_min_s=1.0,
-        command_change_max_s=2.0,
-        **residuals,
+    env = _noisy_pushed_env(
+        obs_version=obs_version, command_change_min_s=1.0, command_change_max_s=2.0, **residuals
     )
     u = env.unwrapped
     env.reset(seed=5)
