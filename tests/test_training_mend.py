@@ -26,13 +26,18 @@ SMOKE = ROOT / "configs" / "train" / "smoke.yaml"
 
 
 class _Envs:
-    """A vector env's stand-in: counts and records `env_method("set_config", ...)` calls."""
+    """A vector env's stand-in: counts and records `env_method("set_config", ...)` calls; its
+    envs' `config` has the time limit `episode_s`."""
 
-    def __init__(self, n: int) -> None:
-        self.num_envs, self.calls = n, []
+    def __init__(self, n: int, episode_s: float = 20.0) -> None:
+        self.num_envs, self.calls, self.episode_s = n, [], episode_s
 
     def env_method(self, name, **kw):
         self.calls.append((name, kw))
+
+    def get_attr(self, name):
+        assert name == "config"
+        return [SimpleNamespace(episode_s=self.episode_s)] * self.num_envs
 
 
 class _Logger:
@@ -40,7 +45,7 @@ class _Logger:
         pass
 
 
-def _callback(n_envs: int, window: int):
+def _callback(n_envs: int, window: int, episode_s: float = 20.0):
     levels = [{"push_impulse_max_ns": float(5 * (k + 1))} for k in range(3)]
     cfg = train_config_from_mapping(
         {
@@ -51,7 +56,7 @@ def _callback(n_envs: int, window: int):
             "checkpoint_every": 10**8,
         }
     )
-    train_envs, eval_envs = _Envs(n_envs), _Envs(1)
+    train_envs, eval_envs = _Envs(n_envs, episode_s), _Envs(1, episode_s)
     cb = TrainingCallback(cfg, Path("unused"), Curriculum(cfg), eval_env=eval_envs)
     cb.model = SimpleNamespace(logger=_Logger(), num_timesteps=0, get_env=lambda: train_envs)
     cb.num_timesteps = 0
@@ -63,6 +68,34 @@ def _step(cb, dones):
     infos = [{"sim_time": 1.0, "calm": False} for _ in dones]
     cb.locals = {"infos": infos, "dones": np.array(dones)}
     cb._on_step()
+
+
+def test_pushes_count_only_where_the_time_limit_leaves_their_settling_window():
+    """A push counts as survived after 3 s standing and as lost at a fall within them; one
+    whose 3 s the episode's time limit cuts counted when the robot fell and never when it
+    stood, so the logged survival rate read low. Now such a push is left out either way."""
+    cb, _, _ = _callback(n_envs=2, window=100, episode_s=10.0)
+
+    def step(t, pushes, dones, failures):
+        infos = [
+            {"sim_time": t, "calm": False, "push": p, "failure": f}
+            for p, f in zip(pushes, failures, strict=True)
+        ]
+        cb.locals = {"infos": infos, "dones": np.array(dones)}
+        cb._on_step()
+
+    early = {"start_s": 2.0, "duration_s": 0.1, "impulse_ns": 10.0}  # settles by 5.1 s
+    late = {"start_s": 8.0, "duration_s": 0.1, "impulse_ns": 12.0}  # 11.1 s > the 10 s limit
+    step(2.05, [early, late | {"start_s": 2.0}], [False, False], [None, None])
+    step(5.2, [None, None], [False, False], [None, None])
+    assert cb.survived == [10.0, 12.0] and cb.lost == []
+    step(8.05, [late, late], [False, False], [None, None])
+    step(9.0, [None, None], [True, False], ["fell", None])  # env 0 falls, env 1 stands on
+    step(10.0, [None, None], [False, True], [None, None])  # env 1's time limit
+    assert cb.survived == [10.0, 12.0] and cb.lost == []  # the late pushes are left out
+    step(1.05, [early | {"start_s": 1.0}, None], [False, False], [None, None])
+    step(3.0, [None, None], [True, False], ["fell", None])  # a fall within 3 s: lost
+    assert cb.lost == [10.0]
 
 
 def test_episodes_in_progress_when_the_level_rose_do_not_count_for_the_new_level():
@@ -320,3 +353,28 @@ def test_the_git_revision_is_the_packages_checkouts_from_any_directory(tmp_path,
     assert git_revision() == here
     if here != "unknown":  # a checkout (CI's clone is one)
         assert len(here.split()[0]) == 40
+
+
+def test_a_resume_after_a_kill_shows_each_tensorboard_step_once(tmp_path, smoke_run):
+    """A run killed after its last checkpoint had logged the rollouts beyond it (here written
+    as the killed run would have, at 384 and 512 after the checkpoint at 256); the resumed
+    chunk logs them again, and TensorBoard showed both (SB3 reuses `tb/ppo_0` without a purge
+    step). Now the resumed chunk's writer purges the killed run's events past the checkpoint;
+    the curriculum's success rate is logged too."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+    from torch.utils.tensorboard import SummaryWriter
+
+    d = tmp_path / "run"
+    shutil.copytree(smoke_run, d)
+    assert json.loads((d / "checkpoint" / "state.json").read_text())["num_timesteps"] == 256
+    killed = SummaryWriter(log_dir=str(d / "tb" / "ppo_0"))
+    for step in (384, 512):
+        killed.add_scalar("reward_terms/alive", 123.0, step)
+    killed.close()
+    assert train_main(["--resume", str(d), "--set", "total_timesteps=512", "--no-progress"]) == 0
+    ea = EventAccumulator(str(d / "tb" / "ppo_0"))
+    ea.Reload()
+    alive = ea.Scalars("reward_terms/alive")
+    assert [e.step for e in alive] == [128, 256, 384, 512]
+    assert 123.0 not in [e.value for e in alive]  # the resumed chunk's values
+    assert "curriculum/success_rate" in ea.Tags()["scalars"]

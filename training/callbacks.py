@@ -219,6 +219,8 @@ class TrainingCallback(BaseCallback):
             self.training_env.env_method("set_config", **changes)
             if self.eval_env is not None:
                 self.eval_env.env_method("set_config", **changes)
+        # each env's time limit, for the pushes whose settling window it leaves room for
+        self._episode_s = [c.episode_s for c in self.training_env.get_attr("config")]
         self.logger.record("curriculum/level", self.curriculum.level)
 
     def _on_step(self) -> bool:
@@ -233,7 +235,11 @@ class TrainingCallback(BaseCallback):
             t = info.get("sim_time", 0.0)
             if push is not None:
                 end = push["start_s"] + push["duration_s"]
-                if not any(abs(e - end) < 1e-9 for e, _ in self.pushes[k]):
+                # a push counts only where the episode's time limit leaves its whole settling
+                # window (decided before its outcome): one near the limit would count when the
+                # robot falls but never when it stands (the survival rate read low)
+                fits = end + PUSH_SETTLE_S <= self._episode_s[k] + 1e-9
+                if fits and not any(abs(e - end) < 1e-9 for e, _ in self.pushes[k]):
                     self.pushes[k].append((end, push["impulse_ns"]))
             done = bool(self.locals["dones"][k])
             failed = done and info.get("failure") is not None
@@ -282,6 +288,8 @@ class TrainingCallback(BaseCallback):
             n = len(self.survived) + len(self.lost)
             self.logger.record("pushes/survival_rate", len(self.survived) / n)
         self.logger.record("curriculum/level", self.curriculum.level)
+        if self.curriculum.window:  # what the curriculum decides on (since the last level)
+            self.logger.record("curriculum/success_rate", float(np.mean(self.curriculum.window)))
         self.terms.clear()
         self.episodes = self.falls = 0
         self.survived, self.lost = [], []

@@ -200,6 +200,26 @@ def init_from_policy(
         )
 
 
+def resumed_logger(tensorboard_log: str, steps: int):
+    """SB3's logger for a resumed chunk: TensorBoard only, in the folder `learn` picks with
+    `reset_num_timesteps=False` (the run's `tb/ppo_0`), its writer started with `purge_step`
+    one past the checkpoint's step. A run killed after its last checkpoint had logged the
+    rollouts beyond it, which the resumed chunk logs again: TensorBoard now hides the killed
+    run's events from there on (they were shown twice). The checkpoint's own step is kept (the
+    chunk does not log it again)."""
+    from stable_baselines3.common.logger import Logger, TensorBoardOutputFormat
+    from stable_baselines3.common.utils import get_latest_run_id
+    from torch.utils.tensorboard import SummaryWriter
+
+    class PurgingTensorBoard(TensorBoardOutputFormat):
+        def __init__(self, folder: str) -> None:  # the parent's, with the purge step
+            self.writer = SummaryWriter(log_dir=folder, purge_step=steps + 1)
+            self._is_closed = False
+
+    folder = os.path.join(tensorboard_log, f"ppo_{get_latest_run_id(tensorboard_log, 'ppo')}")
+    return Logger(folder=folder, output_formats=[PurgingTensorBoard(folder)])
+
+
 def new_model(cfg: TrainConfig, venv: VecNormalize, run_dir: Path) -> PPO:
     """A fresh PPO model on `venv` by `cfg.ppo`, its weights and `venv`'s normalizer copied
     from `cfg.init_from` if given."""
@@ -554,6 +574,7 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
         # `--set seed`. The config's seed, offset by the step count (`chunk_seed`), instead.
         model.seed = seed
         model.set_random_seed(seed)
+        model.set_logger(resumed_logger(model.tensorboard_log, model.num_timesteps))
     else:
         venv = VecNormalize(venv, gamma=cfg.ppo.gamma)
         model = new_model(cfg, venv, run_dir)
