@@ -403,10 +403,14 @@ BASELINES = ("zero", "stabilizer")
 
 def controller_env_kwargs(spec: str, kwargs: dict) -> dict:
     """The env of one controller: the baselines run without the policy's `action_deadband`
-    (part of a trained policy's action interface: it leaves the zero residual as it is and
-    would shrink the stabilizer's corrections)."""
+    and `action_filter_hz`, the trained policies' action interface. Both leave the zero
+    residual as it is; the dead band would shrink the stabilizer's corrections, and the
+    low-pass would lag them: the stabilizer was tuned without it (`benchmarks/
+    tune_stabilizer.py`, on `MahruWalk-v0`) and filters its DCM error itself, so the env's
+    filter put a second 5 Hz low-pass in its loop (an audit: forward 15.3 -> 16.25 N s at the
+    weakest phase of `default`'s env without it; until this release the baselines ran with it)."""
     baseline = split_spec(spec)[1] in BASELINES
-    return {**kwargs, "action_deadband": 0.0} if baseline else kwargs
+    return {**kwargs, "action_deadband": 0.0, "action_filter_hz": 0.0} if baseline else kwargs
 
 
 def check_controllers(env_id: str, controllers, jobs, fallback_kwargs: dict) -> None:

@@ -158,7 +158,8 @@ def test_mirrored_specs_evaluate_the_mirror_averaged_controller():
     ctrl = make_controller("mirrored:zero", env)
     assert isinstance(ctrl, MirroredPolicy)
     assert controller_env_kwargs("mirrored:stabilizer", {"action_deadband": 0.3}) == {
-        "action_deadband": 0.0
+        "action_deadband": 0.0,
+        "action_filter_hz": 0.0,
     }
     assert (
         controller_env_kwargs("mirrored:runs/x", {"action_deadband": 0.3})["action_deadband"] == 0.3

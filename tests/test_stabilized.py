@@ -20,13 +20,14 @@ def test_specs_split_into_their_wrappers_and_the_name_under_them():
     assert split_spec("symmetric") == ("", "symmetric")
     assert split_spec("stabilized:mirrored:runs/x") == ("stabilized:mirrored:", "runs/x")
     assert split_spec("mirrored:stabilized:zero") == ("mirrored:stabilized:", "zero")
-    # the baselines keep their own env (no action dead band) under any wrapper; policies theirs
-    assert controller_env_kwargs("stabilized:zero", {"action_deadband": 0.3}) == {
-        "action_deadband": 0.0
+    # the baselines keep their own env (no action dead band, no action filter) under any
+    # wrapper; policies theirs
+    interface = {"action_deadband": 0.3, "action_filter_hz": 5.0}
+    assert controller_env_kwargs("stabilized:zero", interface) == {
+        "action_deadband": 0.0,
+        "action_filter_hz": 0.0,
     }
-    assert controller_env_kwargs("stabilized:runs/x", {"action_deadband": 0.3}) == {
-        "action_deadband": 0.3
-    }
+    assert controller_env_kwargs("stabilized:runs/x", interface) == interface
     env = gym.make("MahruWalk-v0")
     ctrl = make_controller("stabilized:mirrored:zero", env)
     assert isinstance(ctrl, StabilizedPolicy) and isinstance(ctrl.policy, MirroredPolicy)

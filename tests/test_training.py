@@ -951,21 +951,25 @@ def test_the_randomized_protocol_is_the_default_ones_pushes_on_a_drawn_robot():
     assert rand.terrain_amplitudes_m == () and rand.nominal_paths == () == rand.nominal_commands
 
 
-def test_the_baselines_run_without_the_policys_action_deadband():
-    """`action_deadband` belongs to a trained policy's action interface: the stabilizer runs in
-    the policy's env without it (else its corrections shrink), the policy with it. Mutation
-    caught (seen failing): the baselines in the policy's env as it is."""
+def test_the_baselines_run_without_the_policys_action_deadband_and_filter():
+    """`action_deadband` and `action_filter_hz` belong to a trained policy's action interface:
+    the stabilizer runs in the policy's env without them (else its corrections shrink, or lag
+    behind a second low-pass beside its own), the policy with them. Mutation caught (seen
+    failing): the baselines in the policy's env as it is."""
     from mahru_gym import evaluation
 
     protocol = evaluation.load_protocol(ROOT / "configs" / "eval" / "tiny.yaml")
     evaluation._ENVS.clear()
-    kwargs = {"action_deadband": 0.3, "episode_s": 10.0}
+    kwargs = {"action_deadband": 0.3, "action_filter_hz": 5.0, "episode_s": 10.0}
     evaluation.evaluate(
         ["stabilizer"], "MahruWalk-v0", kwargs, protocol, parts=("nominal",), progress=False
     )
     envs = list(evaluation._ENVS.values())
     assert envs and all(e.unwrapped.config.action_deadband == 0.0 for e in envs)
+    # nor the policy's action filter (a second low-pass in the stabilizer's loop)
+    assert all(e.unwrapped.config.action_filter_hz == 0.0 for e in envs)
     assert evaluation.controller_env_kwargs("runs/x", kwargs)["action_deadband"] == 0.3
+    assert evaluation.controller_env_kwargs("runs/x", kwargs)["action_filter_hz"] == 5.0
     evaluation._ENVS.clear()
 
 
