@@ -76,20 +76,22 @@ def main(argv: list[str] | None = None) -> int:
     ]
     import optuna
 
+    from training.zoo_train import open_storage
+
+    storage = open_storage(optuna, args.storage)
+    if isinstance(storage, str):  # cannot be opened: the message
+        print(storage, file=sys.stderr)
+        return 2
+
     def complete() -> tuple[int, int]:
         """Complete trials and all trials of the study (0, 0 before it exists)."""
-        try:
-            study = optuna.load_study(study_name=args.study_name, storage=args.storage)
-        except KeyError:  # no such study yet
+        if args.study_name not in optuna.get_all_study_names(storage):
             return 0, 0
+        study = optuna.load_study(study_name=args.study_name, storage=storage)
         done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
         return len(done), len(study.trials)
 
-    try:
-        before, _ = complete()
-    except Exception as exc:  # noqa: BLE001  (a storage URL that cannot be opened)
-        print(f"error: --storage {args.storage!r}: {type(exc).__name__}: {exc}", file=sys.stderr)
-        return 2
+    before, _ = complete()
     print(" ".join(cmd), flush=True)
     proc = subprocess.run(cmd, check=False)
     if proc.returncode != 0:

@@ -33,48 +33,50 @@ from pathlib import Path
 import yaml
 
 
+def _zoo_parser() -> tuple[argparse.ArgumentParser, list[tuple[str, ...]]]:
+    """The parser of the options of RL Zoo's command line this module reads, and each option's
+    spellings (long and short forms)."""
+    p = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
+    actions = [
+        p.add_argument("--algo", default="ppo"),
+        p.add_argument("--env"),
+        p.add_argument("-conf", "--conf-file", dest="conf"),
+        p.add_argument("-params", "--hyperparams", dest="params", nargs="+", default=[]),
+        p.add_argument(
+            "-optimize", "--optimize-hyperparameters", dest="optimize", action="store_true"
+        ),
+        p.add_argument("--storage"),
+        p.add_argument("--study-name"),
+        p.add_argument("--trial-id", type=int),
+    ]
+    return p, [tuple(a.option_strings) for a in actions]
+
+
 def _zoo_args(argv: list[str]) -> argparse.Namespace:
     """The options of RL Zoo's command line this module reads, parsed as RL Zoo parses them
     (`--env X` and `--env=X`, the `-conf` / `--conf-file` and `-params` / `--hyperparams`
     aliases: the last given wins); every other argument is RL Zoo's alone."""
-    p = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
-    p.add_argument("--algo", default="ppo")
-    p.add_argument("--env")
-    p.add_argument("-conf", "--conf-file", dest="conf")
-    p.add_argument("-params", "--hyperparams", dest="params", nargs="+", default=[])
-    p.add_argument("-optimize", "--optimize-hyperparameters", dest="optimize", action="store_true")
-    p.add_argument("--storage")
-    p.add_argument("--study-name")
-    p.add_argument("--trial-id", type=int)
-    return p.parse_known_args(argv)[0]
-
-
-# the options `_zoo_args` reads, long and short forms
-_READ_OPTIONS = (
-    "--algo", "--env", "--conf-file", "--hyperparams", "--optimize-hyperparameters",
-    "--storage", "--study-name", "--trial-id", "-conf", "-params", "-optimize",
-)  # fmt: skip
-_SHORT = {
-    "--conf-file": "-conf",
-    "--hyperparams": "-params",
-    "--optimize-hyperparameters": "-optimize",
-}
+    return _zoo_parser()[0].parse_known_args(argv)[0]
 
 
 def abbreviation_error(argv: list[str]) -> str | None:
     """The error for an abbreviation of an option this module reads (RL Zoo's parser takes
     `--optimize` for `--optimize-hyperparameters` and `--conf` for `--conf-file`; this module
     would not see them, so a search would run without its fixes), else None."""
+    spellings = _zoo_parser()[1]
+    every = {o for forms in spellings for o in forms}
     for token in argv:
         if token == "--":
             break
         name = token.split("=", 1)[0]
-        if not name.startswith("-") or len(name) < 3 or name in _READ_OPTIONS:
+        if not name.startswith("-") or len(name) < 3 or name in every:
             continue
         if name[1] != "-" and not name[1:].isalpha():  # a negative number, a short flag
             continue
-        full = [o for o in _READ_OPTIONS if o.startswith(name)]
-        full += [_SHORT[o] for o in full if o in _SHORT and _SHORT[o] not in full]
+        full = []  # the spellings it abbreviates, then their option's other spellings
+        for forms in spellings:
+            hit = [o for o in forms if o.startswith(name)]
+            full += hit + [o for o in forms if hit and o not in hit]
         if full:
             return (
                 f"error: {name}: write the option in full ({' or '.join(full)}): "
@@ -161,25 +163,30 @@ def trial_fixed_error(user_attrs: dict, given: dict, trial_id: int) -> str | Non
     )
 
 
+def open_storage(optuna, url: str):
+    """The Optuna storage of `--storage` as RL Zoo opens it (a `.log` path: a journal file, else
+    an RDB URL), or the one-line error (str) of one that cannot be opened."""
+    try:
+        if url.endswith(".log"):  # RL Zoo's journal file storage
+            return optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(url))
+        return optuna.storages.get_storage(url)
+    except Exception as exc:  # noqa: BLE001  (SQLAlchemy's and the drivers' own errors)
+        return (
+            f"error: --storage {url!r} cannot be opened ({type(exc).__name__}: "
+            f"{str(exc).splitlines()[0] if str(exc) else exc!r}); expected an RDB URL such as "
+            "sqlite:///out/optuna.db, or postgresql://... / mysql+pymysql://... with its driver"
+        )
+
+
 def open_study_checks(optuna, args, given: dict) -> str | None:
     """Opens `--storage` and, to retrain `--trial-id`, its study and trial: the error of one
     that cannot be opened, else None; for a search, prints whether it joins the study or
     creates it."""
     if args.storage is None:
         return None
-    try:
-        if args.storage.endswith(".log"):  # RL Zoo's journal file storage
-            storage = optuna.storages.JournalStorage(
-                optuna.storages.journal.JournalFileBackend(args.storage)
-            )
-        else:
-            storage = optuna.storages.get_storage(args.storage)
-    except Exception as exc:  # noqa: BLE001  (SQLAlchemy's and the drivers' own errors)
-        return (
-            f"error: --storage {args.storage!r} cannot be opened ({type(exc).__name__}: "
-            f"{str(exc).splitlines()[0] if str(exc) else exc!r}); expected an RDB URL such as "
-            "sqlite:///out/optuna.db, or postgresql://... / mysql+pymysql://... with its driver"
-        )
+    storage = open_storage(optuna, args.storage)
+    if isinstance(storage, str):
+        return storage
     if args.study_name is None:
         return None
     names = optuna.get_all_study_names(storage)
