@@ -81,6 +81,26 @@ def dense(gen: PatternGenerator, per_phase: int = 200):
     return out
 
 
+def saved_evaluations(tmp_path: Path, results: list[list[float]]):
+    """An `eval/evaluations.npz` of evaluations at steps 100, 200, ... with these per-episode
+    `results` (EvalCallback's file), and a fresh `EvalCallback` of as many episodes (on a
+    CartPole env it never steps): `(log folder, callback)`."""
+    import gymnasium as gym
+    from stable_baselines3.common.callbacks import EvalCallback
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    log = tmp_path / "eval"
+    log.mkdir()
+    np.savez(
+        log / "evaluations.npz",
+        timesteps=[100 * (k + 1) for k in range(len(results))],
+        results=results,
+        ep_lengths=[[10] * len(r) for r in results],
+    )
+    env = DummyVecEnv([lambda: gym.make("CartPole-v1")])
+    return log, EvalCallback(env, n_eval_episodes=len(results[0]))
+
+
 @pytest.fixture
 def python_sigint():
     """Python's own SIGINT handler for the test (pytest may have been started with SIGINT

@@ -7,20 +7,19 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import gymnasium as gym
 import numpy as np
 import pytest
 from stable_baselines3 import PPO
-from stable_baselines3.common.callbacks import EvalCallback
 from stable_baselines3.common.logger import configure
-from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+from stable_baselines3.common.vec_env import VecNormalize
 
 from mahru_gym.config import load_yaml
+from mahru_gym.envs.config import env_action_names
 from mahru_gym.policies import load_policy
+from tests.conftest import saved_evaluations
 from training.callbacks import BEST_FILE, Curriculum, eval_levels, record_eval_level
 from training.config import shadowed_env_keys, train_config_from_mapping
 from training.interrupt import DeferredInterrupt
-from training.sources import env_action_names
 from training.train import InterruptibleEvalCallback, make_vec_env, restore_eval_history
 from training.train import main as train_main
 
@@ -91,16 +90,7 @@ def test_a_raised_level_starts_the_best_bar_afresh(smoke_run, tmp_path):
 def test_a_resumed_runs_best_bar_is_the_best_at_its_level(tmp_path):
     """The evaluations' levels (`eval/levels.jsonl`) make the bar after a resume the best mean
     reward at the run's level; a run without the file keeps the best of all."""
-    log = tmp_path / "eval"
-    log.mkdir()
-    np.savez(
-        log / "evaluations.npz",
-        timesteps=[100, 200, 300],
-        results=[[10.0, 10.0], [5.0, 5.0], [7.0, 7.0]],
-        ep_lengths=[[10, 10], [10, 10], [10, 10]],
-    )
-    env = DummyVecEnv([lambda: gym.make("CartPole-v1")])  # not stepped here
-    cb = EvalCallback(env, n_eval_episodes=2)
+    log, cb = saved_evaluations(tmp_path, [[10.0, 10.0], [5.0, 5.0], [7.0, 7.0]])
     assert restore_eval_history(cb, log, 2, 250, level=1) == 2
     assert cb.best_mean_reward == 10.0  # no levels recorded: the best of all (a run from before)
     for t, level in ((100, 0), (200, 1), (300, 1)):

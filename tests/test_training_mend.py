@@ -10,12 +10,11 @@ import sys
 from pathlib import Path
 from types import SimpleNamespace
 
-import gymnasium as gym
 import numpy as np
 import pytest
 from stable_baselines3.common.callbacks import EvalCallback
-from stable_baselines3.common.vec_env import DummyVecEnv
 
+from tests.conftest import saved_evaluations
 from training.callbacks import Curriculum, TrainingCallback, recover_checkpoint
 from training.config import train_config_from_mapping
 from training.train import main as train_main
@@ -129,19 +128,10 @@ def test_a_resumed_run_keeps_its_evaluation_history_and_best_bar(tmp_path, smoke
 
 
 def test_restoring_the_evaluation_history_drops_lost_steps_and_other_shapes(tmp_path):
-    log = tmp_path / "eval"
-    log.mkdir()
-    np.savez(
-        log / "evaluations.npz",
-        timesteps=[100, 200, 300],
-        results=[[1.0, 3.0], [5.0, 7.0], [9.0, 9.0]],
-        ep_lengths=[[10, 10], [10, 10], [10, 10]],
-    )
-    env = DummyVecEnv([lambda: gym.make("CartPole-v1")])  # not stepped here
-    cb = EvalCallback(env, n_eval_episodes=2)
+    log, cb = saved_evaluations(tmp_path, [[1.0, 3.0], [5.0, 7.0], [9.0, 9.0]])
     assert restore_eval_history(cb, log, episodes=2, steps=250) == 2  # 300: after the resume
     assert cb.evaluations_timesteps == [100, 200] and cb.best_mean_reward == 6.0
-    fresh = EvalCallback(env, n_eval_episodes=3)
+    fresh = EvalCallback(cb.eval_env, n_eval_episodes=3)
     assert restore_eval_history(fresh, log, episodes=3, steps=250) == 0
     assert fresh.evaluations_timesteps == [] and fresh.best_mean_reward == -np.inf
     (log / "evaluations.npz").write_bytes(b"not a zip")

@@ -200,6 +200,9 @@ def init_from_policy(
         )
 
 
+TB_LOG_NAME = "ppo"  # the run's TensorBoard folder: tb/ppo_0
+
+
 def resumed_logger(tensorboard_log: str, steps: int):
     """SB3's logger for a resumed chunk: TensorBoard only, in the folder `learn` picks with
     `reset_num_timesteps=False` (the run's `tb/ppo_0`), its writer started with `purge_step`
@@ -216,7 +219,8 @@ def resumed_logger(tensorboard_log: str, steps: int):
             self.writer = SummaryWriter(log_dir=folder, purge_step=steps + 1)
             self._is_closed = False
 
-    folder = os.path.join(tensorboard_log, f"ppo_{get_latest_run_id(tensorboard_log, 'ppo')}")
+    run_id = get_latest_run_id(tensorboard_log, TB_LOG_NAME)
+    folder = os.path.join(tensorboard_log, f"{TB_LOG_NAME}_{run_id}")
     return Logger(folder=folder, output_formats=[PurgingTensorBoard(folder)])
 
 
@@ -634,7 +638,7 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
                     total_timesteps=remaining,
                     callback=CallbackList([cb, eval_cb]),
                     reset_num_timesteps=False,
-                    tb_log_name="ppo",
+                    tb_log_name=TB_LOG_NAME,
                     progress_bar=progress,
                 )
             except Exception as exc:
