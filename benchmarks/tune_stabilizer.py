@@ -13,6 +13,13 @@ residual).
     .venv/bin/python benchmarks/tune_stabilizer.py --foothold [--report]
         # the stabilizer in the 8-D env (foothold_residual=True: capture-point stepping with
         # k_step, k_step_y); the zero residual stays the 6-D nominal gait
+    .venv/bin/python benchmarks/tune_stabilizer.py --policy default [--protocol FILE] [--report]
+        # the search in the env `training.evaluate` runs the stabilizer in beside that policy
+        # (its env_kwargs under the protocol's push conditions, without its dead band and
+        # action filter), on the protocol's phases, trials and bisection; objective: the sum
+        # over directions of the weakest phase's impulse; a gain set whose flat walks (the
+        # protocol's nominal commands) fall or track the CoM worse than the zero residual
+        # (by 10 % and 2 mm) is rejected; about 1 min per gain set on 2 cores
 """
 
 from __future__ import annotations
@@ -123,7 +130,25 @@ def main() -> None:
     ap.add_argument("--report", action="store_true", help="no search: evaluate the defaults")
     ap.add_argument("--foothold", action="store_true", help="stabilizer in the 8-D env")
     ap.add_argument("--json", help="write the results here")
+    ap.add_argument(
+        "--policy",
+        help="search in this policy's evaluation env instead (a shipped name or a folder), "
+        "on the protocol's phases, trials and bisection",
+    )
+    ap.add_argument("--protocol", default="configs/eval/default.yaml", help="with --policy")
+    ap.add_argument("--passes", type=int, default=2, help="with --policy: coordinate passes")
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="GAIN=VALUE",
+        help="with --policy: start from (or, with --report, evaluate) these gains instead of "
+        "the defaults (repeatable)",
+    )
     args = ap.parse_args()
+    if args.policy is not None:
+        search_policy_env(args)
+        return
     global FOOTHOLD
     FOOTHOLD = args.foothold
     t0 = time.perf_counter()
@@ -203,6 +228,205 @@ def main() -> None:
                     "search_log": log,
                     "held_out": {"zero": zero_r, "best": best_r},
                     "unpushed": checks,
+                },
+                f,
+                indent=1,
+                default=str,
+            )
+
+
+# -- the search in a policy's evaluation env (--policy) -------------------------------------------
+# The default search above runs in `MahruWalk-v0`; `training.evaluate` runs the stabilizer in the
+# env of the policy it evaluates (its `env_kwargs` under the protocol's push conditions, without
+# the policy's dead band and action filter: `evaluation.controller_env_kwargs`). `--policy NAME`
+# searches there, on the protocol's own trials, bisection and phases, so that the baseline each
+# ratio is taken against is tuned in the env it is evaluated in.
+
+#: coordinate steps of the policy-env search: (gain, candidate values as functions of the best
+#: value so far). Each is tried in turn; an improvement is kept at once.
+POLICY_STEPS = (
+    ("k_dcm", lambda v: (2.0 * v, 1.5 * v, 0.5 * v)),
+    ("k_dcm_y", lambda v: (2.0 * v, 1.5 * v, 0.5 * v)),
+    ("k_tilt", lambda v: (0.5 * v, 0.0)),
+    ("dcm_filter_hz", lambda v: (2.0 * v, 0.5 * v)),
+    ("k_step", lambda v: (0.25, 0.5) if v == 0 else (2.0 * v, 0.5 * v)),
+    ("k_step_y", lambda v: (2.0 * v, 0.5 * v)),
+)
+
+_POLICY_ENV: dict = {}  # this (worker) process's env of the policy-env search
+
+
+def policy_env_spec(name: str, protocol_path: str):
+    """(env id, the stabilizer's push env kwargs, its flat env kwargs, the protocol) of the
+    policy `name` (a shipped name or a policy / run folder) under the protocol's conditions."""
+    from mahru_gym.evaluation import (
+        controller_env_kwargs,
+        flat_env_kwargs,
+        load_protocol,
+        push_env_kwargs,
+    )
+    from mahru_gym.policies.loading import policy_folder, read_meta
+
+    meta = read_meta(policy_folder(name))
+    p = load_protocol(protocol_path)
+    push = controller_env_kwargs("stabilizer", push_env_kwargs(meta["env_kwargs"], p))
+    flat = controller_env_kwargs("stabilizer", flat_env_kwargs(meta["env_kwargs"]))
+    return meta["env_id"], push, flat, p
+
+
+def _cached_env(env_id: str, kwargs: dict):
+    key = (env_id, repr(sorted(kwargs.items())))
+    if key not in _POLICY_ENV:
+        _POLICY_ENV[key] = gym.make(env_id, **kwargs)
+    return _POLICY_ENV[key]
+
+
+def _policy_job(args):
+    from mahru_gym.evaluation import protocol_max_impulse
+
+    env_id, kwargs, p, gains, direction, phase = args
+    env = _cached_env(env_id, kwargs)
+    return protocol_max_impulse(env, _policy(env, gains), direction, phase, p)
+
+
+def changed(g: dict) -> str:
+    """The gains of `g` that differ from `StabilizerGains`' defaults."""
+    d = dataclasses.asdict(StabilizerGains())
+    return ", ".join(f"{k}={v:g}" for k, v in g.items() if v != d[k]) or "the defaults"
+
+
+def policy_table(pool, env_id, kwargs, p, gains):
+    """{direction: {phase: impulse}} of one gain set (None: the zero residual) in the policy's
+    push env, on every phase and direction of the protocol."""
+    jobs = [(env_id, kwargs, p, gains, d, ph) for d in p.push_directions for ph in p.push_phases]
+    out = pool.map(_policy_job, jobs, chunksize=1)
+    res: dict = {d: {} for d in p.push_directions}
+    for (*_, d, ph), v in zip(jobs, out, strict=True):
+        res[d][ph] = v
+    return res
+
+
+def policy_score(tab) -> tuple[float, float]:
+    """The sum over directions of the weakest phase's impulse (the four numbers every ratio of
+    the README is taken on), ties broken by the sum over all cells."""
+    return (
+        sum(min(row.values()) for row in tab.values()),
+        sum(sum(row.values()) for row in tab.values()),
+    )
+
+
+def weakest_row(name, tab) -> str:
+    cells = " / ".join(f"{min(row.values()):5.2f}" for row in tab.values())
+    return f"| {name} | {cells} | {policy_score(tab)[0]:6.2f} | {policy_score(tab)[1]:7.1f} |"
+
+
+def _flat_job(args):
+    """One flat walk of the protocol's nominal commands: (fell, the mean CoM error [m])."""
+    env_id, kwargs, gains, cmd, seconds = args
+    env = gym.make(env_id, **{**kwargs, "command": tuple(cmd), "episode_s": seconds})
+    pol = _policy(env, gains)
+    obs, _ = env.reset(seed=0)
+    errs = []
+    while True:
+        obs, _, term, trunc, info = env.step(pol.predict(obs, deterministic=True)[0])
+        errs.append(info["com_error_m"])
+        if term or trunc:
+            env.close()
+            return bool(term), float(sum(errs) / len(errs))
+
+
+def flat_check(pool, env_id, kwargs, p, gains):
+    """[(command name, fell, mean CoM error [m])] over the protocol's nominal commands."""
+    jobs = [(env_id, kwargs, gains, c[1:], p.nominal_command_s) for c in p.nominal_commands]
+    out = pool.map(_flat_job, jobs, chunksize=1)
+    return [(c[0], *r) for c, r in zip(p.nominal_commands, out, strict=True)]
+
+
+def degrades(check, zero) -> str | None:
+    """Why a gain set's flat walks are worse than the zero residual's (a fall, or a mean CoM
+    error more than 10 % or 2 mm above it on some command), or None."""
+    for (name, fell, err), (_, _, ref) in zip(check, zero, strict=True):
+        if fell:
+            return f"fell walking {name}"
+        if err > max(1.1 * ref, ref + 0.002):
+            return f"{name}: mean CoM error {100 * err:.2f} cm (zero residual {100 * ref:.2f})"
+    return None
+
+
+def parse_gain(item: str) -> tuple[str, float]:
+    """`GAIN=VALUE` of `--set`: a `StabilizerGains` field and a number."""
+    names = [f.name for f in dataclasses.fields(StabilizerGains)]
+    key, sep, value = item.partition("=")
+    if not sep or key not in names:
+        raise SystemExit(f"--set {item}: expected GAIN=VALUE with GAIN one of {', '.join(names)}")
+    try:
+        return key, float(value)
+    except ValueError:
+        raise SystemExit(f"--set {item}: {value!r} is not a number") from None
+
+
+def search_policy_env(args) -> None:
+    t0 = time.perf_counter()
+    env_id, push_kw, flat_kw, p = policy_env_spec(args.policy, args.protocol)
+    print(f"env {env_id}, the stabilizer's push env of {args.policy} under {args.protocol}")
+    start = dataclasses.asdict(StabilizerGains(**dict(parse_gain(x) for x in args.set)))
+    log = []
+    with Pool(args.workers) as pool:
+        zero_flat = flat_check(pool, env_id, flat_kw, p, None)
+        print("| gains | weakest phase " + " / ".join(p.push_directions) + " [N s] | sum | all |")
+        print("|---|---|---|---|")
+        zero = None
+        if not args.no_zero:
+            zero = policy_table(pool, env_id, push_kw, p, None)
+            print(weakest_row("zero residual", zero), flush=True)
+        best = dict(start)
+        best_tab = policy_table(pool, env_id, push_kw, p, best)
+        best_s = policy_score(best_tab)
+        print(weakest_row(changed(best), best_tab), flush=True)
+        log.append({"gains": dict(best), "table": best_tab, "score": best_s})
+        for _ in range(0 if args.report else args.passes):
+            improved = False
+            for key, values in POLICY_STEPS:
+                base = best[key]
+                if base is None:  # None: equal to the sagittal gain
+                    base = best[key.removesuffix("_y")]
+                for v in values(base):
+                    cand = {**best, key: float(v)}
+                    if cand == best:
+                        continue
+                    why = degrades(flat_check(pool, env_id, flat_kw, p, cand), zero_flat)
+                    if why is not None:
+                        print(f"| {changed(cand)} | rejected: {why} | | |", flush=True)
+                        log.append({"gains": cand, "rejected": why})
+                        continue
+                    tab = policy_table(pool, env_id, push_kw, p, cand)
+                    s = policy_score(tab)
+                    log.append({"gains": cand, "table": tab, "score": s})
+                    mark = " *" if s > best_s else ""
+                    print(weakest_row(changed(cand), tab) + mark, flush=True)
+                    if s > best_s:
+                        best, best_tab, best_s, improved = cand, tab, s, True
+            if not improved:
+                break
+        best_flat = flat_check(pool, env_id, flat_kw, p, best)
+    print(f"\nbest: {changed(best)}")
+    print(f"weakest-phase sum {best_s[0]:.2f} N s, all cells {best_s[1]:.1f}")
+    print("flat walks (fell, mean CoM error): zero residual / best")
+    for (name, f0, e0), (_, f1, e1) in zip(zero_flat, best_flat, strict=True):
+        print(f"  {name}: {f0} {100 * e0:.2f} cm / {f1} {100 * e1:.2f} cm")
+    print(f"\nwall time {time.perf_counter() - t0:.0f} s")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(
+                {
+                    "policy": args.policy,
+                    "protocol": args.protocol,
+                    "env_id": env_id,
+                    "push_env_kwargs": push_kw,
+                    "best": best,
+                    "zero": zero,
+                    "search_log": log,
+                    "flat": {"zero": zero_flat, "best": best_flat},
                 },
                 f,
                 indent=1,
