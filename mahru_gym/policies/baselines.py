@@ -92,7 +92,12 @@ class StabilizerGains:
     Search result: see `benchmarks/tune_stabilizer.py` and the README; in short the 6-D
     defaults beat the zero residual forward (20.6 vs 18.8 N s), backward (15.0 vs 14.1) and
     on the weak lateral side (10.3 vs 8.4) at the search phases; capture-point stepping on top
-    does not add a margin larger than the bisection tolerance there.
+    does not add a margin larger than the bisection tolerance there. Searched again in the
+    shipped `default`'s evaluation env (`tune_stabilizer.py --policy default`: sensor noise,
+    the foothold residual, the default protocol's 32 cells), the best gains (`k_dcm_y` -0.3,
+    `k_tilt` 0, `dcm_filter_hz` 10) gained 2.5 N s over the four directions' weakest cells
+    there but 0.3 on held-out phases, and fall unpushed in the `obs_version` 0 envs, so these
+    defaults stay (docs/EXPERIMENTS.md, "The stabilizer retuned in the evaluation env").
     """
 
     k_dcm: float = -0.1
