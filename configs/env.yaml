@@ -46,7 +46,7 @@ terrain:
   terrain_scale_m: 0.15       # smoothing length [m] (>= 2 heightfield cells)
   terrain_cell_m: 0.06        # heightfield sample spacing [m]; 0.12: rough-ground mj_step 1.3-1.8x cheaper
   terrain_slope_rad: 0.0      # incline along +x [rad]; at most 0.0435 (less with bumps): the 0.5 m heightfield
-  terrain_flat_radius_m: 0.5  # flat patch around the start pose [m]
+  terrain_flat_radius_m: 0.5  # flat patch around the start pose [m]; >= the cells under its soles
 randomization:
   randomize: false            # domain randomization at every reset
   friction_min: 0.6           # sole friction coefficient range

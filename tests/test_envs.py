@@ -279,12 +279,46 @@ def test_an_incline_beyond_the_heightfields_range_is_refused_when_the_env_is_mad
     """0.05 rad (the key's upper bound) rises 0.575 m over the 11.5 m from the flat patch to
     the field's edge, above the heightfield's 0.5 m: refused by name at construction and in
     set_config (it used to fail at every reset with the heights' span); 0.04 rad walks."""
-    with pytest.raises(ConfigError, match=r"terrain_slope_rad = 0.05 .* <= 0.0435 rad"):
+    with pytest.raises(ConfigError, match=r"terrain_slope_rad = 0.05 .* <= 0.0434 rad"):
         gym.make("MahruWalk-v1", terrain_slope_rad=0.05)
+    # the limit printed is allowed (rounded down: 0.04345 rad was printed 0.0435, refused)
+    gym.make("MahruWalk-v1", terrain_slope_rad=0.0434)
     env = gym.make("MahruWalk-v1", terrain_slope_rad=0.04)
     env.reset(seed=0)
     with pytest.raises(ConfigError, match=r"terrain_slope_rad = 0.04 with terrain_amplitude_m"):
         env.unwrapped.set_config(terrain_amplitude_m=0.1)
+
+
+@pytest.mark.parametrize("cell_m, scale_m", [(0.06, 0.15), (0.24, 0.48)])
+def test_the_flat_patch_must_cover_the_start_soles_cells(cell_m, scale_m):
+    """A flat patch smaller than the heightfield cells under the start pose's soles put the
+    robot on the bumps at reset (an audit: with terrain_flat_radius_m 0 the soles started 4-6
+    cm inside 10 cm bumps and the first step threw the pelvis up at 1.1-1.4 m/s). Refused by
+    name with the smallest radius allowed; at that radius the ground under the soles is
+    exactly flat and nothing penetrates at reset."""
+    from mahru_gym.sim.terrain import height_at
+
+    kw = {"terrain_amplitude_m": 0.1, "terrain_cell_m": cell_m, "terrain_scale_m": scale_m}
+    with pytest.raises(ConfigError, match=r"terrain_flat_radius_m = 0.1 m: the robot would st"):
+        gym.make("MahruWalk-v1", terrain_flat_radius_m=0.1, **kw)
+    flat = gym.make("MahruWalk-v1", **kw).unwrapped
+    with pytest.raises(ConfigError, match="allowed terrain_flat_radius_m >= ") as exc:
+        flat.set_config(terrain_flat_radius_m=0.1)
+    least = float(str(exc.value).split(">= ")[1].split(" m")[0])
+    assert 0.2 < least < 0.5  # the default 0.5 m is allowed with every cell size
+    env = gym.make("MahruWalk-v1", terrain_flat_radius_m=least, **kw)
+    u = env.unwrapped
+    for seed in range(3):
+        env.reset(seed=seed)
+        d = u.data  # the soles rest on z = 0 (no contact, or one at the surface)
+        assert min((d.contact[i].dist for i in range(d.ncon)), default=0.0) > -1e-4
+        for sid in u.session.sensors.sole_ids:  # the ground under the soles' corners
+            x, y, _ = d.site_xpos[sid]
+            for dx in (-0.12, 0.12):
+                for dy in (-0.07, 0.07):
+                    assert height_at(u.model, x + dx, y + dy) == 0.0
+        env.step(np.zeros(env.action_space.shape))
+        assert abs(d.qvel[2]) < 0.05  # not thrown up by the ground
 
 
 def test_actions_and_pushes_that_are_not_real_numbers_are_refused_by_name():

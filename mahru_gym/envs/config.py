@@ -110,7 +110,14 @@ class EnvConfig:
     terrain_scale_m: float = spec(0.15, 0.12, 2.0, "m", "smoothing length (>= 2 cells)")
     terrain_cell_m: float = spec(0.06, 0.03, 0.24, "m", "heightfield sample spacing")
     terrain_slope_rad: float = spec(0.0, 0.0, 0.05, "rad", "incline along +x")
-    terrain_flat_radius_m: float = spec(0.5, 0.0, 3.0, "m", "flat patch around the start")
+    terrain_flat_radius_m: float = spec(
+        0.5,
+        0.0,
+        3.0,
+        "m",
+        "flat patch around the start; with terrain it must cover the heightfield cells under "
+        "the start soles (the env says how far: 0.217 m with 6 cm cells, 0.340 m with 24 cm)",
+    )
     # domain randomization
     randomize: bool = flag(False, "domain randomization at every reset")
     friction_min: float = spec(0.6, 0.1, 2.0, "", "ground friction coefficient, min")

@@ -270,11 +270,27 @@ class MahruWalkEnv(gym.Env):
 
     def _check_reach(self, c: EnvConfig) -> None:
         """The walk of one episode at the fastest command (and playback rate) stays on the
-        terrain, and the terrain's bumps and incline fit its height range."""
-        _, _, _, hx, hy, elev = terrain.hfield_geometry(self.session.model)
+        terrain, the terrain's bumps and incline fit its height range, and the flat patch
+        covers the heightfield cells under the start pose's soles."""
+        _, nrow, ncol, hx, hy, elev = terrain.hfield_geometry(self.session.model)
         terrain.check_height_range(
             c.terrain_amplitude_m, c.terrain_slope_rad, c.terrain_flat_radius_m, hx, elev
         )
+        # the start pose's soles (at x = 0, y = +-step_width / 2, yaw 0), 1 cm wider all round
+        spec = self.session.spec
+        half_l, half_w = 0.5 * spec.foot_length_m + 0.01, 0.5 * spec.foot_width_m + 0.01
+        soles = [
+            (-half_l, half_l, y - half_w, y + half_w)
+            for y in (0.5 * self.gait.step_width, -0.5 * self.gait.step_width)
+        ]
+        need = terrain.flat_radius_needed(soles, (nrow, ncol), (hx, hy))
+        if c.terrain_flat_radius_m < need:
+            raise ConfigError(
+                f"terrain_flat_radius_m = {c.terrain_flat_radius_m} m: the robot would start on "
+                f"the bumps (the heightfield cells under its start soles reach {need:.3f} m "
+                f"from the start); allowed terrain_flat_radius_m >= "
+                f"{math.ceil(need * 1e3) / 1e3:.3f} m here (terrain_cell_m = {c.terrain_cell_m})"
+            )
         fastest = 1.0 + c.timing_scale if c.timing_residual else 1.0  # playback rate
         speed = self._max_speed(c) * fastest
         reach = speed * c.episode_s + FIELD_MARGIN_M

@@ -7,6 +7,8 @@ pose that blends into the noise over one smoothing length.
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 from scipy.ndimage import gaussian_filter
@@ -56,12 +58,33 @@ def check_height_range(
     if top > elevation_m + 1e-9:
         room = max(elevation_m - amplitude_m, 0.0)
         allowed = float(np.arctan(room / run)) if run > 0 else 0.0
+        allowed = math.floor(allowed * 1e4) / 1e4  # printed to 4 decimals: rounded down
         raise ConfigError(
             f"terrain_slope_rad = {slope_rad} with terrain_amplitude_m = {amplitude_m}: the "
             f"terrain would rise to {top:.3f} m at the field's edge ({half_x_m:g} m), above its "
             f"{elevation_m:g} m range; allowed terrain_slope_rad <= {allowed:.4f} rad here "
             f"(terrain_flat_radius_m = {flat_radius_m})"
         )
+
+
+def flat_radius_needed(
+    rects_m: list[tuple[float, float, float, float]], shape: tuple[int, int], half_size_m
+) -> float:
+    """The smallest flat-patch radius [m] (`make_heights`' `flat_radius_m`) that keeps the
+    ground exactly flat under the axis-aligned rectangles `rects_m` (`(x_min, x_max, y_min,
+    y_max)` each, world frame [m]): the largest distance from the origin of a sample of the
+    heightfield cells they overlap. Samples within the patch are 0 (the blend and the incline
+    start at its edge), and MuJoCo's heightfield surface over a cell is made of its four
+    samples, so a cell with one sample beyond the patch can rise under a sole."""
+    nrow, ncol = shape
+    hx, hy = half_size_m
+    cx, cy = 2 * hx / (ncol - 1), 2 * hy / (nrow - 1)
+    need = 0.0
+    for x0, x1, y0, y1 in rects_m:
+        xs = (-hx + math.floor((x0 + hx) / cx) * cx, -hx + math.ceil((x1 + hx) / cx) * cx)
+        ys = (-hy + math.floor((y0 + hy) / cy) * cy, -hy + math.ceil((y1 + hy) / cy) * cy)
+        need = max(need, max(math.hypot(x, y) for x in xs for y in ys))
+    return need
 
 
 def make_heights(
