@@ -149,5 +149,50 @@ def test_a_cutoff_past_the_swings_blend_end_is_refused():
     from mahru_gym.errors import ConfigError
 
     FootholdResidual(0.7, 0.9)
-    with pytest.raises(ConfigError, match=r"foothold_cutoff = 0.8: must lie in \[0, 0.75\]"):
+    with pytest.raises(ConfigError, match=r"foothold_cutoff = 0.8: must lie in \[0, 0.65\]"):
         FootholdResidual(0.8, 0.75)
+
+
+@pytest.mark.parametrize("cutoff, allowed", [(0.9, False), (0.85, False), (0.8, True)])
+def test_the_cutoff_leaves_a_tenth_of_the_swing_for_the_blend(cutoff, allowed):
+    """An audit: at foothold_cutoff 0.9 (the key's old upper bound, the default blend end) a
+    landing moved on the last tick before the cutoff (swing progress 0.8999999999999841) was
+    blended over 1e-14 of the swing: the foot target jumped 0.1 m between two ticks (1e13
+    m/s). Refused when the env is made and in set_config (the key's range is [0.1, 0.8] now),
+    not at a reset; at 0.8 a move just before the cutoff blends in smoothly (seen failing with
+    the blend's minimum at 0 and cutoff 0.9: 9 mm in 1 ms)."""
+    import gymnasium as gym
+
+    from mahru_gym.envs.foothold import FootholdResidual
+    from mahru_gym.errors import ConfigError
+
+    kw = {"foothold_residual": True, "command": (0.2, 0.0, 0.0)}
+    if not allowed:
+        with pytest.raises(ConfigError, match=rf"foothold_cutoff = {cutoff} is out of range"):
+            gym.make("MahruWalk-v1", foothold_cutoff=cutoff, **kw)
+        with pytest.raises(ConfigError, match=r"must lie in \[0, 0.8\]"):  # the residual itself
+            FootholdResidual(cutoff, 0.9)
+        env = gym.make("MahruWalk-v1", **kw)
+        with pytest.raises(ConfigError, match="foothold_cutoff"):
+            env.unwrapped.set_config(foothold_cutoff=cutoff)
+        return
+    env = gym.make("MahruWalk-v1", foothold_cutoff=cutoff, **kw)
+    u = env.unwrapped
+    env.reset(seed=0)
+    moved = None
+    for _ in range(300):  # the first tick whose swing progress is within one step of the cutoff
+        r = u._tick.reference
+        a = np.zeros(env.action_space.shape)
+        if moved is None and r.phase_index >= 4 and r.support != 0:
+            if cutoff - 0.03 < r.phase_progress < cutoff:
+                a[6] = 1.0  # 0.1 m forward
+                moved = r
+        env.step(a)
+        if moved is not None and u._tick.reference.phase_index > moved.phase_index:
+            break
+    assert moved is not None and u.session.reference.has_changes(
+        u.session.reference.emitted_phase(moved.phase_index)
+    )
+    ph = u.session.reference.emitted_phase(moved.phase_index)
+    jump = _largest_foot_jump(u.session.reference, moved.t, ph.t_end)
+    assert jump < 3e-3  # over 1 ms samples: a blend of >= 0.1 of the swing (0.8 s), not a jump

@@ -87,7 +87,14 @@ class EnvConfig:
     ankle_pitch_scale_rad: float = spec(0.1, 0.0, 0.3, "rad", "ankle pitch offset at |a| = 1")
     ankle_roll_scale_rad: float = spec(0.1, 0.0, 0.3, "rad", "ankle roll offset at |a| = 1")
     foothold_scale_m: float = spec(0.1, 0.0, 0.2, "m", "landing offset at |action| = 1")
-    foothold_cutoff: float = spec(0.7, 0.1, 0.9, "", "swing fraction after which it is fixed")
+    foothold_cutoff: float = spec(
+        0.7,
+        0.1,
+        0.8,
+        "",
+        "swing fraction after which it is fixed (at most 0.1 of the swing before the swing's "
+        "horizontal motion ends, 1 - swing_horizontal_delay: a moved landing's blend)",
+    )
     timing_residual: bool = flag(False, "add the gait rate: the pattern's playback rate")
     timing_scale: float = spec(0.5, 0.0, 0.9, "", "gait-rate change at |action| = 1")
     torso_residual: bool = flag(False, "add the upper body's (pitch, roll): the pelvis target")

@@ -12,6 +12,26 @@ import numpy as np
 from mahru_gym.errors import ConfigError
 from mahru_gym.walking.phase import Support
 
+MIN_BLEND = 0.1
+"""The shortest blend of a moved landing into its swing [fraction of the swing]: the cutoff
+must lie this far before the blend's end (at the end itself, a move on the last tick before the
+cutoff was blended over 1e-14 of the swing: a 0.1 m jump of the foot target, 1e13 m/s)."""
+
+
+def check_cutoff(cutoff: float, swing_end: float) -> None:
+    """`ConfigError` unless `0 <= cutoff <= swing_end - MIN_BLEND` (`swing_end`: the swing
+    fraction where its horizontal motion ends, `1 - swing_horizontal_delay`, in (0, 1])."""
+    if not (0.0 < swing_end <= 1.0 and 0.0 <= cutoff <= swing_end - MIN_BLEND + 1e-12):
+        # a landing moved past the blend's end could not be retargeted (the planner would keep
+        # the moved landing while the swing went to the old one), and one moved just before it
+        # would jump there
+        raise ConfigError(
+            f"foothold_cutoff = {cutoff}: must lie in [0, {swing_end - MIN_BLEND:.3g}], at least "
+            f"{MIN_BLEND} of the swing before the swing fraction where its horizontal motion "
+            f"ends (1 - swing_horizontal_delay = {swing_end:.3g}), so that a moved landing is "
+            "blended in smoothly"
+        )
+
 
 class FootholdResidual:
     """Landing offsets relative to each step's *nominal* landing (the one planned before any
@@ -23,21 +43,17 @@ class FootholdResidual:
     """
 
     def __init__(self, cutoff: float, swing_end: float) -> None:
-        if not (0.0 < swing_end <= 1.0 and 0.0 <= cutoff <= swing_end):
-            # a landing moved past the blend's end could not be retargeted: the planner would
-            # keep the moved landing while the swing went to the old one
-            raise ConfigError(
-                f"foothold_cutoff = {cutoff}: must lie in [0, {swing_end}], the swing fraction "
-                f"where its horizontal motion ends (swing_end = {swing_end}, in (0, 1])"
-            )
+        check_cutoff(cutoff, swing_end)
         self.cutoff, self.swing_end = cutoff, swing_end
         self._nominal: dict = {}  # landing index -> nominal Footstep, for one episode
 
     def apply(self, session, sample, offset_stance_m: np.ndarray) -> bool:
         """Move the landing to its nominal plus `offset_stance_m` (2,) [m] (stance-sole frame);
         `sample` is the reference sample of the current tick. Returns whether the planner clipped
-        the landing. Nothing moves before the first lift-off, once the walk is stopping or over,
-        past the cutoff, or when the landing is already where asked."""
+        the landing. The first step's landing never moves (the walk's start plans it into the
+        pattern: its ZMP way-point and the phase after it are emitted at once; the first movable
+        landing is the second, from the double support before its swing), and nothing moves once
+        the walk is stopping or over, past the cutoff, or when the landing is already there."""
         ref = session.reference
         planner = ref.generator.source
         i = sample.phase_index
