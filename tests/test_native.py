@@ -77,6 +77,83 @@ def test_native_ticks_equal_the_python_path_to_rounding(built, iterations, feedf
             assert not b.tau_ff.any()
 
 
+@pytest.mark.parametrize("path", ["turn_left", "side_left"])
+def test_native_tick_in_one_call_equals_sampling_then_computing(built, path):
+    """`compute_in_phase` (the reference sample, its IK targets, the solve and the servo
+    command in one compiled call) against `reference.sample` + `at_rate` + `compute` on a
+    second compiled controller: along a walk (double and single support, a turn, both swing
+    sides, the rest before the walk skipped), with random CoM and pelvis offsets (or none),
+    playback rates other than 1, the samples agree to 1e-12 and the commands to 1e-10."""
+    from mahru_gym.walking.reference import ARRAY_FIELDS, at_rate
+
+    ref = reference_for_path(path)
+    _, a = controllers()
+    _, b = controllers()
+    rng = np.random.default_rng(5)
+    t, seen = 0.3, set()
+    for k in range(400):
+        rate = 1.0 if k % 3 else float(rng.uniform(0.6, 1.6))
+        t += 0.02 * rate
+        phase = ref.phase_at(t)
+        if phase is None:
+            continue
+        assert not ref.has_changes(phase)
+        seen.add((int(phase.support), phase.swing_side))
+        offs = {}
+        if k % 4:
+            offs = dict(
+                com_offset=rng.normal(0.0, 0.02, 3),
+                com_offset_vel=rng.normal(0.0, 0.05, 3),
+                com_offset_acc=rng.normal(0.0, 0.5, 3),
+            )
+        if k % 2:
+            offs.update(pelvis_offset=rng.normal(0.0, 0.1, 2))
+            if k % 5:
+                offs.update(pelvis_offset_rate=rng.normal(0.0, 0.2, 2))
+        want = a.compute(at_rate(ref.sample(t), rate), **offs)
+        got = b.compute_in_phase(ref, phase, t, rate, **offs)
+        for name in ARRAY_FIELDS:
+            np.testing.assert_allclose(
+                getattr(got.sample, name), getattr(want.sample, name), rtol=0, atol=1e-12
+            )
+        for name in ("t", "support", "phase_index", "phase_progress"):
+            assert getattr(got.sample, name) == getattr(want.sample, name)
+        for name, tol in (("q_ref", 1e-11), ("qd_ref", 1e-10), ("tau_ff", 1e-8), ("ctrl", 1e-10)):
+            np.testing.assert_allclose(getattr(got, name), getattr(want, name), rtol=0, atol=tol)
+        assert got.ik.limited == want.ik.limited
+    assert {(0, None), (1, "right"), (2, "left")} <= seen
+
+
+def test_native_session_takes_the_one_call_tick_but_for_a_moved_landing(built):
+    """The compiled session steps through `compute_in_phase` inside the phases, and through
+    the sample and `compute` where a landing moved in flight (the foothold residual's
+    correction lives in the Python sample) and after the walk."""
+    env = gym.make("MahruWalk-v1", native_ik=True, foothold_residual=True, command=(0.2, 0, 0))
+    env.reset(seed=0)
+    ctrl = env.unwrapped.session.controller
+    calls = {"one": 0, "two": 0}
+    one, two = ctrl.compute_in_phase, ctrl.compute
+
+    def count(name, f):
+        def g(*args, **kwargs):
+            calls[name] += 1
+            return f(*args, **kwargs)
+
+        return g
+
+    ctrl.compute_in_phase, ctrl.compute = count("one", one), count("two", two)
+    act = np.zeros(env.action_space.shape)
+    for _ in range(60):
+        env.step(act)
+    assert calls == {"one": 60, "two": 0}
+    rng = np.random.default_rng(0)
+    for _ in range(100):  # landings moved in flight: the swing under way carries the change
+        act[6:8] = rng.uniform(-0.5, 0.5, 2)
+        env.step(act)
+    assert env.unwrapped.session.reference._changes
+    assert calls["two"] > 0 and calls["one"] > 60
+
+
 def test_native_limits_and_bad_targets_as_the_python_path(built):
     """A CoM target out of reach clips the legs to their limits on both paths (the same
     clipped joints), and non-finite targets keep the last solution with NaN rates."""

@@ -20,7 +20,8 @@ from mahru_gym.errors import ModelError
 from mahru_gym.frozen import filled
 from mahru_gym.robot.spec import RobotSpec
 from mahru_gym.walking.footsteps import mean_heading
-from mahru_gym.walking.reference import ReferenceSample
+from mahru_gym.walking.phase import Phase
+from mahru_gym.walking.reference import ReferenceSample, WalkingReference
 
 
 @dataclass(frozen=True)
@@ -155,6 +156,18 @@ class NativeIk:
         )  # fmt: skip
         return filled(IkResult, q=q, v=v, a=a, residual=residual, limited=limited), tau
 
+    def set_servos(self, kp: np.ndarray, kv: np.ndarray) -> None:
+        """The servos' stiffness and damping (34,) each, for `control`'s servo command."""
+        self._core.set_servos(np.asarray(kp, dtype=float), np.asarray(kv, dtype=float))
+
+    def control(self, phase: np.ndarray, t: float, rate: float, offsets: np.ndarray, pelvis: bool):
+        """One tick in one compiled call: the sample of the phase (`WalkingReference
+        .native_phase`) at time `t` [s] and playback rate `rate`, its IK targets with `offsets`
+        (13: CoM offset, velocity, acceleration (3 each), pelvis pitch, roll and their rates,
+        used if `pelvis`), the solve and the servo command: `(sample (37,), q, v, a, residual,
+        limited, tau, ctrl)` (ik_core.cpp, `IkCore.control`)."""
+        return self._core.control(phase, t, rate, offsets, pelvis)
+
 
 class WalkingController:
     """Tracks reference samples (`WalkingReference.sample`) with the robot's position servos.
@@ -198,9 +211,11 @@ class WalkingController:
             if mismatch:
                 raise ValueError(f"native: its {mismatch[0]} differs from the controller's")
             native.reset(self.ik.q)
+            native.set_servos(self.kp, self.kv)
         # with `native`, the Python `ik` and `ff` only supply the frame ids, limits and config:
         # the solution lives in the compiled core (`compute` returns it)
         self.native = native
+        self._offsets = np.zeros(13)  # compute_in_phase's offsets, packed for the core
 
     def compute(
         self,
@@ -231,6 +246,57 @@ class WalkingController:
             tau = np.zeros_like(q_ref)
         ctrl = q_ref + (self.kv * qd_ref + tau) / self.kp
         return ControlOutput(ctrl=ctrl, q_ref=q_ref, qd_ref=qd_ref, tau_ff=tau, ik=res, sample=s)
+
+    def compute_in_phase(
+        self,
+        reference: WalkingReference,
+        phase: Phase,
+        t: float,
+        rate: float,
+        com_offset: np.ndarray | None = None,
+        com_offset_vel: np.ndarray | None = None,
+        com_offset_acc: np.ndarray | None = None,
+        pelvis_offset: np.ndarray | None = None,
+        pelvis_offset_rate: np.ndarray | None = None,
+    ) -> ControlOutput:
+        """`compute(at_rate(reference.sample(t), rate), ...)` in one compiled call (`native`
+        only), for a time `t` [s] inside `phase` (`reference.phase_at(t)`) whose swing carries
+        no landing change (`reference.has_changes`): the sample, the IK targets, the solve and
+        the servo command in `NativeIk.control`, the same expressions (tests/test_native.py
+        compares the two). Offsets None are zeros (the same numbers: x + 0 is x)."""
+        off = self._offsets
+        off[:] = 0.0
+        for k, v in enumerate((com_offset, com_offset_vel, com_offset_acc)):
+            if v is not None:
+                off[3 * k : 3 * k + 3] = v
+        pelvis = pelvis_offset is not None
+        if pelvis:
+            off[9:11] = pelvis_offset
+            if pelvis_offset_rate is not None:
+                off[11:13] = pelvis_offset_rate
+        flat, q, v, a, residual, limited, tau, ctrl = self.native.control(
+            reference.native_phase(phase), t, rate, off, pelvis
+        )
+        sample = filled(
+            ReferenceSample,
+            t=t,
+            com=flat[0:3],
+            com_vel=flat[3:6],
+            com_acc=flat[6:9],
+            zmp=flat[9:11],
+            zmp_vel=flat[11:13],
+            left_foot=flat[13:17],
+            left_foot_vel=flat[17:21],
+            left_foot_acc=flat[21:25],
+            right_foot=flat[25:29],
+            right_foot_vel=flat[29:33],
+            right_foot_acc=flat[33:37],
+            support=phase.support,
+            phase_index=phase.index,
+            phase_progress=(t - phase.t_start) / phase.duration,
+        )
+        res = filled(IkResult, q=q, v=v, a=a, residual=residual, limited=limited)
+        return _output(ctrl, q[7:], v[6:], tau, res, sample)
 
 
 def _output(ctrl, q_ref, qd_ref, tau_ff, ik, sample) -> ControlOutput:

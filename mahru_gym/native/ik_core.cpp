@@ -21,6 +21,7 @@
 #include <pybind11/eigen.h>
 #include <pybind11/pybind11.h>
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -81,9 +82,122 @@ class IkCore {
                   const CRef<Vec>& xddot_in, double alpha) {
     if (xdot_in.size() != N_TASK || xddot_in.size() != N_TASK)
       throw std::invalid_argument("xdot and xddot must have 18 entries");
-    const Vec3 p_com = p_com_in, p_l = p_l_in, p_r = p_r_in;
-    const RowMat3 R_l = R_l_in, R_r = R_r_in, R_p = R_p_in;
-    const Vec xdot = xdot_in, xddot = xddot_in;
+    const Solution s = solve_targets(p_com_in, p_l_in, R_l_in, p_r_in, R_r_in, R_p_in, xdot_in,
+                                     xddot_in, alpha);
+    return py::make_tuple(s.q, s.v, s.a, s.residual, s.limited, s.tau);
+  }
+
+  // the servos' stiffness and damping (one per actuated joint, nv - 6) for `control`'s command
+  void set_servos(const Vec& kp, const Vec& kv) {
+    if (kp.size() != model_.nv - 6 || kv.size() != model_.nv - 6)
+      throw std::invalid_argument("kp and kv must have one entry per actuated joint");
+    kp_ = kp;
+    kv_ = kv;
+  }
+
+  // One control tick in one call: the reference sample of one phase at time `t` and playback
+  // rate `rate` (mahru_gym.walking.reference.WalkingReference._sample_in, then at_rate), its IK
+  // targets (mahru_gym.control.walker.ik_targets, pelvis_rotation), the load split
+  // (feedforward.left_load_fraction), the solve and the servo command (WalkingController
+  // .compute), the same expressions in the same order.
+  //   phase (44): t_start, duration, omega, support (0 double, 1 left, 2 right), swing side
+  //     (0 none, 1 left, 2 right), the ZMP coefficients b4..b0 (5 x 2, row-major: x, y), the CoM
+  //     coefficients k1, k2, q2, q1, q0 (5 x 2), the soles left_from, left_to, right_from,
+  //     right_to (x, y, z, yaw each), the swing height, the swing's horizontal delay, the CoM
+  //     height (`WalkingReference.native_phase`);
+  //   offsets (13): the CoM offset (3), its velocity (3) and acceleration (3), world frame; the
+  //     pelvis pitch and roll and their rates (4), used when `pelvis` is true.
+  // -> (sample (37,): ReferenceSample's arrays in `_sample_in`'s order, at the rate; q, v, a,
+  //     residual, limited, tau_ff, ctrl (nv - 6))
+  py::tuple control(const CRef<Vec>& phase, double t, double rate, const CRef<Vec>& offsets,
+                    bool pelvis) {
+    if (phase.size() != 44) throw std::invalid_argument("phase must have 44 entries");
+    if (offsets.size() != 13) throw std::invalid_argument("offsets must have 13 entries");
+    if (kp_.size() != model_.nv - 6) throw std::invalid_argument("set_servos first");
+    Eigen::Matrix<double, 37, 1> smp = sample(phase, t);
+    if (rate != 1.0) {  // at_rate: velocities x rate, accelerations x rate^2
+      const double r2 = rate * rate;
+      for (int k : {3, 4, 5, 11, 12}) smp[k] = smp[k] * rate;
+      for (int k = 6; k < 9; ++k) smp[k] = smp[k] * r2;
+      for (int base : {13, 25}) {
+        for (int k = 4; k < 8; ++k) smp[base + k] = smp[base + k] * rate;
+        for (int k = 8; k < 12; ++k) smp[base + k] = smp[base + k] * r2;
+      }
+    }
+    const double* lf = smp.data() + 13;  // pose, vel, acc (4 each)
+    const double* rf = smp.data() + 25;
+    const double yaw_l = lf[3], yaw_r = rf[3];
+    const double yaw_p = yaw_r + wrap_angle(yaw_l - yaw_r) / 2;  // footsteps.mean_heading
+    Vec xdot(N_TASK), xddot(N_TASK);
+    xdot << smp[3], smp[4], smp[5], lf[4], lf[5], lf[6], 0.0, 0.0, lf[7], rf[4], rf[5], rf[6], 0.0,
+        0.0, rf[7], 0.0, 0.0, 0.5 * (lf[7] + rf[7]);
+    xddot << smp[6], smp[7], smp[8], lf[8], lf[9], lf[10], 0.0, 0.0, lf[11], rf[8], rf[9], rf[10],
+        0.0, 0.0, rf[11], 0.0, 0.0, 0.5 * (lf[11] + rf[11]);
+    for (int k = 0; k < 3; ++k) {
+      xdot[k] = xdot[k] + offsets[3 + k];
+      xddot[k] = xddot[k] + offsets[6 + k];
+    }
+    const Vec3 p_com(smp[0] + offsets[0], smp[1] + offsets[1], smp[2] + offsets[2]);
+    RowMat3 R_p;
+    if (!pelvis) {
+      R_p = rot_z(yaw_p);
+    } else {  // walker.pelvis_rotation
+      const double yaw_rate = 0.5 * (lf[7] + rf[7]);
+      const double pitch = offsets[9], roll = offsets[10], dp = offsets[11], dr = offsets[12];
+      const RowMat3 Rz = rot_z(yaw_p);
+      const double cp = std::cos(pitch), sp = std::sin(pitch), cr = std::cos(roll),
+                   sr = std::sin(roll);
+      RowMat3 Ry, Rx;
+      Ry << cp, 0.0, sp, 0.0, 1.0, 0.0, -sp, 0.0, cp;
+      Rx << 1.0, 0.0, 0.0, 0.0, cr, -sr, 0.0, sr, cr;
+      const RowMat3 Rzy = Rz * Ry;
+      const Vec3 e_y = Rz.col(1), e_x = Rzy.col(0);
+      const Vec3 w = dp * e_y + dr * e_x;
+      const Vec3 w_zy = Vec3(0.0, 0.0, yaw_rate) + dp * e_y;
+      const Vec3 wd = dp * Vec3(0.0, 0.0, yaw_rate).cross(e_y) + dr * w_zy.cross(e_x);
+      R_p = Rzy * Rx;
+      for (int k = 0; k < 3; ++k) {
+        xdot[15 + k] = xdot[15 + k] + w[k];
+        xddot[15 + k] = xddot[15 + k] + wd[k];
+      }
+    }
+    const int support = static_cast<int>(phase[3]);
+    double alpha;  // feedforward.left_load_fraction
+    if (support == 1) {
+      alpha = 1.0;
+    } else if (support == 2) {
+      alpha = 0.0;
+    } else {
+      const double dx = lf[0] - rf[0], dy = lf[1] - rf[1];
+      const double d2 = dx * dx + dy * dy;
+      if (d2 < 1e-12) {
+        alpha = 0.5;
+      } else {
+        const double frac = ((smp[9] - rf[0]) * dx + (smp[10] - rf[1]) * dy) / d2;
+        alpha = std::min(std::max(frac, 0.0), 1.0);
+      }
+    }
+    const Solution s = solve_targets(p_com, Vec3(lf[0], lf[1], lf[2]), rot_z(yaw_l),
+                                     Vec3(rf[0], rf[1], rf[2]), rot_z(yaw_r), R_p, xdot, xddot,
+                                     alpha);
+    const int n = model_.nv - 6;
+    Vec ctrl(n);
+    for (int k = 0; k < n; ++k)
+      ctrl[k] = s.q[7 + k] + (kv_[k] * s.v[6 + k] + s.tau[k]) / kp_[k];
+    return py::make_tuple(Vec(smp), s.q, s.v, s.a, s.residual, s.limited, s.tau, ctrl);
+  }
+
+ private:
+  struct Solution {
+    Vec q, v, a;
+    double residual;
+    bool limited;
+    Vec tau;
+  };
+
+  Solution solve_targets(const Vec3& p_com, const Vec3& p_l, const RowMat3& R_l, const Vec3& p_r,
+                         const RowMat3& R_r, const RowMat3& R_p, const Vec& xdot,
+                         const Vec& xddot, double alpha) {
     const int nv = model_.nv;
     Vec q = q_;
     Vec dq = Vec::Zero(nv);
@@ -96,7 +210,7 @@ class IkCore {
     if (!q.allFinite()) {
       kin_valid_ = false;
       Vec nan = Vec::Constant(nv, NAN);
-      return py::make_tuple(q_, nan, nan, INFINITY, false, Vec::Constant(nv - 6, NAN));
+      return {q_, nan, nan, INFINITY, false, Vec::Constant(nv - 6, NAN)};
     }
     auto legs = q.segment(leg_q0_, q_lo_.size());
     bool limited = ((legs - q_lo_).minCoeff() < 0.0) || ((q_hi_ - legs).minCoeff() < 0.0);
@@ -110,10 +224,101 @@ class IkCore {
     a.head<N_TASK>() = solve_tasks(xddot - drift(q, v));
     q_ = q;
     Vec tau = feedforward_ ? feedforward(q, v, a, alpha) : Vec::Zero(nv - 6);
-    return py::make_tuple(q, v, a, residual, limited, tau);
+    return {q, v, a, residual, limited, tau};
   }
 
- private:
+  // footsteps.wrap_angle: (a + pi) % (2 pi) - pi with Python's float modulo (the sign of 2 pi)
+  static double wrap_angle(double a) {
+    const double w = 2 * M_PI;
+    double m = std::fmod(a + M_PI, w);
+    if (m != 0.0) {
+      if (m < 0.0) m += w;
+    } else {
+      m = std::copysign(0.0, w);
+    }
+    return m - M_PI;
+  }
+
+  static RowMat3 rot_z(double yaw) {  // control.ik.rot_z
+    const double c = std::cos(yaw), s = std::sin(yaw);
+    RowMat3 R;
+    R << c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0;
+    return R;
+  }
+
+  static void min_jerk(double s, double& h, double& dh, double& ddh) {  // swing._min_jerk_at
+    s = std::min(std::max(s, 0.0), 1.0);
+    const double s2 = s * s;
+    h = s2 * s * (10 - 15 * s + 6 * s2);
+    dh = 30 * s2 * ((1 - s) * (1 - s));
+    ddh = 60 * s * (1 - s) * (1 - 2 * s);
+  }
+
+  // swing.swing_at_floats: the swinging sole's pose, velocity, acceleration into out[0..11]
+  static void swing(const double* from, const double* to, double s, double duration,
+                    double height, double delay, double* out) {
+    const double d0 = to[0] - from[0], d1 = to[1] - from[1], d2 = to[2] - from[2];
+    const double d3 = wrap_angle(to[3] - from[3]);
+    const double span = 1.0 - 2.0 * delay;
+    double hh, dhh, ddhh, hv, dhv, ddhv;
+    min_jerk((s - delay) / span, hh, dhh, ddhh);
+    min_jerk(s, hv, dhv, ddhv);
+    const double sc = std::min(std::max(s, 0.0), 1.0);
+    const double bump = 64 * std::pow(sc, 3.0) * std::pow(1 - sc, 3.0);
+    const double dbump = 192 * (sc * sc) * ((1 - sc) * (1 - sc)) * (1 - 2 * sc);
+    const double ddbump = 384 * sc * (1 - sc) * (5 * sc * sc - 5 * sc + 1);
+    const double v_scale = span * duration, a_scale = std::pow(span * duration, 2.0);
+    out[0] = from[0] + d0 * hh;
+    out[1] = from[1] + d1 * hh;
+    out[2] = from[2] + d2 * hv + height * bump;
+    out[3] = from[3] + d3 * hh;
+    out[4] = d0 * dhh / v_scale;
+    out[5] = d1 * dhh / v_scale;
+    out[6] = (d2 * dhv + height * dbump) / duration;
+    out[7] = d3 * dhh / v_scale;
+    out[8] = d0 * ddhh / a_scale;
+    out[9] = d1 * ddhh / a_scale;
+    out[10] = (d2 * ddhv + height * ddbump) / std::pow(duration, 2.0);
+    out[11] = d3 * ddhh / a_scale;
+  }
+
+  // WalkingReference._sample_in (Phase.evaluate_floats and the soles) at time t
+  static Eigen::Matrix<double, 37, 1> sample(const CRef<Vec>& ph, double t) {
+    Eigen::Matrix<double, 37, 1> o;
+    const double tau = t - ph[0], duration = ph[1], w = ph[2];
+    const double ch = std::cosh(w * tau), sh = std::sinh(w * tau);
+    const double t2 = tau * tau, t3 = t2 * tau, w2 = w * w;
+    double ev[10];
+    for (int k = 0; k < 2; ++k) {
+      const double b4 = ph[5 + k], b3 = ph[7 + k], b2 = ph[9 + k], b1 = ph[11 + k],
+                   b0 = ph[13 + k];
+      const double k1 = ph[15 + k], k2 = ph[17 + k], q2 = ph[19 + k], q1 = ph[21 + k],
+                   q0 = ph[23 + k];
+      ev[k] = k1 * ch + (k2 / w) * sh + b4 * t2 * t2 + b3 * t3 + q2 * t2 + q1 * tau + q0;
+      ev[2 + k] = w * k1 * sh + k2 * ch + 4 * b4 * t3 + 3 * b3 * t2 + 2 * q2 * tau + q1;
+      ev[4 + k] = w2 * k1 * ch + w * k2 * sh + 12 * b4 * t2 + 6 * b3 * tau + 2 * q2;
+      ev[6 + k] = b4 * t2 * t2 + b3 * t3 + b2 * t2 + b1 * tau + b0;
+      ev[8 + k] = 4 * b4 * t3 + 3 * b3 * t2 + 2 * b2 * tau + b1;
+    }
+    const double z = ph[43];
+    const double head[13] = {ev[0], ev[1], z,   ev[2], ev[3], 0.0,  ev[4],
+                             ev[5], 0.0,   ev[6], ev[7], ev[8], ev[9]};
+    for (int k = 0; k < 13; ++k) o[k] = head[k];
+    const int swing_side = static_cast<int>(ph[4]);
+    for (int side = 0; side < 2; ++side) {  // left, right
+      const double* from = ph.data() + (side == 0 ? 25 : 33);
+      const double* to = ph.data() + (side == 0 ? 29 : 37);
+      double* out = o.data() + 13 + 12 * side;
+      if (swing_side == side + 1) {
+        swing(from, to, tau / duration, duration, ph[41], ph[42], out);
+      } else {
+        for (int k = 0; k < 4; ++k) out[k] = from[k];
+        for (int k = 4; k < 12; ++k) out[k] = 0.0;
+      }
+    }
+    return o;
+  }
+
   void kinematics(const Vec& q) {
     pinocchio::computeJointJacobians(model_, data_, q);
     pinocchio::updateFramePlacements(model_, data_);
@@ -208,6 +413,7 @@ class IkCore {
   Mat jac_, frame_jac_;
   Eigen::PartialPivLU<Mat> lu_;
   bool singular_ = false, kin_valid_ = false;
+  Vec kp_, kv_;
   Vec3 com_, p_lf_, p_rf_;
   Mat3 rt_lf_, rt_rf_, rt_pf_;
 };
@@ -454,7 +660,9 @@ PYBIND11_MODULE(ik_core, m) {
       .def(py::init<const std::string&, const Vec&, int, int, int, int, const Vec&, const Vec&,
                     int, double, double, bool, double>())
       .def("reset", &IkCore::reset)
-      .def("solve", &IkCore::solve);
+      .def("solve", &IkCore::solve)
+      .def("set_servos", &IkCore::set_servos)
+      .def("control", &IkCore::control);
   py::class_<EstimatorCore>(m, "EstimatorCore")
       .def(py::init<const std::string&, const Eigen::VectorXi&, const Eigen::VectorXi&, int, int,
                     int, int, const Vec3&, const Vec3&, double, double>())

@@ -532,8 +532,13 @@ class WalkSession:
                 )
         t_end = self.t + self.dt * time_rate  # x 1.0 is exact: the paper's timing, bit for bit
         if self._interp is None:  # the command for the tick's end
-            nxt = at_rate(self.reference.sample(t_end), time_rate)
-            out = self.controller.compute(nxt, *offsets)
+            ref = self.reference
+            phase = ref.phase_at(t_end) if self.controller.native is not None else None
+            if phase is not None and not ref.has_changes(phase):  # one compiled call
+                out = self.controller.compute_in_phase(ref, phase, t_end, time_rate, *offsets)
+            else:
+                out = self.controller.compute(at_rate(ref.sample(t_end), time_rate), *offsets)
+            nxt = out.sample
         else:
             out = self._interp.output(self.t, self.reference, *offsets)
             nxt = out.sample

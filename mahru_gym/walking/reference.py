@@ -101,6 +101,7 @@ class WalkingReference:
         self.gait = generator.gait
         self._starts: list[float] = []
         self._changes: dict[int, list[SwingChange]] = {}  # phase index -> landing changes
+        self._native: dict[int, tuple[np.ndarray, Phase]] = {}  # native_phase's cache
 
     @property
     def phases(self) -> list[Phase]:
@@ -121,6 +122,38 @@ class WalkingReference:
         if len(self._starts) < len(ph):
             self._starts.extend(p.t_start for p in ph[len(self._starts) :])
         return ph
+
+    def phase_at(self, t: float) -> Phase | None:
+        """The phase that holds time `t` [s] (emitted as needed), or None before the walk and
+        after its last phase (where `sample` holds the rest state)."""
+        return self._phase_at(t)
+
+    def has_changes(self, phase: Phase) -> bool:
+        """Whether a landing of `phase` moved in flight (`retarget_swing`): its samples then
+        carry the retargeting correction, which `native_phase` does not."""
+        return phase.index in self._changes
+
+    def native_phase(self, phase: Phase) -> np.ndarray:
+        """`phase` packed for the compiled control tick (`NativeIk.control`), cached per phase:
+        (44,) `t_start`, `duration`, `omega`, support, swing side (0 none, 1 left, 2 right), the
+        ZMP coefficients (5 x 2, row-major), the CoM coefficients (5 x 2), the soles
+        `left_from`, `left_to`, `right_from`, `right_to` (x, y, z, yaw each), the gait's swing
+        height, swing horizontal delay and CoM height."""
+        cache = self._native
+        packed = cache.get(phase.index)
+        if packed is None or packed[1] is not phase:
+            g = self.gait
+            side = {None: 0.0, "left": 1.0, "right": 2.0}[phase.swing_side]
+            feet = (phase.left_from, phase.left_to, phase.right_from, phase.right_to)
+            arr = np.array(
+                [phase.t_start, phase.duration, phase.omega, float(int(phase.support)), side]
+                + np.asarray(phase.zmp_coeffs, dtype=float).ravel().tolist()
+                + np.asarray(phase.com_coeffs, dtype=float).ravel().tolist()
+                + [v for f in feet for v in (f.x, f.y, f.z, f.yaw)]
+                + [g.swing_height, g.swing_horizontal_delay, g.com_height]
+            )
+            packed = cache[phase.index] = (arr, phase)
+        return packed[0]
 
     def _phase_at(self, t: float) -> Phase | None:
         self.generator.extend_to(t)
