@@ -7,7 +7,9 @@ model. `reset(reference, seed)` starts a walk standing still in the pose solved 
 the reference's first sample) for the gait, so the CoM height, step width and start feet come
 from one place; `step()` advances one control tick and measures. A tick samples the reference
 at its *end*, solves the IK and feed-forward for it (or reads the Hermite curve between solves,
-`control.walker.HermiteTargets`), and MuJoCo ramps the servo targets linearly from the last
+`control.walker.HermiteTargets`; with `native_ik`, inside a phase without a landing moved in
+flight, the sample, the solve and the command are one compiled call,
+`WalkingController.compute_in_phase`), and MuJoCo ramps the servo targets linearly from the last
 command to this one over the tick's `substeps` physics steps, in one `mj_step` call per segment
 (two for the tick's last: its last step computes the sensors, the others skip them; the
 servos integrate a commanded target rate: `robot.load_mujoco(ramped_servos=True)`). So the
