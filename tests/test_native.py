@@ -124,6 +124,48 @@ def test_native_tick_in_one_call_equals_sampling_then_computing(built, path):
     assert {(0, None), (1, "right"), (2, "left")} <= seen
 
 
+def test_native_tick_in_one_call_refuses_what_it_cannot_compute(built):
+    """A review: a time outside the phase was extrapolated (CoM 4 km away), a phase with a
+    moved landing would lose the correction, and a controller without the core failed with an
+    AttributeError; a NaN time found the last phase emitted and an infinite one emitted phases
+    forever. Each is a named error now; the packed phase is read-only."""
+    from mahru_gym.errors import PlanningError
+
+    ref = reference_for_path("straight", steps=4)
+    py, nat = controllers()
+    phase = ref.phase_at(1.5)
+    with pytest.raises(ValueError, match="outside phase"):
+        nat.compute_in_phase(ref, phase, phase.t_end + 0.5, 1.0)
+    with pytest.raises(ValueError, match="no compiled core"):
+        py.compute_in_phase(ref, phase, 1.5, 1.0)
+    for bad in (float("nan"), float("inf"), None):
+        with pytest.raises(PlanningError, match="not a finite time"):
+            ref.phase_at(bad)
+    with pytest.raises(ValueError, match="read-only"):
+        ref.native_phase(phase)[0] = 0.0
+    swing = next(p for p in ref.generator.phases if p.swing_side is not None)
+    ref.retarget_swing(swing.t_start + 0.2 * swing.duration, (0.01, 0.0), 0.9)
+    with pytest.raises(ValueError, match="moved in flight"):
+        nat.compute_in_phase(ref, swing, swing.t_start + 0.5 * swing.duration, 1.0)
+
+
+def test_a_float32_time_rate_steps_as_its_float64(built):
+    """A NumPy float32 playback rate made the session's clock and the Python path's rate
+    arithmetic float32 (the compiled tick's was float64: 1e-9 apart in the servo command); the
+    session takes it as a float."""
+    from mahru_gym.sim.session import WalkSession
+
+    outs = []
+    for rate in (np.float32(1.25), float(np.float32(1.25))):
+        s = WalkSession()
+        s.reset(reference_for_path("straight", steps=4), seed=0)
+        for _ in range(60):
+            tick = s.step(time_rate=rate)
+        assert type(s.t) is float
+        outs.append(tick.control.ctrl)
+    np.testing.assert_array_equal(outs[0], outs[1])
+
+
 def test_native_session_takes_the_one_call_tick_but_for_a_moved_landing(built):
     """The compiled session steps through `compute_in_phase` inside the phases, and through
     the sample and `compute` where a landing moved in flight (the foothold residual's

@@ -21,7 +21,7 @@ from mahru_gym.frozen import filled
 from mahru_gym.robot.spec import RobotSpec
 from mahru_gym.walking.footsteps import mean_heading
 from mahru_gym.walking.phase import Phase
-from mahru_gym.walking.reference import ReferenceSample, WalkingReference
+from mahru_gym.walking.reference import ReferenceSample, WalkingReference, sample_of_flat
 
 
 @dataclass(frozen=True)
@@ -263,7 +263,24 @@ class WalkingController:
         only), for a time `t` [s] inside `phase` (`reference.phase_at(t)`) whose swing carries
         no landing change (`reference.has_changes`): the sample, the IK targets, the solve and
         the servo command in `NativeIk.control`, the same expressions (tests/test_native.py
-        compares the two). Offsets None are zeros (the same numbers: x + 0 is x)."""
+        compares the two). Offsets None are zeros (the same numbers: x + 0 is x).
+
+        Raises:
+            ValueError: the controller has no compiled core, `t` lies outside `phase`, or the
+                phase's swing carries a moved landing (whose correction the core leaves out).
+        """
+        if self.native is None:
+            raise ValueError("compute_in_phase: the controller has no compiled core (native)")
+        if not phase.t_start - 1e-9 <= t <= phase.t_end + 1e-9:  # (the phases' float seams)
+            raise ValueError(
+                f"compute_in_phase: t = {t!r} s is outside phase {phase.index} "
+                f"[{phase.t_start:.6g}, {phase.t_end:.6g}) s"
+            )
+        if reference.has_changes(phase):
+            raise ValueError(
+                f"compute_in_phase: a landing of phase {phase.index} moved in flight; use "
+                "compute(reference.sample(t))"
+            )
         off = self._offsets
         off[:] = 0.0
         for k, v in enumerate((com_offset, com_offset_vel, com_offset_acc)):
@@ -277,24 +294,7 @@ class WalkingController:
         flat, q, v, a, residual, limited, tau, ctrl = self.native.control(
             reference.native_phase(phase), t, rate, off, pelvis
         )
-        sample = filled(
-            ReferenceSample,
-            t=t,
-            com=flat[0:3],
-            com_vel=flat[3:6],
-            com_acc=flat[6:9],
-            zmp=flat[9:11],
-            zmp_vel=flat[11:13],
-            left_foot=flat[13:17],
-            left_foot_vel=flat[17:21],
-            left_foot_acc=flat[21:25],
-            right_foot=flat[25:29],
-            right_foot_vel=flat[29:33],
-            right_foot_acc=flat[33:37],
-            support=phase.support,
-            phase_index=phase.index,
-            phase_progress=(t - phase.t_start) / phase.duration,
-        )
+        sample = sample_of_flat(flat, t, phase, (t - phase.t_start) / phase.duration)
         res = filled(IkResult, q=q, v=v, a=a, residual=residual, limited=limited)
         return _output(ctrl, q[7:], v[6:], tau, res, sample)
 

@@ -37,6 +37,21 @@ const auto LWA = pinocchio::LOCAL_WORLD_ALIGNED;
 template <typename T>
 using CRef = Eigen::Ref<const T>;
 
+namespace {
+// `walking.footsteps.wrap_angle`: Python's floored float modulo, then minus pi
+double wrap_angle(double a) {
+  const double m = 2 * M_PI;
+  double r = std::fmod(a + M_PI, m);
+  if (r != 0.0) {
+    if (r < 0.0) r += m;
+  } else {
+    r = 0.0;
+  }
+  return r - M_PI;
+}
+
+}  // namespace
+
 class IkCore {
  public:
   IkCore(const std::string& model_str, const Vec& q_init, int fid_l, int fid_r, int fid_p,
@@ -225,18 +240,6 @@ class IkCore {
     q_ = q;
     Vec tau = feedforward_ ? feedforward(q, v, a, alpha) : Vec::Zero(nv - 6);
     return {q, v, a, residual, limited, tau};
-  }
-
-  // footsteps.wrap_angle: (a + pi) % (2 pi) - pi with Python's float modulo (the sign of 2 pi)
-  static double wrap_angle(double a) {
-    const double w = 2 * M_PI;
-    double m = std::fmod(a + M_PI, w);
-    if (m != 0.0) {
-      if (m < 0.0) m += w;
-    } else {
-      m = std::copysign(0.0, w);
-    }
-    return m - M_PI;
   }
 
   static RowMat3 rot_z(double yaw) {  // control.ik.rot_z
@@ -605,17 +608,6 @@ class EstimatorCore {
     out[1] = -s * x + c * y;
   }
 
-  // `walking.footsteps.wrap_angle`: Python's floored float modulo, then minus pi
-  static double wrap_angle(double a) {
-    const double m = 2 * M_PI;
-    double r = std::fmod(a + M_PI, m);
-    if (r != 0.0) {
-      if (r < 0.0) r += m;
-    } else {
-      r = 0.0;
-    }
-    return r - M_PI;
-  }
 
   // `sim.measure.zmp_of_feet` on the sensed wrenches in the frames of `kinematics`' output `k`
   // (`Estimator.ft_zmp`); false if no foot carries FZ_MIN_N

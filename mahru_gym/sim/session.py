@@ -532,6 +532,7 @@ class WalkSession:
                     "time_rate: a rate other than 1 needs one IK solve per control tick "
                     f"(ik_hz = control_hz; this session solves every {self.config.ik_every} ticks)"
                 )
+        time_rate = float(time_rate)  # a NumPy float32 would make the clock and rates float32
         t_end = self.t + self.dt * time_rate  # x 1.0 is exact: the paper's timing, bit for bit
         if self._interp is None:  # the command for the tick's end
             ref = self.reference

@@ -93,6 +93,42 @@ def at_rate(s: ReferenceSample, rate: float) -> ReferenceSample:
     return filled(ReferenceSample, **fields)
 
 
+def _check_time(t, where: str) -> None:
+    """`PlanningError` unless `t` is a finite number (an infinite one would emit phases of a
+    velocity walk forever, NaN would find the last phase emitted)."""
+    try:
+        finite = math.isfinite(t)
+    except TypeError:  # a string, None
+        finite = False
+    if not finite:
+        raise PlanningError(f"{where}: t = {t!r} is not a finite time [s]")
+
+
+def sample_of_flat(a: np.ndarray, t: float, phase: Phase, progress: float) -> ReferenceSample:
+    """A `ReferenceSample` of `phase` at time `t` [s] whose arrays are views of one flat (37,)
+    array `a` (`_sample_in`'s order: CoM, its velocity, acceleration (3 each), ZMP, its
+    velocity (2 each), each sole's pose, velocity, acceleration (4 each), left then right), set
+    without the dataclass init (a controller reads one sample per tick)."""
+    return filled(
+        ReferenceSample,
+        t=t,
+        com=a[0:3],
+        com_vel=a[3:6],
+        com_acc=a[6:9],
+        zmp=a[9:11],
+        zmp_vel=a[11:13],
+        left_foot=a[13:17],
+        left_foot_vel=a[17:21],
+        left_foot_acc=a[21:25],
+        right_foot=a[25:29],
+        right_foot_vel=a[29:33],
+        right_foot_acc=a[33:37],
+        support=phase.support,
+        phase_index=phase.index,
+        phase_progress=progress,
+    )
+
+
 class WalkingReference:
     """Samples a `PatternGenerator` at arbitrary times, emitting phases on demand."""
 
@@ -125,7 +161,12 @@ class WalkingReference:
 
     def phase_at(self, t: float) -> Phase | None:
         """The phase that holds time `t` [s] (emitted as needed), or None before the walk and
-        after its last phase (where `sample` holds the rest state)."""
+        after its last phase (where `sample` holds the rest state).
+
+        Raises:
+            PlanningError: `t` is not a finite number (as `sample`).
+        """
+        _check_time(t, "phase_at")
         return self._phase_at(t)
 
     def has_changes(self, phase: Phase) -> bool:
@@ -152,6 +193,7 @@ class WalkingReference:
                 + [v for f in feet for v in (f.x, f.y, f.z, f.yaw)]
                 + [g.swing_height, g.swing_horizontal_delay, g.com_height]
             )
+            arr.flags.writeable = False  # the cache's own array
             packed = cache[phase.index] = (arr, phase)
         return packed[0]
 
@@ -204,12 +246,7 @@ class WalkingReference:
             PlanningError: `t` is not a finite number (an infinite one would emit phases of a
                 velocity walk forever).
         """
-        try:
-            finite = math.isfinite(t)
-        except TypeError:  # a string, None
-            finite = False
-        if not finite:
-            raise PlanningError(f"sample: t = {t!r} is not a finite time [s]")
+        _check_time(t, "sample")
         phase = self._phase_at(t)
         if phase is not None:
             out = self._sample_in(phase, t)
@@ -260,26 +297,7 @@ class WalkingReference:
                 flat += acc
             else:
                 flat += (fr.x, fr.y, fr.z, fr.yaw, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-        a = np.array(flat)
-        out = filled(
-            ReferenceSample,
-            t=t,
-            com=a[0:3],
-            com_vel=a[3:6],
-            com_acc=a[6:9],
-            zmp=a[9:11],
-            zmp_vel=a[11:13],
-            left_foot=a[13:17],
-            left_foot_vel=a[17:21],
-            left_foot_acc=a[21:25],
-            right_foot=a[25:29],
-            right_foot_vel=a[29:33],
-            right_foot_acc=a[33:37],
-            support=phase.support,
-            phase_index=phase.index,
-            phase_progress=tau / phase.duration,
-        )
-        return out
+        return sample_of_flat(np.array(flat), t, phase, tau / phase.duration)
 
     def retarget_swing(self, t: float, delta_xy, s_end: float) -> SwingChange:
         """Move the landing of the foot swinging at time `t` [s] by `delta_xy` (2,) [m] (world),
