@@ -196,3 +196,31 @@ def test_the_cutoff_leaves_a_tenth_of_the_swing_for_the_blend(cutoff, allowed):
     ph = u.session.reference.emitted_phase(moved.phase_index)
     jump = _largest_foot_jump(u.session.reference, moved.t, ph.t_end)
     assert jump < 3e-3  # over 1 ms samples: a blend of >= 0.1 of the swing (0.8 s), not a jump
+
+
+def test_a_landing_moved_between_ik_solves_reaches_the_solve_and_the_tick_at_once():
+    """An audit: at policy_hz 100 the IK solves every 2 ticks for a sample taken one interval
+    ahead, and a landing moved on the tick between solves left that sample stale (the IK and
+    `Tick.reference` saw the old landing until the next solve: up to 1.1e-4 m, on 84 of 500
+    steps). The reference's revision now re-samples and re-solves; every tick's reference is
+    the reference sampled again at its time."""
+    import gymnasium as gym
+
+    env = gym.make("MahruWalk-v1", foothold_residual=True, command=(0.2, 0.0, 0.0), policy_hz=100.0)
+    u = env.unwrapped
+    env.reset(seed=3)
+    assert u.session.config.ik_every == 2
+    rng = np.random.default_rng(0)
+    moved = 0
+    for _ in range(300):
+        a = np.zeros(env.action_space.shape)
+        a[6:8] = rng.uniform(-0.5, 0.5, 2)
+        before = u.session.reference.revision
+        _, _, term, trunc, _ = env.step(a)
+        moved += u.session.reference.revision > before
+        tick = u._tick
+        fresh = u.session.reference.sample(tick.reference.t)
+        for side in ("left_foot", "right_foot"):
+            np.testing.assert_array_equal(getattr(tick.reference, side), getattr(fresh, side))
+        assert not (term or trunc)
+    assert moved > 50

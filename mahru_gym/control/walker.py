@@ -317,10 +317,11 @@ class HermiteTargets:
     are used there; a tick between solves whose offsets (or their rates) differ from those of
     the last solve re-solves the segment's end with them and starts the curve afresh from the
     current targets (so an offset is never ignored; a policy that changes it every tick gets a
-    solve every tick). A tick reads the curve at its *end* (the session ramps the servo targets
-    to it over the tick). The resulting `ControlOutput` carries the interpolated `q_ref`, `qd_ref`,
-    `tau_ff` and `ctrl` at the tick's end, the reference sample there and the `IkResult` of the
-    segment's end.
+    solve every tick); so does a landing moved in flight since the sample ahead (the
+    reference's `revision`), with the sample taken again. A tick reads the curve at its *end*
+    (the session ramps the servo targets to it over the tick). The resulting `ControlOutput`
+    carries the interpolated `q_ref`, `qd_ref`, `tau_ff` and `ctrl` at the tick's end, the
+    reference sample there and the `IkResult` of the segment's end.
 
     Args:
         controller: the walking controller (its `compute` solves the knots).
@@ -418,6 +419,8 @@ class HermiteTargets:
             _ZERO3 if v is None else v.tolist()
             for v in (com_offset, com_offset_vel, com_offset_acc)
         ) + tuple(_ZERO2 if v is None else v.tolist() for v in (pelvis_offset, pelvis_offset_rate))
+        revision = getattr(reference, "revision", 0)  # a landing moved since the sample ahead
+        key += (revision,)
         ctl = self.controller
         offsets = (com_offset, com_offset_vel, com_offset_acc, pelvis_offset, pelvis_offset_rate)
         if self._tick == 0:
@@ -430,6 +433,8 @@ class HermiteTargets:
             self._sample1 = reference.sample(t1)
             self._set_segment(t, ctl.compute(self._sample1, *offsets))
         elif key != self._key:
+            if self._key is None or revision != self._key[-1]:  # the sample ahead is stale
+                self._sample1 = reference.sample(self._t1)
             q, qd, tau, _ = self._at(t)
             self._set_start(q, qd, tau)
             self._set_segment(t, ctl.compute(self._sample1, *offsets))

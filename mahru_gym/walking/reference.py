@@ -138,6 +138,9 @@ class WalkingReference:
         self._starts: list[float] = []
         self._changes: dict[int, list[SwingChange]] = {}  # phase index -> landing changes
         self._native: dict[int, tuple[np.ndarray, Phase]] = {}  # native_phase's cache
+        # landing changes so far (`retarget_swing`, `retarget_coming_swing`): a sample taken
+        # before a change is stale after it (`control.walker.HermiteTargets` re-samples)
+        self.revision = 0
 
     @property
     def phases(self) -> list[Phase]:
@@ -311,6 +314,7 @@ class WalkingReference:
             raise PlanningError(f"retarget_swing: swing fraction {s0:.2f} is past {s_end:.2f}")
         change = SwingChange(phase.index, phase.swing_side, s0, s_end, tuple(map(float, delta_xy)))
         self._changes.setdefault(phase.index, []).append(change)
+        self.revision += 1
         return change
 
     def emitted_phase(self, index: int) -> Phase | None:
@@ -331,6 +335,7 @@ class WalkingReference:
             raise PlanningError(f"retarget_coming_swing: s_end = {s_end} is not in (0, 1]")
         change = SwingChange(index, phase.swing_side, 0.0, s_end, tuple(map(float, delta_xy)))
         self._changes.setdefault(index, []).append(change)
+        self.revision += 1
         return change
 
     def _apply_changes(self, phase: Phase, tau, fields: dict) -> None:
