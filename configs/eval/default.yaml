@@ -1,5 +1,6 @@
 # The evaluation protocol of the shipped policy (mahru_gym.evaluation): zero residual, classic
-# stabilizer and policies in the same seeded env. About 15 minutes for three controllers on 2 cores.
+# stabilizer and policies in the same seeded env. About 7 minutes for three controllers on 2 cores
+# (414 s for `training.evaluate --policy default`: pushes 273 s, terrain walks about 2 min).
 command: [0.2, 0.0, 0.0]          # walk forward at 0.2 m/s
 push_phases: [0.0, 0.125, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875]
 push_directions: [forward, backward, left, right]
