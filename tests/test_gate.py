@@ -353,3 +353,22 @@ def test_the_trainer_nests_the_rules_in_load_policys_order():
     order = [f for f in WRAPPER_FLAGS if f != "mirrored"]  # innermost first around the network
     assert acting[2:] == order[2:] == ["stabilized", "gated"]
     assert set(acting[:2]) == set(order[:2]) == {"latched", "latched_sagittal"}
+
+
+def test_malformed_episode_start_flags_are_named_by_the_outer_wrapper():
+    """A review: an empty `episode_start` with a single observation raised a raw IndexError
+    from the latch's rows, a two-flag one used its first flag silently, and a scalar flag with
+    a batch was named by the inner `LatchedLeanPolicy`. Each is a `ConfigError` naming the
+    gate now; one flag (a bool, a one-entry list or array) is accepted."""
+    import gymnasium as gym
+
+    p = load_policy("default")
+    env = gym.make(p.env_id, **p.env_kwargs)
+    obs, _ = env.reset(seed=0)
+    for bad in (np.array([], bool), [True, False]):
+        with pytest.raises(ConfigError, match="GatedPolicy: episode_start has"):
+            p.predict(obs, episode_start=bad)
+    with pytest.raises(ConfigError, match="GatedPolicy: episode_start has 1 entries"):
+        p.predict(np.stack([obs, obs]), episode_start=True)
+    for ok in (True, [True], np.array([False])):
+        p.predict(obs, episode_start=ok)

@@ -7,7 +7,9 @@ the start of an episode: the action is the zero residual, and the robot walks th
 gait exactly. The first policy step at which the error exceeds `trigger_ms` opens it: from
 that step on the action is the policy's. It stays open while the error keeps passing
 `trigger_ms`, and `hold_s` after its last pass it closes again over `fade_s` (the action
-scaled down linearly to the zero residual). Nothing privileged: the observation only.
+scaled down linearly to the zero residual; an error passing `trigger_ms` again during the fade
+opens it fully at once, a step from the fade's weight to 1, which the env's action filter
+smooths). Nothing privileged: the observation only.
 
 Why: the residual policies that raise the push impulses the robot survives also move the CoM
 on flat ground (`lean`'s flat CoM RMS error is 0.27-0.45 cm against the nominal gait's
@@ -43,7 +45,7 @@ import numpy as np
 from mahru_gym.config import finite_float
 from mahru_gym.errors import ConfigError
 from mahru_gym.policies.checks import at_reset, checked_observation, env_layout
-from mahru_gym.policies.rows import RowRules, RuleEnv, RuleWrapper, wrapper_chain
+from mahru_gym.policies.rows import RowRules, RuleEnv, RuleWrapper, batch_starts, wrapper_chain
 
 
 @dataclass(frozen=True)
@@ -161,8 +163,11 @@ class GatedPolicy(RuleWrapper):
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """The action for one observation (n,), or a batch (b, n) with one gate per row;
-        `episode_start` resets the rows it marks."""
+        `episode_start` resets the rows it marks. One call per policy step: each call advances
+        the gate's hold and fade (and the inner policy's latches) by a step."""
         obs = checked_observation(observation, self._size)
+        if episode_start is not None:  # checked before the inner policy (its error names it)
+            batch_starts("GatedPolicy", episode_start, 1 if obs.ndim == 1 else len(obs))
         a, _ = self.policy.predict(obs, episode_start=episode_start, deterministic=True)
         a = np.array(a, np.float64)
         if obs.ndim == 1:

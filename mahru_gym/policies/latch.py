@@ -198,7 +198,11 @@ class LatchedLeanPolicy(RuleWrapper):
 
     @property
     def _scale(self) -> float:
-        """The env's torso action scale [rad per unit] now (`set_config` may change it)."""
+        """The torso action scale [rad per unit] of the env this wrapper was built with, read
+        at each step (its `set_config` may change it). `load_policy` builds the wrappers with an
+        env of the policy's own `env_kwargs`, which every env it steps must match
+        (`check_env`): a `set_config(torso_scale_rad=...)` on another env after loading is not
+        seen (the policy's network was trained at one scale)."""
         return float(self._env.config.torso_scale_rad)
 
     def _new_rule(self) -> LatchRule:

@@ -40,8 +40,9 @@ class RowRules:
         self.rows.clear()
 
     def for_single(self, episode_start) -> object:
-        """The single observations' rule, reset if `episode_start` marks a new episode."""
-        if episode_start is not None and bool(np.ravel(episode_start)[0]):
+        """The single observations' rule, reset if `episode_start` (None, or one flag) marks a
+        new episode; `ConfigError` naming the wrapper for another number of flags."""
+        if episode_start is not None and bool(batch_starts(self._who, episode_start, 1)[0]):
             self.single.reset()
         return self.single
 
@@ -63,7 +64,10 @@ class RuleWrapper:
     """Base of a stateful wrapper of `self.policy` whose rules are `self._rules` (a `RowRules`):
     every attribute it lacks is the wrapped policy's."""
 
-    stateful = True  # one call per policy step (`MirroredPolicy` refuses to wrap it)
+    # one call per policy step (`MirroredPolicy` refuses to wrap it): every `predict` advances
+    # the rules' clocks and profiles, so a loop that calls it twice on one observation (to peek
+    # or log) runs them twice as fast
+    stateful = True
 
     def __getattr__(self, name: str):
         if name == "policy":  # not set yet (e.g. while unpickling): no recursion
