@@ -253,8 +253,6 @@ POLICY_STEPS = (
     ("k_step_y", lambda v: (2.0 * v, 0.5 * v)),
 )
 
-_POLICY_ENV: dict = {}  # this (worker) process's env of the policy-env search
-
 
 def policy_env_spec(name: str, protocol_path: str):
     """(env id, the stabilizer's push env kwargs, its flat env kwargs, the protocol) of the
@@ -274,18 +272,11 @@ def policy_env_spec(name: str, protocol_path: str):
     return meta["env_id"], push, flat, p
 
 
-def _cached_env(env_id: str, kwargs: dict):
-    key = (env_id, repr(sorted(kwargs.items())))
-    if key not in _POLICY_ENV:
-        _POLICY_ENV[key] = gym.make(env_id, **kwargs)
-    return _POLICY_ENV[key]
-
-
 def _policy_job(args):
-    from mahru_gym.evaluation import protocol_max_impulse
+    from mahru_gym.evaluation import _env, protocol_max_impulse  # _env: the evaluation's cache
 
     env_id, kwargs, p, gains, direction, phase = args
-    env = _cached_env(env_id, kwargs)
+    env = _env(env_id, kwargs)
     return protocol_max_impulse(env, _policy(env, gains), direction, phase, p)
 
 

@@ -21,7 +21,12 @@ from mahru_gym.frozen import filled
 from mahru_gym.robot.spec import RobotSpec
 from mahru_gym.walking.footsteps import mean_heading
 from mahru_gym.walking.phase import Phase
-from mahru_gym.walking.reference import ReferenceSample, WalkingReference, sample_of_flat
+from mahru_gym.walking.reference import (
+    ReferenceSample,
+    WalkingReference,
+    at_rate,
+    sample_of_flat,
+)
 
 
 @dataclass(frozen=True)
@@ -298,6 +303,19 @@ class WalkingController:
         res = filled(IkResult, q=q, v=v, a=a, residual=residual, limited=limited)
         return _output(ctrl, q[7:], v[6:], tau, res, sample)
 
+    def compute_at(
+        self, reference: WalkingReference, t: float, rate: float, *offsets
+    ) -> ControlOutput:
+        """The command for the reference at time `t` [s] played at `rate` (the offsets as
+        `compute`'s): with `native`, inside a phase without a landing moved in flight, one
+        compiled call (`compute_in_phase`); elsewhere `compute(at_rate(reference.sample(t),
+        rate), ...)`."""
+        if self.native is not None:
+            phase = reference.phase_at(t)
+            if phase is not None and not reference.has_changes(phase):
+                return self.compute_in_phase(reference, phase, t, rate, *offsets)
+        return self.compute(at_rate(reference.sample(t), rate), *offsets)
+
 
 def _output(ctrl, q_ref, qd_ref, tau_ff, ik, sample) -> ControlOutput:
     """A `ControlOutput` without the frozen dataclass's (slower) `__init__`."""
@@ -419,7 +437,7 @@ class HermiteTargets:
             _ZERO3 if v is None else v.tolist()
             for v in (com_offset, com_offset_vel, com_offset_acc)
         ) + tuple(_ZERO2 if v is None else v.tolist() for v in (pelvis_offset, pelvis_offset_rate))
-        revision = getattr(reference, "revision", 0)  # a landing moved since the sample ahead
+        revision = reference.revision  # a landing moved since the sample ahead
         key += (revision,)
         ctl = self.controller
         offsets = (com_offset, com_offset_vel, com_offset_acc, pelvis_offset, pelvis_offset_rate)
@@ -433,7 +451,7 @@ class HermiteTargets:
             self._sample1 = reference.sample(t1)
             self._set_segment(t, ctl.compute(self._sample1, *offsets))
         elif key != self._key:
-            if self._key is None or revision != self._key[-1]:  # the sample ahead is stale
+            if revision != self._key[-1]:  # the sample ahead is stale (tick 0 set the key)
                 self._sample1 = reference.sample(self._t1)
             q, qd, tau, _ = self._at(t)
             self._set_start(q, qd, tau)

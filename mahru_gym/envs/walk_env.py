@@ -117,7 +117,7 @@ from mahru_gym.control.residual import (
     scale_action,
 )
 from mahru_gym.envs.config import EnvConfig, env_config_over, make_env_config
-from mahru_gym.envs.foothold import FootholdResidual, check_cutoff
+from mahru_gym.envs.foothold import FootholdResidual
 from mahru_gym.envs.observations import (
     GRAVITY,
     OBS_BOUND,
@@ -174,8 +174,6 @@ class MahruWalkEnv(gym.Env):
         self.limits = FootstepLimits()
         self._set_scales(self.config)
         self._check_command_ranges(self.config)
-        # the foothold cutoff leaves room for a moved landing's blend (an error here, not at reset)
-        check_cutoff(self.config.foothold_cutoff, 1.0 - self.gait.swing_horizontal_delay)
         self._build_session()
         self._view = SceneView(width, height, has_terrain=self.scene == "terrain")
         self.dt = 1.0 / self.config.policy_hz
@@ -223,7 +221,6 @@ class MahruWalkEnv(gym.Env):
                 "env on the terrain scene (an amplitude or a slope > 0)"
             )
         self._check_command_ranges(new)
-        check_cutoff(new.foothold_cutoff, 1.0 - self.gait.swing_horizontal_delay)
         if new.rough:
             self._check_reach(new)
         self.config = new

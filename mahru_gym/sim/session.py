@@ -9,7 +9,7 @@ from one place; `step()` advances one control tick and measures. A tick samples 
 at its *end*, solves the IK and feed-forward for it (or reads the Hermite curve between solves,
 `control.walker.HermiteTargets`; with `native_ik`, inside a phase without a landing moved in
 flight, the sample, the solve and the command are one compiled call,
-`WalkingController.compute_in_phase`), and MuJoCo ramps the servo targets linearly from the last
+`WalkingController.compute_at`), and MuJoCo ramps the servo targets linearly from the last
 command to this one over the tick's `substeps` physics steps, in one `mj_step` call per segment
 (two for the tick's last: its last step computes the sensors, the others skip them; the
 servos integrate a commanded target rate: `robot.load_mujoco(ramped_servos=True)`). So the
@@ -50,7 +50,7 @@ from mahru_gym.robot.names import HOME_KEYFRAME, PELVIS_BODY
 from mahru_gym.sim.config import SimConfig
 from mahru_gym.sim.measure import FootWrenchSensors, zmp_of_feet
 from mahru_gym.walking.footsteps import mean_heading
-from mahru_gym.walking.reference import ReferenceSample, WalkingReference, at_rate
+from mahru_gym.walking.reference import ReferenceSample, WalkingReference
 
 _DIVERGENCE_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQPOS,
@@ -535,12 +535,7 @@ class WalkSession:
         time_rate = float(time_rate)  # a NumPy float32 would make the clock and rates float32
         t_end = self.t + self.dt * time_rate  # x 1.0 is exact: the paper's timing, bit for bit
         if self._interp is None:  # the command for the tick's end
-            ref = self.reference
-            phase = ref.phase_at(t_end) if self.controller.native is not None else None
-            if phase is not None and not ref.has_changes(phase):  # one compiled call
-                out = self.controller.compute_in_phase(ref, phase, t_end, time_rate, *offsets)
-            else:
-                out = self.controller.compute(at_rate(ref.sample(t_end), time_rate), *offsets)
+            out = self.controller.compute_at(self.reference, t_end, time_rate, *offsets)
             nxt = out.sample
         else:
             out = self._interp.output(self.t, self.reference, *offsets)
