@@ -152,6 +152,11 @@ def env_parts(env, steps: int, mode: str, seed: int = 0) -> dict[str, float]:
         timed("reward", real_rew),
     )
     u.session.step = timed("session", sess_step.__get__(u.session))
+    # the compiled physics (`native_ik`) calls mj_step from C++: its segment calls are timed as
+    # the physics (each with its Python call, about 1 us, which belongs outside it)
+    native_sim = u.session._native_sim
+    if native_sim is not None:
+        native_sim.advance = timed("physics", type(native_sim).advance.__get__(native_sim))
     per_step: dict[str, list[float]] = {k: [] for k in (*acc, "total")}
     try:
         for _ in range(steps):
@@ -170,6 +175,8 @@ def env_parts(env, steps: int, mode: str, seed: int = 0) -> dict[str, float]:
         ses.mujoco, u._observe, we.reward_terms = mujoco, real_obs, real_rew
         u.__dict__.pop("_observe", None)
         u.session.__dict__.pop("step", None)
+        if native_sim is not None:
+            native_sim.__dict__.pop("advance", None)
     # the derived parts per step, then their medians (not differences of medians)
     steps_ = range(len(per_step["total"]))
     per_step["session (without physics)"] = [

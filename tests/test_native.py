@@ -551,3 +551,112 @@ def test_native_load_names_pybind11_as_needed_to_load(fresh_cache, monkeypatch):
     monkeypatch.setitem(sys.modules, "pybind11", None)  # `import pybind11` raises ImportError
     with pytest.raises(native.NativeError, match="to build and to load(.|\\n)*dev extra"):
         native.load()
+
+
+def _session_pair():
+    """Two compiled sessions, the second with the Python physics and measurement (its
+    `NativeSim` dropped after the first reset, which builds it; later resets keep the choice)."""
+    from mahru_gym.sim.config import SimConfig
+    from mahru_gym.sim.session import NativeSim, WalkSession
+
+    sessions = [WalkSession(SimConfig(native_ik=1), torque_stats=False) for _ in range(2)]
+    ref = reference_for_path("turn_left")
+    for s in sessions:
+        s.reset(ref)
+    assert isinstance(sessions[0]._native_sim, NativeSim)
+    sessions[1]._native_sim = None
+    return sessions, ref
+
+
+def _same_tick(a, b):
+    for name in ("t", "sim_time", "pelvis_yaw", "pelvis_tilt"):
+        assert getattr(a, name) == getattr(b, name), name
+    for name in ("com", "com_vel", "foot_fz", "pelvis"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    assert (a.zmp is None) == (b.zmp is None)
+    if a.zmp is not None:
+        np.testing.assert_array_equal(a.zmp, b.zmp)
+
+
+@pytest.mark.parametrize("substep_sensors", [False, True])
+def test_native_physics_and_measurement_equal_the_python_path_bit_for_bit(built, substep_sensors):
+    """The compiled physics segments and measurement (`NativeSim`) step and measure the Python
+    path's simulation bit for bit: a turning walk with random CoM offsets, an actuation latency
+    and two pushes (the segments split at their windows), the second one a fall; every tick's
+    measurement, the state, the sensors and the ending are equal."""
+    sessions, ref = _session_pair()
+    rng = np.random.default_rng(5)
+    for s in sessions:
+        s.substep_sensors = substep_sensors
+        s.reset(ref, seed=3, qpos_noise=0.01)
+        s.latency_s = 0.0035
+        torso = s.model.body("torso").id
+        s.push(torso, (0.0, 40.0, 0.0), 0.513, 0.1)
+        s.push(torso, (400.0, 0.0, 0.0), 1.5, 0.2)
+    ticks = 0
+    while sessions[0].end is None:
+        off = rng.normal(0.0, 0.01, 3)
+        a, b = (s.step(off) for s in sessions)
+        _same_tick(a, b)
+        ticks += 1
+    assert ticks > 70 and sessions[0].end == sessions[1].end
+    assert sessions[0].end.reason.value == "fell"
+    d0, d1 = (s.data for s in sessions)
+    for name in ("qpos", "qvel", "act", "sensordata", "qacc_warmstart"):
+        np.testing.assert_array_equal(getattr(d0, name), getattr(d1, name), err_msg=name)
+    assert d0.time == d1.time
+
+
+def test_native_measurement_names_divergence_as_the_python_path(built):
+    """A servo command MuJoCo refuses (a target rate past its bound: it warns mjWARN_BADCTRL and
+    zeroes the controls) ends both paths' episodes with the same reason and detail; a tick after
+    a non-finite state too."""
+    sessions, ref = _session_pair()
+    for s in sessions:
+        s.step()
+    huge = np.full(34, 1e12)
+    a, b = (s.step(ctrl_offset=huge) for s in sessions)
+    _same_tick(a, b)
+    assert sessions[0].end == sessions[1].end
+    assert str(sessions[0].end) == "diverged: MuJoCo warning mjWARN_BADCTRL"
+    ends = []
+    for s in sessions:
+        s.reset(ref)
+        s.step()
+        s.data.qvel[3] = np.nan  # a state gone non-finite (MuJoCo would warn on the next step)
+        ends.append(str(s._check(s._measure(s.controller.compute(s._sample), 0.0, 0.0))))
+    assert ends == ["diverged: non-finite state"] * 2
+
+
+def test_native_physics_raises_mujocos_errors(built):
+    """A MuJoCo error inside a compiled physics call (its arena overflows) is MuJoCo's own
+    `FatalError` with MuJoCo's message, as on the Python path, not the process's exit; the
+    compiled core refuses a model it was not built for."""
+    import mujoco
+
+    from mahru_gym.sim.measure import FootWrenchSensors
+    from mahru_gym.sim.session import NativeSim
+
+    boxes = "".join(
+        f'<body pos="0 0 {0.1 + 0.25 * i}"><freejoint/><geom type="box" size=".1 .1 .1"/></body>'
+        for i in range(8)
+    )
+    xml = f"""<mujoco><size memory="32K"/><worldbody><geom type="plane" size="5 5 .1"/>{boxes}
+      <body name="foot"><freejoint/><geom type="box" size=".1 .1 .02" pos="1 1 .02"/>
+      <site name="a"/><site name="b"/></body></worldbody>
+      <sensor><force site="a"/><torque site="a"/></sensor></mujoco>"""
+    m = mujoco.MjModel.from_xml_string(xml)
+    py_d, nat_d = mujoco.MjData(m), mujoco.MjData(m)
+    with pytest.raises(mujoco.FatalError) as py_err:
+        mujoco.mj_step(m, py_d, nstep=300)
+    foot = m.body("foot").id
+    sensors = FootWrenchSensors((0, 1), (0, 1), (0, 0), (3, 3), (foot, foot), (1.0, 1.0))
+    sim = NativeSim(m, sensors, foot)
+    with pytest.raises(mujoco.FatalError, match="mj_stackAlloc: out of memory") as nat_err:
+        for _ in range(300):
+            sim.advance(m, nat_d, 1, True, False)
+    assert str(nat_err.value).split(",")[0] == str(py_err.value).split(",")[0]
+    assert nat_d.time == py_d.time  # the same step failed
+    other = load_mujoco()
+    with pytest.raises(ValueError, match="not the one this core was built for"):
+        sim.measure(other, mujoco.MjData(other))

@@ -97,6 +97,7 @@ def compile_command() -> list[str]:
         )
     if not (prefix / "include" / "pinocchio").is_dir():
         raise NativeError(f"no Pinocchio headers under {prefix / 'include'} (the pin wheel's)")
+    mj_include, mj_library = _mujoco_paths()
     # -DNDEBUG: Pinocchio asserts `model.check(data)` (a walk over every joint) in each
     # algorithm, and Eigen checks every index; with the asserts a tick's solve cost about 100 us
     # instead of 32 (docs/SPEED.md). The cores check their inputs' sizes themselves.
@@ -106,10 +107,27 @@ def compile_command() -> list[str]:
         *(f"-D{d}" for d in _DEFINES),
         f"-I{prefix / 'include'}", f"-I{prefix / 'include' / 'eigen3'}",
         f"-I{pybind11.get_include()}", f"-I{sysconfig.get_paths()['include']}",
+        f"-I{mj_include}",
         f"-L{prefix / 'lib'}", "-lpinocchio_default", "-lboost_serialization",
         f"-Wl,-rpath,{prefix / 'lib'}",
+        str(mj_library), f"-Wl,-rpath,{mj_library.parent}",
     ]  # fmt: skip
     return cmd  # `build` adds its own `-o` (a temporary file of its own)
+
+
+def _mujoco_paths() -> tuple[Path, Path]:
+    """The `mujoco` wheel's C headers folder and its MuJoCo library (the one its Python
+    bindings load, so the core's MuJoCo calls run in the same library as theirs)."""
+    import mujoco
+
+    root = Path(mujoco.__file__).resolve().parent
+    libs = sorted(root.glob("libmujoco.so*")) + sorted(root.glob("libmujoco*.dylib"))
+    if not (root / "include" / "mujoco" / "mujoco.h").is_file() or not libs:
+        raise NativeError(
+            f"no MuJoCo headers or library in the mujoco wheel at {root} (the compiled core calls "
+            "MuJoCo's C API: include/mujoco/mujoco.h and libmujoco)"
+        )
+    return root / "include", libs[0]
 
 
 def build_path() -> Path:
@@ -120,11 +138,11 @@ def build_path() -> Path:
 
 def _path_for(cmd: list[str]) -> Path:
     """`build_path` for the compile command `cmd`."""
+    import mujoco
     import pinocchio
 
-    key = hashlib.sha256(
-        "\n".join([SOURCE.read_text(), " ".join(cmd), pinocchio.__version__, sys.version]).encode()
-    ).hexdigest()[:16]
+    parts = [SOURCE.read_text(), " ".join(cmd), pinocchio.__version__, mujoco.__version__]
+    key = hashlib.sha256("\n".join([*parts, sys.version]).encode()).hexdigest()[:16]
     return cache_dir() / key / f"ik_core{sysconfig.get_config_var('EXT_SUFFIX')}"
 
 
@@ -209,7 +227,8 @@ def load() -> ModuleType:
     global _loaded
     if _loaded is not None:
         return _loaded
-    import pinocchio  # noqa: F401  (its libraries are loaded first, for the core to link to)
+    import mujoco  # noqa: F401  (its library and Pinocchio's are loaded first, for the core
+    import pinocchio  # noqa: F401  to link to)
 
     path = build_path()
     if not path.exists():

@@ -18,11 +18,15 @@
 #include <pinocchio/spatial.hpp>
 
 #include <Eigen/LU>
+#include <mujoco/mujoco.h>
 #include <pybind11/eigen.h>
 #include <pybind11/pybind11.h>
 
 #include <algorithm>
+#include <csetjmp>
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
 #include <stdexcept>
 #include <string>
 
@@ -48,6 +52,50 @@ double wrap_angle(double a) {
     r = 0.0;
   }
   return r - M_PI;
+}
+
+// MuJoCo's errors inside SimCore's calls: MuJoCo's default handler prints and exits the process;
+// this one jumps back to the call, which hands the message to Python (as mujoco.FatalError, the
+// Python bindings' own way: setjmp before entering MuJoCo, longjmp from its error handler, no C++
+// exception thrown through C frames). Other messages (warnings) go to the handler that was
+// active before. The handler is MuJoCo's global one, set for the call only: a process steps its
+// sessions from one thread.
+thread_local std::jmp_buf mj_jump;
+thread_local char mj_error[1200];
+thread_local mjfLogHandler mj_previous = nullptr;
+
+void on_mujoco_message(const mjLogMessage* msg) {
+  if (msg->level != mjLOG_ERROR) {
+    mju_setLogHandler(mj_previous);  // NULL: MuJoCo's default one
+    mju_message(msg);
+    mju_setLogHandler(&on_mujoco_message);
+    return;
+  }
+  std::snprintf(mj_error, sizeof mj_error, "%s%s%s", msg->func ? msg->func : "",
+                msg->func ? ": " : "", msg->subject);
+  std::longjmp(mj_jump, 1);
+}
+
+// `n_off` mj_step calls with the sensor stage off, then `n_on` with it on (the model's disable
+// flags restored after), then mj_subtreeVel if `subtree`; false after a MuJoCo error (its
+// message in mj_error). No object with a destructor lives in this frame (setjmp / longjmp).
+bool guarded_mujoco(mjModel* m, mjData* d, int n_off, int n_on, bool subtree) {
+  const int flags = m->opt.disableflags;
+  mj_previous = mju_setLogHandler(&on_mujoco_message);
+  if (setjmp(mj_jump) == 0) {
+    if (n_off > 0) {
+      m->opt.disableflags = flags | mjDSBL_SENSOR;
+      for (int i = 0; i < n_off; ++i) mj_step(m, d);
+      m->opt.disableflags = flags;
+    }
+    for (int i = 0; i < n_on; ++i) mj_step(m, d);
+    if (subtree) mj_subtreeVel(m, d);
+    mju_setLogHandler(mj_previous);
+    return true;
+  }
+  m->opt.disableflags = flags;
+  mju_setLogHandler(mj_previous);
+  return false;
 }
 
 }  // namespace
@@ -647,6 +695,123 @@ class EstimatorCore {
   Vec q_, v_;
 };
 
+// The physics segments and the measurement of mahru_gym.sim.session.WalkSession on MuJoCo's C
+// API (`_advance`, `_measure`, the state part of `_check`), on the session's own mjModel and
+// mjData (their `_address`): the same MuJoCo calls and the same float expressions in the same
+// order (`sim.measure.zmp_of_feet`, the pelvis yaw and tilt), so the results are the Python
+// path's bit for bit (tests/test_native.py).
+class SimCore {
+ public:
+  // the ids of `sim.measure.FootWrenchSensors` (left, right) and the pelvis body
+  SimCore(int root_body, const Eigen::Vector2i& site_ids, const Eigen::Vector2i& sole_ids,
+          const Eigen::Vector2i& force_adr, const Eigen::Vector2i& torque_adr,
+          const Eigen::Vector2i& foot_body_ids, const Eigen::Vector2d& foot_mass, int nbody,
+          int nsite, int nsensordata)
+      : root_(root_body), site_(site_ids), sole_(sole_ids), force_(force_adr),
+        torque_(torque_adr), foot_(foot_body_ids), foot_mass_(foot_mass), nbody_(nbody),
+        nsite_(nsite), nsensordata_(nsensordata) {
+    auto in = [](int x, int n) { return 0 <= x && x < n; };
+    bool ok = in(root_body, nbody);
+    for (int k = 0; k < 2; ++k)
+      ok = ok && in(site_ids[k], nsite) && in(sole_ids[k], nsite) && in(foot_body_ids[k], nbody) &&
+           in(force_adr[k], nsensordata - 2) && in(torque_adr[k], nsensordata - 2);
+    if (!ok) throw std::invalid_argument("an id is outside the model's bodies, sites or sensors");
+  }
+
+  // `k` physics steps of one segment (`WalkSession._advance`): without substep sensors the
+  // sensor stage is off but on the tick's `last` step -> "" or MuJoCo's error message
+  std::string advance(std::uintptr_t m_addr, std::uintptr_t d_addr, int k, bool last,
+                      bool substep_sensors) {
+    mjModel* m = model(m_addr);
+    if (k < 1) throw std::invalid_argument("k must be >= 1");
+    const int n_off = substep_sensors ? 0 : (last ? k - 1 : k);
+    if (!guarded_mujoco(m, reinterpret_cast<mjData*>(d_addr), n_off, k - n_off, false))
+      return std::string(mj_error);
+    return std::string();
+  }
+
+  // `WalkSession._measure` and the state of `_check` -> (18,): whether a foot carries the
+  // ZMP's minimum load (1, else 0) and the ZMP x, y [m] (NaN without), the vertical ground
+  // loads (left, right) [N], the CoM (3) and its velocity (3) (`subtree_com`,
+  // `subtree_linvel` of the pelvis after mj_subtreeVel), the pelvis position (3), yaw and tilt
+  // [rad], whether qpos and qvel are finite (1, else 0), the first of MuJoCo's divergence
+  // warnings with a count (mjWARN_BADQPOS, BADQVEL, BADQACC, BADCTRL, in that order), else -1;
+  // a MuJoCo error in mj_subtreeVel -> RuntimeError
+  Vec measure(std::uintptr_t m_addr, std::uintptr_t d_addr) {
+    mjModel* m = model(m_addr);
+    mjData* d = reinterpret_cast<mjData*>(d_addr);
+    if (!guarded_mujoco(m, d, 0, 0, true)) throw std::runtime_error(mj_error);
+    Vec out(18);
+    const double gz = m->opt.gravity[2];
+    double num_x = 0.0, num_y = 0.0, den = 0.0;
+    for (int k = 0; k < 2; ++k) {  // sim.measure.zmp_of_feet
+      const double* r = d->site_xmat + 9 * site_[k];
+      const double* f = d->sensordata + force_[k];
+      const double* t = d->sensordata + torque_[k];
+      const double* p = d->site_xpos + 3 * site_[k];
+      const double* c = d->xipos + 3 * foot_[k];
+      const double w = foot_mass_[k] * gz;
+      const double sole_z = d->site_xpos[3 * sole_[k] + 2];
+      const double gx = -(r[0] * f[0] + r[1] * f[1] + r[2] * f[2]);
+      const double gy = -(r[3] * f[0] + r[4] * f[1] + r[5] * f[2]);
+      const double gzf = -(r[6] * f[0] + r[7] * f[1] + r[8] * f[2] + w);
+      const double tx = -(r[0] * t[0] + r[1] * t[1] + r[2] * t[2]) - (c[1] - p[1]) * w;
+      const double ty = -(r[3] * t[0] + r[4] * t[1] + r[5] * t[2]) + (c[0] - p[0]) * w;
+      out[3 + k] = gzf;
+      if (gzf < FZ_MIN_N) continue;
+      const double h = p[2] - sole_z;
+      num_x += (p[0] - (ty + h * gx) / gzf) * gzf;
+      num_y += (p[1] + (tx - h * gy) / gzf) * gzf;
+      den += gzf;
+    }
+    if (den > 0) {
+      out[0] = 1.0;
+      out[1] = num_x / den;
+      out[2] = num_y / den;
+    } else {
+      out[0] = 0.0;
+      out[1] = out[2] = NAN;
+    }
+    const int b = root_;
+    for (int i = 0; i < 3; ++i) {
+      out[5 + i] = d->subtree_com[3 * b + i];
+      out[8 + i] = d->subtree_linvel[3 * b + i];
+      out[11 + i] = d->xpos[3 * b + i];
+    }
+    const double* rot = d->xmat + 9 * b;
+    out[14] = std::atan2(rot[3], rot[0]);
+    out[15] = std::acos(std::min(std::max(rot[8], -1.0), 1.0));
+    bool finite = true;
+    for (int i = 0; i < m->nq && finite; ++i) finite = std::isfinite(d->qpos[i]);
+    for (int i = 0; i < m->nv && finite; ++i) finite = std::isfinite(d->qvel[i]);
+    out[16] = finite ? 1.0 : 0.0;
+    out[17] = -1.0;
+    for (int w : {mjWARN_BADQPOS, mjWARN_BADQVEL, mjWARN_BADQACC, mjWARN_BADCTRL}) {
+      if (d->warning[w].number > 0) {
+        out[17] = w;
+        break;
+      }
+    }
+    return out;
+  }
+
+ private:
+  static constexpr double FZ_MIN_N = 15.0;  // sim.measure.FZ_MIN_N
+
+  // the model at `m_addr`, checked against the sizes the ids were checked for
+  mjModel* model(std::uintptr_t m_addr) const {
+    mjModel* m = reinterpret_cast<mjModel*>(m_addr);
+    if (m == nullptr || m->nbody != nbody_ || m->nsite != nsite_ || m->nsensordata != nsensordata_)
+      throw std::invalid_argument("the model is not the one this core was built for");
+    return m;
+  }
+
+  int root_;
+  Eigen::Vector2i site_, sole_, force_, torque_, foot_;
+  Eigen::Vector2d foot_mass_;
+  int nbody_, nsite_, nsensordata_;
+};
+
 PYBIND11_MODULE(ik_core, m) {
   py::class_<IkCore>(m, "IkCore")
       .def(py::init<const std::string&, const Vec&, int, int, int, int, const Vec&, const Vec&,
@@ -660,4 +825,10 @@ PYBIND11_MODULE(ik_core, m) {
                     int, int, const Vec3&, const Vec3&, double, double>())
       .def("kinematics", &EstimatorCore::kinematics)
       .def("observe", &EstimatorCore::observe);
+  py::class_<SimCore>(m, "SimCore")
+      .def(py::init<int, const Eigen::Vector2i&, const Eigen::Vector2i&, const Eigen::Vector2i&,
+                    const Eigen::Vector2i&, const Eigen::Vector2i&, const Eigen::Vector2d&, int,
+                    int, int>())
+      .def("advance", &SimCore::advance)
+      .def("measure", &SimCore::measure);
 }

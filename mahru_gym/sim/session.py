@@ -73,6 +73,45 @@ def step_without_sensors(model: mujoco.MjModel, data: mujoco.MjData, nstep: int)
         model.opt.disableflags = flags
 
 
+class NativeSim:
+    """The session's physics segments and measurement in compiled code (`mahru_gym.native`'s
+    `SimCore`, with `SimConfig.native_ik`): `WalkSession._advance` and `_measure`, and the
+    state of `_check`, each one call on MuJoCo's C API on the session's own model and data
+    (their `_address`). The same MuJoCo calls and the same float expressions in the same order,
+    so the session's ticks are the Python path's bit for bit (tests/test_native.py). A MuJoCo
+    error inside a call is raised as `mujoco.FatalError`, as the Python bindings raise it.
+
+    Raises:
+        NativeError: the core is not built (the message names the build command).
+    """
+
+    def __init__(self, model: mujoco.MjModel, sensors: FootWrenchSensors, root_body: int) -> None:
+        from mahru_gym import native
+
+        def pair(ids) -> np.ndarray:
+            return np.array(ids, dtype=np.int32)
+
+        self._core = native.load().SimCore(
+            root_body, pair(sensors.site_ids), pair(sensors.sole_ids), pair(sensors.force_adr),
+            pair(sensors.torque_adr), pair(sensors.foot_body_ids),
+            np.array(sensors.foot_mass, dtype=float), model.nbody, model.nsite, model.nsensordata,
+        )  # fmt: skip
+
+    def advance(
+        self, model: mujoco.MjModel, data: mujoco.MjData, k: int, last: bool, sensors: bool
+    ) -> None:
+        """`k` physics steps, the sensor stage off but on the `last` step unless `sensors`."""
+        err = self._core.advance(model._address, data._address, k, last, sensors)
+        if err:
+            raise mujoco.FatalError(err)
+
+    def measure(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+        """(18,): the F/T ZMP flag and x, y (NaN without), the vertical loads (2), CoM (3), its
+        velocity (3), pelvis position (3), yaw, tilt, whether the state is finite, the first
+        divergence warning's `mjtWarning` with a count (or -1): `SimCore.measure`."""
+        return self._core.measure(model._address, data._address)
+
+
 N_CTRL = 34
 TIME_RATE_MAX = 3.0  # the largest reference playback rate of `WalkSession.step`
 LATENCY_MAX_S = 1.0  # the largest actuation latency `latency_s` takes [s]
@@ -234,6 +273,8 @@ class WalkSession:
         self._pushes: list[Push] = []
         self._start_cache: dict[tuple, np.ndarray] = {}
         self._native: NativeIk | None = None  # the compiled IK (config.native_ik), built once
+        self._native_sim: NativeSim | None = None  # the compiled physics and measurement, too
+        self._measured: np.ndarray | None = None  # the last compiled measurement
         self._sample: ReferenceSample | None = None
 
     @property
@@ -331,6 +372,7 @@ class WalkSession:
         ik_config = IkConfig(iterations=cfg.ik_iterations)
         if cfg.native_ik and self._native is None:  # one compiled core per session, reused
             self._native = NativeIk(self.pin_model, q_start, ik_config, bool(cfg.feedforward))
+            self._native_sim = NativeSim(self.model, self.sensors, self.root_body)
         self.controller = WalkingController(
             self.pin_model,
             self.spec,
@@ -593,6 +635,9 @@ class WalkSession:
         dynamics, and the last step computes every reading again (`sensordata` of the state
         before that step, as MuJoCo always reports it)."""
         m, d = self.model, self.data
+        if self._native_sim is not None:
+            self._native_sim.advance(m, d, k, last, self.substep_sensors)
+            return
         if self.substep_sensors:
             mujoco.mj_step(m, d, nstep=k)
             return
@@ -612,6 +657,24 @@ class WalkSession:
 
     def _measure(self, out: ControlOutput, ratio: float, demand: float) -> Tick:
         m, d = self.model, self.data
+        if self._native_sim is not None:
+            v = self._measured = self._native_sim.measure(m, d)
+            return filled(
+                Tick,
+                t=self.t,
+                sim_time=float(d.time),
+                com=v[5:8],
+                com_vel=v[8:11],
+                zmp=None if v[0] == 0.0 else v[1:3],
+                foot_fz=v[3:5],
+                pelvis=v[11:14],
+                pelvis_yaw=float(v[14]),
+                pelvis_tilt=float(v[15]),
+                torque_ratio=ratio,
+                torque_demand_ratio=demand,
+                reference=self._sample,
+                control=out,
+            )
         zmp, fz = self._ft_zmp()
         b = self.root_body
         rot = d.xmat[b].tolist()
@@ -660,13 +723,21 @@ class WalkSession:
 
     def _check(self, tick: Tick) -> Ending | None:
         d, cfg = self.data, self.config
-        if not math.isfinite(float(d.qpos.sum()) + float(d.qvel.sum())):  # cheap test first
-            if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
+        if self._native_sim is not None:  # the state of the tick's compiled measurement
+            v = self._measured
+            if v[16] == 0.0:
                 return Ending(EndReason.DIVERGED, "non-finite state")
-        counts = d.warning.number.tolist()
-        for w in _DIVERGENCE_WARNINGS:
-            if counts[w] > 0:  # MuJoCo has reset the state: the episode is over
-                return Ending(EndReason.DIVERGED, f"MuJoCo warning {w.name}")
+            if v[17] >= 0.0:  # MuJoCo has reset the state: the episode is over
+                name = mujoco.mjtWarning(int(v[17])).name
+                return Ending(EndReason.DIVERGED, f"MuJoCo warning {name}")
+        else:
+            if not math.isfinite(float(d.qpos.sum()) + float(d.qvel.sum())):  # cheap test first
+                if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
+                    return Ending(EndReason.DIVERGED, "non-finite state")
+            counts = d.warning.number.tolist()
+            for w in _DIVERGENCE_WARNINGS:
+                if counts[w] > 0:  # MuJoCo has reset the state: the episode is over
+                    return Ending(EndReason.DIVERGED, f"MuJoCo warning {w.name}")
         if tick.pelvis[2] < cfg.fall_height_m:
             return Ending(
                 EndReason.FELL, f"pelvis height {tick.pelvis[2]:.2f} m < {cfg.fall_height_m} m"
