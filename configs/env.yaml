@@ -7,7 +7,7 @@ episode:
   policy_hz: 50.0             # policy rate, a divisor of 200 Hz; one control tick per step from 50 Hz up [Hz]
   episode_s: 20.0             # time limit (truncation) [s]
   calm_episode_prob: 0.0      # chance that an episode has no pushes, flat ground, nominal model
-  native_ik: false            # the IK + feed-forward and the observation compiled (python -m mahru_gym.native build first)
+  native_ik: false            # the IK + feed-forward, physics, measurement and observation compiled (python -m mahru_gym.native build first)
 command:
   command: null               # fixed (vx, vy, yaw_rate) [m/s, m/s, rad/s]; null: drawn per episode
   path: null                  # a named walk (straight, ..., zigzag) instead of velocity commands

@@ -653,10 +653,50 @@ def test_native_physics_raises_mujocos_errors(built):
     sensors = FootWrenchSensors((0, 1), (0, 1), (0, 0), (3, 3), (foot, foot), (1.0, 1.0))
     sim = NativeSim(m, sensors, foot)
     with pytest.raises(mujoco.FatalError, match="mj_stackAlloc: out of memory") as nat_err:
-        for _ in range(300):
-            sim.advance(m, nat_d, 1, True, False)
+        sim.advance(m, nat_d, 300, True, False)  # one segment, the sensor stage off
     assert str(nat_err.value).split(",")[0] == str(py_err.value).split(",")[0]
     assert nat_d.time == py_d.time  # the same step failed
+    assert m.opt.disableflags == 0  # the sensor stage on again
+    mujoco.mj_step(m, mujoco.MjData(m))  # MuJoCo's handlers are back: this one steps on
+
+    def raising(model, data):
+        raise KeyError("from a control callback")
+
+    mujoco.set_mjcb_control(raising)  # a Python callback's exception is raised as itself
+    try:
+        for step in (lambda d: mujoco.mj_step(m, d), lambda d: sim.advance(m, d, 1, True, False)):
+            with pytest.raises(KeyError, match="from a control callback"):
+                step(mujoco.MjData(m))
+    finally:
+        mujoco.set_mjcb_control(None)
     other = load_mujoco()
     with pytest.raises(ValueError, match="not the one this core was built for"):
         sim.measure(other, mujoco.MjData(other))
+
+
+def test_native_physics_passes_mujocos_warnings_on(built, capfd, tmp_path, monkeypatch):
+    """MuJoCo's warnings inside a compiled physics call reach MuJoCo's handler as on the Python
+    path (printed and logged), not dropped."""
+    import mujoco
+
+    from mahru_gym.sim.measure import FootWrenchSensors
+    from mahru_gym.sim.session import NativeSim
+
+    monkeypatch.chdir(tmp_path)  # MuJoCo's default handler appends to ./MUJOCO_LOG.TXT
+    m = mujoco.MjModel.from_xml_string(
+        """<mujoco><worldbody><body name="b"><joint name="j" type="slide"/><geom size=".1"/>
+        <site name="a"/></body></worldbody><actuator><motor joint="j"/></actuator>
+        <sensor><force site="a"/><torque site="a"/></sensor></mujoco>"""
+    )
+    b = m.body("b").id
+    sim = NativeSim(m, FootWrenchSensors((0, 0), (0, 0), (0, 0), (3, 3), (b, b), (1, 1)), b)
+    printed = []
+    for step in (lambda d: mujoco.mj_step(m, d), lambda d: sim.advance(m, d, 1, True, False)):
+        d = mujoco.MjData(m)
+        d.ctrl[:] = 1e12  # MuJoCo warns (mjWARN_BADCTRL) and zeroes the controls
+        step(d)
+        assert d.warning[mujoco.mjtWarning.mjWARN_BADCTRL].number == 1
+        out = capfd.readouterr()
+        printed.append((out.out + out.err).count("huge value in CTRL"))
+    assert printed == [1, 1]
+    assert (tmp_path / "MUJOCO_LOG.TXT").read_text().count("huge value in CTRL") == 2

@@ -64,8 +64,9 @@ class EnvConfig:
     )
     native_ik: bool = flag(
         False,
-        "the IK + feed-forward and the observation (its estimator included) in compiled code "
-        "(`python -m mahru_gym.native build` first; equal to the Python path to rounding)",
+        "the IK + feed-forward, the physics segments and measurement, and the observation (its "
+        "estimator included) in compiled code (`python -m mahru_gym.native build` first; equal "
+        "to the Python path to rounding)",
     )
     # commands
     command: tuple[float, float, float] | None = None  # fixed (vx, vy, yaw_rate); None: drawn

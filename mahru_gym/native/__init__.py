@@ -1,30 +1,36 @@
-"""The compiled IK + feed-forward of a control tick and the env's estimator and observation
-(opt-in; the Python path is the default).
+"""The compiled IK + feed-forward of a control tick, the session's physics segments and
+measurement, and the env's estimator and observation (opt-in; the Python path is the default).
 
 `ik_core.cpp` (beside this file) ports `WholeBodyIK.solve` and `Feedforward.torques` to
 Pinocchio's C++ API, so that one tick's IK and feed-forward are one call instead of about 40
 small Pinocchio and numpy calls (docs/SPEED.md: "The compiled IK and feed-forward"), and the
 env's `Estimator.observe` (`envs.observations.NativeEstimator`: the forward kinematics of the
-nominal model, the F/T ZMP in its frames and the observation's assembly, in one call). It is built
-against the installed `pin` wheel's headers and libraries, on this machine, on request:
+nominal model, the F/T ZMP in its frames and the observation's assembly, in one call), and
+`WalkSession`'s physics segments and measurement on MuJoCo's C API (`sim.session.NativeSim`:
+the same MuJoCo calls and float expressions as the Python path, bit for bit). It is built
+against the installed `pin` wheel's headers and libraries and the `mujoco` wheel's headers and
+library (the one its Python bindings load), on this machine, on request:
 
     python -m mahru_gym.native build      # about 2 minutes; needs a C++17 compiler (g++ or clang)
 
 and then used where a session asks for it (`SimConfig.native_ik`, the env's `native_ik=True`).
-`python -m mahru_gym.native build --force` compiles again and replaces a cached build (one that
-is broken or truncated: `load` then says so). The build goes to a cache folder
-(`MAHRU_GYM_NATIVE_DIR`, default `~/.cache/mahru_gym/native`), one subfolder per source,
-compiler command (flags, include paths, the `pin` library's rpath) and `pin` version, so a new
-`pin` or a changed source builds anew and an old build is never loaded against another
-Pinocchio. Building and loading both need two packages the rest of the project does not (both
-in the `dev` extra): `cmeel-eigen` (Eigen's headers; the `pin` wheel has none) and `pybind11`;
-loading needs them because the cache key hashes the compile command, pybind11's include path in
-it. A build is compiled to a temporary file of its own beside the target and moved into place
-in one step, so concurrent builds (two test runs on a fresh cache) each leave a whole file.
+`python -m mahru_gym.native build --force` compiles again and replaces a cached build (one that is
+broken or truncated: `load` then says so). The build goes to a cache folder
+(`MAHRU_GYM_NATIVE_DIR`, default `~/.cache/mahru_gym/native`), one subfolder per source, compiler
+command (flags, include paths, the `pin` and `mujoco` libraries and rpaths) and `pin` and `mujoco`
+version, so a new `pin` or `mujoco` or a changed source builds anew and an old build is never
+loaded against another Pinocchio or MuJoCo (the `mujoco` wheel's own library and headers are
+needed: a MuJoCo built elsewhere, e.g. conda's, is not looked for). Building and loading both need
+two packages the rest of the project does not (both in the `dev` extra): `cmeel-eigen` (Eigen's
+headers; the `pin` wheel has none) and `pybind11`; loading needs them because the cache key hashes
+the compile command, pybind11's include path in it. A build is compiled to a temporary file of its
+own beside the target and moved into place in one step, so concurrent builds (two test runs on a
+fresh cache) each leave a whole file.
 
 The compiled path solves the same equations in the same order; its LU factorisation is Eigen's
 partial-pivot one instead of LAPACK's `dgetrf`, so results agree to rounding (about 1e-13 rad in
-the joint targets), not bit for bit: a session with it is another, equally valid, simulation.
+the joint targets), not bit for bit: a session with it is another, equally valid, simulation
+(its physics and measurement alone are the Python path's bit for bit).
 """
 
 from __future__ import annotations
@@ -101,8 +107,11 @@ def compile_command() -> list[str]:
     # -DNDEBUG: Pinocchio asserts `model.check(data)` (a walk over every joint) in each
     # algorithm, and Eigen checks every index; with the asserts a tick's solve cost about 100 us
     # instead of 32 (docs/SPEED.md). The cores check their inputs' sizes themselves.
+    # -ffp-contract=off: no fused multiply-adds where the target has them (aarch64, or x86-64
+    # with -mfma), so the physics' measurement stays the Python expressions', bit for bit.
     cmd = [
-        os.environ.get("CXX", "c++"), "-O2", "-DNDEBUG", "-w", "-shared", "-fPIC", "-std=c++17",
+        os.environ.get("CXX", "c++"), "-O2", "-DNDEBUG", "-ffp-contract=off", "-w", "-shared",
+        "-fPIC", "-std=c++17",
         str(SOURCE),
         *(f"-D{d}" for d in _DEFINES),
         f"-I{prefix / 'include'}", f"-I{prefix / 'include' / 'eigen3'}",

@@ -55,20 +55,22 @@ double wrap_angle(double a) {
 }
 
 // MuJoCo's errors inside SimCore's calls: MuJoCo's default handler prints and exits the process;
-// this one jumps back to the call, which hands the message to Python (as mujoco.FatalError, the
-// Python bindings' own way: setjmp before entering MuJoCo, longjmp from its error handler, no C++
-// exception thrown through C frames). Other messages (warnings) go to the handler that was
-// active before. The handler is MuJoCo's global one, set for the call only: a process steps its
-// sessions from one thread.
+// this one jumps back to the call, which raises them in Python as mujoco.FatalError, the Python
+// bindings' own way (python/mujoco/errors.h): setjmp before entering MuJoCo, longjmp from the
+// log handler, no C++ exception thrown through C frames. The handler is the calling thread's
+// (MuJoCo's per-thread one, as the bindings set it; MuJoCo's global one for the call where a
+// MuJoCo lacks it: then a process must step MuJoCo from one thread). Other messages (warnings)
+// go to the handler that was active before, called directly (MuJoCo's dispatch ignores a
+// message sent from inside a handler).
+extern "C" mjfLogHandler _mjPRIVATE_setTlsLogHandler(mjfLogHandler) __attribute__((weak));
+extern "C" mjfLogHandler _mjPRIVATE_getGlobalLogHandler(void) __attribute__((weak));
 thread_local std::jmp_buf mj_jump;
 thread_local char mj_error[1200];
-thread_local mjfLogHandler mj_previous = nullptr;
+thread_local mjfLogHandler mj_forward = nullptr;
 
 void on_mujoco_message(const mjLogMessage* msg) {
   if (msg->level != mjLOG_ERROR) {
-    mju_setLogHandler(mj_previous);  // NULL: MuJoCo's default one
-    mju_message(msg);
-    mju_setLogHandler(&on_mujoco_message);
+    if (mj_forward != nullptr) mj_forward(msg);
     return;
   }
   std::snprintf(mj_error, sizeof mj_error, "%s%s%s", msg->func ? msg->func : "",
@@ -76,12 +78,35 @@ void on_mujoco_message(const mjLogMessage* msg) {
   std::longjmp(mj_jump, 1);
 }
 
+// install the handler; -> the one to put back (`restore_handler`)
+mjfLogHandler install_handler() {
+  if (_mjPRIVATE_setTlsLogHandler != nullptr) {
+    mjfLogHandler prev = _mjPRIVATE_setTlsLogHandler(&on_mujoco_message);
+    mj_forward = prev != nullptr ? prev
+                 : _mjPRIVATE_getGlobalLogHandler != nullptr ? _mjPRIVATE_getGlobalLogHandler()
+                                                             : nullptr;
+    return prev;
+  }
+  mjfLogHandler prev = mju_setLogHandler(&on_mujoco_message);  // never NULL: the default's
+  mj_forward = prev;
+  return prev;
+}
+
+void restore_handler(mjfLogHandler prev) {
+  if (_mjPRIVATE_setTlsLogHandler != nullptr) {
+    _mjPRIVATE_setTlsLogHandler(prev);
+  } else {
+    mju_setLogHandler(prev);
+  }
+  mj_forward = nullptr;
+}
+
 // `n_off` mj_step calls with the sensor stage off, then `n_on` with it on (the model's disable
 // flags restored after), then mj_subtreeVel if `subtree`; false after a MuJoCo error (its
 // message in mj_error). No object with a destructor lives in this frame (setjmp / longjmp).
 bool guarded_mujoco(mjModel* m, mjData* d, int n_off, int n_on, bool subtree) {
   const int flags = m->opt.disableflags;
-  mj_previous = mju_setLogHandler(&on_mujoco_message);
+  const mjfLogHandler prev = install_handler();
   if (setjmp(mj_jump) == 0) {
     if (n_off > 0) {
       m->opt.disableflags = flags | mjDSBL_SENSOR;
@@ -90,14 +115,26 @@ bool guarded_mujoco(mjModel* m, mjData* d, int n_off, int n_on, bool subtree) {
     }
     for (int i = 0; i < n_on; ++i) mj_step(m, d);
     if (subtree) mj_subtreeVel(m, d);
-    mju_setLogHandler(mj_previous);
+    restore_handler(prev);
     return true;
   }
   m->opt.disableflags = flags;
-  mju_setLogHandler(mj_previous);
+  restore_handler(prev);
   return false;
 }
 
+// a MuJoCo error, raised in Python as mujoco.FatalError (the module's exception translator)
+struct MujocoFatalError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// after a failed `guarded_mujoco` (with the GIL held): a Python callback's exception (a MuJoCo
+// callback set from Python that raised: the bindings' trampoline ends in mju_error), else
+// MuJoCo's error
+[[noreturn]] void raise_mujoco_error() {
+  if (PyErr_Occurred()) throw py::error_already_set();
+  throw MujocoFatalError(mj_error);
+}
 }  // namespace
 
 class IkCore {
@@ -719,15 +756,18 @@ class SimCore {
   }
 
   // `k` physics steps of one segment (`WalkSession._advance`): without substep sensors the
-  // sensor stage is off but on the tick's `last` step -> "" or MuJoCo's error message
-  std::string advance(std::uintptr_t m_addr, std::uintptr_t d_addr, int k, bool last,
-                      bool substep_sensors) {
+  // sensor stage is off but on the tick's `last` step (a MuJoCo error: mujoco.FatalError)
+  void advance(std::uintptr_t m_addr, std::uintptr_t d_addr, int k, bool last,
+               bool substep_sensors) {
     mjModel* m = model(m_addr);
     if (k < 1) throw std::invalid_argument("k must be >= 1");
     const int n_off = substep_sensors ? 0 : (last ? k - 1 : k);
-    if (!guarded_mujoco(m, reinterpret_cast<mjData*>(d_addr), n_off, k - n_off, false))
-      return std::string(mj_error);
-    return std::string();
+    bool ok;
+    {
+      py::gil_scoped_release nogil;  // as the bindings' mj_step
+      ok = guarded_mujoco(m, reinterpret_cast<mjData*>(d_addr), n_off, k - n_off, false);
+    }
+    if (!ok) raise_mujoco_error();
   }
 
   // `WalkSession._measure` and the state of `_check` -> (18,): whether a foot carries the
@@ -736,11 +776,11 @@ class SimCore {
   // `subtree_linvel` of the pelvis after mj_subtreeVel), the pelvis position (3), yaw and tilt
   // [rad], whether qpos and qvel are finite (1, else 0), the first of MuJoCo's divergence
   // warnings with a count (mjWARN_BADQPOS, BADQVEL, BADQACC, BADCTRL, in that order), else -1;
-  // a MuJoCo error in mj_subtreeVel -> RuntimeError
+  // (a MuJoCo error in mj_subtreeVel: mujoco.FatalError)
   Vec measure(std::uintptr_t m_addr, std::uintptr_t d_addr) {
     mjModel* m = model(m_addr);
     mjData* d = reinterpret_cast<mjData*>(d_addr);
-    if (!guarded_mujoco(m, d, 0, 0, true)) throw std::runtime_error(mj_error);
+    if (!guarded_mujoco(m, d, 0, 0, true)) raise_mujoco_error();
     Vec out(18);
     const double gz = m->opt.gravity[2];
     double num_x = 0.0, num_y = 0.0, den = 0.0;
@@ -813,6 +853,16 @@ class SimCore {
 };
 
 PYBIND11_MODULE(ik_core, m) {
+  // MujocoFatalError -> mujoco.FatalError (the bindings' own type; a reference kept for good)
+  static PyObject* const fatal_error =
+      py::object(py::module_::import("mujoco").attr("FatalError")).release().ptr();
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const MujocoFatalError& e) {
+      PyErr_SetString(fatal_error, e.what());
+    }
+  });
   py::class_<IkCore>(m, "IkCore")
       .def(py::init<const std::string&, const Vec&, int, int, int, int, const Vec&, const Vec&,
                     int, double, double, bool, double>())

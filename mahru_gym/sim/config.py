@@ -62,7 +62,8 @@ class SimConfig:
         "",
         "1: the IK + feed-forward of each solve in compiled code (mahru_gym.native; build it "
         "first with `python -m mahru_gym.native build`): the same equations, equal to rounding "
-        "(about 1e-13 rad); 0: the Python path",
+        "(about 1e-13 rad), and the physics segments and measurement (bit for bit); 0: the "
+        "Python path",
     )
     fall_height_m: float = spec(
         0.45,

@@ -101,9 +101,7 @@ class NativeSim:
         self, model: mujoco.MjModel, data: mujoco.MjData, k: int, last: bool, sensors: bool
     ) -> None:
         """`k` physics steps, the sensor stage off but on the `last` step unless `sensors`."""
-        err = self._core.advance(model._address, data._address, k, last, sensors)
-        if err:
-            raise mujoco.FatalError(err)
+        self._core.advance(model._address, data._address, k, last, sensors)
 
     def measure(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
         """(18,): the F/T ZMP flag and x, y (NaN without), the vertical loads (2), CoM (3), its
