@@ -154,7 +154,7 @@ def env_parts(env, steps: int, mode: str, seed: int = 0) -> dict[str, float]:
     u.session.step = timed("session", sess_step.__get__(u.session))
     # the compiled physics (`native_ik`) calls mj_step from C++: its segment calls are timed as
     # the physics (each with its Python call, about 1 us, which belongs outside it)
-    native_sim = u.session._native_sim
+    native_sim = getattr(u.session, "_native_sim", None)  # (None in revisions before it)
     if native_sim is not None:
         native_sim.advance = timed("physics", type(native_sim).advance.__get__(native_sim))
     per_step: dict[str, list[float]] = {k: [] for k in (*acc, "total")}

@@ -1,5 +1,5 @@
-"""The compiled IK + feed-forward and estimator (`mahru_gym.native`) against the Python path, in
-one process.
+"""The compiled IK + feed-forward, physics, measurement and estimator (`mahru_gym.native`)
+against the Python path, in one process.
 
 Rows (medians over `--repeats`, the two paths alternating):
 
@@ -11,7 +11,9 @@ Rows (medians over `--repeats`, the two paths alternating):
   the two paths' walks part after a few seconds, by rounding) of `MahruWalk-v1` with a zero
   action (flat) and of `MahruWalkRobust-v1` with N(0, 0.1) actions (the exploration of
   training; with the foothold and timing residuals too): total, outside the physics, the
-  ratio total / physics and the `WalkSession` without its physics (where the IK runs).
+  ratio total / physics and the `WalkSession` without its physics (where the IK runs); on
+  flat ground also the env step over the raw physics of as many substeps (`mj_step` in a
+  loop on a restored walking state, `bench_env.raw_physics`), the issue's ratio.
 
     .venv/bin/python -m mahru_gym.native build      # once (about 2 minutes)
     .venv/bin/python benchmarks/bench_native_ik.py [--steps N] [--repeats R] [--json FILE]
@@ -72,19 +74,33 @@ def tick_rows(ticks: int, repeats: int) -> dict:
     }
 
 
-def env_rows(name: str, env_id: str, kwargs: dict, mode: str, steps: int, repeats: int) -> dict:
+def env_rows(
+    name: str, env_id: str, kwargs: dict, mode: str, steps: int, repeats: int, raw: bool = False
+) -> dict:
     """The parts of an env step with each path (`bench_env.env_parts`: the physics timed in
-    place, on the states the walk visits), medians over the repeats, the paths alternating."""
+    place, on the states the walk visits), medians over the repeats, the paths alternating.
+    With `raw`, each repeat also times the raw physics (`bench_env.raw_physics`: `mj_step` in a
+    loop on a restored walking state, the env's substeps with the sensors on the last), and the
+    row gives the median env step over the median raw physics of as many substeps (the issue's
+    ratio; on flat ground only: the raw state stands on the start patch)."""
     from bench_env import env_parts as parts  # this script's folder is on sys.path
+    from bench_env import raw_physics
 
     envs = {flag: gym.make(env_id, native_ik=flag, **kwargs) for flag in (False, True)}
     runs = {False: [], True: []}
+    raws = {False: [], True: []}
     for rep in range(repeats):
         for flag, e in envs.items():
             runs[flag].append(parts(e, steps, mode, seed=rep))
+            if raw:
+                n_sub = e.unwrapped.session.config.substeps
+                raws[flag].append(raw_physics(e, max(2000, 100 * n_sub), n_sub) * n_sub * 1e6)
     row = {}
     for flag, key in ((False, "python"), (True, "native")):
         med = {k: statistics.median(r[k] for r in runs[flag]) for k in runs[flag][0]}
+        if raw:
+            med["raw physics"] = statistics.median(raws[flag])
+            med["ratio total / raw physics"] = med["total"] / med["raw physics"]
         row[key] = med
     p, n = row["python"], row["native"]
     print(
@@ -94,6 +110,13 @@ def env_rows(name: str, env_id: str, kwargs: dict, mode: str, steps: int, repeat
         f"physics {p['session (without physics)']:.0f} -> {n['session (without physics)']:.0f} us",
         flush=True,
     )
+    if raw:
+        print(
+            f"{'':<44} raw physics of as many substeps {p['raw physics']:.0f} / "
+            f"{n['raw physics']:.0f} us: env step / raw physics python "
+            f"{p['ratio total / raw physics']:.2f}x, native {n['ratio total / raw physics']:.2f}x",
+            flush=True,
+        )
     return row
 
 
@@ -123,7 +146,9 @@ def main() -> None:
         ("MahruWalkRobust-v1, N(0, 0.1) actions", "MahruWalkRobust-v1", {}, "explore"),
         ("  the same, foothold + timing residuals", "MahruWalkRobust-v1", rough_both, "explore"),
     ):
-        rows[name.strip()] = env_rows(name, env_id, kwargs, mode, args.steps, args.repeats)
+        rows[name.strip()] = env_rows(
+            name, env_id, kwargs, mode, args.steps, args.repeats, raw=env_id == "MahruWalk-v1"
+        )
     if args.json:
         with open(args.json, "w") as f:
             json.dump(rows, f, indent=2)
