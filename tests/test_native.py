@@ -700,3 +700,46 @@ def test_native_physics_passes_mujocos_warnings_on(built, capfd, tmp_path, monke
         printed.append((out.out + out.err).count("huge value in CTRL"))
     assert printed == [1, 1]
     assert (tmp_path / "MUJOCO_LOG.TXT").read_text().count("huge value in CTRL") == 2
+
+
+@pytest.mark.parametrize("obs_version", [0, 1])
+def test_native_observation_step_equals_the_step_by_step_one_bit_for_bit(built, obs_version):
+    """The env's observation step in one compiled call (`_observe_native`: the sensor read, the
+    noise and IMU tilt bias, the stance sole, the estimator and the feet's slip) gives
+    `_observe_python`'s numbers bit for bit, the noise drawn the same: a pushed, turning, noisy
+    walk with a tilted IMU and random residual actions, through falls and resets, both supports
+    and loaded and unloaded feet."""
+    env = gym.make(
+        "MahruWalk-v1",
+        native_ik=True,
+        obs_version=obs_version,
+        sensor_noise=True,
+        bias_tilt_rad=0.05,
+        pushes=True,
+        push_interval_min_s=0.5,
+        push_interval_max_s=1.0,
+        push_impulse_max_ns=25.0,
+    )
+    u = env.unwrapped
+    rng = np.random.default_rng(4)
+    env.reset(seed=9)
+    supports, loads, ends = set(), set(), 0
+    for _ in range(400):
+        state = u.np_random.bit_generator.state
+        obs_n, aux_n = u._observe_native()
+        u.np_random.bit_generator.state = state
+        obs_p, aux_p = u._observe_python()
+        assert obs_n.tobytes() == obs_p.tobytes()
+        assert aux_n.keys() == aux_p.keys()
+        for k in ("com_error", "com_vel_error"):
+            assert aux_n[k].tobytes() == aux_p[k].tobytes(), k
+        for k in ("zmp_margin", "slip", "phase"):
+            assert aux_n[k] == aux_p[k], k
+        supports.add(int(u._tick.reference.support))
+        loads.add(tuple(bool(f > 50.0) for f in u._tick.foot_fz))
+        _, _, term, trunc, _ = env.step(rng.uniform(-0.3, 0.3, env.action_space.shape))
+        if term or trunc:
+            ends += 1
+            env.reset()
+    assert supports == {0, 1, 2} and {(True, True), (True, False), (False, True)} <= loads
+    assert ends > 0

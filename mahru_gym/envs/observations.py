@@ -221,6 +221,9 @@ class Estimator:
         )
 
 
+_NO_NOISE = np.zeros(0)  # `observe_sim`'s empty noise and tilt
+
+
 class NativeEstimator(Estimator):
     """`Estimator` with its forward kinematics in compiled code (`mahru_gym.native`, the env's
     `native_ik`): one call per step instead of about 20 Pinocchio and NumPy calls. The same
@@ -266,6 +269,87 @@ class NativeEstimator(Estimator):
             raise RuntimeError("NativeEstimator.ft_zmp needs a kinematics call first")
         f = self._last[20:].tolist()  # per site 14: rotation 9, position 3, foot CoM x, y
         return [(f[o : o + 9], f[o + 9 : o + 12], f[o + 12 : o + 14]) for o in (0, 14)]
+
+    def bind_sim(self, model, reader, sole_sites, slip_bodies) -> None:
+        """The simulated robot's sensors for `observe_sim`: the `mujoco.MjModel`, its
+        `SensorReader`, the sole sites (left, right) and the bodies of the feet's slip."""
+        adr = np.concatenate(
+            [
+                reader._quat, reader._gyro, reader._accel, reader._q, reader._qd,
+                reader._force.ravel(), reader._torque.ravel(),
+            ]
+        ).astype(np.int32)  # fmt: skip
+        self._core.bind_sim(
+            adr,
+            np.array(sole_sites, dtype=np.int32),
+            np.array(slip_bodies, dtype=np.int32),
+            model.nsensordata,
+            model.nsite,
+            model.nbody,
+        )
+        self._tick_block = np.empty(15)
+
+    def observe_sim(
+        self,
+        model,
+        data,
+        tick,
+        noise: np.ndarray | None,
+        bias_rad: np.ndarray,
+        tilt: np.ndarray | None,
+        phase: float,
+        weight_n: float,
+        command,
+        prev_action: np.ndarray,
+        obs_v1: bool,
+    ) -> tuple[Observed, np.ndarray]:
+        """The env's observation step in one compiled call (`EstimatorCore.observe_sim`, after
+        `bind_sim`): `SensorReader.read` on `data`, `add_sensor_noise` with the drawn `noise`
+        (45,) (None: no sensor noise) and the IMU tilt `bias_rad` (its rotation `tilt`,
+        `tilt_quaternion`), the stance sole (`stance_side`) and its true pose, and `observe`;
+        also the horizontal velocities (4,) of the feet loaded above 50 N (left x, y, right x,
+        y; NaN for a foot below it), the slip's."""
+        r = tick.reference
+        z = tick.zmp
+        b = self._tick_block
+        b[0] = int(r.support)
+        if z is None:
+            b[1:4] = 0.0
+        else:
+            b[1] = 1.0
+            b[2:4] = z
+        b[4:6] = tick.com[:2]
+        b[6:8] = tick.com_vel[:2]
+        b[8:10] = tick.foot_fz
+        b[10] = phase
+        b[11] = weight_n
+        b[12:15] = command
+        obs, aux, slip = self._core.observe_sim(
+            model._address,
+            data._address,
+            tick.control.ik.q,
+            _NO_NOISE if noise is None else noise,
+            bias_rad,
+            _NO_NOISE if tilt is None else tilt,
+            obs_v1,
+            r.left_foot,
+            r.right_foot,
+            r.com,
+            r.com_vel,
+            r.zmp,
+            b,
+            np.asarray(prev_action, dtype=float),
+        )
+        a = aux.tolist()
+        observed = filled(
+            Observed,
+            obs=obs,
+            com_error_m=aux[0:2],
+            com_vel_error=aux[2:4],
+            zmp_true=None if z is None else (a[4], a[5]),
+            plan_sole=(a[6], a[7], a[8], a[9]),
+        )
+        return observed, slip.tolist()
 
     def observe(
         self,
@@ -343,21 +427,42 @@ def _noise_std(*per_channel: float) -> np.ndarray:
     return std
 
 
-def tilted(quat_wxyz: np.ndarray, bias_rad) -> np.ndarray:
-    """The orientation `quat_wxyz` (w, x, y, z) turned by the tilt `bias_rad` (roll, pitch)
-    [rad] about the IMU's own x and y axes: `R exp([roll, pitch, 0])`."""
+def tilt_quaternion(bias_rad) -> np.ndarray | None:
+    """The rotation (w, x, y, z) of the tilt `bias_rad` (roll, pitch) [rad] about the IMU's own
+    x and y axes, `exp([roll, pitch, 0])`; None for no tilt."""
     bx, by = float(bias_rad[0]), float(bias_rad[1])
     angle = math.hypot(bx, by)
     if angle == 0.0:
-        return np.array(quat_wxyz, dtype=float)
+        return None
     k = math.sin(0.5 * angle) / angle
+    return np.array([math.cos(0.5 * angle), k * bx, k * by, 0.0])
+
+
+def tilted(quat_wxyz: np.ndarray, bias_rad) -> np.ndarray:
+    """The orientation `quat_wxyz` (w, x, y, z) turned by the tilt `bias_rad` (roll, pitch)
+    [rad] about the IMU's own x and y axes: `R exp([roll, pitch, 0])`."""
+    t = tilt_quaternion(bias_rad)
+    if t is None:
+        return np.array(quat_wxyz, dtype=float)
     out = np.empty(4)
-    mujoco.mju_mulQuat(
-        out,
-        np.asarray(quat_wxyz, dtype=float),
-        np.array([math.cos(0.5 * angle), k * bx, k * by, 0.0]),
-    )
+    mujoco.mju_mulQuat(out, np.asarray(quat_wxyz, dtype=float), t)
     return out
+
+
+def noise_draw(config, rng: np.random.Generator) -> np.ndarray:
+    """One step's white sensor noise (45,) of `add_sensor_noise`: one draw for all channels
+    (standard normals scaled per channel; `_noise_std`'s order)."""
+    c = config
+    std = _noise_std(
+        c.noise_gravity,
+        c.noise_gyro,
+        c.noise_accel,
+        c.noise_joint_pos,
+        c.noise_joint_vel,
+        c.noise_force_n,
+        c.noise_torque_nm,
+    )
+    return rng.standard_normal(std.size) * std
 
 
 def add_sensor_noise(
@@ -378,18 +483,7 @@ def add_sensor_noise(
     if config.obs_version >= 1:
         quat = tilted(quat, bias_rad)
         grav = gravity_in_frame(quat)
-    c = config
-    # one draw for all channels (standard normals scaled per channel)
-    std = _noise_std(
-        c.noise_gravity,
-        c.noise_gyro,
-        c.noise_accel,
-        c.noise_joint_pos,
-        c.noise_joint_vel,
-        c.noise_force_n,
-        c.noise_torque_nm,
-    )
-    w = rng.standard_normal(std.size) * std
+    w = noise_draw(config, rng)
     if config.obs_version >= 1:
         grav = grav + w[0:3]
     else:

@@ -125,12 +125,15 @@ from mahru_gym.envs.observations import (
     NativeEstimator,
     ObservationLayout,
     add_sensor_noise,
+    noise_draw,
     stance_side,
+    tilt_quaternion,
 )
 from mahru_gym.envs.perturbations import PushQueue, Randomizer
 from mahru_gym.envs.rendering import SceneView
 from mahru_gym.envs.rewards import TERMS, RewardInputs, reward_terms
 from mahru_gym.errors import ConfigError, SessionError
+from mahru_gym.frozen import filled
 from mahru_gym.robot.names import FOOT_GEOMS, TORSO_BODY
 from mahru_gym.sim import terrain
 from mahru_gym.sim.config import SimConfig
@@ -267,6 +270,10 @@ class MahruWalkEnv(gym.Env):
         self.randomizer = Randomizer(self.session.model)
         self.torso_id = self.session.model.body(TORSO_BODY).id
         self.foot_bodies = [int(self.session.model.geom(n).bodyid[0]) for n in FOOT_GEOMS]
+        if c.native_ik:  # the whole observation step in one compiled call (`_observe`)
+            self.estimator.bind_sim(
+                self.session.model, self.sensors, self.session.sensors.sole_ids, self.foot_bodies
+            )
 
     def _check_reach(self, c: EnvConfig) -> None:
         """The walk of one episode at the fastest command (and playback rate) stays on the
@@ -405,6 +412,7 @@ class MahruWalkEnv(gym.Env):
         self._next_change = self._draw_change(rng, 0.0)
         self._tick = s.reset(reference, forward_before_targets=c.obs_version == 0)
         self._bias = self._draw_bias(rng)
+        self._tilt = tilt_quaternion(self._bias)  # its rotation (the compiled observation's)
         self._pushes = PushQueue(rng, c)
         self._prev_action = np.zeros(self.action_space.shape, dtype=np.float64)
         self._filtered = np.zeros_like(self._prev_action)
@@ -541,15 +549,16 @@ class MahruWalkEnv(gym.Env):
         obs, aux = self._observe()
         failed = s.end is not None and s.end.reason.is_failure
         terms = reward_terms(
-            RewardInputs(
-                aux["com_error"],
-                aux["com_vel_error"],
-                self._tick.pelvis_tilt,
-                aux["zmp_margin"],
-                aux["slip"],
-                a,
-                prev,
-                failed,
+            filled(  # without the frozen dataclass's (slower) __init__
+                RewardInputs,
+                com_error_m=aux["com_error"],
+                com_vel_error=aux["com_vel_error"],
+                tilt_rad=self._tick.pelvis_tilt,
+                zmp_margin_m=aux["zmp_margin"],
+                slip_speed=aux["slip"],
+                action=a,
+                prev_action=prev,
+                failed=failed,
             ),
             c,
         )
@@ -593,7 +602,15 @@ class MahruWalkEnv(gym.Env):
 
     # -- observation -----------------------------------------------------------------------------
     def _observe(self) -> tuple[np.ndarray, dict]:
-        """The observation and the privileged quantities the reward needs (`observations`)."""
+        """The observation and the privileged quantities the reward needs (`observations`);
+        with `native_ik` in one compiled call (`_observe_native`)."""
+        if self.config.native_ik:
+            return self._observe_native()
+        return self._observe_python()
+
+    def _observe_python(self) -> tuple[np.ndarray, dict]:
+        """`_observe` step by step: the sensors, their noise, the stance sole, the estimator
+        (compiled with `native_ik`), the ZMP margin and the slip."""
         s = self.session
         tick = self._tick
         r = tick.reference
@@ -626,6 +643,44 @@ class MahruWalkEnv(gym.Env):
             "com_vel_error": o.com_vel_error,
             "zmp_margin": self._zmp_margin(o.zmp_true, r, *o.plan_sole),
             "slip": self._slip(tick),
+            "phase": phase,
+        }
+        return o.obs, aux
+
+    def _observe_native(self) -> tuple[np.ndarray, dict]:
+        """`_observe_python` with the sensor read, the noise and tilt bias (drawn here, as
+        `add_sensor_noise` draws them), the stance sole and its true pose, the estimator, the
+        observation and the feet's slip velocities in one compiled call
+        (`NativeEstimator.observe_sim`): the same numbers, bit for bit (tests/test_native.py)."""
+        s, c = self.session, self.config
+        tick = self._tick
+        r = tick.reference
+        noise = noise_draw(c, self.np_random) if c.sensor_noise else None
+        if self._path_commands is not None:
+            self._command = path_command(self._path_commands, r.phase_index)
+        phase = self._gait_phase(s.t)
+        o, slip_vel = self.estimator.observe_sim(
+            s.model,
+            s.data,
+            tick,
+            noise,
+            self._bias,
+            self._tilt,
+            phase,
+            s.spec.total_mass_kg * GRAVITY,
+            self._command,
+            self._prev_action,
+            c.obs_version >= 1,
+        )
+        slip = 0.0  # `_slip`: the horizontal speeds of the feet loaded above 50 N, summed
+        for k in (0, 2):
+            if slip_vel[k] == slip_vel[k]:  # not NaN: loaded
+                slip += math.hypot(slip_vel[k], slip_vel[k + 1])
+        aux = {
+            "com_error": o.com_error_m,
+            "com_vel_error": o.com_vel_error,
+            "zmp_margin": self._zmp_margin(o.zmp_true, r, *o.plan_sole),
+            "slip": slip,
             "phase": phase,
         }
         return o.obs, aux

@@ -591,6 +591,134 @@ class EstimatorCore {
                     const CRef<Vec>& right_foot, const CRef<Vec>& com, const CRef<Vec>& com_vel,
                     const CRef<Vec>& zmp, const CRef<Vec>& scalars, const CRef<Vec>& prev_action,
                     bool zmp_estimated) {
+    Eigen::VectorXf obs;
+    Vec aux;
+    observe_into(q_rest, sensed, left_foot, right_foot, com, com_vel, zmp, scalars, prev_action,
+                 zmp_estimated, obs, aux);
+    return py::make_tuple(obs, aux);
+  }
+
+  // the simulator's sensors and frames for `observe_sim`: the `sensordata` addresses of
+  // sim.sensors.SensorReader (46: IMU quaternion 4, gyro 3, accelerometer 3, leg encoders 12, leg
+  // joint velocities 12, ankle forces 6 and torques 6, left then right), the sole sites (left,
+  // right) and the bodies whose speed is the env's foot slip (left, right), checked against the
+  // model's sizes
+  void bind_sim(const Eigen::VectorXi& sensor_adr, const Eigen::Vector2i& sole_sites,
+                const Eigen::Vector2i& slip_bodies, int nsensordata, int nsite, int nbody) {
+    const int n_leg = static_cast<int>(leg_q_.size());
+    if (sensor_adr.size() != 10 + 2 * n_leg + 12)
+      throw std::invalid_argument("sensor_adr has the wrong size");
+    for (int k = 0; k < sensor_adr.size(); ++k)
+      if (sensor_adr[k] < 0 || sensor_adr[k] >= nsensordata)
+        throw std::invalid_argument("a sensor address is outside the model's sensordata");
+    for (int k = 0; k < 2; ++k)
+      if (sole_sites[k] < 0 || sole_sites[k] >= nsite || slip_bodies[k] < 1 ||
+          slip_bodies[k] >= nbody)
+        throw std::invalid_argument("a site or body id is outside the model's");
+    sensor_adr_ = sensor_adr;
+    sole_site_ = sole_sites;
+    slip_body_ = slip_bodies;
+    sim_sizes_ << nsensordata, nsite, nbody;
+  }
+
+  // The env's whole observation step on the simulator's data (`MahruWalkEnv._observe` with
+  // `native_ik`): the sensor read (`SensorReader.read`), the noise and IMU tilt bias
+  // (`add_sensor_noise`, the noise drawn by the caller: `noise` (45) or empty without sensor
+  // noise), the stance sole (`left_load_fraction`, `stance_side`) and its true pose (its site),
+  // `observe` and the loaded feet's horizontal velocities for the slip, the same expressions in
+  // the same order.
+  //   tick (15): support (0 double, 1 left, 2 right), whether the simulator's F/T ZMP is there
+  //     and its x, y, the true CoM x, y and its velocity x, y, the feet's vertical loads (left,
+  //     right) [N], the gait phase, the robot's weight [N], the command (3);
+  //   bias (2): the IMU tilt (roll, pitch) [rad]; tilt: its quaternion (4,)
+  //     (`observations.tilt_quaternion`), empty for none; obs_v1: observation version >= 1.
+  // -> (obs, aux as `observe`'s; slip (4,): per foot (left, right) loaded above 50 N the
+  //     horizontal velocity x, y of its body [m/s] (mj_objectVelocity, world), else NaN, NaN)
+  py::tuple observe_sim(std::uintptr_t m_addr, std::uintptr_t d_addr, const CRef<Vec>& q_rest,
+                        const CRef<Vec>& noise, const CRef<Eigen::Vector2d>& bias,
+                        const CRef<Vec>& tilt, bool obs_v1,
+                        const CRef<Vec>& left_foot, const CRef<Vec>& right_foot,
+                        const CRef<Vec>& com, const CRef<Vec>& com_vel, const CRef<Vec>& zmp,
+                        const CRef<Vec>& tick, const CRef<Vec>& prev_action) {
+    const mjModel* m = reinterpret_cast<const mjModel*>(m_addr);
+    const mjData* d = reinterpret_cast<const mjData*>(d_addr);
+    if (sensor_adr_.size() == 0) throw std::invalid_argument("bind_sim first");
+    if (m == nullptr || m->nsensordata != sim_sizes_[0] || m->nsite != sim_sizes_[1] ||
+        m->nbody != sim_sizes_[2])
+      throw std::invalid_argument("the model is not the one bind_sim was given");
+    if (noise.size() != 0 && noise.size() != 45)
+      throw std::invalid_argument("noise must have 45 entries or none");
+    if (tilt.size() != 0 && tilt.size() != 4)
+      throw std::invalid_argument("tilt must have 4 entries or none");
+    if (tick.size() != 15) throw std::invalid_argument("tick must have 15 entries");
+    if (left_foot.size() < 4 || right_foot.size() < 4 || zmp.size() < 2)
+      throw std::invalid_argument("a reference array is too short");
+    const int n_leg = static_cast<int>(leg_q_.size());
+    const double* sd = d->sensordata;
+    Vec x(13 + 2 * n_leg + 12);  // `observe`'s sensed block
+    double quat[4];
+    for (int k = 0; k < 4; ++k) quat[k] = sd[sensor_adr_[k]];
+    for (int k = 0; k < 6; ++k) x[7 + k] = sd[sensor_adr_[4 + k]];  // gyro, accel
+    for (int k = 0; k < 2 * n_leg + 12; ++k) x[13 + k] = sd[sensor_adr_[10 + k]];
+    double grav[3];
+    gravity_in_frame(quat, grav);
+    if (noise.size() != 0) {  // add_sensor_noise
+      if (obs_v1) {
+        if (tilt.size() == 4) {  // observations.tilted
+          const double q0[4] = {quat[0], quat[1], quat[2], quat[3]};
+          mju_mulQuat(quat, q0, tilt.data());
+        }
+        gravity_in_frame(quat, grav);
+        for (int k = 0; k < 3; ++k) grav[k] = grav[k] + noise[k];
+      } else {
+        const double b[3] = {bias[1], -bias[0], 0.0};
+        for (int k = 0; k < 3; ++k) grav[k] = (grav[k] + b[k]) + noise[k];
+      }
+      for (int k = 0; k < 6 + 2 * n_leg + 12; ++k) x[7 + k] = x[7 + k] + noise[3 + k];
+    }
+    for (int k = 0; k < 4; ++k) x[k] = quat[k];
+    for (int k = 0; k < 3; ++k) x[4 + k] = grav[k];
+    const int support = static_cast<int>(tick[0]);
+    double alpha;  // feedforward.left_load_fraction
+    if (support == 1) {
+      alpha = 1.0;
+    } else if (support == 2) {
+      alpha = 0.0;
+    } else {
+      const double dx = left_foot[0] - right_foot[0], dy = left_foot[1] - right_foot[1];
+      const double d2 = dx * dx + dy * dy;
+      alpha = d2 < 1e-12 ? 0.5
+                         : std::min(std::max(((zmp[0] - right_foot[0]) * dx +
+                                              (zmp[1] - right_foot[1]) * dy) / d2, 0.0), 1.0);
+    }
+    const int side = support == 1 ? 0 : support == 2 ? 1 : (alpha >= 0.5 ? 0 : 1);  // stance_side
+    const int sid = sole_site_[side];
+    const double* sr = d->site_xmat + 9 * sid;
+    Vec sc(17);
+    sc << tick[0], side, d->site_xpos[3 * sid], d->site_xpos[3 * sid + 1],
+        std::atan2(sr[3], sr[0]), tick[1], tick[2], tick[3], tick[4], tick[5], tick[6], tick[7],
+        tick[10], tick[11], tick[12], tick[13], tick[14];
+    Eigen::VectorXf obs;
+    Vec aux;
+    observe_into(q_rest, x, left_foot, right_foot, com, com_vel, zmp, sc, prev_action, obs_v1, obs,
+                 aux);
+    Vec slip = Vec::Constant(4, NAN);
+    for (int k = 0; k < 2; ++k) {
+      if (tick[8 + k] > 50.0) {  // the env's `_slip`
+        double v6[6];
+        mj_objectVelocity(m, d, mjOBJ_BODY, slip_body_[k], v6, 0);
+        slip[2 * k] = v6[3];
+        slip[2 * k + 1] = v6[4];
+      }
+    }
+    return py::make_tuple(obs, aux, slip);
+  }
+
+ private:
+  void observe_into(const CRef<Vec>& q_rest, const CRef<Vec>& sensed, const CRef<Vec>& left_foot,
+                    const CRef<Vec>& right_foot, const CRef<Vec>& com, const CRef<Vec>& com_vel,
+                    const CRef<Vec>& zmp, const CRef<Vec>& scalars, const CRef<Vec>& prev_action,
+                    bool zmp_estimated, Eigen::VectorXf& out, Vec& aux) {
     const int n_leg = static_cast<int>(leg_q_.size());
     if (sensed.size() != 4 + 3 + 3 + 3 + 2 * n_leg + 12)
       throw std::invalid_argument("sensed has the wrong size");
@@ -670,21 +798,29 @@ class EstimatorCore {
     if (o != 71) throw std::logic_error("observation layout");
     obs.tail(n_act) = prev_action;
     // NaN -> 0, the rest clipped to +-OBS_BOUND in float64, then cast (as `observe`)
-    Eigen::VectorXf out(obs.size());
+    out.resize(obs.size());
     for (int i = 0; i < obs.size(); ++i) {
       const double x = obs[i];
       out[i] = static_cast<float>(std::isnan(x) ? 0.0 : std::min(std::max(x, -OBS_BOUND), OBS_BOUND));
     }
-    Vec aux(10);
+    aux.resize(10);
     double kp[2], kv[2];
     into(tc, ts, scalars[8] - tx, scalars[9] - ty, kp);
     into(tc, ts, scalars[10], scalars[11], kv);
     aux << kp[0] - com_plan[0], kp[1] - com_plan[1], kv[0] - cvp[0], kv[1] - cvp[1], zt[0], zt[1],
         px, py, pc, ps;
-    return py::make_tuple(out, aux);
   }
 
- private:
+  // sim.sensors.gravity_in_frame
+  static void gravity_in_frame(const double* q, double* out) {
+    const double w = q[0], x = q[1], y = q[2], z = q[3];
+    const double r0 = 2 * (x * z - w * y), r1 = 2 * (y * z + w * x), r2 = 1 - 2 * (x * x + y * y);
+    const double n = -std::max(std::sqrt(r0 * r0 + r1 * r1 + r2 * r2), 1e-12);
+    out[0] = r0 / n;
+    out[1] = r1 / n;
+    out[2] = r2 / n;
+  }
+
   static constexpr double GRAVITY = 9.81, OBS_BOUND = 100.0, FZ_MIN_N = 15.0;
 
   // a world-plane vector (x, y) in the yaw frame with cos / sin (c, s): `observations._into`
@@ -730,6 +866,9 @@ class EstimatorCore {
   Vec3 foot_com_[2];
   double foot_weight_[2];
   Vec q_, v_;
+  Eigen::VectorXi sensor_adr_;
+  Eigen::Vector2i sole_site_, slip_body_;
+  Eigen::Vector3i sim_sizes_;
 };
 
 // The physics segments and the measurement of mahru_gym.sim.session.WalkSession on MuJoCo's C
@@ -874,7 +1013,9 @@ PYBIND11_MODULE(ik_core, m) {
       .def(py::init<const std::string&, const Eigen::VectorXi&, const Eigen::VectorXi&, int, int,
                     int, int, const Vec3&, const Vec3&, double, double>())
       .def("kinematics", &EstimatorCore::kinematics)
-      .def("observe", &EstimatorCore::observe);
+      .def("observe", &EstimatorCore::observe)
+      .def("bind_sim", &EstimatorCore::bind_sim)
+      .def("observe_sim", &EstimatorCore::observe_sim);
   py::class_<SimCore>(m, "SimCore")
       .def(py::init<int, const Eigen::Vector2i&, const Eigen::Vector2i&, const Eigen::Vector2i&,
                     const Eigen::Vector2i&, const Eigen::Vector2i&, const Eigen::Vector2d&, int,
