@@ -708,7 +708,9 @@ def test_native_observation_step_equals_the_step_by_step_one_bit_for_bit(built, 
     noise and IMU tilt bias, the stance sole, the estimator and the feet's slip) gives
     `_observe_python`'s numbers bit for bit, the noise drawn the same: a pushed, turning, noisy
     walk with a tilted IMU and random residual actions, through falls and resets, both supports
-    and loaded and unloaded feet."""
+    and loaded and unloaded feet. (The noisy sensors reach only the float32 observation: the
+    float64 order of the noise's sums is the Python one by reading, not by this test.) A
+    loaded foot's NaN velocity gives a NaN slip on both paths."""
     env = gym.make(
         "MahruWalk-v1",
         native_ik=True,
@@ -743,3 +745,11 @@ def test_native_observation_step_equals_the_step_by_step_one_bit_for_bit(built, 
             env.reset()
     assert supports == {0, 1, 2} and {(True, True), (True, False), (False, True)} <= loads
     assert ends > 0
+    while not any(f > 50.0 for f in u._tick.foot_fz):
+        env.step(np.zeros(env.action_space.shape))
+    foot = u.foot_bodies[0 if u._tick.foot_fz[0] > 50.0 else 1]
+    u.session.data.cvel[foot, 3] = np.nan  # mj_objectVelocity reads it
+    state = u.np_random.bit_generator.state
+    slip_n = u._observe_native()[1]["slip"]
+    u.np_random.bit_generator.state = state
+    assert np.isnan(slip_n) and np.isnan(u._observe_python()[1]["slip"])

@@ -253,6 +253,7 @@ class NativeEstimator(Estimator):
         )
         self._last: np.ndarray | None = None  # the last `kinematics` call's output (48,)
         self._sensed = np.empty(49)  # `observe`'s sensor block, in the core's order
+        self._tick_block = np.empty(15)  # `observe_sim`'s tick block
 
     def kinematics(self, s: SensorFrame, q_rest: np.ndarray) -> Kinematics:
         """As `Estimator.kinematics` (the F/T sites' frames are kept for `ft_zmp`)."""
@@ -287,7 +288,6 @@ class NativeEstimator(Estimator):
             model.nsite,
             model.nbody,
         )
-        self._tick_block = np.empty(15)
 
     def observe_sim(
         self,

@@ -673,9 +673,9 @@ class MahruWalkEnv(gym.Env):
             c.obs_version >= 1,
         )
         slip = 0.0  # `_slip`: the horizontal speeds of the feet loaded above 50 N, summed
-        for k in (0, 2):
-            if slip_vel[k] == slip_vel[k]:  # not NaN: loaded
-                slip += math.hypot(slip_vel[k], slip_vel[k + 1])
+        for k, fz in enumerate(tick.foot_fz.tolist()):
+            if fz > 50.0:  # (a NaN velocity of a loaded foot stays NaN, as in `_slip`)
+                slip += math.hypot(slip_vel[2 * k], slip_vel[2 * k + 1])
         aux = {
             "com_error": o.com_error_m,
             "com_vel_error": o.com_vel_error,

@@ -645,15 +645,15 @@ class EstimatorCore {
     if (sensor_adr_.size() == 0) throw std::invalid_argument("bind_sim first");
     if (m == nullptr || m->nsensordata != sim_sizes_[0] || m->nsite != sim_sizes_[1] ||
         m->nbody != sim_sizes_[2])
-      throw std::invalid_argument("the model is not the one bind_sim was given");
-    if (noise.size() != 0 && noise.size() != 45)
-      throw std::invalid_argument("noise must have 45 entries or none");
+      throw std::invalid_argument("the model's sizes are not those bind_sim was given");
+    const int n_leg = static_cast<int>(leg_q_.size());
+    if (noise.size() != 0 && noise.size() != 9 + 2 * n_leg + 12)
+      throw std::invalid_argument("noise must have 45 entries (one per sensed value) or none");
     if (tilt.size() != 0 && tilt.size() != 4)
       throw std::invalid_argument("tilt must have 4 entries or none");
     if (tick.size() != 15) throw std::invalid_argument("tick must have 15 entries");
     if (left_foot.size() < 4 || right_foot.size() < 4 || zmp.size() < 2)
       throw std::invalid_argument("a reference array is too short");
-    const int n_leg = static_cast<int>(leg_q_.size());
     const double* sd = d->sensordata;
     Vec x(13 + 2 * n_leg + 12);  // `observe`'s sensed block
     double quat[4];
