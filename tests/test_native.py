@@ -243,17 +243,11 @@ def test_native_env_walks_as_the_python_env(built):
 
 
 def _noisy_pushed_env(**kwargs):
-    """A flat `-v1` env with sensor noise, a tilted IMU and random pushes every 0.5-1 s."""
-    return gym.make(
-        "MahruWalk-v1",
-        sensor_noise=True,
-        bias_tilt_rad=0.05,
-        pushes=True,
-        push_interval_min_s=0.5,
-        push_interval_max_s=1.0,
-        push_impulse_max_ns=8.0,
-        **kwargs,
-    )
+    """A flat `-v1` env with sensor noise, a tilted IMU and random pushes every 0.5-1 s (up to
+    8 N s; `kwargs` add to or override these)."""
+    noisy = {"sensor_noise": True, "bias_tilt_rad": 0.05, "pushes": True}
+    pushes = {"push_interval_min_s": 0.5, "push_interval_max_s": 1.0, "push_impulse_max_ns": 8.0}
+    return gym.make("MahruWalk-v1", **{**noisy, **pushes, **kwargs})
 
 
 def test_native_estimator_equals_the_python_estimator(built):
@@ -711,17 +705,7 @@ def test_native_observation_step_equals_the_step_by_step_one_bit_for_bit(built, 
     and loaded and unloaded feet. (The noisy sensors reach only the float32 observation: the
     float64 order of the noise's sums is the Python one by reading, not by this test.) A
     loaded foot's NaN velocity gives a NaN slip on both paths."""
-    env = gym.make(
-        "MahruWalk-v1",
-        native_ik=True,
-        obs_version=obs_version,
-        sensor_noise=True,
-        bias_tilt_rad=0.05,
-        pushes=True,
-        push_interval_min_s=0.5,
-        push_interval_max_s=1.0,
-        push_impulse_max_ns=25.0,
-    )
+    env = _noisy_pushed_env(native_ik=True, obs_version=obs_version, push_impulse_max_ns=25.0)
     u = env.unwrapped
     rng = np.random.default_rng(4)
     env.reset(seed=9)

@@ -224,6 +224,20 @@ class Estimator:
 _NO_NOISE = np.zeros(0)  # `observe_sim`'s empty noise and tilt
 
 
+def _observed(obs: np.ndarray, aux: np.ndarray, no_zmp: bool) -> Observed:
+    """`Observed` from the compiled observation's outputs (`EstimatorCore.observe`'s `aux`:
+    the CoM and velocity errors, the true ZMP, the planned stance sole)."""
+    a = aux.tolist()
+    return filled(
+        Observed,
+        obs=obs,
+        com_error_m=aux[0:2],
+        com_vel_error=aux[2:4],
+        zmp_true=None if no_zmp else (a[4], a[5]),
+        plan_sole=(a[6], a[7], a[8], a[9]),
+    )
+
+
 class NativeEstimator(Estimator):
     """`Estimator` with its forward kinematics in compiled code (`mahru_gym.native`, the env's
     `native_ik`): one call per step instead of about 20 Pinocchio and NumPy calls. The same
@@ -340,16 +354,7 @@ class NativeEstimator(Estimator):
             b,
             np.asarray(prev_action, dtype=float),
         )
-        a = aux.tolist()
-        observed = filled(
-            Observed,
-            obs=obs,
-            com_error_m=aux[0:2],
-            com_vel_error=aux[2:4],
-            zmp_true=None if z is None else (a[4], a[5]),
-            plan_sole=(a[6], a[7], a[8], a[9]),
-        )
-        return observed, slip.tolist()
+        return _observed(obs, aux, z is None), slip.tolist()
 
     def observe(
         self,
@@ -406,15 +411,7 @@ class NativeEstimator(Estimator):
             np.asarray(prev_action, dtype=float),
             zmp_estimated,
         )
-        a = aux.tolist()
-        return filled(
-            Observed,
-            obs=obs,
-            com_error_m=aux[0:2],
-            com_vel_error=aux[2:4],
-            zmp_true=None if z is None else (a[4], a[5]),
-            plan_sole=(a[6], a[7], a[8], a[9]),
-        )
+        return _observed(obs, aux, z is None)
 
 
 @functools.lru_cache(maxsize=8)

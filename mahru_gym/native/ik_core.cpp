@@ -135,6 +135,19 @@ struct MujocoFatalError : std::runtime_error {
   if (PyErr_Occurred()) throw py::error_already_set();
   throw MujocoFatalError(mj_error);
 }
+
+// feedforward.left_load_fraction: the left foot's share of the load for `support` (0 double,
+// 1 left, 2 right), the soles' centres and the reference ZMP
+double left_load_fraction(int support, const double* left, const double* right,
+                          const double* zmp) {
+  if (support == 1) return 1.0;
+  if (support == 2) return 0.0;
+  const double dx = left[0] - right[0], dy = left[1] - right[1];
+  const double d2 = dx * dx + dy * dy;
+  if (d2 < 1e-12) return 0.5;
+  const double frac = ((zmp[0] - right[0]) * dx + (zmp[1] - right[1]) * dy) / d2;
+  return std::min(std::max(frac, 0.0), 1.0);
+}
 }  // namespace
 
 class IkCore {
@@ -261,22 +274,7 @@ class IkCore {
         xddot[15 + k] = xddot[15 + k] + wd[k];
       }
     }
-    const int support = static_cast<int>(phase[3]);
-    double alpha;  // feedforward.left_load_fraction
-    if (support == 1) {
-      alpha = 1.0;
-    } else if (support == 2) {
-      alpha = 0.0;
-    } else {
-      const double dx = lf[0] - rf[0], dy = lf[1] - rf[1];
-      const double d2 = dx * dx + dy * dy;
-      if (d2 < 1e-12) {
-        alpha = 0.5;
-      } else {
-        const double frac = ((smp[9] - rf[0]) * dx + (smp[10] - rf[1]) * dy) / d2;
-        alpha = std::min(std::max(frac, 0.0), 1.0);
-      }
-    }
+    const double alpha = left_load_fraction(static_cast<int>(phase[3]), lf, rf, smp.data() + 9);
     const Solution s = solve_targets(p_com, Vec3(lf[0], lf[1], lf[2]), rot_z(yaw_l),
                                      Vec3(rf[0], rf[1], rf[2]), rot_z(yaw_r), R_p, xdot, xddot,
                                      alpha);
@@ -679,18 +677,8 @@ class EstimatorCore {
     for (int k = 0; k < 4; ++k) x[k] = quat[k];
     for (int k = 0; k < 3; ++k) x[4 + k] = grav[k];
     const int support = static_cast<int>(tick[0]);
-    double alpha;  // feedforward.left_load_fraction
-    if (support == 1) {
-      alpha = 1.0;
-    } else if (support == 2) {
-      alpha = 0.0;
-    } else {
-      const double dx = left_foot[0] - right_foot[0], dy = left_foot[1] - right_foot[1];
-      const double d2 = dx * dx + dy * dy;
-      alpha = d2 < 1e-12 ? 0.5
-                         : std::min(std::max(((zmp[0] - right_foot[0]) * dx +
-                                              (zmp[1] - right_foot[1]) * dy) / d2, 0.0), 1.0);
-    }
+    const double alpha =
+        left_load_fraction(support, left_foot.data(), right_foot.data(), zmp.data());
     const int side = support == 1 ? 0 : support == 2 ? 1 : (alpha >= 0.5 ? 0 : 1);  // stance_side
     const int sid = sole_site_[side];
     const double* sr = d->site_xmat + 9 * sid;
