@@ -245,7 +245,8 @@ class NativeEstimator(Estimator):
     the two agree to rounding (tests/test_native.py). `kinematics` and `ft_zmp` (by
     `zmp_of_feet`) are `Estimator`'s on the compiled kinematics; `observe` is the whole
     observation (kinematics, F/T ZMP and `observations.observe`) in one compiled call, the same
-    expressions in the same order.
+    expressions in the same order; `observe_sim` (after `bind_sim`) is the env's whole
+    observation step on the simulator's data, the sensor read and noise included.
 
     Raises:
         NativeError: the core is not built (the message names the build command).
@@ -288,14 +289,8 @@ class NativeEstimator(Estimator):
     def bind_sim(self, model, reader, sole_sites, slip_bodies) -> None:
         """The simulated robot's sensors for `observe_sim`: the `mujoco.MjModel`, its
         `SensorReader`, the sole sites (left, right) and the bodies of the feet's slip."""
-        adr = np.concatenate(
-            [
-                reader._quat, reader._gyro, reader._accel, reader._q, reader._qd,
-                reader._force.ravel(), reader._torque.ravel(),
-            ]
-        ).astype(np.int32)  # fmt: skip
         self._core.bind_sim(
-            adr,
+            reader.addresses().astype(np.int32),
             np.array(sole_sites, dtype=np.int32),
             np.array(slip_bodies, dtype=np.int32),
             model.nsensordata,

@@ -80,6 +80,13 @@ class SensorReader:
         self._force = np.stack([adr(n, 3) for n in FORCE_SENSORS[:2]])
         self._torque = np.stack([adr(n, 3) for n in TORQUE_SENSORS[:2]])
 
+    def addresses(self) -> np.ndarray:
+        """The `sensordata` addresses `read` reads (46,), in its order: the IMU quaternion 4,
+        gyro 3, accelerometer 3, leg encoders 12 and joint velocities 12, ankle forces 6 and
+        torques 6 (left xyz, right xyz)."""
+        parts = (self._quat, self._gyro, self._accel, self._q, self._qd)
+        return np.concatenate([*parts, self._force.ravel(), self._torque.ravel()])
+
     def read(self, data: mujoco.MjData) -> SensorFrame:
         s = data.sensordata
         return filled(  # fancy indexing copies
