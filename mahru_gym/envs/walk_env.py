@@ -603,7 +603,8 @@ class MahruWalkEnv(gym.Env):
     # -- observation -----------------------------------------------------------------------------
     def _observe(self) -> tuple[np.ndarray, dict]:
         """The observation and the privileged quantities the reward needs (`observations`);
-        with `native_ik` in one compiled call (`_observe_native`)."""
+        with `native_ik` mostly in one compiled call (`_observe_native`: the ZMP margin and the
+        slip's last sum stay in Python)."""
         if self.config.native_ik:
             return self._observe_native()
         return self._observe_python()

@@ -20,8 +20,10 @@ broken or truncated: `load` then says so). The build goes to a cache folder
 command (flags, include paths, the `pin` and `mujoco` libraries and rpaths) and `pin` and `mujoco`
 version, so a new `pin` or `mujoco` or a changed source builds anew and an old build is never
 loaded against another Pinocchio or MuJoCo (the `mujoco` wheel's own library and headers are
-needed: a MuJoCo built elsewhere, e.g. conda's, is not looked for). Building and loading both need
-two packages the rest of the project does not (both in the `dev` extra): `cmeel-eigen` (Eigen's
+needed: a MuJoCo built elsewhere, e.g. conda's, is not looked for; the core uses MuJoCo's
+structured log handlers, `mju_setLogHandler`, and was developed on `mujoco` 4.2.0: an older one
+without them fails to compile, with the compiler's message). Building and loading both need two
+packages the rest of the project does not (both in the `dev` extra): `cmeel-eigen` (Eigen's
 headers; the `pin` wheel has none) and `pybind11`; loading needs them because the cache key hashes
 the compile command, pybind11's include path in it. A build is compiled to a temporary file of its
 own beside the target and moved into place in one step, so concurrent builds (two test runs on a
@@ -140,7 +142,7 @@ def _mujoco_paths() -> tuple[Path, Path]:
 
 
 def build_path() -> Path:
-    """The shared library this source, these flags and this `pin` build to (may not exist;
+    """The shared library this source, these flags, this `pin` and `mujoco` build to (may not exist;
     needs `pybind11` and `cmeel-eigen`, see `compile_command`)."""
     return _path_for(compile_command())
 

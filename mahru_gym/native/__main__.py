@@ -1,6 +1,6 @@
 """`python -m mahru_gym.native build`: compile the opt-in IK + feed-forward core (see the package
 docstring; `build --force` compiles again and replaces a cached, maybe broken, build);
-`python -m mahru_gym.native path`: where this source and `pin` build to."""
+`python -m mahru_gym.native path`: where this source, `pin` and `mujoco` build to."""
 
 from __future__ import annotations
 

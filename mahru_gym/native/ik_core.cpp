@@ -646,7 +646,7 @@ class EstimatorCore {
       throw std::invalid_argument("the model's sizes are not those bind_sim was given");
     const int n_leg = static_cast<int>(leg_q_.size());
     if (noise.size() != 0 && noise.size() != 9 + 2 * n_leg + 12)
-      throw std::invalid_argument("noise must have 45 entries (one per sensed value) or none");
+      throw std::invalid_argument("noise must have one entry per sensed value (45) or none");
     if (tilt.size() != 0 && tilt.size() != 4)
       throw std::invalid_argument("tilt must have 4 entries or none");
     if (tick.size() != 15) throw std::invalid_argument("tick must have 15 entries");
