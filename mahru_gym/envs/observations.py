@@ -268,7 +268,7 @@ class NativeEstimator(Estimator):
         )
         self._last: np.ndarray | None = None  # the last `kinematics` call's output (48,)
         self._sensed = np.empty(49)  # `observe`'s sensor block, in the core's order
-        self._tick_block = np.empty(15)  # `observe_sim`'s tick block
+        self._tick_block = np.empty(13)  # `observe_sim`'s tick block
 
     def kinematics(self, s: SensorFrame, q_rest: np.ndarray) -> Kinematics:
         """As `Estimator.kinematics` (the F/T sites' frames are kept for `ft_zmp`)."""
@@ -316,8 +316,7 @@ class NativeEstimator(Estimator):
         `bind_sim`): `SensorReader.read` on `data`, `add_sensor_noise` with the drawn `noise`
         (45,) (None: no sensor noise) and the IMU tilt `bias_rad` (its rotation `tilt`,
         `tilt_quaternion`), the stance sole (`stance_side`) and its true pose, and `observe`;
-        also the horizontal velocities (4,) of the feet loaded above 50 N (left x, y, right x,
-        y; NaN for a foot below it), the slip's."""
+        also the feet's horizontal velocities (4,) (left x, y, right x, y), the slip's."""
         r = tick.reference
         z = tick.zmp
         b = self._tick_block
@@ -329,10 +328,9 @@ class NativeEstimator(Estimator):
             b[2:4] = z
         b[4:6] = tick.com[:2]
         b[6:8] = tick.com_vel[:2]
-        b[8:10] = tick.foot_fz
-        b[10] = phase
-        b[11] = weight_n
-        b[12:15] = command
+        b[8] = phase
+        b[9] = weight_n
+        b[10:13] = command
         obs, aux, slip = self._core.observe_sim(
             model._address,
             data._address,

@@ -149,6 +149,7 @@ from mahru_gym.walking.planner import check_command, command_bounds
 from mahru_gym.walking.support import support_distance
 
 FIELD_MARGIN_M = 1.0  # keep this far from the heightfield's edge
+SLIP_LOAD_N = 50.0  # a foot carrying more than this counts for the slip (`_slip`)
 _ZERO3 = np.zeros(3)
 _ZERO3.flags.writeable = False  # shared by every tick: a zero CoM-offset acceleration
 
@@ -639,14 +640,7 @@ class MahruWalkEnv(gym.Env):
             self._prev_action,
             self.config.obs_version >= 1,
         )
-        aux = {
-            "com_error": o.com_error_m,
-            "com_vel_error": o.com_vel_error,
-            "zmp_margin": self._zmp_margin(o.zmp_true, r, *o.plan_sole),
-            "slip": self._slip(tick),
-            "phase": phase,
-        }
-        return o.obs, aux
+        return self._with_aux(o, r, self._slip(tick), phase)
 
     def _observe_native(self) -> tuple[np.ndarray, dict]:
         """`_observe_python` with the sensor read, the noise and tilt bias (drawn here, as
@@ -673,10 +667,15 @@ class MahruWalkEnv(gym.Env):
             self._prev_action,
             c.obs_version >= 1,
         )
-        slip = 0.0  # `_slip`: the horizontal speeds of the feet loaded above 50 N, summed
+        slip = 0.0  # `_slip`: the horizontal speeds of the loaded feet, summed
         for k, fz in enumerate(tick.foot_fz.tolist()):
-            if fz > 50.0:  # (a NaN velocity of a loaded foot stays NaN, as in `_slip`)
+            if fz > SLIP_LOAD_N:
                 slip += math.hypot(slip_vel[2 * k], slip_vel[2 * k + 1])
+        return self._with_aux(o, r, slip, phase)
+
+    def _with_aux(self, o, r, slip: float, phase: float) -> tuple[np.ndarray, dict]:
+        """`_observe`'s return: the observation of `o` (an `Observed`) and the privileged
+        quantities of the reward (the ZMP margin on the planned soles of the sample `r`)."""
         aux = {
             "com_error": o.com_error_m,
             "com_vel_error": o.com_vel_error,
@@ -715,7 +714,7 @@ class MahruWalkEnv(gym.Env):
         out = 0.0
         v6 = np.zeros(6)
         for k, b in enumerate(self.foot_bodies):
-            if tick.foot_fz[k] > 50.0:
+            if tick.foot_fz[k] > SLIP_LOAD_N:
                 mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, b, v6, 0)
                 out += math.hypot(v6[3], v6[4])
         return out

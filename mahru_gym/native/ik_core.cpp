@@ -136,6 +136,38 @@ struct MujocoFatalError : std::runtime_error {
   throw MujocoFatalError(mj_error);
 }
 
+// sim.measure.zmp_of_feet, one foot at a time: `add` takes a foot's sensor-site rotation `r`
+// (9, row-major, site to world axes), its F/T force `f` and torque `t` (3 each, site frame), the
+// site position `p` (3), the foot's CoM `c` (x, y), its weight `w` along z (mass x gravity_z)
+// and the sole's height, and returns the foot's vertical ground reaction; `zmp` the ZMP (false
+// if no foot carries FZ_MIN_N). The same expressions in the same order as the Python.
+struct ZmpOfFeet {
+  static constexpr double FZ_MIN_N = 15.0;  // sim.measure.FZ_MIN_N
+  double num_x = 0.0, num_y = 0.0, den = 0.0;
+
+  double add(const double* r, const double* f, const double* t, const double* p, const double* c,
+             double w, double sole_z) {
+    const double gx = -(r[0] * f[0] + r[1] * f[1] + r[2] * f[2]);
+    const double gy = -(r[3] * f[0] + r[4] * f[1] + r[5] * f[2]);
+    const double gzf = -(r[6] * f[0] + r[7] * f[1] + r[8] * f[2] + w);
+    const double tx = -(r[0] * t[0] + r[1] * t[1] + r[2] * t[2]) - (c[1] - p[1]) * w;
+    const double ty = -(r[3] * t[0] + r[4] * t[1] + r[5] * t[2]) + (c[0] - p[0]) * w;
+    if (gzf < FZ_MIN_N) return gzf;
+    const double h = p[2] - sole_z;
+    num_x += (p[0] - (ty + h * gx) / gzf) * gzf;
+    num_y += (p[1] + (tx - h * gy) / gzf) * gzf;
+    den += gzf;
+    return gzf;
+  }
+
+  bool zmp(double* out) const {
+    if (!(den > 0)) return false;
+    out[0] = num_x / den;
+    out[1] = num_y / den;
+    return true;
+  }
+};
+
 // feedforward.left_load_fraction: the left foot's share of the load for `support` (0 double,
 // 1 left, 2 right), the soles' centres and the reference ZMP
 double left_load_fraction(int support, const double* left, const double* right,
@@ -623,15 +655,15 @@ class EstimatorCore {
   // `native_ik`): the sensor read (`SensorReader.read`), the noise and IMU tilt bias
   // (`add_sensor_noise`, the noise drawn by the caller: `noise` (45) or empty without sensor
   // noise), the stance sole (`left_load_fraction`, `stance_side`) and its true pose (its site),
-  // `observe` and the loaded feet's horizontal velocities for the slip, the same expressions in
+  // `observe` and the feet's horizontal velocities for the slip, the same expressions in
   // the same order.
-  //   tick (15): support (0 double, 1 left, 2 right), whether the simulator's F/T ZMP is there
-  //     and its x, y, the true CoM x, y and its velocity x, y, the feet's vertical loads (left,
-  //     right) [N], the gait phase, the robot's weight [N], the command (3);
+  //   tick (13): support (0 double, 1 left, 2 right), whether the simulator's F/T ZMP is there
+  //     and its x, y, the true CoM x, y and its velocity x, y, the gait phase, the robot's
+  //     weight [N], the command (3);
   //   bias (2): the IMU tilt (roll, pitch) [rad]; tilt: its quaternion (4,)
   //     (`observations.tilt_quaternion`), empty for none; obs_v1: observation version >= 1.
-  // -> (obs, aux as `observe`'s; slip (4,): per foot (left, right) loaded above 50 N the
-  //     horizontal velocity x, y of its body [m/s] (mj_objectVelocity, world), else NaN, NaN)
+  // -> (obs, aux as `observe`'s; slip (4,): per foot (left, right) the horizontal velocity x,
+  //     y of its body [m/s] (mj_objectVelocity, world), which the env sums for the loaded ones)
   py::tuple observe_sim(std::uintptr_t m_addr, std::uintptr_t d_addr, const CRef<Vec>& q_rest,
                         const CRef<Vec>& noise, const CRef<Eigen::Vector2d>& bias,
                         const CRef<Vec>& tilt, bool obs_v1,
@@ -649,7 +681,7 @@ class EstimatorCore {
       throw std::invalid_argument("noise must have one entry per sensed value (45) or none");
     if (tilt.size() != 0 && tilt.size() != 4)
       throw std::invalid_argument("tilt must have 4 entries or none");
-    if (tick.size() != 15) throw std::invalid_argument("tick must have 15 entries");
+    if (tick.size() != 13) throw std::invalid_argument("tick must have 13 entries");
     if (left_foot.size() < 4 || right_foot.size() < 4 || zmp.size() < 2)
       throw std::invalid_argument("a reference array is too short");
     const double* sd = d->sensordata;
@@ -685,19 +717,17 @@ class EstimatorCore {
     Vec sc(17);
     sc << tick[0], side, d->site_xpos[3 * sid], d->site_xpos[3 * sid + 1],
         std::atan2(sr[3], sr[0]), tick[1], tick[2], tick[3], tick[4], tick[5], tick[6], tick[7],
-        tick[10], tick[11], tick[12], tick[13], tick[14];
+        tick[8], tick[9], tick[10], tick[11], tick[12];
     Eigen::VectorXf obs;
     Vec aux;
     observe_into(q_rest, x, left_foot, right_foot, com, com_vel, zmp, sc, prev_action, obs_v1, obs,
                  aux);
-    Vec slip = Vec::Constant(4, NAN);
-    for (int k = 0; k < 2; ++k) {
-      if (tick[8 + k] > 50.0) {  // the env's `_slip`
-        double v6[6];
-        mj_objectVelocity(m, d, mjOBJ_BODY, slip_body_[k], v6, 0);
-        slip[2 * k] = v6[3];
-        slip[2 * k + 1] = v6[4];
-      }
+    Vec slip(4);
+    for (int k = 0; k < 2; ++k) {  // the env's `_slip`
+      double v6[6];
+      mj_objectVelocity(m, d, mjOBJ_BODY, slip_body_[k], v6, 0);
+      slip[2 * k] = v6[3];
+      slip[2 * k + 1] = v6[4];
     }
     return py::make_tuple(obs, aux, slip);
   }
@@ -809,7 +839,7 @@ class EstimatorCore {
     out[2] = r2 / n;
   }
 
-  static constexpr double GRAVITY = 9.81, OBS_BOUND = 100.0, FZ_MIN_N = 15.0;
+  static constexpr double GRAVITY = 9.81, OBS_BOUND = 100.0;
 
   // a world-plane vector (x, y) in the yaw frame with cos / sin (c, s): `observations._into`
   static void into(double c, double s, double x, double y, double* out) {
@@ -821,30 +851,13 @@ class EstimatorCore {
   // `sim.measure.zmp_of_feet` on the sensed wrenches in the frames of `kinematics`' output `k`
   // (`Estimator.ft_zmp`); false if no foot carries FZ_MIN_N
   bool ft_zmp(const Vec& k, const CRef<Vec>& sensed, int o_f, int o_t, double* out) const {
-    double num_x = 0.0, num_y = 0.0, den = 0.0;
+    ZmpOfFeet sum;
     for (int f = 0; f < 2; ++f) {
-      const int b = 20 + 14 * f;
-      const double *r = k.data() + b, *p = k.data() + b + 9, *c = k.data() + b + 12;
-      const double f0 = sensed[o_f + 3 * f], f1 = sensed[o_f + 3 * f + 1],
-                   f2 = sensed[o_f + 3 * f + 2];
-      const double t0 = sensed[o_t + 3 * f], t1 = sensed[o_t + 3 * f + 1],
-                   t2 = sensed[o_t + 3 * f + 2];
-      const double w = foot_weight_[f], sole_z = k[8 + 7 * f];
-      const double gx = -(r[0] * f0 + r[1] * f1 + r[2] * f2);
-      const double gy = -(r[3] * f0 + r[4] * f1 + r[5] * f2);
-      const double gzf = -(r[6] * f0 + r[7] * f1 + r[8] * f2 + w);
-      const double tx = -(r[0] * t0 + r[1] * t1 + r[2] * t2) - (c[1] - p[1]) * w;
-      const double ty = -(r[3] * t0 + r[4] * t1 + r[5] * t2) + (c[0] - p[0]) * w;
-      if (gzf < FZ_MIN_N) continue;
-      const double h = p[2] - sole_z;
-      num_x += (p[0] - (ty + h * gx) / gzf) * gzf;
-      num_y += (p[1] + (tx - h * gy) / gzf) * gzf;
-      den += gzf;
+      const double* r = k.data() + 20 + 14 * f;  // then the position (3) and the foot's CoM
+      sum.add(r, sensed.data() + o_f + 3 * f, sensed.data() + o_t + 3 * f, r + 9, r + 12,
+              foot_weight_[f], k[8 + 7 * f]);
     }
-    if (!(den > 0)) return false;
-    out[0] = num_x / den;
-    out[1] = num_y / den;
-    return true;
+    return sum.zmp(out);
   }
 
   pinocchio::Model model_;
@@ -910,35 +923,14 @@ class SimCore {
     if (!guarded_mujoco(m, d, 0, 0, true)) raise_mujoco_error();
     Vec out(18);
     const double gz = m->opt.gravity[2];
-    double num_x = 0.0, num_y = 0.0, den = 0.0;
-    for (int k = 0; k < 2; ++k) {  // sim.measure.zmp_of_feet
-      const double* r = d->site_xmat + 9 * site_[k];
-      const double* f = d->sensordata + force_[k];
-      const double* t = d->sensordata + torque_[k];
-      const double* p = d->site_xpos + 3 * site_[k];
-      const double* c = d->xipos + 3 * foot_[k];
-      const double w = foot_mass_[k] * gz;
-      const double sole_z = d->site_xpos[3 * sole_[k] + 2];
-      const double gx = -(r[0] * f[0] + r[1] * f[1] + r[2] * f[2]);
-      const double gy = -(r[3] * f[0] + r[4] * f[1] + r[5] * f[2]);
-      const double gzf = -(r[6] * f[0] + r[7] * f[1] + r[8] * f[2] + w);
-      const double tx = -(r[0] * t[0] + r[1] * t[1] + r[2] * t[2]) - (c[1] - p[1]) * w;
-      const double ty = -(r[3] * t[0] + r[4] * t[1] + r[5] * t[2]) + (c[0] - p[0]) * w;
-      out[3 + k] = gzf;
-      if (gzf < FZ_MIN_N) continue;
-      const double h = p[2] - sole_z;
-      num_x += (p[0] - (ty + h * gx) / gzf) * gzf;
-      num_y += (p[1] + (tx - h * gy) / gzf) * gzf;
-      den += gzf;
-    }
-    if (den > 0) {
-      out[0] = 1.0;
-      out[1] = num_x / den;
-      out[2] = num_y / den;
-    } else {
-      out[0] = 0.0;
-      out[1] = out[2] = NAN;
-    }
+    ZmpOfFeet sum;
+    for (int k = 0; k < 2; ++k)
+      out[3 + k] = sum.add(d->site_xmat + 9 * site_[k], d->sensordata + force_[k],
+                           d->sensordata + torque_[k], d->site_xpos + 3 * site_[k],
+                           d->xipos + 3 * foot_[k], foot_mass_[k] * gz,
+                           d->site_xpos[3 * sole_[k] + 2]);
+    out[0] = sum.zmp(out.data() + 1) ? 1.0 : 0.0;
+    if (out[0] == 0.0) out[1] = out[2] = NAN;
     const int b = root_;
     for (int i = 0; i < 3; ++i) {
       out[5 + i] = d->subtree_com[3 * b + i];
@@ -963,8 +955,6 @@ class SimCore {
   }
 
  private:
-  static constexpr double FZ_MIN_N = 15.0;  // sim.measure.FZ_MIN_N
-
   // the model at `m_addr`, checked against the sizes the ids were checked for
   mjModel* model(std::uintptr_t m_addr) const {
     mjModel* m = reinterpret_cast<mjModel*>(m_addr);

@@ -656,40 +656,30 @@ class WalkSession:
 
     def _measure(self, out: ControlOutput, ratio: float, demand: float) -> Tick:
         m, d = self.model, self.data
-        if self._native_sim is not None:
+        if self._native_sim is not None:  # one compiled call (`NativeSim.measure`)
             v = self._measured = self._native_sim.measure(m, d)
-            return filled(
-                Tick,
-                t=self.t,
-                sim_time=float(d.time),
-                com=v[5:8],
-                com_vel=v[8:11],
-                zmp=None if v[0] == 0.0 else v[1:3],
-                foot_fz=v[3:5],
-                pelvis=v[11:14],
-                pelvis_yaw=float(v[14]),
-                pelvis_tilt=float(v[15]),
-                torque_ratio=ratio,
-                torque_demand_ratio=demand,
-                reference=self._sample,
-                control=out,
-            )
-        zmp, fz = self._ft_zmp()
-        b = self.root_body
-        rot = d.xmat[b].tolist()
-        yaw = math.atan2(rot[3], rot[0])
-        tilt = math.acos(min(max(rot[8], -1.0), 1.0))
-        # subtree linear momentum is d.subtree_linvel * mass; subtree_linvel needs mj_subtreeVel
-        mujoco.mj_subtreeVel(m, d)
+            com, com_vel, pelvis = v[5:8], v[8:11], v[11:14]
+            zmp, fz = (None if v[0] == 0.0 else v[1:3]), v[3:5]
+            yaw, tilt = float(v[14]), float(v[15])
+        else:
+            zmp, fz = self._ft_zmp()
+            b = self.root_body
+            rot = d.xmat[b].tolist()
+            yaw = math.atan2(rot[3], rot[0])
+            tilt = math.acos(min(max(rot[8], -1.0), 1.0))
+            # subtree linear momentum is d.subtree_linvel * mass; it needs mj_subtreeVel
+            mujoco.mj_subtreeVel(m, d)
+            com, com_vel = d.subtree_com[b].copy(), d.subtree_linvel[b].copy()
+            pelvis = d.xpos[b].copy()
         return filled(
             Tick,
             t=self.t,
             sim_time=float(d.time),
-            com=d.subtree_com[b].copy(),
-            com_vel=d.subtree_linvel[b].copy(),
+            com=com,
+            com_vel=com_vel,
             zmp=zmp,
             foot_fz=fz,
-            pelvis=d.xpos[b].copy(),
+            pelvis=pelvis,
             pelvis_yaw=yaw,
             pelvis_tilt=tilt,
             torque_ratio=ratio,
