@@ -167,14 +167,15 @@ def test_a_float32_time_rate_steps_as_its_float64(built):
 
 
 def test_native_session_takes_the_one_call_tick_but_for_a_moved_landing(built):
-    """The compiled session steps through `compute_in_phase` inside the phases, and through
-    the sample and `compute` where a landing moved in flight (the foothold residual's
-    correction lives in the Python sample) and after the walk."""
+    """The compiled session steps through the one-call tick (`compute_in_phase`'s, past its
+    checks: `_in_phase`) inside the phases, and through the sample and `compute` where a
+    landing moved in flight (the foothold residual's correction lives in the Python sample)
+    and after the walk."""
     env = gym.make("MahruWalk-v1", native_ik=True, foothold_residual=True, command=(0.2, 0, 0))
     env.reset(seed=0)
     ctrl = env.unwrapped.session.controller
     calls = {"one": 0, "two": 0}
-    one, two = ctrl.compute_in_phase, ctrl.compute
+    one, two = ctrl._in_phase, ctrl.compute
 
     def count(name, f):
         def g(*args, **kwargs):
@@ -183,7 +184,7 @@ def test_native_session_takes_the_one_call_tick_but_for_a_moved_landing(built):
 
         return g
 
-    ctrl.compute_in_phase, ctrl.compute = count("one", one), count("two", two)
+    ctrl._in_phase, ctrl.compute = count("one", one), count("two", two)
     act = np.zeros(env.action_space.shape)
     for _ in range(60):
         env.step(act)

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mahru_gym.frozen import filled
 from mahru_gym.robot.names import ACTUATED_JOINTS
 
 ANKLE_NAMES = ("left_ankle_pitch", "left_ankle_roll", "right_ankle_pitch", "right_ankle_roll")
@@ -104,8 +105,13 @@ def scale_action(
         )
     k = 6 + 2 * foothold  # the gait rate's index, if any
     rate = 1.0 + float(x[k]) if timing else 1.0
-    return Residual(
-        x[0:2], x[2:6], x[6:8] if foothold else None, rate, x[n - 2 : n] if torso else None
+    return filled(  # without the frozen dataclass's (slower) __init__: once per env step
+        Residual,
+        com_heading_m=x[0:2],
+        ankle_rad=x[2:6],
+        foothold_m=x[6:8] if foothold else None,
+        time_rate=rate,
+        torso_rad=x[n - 2 : n] if torso else None,
     )
 
 

@@ -286,6 +286,16 @@ class WalkingController:
                 f"compute_in_phase: a landing of phase {phase.index} moved in flight; use "
                 "compute(reference.sample(t))"
             )
+        return self._in_phase(
+            reference, phase, t, rate, com_offset, com_offset_vel, com_offset_acc,
+            pelvis_offset, pelvis_offset_rate,
+        )  # fmt: skip
+
+    def _in_phase(
+        self, reference, phase, t, rate, com_offset, com_offset_vel, com_offset_acc,
+        pelvis_offset, pelvis_offset_rate,
+    ) -> ControlOutput:  # fmt: skip
+        """`compute_in_phase` past its checks (`compute_at` has made them)."""
         off = self._offsets
         off[:] = 0.0
         for k, v in enumerate((com_offset, com_offset_vel, com_offset_acc)):
@@ -312,8 +322,8 @@ class WalkingController:
         rate), ...)`."""
         if self.native is not None:
             phase = reference.phase_at(t)
-            if phase is not None and not reference.has_changes(phase):
-                return self.compute_in_phase(reference, phase, t, rate, *offsets)
+            if phase is not None and not reference.has_changes(phase):  # (t is inside it)
+                return self._in_phase(reference, phase, t, rate, *offsets)
         return self.compute(at_rate(reference.sample(t), rate), *offsets)
 
 

@@ -97,8 +97,10 @@ class PushQueue:
     def release(self, session, body_id: int, sample, rng, config: EnvConfig) -> None:
         """Hand the pushes starting within the coming control tick to `session` (on `body_id`);
         `sample` is the tick's reference sample (its planned heading)."""
-        horizon = session.sim_time + session.dt - 1e-9
         nxt = self.next_random
+        if nxt is None and not self.pending:
+            return
+        horizon = session.sim_time + session.dt - 1e-9
         if nxt is not None and nxt.start_s <= horizon:
             self.pending.append((nxt.force_heading_n, nxt.duration_s, nxt.start_s, "heading"))
             self.next_random = draw_push(rng, config, nxt.start_s + nxt.duration_s)

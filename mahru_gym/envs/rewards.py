@@ -69,7 +69,7 @@ def reward_terms(r: RewardInputs, c: EnvConfig) -> dict[str, float]:
         "upright": c.w_upright * math.cos(min(r.tilt_rad, math.pi / 2)),
         "zmp_margin": c.w_zmp * min(max(margin / c.zmp_margin_m, -1.0), 1.0),
         "foot_slip": -c.w_slip * r.slip_speed,
-        "action": -c.w_action * float(r.action @ r.action) / len(r.action),
-        "action_rate": -c.w_action_rate * float(da @ da) / len(r.action),
+        "action": -c.w_action * float(r.action.dot(r.action)) / len(r.action),
+        "action_rate": -c.w_action_rate * float(da.dot(da)) / len(r.action),
         "fall": -c.w_fall if r.failed else 0.0,
     }

@@ -485,9 +485,11 @@ class MahruWalkEnv(gym.Env):
         if a.shape != self.action_space.shape:
             raise SessionError(f"action: expected shape {self.action_space.shape}, got {a.shape}")
         s, c = self.session, self.config
-        if not math.isfinite(a.sum()) and not np.isfinite(a).all():  # the sum: a cheap test
+        vals = a.tolist()  # (float arithmetic on a few numbers beats NumPy's calls)
+        if not math.isfinite(sum(vals)) and not np.isfinite(a).all():  # the sum: a cheap test
             return self._end_nonfinite(a)
-        a = a.clip(-1.0, 1.0)
+        # clipped, a new array (the caller's stays theirs): a copy where nothing is clipped
+        a = a.clip(-1.0, 1.0) if min(vals) < -1.0 or max(vals) > 1.0 else a.copy()
         applied = a if c.action_deadband == 0.0 else deadband(a, c.action_deadband)
         if c.action_filter_hz > 0:
             k = 1.0 - math.exp(-2 * math.pi * c.action_filter_hz * self.dt)
@@ -704,7 +706,7 @@ class MahruWalkEnv(gym.Env):
             (zx, zy),
             (float(lf[0]), float(lf[1]), float(lf[3])),
             (float(rf[0]), float(rf[1]), float(rf[3])),
-            Support(int(r.support)),
+            r.support,
             spec.foot_length_m,
             spec.foot_width_m,
         )

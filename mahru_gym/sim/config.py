@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Any
 
@@ -91,12 +92,12 @@ class SimConfig:
                 f"(control {self.control_hz} Hz, IK {self.ik_hz} Hz)"
             )
 
-    @property
+    @functools.cached_property  # (read every control tick; the config is frozen)
     def substeps(self) -> int:
         """Physics steps per control tick."""
         return round(self.physics_hz / self.control_hz)
 
-    @property
+    @functools.cached_property
     def ik_every(self) -> int:
         """Control ticks per IK solve."""
         return round(self.control_hz / self.ik_hz)

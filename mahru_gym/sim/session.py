@@ -476,6 +476,8 @@ class WalkSession:
 
     def active_pushes(self) -> list[Push]:
         """Pushes whose window contains the current simulated time."""
+        if not self._pushes:
+            return []
         t = self.sim_time
         return [p for p in self._pushes if p.t_start_s <= t < p.t_end_s]
 
@@ -583,7 +585,7 @@ class WalkSession:
             nxt = out.sample
         ctrl = out.ctrl if ctrl_offset is None else out.ctrl + ctrl_offset
         # never hand NaN to MuJoCo: end the episode instead (a finite sum: every entry is)
-        if not math.isfinite(ctrl.sum()) and not np.isfinite(ctrl).all():
+        if not math.isfinite(sum(ctrl.tolist())) and not np.isfinite(ctrl).all():
             self.end = Ending(EndReason.DIVERGED, "non-finite servo command (IK or offsets)")
             return self._measure(out, 0.0, 0.0)
         self._queue_ctrl(ctrl)
