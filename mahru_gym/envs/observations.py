@@ -319,18 +319,11 @@ class NativeEstimator(Estimator):
         also the feet's horizontal velocities (4,) (left x, y, right x, y), the slip's."""
         r = tick.reference
         z = tick.zmp
-        b = self._tick_block
-        b[0] = int(r.support)
-        if z is None:
-            b[1:4] = 0.0
-        else:
-            b[1] = 1.0
-            b[2:4] = z
-        b[4:6] = tick.com[:2]
-        b[6:8] = tick.com_vel[:2]
-        b[8] = phase
-        b[9] = weight_n
-        b[10:13] = command
+        b = self._tick_block  # filled in one assignment (fewer NumPy calls)
+        cx, cy, _ = tick.com.tolist()
+        vx, vy, _ = tick.com_vel.tolist()
+        zf, zx, zy = (0.0, 0.0, 0.0) if z is None else (1.0, *z.tolist())
+        b[:] = (int(r.support), zf, zx, zy, cx, cy, vx, vy, phase, weight_n, *command)
         obs, aux, slip = self._core.observe_sim(
             model._address,
             data._address,

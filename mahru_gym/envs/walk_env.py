@@ -525,7 +525,7 @@ class MahruWalkEnv(gym.Env):
             g = g0 + k
             frac = min(((g // every + 1) * every - g0) / n, 1.0)
             hx, hy = x0 + frac * (x1 - x0), y0 + frac * (y1 - y0)
-            yaw = mean_heading(float(r.left_foot[3]), float(r.right_foot[3]))
+            yaw = mean_heading(r.left_foot.item(3), r.right_foot.item(3))
             cy, sy = math.cos(yaw), math.sin(yaw)
             pelvis = None if tor is None else t0 + frac * (tor - t0)
             self._tick = s.step(
@@ -568,7 +568,7 @@ class MahruWalkEnv(gym.Env):
         reward = float(sum(terms.values()))
         self._prev_action = a
         truncated = False
-        if s.end is None and self.sim_time >= c.episode_s - 1e-9:
+        if s.end is None and self._tick.sim_time >= c.episode_s - 1e-9:  # (the tick's: now)
             truncated = True
             s.end = Ending(EndReason.TIME_LIMIT)
         elif s.end is not None and not failed:
@@ -697,15 +697,16 @@ class MahruWalkEnv(gym.Env):
         the planned support polygon [m] (positive inside); None when no foot is loaded."""
         if zmp_true is None:
             return None
-        lf, rf = r.left_foot, r.right_foot
+        lx, ly, _, lyaw = r.left_foot.tolist()
+        rx, ry, _, ryaw = r.right_foot.tolist()
         ux, uy = zmp_true
         zx = px + pc * ux - ps * uy
         zy = py + ps * ux + pc * uy
         spec = self.session.spec
         return -support_distance(
             (zx, zy),
-            (float(lf[0]), float(lf[1]), float(lf[3])),
-            (float(rf[0]), float(rf[1]), float(rf[3])),
+            (lx, ly, lyaw),
+            (rx, ry, ryaw),
             r.support,
             spec.foot_length_m,
             spec.foot_width_m,
