@@ -125,7 +125,7 @@ def env_parts(env, steps: int, mode: str, seed: int = 0) -> dict[str, float]:
     import mahru_gym.sim.session as ses
 
     u = env.unwrapped
-    acc = {"physics": 0.0, "session": 0.0, "observation": 0.0, "reward": 0.0}
+    acc = {"physics": 0.0, "session": 0.0, "observation": 0.0, "reward": 0.0, "probe": 0.0}
     real_step, real_obs, real_rew = ses.mujoco.mj_step, u._observe, we.reward_terms
     sess_step = type(u.session).step
 
@@ -157,6 +157,24 @@ def env_parts(env, steps: int, mode: str, seed: int = 0) -> dict[str, float]:
     native_sim = getattr(u.session, "_native_sim", None)  # (None in revisions before it)
     if native_sim is not None:
         native_sim.advance = timed("physics", type(native_sim).advance.__get__(native_sim))
+        real_tick = getattr(type(native_sim), "tick", None)  # (None in revisions before it)
+        if real_tick is not None:
+            real_measure = type(native_sim).measure.__get__(native_sim)
+
+            def tick(model, data, *a):
+                # a tick's physics and its measurement in one call: its physics is the call
+                # less a second measurement of the same state (timed right after it, the same
+                # numbers: mj_subtreeVel and reads), which leaves the step's total too
+                t = time.perf_counter()
+                out = real_tick(native_sim, model, data, *a)
+                t1 = time.perf_counter()
+                real_measure(model, data)
+                t2 = time.perf_counter()
+                acc["physics"] += (t1 - t) - (t2 - t1)
+                acc["probe"] += t2 - t1
+                return out
+
+            native_sim.tick = tick
     per_step: dict[str, list[float]] = {k: [] for k in (*acc, "total")}
     try:
         for _ in range(steps):
@@ -165,9 +183,11 @@ def env_parts(env, steps: int, mode: str, seed: int = 0) -> dict[str, float]:
             a = draw(rng, mode, env.action_space.shape)
             t = time.perf_counter()
             _, _, term, trunc, _ = env.step(a)
-            per_step["total"].append(time.perf_counter() - t)
+            per_step["total"].append(time.perf_counter() - t - acc["probe"])
+            per_step["session"].append(acc["session"] - acc["probe"])  # (the probe is in it)
             for k, v in acc.items():
-                per_step[k].append(v)
+                if k != "session":
+                    per_step[k].append(v)
             if term or trunc:
                 env.reset()
                 u.session.step = timed("session", sess_step.__get__(u.session))
@@ -177,6 +197,7 @@ def env_parts(env, steps: int, mode: str, seed: int = 0) -> dict[str, float]:
         u.session.__dict__.pop("step", None)
         if native_sim is not None:
             native_sim.__dict__.pop("advance", None)
+            native_sim.__dict__.pop("tick", None)
     # the derived parts per step, then their medians (not differences of medians)
     steps_ = range(len(per_step["total"]))
     per_step["session (without physics)"] = [
@@ -191,7 +212,7 @@ def env_parts(env, steps: int, mode: str, seed: int = 0) -> dict[str, float]:
     ]
     per_step["outside physics"] = [per_step["total"][i] - per_step["physics"][i] for i in steps_]
     ratios = [per_step["total"][i] / per_step["physics"][i] for i in steps_]
-    del per_step["session"]
+    del per_step["session"], per_step["probe"]
     med = {k: 1e6 * statistics.median(v) for k, v in per_step.items()}
     med["ratio total / physics"] = statistics.median(ratios)
     return med

@@ -13,7 +13,10 @@ Rows (medians over `--repeats`, the two paths alternating):
   training; with the foothold and timing residuals too): total, outside the physics, the
   ratio total / physics and the `WalkSession` without its physics (where the IK runs); on
   flat ground also the env step over the raw physics of as many substeps (`mj_step` in a
-  loop on a restored walking state, `bench_env.raw_physics`), the issue's ratio.
+  loop on a restored walking state, `bench_env.raw_physics`), the issue's ratio;
+- the same ratio with the machine's speed swings cancelled: blocks of the raw physics and,
+  right after it, 100 env steps from the restored state, the paths alternating block by
+  block (the median of the blocks' ratios; `interleaved_rows`).
 
     .venv/bin/python -m mahru_gym.native build      # once (about 2 minutes)
     .venv/bin/python benchmarks/bench_native_ik.py [--steps N] [--repeats R] [--json FILE]
@@ -120,6 +123,44 @@ def env_rows(
     return row
 
 
+def interleaved_rows(blocks: int, steps: int) -> dict:
+    """The issue's ratio with the machine's speed swings cancelled: `blocks` times, for each
+    path, the raw physics of a restored walking state (`bench_env.raw_physics`, 100 env steps'
+    substeps, the sensors on each step's last) and right after it `steps` env steps of the
+    flat `MahruWalk-v1` walk from that state (zero action; the walk 1 s in); each block's ratio
+    is its median env step over its raw physics of as many substeps, the row the median of the
+    blocks' ratios (the paths alternate block by block)."""
+    from bench_env import raw_physics  # this script's folder is on sys.path
+
+    envs = {flag: gym.make("MahruWalk-v1", native_ik=flag) for flag in (False, True)}
+    ratios = {False: [], True: []}
+    for _ in range(blocks):
+        for flag, e in envs.items():
+            n_sub = e.unwrapped.session.config.substeps
+            raw = raw_physics(e, 100 * n_sub, n_sub) * n_sub  # leaves the walk 1 s in
+            act = np.zeros(e.action_space.shape, np.float32)
+            times = []
+            for _ in range(steps):
+                t = time.perf_counter()
+                e.step(act)
+                times.append(time.perf_counter() - t)
+            ratios[flag].append(statistics.median(times) / raw)
+    row = {
+        key: {"ratio env step / raw physics": statistics.median(ratios[flag]),
+              "blocks": [round(r, 3) for r in ratios[flag]]}
+        for flag, key in ((False, "python"), (True, "native"))
+    }  # fmt: skip
+    lo, hi = min(ratios[True]), max(ratios[True])
+    print(
+        f"{'flat, interleaved with the raw physics':<44} env step / raw physics python "
+        f"{row['python']['ratio env step / raw physics']:.2f}x, native "
+        f"{row['native']['ratio env step / raw physics']:.2f}x (median of {blocks} blocks; "
+        f"native blocks {lo:.2f}-{hi:.2f}x)",
+        flush=True,
+    )
+    return row
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0].replace("\n", " "))
     ap.add_argument("--steps", type=int, default=300, help="env steps (and IK ticks) per repeat")
@@ -149,6 +190,7 @@ def main() -> None:
         rows[name.strip()] = env_rows(
             name, env_id, kwargs, mode, args.steps, args.repeats, raw=env_id == "MahruWalk-v1"
         )
+    rows["flat, interleaved"] = interleaved_rows(max(3, 2 * args.repeats), 100)
     if args.json:
         with open(args.json, "w") as f:
             json.dump(rows, f, indent=2)

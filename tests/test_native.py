@@ -602,6 +602,47 @@ def test_native_physics_and_measurement_equal_the_python_path_bit_for_bit(built,
     assert d0.time == d1.time
 
 
+def test_native_one_call_tick_equals_the_python_path_bit_for_bit(built):
+    """With no latency, no push and no torque statistics a tick is one compiled call
+    (`NativeSim.tick`: the servo-target ramp, the physics and the measurement); pushes given
+    mid-walk take the segment path while they are pending or acting, and the tick after them
+    is one call again; both equal the Python path's simulation bit for bit, through a fall."""
+    sessions, ref = _session_pair()
+    rng = np.random.default_rng(6)
+    for s in sessions:
+        s.reset(ref, seed=4, qpos_noise=0.01)
+    nat = sessions[0]._native_sim
+    calls = []
+    real = nat.tick
+
+    def counted(*args):
+        calls.append(sessions[0].sim_time)
+        return real(*args)
+
+    nat.tick = counted
+    torso = sessions[0].model.body("torso").id
+    ticks = 0
+    while sessions[0].end is None:
+        if ticks in (20, 60):  # a push from inside the coming tick, then a fall
+            force, dur = ((0.0, 40.0, 0.0), 0.1) if ticks == 20 else ((400.0, 0.0, 0.0), 0.2)
+            for s in sessions:
+                s.push(torso, force, s.sim_time + 0.0071, dur)
+        off = rng.normal(0.0, 0.01, 3)
+        a, b = (s.step(off) for s in sessions)
+        _same_tick(a, b)
+        ticks += 1
+    assert sessions[0].end == sessions[1].end and sessions[0].end.reason.value == "fell"
+    # one call for the 20 ticks before the first push and between the pushes, not during them
+    assert 20 + 30 <= len(calls) < ticks - 10
+    # (the ticks of 0.4 s to 0.5 s hold the first push, from 0.4071 s to 0.5071 s)
+    assert not any(0.4 - 1e-9 < t < 0.5 + 1e-9 for t in calls)
+    assert calls[0] == 0.0 and any(0.5 < t < 1.2 for t in calls)
+    d0, d1 = (s.data for s in sessions)
+    for name in ("qpos", "qvel", "act", "ctrl", "sensordata", "qacc_warmstart"):
+        np.testing.assert_array_equal(getattr(d0, name), getattr(d1, name), err_msg=name)
+    assert d0.time == d1.time
+
+
 def test_native_measurement_names_divergence_as_the_python_path(built):
     """A servo command MuJoCo refuses (a target rate past its bound: it warns mjWARN_BADCTRL and
     zeroes the controls) ends both paths' episodes with the same reason and detail; a tick after

@@ -910,6 +910,19 @@ class SimCore {
     if (!ok) raise_mujoco_error();
   }
 
+  // A tick's physics in one segment and its measurement (`WalkSession.step` when nothing
+  // splits the tick: no latency, no push, no torque statistics): the servo-target rate
+  // `ctrl` (nu) written to `d->ctrl`, `advance(k, last=true)`, then `measure`'s (18,)
+  Vec tick(std::uintptr_t m_addr, std::uintptr_t d_addr, const CRef<Vec>& ctrl, int k,
+           bool substep_sensors) {
+    mjModel* m = model(m_addr);
+    if (ctrl.size() != m->nu) throw std::invalid_argument("ctrl must have one entry per actuator");
+    mjData* d = reinterpret_cast<mjData*>(d_addr);
+    for (int i = 0; i < m->nu; ++i) d->ctrl[i] = ctrl[i];
+    advance(m_addr, d_addr, k, true, substep_sensors);
+    return measure(m_addr, d_addr);
+  }
+
   // `WalkSession._measure` and the state of `_check` -> (18,): whether a foot carries the
   // ZMP's minimum load (1, else 0) and the ZMP x, y [m] (NaN without), the vertical ground
   // loads (left, right) [N], the CoM (3) and its velocity (3) (`subtree_com`,
@@ -999,5 +1012,6 @@ PYBIND11_MODULE(ik_core, m) {
                     const Eigen::Vector2i&, const Eigen::Vector2i&, const Eigen::Vector2d&, int,
                     int, int>())
       .def("advance", &SimCore::advance)
+      .def("tick", &SimCore::tick)
       .def("measure", &SimCore::measure);
 }

@@ -104,6 +104,14 @@ class NativeSim:
         """`k` physics steps, the sensor stage off but on the `last` step unless `sensors`."""
         self._core.advance(model._address, data._address, k, last, sensors)
 
+    def tick(
+        self, model: mujoco.MjModel, data: mujoco.MjData, ctrl: np.ndarray, k: int, sensors: bool
+    ) -> np.ndarray:
+        """A tick's physics in one segment and its measurement, in one call: `ctrl` (the
+        servo-target rates, (nu,)) written to `data.ctrl`, `advance(k, last=True)`, then
+        `measure`'s (18,)."""
+        return self._core.tick(model._address, data._address, ctrl, k, sensors)
+
     def measure(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
         """(18,): the F/T ZMP flag and x, y (NaN without), the vertical loads (2), CoM (3), its
         velocity (3), pelvis position (3), yaw, tilt, whether the state is finite, the first
@@ -588,11 +596,29 @@ class WalkSession:
         if not math.isfinite(sum(ctrl.tolist())) and not np.isfinite(ctrl).all():
             self.end = Ending(EndReason.DIVERGED, "non-finite servo command (IK or offsets)")
             return self._measure(out, 0.0, 0.0)
-        self._queue_ctrl(ctrl)
-        ratio, demand = self._physics()
-        self.t = t_end
-        self._sample = nxt
-        tick = self._measure(out, ratio, demand)
+        if (
+            self._native_sim is not None
+            and not self._delay_steps
+            and not self._ctrl_queue
+            and not self._pushes
+            and not self.torque_stats
+        ):  # nothing splits the tick: its ramp, physics and measurement in one compiled call
+            rate = (ctrl - self._ramp_end) / self.dt  # as `_queue_ctrl`, due now
+            self._ramp_end = ctrl
+            n = self.config.substeps
+            self._measured = self._native_sim.tick(
+                self.model, self.data, rate, n, self.substep_sensors
+            )
+            self._substep += n
+            self.t = t_end
+            self._sample = nxt
+            tick = self._measure(out, math.nan, math.nan, measured=True)
+        else:
+            self._queue_ctrl(ctrl)
+            ratio, demand = self._physics()
+            self.t = t_end
+            self._sample = nxt
+            tick = self._measure(out, ratio, demand)
         self.end = self._check(tick)
         return tick
 
@@ -656,10 +682,15 @@ class WalkSession:
         # the episode's latency in physics steps (fixed at its first step: `step` checks it)
         self._ctrl_queue.append((self._substep + self._delay_steps, rate))
 
-    def _measure(self, out: ControlOutput, ratio: float, demand: float) -> Tick:
+    def _measure(
+        self, out: ControlOutput, ratio: float, demand: float, measured: bool = False
+    ) -> Tick:
+        """The tick's `Tick`; with the compiled core from one compiled measurement
+        (`NativeSim.measure`, or the one `NativeSim.tick` just made if `measured`)."""
         m, d = self.model, self.data
-        if self._native_sim is not None:  # one compiled call (`NativeSim.measure`)
-            v = self._measured = self._native_sim.measure(m, d)
+        if self._native_sim is not None:
+            v = self._measured if measured else self._native_sim.measure(m, d)
+            self._measured = v
             com, com_vel, pelvis = v[5:8], v[8:11], v[11:14]
             zmp, fz = (None if v[0] == 0.0 else v[1:3]), v[3:5]
             yaw, tilt = float(v[14]), float(v[15])
