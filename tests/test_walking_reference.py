@@ -258,3 +258,29 @@ def test_footsteps_added_after_the_stop_is_planned_are_refused():
         else:
             with pytest.raises(FootstepError, match="the walk's stop is planned already"):
                 src.replace_from(n + 1, more)
+
+
+def test_phase_at_is_the_phase_holding_t_in_any_order_of_lookups():
+    """`phase_at` (which tries the phase of its last lookup first) returns, for times in any
+    order, the last emitted phase that starts at or before `t`, None before the walk and after
+    its last phase: the seams exactly, a hair either side of them, and random times, asked in
+    order (the phases emitted as asked), then backwards and shuffled over the whole walk."""
+    planner = VelocityFootstepPlanner(G, FootstepLimits(), L0, R0, (0.2, 0.05, 0.1))
+    ref = WalkingReference(PatternGenerator(G, planner))
+    rng = np.random.default_rng(0)
+
+    def check(t):
+        got = ref.phase_at(t)
+        held = [p for p in ref.generator.phases if p.t_start <= t]
+        want = held[-1] if held and t < ref.generator.t_end else None
+        assert got is want, t
+
+    for t in np.sort(rng.uniform(-0.5, 6.0, 400)):  # emitting as it goes
+        check(float(t))
+    planner.request_stop()
+    end = ref.generator.run_to_end()[-1].t_end
+    seams = [p.t_start + d for p in ref.generator.phases for d in (-1e-12, 0.0, 1e-12)]
+    ts = [*seams, *rng.uniform(-0.5, end + 0.5, 300).tolist(), end, end + 1e-12]
+    for order in (ts, ts[::-1], rng.permutation(ts).tolist()):
+        for t in order:
+            check(t)
