@@ -78,9 +78,10 @@ class NativeSim:
     `SimCore`, with `SimConfig.native_ik`): `WalkSession._advance` and `_measure`, and the
     state of `_check`, each one call on MuJoCo's C API on the session's own model and data
     (their `_address`), and (`tick`) a tick that nothing splits (no latency, no push, no torque
-    statistics) in one call: its ramp, physics and measurement. The same MuJoCo calls and the same float expressions in the same order,
-    so the physics and the measurement are the Python path's bit for bit (tests/test_native.py;
-    a `native_ik` session's IK still differs from the Python IK by rounding). A MuJoCo
+    statistics) in one call: its ramp, physics and measurement. The same MuJoCo calls and the
+    same float expressions in the same order, so the physics and the measurement are the Python
+    path's bit for bit (tests/test_native.py; a `native_ik` session's IK still differs from the
+    Python IK by rounding). A MuJoCo
     error inside a call is raised as `mujoco.FatalError`, as the Python bindings raise it.
 
     Raises:
