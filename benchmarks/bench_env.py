@@ -164,7 +164,9 @@ def env_parts(env, steps: int, mode: str, seed: int = 0) -> dict[str, float]:
             def tick(model, data, *a):
                 # a tick's physics and its measurement in one call: its physics is the call
                 # less a second measurement of the same state (timed right after it, the same
-                # numbers: mj_subtreeVel and reads), which leaves the step's total too
+                # numbers: mj_subtreeVel and reads), which leaves the step's total too. The
+                # second one runs on warm caches (6.8 against 9.3 us right after the physics,
+                # once, on a busy VM): the physics may read 2-3 us long, the ratio ~0.005x low
                 t = time.perf_counter()
                 out = real_tick(native_sim, model, data, *a)
                 t1 = time.perf_counter()

@@ -128,14 +128,16 @@ def interleaved_rows(blocks: int, steps: int) -> dict:
     path, the raw physics of a restored walking state (`bench_env.raw_physics`, 100 env steps'
     substeps, the sensors on each step's last) and right after it `steps` env steps of the
     flat `MahruWalk-v1` walk from that state (zero action; the walk 1 s in); each block's ratio
-    is its median env step over its raw physics of as many substeps, the row the median of the
-    blocks' ratios (the paths alternate block by block)."""
+    is its median env step over its raw physics of as many substeps (a mean over its calls, as
+    in `env_rows`), the row the median of the blocks' ratios (the paths take turns going first
+    in a block)."""
     from bench_env import raw_physics  # this script's folder is on sys.path
 
     envs = {flag: gym.make("MahruWalk-v1", native_ik=flag) for flag in (False, True)}
     ratios = {False: [], True: []}
-    for _ in range(blocks):
-        for flag, e in envs.items():
+    for b in range(blocks):
+        for flag in (False, True) if b % 2 == 0 else (True, False):  # who goes first alternates
+            e = envs[flag]
             n_sub = e.unwrapped.session.config.substeps
             raw = raw_physics(e, 100 * n_sub, n_sub) * n_sub  # leaves the walk 1 s in
             act = np.zeros(e.action_space.shape, np.float32)

@@ -856,3 +856,29 @@ def test_human_rendering_without_a_display_raises_instead_of_ending_the_interpre
     with pytest.raises(RenderError, match='use render_mode="rgb_array" with MUJOCO_GL=egl'):
         env.render()
     env.close()
+
+
+def test_an_action_outside_the_box_walks_as_its_clipped_value_and_stays_the_callers():
+    """Entries beyond [-1, 1] act as the bound, bit for bit (observation, reward, the state
+    and the observed previous action), -0.0 passes as itself, in range or not; the caller's
+    array (float32 or float64) is neither changed nor kept by the env."""
+    wild = np.array([2.5, -3.0, -0.0, 0.4, 1.0 + 1e-12, -1.0], dtype=np.float64)
+    tame = np.array([1.0, -1.0, -0.0, 0.4, 1.0, -1.0])
+    inside = np.array([0.1, -0.2, -0.0, 0.3, 0.0, -0.5], dtype=np.float32)
+    envs = [gym.make("MahruWalk-v1", command=(0.2, 0.0, 0.0)).unwrapped for _ in range(2)]
+    for e in envs:
+        e.reset(seed=3)
+    inside64 = inside.astype(np.float64)
+    cases = ((wild, tame), (inside, inside64), (inside64, inside64.copy()), (wild, tame))
+    for given, clipped in cases:
+        before = given.copy()
+        a, b = envs[0].step(given), envs[1].step(clipped.copy())
+        np.testing.assert_array_equal(given, before)  # not clipped in place
+        np.testing.assert_array_equal(a[0], b[0])
+        assert a[1:4] == b[1:4]
+        kept = envs[0]._prev_action
+        assert kept is not given and np.signbit(kept[2])  # -0.0 stays -0.0
+        given[2] = 0.5  # the caller reuses its buffer: the env's copy does not follow
+        assert kept[2] == 0.0 and np.signbit(kept[2])
+        given[2] = -0.0
+    np.testing.assert_array_equal(envs[0].data.qpos, envs[1].data.qpos)

@@ -602,14 +602,17 @@ def test_native_physics_and_measurement_equal_the_python_path_bit_for_bit(built,
     assert d0.time == d1.time
 
 
-def test_native_one_call_tick_equals_the_python_path_bit_for_bit(built):
-    """With no latency, no push and no torque statistics a tick is one compiled call
-    (`NativeSim.tick`: the servo-target ramp, the physics and the measurement); pushes given
-    mid-walk take the segment path while they are pending or acting, and the tick after them
-    is one call again; both equal the Python path's simulation bit for bit, through a fall."""
+@pytest.mark.parametrize("substep_sensors", [False, True])
+def test_native_physics_tick_in_one_call_equals_the_python_path_bit_for_bit(built, substep_sensors):
+    """With no latency, no push handed to the session and no torque statistics a tick's
+    physics is one compiled call (`NativeSim.tick`: the servo-target ramp, the physics and the
+    measurement); pushes given mid-walk take the segment path while they are pending or
+    acting, and the tick after them is one call again; both equal the Python path's simulation
+    bit for bit, through a fall."""
     sessions, ref = _session_pair()
     rng = np.random.default_rng(6)
     for s in sessions:
+        s.substep_sensors = substep_sensors
         s.reset(ref, seed=4, qpos_noise=0.01)
     nat = sessions[0]._native_sim
     calls = []
@@ -641,6 +644,31 @@ def test_native_one_call_tick_equals_the_python_path_bit_for_bit(built):
     for name in ("qpos", "qvel", "act", "ctrl", "sensordata", "qacc_warmstart"):
         np.testing.assert_array_equal(getattr(d0, name), getattr(d1, name), err_msg=name)
     assert d0.time == d1.time
+
+
+def test_native_session_with_torque_statistics_keeps_the_segment_path(built):
+    """A compiled session with torque statistics (`WalkSession`'s default) never takes the
+    one-call physics tick, which has none: its ticks read finite torque ratios, as the Python
+    path's, bit for bit."""
+    from mahru_gym.sim.config import SimConfig
+    from mahru_gym.sim.session import WalkSession
+
+    sessions = [WalkSession(SimConfig(native_ik=1)) for _ in range(2)]
+    ref = reference_for_path("straight", steps=4)
+    for s in sessions:
+        s.reset(ref)
+    sessions[1]._native_sim = None
+    nat = sessions[0]._native_sim
+
+    def refused(*args):
+        raise AssertionError("NativeSim.tick called with torque statistics on")
+
+    nat.tick = refused
+    for _ in range(40):
+        a, b = (s.step() for s in sessions)
+        _same_tick(a, b)
+        assert np.isfinite(a.torque_ratio) and a.torque_ratio == b.torque_ratio
+        assert a.torque_demand_ratio == b.torque_demand_ratio
 
 
 def test_native_measurement_names_divergence_as_the_python_path(built):

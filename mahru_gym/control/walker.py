@@ -324,8 +324,8 @@ class WalkingController:
     ) -> ControlOutput:
         """The command for the reference at time `t` [s] played at `rate` (the offsets as
         `compute`'s): with `native`, inside a phase without a landing moved in flight, one
-        compiled call (`compute_in_phase`); elsewhere `compute(at_rate(reference.sample(t),
-        rate), ...)`."""
+        compiled call (`compute_in_phase`'s, past its checks: `_in_phase`); elsewhere
+        `compute(at_rate(reference.sample(t), rate), ...)`."""
         if self.native is not None:
             phase = reference.phase_at(t)
             if phase is not None and not reference.has_changes(phase):  # (t is inside it)
