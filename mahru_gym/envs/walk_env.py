@@ -509,8 +509,8 @@ class MahruWalkEnv(gym.Env):
         # so each tick passes the ramp's value at the end of the solve interval it is in: with
         # one solve per policy period that is the target itself, the solve is not repeated at
         # every tick, and the Hermite curve between the solves carries the ramp.
-        x0, y0 = float(self._com_heading[0]), float(self._com_heading[1])
-        x1, y1 = float(res.com_heading_m[0]), float(res.com_heading_m[1])
+        x0, y0 = self._com_heading.tolist()
+        x1, y1 = res.com_heading_m.tolist()
         vx, vy = (x1 - x0) / self.dt, (y1 - y0) / self.dt
         tor = res.torso_rad  # (pitch, roll) [rad], ramped the same way, or None
         t0 = self._torso

@@ -438,8 +438,9 @@ class IkCore {
   }
 
   void kinematics(const Vec& q) {
+    // (no updateFramePlacements: getFrameJacobian below sets the three frames' oMf it reads,
+    // by the same expression, oMi[parent] * placement; no other frame is read)
     pinocchio::computeJointJacobians(model_, data_, q);
-    pinocchio::updateFramePlacements(model_, data_);
     jac_.topRows<3>() = pinocchio::jacobianCenterOfMass(model_, data_, false);
     Mat& J = frame_jac_;  // zeroed first: getFrameJacobian fills the supporting joints only
     J.setZero();
