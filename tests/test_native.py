@@ -722,6 +722,12 @@ def test_native_physics_raises_mujocos_errors(built):
     assert nat_d.time == py_d.time  # the same step failed
     assert m.opt.disableflags == 0  # the sensor stage on again
     mujoco.mj_step(m, mujoco.MjData(m))  # MuJoCo's handlers are back: this one steps on
+    tick_d = mujoco.MjData(m)  # the one-call tick fails the same way, before its measurement
+    with pytest.raises(mujoco.FatalError, match="mj_stackAlloc: out of memory"):
+        sim.tick(m, tick_d, np.zeros(m.nu), 300, False)
+    assert tick_d.time == py_d.time and m.opt.disableflags == 0
+    with pytest.raises(ValueError, match="one entry per actuator"):
+        sim.tick(m, mujoco.MjData(m), np.zeros(m.nu + 1), 1, False)
 
     def raising(model, data):
         raise KeyError("from a control callback")
