@@ -297,16 +297,10 @@ class WalkingController:
     ) -> ControlOutput:  # fmt: skip
         """`compute_in_phase` past its checks (`compute_at` has made them)."""
         off = self._offsets
-        if com_offset is not None and com_offset_vel is not None and com_offset_acc is not None:
-            off[0:3] = com_offset  # (the env's: each is given)
-            off[3:6] = com_offset_vel
-            off[6:9] = com_offset_acc
-            off[9:] = 0.0
-        else:
-            off[:] = 0.0
-            for k, v in enumerate((com_offset, com_offset_vel, com_offset_acc)):
-                if v is not None:
-                    off[3 * k : 3 * k + 3] = v
+        off[:] = 0.0
+        for k, v in enumerate((com_offset, com_offset_vel, com_offset_acc)):
+            if v is not None:
+                off[3 * k : 3 * k + 3] = v
         pelvis = pelvis_offset is not None
         if pelvis:
             off[9:11] = pelvis_offset

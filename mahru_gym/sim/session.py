@@ -598,6 +598,7 @@ class WalkSession:
         if not math.isfinite(sum(ctrl.tolist())) and not np.isfinite(ctrl).all():
             self.end = Ending(EndReason.DIVERGED, "non-finite servo command (IK or offsets)")
             return self._measure(out, 0.0, 0.0)
+        measured = None
         if (
             self._native_sim is not None
             and not self._delay_steps
@@ -605,22 +606,18 @@ class WalkSession:
             and not self._pushes
             and not self.torque_stats
         ):  # nothing splits the tick: its ramp, physics and measurement in one compiled call
-            rate = (ctrl - self._ramp_end) / self.dt  # as `_queue_ctrl`, due now
-            self._ramp_end = ctrl
             n = self.config.substeps
-            self._measured = self._native_sim.tick(
-                self.model, self.data, rate, n, self.substep_sensors
+            measured = self._native_sim.tick(
+                self.model, self.data, self._ramp_rate(ctrl), n, self.substep_sensors
             )
             self._substep += n
-            self.t = t_end
-            self._sample = nxt
-            tick = self._measure(out, math.nan, math.nan, measured=True)
+            ratio = demand = math.nan  # (no torque statistics)
         else:
             self._queue_ctrl(ctrl)
             ratio, demand = self._physics()
-            self.t = t_end
-            self._sample = nxt
-            tick = self._measure(out, ratio, demand)
+        self.t = t_end
+        self._sample = nxt
+        tick = self._measure(out, ratio, demand, measured)
         self.end = self._check(tick)
         return tick
 
@@ -676,23 +673,27 @@ class WalkSession:
         if last:
             mujoco.mj_step(m, d)
 
-    def _queue_ctrl(self, ctrl: np.ndarray) -> None:
-        """Queue the ramp from the last command to `ctrl` over one tick: the target rate
-        [rad/s], due `latency_s` after now (a delayed ramp still ends exactly on `ctrl`)."""
+    def _ramp_rate(self, ctrl: np.ndarray) -> np.ndarray:
+        """The servo-target rate [rad/s] of the ramp from the last command to `ctrl` over one
+        tick (which becomes the last command)."""
         rate = (ctrl - self._ramp_end) / self.dt
         self._ramp_end = ctrl
+        return rate
+
+    def _queue_ctrl(self, ctrl: np.ndarray) -> None:
+        """Queue the ramp to `ctrl` (`_ramp_rate`), due `latency_s` after now (a delayed ramp
+        still ends exactly on `ctrl`)."""
         # the episode's latency in physics steps (fixed at its first step: `step` checks it)
-        self._ctrl_queue.append((self._substep + self._delay_steps, rate))
+        self._ctrl_queue.append((self._substep + self._delay_steps, self._ramp_rate(ctrl)))
 
     def _measure(
-        self, out: ControlOutput, ratio: float, demand: float, measured: bool = False
+        self, out: ControlOutput, ratio: float, demand: float, measured: np.ndarray | None = None
     ) -> Tick:
         """The tick's `Tick`; with the compiled core from one compiled measurement
-        (`NativeSim.measure`, or the one `NativeSim.tick` just made if `measured`)."""
+        (`NativeSim.measure`, or `measured`, the one `NativeSim.tick` just made)."""
         m, d = self.model, self.data
         if self._native_sim is not None:
-            v = self._measured if measured else self._native_sim.measure(m, d)
-            self._measured = v
+            v = self._measured = self._native_sim.measure(m, d) if measured is None else measured
             com, com_vel, pelvis = v[5:8], v[8:11], v[11:14]
             zmp, fz = (None if v[0] == 0.0 else v[1:3]), v[3:5]
             yaw, tilt = float(v[14]), float(v[15])

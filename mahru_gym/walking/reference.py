@@ -138,7 +138,6 @@ class WalkingReference:
         self._starts: list[float] = []
         self._changes: dict[int, list[SwingChange]] = {}  # phase index -> landing changes
         self._native: dict[int, tuple[np.ndarray, Phase]] = {}  # native_phase's cache
-        self._last_at = 0  # `_phase_at`'s last index: the next lookup tries it first
         # landing changes so far (`retarget_swing`, `retarget_coming_swing`): a sample taken
         # before a change is stale after it (`control.walker.HermiteTargets` re-samples)
         self.revision = 0
@@ -202,15 +201,11 @@ class WalkingReference:
         return packed[0]
 
     def _phase_at(self, t: float) -> Phase | None:
-        st, i = self._starts, self._last_at
-        if i + 1 < len(st) and st[i] <= t < st[i + 1]:  # the last phase again: what the search
-            return self.generator.phases[i]  # below finds (phases are only ever appended)
         self.generator.extend_to(t)
         ph = self._sync_starts()
         if not ph or t < ph[0].t_start or t >= self.generator.t_end:
             return None
-        i = self._last_at = bisect.bisect_right(st, t) - 1
-        return ph[i]
+        return ph[bisect.bisect_right(self._starts, t) - 1]
 
     def _feet(self, phase: Phase, tau: np.ndarray | float) -> dict[str, np.ndarray]:
         """Both soles' `[x, y, z, yaw]` with velocity and acceleration at local time(s) `tau`:
