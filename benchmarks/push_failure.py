@@ -14,7 +14,12 @@ is not monotone in the impulse near the threshold) is reported as such.
         [--directions forward,left] [--phases 0,0.5] [--json FILE]
 
 The evaluation's protocol, env and controllers are the JSON's; only one trial runs per row (about
-5 s each).
+5 s each). A policy is rebuilt from the folder it was evaluated in, or, where that folder is not
+on this machine (a shipped policy's `evaluation.json`, written on the machine that trained it),
+from the name it was given (`default`: the installed shipped policy):
+
+    .venv/bin/python benchmarks/push_failure.py \
+        --eval mahru_gym/policies/shipped/default/evaluation.json --controllers default,zero
 """
 
 from __future__ import annotations
@@ -38,6 +43,23 @@ from mahru_gym.evaluation import (
     push_env_kwargs,
     push_trial_kwargs,
 )
+from mahru_gym.policies.loading import PolicyError
+
+
+def rebuild_controller(spec: str, name: str, env):
+    """The controller an evaluation JSON ran as `spec` (a policy's folder as it was evaluated),
+    rebuilt in `env`; where that folder is not here (a JSON written on another machine, as the
+    shipped policies' `evaluation.json`), from `name`, the name it was given (`training.evaluate
+    --policy default` finds the installed shipped policy by it)."""
+    try:
+        return make_controller(spec, env)
+    except PolicyError as exc:
+        if name == spec:
+            raise
+        try:
+            return make_controller(name, env)
+        except PolicyError as by_name:
+            raise PolicyError(f"{exc}; by its given name: {by_name}") from None
 
 
 def zyx_angles(xmat: np.ndarray) -> tuple[float, float, float]:
@@ -128,7 +150,7 @@ def main() -> None:
             continue
         kwargs = push_env_kwargs(controller_env_kwargs(spec, data["env_kwargs"]), p)
         env = gym.make(data["env_id"], **kwargs)
-        controller = make_controller(spec, env)
+        controller = rebuild_controller(spec, name, env)
         for d in dirs:
             for ph in phases:
                 j = result["push"][d][f"{ph:.3f}"] + p.push_tol_ns

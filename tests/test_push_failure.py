@@ -4,8 +4,11 @@ import math
 
 import gymnasium as gym
 import numpy as np
+import pytest
 
 from mahru_gym.evaluation import Protocol, make_controller, push_env_kwargs
+from mahru_gym.policies import load_policy
+from mahru_gym.policies.loading import PolicyError
 from tests.conftest import load_benchmark
 
 
@@ -40,3 +43,19 @@ def test_a_hard_push_falls_after_it_and_a_light_one_survives():
         "impulse_ns": 2.0,
         "survived": True,
     }
+
+
+def test_a_json_from_another_machine_rebuilds_its_policy_by_the_name_it_was_given():
+    """The shipped `evaluation.json` keys its policy by the folder it was evaluated in, a path
+    of the machine that wrote it: the controller is rebuilt from the given name instead."""
+    pf = load_benchmark("push_failure")
+    shipped = load_policy("default")
+    env = gym.make(shipped.env_id, **shipped.env_kwargs)
+    gone = "/nonexistent/elsewhere/mahru_gym/policies/shipped/default"
+    policy = pf.rebuild_controller(gone, "default", env)
+    assert policy.folder == shipped.folder and type(policy) is type(shipped)
+    assert pf.rebuild_controller("zero", "zero", env).__class__.__name__ == "ZeroResidual"
+    with pytest.raises(PolicyError, match="no such folder.*by its given name"):
+        pf.rebuild_controller(gone, "not_a_policy", env)
+    with pytest.raises(PolicyError, match="no such folder"):
+        pf.rebuild_controller(gone, gone, env)
