@@ -27,6 +27,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 from pathlib import Path
 
 import gymnasium as gym
@@ -35,6 +36,7 @@ import numpy as np
 import mahru_gym  # noqa: F401  (registers the envs)
 from mahru_gym.envs.scenarios import push_trial
 from mahru_gym.evaluation import (
+    BASELINES,
     DIRECTIONS,
     Protocol,
     controller_env_kwargs,
@@ -42,24 +44,47 @@ from mahru_gym.evaluation import (
     protocol_from_mapping,
     push_env_kwargs,
     push_trial_kwargs,
+    split_spec,
 )
+from mahru_gym.policies.ensemble import PREFIX as ENSEMBLE_PREFIX
+from mahru_gym.policies.ensemble import SEPARATOR as ENSEMBLE_SEPARATOR
 from mahru_gym.policies.loading import PolicyError
 
 
-def rebuild_controller(spec: str, name: str, env):
-    """The controller an evaluation JSON ran as `spec` (a policy's folder as it was evaluated),
-    rebuilt in `env`; where that folder is not here (a JSON written on another machine, as the
-    shipped policies' `evaluation.json`), from `name`, the name it was given (`training.evaluate
-    --policy default` finds the installed shipped policy by it)."""
-    try:
+def spec_folders(spec: str) -> list[str]:
+    """The policy folders an evaluation spec names (none for a baseline): under its wrapper
+    prefixes, the folder, or an ensemble's members' (`mean:A+B`)."""
+    inner = split_spec(spec)[1]
+    if inner in BASELINES:
+        return []
+    if inner.startswith(ENSEMBLE_PREFIX):
+        return [m.strip() for m in inner.removeprefix(ENSEMBLE_PREFIX).split(ENSEMBLE_SEPARATOR)]
+    return [inner]
+
+
+def rebuild_controller(spec: str, name: str, env, source: str = "the evaluation"):
+    """The controller that `source` (an evaluation JSON) ran as `spec`, rebuilt in `env`. Where
+    a folder the spec names is not on this machine (a JSON written on another one, as the
+    shipped policies' `evaluation.json`, whose specs are the trainer's absolute paths), it is
+    rebuilt from `name`, the name it was given (`training.evaluate --policy default`: the
+    installed shipped policy), with a note on stderr saying so; a spec whose folders are here
+    is rebuilt from them, and fails as they fail (no other policy is tried)."""
+    missing = [f for f in spec_folders(spec) if not Path(f).is_dir()]
+    if not missing or name == spec:
         return make_controller(spec, env)
+    try:
+        controller = make_controller(name, env)
     except PolicyError as exc:
-        if name == spec:
-            raise
-        try:
-            return make_controller(name, env)
-        except PolicyError as by_name:
-            raise PolicyError(f"{exc}; by its given name: {by_name}") from None
+        raise PolicyError(
+            f"{source}: the folder {missing[0]!r} of its controller {spec!r} is not on this "
+            f"machine, and the name it was given, {name!r}, does not load: {exc}"
+        ) from None
+    print(
+        f"note: {source}: {missing[0]!r} is not on this machine; {spec!r} rebuilt from its given "
+        f"name {name!r}",
+        file=sys.stderr,
+    )
+    return controller
 
 
 def zyx_angles(xmat: np.ndarray) -> tuple[float, float, float]:
@@ -150,7 +175,7 @@ def main() -> None:
             continue
         kwargs = push_env_kwargs(controller_env_kwargs(spec, data["env_kwargs"]), p)
         env = gym.make(data["env_id"], **kwargs)
-        controller = rebuild_controller(spec, name, env)
+        controller = rebuild_controller(spec, name, env, str(args.eval))
         for d in dirs:
             for ph in phases:
                 j = result["push"][d][f"{ph:.3f}"] + p.push_tol_ns

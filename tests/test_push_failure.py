@@ -1,5 +1,6 @@
 """`benchmarks/push_failure.py`: its angles and one fall and one survival, on the simulator."""
 
+import json
 import math
 
 import gymnasium as gym
@@ -45,17 +46,49 @@ def test_a_hard_push_falls_after_it_and_a_light_one_survives():
     }
 
 
-def test_a_json_from_another_machine_rebuilds_its_policy_by_the_name_it_was_given():
+def test_a_json_from_another_machine_rebuilds_its_policy_by_the_name_it_was_given(tmp_path, capsys):
     """The shipped `evaluation.json` keys its policy by the folder it was evaluated in, a path
-    of the machine that wrote it: the controller is rebuilt from the given name instead."""
+    of the machine that wrote it: the controller is rebuilt from the given name instead, and
+    says so; a folder that is here but does not load is an error, not a reason to try another
+    policy."""
     pf = load_benchmark("push_failure")
     shipped = load_policy("default")
     env = gym.make(shipped.env_id, **shipped.env_kwargs)
     gone = "/nonexistent/elsewhere/mahru_gym/policies/shipped/default"
-    policy = pf.rebuild_controller(gone, "default", env)
+    policy = pf.rebuild_controller(gone, "default", env, "E.json")
     assert policy.folder == shipped.folder and type(policy) is type(shipped)
+    assert f"note: E.json: {gone!r} is not on this machine" in capsys.readouterr().err
     assert pf.rebuild_controller("zero", "zero", env).__class__.__name__ == "ZeroResidual"
-    with pytest.raises(PolicyError, match="no such folder.*by its given name"):
-        pf.rebuild_controller(gone, "not_a_policy", env)
+    assert pf.spec_folders("stabilized:mean:/a+/b") == ["/a", "/b"]
+    assert pf.spec_folders("stabilizer") == []
+    with pytest.raises(PolicyError, match=r"E.json: the folder .* is not on this machine, and "
+                       r"the name it was given, 'not_a_policy', does not load"):  # fmt: skip
+        pf.rebuild_controller(gone, "not_a_policy", env, "E.json")
     with pytest.raises(PolicyError, match="no such folder"):
         pf.rebuild_controller(gone, gone, env)
+    broken = tmp_path / "run"  # here, but no model: its own error, not `default`
+    broken.mkdir()
+    with pytest.raises(PolicyError, match=str(broken)):
+        pf.rebuild_controller(str(broken), "default", env)
+
+
+def test_the_cli_runs_a_moved_shipped_evaluation(tmp_path, monkeypatch, capsys):
+    """`push_failure.py --eval` on the shipped `default` evaluation with its folder moved to a
+    path that is not here: the policy's row runs (one trial)."""
+    pf = load_benchmark("push_failure")
+    src = load_policy("default").folder / "evaluation.json"
+    data = json.loads(src.read_text())
+    spec = next(k for k, v in data["names"].items() if v == "default")
+    moved = "/nonexistent/elsewhere/default"
+    text = src.read_text().replace(json.dumps(spec), json.dumps(moved))
+    (tmp_path / "e.json").write_text(text)
+    out = tmp_path / "rows.json"
+    argv = ["push_failure.py", "--eval", str(tmp_path / "e.json"), "--controllers", "default",
+            "--directions", "left", "--phases", "0", "--json", str(out)]  # fmt: skip
+    monkeypatch.setattr("sys.argv", argv)
+    pf.main()
+    rows = json.loads(out.read_text())["rows"]
+    assert [(r["controller"], r["direction"], r["phase"]) for r in rows] == [
+        ("default", "left", 0.0)
+    ]
+    assert "rebuilt from its given name 'default'" in capsys.readouterr().err

@@ -261,10 +261,10 @@ def test_footsteps_added_after_the_stop_is_planned_are_refused():
 
 
 def test_phase_at_is_the_phase_holding_t_in_any_order_of_lookups():
-    """`phase_at` (which tries the phase of its last lookup first) returns, for times in any
-    order, the last emitted phase that starts at or before `t`, None before the walk and after
-    its last phase: the seams exactly, a hair either side of them, and random times, asked in
-    order (the phases emitted as asked), then backwards and shuffled over the whole walk."""
+    """`phase_at` returns, for times in any order, the last emitted phase that starts at or
+    before `t`, None before the walk and after its last phase: the seams exactly, a hair either
+    side of them, and random times, asked in order (the phases emitted as asked), then
+    backwards and shuffled over the whole walk."""
     planner = VelocityFootstepPlanner(G, FootstepLimits(), L0, R0, (0.2, 0.05, 0.1))
     ref = WalkingReference(PatternGenerator(G, planner))
     rng = np.random.default_rng(0)
