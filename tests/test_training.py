@@ -753,6 +753,69 @@ def test_a_corrupted_or_truncated_policy_file_gets_a_clear_error(run_dir, tmp_pa
         load_policy("no-such-policy")
 
 
+def test_a_normalizer_with_broken_statistics_is_refused_by_name(run_dir, tmp_path, capsys):
+    """`vecnormalize.pkl` unpickles but its statistics would give NaN or meaningless actions
+    (a NaN or negative variance, an infinite mean, a clip of NaN or <= 0, a negative epsilon)
+    or fail inside NumPy at the first `predict` (a variance of another shape, a list): refused
+    on load, and as a fine-tuning source, naming the field."""
+    with (run_dir / "vecnormalize.pkl").open("rb") as fh:
+        good = pickle.load(fh)
+    n = good.obs_rms.mean.shape[0]
+
+    def var_nan(v):
+        v.obs_rms.var = np.where(np.arange(n) == 3, np.nan, v.obs_rms.var)
+
+    def var_negative(v):
+        v.obs_rms.var = v.obs_rms.var - 1e9
+
+    def mean_inf(v):
+        v.obs_rms.mean = np.where(np.arange(n) == 0, np.inf, v.obs_rms.mean)
+
+    def var_short(v):
+        v.obs_rms.var = v.obs_rms.var[:10]
+
+    def mean_strings(v):
+        v.obs_rms.mean = ["a"] * n
+
+    def clip_nan(v):
+        v.clip_obs = float("nan")
+
+    def clip_negative(v):
+        v.clip_obs = -1.0
+
+    def clip_string(v):
+        v.clip_obs = "10"
+
+    def eps_negative(v):
+        v.epsilon = -1e9
+
+    for damage, message in (
+        (var_nan, "obs_rms.var holds non-finite values"),
+        (var_negative, "obs_rms.var holds negative values; allowed >= 0"),
+        (mean_inf, "obs_rms.mean holds non-finite values"),
+        (var_short, r"normalizer shape \(10,\) \(obs_rms.var\) differs from the model's"),
+        (mean_strings, "obs_rms.mean is not an array of real numbers"),
+        (clip_nan, "clip_obs = nan; allowed a finite number > 0"),
+        (clip_negative, "clip_obs = -1.0; allowed a finite number > 0"),
+        (clip_string, "clip_obs = '10'; allowed a finite number > 0"),
+        (eps_negative, r"epsilon = -1000000000.0; allowed a finite number >= 0"),
+    ):
+        d = tmp_path / damage.__name__
+        shutil.copytree(run_dir, d)
+        with (d / "vecnormalize.pkl").open("rb") as fh:
+            v = pickle.load(fh)
+        damage(v)
+        v.venv, v.class_attributes, v.returns = None, {}, None  # as VecNormalize.save pickles
+        with (d / "vecnormalize.pkl").open("wb") as fh:
+            pickle.dump(v, fh)
+        with pytest.raises(PolicyError, match=message):
+            load_policy(d)
+        argv = ["--config", str(SMOKE), "--run-dir", str(tmp_path / "x"), "--set", f"init_from={d}"]
+        assert train_main(argv) == 2
+        assert re.search(f"init_from {re.escape(str(d))}: .*{message}", capsys.readouterr().err)
+    load_policy(run_dir)  # the undamaged one loads
+
+
 def test_the_checksums_cover_every_shipped_file(tmp_path):
     """`checksums.json` lists every file of a shipped folder, not only the three the policy
     loads: `training.distill` reads a source's `config.yaml` (its PPO settings), which an edit

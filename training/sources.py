@@ -13,7 +13,7 @@ from stable_baselines3 import PPO
 import mahru_gym  # noqa: F401  (registers the ids that env_action_names looks up)
 from mahru_gym.envs.config import env_action_names
 from mahru_gym.errors import MahruGymError
-from mahru_gym.policies.loading import policy_folder, read_meta
+from mahru_gym.policies.loading import check_normalizer, policy_folder, read_meta
 
 
 def read_init_source(source: str):
@@ -25,18 +25,17 @@ def read_init_source(source: str):
         src = PPO.load(folder / "model.zip", device="cpu")
         with (folder / "vecnormalize.pkl").open("rb") as fh:
             norm = pickle.load(fh)  # noqa: S301 - trusted files only (README)
-        obs_shape = tuple(norm.obs_rms.mean.shape)
         norm.ret_rms, norm.norm_reward, norm.gamma  # noqa: B018 - a complete VecNormalize
+        stats = (norm.obs_rms, norm.clip_obs, norm.epsilon)
         meta = read_meta(folder)
     except Exception as exc:  # noqa: BLE001 - any failure to read is a bad source
         raise MahruGymError(
             f"init_from {source}: unreadable ({type(exc).__name__}: {exc})"
         ) from None
-    if obs_shape != src.observation_space.shape:
-        raise MahruGymError(
-            f"init_from {source}: its normalizer's shape {obs_shape} differs from its model's "
-            f"observation space {src.observation_space.shape}"
-        )
+    try:  # its statistics as the model and the trained policy use them
+        check_normalizer(folder / "vecnormalize.pkl", *stats, src)
+    except MahruGymError as exc:
+        raise MahruGymError(f"init_from {source}: {exc}") from None
     from mahru_gym.policies.latch import LATCHES
 
     latched = [x.flag for x in LATCHES if meta.get(x.flag, False)]

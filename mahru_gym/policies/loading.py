@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import pickle
 import warnings
 import zipfile
@@ -29,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from mahru_gym.config import is_real
 from mahru_gym.errors import MahruGymError
 from mahru_gym.policies.checks import checked_observation
 
@@ -325,6 +327,37 @@ def _check_spaces_of_env(folder: Path, policy: TrainedPolicy) -> None:
         )
 
 
+def check_normalizer(path: Path, obs_rms, clip_obs, eps, model) -> None:
+    """The normalizer's statistics as `TrainedPolicy.normalize` uses them: `obs_rms.mean` and
+    `var` real arrays of the model's observation shape, finite, the variance >= 0; `clip_obs`
+    a finite number > 0; `epsilon` a finite number >= 0. Anything else would load and then
+    give NaN or meaningless actions (or fail inside NumPy at the first `predict`)."""
+    want = tuple(model.observation_space.shape)
+    for name in ("mean", "var"):
+        try:
+            a = np.asarray(getattr(obs_rms, name))
+            real = a.dtype.kind in "fiu"
+        except Exception:  # noqa: BLE001 - not array-like at all
+            real, a = False, None
+        if not real:
+            raise PolicyError(f"{path}: obs_rms.{name} is not an array of real numbers")
+        if a.shape != want:
+            raise PolicyError(
+                f"{path}: normalizer shape {a.shape} (obs_rms.{name}) differs from the "
+                f"model's {want}"
+            )
+        if not np.isfinite(a).all():
+            raise PolicyError(f"{path}: obs_rms.{name} holds non-finite values")
+        if name == "var" and (a < 0).any():
+            raise PolicyError(f"{path}: obs_rms.var holds negative values; allowed >= 0")
+    for name, value, lo_text, ok in (
+        ("clip_obs", clip_obs, "> 0", lambda v: v > 0),
+        ("epsilon", eps, ">= 0", lambda v: v >= 0),
+    ):
+        if not is_real(value) or not math.isfinite(value) or not ok(value):
+            raise PolicyError(f"{path}: {name} = {value!r}; allowed a finite number {lo_text}")
+
+
 def run_folder_of(folder: Path) -> Path:
     """The training run a policy folder belongs to: the folder itself, or for a run's
     `checkpoint/` or `best/` (policy folders of their own, without the run's records) the run
@@ -428,11 +461,8 @@ def load_policy(path_or_name: str | Path):
             f"{folder / 'model.zip'}: corrupted or not an SB3 PPO model "
             f"({type(exc).__name__}: {exc})"
         ) from None
+    check_normalizer(folder / "vecnormalize.pkl", obs_rms, clip_obs, eps, model)
     policy = TrainedPolicy(folder, model, obs_rms, clip_obs, eps, meta)
-    if policy.observation_space.shape != obs_rms.mean.shape:
-        raise PolicyError(
-            f"{folder}: normalizer shape {obs_rms.mean.shape} differs from the model's"
-        )
     _check_spaces_of_env(folder, policy)
     if not any(meta.get(k, False) for k in WRAPPER_FLAGS):
         return policy
