@@ -501,7 +501,10 @@ def _nominal_job(args) -> tuple:
             "com_vel_rms_error": float(np.sqrt(np.mean(np.square(vel)))),
             "zmp_min_margin_m": float(np.min(margin)) if margin else math.nan,
             "final_position_error_m": final_err,
-            "plan_rate": float((u.session.t - gen.t_start) / info["sim_time"]),
+            # (NaN for a walk that ended at its start: a non-finite first action)
+            "plan_rate": float((u.session.t - gen.t_start) / info["sim_time"])
+            if info["sim_time"] > 0
+            else math.nan,
             "duration_s": float(info["sim_time"]),
         },
     )

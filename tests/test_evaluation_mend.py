@@ -269,3 +269,21 @@ def test_a_push_trial_is_the_same_after_other_trials_in_its_env_and_controller(s
     assert ok_a == ok_b and len(log_a) == len(log_b) > 200
     for (oa, qa), (ob, qb) in zip(log_a, log_b, strict=True):
         assert np.array_equal(oa, ob) and np.array_equal(qa, qb)
+
+
+def test_a_nominal_walk_ended_by_a_non_finite_first_action_is_a_fall_not_a_crash(monkeypatch):
+    """A controller whose first action is NaN ends the walk at its start (the env's
+    "non-finite action"): its nominal row says it fell, with no plan rate (a division by the
+    walk's zero duration ended the whole evaluation)."""
+
+    class NanController:
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            return np.full(6, np.nan, dtype=np.float32), None
+
+    env = gym.make("MahruWalk-v0", path="straight")
+    monkeypatch.setattr(evaluation, "_setup", lambda env_id, kwargs, spec: (env, NanController()))
+    spec, path, m = evaluation._nominal_job(
+        ("MahruWalk-v0", {"path": "straight"}, "nan", "straight")
+    )
+    assert (spec, path, m["fell"], m["duration_s"]) == ("nan", "straight", True, 0.0)
+    assert np.isnan(m["plan_rate"])
