@@ -1081,7 +1081,14 @@ def _broken_copy(run_dir: Path, tmp_path: Path, name: str, damage) -> Path:
     [
         ("no-state", lambda ck: (ck / "state.json").unlink(), "state.json is missing"),
         ("bad-state", lambda ck: (ck / "state.json").write_text("{bad"), "not JSON"),
-        ("list-state", lambda ck: (ck / "state.json").write_text("[1]"), "num_timesteps >= 0"),
+        ("list-state", lambda ck: (ck / "state.json").write_text("[1]"), "num_timesteps in [0, "),
+        (  # past any run's count (a NumPy seed error deep in SB3 before)
+            "steps-past-any-run",
+            lambda ck: (ck / "state.json").write_text(
+                '{"num_timesteps": 100000000000, "curriculum": {"level": 0, "window": []}}'
+            ),
+            "num_timesteps in [0, 106400000] (got 100000000000)",
+        ),
         (
             "level-past-curriculum",
             lambda ck: (ck / "state.json").write_text(

@@ -178,6 +178,16 @@ class TrainConfig:
 
 
 # what each config's mapping holds, for the message of a value that is not a mapping
+def _hi(cls, name: str) -> int:
+    return cls.__dataclass_fields__[name].metadata["range"][1]
+
+
+MAX_RUN_STEPS = _hi(TrainConfig, "total_timesteps") + _hi(PPOConfig, "n_steps") * _hi(
+    TrainConfig, "n_envs"
+)
+"""The most env steps a run can count: a run stops at the end of the first rollout at or past
+its `total_timesteps`, so at most one rollout (`n_steps` x `n_envs`) beyond the largest."""
+
 _MAPPING_OF = {
     TrainConfig: "training keys",
     PPOConfig: "PPO keys",

@@ -52,6 +52,7 @@ from training.callbacks import (
     save_checkpoint,
 )
 from training.config import (
+    MAX_RUN_STEPS,
     TrainConfig,
     env_error,
     set_key,
@@ -373,8 +374,11 @@ def read_state(ck: Path, cfg: TrainConfig) -> dict:
     except (OSError, UnicodeDecodeError, ValueError) as exc:
         raise MahruGymError(f"--resume: {f} is unreadable or not JSON ({exc})") from None
     steps = state.get("num_timesteps") if isinstance(state, dict) else None
-    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 0:
-        raise MahruGymError(f"--resume: {f}: expected an object with num_timesteps >= 0")
+    if isinstance(steps, bool) or not isinstance(steps, int) or not 0 <= steps <= MAX_RUN_STEPS:
+        raise MahruGymError(
+            f"--resume: {f}: expected an object with num_timesteps in [0, {MAX_RUN_STEPS}] "
+            f"(got {steps!r})"
+        )
     cur = state.get("curriculum", {"level": cfg.curriculum_start})
     levels = max(len(cfg.curriculum), 1)
     if (
