@@ -42,3 +42,19 @@ def mujoco_gl_message(exc: BaseException) -> str | None:
     if "MUJOCO_GL" not in str(exc):
         return None
     return f"error: {' '.join(str(exc).split())}; allowed e.g. egl (headless), osmesa, glfw"
+
+
+def exit_on_bad_mujoco_gl() -> None:
+    """For a command's `__main__`, before anything imports MuJoCo: import it, and where its
+    import refuses `MUJOCO_GL` (`mujoco_gl_message`), print the one-line error and exit 2
+    instead of a traceback from deep inside the imports."""
+    import sys
+
+    try:
+        import mujoco  # noqa: F401
+    except RuntimeError as exc:
+        message = mujoco_gl_message(exc)
+        if message is None:
+            raise
+        print(message, file=sys.stderr)
+        sys.exit(2)

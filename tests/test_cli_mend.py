@@ -247,8 +247,18 @@ def test_ship_an_old_run_without_policy_json_writes_it_from_the_runs_config(
     assert got["env_id"] == want["env_id"] and not (src / "policy.json").exists()
 
 
-def test_evaluate_with_a_bad_mujoco_gl_is_one_line_exit_2():
-    """MuJoCo's import refused the variable with a traceback, exit 1."""
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["training.evaluate", "--policy", "calm"],
+        ["training.train", "--config", "configs/train/smoke.yaml"],  # (nothing is written)
+        ["training.ship", "--help"],
+        ["training.distill", "--help"],
+    ],
+)
+def test_a_command_with_a_bad_mujoco_gl_is_one_line_exit_2(argv):
+    """MuJoCo's import refused the variable with a traceback, exit 1 (`training.evaluate`
+    first; the trainer, `ship` and `distill` until a helper's fuzzing found them)."""
     import os
     import subprocess
     import sys
@@ -256,7 +266,7 @@ def test_evaluate_with_a_bad_mujoco_gl_is_one_line_exit_2():
 
     root = Path(__file__).resolve().parents[1]
     out = subprocess.run(
-        [sys.executable, "-m", "training.evaluate", "--policy", "calm"],
+        [sys.executable, "-m", *argv],
         capture_output=True, text=True, cwd=root, timeout=120,
         env={**os.environ, "MUJOCO_GL": "bogus"},
     )  # fmt: skip

@@ -87,6 +87,11 @@ import torch
 import yaml
 from stable_baselines3.common.vec_env import VecNormalize
 
+if __name__ == "__main__":  # the command: MuJoCo's import refusing MUJOCO_GL is bad input
+    from mahru_gym.errors import exit_on_bad_mujoco_gl
+
+    exit_on_bad_mujoco_gl()
+
 import mahru_gym  # noqa: F401  (registers the ids)
 from mahru_gym.envs.config import make_env_config
 from mahru_gym.errors import ConfigError, MahruGymError

@@ -27,21 +27,14 @@ from pathlib import Path
 if any(a == "--video" or a.startswith("--video=") for a in sys.argv):
     os.environ.setdefault("MUJOCO_GL", "egl")  # headless EGL unless the user chose one
 if __name__ == "__main__":  # the command: MuJoCo's import refusing MUJOCO_GL is bad input
-    try:
-        import mujoco  # noqa: F401
-    except RuntimeError as exc:
-        from mahru_gym.errors import mujoco_gl_message
+    from mahru_gym.errors import exit_on_bad_mujoco_gl
 
-        message = mujoco_gl_message(exc)
-        if message is None:
-            raise
-        print(message, file=sys.stderr)
-        sys.exit(2)
+    exit_on_bad_mujoco_gl()
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-from mahru_gym.errors import MahruGymError, OutputError  # noqa: E402
-from mahru_gym.evaluation import (  # noqa: E402
+from mahru_gym.errors import MahruGymError, OutputError
+from mahru_gym.evaluation import (
     DIRECTIONS,
     check_distinct,
     evaluate,
@@ -50,7 +43,7 @@ from mahru_gym.evaluation import (  # noqa: E402
     policy_spec,
     split_spec,
 )
-from mahru_gym.walking.cli import check_output_dir, check_output_path, write_output  # noqa: E402
+from mahru_gym.walking.cli import check_output_dir, check_output_path, write_output
 
 VIDEO_IMPULSE_NS = 10.0  # the --video push without a push part to take it from
 VIDEO_PUSH_START_S = 4.0

@@ -33,6 +33,11 @@ import shutil
 import sys
 from pathlib import Path
 
+if __name__ == "__main__":  # the command: MuJoCo's import refusing MUJOCO_GL is bad input
+    from mahru_gym.errors import exit_on_bad_mujoco_gl
+
+    exit_on_bad_mujoco_gl()
+
 from mahru_gym.errors import MahruGymError, OutputError
 from mahru_gym.policies.gate import is_gated
 from mahru_gym.policies.loading import (

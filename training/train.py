@@ -33,6 +33,11 @@ from stable_baselines3.common.callbacks import CallbackList, EvalCallback
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
 
+if __name__ == "__main__":  # the command: MuJoCo's import refusing MUJOCO_GL is bad input
+    from mahru_gym.errors import exit_on_bad_mujoco_gl
+
+    exit_on_bad_mujoco_gl()
+
 import mahru_gym  # noqa: F401  (registers the ids)
 from mahru_gym.config import load_yaml, yaml_value
 from mahru_gym.errors import ConfigError, MahruGymError
