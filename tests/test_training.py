@@ -816,6 +816,29 @@ def test_a_normalizer_with_broken_statistics_is_refused_by_name(run_dir, tmp_pat
     load_policy(run_dir)  # the undamaged one loads
 
 
+def test_a_render_mode_that_is_not_a_string_is_refused_before_gymnasium_make(
+    run_dir, tmp_path, capsys
+):
+    """`gymnasium.make` itself fails inside on a non-string `render_mode` (an int has no
+    `endswith`): the trainer's config and a `policy.json` check it first, by name."""
+    d = tmp_path / "x"
+    argv = ["--config", str(SMOKE), "--run-dir", str(d), "--set", "env_kwargs.render_mode=5"]
+    assert train_main(argv) == 2
+    err = capsys.readouterr().err
+    assert "env_kwargs.render_mode = 5; allowed: None, human, rgb_array" in err, err
+    assert not d.exists()
+    pol = tmp_path / "pol"
+    shutil.copytree(run_dir, pol)
+    meta = json.loads((pol / "policy.json").read_text())
+    meta["env_kwargs"]["render_mode"] = 5
+    (pol / "policy.json").write_text(json.dumps(meta))
+    with pytest.raises(PolicyError, match="env_kwargs: render_mode = 5; allowed: None, human"):
+        load_policy(pol)
+    meta["env_kwargs"]["render_mode"] = "rgb_array"  # a valid one loads, and renders
+    (pol / "policy.json").write_text(json.dumps(meta))
+    assert load_policy(pol).env_kwargs["render_mode"] == "rgb_array"
+
+
 def test_the_checksums_cover_every_shipped_file(tmp_path):
     """`checksums.json` lists every file of a shipped folder, not only the three the policy
     loads: `training.distill` reads a source's `config.yaml` (its PPO settings), which an edit

@@ -9,7 +9,7 @@ from typing import Any
 import gymnasium as gym
 
 from mahru_gym.config import int_as_float, short_repr, spec, validate
-from mahru_gym.envs.config import ENV_EXTRAS, EnvConfig, make_env_config
+from mahru_gym.envs.config import ENV_EXTRAS, EnvConfig, check_render_mode, make_env_config
 from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.policies.latch import LATCHES
 from mahru_gym.policies.loading import RULE_FLAGS
@@ -223,6 +223,7 @@ def check_env_levels(cfg: TrainConfig) -> None:
     floor and the terrain): `ConfigError` naming `env_kwargs.KEY` or `curriculum[k]`. (The
     env's own checks beyond its config, e.g. the command ranges, run when the trainer builds
     one env before its workers, `training.train.check_envs`.)"""
+    check_render_mode(cfg.env_kwargs.get("render_mode"), "env_kwargs.")  # (before gym.make)
     if any(key in cfg.env_kwargs for key in ENV_EXTRAS):
         return  # `config` (a YAML base) or rendering keys: the env build checks them
     base = dict(gym.spec(cfg.env_id).kwargs)

@@ -393,6 +393,18 @@ def env_config_from_sections(data: Mapping[str, Any] | None) -> EnvConfig:
 
 #: keyword arguments of the env that are not `EnvConfig` keys (`MahruWalkEnv.__init__`)
 ENV_EXTRAS = ("config", "render_mode", "width", "height")
+RENDER_MODES = ("human", "rgb_array")
+
+
+def check_render_mode(render_mode: Any, prefix: str = "") -> None:
+    """`render_mode`: None or one of `RENDER_MODES` (`ConfigError` naming it otherwise). The
+    env checks it; a config or `policy.json` that hands it to `gymnasium.make` must check it
+    first, since `make` itself fails inside on a value that is not a string (an int's missing
+    `endswith`)."""
+    if render_mode is not None and render_mode not in RENDER_MODES:
+        raise ConfigError(
+            f"{prefix}render_mode = {render_mode!r}; allowed: None, {', '.join(RENDER_MODES)}"
+        )
 
 
 def make_env_config(base: EnvConfig | None = None, **overrides: Any) -> EnvConfig:

@@ -116,7 +116,13 @@ from mahru_gym.control.residual import (
     deadband,
     scale_action,
 )
-from mahru_gym.envs.config import EnvConfig, env_config_over, make_env_config
+from mahru_gym.envs.config import (
+    RENDER_MODES,
+    EnvConfig,
+    check_render_mode,
+    env_config_over,
+    make_env_config,
+)
 from mahru_gym.envs.foothold import FootholdResidual
 from mahru_gym.envs.observations import (
     GRAVITY,
@@ -157,7 +163,7 @@ _ZERO3.flags.writeable = False  # shared by every tick: a zero CoM-offset accele
 class MahruWalkEnv(gym.Env):
     __doc__ = __doc__
 
-    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 50}
 
     def __init__(
         self,
@@ -168,11 +174,7 @@ class MahruWalkEnv(gym.Env):
         **kwargs: Any,
     ) -> None:
         self.config = env_config_over(config, **kwargs)
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ConfigError(
-                f"render_mode = {render_mode!r}; allowed: None, "
-                + ", ".join(self.metadata["render_modes"])
-            )
+        check_render_mode(render_mode)
         self.render_mode = render_mode
         self.gait = GaitConfig()
         self.limits = FootstepLimits()

@@ -406,7 +406,7 @@ def read_meta(folder: Path) -> dict:
     import gymnasium as gym
 
     import mahru_gym  # noqa: F401  (registers the ids)
-    from mahru_gym.envs.config import ENV_EXTRAS, make_env_config
+    from mahru_gym.envs.config import ENV_EXTRAS, check_render_mode, make_env_config
     from mahru_gym.errors import ConfigError
     from mahru_gym.registration import ENV_IDS
 
@@ -418,6 +418,7 @@ def read_meta(folder: Path) -> dict:
     kwargs = {**(gym.spec(meta["env_id"]).kwargs or {}), **meta["env_kwargs"]}
     try:  # its env config is checked here, not at the first gymnasium.make (a YAML `config`
         # base and the rendering keys, which are not config keys, are the env's to check)
+        check_render_mode(kwargs.get("render_mode"))
         if "config" not in kwargs:
             make_env_config(**{k: v for k, v in kwargs.items() if k not in ENV_EXTRAS})
     except ConfigError as exc:
