@@ -655,7 +655,14 @@ def evaluate(
     if "terrain" in parts and p.terrain_amplitudes_m:  # its walk must stay on the terrain
         import gymnasium as gym
 
-        gym.make(env_id, **terrain_env_kwargs(env_kwargs, p, max(p.terrain_amplitudes_m))).close()
+        try:
+            kw = terrain_env_kwargs(env_kwargs, p, max(p.terrain_amplitudes_m))
+            gym.make(env_id, **kw).close()
+        except ConfigError as exc:  # name the protocol's key: the env knows only its own
+            raise ConfigError(
+                f"the protocol's terrain walks (their episode_s is terrain_episode_s = "
+                f"{p.terrain_episode_s:g} s): {exc}"
+            ) from None
     push_jobs: list = []
     if "push" in parts and p.push_phases and p.push_directions:  # empty lists skip the part
         kw = push_env_kwargs(env_kwargs, p)

@@ -3,6 +3,7 @@ classic stabilizer's batched state. Each test was seen failing on the code befor
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import shutil
 from pathlib import Path
@@ -287,3 +288,15 @@ def test_a_nominal_walk_ended_by_a_non_finite_first_action_is_a_fall_not_a_crash
     )
     assert (spec, path, m["fell"], m["duration_s"]) == ("nan", "straight", True, 0.0)
     assert np.isnan(m["plan_rate"])
+
+
+def test_a_terrain_walk_too_long_for_the_terrain_names_the_protocols_key(no_trials):
+    """The env refuses an episode that may walk off its terrain by its own key, `episode_s`,
+    which a protocol does not have: the error names `terrain_episode_s`, before any trial."""
+    protocol = dataclasses.replace(evaluation.load_protocol(TINY), terrain_episode_s=300.0)
+    want = (
+        r"^the protocol's terrain walks \(their episode_s is terrain_episode_s = 300 s\): "
+        r"episode_s = 300.0 s: .*allowed episode_s"
+    )
+    with pytest.raises(ConfigError, match=want):
+        evaluation.evaluate(["zero"], "MahruWalk-v0", {}, protocol, ("terrain",), False)
