@@ -839,6 +839,16 @@ def test_a_render_mode_that_is_not_a_string_is_refused_before_gymnasium_make(
     assert load_policy(pol).env_kwargs["render_mode"] == "rgb_array"
 
 
+def test_resume_of_a_folder_that_is_no_run_says_so(tmp_path, capsys):
+    """It said "config file not found: DIR/config.yaml"."""
+    for d, what in (
+        (tmp_path, "a folder without config.yaml"),
+        (tmp_path / "no", "no such folder"),
+    ):
+        assert train_main(["--resume", str(d)]) == 2
+        assert f"--resume {d}: {what}, not a run folder" in capsys.readouterr().err
+
+
 def test_the_checksums_cover_every_shipped_file(tmp_path):
     """`checksums.json` lists every file of a shipped folder, not only the three the policy
     loads: `training.distill` reads a source's `config.yaml` (its PPO settings), which an edit

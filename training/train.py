@@ -337,6 +337,12 @@ def load_config(args) -> tuple[TrainConfig, Path]:
         )
     if args.resume:
         run_dir = args.resume
+        if not (run_dir / "config.yaml").is_file():
+            what = "no such folder" if not run_dir.is_dir() else "a folder without config.yaml"
+            raise MahruGymError(
+                f"--resume {run_dir}: {what}, not a run folder (python -m training.train "
+                "--run-dir DIR writes one: config.yaml, checkpoint/, ...)"
+            )
         data = load_yaml(run_dir / "config.yaml")
     elif args.config:
         data = load_yaml(args.config)
