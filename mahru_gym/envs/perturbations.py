@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from mahru_gym.config import finite_float, short_repr
+from mahru_gym.config import finite_float, is_real, short_repr
 from mahru_gym.envs.config import EnvConfig
 from mahru_gym.errors import ConfigError
 from mahru_gym.robot.names import FOOT_GEOMS
@@ -73,7 +73,14 @@ class PushQueue:
     def schedule(self, force_n, duration_s: float, start_s: float, frame: str, now_s: float):
         """Validate and queue a push (see `MahruWalkEnv.schedule_push`)."""
         try:
-            f = np.array(force_n, dtype=float)  # a copy: the caller may reuse its array
+            # real numbers only (booleans, complex numbers and strings are no force; a bool
+            # among ints makes an int array, hence the elements' test), copied: the caller
+            # may reuse its array
+            real = np.asarray(force_n).dtype.kind in "fiu" and (
+                isinstance(force_n, np.ndarray)
+                or all(is_real(x) for x in np.asarray(force_n, dtype=object).ravel())
+            )
+            f = np.array(force_n, dtype=float) if real else None
         except (TypeError, ValueError, OverflowError):
             f = None
         if f is None or f.shape != (3,) or not np.all(np.isfinite(f)):
