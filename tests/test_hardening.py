@@ -148,8 +148,15 @@ def env():
         (np.zeros(76), "expected shape (77,) or (batch, 77), got (76,)"),
         (np.zeros((77, 1)), "got (77, 1)"),  # used to return a (77, 6) batch of actions
         (np.full(77, np.nan), "non-finite value at index [0]"),
-        (None, "expected shape"),
-        ("abc", "expected numbers"),
+        (None, "expected real numbers"),
+        ("abc", "expected real numbers"),
+        # taken before as their numbers: the imaginary part dropped with a warning, 0/1, "1.5"
+        (
+            np.zeros(77, complex),
+            "expected real numbers of shape (77,) or (batch, 77), got ndarray (complex128 values)",
+        ),
+        (np.zeros(77, bool), "(bool values)"),
+        (["1.5"] * 77, "expected real numbers"),
     ],
 )
 def test_predict_refuses_a_bad_observation_by_name(env, observation, message):
@@ -306,7 +313,7 @@ def test_the_wrapping_policies_check_their_observations_too(env):
         MirroredPolicy(ZeroResidual(env), env),
         StabilizedPolicy(ZeroResidual(env), env),
     ):
-        with pytest.raises(ObservationError, match="expected numbers"):
+        with pytest.raises(ObservationError, match="expected real numbers"):
             policy.predict("abc")
 
 

@@ -17,10 +17,14 @@ def checked_observation(observation, size: int) -> np.ndarray:
             observations are always finite: a NaN here is a caller's bug, not a state).
     """
     try:
-        obs = np.asarray(observation, dtype=np.float64)
+        raw = np.asarray(observation)
+        if raw.dtype.kind not in "fiu":  # as `env.step`'s actions: no booleans, complex
+            # numbers (NumPy dropped the imaginary part with a warning) or strings
+            raise TypeError(f"{raw.dtype} values")
+        obs = raw.astype(np.float64, copy=False)
     except (TypeError, ValueError, OverflowError) as exc:
         raise ObservationError(
-            f"observation: expected numbers of shape ({size},) or (batch, {size}), got "
+            f"observation: expected real numbers of shape ({size},) or (batch, {size}), got "
             f"{type(observation).__name__} ({exc})"
         ) from None
     if obs.ndim not in (1, 2) or obs.shape[-1] != size:
