@@ -58,7 +58,14 @@ class EnvConfig:
 
     # rates and episode
     policy_hz: float = spec(50.0, 5.0, 200.0, "Hz", "policy rate (divides 200 Hz)")
-    episode_s: float = spec(20.0, 0.5, 300.0, "s", "time limit (truncation)")
+    episode_s: float = spec(
+        20.0,
+        0.5,
+        300.0,
+        "s",
+        "time limit (truncation), in whole policy steps: the episode ends at the first step at "
+        "or after it (0.5 s at policy_hz 5 is 3 steps, 0.6 s)",
+    )
     calm_episode_prob: float = spec(
         0.0, 0.0, 1.0, "", "chance that an episode has no pushes, flat ground, nominal model"
     )
@@ -69,7 +76,9 @@ class EnvConfig:
         "to the Python path to rounding)",
     )
     # commands
-    command: tuple[float, float, float] | None = None  # fixed (vx, vy, yaw_rate); None: drawn
+    # fixed (vx, vy, yaw_rate) [m/s, m/s, rad/s], for the whole episode (the mid-episode
+    # changes of `command_change_*_s` draw only where it is None); None: drawn at each reset
+    command: tuple[float, float, float] | None = None
     path: str | None = None  # a named walk instead of velocity commands
     # drawn command ranges: within the env's step limits (`walking.planner.command_bounds`)
     command_vx_min: float = spec(-0.1, *_VX, "m/s", "drawn forward velocity, lower bound")
