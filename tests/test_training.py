@@ -734,12 +734,16 @@ def test_a_run_says_when_it_trains_other_than_its_total_timesteps(run_dir, tmp_p
     assert f"--resume {done} --set total_timesteps=N" in err
 
 
-def test_a_policy_given_as_its_model_file_names_the_folder_to_give(run_dir):
-    """`load_policy("RUN/model.zip")` said there was no such folder, of a file that exists."""
-    with pytest.raises(PolicyError, match=r"model.zip': a file; give the folder that holds it"):
+def test_a_policy_given_as_its_model_file_names_the_folder_to_give(run_dir, tmp_path):
+    """`load_policy("RUN/model.zip")` said there was no such folder, of a file that exists;
+    of any other file it suggested that file's folder, which held no policy."""
+    with pytest.raises(PolicyError, match=r"model.zip': a file; give the folder that holds its"):
         load_policy(run_dir / "model.zip")
     with pytest.raises(PolicyError, match=re.escape(f"e.g. '{run_dir}'")):
         load_policy(str(run_dir / "model.zip"))
+    (tmp_path / "notes.txt").write_text("no policy here")
+    with pytest.raises(PolicyError, match=re.escape(f"('{tmp_path}' holds no model.zip)")):
+        load_policy(tmp_path / "notes.txt")
 
 
 def test_a_corrupted_or_truncated_policy_file_gets_a_clear_error(run_dir, tmp_path):

@@ -98,10 +98,14 @@ def resolve(path_or_name: str | Path) -> Path:
     if q.is_dir():
         return q
     if p.is_file():  # e.g. the model.zip itself: its folder holds the normalizer and the env
+        hint = (
+            f", e.g. {str(p.parent)!r}"
+            if (p.parent / "model.zip").is_file()
+            else f" ({str(p.parent)!r} holds no model.zip)"
+        )
         raise PolicyError(
-            f"policy {str(path_or_name)!r}: a file; give the folder that holds it with "
-            f"vecnormalize.pkl and policy.json (a run folder or its checkpoint/), e.g. "
-            f"{str(p.parent)!r}"
+            f"policy {str(path_or_name)!r}: a file; give the folder that holds its model.zip "
+            f"with vecnormalize.pkl and policy.json (a run folder or its checkpoint/){hint}"
         )
     names = ", ".join(shipped_names()) or "none"
     raise PolicyError(
