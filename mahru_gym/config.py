@@ -18,6 +18,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
+import numpy as np
 import yaml
 
 from mahru_gym.errors import ConfigError
@@ -52,6 +53,35 @@ def short_repr(value: Any, limit: int = 40) -> str:
 def is_real(value: Any) -> bool:
     """A real number, Python's or NumPy's, not a bool (NumPy's bool is no `numbers.Real`)."""
     return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
+def _real_scalar(x: Any) -> bool:
+    if type(x) in (float, int):  # the common case, fast (a bool's type is bool)
+        return True
+    if isinstance(x, (bool, np.bool_)):
+        return False
+    try:
+        return np.asarray(x).dtype.kind in "fiu"  # NumPy's numbers, 0-d arrays, tensors
+    except (TypeError, ValueError):
+        return False
+
+
+def real_array(value: Any, copy: bool = False) -> np.ndarray | None:
+    """`value` as a float64 array where it holds real numbers only, else None. Taken: Python's
+    and NumPy's ints and floats, 0-d arrays, and arrays (or array-likes such as tensors, and
+    lists of any of these) of them. Refused: booleans (also a bool among numbers in a list,
+    which NumPy turns into 1 or 0), complex numbers, strings and other objects. `copy`: a new
+    array even where `value` is a float64 array already."""
+    try:
+        raw = np.asarray(value)
+        if raw.dtype.kind == "O" or isinstance(value, (list, tuple)):
+            if not all(_real_scalar(x) for x in np.asarray(value, dtype=object).ravel()):
+                return None
+        elif raw.dtype.kind not in "fiu":
+            return None
+        return raw.astype(np.float64, copy=copy)
+    except (TypeError, ValueError, OverflowError):
+        return None
 
 
 def is_integer(value: Any) -> bool:

@@ -658,10 +658,12 @@ def evaluate(
         try:
             kw = terrain_env_kwargs(env_kwargs, p, max(p.terrain_amplitudes_m))
             gym.make(env_id, **kw).close()
-        except ConfigError as exc:  # name the protocol's key: the env knows only its own
+        except ConfigError as exc:  # name the protocol's keys: the env knows only its own
+            if "episode_s" not in str(exc):
+                raise
             raise ConfigError(
                 f"the protocol's terrain walks (their episode_s is terrain_episode_s = "
-                f"{p.terrain_episode_s:g} s): {exc}"
+                f"{p.terrain_episode_s:g} s, at the protocol's command): {exc}"
             ) from None
     push_jobs: list = []
     if "push" in parts and p.push_phases and p.push_directions:  # empty lists skip the part

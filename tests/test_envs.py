@@ -340,8 +340,15 @@ def test_actions_and_pushes_that_are_not_real_numbers_are_refused_by_name():
         with pytest.raises(ConfigError, match=message):
             env.schedule_push((0.0, 50.0, 0.0), **kw)
     for force in ((10**400, 0, 0), (True, 0, 0), np.ones(3, complex), ("1", "0", "0")):
-        with pytest.raises(ConfigError, match="force_n: expected 3 finite numbers"):
+        with pytest.raises(ConfigError, match="force_n: expected 3 finite real numbers"):
             env.schedule_push(force, 0.1)  # (a bool was taken as 1 N, a string as its number)
+    for force in (  # real numbers in any form are a force
+        (np.array(1.0), np.array(0.0), np.array(0.0)),
+        np.array([1.0, 0.0, 0.0], dtype=object),
+        [np.float32(1.0), np.int64(0), 0.0],
+        np.ones(3, np.float16),
+    ):
+        env.schedule_push(force, 0.1)
     env.schedule_push((0.0, 50.0, 0.0), np.float32(0.1), start_s=np.float32(1.0))
 
 

@@ -295,7 +295,8 @@ def test_a_terrain_walk_too_long_for_the_terrain_names_the_protocols_key(no_tria
     which a protocol does not have: the error names `terrain_episode_s`, before any trial."""
     protocol = dataclasses.replace(evaluation.load_protocol(TINY), terrain_episode_s=300.0)
     want = (
-        r"^the protocol's terrain walks \(their episode_s is terrain_episode_s = 300 s\): "
+        r"^the protocol's terrain walks \(their episode_s is terrain_episode_s = 300 s, at the "
+        r"protocol's command\): "
         r"episode_s = 300.0 s: .*allowed episode_s"
     )
     with pytest.raises(ConfigError, match=want):

@@ -157,6 +157,7 @@ def env():
         ),
         (np.zeros(77, bool), "(bool values)"),
         (["1.5"] * 77, "expected real numbers"),
+        ([True] + [0.5] * 76, "expected real numbers"),  # a bool NumPy would make 1.0
     ],
 )
 def test_predict_refuses_a_bad_observation_by_name(env, observation, message):
@@ -164,6 +165,16 @@ def test_predict_refuses_a_bad_observation_by_name(env, observation, message):
         with pytest.raises(ObservationError) as exc:
             policy.predict(observation)
         assert message in str(exc.value), type(policy).__name__
+
+
+def test_predict_takes_real_numbers_in_any_form(env):
+    """What the checks above refuse is not numbers; these are, and give the float32 action."""
+    z = np.zeros(77)
+    policy = load_policy("calm")
+    want = policy.predict(z)[0]
+    for obs in (z.astype(object), z.astype(np.float16), z.astype(np.int64), list(z),
+                [np.float32(0)] * 77, [np.array(0.0)] * 77):  # fmt: skip
+        np.testing.assert_array_equal(policy.predict(obs)[0], want)
 
 
 def test_a_baseline_needs_a_mahru_gym_env():

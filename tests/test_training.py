@@ -742,7 +742,9 @@ def test_a_policy_given_as_its_model_file_names_the_folder_to_give(run_dir, tmp_
     with pytest.raises(PolicyError, match=re.escape(f"e.g. '{run_dir}'")):
         load_policy(str(run_dir / "model.zip"))
     (tmp_path / "notes.txt").write_text("no policy here")
-    with pytest.raises(PolicyError, match=re.escape(f"('{tmp_path}' holds no model.zip)")):
+    with pytest.raises(
+        PolicyError, match=re.escape(f"checkpoint/); '{tmp_path}' holds no model.zip")
+    ):
         load_policy(tmp_path / "notes.txt")
 
 
@@ -793,16 +795,24 @@ def test_a_normalizer_with_broken_statistics_is_refused_by_name(run_dir, tmp_pat
     def eps_negative(v):
         v.epsilon = -1e9
 
+    def var_zero_eps_zero(v):
+        v.obs_rms.var = np.where(np.arange(n) == 2, 0.0, v.obs_rms.var)
+        v.epsilon = 0.0
+
+    def clip_inf(v):  # VecNormalize takes it: no clipping
+        v.clip_obs = float("inf")
+
     for damage, message in (
         (var_nan, "obs_rms.var holds non-finite values"),
         (var_negative, "obs_rms.var holds negative values; allowed >= 0"),
         (mean_inf, "obs_rms.mean holds non-finite values"),
         (var_short, r"normalizer shape \(10,\) \(obs_rms.var\) differs from the model's"),
         (mean_strings, "obs_rms.mean is not an array of real numbers"),
-        (clip_nan, "clip_obs = nan; allowed a finite number > 0"),
-        (clip_negative, "clip_obs = -1.0; allowed a finite number > 0"),
-        (clip_string, "clip_obs = '10'; allowed a finite number > 0"),
+        (clip_nan, r"clip_obs = nan; allowed a number > 0 \(inf: no clipping\)"),
+        (clip_negative, "clip_obs = -1.0; allowed a number > 0"),
+        (clip_string, "clip_obs = '10'; allowed a number > 0"),
         (eps_negative, r"epsilon = -1000000000.0; allowed a finite number >= 0"),
+        (var_zero_eps_zero, r"obs_rms.var \+ epsilon is 0 for some observation"),
     ):
         d = tmp_path / damage.__name__
         shutil.copytree(run_dir, d)
@@ -817,7 +827,15 @@ def test_a_normalizer_with_broken_statistics_is_refused_by_name(run_dir, tmp_pat
         argv = ["--config", str(SMOKE), "--run-dir", str(tmp_path / "x"), "--set", f"init_from={d}"]
         assert train_main(argv) == 2
         assert re.search(f"init_from {re.escape(str(d))}: .*{message}", capsys.readouterr().err)
-    load_policy(run_dir)  # the undamaged one loads
+    load_policy(run_dir)  # the undamaged one loads, and so does one without clipping
+    d = tmp_path / "clip_inf"
+    shutil.copytree(run_dir, d)
+    v = pickle.loads((d / "vecnormalize.pkl").read_bytes())
+    clip_inf(v)
+    v.venv, v.class_attributes, v.returns = None, {}, None
+    (d / "vecnormalize.pkl").write_bytes(pickle.dumps(v))
+    obs = np.full(n, 1e6)
+    assert np.isfinite(load_policy(d).predict(obs)[0]).all()
 
 
 def test_a_render_mode_that_is_not_a_string_is_refused_before_gymnasium_make(
@@ -838,16 +856,18 @@ def test_a_render_mode_that_is_not_a_string_is_refused_before_gymnasium_make(
     (pol / "policy.json").write_text(json.dumps(meta))
     with pytest.raises(PolicyError, match="env_kwargs: render_mode = 5; allowed: None, human"):
         load_policy(pol)
-    meta["env_kwargs"]["render_mode"] = "rgb_array"  # a valid one loads, and renders
+    meta["env_kwargs"]["render_mode"] = "rgb_array"  # a valid one loads
     (pol / "policy.json").write_text(json.dumps(meta))
     assert load_policy(pol).env_kwargs["render_mode"] == "rgb_array"
 
 
 def test_resume_of_a_folder_that_is_no_run_says_so(tmp_path, capsys):
     """It said "config file not found: DIR/config.yaml"."""
+    (tmp_path / "f.txt").write_text("x")
     for d, what in (
         (tmp_path, "a folder without config.yaml"),
         (tmp_path / "no", "no such folder"),
+        (tmp_path / "f.txt", "a file, not a folder"),
     ):
         assert train_main(["--resume", str(d)]) == 2
         assert f"--resume {d}: {what}, not a run folder" in capsys.readouterr().err
@@ -1118,13 +1138,13 @@ def _broken_copy(run_dir: Path, tmp_path: Path, name: str, damage) -> Path:
     [
         ("no-state", lambda ck: (ck / "state.json").unlink(), "state.json is missing"),
         ("bad-state", lambda ck: (ck / "state.json").write_text("{bad"), "not JSON"),
-        ("list-state", lambda ck: (ck / "state.json").write_text("[1]"), "num_timesteps in [0, "),
+        ("list-state", lambda ck: (ck / "state.json").write_text("[1]"), "(got [1])"),
         (  # past any run's count (a NumPy seed error deep in SB3 before)
             "steps-past-any-run",
             lambda ck: (ck / "state.json").write_text(
                 '{"num_timesteps": 100000000000, "curriculum": {"level": 0, "window": []}}'
             ),
-            "num_timesteps in [0, 106400000] (got 100000000000)",
+            "num_timesteps in [0, 106400000] (got num_timesteps 100000000000)",
         ),
         (
             "level-past-curriculum",

@@ -177,7 +177,6 @@ class TrainConfig:
             )
 
 
-# what each config's mapping holds, for the message of a value that is not a mapping
 def _hi(cls, name: str) -> int:
     return cls.__dataclass_fields__[name].metadata["range"][1]
 
@@ -188,6 +187,7 @@ MAX_RUN_STEPS = _hi(TrainConfig, "total_timesteps") + _hi(PPOConfig, "n_steps") 
 """The most env steps a run can count: a run stops at the end of the first rollout at or past
 its `total_timesteps`, so at most one rollout (`n_steps` x `n_envs`) beyond the largest."""
 
+# what each config's mapping holds, for the message of a value that is not a mapping
 _MAPPING_OF = {
     TrainConfig: "training keys",
     PPOConfig: "PPO keys",

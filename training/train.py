@@ -39,7 +39,7 @@ if __name__ == "__main__":  # the command: MuJoCo's import refusing MUJOCO_GL is
     exit_on_bad_mujoco_gl()
 
 import mahru_gym  # noqa: F401  (registers the ids)
-from mahru_gym.config import load_yaml, yaml_value
+from mahru_gym.config import load_yaml, short_repr, yaml_value
 from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.policies.loading import RULE_FLAGS
 from mahru_gym.threads import single_threaded_workers
@@ -338,7 +338,11 @@ def load_config(args) -> tuple[TrainConfig, Path]:
     if args.resume:
         run_dir = args.resume
         if not (run_dir / "config.yaml").is_file():
-            what = "no such folder" if not run_dir.is_dir() else "a folder without config.yaml"
+            what = (
+                "a folder without config.yaml"
+                if run_dir.is_dir()
+                else ("a file, not a folder" if run_dir.exists() else "no such folder")
+            )
             raise MahruGymError(
                 f"--resume {run_dir}: {what}, not a run folder (python -m training.train "
                 "--run-dir DIR writes one: config.yaml, checkpoint/, ...)"
@@ -386,9 +390,10 @@ def read_state(ck: Path, cfg: TrainConfig) -> dict:
         raise MahruGymError(f"--resume: {f} is unreadable or not JSON ({exc})") from None
     steps = state.get("num_timesteps") if isinstance(state, dict) else None
     if isinstance(steps, bool) or not isinstance(steps, int) or not 0 <= steps <= MAX_RUN_STEPS:
+        got = f"num_timesteps {steps!r}" if isinstance(state, dict) else short_repr(state)
         raise MahruGymError(
             f"--resume: {f}: expected an object with num_timesteps in [0, {MAX_RUN_STEPS}] "
-            f"(got {steps!r})"
+            f"(got {got})"
         )
     cur = state.get("curriculum", {"level": cfg.curriculum_start})
     levels = max(len(cfg.curriculum), 1)

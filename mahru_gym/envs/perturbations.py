@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from mahru_gym.config import finite_float, is_real, short_repr
+from mahru_gym.config import finite_float, real_array, short_repr
 from mahru_gym.envs.config import EnvConfig
 from mahru_gym.errors import ConfigError
 from mahru_gym.robot.names import FOOT_GEOMS
@@ -72,19 +72,14 @@ class PushQueue:
 
     def schedule(self, force_n, duration_s: float, start_s: float, frame: str, now_s: float):
         """Validate and queue a push (see `MahruWalkEnv.schedule_push`)."""
-        try:
-            # real numbers only (booleans, complex numbers and strings are no force; a bool
-            # among ints makes an int array, hence the elements' test), copied: the caller
-            # may reuse its array
-            real = np.asarray(force_n).dtype.kind in "fiu" and (
-                isinstance(force_n, np.ndarray)
-                or all(is_real(x) for x in np.asarray(force_n, dtype=object).ravel())
-            )
-            f = np.array(force_n, dtype=float) if real else None
-        except (TypeError, ValueError, OverflowError):
-            f = None
+        # real numbers only (booleans, complex numbers and strings are no force), copied: the
+        # caller may reuse its array
+        f = real_array(force_n, copy=True)
         if f is None or f.shape != (3,) or not np.all(np.isfinite(f)):
-            raise ConfigError(f"force_n: expected 3 finite numbers [N], got {force_n!r}")
+            raise ConfigError(
+                f"force_n: expected 3 finite real numbers [N] (no booleans, complex numbers or "
+                f"strings), got {short_repr(force_n)}"
+            )
         if finite_float(duration_s) is None:
             raise ConfigError(
                 f"duration_s: expected a number in (0, 5] s, got {short_repr(duration_s)}"

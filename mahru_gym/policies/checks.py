@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from mahru_gym.config import real_array
 from mahru_gym.errors import ObservationError
 
 
@@ -16,17 +17,16 @@ def checked_observation(observation, size: int) -> np.ndarray:
         ObservationError: not numbers, another shape, or a non-finite value (the env's
             observations are always finite: a NaN here is a caller's bug, not a state).
     """
-    try:
-        raw = np.asarray(observation)
-        if raw.dtype.kind not in "fiu":  # as `env.step`'s actions: no booleans, complex
-            # numbers (NumPy dropped the imaginary part with a warning) or strings
-            raise TypeError(f"{raw.dtype} values")
-        obs = raw.astype(np.float64, copy=False)
-    except (TypeError, ValueError, OverflowError) as exc:
+    obs = real_array(observation)  # as `env.step`'s actions: no booleans, complex numbers
+    if obs is None:  # (NumPy dropped their imaginary part with a warning) or strings
+        try:
+            what = f"{np.asarray(observation).dtype} values"
+        except (TypeError, ValueError, OverflowError) as exc:  # ragged, unconvertible
+            what = str(exc)
         raise ObservationError(
             f"observation: expected real numbers of shape ({size},) or (batch, {size}), got "
-            f"{type(observation).__name__} ({exc})"
-        ) from None
+            f"{type(observation).__name__} ({what})"
+        )
     if obs.ndim not in (1, 2) or obs.shape[-1] != size:
         raise ObservationError(
             f"observation: expected shape ({size},) or (batch, {size}), got {obs.shape}"

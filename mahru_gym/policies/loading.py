@@ -101,7 +101,7 @@ def resolve(path_or_name: str | Path) -> Path:
         hint = (
             f", e.g. {str(p.parent)!r}"
             if (p.parent / "model.zip").is_file()
-            else f" ({str(p.parent)!r} holds no model.zip)"
+            else f"; {str(p.parent)!r} holds no model.zip"
         )
         raise PolicyError(
             f"policy {str(path_or_name)!r}: a file; give the folder that holds its model.zip "
@@ -334,7 +334,8 @@ def _check_spaces_of_env(folder: Path, policy: TrainedPolicy) -> None:
 def check_normalizer(path: Path, obs_rms, clip_obs, eps, model) -> None:
     """The normalizer's statistics as `TrainedPolicy.normalize` uses them: `obs_rms.mean` and
     `var` real arrays of the model's observation shape, finite, the variance >= 0; `clip_obs`
-    a finite number > 0; `epsilon` a finite number >= 0. Anything else would load and then
+    a number > 0 (inf: no clipping); `epsilon` a finite number >= 0, and > 0 where a
+    variance is 0. Anything else would load and then
     give NaN or meaningless actions (or fail inside NumPy at the first `predict`)."""
     want = tuple(model.observation_space.shape)
     for name in ("mean", "var"):
@@ -344,7 +345,8 @@ def check_normalizer(path: Path, obs_rms, clip_obs, eps, model) -> None:
         except Exception:  # noqa: BLE001 - not array-like at all
             real, a = False, None
         if not real:
-            raise PolicyError(f"{path}: obs_rms.{name} is not an array of real numbers")
+            got = type(getattr(obs_rms, name, None)).__name__ if a is None else f"{a.dtype} values"
+            raise PolicyError(f"{path}: obs_rms.{name} is not an array of real numbers ({got})")
         if a.shape != want:
             raise PolicyError(
                 f"{path}: normalizer shape {a.shape} (obs_rms.{name}) differs from the "
@@ -354,12 +356,17 @@ def check_normalizer(path: Path, obs_rms, clip_obs, eps, model) -> None:
             raise PolicyError(f"{path}: obs_rms.{name} holds non-finite values")
         if name == "var" and (a < 0).any():
             raise PolicyError(f"{path}: obs_rms.var holds negative values; allowed >= 0")
-    for name, value, lo_text, ok in (
-        ("clip_obs", clip_obs, "> 0", lambda v: v > 0),
-        ("epsilon", eps, ">= 0", lambda v: v >= 0),
+    for name, value, allowed, ok in (  # (clip_obs inf: no clipping, as VecNormalize takes it)
+        ("clip_obs", clip_obs, "a number > 0 (inf: no clipping)", lambda v: v > 0),
+        ("epsilon", eps, "a finite number >= 0", lambda v: math.isfinite(v) and v >= 0),
     ):
-        if not is_real(value) or not math.isfinite(value) or not ok(value):
-            raise PolicyError(f"{path}: {name} = {value!r}; allowed a finite number {lo_text}")
+        if not is_real(value) or math.isnan(value) or not ok(value):
+            raise PolicyError(f"{path}: {name} = {value!r}; allowed {allowed}")
+    if not (np.asarray(obs_rms.var, dtype=np.float64) + eps > 0).all():
+        raise PolicyError(
+            f"{path}: obs_rms.var + epsilon is 0 for some observation (epsilon = {eps!r}): its "
+            "normalized value would be NaN; allowed epsilon > 0 where a variance is 0"
+        )
 
 
 def run_folder_of(folder: Path) -> Path:
