@@ -36,7 +36,6 @@ import numpy as np
 import mahru_gym  # noqa: F401  (registers the envs)
 from mahru_gym.envs.scenarios import push_trial
 from mahru_gym.evaluation import (
-    BASELINES,
     DIRECTIONS,
     Protocol,
     controller_env_kwargs,
@@ -44,22 +43,9 @@ from mahru_gym.evaluation import (
     protocol_from_mapping,
     push_env_kwargs,
     push_trial_kwargs,
-    split_spec,
+    spec_policies,
 )
-from mahru_gym.policies.ensemble import PREFIX as ENSEMBLE_PREFIX
-from mahru_gym.policies.ensemble import SEPARATOR as ENSEMBLE_SEPARATOR
 from mahru_gym.policies.loading import PolicyError
-
-
-def spec_folders(spec: str) -> list[str]:
-    """The policy folders an evaluation spec names (none for a baseline): under its wrapper
-    prefixes, the folder, or an ensemble's members' (`mean:A+B`)."""
-    inner = split_spec(spec)[1]
-    if inner in BASELINES:
-        return []
-    if inner.startswith(ENSEMBLE_PREFIX):
-        return [m.strip() for m in inner.removeprefix(ENSEMBLE_PREFIX).split(ENSEMBLE_SEPARATOR)]
-    return [inner]
 
 
 def rebuild_controller(spec: str, name: str, env, source: str = "the evaluation"):
@@ -69,7 +55,7 @@ def rebuild_controller(spec: str, name: str, env, source: str = "the evaluation"
     rebuilt from `name`, the name it was given (`training.evaluate --policy default`: the
     installed shipped policy), with a note on stderr saying so; a spec whose folders are here
     is rebuilt from them, and fails as they fail (no other policy is tried)."""
-    missing = [f for f in spec_folders(spec) if not Path(f).is_dir()]
+    missing = [f for f in spec_policies(spec) if not Path(f).is_dir()]
     if not missing or name == spec:
         return make_controller(spec, env)
     try:

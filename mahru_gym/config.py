@@ -56,12 +56,11 @@ def is_real(value: Any) -> bool:
 
 
 def _real_scalar(x: Any) -> bool:
-    if type(x) in (float, int):  # the common case, fast (a bool's type is bool)
+    """`is_real`, or a 0-d array or tensor of a real dtype (not a bool's)."""
+    if is_real(x):
         return True
-    if isinstance(x, (bool, np.bool_)):
-        return False
     try:
-        return np.asarray(x).dtype.kind in "fiu"  # NumPy's numbers, 0-d arrays, tensors
+        return np.asarray(x).dtype.kind in "fiu"
     except (TypeError, ValueError):
         return False
 

@@ -327,7 +327,7 @@ def canonical_spec(spec: str) -> str:
     folder, a relative and an absolute path, a run folder and its `checkpoint/` are one); the
     baselines and a name that does not resolve as they are (building the spec names the
     error)."""
-    from mahru_gym.policies.ensemble import PREFIX, SEPARATOR
+    from mahru_gym.policies.ensemble import PREFIX, SEPARATOR, member_names
     from mahru_gym.policies.loading import PolicyError, resolve
 
     def folder(name: str) -> str:
@@ -339,10 +339,22 @@ def canonical_spec(spec: str) -> str:
     prefix, name = split_spec(spec)
     if name in BASELINES:
         return spec
-    if name.startswith(PREFIX):
-        members = name.removeprefix(PREFIX).split(SEPARATOR)
-        return prefix + PREFIX + SEPARATOR.join(folder(m.strip()) for m in members)
+    members = member_names(name)
+    if members is not None:
+        return prefix + PREFIX + SEPARATOR.join(folder(m) for m in members)
     return prefix + folder(name)
+
+
+def spec_policies(spec: str) -> list[str]:
+    """The policy names (folders or shipped names) a controller spec loads, under its wrapper
+    prefixes: none for a baseline, an ensemble's members, else the one."""
+    from mahru_gym.policies.ensemble import member_names
+
+    name = split_spec(spec)[1]
+    if name in BASELINES:
+        return []
+    members = member_names(name)
+    return [name] if members is None else members
 
 
 def check_distinct(controllers, option: str = "") -> None:

@@ -7,7 +7,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from mahru_gym.evaluation import Protocol, make_controller, push_env_kwargs
+from mahru_gym.evaluation import Protocol, make_controller, push_env_kwargs, spec_policies
 from mahru_gym.policies import load_policy
 from mahru_gym.policies.loading import PolicyError
 from tests.conftest import load_benchmark
@@ -59,8 +59,8 @@ def test_a_json_from_another_machine_rebuilds_its_policy_by_the_name_it_was_give
     assert policy.folder == shipped.folder and type(policy) is type(shipped)
     assert f"note: E.json: {gone!r} is not on this machine" in capsys.readouterr().err
     assert pf.rebuild_controller("zero", "zero", env).__class__.__name__ == "ZeroResidual"
-    assert pf.spec_folders("stabilized:mean:/a+/b") == ["/a", "/b"]
-    assert pf.spec_folders("stabilizer") == []
+    assert spec_policies("stabilized:mean:/a+/b") == ["/a", "/b"]
+    assert spec_policies("stabilizer") == []
     with pytest.raises(PolicyError, match=r"E.json: the folder .* is not on this machine, and "
                        r"the name it was given, 'not_a_policy', does not load"):  # fmt: skip
         pf.rebuild_controller(gone, "not_a_policy", env, "E.json")

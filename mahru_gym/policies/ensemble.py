@@ -83,14 +83,22 @@ class EnsemblePolicy:
         return (total / len(self.members)).astype(np.float32), state
 
 
+def member_names(spec: str) -> list[str] | None:
+    """The member policy names of an ensemble spec `mean:A+B+...` (stripped, in order), or
+    None for a spec that is no ensemble's."""
+    if not spec.startswith(PREFIX):
+        return None
+    return [n.strip() for n in spec.removeprefix(PREFIX).split(SEPARATOR)]
+
+
 def load_ensemble(spec: str) -> EnsemblePolicy:
     """`mean:A+B+...` as an `EnsemblePolicy` of `load_policy(A)`, `load_policy(B)`, ...
     Raises `PolicyError`."""
     from mahru_gym.policies.loading import load_policy
 
-    if not spec.startswith(PREFIX):
+    names = member_names(spec)
+    if names is None:
         raise PolicyError(f"{spec!r}: an ensemble spec starts with {PREFIX!r}")
-    names = [n.strip() for n in spec.removeprefix(PREFIX).split(SEPARATOR)]
     if any(not n for n in names):
         raise PolicyError(f"{spec!r}: an empty policy name between {SEPARATOR!r}")
     if len(names) < 2:

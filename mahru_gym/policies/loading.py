@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from mahru_gym.config import is_real
+from mahru_gym.config import is_real, real_array
 from mahru_gym.errors import MahruGymError
 from mahru_gym.policies.checks import checked_observation
 
@@ -338,14 +338,13 @@ def check_normalizer(path: Path, obs_rms, clip_obs, eps, model) -> None:
     variance is 0. Anything else would load and then
     give NaN or meaningless actions (or fail inside NumPy at the first `predict`)."""
     want = tuple(model.observation_space.shape)
+    arrays = {}
     for name in ("mean", "var"):
-        try:
-            a = np.asarray(getattr(obs_rms, name))
-            real = a.dtype.kind in "fiu"
-        except Exception:  # noqa: BLE001 - not array-like at all
-            real, a = False, None
-        if not real:
-            got = type(getattr(obs_rms, name, None)).__name__ if a is None else f"{a.dtype} values"
+        value = getattr(obs_rms, name, None)
+        a = arrays[name] = real_array(value)
+        if a is None:
+            got = getattr(value, "dtype", None)
+            got = f"{got} values" if got is not None else type(value).__name__
             raise PolicyError(f"{path}: obs_rms.{name} is not an array of real numbers ({got})")
         if a.shape != want:
             raise PolicyError(
@@ -362,7 +361,7 @@ def check_normalizer(path: Path, obs_rms, clip_obs, eps, model) -> None:
     ):
         if not is_real(value) or math.isnan(value) or not ok(value):
             raise PolicyError(f"{path}: {name} = {value!r}; allowed {allowed}")
-    if not (np.asarray(obs_rms.var, dtype=np.float64) + eps > 0).all():
+    if not (arrays["var"] + eps > 0).all():
         raise PolicyError(
             f"{path}: obs_rms.var + epsilon is 0 for some observation (epsilon = {eps!r}): its "
             "normalized value would be NaN; allowed epsilon > 0 where a variance is 0"
