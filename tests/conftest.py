@@ -130,13 +130,16 @@ def nominal_gen() -> PatternGenerator:
 
 
 def recording(env):
-    """`env` in a wrapper that keeps the last action reaching it (`.last`): to compare a rule
-    in the training loop with its policy wrapper."""
+    """`env` in a wrapper that keeps the last action reaching it (`.last`) and every one
+    (`.actions`): to compare a rule in the training loop with its policy wrapper."""
     import gymnasium as gym
 
     class Recording(gym.Wrapper):
+        actions: list
+
         def step(self, action):
             self.last = np.array(action)
+            self.__dict__.setdefault("actions", []).append(self.last)
             return self.env.step(action)
 
     return Recording(env)

@@ -298,6 +298,64 @@ def test_the_gated_env_acts_as_the_gated_policy(lean):
     assert any(s is not None and s > 150 for s in weights)  # it faded (hold 150 steps)
 
 
+def test_the_open_gate_env_hands_the_agent_only_the_open_steps(lean):
+    """`OpenGateEnv` (`gate_open_only`) outside the latches takes the closed gate's steps
+    itself: its reset returns the observation at which the gated `lean` first acts, and then
+    the agent sees exactly the gated policy's open steps, their observations, the actions that
+    reach the env and the rewards (a step's own plus those of the closed steps after it), bit
+    for bit, with the gate's clock run once a step; an episode whose gate never opens is reset
+    past; without a `GatedEnv` inside it is refused."""
+    import gymnasium as gym
+
+    from mahru_gym.policies.gate import GatedEnv, OpenGateEnv
+    from mahru_gym.policies.latch import SAGITTAL, LatchedEnv, unlatched
+
+    kw = dict(terrain_amplitude_m=0.0, randomize=False, episode_s=9.0, push_lateral_scale=0.6)
+    kw.update(push_interval_min_s=2.5, push_interval_max_s=3.0)
+    kw.update(push_impulse_min_ns=15.0, push_impulse_max_ns=16.0)  # each opens the gate
+    short = DisturbanceGate(hold_s=0.5, fade_s=0.2)  # it closes between the pushes
+    ref_env = gym.make(lean.env_id, **{**lean.env_kwargs, **kw})
+    env = gym.make(lean.env_id, **{**lean.env_kwargs, **kw})
+    rec = recording(env)
+    opened = OpenGateEnv(LatchedEnv(LatchedEnv(GatedEnv(rec, short)), SAGITTAL))
+    acting, net = GatedPolicy(lean, ref_env, short), unlatched(lean)
+    walk, rewards, actions, since = [], [], [], []  # the gated lean's walk from the same seed
+    obs, _ = ref_env.reset(seed=3)
+    done = False
+    while not done:
+        a, _ = acting.predict(obs)
+        walk.append(obs)
+        since.append(acting.rule.since)
+        obs, r, term, trunc, _ = ref_env.step(a)
+        rewards.append(r)
+        actions.append(a)
+        done = term or trunc
+    assert trunc and acting.opened >= 2  # survived; opened by two pushes at least
+    open_steps = [k for k, a in enumerate(actions) if a.any()]
+    assert open_steps[0] > 100 and len(open_steps) < len(walk) - 100  # closed a while between
+    obs, _ = opened.reset(seed=3)
+    assert opened.skipped == open_steps[0]
+    for i, k in enumerate(open_steps):
+        np.testing.assert_array_equal(obs, walk[k])
+        assert opened._gate.rule.since == since[k - 1]  # the clock of obs 0..k-1, run once each
+        assert len(rec.actions) == k  # the env stepped k times so far
+        obs, r, term, trunc, _ = opened.step(net.predict(obs)[0])
+        np.testing.assert_array_equal(rec.actions[k], actions[k])
+        upto = open_steps[i + 1] if i + 1 < len(open_steps) else len(walk)
+        assert r == pytest.approx(sum(rewards[k:upto]), rel=1e-12)
+        assert (term or trunc) == (upto == len(walk))
+    assert opened.skipped == len(walk) - len(open_steps)
+    np.testing.assert_array_equal(rec.actions, actions)  # the closed steps' zeros too
+    # no push, the gate closed all along: reset past the episode (and the next, up to the cap)
+    calm = OpenGateEnv(GatedEnv(lean.make_env(pushes=False, episode_s=0.5)), max_resets=3)
+    calm.reset(seed=0)
+    assert calm.skipped == 3 * 25  # three episodes (25 steps each) passed, the fourth's start
+    with pytest.raises(ConfigError, match="OpenGateEnv: the env has no GatedEnv inside"):
+        OpenGateEnv(ref_env)
+    for e in (ref_env, env, calm):
+        e.close()
+
+
 def test_a_run_trained_behind_the_gate_loads_with_it(tmp_path, capsys):
     """`gated: true` trains in `GatedEnv` and says so in the run's policy.json (the
     checkpoint's too), so `load_policy` returns the run behind the gate, also from a run folder
@@ -316,6 +374,9 @@ def test_a_run_trained_behind_the_gate_loads_with_it(tmp_path, capsys):
         assert json.loads((folder / "policy.json").read_text())["gated"] is True
     assert is_gated(load_policy(run))
     assert train_main([*args[:2], "--run-dir", str(tmp_path / "b"), "--set", "gated=1"]) == 2
+    no_gate = ["--set", "gate_open_only=true"]
+    assert train_main([*args[:2], "--run-dir", str(tmp_path / "c"), *no_gate]) == 2
+    assert "gate_open_only: true needs gated: true" in capsys.readouterr().err
     # a run folder without policy.json (derived from config.yaml) keeps the gate
     (run / "policy.json").unlink()
     assert is_gated(load_policy(run))
@@ -353,6 +414,13 @@ def test_the_trainer_nests_the_rules_in_load_policys_order():
     order = [f for f in WRAPPER_FLAGS if f != "mirrored"]  # innermost first around the network
     assert acting[2:] == order[2:] == ["stabilized", "gated"]
     assert set(acting[:2]) == set(order[:2]) == {"latched", "latched_sagittal"}
+    # gate_open_only: the closed gate's steps taken outside every rule, inside the Monitor
+    from mahru_gym.policies.gate import OpenGateEnv
+
+    pushed = dict(kwargs, pushes=True, push_interval_min_s=0.5, push_interval_max_s=0.6)
+    pushed.update(push_impulse_min_ns=30.0, push_impulse_max_ns=30.0)  # reset: 0.5 s, not 50 walks
+    env = make_env_fn("MahruWalk-v1", pushed, 0, 0, True, LATCHES, True, True)()
+    assert isinstance(env.env, OpenGateEnv) and isinstance(env.env.env, LatchedEnv)
 
 
 def test_malformed_episode_start_flags_are_named_by_the_outer_wrapper():

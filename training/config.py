@@ -100,6 +100,11 @@ class TrainConfig:
     # the innermost wrapper: the zero residual until the sensed CoM velocity error opens it);
     # the run's policy.json says "gated": true, so `load_policy` returns it behind the same gate
     gated: bool = False
+    # with gated: the agent sees only the steps in which the gate lets its action through
+    # (`policies.gate.OpenGateEnv`, outside the latches): a closed gate's steps are taken inside
+    # with the zero residual, their reward added to the agent's step before them; the policy acts
+    # the same behind the gate (not in policy.json)
+    gate_open_only: bool = False
     seed: int = spec(0, 0, 2**31 - 1, "", "seed of PPO and the envs")
     torch_threads: int = spec(1, 1, 64, "", "torch.set_num_threads")
     checkpoint_every: int = spec(
@@ -140,6 +145,12 @@ class TrainConfig:
         for key in RULE_FLAGS:
             if not isinstance(getattr(self, key), bool):
                 raise ConfigError(f"{key}: expected true or false, got {getattr(self, key)!r}")
+        if not isinstance(self.gate_open_only, bool):
+            raise ConfigError(
+                f"gate_open_only: expected true or false, got {self.gate_open_only!r}"
+            )
+        if self.gate_open_only and not self.gated:
+            raise ConfigError("gate_open_only: true needs gated: true (the gate it steps past)")
         if not isinstance(self.env_kwargs, dict):
             raise ConfigError(f"env_kwargs: expected a mapping, got {self.env_kwargs!r}")
         for key in latch_flags:

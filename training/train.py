@@ -81,6 +81,7 @@ def make_env_fn(
     stabilized: bool = False,
     latches: tuple = (),
     gated: bool = False,
+    open_only: bool = False,
 ):
     def _init():
         import mahru_gym  # noqa: F401  (a SubprocVecEnv worker registers the ids itself)
@@ -101,6 +102,10 @@ def make_env_fn(
             from mahru_gym.policies.latch import LatchedEnv
 
             env = LatchedEnv(env, latch)
+        if open_only:  # outermost: the closed gate's steps go through the latches too
+            from mahru_gym.policies.gate import OpenGateEnv
+
+            env = OpenGateEnv(env)
         env = Monitor(env, info_keywords=INFO_KEYS)
         env.reset(seed=seed + rank)
         return env
@@ -113,7 +118,9 @@ def make_vec_env(cfg: TrainConfig, kwargs: dict, n: int, seed: int):
 
     latches = tuple(x for x in LATCHES if getattr(cfg, x.flag))
     fns = [
-        make_env_fn(cfg.env_id, kwargs, seed, k, cfg.stabilized, latches, cfg.gated)
+        make_env_fn(
+            cfg.env_id, kwargs, seed, k, cfg.stabilized, latches, cfg.gated, cfg.gate_open_only
+        )
         for k in range(n)
     ]
     if cfg.vec_env == "subproc" and n > 1:

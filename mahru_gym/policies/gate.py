@@ -36,6 +36,7 @@ the same wrapped by `GatedPolicy` (its run's `policy.json` says `"gated": true`)
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 
@@ -192,3 +193,69 @@ class GatedEnv(RuleEnv):
 
     def _act(self, action: np.ndarray) -> np.ndarray:
         return gated(self.rule.weight(self._obs), action)
+
+
+def _gate_inside(env: gym.Env) -> GatedEnv:
+    """The `GatedEnv` down `env`'s wrapper chain (`.env`); `ConfigError` if there is none."""
+    e = env
+    while isinstance(e, gym.Wrapper):
+        if isinstance(e, GatedEnv):
+            return e
+        e = e.env
+    raise ConfigError("OpenGateEnv: the env has no GatedEnv inside (the gate it steps past)")
+
+
+class OpenGateEnv(gym.Wrapper):
+    """A gated training env (a `GatedEnv` inside, at any depth) whose agent sees only the steps
+    in which the gate lets its action through (the `training` option `gate_open_only`).
+
+    In `GatedEnv` a closed gate's steps still reach the agent: their actions are scaled to the
+    zero residual, so they carry no signal for the policy, but PPO counts them (in its batch,
+    its KL limit and an anchor's loss). Here each step the gate would close (its weight for the
+    last observation 0, read from a copy of the rule, so its clock runs once a step) is taken
+    inside with the zero action, through the whole chain (the latches outside the gate keep
+    their time); their rewards are added to the reward of the agent's step before them, and
+    those after a reset are dropped (they follow from the nominal gait, not from an action). A
+    reset returns the first observation at which the gate is open: an episode that ends with
+    the gate closed all along is reset again (no seed: the env's random stream goes on), up to
+    `max_resets` times, after which the closed observation is returned and the agent acts into
+    a closed gate as in `GatedEnv`. The policy trained here acts the same behind
+    `GatedPolicy`: what the agent saw is what the gate would let it act in."""
+
+    def __init__(self, env: gym.Env, max_resets: int = 50) -> None:
+        super().__init__(env)
+        self._gate = _gate_inside(env)
+        self._zero = np.zeros(env.action_space.shape, env.action_space.dtype)
+        self._max_resets = int(max_resets)
+        self.skipped = 0  # closed-gate steps taken inside (since this wrapper was made)
+
+    def _closed(self) -> bool:
+        g = self._gate
+        return g._obs is not None and copy.copy(g.rule).weight(g._obs) == 0.0
+
+    def _pass_closed(self, out: tuple) -> tuple:
+        """Step with the zero action while the gate is closed and the episode goes on; `out`
+        (obs, reward, terminated, truncated, info) with the rewards summed."""
+        obs, reward, terminated, truncated, info = out
+        total = float(reward)
+        while not (terminated or truncated) and self._closed():
+            obs, reward, terminated, truncated, info = self.env.step(self._zero)
+            total += float(reward)
+            self.skipped += 1
+        return obs, total, terminated, truncated, info
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        for _ in range(self._max_resets):
+            if not self._closed():
+                return obs, info
+            obs, _, terminated, truncated, step_info = self._pass_closed(
+                (obs, 0.0, False, False, info)
+            )
+            if not (terminated or truncated):
+                return obs, step_info
+            obs, info = self.env.reset()
+        return obs, info
+
+    def step(self, action):
+        return self._pass_closed(self.env.step(action))
