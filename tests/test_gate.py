@@ -320,39 +320,61 @@ def test_the_open_gate_env_hands_the_agent_only_the_open_steps(lean):
     opened = OpenGateEnv(LatchedEnv(LatchedEnv(GatedEnv(rec, short)), SAGITTAL))
     acting, net = GatedPolicy(lean, ref_env, short), unlatched(lean)
     walk, rewards, actions, since = [], [], [], []  # the gated lean's walk from the same seed
+    times, starts = [], set()  # each step's sim_time, the pushes' start times
     obs, _ = ref_env.reset(seed=3)
     done = False
     while not done:
         a, _ = acting.predict(obs)
         walk.append(obs)
         since.append(acting.rule.since)
-        obs, r, term, trunc, _ = ref_env.step(a)
+        obs, r, term, trunc, info = ref_env.step(a)
         rewards.append(r)
         actions.append(a)
+        times.append(info["sim_time"])
+        if info["push"] is not None:
+            starts.add(info["push"]["start_s"])
         done = term or trunc
     assert trunc and acting.opened >= 2  # survived; opened by two pushes at least
     open_steps = [k for k, a in enumerate(actions) if a.any()]
     assert open_steps[0] > 100 and len(open_steps) < len(walk) - 100  # closed a while between
-    obs, _ = opened.reset(seed=3)
+    obs, info = opened.reset(seed=3)
     assert opened.skipped == open_steps[0]
+    assert info["sim_time"] == times[open_steps[0] - 1] and info["episodes_passed"] == 0
+    seen = set()  # the pushes the agent's infos report (the trainer's push statistics)
     for i, k in enumerate(open_steps):
+        seen |= {p["start_s"] for p in [*info["pushes_passed"], info.get("push")] if p}
         np.testing.assert_array_equal(obs, walk[k])
         assert opened._gate.rule.since == since[k - 1]  # the clock of obs 0..k-1, run once each
         assert len(rec.actions) == k  # the env stepped k times so far
-        obs, r, term, trunc, _ = opened.step(net.predict(obs)[0])
+        obs, r, term, trunc, info = opened.step(net.predict(obs)[0])
         np.testing.assert_array_equal(rec.actions[k], actions[k])
         upto = open_steps[i + 1] if i + 1 < len(open_steps) else len(walk)
         assert r == pytest.approx(sum(rewards[k:upto]), rel=1e-12)
+        assert info["sim_time"] == times[upto - 1]  # the info of the last step taken
         assert (term or trunc) == (upto == len(walk))
+    assert seen == starts and len(starts) >= 2
     assert opened.skipped == len(walk) - len(open_steps)
     np.testing.assert_array_equal(rec.actions, actions)  # the closed steps' zeros too
     # no push, the gate closed all along: reset past the episode (and the next, up to the cap)
     calm = OpenGateEnv(GatedEnv(lean.make_env(pushes=False, episode_s=0.5)), max_resets=3)
-    calm.reset(seed=0)
+    first, _ = calm.env.reset(seed=0)
+    with pytest.warns(UserWarning, match="stayed closed through 3 episodes"):
+        obs, info = calm.reset(seed=0)
     assert calm.skipped == 3 * 25  # three episodes (25 steps each) passed, the fourth's start
+    assert info["episodes_passed"] == 3 and calm.episodes_passed == 3
+    assert not np.array_equal(obs, first)  # the seed once: the random stream went on
+    # a push that leaves the gate closed is reported with the step that passed it
+    held = OpenGateEnv(GatedEnv(lean.make_env(pushes=False, episode_s=4.0)), max_resets=0)
+    held.reset(seed=1)
+    held.unwrapped.schedule_push((40.0, 0.0, 0.0), 0.1, start_s=1.0)  # 4 N s: stays closed
+    held.unwrapped.schedule_push((150.0, 0.0, 0.0), 0.1, start_s=2.0)  # 15 N s: opens it
+    _, _, term, trunc, info = held.step(held.action_space.sample() * 0)
+    assert not (term or trunc) and 2.0 < info["sim_time"] < 2.4
+    passed = [p["start_s"] for p in info["pushes_passed"]]
+    assert passed == pytest.approx([1.0, 2.0])
     with pytest.raises(ConfigError, match="OpenGateEnv: the env has no GatedEnv inside"):
         OpenGateEnv(ref_env)
-    for e in (ref_env, env, calm):
+    for e in (ref_env, env, calm, held):
         e.close()
 
 

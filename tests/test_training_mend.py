@@ -97,6 +97,29 @@ def test_pushes_count_only_where_the_time_limit_leaves_their_settling_window():
     assert cb.lost == [10.0]
 
 
+def test_pushes_passed_inside_an_open_gate_step_are_counted():
+    """`gate_open_only` hands the trainer one info for the closed gate's steps it took inside an
+    agent step; their pushes (`info["pushes_passed"]`) count as the step's own push does: one
+    that never opened the gate survived, one after it too, one within 3 s of a fall is lost."""
+    cb, _, _ = _callback(n_envs=1, window=100, episode_s=10.0)
+
+    def step(t, info, done=False, failure=None):
+        cb.locals = {
+            "infos": [{"sim_time": t, "calm": False, "failure": failure, **info}],
+            "dones": np.array([done]),
+        }
+        cb._on_step()
+
+    weak = {"start_s": 1.0, "duration_s": 0.1, "impulse_ns": 4.0}  # never opened the gate
+    strong = {"start_s": 5.0, "duration_s": 0.1, "impulse_ns": 15.0}
+    step(5.15, {"push": strong, "pushes_passed": [weak, strong]})
+    step(5.2, {"push": strong, "pushes_passed": []})  # the same push: counted once
+    step(6.0, {"push": None})
+    assert cb.survived == [4.0] and cb.lost == []
+    step(7.0, {"push": None}, done=True, failure="fell")
+    assert cb.survived == [4.0] and cb.lost == [15.0]
+
+
 def test_episodes_in_progress_when_the_level_rose_do_not_count_for_the_new_level():
     """Three envs, a window of two: envs 0 and 1 end (successes) and raise the level to 1. Env
     2's episode and env 0's next one (reset before the new level applied) started at level 0:

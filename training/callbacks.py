@@ -231,9 +231,12 @@ class TrainingCallback(BaseCallback):
         for k, info in enumerate(self.locals["infos"]):
             for name, v in info.get("reward_terms", {}).items():
                 self.terms[name].append(v)
-            push = info.get("push")
             t = info.get("sim_time", 0.0)
-            if push is not None:
+            # the push of this step, and those of the closed gate's steps that
+            # `gate_open_only` (policies.gate.OpenGateEnv) took inside it
+            for push in [*info.get("pushes_passed", ()), info.get("push")]:
+                if push is None:
+                    continue
                 end = push["start_s"] + push["duration_s"]
                 # a push counts only where the episode's time limit leaves its whole settling
                 # window (decided before its outcome): one near the limit would count when the

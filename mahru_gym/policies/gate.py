@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import copy
 import math
+import warnings
 from dataclasses import dataclass
 
 import gymnasium as gym
@@ -220,7 +221,18 @@ class OpenGateEnv(gym.Wrapper):
     the gate closed all along is reset again (no seed: the env's random stream goes on), up to
     `max_resets` times, after which the closed observation is returned and the agent acts into
     a closed gate as in `GatedEnv`. The policy trained here acts the same behind
-    `GatedPolicy`: what the agent saw is what the gate would let it act in."""
+    `GatedPolicy`: what the agent saw is what the gate would let it act in.
+
+    A step's info is the last env step's (its `sim_time`, `failure`, `reward_terms`), plus
+    `pushes_passed`: the push records (`info["push"]`'s) of the closed steps taken inside it, so
+    that a push that ends before the gate opens, or that never opens it, is still seen by the
+    trainer's push statistics. What the trainer logs per episode (the fall rate, the pushes
+    survived, Monitor's episode return and length) covers the episodes handed to the agent: the
+    episodes reset past are counted in `episodes_passed` (and in a reset's info), not logged;
+    they are episodes the zero residual walked to their end without opening the gate. The
+    closed steps' rewards are summed, not discounted: a closed run after the gate's fade ends an
+    episode's useful signal anyway (in the 6 s episodes of `configs/train/gated_open.yaml` the
+    gate holds to the end once open)."""
 
     def __init__(self, env: gym.Env, max_resets: int = 50) -> None:
         super().__init__(env)
@@ -228,6 +240,8 @@ class OpenGateEnv(gym.Wrapper):
         self._zero = np.zeros(env.action_space.shape, env.action_space.dtype)
         self._max_resets = int(max_resets)
         self.skipped = 0  # closed-gate steps taken inside (since this wrapper was made)
+        self.episodes_passed = 0  # episodes reset past, their gate closed to the end
+        self._warned = False
 
     def _closed(self) -> bool:
         g = self._gate
@@ -235,27 +249,44 @@ class OpenGateEnv(gym.Wrapper):
 
     def _pass_closed(self, out: tuple) -> tuple:
         """Step with the zero action while the gate is closed and the episode goes on; `out`
-        (obs, reward, terminated, truncated, info) with the rewards summed."""
+        (obs, reward, terminated, truncated, info) with the rewards summed and the closed
+        steps' push records in `info["pushes_passed"]` (each once, in time order)."""
         obs, reward, terminated, truncated, info = out
         total = float(reward)
+        pushes: list = []
         while not (terminated or truncated) and self._closed():
             obs, reward, terminated, truncated, info = self.env.step(self._zero)
             total += float(reward)
             self.skipped += 1
-        return obs, total, terminated, truncated, info
+            push = info.get("push")
+            if push is not None and (not pushes or pushes[-1]["start_s"] != push["start_s"]):
+                pushes.append(dict(push))
+        return obs, total, terminated, truncated, {**info, "pushes_passed": pushes}
 
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
+        passed = 0
         for _ in range(self._max_resets):
             if not self._closed():
-                return obs, info
+                break
             obs, _, terminated, truncated, step_info = self._pass_closed(
                 (obs, 0.0, False, False, info)
             )
             if not (terminated or truncated):
-                return obs, step_info
-            obs, info = self.env.reset()
-        return obs, info
+                return obs, {**step_info, "episodes_passed": passed}
+            passed += 1
+            self.episodes_passed += 1
+            obs, info = self.env.reset()  # no seed: the env's random stream goes on
+        else:
+            if self._max_resets > 0 and self._closed() and not self._warned:
+                self._warned = True
+                warnings.warn(
+                    f"OpenGateEnv: the gate stayed closed through {self._max_resets} episodes "
+                    "in a row (max_resets); the agent is handed a closed gate's observation "
+                    "(does this env push at all?)",
+                    stacklevel=2,
+                )
+        return obs, {**info, "episodes_passed": passed}
 
     def step(self, action):
         return self._pass_closed(self.env.step(action))
