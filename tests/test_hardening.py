@@ -216,6 +216,11 @@ def test_load_policy_refuses_a_name_that_is_not_one(name):
             '{"env_id": "Nope-v0", "env_kwargs": {}}',
             "'Nope-v0' is not one of this project's envs",
         ),
+        (  # a misspelt flag would load the policy without its rule
+            "policy.json",
+            '{"env_id": "MahruWalkRobust-v0", "env_kwargs": {}, "gatd": true}',
+            "unknown key 'gatd' (did you mean 'gated'?); allowed: env_id, env_kwargs",
+        ),
     ],
 )
 def test_a_broken_policy_folder_file_is_refused_by_name(tmp_path, file, text, message):

@@ -43,6 +43,9 @@ WRAPPER_FLAGS = ("mirrored", "latched", "latched_sagittal", "stabilized", "gated
 #: wrapper but the mirror average
 RULE_FLAGS = WRAPPER_FLAGS[1:]
 FILES = ("model.zip", "vecnormalize.pkl", "policy.json")
+#: the keys a `policy.json` may hold (what the trainer, `training.distill` and `training.ship`
+#: write); any other is refused, so that a misspelt flag is not silently ignored
+META_KEYS = ("env_id", "env_kwargs", "curriculum_level", *WRAPPER_FLAGS)
 #: env keys an evaluation protocol may override; every other key must match the training env
 OVERRIDABLE = (
     "command",
@@ -438,6 +441,16 @@ def read_meta(folder: Path) -> dict:
             raise PolicyError(
                 f"{folder / 'policy.json'}: {key} = {value!r}; expected true or false"
             )
+    unknown = sorted(set(meta) - set(META_KEYS))
+    if unknown:  # a misspelt flag ("gatd") would load the policy without its rule
+        import difflib
+
+        close = difflib.get_close_matches(unknown[0], META_KEYS, n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise PolicyError(
+            f"{folder / 'policy.json'}: unknown key {unknown[0]!r}{hint}; allowed: "
+            f"{', '.join(META_KEYS)}"
+        )
     return meta
 
 
