@@ -41,6 +41,7 @@ pushes:
   push_impulse_min_ns: 0.0    # impulse [N s] (force = impulse / duration), random direction
   push_impulse_max_ns: 20.0
   push_lateral_scale: 1.0     # impulse range sideways / forward (ellipse over the direction; <1 narrows it)
+  push_liftoff_window: 0.5    # [stride] random pushes only within this much of a stride after a lift-off (0.5: any time)
 terrain:
   terrain_amplitude_m: 0.0    # peak bump height above the floor [m]; 0: the flat scene
   terrain_scale_m: 0.15       # smoothing length [m] (>= 2 heightfield cells)

@@ -766,6 +766,45 @@ def test_push_lateral_scale_narrows_the_impulse_range_sideways_only():
     assert lateral_factor(np.pi / 2, 0.5) == pytest.approx(0.5)
 
 
+def test_push_liftoff_window_starts_the_random_pushes_only_just_after_a_lift_off():
+    """With `push_liftoff_window` w each random push starts at a tick whose gait phase is
+    within w of a stride after a lift-off (phase 0 or 0.5), waiting for it when it falls due
+    outside; at the default 0.5 the same seed's pushes start as drawn, some of them outside."""
+
+    def push_phases(window):
+        env = MahruWalkEnv(
+            command=(0.2, 0.0, 0.0),
+            pushes=True,
+            push_interval_min_s=0.6,
+            push_interval_max_s=1.0,
+            push_impulse_min_ns=1.0,  # small: the walk goes on
+            push_impulse_max_ns=2.0,
+            push_liftoff_window=window,
+            episode_s=8.0,
+        )
+        env.reset(seed=4)
+        starts, done, out = set(), False, []
+        while not done:
+            phase, t0 = env.gait_phase, env.sim_time
+            *_, term, trunc, info = env.step(np.zeros(env.action_space.shape, np.float32))
+            push = info["push"]
+            if push is not None and push["start_s"] not in starts:
+                starts.add(push["start_s"])
+                assert t0 - 1e-9 <= push["start_s"] < info["sim_time"]  # began in this step
+                out.append(phase)  # the phase at the step's start (a step: 0.01 of it)
+            done = term or trunc
+        assert info["failure"] is None
+        return out
+
+    def near_liftoff(phase, w):  # the step's phase plus one step's advance reaches [0, w)
+        return (phase + 0.01) % 0.5 < w + 0.01
+
+    narrow = push_phases(0.05)
+    assert len(narrow) >= 5 and all(near_liftoff(p, 0.05) for p in narrow), narrow
+    anywhere = push_phases(0.5)
+    assert len(anywhere) >= 5 and not all(near_liftoff(p, 0.05) for p in anywhere), anywhere
+
+
 def test_the_timing_residual_adds_the_gait_rate_and_its_zero_is_the_paper_timing():
     kw = dict(command=(0.2, 0.0, 0.0), foothold_residual=True)
     plain, timed = MahruWalkEnv(**kw), MahruWalkEnv(timing_residual=True, **kw)

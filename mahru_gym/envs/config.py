@@ -122,6 +122,14 @@ class EnvConfig:
     push_lateral_scale: float = spec(
         1.0, 0.1, 1.0, "", "impulse range sideways / forward (an ellipse over the direction)"
     )
+    push_liftoff_window: float = spec(
+        0.5,
+        0.01,
+        0.5,
+        "stride",
+        "random pushes start only within this fraction of a stride after a foot's lift-off "
+        "(gait phase in [0, w) or [0.5, 0.5 + w)); 0.5: at any time",
+    )
     # terrain
     terrain_amplitude_m: float = spec(0.0, 0.0, 0.1, "m", "peak bump height (0: flat scene)")
     terrain_scale_m: float = spec(0.15, 0.12, 2.0, "m", "smoothing length (>= 2 cells)")
@@ -301,6 +309,7 @@ SECTIONS: dict[str, tuple[str, ...]] = {
         "push_impulse_min_ns",
         "push_impulse_max_ns",
         "push_lateral_scale",
+        "push_liftoff_window",
     ),
     "terrain": (
         "terrain_amplitude_m",

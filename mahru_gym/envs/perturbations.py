@@ -96,16 +96,27 @@ class PushQueue:
             raise ConfigError(f"start_s = {start_s!r}: must be >= the current time {now_s:.3f} s")
         self.pending.append((f, float(duration_s), float(start_s), frame))
 
-    def release(self, session, body_id: int, sample, rng, config: EnvConfig) -> None:
+    def release(self, session, body_id: int, sample, rng, config: EnvConfig, phase) -> None:
         """Hand the pushes starting within the coming control tick to `session` (on `body_id`);
-        `sample` is the tick's reference sample (its planned heading)."""
+        `sample` is the tick's reference sample (its planned heading). With
+        `push_liftoff_window` < 0.5 a random push that is due waits for a tick whose gait phase
+        (`phase()`, in [0, 1): 0 and 0.5 the lift-offs) is within the window after a lift-off,
+        and starts then; the next draw counts from its real end."""
         nxt = self.next_random
         if nxt is None and not self.pending:
             return
         horizon = session.sim_time + session.dt - 1e-9
         if nxt is not None and nxt.start_s <= horizon:
-            self.pending.append((nxt.force_heading_n, nxt.duration_s, nxt.start_s, "heading"))
-            self.next_random = draw_push(rng, config, nxt.start_s + nxt.duration_s)
+            w = config.push_liftoff_window
+            if w >= 0.5:  # at any time: as drawn
+                start = nxt.start_s
+            elif phase() % 0.5 < w:  # in the window, maybe after waiting for it
+                start = max(nxt.start_s, session.sim_time)
+            else:
+                start = None
+            if start is not None:
+                self.pending.append((nxt.force_heading_n, nxt.duration_s, start, "heading"))
+                self.next_random = draw_push(rng, config, start + nxt.duration_s)
         keep = []
         for f, dur, start, frame in self.pending:
             if start > horizon:

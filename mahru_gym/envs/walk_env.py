@@ -523,7 +523,9 @@ class MahruWalkEnv(gym.Env):
         for k in range(n):
             self._maybe_change_command()
             r = self._tick.reference
-            self._pushes.release(s, self.torso_id, r, self.np_random, c)
+            self._pushes.release(
+                s, self.torso_id, r, self.np_random, c, lambda: self._gait_phase(s.t)
+            )
             g = g0 + k
             frac = min(((g // every + 1) * every - g0) / n, 1.0)
             hx, hy = x0 + frac * (x1 - x0), y0 + frac * (y1 - y0)
