@@ -101,7 +101,10 @@ class PushQueue:
         `sample` is the tick's reference sample (its planned heading). With
         `push_liftoff_window` < 0.5 a random push that is due waits for a tick whose gait phase
         (`phase()`, in [0, 1): 0 and 0.5 the lift-offs) is within the window after a lift-off,
-        and starts then; the next draw counts from its real end."""
+        and starts then; the next draw counts from its real end. Before the first lift-off the
+        phase is 0 (in the window: a push then starts as drawn); once a walk has ended in a
+        stand the phase stays just short of a lift-off, so a push due then waits for the
+        next walk."""
         nxt = self.next_random
         if nxt is None and not self.pending:
             return
