@@ -142,13 +142,9 @@ class TrainConfig:
         if not isinstance(self.step_in_main, bool):
             raise ConfigError(f"step_in_main: expected true or false, got {self.step_in_main!r}")
         latch_flags = tuple(x.flag for x in LATCHES)  # "latched", "latched_sagittal"
-        for key in RULE_FLAGS:
+        for key in (*RULE_FLAGS, "gate_open_only"):
             if not isinstance(getattr(self, key), bool):
                 raise ConfigError(f"{key}: expected true or false, got {getattr(self, key)!r}")
-        if not isinstance(self.gate_open_only, bool):
-            raise ConfigError(
-                f"gate_open_only: expected true or false, got {self.gate_open_only!r}"
-            )
         if self.gate_open_only and not self.gated:
             raise ConfigError("gate_open_only: true needs gated: true (the gate it steps past)")
         if not isinstance(self.env_kwargs, dict):

@@ -63,9 +63,11 @@ class PushQueue:
 
     A push in the "heading" frame is turned into the world frame at the planned heading of the
     tick it starts in, and frozen for its duration. `info` describes the last push released.
+    `phase()` is the gait phase of the coming tick (read only for `push_liftoff_window`).
     """
 
-    def __init__(self, rng: np.random.Generator, config: EnvConfig) -> None:
+    def __init__(self, rng: np.random.Generator, config: EnvConfig, phase) -> None:
+        self.phase = phase
         self.pending: list[tuple[np.ndarray, float, float, str]] = []
         self.next_random: PushDraw | None = draw_push(rng, config, 0.0) if config.pushes else None
         self.info: dict | None = None
@@ -96,28 +98,24 @@ class PushQueue:
             raise ConfigError(f"start_s = {start_s!r}: must be >= the current time {now_s:.3f} s")
         self.pending.append((f, float(duration_s), float(start_s), frame))
 
-    def release(self, session, body_id: int, sample, rng, config: EnvConfig, phase) -> None:
+    def release(self, session, body_id: int, sample, rng, config: EnvConfig) -> None:
         """Hand the pushes starting within the coming control tick to `session` (on `body_id`);
         `sample` is the tick's reference sample (its planned heading). With
         `push_liftoff_window` < 0.5 a random push that is due waits for a tick whose gait phase
-        (`phase()`, in [0, 1): 0 and 0.5 the lift-offs) is within the window after a lift-off,
-        and starts then; the next draw counts from its real end. Before the first lift-off the
-        phase is 0 (in the window: a push then starts as drawn); once a walk has ended in a
-        stand the phase stays just short of a lift-off, so a push due then waits for the
-        next walk."""
+        (`self.phase()`, in [0, 1): 0 and 0.5 the lift-offs) is within the window after a
+        lift-off, and starts then; the next draw counts from its real end. Before the first
+        lift-off the phase is 0 (in the window: a push then starts as drawn); once a walk has
+        ended in a stand the phase stays just short of a lift-off, so a push due then waits for
+        the next walk."""
         nxt = self.next_random
         if nxt is None and not self.pending:
             return
         horizon = session.sim_time + session.dt - 1e-9
         if nxt is not None and nxt.start_s <= horizon:
             w = config.push_liftoff_window
-            if w >= 0.5:  # at any time: as drawn
-                start = nxt.start_s
-            elif phase() % 0.5 < w:  # in the window, maybe after waiting for it
-                start = max(nxt.start_s, session.sim_time)
-            else:
-                start = None
-            if start is not None:
+            if w >= 0.5 or self.phase() % 0.5 < w:
+                # as drawn, or in the window at this tick (maybe after waiting for it)
+                start = nxt.start_s if w >= 0.5 else max(nxt.start_s, session.sim_time)
                 self.pending.append((nxt.force_heading_n, nxt.duration_s, start, "heading"))
                 self.next_random = draw_push(rng, config, start + nxt.duration_s)
         keep = []

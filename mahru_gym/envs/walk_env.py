@@ -416,7 +416,7 @@ class MahruWalkEnv(gym.Env):
         self._tick = s.reset(reference, forward_before_targets=c.obs_version == 0)
         self._bias = self._draw_bias(rng)
         self._tilt = tilt_quaternion(self._bias)  # its rotation (the compiled observation's)
-        self._pushes = PushQueue(rng, c)
+        self._pushes = PushQueue(rng, c, lambda: self._gait_phase(self.session.t))
         self._prev_action = np.zeros(self.action_space.shape, dtype=np.float64)
         self._filtered = np.zeros_like(self._prev_action)
         self._com_heading = np.zeros(2)
@@ -523,9 +523,7 @@ class MahruWalkEnv(gym.Env):
         for k in range(n):
             self._maybe_change_command()
             r = self._tick.reference
-            self._pushes.release(
-                s, self.torso_id, r, self.np_random, c, lambda: self._gait_phase(s.t)
-            )
+            self._pushes.release(s, self.torso_id, r, self.np_random, c)
             g = g0 + k
             frac = min(((g // every + 1) * every - g0) / n, 1.0)
             hx, hy = x0 + frac * (x1 - x0), y0 + frac * (y1 - y0)

@@ -265,27 +265,24 @@ class OpenGateEnv(gym.Wrapper):
 
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
-        passed = 0
-        for _ in range(self._max_resets):
+        for passed in range(self._max_resets + 1):  # `passed` episodes reset past so far
             if not self._closed():
                 break
-            obs, _, terminated, truncated, step_info = self._pass_closed(
-                (obs, 0.0, False, False, info)
-            )
+            if passed == self._max_resets:  # the cap: the agent gets the closed observation
+                if passed > 0 and not self._warned:
+                    self._warned = True
+                    warnings.warn(
+                        f"OpenGateEnv: the gate stayed closed through {passed} episodes in a "
+                        "row (max_resets); the agent is handed a closed gate's observation "
+                        "(does this env push at all?)",
+                        stacklevel=2,
+                    )
+                break
+            obs, _, terminated, truncated, info = self._pass_closed((obs, 0.0, False, False, info))
             if not (terminated or truncated):
-                return obs, {**step_info, "episodes_passed": passed}
-            passed += 1
+                break
             self.episodes_passed += 1
             obs, info = self.env.reset()  # no seed: the env's random stream goes on
-        else:
-            if self._max_resets > 0 and self._closed() and not self._warned:
-                self._warned = True
-                warnings.warn(
-                    f"OpenGateEnv: the gate stayed closed through {self._max_resets} episodes "
-                    "in a row (max_resets); the agent is handed a closed gate's observation "
-                    "(does this env push at all?)",
-                    stacklevel=2,
-                )
         return obs, {**info, "episodes_passed": passed}
 
     def step(self, action):
