@@ -39,7 +39,7 @@ if __name__ == "__main__":  # the command: MuJoCo's import refusing MUJOCO_GL is
     exit_on_bad_mujoco_gl()
 
 import mahru_gym  # noqa: F401  (registers the ids)
-from mahru_gym.config import load_yaml, short_repr, yaml_value
+from mahru_gym.config import is_integer, load_yaml, short_repr, yaml_value
 from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.policies.loading import RULE_FLAGS
 from mahru_gym.threads import single_threaded_workers
@@ -396,7 +396,7 @@ def read_state(ck: Path, cfg: TrainConfig) -> dict:
     except (OSError, UnicodeDecodeError, ValueError) as exc:
         raise MahruGymError(f"--resume: {f} is unreadable or not JSON ({exc})") from None
     steps = state.get("num_timesteps") if isinstance(state, dict) else None
-    if isinstance(steps, bool) or not isinstance(steps, int) or not 0 <= steps <= MAX_RUN_STEPS:
+    if not is_integer(steps) or not 0 <= steps <= MAX_RUN_STEPS:
         got = f"num_timesteps {steps!r}" if isinstance(state, dict) else short_repr(state)
         raise MahruGymError(
             f"--resume: {f}: expected an object with num_timesteps in [0, {MAX_RUN_STEPS}] "
