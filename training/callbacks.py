@@ -169,9 +169,14 @@ def policy_meta(curriculum: Curriculum) -> dict:
     `"latched_sagittal": true` for one trained with the leans of `policies.latch`, `"gated": true`
     for one trained behind the disturbance gate)."""
     cfg = curriculum.cfg
+    env_kwargs = {**cfg.env_kwargs, **curriculum.env_changes()}
+    # how the training env was computed, not what it is (both paths solve the same equations,
+    # to rounding): left out, so that the policy loads and is evaluated where the compiled
+    # core is not built; the run's config.yaml records it
+    env_kwargs.pop("native_ik", None)
     meta = {
         "env_id": cfg.env_id,
-        "env_kwargs": {**cfg.env_kwargs, **curriculum.env_changes()},
+        "env_kwargs": env_kwargs,
         "curriculum_level": curriculum.level,
     }
     from mahru_gym.policies.loading import RULE_FLAGS

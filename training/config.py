@@ -62,6 +62,9 @@ class CurriculumLevel:
 
 
 VEC_ENVS = ("dummy", "subproc", "batched")
+#: `env_kwargs.native_ik: auto`: the compiled env where its core builds, else the Python path,
+#: chosen when a run starts (`training.train.resolve_native_ik`)
+NATIVE_AUTO = "auto"
 _LOG_STD_RANGE = PPOConfig.__dataclass_fields__["log_std_init"].metadata["range"]
 
 
@@ -149,6 +152,12 @@ class TrainConfig:
             raise ConfigError("gate_open_only: true needs gated: true (the gate it steps past)")
         if not isinstance(self.env_kwargs, dict):
             raise ConfigError(f"env_kwargs: expected a mapping, got {self.env_kwargs!r}")
+        native = self.env_kwargs.get("native_ik")
+        if isinstance(native, str) and native != NATIVE_AUTO:
+            raise ConfigError(
+                "env_kwargs.native_ik: expected true, false or auto (the trainer's choice: "
+                f"compiled where the core builds), got {native!r}"
+            )
         for key in latch_flags:
             if getattr(self, key) and self.env_kwargs.get("torso_residual") is not True:
                 raise ConfigError(
@@ -234,25 +243,28 @@ def check_env_levels(cfg: TrainConfig) -> None:
     if any(key in cfg.env_kwargs for key in ENV_EXTRAS):
         return  # `config` (a YAML base) or rendering keys: the env build checks them
     base = dict(gym.spec(cfg.env_id).kwargs)
+    env_kwargs = cfg.env_kwargs
+    if env_kwargs.get("native_ik") == NATIVE_AUTO:  # a run resolves it (either path: one env)
+        env_kwargs = {**env_kwargs, "native_ik": False}
     levels = [None] if not cfg.curriculum else list(range(len(cfg.curriculum)))
     start = levels[0] if not cfg.curriculum else cfg.curriculum_start
     configs = {}
     for k in [start] + [k for k in levels if k != start]:  # the starting level first
         level = {} if k is None else to_plain(cfg.curriculum[k])
         try:
-            configs[k] = make_env_config(None, **{**base, **cfg.env_kwargs, **level})
+            configs[k] = make_env_config(None, **{**base, **env_kwargs, **level})
         except MahruGymError as exc:
-            raise ConfigError(env_error(str(exc), cfg.env_kwargs, level, k, start)) from None
+            raise ConfigError(env_error(str(exc), env_kwargs, level, k, start)) from None
         except (TypeError, ValueError, AttributeError) as exc:  # a value of a foreign type
             detail = f"not a valid env config ({type(exc).__name__}: {' '.join(str(exc).split())})"
-            raise ConfigError(env_error(detail[:200], cfg.env_kwargs, {}, k, start)) from None
+            raise ConfigError(env_error(detail[:200], env_kwargs, {}, k, start)) from None
     if cfg.curriculum:  # env_kwargs' own values of the keys every level sets: checked too,
         # on the starting level's config (the levels override them; `shadowed_env_keys`)
         for key in shadowed_env_keys(cfg, changed_only=False):
             try:
-                make_env_config(configs[start], **{key: cfg.env_kwargs[key]})
+                make_env_config(configs[start], **{key: env_kwargs[key]})
             except MahruGymError as exc:
-                raise ConfigError(env_error(str(exc), cfg.env_kwargs, {}, start, start)) from None
+                raise ConfigError(env_error(str(exc), env_kwargs, {}, start, start)) from None
     scene = {k: "terrain" if c.rough else "flat" for k, c in configs.items()}
     for k in levels:
         if scene[k] != scene[start]:

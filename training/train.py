@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import json
 import os
 import shlex
@@ -58,6 +59,7 @@ from training.callbacks import (
 )
 from training.config import (
     MAX_RUN_STEPS,
+    NATIVE_AUTO,
     TrainConfig,
     env_error,
     set_key,
@@ -555,6 +557,24 @@ class InterruptibleEvalCallback(EvalCallback):
         return out
 
 
+def resolve_native_ik(cfg: TrainConfig) -> TrainConfig:
+    """The run's `env_kwargs.native_ik: auto` made a choice: the compiled control tick,
+    physics, measurement and observation (`mahru_gym.native`) where its core loads here,
+    compiled first where it is not built yet (about 2 minutes, once per cache), else the Python
+    path; a note says which and why. The two solve the same equations (to rounding); the
+    compiled one trains about 1.2x faster here (docs/SPEED.md). The run's `config.yaml` records
+    the choice (`true` / `false`), which a resumed chunk keeps; `true` and `false` pass
+    unchanged."""
+    if cfg.env_kwargs.get("native_ik") != NATIVE_AUTO:  # (another string: TrainConfig's error)
+        return cfg
+    from mahru_gym import native
+
+    ok, why = native.usable()
+    path = "the compiled core" if ok else "the Python path"
+    print(f"note: env_kwargs.native_ik = auto: {path} ({why})", file=sys.stderr)
+    return dataclasses.replace(cfg, env_kwargs={**cfg.env_kwargs, "native_ik": ok})
+
+
 def chunk_seed(seed: int, num_timesteps: int) -> int:
     """The seed of a chunk that starts at step `num_timesteps` of a run seeded `seed`: the
     seed offset by the whole step count, so that no two chunks of a run share one. (It used to
@@ -584,6 +604,7 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
             f"run folder {run_dir} holds a run without a checkpoint (its config.yaml or tb/; "
             "killed before its first checkpoint?): remove it or pick another"
         )
+    cfg = resolve_native_ik(cfg)  # (after the folder's checks: it may compile for 2 minutes)
     curriculum = Curriculum(cfg, **state.get("curriculum", {"level": cfg.curriculum_start}))
     for key in shadowed_env_keys(cfg):
         values = ", ".join(str(getattr(lv, key)) for lv in cfg.curriculum)

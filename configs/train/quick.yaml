@@ -2,6 +2,7 @@
 env_id: MahruWalkRobust-v1
 env_kwargs:
   episode_s: 10.0
+  native_ik: auto           # the compiled env where its core builds (once, ~2 min), else Python
   action_filter_hz: 5.0     # smooths the exploration noise: i.i.d. CoM-offset noise alone trips the gait
   push_interval_min_s: 1.5
   push_interval_max_s: 3.0

@@ -1,5 +1,7 @@
 """The compiled IK + feed-forward of a control tick, the session's physics segments and
-measurement, and the env's estimator and observation (opt-in; the Python path is the default).
+measurement, and the env's estimator and observation (opt-in: `gymnasium.make` runs the Python
+path unless given `native_ik=True`; the trainer's `quick.yaml` and `default.yaml` ask for
+`native_ik: auto`, this core where it builds: `usable`).
 
 `ik_core.cpp` (beside this file) ports `WholeBodyIK.solve` and `Feedforward.torques` to
 Pinocchio's C++ API, so that one tick's IK and feed-forward are one call instead of about 40
@@ -53,6 +55,9 @@ from mahru_gym.errors import MahruGymError
 
 SOURCE = Path(__file__).resolve().parent / "ik_core.cpp"
 BUILD_HINT = "python -m mahru_gym.native build"
+#: set to 1 to keep the compiled core out: `usable` then says no without trying (the trainer's
+#: `env_kwargs.native_ik: auto` runs the Python path) and tests/test_native.py is skipped
+SKIP_ENV = "MAHRU_GYM_SKIP_NATIVE"
 # Pinocchio's own compile definitions (its CMake config's INTERFACE_COMPILE_DEFINITIONS)
 _DEFINES = (
     "BOOST_MPL_LIMIT_LIST_SIZE=30",
@@ -261,3 +266,21 @@ def load() -> ModuleType:
         ) from exc
     _loaded = mod
     return mod
+
+
+def usable(verbose: bool = True) -> tuple[bool, str]:
+    """Whether the compiled core works here: `(True, its path)` when it loads, compiled first
+    where it is not built yet (about 2 minutes, once per cache; `verbose` says so); else
+    `(False, why not)`, one line: `MAHRU_GYM_SKIP_NATIVE=1`, no compiler, a missing `pybind11`
+    or `cmeel-eigen`, a failed compile or load. Never raises `NativeError`: this is the
+    question of the trainer's `native_ik: auto`, whose answer is a choice between two paths
+    that solve the same equations, not an error."""
+    if os.environ.get(SKIP_ENV) == "1":
+        return False, f"{SKIP_ENV}=1"
+    try:
+        build(verbose=verbose)
+        load()
+    except NativeError as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        return False, first
+    return True, str(build_path())

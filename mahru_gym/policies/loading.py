@@ -58,6 +58,7 @@ OVERRIDABLE = (
     "episode_s",
     "path",
     "calm_episode_prob",
+    "native_ik",  # how the env is computed (compiled or Python, equal to rounding), not what
 )
 
 
