@@ -152,8 +152,8 @@ class TrainConfig:
             raise ConfigError("gate_open_only: true needs gated: true (the gate it steps past)")
         if not isinstance(self.env_kwargs, dict):
             raise ConfigError(f"env_kwargs: expected a mapping, got {self.env_kwargs!r}")
-        native = self.env_kwargs.get("native_ik")
-        if isinstance(native, str) and native != NATIVE_AUTO:
+        native = self.env_kwargs.get("native_ik", False)
+        if not isinstance(native, bool) and native != NATIVE_AUTO:
             raise ConfigError(
                 "env_kwargs.native_ik: expected true, false or auto (the trainer's choice: "
                 f"compiled where the core builds), got {native!r}"

@@ -563,11 +563,22 @@ def resolve_native_ik(cfg: TrainConfig) -> TrainConfig:
     compiled first where it is not built yet (about 2 minutes, once per cache), else the Python
     path; a note says which and why. The two solve the same equations (to rounding); the
     compiled one trains about 1.2x faster here (docs/SPEED.md). The run's `config.yaml` records
-    the choice (`true` / `false`), which a resumed chunk keeps; `true` and `false` pass
-    unchanged."""
-    if cfg.env_kwargs.get("native_ik") != NATIVE_AUTO:  # (another string: TrainConfig's error)
-        return cfg
+    the choice (`true` / `false`), which a resumed chunk keeps (`--set env_kwargs.native_ik=auto`
+    chooses again); `true` is checked (`ConfigError` naming both remedies where the core does
+    not load), `false` passes unchanged."""
     from mahru_gym import native
+
+    value = cfg.env_kwargs.get("native_ik")
+    if value is True:  # a run's recorded choice (or asked for): the core must load here
+        try:
+            native.load()
+        except native.NativeError as exc:
+            raise ConfigError(
+                f"env_kwargs.native_ik = true: {exc}; or train on the Python path: --set "
+                "env_kwargs.native_ik=false (or auto: compiled where the core builds)"
+            ) from None
+    if value != NATIVE_AUTO:  # (any other value: TrainConfig's error)
+        return cfg
 
     ok, why = native.usable()
     path = "the compiled core" if ok else "the Python path"

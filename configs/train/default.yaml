@@ -29,7 +29,8 @@
 env_id: MahruWalkRobust-v0
 env_kwargs:
   episode_s: 10.0
-  native_ik: auto           # the compiled env where its core builds (once, ~2 min), else Python
+  native_ik: auto           # the compiled env where its core builds (once, ~2 min), else Python;
+                            # the shipped calm: the Python path (--set env_kwargs.native_ik=false)
   action_filter_hz: 5.0     # smooths the exploration noise: i.i.d. CoM-offset noise alone trips the gait
   push_interval_min_s: 2.0
   push_interval_max_s: 4.0

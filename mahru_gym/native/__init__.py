@@ -200,7 +200,10 @@ def build(verbose: bool = True, force: bool = False) -> Path:
     try:
         if verbose:
             print(f"compiling the IK core into {out} (about 2 minutes) ...", file=sys.stderr)
-        proc = subprocess.run([*cmd, "-o", str(tmp)], capture_output=True, text=True)
+        try:
+            proc = subprocess.run([*cmd, "-o", str(tmp)], capture_output=True, text=True)
+        except OSError as exc:  # not runnable: a script without its #! line, a bad interpreter
+            raise NativeError(f"cannot run the C++ compiler {cmd[0]!r} ({exc})") from None
         if proc.returncode != 0:
             tail = (proc.stdout + proc.stderr)[-4000:]
             raise NativeError(f"compiling {SOURCE.name} failed ({cmd[0]}):\n{tail}")
@@ -280,7 +283,19 @@ def usable(verbose: bool = True) -> tuple[bool, str]:
     try:
         build(verbose=verbose)
         load()
-    except NativeError as exc:
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        return False, first
+    except (NativeError, OSError) as exc:  # (OSError: a cache folder that vanished mid-way)
+        return False, _one_line(exc)
     return True, str(build_path())
+
+
+def _one_line(exc: BaseException) -> str:
+    """An error's first line; for a failed compile, whose first line is a header, with the
+    compiler's first error line (or its last line) after it and where the whole output is."""
+    lines = [x.strip() for x in str(exc).splitlines() if x.strip()]
+    if not lines:
+        return type(exc).__name__
+    if len(lines) == 1:
+        return lines[0]
+    errors = [x for x in lines[1:] if "error" in x.lower()]
+    detail = (errors or lines[1:])[0 if errors else -1]
+    return f"{lines[0]} {detail} ({BUILD_HINT} shows the whole output)"

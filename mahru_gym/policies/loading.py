@@ -429,6 +429,10 @@ def read_meta(folder: Path) -> dict:
             f"{folder / 'policy.json'}: env_id {meta['env_id']!r} is not one of this "
             f"project's envs ({', '.join(ENV_IDS)})"
         )
+    # how a training env was computed (compiled or Python, equal to rounding), not what it is:
+    # a policy's env is the Python path's unless an evaluation asks (`make_env(native_ik=True)`),
+    # whatever an older policy.json or a run's config.yaml recorded
+    meta["env_kwargs"] = {k: v for k, v in meta["env_kwargs"].items() if k != "native_ik"}
     kwargs = {**(gym.spec(meta["env_id"]).kwargs or {}), **meta["env_kwargs"]}
     try:  # its env config is checked here, not at the first gymnasium.make (a YAML `config`
         # base and the rendering keys, which are not config keys, are the env's to check)
