@@ -28,7 +28,7 @@ from mahru_gym.robot import load_mujoco, load_pinocchio, mj_qpos_to_pin, robot_s
 from mahru_gym.walking.build import reference_for_path
 
 pytestmark = pytest.mark.skipif(
-    os.environ.get("MAHRU_GYM_SKIP_NATIVE") == "1", reason="MAHRU_GYM_SKIP_NATIVE=1"
+    os.environ.get(native.SKIP_ENV) == "1", reason=f"{native.SKIP_ENV}=1"
 )
 
 MODEL = load_pinocchio()
