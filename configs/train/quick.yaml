@@ -1,4 +1,6 @@
-# A first result in about 15 minutes (same setup as default.yaml, fewer steps).
+# A first result in about 7 minutes here (2 cores; 151,552 env steps at 374 env steps/s on the
+# compiled path, 2026-12-25): residual PPO on MahruWalkRobust-v1 with the push and terrain
+# curriculum, not the recipe of a shipped policy (default.yaml is calm's).
 env_id: MahruWalkRobust-v1
 env_kwargs:
   episode_s: 10.0
