@@ -5,10 +5,12 @@ from __future__ import annotations
 
 import json
 import math
+import os
 
 import numpy as np
 import pytest
 import torch
+import yaml
 from stable_baselines3 import PPO
 
 from mahru_gym.policies import load_policy
@@ -568,3 +570,22 @@ def test_an_option_the_teaching_does_not_use_is_refused(tmp_path, capsys, teach,
         distill_main(argv)
     assert f"{option}: {kind} option, which --teach {teach} does not use" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize("compiled", [False, True], ids=["python", "compiled"])
+def test_the_student_env_is_compiled_where_the_core_loads_and_policy_json_leaves_it_out(
+    tmp_path, monkeypatch, capsys, compiled
+):
+    from mahru_gym import native
+
+    if compiled and os.environ.get(native.SKIP_ENV) == "1":
+        pytest.skip(f"{native.SKIP_ENV}=1")
+    if not compiled:
+        monkeypatch.setenv(native.SKIP_ENV, "1")  # `--native-ik auto` then picks Python
+    run = tmp_path / "lean"
+    args = ["--from", "robust_v1", "--run-dir", str(run), "--steps", "60", "--iterations", "0"]
+    assert distill_main([*args, "--n-envs", "1", "--epochs", "1"]) == 0
+    path = "the compiled core" if compiled else "the Python path"
+    assert f"native_ik = auto: {path}" in capsys.readouterr().err
+    assert yaml.safe_load((run / "config.yaml").read_text())["env_kwargs"]["native_ik"] is compiled
+    assert "native_ik" not in json.loads((run / "policy.json").read_text())["env_kwargs"]

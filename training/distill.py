@@ -76,6 +76,7 @@ init_from=RUN` that command would start from the source again).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -100,11 +101,11 @@ from mahru_gym.policies.lean import LeanProfile, LeanTeacher
 from mahru_gym.policies.loading import policy_folder, read_meta, run_folder_of
 from mahru_gym.policies.step_timing import PushTiming
 from mahru_gym.walking.cli import check_output_dir
-from training.config import TrainConfig, train_config_from_mapping
+from training.config import NATIVE_AUTO, TrainConfig, train_config_from_mapping
 from training.interrupt import DeferredInterrupt, interrupt_signal
 from training.mirror_loss import env_mirror_maps
 from training.sources import env_action_names
-from training.train import make_vec_env, new_model, write_run_files
+from training.train import make_vec_env, new_model, resolve_native_ik, write_run_files
 
 
 class TimingTeacher:
@@ -371,6 +372,10 @@ def distill(args, argv: list[str]) -> Path:
         )
         teacher_policy = unlatched(teacher_policy)
     cfg = student_config(args.source, args.torso_scale, args.n_envs, args.seed, args.teach)
+    native = {"auto": NATIVE_AUTO, "true": True, "false": False}[args.native_ik]
+    cfg = resolve_native_ik(
+        dataclasses.replace(cfg, env_kwargs={**cfg.env_kwargs, "native_ik": native})
+    )
     venv = VecNormalize(
         make_vec_env(cfg, cfg.env_kwargs, cfg.n_envs, cfg.seed),
         training=False,
@@ -458,7 +463,8 @@ def distill(args, argv: list[str]) -> Path:
         venv.save(str(run_dir / "vecnormalize.pkl"))
         meta = {
             "env_id": cfg.env_id,
-            "env_kwargs": cfg.env_kwargs,
+            # how the env was computed is the run's config.yaml's (as `training.train` leaves it)
+            "env_kwargs": {k: v for k, v in cfg.env_kwargs.items() if k != "native_ik"},
             "curriculum_level": cfg.curriculum_start,
         }
         (run_dir / "policy.json").write_text(json.dumps(meta, indent=2) + "\n")
@@ -523,6 +529,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--epochs", type=int, default=10, help="passes over the data per iteration")
     p.add_argument("--n-envs", type=int, default=8, help="envs (the source's vec_env kind)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--native-ik",
+        choices=("auto", "true", "false"),
+        default="auto",
+        help="the student's env compiled (mahru_gym.native) or Python; auto: compiled where "
+        "the core loads or builds (the run's config.yaml records the choice)",
+    )
     return p
 
 
