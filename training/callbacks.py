@@ -168,18 +168,14 @@ def policy_meta(curriculum: Curriculum) -> dict:
     `"stabilized": true` for a residual trained on top of the classic stabilizer, `"latched"` /
     `"latched_sagittal": true` for one trained with the leans of `policies.latch`, `"gated": true`
     for one trained behind the disturbance gate)."""
+    from mahru_gym.policies.loading import RULE_FLAGS, policy_env_kwargs
+
     cfg = curriculum.cfg
-    env_kwargs = {**cfg.env_kwargs, **curriculum.env_changes()}
-    # how the training env was computed, not what it is (both paths solve the same equations,
-    # to rounding): left out, so that the policy loads and is evaluated where the compiled
-    # core is not built; the run's config.yaml records it
-    env_kwargs.pop("native_ik", None)
     meta = {
         "env_id": cfg.env_id,
-        "env_kwargs": env_kwargs,
+        "env_kwargs": policy_env_kwargs({**cfg.env_kwargs, **curriculum.env_changes()}),
         "curriculum_level": curriculum.level,
     }
-    from mahru_gym.policies.loading import RULE_FLAGS
 
     for flag in RULE_FLAGS:
         if getattr(cfg, flag):

@@ -98,7 +98,12 @@ from mahru_gym.envs.config import make_env_config
 from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.policies import load_policy
 from mahru_gym.policies.lean import LeanProfile, LeanTeacher
-from mahru_gym.policies.loading import policy_folder, read_meta, run_folder_of
+from mahru_gym.policies.loading import (
+    policy_env_kwargs,
+    policy_folder,
+    read_meta,
+    run_folder_of,
+)
 from mahru_gym.policies.step_timing import PushTiming
 from mahru_gym.walking.cli import check_output_dir
 from training.config import NATIVE_AUTO, TrainConfig, train_config_from_mapping
@@ -463,8 +468,7 @@ def distill(args, argv: list[str]) -> Path:
         venv.save(str(run_dir / "vecnormalize.pkl"))
         meta = {
             "env_id": cfg.env_id,
-            # how the env was computed is the run's config.yaml's (as `training.train` leaves it)
-            "env_kwargs": {k: v for k, v in cfg.env_kwargs.items() if k != "native_ik"},
+            "env_kwargs": policy_env_kwargs(cfg.env_kwargs),
             "curriculum_level": cfg.curriculum_start,
         }
         (run_dir / "policy.json").write_text(json.dumps(meta, indent=2) + "\n")

@@ -46,6 +46,9 @@ FILES = ("model.zip", "vecnormalize.pkl", "policy.json")
 #: the keys a `policy.json` may hold (what the trainer, `training.distill` and `training.ship`
 #: write); any other is refused, so that a misspelt flag is not silently ignored
 META_KEYS = ("env_id", "env_kwargs", "curriculum_level", *WRAPPER_FLAGS)
+#: env keys that say how an env is computed, not what it is (`native_ik`: compiled or Python, the
+#: same equations to rounding): a policy's env_kwargs leave them out (`policy_env_kwargs`)
+HOW_KEYS = ("native_ik",)
 #: env keys an evaluation protocol may override; every other key must match the training env
 OVERRIDABLE = (
     "command",
@@ -58,8 +61,15 @@ OVERRIDABLE = (
     "episode_s",
     "path",
     "calm_episode_prob",
-    "native_ik",  # how the env is computed (compiled or Python, equal to rounding), not what
+    *HOW_KEYS,
 )
+
+
+def policy_env_kwargs(env_kwargs: dict) -> dict:
+    """A training env's `env_kwargs` as a policy records them: without `HOW_KEYS`, so that a
+    policy trained either way loads and is evaluated anywhere (on the Python path unless an
+    evaluation asks, `make_env(native_ik=True)`); the run's config.yaml keeps them."""
+    return {k: v for k, v in env_kwargs.items() if k not in HOW_KEYS}
 
 
 class PolicyError(MahruGymError):
@@ -429,10 +439,8 @@ def read_meta(folder: Path) -> dict:
             f"{folder / 'policy.json'}: env_id {meta['env_id']!r} is not one of this "
             f"project's envs ({', '.join(ENV_IDS)})"
         )
-    # how a training env was computed (compiled or Python, equal to rounding), not what it is:
-    # a policy's env is the Python path's unless an evaluation asks (`make_env(native_ik=True)`),
-    # whatever an older policy.json or a run's config.yaml recorded
-    meta["env_kwargs"] = {k: v for k, v in meta["env_kwargs"].items() if k != "native_ik"}
+    # (whatever an older policy.json or a run's config.yaml recorded of how it was computed)
+    meta["env_kwargs"] = policy_env_kwargs(meta["env_kwargs"])
     kwargs = {**(gym.spec(meta["env_id"]).kwargs or {}), **meta["env_kwargs"]}
     try:  # its env config is checked here, not at the first gymnasium.make (a YAML `config`
         # base and the rendering keys, which are not config keys, are the env's to check)
