@@ -15,6 +15,15 @@ Ctrl-C is the calling process's: a terminal sends SIGINT to the whole process gr
 trainer defers it to a safe point (`training.interrupt`), where a worker that died of it would
 fail the next step. `children_ignore_sigint` starts workers with SIGINT ignored, and
 `ignore_sigint` is a worker's own first line (or a pool's initializer).
+
+A vector env's processes meet at every step through pipes, and a pipe write wakes its reader
+"synchronously": Linux then tends to queue the woken process on the writer's CPU, expecting the
+writer to sleep. With as many processes as CPUs, two workers woken by one `step` often share one
+CPU while the other idles: on the 2-core reference machine a `SubprocVecEnv(2)` step took 2.2-3.5
+ms on some runs and 1.3-1.6 ms on others, the two workers' steps not overlapping at all in the
+slow ones (docs/SPEED.md: "Workers pinned to CPUs"). `pin_to_cpus` gives each process of one
+vector env a CPU of its own, where the OS has the call (Linux); `MAHRU_GYM_PIN_CPUS=0` turns it
+off.
 """
 
 from __future__ import annotations
@@ -23,9 +32,11 @@ import contextlib
 import os
 import signal
 import threading
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 
 THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+#: set to 0 to leave the vector envs' processes where the OS schedules them (`pin_to_cpus`)
+PIN_ENV = "MAHRU_GYM_PIN_CPUS"
 
 
 @contextlib.contextmanager
@@ -68,3 +79,39 @@ def ignore_sigint() -> None:
     """This process ignores SIGINT from now on: a worker's first line (Ctrl-C is the calling
     process's, module doc)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def allowed_cpus() -> list[int]:
+    """The CPUs this process may run on, sorted; [] where the OS has no affinity call (macOS,
+    Windows)."""
+    if not hasattr(os, "sched_getaffinity"):
+        return []
+    return sorted(os.sched_getaffinity(0))
+
+
+def pin_to_cpus(pids: Sequence[int], cpus: Sequence[int] | None = None) -> dict[int, set[int]]:
+    """Restrict process `pids[i]` (0: the calling process) to the one CPU `cpus[i]` (default:
+    `allowed_cpus()`, in order), one CPU each, and return each pinned process's affinity before
+    (to put back with `unpin`). Nothing is pinned, and {} returned, where the OS has no affinity
+    call, where `MAHRU_GYM_PIN_CPUS` is 0, or where there are fewer CPUs than processes (two
+    processes pinned to one CPU could not move where the other is idle: the scheduler does
+    better). A process that has exited by then is skipped."""
+    cpus = allowed_cpus() if cpus is None else list(cpus)
+    if os.environ.get(PIN_ENV, "1").strip() == "0" or not cpus or len(pids) > len(cpus):
+        return {}
+    before: dict[int, set[int]] = {}
+    for pid, cpu in zip(pids, cpus[: len(pids)], strict=True):
+        try:
+            old = os.sched_getaffinity(pid)
+            os.sched_setaffinity(pid, {cpu})
+        except (ProcessLookupError, PermissionError):
+            continue
+        before[pid] = old
+    return before
+
+
+def unpin(before: dict[int, set[int]]) -> None:
+    """Put back the affinities `pin_to_cpus` returned (processes that have exited skipped)."""
+    for pid, cpus in before.items():
+        with contextlib.suppress(ProcessLookupError, PermissionError, OSError):
+            os.sched_setaffinity(pid, cpus)

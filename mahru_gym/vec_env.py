@@ -25,7 +25,9 @@ as in a `DummyVecEnv`. A Ctrl-C inside the block this process steps reads the wo
 of that command before it propagates, so none is left for the next command.
 
 Workers start with the "spawn" method inside `threads.single_threaded_workers()`: one BLAS
-thread each (see `mahru_gym.threads`).
+thread each (see `mahru_gym.threads`). With `pin_cpus` each block's process (the calling one
+too, with `in_main`, until `close`) runs on a CPU of its own (`threads.pin_to_cpus`: the OS
+otherwise often queues two processes woken by one step on one CPU).
 
 Ctrl-C belongs to the main process: a terminal sends SIGINT to the whole process group, and a
 worker that died of it would fail the main process's next step even where the main process
@@ -50,7 +52,13 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import CloudpickleWrapper
 
 from mahru_gym.errors import MahruGymError
-from mahru_gym.threads import children_ignore_sigint, ignore_sigint, single_threaded_workers
+from mahru_gym.threads import (
+    children_ignore_sigint,
+    ignore_sigint,
+    pin_to_cpus,
+    single_threaded_workers,
+    unpin,
+)
 
 CLOSE_TIMEOUT_S = 10.0  # how long `close` waits for a worker before terminating it
 
@@ -161,6 +169,10 @@ class BatchedSubprocVecEnv(VecEnv):
         start_method: multiprocessing start method ("spawn" by default, see the module doc).
         in_main: step the first block in the calling process (its BLAS threads are its own:
             `mahru_gym.threads` sets only the workers').
+        pin_cpus: one CPU per block's process, block w on the w-th CPU this process may use
+            (`threads.pin_to_cpus`; the calling process's own affinity, with `in_main`, is put
+            back at `close`). Nothing is pinned where there are fewer CPUs than blocks, where
+            the OS has no affinity call, or with `MAHRU_GYM_PIN_CPUS=0`.
     """
 
     def __init__(
@@ -169,6 +181,7 @@ class BatchedSubprocVecEnv(VecEnv):
         n_workers: int | None = None,
         start_method: str = "spawn",
         in_main: bool = False,
+        pin_cpus: bool = False,
     ) -> None:
         n = len(env_fns)
         if n < 1:
@@ -184,6 +197,7 @@ class BatchedSubprocVecEnv(VecEnv):
         self._local: DummyVecEnv | None = None
         self._local_fns: list = []
         self._local_reply: tuple | None = None
+        self._pinned: dict[int, set[int]] = {}  # pid (0: this process) -> affinity before
         self._unsent: set[int] = set()  # workers a command could not reach (exited)
         self._pending: set[int] = set()  # workers sent a command whose reply is not read yet
         ctx = mp.get_context(start_method)
@@ -225,6 +239,13 @@ class BatchedSubprocVecEnv(VecEnv):
         except BaseException:
             self.close()
             raise
+        if pin_cpus:
+            self._pinned = pin_to_cpus([0 if p is None else p.pid for p in self.processes])
+
+    @property
+    def pinned(self) -> bool:
+        """Whether `pin_cpus` pinned the blocks' processes (see `threads.pin_to_cpus`)."""
+        return bool(self._pinned)
 
     # -- messaging --------------------------------------------------------------------------------
     def _send(self, w: int, cmd: str, data) -> None:
@@ -403,6 +424,8 @@ class BatchedSubprocVecEnv(VecEnv):
                     p.join(timeout=CLOSE_TIMEOUT_S)
         if self._local is not None:
             self._local.close()
+        unpin({pid: c for pid, c in self._pinned.items() if pid == 0})  # the workers have ended
+        self._pinned = {}
         self.closed = True
 
     def get_images(self) -> Sequence[np.ndarray | None]:

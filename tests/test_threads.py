@@ -7,7 +7,14 @@ import sys
 
 import pytest
 
-from mahru_gym.threads import THREAD_VARS, single_threaded_workers
+from mahru_gym.threads import (
+    PIN_ENV,
+    THREAD_VARS,
+    allowed_cpus,
+    pin_to_cpus,
+    single_threaded_workers,
+    unpin,
+)
 
 READ = f"import json, os; print(json.dumps({{k: os.environ.get(k) for k in {THREAD_VARS!r}}}))"
 
@@ -63,3 +70,35 @@ def test_the_evaluation_pool_reports_a_trial_error_and_a_dead_worker():
         _pool_map(int, ["1", "x", "3"], 2, None)
     with pytest.raises(BrokenProcessPool):
         _pool_map(os._exit, [3, 3, 3], 2, None)
+
+
+def _sleeper() -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+
+
+@pytest.mark.skipif(len(allowed_cpus()) < 2, reason="needs two CPUs and an affinity call")
+def test_pin_to_cpus_gives_each_process_one_cpu_and_unpin_puts_it_back(monkeypatch):
+    monkeypatch.delenv(PIN_ENV, raising=False)
+    cpus = allowed_cpus()
+    a, b = _sleeper(), _sleeper()
+    try:
+        before = pin_to_cpus([a.pid, b.pid])
+        assert os.sched_getaffinity(a.pid) == {cpus[0]}
+        assert os.sched_getaffinity(b.pid) == {cpus[1]}
+        assert before == {a.pid: set(cpus), b.pid: set(cpus)}
+        unpin(before)
+        assert os.sched_getaffinity(a.pid) == set(cpus) == os.sched_getaffinity(b.pid)
+        # more processes than CPUs, or the variable at 0: nothing pinned
+        assert pin_to_cpus([a.pid, b.pid], cpus=cpus[:1]) == {}
+        monkeypatch.setenv(PIN_ENV, "0")
+        assert pin_to_cpus([a.pid]) == {} and os.sched_getaffinity(a.pid) == set(cpus)
+        monkeypatch.delenv(PIN_ENV)
+        # an exited process is skipped, the others pinned
+        b.kill()
+        b.wait()
+        assert set(pin_to_cpus([b.pid, a.pid])) == {a.pid}
+        assert os.sched_getaffinity(a.pid) == {cpus[1]}
+    finally:
+        for p in (a, b):
+            p.kill()
+            p.wait()

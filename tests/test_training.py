@@ -106,14 +106,22 @@ def test_a_resumed_run_is_seeded_by_its_config(run_dir, tmp_path):
     assert np.abs(a - other).max() > 1e-6
 
 
-@pytest.mark.parametrize("in_main", ["false", "true"], ids=["workers", "first-block-in-main"])
-def test_a_batched_vector_env_trains_the_same_weights_as_the_dummy_one(run_dir, tmp_path, in_main):
+@pytest.mark.parametrize(
+    "in_main, pin",
+    [("false", "false"), ("true", "false"), ("true", "true")],
+    ids=["workers", "first-block-in-main", "first-block-in-main-pinned"],
+)
+def test_a_batched_vector_env_trains_the_same_weights_as_the_dummy_one(
+    run_dir, tmp_path, in_main, pin
+):
     """`vec_env: batched` (mahru_gym.vec_env: the envs in worker processes, one BLAS thread
-    each; with `step_in_main` the first block in the trainer's process) trains bit for bit the
-    network of `vec_env: dummy` (the smoke run)."""
+    each; with `step_in_main` the first block in the trainer's process; with `pin_cpus` each
+    process on a CPU of its own) trains bit for bit the network of `vec_env: dummy` (the smoke
+    run)."""
     d = tmp_path / "batched"
     argv = ["--config", str(SMOKE), "--run-dir", str(d), "--set", "vec_env=batched"]
-    argv += ["--set", f"step_in_main={in_main}"]
+    argv += ["--set", f"step_in_main={in_main}", "--set", f"pin_cpus={pin}"]
+    mine = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else None
     assert train_main([*argv, "--set", "n_workers=2", "--no-progress"]) == 0
 
     def weights(folder: Path):
@@ -123,6 +131,9 @@ def test_a_batched_vector_env_trains_the_same_weights_as_the_dummy_one(run_dir, 
     np.testing.assert_array_equal(weights(d), weights(run_dir))
     saved = yaml.safe_load((d / "config.yaml").read_text())
     assert saved["vec_env"] == "batched" and saved["step_in_main"] is (in_main == "true")
+    assert saved["pin_cpus"] is (pin == "true")
+    if mine is not None:  # the trainer's own CPUs back after the run
+        assert os.sched_getaffinity(0) == mine
 
 
 def test_step_in_main_must_be_a_bool():
@@ -132,6 +143,9 @@ def test_step_in_main_must_be_a_bool():
     assert train_config_from_mapping(base).step_in_main is True  # the default
     with pytest.raises(ConfigError, match="step_in_main: expected true or false, got 'yes'"):
         train_config_from_mapping({**base, "step_in_main": "yes"})
+    assert train_config_from_mapping(base).pin_cpus is False  # the default: the OS schedules
+    with pytest.raises(ConfigError, match="pin_cpus: expected true or false, got 1"):
+        train_config_from_mapping({**base, "pin_cpus": 1})
 
 
 def test_a_killed_run_resumes_from_its_last_checkpoint(tmp_path):

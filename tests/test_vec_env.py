@@ -12,7 +12,7 @@ import pytest
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 import mahru_gym  # noqa: F401
-from mahru_gym.threads import children_ignore_sigint
+from mahru_gym.threads import PIN_ENV, allowed_cpus, children_ignore_sigint
 from mahru_gym.vec_env import (
     BatchedSubprocVecEnv,
     WorkerError,
@@ -326,3 +326,21 @@ def test_workers_are_ended_when_sb3_refuses_the_envs():
     with pytest.raises(AssertionError, match="render_mode"):
         BatchedSubprocVecEnv([_make_rendering, _make_flat], n_workers=2)
     assert not [p for p in mp.active_children() if p not in before and p.is_alive()]
+
+
+@pytest.mark.skipif(len(allowed_cpus()) < 2, reason="needs two CPUs and an affinity call")
+@pytest.mark.parametrize("in_main", [False, True], ids=["workers", "first-block-in-main"])
+def test_pinned_blocks_run_on_a_cpu_each_and_this_process_gets_its_cpus_back(in_main, monkeypatch):
+    monkeypatch.delenv(PIN_ENV, raising=False)
+    cpus = allowed_cpus()
+    fns = [lambda: gym.make("MahruWalk-v0", episode_s=2.0)] * 2
+    mine = os.sched_getaffinity(0)
+    venv = BatchedSubprocVecEnv(fns, n_workers=2, in_main=in_main, pin_cpus=True)
+    try:
+        procs = [0 if p is None else p.pid for p in venv.processes]
+        assert [os.sched_getaffinity(pid) for pid in procs] == [{cpus[0]}, {cpus[1]}]
+        venv.reset()
+        venv.step(np.zeros((2, 6), np.float32))
+    finally:
+        venv.close()
+    assert os.sched_getaffinity(0) == mine

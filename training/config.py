@@ -89,6 +89,12 @@ class TrainConfig:
     # n_workers blocks) instead of waiting in a pipe read while the workers step; the results
     # are the same, bit for bit (docs/SPEED.md)
     step_in_main: bool = True
+    # vec_env: subproc / batched: each worker process (and, with step_in_main, the trainer's)
+    # on a CPU of its own (`mahru_gym.threads.pin_to_cpus`; nothing pinned where there are
+    # fewer CPUs than processes). On the 2-core reference machine, quiet, `SubprocVecEnv(2)`
+    # stepped 1.65x faster so and batched envs with step_in_main no faster (0.97x); beside
+    # another busy process pinning cost 0.69-0.74x (`benchmarks/bench_pinning.py`, docs/SPEED.md)
+    pin_cpus: bool = False
     # a residual on top of the classic stabilizer (`mahru_gym.policies.StabilizedEnv`): each env
     # steps with the stabilizer's action plus the policy's; the run's policy.json says
     # "stabilized": true, so `load_policy` returns it with the stabilizer (`StabilizedPolicy`)
@@ -142,8 +148,9 @@ class TrainConfig:
             raise ConfigError(
                 f"vec_env: {self.vec_env!r}; allowed: {', '.join(map(repr, VEC_ENVS))}"
             )
-        if not isinstance(self.step_in_main, bool):
-            raise ConfigError(f"step_in_main: expected true or false, got {self.step_in_main!r}")
+        for key in ("step_in_main", "pin_cpus"):
+            if not isinstance(getattr(self, key), bool):
+                raise ConfigError(f"{key}: expected true or false, got {getattr(self, key)!r}")
         latch_flags = tuple(x.flag for x in LATCHES)  # "latched", "latched_sagittal"
         for key in (*RULE_FLAGS, "gate_open_only"):
             if not isinstance(getattr(self, key), bool):

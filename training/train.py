@@ -43,7 +43,7 @@ import mahru_gym  # noqa: F401  (registers the ids)
 from mahru_gym.config import is_integer, load_yaml, short_repr, yaml_value
 from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.policies.loading import RULE_FLAGS
-from mahru_gym.threads import single_threaded_workers
+from mahru_gym.threads import pin_to_cpus, single_threaded_workers
 from mahru_gym.vec_env import BatchedSubprocVecEnv, IgnoringSigint
 from mahru_gym.walking.cli import check_output_dir
 from training.anchor_loss import install_anchor_loss
@@ -115,6 +115,12 @@ def make_env_fn(
     return _init
 
 
+NOT_PINNED = (
+    "the processes are left to the OS scheduler (fewer CPUs than processes, no affinity call "
+    "on this OS, or MAHRU_GYM_PIN_CPUS=0)"
+)
+
+
 def make_vec_env(cfg: TrainConfig, kwargs: dict, n: int, seed: int):
     from mahru_gym.policies.latch import LATCHES
 
@@ -142,11 +148,18 @@ def make_vec_env(cfg: TrainConfig, kwargs: dict, n: int, seed: int):
             with contextlib.suppress(Exception):  # workers may have died of it
                 venv.close()
             raise Interrupted(interrupt.signum)
+        if cfg.pin_cpus and not pin_to_cpus([p.pid for p in venv.processes]):
+            print(f"note: pin_cpus: {NOT_PINNED}", file=sys.stderr)
         return venv
     if cfg.vec_env == "batched" and n > 1:
         workers = min(n, cfg.n_workers or os.cpu_count() or 1)
         # spawn, one BLAS thread per worker process
-        return BatchedSubprocVecEnv(fns, n_workers=workers, in_main=cfg.step_in_main)
+        venv = BatchedSubprocVecEnv(
+            fns, n_workers=workers, in_main=cfg.step_in_main, pin_cpus=cfg.pin_cpus
+        )
+        if cfg.pin_cpus and not venv.pinned:
+            print(f"note: pin_cpus: {NOT_PINNED}", file=sys.stderr)
+        return venv
     return DummyVecEnv(fns)
 
 
