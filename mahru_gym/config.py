@@ -190,9 +190,13 @@ def from_mapping(cls: type[T], data: Mapping[str, Any] | None, prefix: str = "")
 
 
 class YamlLoader(yaml.SafeLoader):
-    """PyYAML's safe loader with YAML 1.2's floats: YAML 1.1 (PyYAML) reads `1e-5`, a number
-    without a dot, as the string "1e-5", so `learning_rate: 1e-5` failed as a string. A key
-    given twice in one mapping is an error (PyYAML keeps the last one silently)."""
+    """PyYAML's safe loader with YAML 1.2's floats, booleans and integers: YAML 1.1 (PyYAML)
+    reads `1e-5`, a number without a dot, as the string "1e-5", so `learning_rate: 1e-5` failed
+    as a string; it reads `yes`, `no`, `on`, `off`, `y` and `n` as booleans and `1:30` as the
+    base-60 number 90, so `--set env_kwargs.episode_s=1:30` walked 90 s and `--set
+    stabilized=yes` trained on the stabilizer. Here only `true` and `false` are booleans and
+    base-60 numbers are strings (which the typed configs refuse by name). A key given twice in
+    one mapping is an error (PyYAML keeps the last one silently)."""
 
     def construct_mapping(self, node, deep=False):
         if isinstance(node, yaml.MappingNode):
@@ -213,6 +217,36 @@ class YamlLoader(yaml.SafeLoader):
         return super().construct_mapping(node, deep=deep)
 
 
+# YAML 1.1's booleans, integers and floats out (the last for its base-60 form); YAML 1.2's in
+_REPLACED = {"tag:yaml.org,2002:bool", "tag:yaml.org,2002:int", "tag:yaml.org,2002:float"}
+YamlLoader.yaml_implicit_resolvers = {
+    first: [(tag, rx) for tag, rx in resolvers if tag not in _REPLACED]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+YamlLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:bool", re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF")
+)
+YamlLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:int",
+    re.compile(r"^(?:[-+]?[0-9][0-9_]*|0x[0-9a-fA-F_]+|0o[0-7_]+)$"),
+    list("-+0123456789"),
+)
+
+
+def _yaml12_int(loader: YamlLoader, node) -> int:
+    """YAML 1.2's integers: decimal (a leading 0 too: `017` is 17, not YAML 1.1's octal 15),
+    `0x` hexadecimal and `0o` octal; `_` separators allowed, as PyYAML allows them."""
+    text = loader.construct_scalar(node).replace("_", "")
+    sign = -1 if text.startswith("-") else 1
+    digits = text.lstrip("+-")
+    if digits.startswith("0x"):
+        return sign * int(digits[2:], 16)
+    if digits.startswith("0o"):
+        return sign * int(digits[2:], 8)
+    return sign * int(digits, 10)
+
+
+YamlLoader.add_constructor("tag:yaml.org,2002:int", _yaml12_int)
 YamlLoader.add_implicit_resolver(
     "tag:yaml.org,2002:float",
     re.compile(
@@ -232,8 +266,10 @@ def yaml_value(text: str) -> Any:
     return yaml.load(text, Loader=YamlLoader)  # noqa: S506  (a SafeLoader subclass)
 
 
-def load_yaml(path: str | Path) -> dict[str, Any]:
-    """Read a UTF-8 YAML file into a dict (an empty file gives `{}`).
+def load_yaml(path: str | Path, allow_empty: bool = True) -> dict[str, Any]:
+    """Read a UTF-8 YAML file into a dict (an empty file, or one of comments only, gives `{}`,
+    or with `allow_empty=False` a `ConfigError`: for the files that start a long job, where an
+    empty one is more likely truncated than meant as "all the defaults").
 
     Raises:
         ConfigError: if the file is missing, a directory, unreadable, not UTF-8, not valid YAML
@@ -258,7 +294,12 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
         raise ConfigError(f"{path}: not valid YAML (nested too deeply)") from exc
     except ValueError as exc:  # e.g. an integer literal over Python's digit limit
         raise ConfigError(f"{path}: not valid YAML ({str(exc).split(':')[0]})") from exc
-    if data is None:
+    if data is None:  # nothing, or comments only (`{}` is a mapping: all the defaults)
+        if not allow_empty:
+            raise ConfigError(
+                f"config file {path}: empty (no key set); give the keys to change, or `{{}}` "
+                "for all the defaults"
+            )
         return {}
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: top level must be a mapping")

@@ -197,7 +197,7 @@ class Protocol:
 
 
 def load_protocol(path) -> Protocol:
-    return protocol_from_mapping(load_yaml(path) if path else {})
+    return protocol_from_mapping(load_yaml(path, allow_empty=False) if path else {})
 
 
 def protocol_from_mapping(data: dict) -> Protocol:
@@ -633,11 +633,12 @@ def push_search_kwargs(p: Protocol) -> dict:
 
 def check_commands(env_id: str, env_kwargs: dict, p: Protocol) -> None:
     """The protocol's command and nominal commands within the env's step limits
-    (`walking.planner.check_command`): a `ConfigError` before any trial runs, not from a
-    worker after the others."""
+    (`walking.planner.check_command`), and its push duration a whole number of the env's physics
+    steps: a `ConfigError` before any trial runs, not from a worker after the others."""
     import gymnasium as gym
 
     import mahru_gym  # noqa: F401
+    from mahru_gym.sim.session import physics_steps
     from mahru_gym.walking.planner import check_command
 
     env = gym.make(env_id, **env_kwargs)  # not cached: the trials' envs are the workers'
@@ -645,7 +646,14 @@ def check_commands(env_id: str, env_kwargs: dict, p: Protocol) -> None:
     check_command(p.command, u.limits, u.gait)
     for name, *cmd in p.nominal_commands:
         check_command(cmd, u.limits, u.gait, f"nominal_commands {name}")
+    h = float(u.session.model.opt.timestep)
     env.close()
+    if physics_steps(p.push_duration_s, h) is None:  # a push acts on whole physics steps
+        raise ConfigError(
+            f"push_duration_s = {p.push_duration_s!r}: expected a whole number of the env's "
+            f"physics steps of {h:g} s in (0, 1] s (another duration would apply another "
+            "impulse than the one searched)"
+        )
 
 
 def evaluate(

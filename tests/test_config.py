@@ -154,3 +154,21 @@ def test_unreadable_yaml_files_are_one_line_config_errors(tmp_path, content, mes
         load_walking_config(load_yaml(path))
     assert message in str(err.value)
     assert "\n" not in str(err.value)
+
+
+def test_yaml_values_are_read_as_yaml_1_2():
+    """YAML 1.1 (PyYAML's safe loader) read `1:30` as 90 and `yes`/`on`/`n` as booleans, so
+    `--set env_kwargs.episode_s=1:30` walked 90 s and `--set stabilized=yes` trained on the
+    stabilizer; `017` was octal 15. Here they are strings (refused by the typed configs) and 17."""
+    from mahru_gym.config import yaml_value
+
+    for text in ("1:30", "1:30.5", "yes", "no", "on", "off", "y", "n", "Yes"):
+        assert yaml_value(text) == text
+    assert yaml_value("true") is True and yaml_value("False") is False
+    assert [yaml_value(t) for t in ("017", "-3", "0x1F", "0o17", "1_000")] == [17, -3, 31, 15, 1000]
+    assert [yaml_value(t) for t in ("1e-5", "1.5", ".5", "2.0e3")] == [1e-5, 1.5, 0.5, 2000.0]
+    assert yaml_value("-.inf") == float("-inf") and yaml_value("null") is None
+    from training.config import train_config_from_mapping
+
+    with pytest.raises(ConfigError, match="stabilized: expected true or false, got 'yes'"):
+        train_config_from_mapping({"stabilized": yaml_value("yes")})

@@ -744,7 +744,10 @@ def test_push_lateral_scale_narrows_the_impulse_range_sideways_only():
     round_cfg = EnvConfig(pushes=True, push_impulse_min_ns=10.0, push_impulse_max_ns=30.0)
     oval = round_cfg.replace(push_lateral_scale=0.5)
     rng_r, rng_o, rng = (np.random.default_rng(5) for _ in range(3))
-    draws = [(draw_push(rng_r, round_cfg, 0.0), draw_push(rng_o, oval, 0.0)) for _ in range(4000)]
+    draws = [
+        (draw_push(rng_r, round_cfg, 0.0, 0.001), draw_push(rng_o, oval, 0.0, 0.001))
+        for _ in range(4000)
+    ]
     for r, o in draws:
         # scale 1: the plain draws, in their order (seeded runs unchanged by the new key)
         plain = (rng.uniform(2.0, 4.0), rng.uniform(0.1, 0.1), rng.uniform(10, 30))

@@ -35,6 +35,7 @@ import numpy as np
 
 from mahru_gym.errors import MahruGymError, OutputError
 from mahru_gym.evaluation import (
+    BASELINES,
     DIRECTIONS,
     check_distinct,
     evaluate,
@@ -276,6 +277,13 @@ def main(argv: list[str] | None = None) -> int:
         # "stabilized:NAME": plus the classic stabilizer's action (policies.StabilizedPolicy)
         # "mean:A+B": the mean of several policies' actions (policies.EnsemblePolicy)
         check_distinct(args.policy, "--policy ")  # before loading (evaluate checks the specs)
+        for given in args.policy:
+            if split_spec(given)[1] in BASELINES:
+                raise MahruGymError(
+                    f"--policy {given}: {', '.join(BASELINES)} are the baselines, not saved "
+                    "policies; they run in every evaluation beside the --policy ones (unless "
+                    "--no-baselines); give a run folder or a shipped name"
+                )
         policies = [load_named(split_spec(p)[1]) for p in args.policy]
         ref = policies[0]
         env = ref.make_env()

@@ -371,7 +371,7 @@ def load_config(args) -> tuple[TrainConfig, Path]:
             )
         data = load_yaml(run_dir / "config.yaml")
     elif args.config:
-        data = load_yaml(args.config)
+        data = load_yaml(args.config, allow_empty=False)
         run_dir = args.run_dir or Path("runs") / args.config.stem
     else:
         raise MahruGymError("give --config FILE or --resume RUN_DIR")

@@ -77,7 +77,8 @@ class EnvConfig:
     )
     # commands
     # fixed (vx, vy, yaw_rate) [m/s, m/s, rad/s], for the whole episode (the mid-episode
-    # changes of `command_change_*_s` draw only where it is None); None: drawn at each reset
+    # changes of `command_change_*_s` draw only where it and `path` are None: a fixed command
+    # and a named walk keep theirs); None: drawn at each reset
     command: tuple[float, float, float] | None = None
     path: str | None = None  # a named walk instead of velocity commands
     # drawn command ranges: within the env's step limits (`walking.planner.command_bounds`)

@@ -16,6 +16,7 @@ from mahru_gym.config import finite_float, real_array, short_repr
 from mahru_gym.envs.config import EnvConfig
 from mahru_gym.errors import ConfigError
 from mahru_gym.robot.names import FOOT_GEOMS
+from mahru_gym.sim.session import physics_steps
 from mahru_gym.walking.footsteps import mean_heading, wrap_angle
 
 
@@ -42,14 +43,21 @@ def lateral_factor(direction_rad: float, lateral_scale: float) -> float:
     return 1.0 / math.sqrt(c * c + (s / lateral_scale) ** 2)
 
 
-def draw_push(rng: np.random.Generator, c: EnvConfig, after_s: float) -> PushDraw:
-    """The next random push, at least `push_interval_min_s` after `after_s`. Its impulse is
-    U(`push_impulse_min_ns`, `push_impulse_max_ns`) times `lateral_factor` of its direction:
-    with `push_lateral_scale` < 1 the range shrinks sideways, where the support is narrower
-    (the LIPM bounds of docs/METHOD.md §14 are about half the sagittal ones); 1 keeps it round
-    (and the draws identical)."""
+def draw_push(
+    rng: np.random.Generator, c: EnvConfig, after_s: float, timestep_s: float
+) -> PushDraw:
+    """The next random push, at least `push_interval_min_s` after `after_s`. Its duration is
+    U(`push_duration_min_s`, `push_duration_max_s`) rounded to whole physics steps of
+    `timestep_s` (a push acts on whole steps: `WalkSession.push`; a duration on them, as the
+    default 0.1 s, stays as drawn), so its force times its duration is the impulse drawn. Its
+    impulse is U(`push_impulse_min_ns`, `push_impulse_max_ns`) times `lateral_factor` of its
+    direction: with `push_lateral_scale` < 1 the range shrinks sideways, where the support is
+    narrower (the LIPM bounds of docs/METHOD.md §14 are about half the sagittal ones); 1 keeps it
+    round (and the draws identical)."""
     start = after_s + rng.uniform(c.push_interval_min_s, c.push_interval_max_s)
     duration = rng.uniform(c.push_duration_min_s, c.push_duration_max_s)
+    if physics_steps(duration, timestep_s) is None:
+        duration = max(1, round(duration / timestep_s)) * timestep_s
     impulse = rng.uniform(c.push_impulse_min_ns, c.push_impulse_max_ns)
     direction = rng.uniform(-np.pi, np.pi)
     if c.push_lateral_scale != 1.0:
@@ -66,10 +74,13 @@ class PushQueue:
     `phase()` is the gait phase of the coming tick (read only for `push_liftoff_window`).
     """
 
-    def __init__(self, rng: np.random.Generator, config: EnvConfig, phase) -> None:
+    def __init__(self, rng: np.random.Generator, config: EnvConfig, phase, timestep_s: float):
         self.phase = phase
+        self.timestep_s = timestep_s  # the physics step [s]: a push lasts whole steps
         self.pending: list[tuple[np.ndarray, float, float, str]] = []
-        self.next_random: PushDraw | None = draw_push(rng, config, 0.0) if config.pushes else None
+        self.next_random: PushDraw | None = (
+            draw_push(rng, config, 0.0, timestep_s) if config.pushes else None
+        )
         self.info: dict | None = None
 
     def schedule(self, force_n, duration_s: float, start_s: float, frame: str, now_s: float):
@@ -88,6 +99,13 @@ class PushQueue:
             )
         if not 0 < duration_s <= 5.0:
             raise ConfigError(f"duration_s = {duration_s!r} is out of range; allowed (0, 5] s")
+        h = self.timestep_s
+        if physics_steps(float(duration_s), h) is None:
+            raise ConfigError(
+                f"duration_s = {duration_s!r}: expected a whole number of physics steps of "
+                f"{h:g} s in (0, 5] s (the force acts on whole steps: another duration would "
+                "apply another impulse than force x duration)"
+            )
         if frame not in ("heading", "world"):
             raise ConfigError(f"frame = {frame!r}; allowed: 'heading', 'world'")
         if finite_float(start_s) is None:
@@ -117,7 +135,7 @@ class PushQueue:
                 # as drawn, or in the window at this tick (maybe after waiting for it)
                 start = nxt.start_s if w >= 0.5 else max(nxt.start_s, session.sim_time)
                 self.pending.append((nxt.force_heading_n, nxt.duration_s, start, "heading"))
-                self.next_random = draw_push(rng, config, start + nxt.duration_s)
+                self.next_random = draw_push(rng, config, start + nxt.duration_s, self.timestep_s)
         keep = []
         for f, dur, start, frame in self.pending:
             if start > horizon:

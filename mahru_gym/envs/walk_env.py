@@ -109,6 +109,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
+from mahru_gym.config import finite_float, is_integer, short_repr
 from mahru_gym.control.feedforward import left_load_fraction
 from mahru_gym.control.residual import (
     ResidualScales,
@@ -371,11 +372,18 @@ class MahruWalkEnv(gym.Env):
 
     # -- reset -----------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        if options:  # None or {} (what wrappers pass); the config is set at construction
+        if options is not None and not (isinstance(options, dict) and not options):
+            # None or {} (what wrappers pass); the config is set at construction
             raise ConfigError(
                 f"reset: options are not used by this env, got {options!r}; set the command, "
                 "pushes and terrain with gymnasium.make(...) keywords or env.unwrapped.set_config"
             )
+        if seed is not None:  # NumPy's integers too (what rng.integers draws), as Python's
+            if not is_integer(seed) or int(seed) < 0:
+                raise ConfigError(
+                    f"reset: seed: expected None or an integer >= 0, got {short_repr(seed)}"
+                )
+            seed = int(seed)
         super().reset(seed=seed)
         rng = self.np_random
         c = self.config
@@ -416,7 +424,9 @@ class MahruWalkEnv(gym.Env):
         self._tick = s.reset(reference, forward_before_targets=c.obs_version == 0)
         self._bias = self._draw_bias(rng)
         self._tilt = tilt_quaternion(self._bias)  # its rotation (the compiled observation's)
-        self._pushes = PushQueue(rng, c, lambda: self._gait_phase(self.session.t))
+        self._pushes = PushQueue(
+            rng, c, lambda: self._gait_phase(self.session.t), float(self.session.model.opt.timestep)
+        )
         self._prev_action = np.zeros(self.action_space.shape, dtype=np.float64)
         self._filtered = np.zeros_like(self._prev_action)
         self._com_heading = np.zeros(2)
@@ -460,10 +470,23 @@ class MahruWalkEnv(gym.Env):
         """Push the torso (at its CoM) with `force_n` (3,) [N] for `duration_s` [s] from simulated
         time `start_s` [s since reset] (None: at the next step), in the heading frame (x forward,
         y left, z up; the planned heading at the push's start, frozen for the push) or "world".
-        Works whatever `pushes` says."""
+        Works whatever `pushes` says. `duration_s` is a whole number of physics steps (1 ms at
+        the default 1 kHz) in (0, 5] s: the force acts on whole steps, so the impulse is
+        `force_n` x `duration_s`. Refused (`SessionError`) before `reset` and once the episode
+        has ended; `start_s` must lie in [now, `episode_s`) (`ConfigError`)."""
         if not self._started:
             raise SessionError("schedule_push: call reset() first")
+        if self.session.end is not None:
+            raise SessionError(
+                f"schedule_push: the episode has ended ({self.session.end}); call reset() first"
+            )
         start = self.sim_time if start_s is None else start_s
+        limit = self.config.episode_s
+        if finite_float(start) is not None and start >= limit:
+            raise ConfigError(
+                f"start_s = {start!r}: after the episode's end; allowed [{self.sim_time:.3f}, "
+                f"{limit:g}) s (episode_s = {limit:g}: the push would never act)"
+            )
         self._pushes.schedule(force_n, duration_s, start, frame, self.sim_time)
 
     # -- step --------------------------------------------------------------------------------------
@@ -551,6 +574,8 @@ class MahruWalkEnv(gym.Env):
         # and the filter (what the policy chose; `applied` is what reaches the scales)
         if c.obs_version >= 1:
             self._prev_action = a
+        if s.end is not None and s.end.reason is EndReason.DIVERGED:
+            return self._end_diverged()  # no reward on a state the simulation did not reach
         obs, aux = self._observe()
         failed = s.end is not None and s.end.reason.is_failure
         terms = reward_terms(
@@ -579,6 +604,12 @@ class MahruWalkEnv(gym.Env):
 
     def _end_nonfinite(self, a: np.ndarray):
         self.session.end = Ending(EndReason.DIVERGED, "non-finite action")
+        return self._end_diverged()
+
+    def _end_diverged(self):
+        """The step that ends in a divergence (a non-finite action, servo command or state, or
+        MuJoCo's reset on a warning): the fall term alone, no other term computed on a state
+        the simulation did not reach."""
         obs, aux = self._observe()
         terms = {**dict.fromkeys(TERMS, 0.0), "fall": -self.config.w_fall}  # every term named
         return obs, float(terms["fall"]), True, False, self._info(self.session.end, terms, aux)

@@ -31,6 +31,7 @@ and still lasts one tick; set before an episode's first step).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import deque
 from dataclasses import dataclass
@@ -127,6 +128,10 @@ LATENCY_MAX_S = 1.0  # the largest actuation latency `latency_s` takes [s]
 TORQUE_SAMPLE_S = 0.005  # the torque ratios are read at least this often [s of simulated time]
 
 
+#: the start of an `Ending`'s detail where MuJoCo reset its data on a warning (a divergence)
+MUJOCO_WARNING = "MuJoCo warning"
+
+
 class EndReason(Enum):
     """Why an episode ended. `FELL` and `DIVERGED` are failures (Gymnasium `terminated`);
     `DONE` (the walk is over) and `TIME_LIMIT` are not (`truncated`)."""
@@ -219,6 +224,16 @@ def _seconds(value, name: str, allowed: str) -> float:
     if x is None:
         raise SessionError(f"{name} = {short_repr(value)}: expected a finite time {allowed}")
     return x
+
+
+def physics_steps(duration_s: float, timestep_s: float) -> int | None:
+    """`duration_s` [s] as a whole number (>= 1) of physics steps of `timestep_s` [s], or None
+    where it is not one (to 1e-3 of a step, so that a float32 0.1 s is 100 steps of 1 ms;
+    0.0005 s is none). A push acts on whole steps (`WalkSession.push`), so only such a duration
+    applies its impulse."""
+    n = duration_s / timestep_s
+    k = round(n)
+    return k if k >= 1 and abs(n - k) <= 1e-3 else None
 
 
 class WalkSession:
@@ -452,7 +467,10 @@ class WalkSession:
             SessionError: before `reset` (which clears the pushes: one scheduled before it was
                 dropped), for a `body_id` that is not an int in [1, model.nbody) (0 is the
                 world, which no force moves), a `force_n` that is not 3 finite numbers, a
-                `duration_s` that is not a real number > 0, or a `t_start_s` that is not a real
+                `duration_s` that is not a real number > 0 or not a whole number of physics
+                steps (`physics_steps`: the steps whose start lies in the window get the force,
+                so a window of 0.5 steps would get a whole step's impulse, or none), or a
+                `t_start_s` that is not a real
                 number at or after the current simulated time (a window already passed was
                 accepted and never applied; bools are refused).
         """
@@ -474,13 +492,25 @@ class WalkSession:
             raise SessionError(
                 f"duration_s = {short_repr(duration_s)}: expected a positive duration"
             )
+        h = float(self.model.opt.timestep)
+        n = physics_steps(float(duration_s), h)
+        if n is None:
+            raise SessionError(
+                f"duration_s = {short_repr(duration_s)}: expected a whole number of physics steps "
+                f"of {h:g} s (the force acts on whole steps: another duration would apply "
+                "another impulse than force x duration)"
+            )
         now = float(self.data.time)
         if _seconds(t_start_s, "t_start_s", ">= 0") < now - 1e-9:
             raise SessionError(
                 f"t_start_s = {short_repr(t_start_s)}: expected a time >= the current simulated "
                 f"time {now:.3f} s"
             )
-        p = Push(int(body_id), f, float(t_start_s), float(t_start_s + duration_s))
+        # the window [start, end) holds n physics steps (their start times + 1e-9 s inside it,
+        # `_pushes_at`): a duration within 1e-6 steps of n as given, one further off (a float32
+        # 0.1 s is 1.5e-6 steps long) n steps long, or the step at its end would be in
+        span = duration_s if abs(duration_s / h - n) <= 1e-6 else n * h
+        p = Push(int(body_id), f, float(t_start_s), float(t_start_s + span))
         self._pushes.append(p)
         return p
 
@@ -562,6 +592,7 @@ class WalkSession:
         pelvis_offset = _vector(pelvis_offset, 2, "pelvis_offset")
         pelvis_offset_rate = _vector(pelvis_offset_rate, 2, "pelvis_offset_rate")
         offsets = (com_offset, com_offset_vel, com_offset_acc, pelvis_offset, pelvis_offset_rate)
+        t_before = float(self.data.time)
         if self._episode_latency_s is None:
             self._episode_latency_s = self._latency_s
             self._delay_steps = int(round(self._latency_s * self.config.physics_hz))
@@ -619,6 +650,11 @@ class WalkSession:
         self._sample = nxt
         tick = self._measure(out, ratio, demand, measured)
         self.end = self._check(tick)
+        if self.end is not None and self.end.detail.startswith(MUJOCO_WARNING):
+            # MuJoCo has reset its data inside the tick, its clock too: the tick's time is the
+            # one it reached (the state itself is MuJoCo's reset, and the episode over)
+            self.data.time = t_before + self.config.substeps * float(self.model.opt.timestep)
+            tick = dataclasses.replace(tick, sim_time=float(self.data.time))
         return tick
 
     def _physics(self) -> tuple[float, float]:
@@ -754,7 +790,7 @@ class WalkSession:
                 return Ending(EndReason.DIVERGED, "non-finite state")
             if v[17] >= 0.0:  # MuJoCo has reset the state: the episode is over
                 name = mujoco.mjtWarning(int(v[17])).name
-                return Ending(EndReason.DIVERGED, f"MuJoCo warning {name}")
+                return Ending(EndReason.DIVERGED, f"{MUJOCO_WARNING} {name}")
         else:
             if not math.isfinite(float(d.qpos.sum()) + float(d.qvel.sum())):  # cheap test first
                 if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
@@ -762,7 +798,7 @@ class WalkSession:
             counts = d.warning.number.tolist()
             for w in _DIVERGENCE_WARNINGS:
                 if counts[w] > 0:  # MuJoCo has reset the state: the episode is over
-                    return Ending(EndReason.DIVERGED, f"MuJoCo warning {w.name}")
+                    return Ending(EndReason.DIVERGED, f"{MUJOCO_WARNING} {w.name}")
         if tick.pelvis[2] < cfg.fall_height_m:
             return Ending(
                 EndReason.FELL, f"pelvis height {tick.pelvis[2]:.2f} m < {cfg.fall_height_m} m"

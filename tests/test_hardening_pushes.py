@@ -1,0 +1,196 @@
+"""A review's findings (2026-12-25), each seen failing before its fix: a push acts on whole
+physics steps, so a duration off them applied another impulse than asked for; NumPy seeds and
+bad seeds at `reset`; the step that ends in MuJoCo's reset on a warning; pushes scheduled after
+the episode or past its end; empty config files that start long jobs."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import mahru_gym  # noqa: F401
+from mahru_gym.config import load_yaml
+from mahru_gym.envs.config import EnvConfig
+from mahru_gym.envs.perturbations import draw_push
+from mahru_gym.errors import ConfigError, SessionError
+from mahru_gym.evaluation import Protocol, evaluate
+from mahru_gym.sim.session import physics_steps
+from training.evaluate import main as evaluate_main
+from training.train import main as train_main
+
+
+def _applied_impulse(env, steps: int, action=None) -> tuple[np.ndarray, list]:
+    """Step `env` and sum the force x time the physics steps really got on the torso [N s]
+    (world frame), from each segment's `xfrc_applied` and its step count; with the push
+    records the env reported."""
+    s = env.unwrapped.session
+    torso = env.unwrapped.torso_id
+    h = float(s.model.opt.timestep)
+    total = np.zeros(3)
+    real = s._advance
+
+    def counted(k, last):
+        nonlocal total
+        total = total + s.data.xfrc_applied[torso, :3] * k * h
+        real(k, last)
+
+    s._advance = counted
+    records = []
+    a = np.zeros(env.action_space.shape) if action is None else action
+    for _ in range(steps):
+        env.step(a)
+        last = env.unwrapped.last_push  # also a push shorter than a step (info["push"]: not)
+        if last is not None and last not in records:
+            records.append(last)
+    s._advance = real
+    return total, records
+
+
+def test_physics_steps_takes_whole_steps_only():
+    assert physics_steps(0.1, 0.001) == 100
+    assert physics_steps(0.001, 0.001) == 1
+    assert physics_steps(0.0005, 0.001) is None
+    assert physics_steps(0.0015, 0.001) is None
+    assert physics_steps(1e-10, 0.001) is None
+    assert physics_steps(0.0101, 0.001) is None
+
+
+def test_a_scheduled_push_applies_force_times_duration_from_an_off_grid_start():
+    env = gym.make("MahruWalk-v1", episode_s=2.0)
+    env.reset(seed=0)
+    env.step(np.zeros(6))
+    # 13 whole steps, from a start between two physics steps
+    env.unwrapped.schedule_push((30.0, -20.0, 0.0), 0.013, start_s=0.5004, frame="world")
+    total, records = _applied_impulse(env, 40)
+    np.testing.assert_allclose(total, [30.0 * 0.013, -20.0 * 0.013, 0.0], rtol=1e-12, atol=1e-12)
+    assert len(records) == 1
+    assert records[0]["impulse_ns"] == pytest.approx(np.hypot(30.0, 20.0) * 0.013, rel=1e-12)
+
+
+@pytest.mark.parametrize("duration", [0.0005, 0.0015, 1e-10, 0.0101])
+def test_a_push_duration_off_the_physics_steps_is_refused(duration):
+    env = gym.make("MahruWalk-v1", episode_s=2.0)
+    env.reset(seed=0)
+    with pytest.raises(ConfigError, match=r"whole number of physics steps of 0\.001 s"):
+        env.unwrapped.schedule_push((0.0, 100.0, 0.0), duration)
+    s = env.unwrapped.session
+    with pytest.raises(SessionError, match=r"whole number of physics steps of 0\.001 s"):
+        s.push(env.unwrapped.torso_id, (0.0, 100.0, 0.0), s.sim_time, duration)
+
+
+def test_random_push_durations_are_rounded_to_whole_steps_and_apply_their_impulse():
+    c = EnvConfig(push_duration_min_s=0.0102, push_duration_max_s=0.0197)
+    rng = np.random.default_rng(3)
+    draws = [draw_push(rng, c, 0.0, 0.001) for _ in range(200)]
+    assert all(physics_steps(d.duration_s, 0.001) is not None for d in draws)
+    assert {round(d.duration_s * 1000) for d in draws} >= {11, 15, 19}
+    for d in draws:  # force x duration: the impulse drawn
+        assert np.linalg.norm(d.force_heading_n) * d.duration_s == pytest.approx(d.impulse_ns)
+    # a duration on the steps stays as drawn (the default 0.1 s: seeded runs unchanged)
+    d0 = draw_push(np.random.default_rng(1), EnvConfig(), 0.0, 0.001)
+    assert d0.duration_s == 0.1
+    # in the env: what the physics steps got is what the push records say
+    env = gym.make(
+        "MahruWalk-v1",
+        pushes=True,
+        push_duration_min_s=0.0102,
+        push_duration_max_s=0.0197,
+        push_interval_min_s=0.3,
+        push_interval_max_s=0.5,
+        push_impulse_min_ns=1.0,
+        push_impulse_max_ns=2.0,
+        episode_s=4.0,
+    )
+    env.reset(seed=4)
+    total, records = _applied_impulse(env, 150)
+    assert len(records) >= 4
+    assert all(physics_steps(r["duration_s"], 0.001) is not None for r in records)
+    expect = sum(np.array(r["force_n"]) * r["duration_s"] for r in records)
+    np.testing.assert_allclose(total, expect, rtol=1e-9, atol=1e-12)
+
+
+def test_the_protocol_push_duration_must_be_whole_physics_steps():
+    p = Protocol(push_duration_s=0.0005, terrain_amplitudes_m=(), nominal_paths=(), workers=1)
+    with pytest.raises(ConfigError, match=r"push_duration_s = 0\.0005: expected a whole number"):
+        evaluate(["zero"], "MahruWalk-v1", {}, p, ("push",), progress=False)
+
+
+def test_reset_takes_numpy_seeds_and_names_a_bad_one():
+    env = gym.make("MahruWalkRobust-v1", episode_s=1.0)
+    a, _ = env.reset(seed=3)
+    b, _ = env.reset(seed=np.int64(3))
+    np.testing.assert_array_equal(a, b)
+    for bad in (-1, 1.5, "1", True, np.float64(2.0)):
+        with pytest.raises(ConfigError, match="reset: seed: expected None or an integer >= 0"):
+            env.reset(seed=bad)
+    for bad in ([], 0, "x"):
+        with pytest.raises(ConfigError, match="reset: options are not used by this env"):
+            env.reset(options=bad)
+    env.reset(options={})  # what wrappers pass
+
+
+def test_a_step_that_mujoco_resets_reports_the_time_reached_and_the_fall_term_only():
+    env = gym.make("MahruWalk-v1", episode_s=3.0)
+    env.reset(seed=0)
+    for _ in range(10):
+        env.step(np.zeros(6))
+    before = env.unwrapped.sim_time
+    env.unwrapped.schedule_push((0.0, 1e7, 0.0), 0.1)
+    _, reward, terminated, truncated, info = env.step(np.zeros(6))
+    assert terminated and not truncated
+    assert info["failure"] == "diverged" and "MuJoCo warning" in info["failure_detail"]
+    assert info["sim_time"] == pytest.approx(before + 0.02, abs=1e-9)
+    w_fall = env.unwrapped.config.w_fall
+    assert reward == -w_fall
+    assert info["reward_terms"]["fall"] == -w_fall
+    assert all(v == 0.0 for k, v in info["reward_terms"].items() if k != "fall")
+
+
+def test_a_push_after_the_episode_or_past_its_end_is_refused():
+    env = gym.make("MahruWalk-v1", episode_s=0.5)
+    env.reset(seed=0)
+    with pytest.raises(ConfigError, match=r"start_s = 0\.5: after the episode's end"):
+        env.unwrapped.schedule_push((0.0, 10.0, 0.0), 0.1, start_s=0.5)
+    env.unwrapped.schedule_push((0.0, 10.0, 0.0), 0.1, start_s=0.45)  # inside: accepted
+    done = False
+    while not done:
+        *_, term, trunc, _ = env.step(np.zeros(6))
+        done = term or trunc
+    with pytest.raises(SessionError, match=r"schedule_push: the episode has ended \(time_limit"):
+        env.unwrapped.schedule_push((0.0, 10.0, 0.0), 0.1)
+
+
+def test_an_empty_config_file_that_starts_a_long_job_is_refused(tmp_path, capsys):
+    empty = tmp_path / "empty.yaml"
+    empty.write_text("# nothing set\n")
+    assert load_yaml(empty) == {}  # the env's sectioned files: empty means the defaults
+    with pytest.raises(ConfigError, match="empty.yaml: empty"):
+        load_yaml(empty, allow_empty=False)
+    braces = tmp_path / "braces.yaml"
+    braces.write_text("{}\n")
+    assert load_yaml(braces, allow_empty=False) == {}  # all the defaults, said so
+    assert train_main(["--config", str(empty), "--run-dir", str(tmp_path / "run")]) == 2
+    assert "empty.yaml: empty (no key set)" in capsys.readouterr().err
+    assert not (tmp_path / "run").exists()
+    argv = ["--policy", "default", "--protocol", str(empty), "--no-baselines"]
+    assert evaluate_main(argv) == 2
+    assert "empty.yaml: empty (no key set)" in capsys.readouterr().err
+
+
+def test_a_baseline_given_as_policy_says_it_runs_anyway(capsys):
+    for spec in ("zero", "stabilized:stabilizer"):
+        assert evaluate_main(["--policy", spec, "--protocol", "configs/eval/tiny.yaml"]) == 2
+        err = capsys.readouterr().err
+        assert f"--policy {spec}: zero, stabilizer are the baselines" in err
+        assert "unless --no-baselines" in err
+
+
+def test_a_float32_duration_acts_on_its_whole_steps():
+    """float32(0.1) is 1.5e-6 steps longer than 100 steps of 1 ms: the window holds 100."""
+    env = gym.make("MahruWalk-v1", episode_s=2.0)
+    env.reset(seed=0)
+    env.step(np.zeros(6))
+    env.unwrapped.schedule_push((0.0, 50.0, 0.0), np.float32(0.1), start_s=0.5, frame="world")
+    total, _ = _applied_impulse(env, 40)
+    np.testing.assert_allclose(total, [0.0, 5.0, 0.0], rtol=1e-12, atol=1e-12)
