@@ -13,12 +13,16 @@ worker), and on the exploration with the foothold and timing residuals (what the
 trains) also `mahru_gym.vec_env.BatchedSubprocVecEnv` with 2, 4 and 8 envs over one worker per
 CPU; Gymnasium `Humanoid-v5` for scale. Medians over `--repeats`.
 
-    .venv/bin/python benchmarks/bench_env.py [--steps N] [--repeats R] [--json FILE]
+    .venv/bin/python benchmarks/bench_env.py [--steps N] [--repeats R] [--json FILE] [--native-ik]
+
+`--native-ik`: every MAHRU-R env on the compiled path (`python -m mahru_gym.native build` first),
+what the trainer's `native_ik: auto` runs where the core builds.
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import statistics
 import time
@@ -220,12 +224,14 @@ def env_parts(env, steps: int, mode: str, seed: int = 0) -> dict[str, float]:
     return med
 
 
-def make_flat():
-    return gym.make("MahruWalk-v0", command=(0.2, 0.0, 0.0))
+def make_flat(native_ik: bool = False):
+    return gym.make("MahruWalk-v0", command=(0.2, 0.0, 0.0), native_ik=native_ik)
 
 
-def make_rough_both():
-    return gym.make("MahruWalkRobust-v0", foothold_residual=True, timing_residual=True)
+def make_rough_both(native_ik: bool = False):
+    return gym.make(
+        "MahruWalkRobust-v0", foothold_residual=True, timing_residual=True, native_ik=native_ik
+    )
 
 
 def main() -> None:
@@ -233,7 +239,15 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=300, help="env steps per repeat")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--json", help="write the results here")
+    ap.add_argument(
+        "--native-ik",
+        action="store_true",
+        help="every MAHRU-R env on the compiled path (native_ik=True; the vector envs' too)",
+    )
     args = ap.parse_args()
+    nat = {"native_ik": True} if args.native_ik else {}
+    make_flat_env = functools.partial(make_flat, args.native_ik)  # picklable: the workers'
+    make_both_env = functools.partial(make_rough_both, args.native_ik)
     t0 = time.perf_counter()
     rows: dict[str, dict] = {}
 
@@ -242,8 +256,8 @@ def main() -> None:
         rows[name] = {"steps_per_s": statistics.median(vals), "all": vals, **extra}
         print(f"  {name}: {rows[name]['steps_per_s']:.0f} steps/s", flush=True)
 
-    flat = make_flat()
-    rough = gym.make("MahruWalkRobust-v0")
+    flat = make_flat_env()
+    rough = gym.make("MahruWalkRobust-v0", **nat)
     med("MahruWalk-v0 zero action (flat), 50 Hz", lambda: run_env(flat, args.steps, "zero"))
     med(
         "MahruWalkRobust-v0 random action (rough), 50 Hz",
@@ -255,14 +269,14 @@ def main() -> None:
     )
     # the same with the foothold and timing residuals (9-D action: landing retargets, the
     # pattern at its own rate; at 50 Hz still one IK solve per tick)
-    both = gym.make("MahruWalkRobust-v0", foothold_residual=True, timing_residual=True)
+    both = make_both_env()
     med(
         "MahruWalkRobust-v0 exploration N(0, 0.1), foothold + timing residuals (rough), 50 Hz",
         lambda: run_env(both, args.steps, "explore"),
     )
     # the same on a heightfield of 12 cm cells (terrain_cell_m; the smoothing length must span
     # two cells): fewer sole contacts, cheaper physics
-    coarse = gym.make("MahruWalkRobust-v0", terrain_cell_m=0.12, terrain_scale_m=0.24)
+    coarse = gym.make("MahruWalkRobust-v0", terrain_cell_m=0.12, terrain_scale_m=0.24, **nat)
     med(
         "MahruWalkRobust-v0 random action (rough, 12 cm cells), 50 Hz",
         lambda: run_env(coarse, args.steps, "uniform"),
@@ -294,11 +308,11 @@ def main() -> None:
         fmt = ".2f" if k.startswith("ratio") else ".0f"
         print(f"| {k} | " + " | ".join(f"{p[k]:{fmt}}" for p in parts.values()) + " |")
     print()
-    fast = gym.make("MahruWalk-v0", command=(0.2, 0.0, 0.0), policy_hz=100.0)
+    fast = gym.make("MahruWalk-v0", command=(0.2, 0.0, 0.0), policy_hz=100.0, **nat)
     med("MahruWalk-v0 zero action (flat), 100 Hz", lambda: run_env(fast, 2 * args.steps, "zero"))
     n_vec = max(args.steps // 2, 50)
-    med("DummyVecEnv(2) flat, total", lambda: run_vec("dummy", make_flat, 2, n_vec))
-    med("SubprocVecEnv(2) flat, total", lambda: run_vec("subproc", make_flat, 2, n_vec))
+    med("DummyVecEnv(2) flat, total", lambda: run_vec("dummy", make_flat_env, 2, n_vec))
+    med("SubprocVecEnv(2) flat, total", lambda: run_vec("subproc", make_flat_env, 2, n_vec))
     # what training steps: the exploration on rough ground, with the foothold + timing
     # residuals (the shipped recipe), in the trainer's vector envs
     for kind, n in (("dummy", 2), ("subproc", 2), ("batched", 2), ("batched", 4), ("batched", 8)):
@@ -306,7 +320,7 @@ def main() -> None:
         med(
             f"{name}({n}) rough exploration, foothold + timing, total",
             lambda kind=kind, n=n: run_vec(
-                kind, make_rough_both, n, max(n_vec * 2 // n, 25), "explore"
+                kind, make_both_env, n, max(n_vec * 2 // n, 25), "explore"
             ),
         )
     hum = gym.make("Humanoid-v5")
