@@ -42,7 +42,8 @@ def frames(env, ctrl, impulse, direction, phase, n=8, every_s=0.25):
     while len(out) < n:
         obs, _, term, trunc, info = env.step(ctrl.predict(obs)[0])
         ph = info["gait_phase"]
-        if pushed is None and u.sim_time >= 4.0 and phase_crossed(prev, ph, phase):
+        ended = term or trunc  # (a push can no longer be scheduled)
+        if pushed is None and not ended and u.sim_time >= 4.0 and phase_crossed(prev, ph, phase):
             u.schedule_push(push_force(impulse, DIRECTIONS[direction], 0.1), 0.1)
             pushed = next_t = u.sim_time
         prev = ph

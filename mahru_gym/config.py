@@ -261,6 +261,25 @@ YamlLoader.add_implicit_resolver(
 )
 
 
+class YamlDumper(yaml.SafeDumper):
+    """PyYAML's safe dumper that quotes every string `YamlLoader` would read as another type
+    (YAML 1.2's `08`, `1e5`, `0o17`) as well as those YAML 1.1 would (`yes`, `1:30`), so a file
+    it writes reads back as written (the trainer's `config.yaml`, read again by `--resume`)."""
+
+
+YamlDumper.yaml_implicit_resolvers = {
+    first: list(YamlLoader.yaml_implicit_resolvers.get(first, []))
+    + list(yaml.SafeDumper.yaml_implicit_resolvers.get(first, []))
+    for first in set(YamlLoader.yaml_implicit_resolvers)
+    | set(yaml.SafeDumper.yaml_implicit_resolvers)
+}
+
+
+def dump_yaml(data: Any) -> str:
+    """`data` as YAML that `load_yaml` reads back as it is (`YamlDumper`), keys in their order."""
+    return yaml.dump(data, Dumper=YamlDumper, sort_keys=False)
+
+
 def yaml_value(text: str) -> Any:
     """One YAML value (a command line's `--set key=VALUE`), read as `load_yaml` reads files."""
     return yaml.load(text, Loader=YamlLoader)  # noqa: S506  (a SafeLoader subclass)

@@ -35,7 +35,8 @@ import threading
 from collections.abc import Iterator, Sequence
 
 THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-#: set to 0 to leave the vector envs' processes where the OS schedules them (`pin_to_cpus`)
+#: set to 0 (false, no, off) to leave the vector envs' processes where the OS schedules them
+#: (`pin_to_cpus`)
 PIN_ENV = "MAHRU_GYM_PIN_CPUS"
 
 
@@ -90,21 +91,25 @@ def allowed_cpus() -> list[int]:
 
 
 def pin_to_cpus(pids: Sequence[int], cpus: Sequence[int] | None = None) -> dict[int, set[int]]:
-    """Restrict process `pids[i]` (0: the calling process) to the one CPU `cpus[i]` (default:
-    `allowed_cpus()`, in order), one CPU each, and return each pinned process's affinity before
-    (to put back with `unpin`). Nothing is pinned, and {} returned, where the OS has no affinity
-    call, where `MAHRU_GYM_PIN_CPUS` is 0, or where there are fewer CPUs than processes (two
-    processes pinned to one CPU could not move where the other is idle: the scheduler does
-    better). A process that has exited by then is skipped."""
+    """Restrict process `pids[i]` to the one CPU `cpus[i]` (default: `allowed_cpus()`, in
+    order), one CPU each, and return each pinned process's affinity before (to put back with
+    `unpin`). Linux sets affinity per thread: a pid is its process's main thread (0: the calling
+    thread), and threads it starts later inherit the CPU (a worker process of one thread is
+    pinned whole; the caller's other threads, e.g. torch's, are not moved). Nothing is pinned,
+    and {} returned, where the OS has no affinity call, where `MAHRU_GYM_PIN_CPUS` is 0 (or
+    false, no, off), or where there are fewer CPUs than processes (two processes pinned to one
+    CPU could not move where the other is idle: the scheduler does better). A process that has
+    exited by then, or that the OS will not move, is skipped."""
     cpus = allowed_cpus() if cpus is None else list(cpus)
-    if os.environ.get(PIN_ENV, "1").strip() == "0" or not cpus or len(pids) > len(cpus):
+    off = os.environ.get(PIN_ENV, "1").strip().lower() in ("0", "false", "no", "off")
+    if off or not cpus or len(pids) > len(cpus):
         return {}
     before: dict[int, set[int]] = {}
     for pid, cpu in zip(pids, cpus[: len(pids)], strict=True):
         try:
             old = os.sched_getaffinity(pid)
             os.sched_setaffinity(pid, {cpu})
-        except (ProcessLookupError, PermissionError):
+        except OSError:  # exited (ProcessLookupError), not ours, or refused (a cpuset)
             continue
         before[pid] = old
     return before
@@ -115,3 +120,16 @@ def unpin(before: dict[int, set[int]]) -> None:
     for pid, cpus in before.items():
         with contextlib.suppress(ProcessLookupError, PermissionError, OSError):
             os.sched_setaffinity(pid, cpus)
+
+
+@contextlib.contextmanager
+def affinity_kept() -> Iterator[None]:
+    """The calling thread's CPUs put back on exit, however the block ends (a run that pinned
+    itself, `pin_to_cpus` with pid 0, and failed before it could unpin)."""
+    before = allowed_cpus()
+    try:
+        yield
+    finally:
+        if before:
+            with contextlib.suppress(OSError):
+                os.sched_setaffinity(0, before)

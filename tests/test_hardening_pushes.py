@@ -194,3 +194,91 @@ def test_a_float32_duration_acts_on_its_whole_steps():
     env.unwrapped.schedule_push((0.0, 50.0, 0.0), np.float32(0.1), start_s=0.5, frame="world")
     total, _ = _applied_impulse(env, 40)
     np.testing.assert_allclose(total, [0.0, 5.0, 0.0], rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("physics_hz", [500.0, 1000.0])
+def test_a_push_window_holds_its_whole_steps_at_other_physics_rates(physics_hz):
+    """The window's end is set in seconds against the steps' 1e-9 s shift: at 500 Hz a float32
+    0.1 s (1.5e-9 s longer) once got 51 steps instead of 50."""
+    from mahru_gym.sim.config import SimConfig
+    from mahru_gym.sim.session import WalkSession
+    from mahru_gym.walking.build import reference_for_path
+
+    s = WalkSession(config=SimConfig(physics_hz=physics_hz, control_hz=50.0))
+    s.reset(reference_for_path("straight", steps=3))
+    h = float(s.model.opt.timestep)
+    torso = s.model.body("torso").id
+    total = np.zeros(3)
+    real = s._advance
+
+    def counted(k, last):
+        nonlocal total
+        total = total + s.data.xfrc_applied[torso, :3] * k * h
+        real(k, last)
+
+    s._advance = counted
+    s.push(torso, (0.0, 40.0, 0.0), 0.2, np.float32(0.1))
+    s.push(torso, (0.0, 0.0, 30.0), 0.5 + 0.3 * h, 0.1 + 3e-9)
+    while s.sim_time < 0.8:
+        s.step()
+    np.testing.assert_allclose(total, [0.0, 4.0, 3.0], rtol=1e-9, atol=1e-12)
+
+
+def test_the_push_limit_is_the_episode_s_real_end():
+    """The episode ends at the first policy step at or after episode_s: at 5 Hz, 0.5 s ends at
+    0.6 s, so a push at 0.55 s acts and is accepted; 0.6 s is refused."""
+    env = gym.make("MahruWalk-v1", episode_s=0.5, policy_hz=5.0)
+    env.reset(seed=0)
+    env.unwrapped.schedule_push((0.0, 10.0, 0.0), 0.02, start_s=0.55)
+    with pytest.raises(ConfigError, match=r"start_s = 0\.6: after the episode's end"):
+        env.unwrapped.schedule_push((0.0, 10.0, 0.0), 0.02, start_s=0.6)
+    steps = 0
+    while True:
+        *_, term, trunc, _ = env.step(np.zeros(6))
+        steps += 1
+        if term or trunc:
+            break
+    assert steps == 3 and env.unwrapped.last_push["start_s"] == pytest.approx(0.55)
+
+
+def test_the_trainer_writes_a_config_that_reads_back_as_written(tmp_path):
+    """`yaml.safe_dump` quoted only what YAML 1.1 re-types: `08` and `1e5` came back as
+    numbers from `--resume`."""
+    from mahru_gym.config import dump_yaml
+
+    data = {"a": "08", "b": "1e5", "c": "0o17", "d": "yes", "e": "1:30", "f": 1e-5, "g": None}
+    text = dump_yaml(data)
+    (tmp_path / "c.yaml").write_text(text)
+    assert load_yaml(tmp_path / "c.yaml") == data
+    assert list(load_yaml(tmp_path / "c.yaml")) == list(data)  # the keys in their order
+
+
+def test_a_pinned_trainer_thread_refuses_more_torch_threads_and_gets_its_cpus_back(
+    tmp_path, monkeypatch
+):
+    import os
+
+    import training.train as tt
+    from mahru_gym.errors import MahruGymError
+    from training.config import train_config_from_mapping
+
+    base = {"vec_env": "batched", "pin_cpus": True, "torch_threads": 2}
+    with pytest.raises(ConfigError, match="torch_threads = 2 would share that CPU"):
+        train_config_from_mapping(base)
+    train_config_from_mapping({**base, "step_in_main": False})  # the workers only: fine
+    if not hasattr(os, "sched_getaffinity") or len(os.sched_getaffinity(0)) < 2:
+        pytest.skip("needs two CPUs and an affinity call")
+    mine = os.sched_getaffinity(0)
+    monkeypatch.delenv("MAHRU_GYM_PIN_CPUS", raising=False)
+    pinned = []
+
+    def failing_model(*args, **kwargs):  # a run that fails after its envs are built (pinned)
+        pinned.append(os.sched_getaffinity(0))
+        raise MahruGymError("the model could not be built")
+
+    monkeypatch.setattr(tt, "new_model", failing_model)
+    argv = ["--config", "configs/train/smoke.yaml", "--run-dir", str(tmp_path / "r")]
+    argv += ["--set", "vec_env=batched", "--set", "pin_cpus=true", "--set", "n_workers=2"]
+    assert train_main([*argv, "--no-progress"]) == 2
+    assert len(pinned) == 1 and len(pinned[0]) == 1  # this thread was pinned to one CPU
+    assert os.sched_getaffinity(0) == mine  # and has its CPUs back

@@ -23,6 +23,7 @@ from stable_baselines3 import PPO
 from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.evaluation import Protocol, evaluate, j90
 from mahru_gym.policies import PolicyError, load_policy, shipped_names
+from mahru_gym.vec_env import BatchedSubprocVecEnv
 from training.train import main as train_main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -112,7 +113,7 @@ def test_a_resumed_run_is_seeded_by_its_config(run_dir, tmp_path):
     ids=["workers", "first-block-in-main", "first-block-in-main-pinned"],
 )
 def test_a_batched_vector_env_trains_the_same_weights_as_the_dummy_one(
-    run_dir, tmp_path, in_main, pin
+    run_dir, tmp_path, in_main, pin, monkeypatch
 ):
     """`vec_env: batched` (mahru_gym.vec_env: the envs in worker processes, one BLAS thread
     each; with `step_in_main` the first block in the trainer's process; with `pin_cpus` each
@@ -122,6 +123,18 @@ def test_a_batched_vector_env_trains_the_same_weights_as_the_dummy_one(
     argv = ["--config", str(SMOKE), "--run-dir", str(d), "--set", "vec_env=batched"]
     argv += ["--set", f"step_in_main={in_main}", "--set", f"pin_cpus={pin}"]
     mine = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else None
+    if pin == "true":  # pinned for real: each block's process on one CPU while it steps
+        if mine is None or len(mine) < 2:
+            pytest.skip("needs two CPUs and an affinity call")
+        monkeypatch.delenv("MAHRU_GYM_PIN_CPUS", raising=False)
+        seen = []
+        real_step = BatchedSubprocVecEnv.step_wait
+
+        def step_wait(self):
+            seen.append(self.pinned and len(os.sched_getaffinity(0)) == 1)
+            return real_step(self)
+
+        monkeypatch.setattr(BatchedSubprocVecEnv, "step_wait", step_wait)
     assert train_main([*argv, "--set", "n_workers=2", "--no-progress"]) == 0
 
     def weights(folder: Path):
@@ -132,6 +145,8 @@ def test_a_batched_vector_env_trains_the_same_weights_as_the_dummy_one(
     saved = yaml.safe_load((d / "config.yaml").read_text())
     assert saved["vec_env"] == "batched" and saved["step_in_main"] is (in_main == "true")
     assert saved["pin_cpus"] is (pin == "true")
+    if pin == "true":
+        assert seen and all(seen)
     if mine is not None:  # the trainer's own CPUs back after the run
         assert os.sched_getaffinity(0) == mine
 

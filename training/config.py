@@ -151,6 +151,14 @@ class TrainConfig:
         for key in ("step_in_main", "pin_cpus"):
             if not isinstance(getattr(self, key), bool):
                 raise ConfigError(f"{key}: expected true or false, got {getattr(self, key)!r}")
+        pins_trainer = self.pin_cpus and self.vec_env == "batched" and self.step_in_main
+        if pins_trainer and self.torch_threads > 1:
+            raise ConfigError(
+                f"pin_cpus with vec_env: batched and step_in_main pins the trainer's thread to one "
+                f"CPU, and the torch threads it starts with it: torch_threads = "
+                f"{self.torch_threads} would share that CPU; allowed torch_threads = 1, or "
+                "step_in_main: false"
+            )
         latch_flags = tuple(x.flag for x in LATCHES)  # "latched", "latched_sagittal"
         for key in (*RULE_FLAGS, "gate_open_only"):
             if not isinstance(getattr(self, key), bool):

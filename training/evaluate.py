@@ -227,7 +227,7 @@ def record_video(spec: str, env, path: Path, impulse: float, direction: str) -> 
         action, _ = ctrl.predict(obs, deterministic=True)
         obs, _, term, trunc, info = env.step(action)
         rec.maybe_capture(u.model, u.data, u.sim_time)
-        if not pushed and u.sim_time >= VIDEO_PUSH_START_S:
+        if not pushed and u.sim_time >= VIDEO_PUSH_START_S and not (term or trunc):
             u.schedule_push(force, VIDEO_PUSH_S)
             pushed = True
         if term or trunc:

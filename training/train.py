@@ -40,10 +40,10 @@ if __name__ == "__main__":  # the command: MuJoCo's import refusing MUJOCO_GL is
     exit_on_bad_mujoco_gl()
 
 import mahru_gym  # noqa: F401  (registers the ids)
-from mahru_gym.config import is_integer, load_yaml, short_repr, yaml_value
+from mahru_gym.config import dump_yaml, is_integer, load_yaml, short_repr, yaml_value
 from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.policies.loading import RULE_FLAGS
-from mahru_gym.threads import pin_to_cpus, single_threaded_workers
+from mahru_gym.threads import affinity_kept, pin_to_cpus, single_threaded_workers
 from mahru_gym.vec_env import BatchedSubprocVecEnv, IgnoringSigint
 from mahru_gym.walking.cli import check_output_dir
 from training.anchor_loss import install_anchor_loss
@@ -328,7 +328,7 @@ def write_run_files(
     """The resolved config, the command line (of `python -m program`, appended), the package
     versions and the git revision."""
     run_dir.mkdir(parents=True, exist_ok=True)
-    (run_dir / "config.yaml").write_text(yaml.safe_dump(to_plain(cfg), sort_keys=False))
+    (run_dir / "config.yaml").write_text(dump_yaml(to_plain(cfg)))  # read back as written
     with (run_dir / "command.txt").open("a") as fh:
         fh.write(f"python -m {program} " + " ".join(map(shlex.quote, argv)) + "\n")
     (run_dir / "versions.json").write_text(json.dumps(versions(), indent=2))
@@ -756,7 +756,8 @@ def main(argv: list[str] | None = None) -> int:
     run_dir = None
     try:
         cfg, run_dir = load_config(args)
-        train(cfg, run_dir, bool(args.resume), not args.no_progress, argv)
+        with affinity_kept():  # pin_cpus with step_in_main pins this thread until the run ends
+            train(cfg, run_dir, bool(args.resume), not args.no_progress, argv)
     except MahruGymError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -473,7 +473,8 @@ class MahruWalkEnv(gym.Env):
         Works whatever `pushes` says. `duration_s` is a whole number of physics steps (1 ms at
         the default 1 kHz) in (0, 5] s: the force acts on whole steps, so the impulse is
         `force_n` x `duration_s`. Refused (`SessionError`) before `reset` and once the episode
-        has ended; `start_s` must lie in [now, `episode_s`) (`ConfigError`)."""
+        has ended; `start_s` must lie in [now, the episode's end) (`ConfigError`; the end is
+        the first policy step at or after `episode_s`)."""
         if not self._started:
             raise SessionError("schedule_push: call reset() first")
         if self.session.end is not None:
@@ -481,11 +482,13 @@ class MahruWalkEnv(gym.Env):
                 f"schedule_push: the episode has ended ({self.session.end}); call reset() first"
             )
         start = self.sim_time if start_s is None else start_s
-        limit = self.config.episode_s
-        if finite_float(start) is not None and start >= limit:
+        # the episode ends at the first policy step at or after episode_s (`step`)
+        limit = math.ceil(self.config.episode_s / self.dt - 1e-9) * self.dt
+        if finite_float(start) is not None and start >= limit - 1e-9:
             raise ConfigError(
                 f"start_s = {start!r}: after the episode's end; allowed [{self.sim_time:.3f}, "
-                f"{limit:g}) s (episode_s = {limit:g}: the push would never act)"
+                f"{limit:g}) s (episode_s = {self.config.episode_s:g}, ended at the first policy "
+                "step at or after it: the push would never act)"
             )
         self._pushes.schedule(force_n, duration_s, start, frame, self.sim_time)
 

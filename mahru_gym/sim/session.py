@@ -507,10 +507,12 @@ class WalkSession:
                 f"time {now:.3f} s"
             )
         # the window [start, end) holds n physics steps (their start times + 1e-9 s inside it,
-        # `_pushes_at`): a duration within 1e-6 steps of n as given, one further off (a float32
-        # 0.1 s is 1.5e-6 steps long) n steps long, or the step at its end would be in
-        span = duration_s if abs(duration_s / h - n) <= 1e-6 else n * h
-        p = Push(int(body_id), f, float(t_start_s), float(t_start_s + span))
+        # `_pushes_at`): a duration within 1e-10 s of n steps as given (0.1 s at 1 kHz: bit for
+        # bit as before), one further off (a float32 0.1 s is 1.5e-9 s longer) n steps long, or
+        # the step at its end would be in
+        d = float(duration_s)  # (a NumPy float32 would keep the arithmetic in float32)
+        span = d if abs(d - n * h) <= 1e-10 else n * h
+        p = Push(int(body_id), f, float(t_start_s), float(t_start_s) + span)
         self._pushes.append(p)
         return p
 
