@@ -25,6 +25,7 @@ import gymnasium as gym
 import mahru_gym  # noqa: F401  (registers the envs)
 from mahru_gym.envs.scenarios import max_impulse, terrain_walk
 from mahru_gym.policies import ClassicStabilizer, StabilizerGains, ZeroResidual
+from mahru_gym.walking.cli import positive_int
 
 DIRECTIONS = {"forward": 0.0, "backward": math.pi, "left": math.pi / 2, "right": -math.pi / 2}
 #: name -> (policy class, foothold_residual of its env)
@@ -77,7 +78,7 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="4 phases, tol 1 N s")
     ap.add_argument("--seeds", type=int, default=10, help="terrain seeds per amplitude (0: none)")
     ap.add_argument("--hi", type=float, default=40.0, help="bisection upper bound [N s]")
-    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--workers", type=positive_int, default=2)
     ap.add_argument("--json", help="write the results here")
     args = ap.parse_args()
     t0 = time.perf_counter()

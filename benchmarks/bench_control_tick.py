@@ -33,6 +33,7 @@ import numpy as np
 from mahru_gym.sim.config import SimConfig
 from mahru_gym.sim.session import WalkSession, step_without_sensors
 from mahru_gym.walking.build import reference_for_path
+from mahru_gym.walking.cli import positive_int
 
 clock = time.perf_counter_ns
 ANKLES = [4, 5, 10, 11]
@@ -185,8 +186,8 @@ def part_costs(config: SimConfig, mode: str, ticks: int, seed: int = 0) -> dict[
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--policy-steps", type=int, default=300)
-    ap.add_argument("--ticks", type=int, default=1200)
+    ap.add_argument("--policy-steps", type=positive_int, default=300)
+    ap.add_argument("--ticks", type=positive_int, default=1200)
     ap.add_argument(
         "--ik-hz", type=float, nargs="*", help="IK rates to compare (default: the config's)"
     )

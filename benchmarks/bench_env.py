@@ -34,6 +34,7 @@ import numpy as np
 import mahru_gym  # noqa: F401  (registers the envs)
 from mahru_gym.sim.session import step_without_sensors
 from mahru_gym.threads import single_threaded_workers
+from mahru_gym.walking.cli import positive_int
 
 
 def draw(rng, mode, shape) -> np.ndarray:
@@ -236,8 +237,8 @@ def make_rough_both(native_ik: bool = False):
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--steps", type=int, default=300, help="env steps per repeat")
-    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--steps", type=positive_int, default=300, help="env steps per repeat")
+    ap.add_argument("--repeats", type=positive_int, default=3)
     ap.add_argument("--json", help="write the results here")
     ap.add_argument(
         "--native-ik",

@@ -36,6 +36,7 @@ import mahru_gym  # noqa: F401  (registers the envs)
 from mahru_gym.control.ik import IkConfig
 from mahru_gym.control.walker import NativeIk, WalkingController
 from mahru_gym.native import NativeError, load
+from mahru_gym.walking.cli import positive_int
 
 
 def tick_rows(ticks: int, repeats: int) -> dict:
@@ -165,8 +166,10 @@ def interleaved_rows(blocks: int, steps: int) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0].replace("\n", " "))
-    ap.add_argument("--steps", type=int, default=300, help="env steps (and IK ticks) per repeat")
-    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument(
+        "--steps", type=positive_int, default=300, help="env steps (and IK ticks) per repeat"
+    )
+    ap.add_argument("--repeats", type=positive_int, default=5)
     ap.add_argument("--json", help="write the rows here")
     args = ap.parse_args()
     if args.steps < 1 or args.repeats < 1:

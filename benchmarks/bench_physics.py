@@ -24,6 +24,7 @@ import mujoco
 import numpy as np
 
 import mahru_gym  # noqa: F401  (registers the envs)
+from mahru_gym.walking.cli import positive_int
 
 JAC = mujoco.mjtJacobian
 VARIANTS = {
@@ -97,8 +98,8 @@ def env_rate(env, steps: int, seed: int) -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--states", type=int, default=400, help="recorded states (env steps)")
-    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--states", type=positive_int, default=400, help="recorded states (env steps)")
+    ap.add_argument("--repeats", type=positive_int, default=3)
     ap.add_argument("--env-steps", type=int, default=300, help="env steps per env repeat")
     args = ap.parse_args()
     env = gym.make("MahruWalkRobust-v0")

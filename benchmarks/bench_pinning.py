@@ -25,6 +25,7 @@ import time
 import numpy as np
 
 from mahru_gym.threads import allowed_cpus, pin_to_cpus, single_threaded_workers
+from mahru_gym.walking.cli import positive_int
 
 
 class _Flat:
@@ -92,8 +93,8 @@ def batched_rate(pin: bool, steps: int, native_ik: bool) -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=300, help="vector steps per measurement")
-    ap.add_argument("--repeats", type=int, default=5, help="pinned / unpinned pairs")
+    ap.add_argument("--steps", type=positive_int, default=300, help="vector steps per measurement")
+    ap.add_argument("--repeats", type=positive_int, default=5, help="pinned / unpinned pairs")
     ap.add_argument("--native-ik", action="store_true", help="the batched rows' envs compiled")
     ap.add_argument("--json", help="write the rates here")
     args = ap.parse_args()

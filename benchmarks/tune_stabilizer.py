@@ -36,6 +36,7 @@ import gymnasium as gym
 import mahru_gym  # noqa: F401  (registers the envs)
 from mahru_gym.envs.scenarios import max_impulse
 from mahru_gym.policies import ClassicStabilizer, StabilizerGains, ZeroResidual
+from mahru_gym.walking.cli import positive_int
 
 DIRECTIONS = {"forward": 0.0, "backward": math.pi, "left": math.pi / 2, "right": -math.pi / 2}
 SEARCH_PHASES = (0.125, 0.625)
@@ -124,7 +125,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--tol", type=float, default=1.0, help="bisection tolerance [N s]")
     ap.add_argument("--hi", type=float, default=30.0, help="bisection upper bound [N s]")
-    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--workers", type=positive_int, default=2)
     ap.add_argument("--no-zero", action="store_true", help="skip the zero residual's table")
     ap.add_argument("--no-holdout", action="store_true", help="skip the held-out phases")
     ap.add_argument("--report", action="store_true", help="no search: evaluate the defaults")

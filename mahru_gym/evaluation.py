@@ -233,7 +233,11 @@ def add_probe_arguments(parser, directions: str) -> None:
     )
     parser.add_argument("--phases", default="0,0.5", help="gait phases in [0, 1)")
     parser.add_argument("--tol", type=float, help="bisection tolerance [N s] (the protocol's)")
-    parser.add_argument("--protocol", default="configs/eval/default.yaml", help="protocol YAML")
+    # the checkout's default protocol, wherever the probe runs from (its scripts are the
+    # repository's; an installed package has no configs/: then the working folder's)
+    checkout = Path(__file__).resolve().parents[1] / "configs" / "eval" / "default.yaml"
+    default = str(checkout) if checkout.is_file() else "configs/eval/default.yaml"
+    parser.add_argument("--protocol", default=default, help="protocol YAML")
     parser.add_argument("--json", help="write the rows here")
 
 

@@ -126,10 +126,15 @@ def test_a_failure_while_writing_leaves_the_old_shipped_folder(shipped, run, tmp
 
     with pytest.MonkeyPatch.context() as m:
         m.setattr(ship, "write_checksums", broken)
-        rc = ship.main([str(run), "--name", "default", "--eval", str(ev), "--plots", str(plots)])
+        rc = ship.main(
+            [str(run), "--name", "default", "--replace", "--eval", str(ev), "--plots", str(plots)]
+        )
     refused(capsys, rc, "No space left on device")
     assert tree(shipped) == before  # the old folder whole, nothing left beside it
-    assert ship.main([str(run), "--name", "default", "--eval", str(ev), "--plots", str(plots)]) == 0
+    argv = [str(run), "--name", "default", "--eval", str(ev), "--plots", str(plots)]
+    refused(capsys, ship.main(argv), "--name default: a shipped policy of that name exists")
+    assert tree(shipped) == before  # refused before anything was written
+    assert ship.main([*argv, "--replace"]) == 0
     assert sorted(p.name for p in shipped.iterdir()) == ["default", "lean"]
     new = shipped / "default"
     assert (new / "evaluation.json").read_bytes() == ev.read_bytes()
@@ -318,3 +323,22 @@ def test_a_run_folder_named_best_or_checkpoint_is_its_own_run(tmp_path):
     inner.mkdir()
     assert loading.run_folder_of(inner) == run
     assert loading.run_folder_of(tmp_path / "elsewhere" / "best") == tmp_path / "elsewhere" / "best"
+
+
+def test_ship_needs_a_name(shipped, run, capsys):
+    """`--name` defaulted to `default`: `training.ship runs/X` replaced the shipped `default`."""
+    before = tree(shipped)
+    with pytest.raises(SystemExit) as exc:
+        ship.main([str(run)])
+    assert exc.value.code == 2 and "--name" in capsys.readouterr().err
+    assert tree(shipped) == before
+
+
+@pytest.mark.parametrize("content", [b"junk: [", b"", b"\xff\xfe"])
+def test_ship_refuses_a_run_whose_config_is_damaged(shipped, run, capsys, content):
+    """It copied and checksummed a config.yaml that was no YAML: `training.distill --from` the
+    shipped name then failed with a traceback."""
+    (run / "config.yaml").write_bytes(content)
+    before = tree(shipped)
+    refused(capsys, ship.main([str(run), "--name", "new"]), "config.yaml")
+    assert tree(shipped) == before

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import math
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -589,3 +590,71 @@ def test_the_student_env_is_compiled_where_the_core_loads_and_policy_json_leaves
     assert f"native_ik = auto: {path}" in capsys.readouterr().err
     assert yaml.safe_load((run / "config.yaml").read_text())["env_kwargs"]["native_ik"] is compiled
     assert "native_ik" not in json.loads((run / "policy.json").read_text())["env_kwargs"]
+
+
+@pytest.mark.parametrize(
+    "option, message",
+    [
+        (["--seed", str(10**23)], "--seed = 100000000000000000000000: allowed [0, 2.14748e+09]"),
+        (["--seed", "-1"], "--seed = -1: allowed"),
+        (["--run-dir", ""], "argument --run-dir: expected a folder path, got ''"),
+    ],
+)
+def test_a_bad_seed_or_an_empty_run_folder_is_a_usage_error(tmp_path, capsys, option, message):
+    """--seed 10**23 was a torch traceback after the envs were built; --run-dir '' wrote the run
+    into the current folder."""
+    argv = ["--from", "robust_v1", "--run-dir", str(tmp_path / "r"), *option]
+    with pytest.raises(SystemExit) as e:
+        distill_main(argv)
+    assert e.value.code == 2
+    assert message in capsys.readouterr().err
+
+
+def _damaged_source(tmp_path, config: bytes | None = None, **meta) -> str:
+    """A copy of `calm`'s folder as a run folder (no checksums) with a damaged file."""
+    import shutil
+
+    from mahru_gym.policies.loading import SHIPPED_DIR
+
+    src = tmp_path / "src"
+    shutil.copytree(SHIPPED_DIR / "calm", src)
+    (src / "checksums.json").unlink()
+    if config is not None:
+        (src / "config.yaml").write_bytes(config)
+    if meta:
+        data = json.loads((src / "policy.json").read_text())
+        data.update(meta)
+        (src / "policy.json").write_text(json.dumps(data))
+    return str(src)
+
+
+@pytest.mark.parametrize(
+    "config, meta, message",
+    [
+        (b"junk: [", {}, "config.yaml: not valid YAML"),
+        (b"", {}, "config.yaml: empty"),
+        (b"- 1\n", {}, "config.yaml: top level must be a mapping"),
+        (b"\xff\xfe", {}, "config.yaml: not UTF-8"),
+        (None, {"curriculum_level": "abc"}, "policy.json: curriculum_level = 'abc'; expected"),
+        (None, {"curriculum_level": 2.7}, "policy.json: curriculum_level = 2.7; expected"),
+        (None, {"curriculum_level": 99}, "policy.json: curriculum_level = 99 is out of range"),
+    ],
+)
+def test_a_damaged_source_is_one_error_naming_its_file(tmp_path, capsys, config, meta, message):
+    """Tracebacks from yaml, AttributeError or int() before, or a silent truncation (2.7)."""
+    src = _damaged_source(tmp_path, config, **meta)
+    argv = ["--from", src, "--run-dir", str(tmp_path / "r"), "--steps", "8", "--iterations", "0"]
+    assert distill_main(argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+    assert not (tmp_path / "r").exists()
+
+
+def test_a_bad_key_of_the_source_config_is_named_with_its_file(tmp_path, capsys):
+    text = (Path(_damaged_source(tmp_path)) / "config.yaml").read_text()
+    src = _damaged_source(tmp_path / "b", (text + "gated: 'no'\nbogus_key: 1\n").encode())
+    argv = ["--from", src, "--run-dir", str(tmp_path / "r"), "--steps", "8", "--iterations", "0"]
+    assert distill_main(argv) == 2
+    err = capsys.readouterr().err
+    assert f"--from {src}: {src}/config.yaml: " in err
+    assert "gated: true in its config.yaml" not in err  # 'no' is no true

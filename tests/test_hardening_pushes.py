@@ -282,3 +282,56 @@ def test_a_pinned_trainer_thread_refuses_more_torch_threads_and_gets_its_cpus_ba
     assert train_main([*argv, "--no-progress"]) == 2
     assert len(pinned) == 1 and len(pinned[0]) == 1  # this thread was pinned to one CPU
     assert os.sched_getaffinity(0) == mine  # and has its CPUs back
+
+
+def test_empty_folder_arguments_and_zero_counts_are_usage_errors(capsys):
+    """`--run-dir ''` is `Path('.')`: a run written into the current folder; `--repeats 0` an
+    empty median (StatisticsError) after the envs were built."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from training.ship import main as ship_main
+
+    for main, argv in (
+        (train_main, ["--config", "configs/train/smoke.yaml", "--run-dir", ""]),
+        (ship_main, ["", "--name", "x"]),
+    ):
+        with pytest.raises(SystemExit) as e:
+            main(argv)
+        assert e.value.code == 2
+        assert "expected a folder path, got ''" in capsys.readouterr().err
+    root = Path(__file__).resolve().parents[1]
+    for argv in (["bench_pinning.py", "--repeats", "0"], ["bench_env.py", "--steps", "-1"]):
+        out = subprocess.run(
+            [sys.executable, str(root / "benchmarks" / argv[0]), *argv[1:]],
+            capture_output=True,
+            text=True,
+            cwd="/",
+            timeout=120,
+        )
+        assert out.returncode == 2 and "expected an integer >= 1" in out.stderr, out.stderr
+
+
+def test_the_probes_default_protocol_is_the_checkouts_wherever_they_run(tmp_path, monkeypatch):
+    import argparse
+    from pathlib import Path
+
+    from mahru_gym.evaluation import add_probe_arguments, load_protocol
+
+    monkeypatch.chdir(tmp_path)  # not the repository root
+    p = argparse.ArgumentParser()
+    add_probe_arguments(p, "forward")
+    default = Path(p.parse_args([]).protocol)
+    assert default.is_absolute() and default.parts[-3:] == ("configs", "eval", "default.yaml")
+    load_protocol(default)
+
+
+def test_a_bool_inside_an_action_list_is_refused():
+    """NumPy casts [True, 0.0, ...] to numbers: the bool was taken as 1.0."""
+    env = gym.make("MahruWalk-v1", episode_s=1.0)
+    env.reset(seed=0)
+    for bad in ([True, 0, 0, 0, 0, 0], (0.0, np.bool_(False), 0, 0, 0, 0)):
+        with pytest.raises(SessionError, match="got a bool among them"):
+            env.step(bad)
+    env.step([0.0, 0, 0, 0, 0, 0])  # numbers in a list: fine

@@ -474,8 +474,12 @@ def test_native_broken_build_is_named_and_replaced_by_build_force(built, fresh_c
         assert "python -m mahru_gym.native build --force" in str(err.value)
     # cut short (the 4096 bytes): `build` compiles it again (it said "built" and kept it)
     assert native.build(verbose=False) == path and path.read_bytes() == built.read_bytes()
-    path.write_bytes(b"\x7fELF")  # too short to tell: dlopen's own error at load; kept
-    assert native.build(verbose=False) == path and path.stat().st_size == 4
+    # no library at all (empty, shorter than an ELF header, no magic): compiled again too (it
+    # said "built" and kept it, and every load failed)
+    for junk in (b"", b"\x7fELF", b"not a library" * 10):
+        path.write_bytes(junk)
+        assert native.build(verbose=False) == path and path.read_bytes() == built.read_bytes()
+    path.write_bytes(b"\x7fELF")
     assert native_main(["build", "--force"]) == 0
     assert path.read_bytes() == built.read_bytes()
     assert [p.name for p in path.parent.iterdir()] == [path.name]  # no temporary file left

@@ -85,7 +85,6 @@ from pathlib import Path
 
 import numpy as np
 import torch
-import yaml
 from stable_baselines3.common.vec_env import VecNormalize
 
 if __name__ == "__main__":  # the command: MuJoCo's import refusing MUJOCO_GL is bad input
@@ -94,6 +93,7 @@ if __name__ == "__main__":  # the command: MuJoCo's import refusing MUJOCO_GL is
     exit_on_bad_mujoco_gl()
 
 import mahru_gym  # noqa: F401  (registers the ids)
+from mahru_gym.config import load_yaml
 from mahru_gym.envs.config import make_env_config
 from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.policies import load_policy
@@ -105,7 +105,7 @@ from mahru_gym.policies.loading import (
     run_folder_of,
 )
 from mahru_gym.policies.step_timing import PushTiming
-from mahru_gym.walking.cli import check_output_dir
+from mahru_gym.walking.cli import check_output_dir, folder_arg
 from training.config import NATIVE_AUTO, TrainConfig, train_config_from_mapping
 from training.interrupt import DeferredInterrupt, interrupt_signal
 from training.mirror_loss import env_mirror_maps
@@ -230,17 +230,21 @@ def student_config(
         )
     if meta.get("mirrored") or meta.get("stabilized"):
         raise ConfigError(f"--from {source}: a mirror-averaged or stabilized policy; give its run")
-    data = yaml.safe_load((run / "config.yaml").read_text())
+    try:  # one line naming the file: not YAML, not a mapping, empty, not UTF-8
+        data = load_yaml(run / "config.yaml", allow_empty=False)
+    except ConfigError as exc:
+        raise ConfigError(f"--from {source}: {exc}") from None
     from mahru_gym.policies.latch import LATCHES
 
-    trained_latched = [x.flag for x in LATCHES if data.get(x.flag)]
+    # (`is True`: another value is refused by name below, as a bad key of the config)
+    trained_latched = [x.flag for x in LATCHES if data.get(x.flag) is True]
     if trained_latched:  # its network acts with the rules; the student would be taught without
         raise ConfigError(
             f"--from {source}: trained with the leans of policies.latch in the loop "
             f"({', '.join(trained_latched)}: true in its config.yaml); distill from a run "
             "trained without them"
         )
-    if data.get("gated"):  # its network acts behind the gate; the config would gate the student
+    if data.get("gated") is True:  # its network acts behind the gate; it would gate the student
         raise ConfigError(
             f"--from {source}: trained behind the disturbance gate (gated: true in its "
             "config.yaml); distill from a run trained without it"
@@ -252,11 +256,19 @@ def student_config(
     data.update(
         init_from=str(source),
         init_log_std=None,
-        curriculum_start=int(meta.get("curriculum_level", 0)),
+        curriculum_start=meta.get("curriculum_level", 0),  # an integer (read_meta checks it)
         n_envs=n_envs,
         seed=seed,
     )
-    return train_config_from_mapping(data)
+    try:
+        return train_config_from_mapping(data)
+    except ConfigError as exc:  # its level is policy.json's, every other key config.yaml's
+        what = str(exc)
+        if what.startswith("curriculum_start"):  # the source's policy.json curriculum_level
+            where, what = folder / "policy.json", "curriculum_level" + what[16:]
+        else:
+            where = run / "config.yaml"
+        raise ConfigError(f"--from {source}: {where}: {what}") from None
 
 
 def mean_action(policy, obs: torch.Tensor) -> torch.Tensor:
@@ -379,7 +391,8 @@ def distill(args, argv: list[str]) -> Path:
     cfg = student_config(args.source, args.torso_scale, args.n_envs, args.seed, args.teach)
     native = {"auto": NATIVE_AUTO, "true": True, "false": False}[args.native_ik]
     cfg = resolve_native_ik(
-        dataclasses.replace(cfg, env_kwargs={**cfg.env_kwargs, "native_ik": native})
+        dataclasses.replace(cfg, env_kwargs={**cfg.env_kwargs, "native_ik": native}),
+        "--native-ik false (or auto: compiled where the core builds)",
     )
     venv = VecNormalize(
         make_vec_env(cfg, cfg.env_kwargs, cfg.n_envs, cfg.seed),
@@ -484,7 +497,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="python -m training.distill", description=__doc__.split("\n")[0]
     )
     p.add_argument("--from", dest="source", required=True, help="saved policy (name or folder)")
-    p.add_argument("--run-dir", type=Path, required=True, help="the student's run folder")
+    p.add_argument("--run-dir", type=folder_arg, required=True, help="the student's run folder")
     p.add_argument(
         "--iterations", type=int, default=3, help="DAgger iterations after the teacher's"
     )
@@ -567,6 +580,7 @@ CHECKS = {  # option: (attribute, low, high, unit); inclusive
     "--timing-weight": ("timing_weight", 0.0, 1000.0, ""),
     "--epochs": ("epochs", 1, 1000, ""),
     "--n-envs": ("n_envs", 1, 64, ""),
+    "--seed": ("seed", 0, 2**31 - 1, ""),  # the trainer's seed range (torch's, NumPy's)
 }
 
 
@@ -597,7 +611,7 @@ def main(argv: list[str] | None = None) -> int:
         args.torso_scale = src_torso if src_torso is not None else 0.25
     for opt, (attr, lo, hi, unit) in CHECKS.items():
         v = getattr(args, attr)
-        if not (math.isfinite(v) and lo <= v <= hi):
+        if not (lo <= v <= hi and math.isfinite(v)):  # (the range first: 10**30 overflows isfinite)
             p.error(f"{opt} = {v}: allowed [{lo:g}, {hi:g}] {unit}".rstrip())
     if args.teach == "latch" and src_torso is None:
         p.error(f"--teach latch: --from {args.source} has no torso residual (torso_residual: true)")

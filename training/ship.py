@@ -3,8 +3,12 @@ config, evaluation results and plots, SHA-256 checksums; `command.txt`, the run'
 with this command appended; `ship.json`, the command, git revision and package versions that
 shipped it).
 
-    python -m training.ship runs/default --name default [--eval out/eval.json --plots out/eval]
-        [--mirrored] [--latched] [--latched-sagittal] [--gated]
+    python -m training.ship runs/default --name NAME [--replace] [--eval out/eval.json
+        --plots out/eval] [--mirrored] [--latched] [--latched-sagittal] [--gated]
+
+`--name` is required, and a name already shipped is refused unless `--replace` is given (until
+a review found it, `--name` defaulted to `default`: `training.ship runs/X` replaced the shipped
+`default` without a word).
 
 `--latched` ships the policy with the sensed sideways lean of `mahru_gym.policies.latch` added
 (`"latched": true`; `load_policy` returns a `LatchedLeanPolicy`): evaluate it as `--policy
@@ -38,6 +42,7 @@ if __name__ == "__main__":  # the command: MuJoCo's import refusing MUJOCO_GL is
 
     exit_on_bad_mujoco_gl()
 
+from mahru_gym.config import load_yaml
 from mahru_gym.errors import MahruGymError, OutputError
 from mahru_gym.policies.gate import is_gated
 from mahru_gym.policies.loading import (
@@ -50,7 +55,7 @@ from mahru_gym.policies.loading import (
     run_folder_of,
     write_checksums,
 )
-from mahru_gym.walking.cli import replace_folder
+from mahru_gym.walking.cli import folder_arg, replace_folder
 
 #: a shipped policy's name: one plain folder name (no path separator, not hidden, not `..`)
 NAME_RE = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9_.-]*")
@@ -119,11 +124,18 @@ def _sibling(dst: Path, tag: str) -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m training.ship")
-    p.add_argument("run", type=Path)
+    p.add_argument(
+        "run", type=folder_arg, help="the run folder (or a policy folder, or a shipped name)"
+    )
     p.add_argument(
         "--name",
-        default="default",
+        required=True,
         help="the shipped folder's name (letters, digits, '_', '-', '.'; not starting with '.')",
+    )
+    p.add_argument(
+        "--replace",
+        action="store_true",
+        help="replace the shipped policy of that name (without it an existing name is refused)",
     )
     p.add_argument("--eval", type=Path, help="evaluation JSON to ship beside it")
     p.add_argument("--plots", type=Path, help="folder of evaluation PNGs to ship beside it")
@@ -165,6 +177,9 @@ def ship(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     pngs = list_plots(args.plots) if args.plots is not None else []
     src = resolve(args.run)
     source = load_policy(src)  # refuses a broken run before copying
+    config = run_folder_of(src) / "config.yaml"  # the resolved config it ships: readable YAML
+    if config.exists():
+        load_yaml(config, allow_empty=False)
     # refuses a policy without the torso residual, or latched already, before copying
     from mahru_gym.policies.latch import LATCHES, LatchedLeanPolicy
 
@@ -191,6 +206,11 @@ def ship(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         raise ShipError(f"{args.run}: the shipped folder {name!r} itself; ship from its run folder")
     if dst.exists() and not dst.is_dir():
         raise ShipError(f"--name: '{dst}' exists and is not a policy folder; not replacing it")
+    if dst.is_dir() and not args.replace:
+        raise ShipError(
+            f"--name {name}: a shipped policy of that name exists ({dst}); add --replace to "
+            "replace it"
+        )
     try:
         SHIPPED_DIR.mkdir(parents=True, exist_ok=True)
         tmp = _sibling(dst, "new")

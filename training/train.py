@@ -45,7 +45,7 @@ from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.policies.loading import RULE_FLAGS
 from mahru_gym.threads import affinity_kept, pin_to_cpus, single_threaded_workers
 from mahru_gym.vec_env import BatchedSubprocVecEnv, IgnoringSigint
-from mahru_gym.walking.cli import check_output_dir
+from mahru_gym.walking.cli import check_output_dir, folder_arg
 from training.anchor_loss import install_anchor_loss
 from training.callbacks import (
     Curriculum,
@@ -339,7 +339,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m training.train", description=__doc__.split("\n")[0])
     p.add_argument("--config", type=Path, help="training YAML (configs/train/*.yaml)")
     p.add_argument("--resume", type=Path, metavar="RUN_DIR", help="continue a run")
-    p.add_argument("--run-dir", type=Path, help="run folder (default runs/<config name>)")
+    p.add_argument("--run-dir", type=folder_arg, help="run folder (default runs/<config name>)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
@@ -570,7 +570,10 @@ class InterruptibleEvalCallback(EvalCallback):
         return out
 
 
-def resolve_native_ik(cfg: TrainConfig) -> TrainConfig:
+TRAIN_PYTHON_PATH = "--set env_kwargs.native_ik=false (or auto: compiled where the core builds)"
+
+
+def resolve_native_ik(cfg: TrainConfig, python_path: str = TRAIN_PYTHON_PATH) -> TrainConfig:
     """The run's `env_kwargs.native_ik: auto` made a choice: the compiled control tick,
     physics, measurement and observation (`mahru_gym.native`) where its core loads here,
     compiled first where it is not built yet (about 2 minutes, once per cache), else the Python
@@ -578,7 +581,8 @@ def resolve_native_ik(cfg: TrainConfig) -> TrainConfig:
     compiled one trains about 1.2x faster here (docs/SPEED.md). The run's `config.yaml` records
     the choice (`true` / `false`), which a resumed chunk keeps (`--set env_kwargs.native_ik=auto`
     chooses again); `true` is checked (`ConfigError` naming both remedies where the core does
-    not load), `false` passes unchanged."""
+    not load; `python_path` is the caller's option for the Python path), `false` passes
+    unchanged."""
     from mahru_gym import native
 
     value = cfg.env_kwargs.get("native_ik")
@@ -587,8 +591,7 @@ def resolve_native_ik(cfg: TrainConfig) -> TrainConfig:
             native.load()
         except native.NativeError as exc:
             raise ConfigError(
-                f"env_kwargs.native_ik = true: {exc}; or train on the Python path: --set "
-                "env_kwargs.native_ik=false (or auto: compiled where the core builds)"
+                f"env_kwargs.native_ik = true: {exc}; or train on the Python path: {python_path}"
             ) from None
     if value != NATIVE_AUTO:  # (any other value: TrainConfig's error)
         return cfg

@@ -504,10 +504,14 @@ class MahruWalkEnv(gym.Env):
             raise SessionError(
                 f"action: expected {self.action_space.shape} numbers ({exc})"
             ) from None
-        if raw.dtype.kind not in "fiu":  # not booleans, complex numbers, strings or objects
+        got = None if raw.dtype.kind in "fiu" else f"{raw.dtype} values"  # no bool, complex, str
+        if got is None and isinstance(action, (list, tuple)):  # [True, 0.0]: NumPy casts it
+            if any(isinstance(x, (bool, np.bool_)) for x in action):
+                got = "a bool among them"
+        if got is not None:
             raise SessionError(
                 f"action: expected real numbers in [-1, 1] of shape {self.action_space.shape}, "
-                f"got {raw.dtype} values"
+                f"got {got}"
             )
         a = raw.astype(np.float64, copy=False)
         if a.shape != self.action_space.shape:

@@ -56,7 +56,8 @@ from mahru_gym.errors import MahruGymError
 SOURCE = Path(__file__).resolve().parent / "ik_core.cpp"
 BUILD_HINT = "python -m mahru_gym.native build"
 #: set to 1 to keep the compiled core out: `usable` then says no without trying (the trainer's
-#: `env_kwargs.native_ik: auto` runs the Python path) and tests/test_native.py is skipped
+#: `env_kwargs.native_ik: auto` runs the Python path) and tests/test_native.py is skipped; an
+#: explicit `native_ik=True` (the env's keyword, a run's recorded `true`) still loads it
 SKIP_ENV = "MAHRU_GYM_SKIP_NATIVE"
 # Pinocchio's own compile definitions (its CMake config's INTERFACE_COMPILE_DEFINITIONS)
 _DEFINES = (
@@ -177,7 +178,7 @@ def build(verbose: bool = True, force: bool = False) -> Path:
     cmd = compile_command()
     out = _path_for(cmd)
     if out.exists() and not force:
-        short = _cut_short(out)
+        short = _cut_short(out) or _not_a_library(out)
         if short is None:
             return out
         if verbose:  # a kill inside an old copy, a full disk: compiled again
@@ -214,6 +215,19 @@ def build(verbose: bool = True, force: bool = False) -> Path:
     finally:
         tmp.unlink(missing_ok=True)  # a failed compile's leftover (gone after the replace)
     return out
+
+
+def _not_a_library(path: Path) -> str | None:
+    """Why a cached file on Linux is no shared library at all (empty, or shorter than an ELF
+    header, or without its magic: a write that died at its start), else None; `build` compiles
+    such a file again (it used to report it built, and every `load` then failed)."""
+    if not sys.platform.startswith("linux"):
+        return None  # (another platform's libraries are not ELF)
+    with path.open("rb") as f:
+        head = f.read(64)
+    if len(head) < 64 or head[:4] != b"\x7fELF":
+        return f"{path.stat().st_size} bytes, not an ELF library"
+    return None
 
 
 def _cut_short(path: Path) -> str | None:

@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from mahru_gym.config import is_real, real_array
+from mahru_gym.config import is_integer, is_real, real_array
 from mahru_gym.errors import MahruGymError
 from mahru_gym.policies.checks import checked_observation
 
@@ -454,6 +454,12 @@ def read_meta(folder: Path) -> dict:
             raise PolicyError(
                 f"{folder / 'policy.json'}: {key} = {value!r}; expected true or false"
             )
+    level = meta.get("curriculum_level", 0)  # the level of its env_kwargs (fine-tuning starts)
+    if not is_integer(level) or not 0 <= level <= 1000:
+        raise PolicyError(
+            f"{folder / 'policy.json'}: curriculum_level = {level!r}; expected an integer in "
+            "[0, 1000]"
+        )
     unknown = sorted(set(meta) - set(META_KEYS))
     if unknown:  # a misspelt flag ("gatd") would load the policy without its rule
         import difflib

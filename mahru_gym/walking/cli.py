@@ -164,6 +164,26 @@ def _nearest_existing(path: Path) -> Path:
     return path
 
 
+def positive_int(text: str) -> int:
+    """An argparse `type` for a count (steps, repeats, workers): an integer >= 1 (a usage line
+    and exit status 2 otherwise, not a ZeroDivisionError or an empty median later)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {value}")
+    return value
+
+
+def folder_arg(text: str) -> Path:
+    """An argparse `type` for a folder argument: a path, not an empty string (which `Path`
+    reads as ".", the current folder: `--run-dir ''` wrote a run into it)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"expected a folder path, got {text!r}")
+    return Path(text)
+
+
 def check_output_dir(path: Path, option: str) -> None:
     """Refuse an output folder that is a file or cannot be created or written into
     (`OutputError` naming `option`); the missing folders are created when writing."""
