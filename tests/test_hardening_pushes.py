@@ -20,22 +20,26 @@ from training.evaluate import main as evaluate_main
 from training.train import main as train_main
 
 
-def _applied_impulse(env, steps: int, action=None) -> tuple[np.ndarray, list]:
-    """Step `env` and sum the force x time the physics steps really got on the torso [N s]
-    (world frame), from each segment's `xfrc_applied` and its step count; with the push
-    records the env reported."""
-    s = env.unwrapped.session
-    torso = env.unwrapped.torso_id
+def _impulse_counter(s, body_id: int):
+    """Count on session `s` the force x time its physics steps really get on `body_id` [N s]
+    (world frame), from each segment's `xfrc_applied` and its step count; the returned
+    function gives the sum so far."""
     h = float(s.model.opt.timestep)
     total = np.zeros(3)
     real = s._advance
 
     def counted(k, last):
-        nonlocal total
-        total = total + s.data.xfrc_applied[torso, :3] * k * h
+        total[:] += s.data.xfrc_applied[body_id, :3] * k * h
         real(k, last)
 
     s._advance = counted
+    return lambda: total.copy()
+
+
+def _applied_impulse(env, steps: int, action=None) -> tuple[np.ndarray, list]:
+    """Step `env`: the impulse its physics steps got on the torso (`_impulse_counter`) and the
+    push records the env reported."""
+    total = _impulse_counter(env.unwrapped.session, env.unwrapped.torso_id)
     records = []
     a = np.zeros(env.action_space.shape) if action is None else action
     for _ in range(steps):
@@ -43,8 +47,7 @@ def _applied_impulse(env, steps: int, action=None) -> tuple[np.ndarray, list]:
         last = env.unwrapped.last_push  # also a push shorter than a step (info["push"]: not)
         if last is not None and last not in records:
             records.append(last)
-    s._advance = real
-    return total, records
+    return total(), records
 
 
 def test_physics_steps_takes_whole_steps_only():
@@ -208,20 +211,12 @@ def test_a_push_window_holds_its_whole_steps_at_other_physics_rates(physics_hz):
     s.reset(reference_for_path("straight", steps=3))
     h = float(s.model.opt.timestep)
     torso = s.model.body("torso").id
-    total = np.zeros(3)
-    real = s._advance
-
-    def counted(k, last):
-        nonlocal total
-        total = total + s.data.xfrc_applied[torso, :3] * k * h
-        real(k, last)
-
-    s._advance = counted
+    total = _impulse_counter(s, torso)
     s.push(torso, (0.0, 40.0, 0.0), 0.2, np.float32(0.1))
     s.push(torso, (0.0, 0.0, 30.0), 0.5 + 0.3 * h, 0.1 + 3e-9)
     while s.sim_time < 0.8:
         s.step()
-    np.testing.assert_allclose(total, [0.0, 4.0, 3.0], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(total(), [0.0, 4.0, 3.0], rtol=1e-9, atol=1e-12)
 
 
 def test_the_push_limit_is_the_episode_s_real_end():
