@@ -118,7 +118,7 @@ def pin_to_cpus(pids: Sequence[int], cpus: Sequence[int] | None = None) -> dict[
 def unpin(before: dict[int, set[int]]) -> None:
     """Put back the affinities `pin_to_cpus` returned (processes that have exited skipped)."""
     for pid, cpus in before.items():
-        with contextlib.suppress(ProcessLookupError, PermissionError, OSError):
+        with contextlib.suppress(OSError):  # exited (ProcessLookupError), or refused
             os.sched_setaffinity(pid, cpus)
 
 
