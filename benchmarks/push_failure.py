@@ -143,7 +143,12 @@ def main() -> None:
     ap.add_argument("--phases", help="comma-separated (default: the protocol's)")
     ap.add_argument("--json", type=Path)
     args = ap.parse_args()
-    data = json.loads(args.eval.read_text())
+    try:
+        data = json.loads(args.eval.read_text())
+    except (OSError, ValueError) as exc:  # missing, a folder, not UTF-8, not JSON
+        ap.error(f"--eval {args.eval}: cannot read it as JSON ({exc})")
+    if not isinstance(data, dict) or not isinstance(data.get("protocol"), dict):
+        ap.error(f"--eval {args.eval}: not a training.evaluate --json output (no protocol)")
     p = protocol_from_mapping(data["protocol"])
     names = data.get("names", {})
     wanted = args.controllers.split(",") if args.controllers else None

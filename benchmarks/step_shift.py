@@ -31,6 +31,7 @@ import numpy as np
 import mahru_gym  # noqa: F401  (registers the envs)
 from mahru_gym.envs.scenarios import max_impulse, push_trial
 from mahru_gym.evaluation import DIRECTIONS, Protocol, push_search_kwargs, push_trial_kwargs
+from mahru_gym.walking.cli import float_list
 
 RECORD_S = 1.5  # planned CoM velocity recorded this long after the push [s]
 
@@ -75,7 +76,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--phase", type=float, default=0.0)
     ap.add_argument("--direction", choices=sorted(DIRECTIONS), default="forward")
-    ap.add_argument("--offsets", default="0,0.03,0.06,0.1", help="landing offsets [m]")
+    ap.add_argument(
+        "--offsets", type=float_list, default="0,0.03,0.06,0.1", help="landing offsets [m]"
+    )
     ap.add_argument("--hold-s", type=float, default=0.8, help="offset held this long [s]")
     ap.add_argument("--tol", type=float, default=0.5, help="bisection tolerance [N s]")
     ap.add_argument("--json", type=Path)
@@ -90,7 +93,7 @@ def main() -> None:
     print(f"push {args.direction} at gait phase {args.phase}, offset held {args.hold_s} s")
     print("| landing offset [m] | largest impulse [N s] | planned CoM velocity change [m/s] |")
     print("|---|---|---|")
-    for off in (float(v) for v in args.offsets.split(",")):
+    for off in args.offsets:
         policy = StepAfterPush(env, off, d, args.hold_s)
         j = max_impulse(env, policy, d, args.phase, **push_search_kwargs(protocol))
         push_trial(env, policy, 0.0, d, args.phase, **trial)  # the re-plan alone

@@ -34,6 +34,7 @@ from mahru_gym.evaluation import (
     write_probe_json,
 )
 from mahru_gym.sim.session import TIME_RATE_MAX
+from mahru_gym.walking.cli import float_list
 
 TIMING_SCALE = 0.9  # the env's largest: rates 0.1 to 1.9
 
@@ -70,9 +71,9 @@ class RateAfterPush:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     add_probe_arguments(ap, "forward")
-    ap.add_argument("--rates", default="1,1.25,1.5,1.75", help="playback rates")
+    ap.add_argument("--rates", type=float_list, default="1,1.25,1.5,1.75", help="playback rates")
     args = ap.parse_args()
-    rates = [float(v) for v in args.rates.split(",")]
+    rates = args.rates
     for r in rates:
         if not 1.0 - TIMING_SCALE <= r <= min(1.0 + TIMING_SCALE, TIME_RATE_MAX):
             ap.error(f"--rates: {r} outside [{1 - TIMING_SCALE:g}, {1 + TIMING_SCALE:g}]")

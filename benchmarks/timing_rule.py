@@ -54,6 +54,7 @@ from mahru_gym.evaluation import (
 from mahru_gym.policies import load_policy
 from mahru_gym.policies.lean import LeanProfile, LeanTeacher
 from mahru_gym.policies.step_timing import PushTiming
+from mahru_gym.walking.cli import float_list
 
 ALL_PHASES = "0,0.125,0.25,0.375,0.5,0.625,0.75,0.875"
 
@@ -160,7 +161,9 @@ def main() -> None:
     add_probe_arguments(ap, "forward,backward,left,right")
     ap.set_defaults(phases=ALL_PHASES)
     ap.add_argument("--policy", default="lean", help="a saved policy with the timing residual")
-    ap.add_argument("--gains", default="0,0.5", help="the rule's rate gains (0: the policy)")
+    ap.add_argument(
+        "--gains", type=float_list, default="0,0.5", help="the rule's rate gains (0: the policy)"
+    )
     ap.add_argument("--trace", action="store_true", help="the policy's own rate after pushes")
     ap.add_argument("--lean-rad", type=float, default=0.0, help="the scripted lean too [rad]")
     ap.add_argument("--torso-scale", type=float, help="torso_scale_rad of the env [rad]")
@@ -174,7 +177,7 @@ def main() -> None:
         "--lean-mode", choices=("replace", "add"), default="replace", help="add: own + the lean"
     )
     args = ap.parse_args()
-    gains = [float(v) for v in args.gains.split(",")]
+    gains = args.gains
     for g in gains:
         if not 0.0 <= g <= 0.9:
             ap.error(f"--gains: {g} outside [0, 0.9]")

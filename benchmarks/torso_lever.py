@@ -53,6 +53,7 @@ from mahru_gym.evaluation import (
 )
 from mahru_gym.policies import load_policy
 from mahru_gym.policies.lean import LeanProfile
+from mahru_gym.walking.cli import float_list
 from mahru_gym.walking.lipm import GRAVITY
 
 TORSO_SCALE = 0.4  # the env's largest torso_scale_rad: actions in [-1, 1] span +-0.4 rad
@@ -144,7 +145,9 @@ class ReactiveLean:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     add_probe_arguments(ap, "forward,left")
-    ap.add_argument("--amplitudes", default="-0.1,0,0.1", help="peak pitch or roll [rad]")
+    ap.add_argument(
+        "--amplitudes", type=float_list, default="-0.1,0,0.1", help="peak pitch or roll [rad]"
+    )
     ap.add_argument("--rise", type=float, default=0.1, help="rise time [s]")
     ap.add_argument("--hold", type=float, default=1.0, help="hold time [s]")
     ap.add_argument("--fall", type=float, default=0.6, help="return time [s]")
@@ -154,7 +157,7 @@ def main() -> None:
     ap.add_argument("--reactive", action="store_true", help="amplitudes are gains [rad/m]")
     ap.add_argument("--policy", help="lean on top of this saved policy (default: zero residual)")
     args = ap.parse_args()
-    amps = [float(v) for v in args.amplitudes.split(",")]
+    amps = args.amplitudes
     for a in amps:
         if not args.reactive and not abs(a) <= TORSO_SCALE:
             ap.error(f"--amplitudes: {a} outside [-{TORSO_SCALE:g}, {TORSO_SCALE:g}] rad")

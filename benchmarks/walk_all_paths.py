@@ -17,10 +17,12 @@ import math
 import time
 from pathlib import Path
 
+from mahru_gym.errors import OutputError
 from mahru_gym.sim.config import SimConfig
 from mahru_gym.sim.runner import CommandChange, run_walk
 from mahru_gym.sim.session import WalkSession
 from mahru_gym.walking.build import reference_for_path, reference_for_velocity
+from mahru_gym.walking.cli import check_output_path
 
 CASES = {
     "straight (20 x 0.2 m)": ("straight", {"steps": 20}),
@@ -59,6 +61,11 @@ def main() -> None:
     ap.add_argument("--json", type=Path)
     ap.add_argument("--native-ik", action="store_true", help="the compiled IK + feed-forward")
     args = ap.parse_args()
+    if args.json is not None:  # before the walks, not after them
+        try:
+            check_output_path(args.json, ".json", "--json")
+        except OutputError as exc:
+            ap.error(str(exc))
     session = WalkSession(SimConfig(native_ik=int(args.native_ik)))
     rows = {}
     for label, (name, params) in CASES.items():

@@ -330,3 +330,26 @@ def test_a_bool_inside_an_action_list_is_refused():
         with pytest.raises(SessionError, match="got a bool among them"):
             env.step(bad)
     env.step([0.0, 0, 0, 0, 0, 0])  # numbers in a list: fine
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["timing_rule.py", "--gains", "abc"], "--gains: expected comma-separated numbers"),
+        (["step_timing.py", "--rates", "1,nan"], "--rates: expected finite numbers"),
+        (["push_failure.py", "--eval", "/nonexistent.json"], "--eval /nonexistent.json: cannot"),
+        (["walk_all_paths.py", "--json", "/proc/x/y.json"], "--json: cannot write"),
+    ],
+)
+def test_benchmark_arguments_are_usage_errors_before_any_run(argv, message):
+    """ValueError / FileNotFoundError tracebacks before, and walk_all_paths ran every walk first."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "benchmarks" / argv[0]
+    out = subprocess.run(
+        [sys.executable, str(script), *argv[1:]], capture_output=True, text=True, timeout=120
+    )
+    assert out.returncode == 2 and message in out.stderr, out.stderr
+    assert "Traceback" not in out.stderr

@@ -176,6 +176,20 @@ def positive_int(text: str) -> int:
     return value
 
 
+def float_list(text: str) -> list[float]:
+    """An argparse `type` for comma-separated finite numbers ("0,0.5"): a usage line and exit
+    status 2 for anything else, not a ValueError traceback after the envs are built."""
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated numbers, got {text!r}"
+        ) from None
+    if not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"expected finite numbers, got {text!r}")
+    return values
+
+
 def folder_arg(text: str) -> Path:
     """An argparse `type` for a folder argument: a path, not an empty string (which `Path`
     reads as ".", the current folder: `--run-dir ''` wrote a run into it)."""
