@@ -19,7 +19,8 @@ image (`"mirrored": true` in the shipped `policy.json`; `load_policy` returns a
 `MirroredPolicy`): evaluate it as `--policy mirrored:RUN` before shipping it so. `--gated`
 ships it behind the disturbance gate of `mahru_gym.policies.gate` (`"gated": true`; `load_policy`
 returns a `GatedPolicy` around the rest): evaluate it as `--policy gated:RUN`. The source may be
-a shipped name (`python -m training.ship lean --name default --gated`): its flags are kept.
+a shipped name (`python -m training.ship lean --name default --gated --replace`): its flags are
+kept.
 Every input is checked before anything is written, and the new folder is written beside the old
 one and swapped in only when complete: a failure leaves the old shipped policy as it was.
 Exit status: 0 shipped, 2 bad input or a folder it cannot write (one line naming it).
