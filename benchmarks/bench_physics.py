@@ -100,7 +100,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--states", type=positive_int, default=400, help="recorded states (env steps)")
     ap.add_argument("--repeats", type=positive_int, default=3)
-    ap.add_argument("--env-steps", type=int, default=300, help="env steps per env repeat")
+    ap.add_argument("--env-steps", type=positive_int, default=300, help="env steps per env repeat")
     args = ap.parse_args()
     env = gym.make("MahruWalkRobust-v0")
     model = env.unwrapped.session.model

@@ -46,6 +46,7 @@ from mahru_gym.evaluation import (
     spec_policies,
 )
 from mahru_gym.policies.loading import PolicyError
+from mahru_gym.walking.cli import float_list
 
 
 def rebuild_controller(spec: str, name: str, env, source: str = "the evaluation"):
@@ -140,7 +141,7 @@ def main() -> None:
     ap.add_argument("--eval", type=Path, required=True, help="training.evaluate --json output")
     ap.add_argument("--controllers", help="comma-separated names (default: all in the JSON)")
     ap.add_argument("--directions", help="comma-separated (default: the protocol's)")
-    ap.add_argument("--phases", help="comma-separated (default: the protocol's)")
+    ap.add_argument("--phases", type=float_list, help="comma-separated (default: the protocol's)")
     ap.add_argument("--json", type=Path)
     args = ap.parse_args()
     try:
@@ -153,7 +154,7 @@ def main() -> None:
     names = data.get("names", {})
     wanted = args.controllers.split(",") if args.controllers else None
     dirs = args.directions.split(",") if args.directions else list(p.push_directions)
-    phases = [float(x) for x in args.phases.split(",")] if args.phases else list(p.push_phases)
+    phases = args.phases or list(p.push_phases)
     rows = []
     print(
         "| controller | direction | phase | impulse N s | fell after s | roll | pitch | yaw change "

@@ -30,6 +30,7 @@ import json
 import math
 import time
 from multiprocessing import Pool
+from pathlib import Path
 
 import gymnasium as gym
 
@@ -136,8 +137,11 @@ def main() -> None:
         help="search in this policy's evaluation env instead (a shipped name or a folder), "
         "on the protocol's phases, trials and bisection",
     )
-    ap.add_argument("--protocol", default="configs/eval/default.yaml", help="with --policy")
-    ap.add_argument("--passes", type=int, default=2, help="with --policy: coordinate passes")
+    default = Path(__file__).resolve().parents[1] / "configs" / "eval" / "default.yaml"
+    ap.add_argument("--protocol", default=str(default), help="with --policy")
+    ap.add_argument(
+        "--passes", type=positive_int, default=2, help="with --policy: coordinate passes"
+    )
     ap.add_argument(
         "--set",
         action="append",

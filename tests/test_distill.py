@@ -656,5 +656,5 @@ def test_a_bad_key_of_the_source_config_is_named_with_its_file(tmp_path, capsys)
     argv = ["--from", src, "--run-dir", str(tmp_path / "r"), "--steps", "8", "--iterations", "0"]
     assert distill_main(argv) == 2
     err = capsys.readouterr().err
-    assert f"--from {src}: {src}/config.yaml: " in err
+    assert f"--from {src}: {src}/config.yaml (with {src}/policy.json's env): " in err
     assert "gated: true in its config.yaml" not in err  # 'no' is no true

@@ -290,7 +290,10 @@ def test_empty_folder_arguments_and_zero_counts_are_usage_errors(capsys):
 
     for main, argv in (
         (train_main, ["--config", "configs/train/smoke.yaml", "--run-dir", ""]),
+        (train_main, ["--resume", ""]),
         (ship_main, ["", "--name", "x"]),
+        (ship_main, ["calm", "--name", "x", "--plots", ""]),
+        (evaluate_main, ["--policy", "default", "--plot", ""]),
     ):
         with pytest.raises(SystemExit) as e:
             main(argv)
@@ -339,6 +342,8 @@ def test_a_bool_inside_an_action_list_is_refused():
         (["step_timing.py", "--rates", "1,nan"], "--rates: expected finite numbers"),
         (["push_failure.py", "--eval", "/nonexistent.json"], "--eval /nonexistent.json: cannot"),
         (["walk_all_paths.py", "--json", "/proc/x/y.json"], "--json: cannot write"),
+        (["push_failure.py", "--eval", "x.json", "--phases", "abc"], "--phases: expected"),
+        (["tune_stabilizer.py", "--passes", "0"], "--passes: expected an integer >= 1"),
     ],
 )
 def test_benchmark_arguments_are_usage_errors_before_any_run(argv, message):

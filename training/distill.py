@@ -266,8 +266,8 @@ def student_config(
         what = str(exc)
         if what.startswith("curriculum_start"):  # the source's policy.json curriculum_level
             where, what = folder / "policy.json", "curriculum_level" + what[16:]
-        else:
-            where = run / "config.yaml"
+        else:  # its keys, with the env of policy.json and the --torso-scale given
+            where = f"{run / 'config.yaml'} (with {folder / 'policy.json'}'s env)"
         raise ConfigError(f"--from {source}: {where}: {what}") from None
 
 

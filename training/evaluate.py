@@ -44,7 +44,7 @@ from mahru_gym.evaluation import (
     policy_spec,
     split_spec,
 )
-from mahru_gym.walking.cli import check_output_dir, check_output_path, write_output
+from mahru_gym.walking.cli import check_output_dir, check_output_path, folder_arg, write_output
 
 VIDEO_IMPULSE_NS = 10.0  # the --video push without a push part to take it from
 VIDEO_PUSH_START_S = 4.0
@@ -82,7 +82,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--no-baselines", action="store_true", help="skip zero and stabilizer")
     p.add_argument("--json", type=Path, help="write the results")
-    p.add_argument("--plot", type=Path, metavar="DIR", help="write survival plots (PNG)")
+    p.add_argument("--plot", type=folder_arg, metavar="DIR", help="write survival plots (PNG)")
     p.add_argument(
         "--video",
         type=Path,

@@ -139,7 +139,7 @@ def main(argv: list[str] | None = None) -> int:
         help="replace the shipped policy of that name (without it an existing name is refused)",
     )
     p.add_argument("--eval", type=Path, help="evaluation JSON to ship beside it")
-    p.add_argument("--plots", type=Path, help="folder of evaluation PNGs to ship beside it")
+    p.add_argument("--plots", type=folder_arg, help="folder of evaluation PNGs to ship beside it")
     p.add_argument(
         "--mirrored",
         action="store_true",

@@ -338,7 +338,7 @@ def write_run_files(
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m training.train", description=__doc__.split("\n")[0])
     p.add_argument("--config", type=Path, help="training YAML (configs/train/*.yaml)")
-    p.add_argument("--resume", type=Path, metavar="RUN_DIR", help="continue a run")
+    p.add_argument("--resume", type=folder_arg, metavar="RUN_DIR", help="continue a run")
     p.add_argument("--run-dir", type=folder_arg, help="run folder (default runs/<config name>)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -182,7 +182,7 @@ def build(verbose: bool = True, force: bool = False) -> Path:
         if short is None:
             return out
         if verbose:  # a kill inside an old copy, a full disk: compiled again
-            print(f"the cached {out} is cut short ({short}); compiling again", file=sys.stderr)
+            print(f"the cached {out} is damaged ({short}); compiling again", file=sys.stderr)
     if shutil.which(cmd[0]) is None:
         raise NativeError(
             f"no C++ compiler {cmd[0]!r} on PATH (set CXX to one executable; a wrapper with "
