@@ -30,12 +30,12 @@ import json
 import math
 import time
 from multiprocessing import Pool
-from pathlib import Path
 
 import gymnasium as gym
 
 import mahru_gym  # noqa: F401  (registers the envs)
 from mahru_gym.envs.scenarios import max_impulse
+from mahru_gym.evaluation import default_protocol_path
 from mahru_gym.policies import ClassicStabilizer, StabilizerGains, ZeroResidual
 from mahru_gym.walking.cli import positive_int
 
@@ -137,8 +137,7 @@ def main() -> None:
         help="search in this policy's evaluation env instead (a shipped name or a folder), "
         "on the protocol's phases, trials and bisection",
     )
-    default = Path(__file__).resolve().parents[1] / "configs" / "eval" / "default.yaml"
-    ap.add_argument("--protocol", default=str(default), help="with --policy")
+    ap.add_argument("--protocol", default=default_protocol_path(), help="with --policy")
     ap.add_argument(
         "--passes", type=positive_int, default=2, help="with --policy: coordinate passes"
     )

@@ -224,6 +224,14 @@ def load_push_protocol(path, phases: str, directions: str, tol_ns: float | None)
     )
 
 
+def default_protocol_path() -> str:
+    """The checkout's `configs/eval/default.yaml`, wherever a script runs from (the scripts
+    that default to it are the repository's); an installed package has no configs/: then the
+    working folder's."""
+    checkout = Path(__file__).resolve().parents[1] / "configs" / "eval" / "default.yaml"
+    return str(checkout) if checkout.is_file() else "configs/eval/default.yaml"
+
+
 def add_probe_arguments(parser, directions: str) -> None:
     """The command-line options of a push probe (`benchmarks/ablate_policy.py`,
     `step_timing.py`, `torso_lever.py`): `--directions` (default `directions`), `--phases`,
@@ -233,11 +241,7 @@ def add_probe_arguments(parser, directions: str) -> None:
     )
     parser.add_argument("--phases", default="0,0.5", help="gait phases in [0, 1)")
     parser.add_argument("--tol", type=float, help="bisection tolerance [N s] (the protocol's)")
-    # the checkout's default protocol, wherever the probe runs from (its scripts are the
-    # repository's; an installed package has no configs/: then the working folder's)
-    checkout = Path(__file__).resolve().parents[1] / "configs" / "eval" / "default.yaml"
-    default = str(checkout) if checkout.is_file() else "configs/eval/default.yaml"
-    parser.add_argument("--protocol", default=default, help="protocol YAML")
+    parser.add_argument("--protocol", default=default_protocol_path(), help="protocol YAML")
     parser.add_argument("--json", help="write the rows here")
 
 
@@ -642,7 +646,7 @@ def check_commands(env_id: str, env_kwargs: dict, p: Protocol) -> None:
     import gymnasium as gym
 
     import mahru_gym  # noqa: F401
-    from mahru_gym.sim.session import physics_steps
+    from mahru_gym.sim.session import off_steps_message
     from mahru_gym.walking.planner import check_command
 
     env = gym.make(env_id, **env_kwargs)  # not cached: the trials' envs are the workers'
@@ -652,12 +656,9 @@ def check_commands(env_id: str, env_kwargs: dict, p: Protocol) -> None:
         check_command(cmd, u.limits, u.gait, f"nominal_commands {name}")
     h = float(u.session.model.opt.timestep)
     env.close()
-    if physics_steps(p.push_duration_s, h) is None:  # a push acts on whole physics steps
-        raise ConfigError(
-            f"push_duration_s = {p.push_duration_s!r}: expected a whole number of the env's "
-            f"physics steps of {h:g} s in (0, 1] s (another duration would apply another "
-            "impulse than the one searched)"
-        )
+    off = off_steps_message("push_duration_s", p.push_duration_s, h)  # the env's physics step
+    if off is not None:
+        raise ConfigError(off)
 
 
 def evaluate(

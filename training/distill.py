@@ -265,7 +265,8 @@ def student_config(
     except ConfigError as exc:  # its level is policy.json's, every other key config.yaml's
         what = str(exc)
         if what.startswith("curriculum_start"):  # the source's policy.json curriculum_level
-            where, what = folder / "policy.json", "curriculum_level" + what[16:]
+            where = folder / "policy.json"
+            what = "curriculum_level" + what.removeprefix("curriculum_start")
         else:  # its keys, with the env of policy.json and the --torso-scale given
             where = f"{run / 'config.yaml'} (with {folder / 'policy.json'}'s env)"
         raise ConfigError(f"--from {source}: {where}: {what}") from None

@@ -115,10 +115,14 @@ def make_env_fn(
     return _init
 
 
-NOT_PINNED = (
-    "the processes are left to the OS scheduler (fewer CPUs than processes, no affinity call "
-    "on this OS, or MAHRU_GYM_PIN_CPUS=0)"
-)
+def note_unpinned(pinned: bool) -> None:
+    """`pin_cpus: true` that pinned nothing says why it could not."""
+    if not pinned:
+        print(
+            "note: pin_cpus: the processes are left to the OS scheduler (fewer CPUs than "
+            "processes, no affinity call on this OS, or MAHRU_GYM_PIN_CPUS=0)",
+            file=sys.stderr,
+        )
 
 
 def make_vec_env(cfg: TrainConfig, kwargs: dict, n: int, seed: int):
@@ -148,8 +152,8 @@ def make_vec_env(cfg: TrainConfig, kwargs: dict, n: int, seed: int):
             with contextlib.suppress(Exception):  # workers may have died of it
                 venv.close()
             raise Interrupted(interrupt.signum)
-        if cfg.pin_cpus and not pin_to_cpus([p.pid for p in venv.processes]):
-            print(f"note: pin_cpus: {NOT_PINNED}", file=sys.stderr)
+        if cfg.pin_cpus:
+            note_unpinned(bool(pin_to_cpus([p.pid for p in venv.processes])))
         return venv
     if cfg.vec_env == "batched" and n > 1:
         workers = min(n, cfg.n_workers or os.cpu_count() or 1)
@@ -157,8 +161,8 @@ def make_vec_env(cfg: TrainConfig, kwargs: dict, n: int, seed: int):
         venv = BatchedSubprocVecEnv(
             fns, n_workers=workers, in_main=cfg.step_in_main, pin_cpus=cfg.pin_cpus
         )
-        if cfg.pin_cpus and not venv.pinned:
-            print(f"note: pin_cpus: {NOT_PINNED}", file=sys.stderr)
+        if cfg.pin_cpus:
+            note_unpinned(venv.pinned)
         return venv
     return DummyVecEnv(fns)
 

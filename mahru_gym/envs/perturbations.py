@@ -16,7 +16,7 @@ from mahru_gym.config import finite_float, real_array, short_repr
 from mahru_gym.envs.config import EnvConfig
 from mahru_gym.errors import ConfigError
 from mahru_gym.robot.names import FOOT_GEOMS
-from mahru_gym.sim.session import physics_steps
+from mahru_gym.sim.session import off_steps_message, physics_steps
 from mahru_gym.walking.footsteps import mean_heading, wrap_angle
 
 
@@ -99,13 +99,9 @@ class PushQueue:
             )
         if not 0 < duration_s <= 5.0:
             raise ConfigError(f"duration_s = {duration_s!r} is out of range; allowed (0, 5] s")
-        h = self.timestep_s
-        if physics_steps(float(duration_s), h) is None:
-            raise ConfigError(
-                f"duration_s = {duration_s!r}: expected a whole number of physics steps of "
-                f"{h:g} s in (0, 5] s (the force acts on whole steps: another duration would "
-                "apply another impulse than force x duration)"
-            )
+        off = off_steps_message("duration_s", duration_s, self.timestep_s)
+        if off is not None:
+            raise ConfigError(f"{off}; allowed (0, 5] s")
         if frame not in ("heading", "world"):
             raise ConfigError(f"frame = {frame!r}; allowed: 'heading', 'world'")
         if finite_float(start_s) is None:

@@ -236,6 +236,19 @@ def physics_steps(duration_s: float, timestep_s: float) -> int | None:
     return k if k >= 1 and abs(n - k) <= 1e-3 else None
 
 
+def off_steps_message(name: str, duration_s, timestep_s: float) -> str | None:
+    """None where the push duration `duration_s` [s] is a whole number of physics steps
+    (`physics_steps`), else the error's text, naming `name` (for `WalkSession.push`, the env's
+    `schedule_push` and an evaluation protocol alike)."""
+    if physics_steps(float(duration_s), timestep_s) is not None:
+        return None
+    return (
+        f"{name} = {short_repr(duration_s)}: expected a whole number of physics steps of "
+        f"{timestep_s:g} s (the force acts on whole steps: another duration would apply another "
+        "impulse than force x duration)"
+    )
+
+
 class WalkSession:
     """A simulated MAHRU-R walking open loop on the paper's pattern.
 
@@ -495,11 +508,7 @@ class WalkSession:
         h = float(self.model.opt.timestep)
         n = physics_steps(float(duration_s), h)
         if n is None:
-            raise SessionError(
-                f"duration_s = {short_repr(duration_s)}: expected a whole number of physics steps "
-                f"of {h:g} s (the force acts on whole steps: another duration would apply "
-                "another impulse than force x duration)"
-            )
+            raise SessionError(off_steps_message("duration_s", duration_s, h))
         now = float(self.data.time)
         if _seconds(t_start_s, "t_start_s", ">= 0") < now - 1e-9:
             raise SessionError(
@@ -594,7 +603,6 @@ class WalkSession:
         pelvis_offset = _vector(pelvis_offset, 2, "pelvis_offset")
         pelvis_offset_rate = _vector(pelvis_offset_rate, 2, "pelvis_offset_rate")
         offsets = (com_offset, com_offset_vel, com_offset_acc, pelvis_offset, pelvis_offset_rate)
-        t_before = float(self.data.time)
         if self._episode_latency_s is None:
             self._episode_latency_s = self._latency_s
             self._delay_steps = int(round(self._latency_s * self.config.physics_hz))
@@ -654,8 +662,9 @@ class WalkSession:
         self.end = self._check(tick)
         if self.end is not None and self.end.detail.startswith(MUJOCO_WARNING):
             # MuJoCo has reset its data inside the tick, its clock too: the tick's time is the
-            # one it reached (the state itself is MuJoCo's reset, and the episode over)
-            self.data.time = t_before + self.config.substeps * float(self.model.opt.timestep)
+            # one it reached, its physics steps since reset (the state itself is MuJoCo's reset,
+            # and the episode over)
+            self.data.time = self._substep * float(self.model.opt.timestep)
             tick = dataclasses.replace(tick, sim_time=float(self.data.time))
         return tick
 
