@@ -8,7 +8,9 @@ contacts are realistic) for the number of physics substeps of one env step, with
 sensors on every step (its default) and on the last one only (as the env runs them), and the
 ratio env step / raw physics; policy rates 50 and 100 Hz; the parts of an env step, with the
 physics timed in place (so "ratio total / physics" is the ratio on the states the walk really
-visits); SB3 `DummyVecEnv(2)` and `SubprocVecEnv(2)` (total env steps/s, one BLAS thread per
+visits); the env step against its own physics replayed raw (`replayed_physics`: the same
+walk's `mj_step` calls, each from its recorded state, timed back to back outside the env: the
+raw physics of the same substeps, on the same model and the same states); SB3 `DummyVecEnv(2)` and `SubprocVecEnv(2)` (total env steps/s, one BLAS thread per
 worker), and on the exploration with the foothold and timing residuals (what the shipped recipe
 trains) also `mahru_gym.vec_env.BatchedSubprocVecEnv` with 2, 4 and 8 envs over one worker per
 CPU; Gymnasium `Humanoid-v5` for scale. Medians over `--repeats`.
@@ -92,6 +94,151 @@ def raw_physics(env, n_mj: int, n_sub: int | None = None) -> float:
     dt = (time.perf_counter() - t) / n_mj
     mujoco.mj_copyData(d, m, saved)
     return dt
+
+
+_STATE = int(mujoco.mjtState.mjSTATE_INTEGRATION)  # everything mj_step reads, warm start too
+_PHYSICS = int(mujoco.mjtState.mjSTATE_PHYSICS)  # what mj_step writes: qpos, qvel, act, ...
+
+
+def replayed_physics(
+    env, steps: int, mode: str, seed: int = 0, chunk: int = 50
+) -> dict[str, float]:
+    """The env step against its own physics replayed raw: "the raw `mj_step` time of the same
+    number of substeps on the same model", on the very states the walk visits, in one run.
+
+    Two envs of the one spec walk the same seeded episodes with the same actions (the same
+    trajectory: checked by where their episodes end), `chunk` env steps at a time: `env` as users
+    step it (each `env.step` timed, nothing hooked; resets not counted), then its twin with every
+    physics call of its session recorded, MuJoCo's whole integration state (`mjSTATE_INTEGRATION`:
+    the state, controls, applied forces, warm start) and the call's step count and sensor flag
+    (`mj_step` on the Python path, the compiled segments and ticks, with their `ctrl`, on the
+    `native_ik` one), and right after that the recorded calls replayed back to back: the state
+    restored (not timed), the same `mj_step` call (the sensor stage off where the session had it
+    off) timed alone. So the env and its physics are timed a few milliseconds apart, and this
+    VM's drifting speed moves both. The replay must end where the walk did, bit for bit, or it
+    raises. Returns the means per env step [us] of both and their ratio (`ratio env /
+    replayed`), and the median of the per-step ratios."""
+    import mahru_gym.sim.session as ses
+
+    twin = gym.make(env.spec)
+    u, w = env.unwrapped, twin.unwrapped
+    rng = np.random.default_rng(seed)
+    actions = [draw(rng, mode, env.action_space.shape) for _ in range(steps)]
+    m, d = w.model, w.data
+    size, n_phys = mujoco.mj_stateSize(m, _STATE), mujoco.mj_stateSize(m, _PHYSICS)
+    calls: list[tuple[int, np.ndarray | None, int, int]] = []  # (env step, state, flags, nstep)
+    cur = [0]
+    sensor_off = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+
+    class _Mj:  # the session's `mujoco`, its mj_step recorded (on during the twin's steps)
+        def __getattr__(self, name):
+            return getattr(mujoco, name)
+
+        @staticmethod
+        def mj_step(model, data, nstep=1):
+            s = np.empty(size)
+            mujoco.mj_getState(model, data, s, _STATE)
+            calls.append((cur[0], s, int(model.opt.disableflags), nstep))
+            mujoco.mj_step(model, data, nstep=nstep)
+
+    def segments(k: int, last: bool, sensors: bool) -> list[tuple[int, int]]:
+        # `WalkSession._advance`'s calls for a compiled segment: (disable flags, nstep)
+        flags = int(m.opt.disableflags)
+        if sensors:
+            return [(flags, k)]
+        n_off = k - 1 if last else k
+        out = [(flags | sensor_off, n_off)] if n_off else []
+        return out + ([(flags, 1)] if last else [])
+
+    def record_segment(data, k, last, sensors) -> None:
+        s = np.empty(size)
+        mujoco.mj_getState(m, data, s, _STATE)
+        for flags, n in segments(k, last, sensors):
+            calls.append((cur[0], s, flags, n))
+            s = None  # the segment's next call goes on from where its first ended
+
+    replay_s = np.zeros(steps)
+
+    def replay() -> None:
+        saved = np.empty(size)
+        mujoco.mj_getState(m, d, saved, _STATE)
+        walked, replayed = np.empty(n_phys), np.empty(n_phys)
+        mujoco.mj_getState(m, d, walked, _PHYSICS)
+        flags0 = m.opt.disableflags
+        try:
+            for step, state, flags, nstep in calls:
+                if state is not None:  # (None: the call goes on from the one before)
+                    mujoco.mj_setState(m, d, state, _STATE)
+                m.opt.disableflags = flags
+                t = time.perf_counter()
+                mujoco.mj_step(m, d, nstep=nstep)
+                replay_s[step] += time.perf_counter() - t
+            # the replay ends where the walk did, bit for bit: else the recording missed
+            # something the physics reads, and the replayed physics is another walk's
+            mujoco.mj_getState(m, d, replayed, _PHYSICS)
+            if calls and not np.array_equal(walked, replayed):
+                raise RuntimeError("the replayed physics parted from the walk's own")
+        finally:
+            m.opt.disableflags = flags0
+            mujoco.mj_setState(m, d, saved, _STATE)
+        calls.clear()
+
+    env_s, ends, ends_twin = np.zeros(steps), [], []
+    env.reset(seed=seed)
+    twin.reset(seed=seed)  # (a session's compiled physics is built at its first reset)
+    native_sim = getattr(w.session, "_native_sim", None)
+    if native_sim is not None:
+        real_adv, real_tick = native_sim.advance, native_sim.tick
+
+        def advance(model, data, k, last, sensors):
+            record_segment(data, k, last, sensors)
+            return real_adv(model, data, k, last, sensors)
+
+        def tick(model, data, ctrl, k, sensors):
+            data.ctrl[:] = ctrl  # (the tick writes it first: the state its physics starts in)
+            record_segment(data, k, True, sensors)
+            return real_tick(model, data, ctrl, k, sensors)
+
+        native_sim.advance, native_sim.tick = advance, tick
+    try:
+        for start in range(0, steps, chunk):
+            idx = range(start, min(start + chunk, steps))
+            for i in idx:  # the env, timed
+                t = time.perf_counter()
+                _, _, term, trunc, _ = env.step(actions[i])
+                env_s[i] = time.perf_counter() - t
+                if term or trunc:
+                    ends.append(i)
+                    env.reset()
+            ses.mujoco = _Mj()
+            try:
+                for i in idx:  # its twin, recorded; replayed before a reset (its terrain)
+                    cur[0] = i
+                    _, _, term, trunc, _ = twin.step(actions[i])
+                    if term or trunc:
+                        ends_twin.append(i)
+                        replay()
+                        twin.reset()
+            finally:
+                ses.mujoco = mujoco
+            replay()
+    finally:
+        if native_sim is not None:
+            native_sim.__dict__.pop("advance", None)
+            native_sim.__dict__.pop("tick", None)
+        twin.close()
+    if ends_twin != ends:
+        raise RuntimeError(f"the twin's walk parted from the timed one: {ends_twin} vs {ends}")
+    if not replay_s.all():
+        raise RuntimeError(f"no physics recorded in {int((replay_s == 0).sum())} env steps")
+    env_us, raw_us = 1e6 * env_s, 1e6 * replay_s
+    return {
+        "env_step_us": float(env_us.mean()),
+        "replayed_physics_us": float(raw_us.mean()),
+        "ratio env / replayed": float(env_us.mean() / raw_us.mean()),
+        "median of per-step ratios": float(np.median(env_us / raw_us)),
+        "episodes ended": len(ends),
+    }
 
 
 def run_vec(kind: str, make, n_envs: int, steps: int, mode: str = "zero") -> float:
@@ -303,6 +450,27 @@ def main() -> None:
         "rough, exploration, foothold + timing": env_parts(both, args.steps, "explore"),
     }
     rows["parts_us_per_env_step"] = parts
+    # the issue's measure on the walk's own states: each env step against its own physics
+    # replayed raw (`replayed_physics`), in this run; medians over the repeats
+    replays = {}
+    for name, env, mode in (
+        ("flat, zero action", flat, "zero"),
+        ("rough, random action", rough, "uniform"),
+        ("rough, exploration", rough, "explore"),
+    ):
+        reps = [replayed_physics(env, args.steps, mode, seed=r) for r in range(args.repeats)]
+        replays[name] = {k: statistics.median(r[k] for r in reps) for k in reps[0]}
+        replays[name]["all ratios"] = [r["ratio env / replayed"] for r in reps]
+    rows["replayed_physics"] = replays
+    print("| env step against its physics replayed raw | env step [us] | replayed [us] | ratio "
+          "(all repeats) | median of per-step ratios |")
+    print("|---|---|---|---|---|")
+    for name, r in replays.items():
+        every = " / ".join(f"{x:.2f}" for x in r["all ratios"])
+        print(f"| {name} | {r['env_step_us']:.0f} | {r['replayed_physics_us']:.0f} | "
+              f"**{r['ratio env / replayed']:.2f}x** ({every}) | "
+              f"{r['median of per-step ratios']:.2f}x |")
+    print()
     print("\n| part [us per env step, median] | " + " | ".join(parts) + " |")
     print("|---|" + "---|" * len(parts))
     for k in next(iter(parts.values())):
@@ -332,7 +500,7 @@ def main() -> None:
     ]["steps_per_s"]
     print("\n| benchmark | env steps/s | note |\n|---|---|---|")
     for name, r in rows.items():
-        if name == "parts_us_per_env_step":
+        if name in ("parts_us_per_env_step", "replayed_physics"):
             continue
         if "mj_step_us" in r:
             ratio = r["ratio_env_over_physics"]

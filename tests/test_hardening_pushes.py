@@ -329,7 +329,11 @@ def test_a_bool_inside_an_action_list_is_refused():
     """NumPy casts [True, 0.0, ...] to numbers: the bool was taken as 1.0."""
     env = gym.make("MahruWalk-v1", episode_s=1.0)
     env.reset(seed=0)
-    for bad in ([True, 0, 0, 0, 0, 0], (0.0, np.bool_(False), 0, 0, 0, 0)):
+    for bad in (
+        [True, 0, 0, 0, 0, 0],
+        (0.0, np.bool_(False), 0, 0, 0, 0),
+        [0.0, 0, np.array(True), 0, 0, 0],  # a 0-d bool array: NumPy casts it too
+    ):
         with pytest.raises(SessionError, match="got a bool among them"):
             env.step(bad)
     env.step([0.0, 0, 0, 0, 0, 0])  # numbers in a list: fine

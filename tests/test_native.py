@@ -817,3 +817,12 @@ def test_native_observation_step_equals_the_step_by_step_one_bit_for_bit(built, 
     slip_n = u._observe_native()[1]["slip"]
     u.np_random.bit_generator.state = state
     assert np.isnan(slip_n) and np.isnan(u._observe_python()[1]["slip"])
+
+
+def test_native_cli_path_refuses_force(capsys):
+    """`path --force` was accepted and ignored (it compiles nothing): a usage error naming it."""
+    with pytest.raises(SystemExit) as e:
+        native_main(["path", "--force"])
+    assert e.value.code == 2
+    assert "--force applies to build only" in capsys.readouterr().err
+    assert native_main(["path"]) == 0

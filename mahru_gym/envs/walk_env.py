@@ -506,7 +506,7 @@ class MahruWalkEnv(gym.Env):
             ) from None
         got = None if raw.dtype.kind in "fiu" else f"{raw.dtype} values"  # no bool, complex, str
         if got is None and isinstance(action, (list, tuple)):  # [True, 0.0]: NumPy casts it
-            if any(isinstance(x, (bool, np.bool_)) for x in action):
+            if any(np.asarray(x).dtype == np.bool_ for x in action):  # (0-d arrays too)
                 got = "a bool among them"
         if got is not None:
             raise SessionError(

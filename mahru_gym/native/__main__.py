@@ -17,6 +17,8 @@ def main(argv: list[str] | None = None) -> int:
         "--force", action="store_true", help="build: compile again and replace a cached build"
     )
     args = ap.parse_args(argv)
+    if args.force and args.command != "build":
+        ap.error("--force applies to build only (path compiles nothing)")
     try:
         print(build(force=args.force) if args.command == "build" else build_path())
     except NativeError as exc:
