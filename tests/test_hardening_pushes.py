@@ -362,3 +362,21 @@ def test_benchmark_arguments_are_usage_errors_before_any_run(argv, message):
     )
     assert out.returncode == 2 and message in out.stderr, out.stderr
     assert "Traceback" not in out.stderr
+
+
+def test_a_push_shorter_than_a_policy_step_is_in_that_steps_info():
+    """info["push"] was set only while a push acted at the step's end: a 5 ms push inside a
+    20 ms policy step acted on the robot and never appeared (only `last_push` had it)."""
+    env = gym.make("MahruWalk-v1", episode_s=2.0)
+    env.reset(seed=0)
+    zero = np.zeros(env.action_space.shape, np.float32)
+    env.step(zero)  # t = 0.02 s
+    env.unwrapped.schedule_push((40.0, 0.0, 0.0), 0.005, start_s=0.025, frame="world")
+    pushes = [env.step(zero)[4]["push"] for _ in range(3)]
+    assert pushes[0] is not None and pushes[0]["start_s"] == pytest.approx(0.025)
+    assert pushes[0]["impulse_ns"] == pytest.approx(0.2)
+    assert pushes[1] is None and pushes[2] is None  # over: not reported again
+    # one across a step's end: in the step it acts at the end of, as before (not in the next,
+    # where it ends 5 ms in)
+    env.unwrapped.schedule_push((40.0, 0.0, 0.0), 0.01, start_s=0.095, frame="world")
+    assert [env.step(zero)[4]["push"] is not None for _ in range(3)] == [True, False, False]

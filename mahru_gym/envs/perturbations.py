@@ -82,6 +82,7 @@ class PushQueue:
             draw_push(rng, config, 0.0, timestep_s) if config.pushes else None
         )
         self.info: dict | None = None
+        self.released = 0  # pushes handed to the session so far (a step's info reads its count)
 
     def schedule(self, force_n, duration_s: float, start_s: float, frame: str, now_s: float):
         """Validate and queue a push (see `MahruWalkEnv.schedule_push`)."""
@@ -144,6 +145,7 @@ class PushQueue:
             world = np.array([c * fx + s * fy, -s * fx + c * fy, f[2]])
             t0 = max(start, session.sim_time)
             session.push(body_id, world, t0, dur)
+            self.released += 1
             self.info = {
                 "force_n": world.tolist(),
                 "duration_s": dur,

@@ -69,7 +69,8 @@ support polygon, clipped margin), foot_slip (speed of loaded feet), action, acti
 `failure` (None or "fell"/"diverged"), `failure_detail`, `reward_terms`, `sim_time` [s],
 `gait_phase` (0 at each right-foot lift-off, 0.5 at each left-foot lift-off, linear in time in
 between; 0 before the first lift-off), `support` (0 double, 1 left, 2 right), `push` (None or
-`force_n`, `duration_s`, `impulse_ns`, `direction_rad` of the active push), `foothold_clipped`,
+`force_n`, `duration_s`, `impulse_ns`, `direction_rad`, `start_s` of the push acting at the
+step's end, or of one that began in the step, also one shorter than the step), `foothold_clipped`,
 `command`, `calm` (a `calm_episode_prob` episode: no pushes, flat ground, nominal model).
 
 ## Arguments
@@ -435,6 +436,7 @@ class MahruWalkEnv(gym.Env):
         self._last_ssp: tuple[int, float] | None = None  # (support, start time) of the last SSP
         self._foothold = FootholdResidual(c.foothold_cutoff, 1.0 - self.gait.swing_horizontal_delay)
         self._foothold_clipped = False
+        self._released_before = 0
         self._started = True
         obs, aux = self._observe()
         info = self._info(None, {}, aux)
@@ -498,6 +500,7 @@ class MahruWalkEnv(gym.Env):
             raise SessionError("step: call reset() first")
         if self.session.end is not None:
             raise SessionError(f"step: the episode has ended ({self.session.end}); call reset()")
+        self._released_before = self._pushes.released  # (info["push"]: one begun in this step)
         try:
             raw = np.asarray(action)
         except (TypeError, ValueError, OverflowError) as exc:  # ragged, unconvertible
@@ -763,7 +766,9 @@ class MahruWalkEnv(gym.Env):
         return out
 
     def _info(self, end, terms: dict, aux: dict) -> dict:
-        active = self.session.active_pushes()
+        # the last push while one acts at the step's end, or one that began within the step
+        # (a push shorter than a policy step has ended by then)
+        active = self.session.active_pushes() or self._pushes.released != self._released_before
         return {
             "failure": end.reason.value if end is not None and end.reason.is_failure else None,
             "failure_detail": str(end) if end is not None else None,
