@@ -97,7 +97,8 @@ def raw_physics(env, n_mj: int, n_sub: int | None = None) -> float:
 
 
 _STATE = int(mujoco.mjtState.mjSTATE_INTEGRATION)  # everything mj_step reads, warm start too
-_PHYSICS = int(mujoco.mjtState.mjSTATE_PHYSICS)  # what mj_step writes: qpos, qvel, act, ...
+# what mj_step writes and nothing else between its calls: qpos, qvel, act, ..., the warm start
+_CHECKED = int(mujoco.mjtState.mjSTATE_PHYSICS) | int(mujoco.mjtState.mjSTATE_WARMSTART)
 
 
 def replayed_physics(
@@ -107,7 +108,8 @@ def replayed_physics(
     number of substeps on the same model", on the very states the walk visits, in one run.
 
     Two envs of the one spec walk the same seeded episodes with the same actions (the same
-    trajectory: checked by where their episodes end), `chunk` env steps at a time: `env` as users
+    trajectory: their observations, rewards and ends checked step by step, bit for bit), `chunk`
+    env steps at a time: `env` as users
     step it (each `env.step` timed, nothing hooked; resets not counted), then its twin with every
     physics call of its session recorded, MuJoCo's whole integration state (`mjSTATE_INTEGRATION`:
     the state, controls, applied forces, warm start) and the call's step count and sensor flag
@@ -115,8 +117,10 @@ def replayed_physics(
     `native_ik` one), and right after that the recorded calls replayed back to back: the state
     restored (not timed), the same `mj_step` call (the sensor stage off where the session had it
     off) timed alone. So the env and its physics are timed a few milliseconds apart, and this
-    VM's drifting speed moves both. The replay must end where the walk did, bit for bit, or it
-    raises. Returns the means per env step [us] of both and their ratio (`ratio env /
+    VM's drifting speed moves both. Each replayed call must end, bit for bit, where the next one
+    was recorded to start (qpos, qvel, act, warm start...), and the last where the walk is, or
+    it raises: a recording that misses what the physics reads is caught at the next call. Steps
+    without physics (a non-finite command ends one before any) are left out. Returns the means per env step [us] of both and their ratio (`ratio env /
     replayed`), and the median of the per-step ratios."""
     import mahru_gym.sim.session as ses
 
@@ -125,7 +129,8 @@ def replayed_physics(
     rng = np.random.default_rng(seed)
     actions = [draw(rng, mode, env.action_space.shape) for _ in range(steps)]
     m, d = w.model, w.data
-    size, n_phys = mujoco.mj_stateSize(m, _STATE), mujoco.mj_stateSize(m, _PHYSICS)
+    size, n_check = mujoco.mj_stateSize(m, _STATE), mujoco.mj_stateSize(m, _CHECKED)
+    walked_here = np.empty(n_check)
     calls: list[tuple[int, np.ndarray | None, int, int]] = []  # (env step, state, flags, nstep)
     cur = [0]
     sensor_off = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
@@ -162,28 +167,37 @@ def replayed_physics(
     def replay() -> None:
         saved = np.empty(size)
         mujoco.mj_getState(m, d, saved, _STATE)
-        walked, replayed = np.empty(n_phys), np.empty(n_phys)
-        mujoco.mj_getState(m, d, walked, _PHYSICS)
+        walked, replayed = np.empty(n_check), np.empty(n_check)
+        mujoco.mj_getState(m, d, walked, _CHECKED)
         flags0 = m.opt.disableflags
         try:
-            for step, state, flags, nstep in calls:
+            for j, (step, state, flags, nstep) in enumerate(calls):
                 if state is not None:  # (None: the call goes on from the one before)
+                    if j:  # the call before ended where this one was recorded to start
+                        mujoco.mj_getState(m, d, replayed, _CHECKED)
                     mujoco.mj_setState(m, d, state, _STATE)
+                    if j:
+                        mujoco.mj_getState(m, d, walked_here, _CHECKED)
+                        if not np.array_equal(replayed, walked_here):
+                            raise RuntimeError(
+                                f"the replayed physics parted from the walk's own before env "
+                                f"step {step}: the recording missed something the physics reads"
+                            )
                 m.opt.disableflags = flags
                 t = time.perf_counter()
                 mujoco.mj_step(m, d, nstep=nstep)
                 replay_s[step] += time.perf_counter() - t
-            # the replay ends where the walk did, bit for bit: else the recording missed
-            # something the physics reads, and the replayed physics is another walk's
-            mujoco.mj_getState(m, d, replayed, _PHYSICS)
+            # and the last call ended where the walk is now, bit for bit
+            mujoco.mj_getState(m, d, replayed, _CHECKED)
             if calls and not np.array_equal(walked, replayed):
-                raise RuntimeError("the replayed physics parted from the walk's own")
+                raise RuntimeError("the replayed physics parted from the walk's own at its end")
         finally:
             m.opt.disableflags = flags0
             mujoco.mj_setState(m, d, saved, _STATE)
         calls.clear()
 
     env_s, ends, ends_twin = np.zeros(steps), [], []
+    walks: tuple[list, list] = ([], [])  # per step: (observation, reward, ends) of env, twin
     env.reset(seed=seed)
     twin.reset(seed=seed)  # (a session's compiled physics is built at its first reset)
     native_sim = getattr(w.session, "_native_sim", None)
@@ -205,8 +219,9 @@ def replayed_physics(
             idx = range(start, min(start + chunk, steps))
             for i in idx:  # the env, timed
                 t = time.perf_counter()
-                _, _, term, trunc, _ = env.step(actions[i])
+                obs, reward, term, trunc, _ = env.step(actions[i])
                 env_s[i] = time.perf_counter() - t
+                walks[0].append((obs, reward, term, trunc))
                 if term or trunc:
                     ends.append(i)
                     env.reset()
@@ -214,7 +229,8 @@ def replayed_physics(
             try:
                 for i in idx:  # its twin, recorded; replayed before a reset (its terrain)
                     cur[0] = i
-                    _, _, term, trunc, _ = twin.step(actions[i])
+                    obs, reward, term, trunc, _ = twin.step(actions[i])
+                    walks[1].append((obs, reward, term, trunc))
                     if term or trunc:
                         ends_twin.append(i)
                         replay()
@@ -227,17 +243,21 @@ def replayed_physics(
             native_sim.__dict__.pop("advance", None)
             native_sim.__dict__.pop("tick", None)
         twin.close()
-    if ends_twin != ends:
-        raise RuntimeError(f"the twin's walk parted from the timed one: {ends_twin} vs {ends}")
-    if not replay_s.all():
-        raise RuntimeError(f"no physics recorded in {int((replay_s == 0).sum())} env steps")
-    env_us, raw_us = 1e6 * env_s, 1e6 * replay_s
+    for i, (a, b) in enumerate(zip(*walks)):  # the same walk, step by step, bit for bit
+        if not (np.array_equal(a[0], b[0]) and a[1:] == b[1:]):
+            raise RuntimeError(f"the twin's walk parted from the timed one at env step {i}")
+    # a step without physics (a non-finite command ends it before any) is left out of both
+    with_physics = replay_s > 0
+    if not with_physics.any():
+        raise RuntimeError("no physics recorded")
+    env_us, raw_us = 1e6 * env_s[with_physics], 1e6 * replay_s[with_physics]
     return {
         "env_step_us": float(env_us.mean()),
         "replayed_physics_us": float(raw_us.mean()),
         "ratio env / replayed": float(env_us.mean() / raw_us.mean()),
         "median of per-step ratios": float(np.median(env_us / raw_us)),
         "episodes ended": len(ends),
+        "steps without physics": int((~with_physics).sum()),
     }
 
 
@@ -462,8 +482,10 @@ def main() -> None:
         replays[name] = {k: statistics.median(r[k] for r in reps) for k in reps[0]}
         replays[name]["all ratios"] = [r["ratio env / replayed"] for r in reps]
     rows["replayed_physics"] = replays
-    print("| env step against its physics replayed raw | env step [us] | replayed [us] | ratio "
-          "(all repeats) | median of per-step ratios |")
+    print("(medians over the repeats, each column its own: the ratio is not the two columns' "
+          "quotient)\n")
+    print("| env step against its physics replayed raw | env step [us] | replayed [us] | ratio env "
+          "/ replayed (each repeat's) | median of per-step ratios |")
     print("|---|---|---|---|---|")
     for name, r in replays.items():
         every = " / ".join(f"{x:.2f}" for x in r["all ratios"])

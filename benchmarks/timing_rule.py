@@ -105,7 +105,9 @@ class TimingAfterPush:
             if self.torso is not None:
                 self.torso.observe([{"sim_time": 0.0}], [True])
         self._last_t = t
-        push = u.last_push if u.session.active_pushes() else None  # = the step's info["push"]
+        # the step's info["push"] for pushes as long as a policy step or longer (a shorter one
+        # is in the info of its step only)
+        push = u.last_push if u.session.active_pushes() else None
         if self.torso is not None:  # pushes fed only with a lean: else it never acts
             self.torso.observe([{"sim_time": t, "push": push if self.leans else None}], [False])
             obs = self.torso.source_obs(np.asarray(obs)[None])[0]

@@ -380,3 +380,25 @@ def test_a_push_shorter_than_a_policy_step_is_in_that_steps_info():
     # where it ends 5 ms in)
     env.unwrapped.schedule_push((40.0, 0.0, 0.0), 0.01, start_s=0.095, frame="world")
     assert [env.step(zero)[4]["push"] is not None for _ in range(3)] == [True, False, False]
+
+
+def test_a_push_released_for_a_start_the_step_never_reached_is_not_reported():
+    """A step that ends diverged (a non-finite servo command) before a push released in it
+    begins: the push never acted, so it is not the step's info["push"]."""
+    env = gym.make("MahruWalk-v1", episode_s=2.0)
+    env.reset(seed=0)
+    zero = np.zeros(env.action_space.shape, np.float32)
+    env.step(zero)
+    u = env.unwrapped
+    u.schedule_push((40.0, 0.0, 0.0), 0.005, start_s=0.035, frame="world")
+    compute_at = u.session.controller.compute_at
+
+    def non_finite(*args, **kwargs):
+        out = compute_at(*args, **kwargs)
+        out.ctrl[:] = np.nan
+        return out
+
+    u.session.controller.compute_at = non_finite
+    _, _, terminated, _, info = env.step(zero)
+    assert terminated and info["failure"] == "diverged"
+    assert info["sim_time"] < 0.035 and info["push"] is None

@@ -767,8 +767,12 @@ class MahruWalkEnv(gym.Env):
 
     def _info(self, end, terms: dict, aux: dict) -> dict:
         # the last push while one acts at the step's end, or one that began within the step
-        # (a push shorter than a policy step has ended by then)
-        active = self.session.active_pushes() or self._pushes.released != self._released_before
+        # (a push shorter than a policy step has ended by then; one released for a start the
+        # step never reached, as it ended diverged, did not act)
+        active = self.session.active_pushes() or (
+            self._pushes.released != self._released_before
+            and self._pushes.info["start_s"] < self.sim_time - 1e-9
+        )
         return {
             "failure": end.reason.value if end is not None and end.reason.is_failure else None,
             "failure_detail": str(end) if end is not None else None,
