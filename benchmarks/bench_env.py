@@ -10,10 +10,11 @@ ratio env step / raw physics; policy rates 50 and 100 Hz; the parts of an env st
 physics timed in place (so "ratio total / physics" is the ratio on the states the walk really
 visits); the env step against its own physics replayed raw (`replayed_physics`: the same
 walk's `mj_step` calls, each from its recorded state, timed back to back outside the env: the
-raw physics of the same substeps, on the same model and the same states); SB3 `DummyVecEnv(2)` and `SubprocVecEnv(2)` (total env steps/s, one BLAS thread per
-worker), and on the exploration with the foothold and timing residuals (what the shipped recipe
-trains) also `mahru_gym.vec_env.BatchedSubprocVecEnv` with 2, 4 and 8 envs over one worker per
-CPU; Gymnasium `Humanoid-v5` for scale. Medians over `--repeats`.
+raw physics of the same substeps, on the same model and the same states); SB3
+`DummyVecEnv(2)` and `SubprocVecEnv(2)` (total env steps/s, one BLAS thread per worker), and
+on the exploration with the foothold and timing residuals (what the shipped recipe trains) also
+`mahru_gym.vec_env.BatchedSubprocVecEnv` with 2, 4 and 8 envs over one worker per CPU;
+Gymnasium `Humanoid-v5` for scale. Medians over `--repeats`.
 
     .venv/bin/python benchmarks/bench_env.py [--steps N] [--repeats R] [--json FILE] [--native-ik]
 
@@ -96,6 +97,17 @@ def raw_physics(env, n_mj: int, n_sub: int | None = None) -> float:
     return dt
 
 
+class MujocoWithStep:
+    """The `mujoco` module with another `mj_step` (swapped in for `mahru_gym.sim.session`'s
+    `mujoco`, whose `mj_step` calls, `step_without_sensors`' too, are the session's physics)."""
+
+    def __init__(self, mj_step) -> None:
+        self.mj_step = mj_step
+
+    def __getattr__(self, name):
+        return getattr(mujoco, name)
+
+
 _STATE = int(mujoco.mjtState.mjSTATE_INTEGRATION)  # everything mj_step reads, warm start too
 # what mj_step writes and nothing else between its calls: qpos, qvel, act, ..., the warm start
 _CHECKED = int(mujoco.mjtState.mjSTATE_PHYSICS) | int(mujoco.mjtState.mjSTATE_WARMSTART)
@@ -108,24 +120,24 @@ def replayed_physics(
     number of substeps on the same model", on the very states the walk visits, in one run.
 
     Two envs of the one spec walk the same seeded episodes with the same actions (the same
-    trajectory: their observations, rewards and ends checked step by step, bit for bit), `chunk`
-    env steps at a time: `env` as users
-    step it (each `env.step` timed, nothing hooked; resets not counted), then its twin with every
-    physics call of its session recorded, MuJoCo's whole integration state (`mjSTATE_INTEGRATION`:
-    the state, controls, applied forces, warm start) and the call's step count and sensor flag
-    (`mj_step` on the Python path, the compiled segments and ticks, with their `ctrl`, on the
-    `native_ik` one), and right after that the recorded calls replayed back to back: the state
-    restored (not timed), the same `mj_step` call (the sensor stage off where the session had it
-    off) timed alone. So the env and its physics are timed a few milliseconds apart, and this
-    VM's drifting speed moves both. Each replayed call must end, bit for bit, where the next one
-    was recorded to start (qpos, qvel, act, warm start...), and the last where the walk is, or
-    it raises: a recording that misses what the physics reads is caught at the next call. Steps
-    without physics (a non-finite command ends one before any) are left out. Returns the means per env step [us] of both and their ratio (`ratio env /
-    replayed`), and the median of the per-step ratios."""
+    trajectory: their observations, rewards and ends checked step by step, bit for bit),
+    `chunk` env steps at a time: `env` as users step it (each `env.step` timed, nothing hooked;
+    resets not counted), then its twin with every physics call of its session recorded,
+    MuJoCo's whole integration state (`mjSTATE_INTEGRATION`: the state, controls, applied
+    forces, warm start) and the call's step count and sensor flag (`mj_step` on the Python path,
+    the compiled segments and ticks, with their `ctrl`, on the `native_ik` one), and right after
+    that the recorded calls replayed back to back: the state restored (not timed), the same
+    `mj_step` call (the sensor stage off where the session had it off) timed alone. So the env
+    and its physics are timed a few milliseconds apart, and this VM's drifting speed moves both.
+    Each replayed call must end, bit for bit, where the next one was recorded to start (qpos,
+    qvel, act, warm start...), and the last where the walk is, or it raises: a recording that
+    misses what the physics reads is caught at the next call. Steps without physics (a
+    non-finite command ends one before any) are left out. Returns the means per env step [us]
+    of both and their ratio (`ratio env / replayed`), and the median of the per-step ratios."""
     import mahru_gym.sim.session as ses
 
     twin = gym.make(env.spec)
-    u, w = env.unwrapped, twin.unwrapped
+    w = twin.unwrapped
     rng = np.random.default_rng(seed)
     actions = [draw(rng, mode, env.action_space.shape) for _ in range(steps)]
     m, d = w.model, w.data
@@ -135,16 +147,11 @@ def replayed_physics(
     cur = [0]
     sensor_off = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
 
-    class _Mj:  # the session's `mujoco`, its mj_step recorded (on during the twin's steps)
-        def __getattr__(self, name):
-            return getattr(mujoco, name)
-
-        @staticmethod
-        def mj_step(model, data, nstep=1):
-            s = np.empty(size)
-            mujoco.mj_getState(model, data, s, _STATE)
-            calls.append((cur[0], s, int(model.opt.disableflags), nstep))
-            mujoco.mj_step(model, data, nstep=nstep)
+    def recorded_step(model, data, nstep=1):  # the session's mj_step during the twin's steps
+        s = np.empty(size)
+        mujoco.mj_getState(model, data, s, _STATE)
+        calls.append((cur[0], s, int(model.opt.disableflags), nstep))
+        mujoco.mj_step(model, data, nstep=nstep)
 
     def segments(k: int, last: bool, sensors: bool) -> list[tuple[int, int]]:
         # `WalkSession._advance`'s calls for a compiled segment: (disable flags, nstep)
@@ -196,7 +203,7 @@ def replayed_physics(
             mujoco.mj_setState(m, d, saved, _STATE)
         calls.clear()
 
-    env_s, ends, ends_twin = np.zeros(steps), [], []
+    env_s, ends = np.zeros(steps), 0
     walks: tuple[list, list] = ([], [])  # per step: (observation, reward, ends) of env, twin
     env.reset(seed=seed)
     twin.reset(seed=seed)  # (a session's compiled physics is built at its first reset)
@@ -223,16 +230,15 @@ def replayed_physics(
                 env_s[i] = time.perf_counter() - t
                 walks[0].append((obs, reward, term, trunc))
                 if term or trunc:
-                    ends.append(i)
+                    ends += 1
                     env.reset()
-            ses.mujoco = _Mj()
+            ses.mujoco = MujocoWithStep(recorded_step)
             try:
                 for i in idx:  # its twin, recorded; replayed before a reset (its terrain)
                     cur[0] = i
                     obs, reward, term, trunc, _ = twin.step(actions[i])
                     walks[1].append((obs, reward, term, trunc))
                     if term or trunc:
-                        ends_twin.append(i)
                         replay()
                         twin.reset()
             finally:
@@ -243,7 +249,8 @@ def replayed_physics(
             native_sim.__dict__.pop("advance", None)
             native_sim.__dict__.pop("tick", None)
         twin.close()
-    for i, (a, b) in enumerate(zip(*walks)):  # the same walk, step by step, bit for bit
+    # the same walk, step by step, bit for bit
+    for i, (a, b) in enumerate(zip(*walks, strict=True)):
         if not (np.array_equal(a[0], b[0]) and a[1:] == b[1:]):
             raise RuntimeError(f"the twin's walk parted from the timed one at env step {i}")
     # a step without physics (a non-finite command ends it before any) is left out of both
@@ -256,7 +263,7 @@ def replayed_physics(
         "replayed_physics_us": float(raw_us.mean()),
         "ratio env / replayed": float(env_us.mean() / raw_us.mean()),
         "median of per-step ratios": float(np.median(env_us / raw_us)),
-        "episodes ended": len(ends),
+        "episodes ended": ends,
         "steps without physics": int((~with_physics).sum()),
     }
 
@@ -310,12 +317,7 @@ def env_parts(env, steps: int, mode: str, seed: int = 0) -> dict[str, float]:
 
         return wrap
 
-    class _Mj:  # the session's `mujoco` with a timed mj_step
-        def __getattr__(self, name):
-            return getattr(mujoco, name)
-
-    mj = _Mj()
-    mj.mj_step = timed("physics", real_step)
+    mj = MujocoWithStep(timed("physics", real_step))  # the session's `mujoco`, mj_step timed
     rng = np.random.default_rng(seed)
     env.reset(seed=seed)
     ses.mujoco, u._observe, we.reward_terms = (
@@ -482,16 +484,22 @@ def main() -> None:
         replays[name] = {k: statistics.median(r[k] for r in reps) for k in reps[0]}
         replays[name]["all ratios"] = [r["ratio env / replayed"] for r in reps]
     rows["replayed_physics"] = replays
-    print("(medians over the repeats, each column its own: the ratio is not the two columns' "
-          "quotient)\n")
-    print("| env step against its physics replayed raw | env step [us] | replayed [us] | ratio env "
-          "/ replayed (each repeat's) | median of per-step ratios |")
+    print(
+        "(medians over the repeats, each column its own: the ratio is not the two columns' "
+        "quotient)\n"
+    )
+    print(
+        "| env step against its physics replayed raw | env step [us] | replayed [us] | ratio env "
+        "/ replayed (each repeat's) | median of per-step ratios |"
+    )
     print("|---|---|---|---|---|")
     for name, r in replays.items():
         every = " / ".join(f"{x:.2f}" for x in r["all ratios"])
-        print(f"| {name} | {r['env_step_us']:.0f} | {r['replayed_physics_us']:.0f} | "
-              f"**{r['ratio env / replayed']:.2f}x** ({every}) | "
-              f"{r['median of per-step ratios']:.2f}x |")
+        print(
+            f"| {name} | {r['env_step_us']:.0f} | {r['replayed_physics_us']:.0f} | "
+            f"**{r['ratio env / replayed']:.2f}x** ({every}) | "
+            f"{r['median of per-step ratios']:.2f}x |"
+        )
     print()
     print("\n| part [us per env step, median] | " + " | ".join(parts) + " |")
     print("|---|" + "---|" * len(parts))

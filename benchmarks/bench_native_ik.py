@@ -172,8 +172,6 @@ def main() -> None:
     ap.add_argument("--repeats", type=positive_int, default=5)
     ap.add_argument("--json", help="write the rows here")
     args = ap.parse_args()
-    if args.steps < 1 or args.repeats < 1:
-        raise SystemExit("--steps and --repeats must be >= 1")
     try:
         load()
     except NativeError as exc:
