@@ -28,67 +28,62 @@ from mahru_gym.threads import allowed_cpus, pin_to_cpus, single_threaded_workers
 from mahru_gym.walking.cli import positive_int
 
 
-class _Flat:
-    def __call__(self):
-        import gymnasium as gym
+class _Make:
+    """A picklable env factory (the workers are spawned): `gym.make(env_id, **kwargs)`."""
 
-        import mahru_gym  # noqa: F401
-
-        return gym.make("MahruWalk-v0")
-
-
-class _Explore:
-    def __init__(self, native_ik: bool) -> None:
-        self.native_ik = native_ik
+    def __init__(self, env_id: str, **kwargs) -> None:
+        self.env_id, self.kwargs = env_id, kwargs
 
     def __call__(self):
         import gymnasium as gym
 
         import mahru_gym  # noqa: F401
 
-        return gym.make("MahruWalkRobust-v1", native_ik=self.native_ik)
+        return gym.make(self.env_id, **self.kwargs)
+
+
+WARMUP = 20  # vector steps before the timed ones
+
+
+def _rate(venv, actions: list[np.ndarray]) -> float:
+    """Total env steps/s of `venv` over `actions` after the first `WARMUP`; closes it."""
+    venv.seed(0)
+    venv.reset()
+    for a in actions[:WARMUP]:
+        venv.step(a)
+    t = time.perf_counter()
+    for a in actions[WARMUP:]:
+        venv.step(a)
+    rate = venv.num_envs * (len(actions) - WARMUP) / (time.perf_counter() - t)
+    venv.close()
+    return rate
 
 
 def subproc_rate(pin: bool, steps: int) -> float:
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
     with single_threaded_workers():
-        venv = SubprocVecEnv([_Flat()] * 2, start_method="spawn")
+        venv = SubprocVecEnv([_Make("MahruWalk-v0")] * 2, start_method="spawn")
     pinned = pin_to_cpus([p.pid for p in venv.processes]) if pin else {}
     if pin and not pinned:
         raise SystemExit("pinning is off here (one CPU, no affinity call, or MAHRU_GYM_PIN_CPUS=0)")
-    venv.seed(0)
-    venv.reset()
     a = np.zeros((2, *venv.action_space.shape), np.float32)
-    for _ in range(20):
-        venv.step(a)
-    t = time.perf_counter()
-    for _ in range(steps):
-        venv.step(a)
-    rate = 2 * steps / (time.perf_counter() - t)
-    venv.close()
-    return rate
+    return _rate(venv, [a] * (steps + WARMUP))
 
 
 def batched_rate(pin: bool, steps: int, native_ik: bool) -> float:
     from mahru_gym.vec_env import BatchedSubprocVecEnv
 
-    venv = BatchedSubprocVecEnv([_Explore(native_ik)] * 8, n_workers=2, in_main=True, pin_cpus=pin)
+    make = _Make("MahruWalkRobust-v1", native_ik=native_ik)
+    venv = BatchedSubprocVecEnv([make] * 8, n_workers=2, in_main=True, pin_cpus=pin)
     if pin and not venv.pinned:
         raise SystemExit("pinning is off here (one CPU, no affinity call, or MAHRU_GYM_PIN_CPUS=0)")
-    venv.seed(0)
-    venv.reset()
     rng = np.random.default_rng(0)
     shape = (8, *venv.action_space.shape)
-    acts = [np.clip(rng.normal(0, 0.1, shape), -1, 1).astype(np.float32) for _ in range(steps + 20)]
-    for a in acts[:20]:
-        venv.step(a)
-    t = time.perf_counter()
-    for a in acts[20:]:
-        venv.step(a)
-    rate = 8 * steps / (time.perf_counter() - t)
-    venv.close()
-    return rate
+    n = steps + WARMUP
+    return _rate(
+        venv, [np.clip(rng.normal(0, 0.1, shape), -1, 1).astype(np.float32) for _ in range(n)]
+    )
 
 
 def main() -> None:
