@@ -51,14 +51,22 @@ def straight_generator(
     return gen
 
 
-def x_sequence_generator(xs: list[float], gait: GaitConfig | None = None) -> PatternGenerator:
-    """Walk whose support feet s_0, s_1, ... have the sagittal positions `xs` (§12.5)."""
+def x_sequence_generator(
+    xs: list[float], gait: GaitConfig | None = None, yaw: float = 0.0
+) -> PatternGenerator:
+    """Walk whose support feet s_0, s_1, ... have the sagittal positions `xs` (§12.5), facing
+    world x, or with every foothold turned by `yaw` [rad] about the world z axis."""
     gait = gait or GaitConfig()
     w = gait.step_width / 2
-    left, right = Footstep("left", xs[0], w, 0.0), Footstep("right", xs[0], -w, 0.0)
+    c, s = np.cos(yaw), np.sin(yaw)
+
+    def foot(side: str, x: float, y: float) -> Footstep:
+        return Footstep(side, c * x - s * y, s * x + c * y, yaw)
+
+    left, right = foot("left", xs[0], w), foot("right", xs[0], -w)
     # s_0 is the stance start foot (left, the right foot moves first); landings alternate.
     sides = ["right", "left"]
-    feet = [Footstep(sides[i % 2], x, -w if i % 2 == 0 else w, 0.0) for i, x in enumerate(xs[1:])]
+    feet = [foot(sides[i % 2], x, -w if i % 2 == 0 else w) for i, x in enumerate(xs[1:])]
     gen = PatternGenerator(gait, FootstepList(left, right, feet, LIMITS, gait.step_width))
     gen.run_to_end()
     return gen

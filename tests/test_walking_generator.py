@@ -135,6 +135,24 @@ def test_equal_waypoint_remedy_reduces_the_fluctuation_3x(xs):
     assert dev[1.0] == pytest.approx(0.0086, abs=0.003)
 
 
+@pytest.mark.parametrize("yaw_deg", [20.0, 45.0, 90.0, -135.0])
+def test_turned_footholds_give_the_turned_pattern_where_the_remedy_acts_too(yaw_deg):
+    """The generator is the same on every heading: the §12.5 pause with its footholds turned
+    about z gives the turned CoM and ZMP of every phase. The equal-way-point remedy once looked
+    for equal world x or y values only, so a pause facing any heading but 0 or 90 degrees lost
+    it (31 mm of ZMP fluctuation instead of 9: a 2-3 cm difference here)."""
+    xs = [0, 0.2, 0.4, 0.4, 0.4, 0.4, 0.6, 0.8, 1.0, 1.2]
+    yaw = np.radians(yaw_deg)
+    base, turned = x_sequence_generator(xs), x_sequence_generator(xs, yaw=yaw)
+    rot = np.array([[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]])
+    assert len(base.phases) == len(turned.phases)
+    for p, q in zip(base.phases, turned.phases, strict=True):
+        tau = np.linspace(0, p.duration, 50)
+        a, b = p.evaluate(tau), q.evaluate(tau)
+        for k in (0, 4):  # the CoM and the ZMP (M, 2)
+            np.testing.assert_allclose(a[k] @ rot.T, b[k], rtol=0, atol=1e-9)
+
+
 def test_equal_waypoint_plan_marks_only_dsps_inside_a_run():
     kinds = ("D", "S", "D", "S")
     dts, wts = (0.2, 0.8, 0.2, 0.8), (1.0, 100.0, 1.0, 100.0)

@@ -8,8 +8,8 @@ one landing at a time, so a velocity command or a stop request changes the footh
 phase being executed without breaking continuity of c, c', c'', c''', p, p'.
 
 Both horizontal axes share the phase timing and are solved together (one factorisation, two
-right-hand sides) unless the equal-way-point remedy (docs/METHOD.md §4.4) gives them different
-planning copies.
+right-hand sides) unless the equal-way-point remedy (docs/METHOD.md §4.4) gives the robot's
+sagittal and lateral axes different planning copies (then each is solved in the heading frame).
 
 Speed (see `benchmarks/bench_pattern.py`): the way-points `P_0..P_n` of the emitted boundaries
 depend only on committed landings, so they are stored as phases are emitted; the way-points of the
@@ -19,6 +19,7 @@ calls). KKT factorisations, `A(dT)`, `B(dT)` and `G(dT)` are cached per duration
 
 from __future__ import annotations
 
+import math
 import numbers
 from collections.abc import Sequence
 
@@ -28,7 +29,7 @@ from mahru_gym.config import finite_float
 from mahru_gym.errors import PlanningError
 from mahru_gym.walking import lipm, wls
 from mahru_gym.walking.config import GaitConfig
-from mahru_gym.walking.footsteps import Footstep, FootstepSource
+from mahru_gym.walking.footsteps import Footstep, FootstepSource, mean_heading
 from mahru_gym.walking.periodic import periodic_seed
 from mahru_gym.walking.phase import Phase, Support
 from mahru_gym.walking.zmp import rest_waypoint, ssp_waypoints
@@ -48,7 +49,7 @@ def equal_waypoint_plan(
     docs/METHOD.md §4.4).
 
     Args:
-        waypoints: `P_n..P_{n+4}` of one axis (5,) [m].
+        waypoints: `P_n..P_{n+4}` along one axis of the heading frame (5,) [m].
         durations, weights, kinds: of phases n+1..n+4.
         t_fix: lengthened planning duration of the affected DSPs [s].
         w_ssp: their new weight.
@@ -290,32 +291,52 @@ class PatternGenerator:
             wts = tuple(self.weight(i) for i in range(first, first + n))
             return wls.solve_block(self.omega, dts, wts, wps, self._x, v_s, x_f, v_f), wps
         wts, kinds = self._wts_from[first % 2], self._kinds_from[first % 2]
-        if _has_equal_run(xy):
+        # The remedy looks for equal way-points along the robot's own axes (sagittal, lateral:
+        # the heading of the feet standing at the horizon's start), not the world's: a pause
+        # facing 45 degrees has equal sagittal way-points and no equal world x or y (docs/METHOD
+        # .md §4.4). The QP is the same on any pair of orthogonal axes, so where both axes keep
+        # one plan the solve stays in world axes (at heading 0 the rotation is the identity).
+        yaw = self._heading(first)
+        c, s = math.cos(yaw), math.sin(yaw)  # (1, 0) at heading 0: the world axes to the bit
+        local = [(c * x + s * y, c * y - s * x) for x, y in xy]  # the heading frame
+        if _has_equal_run(local):
             fix, w_s = self.gait.equal_waypoint_fix_duration, self.gait.ssp_weight
             plans = [
-                equal_waypoint_plan([p[a] for p in xy], dts, wts, kinds, fix, w_s) for a in range(2)
+                equal_waypoint_plan([p[a] for p in local], dts, wts, kinds, fix, w_s)
+                for a in range(2)
             ]
         else:  # the common case: equal_waypoint_plan would return the plan unchanged on both axes
             plans = [(dts, wts)] * 2
         if plans[0] == plans[1]:
             sol = wls.kkt_operator(self.omega, *plans[0]).solve(wps, self._x, v_s, x_f, v_f)
-        else:
-            sol = np.concatenate(
-                [
-                    wls.solve_block(
-                        self.omega,
-                        *plans[a],
-                        wps[:, a : a + 1],
-                        self._x[:, a : a + 1],
-                        v_s[a : a + 1],
-                        x_f[:, a : a + 1],
-                        v_f[a : a + 1],
-                    )
-                    for a in range(2)
-                ],
-                axis=2,
-            )
-        return sol, wps
+            return sol, wps
+        rot = np.array([[c, s], [-s, c]])  # world -> heading frame, for (2,) columns
+        wl, xl, xfl = wps @ rot.T, self._x @ rot.T, x_f @ rot.T  # rows are points / states
+        vl, vfl = rot @ v_s, rot @ v_f
+        sol = np.concatenate(
+            [
+                wls.solve_block(
+                    self.omega,
+                    *plans[a],
+                    wl[:, a : a + 1],
+                    xl[:, a : a + 1],
+                    vl[a : a + 1],
+                    xfl[:, a : a + 1],
+                    vfl[a : a + 1],
+                )
+                for a in range(2)
+            ],
+            axis=2,
+        )
+        return sol @ rot, wps  # (n, 4, 2): each coefficient row back to world axes
+
+    def _heading(self, i: int) -> float:
+        """The robot's heading at the start of phase `i` [rad]: the mean yaw of the two feet
+        standing then (DSP i: `L_{j-1}` and `L_j`; SSP i: the stance `L_{j-1}` and the swing
+        foot's `L_{j-2}`; j = i // 2, as `_emit`)."""
+        j = i // 2
+        a, b = self.placement(j - 1), self.placement(j if i % 2 == 1 else j - 2)
+        return mean_heading(a.yaw, b.yaw)
 
     def emit_next(self) -> list[Phase]:
         """Plan and emit the next phase (three at the start and at the stop); [] when finished."""
