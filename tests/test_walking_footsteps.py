@@ -146,6 +146,13 @@ def test_leading_foot_moves_first_for_side_and_turn_commands():
     pl = VelocityFootstepPlanner(G, LIM, L0, R0, (0.0, 0.05, 0.0))
     a, b = pl.get(1), pl.get(2)
     assert a.y == pytest.approx(0.09 + 0.1) and b.y == pytest.approx(-0.09 + 0.1)
+    # turning: the leading foot (left for a left turn, right for a right one) turns by the
+    # stride's whole yaw, 2 wz T, and the other follows to the same heading
+    for wz, lead in ((0.1, "left"), (-0.1, "right")):
+        pl = VelocityFootstepPlanner(G, LIM, L0, R0, (0.0, 0.0, wz))
+        a, b = pl.get(1), pl.get(2)
+        assert a.side == lead
+        assert a.yaw == pytest.approx(2 * wz * G.step_duration) and b.yaw == pytest.approx(a.yaw)
 
 
 def _straight_list(steps: int = 6) -> FootstepList:

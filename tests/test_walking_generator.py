@@ -162,6 +162,41 @@ def test_equal_waypoint_plan_marks_only_dsps_inside_a_run():
     assert fix == ((0.2, 0.8, 1.0, 0.8), (1.0, 100.0, 100.0, 100.0))
 
 
+def test_single_support_waypoints_run_heel_to_toe_along_a_turned_foot():
+    """`ssp_waypoints`: heel and toe `slope * dT_S` apart along the foot's heading (both
+    components: a flipped lateral part moved the ZMP by 87 mm on a turning walk, unnoticed),
+    centred on the sole."""
+    foot = Footstep("left", 0.3, -0.1, 0.7)
+    heel, toe = ssp_waypoints(foot, 0.125, 0.8)
+    np.testing.assert_allclose(np.subtract(toe, heel), 0.1 * np.array([np.cos(0.7), np.sin(0.7)]))
+    np.testing.assert_allclose(np.add(toe, heel) / 2, [0.3, -0.1], atol=1e-15)
+
+
+def test_the_start_rests_and_hands_the_periodic_zmp_velocity_to_the_steady_module():
+    """Decision D3 where the chord slopes of SSPs 4 and 6 differ (their soles face other ways,
+    with a slope): p'(t_0) = 0 (the robot starts at rest), and p'(t_3), the start transient's
+    end, is alpha_4 = (P_4 - P_3) / dT_4, the periodic module's ZMP velocity there."""
+    g = GaitConfig(zmp_slope=0.1)
+    c, s = np.cos(0.2), np.sin(0.2)
+
+    def turned(side, d):  # on a line from (0.4, 0) turned by 0.2 rad, `d` along it
+        y = 0.09 if side == "left" else -0.09
+        return Footstep(side, 0.4 + d * c - y * s, d * s + y * c, 0.2)
+
+    start = (Footstep("left", 0.0, 0.09, 0.0), Footstep("right", 0.0, -0.09, 0.0))
+    feet = [Footstep("right", 0.2, -0.09, 0.0), turned("left", 0.0), turned("right", 0.2)]
+    feet += [turned("left", 0.4), turned("right", 0.4)]
+    gen = PatternGenerator(g, FootstepList(*start, feet, LIMITS, g.step_width))
+    gen.run_to_end()
+    _, wps = gen.waypoint_table()
+    np.testing.assert_array_equal(gen.phases[0].evaluate(0.0)[5], [0.0, 0.0])
+    third = gen.phases[2]
+    alpha4 = (wps[4] - wps[3]) / gen.phases[3].duration
+    alpha6 = (wps[6] - wps[5]) / gen.phases[5].duration
+    assert np.abs(alpha4 - alpha6).max() > 0.01  # the case where the two differ
+    np.testing.assert_allclose(third.evaluate(third.duration)[5], alpha4, rtol=0, atol=1e-12)
+
+
 def test_single_support_zmp_follows_the_waypoint_line(gen):
     times, wps = gen.waypoint_table()
     slope0 = gen.gait.zmp_slope == 0

@@ -63,6 +63,21 @@ def test_lipm_residual_on_every_phase_is_below_1e12(nominal_gen):
     assert worst < 1e-12
 
 
+def test_the_com_jerk_is_omega_squared_times_the_velocity_gap_on_both_paths(nominal_gen):
+    """The LIPM differentiated once: the CoM's jerk is omega^2 (c' - p'), for the array path
+    (`evaluate_phase`) and the float path of one sample per tick (`evaluate_phase_at`)."""
+    worst = 0.0
+    for p in nominal_gen.phases:
+        w2 = p.omega**2
+        _, cd, _, jerk, _, pd = p.evaluate(np.linspace(0, p.duration, 50))
+        worst = max(worst, np.abs(jerk - w2 * (cd - pd)).max())
+        b, k = p.zmp_coeffs.tolist(), p.com_coeffs.tolist()
+        for tau in (0.0, 0.37 * p.duration, p.duration):
+            _, cd1, _, jerk1, _, pd1 = lipm.evaluate_phase_at(p.omega, b, k, tau)
+            worst = max(worst, np.abs(jerk1 - w2 * (cd1 - pd1)).max())
+    assert worst < 1e-9
+
+
 def test_closed_form_agrees_with_ode_integration(nominal_gen):
     worst = 0.0
     for p in nominal_gen.phases[::3]:
