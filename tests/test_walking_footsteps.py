@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -164,6 +165,14 @@ def _straight_list(steps: int = 6) -> FootstepList:
     ]
     feet.append(Footstep(other_side(feet[-1].side), feet[-1].x, -feet[-1].y, 0.0))
     return FootstepList(L0, R0, feet, LIM, 0.18)
+
+
+def test_a_velocity_walk_from_raised_start_feet_stays_at_their_height():
+    """The planner walks a level floor at the stance sole's height: start feet 0.1 m up give
+    landings 0.1 m up (they went back to z = 0, a 10 cm step down nobody asked for)."""
+    up = [dataclasses.replace(f, z=0.1) for f in (L0, R0)]
+    pl = VelocityFootstepPlanner(G, LIM, *up, (0.2, 0.0, 0.1))
+    assert [pl.get(j).z for j in range(1, 6)] == [0.1] * 5
 
 
 def test_replace_from_changes_uncommitted_landings_only():

@@ -22,12 +22,14 @@ each component is clipped to the range implied by the step limits, `vx` in
 the limits relative to the stance foot: its `(dx, lateral, dyaw)` in the stance frame is then
 clipped to the limits (counted in `VelocityFootstepPlanner.clipped_steps`), and if it still comes
 closer than `min_foot_clearance` to the stance foot it is pushed outward along the stance foot's
-lateral axis until the gap is met. Explicit footsteps are never clipped: they are validated and
-rejected with a `FootstepError` (`footsteps.FootstepList`).
+lateral axis until the gap is met. The floor is level: each landing is at the height of the stance
+sole it steps from (`z`, 0 on the env's ground). Explicit footsteps are never clipped: they are
+validated and rejected with a `FootstepError` (`footsteps.FootstepList`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from mahru_gym.config import finite_float, short_repr
@@ -307,6 +309,8 @@ class VelocityFootstepPlanner:
         foot = self._keep_clear(
             stance, self._clip_step(stance, place_foot(centre, side, self.gait.step_width))
         )
+        if stance.z != 0.0:  # a level floor at the stance sole's height (not back down to 0)
+            foot = dataclasses.replace(foot, z=stance.z)
         self._steps.append(foot)
         self._centres.append(centre)
         self._closing.append(self._stopping or all(abs(v) < 1e-12 for v in cmd))
