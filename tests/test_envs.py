@@ -3,6 +3,7 @@ randomization and config errors (CI smoke rollouts)."""
 
 from __future__ import annotations
 
+import math
 import pickle
 import sys
 import warnings
@@ -214,6 +215,10 @@ def test_a_scheduled_push_delivers_its_impulse_and_is_reported():
     assert reported["impulse_ns"] == pytest.approx(5.0)
     assert reported["direction_rad"] == pytest.approx(np.pi / 2)
     np.testing.assert_allclose(reported["force_n"], [0.0, 50.0, 0.0], atol=1e-9)
+    # the info's record is the caller's: editing it leaves the env's own (`last_push`) alone
+    reported["force_n"][1], reported["impulse_ns"] = 999.0, 0.0
+    assert env.last_push["force_n"][1] == pytest.approx(50.0)
+    assert env.last_push["impulse_ns"] == pytest.approx(5.0)
 
 
 def test_a_queued_push_keeps_its_force_when_the_caller_reuses_the_array():
@@ -489,6 +494,25 @@ def test_path_mode_truncates_when_the_walk_is_over():
     assert 10.0 < info["sim_time"] < 13.0
 
 
+def test_the_gait_phase_advances_at_the_named_walks_own_step_timing():
+    """`zigzag` steps in 0.95 + 0.15 s, not the default 0.8 + 0.2: from the first lift-off the
+    gait phase advances by 0.5 dt / (Ts + Td) every policy step, across the lift-offs too (with
+    the default timing it crawled at 0.0084 and jumped 0.034 at each lift-off: 11 degrees of
+    the observation's phase angle)."""
+    env = gym.make("MahruWalk-v1", path="zigzag")
+    env.reset(seed=0)
+    gait = env.unwrapped.session.reference.gait
+    assert (gait.ssp_duration, gait.dsp_duration) == (0.95, 0.15)
+    phases = []
+    for _ in range(200):
+        phases.append(env.step(np.zeros(env.action_space.shape, np.float32))[4]["gait_phase"])
+    phases = np.array(phases)
+    walking = phases[np.argmax(phases > 0) :]
+    step = np.mod(np.diff(walking), 1.0)
+    assert len(step) > 100
+    np.testing.assert_allclose(step, 0.5 * 0.02 / 1.1, rtol=0, atol=1e-9)
+
+
 def test_time_limit_comes_from_episode_s_and_policy_hz():
     env = gym.make("MahruWalk-v0", episode_s=1.0, policy_hz=25.0)
     env.reset(seed=0)
@@ -693,6 +717,28 @@ def test_action_deadband_is_a_soft_threshold_before_the_filter():
     np.testing.assert_array_equal(runs["big"][0], runs["shrunk"][0])
     assert not np.array_equal(runs["big"][0], runs["nominal"][0])
     assert min(runs["small"][1]) < 0.0  # penalised on the policy's action, not the applied one
+
+
+def test_the_action_filter_is_a_first_order_low_pass_at_its_cutoff():
+    """`action_filter_hz = f`: the applied action is `y += k (a - y)` from 0 at the reset, with
+    k = 1 - exp(-2 pi f dt) (0.467 at 5 Hz and a 50 Hz policy): the filtered env walks exactly
+    as an unfiltered one given that sequence. (A coefficient without its 2 pi passed every
+    other test.)"""
+    rng = np.random.default_rng(5)
+    actions = rng.uniform(-0.6, 0.6, (40, 6))
+    k = 1.0 - math.exp(-2 * math.pi * 5.0 * 0.02)  # the env's expression
+    y, filtered = np.zeros(6), []
+    for a in actions:
+        y = y + k * (a - y)
+        filtered.append(y)
+    ends = []
+    for hz, seq in ((5.0, actions), (0.0, filtered)):
+        env = gym.make("MahruWalk-v0", command=(0.15, 0.0, 0.0), action_filter_hz=hz)
+        env.reset(seed=0)
+        for a in seq:
+            assert not any(env.step(a)[2:4])
+        ends.append(env.unwrapped.data.qpos.copy())
+    np.testing.assert_array_equal(ends[0], ends[1])
 
 
 def test_the_control_rate_is_one_tick_per_policy_step_from_50_hz_up():

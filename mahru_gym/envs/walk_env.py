@@ -162,6 +162,12 @@ _ZERO3 = np.zeros(3)
 _ZERO3.flags.writeable = False  # shared by every tick: a zero CoM-offset acceleration
 
 
+def _push_record(info: dict | None) -> dict | None:
+    """A copy of the push queue's record of the last push (its force list too): what `info`
+    and `last_push` hand out, so a caller that edits it leaves the env's own record alone."""
+    return None if info is None else {**info, "force_n": list(info["force_n"])}
+
+
 class MahruWalkEnv(gym.Env):
     __doc__ = __doc__
 
@@ -368,8 +374,7 @@ class MahruWalkEnv(gym.Env):
         world force [N], duration [s], impulse [N s], direction in the heading frame [rad],
         start [s]), also after it ended; None before the first. Privileged: for protocols and
         scripted rules, not for policies."""
-        info = self._pushes.info
-        return None if info is None else dict(info)
+        return _push_record(self._pushes.info)
 
     # -- reset -----------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -422,6 +427,9 @@ class MahruWalkEnv(gym.Env):
             reference = reference_for_velocity(self._command, self.gait, self.limits)
             self._command = reference.generator.source.command  # in range: checked at init
         self._next_change = self._draw_change(rng, 0.0)
+        # the walk's own timing (a named path may have its own: zigzag's steps are 0.95 + 0.15
+        # s), for the gait phase and the foothold residual's swing
+        self._walk_gait = reference.gait
         self._tick = s.reset(reference, forward_before_targets=c.obs_version == 0)
         self._bias = self._draw_bias(rng)
         self._tilt = tilt_quaternion(self._bias)  # its rotation (the compiled observation's)
@@ -434,7 +442,9 @@ class MahruWalkEnv(gym.Env):
         self._torso = np.zeros(2)
         self._ticks = 0  # control ticks since reset (the IK's solve grid starts there)
         self._last_ssp: tuple[int, float] | None = None  # (support, start time) of the last SSP
-        self._foothold = FootholdResidual(c.foothold_cutoff, 1.0 - self.gait.swing_horizontal_delay)
+        self._foothold = FootholdResidual(
+            c.foothold_cutoff, 1.0 - self._walk_gait.swing_horizontal_delay
+        )
         self._foothold_clipped = False
         self._released_before = 0
         self._started = True
@@ -634,7 +644,7 @@ class MahruWalkEnv(gym.Env):
     # -- gait phase ------------------------------------------------------------------------------
     def _track_ssp(self, r) -> None:
         if r.support != Support.DOUBLE:
-            start = r.t - r.phase_progress * self.gait.ssp_duration
+            start = r.t - r.phase_progress * self._walk_gait.ssp_duration
             if self._last_ssp is None or abs(self._last_ssp[1] - start) > 1e-6:
                 self._last_ssp = (int(r.support), start)
 
@@ -643,7 +653,7 @@ class MahruWalkEnv(gym.Env):
             return 0.0
         support, start = self._last_ssp
         base = 0.0 if support == Support.LEFT else 0.5  # right foot lifts off in left support
-        period = self.gait.ssp_duration + self.gait.dsp_duration
+        period = self._walk_gait.ssp_duration + self._walk_gait.dsp_duration
         return base + 0.5 * min((t - start) / period, 1.0 - 1e-9)
 
     # -- observation -----------------------------------------------------------------------------
@@ -780,7 +790,7 @@ class MahruWalkEnv(gym.Env):
             "sim_time": self.sim_time,
             "gait_phase": aux.get("phase", 0.0),
             "support": int(self._tick.reference.support),
-            "push": self._pushes.info if active else None,
+            "push": _push_record(self._pushes.info) if active else None,
             "foothold_clipped": self._foothold_clipped,
             "calm": self._calm,
             "command": tuple(self._command),
