@@ -358,7 +358,7 @@ class WalkSession:
             qpos_noise: uniform joint-angle noise [rad] added to the start pose, in [0, 0.1].
             forward_before_targets: compute the start state's sensors and measurement before
                 the servo targets are set, as releases before observation version 1 did: every
-                servo then pulls toward zero (an accelerometer reading of about 8 g, F/T forces
+                servo then pulls toward zero (an accelerometer reading of about 12 g, F/T forces
                 of 1.8 body weights). The simulation is the same either way (MuJoCo's forward
                 pass changes no state); only the reset's readings differ.
 
