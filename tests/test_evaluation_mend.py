@@ -301,3 +301,28 @@ def test_a_terrain_walk_too_long_for_the_terrain_names_the_protocols_key(no_tria
     )
     with pytest.raises(ConfigError, match=want):
         evaluation.evaluate(["zero"], "MahruWalk-v0", {}, protocol, ("terrain",), False)
+
+
+@pytest.mark.parametrize("target", [0.0, 0.25, 0.5, 0.75])
+def test_a_push_starts_at_its_phase_not_one_policy_step_later(target):
+    """The quarter strides lie on the 50 Hz policy grid, so a push trial's push starts at the
+    policy step whose gait phase is its target (to float rounding). The env's phase lands a
+    hair short of them (0.24999999999998535) or holds at `1 - 1e-9` of a half stride until the
+    lift-off shows, and the push came one step (0.01 of a stride) late."""
+    from mahru_gym.envs.scenarios import push_trial
+    from mahru_gym.policies import ZeroResidual
+
+    env = gym.make("MahruWalk-v0", command=(0.2, 0.0, 0.0))
+    u = env.unwrapped
+    at = []
+    real = u.schedule_push
+
+    def recorded(*a, **k):
+        at.append(u.gait_phase)
+        return real(*a, **k)
+
+    u.schedule_push = recorded
+    assert push_trial(env, ZeroResidual(env), 1.0, 0.0, target, warmup_s=4.0, settle_s=0.1)
+    assert len(at) == 1
+    off = (at[0] - target) % 1.0
+    assert min(off, 1.0 - off) < 1e-6, f"pushed at phase {at[0]!r} for {target}"
