@@ -11,7 +11,7 @@ import numpy as np
 from mahru_gym.walking.footsteps import Footstep, sole_corners
 
 #: colours of the overlaid trajectories (ZMP, CoM), one pair each, none of the reference's
-#: (red ZMP, blue CoM) or the soles' (blue left, red right by default)
+#: (red ZMP, blue CoM) or the soles' (green left, grey right by default)
 _EXTRA_COLORS = (("tab:orange", "tab:purple"), ("tab:brown", "tab:pink"), ("tab:olive", "tab:cyan"))
 
 
@@ -57,7 +57,7 @@ def plot_pattern(
     extra: dict[str, dict[str, np.ndarray]] | None = None,
     dpi: int = 110,
     layout: str = "side",
-    sole_colors: tuple[str, str] = ("tab:green", "tab:purple"),
+    sole_colors: tuple[str, str] = ("tab:green", "tab:gray"),
     panel_titles: tuple[str, str, str] | None = None,
 ) -> Path:
     """ZMP and CoM in x and y against time, and the footprints from above (paper Figs 10-15).
