@@ -26,7 +26,8 @@ import gymnasium as gym
 import numpy as np
 from bench_env import draw  # the same action modes
 
-import mahru_gym  # noqa: F401  (registers the envs)
+import mahru_gym  # (registers the envs)
+import mahru_gym.native
 
 
 def frozen_steps(env, steps: int, mode: str, seed: int, warm: int = 30) -> dict[str, float]:
@@ -106,7 +107,13 @@ def main() -> None:
     if args.steps < 1 or args.repeats < 1:
         p.error("--steps and --repeats must be >= 1")
     rows = [("MahruWalk-v0", "zero"), ("MahruWalkRobust-v0", "explore")]
-    for native in (True,) if args.native_ik else (False, True):
+    paths = (True,) if args.native_ik else (False, True)
+    if True in paths:  # (compiled first where it is not built: about 2 minutes, once)
+        ok, why = mahru_gym.native.usable()
+        if not ok:
+            print(f"the compiled path left out: {why}")
+            paths = tuple(p for p in paths if not p)
+    for native in paths:
         for env_id, mode in rows:
             env = gym.make(env_id, native_ik=native)
             runs = [frozen_steps(env, args.steps, mode, seed) for seed in range(args.repeats)]

@@ -326,3 +326,31 @@ def test_a_push_starts_at_its_phase_not_one_policy_step_later(target):
     assert len(at) == 1
     off = (at[0] - target) % 1.0
     assert min(off, 1.0 - off) < 1e-6, f"pushed at phase {at[0]!r} for {target}"
+
+
+def test_phase_crossed_counts_one_crossing_once_through_holds_and_wraps():
+    """`phase_crossed(prev, now, target)`: forward modulo 1, `prev` excluded and `now` included,
+    both to 1e-6 of a stride, so a reading a hair short of the target counts as there and the
+    next step does not count it again (a second hit re-pushed in scripts that loop on it)."""
+    from mahru_gym.envs.scenarios import phase_crossed
+
+    h = 1.0 - 5e-10  # the env's hold just short of the next lift-off
+    short = 0.24999999999998535  # the env's float phase at a quarter stride
+    hits = [
+        ((0.24, short, 0.25), True),  # a hair short counts as there
+        ((short, 0.26, 0.25), False),  # ... once
+        ((0.99, h, 0.0), True),  # the hold before the lift-off is the wrap
+        ((h, h, 0.0), False),
+        ((h, 0.005, 0.0), False),
+        ((0.99, 0.005, 0.0), True),  # wrapping past it
+        ((0.3, 0.3, 0.3), False),  # no motion, no crossing
+        ((0.0, 0.0, 0.0), False),
+        ((0.11, 0.12, 0.125), False),
+        ((0.12, 0.13, 0.125), True),
+        ((0.9, 0.95, 0.5), False),
+        ((0.95, 0.05, 0.99), True),
+        ((0.24, 0.26, 1.25), True),  # targets read modulo 1
+        ((0.74, 0.76, -0.25), True),
+    ]
+    for (prev, now, target), want in hits:
+        assert phase_crossed(prev, now, target) is want, (prev, now, target)

@@ -21,7 +21,7 @@ from mahru_gym.walking.footsteps import (
     turn_in_place_gap,
 )
 from mahru_gym.walking.paths import PATHS, named_path
-from mahru_gym.walking.planner import VelocityFootstepPlanner
+from mahru_gym.walking.planner import VelocityFootstepPlanner, footsteps_from_commands
 
 LIM = FootstepLimits()
 G = GaitConfig()
@@ -173,6 +173,15 @@ def test_a_velocity_walk_from_raised_start_feet_stays_at_their_height():
     up = [dataclasses.replace(f, z=0.1) for f in (L0, R0)]
     pl = VelocityFootstepPlanner(G, LIM, *up, (0.2, 0.0, 0.1))
     assert [pl.get(j).z for j in range(1, 6)] == [0.1] * 5
+    # clipped landings (backward while turning: beyond the stance-frame limits) stay up too
+    pl = VelocityFootstepPlanner(G, LIM, *up, (-0.2, 0.0, 0.2))  # (backward and turning)
+    assert [pl.get(j).z for j in range(1, 9)] == [0.1] * 8 and pl.clipped_steps > 0
+    # and so do a landing moved by the foothold residual and the steps of a command list
+    pl.commit(1)
+    moved, clipped = pl.move_landing(1, pl.get(1).x + 0.8, pl.get(1).y)
+    assert clipped and moved.z == 0.1
+    feet = footsteps_from_commands(*up, [(0.2, 0.0, 0.1)] * 4, "right", G)
+    assert [f.z for f in feet] == [0.1] * len(feet)
 
 
 def test_replace_from_changes_uncommitted_landings_only():

@@ -25,14 +25,15 @@ PHASE_EPS = 1e-6  # of a stride (2 us of a 2 s stride); a policy step advances i
 
 def phase_crossed(prev: float, now: float, phase: float) -> bool:
     """Whether the gait phase reached `phase` between two readings, `prev` excluded and `now`
-    included (forward, modulo 1: it wraps from 1 to 0), to `PHASE_EPS`: the env's phase is a
+    included (forward, modulo 1: it wraps from 1 to 0), both to `PHASE_EPS` (a reading that
+    close counts as there, so one crossing is counted once): the env's phase is a
     float sum that lands a hair short of the quarter strides (0.24999999999998535 at a 0.25
     push), and it holds just short of the next lift-off (`1 - 1e-9` of a half stride) until the
     reference's support switches; without the tolerance those pushes came one policy step
     (0.01 of a stride) late."""
     ahead = (phase - prev) % 1.0  # how far the target lies ahead of the last reading
     moved = (now - prev) % 1.0
-    return 0.0 < ahead <= moved + PHASE_EPS
+    return PHASE_EPS < ahead <= moved + PHASE_EPS  # (a `prev` within the tolerance counted)
 
 
 def push_force(impulse_ns: float, direction_rad: float, duration_s: float) -> tuple:

@@ -298,21 +298,19 @@ class PatternGenerator:
         # one plan the solve stays in world axes (at heading 0 the rotation is the identity).
         yaw = self._heading(first)
         c, s = math.cos(yaw), math.sin(yaw)  # (1, 0) at heading 0: the world axes to the bit
-        local = [(c * x + s * y, c * y - s * x) for x, y in xy]  # the heading frame
-        if _has_equal_run(local):
+        rot = np.array([[c, s], [-s, c]])  # world -> heading frame, for (2,) columns
+        wl = wps @ rot.T  # the way-points in the heading frame (rows are points)
+        if _has_equal_run(wl.tolist()):
             fix, w_s = self.gait.equal_waypoint_fix_duration, self.gait.ssp_weight
             plans = [
-                equal_waypoint_plan([p[a] for p in local], dts, wts, kinds, fix, w_s)
-                for a in range(2)
+                equal_waypoint_plan(wl[:, a].tolist(), dts, wts, kinds, fix, w_s) for a in range(2)
             ]
         else:  # the common case: equal_waypoint_plan would return the plan unchanged on both axes
             plans = [(dts, wts)] * 2
         if plans[0] == plans[1]:
             sol = wls.kkt_operator(self.omega, *plans[0]).solve(wps, self._x, v_s, x_f, v_f)
             return sol, wps
-        rot = np.array([[c, s], [-s, c]])  # world -> heading frame, for (2,) columns
-        wl, xl, xfl = wps @ rot.T, self._x @ rot.T, x_f @ rot.T  # rows are points / states
-        vl, vfl = rot @ v_s, rot @ v_f
+        xl, xfl, vl, vfl = self._x @ rot.T, x_f @ rot.T, rot @ v_s, rot @ v_f  # states' rows too
         sol = np.concatenate(
             [
                 wls.solve_block(

@@ -29,7 +29,6 @@ validated and rejected with a `FootstepError` (`footsteps.FootstepList`).
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 from mahru_gym.config import finite_float, short_repr
@@ -97,10 +96,10 @@ def step_increment(
     )
 
 
-def place_foot(centre: Pose2, side: Side, step_width: float) -> Footstep:
-    """The sole of `side` at its nominal place in the centre frame."""
+def place_foot(centre: Pose2, side: Side, step_width: float, z: float = 0.0) -> Footstep:
+    """The sole of `side` at its nominal place in the centre frame, at height `z` [m]."""
     x, y, yaw = compose(centre, 0.0, step_width / 2 if side == "left" else -step_width / 2, 0.0)
-    return Footstep(side, x, y, yaw)
+    return Footstep(side, x, y, yaw, z)
 
 
 def start_centre(left: Footstep, right: Footstep) -> Pose2:
@@ -120,19 +119,22 @@ def footsteps_from_commands(
     """Landings for one step command each (no clipping); optionally a closing step at the end.
 
     The closing step puts the last swing foot beside the other at the nominal width; it is added
-    only when the feet are not already side by side.
+    only when the feet are not already side by side. The floor is level: each landing is at
+    the height of the sole it steps from (the other foot's).
     """
     centre = start_centre(start_left, start_right)
     side = first_swing
     steps: list[Footstep] = []
+    stance = start_right if first_swing == "left" else start_left
     last_inc = (1.0, 0.0, 0.0)
     for cmd in commands:
         last_inc = step_increment(cmd, side, gait.step_duration)
         centre = compose(centre, *last_inc)
-        steps.append(place_foot(centre, side, gait.step_width))
+        stance = place_foot(centre, side, gait.step_width, stance.z)
+        steps.append(stance)
         side = other_side(side)
     if close and (not steps or any(abs(v) > 1e-12 for v in last_inc)):
-        steps.append(place_foot(centre, side, gait.step_width))
+        steps.append(place_foot(centre, side, gait.step_width, stance.z))
     return steps
 
 
@@ -306,11 +308,8 @@ class VelocityFootstepPlanner:
         centre = compose(self._centres[-1], *inc)
         stance = self._stance_of(j)
         before = self.clipped_steps
-        foot = self._keep_clear(
-            stance, self._clip_step(stance, place_foot(centre, side, self.gait.step_width))
-        )
-        if stance.z != 0.0:  # a level floor at the stance sole's height (not back down to 0)
-            foot = dataclasses.replace(foot, z=stance.z)
+        wanted = place_foot(centre, side, self.gait.step_width, stance.z)  # a level floor
+        foot = self._keep_clear(stance, self._clip_step(stance, wanted))
         self._steps.append(foot)
         self._centres.append(centre)
         self._closing.append(self._stopping or all(abs(v) < 1e-12 for v in cmd))
@@ -329,7 +328,7 @@ class VelocityFootstepPlanner:
             return foot  # within the limits (up to rounding)
         self.clipped_steps += 1
         x, y, yaw = compose((stance.x, stance.y, stance.yaw), cdx, sign * lat, cyaw)
-        return Footstep(foot.side, x, y, yaw)
+        return Footstep(foot.side, x, y, yaw, foot.z)
 
     def _keep_clear(self, stance: Footstep, foot: Footstep) -> Footstep:
         """Push `foot` outward in the stance frame until the sole gap is met (module doc)."""
@@ -341,6 +340,6 @@ class VelocityFootstepPlanner:
             ):
                 return foot
             foot = Footstep(
-                foot.side, foot.x - s * sign * 0.002, foot.y + c * sign * 0.002, foot.yaw
+                foot.side, foot.x - s * sign * 0.002, foot.y + c * sign * 0.002, foot.yaw, foot.z
             )
         raise FootstepError("command: could not place a landing clear of the stance foot")
