@@ -83,7 +83,17 @@ def walk_metrics(
     fell: bool,
     reason: str | None,
 ) -> dict[str, float | bool | str | None]:
-    """The walk's metrics (module doc of `mahru_gym.walk`)."""
+    """The walk's metrics, from the tick-end log (each measurement against the reference at the
+    same time): `com_rms_error_m` / `com_max_error_m`, the horizontal distance of the simulated
+    whole-body CoM from the pattern's CoM over every tick; `final_position_error_m`, the last
+    CoM from `final_zmp` (the plan's final ZMP, the midpoint of the last two footholds, for a
+    finished walk; the caller passes the reference CoM at the end for one that fell or ran out
+    of time, so there it is the last tracking error, not a distance from the goal);
+    `final_heading_error_rad`, the pelvis yaw from `final_yaw`; `zmp_inside_fraction` and
+    `zmp_max_outside_m`, the measured (F/T) ZMP against the planned support polygon at the same
+    instant (`zmp_margins`: negative inside; ticks without a loaded foot left out);
+    `peak_torque_ratio`, the largest |actuator force| over its limit; the IK's clipped fraction
+    and largest residual."""
     if len(log["t"]) == 0:
         raise ValueError("walk_metrics: the log is empty (no control tick was simulated)")
     com, ref = log["com"][:, :2], log["com_ref"][:, :2]
