@@ -391,3 +391,27 @@ def test_a_resume_after_a_kill_shows_each_tensorboard_step_once(tmp_path, smoke_
     assert [e.step for e in alive] == [128, 256, 384, 512]
     assert 123.0 not in [e.value for e in alive]  # the resumed chunk's values
     assert "curriculum/success_rate" in ea.Tags()["scalars"]
+
+
+def test_a_resumed_chunk_evaluates_on_the_runs_grid_of_eval_every_steps(tmp_path, smoke_run):
+    """SB3's `EvalCallback` counts its calls from 0 in each process: a resumed chunk evaluated
+    `eval_every` steps after the resume, not on the run's grid (and a run resumed more often
+    than that never evaluated). From 256 steps with `eval_every` 512, the next evaluation is at
+    512 (there was none before 768)."""
+    d = tmp_path / "run"
+    shutil.copytree(smoke_run, d)
+    argv = ["--resume", str(d), "--set", "eval_every=512", "--set", "total_timesteps=512"]
+    assert train_main([*argv, "--no-progress"]) == 0
+    assert np.load(d / "eval" / "evaluations.npz")["timesteps"].tolist() == [128, 256, 512]
+
+
+@pytest.mark.parametrize("item", ["env_id=MahruWalkRobust-v0", "env_kwargs.obs_version=0"])
+def test_a_resume_that_would_change_the_observation_is_refused(tmp_path, smoke_run, item, capsys):
+    """`-v0` and `-v1` have the same spaces but not the same observation: a resumed chunk
+    would train the checkpoint's network and normalizer on the other one, silently."""
+    d = tmp_path / "run"
+    shutil.copytree(smoke_run, d)
+    assert train_main(["--resume", str(d), "--set", item, "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "observation version 1" in err and "gives 0" in err
+    assert json.loads((d / "checkpoint" / "state.json").read_text())["num_timesteps"] == 256

@@ -439,6 +439,37 @@ def read_state(ck: Path, cfg: TrainConfig) -> dict:
     return state
 
 
+def observation_version(env_id: str, env_kwargs: dict) -> int:
+    """The `obs_version` an env id with these `env_kwargs` observes (the id's registered
+    default unless the kwargs set it)."""
+    try:
+        registered = dict(gym.spec(env_id).kwargs)
+    except gym.error.Error:
+        registered = {}
+    return int({**registered, **env_kwargs}.get("obs_version", 0))
+
+
+def check_resumed_observation(ck: Path, cfg: TrainConfig) -> None:
+    """A resumed chunk observes what the checkpoint's network and normalizer were trained on:
+    `MahruWalkRobust-v0` and `-v1` have the same spaces but not the same observation, so a
+    `--set env_id=...` or `env_kwargs.obs_version` that changes it would train on silently.
+    `ConfigError` naming both; nothing for a checkpoint without a readable `policy.json`
+    (`load_checkpoint` still checks the spaces)."""
+    try:
+        meta = json.loads((ck / "policy.json").read_text(encoding="utf-8"))
+        was = observation_version(meta["env_id"], dict(meta.get("env_kwargs") or {}))
+    except (OSError, ValueError, KeyError, TypeError):
+        return
+    now = observation_version(cfg.env_id, cfg.env_kwargs)
+    if now != was:
+        raise ConfigError(
+            f"--resume: the checkpoint was trained on observation version {was} "
+            f"({meta['env_id']}), this config gives {now} ({cfg.env_id}, env_kwargs.obs_version): "
+            "a resumed run keeps its observation; start a new run from this one instead "
+            f"(--config FILE --set init_from={ck.parent})"
+        )
+
+
 def load_checkpoint(cfg: TrainConfig, ck: Path, venv) -> tuple[VecNormalize, PPO]:
     """The checkpoint's normalizer and model on `venv`; `MahruGymError` for an unreadable file
     or a config whose env no longer has the run's observation or action space."""
@@ -626,6 +657,7 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
         if not (ck / "model.zip").exists():
             raise MahruGymError(f"--resume {run_dir}: no checkpoint/model.zip to resume from")
         state = read_state(ck, cfg)
+        check_resumed_observation(ck, cfg)
     if not resume and (run_dir / "checkpoint").exists():
         raise MahruGymError(f"run folder {run_dir} has a checkpoint: --resume it or pick another")
     if not resume and ((run_dir / "config.yaml").exists() or (run_dir / "tb").exists()):
@@ -689,6 +721,11 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
     if resume:
         steps, level = model.num_timesteps, curriculum.level
         restore_eval_history(eval_cb, run_dir / "eval", cfg.eval_episodes, steps, level)
+        # SB3's EvalCallback evaluates when its own call count (from 0 in each process) is a
+        # multiple of `eval_freq`: counted from the run's step count instead, a resumed chunk
+        # evaluates on the run's grid of `eval_every` steps (a run resumed more often than
+        # that would otherwise never evaluate)
+        eval_cb.n_calls = steps // cfg.n_envs
     remaining = cfg.total_timesteps - model.num_timesteps
     rollout = cfg.ppo.n_steps * cfg.n_envs
     if remaining <= 0:
