@@ -59,3 +59,23 @@ def test_an_ensemble_of_other_envs_or_of_one_policy_is_refused():
         load_ensemble("mean:symmetric+")
     with pytest.raises(PolicyError, match="no shipped policy of that name"):
         load_ensemble("mean:symmetric+nonesuch")
+
+
+def test_an_ensembles_reset_resets_every_member():
+    """`reset` forgets every member's gate and latches; `__getattr__` handed out the first
+    member's `reset`, so the second member's gate stayed open into the next episode."""
+    ens = load_ensemble("mean:lean+default")
+    lean, default = ens.members
+    env = lean.make_env(pushes=False)
+    obs, _ = env.reset(seed=0)
+    for _ in range(120):
+        obs, *_ = env.step(np.zeros(env.action_space.shape, np.float32))
+    v = env.unwrapped.observation_layout.slices["com_vel_meas"]
+    obs = obs.copy()
+    obs[v.start : v.start + 2] += 0.5  # as after a push: every gate and latch opens
+    ens.predict(obs)
+    env.close()
+    assert lean.rule.since == 0 and default.rule.since == 0 and default.policy.rule.since == 0
+    ens.reset()
+    assert lean.rule.since is None
+    assert default.rule.since is None and default.policy.rule.since is None  # the 2nd member

@@ -138,3 +138,25 @@ def test_a_trained_policys_actions_are_read_from_its_env_config_file_too(tmp_pat
         plain.close()
     finally:
         env.close()
+
+
+@pytest.mark.parametrize("name", ["calm", "default"])  # a plain policy, a wrapped one
+@pytest.mark.parametrize(("key", "value"), [("height", "x"), ("width", 5)])
+def test_a_bad_frame_size_in_policy_json_is_a_policy_error_naming_it(tmp_path, name, key, value):
+    """The frame size is checked with the env's other kwargs at load: a plain policy loaded and
+    failed at its first `make_env`, a wrapped one inside `load_policy` with a `ConfigError`
+    that did not name the file."""
+    import json
+    import shutil
+
+    from mahru_gym.policies import PolicyError
+    from mahru_gym.policies.loading import SHIPPED_DIR
+
+    folder = tmp_path / name
+    shutil.copytree(SHIPPED_DIR / name, folder)
+    (folder / "checksums.json").unlink()  # (a run folder has none)
+    meta = json.loads((folder / "policy.json").read_text())
+    meta["env_kwargs"][key] = value
+    (folder / "policy.json").write_text(json.dumps(meta))
+    with pytest.raises(PolicyError, match=rf"policy\.json: env_kwargs: {key}: expected an integer"):
+        load_policy(folder)

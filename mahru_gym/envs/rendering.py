@@ -7,6 +7,7 @@ import contextlib
 import numbers
 import os
 import sys
+from typing import Any
 
 import mujoco
 
@@ -18,6 +19,14 @@ class RenderError(MahruGymError, RuntimeError):
     """A frame cannot be rendered (no OpenGL context: the message says which setting to use)."""
 
 
+def check_frame_size(key: str, value: Any) -> None:
+    """A frame's `width` or `height` [px]: an integer in [16, 4096] (`ConfigError` naming
+    `key` otherwise)."""
+    v = value
+    if isinstance(v, bool) or not isinstance(v, numbers.Integral) or not 16 <= v <= 4096:
+        raise ConfigError(f"{key}: expected an integer in [16, 4096] px, got {v!r}")
+
+
 class SceneView:
     """Frames of one MuJoCo model/data pair, tracking `track_body`.
 
@@ -27,9 +36,8 @@ class SceneView:
     """
 
     def __init__(self, width: int, height: int, has_terrain: bool) -> None:
-        for key, v in (("width", width), ("height", height)):
-            if isinstance(v, bool) or not isinstance(v, numbers.Integral) or not 16 <= v <= 4096:
-                raise ConfigError(f"{key}: expected an integer in [16, 4096] px, got {v!r}")
+        check_frame_size("width", width)
+        check_frame_size("height", height)
         self.size = (int(width), int(height))
         self.has_terrain = has_terrain
         self._renderer: mujoco.Renderer | None = None

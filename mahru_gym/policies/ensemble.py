@@ -65,6 +65,14 @@ class EnsemblePolicy:
             axes += [a for a in getattr(m, "latch_axes", ()) if a not in axes]
         return tuple(axes)
 
+    def reset(self) -> None:
+        """Forget every member's state (their gates, latches, stabilizers), not only the first
+        member's, which `__getattr__` would hand out."""
+        for m in self.members:
+            inner = getattr(m, "reset", None)
+            if callable(inner):
+                inner()
+
     def __getattr__(self, name: str):
         if name == "members":  # not set yet (e.g. while unpickling): no recursion
             raise AttributeError(name)

@@ -431,6 +431,7 @@ def read_meta(folder: Path) -> dict:
 
     import mahru_gym  # noqa: F401  (registers the ids)
     from mahru_gym.envs.config import ENV_EXTRAS, check_render_mode, make_env_config
+    from mahru_gym.envs.rendering import check_frame_size
     from mahru_gym.errors import ConfigError
     from mahru_gym.registration import ENV_IDS
 
@@ -445,6 +446,9 @@ def read_meta(folder: Path) -> dict:
     try:  # its env config is checked here, not at the first gymnasium.make (a YAML `config`
         # base and the rendering keys, which are not config keys, are the env's to check)
         check_render_mode(kwargs.get("render_mode"))
+        for key in ("width", "height"):  # the frame size, the env's `SceneView` checks it
+            if key in kwargs:
+                check_frame_size(key, kwargs[key])
         if "config" not in kwargs:
             make_env_config(**{k: v for k, v in kwargs.items() if k not in ENV_EXTRAS})
     except ConfigError as exc:
@@ -516,7 +520,10 @@ def load_policy(path_or_name: str | Path):
 
     # its observation layout, action scales and robot model give the mirror maps, the
     # stabilizer's gains in action units and the latch's signals
-    env = policy.make_env()
+    try:
+        env = policy.make_env()
+    except MahruGymError as exc:  # what only gymnasium.make checks (a `config` YAML base)
+        raise PolicyError(f"{folder / 'policy.json'}: env_kwargs: {exc}") from None
     wrappers = {
         "mirrored": lambda p: MirroredPolicy(p, env),
         **{x.flag: (lambda p, x=x: LatchedLeanPolicy(p, env, x)) for x in LATCHES},
