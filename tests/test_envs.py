@@ -9,6 +9,7 @@ import sys
 import warnings
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
@@ -347,6 +348,10 @@ def test_actions_and_pushes_that_are_not_real_numbers_are_refused_by_name():
     for force in ((10**400, 0, 0), (True, 0, 0), np.ones(3, complex), ("1", "0", "0")):
         with pytest.raises(ConfigError, match="force_n: expected 3 finite real numbers"):
             env.schedule_push(force, 0.1)  # (a bool was taken as 1 N, a string as its number)
+    # finite but past the bound: turned into the world frame it overflowed inside `step`
+    with pytest.raises(ConfigError, match=r"force_n: a component of 1\.7e\+308 N is out of range"):
+        env.schedule_push((1.7e308, 1.7e308, 0.0), 0.1)
+    env.schedule_push((1e9, -1e9, 0.0), 0.001)  # the bound itself is a force
     for force in (  # real numbers in any form are a force
         (np.array(1.0), np.array(0.0), np.array(0.0)),
         np.array([1.0, 0.0, 0.0], dtype=object),
@@ -447,6 +452,25 @@ def test_randomization_changes_the_simulated_model_only():
     env2 = gym.make("MahruWalk-v0").unwrapped
     env2.reset(seed=0)
     np.testing.assert_array_equal(env2.model.actuator_gainprm[:, 0], nominal_kp)
+
+
+def test_a_randomized_com_shift_moves_every_bodys_simulated_com():
+    """Each body's simulated CoM is where its randomized `body_ipos` puts it, in the body
+    frame. Bodies compiled with the CoM at their origin (8 links here) are flagged
+    `body_sameframe` BODY, and before MuJoCo 4 `mj_setConst` kept the flag: their shift never
+    reached the simulation (seen failing with mujoco 3.2.7)."""
+    env = gym.make("MahruWalk-v0", randomize=True).unwrapped
+    env.reset(seed=0)
+    m, d = env.model, env.data
+    assert np.count_nonzero(~np.any(env.randomizer.nominal["body_ipos"][1:], axis=1)) > 0
+    mujoco.mj_kinematics(m, d)
+    for b in range(1, m.nbody):
+        local = d.xmat[b].reshape(3, 3).T @ (d.xipos[b] - d.xpos[b])
+        np.testing.assert_allclose(local, m.body_ipos[b], atol=1e-12, err_msg=m.body(b).name)
+    env.set_config(randomize=False)  # and the nominal flags come back with the nominal model
+    env.reset(seed=2)
+    np.testing.assert_array_equal(m.body_sameframe, env.randomizer.nominal["body_sameframe"])
+    env.close()
 
 
 def test_calm_episodes_have_no_disturbance_and_come_at_their_rate():

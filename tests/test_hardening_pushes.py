@@ -93,6 +93,11 @@ def test_random_push_durations_are_rounded_to_whole_steps_and_apply_their_impuls
     # a duration on the steps stays as drawn (the default 0.1 s: seeded runs unchanged)
     d0 = draw_push(np.random.default_rng(1), EnvConfig(), 0.0, 0.001)
     assert d0.duration_s == 0.1
+    # one a hair off them, which the session applies for the whole steps (10 here), is rounded
+    # too: drawn as it was, its force x 10 ms fell 9e-5 short of the impulse recorded
+    hair = EnvConfig(push_duration_min_s=0.0100009, push_duration_max_s=0.0100009)
+    d1 = draw_push(np.random.default_rng(1), hair, 0.0, 0.001)
+    assert np.linalg.norm(d1.force_heading_n) * 10 * 0.001 == pytest.approx(d1.impulse_ns, 1e-12)
     # in the env: what the physics steps got is what the push records say
     env = gym.make(
         "MahruWalk-v1",

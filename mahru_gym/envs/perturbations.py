@@ -43,6 +43,12 @@ def lateral_factor(direction_rad: float, lateral_scale: float) -> float:
     return 1.0 / math.sqrt(c * c + (s / lateral_scale) ** 2)
 
 
+#: the largest push force component `PushQueue.schedule` takes [N]: far past what the 50 kg
+#: robot survives (1e7 N for 0.1 s already makes MuJoCo reset on a warning, an episode's
+#: `DIVERGED` end), and a bound where the force's turn into the world frame cannot overflow
+PUSH_FORCE_MAX_N = 1e9
+
+
 def draw_push(
     rng: np.random.Generator, c: EnvConfig, after_s: float, timestep_s: float
 ) -> PushDraw:
@@ -56,7 +62,8 @@ def draw_push(
     round (and the draws identical)."""
     start = after_s + rng.uniform(c.push_interval_min_s, c.push_interval_max_s)
     duration = rng.uniform(c.push_duration_min_s, c.push_duration_max_s)
-    if physics_steps(duration, timestep_s) is None:
+    n = physics_steps(duration, timestep_s)  # (whole steps to 1e-3 of one, as the session takes)
+    if n is None or abs(duration - n * timestep_s) > 1e-10:  # the force: impulse / steps applied
         duration = max(1, round(duration / timestep_s)) * timestep_s
     impulse = rng.uniform(c.push_impulse_min_ns, c.push_impulse_max_ns)
     direction = rng.uniform(-np.pi, np.pi)
@@ -93,6 +100,12 @@ class PushQueue:
             raise ConfigError(
                 f"force_n: expected 3 finite real numbers [N] (no booleans, complex numbers or "
                 f"strings), got {short_repr(force_n)}"
+            )
+        size = float(np.abs(f).max())
+        if not size <= PUSH_FORCE_MAX_N:  # (finite, but turned into the world frame it overflowed)
+            raise ConfigError(
+                f"force_n: a component of {size:.4g} N is out of range; allowed "
+                f"[-{PUSH_FORCE_MAX_N:.0e}, {PUSH_FORCE_MAX_N:.0e}] N each"
             )
         if finite_float(duration_s) is None:
             raise ConfigError(
@@ -166,6 +179,7 @@ class Randomizer:
         "body_mass",
         "body_inertia",
         "body_ipos",
+        "body_sameframe",
         "actuator_gainprm",
         "actuator_biasprm",
         "actuator_forcerange",
@@ -198,6 +212,13 @@ class Randomizer:
         model.body_mass[:] *= scale
         model.body_inertia[:] *= scale[:, None]
         model.body_ipos[1:] += rng.uniform(-c.com_shift_m, c.com_shift_m, (nb - 1, 3))
+        # A body compiled with its CoM at its origin is flagged `body_sameframe` BODY, and the
+        # kinematics then put its CoM at the body origin whatever `body_ipos` says; before
+        # MuJoCo 4 `mj_setConst` does not recompute the flag (3.2.7 and 3.5: 8 links' shifts
+        # ignored). Their inertial frame keeps the body's orientation (BODYROT).
+        same = model.body_sameframe
+        same[same == mujoco.mjtSameFrame.mjSAMEFRAME_BODY] = mujoco.mjtSameFrame.mjSAMEFRAME_BODYROT
+        same[0] = mujoco.mjtSameFrame.mjSAMEFRAME_BODY  # the world body
         nu = model.nu
         kp = rng.uniform(1 - c.kp_scale, 1 + c.kp_scale, nu)
         kv = rng.uniform(1 - c.kp_scale, 1 + c.kp_scale, nu)

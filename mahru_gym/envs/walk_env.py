@@ -482,7 +482,8 @@ class MahruWalkEnv(gym.Env):
         """Push the torso (at its CoM) with `force_n` (3,) [N] for `duration_s` [s] from simulated
         time `start_s` [s since reset] (None: at the next step), in the heading frame (x forward,
         y left, z up; the planned heading at the push's start, frozen for the push) or "world".
-        Works whatever `pushes` says. `duration_s` is a whole number of physics steps (1 ms at
+        Works whatever `pushes` says; each component of `force_n` within +-1e9 N.
+        `duration_s` is a whole number of physics steps (1 ms at
         the default 1 kHz) in (0, 5] s: the force acts on whole steps, so the impulse is
         `force_n` x `duration_s`. Refused (`SessionError`) before `reset` and once the episode
         has ended; `start_s` must lie in [now, the episode's end) (`ConfigError`; the end is
