@@ -72,7 +72,9 @@ class StabilizerGains:
         k_dcm_zmp: desired-ZMP shift per metre of DCM error [m/m] (the desired ZMP of the ankle
             feedback is the planned ZMP plus this times the DCM error).
         k_tilt: ankle roll offset per rad of torso tilt (gravity direction) [rad/rad]; -0.5 is
-            best (+0.5, +1 lowered every direction; -1 falls unpushed). At -0.5 it rolls the
+            best (in the gain search, `-v0` at its phases, +0.5 and +1 lowered every direction;
+            in `-v1` at phases 0.125 and 0.625, 1 N s bisection, +0.5 lowered only the weak
+            lateral side, 10 -> 8 N s; -1 falls unpushed). At -0.5 it rolls the
             ankles *with* a torso tilting sideways, keeping the soles flat under it (ankle
             compliance): the opposite sign of a textbook attitude loop, which would press the
             ZMP toward the tilt's side, is what the search found worse.
