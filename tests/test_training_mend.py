@@ -415,3 +415,23 @@ def test_a_resume_that_would_change_the_observation_is_refused(tmp_path, smoke_r
     err = capsys.readouterr().err
     assert "observation version 1" in err and "gives 0" in err
     assert json.loads((d / "checkpoint" / "state.json").read_text())["num_timesteps"] == 256
+
+
+def test_the_evaluation_env_draws_no_calm_episodes(tmp_path, monkeypatch):
+    """`best/` is chosen on the task: with the training env's `calm_episode_prob` each
+    evaluation drew a random number of calm (undisturbed) episodes."""
+    import training.train as tt
+
+    made = []
+    real = tt.make_vec_env
+
+    def recording(cfg, kwargs, n, seed):
+        venv = real(cfg, kwargs, n, seed)
+        made.append([c.calm_episode_prob for c in venv.get_attr("config")])
+        return venv
+
+    monkeypatch.setattr(tt, "make_vec_env", recording)
+    argv = ["--config", str(SMOKE), "--run-dir", str(tmp_path / "run"), "--no-progress"]
+    argv += ["--set", "env_kwargs.calm_episode_prob=0.3", "--set", "total_timesteps=128"]
+    assert train_main(argv) == 0
+    assert made == [[0.3, 0.3], [0.0]]  # the training envs, then the evaluation env

@@ -125,6 +125,14 @@ def note_unpinned(pinned: bool) -> None:
         )
 
 
+def eval_env_kwargs(kwargs: dict) -> dict:
+    """The training env's kwargs for `EvalCallback`'s env: the same task at the same level
+    without calm episodes (`calm_episode_prob`, the nominal gait's own conditions): with them
+    each few-episode evaluation drew a random number of easy episodes, and `best/` favoured the
+    evaluations that drew more (the curriculum does not count calm episodes either)."""
+    return {**kwargs, "calm_episode_prob": 0.0}
+
+
 def make_vec_env(cfg: TrainConfig, kwargs: dict, n: int, seed: int):
     from mahru_gym.policies.latch import LATCHES
 
@@ -680,7 +688,7 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, argv: l
     kwargs = env_kwargs_at_level(cfg, curriculum)
     seed = chunk_seed(cfg.seed, state.get("num_timesteps", 0))
     venv = make_vec_env(cfg, kwargs, cfg.n_envs, seed)
-    eval_venv = make_vec_env(cfg, kwargs, 1, seed + 10_000)
+    eval_venv = make_vec_env(cfg, eval_env_kwargs(kwargs), 1, seed + 10_000)
     if resume:
         venv, model = load_checkpoint(cfg, ck, venv)
         model.tensorboard_log = str(run_dir / "tb")  # the run folder may have moved
