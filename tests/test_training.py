@@ -744,6 +744,12 @@ def test_a_policy_on_a_mismatched_env_is_refused(run_dir):
     other = gym.make(policy.env_id, **{**policy.env_kwargs, "com_scale_m": 0.05})
     with pytest.raises(PolicyError, match="com_scale_m = 0.05 differs"):
         policy.check_env(other)
+    # the training env's config is resolved, not built (0.1 s per evaluation job)
+    same = gym.make(policy.env_id, **{**policy.env_kwargs, "pushes": False})
+    policy.make_env = None  # (an instance attribute: this policy object only)
+    policy.check_env(same)
+    with pytest.raises(PolicyError, match="com_scale_m = 0.05 differs"):
+        policy.check_env(other)
 
 
 def test_a_run_says_when_it_trains_other_than_its_total_timesteps(run_dir, tmp_path, capsys):

@@ -316,8 +316,13 @@ class TrainedPolicy:
                 f"action space {env.action_space.shape} differs from the policy's "
                 f"{self.action_space.shape}"
             )
+        from mahru_gym.envs.config import resolved_env_config
+
         cfg = env.unwrapped.config.to_dict()
-        ref = self.make_env().unwrapped.config.to_dict()
+        try:  # the training env's config, without building it (0.1 s per evaluation job)
+            ref = resolved_env_config(self.env_id, self.env_kwargs).to_dict()
+        except MahruGymError:  # a `config` YAML base not found from here: as the env finds it
+            ref = self.make_env().unwrapped.config.to_dict()
         diff = sorted(k for k in cfg if k not in OVERRIDABLE and cfg[k] != ref[k])
         if diff:
             k = diff[0]
