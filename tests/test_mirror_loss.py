@@ -147,3 +147,41 @@ def test_a_minibatch_evaluated_without_a_step_is_not_used_for_the_next_one():
     (values.sum() + log_prob.sum()).backward()
     policy.optimizer.step()
     assert len(seen) == 1 and torch.equal(seen[0], b)
+
+
+def _first_step_gradient(max_grad_norm: float, weight: float) -> torch.Tensor:
+    """The gradient Adam steps along at the first step of a tiny PPO's first update, the
+    symmetry loss on at `weight` (its hook installed before the recording one)."""
+    from stable_baselines3.common.logger import configure
+
+    model = _tiny_ppo()
+    model.max_grad_norm = max_grad_norm
+    model.n_epochs = 1
+    model.set_logger(configure(None, []))
+    venv = model.get_env()
+    MirrorLoss(model, venv, *env_mirror_maps(ENV_ID, KW), weight=weight)
+    seen = []
+
+    def record(optimizer, args, kwargs):
+        seen.append(torch.cat([p.grad.flatten() for p in model.policy.parameters()]).clone())
+
+    model.policy.optimizer.register_step_pre_hook(record)
+    model.learn(128)
+    return seen[0]
+
+
+def _clipped(g: torch.Tensor, max_norm: float) -> torch.Tensor:
+    return g * min(1.0, max_norm / (float(g.norm()) + 1e-6))
+
+
+def test_the_symmetry_gradient_is_added_to_ppos_clipped_gradient_then_clipped_again():
+    """The update rule docs/METHOD.md §15 states: clip(clip(grad L_PPO) + w grad L_sym), not the
+    clipped gradient of the total loss (the shipped runs' weights were chosen under it)."""
+    ppo_free, total_free = _first_step_gradient(1e9, 0.0), _first_step_gradient(1e9, 1.0)
+    aux = total_free - ppo_free  # w grad L_sym at w = 1
+    assert float(ppo_free.norm()) > 0.5 and float(aux.norm()) > 0.01  # the clip acts
+    step = _first_step_gradient(0.5, 1.0)
+    want = _clipped(_clipped(ppo_free, 0.5) + aux, 0.5)
+    np.testing.assert_allclose(step.numpy(), want.numpy(), atol=1e-5)
+    total = _clipped(total_free, 0.5)  # the total loss's: another direction
+    assert float(step @ total / (step.norm() * total.norm())) < 0.999

@@ -15,11 +15,13 @@ weights to the new actions), so the new actions are drawn toward 0, the nominal 
 
 Installed like the symmetry loss (`training.aux_loss.AuxiliaryLoss`'s hooks: `grad L_anchor` is
 added on each update's minibatch just before Adam's step, and the gradient clipped to
-`max_grad_norm` again). Not saved with the model: a new run saves the anchor's network and
-normalizer statistics as `anchor.pt` in its folder, and a resumed run installs the anchor again
-from that copy (not from `init_from`, which may have changed or moved). The buffer's
-observations are mapped back to raw units with the run's statistics at the update (those of the
-rollout's end, not of each step: the small error the symmetry loss makes too).
+`max_grad_norm` again: `w` weighs it against PPO's gradient as SB3 clipped it, and after the
+symmetry loss where both are on; docs/METHOD.md §15). Not saved with the model: a new run
+saves the anchor's network and normalizer statistics as `anchor.pt` in its folder, and a
+resumed run installs the anchor again from that copy (not from `init_from`, which may have
+changed or moved). The buffer's observations are mapped back to raw units with the run's
+statistics at the update (those of the rollout's end, not of each step: the small error the
+symmetry loss makes too).
 """
 
 from __future__ import annotations

@@ -9,7 +9,10 @@ on a minibatch of observations `o` is
 `mu` the policy's mean action (the deterministic action), gradients through both terms. It is
 added to SB3's PPO loss without changing SB3 (the saved model is a plain `MlpPolicy`) by the
 hooks of `training.aux_loss.AuxiliaryLoss`: on each update's minibatch, `grad L_sym` is added
-to the PPO gradient just before Adam's step, and the sum is clipped to `max_grad_norm` again.
+to the PPO gradient just before Adam's step, and the sum is clipped to `max_grad_norm` again:
+the step is clip(clip(grad L_PPO) + grad L_sym), so `w` weighs the term against PPO's gradient
+as SB3 clipped it (where that clip acts, tens of times more than in the total loss L_PPO +
+L_sym; docs/METHOD.md §15 has the numbers and why it is kept).
 
 The buffer holds *normalized* observations `n = (o - m) / s` (`VecNormalize`), so the mirror is
 taken in raw units with the normalizer's current statistics: `n' = (M_o (n s + m) - m) / s`,
