@@ -38,7 +38,6 @@ import dataclasses
 import json
 import math
 import multiprocessing
-import os
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -50,7 +49,12 @@ from mahru_gym.config import finite_float, load_yaml, short_repr, spec, validate
 from mahru_gym.envs.config import EnvConfig
 from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.sim.terrain import check_scale
-from mahru_gym.threads import children_ignore_sigint, ignore_sigint, single_threaded_workers
+from mahru_gym.threads import (
+    children_ignore_sigint,
+    ignore_sigint,
+    single_threaded_workers,
+    usable_cpu_count,
+)
 from mahru_gym.walking.paths import PATHS
 
 DIRECTIONS = {"forward": 0.0, "left": math.pi / 2, "backward": math.pi, "right": -math.pi / 2}
@@ -531,7 +535,7 @@ def _nominal_job(args) -> tuple:
 
 
 def _pool_map(fn, jobs, workers: int, progress: str | None):
-    n = min(workers or os.cpu_count() or 1, max(len(jobs), 1))  # no idle worker to start
+    n = min(workers or usable_cpu_count(), max(len(jobs), 1))  # no idle worker to start
     if not jobs:
         return []
     bar = None

@@ -90,6 +90,13 @@ def allowed_cpus() -> list[int]:
     return sorted(os.sched_getaffinity(0))
 
 
+def usable_cpu_count() -> int:
+    """How many CPUs this process may run on (`allowed_cpus`: under `taskset`, a container's
+    cpuset or a batch scheduler's allocation fewer than the machine has), else the machine's
+    count: the default number of worker processes, one per usable CPU."""
+    return len(allowed_cpus()) or os.cpu_count() or 1
+
+
 def pin_to_cpus(pids: Sequence[int], cpus: Sequence[int] | None = None) -> dict[int, set[int]]:
     """Restrict process `pids[i]` to the one CPU `cpus[i]` (default: `allowed_cpus()`, in
     order), one CPU each, and return each pinned process's affinity before (to put back with

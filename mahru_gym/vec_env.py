@@ -58,6 +58,7 @@ from mahru_gym.threads import (
     pin_to_cpus,
     single_threaded_workers,
     unpin,
+    usable_cpu_count,
 )
 
 CLOSE_TIMEOUT_S = 10.0  # how long `close` waits for a worker before terminating it
@@ -187,7 +188,7 @@ class BatchedSubprocVecEnv(VecEnv):
         if n < 1:
             raise ValueError("env_fns: expected at least one env function")
         if n_workers is None:
-            n_workers = min(n, mp.cpu_count() or 1)
+            n_workers = min(n, usable_cpu_count())
         if not 1 <= int(n_workers) <= n:
             raise ValueError(f"n_workers: expected 1..{n} (the number of envs), got {n_workers!r}")
         self.counts = split_counts(n, int(n_workers))
@@ -270,8 +271,13 @@ class BatchedSubprocVecEnv(VecEnv):
 
     def _recv(self, w: int) -> tuple:
         if self.remotes[w] is not None:
-            self._pending.discard(w)
-            return self.remotes[w].recv()
+            try:
+                reply = self.remotes[w].recv()
+            except (EOFError, OSError):  # exited: no reply will come
+                self._pending.discard(w)
+                raise
+            self._pending.discard(w)  # only once read: a Ctrl-C inside recv leaves it due
+            return reply
         reply, self._local_reply = self._local_reply, None
         return reply
 
@@ -318,7 +324,17 @@ class BatchedSubprocVecEnv(VecEnv):
         """`workers` with the in-process block last: it runs while the worker processes do."""
         return sorted(workers, key=lambda w: self.remotes[w] is None)
 
+    def _settle(self, cmd: str) -> None:
+        """Before a new command: refuse it between `step_async` and `step_wait` (the step's
+        replies would be read as its own), and drop the replies of a command interrupted while
+        they were read (a Ctrl-C in `step_wait`), which would otherwise answer this one."""
+        if self.waiting:
+            raise RuntimeError(f"{cmd}: step_async was called; call step_wait first")
+        if self._pending:
+            self._drain()
+
     def _send_all(self, cmd: str, datas: Sequence) -> None:
+        self._settle(cmd)
         for w in self._remote_first(range(len(self.remotes))):
             self._send(w, cmd, datas[w])
 
@@ -346,14 +362,17 @@ class BatchedSubprocVecEnv(VecEnv):
         """Send `make_data(local_indices)` to each worker holding some of `indices` and
         return the results in the order of `indices`."""
         groups = self._by_worker(indices)
+        self._settle(cmd)
         idx = [i % self.num_envs for i in self._get_indices(indices)]
         for w in self._remote_first(groups):
             self._send(w, cmd, make_data(groups[w]))
-        results = {}
-        for (w, local), reply in zip(groups.items(), self._receive_all(groups), strict=True):
-            for j, r in zip(local, reply, strict=True):
-                results[self._bounds[w] + j] = r
-        return [results[i] for i in idx]
+        # worker w's k-th reply answers the k-th of `indices` in its block (an index given
+        # twice is called twice and answered twice, as in a DummyVecEnv)
+        replies = {w: iter(r) for w, r in zip(groups, self._receive_all(groups), strict=True)}
+        return [next(replies[self._worker_of(i)]) for i in idx]
+
+    def _worker_of(self, i: int) -> int:
+        return int(np.searchsorted(self._bounds, i, side="right")) - 1
 
     # -- VecEnv -----------------------------------------------------------------------------------
     def step_async(self, actions: np.ndarray) -> None:

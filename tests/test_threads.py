@@ -102,3 +102,16 @@ def test_pin_to_cpus_gives_each_process_one_cpu_and_unpin_puts_it_back(monkeypat
         for p in (a, b):
             p.kill()
             p.wait()
+
+
+def test_the_default_worker_count_is_the_cpus_this_process_may_use(monkeypatch):
+    """Under `taskset`, a cpuset or a scheduler's allocation: not the machine's CPU count (which
+    started too many workers, and pinning then switched itself off)."""
+    import mahru_gym.threads as th
+
+    monkeypatch.setattr(th.os, "sched_getaffinity", lambda pid: {1}, raising=False)
+    assert th.usable_cpu_count() == 1
+    monkeypatch.setattr(th.os, "sched_getaffinity", lambda pid: {0, 2, 5}, raising=False)
+    assert th.usable_cpu_count() == 3
+    monkeypatch.delattr(th.os, "sched_getaffinity")  # (macOS, Windows)
+    assert th.usable_cpu_count() == (os.cpu_count() or 1)

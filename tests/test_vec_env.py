@@ -344,3 +344,89 @@ def test_pinned_blocks_run_on_a_cpu_each_and_this_process_gets_its_cpus_back(in_
     finally:
         venv.close()
     assert os.sched_getaffinity(0) == mine
+
+
+class _SlowStep(gym.Wrapper):
+    delay_s = 0.0
+
+    def step(self, action):
+        import time
+
+        time.sleep(self.delay_s)
+        return self.env.step(action)
+
+
+def _make_slow():
+    return _SlowStep(gym.make("MahruWalk-v1", episode_s=1.0))
+
+
+def test_a_ctrl_c_while_step_wait_reads_a_worker_leaves_no_reply_for_the_next_command():
+    import threading
+    import time
+
+    fns = [_make_slow] * 3
+    ref, batched = DummyVecEnv(fns), BatchedSubprocVecEnv(fns, n_workers=2)
+    try:
+        act = np.zeros((3, *ref.action_space.shape), np.float32)
+        batched.reset()
+        batched.set_attr("delay_s", 1.0, indices=[0])
+        threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT)).start()
+        with pytest.raises(KeyboardInterrupt):
+            batched.step(act)  # interrupted while it waits for worker 0's reply
+        time.sleep(1.2)  # the interrupted step's replies have arrived by now
+        batched.set_attr("delay_s", 0.0)
+        for v in (ref, batched):
+            v.seed(3)
+        assert np.array_equal(ref.reset(), batched.reset())
+        assert all(isinstance(ri, dict) for ri in batched.reset_infos)
+        assert np.array_equal(ref.step(act)[0], batched.step(act)[0])
+    finally:
+        batched.close()
+
+
+def test_a_command_between_step_async_and_step_wait_is_refused_not_answered_by_the_step():
+    batched = BatchedSubprocVecEnv([_make_slow] * 2, n_workers=2)
+    try:
+        batched.reset()
+        batched.step_async(np.zeros((2, *batched.action_space.shape), np.float32))
+        with pytest.raises(RuntimeError, match="step_wait"):
+            batched.get_attr("delay_s")
+        obs, *_ = batched.step_wait()
+        assert obs.shape[0] == 2
+        assert batched.get_attr("delay_s") == [0.0, 0.0]
+    finally:
+        batched.close()
+
+
+class _Counting(gym.Wrapper):
+    calls = 0
+
+    def tick(self):
+        self.calls += 1
+        return self.calls
+
+
+def _make_counting():
+    return _Counting(gym.make("MahruWalk-v1", episode_s=1.0))
+
+
+def test_an_index_given_twice_gets_each_call_s_own_result_as_in_dummy():
+    fns = [_make_counting] * 3
+    ref, batched = DummyVecEnv(fns), BatchedSubprocVecEnv(fns, n_workers=2)
+    try:
+        for idx in ([1, 1], [2, 0, 2, 1, 0]):
+            assert ref.env_method("tick", indices=idx) == batched.env_method("tick", indices=idx)
+    finally:
+        batched.close()
+
+
+def test_the_default_worker_count_is_one_per_cpu_this_process_may_use(monkeypatch):
+    """One CPU allowed (`taskset -c 0`): one worker, not one per CPU of the machine."""
+    import mahru_gym.threads as th
+
+    monkeypatch.setattr(th.os, "sched_getaffinity", lambda pid: {0}, raising=False)
+    venv = BatchedSubprocVecEnv([_make_rough] * 2)
+    try:
+        assert venv.counts == [2]
+    finally:
+        venv.close()

@@ -43,7 +43,12 @@ import mahru_gym  # noqa: F401  (registers the ids)
 from mahru_gym.config import dump_yaml, is_integer, load_yaml, short_repr, yaml_value
 from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.policies.loading import RULE_FLAGS
-from mahru_gym.threads import affinity_kept, pin_to_cpus, single_threaded_workers
+from mahru_gym.threads import (
+    affinity_kept,
+    pin_to_cpus,
+    single_threaded_workers,
+    usable_cpu_count,
+)
 from mahru_gym.vec_env import BatchedSubprocVecEnv, IgnoringSigint
 from mahru_gym.walking.cli import check_output_dir, folder_arg
 from training.anchor_loss import install_anchor_loss
@@ -164,7 +169,7 @@ def make_vec_env(cfg: TrainConfig, kwargs: dict, n: int, seed: int):
             note_unpinned(bool(pin_to_cpus([p.pid for p in venv.processes])))
         return venv
     if cfg.vec_env == "batched" and n > 1:
-        workers = min(n, cfg.n_workers or os.cpu_count() or 1)
+        workers = min(n, cfg.n_workers or usable_cpu_count())
         # spawn, one BLAS thread per worker process
         venv = BatchedSubprocVecEnv(
             fns, n_workers=workers, in_main=cfg.step_in_main, pin_cpus=cfg.pin_cpus
