@@ -826,3 +826,30 @@ def test_native_cli_path_refuses_force(capsys):
     assert e.value.code == 2
     assert "--force applies to build only" in capsys.readouterr().err
     assert native_main(["path"]) == 0
+
+
+def test_the_one_call_compute_at_takes_the_offsets_as_compute_does(built):
+    """`compute_at(reference, t, rate, *offsets)` takes `compute`'s optional offsets on both
+    paths: the compiled one-call branch (inside a phase) needed all five."""
+    py, nat = controllers()
+    ref = reference_for_path("straight", steps=4)
+    t = ref.generator.t_start + 0.3
+    assert ref.phase_at(t) is not None  # (the branch under test)
+    for offsets in ((), (np.array([0.01, 0.0, 0.0]),)):
+        want = py.compute_at(ref, t, 1.0, *offsets)
+        got = nat.compute_at(ref, t, 1.0, *offsets)
+        np.testing.assert_allclose(got.ctrl, want.ctrl, rtol=0, atol=1e-10)
+
+
+def test_the_build_is_keyed_by_the_pybind11_and_numpy_it_compiles_against(monkeypatch):
+    """Their headers and ABI are in the binary; the include path alone stays the same across
+    versions."""
+    import numpy
+    import pybind11
+
+    path = native.build_path()
+    monkeypatch.setattr(pybind11, "__version__", "2.10.0")
+    assert native.build_path() != path
+    monkeypatch.undo()
+    monkeypatch.setattr(numpy, "__version__", "1.26.4")
+    assert native.build_path() != path

@@ -292,8 +292,8 @@ class WalkingController:
         )  # fmt: skip
 
     def _in_phase(
-        self, reference, phase, t, rate, com_offset, com_offset_vel, com_offset_acc,
-        pelvis_offset, pelvis_offset_rate,
+        self, reference, phase, t, rate, com_offset=None, com_offset_vel=None,
+        com_offset_acc=None, pelvis_offset=None, pelvis_offset_rate=None,
     ) -> ControlOutput:  # fmt: skip
         """`compute_in_phase` past its checks (`compute_at` has made them)."""
         off = self._offsets

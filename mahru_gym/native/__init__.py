@@ -156,9 +156,14 @@ def build_path() -> Path:
 def _path_for(cmd: list[str]) -> Path:
     """`build_path` for the compile command `cmd`."""
     import mujoco
+    import numpy
     import pinocchio
+    import pybind11
 
-    parts = [SOURCE.read_text(), " ".join(cmd), pinocchio.__version__, mujoco.__version__]
+    # pybind11's headers and NumPy's ABI are compiled in too (the include path alone stays the
+    # same across their versions: a core built under NumPy 1 would load under NumPy 2)
+    versions = [pinocchio.__version__, mujoco.__version__, pybind11.__version__, numpy.__version__]
+    parts = [SOURCE.read_text(), " ".join(cmd), *versions]
     key = hashlib.sha256("\n".join([*parts, sys.version]).encode()).hexdigest()[:16]
     return cache_dir() / key / f"ik_core{sysconfig.get_config_var('EXT_SUFFIX')}"
 

@@ -65,7 +65,9 @@ _SENSOR_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
 def step_without_sensors(model: mujoco.MjModel, data: mujoco.MjData, nstep: int) -> None:
     """`nstep` physics steps in one `mj_step` call with MuJoCo's sensor stage switched off (the
     model's disable flags restored after): the same dynamics, sensors never act on them; the
-    readings of those steps are not computed (`sensordata` keeps the last ones)."""
+    readings of those steps are not computed (`sensordata` keeps the last ones). The flag is the
+    model's: two threads stepping one `MjModel` this way (the compiled tick too) can leave the
+    sensors off for good; a session owns its model, and the pools here are processes."""
     flags = model.opt.disableflags
     model.opt.disableflags = flags | _SENSOR_OFF
     try:
