@@ -972,6 +972,11 @@ def test_a_shipped_name_is_the_shipped_policy_beside_a_folder_of_that_name(tmp_p
         load_policy("./default")
     with pytest.raises(PolicyError, match="missing model.zip"):
         load_policy(tmp_path / "default")
+    # a path that does not exist is refused, not taken for the shipped policy of its name
+    (tmp_path / "default").rmdir()
+    for path in ("./default", Path("default")):
+        with pytest.raises(PolicyError, match="no such folder"):
+            load_policy(path)
 
 
 def test_a_shipped_policy_without_its_checksums_is_refused(tmp_path, monkeypatch):

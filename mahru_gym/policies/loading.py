@@ -95,7 +95,8 @@ def resolve(path_or_name: str | Path) -> Path:
     name of a shipped policy. A shipped name given as a string (`"default"`) is the shipped
     policy even where the working directory holds a folder of that name (a training run's
     `runs/default`, seen from `runs/`): scripts find it from anywhere. That folder is reached
-    as a path: `"./default"` or `Path("default")`."""
+    as a path: `"./default"` or `Path("default")`, and a path that does not exist is refused
+    (it never falls back on the shipped policy of its name)."""
     if not isinstance(path_or_name, (str, Path)) or not str(path_or_name).strip():
         raise PolicyError(
             "policy: expected a policy folder, a run folder or a shipped name "
@@ -108,9 +109,6 @@ def resolve(path_or_name: str | Path) -> Path:
         if not (p / "model.zip").exists() and (p / "checkpoint" / "model.zip").exists():
             return p / "checkpoint"
         return p
-    q = SHIPPED_DIR / str(path_or_name)
-    if q.is_dir():
-        return q
     if p.is_file():  # e.g. the model.zip itself: its folder holds the normalizer and the env
         hint = (
             f", e.g. {str(p.parent)!r}"
