@@ -346,8 +346,11 @@ def test_pinned_blocks_run_on_a_cpu_each_and_this_process_gets_its_cpus_back(in_
     assert os.sched_getaffinity(0) == mine
 
 
-class _SlowStep(gym.Wrapper):
+class _Probe(gym.Wrapper):
+    """An env whose steps can be slowed (`delay_s`) and whose `tick` counts its calls."""
+
     delay_s = 0.0
+    calls = 0
 
     def step(self, action):
         import time
@@ -355,16 +358,20 @@ class _SlowStep(gym.Wrapper):
         time.sleep(self.delay_s)
         return self.env.step(action)
 
+    def tick(self):
+        self.calls += 1
+        return self.calls
 
-def _make_slow():
-    return _SlowStep(gym.make("MahruWalk-v1", episode_s=1.0))
+
+def _make_probe():
+    return _Probe(gym.make("MahruWalk-v1", episode_s=1.0))
 
 
 def test_a_ctrl_c_while_step_wait_reads_a_worker_leaves_no_reply_for_the_next_command():
     import threading
     import time
 
-    fns = [_make_slow] * 3
+    fns = [_make_probe] * 3
     ref, batched = DummyVecEnv(fns), BatchedSubprocVecEnv(fns, n_workers=2)
     try:
         act = np.zeros((3, *ref.action_space.shape), np.float32)
@@ -385,7 +392,7 @@ def test_a_ctrl_c_while_step_wait_reads_a_worker_leaves_no_reply_for_the_next_co
 
 
 def test_a_command_between_step_async_and_step_wait_is_refused_not_answered_by_the_step():
-    batched = BatchedSubprocVecEnv([_make_slow] * 2, n_workers=2)
+    batched = BatchedSubprocVecEnv([_make_probe] * 2, n_workers=2)
     try:
         batched.reset()
         batched.step_async(np.zeros((2, *batched.action_space.shape), np.float32))
@@ -398,20 +405,8 @@ def test_a_command_between_step_async_and_step_wait_is_refused_not_answered_by_t
         batched.close()
 
 
-class _Counting(gym.Wrapper):
-    calls = 0
-
-    def tick(self):
-        self.calls += 1
-        return self.calls
-
-
-def _make_counting():
-    return _Counting(gym.make("MahruWalk-v1", episode_s=1.0))
-
-
 def test_an_index_given_twice_gets_each_call_s_own_result_as_in_dummy():
-    fns = [_make_counting] * 3
+    fns = [_make_probe] * 3
     ref, batched = DummyVecEnv(fns), BatchedSubprocVecEnv(fns, n_workers=2)
     try:
         for idx in ([1, 1], [2, 0, 2, 1, 0]):
