@@ -7,8 +7,11 @@ the capture point xi = c + c_dot / omega, and `walking.capture` gives, per direc
 impulse m omega s that leaves the robot capturable (necessary for survival under the LIPM):
 
 - ankle: xi stays in the current support polygon (ZMP anywhere in it; no new contact);
-- step: plus the nominal next touchdown (the double support hull after the current single
-  support, `tau` seconds ahead), `d0 + (d1 - d0) e^(-omega tau)`;
+- step: plus the nominal next touchdown (the double support hull P' after the current single
+  support P, `tau` seconds ahead): the ray's exit from the Minkowski sum `(1 - a) P + a P'`,
+  `a = e^(-omega tau)` (`walking.capture.one_step_polygon`; before an audit the ZMP was held on
+  the push's ray, `d0 + (d1 - d0) a`, which under-estimated it by up to 2.5 N s at the weakest
+  phase and by more elsewhere: the "on ray" rows);
 - foothold: the same with that landing moved up to `foothold_scale_m` along the push (in the
   planner's own clipping, i.e. what the foothold residual may ask for), when the push comes before
   the foothold cutoff;
@@ -17,9 +20,12 @@ impulse m omega s that leaves the robot capturable (necessary for survival under
   `--timing-scale`, default 0.75, that of the shipped `lean`);
 - both: the moved landing, reached that much sooner.
 
-The bounds ignore the torso push's angular momentum, its 0.1 s duration, the torque limits, the
-upper body's own angular momentum (the torso residual's lean) and whether the swing leg can
-follow a faster pattern, so they are estimates, not proofs; `j90` rows take the weakest of the 8
+The bounds are for an instantaneous push through the CoM. The protocol's 0.1 s push counts as
+an instantaneous one of 0.83 of its impulse (the bounds x 1.21 where it ends before the
+touchdown; printed), its application at the torso adds angular momentum that the LIPM leaves out
+(worth a factor between 1 and about 1.4 against the robot), and the torque limits, the upper
+body's own angular momentum (the torso residual's lean) and whether the swing leg can follow a
+faster pattern are left out too: estimates, not proofs. `j90` rows take the weakest of the 8
 phases, as the protocol does.
 
     .venv/bin/python benchmarks/push_bound.py [--protocol configs/eval/default.yaml]
@@ -45,6 +51,7 @@ from mahru_gym.evaluation import DIRECTIONS, j90, load_protocol
 from mahru_gym.walking.capture import (
     capture_point,
     impulse_of_shift,
+    one_step_polygon,
     one_step_shift,
     ray_exit_distance,
 )
@@ -56,9 +63,19 @@ ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = ROOT / "mahru_gym" / "policies" / "shipped"
 
 
-def _one_step_bound(d0: float, d_new: float, tau_s: float, mass: float, omega: float) -> float:
-    """The impulse [N s] of `one_step_shift` (a new support of exit distance `d_new` from
-    `tau_s` on), 0 if the capture point is outside the current support already."""
+def _one_step_bound(xi, ray, current, new, tau_s: float, mass: float, omega: float) -> float:
+    """The largest impulse [N s] along `ray` after which a ZMP in `current` until `tau_s` and in
+    `new` after it captures the capture point `xi` (`one_step_polygon`), 0 if none does."""
+    d = ray_exit_distance(xi, one_step_polygon(current, new, omega, tau_s), ray)
+    return impulse_of_shift(max(d, 0.0), mass, omega)
+
+
+def _on_ray_bound(d0: float, d_new: float, tau_s: float, mass: float, omega: float) -> float:
+    """The impulse [N s] of `one_step_shift`, the ZMP held on the push's ray (the bound before an
+    audit: a lower estimate of `_one_step_bound`); NaN where the ray's line misses the current
+    support (the estimate does not apply; before the audit it read a meaningless distance)."""
+    if not math.isfinite(d0):
+        return math.nan
     return impulse_of_shift(max(one_step_shift(d0, d_new, omega, tau_s), 0.0), mass, omega)
 
 
@@ -114,10 +131,11 @@ def bounds_at_phase(phase: float, protocol, timing_scale: float = 0.75) -> dict:
         d1 = ray_exit_distance(xi, nxt, ray)
         row = {
             "ankle": impulse_of_shift(max(d0, 0.0), mass, omega),
-            "step": _one_step_bound(d0, d1, tau, mass, omega),
-            "timing": _one_step_bound(d0, d1, tau_fast, mass, omega),
+            "step": _one_step_bound(xi, ray, current, nxt, tau, mass, omega),
+            "timing": _one_step_bound(xi, ray, current, nxt, tau_fast, mass, omega),
+            "step on ray": _on_ray_bound(d0, d1, tau, mass, omega),
         }
-        d2 = d1
+        d2, hull = d1, None
         if movable:
             s = u.config.foothold_scale_m
             moved, _clipped = copy.deepcopy(planner).move_landing(
@@ -126,8 +144,16 @@ def bounds_at_phase(phase: float, protocol, timing_scale: float = 0.75) -> dict:
             feet = (moved, ph.right_to) if left_swings else (ph.left_to, moved)
             hull = support_polygon(*feet, Support.DOUBLE, *size)
             d2 = max(d1, ray_exit_distance(xi, hull, ray))
-        row["foothold"] = _one_step_bound(d0, d2, tau, mass, omega)
-        row["both"] = _one_step_bound(d0, d2, tau_fast, mass, omega)
+        # the nominal or the moved landing, whichever captures more
+        for key, t_new in (("foothold", tau), ("both", tau_fast)):
+            row[key] = max(
+                row["step" if key == "foothold" else "timing"],
+                _one_step_bound(xi, ray, current, hull, t_new, mass, omega)
+                if hull is not None
+                else 0.0,
+            )
+        row["foothold on ray"] = _on_ray_bound(d0, d2, tau, mass, omega)
+        row["both on ray"] = _on_ray_bound(d0, d2, tau_fast, mass, omega)
         out[name] = row
     out["mass_kg"], out["omega"] = mass, omega
     env.close()
@@ -168,7 +194,7 @@ def main() -> None:
         f"mass {first['mass_kg']:.2f} kg, omega {first['omega']:.3f} rad/s; N s per cm of"
         f" capture-point shift: {impulse_of_shift(0.01, first['mass_kg'], first['omega']):.2f}"
     )
-    kinds = ("ankle", "step", "foothold", "timing", "both")
+    kinds = ("ankle", "step", "foothold", "timing", "both", "step on ray", "foothold on ray")
     for name in DIRECTIONS:
         print(f"\n{name}: largest impulse [N s] per gait phase")
         print(  # the bounds' columns, then the measured controllers' (a policy named like a
@@ -186,9 +212,19 @@ def main() -> None:
                 + " "
                 + meas
             )
-        j = " ".join(f"{j90([b[name][k] for b in per_phase.values()]):9.1f}" for k in kinds)
+        j = " ".join(  # (the "on ray" rows over the phases where they apply)
+            f"{j90([v for b in per_phase.values() if not math.isnan(v := b[name][k])]):9.1f}"
+            for k in kinds
+        )
         jm = " ".join(f"{j90(list(measured[k][name].values())):14.1f}" for k in measured)
         print(f"j90          {j} {jm}")
+    w = first["omega"] * p.push_duration_s
+    factor = w / (1.0 - math.exp(-w))  # a constant force over the push: J (1 - e^-w) / w counts
+    print(
+        f"\nthe protocol's {p.push_duration_s:g} s push counts as an instantaneous one of "
+        f"{1.0 / factor:.3f} of its impulse: the bounds x {factor:.3f} where it ends before the "
+        "touchdown (tau_s above it); its torso application, above the CoM, works the other way"
+    )
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps({"per_phase": per_phase}, indent=1))

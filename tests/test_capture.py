@@ -7,7 +7,9 @@ import pytest
 
 from mahru_gym.walking.capture import (
     capture_point,
+    convex_hull,
     impulse_of_shift,
+    one_step_polygon,
     one_step_shift,
     ray_exit_distance,
 )
@@ -23,6 +25,51 @@ def test_ray_exit_distance_square():
     assert ray_exit_distance([0.2, -0.1], SQUARE, [0, -3]) == pytest.approx(0.4)
     # outside on the ray's side: negative, so `shift <= distance` is never met
     assert ray_exit_distance([0.7, 0], SQUARE, [1, 0]) == pytest.approx(-0.2)
+
+
+def test_ray_exit_distance_is_minus_infinity_where_the_rays_line_misses_the_polygon():
+    """Beside the polygon, the ray passing it: no shift along it lands inside (it read a
+    meaningless positive distance: 44.7 N s "ankle" bounds backward in push_bound.py)."""
+    assert ray_exit_distance([0.7, 0.7], SQUARE, [-1, 0]) == -math.inf
+    assert ray_exit_distance([0.0, 0.7], SQUARE, [1, 0]) == -math.inf
+    assert ray_exit_distance([-0.7, 0.0], SQUARE, [1, 0]) == pytest.approx(1.2)  # passes through
+
+
+def test_the_one_step_polygon_is_the_lipm_capture_set_and_holds_the_on_ray_estimate():
+    """A sole ahead of a capture point, the next double support ahead and to the side: the ray's
+    exit from `(1 - a) P + a P'` is where a constant ZMP in P still brings the capture point into
+    P' at the touchdown (integrated LIPM, a grid of ZMPs over P), just above it none does, and it
+    is at least the estimate with the ZMP held on the ray, here well above it (the ZMP at a corner
+    off the ray steers the capture point toward the new support's far corner)."""
+    omega, tau = 3.885, 0.3
+    sole = np.array(sole_corner_points(0.0, 0.06, 0.0, 0.22, 0.12))
+    new = convex_hull(np.vstack([sole, np.array(sole_corner_points(0.25, -0.12, 0.0, 0.22, 0.12))]))
+    xi0, u = np.array([0.02, 0.03]), np.array([1.0, 0.0])
+    s_max = ray_exit_distance(xi0, one_step_polygon(sole, new, omega, tau), u)
+    on_ray = one_step_shift(
+        ray_exit_distance(xi0, sole, u), ray_exit_distance(xi0, new, u), omega, tau
+    )
+    assert s_max > on_ray + 0.02
+    g = np.linspace(0.0, 1.0, 41)
+    lo, hi = sole.min(axis=0), sole.max(axis=0)
+    zmps = np.array(
+        [[lo[0] + a * (hi[0] - lo[0]), lo[1] + b * (hi[1] - lo[1])] for a in g for b in g]
+    )
+    grow = math.exp(omega * tau)
+
+    def captured(shift: float, tol: float) -> bool:  # some ZMP lands xi(tau) in P' (to tol)
+        xi_tau = grow * (xi0 + shift * u) - (grow - 1.0) * zmps  # the LIPM's closed form
+        return any(_inside(x, new, tol) for x in xi_tau)
+
+    assert captured(0.999 * s_max, 5e-3)
+    assert not captured(1.02 * s_max, 0.0)
+
+
+def _inside(x, polygon, tol: float) -> bool:
+    edges = np.roll(polygon, -1, axis=0) - polygon
+    normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1)
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    return bool(np.all(np.einsum("ij,ij->i", normals, np.asarray(x) - polygon) <= tol))
 
 
 def test_ray_exit_distance_rotated_sole():
@@ -84,8 +131,8 @@ def test_capture_point_and_impulse():
 
 def test_push_bound_is_necessary_for_the_nominal_gait():
     """At the weakest forward and stance-side phase (right after lift-off), the LIPM bounds are
-    ordered and positive, and a push 10 % above the foothold bound topples the nominal gait (the
-    bound is a necessary condition: an under-estimate would let the robot survive it)."""
+    ordered and positive, at least the estimates with the ZMP held on the push's ray, and a push
+    10 % above the foothold bound topples the nominal gait."""
     import gymnasium as gym
 
     from mahru_gym.envs.scenarios import push_trial
@@ -102,6 +149,7 @@ def test_push_bound_is_necessary_for_the_nominal_gait():
         r = b[name]
         assert 5.0 < r["ankle"] <= r["step"] <= r["foothold"] <= r["both"] < 40.0
         assert r["step"] <= r["timing"] <= r["both"]  # a sooner touchdown only adds
+        assert r["step on ray"] <= r["step"] and r["foothold on ray"] <= r["foothold"]
         ang = mod.DIRECTIONS[name]
         assert not push_trial(env, zero, 1.1 * r["foothold"], ang, 0.0, warmup_s=4.0)
     fast = b["forward"]  # 0.78 s before touchdown: the faster pattern catches more

@@ -7,16 +7,22 @@ An impulse J [N s] on the total mass m shifts xi by `J / (m omega)` along its di
 - Without a new contact, the robot can come to rest iff xi is in P (p = xi holds it; from outside
   P every admissible p drives it further out). The largest shift along u is the distance from xi
   to P's boundary along the ray `xi + s u` ("ankle" bound, `d0`).
-- A new support P' from time tau on (the next touchdown) captures a larger shift: with p on P's
-  boundary where the ray leaves it, xi stays on the ray and `s(t) = d0 + (s(0) - d0) e^(omega t)`;
-  it is captured iff `s(tau) <= d1`, the ray's exit distance from P'. So the largest shift is
-  `d0 + (d1 - d0) e^(-omega tau)` ("one-step" bound, Koolen et al. 2012, N-step capturability,
-  along one direction). Later steps add terms smaller by `e^(-omega T_step)` and are left out.
+- A new support P' from time tau on (the next touchdown): with any ZMP history in P until tau,
+  `xi(tau) = e^(omega tau) xi(0) - (e^(omega tau) - 1) p_bar` with `p_bar` a weighted mean of the
+  ZMP, so a point in P; the robot is captured iff `xi(tau)` is in P'. So the capturable
+  capture points are the Minkowski sum `(1 - a) P + a P'`, `a = e^(-omega tau)`
+  (`one_step_polygon`), and the largest shift along u is the ray's exit distance from it
+  (Koolen et al. 2012, N-step capturability, one step). `one_step_shift`, the ZMP held on the
+  ray (`d0 + (d1 - d0) a`), is the part of that set on the ray only: it can be much smaller,
+  since a ZMP at a corner off the ray steers xi toward the new support's far corner. Later steps
+  add terms smaller by `e^(-omega T_step)` (about 0.02 at the paper's timing) and are left out.
 
-These are necessary conditions for any controller that only moves the ZMP and the landing of the
-next step (the residual's ankle, CoM and foothold corrections): they ignore the angular momentum a
-torso push adds, the push's duration and the joint torque limits. A controller that survives more
-than the bound uses something the LIPM leaves out; one far below it has room to improve.
+Under the LIPM with an instantaneous push through the CoM these are the largest capturable
+impulses for a controller that only moves the ZMP and the next landing. The protocol's push
+differs both ways: a constant force over D seconds counts as an instantaneous impulse of
+`J (1 - e^(-omega D)) / (omega D)` (0.83 J at 0.1 s: the bounds x 1.21 where the push ends
+before the touchdown), and a push at the torso, above the CoM, adds angular momentum the LIPM
+leaves out (worth a factor between 1 and about 1.4 against the robot; docs/METHOD.md §14).
 """
 
 from __future__ import annotations
@@ -53,12 +59,51 @@ def ray_exit_distance(point: np.ndarray, polygon: np.ndarray, direction: np.ndar
     out = rate > 1e-12
     if not np.any(out):
         raise ValueError("polygon: unbounded along direction (not a closed CCW polygon)")
-    return float(np.min(slack[out] / rate[out]))
+    hi = float(np.min(slack[out] / rate[out]))  # where the ray's line leaves the polygon
+    back = rate < -1e-12
+    lo = float(np.max(slack[back] / rate[back])) if np.any(back) else -math.inf
+    side = ~(out | back)  # edges parallel to the ray: the line is on their inner side or not
+    if lo > hi + 1e-12 or np.any(slack[side] < -1e-12):
+        return -math.inf  # the ray's line misses the polygon: no shift along it captures
+    return hi
+
+
+def convex_hull(points: np.ndarray) -> np.ndarray:
+    """The convex hull (K, 2) of `points` (N, 2), counter-clockwise, without collinear points
+    (Andrew's monotone chain)."""
+    pts = sorted(set(map(tuple, np.asarray(points, float).round(12).tolist())))
+    if len(pts) < 3:
+        raise ValueError("points: the hull needs at least 3 distinct points")
+
+    def turn(o, a, b) -> float:  # > 0: o -> a -> b turns counter-clockwise
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    def half(seq):
+        h: list[tuple[float, float]] = []
+        for q in seq:
+            while len(h) >= 2 and turn(h[-2], h[-1], q) <= 1e-15:
+                h.pop()
+            h.append(q)
+        return h[:-1]
+
+    return np.array(half(pts) + half(reversed(pts)))
+
+
+def one_step_polygon(current: np.ndarray, new: np.ndarray, omega: float, tau_s: float):
+    """The capture points (a convex CCW polygon) from which the LIPM is captured by a ZMP in the
+    support polygon `current` until `tau_s` and in `new` (convex, CCW) after it: the Minkowski
+    sum `(1 - a) current + a new`, `a = e^(-omega tau_s)` (module doc)."""
+    if tau_s < 0.0:
+        raise ValueError(f"tau_s: must be >= 0, got {tau_s}")
+    a = math.exp(-omega * tau_s)
+    p, q = np.asarray(current, float), np.asarray(new, float)
+    return convex_hull(((1.0 - a) * p[:, None, :] + a * q[None, :, :]).reshape(-1, 2))
 
 
 def one_step_shift(d0: float, d1: float, omega: float, tau_s: float) -> float:
     """Largest capture-point shift [m] along a ray that the current support (exit distance d0)
-    and a new support from `tau_s` on (exit distance d1, same ray) capture (module doc)."""
+    and a new support from `tau_s` on (exit distance d1, same ray) capture with the ZMP held on
+    the ray (module doc): a lower estimate of the exit distance of `one_step_polygon`."""
     if tau_s < 0.0:
         raise ValueError(f"tau_s: must be >= 0, got {tau_s}")
     return d0 + max(d1 - d0, 0.0) * math.exp(-omega * tau_s)
