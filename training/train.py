@@ -471,9 +471,9 @@ def check_resumed_observation(ck: Path, cfg: TrainConfig) -> None:
     try:
         meta = json.loads((ck / "policy.json").read_text(encoding="utf-8"))
         was = observation_version(meta["env_id"], dict(meta.get("env_kwargs") or {}))
-    except (OSError, ValueError, KeyError, TypeError):
+        now = observation_version(cfg.env_id, cfg.env_kwargs)
+    except (OSError, ValueError, KeyError, TypeError):  # (a bad value: the env's check names it)
         return
-    now = observation_version(cfg.env_id, cfg.env_kwargs)
     if now != was:
         raise ConfigError(
             f"--resume: the checkpoint was trained on observation version {was} "
