@@ -547,11 +547,17 @@ def _pool_map(fn, jobs, workers: int, progress: str | None):
         except ImportError:
             bar = None
     out = []
-    if n <= 1:
-        for j in jobs:
-            out.append(fn(j))
-            if bar:
-                bar.update()
+    if n <= 1:  # in this process: the trials' one torch thread (`_env`) ends with them
+        import torch
+
+        threads = torch.get_num_threads()
+        try:
+            for j in jobs:
+                out.append(fn(j))
+                if bar:
+                    bar.update()
+        finally:
+            torch.set_num_threads(threads)
     else:
         # spawn, not fork: a forked worker of a process that already ran torch can deadlock.
         # The workers start (at the submits) ignoring SIGINT. On Ctrl-C, or a trial's error,

@@ -354,3 +354,32 @@ def test_phase_crossed_counts_one_crossing_once_through_holds_and_wraps():
     ]
     for (prev, now, target), want in hits:
         assert phase_crossed(prev, now, target) is want, (prev, now, target)
+
+
+def test_trials_run_in_this_process_give_its_torch_threads_back(monkeypatch):
+    """With one worker the trials run in the calling process at one torch thread (`_env`); the
+    caller's thread count comes back after them (a `--video` or a training after an in-process
+    evaluation ran single-threaded)."""
+    import torch
+
+    from mahru_gym import evaluation
+
+    monkeypatch.setattr(evaluation, "_ENVS", {})  # the first use in this process
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        seen = evaluation._pool_map(
+            lambda job: (
+                evaluation._env("MahruWalk-v1", {"episode_s": 1.0}),
+                torch.get_num_threads(),
+            )[1],
+            [0, 1],
+            1,
+            None,
+        )
+        assert seen == [1, 1]  # the trials at one thread
+        assert torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(before)
+        for env in evaluation._ENVS.values():
+            env.close()
