@@ -7,13 +7,13 @@ import pytest
 
 from mahru_gym.walking.capture import (
     capture_point,
-    convex_hull,
     impulse_of_shift,
     one_step_polygon,
     one_step_shift,
     ray_exit_distance,
 )
 from mahru_gym.walking.footsteps import sole_corner_points
+from mahru_gym.walking.support import convex_hull
 from tests.conftest import load_benchmark
 
 SQUARE = np.array([[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]])

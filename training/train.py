@@ -41,6 +41,7 @@ if __name__ == "__main__":  # the command: MuJoCo's import refusing MUJOCO_GL is
 
 import mahru_gym  # noqa: F401  (registers the ids)
 from mahru_gym.config import dump_yaml, is_integer, load_yaml, short_repr, yaml_value
+from mahru_gym.envs.config import resolved_env_config
 from mahru_gym.errors import ConfigError, MahruGymError
 from mahru_gym.policies.loading import RULE_FLAGS
 from mahru_gym.threads import (
@@ -452,16 +453,6 @@ def read_state(ck: Path, cfg: TrainConfig) -> dict:
     return state
 
 
-def observation_version(env_id: str, env_kwargs: dict) -> int:
-    """The `obs_version` an env id with these `env_kwargs` observes (the id's registered
-    default unless the kwargs set it)."""
-    try:
-        registered = dict(gym.spec(env_id).kwargs)
-    except gym.error.Error:
-        registered = {}
-    return int({**registered, **env_kwargs}.get("obs_version", 0))
-
-
 def check_resumed_observation(ck: Path, cfg: TrainConfig) -> None:
     """A resumed chunk observes what the checkpoint's network and normalizer were trained on:
     `MahruWalkRobust-v0` and `-v1` have the same spaces but not the same observation, so a
@@ -470,9 +461,9 @@ def check_resumed_observation(ck: Path, cfg: TrainConfig) -> None:
     (`load_checkpoint` still checks the spaces)."""
     try:
         meta = json.loads((ck / "policy.json").read_text(encoding="utf-8"))
-        was = observation_version(meta["env_id"], dict(meta.get("env_kwargs") or {}))
-        now = observation_version(cfg.env_id, cfg.env_kwargs)
-    except (OSError, ValueError, KeyError, TypeError):  # (a bad value: the env's check names it)
+        was = resolved_env_config(meta["env_id"], dict(meta.get("env_kwargs") or {})).obs_version
+        now = resolved_env_config(cfg.env_id, cfg.env_kwargs).obs_version
+    except (OSError, ValueError, KeyError, TypeError, MahruGymError):  # the env's check names it
         return
     if now != was:
         raise ConfigError(

@@ -22,9 +22,12 @@ class RenderError(MahruGymError, RuntimeError):
 def check_frame_size(key: str, value: Any) -> None:
     """A frame's `width` or `height` [px]: an integer in [16, 4096] (`ConfigError` naming
     `key` otherwise)."""
-    v = value
-    if isinstance(v, bool) or not isinstance(v, numbers.Integral) or not 16 <= v <= 4096:
-        raise ConfigError(f"{key}: expected an integer in [16, 4096] px, got {v!r}")
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, numbers.Integral)
+        or not 16 <= value <= 4096
+    ):
+        raise ConfigError(f"{key}: expected an integer in [16, 4096] px, got {value!r}")
 
 
 class SceneView:

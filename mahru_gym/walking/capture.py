@@ -31,6 +31,8 @@ import math
 
 import numpy as np
 
+from mahru_gym.walking.support import convex_hull
+
 
 def capture_point(com_xy: np.ndarray, com_vel_xy: np.ndarray, omega: float) -> np.ndarray:
     """Instantaneous capture point (2,) [m] of a CoM position (2,) [m] and velocity (2,) [m/s]."""
@@ -66,27 +68,6 @@ def ray_exit_distance(point: np.ndarray, polygon: np.ndarray, direction: np.ndar
     if lo > hi + 1e-12 or np.any(slack[side] < -1e-12):
         return -math.inf  # the ray's line misses the polygon: no shift along it captures
     return hi
-
-
-def convex_hull(points: np.ndarray) -> np.ndarray:
-    """The convex hull (K, 2) of `points` (N, 2), counter-clockwise, without collinear points
-    (Andrew's monotone chain)."""
-    pts = sorted(set(map(tuple, np.asarray(points, float).round(12).tolist())))
-    if len(pts) < 3:
-        raise ValueError("points: the hull needs at least 3 distinct points")
-
-    def turn(o, a, b) -> float:  # > 0: o -> a -> b turns counter-clockwise
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    def half(seq):
-        h: list[tuple[float, float]] = []
-        for q in seq:
-            while len(h) >= 2 and turn(h[-2], h[-1], q) <= 1e-15:
-                h.pop()
-            h.append(q)
-        return h[:-1]
-
-    return np.array(half(pts) + half(reversed(pts)))
 
 
 def one_step_polygon(current: np.ndarray, new: np.ndarray, omega: float, tau_s: float):
